@@ -1,0 +1,33 @@
+//! The accelerometer error model `A = b + K f` (Zhu et al. 2017, Eq. 4), WGS-84 normal
+//! gravity, and a seeded simulator of a sensor on a turntable.
+//!
+//! # Conventions
+//! - `f` is the **specific force in g** in the sensor frame. An ideal sensor at rest reads
+//!   **+1 g on the axis that points up** (the opposite of the gravity vector).
+//! - `A` is the raw output in sensor units (V, LSB, m/s^2 ...), `b` the bias in sensor
+//!   units, `K` the full 3x3 matrix in sensor units per g: its diagonal holds the scale
+//!   factors, its off-diagonal terms the misalignment / cross-axis sensitivity.
+//! - Correction is `f = K^-1 (A - b)`; multiply by [`local_gravity`] for m/s^2.
+//!
+//! # Example
+//! ```
+//! use accel_model::ErrorModel;
+//! use nalgebra::{Matrix3, Vector3};
+//! let model = ErrorModel::new(Vector3::new(0.01, -0.02, 0.03), Matrix3::identity() * 1.02)?;
+//! let f = Vector3::new(0.0, 0.0, 1.0); // z axis up
+//! let a = model.measure(&f);
+//! assert!((model.correct(&a) - f).norm() < 1e-12);
+//! # Ok::<(), accel_model::Error>(())
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+#![warn(missing_debug_implementations)]
+
+mod error;
+mod gravity;
+mod model;
+pub mod sim;
+
+pub use error::Error;
+pub use gravity::{STANDARD_GRAVITY, local_gravity};
+pub use model::{Decomposition, ErrorModel, MAX_CONDITION};

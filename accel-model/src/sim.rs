@@ -1,0 +1,275 @@
+//! A seeded virtual sensor on a virtual turntable.
+//!
+//! The simulator produces raw outputs `A = b(t) + K f + noise` (sensor units) for a sensor
+//! whose true [`ErrorModel`] you choose, held still in a sequence of positions. It models
+//! white noise, a random-walk bias drift, occasional shocks (spikes of 20-60 noise sigma,
+//! say), quantisation, and placement error (the sensor is not exactly in the nominal
+//! orientation). Every draw comes from the caller's RNG, so a fixed seed reproduces a
+//! session bit for bit.
+//!
+//! # Example
+//! ```
+//! use accel_model::{ErrorModel, sim::SensorSim};
+//! use nalgebra::Vector3;
+//! use rand::{SeedableRng, rngs::StdRng};
+//! let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002));
+//! let mut rng = StdRng::seed_from_u64(7);
+//! let up = [Vector3::z(), -Vector3::z()];
+//! let rec = sim.static_session(&up, 100, &mut rng)?;
+//! assert_eq!(rec.samples.len(), 2);
+//! assert_eq!(rec.samples[0].len(), 100);
+//! # Ok::<(), accel_model::Error>(())
+//! ```
+
+use nalgebra::{Rotation3, Vector3};
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::{Error, ErrorModel};
+
+/// Configuration of the virtual sensor. Build with [`SensorSim::new`] and `with_*`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorSim {
+    model: ErrorModel,
+    noise_std: Vector3<f64>,
+    bias_drift: f64,
+    shock_probability: f64,
+    shock_sigmas: (f64, f64),
+    quantization: f64,
+    placement_deg: f64,
+    rate_hz: f64,
+}
+
+/// What [`SensorSim::static_session`] recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticRecording {
+    /// Raw samples (sensor units), one vector per position, in the order given.
+    pub samples: Vec<Vec<Vector3<f64>>>,
+    /// The specific force (g, sensor frame) actually applied at each position, i.e. the
+    /// nominal one rotated by the placement error.
+    pub true_forces: Vec<Vector3<f64>>,
+}
+
+impl SensorSim {
+    /// A noise-free sensor with the given true model, sampled at 50 Hz, placed exactly.
+    pub fn new(model: ErrorModel) -> Self {
+        Self {
+            model,
+            noise_std: Vector3::zeros(),
+            bias_drift: 0.0,
+            shock_probability: 0.0,
+            shock_sigmas: (20.0, 60.0),
+            quantization: 0.0,
+            placement_deg: 0.0,
+            rate_hz: 50.0,
+        }
+    }
+
+    /// White Gaussian noise, standard deviation per axis in sensor units (default 0).
+    pub fn with_noise(mut self, std: Vector3<f64>) -> Self {
+        self.noise_std = std;
+        self
+    }
+
+    /// Random-walk bias drift, sensor units per sqrt(second), same on each axis (default 0).
+    pub fn with_bias_drift(mut self, per_sqrt_s: f64) -> Self {
+        self.bias_drift = per_sqrt_s;
+        self
+    }
+
+    /// Shocks: each sample is hit with probability `p`; a hit adds a spike of
+    /// `U(lo, hi)` noise sigmas, random sign, on one random axis (default: off, 20-60).
+    pub fn with_shocks(mut self, p: f64, lo_sigmas: f64, hi_sigmas: f64) -> Self {
+        self.shock_probability = p;
+        self.shock_sigmas = (lo_sigmas, hi_sigmas);
+        self
+    }
+
+    /// Quantisation step in sensor units: outputs are rounded to multiples (default 0: off).
+    pub fn with_quantization(mut self, step: f64) -> Self {
+        self.quantization = step;
+        self
+    }
+
+    /// Placement error: each position's orientation is off by a rotation whose rotation
+    /// vector has independent N(0, sigma^2) components, sigma in **degrees** (default 0).
+    pub fn with_placement_error_deg(mut self, sigma_deg: f64) -> Self {
+        self.placement_deg = sigma_deg;
+        self
+    }
+
+    /// Sample rate in Hz (default 50, as in the paper); sets the drift per sample.
+    pub fn with_rate(mut self, hz: f64) -> Self {
+        self.rate_hz = hz;
+        self
+    }
+
+    /// The true error model.
+    pub fn model(&self) -> &ErrorModel {
+        &self.model
+    }
+
+    /// Sample rate in Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// White-noise standard deviation per axis, sensor units.
+    pub fn noise_std(&self) -> &Vector3<f64> {
+        &self.noise_std
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        let check = |name, value: f64, ok: bool, reason| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason,
+                })
+            }
+        };
+        for &s in self.noise_std.iter() {
+            check("noise_std", s, s >= 0.0, "must be >= 0")?;
+        }
+        check("bias_drift", self.bias_drift, self.bias_drift >= 0.0, "must be >= 0")?;
+        let p = self.shock_probability;
+        check("shock_probability", p, (0.0..=1.0).contains(&p), "must lie in [0, 1]")?;
+        let (lo, hi) = self.shock_sigmas;
+        check("shock_sigmas", lo, 0.0 <= lo && lo <= hi && hi.is_finite(), "need 0 <= lo <= hi")?;
+        check("quantization", self.quantization, self.quantization >= 0.0, "must be >= 0")?;
+        check("placement_deg", self.placement_deg, self.placement_deg >= 0.0, "must be >= 0")?;
+        check("rate_hz", self.rate_hz, self.rate_hz > 0.0, "must be > 0")
+    }
+
+    /// Simulates a static session: `samples` raw samples at each of `forces` (nominal
+    /// specific force in g, sensor frame), the bias drift running on across positions.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for negative noise, a probability outside [0, 1], a
+    /// non-positive rate and the like; [`Error::NonFinite`] for a non-finite force.
+    pub fn static_session<R: Rng + ?Sized>(
+        &self,
+        forces: &[Vector3<f64>],
+        samples: usize,
+        rng: &mut R,
+    ) -> Result<StaticRecording, Error> {
+        self.validate()?;
+        if forces.iter().any(|f| !f.iter().all(|v| v.is_finite())) {
+            return Err(Error::NonFinite { what: "force" });
+        }
+        let mut drift = Vector3::zeros();
+        let mut out = Vec::with_capacity(forces.len());
+        let mut true_forces = Vec::with_capacity(forces.len());
+        for f in forces {
+            let applied = placement_rotation(self.placement_deg, rng) * f;
+            let mut position = Vec::with_capacity(samples);
+            for _ in 0..samples {
+                position.push(self.sample(&applied, &mut drift, rng));
+            }
+            out.push(position);
+            true_forces.push(applied);
+        }
+        Ok(StaticRecording {
+            samples: out,
+            true_forces,
+        })
+    }
+
+    /// One raw sample at specific force `f` (g), advancing the drift state `drift`
+    /// (sensor units). The building block for custom trajectories.
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        f: &Vector3<f64>,
+        drift: &mut Vector3<f64>,
+        rng: &mut R,
+    ) -> Vector3<f64> {
+        if self.bias_drift > 0.0 {
+            let step = self.bias_drift / self.rate_hz.sqrt();
+            *drift += gaussian3(rng) * step;
+        }
+        let mut a = self.model.measure(f) + *drift + gaussian3(rng).component_mul(&self.noise_std);
+        if self.shock_probability > 0.0 && rng.random::<f64>() < self.shock_probability {
+            let axis = rng.random_range(0..3);
+            let (lo, hi) = self.shock_sigmas;
+            let size = lo + (hi - lo) * rng.random::<f64>();
+            let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
+            a[axis] += sign * size * self.noise_std[axis];
+        }
+        if self.quantization > 0.0 {
+            a = a.map(|v| (v / self.quantization).round() * self.quantization);
+        }
+        a
+    }
+}
+
+/// Three independent standard normal draws.
+pub fn gaussian3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| StandardNormal.sample(rng))
+}
+
+/// A random small rotation: rotation vector with independent N(0, sigma^2) components,
+/// sigma in degrees. Identity when `sigma_deg` is 0.
+pub fn placement_rotation<R: Rng + ?Sized>(sigma_deg: f64, rng: &mut R) -> Rotation3<f64> {
+    if sigma_deg == 0.0 {
+        return Rotation3::identity();
+    }
+    Rotation3::from_scaled_axis(gaussian3(rng) * sigma_deg.to_radians())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{SeedableRng, rngs::StdRng};
+
+    #[test]
+    fn noise_has_requested_std() {
+        let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::new(0.01, 0.02, 0.03));
+        let mut rng = StdRng::seed_from_u64(1);
+        let n = 20_000;
+        let rec = sim.static_session(&[Vector3::z()], n, &mut rng).unwrap();
+        for axis in 0..3 {
+            let xs: Vec<f64> = rec.samples[0].iter().map(|a| a[axis]).collect();
+            let mean = xs.iter().sum::<f64>() / n as f64;
+            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            let sigma = sim.noise_std()[axis];
+            // Standard error of a sample variance is sigma^2 sqrt(2/(n-1)); allow 5 of them.
+            assert!((var - sigma * sigma).abs() < 5.0 * sigma * sigma * (2.0 / n as f64).sqrt());
+            let expect = if axis == 2 { 1.0 } else { 0.0 };
+            assert!((mean - expect).abs() < 5.0 * sigma / (n as f64).sqrt());
+        }
+    }
+
+    #[test]
+    fn seeded_runs_repeat_and_placement_preserves_norm() {
+        let sim = SensorSim::new(ErrorModel::identity())
+            .with_noise(Vector3::repeat(0.001))
+            .with_placement_error_deg(2.0)
+            .with_shocks(0.05, 20.0, 60.0)
+            .with_quantization(1e-4);
+        let forces = [Vector3::x(), Vector3::y()];
+        let a = sim.static_session(&forces, 50, &mut StdRng::seed_from_u64(3)).unwrap();
+        let b = sim.static_session(&forces, 50, &mut StdRng::seed_from_u64(3)).unwrap();
+        assert_eq!(a, b);
+        for (f, t) in forces.iter().zip(&a.true_forces) {
+            assert!((t.norm() - 1.0).abs() < 1e-12);
+            assert!(f.angle(t) > 0.0 && f.angle(t) < 10f64.to_radians());
+        }
+    }
+
+    #[test]
+    fn invalid_settings_are_errors() {
+        let mut rng = StdRng::seed_from_u64(0);
+        let bad = SensorSim::new(ErrorModel::identity()).with_shocks(1.5, 20.0, 60.0);
+        assert!(matches!(
+            bad.static_session(&[Vector3::z()], 1, &mut rng),
+            Err(Error::InvalidParameter { name: "shock_probability", .. })
+        ));
+        let bad = SensorSim::new(ErrorModel::identity()).with_rate(0.0);
+        assert!(bad.static_session(&[Vector3::z()], 1, &mut rng).is_err());
+        let ok = SensorSim::new(ErrorModel::identity());
+        assert!(ok.static_session(&[Vector3::repeat(f64::NAN)], 1, &mut rng).is_err());
+    }
+}
