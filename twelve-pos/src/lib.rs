@@ -1,1 +1,49 @@
-//! placeholder
+//! Accelerometer calibration from static positions: the twelve-position method of
+//! Zhu et al. (2017) and the solvers a user needs when its assumptions break.
+//!
+//! The data flow is one-directional:
+//! ```text
+//! raw samples per position --Prefilter--> Level per position --Solver--> Calibration
+//! ```
+//! - [`position`]: position tables (the paper's Table 2 verbatim, the classic six,
+//!   user-defined), each entry the **ideal specific force in g** (an upward axis reads +1 g).
+//! - [`prefilter`]: [`Mean`](prefilter::Mean), [`Median`](prefilter::Median) and (from the
+//!   `rpf` crate) [`RpfPrefilter`](prefilter::RpfPrefilter) turn samples into a [`Level`].
+//! - [`solver`]: [`Paper`](solver::Paper) (Eqs. 5-10), [`LeastSquares`](solver::LeastSquares),
+//!   [`Ferraris`](solver::Ferraris), behind one [`Solver`](solver::Solver) trait.
+//! - [`io`]: CSV readers (errors name file, line and column) and JSON calibration files.
+//!
+//! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
+//!
+//! # Example
+//! ```
+//! use accel_model::{ErrorModel, sim::SensorSim};
+//! use nalgebra::{Matrix3, Vector3};
+//! use rand::{SeedableRng, rngs::StdRng};
+//! use twelve_pos::{PositionTable, levels, prefilter::Mean, solver::{LeastSquares, Solver}};
+//!
+//! let truth = ErrorModel::new(Vector3::new(0.02, -0.08, 0.01), Matrix3::identity() * 0.98)?;
+//! let table = PositionTable::paper_twelve();
+//! let sim = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(0.002));
+//! let rec = sim.static_session(table.forces(), 2000, &mut StdRng::seed_from_u64(1))?;
+//! let levels = levels(&Mean, &rec.samples, Some(&table))?;
+//! let cal = LeastSquares::default().solve(&levels)?;
+//! assert!((cal.model.bias() - truth.bias()).norm() < 1e-4);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+#![warn(missing_debug_implementations)]
+
+mod calibration;
+mod error;
+pub mod io;
+mod level;
+pub mod position;
+pub mod prefilter;
+pub mod solver;
+
+pub use calibration::{Calibration, CalibrationFile, GroupEstimate};
+pub use error::Error;
+pub use level::{Level, levels};
+pub use position::PositionTable;

@@ -1,0 +1,161 @@
+use accel_model::ErrorModel;
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::Error;
+
+/// The result of a solver: the error model plus what a user needs to trust it.
+///
+/// Units: `bias_std` and `residuals` in sensor units, `matrix_std` in sensor units per g.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    /// The estimated `A = b + K f`.
+    pub model: ErrorModel,
+    /// The solver's name (`"paper"`, `"least-squares"`, `"ferraris"`, ...).
+    pub method: String,
+    /// Standard deviation of each bias component, when the method provides one.
+    pub bias_std: Option<Vector3<f64>>,
+    /// Standard deviation of each entry of `K`, when the method provides one.
+    pub matrix_std: Option<Matrix3<f64>>,
+    /// Per level: measured mean minus the model's prediction `b + K f_ref`, sensor units.
+    /// For orientation-free fits, `(|K^-1 (A - b)| - 1, 0, 0)` in g per pose.
+    pub residuals: Vec<Vector3<f64>>,
+    /// Intermediate estimates (the paper's two groups), empty when not applicable.
+    pub groups: Vec<GroupEstimate>,
+    /// Reduced chi-square of the fit per axis (residual scatter over stated uncertainty),
+    /// when defined. Values far above 1 mean the model or the references do not fit the
+    /// data (placement error, drift).
+    pub chi2_reduced: Option<Vector3<f64>>,
+    /// Condition number of the design (geometry of the positions), when computed.
+    pub condition: Option<f64>,
+    /// Iterations of an iterative solver.
+    pub iterations: Option<usize>,
+}
+
+impl Calibration {
+    /// A calibration with only a model and a method name; the rest empty.
+    pub fn bare(model: ErrorModel, method: impl Into<String>) -> Self {
+        Self {
+            model,
+            method: method.into(),
+            bias_std: None,
+            matrix_std: None,
+            residuals: Vec::new(),
+            groups: Vec::new(),
+            chi2_reduced: None,
+            condition: None,
+            iterations: None,
+        }
+    }
+
+    /// The JSON file form of this calibration (see [`CalibrationFile`]).
+    pub fn to_file(&self) -> CalibrationFile {
+        CalibrationFile {
+            format_version: CalibrationFile::FORMAT_VERSION,
+            convention: CalibrationFile::CONVENTION.into(),
+            method: self.method.clone(),
+            bias: (*self.model.bias()).into(),
+            matrix: self.model.matrix_rows(),
+            bias_std: self.bias_std.map(Into::into),
+            matrix_std: self.matrix_std.as_ref().map(rows),
+            residuals: self.residuals.iter().map(|&r| r.into()).collect(),
+            groups: self.groups.clone(),
+            chi2_reduced: self.chi2_reduced.map(Into::into),
+            condition: self.condition,
+            iterations: self.iterations,
+            extra: serde_json::Map::new(),
+        }
+    }
+}
+
+/// An intermediate estimate, e.g. one of the paper's two groups of six (Eqs. 5-7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupEstimate {
+    /// Which group (`"group 1"`, `"group 2"`).
+    pub name: String,
+    /// Bias, sensor units.
+    pub bias: [f64; 3],
+    /// `K`, row-major, sensor units per g.
+    pub matrix: [[f64; 3]; 3],
+}
+
+/// The calibration JSON file: `bias` and row-major `matrix` of `A = b + K f`, plus
+/// uncertainty and diagnostics. Only `bias` and `matrix` are required when reading.
+///
+/// # Example
+/// ```
+/// use twelve_pos::CalibrationFile;
+/// let file: CalibrationFile = serde_json::from_str(
+///     r#"{"bias": [0.1, 0.2, 0.3], "matrix": [[1,0,0],[0,1,0],[0,0,1]]}"#)?;
+/// let model = file.model()?;
+/// assert_eq!(model.bias().y, 0.2);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationFile {
+    /// File format version ([`Self::FORMAT_VERSION`]).
+    #[serde(default = "CalibrationFile::default_version")]
+    pub format_version: u32,
+    /// The model convention in words.
+    #[serde(default)]
+    pub convention: String,
+    /// The solver that produced it.
+    #[serde(default)]
+    pub method: String,
+    /// Bias `b`, sensor units.
+    pub bias: [f64; 3],
+    /// `K`, row-major (`matrix[i][j]`: output of axis i per g of specific force along j).
+    pub matrix: [[f64; 3]; 3],
+    /// Standard deviation of `bias`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_std: Option<[f64; 3]>,
+    /// Standard deviation of `matrix`, row-major.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matrix_std: Option<[[f64; 3]; 3]>,
+    /// Per-level residuals (see [`Calibration::residuals`]).
+    #[serde(default)]
+    pub residuals: Vec<[f64; 3]>,
+    /// Intermediate estimates.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<GroupEstimate>,
+    /// Reduced chi-square per axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chi2_reduced: Option<[f64; 3]>,
+    /// Design condition number.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub condition: Option<f64>,
+    /// Solver iterations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
+    /// Anything else a program adds (units, prefilter, detected intervals ...).
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
+}
+
+impl CalibrationFile {
+    /// Current file format version.
+    pub const FORMAT_VERSION: u32 = 1;
+    /// The convention written into every file.
+    pub const CONVENTION: &'static str = "A = b + K f; A raw output (sensor units), f specific force in g \
+         (an upward axis reads +1 g), K row-major in sensor units per g; correct with f = K^-1 (A - b)";
+
+    fn default_version() -> u32 {
+        Self::FORMAT_VERSION
+    }
+
+    /// The error model in the file.
+    ///
+    /// # Errors
+    /// [`Error::Model`] when `matrix` is singular or an entry is not finite.
+    pub fn model(&self) -> Result<ErrorModel, Error> {
+        let m = self.matrix;
+        Ok(ErrorModel::new(
+            Vector3::from(self.bias),
+            Matrix3::from_fn(|i, j| m[i][j]),
+        )?)
+    }
+}
+
+pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}

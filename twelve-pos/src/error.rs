@@ -1,0 +1,129 @@
+/// Errors of the `twelve-pos` crate. Positions are reported **1-based**, as in the files.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// Malformed CSV input.
+    #[error("{path}:{line}:{column}: {message}")]
+    Csv {
+        /// File (or source) name.
+        path: String,
+        /// 1-based line number.
+        line: u64,
+        /// 1-based column number (0 when the whole line is at fault).
+        column: usize,
+        /// What was wrong and what was expected.
+        message: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// File name.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+    /// Malformed JSON calibration file.
+    #[error("{path}:{line}:{column}: {message}")]
+    Json {
+        /// File name.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What was wrong.
+        message: String,
+    },
+    /// A sample is NaN or infinite.
+    #[error("position {position}, sample {sample}, axis {axis}: value is not finite")]
+    NonFinite {
+        /// 1-based position.
+        position: usize,
+        /// 1-based sample index within the position.
+        sample: usize,
+        /// `'x'`, `'y'` or `'z'`.
+        axis: char,
+    },
+    /// A position has no samples.
+    #[error("position {position} has no samples")]
+    EmptyPosition {
+        /// 1-based position.
+        position: usize,
+    },
+    /// The data do not cover every position of the table.
+    #[error("position {position} of {expected} has no samples (the table in use has {expected} positions)")]
+    MissingPosition {
+        /// 1-based position that is missing.
+        position: usize,
+        /// Number of positions the table has.
+        expected: usize,
+    },
+    /// A file's rows do not cover every position of the table.
+    #[error("{path}: position {position} of {expected} has no rows (the table in use has {expected} positions)")]
+    MissingPositionInFile {
+        /// File name.
+        path: String,
+        /// 1-based position that is missing.
+        position: usize,
+        /// Number of positions the table has.
+        expected: usize,
+    },
+    /// A level without a known reference force was given to a solver that needs one.
+    #[error("level {position} has no reference specific force; this solver needs known positions")]
+    NoReference {
+        /// 1-based level index.
+        position: usize,
+    },
+    /// Too few positions for the solver.
+    #[error("{solver} needs at least {needed} positions, got {got}")]
+    TooFewPositions {
+        /// The solver's name.
+        solver: &'static str,
+        /// Minimum number.
+        needed: usize,
+        /// Number given.
+        got: usize,
+    },
+    /// The positions do not determine the parameters (coplanar, repeated, badly spread).
+    #[error("degenerate position set: {reason} (condition number {condition:.3e})")]
+    DegenerateDesign {
+        /// Condition number of the (unweighted) design.
+        condition: f64,
+        /// Why, and what to record instead.
+        reason: String,
+    },
+    /// A closed-form solver did not find a position with the specific force it needs.
+    #[error("{solver}: no position with reference {direction} g{context}")]
+    MissingDirection {
+        /// The solver's name.
+        solver: &'static str,
+        /// `"+x"`, `"-y"`, ...
+        direction: &'static str,
+        /// Where it looked (e.g. " in group 2").
+        context: String,
+    },
+    /// A setting is outside its allowed range.
+    #[error("invalid {name} = {value}: {reason}")]
+    InvalidSetting {
+        /// Name of the setting.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is allowed.
+        reason: String,
+    },
+    /// The solver did not converge or could not produce a valid model.
+    #[error("{solver} failed: {reason}")]
+    SolverFailed {
+        /// The solver's name.
+        solver: &'static str,
+        /// What happened and what to do.
+        reason: String,
+    },
+    /// An error of the underlying error model (e.g. a singular estimated `K`).
+    #[error(transparent)]
+    Model(#[from] accel_model::Error),
+    /// An error of the particle filter.
+    #[error(transparent)]
+    Filter(#[from] rpf::Error),
+}

@@ -1,0 +1,164 @@
+//! Position tables: the ideal specific force (g, sensor frame) at each static position.
+//!
+//! **Sign convention.** This crate stores *specific force*: an ideal sensor reads +1 g on
+//! the axis that points up. The paper's Table 2 lists the *gravity* vector instead (its
+//! "upward" axis shows -1), so the ideal reading at paper position p is the negated table
+//! row. [`PAPER_TABLE2_GRAVITY`] keeps the table verbatim and
+//! [`PositionTable::paper_twelve`] is the one place where it is negated.
+
+use nalgebra::Vector3;
+
+use crate::Error;
+
+/// The paper's Table 2 verbatim: gravity acceleration in g per position, columns in the
+/// paper's order **(Z, Y, X)**.
+pub const PAPER_TABLE2_GRAVITY: [[f64; 3]; 12] = [
+    [-1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [1.0, 0.0, 0.0],
+    [0.0, 0.0, -1.0],
+    [0.0, -1.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [-1.0, 0.0, 0.0],
+    [0.0, 0.0, -1.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [0.0, -1.0, 0.0],
+];
+
+/// An ordered list of static positions, each given by its ideal specific force in g
+/// (sensor frame, an upward axis reads +1 g). Position `p` in files is 1-based.
+///
+/// # Example
+/// ```
+/// use twelve_pos::PositionTable;
+/// use nalgebra::Vector3;
+/// let t = PositionTable::paper_twelve();
+/// assert_eq!(t.len(), 12);
+/// assert_eq!(t.forces()[0], Vector3::new(0.0, 0.0, 1.0)); // position 1: Z up
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct PositionTable {
+    name: String,
+    forces: Vec<Vector3<f64>>,
+}
+
+impl PositionTable {
+    /// A user-defined table from ideal specific forces in g.
+    ///
+    /// Whether the positions determine a calibration is the solver's call (a least-squares
+    /// fit needs four non-coplanar ones; the closed forms need +-x, +-y, +-z).
+    ///
+    /// # Errors
+    /// [`Error::TooFewPositions`] for an empty table, [`Error::InvalidSetting`] for a
+    /// non-finite or zero vector.
+    pub fn new(name: impl Into<String>, forces: Vec<Vector3<f64>>) -> Result<Self, Error> {
+        if forces.is_empty() {
+            return Err(Error::TooFewPositions {
+                solver: "a position table",
+                needed: 1,
+                got: 0,
+            });
+        }
+        for f in &forces {
+            let n = f.norm();
+            if !(n.is_finite() && n > 0.0) {
+                return Err(Error::InvalidSetting {
+                    name: "reference force norm",
+                    value: n,
+                    reason: "each position needs a finite, non-zero specific force in g".into(),
+                });
+            }
+        }
+        Ok(Self {
+            name: name.into(),
+            forces,
+        })
+    }
+
+    /// The paper's twelve positions (Table 2), as specific force: `f_p = -(gravity row)`.
+    ///
+    /// Positions 1, 3, 5, 7, 9, 11 form the paper's first group (+z, -z, +y, -y, +x, -x),
+    /// positions 2, 4, ..., 12 the second (-x, +x, -z, +z, -y, +y).
+    pub fn paper_twelve() -> Self {
+        let forces = PAPER_TABLE2_GRAVITY
+            .iter()
+            .map(|&[z, y, x]| -Vector3::new(x, y, z))
+            .collect();
+        Self {
+            name: "paper-twelve".into(),
+            forces,
+        }
+    }
+
+    /// The classic six positions, in the order +x, -x, +y, -y, +z, -z up.
+    pub fn classic_six() -> Self {
+        let forces = [
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::y(),
+            Vector3::z(),
+            -Vector3::z(),
+        ]
+        .to_vec();
+        Self {
+            name: "classic-six".into(),
+            forces,
+        }
+    }
+
+    /// Name of the table (`"paper-twelve"`, `"classic-six"` or the user's).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Ideal specific force per position, g.
+    pub fn forces(&self) -> &[Vector3<f64>] {
+        &self.forces
+    }
+
+    /// Number of positions.
+    pub fn len(&self) -> usize {
+        self.forces.len()
+    }
+
+    /// Always false: a table has at least one position.
+    pub fn is_empty(&self) -> bool {
+        self.forces.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_table_is_balanced_and_unit() {
+        let t = PositionTable::paper_twelve();
+        let sum: Vector3<f64> = t.forces().iter().sum();
+        assert_eq!(sum, Vector3::zeros());
+        for f in t.forces() {
+            assert_eq!(f.norm(), 1.0);
+        }
+        // Each group of six holds every +-axis once.
+        for start in 0..2 {
+            let mut seen: Vec<Vector3<f64>> =
+                t.forces().iter().skip(start).step_by(2).copied().collect();
+            seen.sort_by(|a, b| a.as_slice().partial_cmp(b.as_slice()).unwrap());
+            let mut want = PositionTable::classic_six().forces().to_vec();
+            want.sort_by(|a, b| a.as_slice().partial_cmp(b.as_slice()).unwrap());
+            assert_eq!(seen, want);
+        }
+        // Position 9 is "X upward": specific force +x.
+        assert_eq!(t.forces()[8], Vector3::x());
+    }
+
+    #[test]
+    fn rejects_bad_tables() {
+        assert!(PositionTable::new("e", vec![]).is_err());
+        assert!(PositionTable::new("z", vec![Vector3::zeros()]).is_err());
+        assert!(PositionTable::new("n", vec![Vector3::new(f64::NAN, 0.0, 1.0)]).is_err());
+    }
+}

@@ -1,0 +1,171 @@
+//! Prefilters turn one position's raw samples into a [`Level`]: the output level with its
+//! standard error (paper Section 4: the RPF denoises each position before the solve).
+//!
+//! All quantities are in sensor units, per axis.
+
+use nalgebra::Vector3;
+
+use crate::{Error, Level};
+
+/// Reduces one series of static samples to a level.
+///
+/// `key` identifies the series (the 0-based position index when called through
+/// [`levels`](crate::levels)); a randomised prefilter derives its per-series seed from it so
+/// that results do not depend on thread count or order. Implementations see samples that
+/// are already checked non-empty and finite.
+pub trait Prefilter: Sync {
+    /// Short name for reports (`"mean"`, `"median"`, `"rpf"`).
+    fn name(&self) -> &'static str;
+
+    /// Estimates the level of `samples` (sensor units). The returned level's `reference`
+    /// is `None`; the caller attaches it.
+    ///
+    /// # Errors
+    /// Implementation-specific (for example a particle filter's degeneracy).
+    fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error>;
+}
+
+/// The sample mean: the minimum-variance unbiased level for white Gaussian noise.
+///
+/// Standard error `s / sqrt(n)` with `s` the sample standard deviation (0 for one sample).
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use twelve_pos::prefilter::{Mean, Prefilter};
+/// let lv = Mean.estimate(0, &[Vector3::repeat(1.0), Vector3::repeat(3.0)])?;
+/// assert_eq!(lv.mean, Vector3::repeat(2.0));
+/// assert!((lv.std_error.x - 1.0).abs() < 1e-12);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Mean;
+
+impl Prefilter for Mean {
+    fn name(&self) -> &'static str {
+        "mean"
+    }
+
+    fn estimate(&self, _key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+        let n = samples.len();
+        let (mean, spread) = mean_and_std(samples);
+        Ok(Level {
+            reference: None,
+            mean,
+            std_error: spread / (n as f64).sqrt(),
+            spread,
+            count: n,
+        })
+    }
+}
+
+/// Per-axis mean and sample standard deviation (two-pass, so a large raw offset such as
+/// 32768 counts loses no precision).
+pub(crate) fn mean_and_std(samples: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
+    let n = samples.len() as f64;
+    let mean = samples.iter().sum::<Vector3<f64>>() / n;
+    if samples.len() < 2 {
+        return (mean, Vector3::zeros());
+    }
+    let ss: Vector3<f64> = samples
+        .iter()
+        .map(|a| (a - mean).component_mul(&(a - mean)))
+        .sum();
+    (mean, (ss / (n - 1.0)).map(f64::sqrt))
+}
+
+/// The per-axis sample median: robust to shocks and outliers.
+///
+/// Noise scale from the median absolute deviation, `spread = 1.4826 MAD` (consistent for
+/// Gaussian noise); standard error `sqrt(pi/2) spread / sqrt(n)`, the median's asymptotic
+/// standard error under Gaussian noise (efficiency 2/pi against the mean).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Median;
+
+impl Prefilter for Median {
+    fn name(&self) -> &'static str {
+        "median"
+    }
+
+    fn estimate(&self, _key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+        let n = samples.len();
+        let mut mean = Vector3::zeros();
+        let mut spread = Vector3::zeros();
+        let mut buf: Vec<f64> = Vec::with_capacity(n);
+        for axis in 0..3 {
+            buf.clear();
+            buf.extend(samples.iter().map(|a| a[axis]));
+            let med = median_in_place(&mut buf);
+            for v in buf.iter_mut() {
+                *v = (*v - med).abs();
+            }
+            mean[axis] = med;
+            spread[axis] = 1.482_602_218_505_602 * median_in_place(&mut buf);
+        }
+        Ok(Level {
+            reference: None,
+            mean,
+            std_error: spread * (std::f64::consts::FRAC_PI_2 / n as f64).sqrt(),
+            spread,
+            count: n,
+        })
+    }
+}
+
+/// Median of a non-empty slice of finite values (reorders it).
+fn median_in_place(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    let mid = n / 2;
+    let (lower, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    let m = *m;
+    if n % 2 == 1 {
+        m
+    } else {
+        // The other middle value is the largest of the lower half.
+        let lo = lower.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lo + m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use accel_model::{ErrorModel, sim::SensorSim};
+    use rand::{SeedableRng, rngs::StdRng};
+
+    #[test]
+    fn median_of_small_sets() {
+        assert_eq!(median_in_place(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median_in_place(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median_in_place(&mut [5.0]), 5.0);
+    }
+
+    #[test]
+    fn stated_standard_errors_match_scatter() {
+        // Over many repeats the scatter of each estimator must match its stated std error
+        // (within the 3-sigma sampling error of a variance from 400 repeats: +-21 %).
+        let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.01));
+        let mut rng = StdRng::seed_from_u64(11);
+        let reps = 400;
+        for pf in [&Mean as &dyn Prefilter, &Median] {
+            let mut sq = 0.0;
+            let mut stated = 0.0;
+            for _ in 0..reps {
+                let rec = sim.static_session(&[Vector3::z()], 501, &mut rng).unwrap();
+                let lv = pf.estimate(0, &rec.samples[0]).unwrap();
+                sq += lv.mean.x.powi(2);
+                stated += lv.std_error.x.powi(2);
+            }
+            let ratio = sq / stated;
+            assert!((ratio - 1.0).abs() < 0.21, "{}: ratio {ratio}", pf.name());
+        }
+    }
+
+    #[test]
+    fn median_ignores_spikes_mean_does_not() {
+        let mut s = vec![Vector3::repeat(1.0); 99];
+        s.push(Vector3::repeat(1000.0));
+        assert_eq!(Median.estimate(0, &s).unwrap().mean, Vector3::repeat(1.0));
+        assert!(Mean.estimate(0, &s).unwrap().mean.x > 10.0);
+    }
+}

@@ -1,0 +1,57 @@
+//! Solvers: from levels to a [`Calibration`].
+//!
+//! | solver | needs | uncertainty |
+//! |---|---|---|
+//! | [`Paper`] | the paper's two groups of six (+-x, +-y, +-z each) | propagated from level std errors |
+//! | [`Ferraris`] | +-x, +-y, +-z (more are averaged) | propagated |
+//! | [`LeastSquares`] | >= 4 non-coplanar known positions | full covariance, Cramer-Rao efficient for white noise |
+//!
+//! All assume the positions are exactly known; placement error goes straight into `K`.
+
+mod axis_pairs;
+mod ferraris;
+mod least_squares;
+mod paper;
+
+pub use ferraris::Ferraris;
+pub use least_squares::{LeastSquares, Weighting};
+pub use paper::Paper;
+
+use crate::{Calibration, Error, Level};
+
+/// Computes a calibration from levels.
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use twelve_pos::{Level, PositionTable, solver::{Ferraris, Solver}};
+/// // Ideal sensor in g: each level equals its reference force.
+/// let levels: Vec<Level> = PositionTable::classic_six().forces().iter()
+///     .map(|f| Level::from_mean(Some(*f), *f, Vector3::repeat(1e-4), 100))
+///     .collect();
+/// let cal = Ferraris.solve(&levels)?;
+/// assert!((cal.model.matrix() - nalgebra::Matrix3::identity()).norm() < 1e-12);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+pub trait Solver {
+    /// Short name (`"paper"`, `"least-squares"`, `"ferraris"`, `"orientation-free"`).
+    fn name(&self) -> &'static str;
+
+    /// Solves for the error model.
+    ///
+    /// # Errors
+    /// Typed errors for missing references, too few or degenerate positions, a singular
+    /// estimated `K`, or non-convergence. A solver never returns an unconverged result.
+    fn solve(&self, levels: &[Level]) -> Result<Calibration, Error>;
+}
+
+/// Residuals `mean - (b + K f_ref)` for levels that have a reference.
+pub(crate) fn reference_residuals(
+    model: &accel_model::ErrorModel,
+    levels: &[Level],
+) -> Vec<nalgebra::Vector3<f64>> {
+    levels
+        .iter()
+        .filter_map(|l| l.reference.map(|f| l.mean - model.measure(&f)))
+        .collect()
+}

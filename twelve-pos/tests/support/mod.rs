@@ -1,0 +1,41 @@
+//! Shared strategies and helpers for the integration tests.
+#![allow(dead_code)]
+
+use accel_model::{Decomposition, ErrorModel};
+use nalgebra::{Matrix3, Vector3};
+use proptest::prelude::*;
+
+/// Random sensors: bias up to +-3e4 sensor units, scale 0.5..2e4 per g, misalignment up
+/// to +-5 %, covering "volts", "g" and "raw counts with a large offset".
+pub fn arb_error_model() -> impl Strategy<Value = ErrorModel> {
+    (
+        prop::array::uniform3(-3e4..3e4f64),
+        prop::array::uniform3(0.5..2e4f64),
+        prop::array::uniform6(-0.05..0.05f64),
+    )
+        .prop_map(|(b, s, m)| {
+            let parts = Decomposition {
+                scale: Vector3::from(s),
+                misalignment: Matrix3::new(0.0, m[0], m[1], m[2], 0.0, m[3], m[4], m[5], 0.0),
+            };
+            ErrorModel::from_parts(Vector3::from(b), &parts).expect("well conditioned")
+        })
+}
+
+/// Largest relative error of bias and matrix, each relative to the scale of `K`.
+pub fn relative_error(got: &ErrorModel, want: &ErrorModel) -> f64 {
+    let scale = want.matrix().norm().max(want.bias().norm());
+    let db = (got.bias() - want.bias()).norm();
+    let dk = (got.matrix() - want.matrix()).norm();
+    db.max(dk) / scale
+}
+
+/// A sensor roughly like the paper's (Table 3 order of magnitude), outputs in g:
+/// offsets 0.018 g and 0.079 g on X and Y, Z scale 1.6 % low, 0.3 % cross-axis terms.
+pub fn paper_like_sensor() -> ErrorModel {
+    ErrorModel::new(
+        Vector3::new(0.018, 0.0795, -0.004),
+        Matrix3::new(1.004, 0.003, -0.002, -0.0025, 0.997, 0.0035, 0.0015, -0.003, 0.984),
+    )
+    .unwrap()
+}
