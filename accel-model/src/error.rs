@@ -9,7 +9,9 @@ pub enum Error {
         what: &'static str,
     },
     /// The matrix `K` cannot be inverted reliably.
-    #[error("matrix K is singular or ill-conditioned (condition number {condition:.3e}, limit {limit:.1e})")]
+    #[error(
+        "matrix K is singular or ill-conditioned (condition number {condition:.3e}, limit {limit:.1e})"
+    )]
     SingularMatrix {
         /// 2-norm condition number (ratio of largest to smallest singular value).
         condition: f64,

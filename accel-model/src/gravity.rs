@@ -31,7 +31,7 @@ const M_RATIO: f64 = 0.003_449_786_506_84; // omega^2 a^2 b / GM
 /// # Ok::<(), accel_model::Error>(())
 /// ```
 pub fn local_gravity(latitude_rad: f64, height_m: f64) -> Result<f64, Error> {
-    if !(latitude_rad.abs() <= std::f64::consts::FRAC_PI_2) {
+    if latitude_rad.is_nan() || latitude_rad.abs() > std::f64::consts::FRAC_PI_2 {
         return Err(Error::InvalidParameter {
             name: "latitude_rad",
             value: latitude_rad,

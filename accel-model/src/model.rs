@@ -53,10 +53,7 @@ impl TryFrom<RawModel> for ErrorModel {
     type Error = Error;
     fn try_from(raw: RawModel) -> Result<Self, Error> {
         let m = raw.matrix;
-        ErrorModel::new(
-            Vector3::from(raw.bias),
-            Matrix3::from_fn(|i, j| m[i][j]),
-        )
+        ErrorModel::new(Vector3::from(raw.bias), Matrix3::from_fn(|i, j| m[i][j]))
     }
 }
 
@@ -98,7 +95,7 @@ impl ErrorModel {
             return Err(Error::NonFinite { what: "matrix" });
         }
         let condition = condition_number(&matrix);
-        if !(condition <= MAX_CONDITION) {
+        if condition.is_nan() || condition > MAX_CONDITION {
             return Err(Error::SingularMatrix {
                 condition,
                 limit: MAX_CONDITION,
@@ -187,8 +184,13 @@ impl ErrorModel {
     /// Splits `K` into scale factors and misalignment.
     pub fn decompose(&self) -> Decomposition {
         let scale = self.matrix.diagonal();
-        let misalignment =
-            Matrix3::from_fn(|i, j| if i == j { 0.0 } else { self.matrix[(i, j)] / scale[i] });
+        let misalignment = Matrix3::from_fn(|i, j| {
+            if i == j {
+                0.0
+            } else {
+                self.matrix[(i, j)] / scale[i]
+            }
+        });
         Decomposition {
             scale,
             misalignment,

@@ -134,13 +134,38 @@ impl SensorSim {
         for &s in self.noise_std.iter() {
             check("noise_std", s, s >= 0.0, "must be >= 0")?;
         }
-        check("bias_drift", self.bias_drift, self.bias_drift >= 0.0, "must be >= 0")?;
+        check(
+            "bias_drift",
+            self.bias_drift,
+            self.bias_drift >= 0.0,
+            "must be >= 0",
+        )?;
         let p = self.shock_probability;
-        check("shock_probability", p, (0.0..=1.0).contains(&p), "must lie in [0, 1]")?;
+        check(
+            "shock_probability",
+            p,
+            (0.0..=1.0).contains(&p),
+            "must lie in [0, 1]",
+        )?;
         let (lo, hi) = self.shock_sigmas;
-        check("shock_sigmas", lo, 0.0 <= lo && lo <= hi && hi.is_finite(), "need 0 <= lo <= hi")?;
-        check("quantization", self.quantization, self.quantization >= 0.0, "must be >= 0")?;
-        check("placement_deg", self.placement_deg, self.placement_deg >= 0.0, "must be >= 0")?;
+        check(
+            "shock_sigmas",
+            lo,
+            0.0 <= lo && lo <= hi && hi.is_finite(),
+            "need 0 <= lo <= hi",
+        )?;
+        check(
+            "quantization",
+            self.quantization,
+            self.quantization >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "placement_deg",
+            self.placement_deg,
+            self.placement_deg >= 0.0,
+            "must be >= 0",
+        )?;
         check("rate_hz", self.rate_hz, self.rate_hz > 0.0, "must be > 0")
     }
 
@@ -250,8 +275,12 @@ mod tests {
             .with_shocks(0.05, 20.0, 60.0)
             .with_quantization(1e-4);
         let forces = [Vector3::x(), Vector3::y()];
-        let a = sim.static_session(&forces, 50, &mut StdRng::seed_from_u64(3)).unwrap();
-        let b = sim.static_session(&forces, 50, &mut StdRng::seed_from_u64(3)).unwrap();
+        let a = sim
+            .static_session(&forces, 50, &mut StdRng::seed_from_u64(3))
+            .unwrap();
+        let b = sim
+            .static_session(&forces, 50, &mut StdRng::seed_from_u64(3))
+            .unwrap();
         assert_eq!(a, b);
         for (f, t) in forces.iter().zip(&a.true_forces) {
             assert!((t.norm() - 1.0).abs() < 1e-12);
@@ -265,11 +294,17 @@ mod tests {
         let bad = SensorSim::new(ErrorModel::identity()).with_shocks(1.5, 20.0, 60.0);
         assert!(matches!(
             bad.static_session(&[Vector3::z()], 1, &mut rng),
-            Err(Error::InvalidParameter { name: "shock_probability", .. })
+            Err(Error::InvalidParameter {
+                name: "shock_probability",
+                ..
+            })
         ));
         let bad = SensorSim::new(ErrorModel::identity()).with_rate(0.0);
         assert!(bad.static_session(&[Vector3::z()], 1, &mut rng).is_err());
         let ok = SensorSim::new(ErrorModel::identity());
-        assert!(ok.static_session(&[Vector3::repeat(f64::NAN)], 1, &mut rng).is_err());
+        assert!(
+            ok.static_session(&[Vector3::repeat(f64::NAN)], 1, &mut rng)
+                .is_err()
+        );
     }
 }

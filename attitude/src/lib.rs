@@ -87,7 +87,10 @@ mod tests {
         let up = Attitude::new(0.0, 30f64.to_radians()).specific_force();
         assert!((up.x + 0.5).abs() < 1e-12);
         // Level: z reads +1 g.
-        assert_eq!(Attitude::new(0.0, 0.0).specific_force(), Vector3::new(-0.0, 0.0, 1.0));
+        assert_eq!(
+            Attitude::new(0.0, 0.0).specific_force(),
+            Vector3::new(-0.0, 0.0, 1.0)
+        );
         // Right wing down (positive roll): y reads +sin(phi).
         let r = Attitude::new(30f64.to_radians(), 0.0).specific_force();
         assert!((r.y - 0.5).abs() < 1e-12);

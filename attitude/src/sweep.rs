@@ -94,8 +94,15 @@ impl SweepTable {
     /// assert!(t.mean_abs_after() < 1e-12 && t.mean_abs_before() > 0.01);
     /// # Ok::<(), accel_model::Error>(())
     /// ```
-    pub fn evaluate(axis: Axis, points: &[SweepPoint], before: &ErrorModel, after: &ErrorModel) -> Self {
-        let angle = |m: &ErrorModel, a: &Vector3<f64>| axis.of(&Attitude::from_specific_force(&m.correct(a)));
+    pub fn evaluate(
+        axis: Axis,
+        points: &[SweepPoint],
+        before: &ErrorModel,
+        after: &ErrorModel,
+    ) -> Self {
+        let angle = |m: &ErrorModel, a: &Vector3<f64>| {
+            axis.of(&Attitude::from_specific_force(&m.correct(a)))
+        };
         let rows = points
             .iter()
             .map(|p| SweepRow {
@@ -136,7 +143,10 @@ impl fmt::Display for SweepTable {
             Axis::Roll => "roll",
             Axis::Pitch => "pitch",
         };
-        writeln!(f, "| input {name} (deg) | before (deg) | after (deg) | abs error before (deg) | abs error after (deg) |")?;
+        writeln!(
+            f,
+            "| input {name} (deg) | before (deg) | after (deg) | abs error before (deg) | abs error after (deg) |"
+        )?;
         writeln!(f, "|---:|---:|---:|---:|---:|")?;
         for r in &self.rows {
             writeln!(
@@ -168,7 +178,8 @@ pub struct RmseTable {
 impl RmseTable {
     /// Adds a method evaluated on a roll sweep and a pitch sweep (the "after" columns).
     pub fn push(&mut self, method: impl Into<String>, roll: &SweepTable, pitch: &SweepTable) {
-        self.rows.push((method.into(), roll.rmse_after(), pitch.rmse_after()));
+        self.rows
+            .push((method.into(), roll.rmse_after(), pitch.rmse_after()));
     }
 }
 
@@ -196,7 +207,10 @@ pub fn simulate<R: Rng + ?Sized>(
     samples: usize,
     rng: &mut R,
 ) -> Result<Vec<SweepPoint>, accel_model::Error> {
-    let forces: Vec<Vector3<f64>> = angles.iter().map(|&a| axis.attitude(a).specific_force()).collect();
+    let forces: Vec<Vector3<f64>> = angles
+        .iter()
+        .map(|&a| axis.attitude(a).specific_force())
+        .collect();
     let rec = sim.static_session(&forces, samples.max(1), rng)?;
     Ok(angles
         .iter()
@@ -225,11 +239,23 @@ mod tests {
         let beta = 0.01;
         let truth = ErrorModel::new(Vector3::new(beta, 0.0, 0.0), Matrix3::identity()).unwrap();
         let sim = SensorSim::new(truth.clone());
-        let pts = simulate(&sim, Axis::Pitch, &paper_angles(), 1, &mut StdRng::seed_from_u64(0)).unwrap();
+        let pts = simulate(
+            &sim,
+            Axis::Pitch,
+            &paper_angles(),
+            1,
+            &mut StdRng::seed_from_u64(0),
+        )
+        .unwrap();
         let t = SweepTable::evaluate(Axis::Pitch, &pts, &ErrorModel::identity(), &truth);
         for r in &t.rows {
             let want = beta * r.input.cos();
-            assert!((r.error_before() - want).abs() < 2e-4, "{} {}", r.error_before(), want);
+            assert!(
+                (r.error_before() - want).abs() < 2e-4,
+                "{} {}",
+                r.error_before(),
+                want
+            );
             assert!(r.error_after() < 1e-12);
         }
         assert!(t.to_string().contains("mean abs error"));

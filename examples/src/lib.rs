@@ -1,1 +1,84 @@
-//! placeholder
+//! Shared pieces of the example programs: the simulated paper-like sensor and report
+//! printing. Not a library for users; see the `twelve-pos` crate.
+#![forbid(unsafe_code)]
+
+pub mod calibrate;
+
+use accel_model::{ErrorModel, STANDARD_GRAVITY};
+use nalgebra::{Matrix3, Vector3};
+use twelve_pos::Calibration;
+
+/// Nominal model of the simulated sensor: outputs in m/s^2, `A = g_n f`.
+pub fn nominal_mps2() -> ErrorModel {
+    ErrorModel::new(Vector3::zeros(), Matrix3::identity() * STANDARD_GRAVITY).expect("diagonal")
+}
+
+/// A sensor with the paper's Table 3 order of errors, outputs in m/s^2: offsets of
+/// 0.176 and 0.779 m/s^2 on X and Y, Z scale 1.6 % low, cross-axis terms of 0.2-0.4 %.
+pub fn paper_like_sensor() -> ErrorModel {
+    let g = STANDARD_GRAVITY;
+    ErrorModel::new(
+        Vector3::new(0.176, 0.779, -0.05),
+        Matrix3::new(
+            1.004, 0.003, -0.002, -0.0025, 0.997, 0.004, 0.0015, -0.003, 0.984,
+        ) * g,
+    )
+    .expect("well conditioned")
+}
+
+/// White noise of the simulated sensor, m/s^2 (about 2 mg, a consumer MEMS part at 50 Hz).
+pub const PAPER_NOISE_MPS2: f64 = 0.02;
+
+/// Prints bias and `K` with standard deviations, and the truth beside them when known.
+pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &str) {
+    println!("method: {}", cal.method);
+    let b = cal.model.bias();
+    let bs = cal.bias_std;
+    println!("bias b ({units}):");
+    for i in 0..3 {
+        let std = bs.map_or(String::new(), |s| format!(" +- {:.2e}", s[i]));
+        let t = truth.map_or(String::new(), |t| {
+            format!(
+                "   truth {:+.6}  error {:+.2e}",
+                t.bias()[i],
+                b[i] - t.bias()[i]
+            )
+        });
+        println!("  {}: {:+.6}{std}{t}", ['x', 'y', 'z'][i], b[i]);
+    }
+    println!("matrix K ({units} per g), row i = axis i:");
+    for i in 0..3 {
+        let row: Vec<String> = (0..3)
+            .map(|j| {
+                let std = cal
+                    .matrix_std
+                    .map_or(String::new(), |s| format!(" +- {:.1e}", s[(i, j)]));
+                format!("{:+.6}{std}", cal.model.matrix()[(i, j)])
+            })
+            .collect();
+        println!("  [{}]", row.join(", "));
+    }
+    if let Some(t) = truth {
+        let err = (cal.model.matrix() - t.matrix()).abs().max();
+        println!("  largest |K - K_true| = {err:.2e} {units} per g");
+    }
+    let d = cal.model.decompose();
+    println!(
+        "scale factors ({units} per g): {:.6} {:.6} {:.6}",
+        d.scale.x, d.scale.y, d.scale.z
+    );
+    if let Some(c) = cal.chi2_reduced {
+        println!(
+            "reduced chi-square per axis: {:.2} {:.2} {:.2}",
+            c.x, c.y, c.z
+        );
+    }
+    if !cal.residuals.is_empty() {
+        let worst = cal
+            .residuals
+            .iter()
+            .map(|r| r.abs().max())
+            .fold(0.0, f64::max);
+        println!("largest residual: {worst:.3e} {units}");
+    }
+}

@@ -51,7 +51,9 @@ pub enum Error {
         position: usize,
     },
     /// The data do not cover every position of the table.
-    #[error("position {position} of {expected} has no samples (the table in use has {expected} positions)")]
+    #[error(
+        "position {position} of {expected} has no samples (the table in use has {expected} positions)"
+    )]
     MissingPosition {
         /// 1-based position that is missing.
         position: usize,
@@ -59,7 +61,9 @@ pub enum Error {
         expected: usize,
     },
     /// A file's rows do not cover every position of the table.
-    #[error("{path}: position {position} of {expected} has no rows (the table in use has {expected} positions)")]
+    #[error(
+        "{path}: position {position} of {expected} has no rows (the table in use has {expected} positions)"
+    )]
     MissingPositionInFile {
         /// File name.
         path: String,

@@ -61,11 +61,16 @@ pub fn parse_static_csv<R: Read>(
     positions: usize,
 ) -> Result<Vec<Vec<Vector3<f64>>>, Error> {
     let mut out = vec![Vec::new(); positions];
-    parse_rows(reader, source, ["position", "ax", "ay", "az"], |line, cells| {
-        let p = parse_index(source, line, cells[0], positions)?;
-        out[p - 1].push(parse_vector(source, line, &cells, ["ax", "ay", "az"])?);
-        Ok(())
-    })?;
+    parse_rows(
+        reader,
+        source,
+        ["position", "ax", "ay", "az"],
+        |line, cells| {
+            let p = parse_index(source, line, cells[0], positions)?;
+            out[p - 1].push(parse_vector(source, line, &cells, ["ax", "ay", "az"])?);
+            Ok(())
+        },
+    )?;
     if let Some(p) = out.iter().position(Vec::is_empty) {
         return Err(Error::MissingPositionInFile {
             path: source.to_string(),
@@ -89,23 +94,33 @@ pub fn read_positions_csv(path: impl AsRef<Path>) -> Result<PositionTable, Error
 /// [`read_positions_csv`] from any reader.
 pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionTable, Error> {
     let mut rows: Vec<(usize, u64, Vector3<f64>)> = Vec::new();
-    parse_rows(reader, source, ["position", "fx", "fy", "fz"], |line, cells| {
-        let p = parse_index(source, line, cells[0], usize::MAX)?;
-        if let Some((_, first, _)) = rows.iter().find(|(q, _, _)| *q == p) {
-            return Err(csv_error(
-                source,
-                line,
-                1,
-                format!("position {p} already defined on line {first}"),
-            ));
-        }
-        let f = parse_vector(source, line, &cells, ["fx", "fy", "fz"])?;
-        if f.norm() == 0.0 {
-            return Err(csv_error(source, line, 2, "a zero specific force is not a position".into()));
-        }
-        rows.push((p, line, f));
-        Ok(())
-    })?;
+    parse_rows(
+        reader,
+        source,
+        ["position", "fx", "fy", "fz"],
+        |line, cells| {
+            let p = parse_index(source, line, cells[0], usize::MAX)?;
+            if let Some((_, first, _)) = rows.iter().find(|(q, _, _)| *q == p) {
+                return Err(csv_error(
+                    source,
+                    line,
+                    1,
+                    format!("position {p} already defined on line {first}"),
+                ));
+            }
+            let f = parse_vector(source, line, &cells, ["fx", "fy", "fz"])?;
+            if f.norm() == 0.0 {
+                return Err(csv_error(
+                    source,
+                    line,
+                    2,
+                    "a zero specific force is not a position".into(),
+                ));
+            }
+            rows.push((p, line, f));
+            Ok(())
+        },
+    )?;
     rows.sort_by_key(|r| r.0);
     for (i, (p, line, _)) in rows.iter().enumerate() {
         if *p != i + 1 {
@@ -113,12 +128,21 @@ pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionT
                 source,
                 *line,
                 1,
-                format!("positions must be numbered 1..={} without gaps; position {} is missing", rows.len(), i + 1),
+                format!(
+                    "positions must be numbered 1..={} without gaps; position {} is missing",
+                    rows.len(),
+                    i + 1
+                ),
             ));
         }
     }
     if rows.is_empty() {
-        return Err(csv_error(source, 2, 0, "no positions: expected rows position,fx,fy,fz".into()));
+        return Err(csv_error(
+            source,
+            2,
+            0,
+            "no positions: expected rows position,fx,fy,fz".into(),
+        ));
     }
     PositionTable::new(source, rows.into_iter().map(|r| r.2).collect())
 }
@@ -148,11 +172,17 @@ pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
             ));
         }
         log.t.push(t);
-        log.samples.push(parse_vector(source, line, &cells, ["ax", "ay", "az"])?);
+        log.samples
+            .push(parse_vector(source, line, &cells, ["ax", "ay", "az"])?);
         Ok(())
     })?;
     if log.t.is_empty() {
-        return Err(csv_error(source, 2, 0, "no samples: expected rows t,ax,ay,az".into()));
+        return Err(csv_error(
+            source,
+            2,
+            0,
+            "no samples: expected rows t,ax,ay,az".into(),
+        ));
     }
     Ok(log)
 }
@@ -241,7 +271,12 @@ fn parse_rows<R: Read>(
         let line = record.position().map_or(0, |p| p.line());
         if !seen_header {
             let got: Vec<&str> = record.iter().collect();
-            if got.len() != 4 || got.iter().zip(header).any(|(g, h)| !g.eq_ignore_ascii_case(h)) {
+            if got.len() != 4
+                || got
+                    .iter()
+                    .zip(header)
+                    .any(|(g, h)| !g.eq_ignore_ascii_case(h))
+            {
                 return Err(csv_error(
                     source,
                     line,
@@ -273,17 +308,38 @@ fn parse_rows<R: Read>(
     Ok(())
 }
 
-fn parse_number(source: &str, line: u64, column: usize, name: &str, cell: &str) -> Result<f64, Error> {
+fn parse_number(
+    source: &str,
+    line: u64,
+    column: usize,
+    name: &str,
+    cell: &str,
+) -> Result<f64, Error> {
     let v: f64 = cell.parse().map_err(|_| {
-        csv_error(source, line, column, format!("expected a number for {name}, found '{cell}'"))
+        csv_error(
+            source,
+            line,
+            column,
+            format!("expected a number for {name}, found '{cell}'"),
+        )
     })?;
     if !v.is_finite() {
-        return Err(csv_error(source, line, column, format!("{name} is '{cell}': values must be finite")));
+        return Err(csv_error(
+            source,
+            line,
+            column,
+            format!("{name} is '{cell}': values must be finite"),
+        ));
     }
     Ok(v)
 }
 
-fn parse_vector(source: &str, line: u64, cells: &[&str; 4], names: [&str; 3]) -> Result<Vector3<f64>, Error> {
+fn parse_vector(
+    source: &str,
+    line: u64,
+    cells: &[&str; 4],
+    names: [&str; 3],
+) -> Result<Vector3<f64>, Error> {
     let mut v = Vector3::zeros();
     for k in 0..3 {
         v[k] = parse_number(source, line, k + 2, names[k], cells[k + 1])?;
@@ -294,7 +350,12 @@ fn parse_vector(source: &str, line: u64, cells: &[&str; 4], names: [&str; 3]) ->
 fn parse_index(source: &str, line: u64, cell: &str, max: usize) -> Result<usize, Error> {
     match cell.parse::<usize>() {
         Ok(p) if p >= 1 && p <= max => Ok(p),
-        Ok(0) => Err(csv_error(source, line, 1, "positions are 1-based; found 0".into())),
+        Ok(0) => Err(csv_error(
+            source,
+            line,
+            1,
+            "positions are 1-based; found 0".into(),
+        )),
         Ok(p) => Err(csv_error(
             source,
             line,

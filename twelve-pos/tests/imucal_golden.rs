@@ -19,19 +19,26 @@ fn imucal_levels(prefilter: &dyn Prefilter) -> Vec<Level> {
     for rec in rdr.records() {
         let rec = rec.unwrap();
         let v = |i: usize| rec[i].parse::<f64>().unwrap();
-        parts.entry(rec[0].to_string()).or_default().push(Vector3::new(v(2), v(3), v(4)));
+        parts
+            .entry(rec[0].to_string())
+            .or_default()
+            .push(Vector3::new(v(2), v(3), v(4)));
     }
     let names = ["x_p", "x_a", "y_p", "y_a", "z_p", "z_a"];
     let samples: Vec<Vec<Vector3<f64>>> = names.iter().map(|n| parts[*n].clone()).collect();
-    levels(prefilter, &samples, Some(&twelve_pos::PositionTable::classic_six())).unwrap()
+    levels(
+        prefilter,
+        &samples,
+        Some(&twelve_pos::PositionTable::classic_six()),
+    )
+    .unwrap()
 }
 
 fn reference() -> (Vector3<f64>, Matrix3<f64>) {
-    let text = std::fs::read_to_string(format!("{DIR}/ferraris_reference_calibration.json")).unwrap();
+    let text =
+        std::fs::read_to_string(format!("{DIR}/ferraris_reference_calibration.json")).unwrap();
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let m = |key: &str| {
-        Matrix3::from_fn(|i, j| json[key][i][j].as_f64().unwrap())
-    };
+    let m = |key: &str| Matrix3::from_fn(|i, j| json[key][i][j].as_f64().unwrap());
     let b = Vector3::from_fn(|i, _| json["b_a"][i].as_f64().unwrap());
     // imucal: a = R_a^-1 K_a^-1 (u - b_a) in m/s^2 with g = 9.81, so K = K_a R_a * 9.81.
     (b, m("K_a") * m("R_a") * 9.81)
@@ -43,7 +50,12 @@ fn ferraris_reproduces_imucal() {
     let cal = Ferraris.solve(&imucal_levels(&Mean)).unwrap();
     for i in 0..3 {
         let rel = (cal.model.bias()[i] - b_ref[i]).abs() / b_ref[i].abs();
-        assert!(rel < 1e-6, "bias {i}: {} vs {}", cal.model.bias()[i], b_ref[i]);
+        assert!(
+            rel < 1e-6,
+            "bias {i}: {} vs {}",
+            cal.model.bias()[i],
+            b_ref[i]
+        );
     }
     let rel = (cal.model.matrix() - k_ref).abs().max() / k_ref.abs().max();
     assert!(rel < 1e-6, "matrix: {} vs {}", cal.model.matrix(), k_ref);
@@ -64,7 +76,13 @@ fn least_squares_and_paper_bias_on_hand_placed_data() {
     let mean6 = lv.iter().map(|l| l.mean).sum::<Vector3<f64>>() / 6.0;
 
     // Equal weights: least squares is exactly the closed form with the mean-of-six bias.
-    let equal: Vec<Level> = lv.iter().map(|l| Level { count: 1000, ..l.clone() }).collect();
+    let equal: Vec<Level> = lv
+        .iter()
+        .map(|l| Level {
+            count: 1000,
+            ..l.clone()
+        })
+        .collect();
     let ls_equal = LeastSquares::default().solve(&equal).unwrap();
     assert!((ls_equal.model.matrix() - fer.model.matrix()).abs().max() < 1e-9);
     assert!((ls_equal.model.bias() - mean6).abs().max() < 1e-9);
@@ -81,12 +99,23 @@ fn least_squares_and_paper_bias_on_hand_placed_data() {
     let se = ls.bias_std.unwrap();
     println!("ferraris bias      {:?}", fer.model.bias().as_slice());
     println!("mean-of-six bias   {:?}", mean6.as_slice());
-    println!("least squares bias {:?} +- {:?}", ls.model.bias().as_slice(), se.as_slice());
+    println!(
+        "least squares bias {:?} +- {:?}",
+        ls.model.bias().as_slice(),
+        se.as_slice()
+    );
     println!("least squares K    {}", ls.model.matrix());
-    println!("chi2_reduced       {:?}", ls.chi2_reduced.map(|c| c.as_slice().to_vec()));
+    println!(
+        "chi2_reduced       {:?}",
+        ls.chi2_reduced.map(|c| c.as_slice().to_vec())
+    );
     // Hand placement: the bias estimates differ by far more than the noise explains,
     // and least squares' chi-square says the nominal references do not fit.
     let diff = (mean6 - fer.model.bias()).abs().max();
-    assert!(diff > 10.0 * se.max(), "difference {diff} vs std {}", se.max());
+    assert!(
+        diff > 10.0 * se.max(),
+        "difference {diff} vs std {}",
+        se.max()
+    );
     assert!(ls.chi2_reduced.unwrap().max() > 10.0);
 }

@@ -4,9 +4,8 @@
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use twelve_pos::{
-    Calibration, Error, io,
+    Calibration, Error, Level, PositionTable, io,
     solver::{Ferraris, Solver},
-    Level, PositionTable,
 };
 
 fn static_err(text: &str, positions: usize) -> Error {
@@ -15,7 +14,9 @@ fn static_err(text: &str, positions: usize) -> Error {
 
 fn csv_at(e: &Error) -> (u64, usize) {
     match e {
-        Error::Csv { line, column, path, .. } => {
+        Error::Csv {
+            line, column, path, ..
+        } => {
             assert_eq!(path, "s.csv");
             (*line, *column)
         }
@@ -26,10 +27,22 @@ fn csv_at(e: &Error) -> (u64, usize) {
 #[test]
 fn static_csv_errors_name_line_and_column() {
     let head = "position,ax,ay,az\n";
-    assert_eq!(csv_at(&static_err(&format!("{head}1,0,0,1\n2,0,NaN,1\n"), 2)), (3, 3));
-    assert_eq!(csv_at(&static_err(&format!("{head}1,0,0,1\n2,0,0,inf\n"), 2)), (3, 4));
-    assert_eq!(csv_at(&static_err(&format!("{head}1,0,0,1\n2,zero,0,1\n"), 2)), (3, 2));
-    assert_eq!(csv_at(&static_err(&format!("{head}1,0,0,1\n13,0,0,1\n"), 12)), (3, 1));
+    assert_eq!(
+        csv_at(&static_err(&format!("{head}1,0,0,1\n2,0,NaN,1\n"), 2)),
+        (3, 3)
+    );
+    assert_eq!(
+        csv_at(&static_err(&format!("{head}1,0,0,1\n2,0,0,inf\n"), 2)),
+        (3, 4)
+    );
+    assert_eq!(
+        csv_at(&static_err(&format!("{head}1,0,0,1\n2,zero,0,1\n"), 2)),
+        (3, 2)
+    );
+    assert_eq!(
+        csv_at(&static_err(&format!("{head}1,0,0,1\n13,0,0,1\n"), 12)),
+        (3, 1)
+    );
     assert_eq!(csv_at(&static_err(&format!("{head}0,0,0,1\n"), 12)), (2, 1));
     assert_eq!(csv_at(&static_err(&format!("{head}1,0,0\n"), 1)), (2, 4));
     assert_eq!(csv_at(&static_err("pos,x,y,z\n1,0,0,1\n", 1)), (1, 1));
@@ -37,18 +50,27 @@ fn static_csv_errors_name_line_and_column() {
     let e = static_err(&format!("{head}1,0,0,1\n3,0,0,1\n"), 3);
     assert_eq!(
         e,
-        Error::MissingPositionInFile { path: "s.csv".into(), position: 2, expected: 3 }
+        Error::MissingPositionInFile {
+            path: "s.csv".into(),
+            position: 2,
+            expected: 3
+        }
     );
     assert!(e.to_string().contains("position 2 of 3"));
     // Comments, padding and upper-case headers are accepted.
-    let ok = io::parse_static_csv(" Position , AX,ay,az\n# note\n1, 1.5 ,2,3\n".as_bytes(), "s.csv", 1)
-        .unwrap();
+    let ok = io::parse_static_csv(
+        " Position , AX,ay,az\n# note\n1, 1.5 ,2,3\n".as_bytes(),
+        "s.csv",
+        1,
+    )
+    .unwrap();
     assert_eq!(ok[0][0], Vector3::new(1.5, 2.0, 3.0));
 }
 
 #[test]
 fn position_and_log_csv_errors() {
-    let t = io::parse_positions_csv("position,fx,fy,fz\n2,0,0,1\n1,1,0,0\n".as_bytes(), "p.csv").unwrap();
+    let t = io::parse_positions_csv("position,fx,fy,fz\n2,0,0,1\n1,1,0,0\n".as_bytes(), "p.csv")
+        .unwrap();
     assert_eq!(t.forces()[0], Vector3::x());
     for bad in [
         "position,fx,fy,fz\n1,0,0,1\n1,1,0,0\n",
@@ -56,17 +78,37 @@ fn position_and_log_csv_errors() {
         "position,fx,fy,fz\n1,0,0,0\n",
         "position,fx,fy,fz\n",
     ] {
-        assert!(matches!(io::parse_positions_csv(bad.as_bytes(), "p.csv"), Err(Error::Csv { .. })), "{bad}");
+        assert!(
+            matches!(
+                io::parse_positions_csv(bad.as_bytes(), "p.csv"),
+                Err(Error::Csv { .. })
+            ),
+            "{bad}"
+        );
     }
     let log = io::parse_log_csv("t,ax,ay,az\n0.0,1,2,3\n0.02,1,2,3\n".as_bytes(), "l.csv").unwrap();
     assert_eq!(log.t.len(), 2);
-    let e = io::parse_log_csv("t,ax,ay,az\n0.0,1,2,3\n0.0,1,2,3\n".as_bytes(), "l.csv").unwrap_err();
-    assert!(matches!(e, Error::Csv { line: 3, column: 1, .. }), "{e}");
+    let e =
+        io::parse_log_csv("t,ax,ay,az\n0.0,1,2,3\n0.0,1,2,3\n".as_bytes(), "l.csv").unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Csv {
+                line: 3,
+                column: 1,
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_file_is_an_io_error() {
-    assert!(matches!(io::read_static_csv("/nonexistent/x.csv", 12), Err(Error::Io { .. })));
+    assert!(matches!(
+        io::read_static_csv("/nonexistent/x.csv", 12),
+        Err(Error::Io { .. })
+    ));
 }
 
 #[test]
@@ -74,7 +116,14 @@ fn calibration_json_round_trip() {
     let lv: Vec<Level> = PositionTable::classic_six()
         .forces()
         .iter()
-        .map(|f| Level::from_mean(Some(*f), f * 1.01 + Vector3::repeat(0.02), Vector3::repeat(1e-3), 10))
+        .map(|f| {
+            Level::from_mean(
+                Some(*f),
+                f * 1.01 + Vector3::repeat(0.02),
+                Vector3::repeat(1e-3),
+                10,
+            )
+        })
         .collect();
     let cal: Calibration = Ferraris.solve(&lv).unwrap();
     let file = cal.to_file();
@@ -85,7 +134,12 @@ fn calibration_json_round_trip() {
     let err = io::parse_calibration_json("{\"bias\": [1, 2]}", "c.json").unwrap_err();
     assert!(matches!(err, Error::Json { line: 1, .. }), "{err}");
     let singular = r#"{"bias":[0,0,0],"matrix":[[1,0,0],[0,1,0],[0,0,0]]}"#;
-    assert!(io::parse_calibration_json(singular, "c.json").unwrap().model().is_err());
+    assert!(
+        io::parse_calibration_json(singular, "c.json")
+            .unwrap()
+            .model()
+            .is_err()
+    );
 }
 
 proptest! {

@@ -94,7 +94,11 @@ fn least_squares_is_cramer_rao_efficient() {
         let db = cal.model.bias() - truth.bias();
         let dk = cal.model.matrix() - truth.matrix();
         for i in 0..3 {
-            assert!(db[i].abs() < 4.0 * crb_b, "bias {i}: {} vs CRB {crb_b}", db[i]);
+            assert!(
+                db[i].abs() < 4.0 * crb_b,
+                "bias {i}: {} vs CRB {crb_b}",
+                db[i]
+            );
             sq_b += db[i] * db[i];
             for j in 0..3 {
                 assert!(dk[(i, j)].abs() < 4.0 * crb_k, "K{i}{j}: {}", dk[(i, j)]);
@@ -111,7 +115,10 @@ fn least_squares_is_cramer_rao_efficient() {
     // The empirical error variance matches the bound (60 draws: chi-square 60 dof, the
     // ratio lies in [0.6, 1.45] with probability > 0.99).
     let ratio = sq_b / (3.0 * sessions as f64) / (crb_b * crb_b);
-    assert!((0.6..1.45).contains(&ratio), "bias error variance / CRB = {ratio}");
+    assert!(
+        (0.6..1.45).contains(&ratio),
+        "bias error variance / CRB = {ratio}"
+    );
 }
 
 /// With equal sample counts the paper's method at alpha = beta = 0.5 is least squares on
@@ -158,13 +165,22 @@ fn ferraris_and_paper_state_propagated_uncertainty() {
 #[test]
 fn bad_settings_and_designs_are_typed_errors() {
     for (a, b) in [(-0.1, 1.1), (0.5, 0.6), (f64::NAN, 0.5), (1.0, -0.0 - 1e-9)] {
-        assert!(matches!(Paper::new(a, b), Err(Error::InvalidSetting { .. })), "{a} {b}");
+        assert!(
+            matches!(Paper::new(a, b), Err(Error::InvalidSetting { .. })),
+            "{a} {b}"
+        );
     }
     let model = ErrorModel::identity();
     // Coplanar references: all horizontal (z = 0).
     let flat = PositionTable::new(
         "flat",
-        vec![Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y(), Vector3::new(0.7, 0.7, 0.0)],
+        vec![
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::y(),
+            Vector3::new(0.7, 0.7, 0.0),
+        ],
     )
     .unwrap();
     let lv = noise_free_levels(&model, &flat);
@@ -175,7 +191,12 @@ fn bad_settings_and_designs_are_typed_errors() {
     // Coplanar off the origin: four corners of the tilted plane x + y + z = 1.
     let plane = PositionTable::new(
         "plane",
-        vec![Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 1.0, -1.0)],
+        vec![
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            Vector3::new(1.0, 1.0, -1.0),
+        ],
     )
     .unwrap();
     assert!(matches!(
@@ -186,11 +207,24 @@ fn bad_settings_and_designs_are_typed_errors() {
     let three = &noise_free_levels(&model, &PositionTable::classic_six())[..3];
     assert!(matches!(
         LeastSquares::default().solve(three),
-        Err(Error::TooFewPositions { needed: 4, got: 3, .. })
+        Err(Error::TooFewPositions {
+            needed: 4,
+            got: 3,
+            ..
+        })
     ));
-    assert!(matches!(Ferraris.solve(three), Err(Error::MissingDirection { direction: "-y", .. })));
+    assert!(matches!(
+        Ferraris.solve(three),
+        Err(Error::MissingDirection {
+            direction: "-y",
+            ..
+        })
+    ));
     let six = noise_free_levels(&model, &PositionTable::classic_six());
-    assert!(matches!(Paper::default().solve(&six), Err(Error::MissingPosition { .. })));
+    assert!(matches!(
+        Paper::default().solve(&six),
+        Err(Error::MissingPosition { .. })
+    ));
     let mut unknown = six.clone();
     unknown[2].reference = None;
     assert!(matches!(
@@ -200,10 +234,12 @@ fn bad_settings_and_designs_are_typed_errors() {
     // A zero std error cannot be inverse-variance weighted.
     let mut zero = six;
     zero[0].std_error = Vector3::zeros();
-    assert!(LeastSquares::default()
-        .with_weighting(Weighting::InverseVariance)
-        .solve(&zero)
-        .is_err());
+    assert!(
+        LeastSquares::default()
+            .with_weighting(Weighting::InverseVariance)
+            .solve(&zero)
+            .is_err()
+    );
 }
 
 #[test]
@@ -225,5 +261,7 @@ fn inverse_variance_weighting_agrees_with_count_weighting_on_white_noise() {
     for i in 0..3 {
         assert!(d[i].abs() < 0.5 * sd[i]);
     }
-    assert!((b.model.matrix() - a.model.matrix()).norm() < 1e-3 * Matrix3::<f64>::identity().norm());
+    assert!(
+        (b.model.matrix() - a.model.matrix()).norm() < 1e-3 * Matrix3::<f64>::identity().norm()
+    );
 }

@@ -34,7 +34,10 @@ impl AxisPairs {
             let target = Vector3::ith(axis, sign);
             let hits: Vec<&Level> = levels
                 .clone()
-                .filter(|l| l.reference.is_some_and(|f| (f - target).norm() < DIRECTION_TOL))
+                .filter(|l| {
+                    l.reference
+                        .is_some_and(|f| (f - target).norm() < DIRECTION_TOL)
+                })
                 .collect();
             if hits.is_empty() {
                 return Err(Error::MissingDirection {

@@ -76,7 +76,7 @@ impl Solver for LeastSquares {
             });
         }
         let condition = design_condition(&refs);
-        if !(condition <= MAX_DESIGN_CONDITION) {
+        if condition.is_nan() || condition > MAX_DESIGN_CONDITION {
             return Err(Error::DegenerateDesign {
                 condition,
                 reason: "the reference forces lie on one plane (or repeat), so bias and K \
@@ -145,7 +145,11 @@ impl Solver for LeastSquares {
                     } else {
                         f64::NAN
                     };
-                    if n > 4.0 { (within + between) / (n - 4.0) } else { 0.0 }
+                    if n > 4.0 {
+                        (within + between) / (n - 4.0)
+                    } else {
+                        0.0
+                    }
                 }
                 Weighting::InverseVariance => {
                     chi2[axis] = if p > 4 {

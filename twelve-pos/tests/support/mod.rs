@@ -35,7 +35,9 @@ pub fn relative_error(got: &ErrorModel, want: &ErrorModel) -> f64 {
 pub fn paper_like_sensor() -> ErrorModel {
     ErrorModel::new(
         Vector3::new(0.018, 0.0795, -0.004),
-        Matrix3::new(1.004, 0.003, -0.002, -0.0025, 0.997, 0.0035, 0.0015, -0.003, 0.984),
+        Matrix3::new(
+            1.004, 0.003, -0.002, -0.0025, 0.997, 0.0035, 0.0015, -0.003, 0.984,
+        ),
     )
     .unwrap()
 }

@@ -1,0 +1,25 @@
+//! The main job: calibrate an accelerometer from static samples.
+//!
+//! ```text
+//! cargo run --release --example calibrate -- [--input static.csv] [--positions table.csv]
+//!     [--method paper|least-squares|ferraris] [--prefilter mean|median]
+//!     [--alpha A --beta B] [--output result.json]
+//! ```
+//! Without `--input` it simulates a paper-like session (12 positions, 50 Hz x 40 s) and
+//! compares the result with the truth and with a pitch sweep (Table 4 style).
+//! On bad input it prints one line `error: FILE:LINE:COLUMN: what was expected` and exits 1.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use examples::calibrate::{Args, run};
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! The `calibrate` program's logic, kept in the library so that its behaviour on bad
+//! input is tested (`tests/calibrate_cli.rs`).
+
+use crate::{PAPER_NOISE_MPS2, nominal_mps2, paper_like_sensor, print_calibration};
+use accel_model::sim::SensorSim;
+use attitude::sweep::{self, Axis, RmseTable, SweepTable};
+use clap::{Parser, ValueEnum};
+use nalgebra::Vector3;
+use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{
+    Calibration, PositionTable, io, levels,
+    prefilter::{Mean, Median, Prefilter},
+    solver::{Ferraris, LeastSquares, Paper, Solver},
+};
+
+/// A `--method` or `--prefilter` choice.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Method {
+    Paper,
+    LeastSquares,
+    Ferraris,
+}
+
+/// A `--method` or `--prefilter` choice.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PrefilterKind {
+    Mean,
+    Median,
+}
+
+/// Calibrate a 3-axis accelerometer (A = b + K f) from static positions.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+pub struct Args {
+    /// Static samples CSV `position,ax,ay,az` (raw sensor units). Omit to simulate.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Position table CSV `position,fx,fy,fz` (g). Default: the paper's twelve.
+    #[arg(long)]
+    pub positions: Option<String>,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "least-squares")]
+    pub method: Method,
+    /// Prefilter turning each position's samples into one level.
+    #[arg(long, value_enum, default_value = "mean")]
+    pub prefilter: PrefilterKind,
+    /// Paper method: weight of group 1 (positions 1, 3, ..., 11).
+    #[arg(long, default_value_t = 0.5)]
+    pub alpha: f64,
+    /// Paper method: weight of group 2 (positions 2, 4, ..., 12).
+    #[arg(long, default_value_t = 0.5)]
+    pub beta: f64,
+    /// Write the calibration JSON here (`-` for standard output).
+    #[arg(long)]
+    pub output: Option<String>,
+    /// Seed of the simulated session.
+    #[arg(long, default_value_t = 2017)]
+    pub seed: u64,
+}
+
+/// Runs the calibration described by `args`; every failure comes back as one error.
+pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    let table = match &args.positions {
+        Some(path) => io::read_positions_csv(path)?,
+        None => PositionTable::paper_twelve(),
+    };
+    let solver: Box<dyn Solver> = match args.method {
+        Method::Paper => Box::new(Paper::new(args.alpha, args.beta)?),
+        Method::LeastSquares => Box::new(LeastSquares::default()),
+        Method::Ferraris => Box::new(Ferraris),
+    };
+    let prefilter: Box<dyn Prefilter> = match args.prefilter {
+        PrefilterKind::Mean => Box::new(Mean),
+        PrefilterKind::Median => Box::new(Median),
+    };
+    // Report text goes to stderr when the JSON goes to stdout, so stdout stays parseable.
+    let quiet = args.output.as_deref() == Some("-");
+    let cal = match &args.input {
+        Some(path) => {
+            let samples = io::read_static_csv(path, table.len())?;
+            let lv = levels(prefilter.as_ref(), &samples, Some(&table))?;
+            let cal = solver.solve(&lv)?;
+            if !quiet {
+                println!(
+                    "{path}: {} positions ({}), {} samples, prefilter {}",
+                    table.len(),
+                    table.name(),
+                    samples.iter().map(Vec::len).sum::<usize>(),
+                    prefilter.name()
+                );
+                print_calibration(&cal, None, "sensor units");
+            }
+            cal
+        }
+        None => simulate(args, &table, prefilter.as_ref(), solver.as_ref(), quiet)?,
+    };
+    if let Some(out) = &args.output {
+        let mut file = cal.to_file();
+        file.extra
+            .insert("prefilter".into(), prefilter.name().into());
+        file.extra.insert("positions".into(), table.name().into());
+        io::write_calibration_json(out, &file)?;
+        if out != "-" {
+            println!("wrote {out}");
+        }
+    }
+    Ok(())
+}
+
+fn simulate(
+    args: &Args,
+    table: &PositionTable,
+    prefilter: &dyn Prefilter,
+    solver: &dyn Solver,
+    quiet: bool,
+) -> Result<Calibration, Box<dyn std::error::Error>> {
+    let truth = paper_like_sensor();
+    let sim = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(PAPER_NOISE_MPS2));
+    let mut rng = StdRng::seed_from_u64(args.seed);
+    let rec = sim.static_session(table.forces(), 2000, &mut rng)?;
+    let lv = levels(prefilter, &rec.samples, Some(table))?;
+    let cal = solver.solve(&lv)?;
+    if quiet {
+        return Ok(cal);
+    }
+    println!(
+        "simulated session: {} positions ({}), 50 Hz x 40 s each, noise {PAPER_NOISE_MPS2} m/s^2, seed {}, prefilter {}",
+        table.len(),
+        table.name(),
+        args.seed,
+        prefilter.name()
+    );
+    print_calibration(&cal, Some(&truth), "m/s^2");
+    // A turntable pitch sweep (paper Table 4) and a roll sweep, 10 s per stop.
+    let angles = sweep::paper_angles();
+    let pitch = sweep::simulate(&sim, Axis::Pitch, &angles, 500, &mut rng)?;
+    let roll = sweep::simulate(&sim, Axis::Roll, &angles, 500, &mut rng)?;
+    let nominal = nominal_mps2();
+    let pt = SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &cal.model);
+    let rt = SweepTable::evaluate(Axis::Roll, &roll, &nominal, &cal.model);
+    println!("\npitch sweep (before = nominal 9.80665 m/s^2 per g, after = calibrated):");
+    print!("{pt}");
+    let mut rmse = RmseTable::default();
+    rmse.push(
+        "uncalibrated",
+        &SweepTable::evaluate(Axis::Roll, &roll, &nominal, &nominal),
+        &SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &nominal),
+    );
+    rmse.push(cal.method.clone(), &rt, &pt);
+    println!();
+    print!("{rmse}");
+    Ok(cal)
+}

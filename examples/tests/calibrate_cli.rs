@@ -1,0 +1,107 @@
+//! The `calibrate` program on bad input: one error naming file, line and column; and on
+//! the real imucal recording.
+
+use clap::Parser;
+use examples::calibrate::{Args, run};
+
+fn run_with(args: &[&str]) -> Result<(), String> {
+    let mut all = vec!["calibrate"];
+    all.extend_from_slice(args);
+    run(&Args::try_parse_from(all).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
+}
+
+fn write(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("calibrate-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+/// Three good samples per classic-six position; `skip` drops a position, `bad` puts a
+/// bad ay cell on file line 10 (header = line 1).
+fn six_rows(skip: Option<usize>, bad: Option<&str>) -> String {
+    let f = [
+        [1, 0, 0],
+        [-1, 0, 0],
+        [0, 1, 0],
+        [0, -1, 0],
+        [0, 0, 1],
+        [0, 0, -1],
+    ];
+    let mut lines = vec!["position,ax,ay,az".to_string()];
+    for (p, v) in f.iter().enumerate().filter(|(p, _)| Some(p + 1) != skip) {
+        for k in 0..3 {
+            let x = |i: usize| v[i] as f64 + 0.001 * k as f64;
+            lines.push(format!("{},{},{},{}", p + 1, x(0), x(1), x(2)));
+        }
+    }
+    if let Some(bad) = bad {
+        lines[9] = format!("4,0.0,{bad},0.0");
+    }
+    lines.join("\n") + "\n"
+}
+
+#[test]
+fn bad_inputs_name_file_line_and_column() {
+    let table = "../examples/data/classic_six.csv";
+    let table = format!("{}/{table}", env!("CARGO_MANIFEST_DIR"));
+    let cases = [
+        ("nan.csv", six_rows(None, Some("NaN")), ":10:3:"),
+        ("text.csv", six_rows(None, Some("abc")), ":10:3:"),
+        (
+            "missing.csv",
+            six_rows(Some(4), None),
+            "position 4 of 6 has no rows",
+        ),
+        (
+            "range.csv",
+            "position,ax,ay,az\n7,0,0,1\n".to_string(),
+            ":2:1: position 7 is outside",
+        ),
+        ("empty.csv", String::new(), ":1:0: empty file"),
+    ];
+    for (name, text, want) in cases {
+        let path = write(name, &text);
+        let err = run_with(&["--input", &path, "--positions", &table]).unwrap_err();
+        assert!(err.contains(&path), "{err}");
+        assert!(err.contains(want), "{name}: {err}");
+        assert!(!err.contains('\n'), "one line: {err}");
+    }
+    let coplanar = write(
+        "flat.csv",
+        "position,fx,fy,fz\n1,1,0,0\n2,-1,0,0\n3,0,1,0\n4,0,-1,0\n",
+    );
+    let data = write(
+        "flat_data.csv",
+        "position,ax,ay,az\n1,1,0,0\n2,-1,0,0\n3,0,1,0\n4,0,-1,0\n",
+    );
+    let err = run_with(&["--input", &data, "--positions", &coplanar]).unwrap_err();
+    assert!(err.contains("degenerate position set"), "{err}");
+    let err = run_with(&["--method", "paper", "--alpha", "0.7", "--beta", "0.7"]).unwrap_err();
+    assert!(err.contains("alpha + beta"), "{err}");
+}
+
+#[test]
+fn imucal_recording_through_the_program() {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let out = write("imucal.json", "");
+    run_with(&[
+        "--input",
+        &format!("{dir}/data/imucal_static.csv"),
+        "--positions",
+        &format!("{dir}/data/classic_six.csv"),
+        "--method",
+        "ferraris",
+        "--output",
+        &out,
+    ])
+    .unwrap();
+    let file = twelve_pos::io::read_calibration_json(&out).unwrap();
+    // imucal's reference bias (counts), see twelve-pos/tests/imucal_golden.rs.
+    let want = [-6.018868019671572, -48.287874016760156, -28.96636637224333];
+    for i in 0..3 {
+        assert!((file.bias[i] - want[i]).abs() < 1e-6 * want[i].abs());
+    }
+    assert_eq!(file.method, "ferraris");
+}
