@@ -1,19 +1,75 @@
-//! A generic regularized particle filter (skeleton; filled in by the RPF issue).
+//! A generic regularized particle filter (RPF).
+//!
+//! The filter of Musso, Oudjane & Le Gland (2001) as the paper (Zhu et al. 2017, Table 1)
+//! uses it: propagate particles through the model, weight by the likelihood, and when the
+//! effective sample size falls below a threshold, resample from a *kernel density* fitted
+//! to the weighted particles instead of from the discrete set, so that resampled particles
+//! stay diverse:
+//!
+//! 1. `x_k^i ~ p(x_k | x_(k-1)^i)`, `w_k^i ∝ w_(k-1)^i p(z_k | x_k^i)` (log weights,
+//!    normalised by log-sum-exp);
+//! 2. `N_eff = 1 / sum (w^i)^2`;
+//! 3. if `N_eff < N_thr`: weighted covariance `S_k` (before resampling), `D_k D_k^T = S_k`
+//!    (Cholesky; eigenvalue clipping when singular), resample, jitter
+//!    `x^i* = x^i + h_opt D_k eps^i` with `eps ~` the kernel, reset the weights.
+//!
+//! Pluggable parts: a [`Model`], a [`Kernel`] ([`Gaussian`], [`Epanechnikov`]), a
+//! [`Resampler`] ([`Multinomial`], [`Stratified`], [`Systematic`], [`Residual`]) and a
+//! [`Config`] (particle count, threshold as a fraction of N, bandwidth scale,
+//! variance-preserving Liu-West shrinkage).
+//!
+//! **Generic letters.** `D` is the state dimension; states are `SVector<f64, D>` so that
+//! the hot loop compiles to scalar code for small `D`. `R` is the caller's random number
+//! generator: the library never creates one, and a fixed seed reproduces a run bit for bit.
+//!
+//! # Example
+//! ```
+//! use nalgebra::SVector;
+//! use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
+//! use rand_distr::{Distribution, StandardNormal};
+//! use rpf::{Config, Gaussian, Model, Rpf, Systematic};
+//!
+//! /// x_k = x_(k-1) + N(0, 1), z_k = x_k + N(0, 1).
+//! struct RandomWalk;
+//! impl Model<1> for RandomWalk {
+//!     type Observation = f64;
+//!     fn initial<R: Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, 1> {
+//!         let v: f64 = StandardNormal.sample(rng);
+//!         SVector::from([v])
+//!     }
+//!     fn propagate<R: Rng + ?Sized>(&self, x: &mut SVector<f64, 1>, rng: &mut R) {
+//!         let w: f64 = StandardNormal.sample(rng);
+//!         x[0] += w;
+//!     }
+//!     fn log_likelihood(&self, x: &SVector<f64, 1>, z: &f64) -> f64 {
+//!         -0.5 * (z - x[0]).powi(2)
+//!     }
+//! }
+//!
+//! let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+//! let mut filter = Rpf::new(RandomWalk, Gaussian, Systematic, Config::new(1000)?, &mut rng)?;
+//! let report = filter.step(&0.7, &mut rng)?;
+//! assert!(report.ess > 0.0 && report.ess <= 1000.0);
+//! # Ok::<(), rpf::Error>(())
+//! ```
+//!
+//! # References
+//! - C. Musso, N. Oudjane, F. Le Gland, "Improving regularised particle filters", in
+//!   *Sequential Monte Carlo Methods in Practice*, Springer 2001, pp. 247-271.
+//! - J. Liu, M. West, "Combined parameter and state estimation in simulation-based
+//!   filtering", same volume, pp. 197-223 (variance-preserving shrinkage).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
+#![warn(missing_debug_implementations)]
 
-/// Errors of the particle filter.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum Error {
-    /// A setting is outside its allowed range.
-    #[error("invalid {name} = {value}: {reason}")]
-    InvalidSetting {
-        /// Name of the setting.
-        name: &'static str,
-        /// The offending value.
-        value: f64,
-        /// What is allowed.
-        reason: &'static str,
-    },
-}
+mod error;
+mod filter;
+pub mod kernel;
+mod model;
+pub mod resample;
+
+pub use error::Error;
+pub use filter::{Config, Rpf, StepReport};
+pub use kernel::{Epanechnikov, Gaussian, Kernel};
+pub use model::Model;
+pub use resample::{Multinomial, Resampler, Residual, Stratified, Systematic};

@@ -1,0 +1,35 @@
+/// Errors of the particle filter. The filter's state is unchanged when a step fails
+/// (particles and weights as before the step), so a caller can skip the observation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A setting is outside its allowed range.
+    #[error("invalid {name} = {value}: {reason}")]
+    InvalidSetting {
+        /// Name of the setting.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is allowed.
+        reason: &'static str,
+    },
+    /// The model returned NaN for a log-likelihood (typically a NaN observation).
+    #[error("log-likelihood is NaN for particle {particle} (is the observation NaN?)")]
+    NanLikelihood {
+        /// Index of the first particle affected.
+        particle: usize,
+    },
+    /// Every particle has zero likelihood: the observation is impossible under the model
+    /// for all particles (an outlier far beyond a Gaussian's reach, or a diverged filter).
+    #[error("all {particles} particles have zero likelihood for this observation")]
+    AllZeroLikelihood {
+        /// Number of particles.
+        particles: usize,
+    },
+    /// The model's initial draw produced a non-finite particle.
+    #[error("initial particle {particle} is not finite")]
+    NonFiniteParticle {
+        /// Index of the particle.
+        particle: usize,
+    },
+}
