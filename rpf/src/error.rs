@@ -1,5 +1,5 @@
-/// Errors of the particle filter. The filter's state is unchanged when a step fails
-/// (particles and weights as before the step), so a caller can skip the observation.
+/// Errors of the particle filter. When a step fails the observation is dropped and the
+/// weights are reset to equal (see [`Rpf::step`](crate::Rpf::step)); the filter stays usable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {

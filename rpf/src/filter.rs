@@ -142,14 +142,15 @@ pub struct Rpf<M, K, S, const D: usize> {
     /// h = bandwidth_scale * h_opt(N, D), fixed for the filter's life.
     h: f64,
     x: Vec<SVector<f64, D>>,
-    /// Unnormalised log weights; `log_norm = ln sum exp(log_w)`.
-    log_w: Vec<f64>,
-    log_norm: f64,
-    // Scratch buffers, reused every step so that the hot loop never allocates.
-    x_next: Vec<SVector<f64, D>>,
-    log_w_next: Vec<f64>,
+    /// Linear weights, relative: particle i's normalised weight is `w[i] / w_sum`.
     w: Vec<f64>,
-    ancestors: Vec<usize>,
+    w_sum: f64,
+    /// Running log-evidence `ln p(z_1:k)` (kept for reporting increments).
+    log_norm: f64,
+    /// (index, previous max) each time the running maximum grew during a step.
+    segments: Vec<(usize, f64)>,
+    // Scratch buffers for resampling, reused so that the hot loop never allocates.
+    x_next: Vec<SVector<f64, D>>,
 }
 
 impl<M, K, S, const D: usize> Rpf<M, K, S, D>
@@ -162,7 +163,13 @@ where
     ///
     /// # Errors
     /// [`Error::NonFiniteParticle`] when the prior draw is not finite.
-    pub fn new<R: Rng + ?Sized>(model: M, kernel: K, resampler: S, config: Config, rng: &mut R) -> Result<Self, Error> {
+    pub fn new<R: Rng + ?Sized>(
+        model: M,
+        kernel: K,
+        resampler: S,
+        config: Config,
+        rng: &mut R,
+    ) -> Result<Self, Error> {
         let n = config.particles;
         let mut x = Vec::with_capacity(n);
         for i in 0..n {
@@ -181,11 +188,10 @@ where
             h,
             x_next: x.clone(),
             x,
-            log_w: vec![0.0; n],
-            log_norm: (n as f64).ln(),
-            log_w_next: vec![0.0; n],
-            w: vec![0.0; n],
-            ancestors: Vec::with_capacity(n),
+            w: vec![1.0; n],
+            w_sum: n as f64,
+            log_norm: 0.0,
+            segments: Vec::with_capacity(64),
         })
     }
 
@@ -193,63 +199,86 @@ where
     ///
     /// # Errors
     /// [`Error::NanLikelihood`] (NaN or +inf log-likelihood), [`Error::AllZeroLikelihood`].
-    /// On error the filter is unchanged.
-    pub fn step<R: Rng + ?Sized>(&mut self, z: &M::Observation, rng: &mut R) -> Result<StepReport<D>, Error> {
+    /// On error the particles have been propagated but the observation is dropped: the
+    /// weights are reset to equal, so the filter stays usable (its state holds no NaN).
+    pub fn step<R: Rng + ?Sized>(
+        &mut self,
+        z: &M::Observation,
+        rng: &mut R,
+    ) -> Result<StepReport<D>, Error> {
         let n = self.x.len();
-        // Pass 1: propagate into the scratch buffer, new log weights, running maximum.
-        let mut max = f64::NEG_INFINITY;
-        let mut bad = false;
-        for i in 0..n {
-            let mut xi = self.x[i];
-            self.model.propagate(&mut xi, rng);
-            let lw = self.log_w[i] + self.model.log_likelihood(&xi, z);
-            // NaN and +inf both fail `lw < inf`; one branch-free flag instead of a search.
-            bad |= !(lw < f64::INFINITY);
-            max = max.max(lw);
-            self.x_next[i] = xi;
-            self.log_w_next[i] = lw;
-        }
-        if bad {
-            let particle = self.log_w_next.iter().position(|v| !(*v < f64::INFINITY)).unwrap_or(0);
-            return Err(Error::NanLikelihood { particle });
-        }
-        if max == f64::NEG_INFINITY {
-            return Err(Error::AllZeroLikelihood { particles: n });
-        }
-        // Pass 2: weights, their sums, and moments about a shift point (the first particle)
-        // so that a large offset (a level of 32768 counts) loses no precision.
-        let c = self.x_next[0];
+        // One pass over two arrays (particles, linear weights), as lean as a bare bootstrap
+        // filter: propagate in place, multiply each weight by exp(ll - m) with m the running
+        // maximum log-likelihood (a streaming log-sum-exp), and accumulate the weight sums
+        // and moments. When m grows (about ln N times per step) the accumulators are
+        // rescaled and the segment of weights written under the old m is recorded, to be
+        // rescaled after the loop. Roads not taken, both measured at N = 1e5, D = 1:
+        // two passes (max, then exp) over log weights cost 1.45x the baseline; log weights
+        // with an online max cost 1.4x because resampling then needs a second exp pass.
+        // Moments are taken about a fixed shift point (the first particle before
+        // propagation) so that a large offset (a level of 32768 counts) loses no precision.
+        let c = self.x[0];
+        // f64::MIN rather than -inf: exp(-inf - MIN) = 0 where exp(-inf - -inf) = NaN.
+        let mut m = f64::MIN;
         let (mut s, mut s2) = (0.0, 0.0);
         let mut m1 = SVector::<f64, D>::zeros();
         let mut m2 = SMatrix::<f64, D, D>::zeros();
+        self.segments.clear();
         for i in 0..n {
-            let wi = (self.log_w_next[i] - max).exp();
+            let xi = &mut self.x[i];
+            self.model.propagate(xi, rng);
+            let ll = self.model.log_likelihood(xi, z);
+            if ll > m {
+                let scale = (m - ll).exp();
+                s *= scale;
+                s2 *= scale * scale;
+                m1 *= scale;
+                m2 *= scale;
+                self.segments.push((i, m));
+                m = ll;
+            }
+            // NaN and +inf propagate into s (inf - inf = NaN); checked once after the loop.
+            let wi = self.w[i] * (ll - m).exp();
             self.w[i] = wi;
             s += wi;
             s2 += wi * wi;
-            let d = self.x_next[i] - c;
-            m1 += d * wi;
-            m2 += (d * wi) * d.transpose();
+            let d = *xi - c;
+            let wd = d * wi;
+            m1 += wd;
+            m2 += wd * d.transpose();
+        }
+        if !(s > 0.0 && s < f64::INFINITY) {
+            let particle = (0..n).find(|&i| !(self.w[i] < f64::INFINITY));
+            self.reset_weights();
+            return Err(match particle {
+                Some(particle) => Error::NanLikelihood { particle },
+                None if m == f64::INFINITY => Error::NanLikelihood { particle: 0 },
+                None => Error::AllZeroLikelihood { particles: n },
+            });
+        }
+        // Bring the weights written under an earlier maximum to the final one: the
+        // stretch before segment (end, m_old) was written under m_old.
+        let mut start = 0;
+        for &(end, m_old) in &self.segments {
+            let factor = (m_old - m).exp();
+            self.w[start..end].iter_mut().for_each(|w| *w *= factor);
+            start = end;
         }
         let d1 = m1 / s;
         let mean = c + d1;
         let mut covariance = m2 / s - d1 * d1.transpose();
         covariance = (covariance + covariance.transpose()) * 0.5;
-        let total = max + s.ln();
-        let log_evidence = total - self.log_norm;
+        let log_evidence = m + s.ln() - self.w_sum.ln();
+        self.log_norm += log_evidence;
+        self.w_sum = s;
         let ess = s * s / s2;
-        std::mem::swap(&mut self.x, &mut self.x_next);
-        std::mem::swap(&mut self.log_w, &mut self.log_w_next);
-        self.log_norm = total;
-        if self.log_norm.abs() > 600.0 {
-            // Keep the log weights near 0 so their differences stay exact.
-            let shift = self.log_norm;
-            self.log_w.iter_mut().for_each(|v| *v -= shift);
-            self.log_norm = 0.0;
-        }
         let resampled = ess < self.config.threshold * n as f64;
         if resampled {
-            self.regularised_resample(&mean, &covariance, s, rng);
+            self.regularised_resample(&mean, &covariance, rng);
+        } else if s < 1e-200 {
+            // Keep the weights well inside the range of f64.
+            self.w.iter_mut().for_each(|w| *w /= s);
+            self.w_sum = 1.0;
         }
         Ok(StepReport {
             mean,
@@ -260,38 +289,59 @@ where
         })
     }
 
-    /// Resample by `self.w` (sum `total`) and jitter with the kernel scaled by `h D`.
+    fn reset_weights(&mut self) {
+        self.w.iter_mut().for_each(|w| *w = 1.0);
+        self.w_sum = self.w.len() as f64;
+    }
+
+    /// Resample by `self.w` (sum `self.w_sum`) and jitter with the kernel scaled by
+    /// `h D_k`, in one loop (the resampler streams ancestors).
     fn regularised_resample<R: Rng + ?Sized>(
         &mut self,
         mean: &SVector<f64, D>,
         covariance: &SMatrix<f64, D, D>,
-        total: f64,
         rng: &mut R,
     ) {
-        let n = self.x.len();
-        self.resampler.resample(&self.w, total, &mut self.ancestors, rng);
         let h = self.h;
-        if h > 0.0 {
-            let dk = square_root(covariance, self.config.covariance_floor) * h;
-            let var_k = self.kernel.variance(D);
-            let a = if self.config.shrinkage {
-                (1.0 - h * h * var_k).max(0.0).sqrt()
-            } else {
-                1.0
-            };
-            for j in 0..n {
-                let parent = self.x[self.ancestors[j]];
-                let base = if a < 1.0 { mean + (parent - mean) * a } else { parent };
-                self.x_next[j] = base + dk * self.kernel.sample::<D, R>(rng);
-            }
+        let dk = if h > 0.0 {
+            square_root(covariance, self.config.covariance_floor) * h
         } else {
-            for j in 0..n {
-                self.x_next[j] = self.x[self.ancestors[j]];
-            }
+            SMatrix::zeros()
+        };
+        let a = if self.config.shrinkage && h > 0.0 {
+            (1.0 - h * h * self.kernel.variance(D)).max(0.0).sqrt()
+        } else {
+            1.0
+        };
+        let Self {
+            x,
+            x_next,
+            w,
+            w_sum,
+            kernel,
+            resampler,
+            ..
+        } = self;
+        let mut j = 0;
+        if h > 0.0 {
+            resampler.resample_with(w, *w_sum, rng, |i, rng| {
+                let parent = x[i];
+                let base = if a < 1.0 {
+                    mean + (parent - mean) * a
+                } else {
+                    parent
+                };
+                x_next[j] = base + dk * kernel.sample::<D, R>(rng);
+                j += 1;
+            });
+        } else {
+            resampler.resample_with(w, *w_sum, rng, |i, _| {
+                x_next[j] = x[i];
+                j += 1;
+            });
         }
         std::mem::swap(&mut self.x, &mut self.x_next);
-        self.log_w.iter_mut().for_each(|v| *v = 0.0);
-        self.log_norm = (n as f64).ln();
+        self.reset_weights();
     }
 
     /// The particles (state units).
@@ -301,7 +351,7 @@ where
 
     /// Normalised weights, summing to 1 (allocates).
     pub fn weights(&self) -> Vec<f64> {
-        self.log_w.iter().map(|lw| (lw - self.log_norm).exp()).collect()
+        self.w.iter().map(|w| w / self.w_sum).collect()
     }
 
     /// The regularisation bandwidth in use, `bandwidth_scale * h_opt(N, D)`.

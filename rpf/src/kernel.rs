@@ -84,7 +84,8 @@ impl Kernel for Epanechnikov {
 
     fn bandwidth_constant(&self, n: usize) -> f64 {
         let nf = n as f64;
-        let inner = 8.0 / unit_ball_volume(n) * (nf + 4.0) * (2.0 * std::f64::consts::PI.sqrt()).powf(nf);
+        let inner =
+            8.0 / unit_ball_volume(n) * (nf + 4.0) * (2.0 * std::f64::consts::PI.sqrt()).powf(nf);
         inner.powf(1.0 / (nf + 4.0))
     }
 

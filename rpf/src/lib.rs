@@ -65,7 +65,7 @@
 mod error;
 mod filter;
 pub mod kernel;
-mod model;
+pub mod model;
 pub mod resample;
 
 pub use error::Error;

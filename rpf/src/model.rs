@@ -1,5 +1,8 @@
+//! State-space models: the [`Model`] trait and the reference [`RandomWalk`].
+
 use nalgebra::SVector;
 use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 /// A state-space model `x_k = f(x_(k-1), w_(k-1))`, `z_k = h(x_k, v_k)` (paper Eqs. 1-2)
 /// with a `D`-dimensional state.
@@ -19,4 +22,93 @@ pub trait Model<const D: usize> {
 
     /// `ln p(z | x)`; `-inf` for an impossible observation, NaN only for invalid input.
     fn log_likelihood(&self, x: &SVector<f64, D>, z: &Self::Observation) -> f64;
+}
+
+/// The linear-Gaussian random walk `x_k = x_(k-1) + N(0, q^2 I)`, `z_k = x_k + N(0, r^2 I)`,
+/// prior `N(m0, p0^2 I)`: the reference model of the benchmarks and of the Kalman-filter
+/// comparison tests (its exact posterior is known).
+///
+/// # Example
+/// ```
+/// use rpf::{Model, model::RandomWalk};
+/// let m = RandomWalk::<2>::new(1.0, 1.0)?;
+/// let x = nalgebra::SVector::<f64, 2>::zeros();
+/// assert_eq!(m.log_likelihood(&x, &x), 0.0);
+/// # Ok::<(), rpf::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RandomWalk<const D: usize> {
+    q: f64,
+    r: f64,
+    m0: SVector<f64, D>,
+    p0: f64,
+    inv_r2: f64,
+}
+
+impl<const D: usize> RandomWalk<D> {
+    /// Process noise std `q` and observation noise std `r` (state units), prior N(0, I).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`](crate::Error::InvalidSetting) unless `q >= 0` and `r > 0`.
+    pub fn new(q: f64, r: f64) -> Result<Self, crate::Error> {
+        if !(q >= 0.0 && q.is_finite()) {
+            return Err(crate::Error::InvalidSetting {
+                name: "q",
+                value: q,
+                reason: "process noise std must be finite and >= 0",
+            });
+        }
+        if !(r > 0.0 && r.is_finite()) {
+            return Err(crate::Error::InvalidSetting {
+                name: "r",
+                value: r,
+                reason: "observation noise std must be finite and > 0",
+            });
+        }
+        Ok(Self {
+            q,
+            r,
+            m0: SVector::zeros(),
+            p0: 1.0,
+            inv_r2: 1.0 / (r * r),
+        })
+    }
+
+    /// Sets the prior `N(m0, p0^2 I)`.
+    pub fn with_prior(mut self, m0: SVector<f64, D>, p0: f64) -> Self {
+        self.m0 = m0;
+        self.p0 = p0;
+        self
+    }
+
+    /// Process noise std.
+    pub fn q(&self) -> f64 {
+        self.q
+    }
+
+    /// Observation noise std.
+    pub fn r(&self) -> f64 {
+        self.r
+    }
+}
+
+impl<const D: usize> Model<D> for RandomWalk<D> {
+    type Observation = SVector<f64, D>;
+
+    fn initial<R: Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, D> {
+        self.m0 + SVector::<f64, D>::from_fn(|_, _| StandardNormal.sample(rng)) * self.p0
+    }
+
+    #[inline]
+    fn propagate<R: Rng + ?Sized>(&self, x: &mut SVector<f64, D>, rng: &mut R) {
+        for k in 0..D {
+            let e: f64 = StandardNormal.sample(rng);
+            x[k] += self.q * e;
+        }
+    }
+
+    #[inline]
+    fn log_likelihood(&self, x: &SVector<f64, D>, z: &SVector<f64, D>) -> f64 {
+        -0.5 * (z - x).norm_squared() * self.inv_r2
+    }
 }

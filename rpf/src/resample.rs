@@ -10,29 +10,59 @@ use rand::{Rng, RngExt};
 use rand_distr::{Distribution, Exp1};
 
 /// A resampling scheme.
+///
+/// The one required method streams the ancestors to a callback so that the filter can
+/// copy and jitter each resampled particle in the same loop as the walk over the weights
+/// (measured: a separate ancestor array and gather loop cost 10 % of the whole step at
+/// N = 1e5); [`resample`](Resampler::resample) collects them into a slice.
 pub trait Resampler {
-    /// Clears `out` and fills it with `weights.len()` ancestor indices.
+    /// Calls `emit(ancestor, rng)` exactly `weights.len()` times.
     ///
     /// `weights` are non-negative, not necessarily normalised; `total` is their sum and
-    /// must be positive and finite (the filter guarantees it).
+    /// must be positive and finite (the filter guarantees it). `emit` receives the RNG
+    /// back so that it can draw (the kernel jitter) between ancestors.
+    fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
+    where
+        R: Rng + ?Sized,
+        F: FnMut(usize, &mut R);
+
+    /// Fills `out` (as long as `weights`) with ancestor indices.
     ///
     /// # Example
     /// ```
     /// use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
     /// use rpf::{Resampler, Systematic};
-    /// let mut out = Vec::new();
+    /// let mut out = vec![0; 4];
     /// let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     /// Systematic.resample(&[0.0, 3.0, 1.0, 0.0], 4.0, &mut out, &mut rng);
     /// assert_eq!(out.iter().filter(|&&i| i == 1).count(), 3);
     /// assert_eq!(out.iter().filter(|&&i| i == 2).count(), 1);
     /// ```
-    fn resample<R: Rng + ?Sized>(&self, weights: &[f64], total: f64, out: &mut Vec<usize>, rng: &mut R);
+    fn resample<R: Rng + ?Sized>(
+        &self,
+        weights: &[f64],
+        total: f64,
+        out: &mut [usize],
+        rng: &mut R,
+    ) {
+        let mut slots = out.iter_mut();
+        self.resample_with(weights, total, rng, |i, _| {
+            if let Some(slot) = slots.next() {
+                *slot = i;
+            }
+        });
+    }
 }
 
-/// Walks the cumulative weights with increasing `points` in [0, total), pushing the index
-/// whose interval holds each point.
+/// Walks the cumulative weights with increasing `points` in [0, total), emitting the
+/// index whose interval holds each point.
 #[inline]
-fn walk(weights: &[f64], points: impl Iterator<Item = f64>, out: &mut Vec<usize>) {
+fn walk<R: Rng + ?Sized>(
+    weights: &[f64],
+    points: impl Iterator<Item = f64>,
+    rng: &mut R,
+    mut emit: impl FnMut(usize, &mut R),
+) {
     let last = weights.len() - 1;
     let mut i = 0;
     let mut cum = weights[0];
@@ -42,7 +72,7 @@ fn walk(weights: &[f64], points: impl Iterator<Item = f64>, out: &mut Vec<usize>
             i += 1;
             cum += weights[i];
         }
-        out.push(i);
+        emit(i, rng);
     }
 }
 
@@ -52,15 +82,22 @@ fn walk(weights: &[f64], points: impl Iterator<Item = f64>, out: &mut Vec<usize>
 pub struct Multinomial;
 
 impl Resampler for Multinomial {
-    fn resample<R: Rng + ?Sized>(&self, weights: &[f64], total: f64, out: &mut Vec<usize>, rng: &mut R) {
-        out.clear();
-        let n = weights.len();
-        multinomial_into(weights, total, n, out, rng);
+    fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
+    where
+        R: Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
+        multinomial_with(weights, total, weights.len(), rng, emit);
     }
 }
 
-/// Pushes `m` multinomial draws onto `out` (sorted uniforms via exponential spacings).
-fn multinomial_into<R: Rng + ?Sized>(weights: &[f64], total: f64, m: usize, out: &mut Vec<usize>, rng: &mut R) {
+/// Emits `m` multinomial draws in increasing order (sorted uniforms from exponential
+/// spacings).
+fn multinomial_with<R, F>(weights: &[f64], total: f64, m: usize, rng: &mut R, emit: F)
+where
+    R: Rng + ?Sized,
+    F: FnMut(usize, &mut R),
+{
     if m == 0 {
         return;
     }
@@ -68,14 +105,11 @@ fn multinomial_into<R: Rng + ?Sized>(weights: &[f64], total: f64, m: usize, out:
     let sum: f64 = spacings.iter().sum();
     let scale = total / sum;
     let mut acc = 0.0;
-    walk(
-        weights,
-        spacings[..m].iter().map(|e| {
-            acc += e;
-            acc * scale
-        }),
-        out,
-    );
+    let points = spacings[..m].iter().map(|e| {
+        acc += e;
+        acc * scale
+    });
+    walk(weights, points, rng, emit);
 }
 
 /// One uniform per stratum `[i/N, (i+1)/N)`.
@@ -83,13 +117,17 @@ fn multinomial_into<R: Rng + ?Sized>(weights: &[f64], total: f64, m: usize, out:
 pub struct Stratified;
 
 impl Resampler for Stratified {
-    fn resample<R: Rng + ?Sized>(&self, weights: &[f64], total: f64, out: &mut Vec<usize>, rng: &mut R) {
-        out.clear();
+    fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
+    where
+        R: Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
         let n = weights.len();
         let step = total / n as f64;
-        let mut pts = Vec::with_capacity(n);
-        pts.extend((0..n).map(|i| (i as f64 + rng.random::<f64>()) * step));
-        walk(weights, pts.into_iter(), out);
+        let pts: Vec<f64> = (0..n)
+            .map(|i| (i as f64 + rng.random::<f64>()) * step)
+            .collect();
+        walk(weights, pts.into_iter(), rng, emit);
     }
 }
 
@@ -99,12 +137,15 @@ pub struct Systematic;
 
 impl Resampler for Systematic {
     #[inline]
-    fn resample<R: Rng + ?Sized>(&self, weights: &[f64], total: f64, out: &mut Vec<usize>, rng: &mut R) {
-        out.clear();
+    fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
+    where
+        R: Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
         let n = weights.len();
         let step = total / n as f64;
         let u: f64 = rng.random();
-        walk(weights, (0..n).map(|i| (i as f64 + u) * step), out);
+        walk(weights, (0..n).map(|i| (i as f64 + u) * step), rng, emit);
     }
 }
 
@@ -114,26 +155,38 @@ impl Resampler for Systematic {
 pub struct Residual;
 
 impl Resampler for Residual {
-    fn resample<R: Rng + ?Sized>(&self, weights: &[f64], total: f64, out: &mut Vec<usize>, rng: &mut R) {
-        out.clear();
+    fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, mut emit: F)
+    where
+        R: Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
         let n = weights.len();
         let scale = n as f64 / total;
         let mut residual = Vec::with_capacity(n);
+        let mut filled = 0;
         for (i, &w) in weights.iter().enumerate() {
             let expected = w * scale;
             let copies = expected.floor();
-            out.extend(std::iter::repeat_n(i, copies as usize));
+            // Rounding can push the sum of floors past n by one: never overrun.
+            let k = (copies as usize).min(n - filled);
+            for _ in 0..k {
+                emit(i, rng);
+            }
+            filled += k;
             residual.push(expected - copies);
         }
-        out.truncate(n);
-        let rest = n - out.len();
+        let rest = n - filled;
         let rtotal: f64 = residual.iter().sum();
         if rest > 0 && rtotal > 0.0 {
-            multinomial_into(&residual, rtotal, rest, out, rng);
-        }
-        // Rounding can leave a slot unfilled when every residual is ~0.
-        while out.len() < n {
-            out.push(out.last().copied().unwrap_or(0));
+            multinomial_with(&residual, rtotal, rest, rng, emit);
+        } else {
+            // Every residual is ~0 after rounding: give the slots to the heaviest particle.
+            let heaviest = (0..n)
+                .max_by(|&a, &b| weights[a].total_cmp(&weights[b]))
+                .unwrap_or(0);
+            for _ in 0..rest {
+                emit(heaviest, rng);
+            }
         }
     }
 }
