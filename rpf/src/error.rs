@@ -26,8 +26,8 @@ pub enum Error {
         /// Number of particles.
         particles: usize,
     },
-    /// The model's initial draw produced a non-finite particle.
-    #[error("initial particle {particle} is not finite")]
+    /// The model's initial draw or propagation produced a non-finite particle.
+    #[error("particle {particle} is not finite (model prior or transition produced NaN/inf)")]
     NonFiniteParticle {
         /// Index of the particle.
         particle: usize,

@@ -248,7 +248,7 @@ where
             m2 += wd * d.transpose();
         }
         if !(s > 0.0 && s < f64::INFINITY) {
-            let particle = (0..n).find(|&i| !(self.w[i] < f64::INFINITY));
+            let particle = (0..n).find(|&i| !self.w[i].is_finite());
             self.reset_weights();
             return Err(match particle {
                 Some(particle) => Error::NanLikelihood { particle },
@@ -266,6 +266,14 @@ where
         }
         let d1 = m1 / s;
         let mean = c + d1;
+        if !mean.iter().chain(m2.iter()).all(|v| v.is_finite()) {
+            // The model propagated a particle to NaN or infinity.
+            let particle = (0..n)
+                .find(|&i| !self.x[i].iter().all(|v| v.is_finite()))
+                .unwrap_or(0);
+            self.reset_weights();
+            return Err(Error::NonFiniteParticle { particle });
+        }
         let mut covariance = m2 / s - d1 * d1.transpose();
         covariance = (covariance + covariance.transpose()) * 0.5;
         let log_evidence = m + s.ln() - self.w_sum.ln();
