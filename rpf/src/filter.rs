@@ -280,7 +280,8 @@ where
         self.log_norm += log_evidence;
         self.w_sum = s;
         let ess = s * s / s2;
-        let resampled = ess < self.config.threshold * n as f64;
+        // Threshold 1 means "every step", also when all weights are equal (ESS = N).
+        let resampled = self.config.threshold >= 1.0 || ess < self.config.threshold * n as f64;
         if resampled {
             self.regularised_resample(&mean, &covariance, rng);
         } else if s < 1e-200 {
