@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
     PositionTable, levels,
-    prefilter::{Mean, Median},
+    prefilter::{Mean, Median, RpfPrefilter},
     solver::{Ferraris, LeastSquares, Paper, Solver},
 };
 
@@ -25,6 +25,15 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("median", |b| {
         b.iter(|| levels(&Median, black_box(&rec.samples), Some(&table)))
+    });
+    g.finish();
+    // The paper-sized RPF job: 12 positions x 3 axes x 2000 samples, N = 1000, all cores.
+    let mut g = c.benchmark_group("prefilter_rpf_12x2000");
+    g.throughput(Throughput::Elements(12 * 3 * 2000 * 1000));
+    g.sample_size(10);
+    let rpf = RpfPrefilter::default();
+    g.bench_function("student-t-1000-particles", |b| {
+        b.iter(|| levels(&rpf, black_box(&rec.samples), Some(&table)))
     });
     g.finish();
     let lv = levels(&Mean, &rec.samples, Some(&table)).expect("valid samples");

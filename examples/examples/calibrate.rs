@@ -2,7 +2,9 @@
 //!
 //! ```text
 //! cargo run --release --example calibrate -- [--input static.csv] [--positions table.csv]
-//!     [--method paper|least-squares|ferraris] [--prefilter mean|median]
+//!     [--method paper|least-squares|ferraris] [--prefilter mean|median|rpf]
+//!     [--particles N] [--kernel gaussian|epanechnikov] [--resampler systematic|...]
+//!     [--likelihood student-t|gaussian] [--seed S]
 //!     [--alpha A --beta B] [--output result.json]
 //! ```
 //! Without `--input` it simulates a paper-like session (12 positions, 50 Hz x 40 s) and

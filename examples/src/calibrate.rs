@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
     Calibration, PositionTable, io, levels,
-    prefilter::{Mean, Median, Prefilter},
+    prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
     solver::{Ferraris, LeastSquares, Paper, Solver},
 };
 
@@ -26,6 +26,30 @@ pub enum Method {
 pub enum PrefilterKind {
     Mean,
     Median,
+    Rpf,
+}
+
+/// `--kernel` choice for the RPF prefilter.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum KernelArg {
+    Gaussian,
+    Epanechnikov,
+}
+
+/// `--resampler` choice for the RPF prefilter.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ResamplerArg {
+    Systematic,
+    Stratified,
+    Multinomial,
+    Residual,
+}
+
+/// `--likelihood` choice for the RPF prefilter.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum LikelihoodArg {
+    Gaussian,
+    StudentT,
 }
 
 /// Calibrate a 3-axis accelerometer (A = b + K f) from static positions.
@@ -53,9 +77,24 @@ pub struct Args {
     /// Write the calibration JSON here (`-` for standard output).
     #[arg(long)]
     pub output: Option<String>,
-    /// Seed of the simulated session.
+    /// Seed of the simulated session and of the RPF prefilter.
     #[arg(long, default_value_t = 2017)]
     pub seed: u64,
+    /// RPF prefilter: number of particles.
+    #[arg(long, default_value_t = 1000)]
+    pub particles: usize,
+    /// RPF prefilter: regularisation kernel.
+    #[arg(long, value_enum, default_value = "gaussian")]
+    pub kernel: KernelArg,
+    /// RPF prefilter: resampling scheme.
+    #[arg(long, value_enum, default_value = "systematic")]
+    pub resampler: ResamplerArg,
+    /// RPF prefilter: observation density (student-t rejects shocks).
+    #[arg(long, value_enum, default_value = "student-t")]
+    pub likelihood: LikelihoodArg,
+    /// RPF prefilter: Student-t degrees of freedom.
+    #[arg(long, default_value_t = 4.0)]
+    pub nu: f64,
 }
 
 /// Runs the calibration described by `args`; every failure comes back as one error.
@@ -72,6 +111,7 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let prefilter: Box<dyn Prefilter> = match args.prefilter {
         PrefilterKind::Mean => Box::new(Mean),
         PrefilterKind::Median => Box::new(Median),
+        PrefilterKind::Rpf => Box::new(rpf_prefilter(args)?),
     };
     // Report text goes to stderr when the JSON goes to stdout, so stdout stays parseable.
     let quiet = args.output.as_deref() == Some("-");
@@ -105,6 +145,28 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The RPF prefilter configured from the command line.
+pub fn rpf_prefilter(args: &Args) -> Result<RpfPrefilter, twelve_pos::Error> {
+    let likelihood = match args.likelihood {
+        LikelihoodArg::Gaussian => Likelihood::Gaussian,
+        LikelihoodArg::StudentT => Likelihood::StudentT { nu: args.nu },
+    };
+    Ok(RpfPrefilter::default()
+        .with_particles(args.particles)?
+        .with_likelihood(likelihood)?
+        .with_kernel(match args.kernel {
+            KernelArg::Gaussian => KernelKind::Gaussian,
+            KernelArg::Epanechnikov => KernelKind::Epanechnikov,
+        })
+        .with_resampler(match args.resampler {
+            ResamplerArg::Systematic => ResamplerKind::Systematic,
+            ResamplerArg::Stratified => ResamplerKind::Stratified,
+            ResamplerArg::Multinomial => ResamplerKind::Multinomial,
+            ResamplerArg::Residual => ResamplerKind::Residual,
+        })
+        .with_seed(args.seed))
 }
 
 fn simulate(

@@ -100,7 +100,7 @@ impl Model<1> for Static {
 
 /// Plain jitter multiplies the variance by 1 + h^2 per resampling (here h = 0.27 at
 /// N = 1000, so (1 + h^2)^20 = 3.9 after 20 resamplings); Liu-West shrinkage keeps it at
-/// 1. The bounds leave room for the resampling noise of the variance, about
+/// one. The bounds leave room for the resampling noise of the variance, about
 /// sqrt(2/N) = 4.5 % per step, so +-30 % after 20 steps.
 #[test]
 fn shrinkage_preserves_the_variance_plain_jitter_inflates_it() {

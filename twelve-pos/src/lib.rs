@@ -8,7 +8,7 @@
 //! - [`position`]: position tables (the paper's Table 2 verbatim, the classic six,
 //!   user-defined), each entry the **ideal specific force in g** (an upward axis reads +1 g).
 //! - [`prefilter`]: [`Mean`](prefilter::Mean), [`Median`](prefilter::Median) and (from the
-//!   `rpf` crate) an RPF prefilter turn samples into a [`Level`].
+//!   `rpf` crate) [`RpfPrefilter`](prefilter::RpfPrefilter) turn samples into a [`Level`].
 //! - [`solver`]: [`Paper`](solver::Paper) (Eqs. 5-10), [`LeastSquares`](solver::LeastSquares),
 //!   [`Ferraris`](solver::Ferraris), behind one [`Solver`](solver::Solver) trait.
 //! - [`io`]: CSV readers (errors name file, line and column) and JSON calibration files.

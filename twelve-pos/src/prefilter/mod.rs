@@ -3,6 +3,10 @@
 //!
 //! All quantities are in sensor units, per axis.
 
+mod rpf;
+
+pub use self::rpf::{AxisFit, KernelKind, Likelihood, ResamplerKind, RpfPrefilter};
+
 use nalgebra::Vector3;
 
 use crate::{Error, Level};
@@ -113,7 +117,7 @@ impl Prefilter for Median {
 }
 
 /// Median of a non-empty slice of finite values (reorders it).
-fn median_in_place(v: &mut [f64]) -> f64 {
+pub(crate) fn median_in_place(v: &mut [f64]) -> f64 {
     let n = v.len();
     let mid = n / 2;
     let (lower, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);

@@ -1,0 +1,425 @@
+//! The paper's prefilter: a regularized particle filter on a static-level model, per
+//! position and axis.
+
+use nalgebra::{SVector, Vector3};
+use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use rpf::{
+    Config, Epanechnikov, Gaussian, Kernel, Model, Multinomial, Resampler, Residual, Rpf,
+    Stratified, Systematic,
+};
+
+use super::Prefilter;
+use crate::{Error, Level};
+
+/// Observation density of the static-level model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Likelihood {
+    /// Gaussian noise: the filter's level converges to the sample mean.
+    Gaussian,
+    /// Student-t noise with `nu` degrees of freedom: heavy tails, so shocks of 20-60 sigma
+    /// barely move the level (the posterior is an M-estimate).
+    StudentT {
+        /// Degrees of freedom (> 0); 4 is a common robust choice.
+        nu: f64,
+    },
+}
+
+/// Which regularisation kernel (see [`rpf::kernel`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KernelKind {
+    /// [`rpf::Gaussian`].
+    #[default]
+    Gaussian,
+    /// [`rpf::Epanechnikov`].
+    Epanechnikov,
+}
+
+/// Which resampling scheme (see [`rpf::resample`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ResamplerKind {
+    /// [`rpf::Systematic`].
+    #[default]
+    Systematic,
+    /// [`rpf::Stratified`].
+    Stratified,
+    /// [`rpf::Multinomial`].
+    Multinomial,
+    /// [`rpf::Residual`].
+    Residual,
+}
+
+/// RPF prefilter (paper Section 4, Figure 3): each axis of each position is filtered with
+/// the static-level model
+///
+/// ```text
+/// level_k = level_(k-1) + N(0, (q sigma)^2),   sample_k = level_k + noise,
+/// noise ~ N(0, sigma^2) or sigma * t_nu
+/// ```
+///
+/// with `sigma` the noise scale estimated robustly from the data (1.4826 x the median
+/// absolute first difference / sqrt 2, insensitive to the level and to isolated spikes)
+/// and `q` a small process-noise fraction (default 1e-4, i.e. a memory of ~1e4 samples,
+/// longer than a 2000-sample position). The level is the posterior mean after the last
+/// sample and its standard error the posterior standard deviation.
+///
+/// Positions and axes are filtered in parallel (rayon); each series' RNG is seeded from
+/// `(seed, position, axis)`, so results do not depend on the number of threads.
+///
+/// What to expect (measured, see the README): on white Gaussian noise no prefilter beats
+/// the sample mean, which is already efficient; the Gaussian-likelihood RPF matches it
+/// with extra Monte-Carlo noise. With shocks, the Student-t likelihood rejects them.
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use twelve_pos::prefilter::{Prefilter, RpfPrefilter};
+/// let samples: Vec<Vector3<f64>> = (0..400)
+///     .map(|i| Vector3::new(1.0, 2.0, 3.0) + Vector3::repeat(((i * 37 % 11) as f64 - 5.0) * 1e-3))
+///     .collect();
+/// let lv = RpfPrefilter::default().with_particles(200)?.estimate(0, &samples)?;
+/// assert!((lv.mean - Vector3::new(1.0, 2.0, 3.0)).abs().max() < 1e-3);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct RpfPrefilter {
+    particles: usize,
+    kernel: KernelKind,
+    resampler: ResamplerKind,
+    likelihood: Likelihood,
+    process_noise: f64,
+    threshold: f64,
+    seed: u64,
+}
+
+impl Default for RpfPrefilter {
+    /// 1000 particles, Gaussian kernel, systematic resampling at N_eff < N/2, Student-t
+    /// likelihood with nu = 4, process noise 1e-4 sigma, seed 0.
+    fn default() -> Self {
+        Self {
+            particles: 1000,
+            kernel: KernelKind::Gaussian,
+            resampler: ResamplerKind::Systematic,
+            likelihood: Likelihood::StudentT { nu: 4.0 },
+            process_noise: 1e-4,
+            threshold: 0.5,
+            seed: 0,
+        }
+    }
+}
+
+impl RpfPrefilter {
+    /// Number of particles (at least 2).
+    ///
+    /// # Errors
+    /// [`Error::Filter`] for fewer than 2.
+    pub fn with_particles(mut self, n: usize) -> Result<Self, Error> {
+        Config::new(n)?;
+        self.particles = n;
+        Ok(self)
+    }
+
+    /// Regularisation kernel (default Gaussian).
+    pub fn with_kernel(mut self, kernel: KernelKind) -> Self {
+        self.kernel = kernel;
+        self
+    }
+
+    /// Resampling scheme (default systematic).
+    pub fn with_resampler(mut self, resampler: ResamplerKind) -> Self {
+        self.resampler = resampler;
+        self
+    }
+
+    /// Observation density (default Student-t, nu = 4).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a non-positive or non-finite nu.
+    pub fn with_likelihood(mut self, likelihood: Likelihood) -> Result<Self, Error> {
+        if let Likelihood::StudentT { nu } = likelihood
+            && !(nu > 0.0 && nu.is_finite())
+        {
+            return Err(Error::InvalidSetting {
+                name: "nu",
+                value: nu,
+                reason: "Student-t degrees of freedom must be finite and > 0".into(),
+            });
+        }
+        self.likelihood = likelihood;
+        Ok(self)
+    }
+
+    /// Process noise per sample as a fraction of the noise scale (default 1e-4).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a negative or non-finite value.
+    pub fn with_process_noise(mut self, fraction: f64) -> Result<Self, Error> {
+        if !(fraction >= 0.0 && fraction.is_finite()) {
+            return Err(Error::InvalidSetting {
+                name: "process_noise",
+                value: fraction,
+                reason: "must be finite and >= 0".into(),
+            });
+        }
+        self.process_noise = fraction;
+        Ok(self)
+    }
+
+    /// N_eff threshold as a fraction of N, in (0, 1] (default 0.5).
+    ///
+    /// # Errors
+    /// [`Error::Filter`] outside (0, 1].
+    pub fn with_threshold(mut self, threshold: f64) -> Result<Self, Error> {
+        Config::new(2)?.with_threshold(threshold)?;
+        self.threshold = threshold;
+        Ok(self)
+    }
+
+    /// Master seed (default 0).
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Filters one axis of one series: the posterior mean after every sample (the
+    /// "filtered" curve of the paper's Figure 3), plus the final level. `key` and `axis`
+    /// pick the RNG stream.
+    ///
+    /// # Errors
+    /// [`Error::EmptyPosition`] for no samples, [`Error::Filter`] from the filter.
+    pub fn filter_series(&self, key: u64, axis: usize, samples: &[f64]) -> Result<AxisFit, Error> {
+        self.run(key, axis, samples, true)
+    }
+
+    fn run(&self, key: u64, axis: usize, z: &[f64], keep_series: bool) -> Result<AxisFit, Error> {
+        if z.is_empty() {
+            return Err(Error::EmptyPosition {
+                position: key as usize + 1,
+            });
+        }
+        let sigma = noise_scale(z);
+        let start = median(&z[..z.len().min(25)]);
+        if sigma == 0.0 {
+            // Constant data: nothing to filter.
+            return Ok(AxisFit {
+                level: start,
+                std_error: 0.0,
+                spread: 0.0,
+                series: keep_series.then(|| vec![start; z.len()]),
+            });
+        }
+        let model = StaticLevel::new(start, sigma, self.process_noise * sigma, self.likelihood);
+        let cfg = Config::new(self.particles)?
+            .with_threshold(self.threshold)?
+            .with_shrinkage(true);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(series_seed(self.seed, key, axis));
+        let fit = match (self.kernel, self.resampler) {
+            (KernelKind::Gaussian, ResamplerKind::Systematic) => {
+                drive(model, Gaussian, Systematic, cfg, z, keep_series, &mut rng)
+            }
+            (KernelKind::Gaussian, ResamplerKind::Stratified) => {
+                drive(model, Gaussian, Stratified, cfg, z, keep_series, &mut rng)
+            }
+            (KernelKind::Gaussian, ResamplerKind::Multinomial) => {
+                drive(model, Gaussian, Multinomial, cfg, z, keep_series, &mut rng)
+            }
+            (KernelKind::Gaussian, ResamplerKind::Residual) => {
+                drive(model, Gaussian, Residual, cfg, z, keep_series, &mut rng)
+            }
+            (KernelKind::Epanechnikov, ResamplerKind::Systematic) => drive(
+                model,
+                Epanechnikov,
+                Systematic,
+                cfg,
+                z,
+                keep_series,
+                &mut rng,
+            ),
+            (KernelKind::Epanechnikov, ResamplerKind::Stratified) => drive(
+                model,
+                Epanechnikov,
+                Stratified,
+                cfg,
+                z,
+                keep_series,
+                &mut rng,
+            ),
+            (KernelKind::Epanechnikov, ResamplerKind::Multinomial) => drive(
+                model,
+                Epanechnikov,
+                Multinomial,
+                cfg,
+                z,
+                keep_series,
+                &mut rng,
+            ),
+            (KernelKind::Epanechnikov, ResamplerKind::Residual) => {
+                drive(model, Epanechnikov, Residual, cfg, z, keep_series, &mut rng)
+            }
+        }?;
+        Ok(AxisFit {
+            spread: sigma,
+            ..fit
+        })
+    }
+}
+
+/// One axis filtered: level, its standard error, the noise scale, and optionally the
+/// filtered series (sensor units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisFit {
+    /// Posterior mean after the last sample.
+    pub level: f64,
+    /// Posterior standard deviation after the last sample.
+    pub std_error: f64,
+    /// Robust noise scale used by the likelihood.
+    pub spread: f64,
+    /// Posterior mean after each sample, when asked for.
+    pub series: Option<Vec<f64>>,
+}
+
+fn drive<K: Kernel, S: Resampler>(
+    model: StaticLevel,
+    kernel: K,
+    resampler: S,
+    cfg: Config,
+    z: &[f64],
+    keep_series: bool,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<AxisFit, Error> {
+    let mut f = Rpf::new(model, kernel, resampler, cfg, rng)?;
+    let mut series = keep_series.then(|| Vec::with_capacity(z.len()));
+    let mut last = None;
+    for v in z {
+        let r = f.step(v, rng)?;
+        if let Some(s) = series.as_mut() {
+            s.push(r.mean[0]);
+        }
+        last = Some(r);
+    }
+    let r = last.ok_or(Error::EmptyPosition { position: 0 })?;
+    Ok(AxisFit {
+        level: r.mean[0],
+        std_error: r.covariance[(0, 0)].max(0.0).sqrt(),
+        spread: 0.0,
+        series,
+    })
+}
+
+impl Prefilter for RpfPrefilter {
+    fn name(&self) -> &'static str {
+        "rpf"
+    }
+
+    fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+        let fits: Vec<AxisFit> = (0..3)
+            .into_par_iter()
+            .map(|axis| {
+                let z: Vec<f64> = samples.iter().map(|a| a[axis]).collect();
+                self.run(key, axis, &z, false)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Level {
+            reference: None,
+            mean: Vector3::from_fn(|i, _| fits[i].level),
+            std_error: Vector3::from_fn(|i, _| fits[i].std_error),
+            spread: Vector3::from_fn(|i, _| fits[i].spread),
+            count: samples.len(),
+        })
+    }
+}
+
+/// The static-level state-space model (state: the level, sensor units).
+#[derive(Debug, Clone, Copy)]
+struct StaticLevel {
+    start: f64,
+    sigma: f64,
+    q: f64,
+    likelihood: Likelihood,
+    inv_sigma2: f64,
+    half_nu_plus_one: f64,
+    inv_nu_sigma2: f64,
+}
+
+impl StaticLevel {
+    fn new(start: f64, sigma: f64, q: f64, likelihood: Likelihood) -> Self {
+        let nu = match likelihood {
+            Likelihood::StudentT { nu } => nu,
+            Likelihood::Gaussian => 1.0,
+        };
+        Self {
+            start,
+            sigma,
+            q,
+            likelihood,
+            inv_sigma2: 1.0 / (sigma * sigma),
+            half_nu_plus_one: 0.5 * (nu + 1.0),
+            inv_nu_sigma2: 1.0 / (nu * sigma * sigma),
+        }
+    }
+}
+
+impl Model<1> for StaticLevel {
+    type Observation = f64;
+
+    fn initial<R: Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, 1> {
+        // Prior: the median of the first samples, spread by one noise sigma.
+        let e: f64 = StandardNormal.sample(rng);
+        SVector::from([self.start + self.sigma * e])
+    }
+
+    #[inline]
+    fn propagate<R: Rng + ?Sized>(&self, x: &mut SVector<f64, 1>, rng: &mut R) {
+        if self.q > 0.0 {
+            let e: f64 = StandardNormal.sample(rng);
+            x[0] += self.q * e;
+        }
+    }
+
+    #[inline]
+    fn log_likelihood(&self, x: &SVector<f64, 1>, z: &f64) -> f64 {
+        let r = z - x[0];
+        match self.likelihood {
+            Likelihood::Gaussian => -0.5 * r * r * self.inv_sigma2,
+            // Constant terms dropped: they cancel in the weights.
+            Likelihood::StudentT { .. } => {
+                -self.half_nu_plus_one * (r * r * self.inv_nu_sigma2).ln_1p()
+            }
+        }
+    }
+}
+
+/// Robust noise scale: 1.4826 MAD of first differences / sqrt(2); falls back to the
+/// standard deviation of the differences for heavily quantised data (MAD = 0).
+fn noise_scale(z: &[f64]) -> f64 {
+    if z.len() < 2 {
+        return 0.0;
+    }
+    let mut d: Vec<f64> = z.windows(2).map(|w| w[1] - w[0]).collect();
+    let med = median(&d);
+    d.iter_mut().for_each(|v| *v = (*v - med).abs());
+    let mad = median(&d) * 1.482_602_218_505_602 / std::f64::consts::SQRT_2;
+    if mad > 0.0 {
+        return mad;
+    }
+    let diffs: Vec<f64> = z.windows(2).map(|w| w[1] - w[0]).collect();
+    let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    (diffs.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt()
+        / std::f64::consts::SQRT_2
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    super::median_in_place(&mut v)
+}
+
+/// SplitMix64 of (seed, key, axis): independent, thread-count-free streams per series.
+fn series_seed(seed: u64, key: u64, axis: usize) -> u64 {
+    let mut z = seed
+        ^ key.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (axis as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

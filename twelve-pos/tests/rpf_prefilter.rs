@@ -1,0 +1,135 @@
+//! The RPF prefilter: accuracy against the noise, robustness to shocks, stated
+//! uncertainty, determinism across thread counts, bad settings.
+
+use accel_model::{ErrorModel, sim::SensorSim};
+use nalgebra::Vector3;
+use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{
+    Error, levels,
+    prefilter::{KernelKind, Likelihood, Mean, Prefilter, ResamplerKind, RpfPrefilter},
+};
+
+const SIGMA: f64 = 0.01;
+const N: usize = 1000;
+
+fn sessions(shock_rate: f64, count: usize, seed: u64) -> Vec<Vec<Vector3<f64>>> {
+    let sim = SensorSim::new(ErrorModel::identity())
+        .with_noise(Vector3::repeat(SIGMA))
+        .with_shocks(shock_rate, 20.0, 60.0);
+    let forces = vec![Vector3::new(0.3, -0.2, 0.93); count];
+    sim.static_session(&forces, N, &mut StdRng::seed_from_u64(seed))
+        .unwrap()
+        .samples
+}
+
+/// RMS level error over all axes and series, in units of sigma / sqrt(N).
+fn rms_error(pf: &dyn Prefilter, data: &[Vec<Vector3<f64>>]) -> f64 {
+    let truth = Vector3::new(0.3, -0.2, 0.93);
+    let lv = levels(pf, data, None).unwrap();
+    let sq: f64 = lv.iter().map(|l| (l.mean - truth).norm_squared()).sum();
+    (sq / (3 * lv.len()) as f64).sqrt() / (SIGMA / (N as f64).sqrt())
+}
+
+/// White noise: the RPF's level error is at the noise limit (the mean's), its stated
+/// standard error is sigma / sqrt(N) to within 15 %. 12 series x 3 axes = 36 draws: the
+/// RMS of 36 unit normals lies in [0.7, 1.3] with probability > 0.99.
+#[test]
+fn white_noise_at_the_noise_limit() {
+    let data = sessions(0.0, 12, 1);
+    let rpf = RpfPrefilter::default()
+        .with_particles(500)
+        .unwrap()
+        .with_likelihood(Likelihood::Gaussian)
+        .unwrap();
+    let e_rpf = rms_error(&rpf, &data);
+    let e_mean = rms_error(&Mean, &data);
+    assert!((0.7..1.3).contains(&e_mean), "mean {e_mean}");
+    assert!((0.7..1.35).contains(&e_rpf), "rpf {e_rpf}");
+    let lv = levels(&rpf, &data, None).unwrap();
+    for l in &lv {
+        for i in 0..3 {
+            let ratio = l.std_error[i] / (SIGMA / (N as f64).sqrt());
+            assert!(
+                (0.85..1.15).contains(&ratio),
+                "stated std error ratio {ratio}"
+            );
+            // The robust noise scale (MAD of first differences, 37 % efficient: relative
+            // sd about 1.2 / sqrt(N) = 3.8 % here) is within 4 sd of sigma.
+            assert!(
+                (l.spread[i] / SIGMA - 1.0).abs() < 0.15,
+                "spread {}",
+                l.spread[i]
+            );
+        }
+    }
+}
+
+/// With 3 % of samples hit by 20-60 sigma spikes the mean is biased by about
+/// 0.03 x 40 sigma x (random sign) per series, ~ 4 x its noise at N = 1000; the Student-t
+/// RPF stays near the noise limit.
+#[test]
+fn student_t_rejects_shocks() {
+    let data = sessions(0.03, 12, 2);
+    let rpf = RpfPrefilter::default().with_particles(500).unwrap();
+    let e_rpf = rms_error(&rpf, &data);
+    let e_mean = rms_error(&Mean, &data);
+    assert!(e_rpf < 1.5, "rpf {e_rpf}");
+    assert!(e_mean > 2.0 * e_rpf, "mean {e_mean} vs rpf {e_rpf}");
+}
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let data = sessions(0.01, 4, 3);
+    let rpf = RpfPrefilter::default()
+        .with_particles(200)
+        .unwrap()
+        .with_kernel(KernelKind::Epanechnikov)
+        .with_resampler(ResamplerKind::Residual)
+        .with_seed(9);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| levels(&rpf, &data, None).unwrap())
+    };
+    assert_eq!(run(1), run(2));
+    // A different seed gives different (but equally good) numbers.
+    let other = levels(&rpf.clone().with_seed(10), &data, None).unwrap();
+    assert_ne!(other, run(1));
+}
+
+#[test]
+fn filtered_series_and_degenerate_data() {
+    let rpf = RpfPrefilter::default().with_particles(100).unwrap();
+    let z: Vec<f64> = (0..300)
+        .map(|i| 5.0 + if i % 2 == 0 { 0.01 } else { -0.01 })
+        .collect();
+    let fit = rpf.filter_series(0, 0, &z).unwrap();
+    let series = fit.series.unwrap();
+    assert_eq!(series.len(), 300);
+    assert!((series[299] - 5.0).abs() < 0.005);
+    // Constant data (e.g. a saturated or heavily quantised axis): exact, zero error.
+    let fit = rpf.filter_series(0, 0, &[7.0; 50]).unwrap();
+    assert_eq!((fit.level, fit.std_error), (7.0, 0.0));
+    assert!(matches!(
+        rpf.filter_series(0, 0, &[]),
+        Err(Error::EmptyPosition { .. })
+    ));
+}
+
+#[test]
+fn bad_settings_are_errors() {
+    assert!(RpfPrefilter::default().with_particles(1).is_err());
+    assert!(RpfPrefilter::default().with_threshold(0.0).is_err());
+    assert!(
+        RpfPrefilter::default()
+            .with_likelihood(Likelihood::StudentT { nu: -1.0 })
+            .is_err()
+    );
+    assert!(
+        RpfPrefilter::default()
+            .with_process_noise(f64::NAN)
+            .is_err()
+    );
+}
