@@ -230,6 +230,120 @@ impl SensorSim {
     }
 }
 
+/// What [`SensorSim::continuous_log`] recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinuousRecording {
+    /// Sample times, seconds from 0, at the simulator's rate.
+    pub t: Vec<f64>,
+    /// Raw samples, sensor units.
+    pub samples: Vec<Vec3>,
+    /// `(start, end)` times (s) of each still pose, in order.
+    pub still: Vec<(f64, f64)>,
+    /// Specific force (g, sensor frame) during each still pose.
+    pub true_forces: Vec<Vec3>,
+}
+
+type Vec3 = Vector3<f64>;
+
+impl SensorSim {
+    /// Simulates a hand-held session as one continuous log: the sensor is held still in
+    /// each orientation of `poses` (rotation from sensor to world frame; world z up) for
+    /// `still_s` seconds (the first for `first_still_s`), and moved to the next over
+    /// `move_s` seconds along the shortest rotation while being shaken with random
+    /// accelerations of `shake_g` g RMS per axis (world frame, low-pass filtered).
+    ///
+    /// Specific force in the sensor frame is `R^T (e_z + a)`, with `a` the acceleration in g.
+    ///
+    /// # Errors
+    /// As [`static_session`](Self::static_session), plus [`Error::InvalidParameter`] for
+    /// non-positive durations.
+    pub fn continuous_log<R: Rng + ?Sized>(
+        &self,
+        poses: &[Rotation3<f64>],
+        first_still_s: f64,
+        still_s: f64,
+        move_s: f64,
+        shake_g: f64,
+        rng: &mut R,
+    ) -> Result<ContinuousRecording, Error> {
+        self.validate()?;
+        for (name, v) in [
+            ("first_still_s", first_still_s),
+            ("still_s", still_s),
+            ("move_s", move_s),
+            ("shake_g", shake_g),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "durations and shake must be finite and >= 0",
+                });
+            }
+        }
+        let dt = 1.0 / self.rate_hz;
+        let up = Vector3::z();
+        let mut rec = ContinuousRecording {
+            t: Vec::new(),
+            samples: Vec::new(),
+            still: Vec::new(),
+            true_forces: Vec::new(),
+        };
+        let mut drift = Vector3::zeros();
+        let mut time = 0.0;
+        let push = |rec: &mut ContinuousRecording,
+                    f: &Vec3,
+                    drift: &mut Vec3,
+                    rng: &mut R,
+                    time: &mut f64| {
+            rec.t.push(*time);
+            rec.samples.push(self.sample(f, drift, rng));
+            *time += dt;
+        };
+        let mut shake = Vector3::zeros();
+        for (k, pose) in poses.iter().enumerate() {
+            let hold = if k == 0 { first_still_s } else { still_s };
+            let f = pose.inverse() * up;
+            let t0 = time;
+            for _ in 0..(hold * self.rate_hz).round() as usize {
+                push(&mut rec, &f, &mut drift, rng, &mut time);
+            }
+            rec.still.push((t0, time - dt));
+            rec.true_forces.push(f);
+            if let Some(next) = poses.get(k + 1) {
+                let steps = (move_s * self.rate_hz).round().max(1.0) as usize;
+                // First-order low-pass of white noise: a hand's shake, about 5 Hz wide.
+                let alpha = (-2.0 * std::f64::consts::PI * 5.0 * dt).exp();
+                let gain = shake_g * (1.0 - alpha * alpha).sqrt();
+                for s in 0..steps {
+                    let frac = (s + 1) as f64 / (steps + 1) as f64;
+                    let r = pose.slerp(next, frac);
+                    shake = shake * alpha + gaussian3(rng) * gain;
+                    let fm = r.inverse() * (up + shake);
+                    push(&mut rec, &fm, &mut drift, rng, &mut time);
+                }
+            }
+        }
+        Ok(rec)
+    }
+}
+
+/// `n` rotations with uniformly distributed orientation (Shoemake's method via random
+/// unit quaternions), for simulating hand-placed poses.
+pub fn random_rotations<R: Rng + ?Sized>(n: usize, rng: &mut R) -> Vec<Rotation3<f64>> {
+    (0..n)
+        .map(|_| {
+            let q = nalgebra::Quaternion::new(
+                StandardNormal.sample(rng),
+                StandardNormal.sample(rng),
+                StandardNormal.sample(rng),
+                StandardNormal.sample(rng),
+            );
+            nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix()
+        })
+        .collect()
+}
+
 /// Three independent standard normal draws.
 pub fn gaussian3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
     Vector3::from_fn(|_, _| StandardNormal.sample(rng))

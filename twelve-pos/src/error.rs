@@ -124,6 +124,12 @@ pub enum Error {
         /// What happened and what to do.
         reason: String,
     },
+    /// A continuous log that static detection cannot use.
+    #[error("unusable log: {reason}")]
+    BadLog {
+        /// What is wrong and what to record instead.
+        reason: String,
+    },
     /// An error of the underlying error model (e.g. a singular estimated `K`).
     #[error(transparent)]
     Model(#[from] accel_model::Error),

@@ -36,6 +36,7 @@
 #![warn(missing_debug_implementations)]
 
 mod calibration;
+pub mod detect;
 mod error;
 pub mod io;
 mod level;

@@ -5,16 +5,20 @@
 //! | [`Paper`] | the paper's two groups of six (+-x, +-y, +-z each) | propagated from level std errors |
 //! | [`Ferraris`] | +-x, +-y, +-z (more are averaged) | propagated |
 //! | [`LeastSquares`] | >= 4 non-coplanar known positions | full covariance, Cramer-Rao efficient for white noise |
+//! | [`OrientationFree`] | >= 9 (better 12+) well-spread still poses, orientations unknown | from the Jacobian |
 //!
-//! All assume the positions are exactly known; placement error goes straight into `K`.
+//! The first three assume the positions are exactly known; placement error goes straight
+//! into `K` (about 1.7 % of 1 g per degree). [`OrientationFree`] uses only `|f| = 1 g`.
 
 mod axis_pairs;
 mod ferraris;
 mod least_squares;
+mod orientation_free;
 mod paper;
 
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
+pub use orientation_free::{MAX_JACOBIAN_CONDITION, OrientationFree};
 pub use paper::Paper;
 
 use crate::{Calibration, Error, Level};

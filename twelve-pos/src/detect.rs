@@ -1,0 +1,260 @@
+//! Static-interval detection in a continuous log (hand-held calibration).
+//!
+//! **Rule.** For each sample the moving variance of each axis over a centred window of
+//! `window_s` seconds is summed over the axes, `v_k = var_x + var_y + var_z` (sensor
+//! units squared). The noise level `v_0` is the median of `v_k` over the initial still
+//! period (`initial_still_s`, during which the user must hold the sensor still); a sample
+//! is still when `v_k < threshold_factor * v_0`. Runs of still samples at least
+//! `min_duration_s` long, trimmed by half a window at each end (where the window still
+//! straddles motion), are the intervals. This is the detector of Tedaldi, Pretto &
+//! Menegatti (ICRA 2014) with its threshold tied to the measured noise, so it works in any
+//! unit without tuning. Defaults: window 0.5 s, factor 4, minimum 1 s, initial period 2 s.
+
+use nalgebra::Vector3;
+
+use crate::{Error, Level, io::Log, prefilter::Mean, prefilter::Prefilter};
+
+/// Detector settings; see the module docs for the rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detector {
+    window_s: f64,
+    threshold_factor: f64,
+    min_duration_s: f64,
+    initial_still_s: f64,
+}
+
+impl Default for Detector {
+    fn default() -> Self {
+        Self {
+            window_s: 0.5,
+            threshold_factor: 4.0,
+            min_duration_s: 1.0,
+            initial_still_s: 2.0,
+        }
+    }
+}
+
+/// One detected still interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StillInterval {
+    /// First sample (0-based index into the log).
+    pub start: usize,
+    /// One past the last sample.
+    pub end: usize,
+    /// Time of the first sample, s.
+    pub t_start: f64,
+    /// Time of the last sample, s.
+    pub t_end: f64,
+    /// The interval's level (mean prefilter, no reference).
+    pub level: Level,
+}
+
+fn positive(name: &'static str, v: f64) -> Result<f64, Error> {
+    if v > 0.0 && v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::InvalidSetting {
+            name,
+            value: v,
+            reason: "must be finite and > 0".into(),
+        })
+    }
+}
+
+impl Detector {
+    /// Window length in seconds (default 0.5).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] unless finite and > 0 (likewise for the other setters).
+    pub fn with_window(mut self, seconds: f64) -> Result<Self, Error> {
+        self.window_s = positive("window_s", seconds)?;
+        Ok(self)
+    }
+
+    /// Threshold as a multiple of the initial noise variance (default 4).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] unless > 1.
+    pub fn with_threshold_factor(mut self, factor: f64) -> Result<Self, Error> {
+        if !(factor > 1.0 && factor.is_finite()) {
+            return Err(Error::InvalidSetting {
+                name: "threshold_factor",
+                value: factor,
+                reason: "must be > 1".into(),
+            });
+        }
+        self.threshold_factor = factor;
+        Ok(self)
+    }
+
+    /// Minimum still duration in seconds (default 1).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`].
+    pub fn with_min_duration(mut self, seconds: f64) -> Result<Self, Error> {
+        self.min_duration_s = positive("min_duration_s", seconds)?;
+        Ok(self)
+    }
+
+    /// Length of the initial still period in seconds (default 2).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`].
+    pub fn with_initial_still(mut self, seconds: f64) -> Result<Self, Error> {
+        self.initial_still_s = positive("initial_still_s", seconds)?;
+        Ok(self)
+    }
+
+    /// Finds the still intervals of `log`.
+    ///
+    /// # Errors
+    /// [`Error::BadLog`] for irregular timestamps or gaps (more than 50 % off the median
+    /// sample period), a log shorter than the initial period, or an initial period that is
+    /// not still (its overall scatter above 3x the windowed one, its halves' means apart by
+    /// more than the noise allows, or another stretch of the log 25x quieter);
+    /// [`Error::TooFewPositions`] when no interval is found.
+    ///
+    /// # Example
+    /// ```
+    /// use accel_model::{ErrorModel, sim::{SensorSim, random_rotations}};
+    /// use nalgebra::Vector3;
+    /// use rand::{SeedableRng, rngs::StdRng};
+    /// use twelve_pos::{detect::Detector, io::Log};
+    /// let mut rng = StdRng::seed_from_u64(1);
+    /// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002)).with_rate(100.0);
+    /// let rec = sim.continuous_log(&random_rotations(4, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)?;
+    /// let found = Detector::default().detect(&Log { t: rec.t, samples: rec.samples })?;
+    /// assert_eq!(found.len(), 4);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn detect(&self, log: &Log) -> Result<Vec<StillInterval>, Error> {
+        let n = log.t.len();
+        if n != log.samples.len() {
+            return Err(Error::BadLog {
+                reason: format!("{} times but {} samples", n, log.samples.len()),
+            });
+        }
+        if n < 3 {
+            return Err(Error::BadLog {
+                reason: "fewer than 3 samples".into(),
+            });
+        }
+        let mut dts: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
+        let dt = {
+            let mut d = dts.clone();
+            crate::prefilter::median_in_place(&mut d)
+        };
+        if let Some(k) = dts.iter().position(|d| (d - dt).abs() > 0.5 * dt) {
+            let what = if dts[k] > dt {
+                "a gap"
+            } else {
+                "irregular sampling"
+            };
+            return Err(Error::BadLog {
+                reason: format!(
+                    "{what} at t = {} s: {} s between samples where the log's period is {dt} s; \
+                     record at a constant rate without dropouts",
+                    log.t[k], dts[k]
+                ),
+            });
+        }
+        dts.clear();
+        let half = ((self.window_s / dt / 2.0).round() as usize).max(1);
+        let v = moving_variance(&log.samples, half);
+        let n_init = (self.initial_still_s / dt).round() as usize;
+        if n_init + 2 * half >= n {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the log is shorter than its initial still period ({} s)",
+                    self.initial_still_s
+                ),
+            });
+        }
+        let mut init: Vec<f64> = v[half..n_init.max(half + 1)].to_vec();
+        let v0 = crate::prefilter::median_in_place(&mut init);
+        // The initial period must look like noise: its overall scatter close to the moving
+        // one (no slow rotation inside), and no other stretch of the log much quieter.
+        // And its two halves agree in mean to within the noise (a slow turn or a uniformly
+        // shaken log fails this: chi-square with 3 dof, 25 is p ~ 1e-5).
+        let (_, sd) = crate::prefilter::mean_and_std(&log.samples[..n_init]);
+        let total = sd.norm_squared();
+        let quietest = v[half..n - half]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let mid = n_init / 2;
+        let (m1, _) = crate::prefilter::mean_and_std(&log.samples[..mid]);
+        let (m2, _) = crate::prefilter::mean_and_std(&log.samples[mid..n_init]);
+        let drift =
+            (m1 - m2).norm_squared() / (v0 * (1.0 / mid as f64 + 1.0 / (n_init - mid) as f64));
+        if !(total <= 3.0 * v0 + f64::MIN_POSITIVE) || quietest * 25.0 < v0 || drift > 25.0 {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the first {} s are not still (variance {total:.3e} vs windowed {v0:.3e}); start the \
+                     recording with the sensor resting untouched for a few seconds",
+                    self.initial_still_s
+                ),
+            });
+        }
+        let limit = self.threshold_factor * v0;
+        let min_len = (self.min_duration_s / dt).round() as usize;
+        let mut out = Vec::new();
+        let mut k = 0;
+        while k < n {
+            if v[k] < limit {
+                let s = k;
+                while k < n && v[k] < limit {
+                    k += 1;
+                }
+                // Trim half a window at each end unless the run touches the log's edge.
+                let a = if s == 0 { 0 } else { s + half };
+                let b = if k == n { n } else { k.saturating_sub(half) };
+                if b > a && b - a >= min_len.max(2) {
+                    let level = Mean.estimate(out.len() as u64, &log.samples[a..b])?;
+                    out.push(StillInterval {
+                        start: a,
+                        end: b,
+                        t_start: log.t[a],
+                        t_end: log.t[b - 1],
+                        level,
+                    });
+                }
+            } else {
+                k += 1;
+            }
+        }
+        if out.is_empty() {
+            return Err(Error::TooFewPositions {
+                solver: "static detection",
+                needed: 1,
+                got: 0,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// Per-sample sum over axes of the variance in the window `[k - half, k + half]`
+/// (clipped at the ends), by running sums about the first sample (exact for large
+/// offsets such as raw counts).
+fn moving_variance(samples: &[Vector3<f64>], half: usize) -> Vec<f64> {
+    let n = samples.len();
+    let c = samples[0];
+    let mut s1 = vec![Vector3::zeros(); n + 1];
+    let mut s2 = vec![Vector3::zeros(); n + 1];
+    for (i, a) in samples.iter().enumerate() {
+        let d = a - c;
+        s1[i + 1] = s1[i] + d;
+        s2[i + 1] = s2[i] + d.component_mul(&d);
+    }
+    (0..n)
+        .map(|k| {
+            let lo = k.saturating_sub(half);
+            let hi = (k + half + 1).min(n);
+            let m = (hi - lo) as f64;
+            let mean = (s1[hi] - s1[lo]) / m;
+            let var = (s2[hi] - s2[lo]) / m - mean.component_mul(&mean);
+            var.iter().map(|v| v.max(0.0)).sum::<f64>() * m / (m - 1.0).max(1.0)
+        })
+        .collect()
+}

@@ -1,0 +1,263 @@
+//! Hand-placed calibration: static detection on continuous logs, the orientation-free
+//! solver, and its failure modes.
+
+use accel_model::{
+    ErrorModel,
+    sim::{SensorSim, random_rotations},
+};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{
+    Error, Level, PositionTable,
+    detect::Detector,
+    io::Log,
+    levels,
+    prefilter::Mean,
+    solver::{LeastSquares, OrientationFree, Solver},
+};
+
+/// A consumer MEMS part in g: 20-40 mg offsets, 1-2 % scale errors, 0.5-1 % cross-axis.
+fn sensor() -> ErrorModel {
+    ErrorModel::new(
+        Vector3::new(0.021, -0.034, 0.04),
+        Matrix3::new(
+            1.012, 0.008, -0.005, -0.006, 0.987, 0.009, 0.004, -0.007, 1.019,
+        ),
+    )
+    .unwrap()
+}
+
+const NOISE: f64 = 0.002; // 2 mg
+
+/// Largest | |K^-1 (A - b)| - 1 | over noise-free readings at random orientations.
+fn held_out_norm_error(cal: &ErrorModel, truth: &ErrorModel, seed: u64) -> f64 {
+    let mut rng = StdRng::seed_from_u64(seed);
+    random_rotations(200, &mut rng)
+        .iter()
+        .map(|r| {
+            let f = r.inverse() * Vector3::z();
+            (cal.correct(&truth.measure(&f)).norm() - 1.0).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn detects_every_pose_and_calibrates_from_a_continuous_log() {
+    let truth = sensor();
+    let sim = SensorSim::new(truth.clone())
+        .with_noise(Vector3::repeat(NOISE))
+        .with_rate(100.0);
+    let mut rng = StdRng::seed_from_u64(30);
+    let poses = random_rotations(30, &mut rng);
+    let rec = sim
+        .continuous_log(&poses, 3.0, 3.0, 1.5, 0.3, &mut rng)
+        .unwrap();
+    let log = Log {
+        t: rec.t.clone(),
+        samples: rec.samples.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    // Every pose found once, and no detected interval reaches into motion.
+    assert_eq!(
+        found.len(),
+        30,
+        "{:?}",
+        found
+            .iter()
+            .map(|i| (i.t_start, i.t_end))
+            .collect::<Vec<_>>()
+    );
+    for (iv, &(t0, t1)) in found.iter().zip(&rec.still) {
+        assert!(
+            iv.t_start >= t0 - 1e-9 && iv.t_end <= t1 + 1e-9,
+            "{iv:?} outside ({t0}, {t1})"
+        );
+        // 3 s minus half a window of smear and half a window of trim at each end.
+        assert!(
+            iv.t_end - iv.t_start > 1.95,
+            "interval too short: {}",
+            iv.t_end - iv.t_start
+        );
+    }
+    let lv: Vec<Level> = found.iter().map(|i| i.level.clone()).collect();
+    let cal = OrientationFree::default().solve(&lv).unwrap();
+    // Bias within 0.1 mg.
+    let db = (cal.model.bias() - truth.bias()).abs().max();
+    assert!(db < 1e-4, "bias error {db} g");
+    // K K^T (the frame-free part of K) within 1e-3 relative.
+    let kk = |m: &Matrix3<f64>| m * m.transpose();
+    let rel = (kk(cal.model.matrix()) - kk(truth.matrix())).norm() / kk(truth.matrix()).norm();
+    assert!(rel < 1e-3, "K K^T relative error {rel}");
+    // Poses not used in the fit: norm error under 0.5 mg.
+    let e = held_out_norm_error(&cal.model, &truth, 31);
+    assert!(e < 5e-4, "held-out norm error {e} g");
+    // Stated bias std is of the order of the actual error (within 4 sigma).
+    let bs = cal.bias_std.unwrap();
+    for i in 0..3 {
+        assert!((cal.model.bias()[i] - truth.bias()[i]).abs() < 4.0 * bs[i] + 1e-6);
+    }
+}
+
+/// 26 nominal poses: the 6 faces, 12 edges and 8 corners of a cube, as specific force.
+fn spread_table() -> PositionTable {
+    let mut f = Vec::new();
+    for x in -1..=1 {
+        for y in -1..=1 {
+            for z in -1..=1 {
+                if (x, y, z) != (0, 0, 0) {
+                    f.push(Vector3::new(x as f64, y as f64, z as f64).normalize());
+                }
+            }
+        }
+    }
+    PositionTable::new("cube-26", f).unwrap()
+}
+
+/// With 2 degrees of placement error the known-orientation fit puts the placement error
+/// into K; the orientation-free fit does not. Noise-free held-out norm error, 26 poses.
+#[test]
+fn orientation_free_beats_least_squares_under_placement_error() {
+    let truth = sensor();
+    let table = spread_table();
+    let sim = SensorSim::new(truth.clone())
+        .with_noise(Vector3::repeat(NOISE))
+        .with_placement_error_deg(2.0);
+    let rec = sim
+        .static_session(table.forces(), 300, &mut StdRng::seed_from_u64(2))
+        .unwrap();
+    let lv = levels(&Mean, &rec.samples, Some(&table)).unwrap();
+    let ls = LeastSquares::default().solve(&lv).unwrap();
+    let of = OrientationFree::default().solve(&lv).unwrap();
+    let e_ls = held_out_norm_error(&ls.model, &truth, 3);
+    let e_of = held_out_norm_error(&of.model, &truth, 3);
+    assert!(
+        e_of * 10.0 < e_ls,
+        "orientation-free {e_of} vs least squares {e_ls}"
+    );
+    // With references the frame is aligned: K itself is close to the truth, up to the
+    // residual rotation that 26 placement errors of 2 deg (x sqrt 3 per pose) average to,
+    // about 3.5 deg / sqrt(26) = 0.7 deg = 0.012 rad; allow 2x.
+    let dk = (of.model.matrix() - truth.matrix()).abs().max();
+    assert!(dk < 0.025, "aligned K error {dk}");
+}
+
+#[test]
+fn noise_free_poses_are_recovered_exactly() {
+    let truth = sensor();
+    let mut rng = StdRng::seed_from_u64(4);
+    let lv: Vec<Level> = random_rotations(15, &mut rng)
+        .iter()
+        .map(|r| {
+            Level::from_mean(
+                None,
+                truth.measure(&(r.inverse() * Vector3::z())),
+                Vector3::repeat(1e-4),
+                100,
+            )
+        })
+        .collect();
+    let cal = OrientationFree::default().solve(&lv).unwrap();
+    assert!((cal.model.bias() - truth.bias()).norm() < 1e-9);
+    let kk = |m: &Matrix3<f64>| m * m.transpose();
+    assert!((kk(cal.model.matrix()) - kk(truth.matrix())).norm() < 1e-9);
+    assert!(cal.residuals.iter().all(|r| r.x.abs() < 1e-10));
+    // Raw counts with a large offset need no unit conversion first.
+    let counts = ErrorModel::new(
+        Vector3::new(32768.0, 32700.0, 32900.0),
+        truth.matrix() * 16384.0,
+    )
+    .unwrap();
+    let lv: Vec<Level> = random_rotations(15, &mut rng)
+        .iter()
+        .map(|r| {
+            Level::from_mean(
+                None,
+                counts.measure(&(r.inverse() * Vector3::z())),
+                Vector3::repeat(1.0),
+                100,
+            )
+        })
+        .collect();
+    let cal = OrientationFree::default().solve(&lv).unwrap();
+    assert!((cal.model.bias() - counts.bias()).norm() < 1e-6);
+}
+
+#[test]
+fn failure_cases_say_what_to_record() {
+    let truth = sensor();
+    let mut rng = StdRng::seed_from_u64(5);
+    let level_at = |r: &Rotation3<f64>| {
+        Level::from_mean(
+            None,
+            truth.measure(&(r.inverse() * Vector3::z())),
+            Vector3::repeat(1e-4),
+            100,
+        )
+    };
+    // Five poses.
+    let five: Vec<Level> = random_rotations(5, &mut rng).iter().map(level_at).collect();
+    let e = OrientationFree::default().solve(&five).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::TooFewPositions {
+                needed: 9,
+                got: 5,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // Twenty poses all within 20 degrees of each other.
+    let near: Vec<Level> = (0..20)
+        .map(|_| {
+            let v = accel_model::sim::gaussian3(&mut rng);
+            level_at(&Rotation3::from_scaled_axis(
+                v.normalize() * rng_angle(&mut rng),
+            ))
+        })
+        .collect();
+    let e = OrientationFree::default().solve(&near).unwrap_err();
+    match &e {
+        Error::DegenerateDesign { condition, reason } => {
+            assert!(*condition > 1e5);
+            assert!(reason.contains("record 12 or more poses"), "{reason}");
+        }
+        other => panic!("expected a degenerate design, got {other}"),
+    }
+    // A log with no still period: the sensor is shaken all the time.
+    let sim = SensorSim::new(truth.clone())
+        .with_noise(Vector3::repeat(NOISE))
+        .with_rate(100.0);
+    let poses = random_rotations(12, &mut rng);
+    let rec = sim
+        .continuous_log(&poses, 0.0, 0.0, 2.0, 0.3, &mut rng)
+        .unwrap();
+    let e = Detector::default()
+        .detect(&Log {
+            t: rec.t,
+            samples: rec.samples,
+        })
+        .unwrap_err();
+    assert!(
+        matches!(&e, Error::BadLog { reason } if reason.contains("resting untouched")),
+        "{e}"
+    );
+    // Gaps and irregular timestamps.
+    let t: Vec<f64> = (0..1000)
+        .map(|k| k as f64 * 0.01 + if k > 500 { 0.5 } else { 0.0 })
+        .collect();
+    let log = Log {
+        t,
+        samples: vec![Vector3::z(); 1000],
+    };
+    assert!(
+        matches!(Detector::default().detect(&log), Err(Error::BadLog { reason }) if reason.contains("a gap"))
+    );
+}
+
+/// Uniform angle in [0, 10] degrees (so any two poses are within 20 degrees).
+fn rng_angle(rng: &mut StdRng) -> f64 {
+    use rand::RngExt;
+    rng.random::<f64>() * 10f64.to_radians()
+}
