@@ -8,9 +8,11 @@ use clap::{Parser, ValueEnum};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
-    Calibration, PositionTable, io, levels,
+    Calibration, PositionTable,
+    detect::Detector,
+    io, levels,
     prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
-    solver::{Ferraris, LeastSquares, Paper, Solver},
+    solver::{Ferraris, LeastSquares, OrientationFree, Paper, Solver},
 };
 
 /// A `--method` or `--prefilter` choice.
@@ -19,6 +21,7 @@ pub enum Method {
     Paper,
     LeastSquares,
     Ferraris,
+    OrientationFree,
 }
 
 /// A `--method` or `--prefilter` choice.
@@ -62,9 +65,22 @@ pub struct Args {
     /// Position table CSV `position,fx,fy,fz` (g). Default: the paper's twelve.
     #[arg(long)]
     pub positions: Option<String>,
-    /// Solver.
-    #[arg(long, value_enum, default_value = "least-squares")]
-    pub method: Method,
+    /// Continuous log CSV `t,ax,ay,az` of a hand-held session: still intervals are
+    /// detected, then solved orientation-free.
+    #[arg(long, conflicts_with = "input")]
+    pub log: Option<String>,
+    /// Solver [default: least-squares, or orientation-free with --log].
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Static detection: moving-variance window, seconds.
+    #[arg(long, default_value_t = 0.5)]
+    pub window: f64,
+    /// Static detection: threshold as a multiple of the initial noise variance.
+    #[arg(long, default_value_t = 4.0)]
+    pub threshold_factor: f64,
+    /// Static detection: minimum still duration, seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub min_duration: f64,
     /// Prefilter turning each position's samples into one level.
     #[arg(long, value_enum, default_value = "mean")]
     pub prefilter: PrefilterKind,
@@ -103,11 +119,20 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         Some(path) => io::read_positions_csv(path)?,
         None => PositionTable::paper_twelve(),
     };
-    let solver: Box<dyn Solver> = match args.method {
+    let method = args.method.unwrap_or(if args.log.is_some() {
+        Method::OrientationFree
+    } else {
+        Method::LeastSquares
+    });
+    let solver: Box<dyn Solver> = match method {
         Method::Paper => Box::new(Paper::new(args.alpha, args.beta)?),
         Method::LeastSquares => Box::new(LeastSquares::default()),
         Method::Ferraris => Box::new(Ferraris),
+        Method::OrientationFree => Box::new(OrientationFree::default()),
     };
+    if args.log.is_some() && !matches!(method, Method::OrientationFree) {
+        return Err("--log records unknown orientations: use --method orientation-free (the default for logs)".into());
+    }
     let prefilter: Box<dyn Prefilter> = match args.prefilter {
         PrefilterKind::Mean => Box::new(Mean),
         PrefilterKind::Median => Box::new(Median),
@@ -115,8 +140,54 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     };
     // Report text goes to stderr when the JSON goes to stdout, so stdout stays parseable.
     let quiet = args.output.as_deref() == Some("-");
-    let cal = match &args.input {
-        Some(path) => {
+    let mut intervals = Vec::new();
+    let cal = match (&args.input, &args.log) {
+        (_, Some(path)) => {
+            let log = io::read_log_csv(path)?;
+            let detector = Detector::default()
+                .with_window(args.window)?
+                .with_threshold_factor(args.threshold_factor)?
+                .with_min_duration(args.min_duration)?;
+            let found = detector.detect(&log).map_err(|e| format!("{path}: {e}"))?;
+            let series: Vec<Vec<Vector3<f64>>> = found
+                .iter()
+                .map(|iv| log.samples[iv.start..iv.end].to_vec())
+                .collect();
+            let lv = levels(prefilter.as_ref(), &series, None)?;
+            let cal = solver
+                .solve(&lv)
+                .map_err(|e| format!("{path}: {} still intervals detected: {e}", found.len()))?;
+            if !quiet {
+                println!(
+                    "{path}: {} samples, {} still intervals detected, prefilter {}",
+                    log.t.len(),
+                    found.len(),
+                    prefilter.name()
+                );
+                for (iv, r) in found.iter().zip(&cal.residuals) {
+                    println!(
+                        "  {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.2e} g",
+                        iv.t_start,
+                        iv.t_end,
+                        iv.end - iv.start,
+                        r.x
+                    );
+                }
+                print_calibration(&cal, None, "sensor units");
+            }
+            intervals = found
+                .iter()
+                .zip(&lv)
+                .map(|(iv, l)| {
+                    serde_json::json!({
+                        "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
+                        "mean": [l.mean.x, l.mean.y, l.mean.z],
+                    })
+                })
+                .collect();
+            cal
+        }
+        (Some(path), None) => {
             let samples = io::read_static_csv(path, table.len())?;
             let lv = levels(prefilter.as_ref(), &samples, Some(&table))?;
             let cal = solver.solve(&lv)?;
@@ -132,13 +203,18 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             }
             cal
         }
-        None => simulate(args, &table, prefilter.as_ref(), solver.as_ref(), quiet)?,
+        (None, None) => simulate(args, &table, prefilter.as_ref(), solver.as_ref(), quiet)?,
     };
     if let Some(out) = &args.output {
         let mut file = cal.to_file();
         file.extra
             .insert("prefilter".into(), prefilter.name().into());
-        file.extra.insert("positions".into(), table.name().into());
+        if args.log.is_none() {
+            file.extra.insert("positions".into(), table.name().into());
+        } else {
+            file.extra
+                .insert("intervals".into(), serde_json::Value::Array(intervals));
+        }
         io::write_calibration_json(out, &file)?;
         if out != "-" {
             println!("wrote {out}");

@@ -82,3 +82,62 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
         println!("largest residual: {worst:.3e} {units}");
     }
 }
+
+/// A consumer MEMS part with outputs in g: 20-40 mg offsets, 1-2 % scale errors,
+/// 0.5-1 % cross-axis terms (the hand-held examples' sensor).
+pub fn handheld_sensor() -> ErrorModel {
+    ErrorModel::new(
+        Vector3::new(0.021, -0.034, 0.04),
+        Matrix3::new(
+            1.012, 0.008, -0.005, -0.006, 0.987, 0.009, 0.004, -0.007, 1.019,
+        ),
+    )
+    .expect("well conditioned")
+}
+
+/// Simulates a hand-held session ([`handheld_sensor`], 2 mg noise, 100 Hz, `poses`
+/// random poses held 3 s, shaken 1.5 s moves) and writes it as `t,ax,ay,az`. Returns
+/// the true model.
+pub fn write_log_csv(
+    path: &str,
+    poses: usize,
+    seed: u64,
+) -> Result<ErrorModel, Box<dyn std::error::Error>> {
+    use accel_model::sim::{SensorSim, random_rotations};
+    use rand::{SeedableRng, rngs::StdRng};
+    use std::fmt::Write;
+    let truth = handheld_sensor();
+    let sim = SensorSim::new(truth.clone())
+        .with_noise(Vector3::repeat(0.002))
+        .with_rate(100.0);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let rec = sim.continuous_log(
+        &random_rotations(poses, &mut rng),
+        3.0,
+        3.0,
+        1.5,
+        0.3,
+        &mut rng,
+    )?;
+    let mut text = String::from("t,ax,ay,az\n");
+    for (t, a) in rec.t.iter().zip(&rec.samples) {
+        writeln!(text, "{t:.2},{:.6},{:.6},{:.6}", a.x, a.y, a.z)?;
+    }
+    std::fs::write(path, text)?;
+    Ok(truth)
+}
+
+/// 26 nominal poses: the 6 faces, 12 edges and 8 corners of a cube (specific force, g).
+pub fn cube_26() -> twelve_pos::PositionTable {
+    let mut f = Vec::new();
+    for x in -1i32..=1 {
+        for y in -1i32..=1 {
+            for z in -1i32..=1 {
+                if (x, y, z) != (0, 0, 0) {
+                    f.push(Vector3::new(x as f64, y as f64, z as f64).normalize());
+                }
+            }
+        }
+    }
+    twelve_pos::PositionTable::new("cube-26", f).expect("26 unit vectors")
+}

@@ -105,3 +105,30 @@ fn imucal_recording_through_the_program() {
     }
     assert_eq!(file.method, "ferraris");
 }
+
+#[test]
+fn continuous_log_through_the_program() {
+    let log = write("log.csv", "");
+    let truth = examples::write_log_csv(&log, 20, 3).unwrap();
+    let out = write("log.json", "");
+    run_with(&["--log", &log, "--output", &out]).unwrap();
+    let file = twelve_pos::io::read_calibration_json(&out).unwrap();
+    assert_eq!(file.method, "orientation-free");
+    assert_eq!(file.extra["intervals"].as_array().unwrap().len(), 20);
+    let b = file.model().unwrap();
+    assert!(
+        (b.bias() - truth.bias()).abs().max() < 2e-4,
+        "{:?}",
+        b.bias()
+    );
+    // Other methods cannot use a log: a clear error, not a wrong answer.
+    let err = run_with(&["--log", &log, "--method", "least-squares"]).unwrap_err();
+    assert!(err.contains("orientation-free"), "{err}");
+    // A log that is all motion names the file and says what to record.
+    let moving = write(
+        "moving.csv",
+        "t,ax,ay,az\n0.00,0,0,1\n0.01,0.5,0,0.8\n0.02,0,0.9,0.1\n0.03,1,0,0\n",
+    );
+    let err = run_with(&["--log", &moving]).unwrap_err();
+    assert!(err.contains(&moving), "{err}");
+}

@@ -225,6 +225,18 @@ fn failure_cases_say_what_to_record() {
         }
         other => panic!("expected a degenerate design, got {other}"),
     }
+    // The paper's twelve positions, exactly placed: only axis directions, so the
+    // cross-axis terms are invisible to the norm (however many repeats).
+    let table = PositionTable::paper_twelve();
+    let axis_only: Vec<Level> = table
+        .forces()
+        .iter()
+        .map(|f| Level::from_mean(Some(*f), truth.measure(f), Vector3::repeat(1e-4), 100))
+        .collect();
+    assert!(matches!(
+        OrientationFree::default().solve(&axis_only),
+        Err(Error::DegenerateDesign { .. })
+    ));
     // A log with no still period: the sensor is shaken all the time.
     let sim = SensorSim::new(truth.clone())
         .with_noise(Vector3::repeat(NOISE))

@@ -18,7 +18,9 @@ mod paper;
 
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
-pub use orientation_free::{MAX_JACOBIAN_CONDITION, OrientationFree};
+pub use orientation_free::{
+    MAX_GEOMETRY_CONDITION, MAX_JACOBIAN_CONDITION, OrientationFree, geometry_condition,
+};
 pub use paper::Paper;
 
 use crate::{Calibration, Error, Level};

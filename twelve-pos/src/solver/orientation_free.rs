@@ -150,21 +150,96 @@ fn initial_guess(a: &[Vector3<f64>]) -> Theta {
     ])
 }
 
-/// Condition number of the Jacobian with unit-norm columns (so that the units of bias
-/// and of `L`, counts and 1/counts, do not count as ill-conditioning), from the
-/// eigenvalues of its 9x9 normal matrix.
-fn condition(j: &Mat<f64>) -> f64 {
-    let raw =
-        SMatrix::<f64, 9, 9>::from_fn(|a, b| (0..j.nrows()).map(|i| j[(i, a)] * j[(i, b)]).sum());
-    let d = SVector::<f64, 9>::from_fn(|k, _| raw[(k, k)].sqrt().max(f64::MIN_POSITIVE));
-    let jtj = SMatrix::<f64, 9, 9>::from_fn(|a, b| raw[(a, b)] / (d[a] * d[b]));
-    let eig = jtj.symmetric_eigenvalues();
+/// Largest condition number of the pose geometry accepted (see [`geometry_condition`]).
+///
+/// Measured: 9 random poses about 28, 12 about 7, 30 about 3.5; the paper's twelve
+/// positions placed exactly: infinite, with 0.5 deg placement error about 420 (the fit
+/// would feed on the placement noise), with 2 deg about 50; 20 poses within 20 deg of
+/// each other about 7e5.
+pub const MAX_GEOMETRY_CONDITION: f64 = 100.0;
+
+/// Condition number of the pose directions' quadric design, rows
+/// `[x^2, y^2, z^2, xy, xz, yz, x, y, z]` with unit columns: the nine parameters are
+/// identifiable only when these rows span nine dimensions. Poses only along the axes
+/// (the paper's twelve, the classic six) leave the `xy, xz, yz` columns zero: the
+/// cross-axis terms are then invisible to a norm, however many repeats.
+pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
+    let row = |d: &Vector3<f64>| {
+        SVector::<f64, 9>::from_column_slice(&[
+            d.x * d.x,
+            d.y * d.y,
+            d.z * d.z,
+            d.x * d.y,
+            d.x * d.z,
+            d.y * d.z,
+            d.x,
+            d.y,
+            d.z,
+        ])
+    };
+    let raw: SMatrix<f64, 9, 9> = dirs
+        .iter()
+        .map(|d| {
+            let r = row(d);
+            r * r.transpose()
+        })
+        .sum();
+    // No column scaling here: the rows are dimensionless, and scaling would blow a
+    // near-zero cross-term column (axis-aligned poses plus noise) up to full size.
+    let eig = raw.symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
     if lo > 0.0 {
         (hi / lo).sqrt()
     } else {
         f64::INFINITY
     }
+}
+
+fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
+    let d = SVector::<f64, 9>::from_fn(|k, _| raw[(k, k)].sqrt());
+    if d.iter().any(|v| !(*v > 0.0)) {
+        return f64::INFINITY;
+    }
+    let m = SMatrix::<f64, 9, 9>::from_fn(|a, b| raw[(a, b)] / (d[a] * d[b]));
+    let eig = m.symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if lo > 0.0 {
+        (hi / lo).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Directions `L (A_i - b)` normalised, under parameters `theta`.
+fn directions(theta: &Theta, a: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let b = Vector3::new(theta[0], theta[1], theta[2]);
+    let l = lower(theta);
+    a.iter().map(|x| (l * (x - b)).normalize()).collect()
+}
+
+fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64) -> Error {
+    let spread = dirs
+        .iter()
+        .flat_map(|u| dirs.iter().map(move |v| u.angle(v)))
+        .fold(0.0, f64::max);
+    Error::DegenerateDesign {
+        condition,
+        reason: format!(
+            "the {p} poses (spanning {:.0} degrees) do not determine bias, scale and cross-axis \
+             terms from |f| = 1 g alone; record 12 or more poses covering all directions (each axis \
+             up and down, and tilts in between, not only axis-aligned faces)",
+            spread.to_degrees()
+        ),
+    }
+}
+
+/// Condition number of the Jacobian with unit-norm columns (so that the units of bias
+/// and of `L`, counts and 1/counts, do not count as ill-conditioning), from the
+/// eigenvalues of its 9x9 normal matrix.
+fn condition(j: &Mat<f64>) -> f64 {
+    let raw =
+        SMatrix::<f64, 9, 9>::from_fn(|a, b| (0..j.nrows()).map(|i| j[(i, a)] * j[(i, b)]).sum());
+    normalised_condition(&raw)
 }
 
 impl Solver for OrientationFree {
@@ -183,6 +258,11 @@ impl Solver for OrientationFree {
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
         let mut theta = initial_guess(&a);
+        let dirs = directions(&theta, &a);
+        let geometry = geometry_condition(&dirs);
+        if !(geometry <= MAX_GEOMETRY_CONDITION) {
+            return Err(degenerate(p, &dirs, geometry));
+        }
         let mut jac = Mat::<f64>::zeros(p, 9);
         let mut r = residuals(&theta, &a, Some(&mut jac));
         let mut c = cost(&r);
