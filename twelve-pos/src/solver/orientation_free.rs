@@ -132,7 +132,7 @@ fn initial_guess(a: &[Vector3<f64>]) -> Theta {
     // c (y - y0)^2 = 1 + sum d^2/(4c): centre y0 = -d / 2c, semi-axis^2 = rhs / c.
     let y0 = -d.component_div(&(c * 2.0));
     let rhs = 1.0 + d.component_mul(&d).component_div(&(c * 4.0)).sum();
-    if !(rhs > 0.0) {
+    if rhs.is_nan() || rhs <= 0.0 {
         return fallback;
     }
     let centre = mean + y0 * rms;
@@ -197,7 +197,7 @@ pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
 
 fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
     let d = SVector::<f64, 9>::from_fn(|k, _| raw[(k, k)].sqrt());
-    if d.iter().any(|v| !(*v > 0.0)) {
+    if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return f64::INFINITY;
     }
     let m = SMatrix::<f64, 9, 9>::from_fn(|a, b| raw[(a, b)] / (d[a] * d[b]));
@@ -260,7 +260,7 @@ impl Solver for OrientationFree {
         let mut theta = initial_guess(&a);
         let dirs = directions(&theta, &a);
         let geometry = geometry_condition(&dirs);
-        if !(geometry <= MAX_GEOMETRY_CONDITION) {
+        if geometry.is_nan() || geometry > MAX_GEOMETRY_CONDITION {
             return Err(degenerate(p, &dirs, geometry));
         }
         let mut jac = Mat::<f64>::zeros(p, 9);
@@ -321,7 +321,7 @@ impl Solver for OrientationFree {
             }
         }
         let cond = condition(&jac);
-        if !(cond <= MAX_JACOBIAN_CONDITION) {
+        if cond.is_nan() || cond > MAX_JACOBIAN_CONDITION {
             let dirs: Vec<Vector3<f64>> = a
                 .iter()
                 .map(|x| (x - Vector3::new(theta[0], theta[1], theta[2])).normalize())
