@@ -187,7 +187,11 @@ impl Detector {
         let (m2, _) = crate::prefilter::mean_and_std(&log.samples[mid..n_init]);
         let drift =
             (m1 - m2).norm_squared() / (v0 * (1.0 / mid as f64 + 1.0 / (n_init - mid) as f64));
-        if total.is_nan() || total > 3.0 * v0 + f64::MIN_POSITIVE || quietest * 25.0 < v0 || drift > 25.0 {
+        if total.is_nan()
+            || total > 3.0 * v0 + f64::MIN_POSITIVE
+            || quietest * 25.0 < v0
+            || drift > 25.0
+        {
             return Err(Error::BadLog {
                 reason: format!(
                     "the first {} s are not still (variance {total:.3e} vs windowed {v0:.3e}); start the \
