@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 
 pub mod calibrate;
+pub mod figures;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};
@@ -13,17 +14,20 @@ pub fn nominal_mps2() -> ErrorModel {
     ErrorModel::new(Vector3::zeros(), Matrix3::identity() * STANDARD_GRAVITY).expect("diagonal")
 }
 
-/// A sensor with the paper's Table 3 order of errors, outputs in m/s^2: offsets of
-/// 0.176 and 0.779 m/s^2 on X and Y, Z scale 1.6 % low, cross-axis terms of 0.2-0.4 %.
+/// Raw outputs (m/s^2) of the paper's sensor lying Z up, before calibration (Table 3).
+pub const PAPER_TABLE3_BEFORE: [f64; 3] = [0.1764706, 0.7794118, 9.647058];
+
+/// A sensor with the paper's Table 3 errors, outputs in m/s^2: lying Z up it reads exactly
+/// Table 3's uncalibrated 0.176, 0.779 and 9.647 m/s^2 (Z scale 1.6 % low), with cross-axis
+/// terms of 0.2-0.4 % that the paper does not report.
 pub fn paper_like_sensor() -> ErrorModel {
     let g = STANDARD_GRAVITY;
-    ErrorModel::new(
-        Vector3::new(0.176, 0.779, -0.05),
-        Matrix3::new(
-            1.004, 0.003, -0.002, -0.0025, 0.997, 0.004, 0.0015, -0.003, 0.984,
-        ) * g,
-    )
-    .expect("well conditioned")
+    let k = Matrix3::new(
+        1.004, 0.003, -0.002, -0.0025, 0.997, 0.004, 0.0015, -0.003, 0.984,
+    ) * g;
+    // b = A(Z up) - K e_z, so that the Z-up reading is Table 3's.
+    let b = Vector3::from(PAPER_TABLE3_BEFORE) - k.column(2);
+    ErrorModel::new(b, k).expect("well conditioned")
 }
 
 /// White noise of the simulated sensor, m/s^2 (about 2 mg, a consumer MEMS part at 50 Hz).

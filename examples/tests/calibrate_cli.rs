@@ -132,3 +132,26 @@ fn continuous_log_through_the_program() {
     let err = run_with(&["--log", &moving]).unwrap_err();
     assert!(err.contains(&moving), "{err}");
 }
+
+#[test]
+fn figures_are_valid_svg_with_labels() {
+    use examples::figures::{Panel, Series, write_svg};
+    let path = write("fig.svg", "");
+    let panel = Panel {
+        title: "panel title".into(),
+        x_label: "time (s)".into(),
+        y_label: "output (m/s^2)".into(),
+        series: vec![Series {
+            label: "legend entry".into(),
+            points: vec![(0.0, 1.0), (1.0, 2.0)],
+            color: plotters::style::RGBColor(0, 0, 0),
+            markers: false,
+        }],
+    };
+    write_svg(&path, "figure title", &[panel]).unwrap();
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.starts_with("<svg"));
+    for text in ["figure title", "panel title", "time (s)", "output (m/s^2)", "legend entry"] {
+        assert!(svg.contains(text), "missing {text}");
+    }
+}
