@@ -15,7 +15,7 @@ use accel_model::{
 };
 use attitude::sweep::{self, Axis, SweepTable};
 use clap::Parser;
-use examples::{cube_26, handheld_sensor};
+use examples::handheld_sensor;
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
@@ -80,7 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| positions | placement (deg) | method | bias err (mg) | max K err (1e-3) | norm err (mg) | roll RMSE (deg) | pitch RMSE (deg) |"
     );
     println!("|---|---:|---|---:|---:|---:|---:|---:|");
-    let designs = [PositionTable::paper_twelve(), cube_26()];
+    let designs = [PositionTable::paper_twelve(), PositionTable::cube_26()];
     for table in &designs {
         for sigma in [0.0, 0.5, 1.0, 2.0, 5.0] {
             let (paper, ls, of) = (

@@ -62,7 +62,8 @@ pub struct Args {
     /// Static samples CSV `position,ax,ay,az` (raw sensor units). Omit to simulate.
     #[arg(long)]
     pub input: Option<String>,
-    /// Position table CSV `position,fx,fy,fz` (g). Default: the paper's twelve.
+    /// Position table: a CSV `position,fx,fy,fz` (g), or a built-in name: paper-twelve
+    /// (default), classic-six (+x, -x, +y, -y, +z, -z), cube-26 (faces, edges, corners).
     #[arg(long)]
     pub positions: Option<String>,
     /// Continuous log CSV `t,ax,ay,az` of a hand-held session: still intervals are
@@ -115,9 +116,11 @@ pub struct Args {
 
 /// Runs the calibration described by `args`; every failure comes back as one error.
 pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let table = match &args.positions {
+    let table = match args.positions.as_deref() {
+        None | Some("paper-twelve") => PositionTable::paper_twelve(),
+        Some("classic-six") => PositionTable::classic_six(),
+        Some("cube-26") => PositionTable::cube_26(),
         Some(path) => io::read_positions_csv(path)?,
-        None => PositionTable::paper_twelve(),
     };
     let method = args.method.unwrap_or(if args.log.is_some() {
         Method::OrientationFree

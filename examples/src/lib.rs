@@ -130,18 +130,3 @@ pub fn write_log_csv(
     std::fs::write(path, text)?;
     Ok(truth)
 }
-
-/// 26 nominal poses: the 6 faces, 12 edges and 8 corners of a cube (specific force, g).
-pub fn cube_26() -> twelve_pos::PositionTable {
-    let mut f = Vec::new();
-    for x in -1i32..=1 {
-        for y in -1i32..=1 {
-            for z in -1i32..=1 {
-                if (x, y, z) != (0, 0, 0) {
-                    f.push(Vector3::new(x as f64, y as f64, z as f64).normalize());
-                }
-            }
-        }
-    }
-    twelve_pos::PositionTable::new("cube-26", f).expect("26 unit vectors")
-}

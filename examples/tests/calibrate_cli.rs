@@ -151,7 +151,13 @@ fn figures_are_valid_svg_with_labels() {
     write_svg(&path, "figure title", &[panel]).unwrap();
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.starts_with("<svg"));
-    for text in ["figure title", "panel title", "time (s)", "output (m/s^2)", "legend entry"] {
+    for text in [
+        "figure title",
+        "panel title",
+        "time (s)",
+        "output (m/s^2)",
+        "legend entry",
+    ] {
         assert!(svg.contains(text), "missing {text}");
     }
 }

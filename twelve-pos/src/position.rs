@@ -109,7 +109,30 @@ impl PositionTable {
         }
     }
 
-    /// Name of the table (`"paper-twelve"`, `"classic-six"` or the user's).
+    /// 26 well-spread poses: the 6 faces, 12 edges and 8 corners of a cube resting on a
+    /// table (unit specific force towards each). The set to record by hand for the
+    /// orientation-free solver: unlike the axis-aligned tables it also shows the
+    /// cross-axis terms to a norm-only fit, and it averages placement errors.
+    pub fn cube_26() -> Self {
+        let mut forces = Vec::with_capacity(26);
+        for x in -1i32..=1 {
+            for y in -1i32..=1 {
+                for z in -1i32..=1 {
+                    if (x, y, z) != (0, 0, 0) {
+                        forces.push(
+                            Vector3::new(f64::from(x), f64::from(y), f64::from(z)).normalize(),
+                        );
+                    }
+                }
+            }
+        }
+        Self {
+            name: "cube-26".into(),
+            forces,
+        }
+    }
+
+    /// Name of the table (`"paper-twelve"`, `"classic-six"`, `"cube-26"` or the user's).
     pub fn name(&self) -> &str {
         &self.name
     }

@@ -98,27 +98,12 @@ fn detects_every_pose_and_calibrates_from_a_continuous_log() {
     }
 }
 
-/// 26 nominal poses: the 6 faces, 12 edges and 8 corners of a cube, as specific force.
-fn spread_table() -> PositionTable {
-    let mut f = Vec::new();
-    for x in -1..=1 {
-        for y in -1..=1 {
-            for z in -1..=1 {
-                if (x, y, z) != (0, 0, 0) {
-                    f.push(Vector3::new(x as f64, y as f64, z as f64).normalize());
-                }
-            }
-        }
-    }
-    PositionTable::new("cube-26", f).unwrap()
-}
-
 /// With 2 degrees of placement error the known-orientation fit puts the placement error
 /// into K; the orientation-free fit does not. Noise-free held-out norm error, 26 poses.
 #[test]
 fn orientation_free_beats_least_squares_under_placement_error() {
     let truth = sensor();
-    let table = spread_table();
+    let table = PositionTable::cube_26();
     let sim = SensorSim::new(truth.clone())
         .with_noise(Vector3::repeat(NOISE))
         .with_placement_error_deg(2.0);
