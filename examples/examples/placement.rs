@@ -123,7 +123,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         .err()
                         .map_or(String::new(), |e| e.to_string());
                     let short = if why.contains("degenerate") {
-                        "degenerate: axis-aligned poses cannot determine cross-axis terms from |f| = 1 g"
+                        "degenerate: axis-aligned poses cannot show cross-axis terms to a norm-only fit"
                     } else {
                         why.as_str()
                     };
