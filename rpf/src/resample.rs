@@ -19,8 +19,9 @@ pub trait Resampler {
     /// Calls `emit(ancestor, rng)` exactly `weights.len()` times.
     ///
     /// `weights` are non-negative, not necessarily normalised; `total` is their sum and
-    /// must be positive and finite (the filter guarantees it). `emit` receives the RNG
-    /// back so that it can draw (the kernel jitter) between ancestors.
+    /// must be positive and finite (the filter guarantees it; other values give
+    /// meaningless but in-range ancestors, never a panic). `emit` receives the RNG back so
+    /// that it can draw (the kernel jitter) between ancestors.
     fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
     where
         R: Rng + ?Sized,
@@ -63,7 +64,10 @@ fn walk<R: Rng + ?Sized>(
     rng: &mut R,
     mut emit: impl FnMut(usize, &mut R),
 ) {
-    let last = weights.len() - 1;
+    // No weights, no ancestors (and no underflow of `len - 1`).
+    let Some(last) = weights.len().checked_sub(1) else {
+        return;
+    };
     let mut i = 0;
     let mut cum = weights[0];
     for u in points {
@@ -161,6 +165,9 @@ impl Resampler for Residual {
         F: FnMut(usize, &mut R),
     {
         let n = weights.len();
+        if n == 0 {
+            return;
+        }
         let scale = n as f64 / total;
         let mut residual = Vec::with_capacity(n);
         let mut filled = 0;

@@ -167,3 +167,18 @@ fn bandwidth_constants() {
     let h = Gaussian.optimal_bandwidth(10_000, 1);
     assert!((h - (4.0f64 / 3.0).powf(0.2) * 10_000f64.powf(-0.2)).abs() < 1e-15);
 }
+
+#[test]
+fn empty_and_degenerate_weights_never_panic() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+    let mut none: Vec<usize> = vec![];
+    Systematic.resample(&[], 0.0, &mut none, &mut rng);
+    Residual.resample(&[], 0.0, &mut none, &mut rng);
+    Multinomial.resample(&[], 0.0, &mut none, &mut rng);
+    Stratified.resample(&[], 0.0, &mut none, &mut rng);
+    // A wrong total (caller error) gives in-range indices, not a panic.
+    let mut out = vec![0; 3];
+    Systematic.resample(&[1.0, 1.0, 1.0], 100.0, &mut out, &mut rng);
+    Residual.resample(&[1.0, 1.0, 1.0], f64::NAN, &mut out, &mut rng);
+    assert!(out.iter().all(|&i| i < 3));
+}

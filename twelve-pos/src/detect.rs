@@ -144,6 +144,11 @@ impl Detector {
             let mut d = dts.clone();
             crate::prefilter::median_in_place(&mut d)
         };
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(Error::BadLog {
+                reason: format!("the median time step is {dt} s; times must increase"),
+            });
+        }
         if let Some(k) = dts.iter().position(|d| (d - dt).abs() > 0.5 * dt) {
             let what = if dts[k] > dt {
                 "a gap"
@@ -232,6 +237,7 @@ impl Detector {
                 solver: "static detection",
                 needed: 1,
                 got: 0,
+                advice: "hold the sensor still for at least the minimum duration in each pose, or lower --min-duration / raise --threshold-factor",
             });
         }
         Ok(out)

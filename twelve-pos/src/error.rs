@@ -79,7 +79,7 @@ pub enum Error {
         position: usize,
     },
     /// Too few positions for the solver.
-    #[error("{solver} needs at least {needed} positions, got {got}")]
+    #[error("{solver} needs at least {needed} positions, got {got}; {advice}")]
     TooFewPositions {
         /// The solver's name.
         solver: &'static str,
@@ -87,6 +87,8 @@ pub enum Error {
         needed: usize,
         /// Number given.
         got: usize,
+        /// What to record instead.
+        advice: &'static str,
     },
     /// The positions do not determine the parameters (coplanar, repeated, badly spread).
     #[error("degenerate position set: {reason} (condition number {condition:.3e})")]

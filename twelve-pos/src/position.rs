@@ -59,6 +59,7 @@ impl PositionTable {
                 solver: "a position table",
                 needed: 1,
                 got: 0,
+                advice: "give at least one position",
             });
         }
         for f in &forces {

@@ -193,6 +193,10 @@ fn failure_cases_say_what_to_record() {
         ),
         "{e}"
     );
+    assert!(
+        e.to_string().contains("record 12 or more still poses"),
+        "{e}"
+    );
     // Twenty poses all within 20 degrees of each other.
     let near: Vec<Level> = (0..20)
         .map(|_| {

@@ -15,8 +15,9 @@ use crate::{Error, Level};
 ///
 /// `key` identifies the series (the 0-based position index when called through
 /// [`levels`](crate::levels)); a randomised prefilter derives its per-series seed from it so
-/// that results do not depend on thread count or order. Implementations see samples that
-/// are already checked non-empty and finite.
+/// that results do not depend on thread count or order. The built-in prefilters reject
+/// empty or non-finite input with [`Error::EmptyPosition`] / [`Error::NonFinite`] (position
+/// `key + 1`).
 pub trait Prefilter: Sync {
     /// Short name for reports (`"mean"`, `"median"`, `"rpf"`).
     fn name(&self) -> &'static str;
@@ -50,7 +51,8 @@ impl Prefilter for Mean {
         "mean"
     }
 
-    fn estimate(&self, _key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+    fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+        crate::level::validate_samples(key as usize, samples)?;
         let n = samples.len();
         let (mean, spread) = mean_and_std(samples);
         Ok(Level {
@@ -91,7 +93,8 @@ impl Prefilter for Median {
         "median"
     }
 
-    fn estimate(&self, _key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+    fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+        crate::level::validate_samples(key as usize, samples)?;
         let n = samples.len();
         let mut mean = Vector3::zeros();
         let mut spread = Vector3::zeros();

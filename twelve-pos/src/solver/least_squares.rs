@@ -73,6 +73,7 @@ impl Solver for LeastSquares {
                 solver: self.name(),
                 needed: 4,
                 got: levels.len(),
+                advice: "record at least four positions whose reference forces are not on one plane (e.g. the classic six)",
             });
         }
         let condition = design_condition(&refs);

@@ -256,6 +256,7 @@ impl Solver for OrientationFree {
                 solver: self.name(),
                 needed: 9,
                 got: p,
+                advice: "record 12 or more still poses spread over all directions (faces, edges and corners of a box)",
             });
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
