@@ -15,20 +15,27 @@ use twelve_pos::{
     solver::{Ferraris, LeastSquares, OrientationFree, Paper, Solver},
 };
 
-/// A `--method` or `--prefilter` choice.
+/// `--method` choice.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Method {
+    /// Zhu et al. Eqs. 5-10: two groups of six blended by --alpha/--beta (paper's table only).
     Paper,
+    /// Least squares over any known positions (>= 4, not coplanar), with std per parameter.
     LeastSquares,
+    /// Six-position closed form, per-axis bias from the axis' own pair (imucal's Ferraris).
     Ferraris,
+    /// Gravity-norm fit, no orientations needed (hand-placed poses, --log).
     OrientationFree,
 }
 
-/// A `--method` or `--prefilter` choice.
+/// `--prefilter` choice.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum PrefilterKind {
+    /// Sample mean: optimal for white noise.
     Mean,
+    /// Sample median: robust to shocks.
     Median,
+    /// Regularized particle filter on a static-level model (the paper's choice).
     Rpf,
 }
 
