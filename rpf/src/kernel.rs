@@ -78,7 +78,13 @@ impl Kernel for Epanechnikov {
         let b: f64 = StandardNormal.sample(rng);
         let norm2 = g.norm_squared() + a * a + b * b;
         let u: f64 = rng.random();
-        let r = u.powf(1.0 / (D as f64 + 2.0));
+        // U^(1/(D+2)); D is a constant, so the match folds away. cbrt and sqrt(sqrt) are
+        // several times cheaper than powf for the common D = 1, 2.
+        let r = match D {
+            1 => u.cbrt(),
+            2 => u.sqrt().sqrt(),
+            _ => u.powf(1.0 / (D as f64 + 2.0)),
+        };
         g * (r / norm2.sqrt())
     }
 

@@ -1,0 +1,133 @@
+//! Apply a calibration: correct raw samples with a JSON calibration from `calibrate`.
+//!
+//! ```text
+//! cargo run --release --example apply -- --calibration result.json --input log.csv
+//!     [--unit g|mps2] [--latitude-deg 45 --height-m 0] [--output corrected.csv]
+//! ```
+//! The input is a continuous log `t,ax,ay,az` or static samples `position,ax,ay,az`; the
+//! output keeps the first column and writes `fx,fy,fz`, the specific force
+//! `f = K^-1 (A - b)` in g, or in m/s^2 with `--unit mps2` (standard gravity, or WGS-84
+//! normal gravity at `--latitude-deg`/`--height-m`), plus `roll_deg,pitch_deg`.
+
+use std::{fmt::Write, process::ExitCode};
+
+use accel_model::{STANDARD_GRAVITY, local_gravity};
+use attitude::Attitude;
+use clap::{Parser, ValueEnum};
+use twelve_pos::io;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Unit {
+    /// Specific force in g.
+    G,
+    /// Specific force in m/s^2.
+    Mps2,
+}
+
+#[derive(Debug, Parser)]
+#[command(about = "Correct raw accelerometer samples with a calibration JSON")]
+struct Args {
+    /// Calibration JSON (at least "bias" and "matrix").
+    #[arg(long)]
+    calibration: String,
+    /// Samples CSV: `t,ax,ay,az` or `position,ax,ay,az`.
+    #[arg(long)]
+    input: String,
+    /// Output unit.
+    #[arg(long, value_enum, default_value = "g")]
+    unit: Unit,
+    /// Latitude for local gravity (degrees); default standard gravity 9.80665 m/s^2.
+    #[arg(long)]
+    latitude_deg: Option<f64>,
+    /// Ellipsoidal height for local gravity (m).
+    #[arg(long, default_value_t = 0.0)]
+    height_m: f64,
+    /// Output CSV (default: standard output).
+    #[arg(long)]
+    output: Option<String>,
+}
+
+fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    let model = io::read_calibration_json(&a.calibration)?
+        .model()
+        .map_err(|e| format!("{}: {e}", a.calibration))?;
+    let g = match a.latitude_deg {
+        Some(lat) => local_gravity(lat.to_radians(), a.height_m)?,
+        None => STANDARD_GRAVITY,
+    };
+    let scale = match a.unit {
+        Unit::G => 1.0,
+        Unit::Mps2 => g,
+    };
+    let text = std::fs::read_to_string(&a.input).map_err(|e| format!("{}: {e}", a.input))?;
+    let header = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    let is_log = header.to_ascii_lowercase().starts_with("t,")
+        || header.to_ascii_lowercase().starts_with("t ,");
+    let (first, keys, samples): (&str, Vec<String>, Vec<nalgebra::Vector3<f64>>) = if is_log {
+        let log = io::parse_log_csv(text.as_bytes(), &a.input)?;
+        (
+            "t",
+            log.t.iter().map(|t| t.to_string()).collect(),
+            log.samples,
+        )
+    } else {
+        // Static samples: any 1-based position numbering; group order is kept per position.
+        let max = text
+            .lines()
+            .skip_while(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
+            .skip(1)
+            .filter_map(|l| l.split(',').next()?.trim().parse::<usize>().ok())
+            .max()
+            .unwrap_or(1);
+        let by_pos = io::parse_static_csv(text.as_bytes(), &a.input, max)?;
+        let mut keys = Vec::new();
+        let mut all = Vec::new();
+        for (p, s) in by_pos.iter().enumerate() {
+            keys.extend(std::iter::repeat_n((p + 1).to_string(), s.len()));
+            all.extend_from_slice(s);
+        }
+        ("position", keys, all)
+    };
+    let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg\n");
+    for (k, a_raw) in keys.iter().zip(&samples) {
+        let f = model.correct(a_raw);
+        let att = Attitude::from_specific_force(&f);
+        let v = f * scale;
+        writeln!(
+            out,
+            "{k},{:.6},{:.6},{:.6},{:.4},{:.4}",
+            v.x,
+            v.y,
+            v.z,
+            att.roll.to_degrees(),
+            att.pitch.to_degrees()
+        )?;
+    }
+    match &a.output {
+        Some(path) => std::fs::write(path, out).map_err(|e| format!("{path}: {e}"))?,
+        None => {
+            use std::io::Write as _;
+            // A closed pipe (`apply ... | head`) is the reader's choice, not an error.
+            if let Err(e) = std::io::stdout().lock().write_all(out.as_bytes())
+                && e.kind() != std::io::ErrorKind::BrokenPipe
+            {
+                return Err(e.into());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
