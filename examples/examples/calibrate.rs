@@ -17,11 +17,5 @@ use clap::Parser;
 use examples::calibrate::{Args, run};
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    examples::exit_code(run(&Args::parse()))
 }

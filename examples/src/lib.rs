@@ -130,3 +130,15 @@ pub fn write_log_csv(
     std::fs::write(path, text)?;
     Ok(truth)
 }
+
+/// The programs' exit convention: success, or one line `error: ...` on stderr and exit
+/// code 1.
+pub fn exit_code(result: Result<(), Box<dyn std::error::Error>>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

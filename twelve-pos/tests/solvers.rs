@@ -4,7 +4,7 @@
 mod support;
 
 use accel_model::{ErrorModel, sim::SensorSim};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use proptest::prelude::*;
 use rand::{SeedableRng, rngs::StdRng};
 use support::{arb_error_model, paper_like_sensor, relative_error};
@@ -261,7 +261,9 @@ fn inverse_variance_weighting_agrees_with_count_weighting_on_white_noise() {
     for i in 0..3 {
         assert!(d[i].abs() < 0.5 * sd[i]);
     }
-    assert!(
-        (b.model.matrix() - a.model.matrix()).norm() < 1e-3 * Matrix3::<f64>::identity().norm()
-    );
+    let ks = a.matrix_std.unwrap();
+    let dk = b.model.matrix() - a.model.matrix();
+    for (d, sd) in dk.iter().zip(ks.iter()) {
+        assert!(d.abs() < 0.5 * sd, "K difference {d} vs std {sd}");
+    }
 }
