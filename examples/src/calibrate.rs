@@ -98,6 +98,9 @@ pub struct Args {
     /// Paper method: weight of group 2 (positions 2, 4, ..., 12).
     #[arg(long, default_value_t = 0.5)]
     pub beta: f64,
+    /// Name of the raw output unit, recorded in the JSON (e.g. counts, V, m/s^2).
+    #[arg(long)]
+    pub units: Option<String>,
     /// Write the calibration JSON here (`-` for standard output).
     #[arg(long)]
     pub output: Option<String>,
@@ -219,6 +222,12 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         let mut file = cal.to_file();
         file.extra
             .insert("prefilter".into(), prefilter.name().into());
+        let units = match (&args.units, args.input.is_none() && args.log.is_none()) {
+            (Some(u), _) => u.clone(),
+            (None, true) => "m/s^2 (simulated)".into(),
+            (None, false) => "sensor units".into(),
+        };
+        file.extra.insert("units".into(), units.into());
         if args.log.is_none() {
             file.extra.insert("positions".into(), table.name().into());
         } else {
