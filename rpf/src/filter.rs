@@ -69,14 +69,7 @@ impl Config {
     /// # Errors
     /// [`Error::InvalidSetting`] for a negative or non-finite scale.
     pub fn with_bandwidth_scale(mut self, scale: f64) -> Result<Self, Error> {
-        if !(scale >= 0.0 && scale.is_finite()) {
-            return Err(Error::InvalidSetting {
-                name: "bandwidth_scale",
-                value: scale,
-                reason: "must be finite and >= 0",
-            });
-        }
-        self.bandwidth_scale = scale;
+        self.bandwidth_scale = non_negative("bandwidth_scale", scale)?;
         Ok(self)
     }
 
@@ -89,20 +82,14 @@ impl Config {
     }
 
     /// Variance (state units squared) added to the diagonal of `S_k` before its Cholesky
-    /// factorisation (default 0). With 0, a singular `S_k` (e.g. all particles equal) is
-    /// handled by clipping its eigenvalues at `1e-12 * trace / D`.
+    /// factorisation (default 0). Whatever the floor, a singular `S_k` (e.g. all
+    /// particles equal) is handled by a diagonal term starting at `1e-12 * trace / D` and
+    /// grown tenfold until the factorisation succeeds.
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] for a negative or non-finite floor.
     pub fn with_covariance_floor(mut self, floor: f64) -> Result<Self, Error> {
-        if !(floor >= 0.0 && floor.is_finite()) {
-            return Err(Error::InvalidSetting {
-                name: "covariance_floor",
-                value: floor,
-                reason: "must be finite and >= 0",
-            });
-        }
-        self.covariance_floor = floor;
+        self.covariance_floor = non_negative("covariance_floor", floor)?;
         Ok(self)
     }
 
@@ -114,6 +101,18 @@ impl Config {
     /// N_eff threshold as a fraction of N.
     pub fn threshold(&self) -> f64 {
         self.threshold
+    }
+}
+
+fn non_negative(name: &'static str, value: f64) -> Result<f64, Error> {
+    if value >= 0.0 && value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::InvalidSetting {
+            name,
+            value,
+            reason: "must be finite and >= 0",
+        })
     }
 }
 
@@ -145,11 +144,12 @@ pub struct Rpf<M, K, S, const D: usize> {
     /// Linear weights, relative: particle i's normalised weight is `w[i] / w_sum`.
     w: Vec<f64>,
     w_sum: f64,
-    /// Running log-evidence `ln p(z_1:k)` (kept for reporting increments).
+    /// Running log-evidence `ln p(z_1:k)`, see [`Rpf::log_evidence`].
     log_norm: f64,
     /// (index, previous max) each time the running maximum grew during a step.
     segments: Vec<(usize, f64)>,
-    // Scratch buffers for resampling, reused so that the hot loop never allocates.
+    /// Scratch for resampling, reused: with systematic or stratified resampling a step
+    /// allocates nothing.
     x_next: Vec<SVector<f64, D>>,
 }
 
@@ -363,6 +363,13 @@ where
         self.w.iter().map(|w| w / self.w_sum).collect()
     }
 
+    /// Total log-evidence `ln p(z_1:k)` of the observations so far (sum of the steps'
+    /// increments, up to the model's likelihood constant): compares models or tunes
+    /// parameters by marginal likelihood. Failed steps add nothing.
+    pub fn log_evidence(&self) -> f64 {
+        self.log_norm
+    }
+
     /// The regularisation bandwidth in use, `bandwidth_scale * h_opt(N, D)`.
     pub fn bandwidth(&self) -> f64 {
         self.h
@@ -396,7 +403,7 @@ fn square_root<const D: usize>(s: &SMatrix<f64, D, D>, floor: f64) -> SMatrix<f6
         }
         extra *= 10.0;
     }
-    // Only reachable for a non-finite S, which pass 2 cannot produce from finite weights.
+    // Only reachable for a non-finite S, which `step` rejects before resampling.
     SMatrix::zeros()
 }
 

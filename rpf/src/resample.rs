@@ -55,13 +55,15 @@ pub trait Resampler {
     }
 }
 
-/// Walks the cumulative weights with increasing `points` in [0, total), emitting the
-/// index whose interval holds each point.
+/// Walks the cumulative weights with `count` increasing points in [0, total), the k-th
+/// given by `point(k, rng)`, emitting the index whose interval holds each point. Points
+/// are drawn lazily, so stratified resampling needs no buffer.
 #[inline]
 fn walk<R: Rng + ?Sized>(
     weights: &[f64],
-    points: impl Iterator<Item = f64>,
+    count: usize,
     rng: &mut R,
+    mut point: impl FnMut(usize, &mut R) -> f64,
     mut emit: impl FnMut(usize, &mut R),
 ) {
     // No weights, no ancestors (and no underflow of `len - 1`).
@@ -70,7 +72,8 @@ fn walk<R: Rng + ?Sized>(
     };
     let mut i = 0;
     let mut cum = weights[0];
-    for u in points {
+    for k in 0..count {
+        let u = point(k, rng);
         // Rounding can leave the final cumulative sum a hair below `total`: clamp.
         while u >= cum && i < last {
             i += 1;
@@ -105,15 +108,18 @@ where
     if m == 0 {
         return;
     }
-    let spacings: Vec<f64> = (0..=m).map(|_| Exp1.sample(rng)).collect();
-    let sum: f64 = spacings.iter().sum();
-    let scale = total / sum;
+    // Cumulative exponential spacings E_1 + ... + E_k, divided by the sum of m + 1 of
+    // them, are m sorted uniforms. (This buffer of m floats is the one allocation of a
+    // resampling; systematic and stratified need none.)
+    let mut cum: Vec<f64> = Vec::with_capacity(m + 1);
     let mut acc = 0.0;
-    let points = spacings[..m].iter().map(|e| {
+    for _ in 0..=m {
+        let e: f64 = Exp1.sample(rng);
         acc += e;
-        acc * scale
-    });
-    walk(weights, points, rng, emit);
+        cum.push(acc);
+    }
+    let scale = total / acc;
+    walk(weights, m, rng, |k, _| cum[k] * scale, emit);
 }
 
 /// One uniform per stratum `[i/N, (i+1)/N)`.
@@ -128,10 +134,13 @@ impl Resampler for Stratified {
     {
         let n = weights.len();
         let step = total / n as f64;
-        let pts: Vec<f64> = (0..n)
-            .map(|i| (i as f64 + rng.random::<f64>()) * step)
-            .collect();
-        walk(weights, pts.into_iter(), rng, emit);
+        walk(
+            weights,
+            n,
+            rng,
+            |k, rng| (k as f64 + rng.random::<f64>()) * step,
+            emit,
+        );
     }
 }
 
@@ -149,12 +158,12 @@ impl Resampler for Systematic {
         let n = weights.len();
         let step = total / n as f64;
         let u: f64 = rng.random();
-        walk(weights, (0..n).map(|i| (i as f64 + u) * step), rng, emit);
+        walk(weights, n, rng, |k, _| (k as f64 + u) * step, emit);
     }
 }
 
 /// `floor(N w_i)` copies of each particle, the remainder drawn multinomially from the
-/// residual weights.
+/// residual weights (allocates the N residual weights per resampling).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Residual;
 

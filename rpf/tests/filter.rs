@@ -60,17 +60,18 @@ fn errors_against_kalman(n: usize, shrinkage: bool, seed: u64) -> (f64, f64) {
 }
 
 /// Convergence to the Kalman posterior. Tolerances per N: the Monte-Carlo standard error
-/// of a weighted mean with ESS >= N/2 is sqrt(2 P / N), of a variance sqrt(4 / N) relative;
-/// the mean absolute error over steps is below ~0.8 of that, and the bounds are 4 and 5
-/// standard errors: mean 4 sqrt(2/N), variance 5 sqrt(4/N) (N = 1e3: 0.18, 0.32;
-/// N = 1e5: 0.018, 0.032). Regularisation bias is removed by the shrinkage.
+/// of a weighted mean with ESS >= N/2 is sqrt(2 P / N), of a variance sqrt(4 / N)
+/// relative; the mean absolute value of a normal error is 0.8 of its standard error, and
+/// the bounds are twice that expectation, 1.6 sqrt(2/N) and 1.6 sqrt(4/N) (N = 1e3: 0.072,
+/// 0.10; N = 1e5: 0.0072, 0.010; measured at this seed 0.038, 0.040 and 0.0027, 0.0037).
+/// Regularisation bias is removed by the shrinkage.
 #[test]
 fn converges_to_the_kalman_filter() {
     let mut previous = (f64::INFINITY, f64::INFINITY);
     for n in [1_000usize, 10_000, 100_000] {
         let (em, ev) = errors_against_kalman(n, true, 7);
-        let tol_m = 4.0 * (2.0 / n as f64).sqrt();
-        let tol_v = 5.0 * (4.0 / n as f64).sqrt();
+        let tol_m = 1.6 * (2.0 / n as f64).sqrt();
+        let tol_v = 1.6 * (4.0 / n as f64).sqrt();
         assert!(em < tol_m, "N = {n}: mean error {em} (tolerance {tol_m})");
         assert!(
             ev < tol_v,
@@ -160,7 +161,8 @@ fn fixed_seed_is_bit_identical() {
 }
 
 /// Value stability: these numbers change only if the algorithm or a dependency's random
-/// stream changes. A deliberate change updates them in the same commit.
+/// stream changes. A deliberate change updates them in the same commit (last: stratified
+/// resampling now draws its uniforms interleaved with the jitter instead of up front).
 #[test]
 fn value_stability() {
     let r = run(11);
@@ -168,12 +170,12 @@ fn value_stability() {
     // Relative 1e-12 rather than bit equality: libm's exp may differ in the last ulp
     // between platforms; a changed random stream moves these by far more.
     assert!(
-        (last.0 / 0.3357645916802716 - 1.0).abs() < 1e-12,
+        (last.0 / 0.3003146752716519 - 1.0).abs() < 1e-12,
         "mean {}",
         last.0
     );
     assert!(
-        (last.2 / 267.63476756082963 - 1.0).abs() < 1e-12,
+        (last.2 / 295.5449898323266 - 1.0).abs() < 1e-12,
         "ess {}",
         last.2
     );
@@ -305,6 +307,8 @@ fn degenerate_states_are_defined() {
         assert!(r.mean.iter().all(|v| v.is_finite()));
         assert!((r.log_evidence + 1.0).abs() < 1e-12);
     }
+    // The total is the sum of the increments: 5 steps of ln(e^-1).
+    assert!((f.log_evidence() + 5.0).abs() < 1e-12);
     assert!(
         f.particles()
             .iter()

@@ -139,11 +139,8 @@ impl Detector {
                 reason: "fewer than 3 samples".into(),
             });
         }
-        let mut dts: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
-        let dt = {
-            let mut d = dts.clone();
-            crate::prefilter::median_in_place(&mut d)
-        };
+        let dts: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
+        let dt = crate::prefilter::median_in_place(&mut dts.clone());
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(Error::BadLog {
                 reason: format!("the median time step is {dt} s; times must increase"),
@@ -163,7 +160,6 @@ impl Detector {
                 ),
             });
         }
-        dts.clear();
         let half = ((self.window_s / dt / 2.0).round() as usize).max(1);
         let v = moving_variance(&log.samples, half);
         let n_init = (self.initial_still_s / dt).round() as usize;
@@ -178,9 +174,9 @@ impl Detector {
         let mut init: Vec<f64> = v[half..n_init.max(half + 1)].to_vec();
         let v0 = crate::prefilter::median_in_place(&mut init);
         // The initial period must look like noise: its overall scatter close to the moving
-        // one (no slow rotation inside), and no other stretch of the log much quieter.
-        // And its two halves agree in mean to within the noise (a slow turn or a uniformly
-        // shaken log fails this: chi-square with 3 dof, 25 is p ~ 1e-5).
+        // one (no slow rotation inside), no other stretch of the log much quieter, and its
+        // two halves' means equal within the noise (a slow turn or a uniformly shaken log
+        // fails this: chi-square with 3 dof, 25 is p ~ 1e-5).
         let (_, sd) = crate::prefilter::mean_and_std(&log.samples[..n_init]);
         let total = sd.norm_squared();
         let quietest = v[half..n - half]
@@ -245,8 +241,8 @@ impl Detector {
 }
 
 /// Per-sample sum over axes of the variance in the window `[k - half, k + half]`
-/// (clipped at the ends), by running sums about the first sample (exact for large
-/// offsets such as raw counts).
+/// (clipped at the ends), by prefix sums about the first sample so that a large raw offset
+/// (counts) does not cost precision.
 fn moving_variance(samples: &[Vector3<f64>], half: usize) -> Vec<f64> {
     let n = samples.len();
     let c = samples[0];

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use proptest::prelude::*;
 use twelve_pos::{
     Calibration, Error, Level, PositionTable, io,
-    solver::{Ferraris, Solver},
+    solver::{Ferraris, LeastSquares, Solver},
 };
 
 fn static_err(text: &str, positions: usize) -> Error {
@@ -131,6 +131,15 @@ fn calibration_json_round_trip() {
     let back = io::parse_calibration_json(&text, "c.json").unwrap();
     assert_eq!(back, file);
     assert_eq!(back.model().unwrap(), cal.model);
+    // Noise-free least squares (chi-square 0/0) must still write valid, readable JSON.
+    let twelve: Vec<Level> = PositionTable::paper_twelve()
+        .forces()
+        .iter()
+        .map(|f| Level::from_mean(Some(*f), f * 2.0, Vector3::zeros(), 10))
+        .collect();
+    let ls = LeastSquares::default().solve(&twelve).unwrap().to_file();
+    let text = serde_json::to_string(&ls).unwrap();
+    assert_eq!(io::parse_calibration_json(&text, "ls.json").unwrap(), ls);
     let err = io::parse_calibration_json("{\"bias\": [1, 2]}", "c.json").unwrap_err();
     assert!(matches!(err, Error::Json { line: 1, .. }), "{err}");
     let singular = r#"{"bias":[0,0,0],"matrix":[[1,0,0],[0,1,0],[0,0,0]]}"#;

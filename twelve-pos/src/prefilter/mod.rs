@@ -102,12 +102,7 @@ impl Prefilter for Median {
         for axis in 0..3 {
             buf.clear();
             buf.extend(samples.iter().map(|a| a[axis]));
-            let med = median_in_place(&mut buf);
-            for v in buf.iter_mut() {
-                *v = (*v - med).abs();
-            }
-            mean[axis] = med;
-            spread[axis] = 1.482_602_218_505_602 * median_in_place(&mut buf);
+            (mean[axis], spread[axis]) = median_and_mad_sigma(&mut buf);
         }
         Ok(Level {
             reference: None,
@@ -117,6 +112,14 @@ impl Prefilter for Median {
             count: n,
         })
     }
+}
+
+/// Median and `1.4826 MAD` (the MAD scaled to a Gaussian sigma) of a non-empty slice of
+/// finite values; reuses the slice as scratch.
+pub(crate) fn median_and_mad_sigma(v: &mut [f64]) -> (f64, f64) {
+    let med = median_in_place(v);
+    v.iter_mut().for_each(|x| *x = (*x - med).abs());
+    (med, 1.482_602_218_505_602 * median_in_place(v))
 }
 
 /// Median of a non-empty slice of finite values (reorders it).

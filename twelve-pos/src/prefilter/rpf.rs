@@ -84,12 +84,13 @@ pub enum ResamplerKind {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct RpfPrefilter {
-    particles: usize,
+    /// Particle count and N_eff threshold; shrinkage always on (a static level must not
+    /// have its posterior variance inflated by the jitter).
+    config: Config,
     kernel: KernelKind,
     resampler: ResamplerKind,
     likelihood: Likelihood,
     process_noise: f64,
-    threshold: f64,
     seed: u64,
 }
 
@@ -98,12 +99,13 @@ impl Default for RpfPrefilter {
     /// likelihood with nu = 4, process noise 1e-4 sigma, seed 0.
     fn default() -> Self {
         Self {
-            particles: 1000,
+            config: Config::new(1000)
+                .expect("1000 particles are valid")
+                .with_shrinkage(true),
             kernel: KernelKind::Gaussian,
             resampler: ResamplerKind::Systematic,
             likelihood: Likelihood::StudentT { nu: 4.0 },
             process_noise: 1e-4,
-            threshold: 0.5,
             seed: 0,
         }
     }
@@ -115,8 +117,9 @@ impl RpfPrefilter {
     /// # Errors
     /// [`Error::Filter`] for fewer than 2.
     pub fn with_particles(mut self, n: usize) -> Result<Self, Error> {
-        Config::new(n)?;
-        self.particles = n;
+        self.config = Config::new(n)?
+            .with_threshold(self.config.threshold())?
+            .with_shrinkage(true);
         Ok(self)
     }
 
@@ -171,8 +174,7 @@ impl RpfPrefilter {
     /// # Errors
     /// [`Error::Filter`] outside (0, 1].
     pub fn with_threshold(mut self, threshold: f64) -> Result<Self, Error> {
-        Config::new(2)?.with_threshold(threshold)?;
-        self.threshold = threshold;
+        self.config = self.config.with_threshold(threshold)?;
         Ok(self)
     }
 
@@ -210,57 +212,22 @@ impl RpfPrefilter {
             });
         }
         let model = StaticLevel::new(start, sigma, self.process_noise * sigma, self.likelihood);
-        let cfg = Config::new(self.particles)?
-            .with_threshold(self.threshold)?
-            .with_shrinkage(true);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(series_seed(self.seed, key, axis));
-        let fit = match (self.kernel, self.resampler) {
-            (KernelKind::Gaussian, ResamplerKind::Systematic) => {
-                drive(model, Gaussian, Systematic, cfg, z, keep_series, &mut rng)
-            }
-            (KernelKind::Gaussian, ResamplerKind::Stratified) => {
-                drive(model, Gaussian, Stratified, cfg, z, keep_series, &mut rng)
-            }
-            (KernelKind::Gaussian, ResamplerKind::Multinomial) => {
-                drive(model, Gaussian, Multinomial, cfg, z, keep_series, &mut rng)
-            }
-            (KernelKind::Gaussian, ResamplerKind::Residual) => {
-                drive(model, Gaussian, Residual, cfg, z, keep_series, &mut rng)
-            }
-            (KernelKind::Epanechnikov, ResamplerKind::Systematic) => drive(
-                model,
-                Epanechnikov,
-                Systematic,
-                cfg,
-                z,
-                keep_series,
-                &mut rng,
-            ),
-            (KernelKind::Epanechnikov, ResamplerKind::Stratified) => drive(
-                model,
-                Epanechnikov,
-                Stratified,
-                cfg,
-                z,
-                keep_series,
-                &mut rng,
-            ),
-            (KernelKind::Epanechnikov, ResamplerKind::Multinomial) => drive(
-                model,
-                Epanechnikov,
-                Multinomial,
-                cfg,
-                z,
-                keep_series,
-                &mut rng,
-            ),
-            (KernelKind::Epanechnikov, ResamplerKind::Residual) => {
-                drive(model, Epanechnikov, Residual, cfg, z, keep_series, &mut rng)
-            }
+        let job = Job {
+            model,
+            config: self.config,
+            z,
+            keep_series,
+        };
+        let (level, std_error, series) = match self.kernel {
+            KernelKind::Gaussian => job.with_kernel(Gaussian, self.resampler, &mut rng),
+            KernelKind::Epanechnikov => job.with_kernel(Epanechnikov, self.resampler, &mut rng),
         }?;
         Ok(AxisFit {
+            level,
+            std_error,
             spread: sigma,
-            ..fit
+            series,
         })
     }
 }
@@ -279,32 +246,53 @@ pub struct AxisFit {
     pub series: Option<Vec<f64>>,
 }
 
-fn drive<K: Kernel, S: Resampler>(
+/// One series to filter; the kernel and resampler are chosen at run time and
+/// monomorphised here (two steps, so the eight combinations are not written out).
+struct Job<'a> {
     model: StaticLevel,
-    kernel: K,
-    resampler: S,
-    cfg: Config,
-    z: &[f64],
+    config: Config,
+    z: &'a [f64],
     keep_series: bool,
-    rng: &mut Xoshiro256PlusPlus,
-) -> Result<AxisFit, Error> {
-    let mut f = Rpf::new(model, kernel, resampler, cfg, rng)?;
-    let mut series = keep_series.then(|| Vec::with_capacity(z.len()));
-    let mut last = None;
-    for v in z {
-        let r = f.step(v, rng)?;
-        if let Some(s) = series.as_mut() {
-            s.push(r.mean[0]);
+}
+
+type Fit = (f64, f64, Option<Vec<f64>>);
+
+impl Job<'_> {
+    fn with_kernel<K: Kernel>(
+        self,
+        kernel: K,
+        resampler: ResamplerKind,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> Result<Fit, Error> {
+        match resampler {
+            ResamplerKind::Systematic => self.run(kernel, Systematic, rng),
+            ResamplerKind::Stratified => self.run(kernel, Stratified, rng),
+            ResamplerKind::Multinomial => self.run(kernel, Multinomial, rng),
+            ResamplerKind::Residual => self.run(kernel, Residual, rng),
         }
-        last = Some(r);
     }
-    let r = last.ok_or(Error::EmptyPosition { position: 0 })?;
-    Ok(AxisFit {
-        level: r.mean[0],
-        std_error: r.covariance[(0, 0)].max(0.0).sqrt(),
-        spread: 0.0,
-        series,
-    })
+
+    /// Level (posterior mean after the last sample), its std, and the filtered series.
+    fn run<K: Kernel, S: Resampler>(
+        self,
+        kernel: K,
+        resampler: S,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> Result<Fit, Error> {
+        let mut f = Rpf::new(self.model, kernel, resampler, self.config, rng)?;
+        let mut series = self.keep_series.then(|| Vec::with_capacity(self.z.len()));
+        let mut last = None;
+        for v in self.z {
+            let r = f.step(v, rng)?;
+            if let Some(s) = series.as_mut() {
+                s.push(r.mean[0]);
+            }
+            last = Some(r);
+        }
+        // The caller checked that z is non-empty.
+        let r = last.ok_or(Error::EmptyPosition { position: 0 })?;
+        Ok((r.mean[0], r.covariance[(0, 0)].max(0.0).sqrt(), series))
+    }
 }
 
 impl Prefilter for RpfPrefilter {
@@ -397,22 +385,18 @@ fn noise_scale(z: &[f64]) -> f64 {
     if z.len() < 2 {
         return 0.0;
     }
-    let mut d: Vec<f64> = z.windows(2).map(|w| w[1] - w[0]).collect();
-    let med = median(&d);
-    d.iter_mut().for_each(|v| *v = (*v - med).abs());
-    let mad = median(&d) * 1.482_602_218_505_602 / std::f64::consts::SQRT_2;
-    if mad > 0.0 {
-        return mad;
-    }
     let diffs: Vec<f64> = z.windows(2).map(|w| w[1] - w[0]).collect();
+    let (_, mad_sigma) = super::median_and_mad_sigma(&mut diffs.clone());
+    if mad_sigma > 0.0 {
+        return mad_sigma / std::f64::consts::SQRT_2;
+    }
     let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
     (diffs.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt()
         / std::f64::consts::SQRT_2
 }
 
 fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    super::median_in_place(&mut v)
+    super::median_in_place(&mut v.to_vec())
 }
 
 /// SplitMix64 of (seed, key, axis): independent, thread-count-free streams per series.

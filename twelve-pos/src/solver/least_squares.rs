@@ -173,7 +173,8 @@ impl Solver for LeastSquares {
         cal.bias_std = Some(bias_std);
         cal.matrix_std = Some(k_std);
         cal.residuals = reference_residuals(&cal.model, levels);
-        cal.chi2_reduced = (p > 4).then_some(chi2);
+        // Undefined (0/0) for noise-free levels; JSON has no NaN, so leave it out then.
+        cal.chi2_reduced = (p > 4 && chi2.iter().all(|c| c.is_finite())).then_some(chi2);
         cal.condition = Some(condition);
         Ok(cal)
     }

@@ -235,13 +235,9 @@ fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64) -> Error {
     }
 }
 
-/// Condition number of the Jacobian with unit-norm columns (so that the units of bias
-/// and of `L`, counts and 1/counts, do not count as ill-conditioning), from the
-/// eigenvalues of its 9x9 normal matrix.
-fn condition(j: &Mat<f64>) -> f64 {
-    let raw =
-        SMatrix::<f64, 9, 9>::from_fn(|a, b| (0..j.nrows()).map(|i| j[(i, a)] * j[(i, b)]).sum());
-    normalised_condition(&raw)
+/// `J^T J` of the P x 9 Jacobian.
+fn gram(j: &Mat<f64>) -> SMatrix<f64, 9, 9> {
+    SMatrix::<f64, 9, 9>::from_fn(|a, b| (0..j.nrows()).map(|i| j[(i, a)] * j[(i, b)]).sum())
 }
 
 impl Solver for OrientationFree {
@@ -323,25 +319,10 @@ impl Solver for OrientationFree {
                 }
             }
         }
-        let cond = condition(&jac);
+        let jtj = gram(&jac);
+        let cond = normalised_condition(&jtj);
         if cond.is_nan() || cond > MAX_JACOBIAN_CONDITION {
-            let dirs: Vec<Vector3<f64>> = a
-                .iter()
-                .map(|x| (x - Vector3::new(theta[0], theta[1], theta[2])).normalize())
-                .collect();
-            let spread = dirs
-                .iter()
-                .flat_map(|u| dirs.iter().map(move |v| u.angle(v)))
-                .fold(0.0, f64::max);
-            return Err(Error::DegenerateDesign {
-                condition: cond,
-                reason: format!(
-                    "the {p} poses span only {:.0} degrees of orientation, so bias and scale cannot be \
-                     separated; record 12 or more poses covering all directions (each axis up and down, \
-                     and tilts in between)",
-                    spread.to_degrees()
-                ),
-            });
+            return Err(degenerate(p, &directions(&theta, &a), cond));
         }
         if !converged {
             return Err(Error::SolverFailed {
@@ -376,10 +357,9 @@ impl Solver for OrientationFree {
         // Covariance of theta: s^2 (J^T J)^-1, s^2 = RSS / (P - 9) (NaN-free for P = 9: s = 0).
         let dof = (p - 9).max(1) as f64;
         let s2 = c / dof;
-        let jtj =
-            SMatrix::<f64, 9, 9>::from_fn(|x, y| (0..p).map(|i| jac[(i, x)] * jac[(i, y)]).sum());
         let cov = jtj.try_inverse().unwrap_or_else(SMatrix::zeros) * s2;
         // dK = -K dL K' where K' = L^-1 (then rotated): entries of K by linear propagation.
+        // The Procrustes rotation is taken as exact (its uncertainty is not propagated).
         let entries = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
         let mut k_std = Matrix3::zeros();
         for (i, j) in (0..3).flat_map(|i| (0..3).map(move |j| (i, j))) {
