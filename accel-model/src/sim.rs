@@ -266,13 +266,67 @@ impl SensorSim {
         shake_g: f64,
         rng: &mut R,
     ) -> Result<ContinuousRecording, Error> {
+        let holds: Vec<f64> = (0..poses.len())
+            .map(|k| if k == 0 { first_still_s } else { still_s })
+            .collect();
+        self.hand_session(
+            &HandSession {
+                poses: poses.to_vec(),
+                holds_s: holds,
+                move_s,
+                shake_g,
+                smooth_moves: false,
+            },
+            rng,
+        )
+    }
+
+    /// Simulates a hand-held session described by `session` as one continuous log (see
+    /// [`HandSession`]); [`continuous_log`](Self::continuous_log) is the special case of
+    /// equal holds and constant-speed moves.
+    ///
+    /// # Errors
+    /// As [`static_session`](Self::static_session), plus [`Error::InvalidParameter`] for
+    /// non-finite or negative durations, or a hold count that differs from the pose count.
+    ///
+    /// # Example
+    /// ```
+    /// use accel_model::{ErrorModel, sim::{HandSession, SensorSim, axis_and_tilt_directions, poses_towards}};
+    /// use nalgebra::Vector3;
+    /// use rand::{SeedableRng, rngs::StdRng};
+    /// let mut rng = StdRng::seed_from_u64(3);
+    /// let poses = poses_towards(&axis_and_tilt_directions(), 2.0, &mut rng);
+    /// let session = HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true);
+    /// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.004)).with_rate(100.0);
+    /// let rec = sim.hand_session(&session, &mut rng)?;
+    /// assert_eq!(rec.still.len(), 10);
+    /// # Ok::<(), accel_model::Error>(())
+    /// ```
+    pub fn hand_session<R: Rng + ?Sized>(
+        &self,
+        session: &HandSession,
+        rng: &mut R,
+    ) -> Result<ContinuousRecording, Error> {
         self.validate()?;
-        for (name, v) in [
-            ("first_still_s", first_still_s),
-            ("still_s", still_s),
-            ("move_s", move_s),
-            ("shake_g", shake_g),
-        ] {
+        let HandSession {
+            poses,
+            holds_s,
+            move_s,
+            shake_g,
+            smooth_moves,
+        } = session;
+        if holds_s.len() != poses.len() {
+            return Err(Error::InvalidParameter {
+                name: "holds_s",
+                value: holds_s.len() as f64,
+                reason: "needs one hold duration per pose",
+            });
+        }
+        for (name, v) in holds_s
+            .iter()
+            .map(|h| ("hold_s", *h))
+            .chain([("move_s", *move_s), ("shake_g", *shake_g)])
+        {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(Error::InvalidParameter {
                     name,
@@ -302,10 +356,9 @@ impl SensorSim {
         };
         let mut shake = Vector3::zeros();
         for (k, pose) in poses.iter().enumerate() {
-            let hold = if k == 0 { first_still_s } else { still_s };
             let f = pose.inverse() * up;
             let t0 = time;
-            for _ in 0..(hold * self.rate_hz).round() as usize {
+            for _ in 0..(holds_s[k] * self.rate_hz).round() as usize {
                 push(&mut rec, &f, &mut drift, rng, &mut time);
             }
             rec.still.push((t0, time - dt));
@@ -316,7 +369,11 @@ impl SensorSim {
                 let alpha = (-2.0 * std::f64::consts::PI * 5.0 * dt).exp();
                 let gain = shake_g * (1.0 - alpha * alpha).sqrt();
                 for s in 0..steps {
-                    let frac = (s + 1) as f64 / (steps + 1) as f64;
+                    let mut frac = (s + 1) as f64 / (steps + 1) as f64;
+                    if *smooth_moves {
+                        // Smoothstep: a hand accelerates and brakes, so the ends are slow.
+                        frac = frac * frac * (3.0 - 2.0 * frac);
+                    }
                     let r = pose.slerp(next, frac);
                     shake = shake * alpha + gaussian3(rng) * gain;
                     let fm = r.inverse() * (up + shake);
@@ -326,6 +383,114 @@ impl SensorSim {
         }
         Ok(rec)
     }
+}
+
+/// A hand-held session for [`SensorSim::hand_session`]: poses held still for given
+/// durations, moves between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandSession {
+    /// Rotation from sensor to world frame (world z up) of each still pose.
+    pub poses: Vec<Rotation3<f64>>,
+    /// Hold duration of each pose, seconds.
+    pub holds_s: Vec<f64>,
+    /// Duration of each move, seconds.
+    pub move_s: f64,
+    /// RMS of the hand's shake during moves, g per axis (world frame, ~5 Hz low-pass).
+    pub shake_g: f64,
+    /// Moves that accelerate and brake (smoothstep) instead of constant angular speed.
+    pub smooth_moves: bool,
+}
+
+impl HandSession {
+    /// The first pose held `first_s` seconds, the others `hold_s`; moves of 1.5 s shaken at
+    /// 0.3 g, constant speed (change with [`with_moves`](Self::with_moves)).
+    pub fn new(poses: Vec<Rotation3<f64>>, first_s: f64, hold_s: f64) -> Self {
+        let holds_s = (0..poses.len())
+            .map(|k| if k == 0 { first_s } else { hold_s })
+            .collect();
+        Self {
+            poses,
+            holds_s,
+            move_s: 1.5,
+            shake_g: 0.3,
+            smooth_moves: false,
+        }
+    }
+
+    /// Move duration (s), shake (g RMS) and whether moves accelerate and brake.
+    pub fn with_moves(mut self, move_s: f64, shake_g: f64, smooth: bool) -> Self {
+        self.move_s = move_s;
+        self.shake_g = shake_g;
+        self.smooth_moves = smooth;
+        self
+    }
+}
+
+/// The directions (sensor frame, unit, "up" = where the specific force points) of a
+/// typical consumer hand-held session: z up first (the long still start), then z down,
+/// x up and down, y up and down, and four tilts of 45 deg in two planes (x-z and y-z).
+/// No pose lies between x and y: the x-y cross-axis term is then weakly determined.
+pub fn axis_and_tilt_directions() -> Vec<Vector3<f64>> {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    vec![
+        Vector3::z(),
+        -Vector3::z(),
+        Vector3::x(),
+        -Vector3::x(),
+        Vector3::y(),
+        -Vector3::y(),
+        Vector3::new(h, 0.0, h),
+        Vector3::new(-h, 0.0, h),
+        Vector3::new(0.0, h, h),
+        Vector3::new(0.0, -h, h),
+    ]
+}
+
+/// Poses (sensor to world rotations) whose specific force points along each of
+/// `directions` (sensor frame), each with a random heading about the vertical and a hand's
+/// placement error: a random rotation with N(0, sigma^2) components, sigma in **degrees**.
+pub fn poses_towards<R: Rng + ?Sized>(
+    directions: &[Vector3<f64>],
+    placement_deg: f64,
+    rng: &mut R,
+) -> Vec<Rotation3<f64>> {
+    directions
+        .iter()
+        .map(|d| {
+            // R d = e_z (specific force d in the sensor frame points up in the world).
+            let align = Rotation3::rotation_between(&d.normalize(), &Vector3::z())
+                .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+            let heading = Rotation3::from_axis_angle(
+                &Vector3::z_axis(),
+                rng.random::<f64>() * std::f64::consts::TAU,
+            );
+            placement_rotation(placement_deg, rng) * heading * align
+        })
+        .collect()
+}
+
+/// A consumer MEMS accelerometer of the MPU-6050 class in raw counts at +-2 g
+/// (16384 counts per g nominal): offsets of 34-80 mg, scale errors of 1.6-2.1 %, 0.6-1.5 %
+/// cross-axis terms (of which 0.1-0.2 % non-orthogonality, the part a norm can see), white
+/// noise of 4 mg (65 counts) per sample, 1-count quantisation, sampled at 100 Hz.
+///
+/// # Example
+/// ```
+/// let sim = accel_model::sim::consumer_counts_sensor();
+/// assert_eq!(sim.rate_hz(), 100.0);
+/// assert!((sim.model().matrix()[(0, 0)] / 16384.0 - 1.021).abs() < 0.01);
+/// ```
+pub fn consumer_counts_sensor() -> SensorSim {
+    let lsb = 16384.0;
+    let m = nalgebra::Matrix3::new(
+        1.0, 0.012, -0.008, -0.009, 1.0, 0.015, 0.006, -0.011, 1.0,
+    );
+    let k = nalgebra::Matrix3::from_diagonal(&Vector3::new(1.021, 0.984, 1.016)) * m * lsb;
+    let b = Vector3::new(0.050, -0.034, 0.080) * lsb;
+    SensorSim::new(ErrorModel::new(b, k).expect("well conditioned"))
+        .with_noise(Vector3::repeat(0.004 * lsb))
+        .with_quantization(1.0)
+        .with_rate(100.0)
 }
 
 /// `n` rotations with uniformly distributed orientation (Shoemake's method via random

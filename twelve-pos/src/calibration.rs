@@ -2,7 +2,7 @@ use accel_model::ErrorModel;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::Error;
+use crate::{Error, quality::FitQuality};
 
 /// The result of a solver: the error model plus what a user needs to trust it.
 ///
@@ -17,9 +17,11 @@ pub struct Calibration {
     pub bias_std: Option<Vector3<f64>>,
     /// Standard deviation of each entry of `K`, when the method provides one.
     pub matrix_std: Option<Matrix3<f64>>,
-    /// Per level: measured mean minus the model's prediction `b + K f_ref`, sensor units.
-    /// For orientation-free fits, `(|K^-1 (A - b)| - 1, 0, 0)` in g per pose.
+    /// Per level with a reference: measured mean minus the model's prediction
+    /// `b + K f_ref`, sensor units. Empty for orientation-free fits (see `norm_residuals`).
     pub residuals: Vec<Vector3<f64>>,
+    /// Per pose of an orientation-free fit: `|K^-1 (A - b)| - 1`, **g**. Empty otherwise.
+    pub norm_residuals: Vec<f64>,
     /// Intermediate estimates (the paper's two groups), empty when not applicable.
     pub groups: Vec<GroupEstimate>,
     /// Reduced chi-square of the fit per axis (residual scatter over stated uncertainty),
@@ -30,6 +32,9 @@ pub struct Calibration {
     pub condition: Option<f64>,
     /// Iterations of an iterative solver.
     pub iterations: Option<usize>,
+    /// Fit quality of an orientation-free fit: parameter table, predicted norm error
+    /// over the sphere, weak parameters, model choice.
+    pub quality: Option<FitQuality>,
 }
 
 impl Calibration {
@@ -41,10 +46,12 @@ impl Calibration {
             bias_std: None,
             matrix_std: None,
             residuals: Vec::new(),
+            norm_residuals: Vec::new(),
             groups: Vec::new(),
             chi2_reduced: None,
             condition: None,
             iterations: None,
+            quality: None,
         }
     }
 
@@ -59,10 +66,12 @@ impl Calibration {
             bias_std: self.bias_std.map(Into::into),
             matrix_std: self.matrix_std.as_ref().map(rows),
             residuals: self.residuals.iter().map(|&r| r.into()).collect(),
+            norm_residuals_mg: self.norm_residuals.iter().map(|r| r * 1e3).collect(),
             groups: self.groups.clone(),
             chi2_reduced: self.chi2_reduced.map(Into::into),
             condition: self.condition,
             iterations: self.iterations,
+            quality: self.quality.clone(),
             extra: serde_json::Map::new(),
         }
     }
@@ -112,9 +121,13 @@ pub struct CalibrationFile {
     /// Standard deviation of `matrix`, row-major.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub matrix_std: Option<[[f64; 3]; 3]>,
-    /// Per-level residuals (see [`Calibration::residuals`]).
-    #[serde(default)]
+    /// Per-level residuals against known references, sensor units (see
+    /// [`Calibration::residuals`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub residuals: Vec<[f64; 3]>,
+    /// Per-pose norm residuals `|K^-1 (A - b)| - 1` of an orientation-free fit, **mg**.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub norm_residuals_mg: Vec<f64>,
     /// Intermediate estimates.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub groups: Vec<GroupEstimate>,
@@ -127,6 +140,9 @@ pub struct CalibrationFile {
     /// Solver iterations.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iterations: Option<usize>,
+    /// Fit quality of an orientation-free fit (see [`FitQuality`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quality: Option<FitQuality>,
     /// Anything else a program adds (units, prefilter, detected intervals ...).
     #[serde(flatten)]
     pub extra: serde_json::Map<String, serde_json::Value>,

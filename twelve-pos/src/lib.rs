@@ -11,6 +11,8 @@
 //!   `rpf` crate) [`RpfPrefilter`](prefilter::RpfPrefilter) turn samples into a [`Level`].
 //! - [`solver`]: [`Paper`](solver::Paper) (Eqs. 5-10), [`LeastSquares`](solver::LeastSquares),
 //!   [`Ferraris`](solver::Ferraris), behind one [`Solver`](solver::Solver) trait.
+//! - [`quality`]: fit quality of orientation-free fits (parameter standard deviations,
+//!   predicted norm error over the sphere, weak parameters, model choice).
 //! - [`io`]: CSV readers (errors name file, line and column) and JSON calibration files.
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
@@ -42,6 +44,7 @@ pub mod io;
 mod level;
 pub mod position;
 pub mod prefilter;
+pub mod quality;
 pub mod solver;
 
 pub use calibration::{Calibration, CalibrationFile, GroupEstimate};

@@ -13,6 +13,7 @@ use twelve_pos::{
     io::Log,
     levels,
     prefilter::Mean,
+    quality::NormModel,
     solver::{LeastSquares, OrientationFree, Solver},
 };
 
@@ -81,9 +82,16 @@ fn detects_every_pose_and_calibrates_from_a_continuous_log() {
     }
     let lv: Vec<Level> = found.iter().map(|i| i.level.clone()).collect();
     let cal = OrientationFree::default().solve(&lv).unwrap();
-    // Bias within 0.1 mg.
+    let q = cal.quality.as_ref().unwrap();
+    // A rich log: the automatic choice keeps the cross-axis terms.
+    let choice = q.model_choice.as_ref().unwrap();
+    assert_eq!(choice.chosen, NormModel::Full, "{choice:?}");
+    // Bias within 4 stated standard deviations (about 0.05 mg each: 2 mg noise, 30 poses
+    // of ~250 samples), and the stated deviations at the noise limit (below 0.1 mg).
+    let bs = cal.bias_std.unwrap();
+    assert!(bs.max() < 1e-4, "bias std {bs}");
     let db = (cal.model.bias() - truth.bias()).abs().max();
-    assert!(db < 1e-4, "bias error {db} g");
+    assert!(db < 4.0 * bs.max(), "bias error {db} g");
     // K K^T (the frame-free part of K) within 1e-3 relative.
     let kk = |m: &Matrix3<f64>| m * m.transpose();
     let rel = (kk(cal.model.matrix()) - kk(truth.matrix())).norm() / kk(truth.matrix()).norm();
@@ -91,8 +99,7 @@ fn detects_every_pose_and_calibrates_from_a_continuous_log() {
     // Poses not used in the fit: norm error under 0.5 mg.
     let e = held_out_norm_error(&cal.model, &truth, 31);
     assert!(e < 5e-4, "held-out norm error {e} g");
-    // Stated bias std is of the order of the actual error (within 4 sigma).
-    let bs = cal.bias_std.unwrap();
+    // Each component within 4 of its own stated sigma.
     for i in 0..3 {
         assert!((cal.model.bias()[i] - truth.bias()[i]).abs() < 4.0 * bs[i] + 1e-6);
     }
@@ -145,7 +152,8 @@ fn noise_free_poses_are_recovered_exactly() {
     assert!((cal.model.bias() - truth.bias()).norm() < 1e-9);
     let kk = |m: &Matrix3<f64>| m * m.transpose();
     assert!((kk(cal.model.matrix()) - kk(truth.matrix())).norm() < 1e-9);
-    assert!(cal.residuals.iter().all(|r| r.x.abs() < 1e-10));
+    assert!(cal.norm_residuals.iter().all(|r| r.abs() < 1e-10));
+    assert!(cal.residuals.is_empty(), "norm residuals have their own field");
     // Raw counts with a large offset need no unit conversion first.
     let counts = ErrorModel::new(
         Vector3::new(32768.0, 32700.0, 32900.0),
@@ -186,7 +194,7 @@ fn failure_cases_say_what_to_record() {
         matches!(
             e,
             Error::TooFewPositions {
-                needed: 9,
+                needed: 7,
                 got: 5,
                 ..
             }

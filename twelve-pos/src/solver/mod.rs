@@ -5,7 +5,7 @@
 //! | [`Paper`] | the paper's two groups of six (+-x, +-y, +-z each) | propagated from level std errors |
 //! | [`Ferraris`] | +-x, +-y, +-z (more are averaged) | propagated |
 //! | [`LeastSquares`] | >= 4 non-coplanar known positions | full covariance, Cramer-Rao efficient for white noise |
-//! | [`OrientationFree`] | >= 9 (better 12+) well-spread still poses, orientations unknown | from the Jacobian |
+//! | [`OrientationFree`] | >= 7 (scale model) or 10 (full) still poses, orientations unknown; better 12+ well spread | from the Jacobian and the within-pose scatter; [`FitQuality`](crate::quality::FitQuality) |
 //!
 //! The first three assume the positions are exactly known; placement error goes straight
 //! into `K` (about 1.7 % of 1 g per degree). [`OrientationFree`] uses only `|f| = 1 g`.
@@ -19,7 +19,8 @@ mod paper;
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
 pub use orientation_free::{
-    MAX_GEOMETRY_CONDITION, MAX_JACOBIAN_CONDITION, OrientationFree, geometry_condition,
+    MAX_JACOBIAN_CONDITION, MAX_PARAMETER_STD, ModelSelection, OrientationFree,
+    geometry_condition,
 };
 pub use paper::Paper;
 

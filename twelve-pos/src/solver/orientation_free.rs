@@ -1,14 +1,46 @@
 use accel_model::ErrorModel;
 use faer::{Mat, linalg::solvers::SolveLstsq};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use super::Solver;
+use crate::quality::{
+    self, Cov, FitQuality, ModelChoice, ModelScore, NoiseSource, NormModel, Theta, WeakParameter,
+    lower,
+};
 use crate::{Calibration, Error, Level};
 
-type Theta = SVector<f64, 9>;
+/// Largest condition number of the column-normalised weighted Jacobian at the solution
+/// that is accepted: beyond it the normal equations are not solvable to working precision
+/// (double precision leaves about 16 - 2 log10(1e6) = 4 digits there). Exactly axis-aligned
+/// poses give an infinite condition.
+pub const MAX_JACOBIAN_CONDITION: f64 = 1e6;
 
-/// Largest condition number of the Jacobian at the solution that is accepted.
-pub const MAX_JACOBIAN_CONDITION: f64 = 1e5;
+/// Largest g-equivalent standard deviation of a fitted parameter that is accepted (0.05:
+/// an error of 5 % of 1 g in a reading). Beyond it the parameter is not determined by the
+/// poses but by their noise: typical MEMS cross-axis terms are below 2 %, so such an
+/// estimate carries no information. Axis-aligned poses with noise only (about 1e-2 to 1,
+/// measured) and poses clustered within 20 deg (above 0.1) fall here; hand-held sessions
+/// with every axis up and down and a few tilts stay below 1e-2.
+pub const MAX_PARAMETER_STD: f64 = 0.05;
+
+/// Which norm model(s) an [`OrientationFree`] fit uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ModelSelection {
+    /// Fit both [`NormModel::Full`] and [`NormModel::Scale`] and keep the one whose norm
+    /// error is expected to be smaller (default). A model's score is the larger of two rms
+    /// figures (mg): its leave-one-pose-out prediction error at the recorded poses (which
+    /// catches misfit and overfitting, but sees only the directions that were recorded),
+    /// and its predicted error over the whole sphere from its covariance (which sees the
+    /// directions no pose probes). Leave-one-out alone preferred the full model on most
+    /// typical consumer sessions (10 poses, tilts in two planes) whose x-y term no pose
+    /// determines, although its error over the sphere was the larger (README, section 4).
+    /// Needs one pose more than the model has parameters.
+    #[default]
+    Auto,
+    /// Fit this model.
+    Fixed(NormModel),
+}
 
 /// Orientation-free calibration for hand-placed poses (Levenberg-Marquardt on the
 /// gravity norm): find `b` and `K` such that every still pose satisfies
@@ -22,16 +54,52 @@ pub const MAX_JACOBIAN_CONDITION: f64 = 1e5;
 /// references by Procrustes (Kabsch, SVD), so that `K` is comparable with the other solvers;
 /// switch off with [`with_alignment(false)`](Self::with_alignment).
 ///
+/// **Models** ([`ModelSelection`]): `full` (bias + lower-triangular `L`, 9 parameters),
+/// `scale` (bias + diagonal `L`, 6), or `auto` (default): both, keeping the smaller
+/// leave-one-pose-out rms norm error. With few poses a fit's own residuals say nothing
+/// (9 parameters from 10 poses leave one degree of freedom); predicting each pose from
+/// the others does.
+///
+/// **Weights.** Each pose's norm residual is weighted by its standard deviation, the
+/// level's standard error propagated through the norm; the fit runs unweighted first, then
+/// weighted from there. **Uncertainty**: covariance `s^2 (J^T W J)^-1` with `s = 1`
+/// (within-pose scatter) unless the residual chi-square exceeds its 99 % quantile, then
+/// `s^2 = chi2 / dof` (see [`NoiseSource`](crate::quality::NoiseSource)); propagated to
+/// `K`, to the norm over the sphere, and to the named parameters of
+/// [`FitQuality`](crate::quality::FitQuality).
+///
+/// **Refusals.** Uncertainty decides, not a fixed geometry cap: a fit is refused only when
+/// its Jacobian is singular to working precision ([`MAX_JACOBIAN_CONDITION`]) or a fitted
+/// parameter's standard deviation exceeds [`MAX_PARAMETER_STD`]. Weakly determined
+/// parameters below that are reported in [`FitQuality::weak`](crate::quality::FitQuality)
+/// with the poses that would fix them.
+///
 /// **Initial guess** from the data: an axis-aligned ellipsoid fitted by linear least
 /// squares (centre = bias, semi-axes = scales), falling back to the mean and RMS radius.
 /// **Convergence**: relative cost change < 1e-14 or step < 1e-12 relative, within 200
-/// iterations; otherwise [`Error::SolverFailed`]. **Uncertainty**: covariance
-/// `s^2 (J^T J)^-1` with `s^2` the residual variance, propagated to `K`.
+/// iterations; otherwise [`Error::SolverFailed`].
 ///
 /// # Errors
-/// Fewer than 9 poses ([`Error::TooFewPositions`]; record 12 or more), poses too close to
-/// each other or on a plane ([`Error::DegenerateDesign`] with the condition number),
-/// no convergence ([`Error::SolverFailed`]).
+/// Fewer poses than the model needs ([`Error::TooFewPositions`]; record 12 or more), poses
+/// that do not determine the parameters ([`Error::DegenerateDesign`] with the condition
+/// number and the undetermined parameter), no convergence ([`Error::SolverFailed`]).
+///
+/// # Example
+/// ```
+/// use accel_model::sim::random_rotations;
+/// use nalgebra::Vector3;
+/// use rand::{SeedableRng, rngs::StdRng};
+/// use twelve_pos::{Level, solver::{OrientationFree, Solver}};
+/// // 15 poses of an ideal sensor (output in g), 0.1 mg standard error per level.
+/// let levels: Vec<Level> = random_rotations(15, &mut StdRng::seed_from_u64(1)).iter()
+///     .map(|r| Level::from_mean(None, r.inverse() * Vector3::z(), Vector3::repeat(1e-4), 300))
+///     .collect();
+/// let cal = OrientationFree::default().solve(&levels)?;
+/// assert!(cal.model.bias().norm() < 1e-9);
+/// let q = cal.quality.unwrap();
+/// println!("predicted norm error {:.3} mg rms, model {}", q.predicted_norm_error.rms_mg, q.model.name());
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
 ///
 /// # References
 /// D. Tedaldi, A. Pretto, E. Menegatti, "A robust and easy to implement method for IMU
@@ -40,6 +108,7 @@ pub const MAX_JACOBIAN_CONDITION: f64 = 1e5;
 pub struct OrientationFree {
     align: bool,
     max_iterations: usize,
+    selection: ModelSelection,
 }
 
 impl Default for OrientationFree {
@@ -47,6 +116,7 @@ impl Default for OrientationFree {
         Self {
             align: true,
             max_iterations: 200,
+            selection: ModelSelection::Auto,
         }
     }
 }
@@ -64,42 +134,32 @@ impl OrientationFree {
         self.max_iterations = n.max(1);
         self
     }
-}
 
-fn lower(theta: &Theta) -> Matrix3<f64> {
-    Matrix3::new(
-        theta[3], 0.0, 0.0, theta[4], theta[5], 0.0, theta[6], theta[7], theta[8],
-    )
+    /// Model selection (default [`ModelSelection::Auto`]).
+    pub fn with_model(mut self, selection: ModelSelection) -> Self {
+        self.selection = selection;
+        self
+    }
 }
 
 /// Residuals |L (A_i - b)| - 1 (g) and their Jacobian (P x 9).
 fn residuals(theta: &Theta, a: &[Vector3<f64>], jac: Option<&mut Mat<f64>>) -> Vec<f64> {
-    let b = Vector3::new(theta[0], theta[1], theta[2]);
-    let l = lower(theta);
     let mut r = Vec::with_capacity(a.len());
     let mut jac = jac;
     for (i, ai) in a.iter().enumerate() {
-        let u = ai - b;
-        let v = l * u;
-        let n = v.norm();
+        let (n, g) = quality::norm_gradient(theta, ai);
         r.push(n - 1.0);
         if let Some(j) = jac.as_deref_mut() {
-            let g = l.transpose() * v / n; // d n / d u
-            for k in 0..3 {
-                j[(i, k)] = -g[k];
-            }
-            // d n / d L_jk = v_j u_k / n for the lower-triangular entries.
-            let entries = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
-            for (c, (p, q)) in entries.iter().enumerate() {
-                j[(i, 3 + c)] = v[*p] * u[*q] / n;
+            for k in 0..9 {
+                j[(i, k)] = g[k];
             }
         }
     }
     r
 }
 
-fn cost(r: &[f64]) -> f64 {
-    r.iter().map(|v| v * v).sum()
+fn weighted_cost(r: &[f64], w: &[f64]) -> f64 {
+    r.iter().zip(w).map(|(v, w)| (v * w).powi(2)).sum()
 }
 
 /// Initial guess: axis-aligned ellipsoid `sum_k c_k x_k^2 + d_k x_k = 1` by least squares
@@ -150,19 +210,13 @@ fn initial_guess(a: &[Vector3<f64>]) -> Theta {
     ])
 }
 
-/// Largest condition number of the pose geometry accepted (see [`geometry_condition`]).
-///
-/// Measured: 9 random poses about 28, 12 about 7, 30 about 3.5; the paper's twelve
-/// positions placed exactly: infinite, with 0.5 deg placement error about 420 (the fit
-/// would feed on the placement noise), with 2 deg about 50; 20 poses within 20 deg of
-/// each other about 7e5.
-pub const MAX_GEOMETRY_CONDITION: f64 = 100.0;
-
 /// Condition number of the pose directions' quadric design, rows
-/// `[x^2, y^2, z^2, xy, xz, yz, x, y, z]` with unit columns: the nine parameters are
-/// identifiable only when these rows span nine dimensions. Poses only along the axes
-/// (the paper's twelve, the classic six) leave the `xy, xz, yz` columns zero: the
-/// cross-axis terms are then invisible to a norm, however many repeats.
+/// `[x^2, y^2, z^2, xy, xz, yz, x, y, z]`: the nine parameters are identifiable only when
+/// these rows span nine dimensions. Poses only along the axes (the paper's twelve, the
+/// classic six) leave the `xy, xz, yz` columns zero: the cross-axis terms are then
+/// invisible to a norm, however many repeats. A diagnostic: the solver decides by the
+/// parameters' standard deviations (measured: 9 random poses about 28, 12 about 7, 30
+/// about 3.5; the typical hand-held session of 10 poses with tilts in two planes 600).
 pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
     let row = |d: &Vector3<f64>| {
         SVector::<f64, 9>::from_column_slice(&[
@@ -186,30 +240,22 @@ pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
         .sum();
     // No column scaling here: the rows are dimensionless, and scaling would blow a
     // near-zero cross-term column (axis-aligned poses plus noise) up to full size.
-    gram_condition(&raw)
-}
-
-/// Condition number of a matrix `X` from its Gram matrix `X^T X`: sqrt of the eigenvalue
-/// ratio; infinite when singular.
-fn gram_condition(gram: &SMatrix<f64, 9, 9>) -> f64 {
-    let eig = gram.symmetric_eigenvalues();
+    let eig = raw.symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
-    if lo > 0.0 {
-        (hi / lo).sqrt()
-    } else {
-        f64::INFINITY
-    }
+    if lo > 0.0 { (hi / lo).sqrt() } else { f64::INFINITY }
 }
 
-/// [`gram_condition`] after scaling `X` to unit-norm columns.
+/// Condition number of `X` from `X^T X` after scaling `X` to unit-norm columns; infinite
+/// when singular.
 fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
     let d = SVector::<f64, 9>::from_fn(|k, _| raw[(k, k)].sqrt());
     if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return f64::INFINITY;
     }
-    gram_condition(&SMatrix::<f64, 9, 9>::from_fn(|a, b| {
-        raw[(a, b)] / (d[a] * d[b])
-    }))
+    let scaled = SMatrix::<f64, 9, 9>::from_fn(|a, b| raw[(a, b)] / (d[a] * d[b]));
+    let eig = scaled.symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if lo > 0.0 { (hi / lo).sqrt() } else { f64::INFINITY }
 }
 
 /// Directions `L (A_i - b)` normalised, under parameters `theta`.
@@ -219,7 +265,7 @@ fn directions(theta: &Theta, a: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
     a.iter().map(|x| (l * (x - b)).normalize()).collect()
 }
 
-fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64) -> Error {
+fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64, what: &str) -> Error {
     let spread = dirs
         .iter()
         .flat_map(|u| dirs.iter().map(move |v| u.angle(v)))
@@ -227,118 +273,324 @@ fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64) -> Error {
     Error::DegenerateDesign {
         condition,
         reason: format!(
-            "the {p} poses (spanning {:.0} degrees) do not determine bias, scale and cross-axis \
-             terms from |f| = 1 g alone; record 12 or more poses covering all directions (each axis \
-             up and down, and tilts in between, not only axis-aligned faces)",
+            "the {p} poses (spanning {:.0} degrees) do not determine {what} from |f| = 1 g alone; \
+             record 12 or more poses covering all directions (each axis up and down, and tilts \
+             in between, not only axis-aligned faces)",
             spread.to_degrees()
         ),
     }
 }
 
-/// `J^T J` of the P x 9 Jacobian.
-fn gram(j: &Mat<f64>) -> SMatrix<f64, 9, 9> {
-    SMatrix::<f64, 9, 9>::from_fn(|a, b| (0..j.nrows()).map(|i| j[(i, a)] * j[(i, b)]).sum())
+/// A converged weighted fit.
+struct Fit {
+    theta: Theta,
+    /// Unweighted norm residuals, g.
+    r: Vec<f64>,
+    /// Unweighted Jacobian, P x 9.
+    jac: Mat<f64>,
+    iterations: usize,
+    /// Whether the convergence test was met (otherwise the last accepted iterate).
+    converged: bool,
 }
 
-impl Solver for OrientationFree {
-    fn name(&self) -> &'static str {
-        "orientation-free"
+/// Levenberg-Marquardt on the free parameters, minimising `sum (w_i r_i)^2`. Converged
+/// when the cost changes by less than 1e-14 relative or `abs_gain` absolute (for a
+/// weighted cost, in chi-square units: a change of 1e-9 is statistically nothing, and an
+/// exactly determined fit stalls at rounding level), or the step is below 1e-12 relative.
+fn lm(
+    theta0: Theta,
+    a: &[Vector3<f64>],
+    w: &[f64],
+    free: &[usize],
+    max_iterations: usize,
+    abs_gain: f64,
+) -> Result<Fit, String> {
+    let p = a.len();
+    let m = free.len();
+    let mut theta = theta0;
+    let mut jac = Mat::<f64>::zeros(p, 9);
+    let mut r = residuals(&theta, a, Some(&mut jac));
+    let mut c = weighted_cost(&r, w);
+    if !c.is_finite() {
+        return Err("the initial guess gives non-finite residuals".into());
     }
+    let mut lambda: f64 = 1e-3;
+    let mut iterations = 0;
+    while iterations < max_iterations {
+        iterations += 1;
+        // Augmented least squares [W J; sqrt(lambda) D] delta = [-W r; 0], D = column norms
+        // (Marquardt scaling), solved by QR rather than the normal equations.
+        let scale: Vec<f64> = free
+            .iter()
+            .map(|&k| {
+                (0..p)
+                    .map(|i| (w[i] * jac[(i, k)]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    .max(1e-300)
+            })
+            .collect();
+        let aug = Mat::<f64>::from_fn(p + m, m, |i, k| {
+            if i < p {
+                w[i] * jac[(i, free[k])]
+            } else if i - p == k {
+                lambda.sqrt() * scale[k]
+            } else {
+                0.0
+            }
+        });
+        let rhs = Mat::<f64>::from_fn(p + m, 1, |i, _| if i < p { -w[i] * r[i] } else { 0.0 });
+        let delta = aug.qr().solve_lstsq(&rhs);
+        let mut step = Theta::zeros();
+        for (k, &idx) in free.iter().enumerate() {
+            step[idx] = delta[(k, 0)];
+        }
+        if !step.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        let trial = theta + step;
+        let rt = residuals(&trial, a, None);
+        let ct = weighted_cost(&rt, w);
+        if ct < c {
+            let small_step = step.norm() <= 1e-12 * (theta.norm() + 1e-12);
+            let small_gain = (c - ct) <= (1e-14 * c).max(abs_gain);
+            theta = trial;
+            r = residuals(&theta, a, Some(&mut jac));
+            c = ct;
+            lambda = (lambda / 3.0).max(1e-12);
+            if small_step || small_gain || c == 0.0 {
+                return Ok(Fit {
+                    theta,
+                    r,
+                    jac,
+                    iterations,
+                    converged: true,
+                });
+            }
+        } else {
+            lambda *= 4.0;
+            if lambda > 1e12 {
+                // No descent direction left: at a minimum to machine precision.
+                let converged = step.norm() <= 1e-8 * (theta.norm() + 1e-12) || c <= abs_gain;
+                return Ok(Fit {
+                    theta,
+                    r,
+                    jac,
+                    iterations,
+                    converged,
+                });
+            }
+        }
+    }
+    Ok(Fit {
+        theta,
+        r,
+        jac,
+        iterations,
+        converged: false,
+    })
+}
 
-    fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
+fn not_converged(fit: &Fit, w: Option<&[f64]>) -> String {
+    let unit = vec![1.0; fit.r.len()];
+    let c = weighted_cost(&fit.r, w.unwrap_or(&unit));
+    format!(
+        "Levenberg-Marquardt did not converge in {} iterations (cost {c:.3e}); check that the levels are still poses of one sensor",
+        fit.iterations
+    )
+}
+
+/// Standard deviation (g) of each pose's norm from its level's standard errors.
+fn pose_sigmas(theta: &Theta, levels: &[Level]) -> Vec<f64> {
+    levels
+        .iter()
+        .map(|lv| {
+            let (_, g) = quality::norm_gradient(theta, &lv.mean);
+            (0..3)
+                .map(|k| (g[k] * lv.std_error[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect()
+}
+
+/// Weights `1 / sigma_i`, with sigma floored at 1e-3 of the median (one pose with an
+/// all-identical level must not take the whole fit); `None` when no level carries a
+/// within-pose scatter (all standard errors zero).
+fn weights(sigmas: &[f64]) -> Option<Vec<f64>> {
+    let mut ok: Vec<f64> = sigmas
+        .iter()
+        .copied()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .collect();
+    if ok.is_empty() {
+        return None;
+    }
+    let floor = 1e-3 * crate::prefilter::median_in_place(&mut ok);
+    Some(
+        sigmas
+            .iter()
+            .map(|&s| 1.0 / if s.is_finite() { s.max(floor) } else { floor })
+            .collect(),
+    )
+}
+
+/// Fits `model` to the level means: unweighted from the data's initial guess, then
+/// weighted by the within-pose scatter. Returns the fit (converged or not: the caller
+/// checks the design first, since a degenerate design is the usual reason for
+/// non-convergence) and the weights (`None`: no within-pose scatter, unit weights).
+fn fit_model(
+    start: Theta,
+    levels: &[Level],
+    model: NormModel,
+    max_iterations: usize,
+) -> Result<(Fit, Option<Vec<f64>>), String> {
+    let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
+    let ones = vec![1.0; a.len()];
+    // Unweighted residuals are in g: 1e-10 g per pose is below anything physical.
+    let first = lm(start, &a, &ones, model.free(), max_iterations, 1e-20 * a.len() as f64)?;
+    let Some(w) = weights(&pose_sigmas(&first.theta, levels)) else {
+        return Ok((first, None));
+    };
+    if !first.converged {
+        return Ok((first, Some(w)));
+    }
+    let fit = lm(first.theta, &a, &w, model.free(), max_iterations, 1e-9)?;
+    Ok((fit, Some(w)))
+}
+
+fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
+    Error::TooFewPositions {
+        solver: match model {
+            NormModel::Full => "orientation-free (full model)",
+            NormModel::Scale => "orientation-free (scale model)",
+        },
+        needed,
+        got,
+        advice: "record 12 or more still poses spread over all directions (faces, edges and corners of a box)",
+    }
+}
+
+impl OrientationFree {
+    /// One model fitted, checked and turned into a calibration with its quality.
+    fn solve_model(&self, levels: &[Level], model: NormModel) -> Result<Calibration, Error> {
         let p = levels.len();
-        if p < 9 {
-            return Err(Error::TooFewPositions {
-                solver: self.name(),
-                needed: 9,
-                got: p,
-                advice: "record 12 or more still poses spread over all directions (faces, edges and corners of a box)",
-            });
+        let n_par = model.parameters();
+        if p < n_par {
+            return Err(too_few(model, n_par, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let mut theta = initial_guess(&a);
-        let dirs = directions(&theta, &a);
-        let geometry = geometry_condition(&dirs);
-        if geometry.is_nan() || geometry > MAX_GEOMETRY_CONDITION {
-            return Err(degenerate(p, &dirs, geometry));
-        }
-        let mut jac = Mat::<f64>::zeros(p, 9);
-        let mut r = residuals(&theta, &a, Some(&mut jac));
-        let mut c = cost(&r);
-        let mut lambda: f64 = 1e-3;
-        let mut converged = false;
-        let mut iterations = 0;
-        while iterations < self.max_iterations {
-            iterations += 1;
-            // Augmented least squares [J; sqrt(lambda) D] delta = [-r; 0], D = column norms
-            // (Marquardt scaling), solved by QR rather than the normal equations.
-            let scale: Vec<f64> = (0..9)
-                .map(|k| {
-                    (0..p)
-                        .map(|i| jac[(i, k)].powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                        .max(1e-300)
-                })
-                .collect();
-            let aug = Mat::<f64>::from_fn(p + 9, 9, |i, k| {
-                if i < p {
-                    jac[(i, k)]
-                } else if i - p == k {
-                    lambda.sqrt() * scale[k]
-                } else {
-                    0.0
-                }
-            });
-            let rhs = Mat::<f64>::from_fn(p + 9, 1, |i, _| if i < p { -r[i] } else { 0.0 });
-            let delta = aug.qr().solve_lstsq(&rhs);
-            let step = Theta::from_fn(|k, _| delta[(k, 0)]);
-            if !step.iter().all(|v| v.is_finite()) {
-                break;
-            }
-            let trial = theta + step;
-            let rt = residuals(&trial, &a, None);
-            let ct = cost(&rt);
-            if ct < c {
-                let small_step = step.norm() <= 1e-12 * (theta.norm() + 1e-12);
-                let small_gain = (c - ct) <= 1e-14 * c.max(1e-300);
-                theta = trial;
-                r = residuals(&theta, &a, Some(&mut jac));
-                c = ct;
-                lambda = (lambda / 3.0).max(1e-12);
-                if small_step || small_gain || c == 0.0 {
-                    converged = true;
-                    break;
-                }
+        let (fit, w) = fit_model(initial_guess(&a), levels, model, self.max_iterations).map_err(
+            |reason| Error::SolverFailed {
+                solver: "orientation-free",
+                reason,
+            },
+        )?;
+        let theta = fit.theta;
+        let dof = p - n_par;
+        let free = model.free();
+        let unit = vec![1.0; p];
+        let wv = w.as_deref().unwrap_or(&unit);
+        // Weighted J^T J on the free parameters.
+        let jtj_free = SMatrix::<f64, 9, 9>::from_fn(|x, y| {
+            if x < free.len() && y < free.len() {
+                (0..p)
+                    .map(|i| wv[i] * wv[i] * fit.jac[(i, free[x])] * fit.jac[(i, free[y])])
+                    .sum()
+            } else if x == y {
+                1.0
             } else {
-                lambda *= 4.0;
-                if lambda > 1e12 {
-                    // No descent direction left: at a minimum to machine precision.
-                    converged = step.norm() <= 1e-8 * (theta.norm() + 1e-12);
-                    break;
+                0.0
+            }
+        });
+        let cond = normalised_condition(&jtj_free);
+        if cond.is_nan() || cond > MAX_JACOBIAN_CONDITION {
+            return Err(degenerate(
+                p,
+                &directions(&theta, &a),
+                cond,
+                "bias, scale and cross-axis terms",
+            ));
+        }
+        let chi2 = weighted_cost(&fit.r, wv);
+        let (noise_source, s2) = match (&w, dof) {
+            (None, 0) => {
+                return Err(Error::TooFewPositions {
+                    solver: "orientation-free",
+                    needed: n_par + 1,
+                    got: p,
+                    advice: "the levels carry no within-pose scatter (zero standard errors), so \
+                             the noise can only come from spare poses; record more poses",
+                });
+            }
+            (None, _) => (NoiseSource::Residuals, chi2 / dof as f64),
+            (Some(_), 0) => (NoiseSource::WithinPose, 1.0),
+            (Some(_), _) => {
+                let q99 = ChiSquared::new(dof as f64)
+                    .map(|d| d.inverse_cdf(0.99))
+                    .unwrap_or(f64::INFINITY);
+                if chi2 > q99 {
+                    (NoiseSource::Residuals, chi2 / dof as f64)
+                } else {
+                    (NoiseSource::WithinPose, 1.0)
                 }
             }
+        };
+        let inv = jtj_free.try_inverse().ok_or_else(|| {
+            degenerate(
+                p,
+                &directions(&theta, &a),
+                f64::INFINITY,
+                "bias, scale and cross-axis terms",
+            )
+        })?;
+        let mut cov = Cov::zeros();
+        for (x, &i) in free.iter().enumerate() {
+            for (y, &j) in free.iter().enumerate() {
+                cov[(i, j)] = inv[(x, y)] * s2;
+            }
         }
-        let jtj = gram(&jac);
-        let cond = normalised_condition(&jtj);
-        if cond.is_nan() || cond > MAX_JACOBIAN_CONDITION {
-            return Err(degenerate(p, &directions(&theta, &a), cond));
+        let table = quality::parameter_table(&theta, &cov, model);
+        if !fit.converged {
+            // A design check first: an undetermined parameter is the usual reason.
+            if let Some(bad) = table.iter().filter(|q| q.fitted).find(|q| !(q.std_g <= MAX_PARAMETER_STD)) {
+                return Err(degenerate(p, &directions(&theta, &a), cond, &format!("the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})", bad.name, bad.std_g)));
+            }
+            return Err(Error::SolverFailed { solver: "orientation-free", reason: not_converged(&fit, w.as_deref()) });
         }
-        if !converged {
-            return Err(Error::SolverFailed {
-                solver: self.name(),
-                reason: format!(
-                    "Levenberg-Marquardt did not converge in {iterations} iterations (cost {c:.3e}); check that the levels are still poses of one sensor"
+        if let Some(bad) = table
+            .iter()
+            .filter(|q| q.fitted)
+            .find(|q| !(q.std_g <= MAX_PARAMETER_STD))
+        {
+            return Err(degenerate(
+                p,
+                &directions(&theta, &a),
+                cond,
+                &format!(
+                    "the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})",
+                    bad.name, bad.std_g
                 ),
-            });
+            ));
         }
         // Positive diagonal of L: flipping the sign of a row leaves every norm unchanged.
-        let mut l = lower(&theta);
+        // The parameters are sign-fixed the same way so that the quality refers to them.
+        let mut theta = theta;
+        let mut cov = cov;
+        let rows_of = [[3usize, 0, 0], [4, 5, 0], [6, 7, 8]];
         for row in 0..3 {
-            if l[(row, row)] < 0.0 {
-                l.set_row(row, &(-l.row(row)));
+            if theta[rows_of[row][row]] < 0.0 {
+                for &k in &rows_of[row][..=row] {
+                    theta[k] = -theta[k];
+                    for m in 0..9 {
+                        cov[(k, m)] = -cov[(k, m)];
+                        cov[(m, k)] = -cov[(m, k)];
+                    }
+                }
             }
         }
+        let table = quality::parameter_table(&theta, &cov, model);
+        let l = lower(&theta);
         let bias = Vector3::new(theta[0], theta[1], theta[2]);
         let mut rotation = Matrix3::identity();
         if self.align && levels.iter().all(|lv| lv.reference.is_some()) {
@@ -349,23 +601,17 @@ impl Solver for OrientationFree {
         }
         // f_aligned = R L (A - b), so K = (R L)^-1 = L^-1 R^T.
         let l_inv = l.try_inverse().ok_or(Error::SolverFailed {
-            solver: self.name(),
+            solver: "orientation-free",
             reason: "fitted K^-1 is singular".into(),
         })?;
         let k = l_inv * rotation.transpose();
-        let model = ErrorModel::new(bias, k)?;
-        // Covariance of theta: s^2 (J^T J)^-1, s^2 = RSS / (P - 9) (NaN-free for P = 9: s = 0).
-        let dof = (p - 9).max(1) as f64;
-        let s2 = c / dof;
-        let cov = jtj.try_inverse().unwrap_or_else(SMatrix::zeros) * s2;
-        // dK = -K dL K' where K' = L^-1 (then rotated): entries of K by linear propagation.
+        let model_fit = ErrorModel::new(bias, k)?;
+        // dK = -K dL L^-1 (then rotated): entries of K by linear propagation.
         // The Procrustes rotation is taken as exact (its uncertainty is not propagated).
-        let entries = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
         let mut k_std = Matrix3::zeros();
         for (i, j) in (0..3).flat_map(|i| (0..3).map(move |j| (i, j))) {
-            // Gradient of K_ij with respect to the six L entries.
             let grad: SVector<f64, 6> = SVector::from_fn(|c, _| {
-                let (pr, qc) = entries[c];
+                let (pr, qc) = quality::L_ENTRIES[c];
                 let mut e = Matrix3::zeros();
                 e[(pr, qc)] = 1.0;
                 -(l_inv * e * l_inv * rotation.transpose())[(i, j)]
@@ -373,13 +619,182 @@ impl Solver for OrientationFree {
             let sub = cov.fixed_view::<6, 6>(3, 3);
             k_std[(i, j)] = (grad.transpose() * sub * grad)[(0, 0)].max(0.0).sqrt();
         }
-        let mut cal = Calibration::bare(model, self.name());
+        let mut cal = Calibration::bare(model_fit, self.name());
         cal.bias_std = Some(Vector3::from_fn(|i, _| cov[(i, i)].max(0.0).sqrt()));
         cal.matrix_std = Some(k_std);
-        cal.residuals = r.iter().map(|&e| Vector3::new(e, 0.0, 0.0)).collect();
+        cal.norm_residuals = fit.r.clone();
         cal.condition = Some(cond);
-        cal.iterations = Some(iterations);
+        cal.iterations = Some(fit.iterations);
+        cal.quality = Some(FitQuality {
+            model,
+            poses: p,
+            dof,
+            chi2,
+            noise_source,
+            noise_scale: s2.sqrt(),
+            jacobian_condition: cond,
+            weak: quality::weak_parameters(&table),
+            parameters: table,
+            predicted_norm_error: quality::predict_norm_error(&theta, &cov),
+            model_choice: None,
+            theta: theta.into(),
+            covariance: quality::cov_rows(&cov),
+            rotation: quality::mat3_rows(&rotation),
+        });
         Ok(cal)
+    }
+
+    /// Leave-one-pose-out rms prediction error of the norm (mg) of `model`, warm-started
+    /// from the fit to all poses. `Err` says why it cannot be computed.
+    fn loo_rms_mg(&self, levels: &[Level], model: NormModel, all: &Theta) -> Result<f64, String> {
+        let p = levels.len();
+        if p < model.parameters() + 1 {
+            return Err(format!(
+                "needs {} poses to leave one out, got {p}",
+                model.parameters() + 1
+            ));
+        }
+        let mut sum = 0.0;
+        for i in 0..p {
+            let rest: Vec<Level> = levels
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != i)
+                .map(|(_, l)| l.clone())
+                .collect();
+            let (fit, w) = fit_model(*all, &rest, model, self.max_iterations)
+                .map_err(|e| format!("without pose {}: {e}", i + 1))?;
+            if !fit.converged {
+                return Err(format!("without pose {}: {}", i + 1, not_converged(&fit, w.as_deref())));
+            }
+            let (n, _) = quality::norm_gradient(&fit.theta, &levels[i].mean);
+            if !n.is_finite() {
+                return Err(format!("without pose {} the fit is undetermined", i + 1));
+            }
+            sum += (n - 1.0).powi(2);
+        }
+        Ok((sum / p as f64).sqrt() * 1e3)
+    }
+
+    /// [`ModelSelection::Auto`]: both models; the smaller of max(leave-one-out rms,
+    /// predicted rms over the sphere) wins (see [`ModelSelection::Auto`]).
+    fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
+        let p = levels.len();
+        let min_needed = NormModel::Scale.parameters() + 1;
+        if p < min_needed {
+            return Err(too_few(NormModel::Scale, min_needed, p));
+        }
+        let mut fits = Vec::new();
+        let mut scores = Vec::new();
+        for model in [NormModel::Full, NormModel::Scale] {
+            let mut fit = self.solve_model(levels, model);
+            // Axis-aligned poses only (the full model undetermined and every pose within
+            // 10 deg of an axis): refuse rather than fall back to the scale model without
+            // being asked, since no pose tells whether cross-axis terms matter. An
+            // explicit `Fixed(Scale)` still fits bias and scale factors.
+            if model == NormModel::Scale
+                && let (Err(full_err @ Error::DegenerateDesign { .. }), Ok(cal)) = (&fits[0], &fit)
+                && let Some(q) = &cal.quality
+            {
+                let theta = Theta::from_column_slice(&q.theta);
+                let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
+                let near_axis = directions(&theta, &a)
+                    .iter()
+                    .all(|d| d.abs().max() > 10f64.to_radians().cos());
+                if near_axis {
+                    fit = Err(full_err.clone());
+                }
+            }
+            let score = match &fit {
+                Ok(cal) => {
+                    let q = cal.quality.as_ref().expect("set by solve_model");
+                    let theta = Theta::from_column_slice(&q.theta);
+                    let loo = self.loo_rms_mg(levels, model, &theta);
+                    let pred = q.predicted_norm_error.rms_mg;
+                    ModelScore {
+                        model,
+                        loo_rms_mg: loo.as_ref().ok().copied(),
+                        predicted_rms_mg: Some(pred),
+                        score_mg: loo.as_ref().ok().map(|l| l.max(pred)),
+                        note: loo.err(),
+                    }
+                }
+                Err(e) => ModelScore {
+                    model,
+                    loo_rms_mg: None,
+                    predicted_rms_mg: None,
+                    score_mg: None,
+                    note: Some(e.to_string()),
+                },
+            };
+            fits.push(fit);
+            scores.push(score);
+        }
+        let best = (0..2)
+            .filter(|&k| scores[k].score_mg.is_some())
+            .min_by(|&x, &y| {
+                scores[x]
+                    .score_mg
+                    .partial_cmp(&scores[y].score_mg)
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+        let Some(best) = best else {
+            // Neither model can be checked: report the simpler model's reason.
+            return match fits.pop() {
+                Some(Err(e)) => Err(e),
+                _ => Err(too_few(NormModel::Scale, min_needed, p)),
+            };
+        };
+        // The full model's weak parameters tell what to record even when it lost.
+        let full_weak: Vec<WeakParameter> = match &fits[0] {
+            Ok(full) => full.quality.as_ref().map(|q| q.weak.clone()).unwrap_or_default(),
+            Err(_) => ["x-y", "x-z", "y-z"]
+                .iter()
+                .map(|pair| WeakParameter {
+                    name: format!("cross-axis {pair}"),
+                    std_g: f64::INFINITY,
+                    advice: quality::advice_for(&format!("cross-axis {pair}")),
+                })
+                .collect(),
+        };
+        let chosen = NormModel::from_index(best);
+        let mut cal = fits.swap_remove(best)?;
+        let q = cal.quality.as_mut().expect("set by solve_model");
+        if chosen == NormModel::Scale {
+            for wk in full_weak {
+                if !q.weak.iter().any(|x| x.name == wk.name) {
+                    q.weak.push(wk);
+                }
+            }
+        }
+        q.model_choice = Some(ModelChoice {
+            chosen,
+            candidates: scores,
+        });
+        Ok(cal)
+    }
+}
+
+impl NormModel {
+    fn from_index(k: usize) -> Self {
+        if k == 0 {
+            NormModel::Full
+        } else {
+            NormModel::Scale
+        }
+    }
+}
+
+impl Solver for OrientationFree {
+    fn name(&self) -> &'static str {
+        "orientation-free"
+    }
+
+    fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
+        match self.selection {
+            ModelSelection::Auto => self.solve_auto(levels),
+            ModelSelection::Fixed(model) => self.solve_model(levels, model),
+        }
     }
 }
 

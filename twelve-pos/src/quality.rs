@@ -1,0 +1,393 @@
+//! Fit quality of a norm-only (orientation-free) calibration: how good the result is, in
+//! numbers a user can act on.
+//!
+//! - **Parameter standard deviations** from the covariance `s^2 (J^T W J)^-1`, where `W`
+//!   weights each pose by the within-pose scatter of its level and `s^2` is 1 unless the
+//!   residuals are significantly larger than that scatter allows ([`NoiseSource`]).
+//! - **Predicted norm error over the whole sphere**: the standard deviation of
+//!   `|K^-1 (A - b)|` for a sensor at rest in direction `d`, propagated from the parameter
+//!   covariance, as its rms and its largest value over 2000 directions (mg).
+//! - **Weak parameters**, by name, with the poses that would fix them.
+//! - **Model choice** ([`ModelChoice`]): leave-one-pose-out prediction error of the norm for
+//!   each candidate model, the honest figure for fits with few poses (their own residuals
+//!   say little: a 9-parameter fit of 10 poses has one degree of freedom), beside the
+//!   predicted error over the sphere.
+//!
+//! **Units and frame.** Norm errors and their standard deviations are in **mg** (1e-3 of the
+//! specific force magnitude 1 g). Parameters are those of the fitted `K^-1 = L` in the
+//! lower-triangular frame of [`OrientationFree`](crate::solver::OrientationFree): bias in
+//! sensor units; `scale i = 1 / L_ii` in sensor units per g; `cross-axis i-j = L_ji / L_jj`
+//! (dimensionless, to first order the fraction of calibrated axis j's reading that comes
+//! from raw axis i). Each parameter also has a "g-equivalent" standard deviation
+//! (`std_g`): the error it causes in a 1 g reading, so that all nine can be compared.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// The norm models of an orientation-free fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NormModel {
+    /// Bias + lower-triangular `K^-1` (9 parameters: 3 bias, 3 scale, 3 cross-axis).
+    Full,
+    /// Bias + diagonal `K^-1` (6 parameters: no cross-axis terms).
+    Scale,
+}
+
+impl NormModel {
+    /// Indices into the parameter vector `[b_x, b_y, b_z, L00, L10, L11, L20, L21, L22]`
+    /// that the model fits; the others stay 0.
+    pub fn free(self) -> &'static [usize] {
+        match self {
+            NormModel::Full => &[0, 1, 2, 3, 4, 5, 6, 7, 8],
+            NormModel::Scale => &[0, 1, 2, 3, 5, 8],
+        }
+    }
+
+    /// Number of fitted parameters (9 or 6).
+    pub fn parameters(self) -> usize {
+        self.free().len()
+    }
+
+    /// `"full"` or `"scale"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            NormModel::Full => "full",
+            NormModel::Scale => "scale",
+        }
+    }
+}
+
+/// Where the noise scale of the parameter covariance comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseSource {
+    /// The within-pose scatter of the levels (their standard errors), propagated to each
+    /// pose's norm: used unless the residuals are significantly larger.
+    WithinPose,
+    /// The residuals: their chi-square exceeded the 99 % quantile for the degrees of
+    /// freedom, so the scatter between poses (placement of a hand, drift, model error) is
+    /// larger than the scatter within them, and the covariance is scaled up by
+    /// `chi2 / dof`.
+    Residuals,
+}
+
+/// One fitted (or fixed) parameter with its standard deviation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParameterStd {
+    /// `"bias x"`, `"scale y"`, `"cross-axis x-y"` ...
+    pub name: String,
+    /// Estimate (unit in `unit`).
+    pub value: f64,
+    /// Standard deviation (unit in `unit`); 0 for a parameter the model does not fit.
+    pub std: f64,
+    /// `"sensor units"`, `"sensor units per g"` or `"1"` (dimensionless).
+    pub unit: String,
+    /// Standard deviation as the error it causes in a 1 g reading, g.
+    pub std_g: f64,
+    /// Whether the model fits it (`false`: fixed at 0, e.g. cross-axis in `scale`).
+    pub fitted: bool,
+}
+
+/// A weakly determined parameter and what to record to fix it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WeakParameter {
+    /// Parameter name (as in [`ParameterStd::name`]).
+    pub name: String,
+    /// Its standard deviation, g-equivalent (dimensionless for cross-axis terms).
+    pub std_g: f64,
+    /// The poses that would determine it.
+    pub advice: String,
+}
+
+/// The predicted standard deviation of the calibrated norm `|K^-1 (A - b)|` over all
+/// directions of gravity, mg.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NormErrorPrediction {
+    /// Root mean square over the sphere (uniformly spread directions), mg.
+    pub rms_mg: f64,
+    /// Largest value over the sphere, mg.
+    pub max_mg: f64,
+    /// Direction (unit vector, calibrated frame) of the largest value.
+    pub worst_direction: [f64; 3],
+}
+
+/// One candidate of a model choice.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelScore {
+    /// The candidate model.
+    pub model: NormModel,
+    /// Leave-one-pose-out rms prediction error of the norm, mg; `None` when it could not
+    /// be computed (see `note`).
+    pub loo_rms_mg: Option<f64>,
+    /// Its own predicted rms norm error over the sphere (from its covariance), mg, when it
+    /// was fitted.
+    pub predicted_rms_mg: Option<f64>,
+    /// The score compared: max(`loo_rms_mg`, `predicted_rms_mg`), mg.
+    pub score_mg: Option<f64>,
+    /// Why a figure is missing (too few poses, a left-out pose leaves it undetermined).
+    pub note: Option<String>,
+}
+
+/// How the model was chosen: each candidate's leave-one-pose-out and sphere figures (see
+/// [`ModelSelection::Auto`](crate::solver::ModelSelection::Auto)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelChoice {
+    /// The model used.
+    pub chosen: NormModel,
+    /// Every candidate with its figures.
+    pub candidates: Vec<ModelScore>,
+}
+
+/// Everything known about how good an orientation-free calibration is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitQuality {
+    /// The fitted model.
+    pub model: NormModel,
+    /// Number of poses.
+    pub poses: usize,
+    /// Degrees of freedom of the residuals (poses - fitted parameters).
+    pub dof: usize,
+    /// Weighted residual sum of squares (chi-square with `dof` degrees of freedom when
+    /// the within-pose scatter is the whole story).
+    pub chi2: f64,
+    /// Where the covariance's noise scale comes from.
+    pub noise_source: NoiseSource,
+    /// Factor applied to the within-pose standard deviations (1 or sqrt(chi2 / dof)).
+    pub noise_scale: f64,
+    /// Condition number of the column-normalised weighted Jacobian at the solution.
+    pub jacobian_condition: f64,
+    /// The nine parameters with standard deviations.
+    pub parameters: Vec<ParameterStd>,
+    /// Predicted norm error over the sphere.
+    pub predicted_norm_error: NormErrorPrediction,
+    /// Weakly determined parameters (of the full model, also when `scale` was chosen).
+    pub weak: Vec<WeakParameter>,
+    /// The model choice, when the model was chosen automatically.
+    pub model_choice: Option<ModelChoice>,
+    /// Fitted parameters `[b_x, b_y, b_z, L00, L10, L11, L20, L21, L22]` in the
+    /// lower-triangular frame (bias in sensor units, `L` in g per sensor unit).
+    pub theta: [f64; 9],
+    /// Their covariance, row-major (zero rows and columns for fixed parameters).
+    pub covariance: [[f64; 9]; 9],
+    /// Rotation from the lower-triangular frame to the frame of the returned model
+    /// (identity unless aligned to references).
+    pub rotation: [[f64; 3]; 3],
+}
+
+pub(crate) type Theta = SVector<f64, 9>;
+pub(crate) type Cov = SMatrix<f64, 9, 9>;
+
+/// `L` from the parameter vector.
+pub(crate) fn lower(theta: &Theta) -> Matrix3<f64> {
+    Matrix3::new(
+        theta[3], 0.0, 0.0, theta[4], theta[5], 0.0, theta[6], theta[7], theta[8],
+    )
+}
+
+/// The lower-triangular entries of `L` in parameter order (index 3..9 of theta).
+pub(crate) const L_ENTRIES: [(usize, usize); 6] = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
+
+/// Gradient of the calibrated norm `|L (A - b)|` with respect to theta, for a reading
+/// `a`: `d n / d b = -L^T v / n`, `d n / d L_pq = v_p u_q / n` with `u = a - b`, `v = L u`.
+pub(crate) fn norm_gradient(theta: &Theta, a: &Vector3<f64>) -> (f64, Theta) {
+    let b = Vector3::new(theta[0], theta[1], theta[2]);
+    let l = lower(theta);
+    let u = a - b;
+    let v = l * u;
+    let n = v.norm();
+    let gb = -(l.transpose() * v) / n;
+    let mut g = Theta::zeros();
+    for k in 0..3 {
+        g[k] = gb[k];
+    }
+    for (c, (p, q)) in L_ENTRIES.iter().enumerate() {
+        g[3 + c] = v[*p] * u[*q] / n;
+    }
+    (n, g)
+}
+
+/// `count` directions spread uniformly over the sphere (Fibonacci lattice).
+pub fn sphere_directions(count: usize) -> Vec<Vector3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..count)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / count as f64;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = golden * i as f64;
+            Vector3::new(r * phi.cos(), r * phi.sin(), z)
+        })
+        .collect()
+}
+
+impl FitQuality {
+    fn theta(&self) -> Theta {
+        Theta::from_column_slice(&self.theta)
+    }
+
+    fn cov(&self) -> Cov {
+        Cov::from_fn(|i, j| self.covariance[i][j])
+    }
+
+    /// Predicted standard deviation (g) of the calibrated norm when gravity is along the
+    /// unit vector `direction`, given in the frame of the returned model.
+    ///
+    /// # Example
+    /// ```
+    /// # use accel_model::{ErrorModel, sim::random_rotations};
+    /// # use nalgebra::Vector3;
+    /// # use rand::{SeedableRng, rngs::StdRng};
+    /// # use twelve_pos::{Level, solver::{OrientationFree, Solver}};
+    /// # let mut rng = StdRng::seed_from_u64(4);
+    /// let levels: Vec<Level> = random_rotations(20, &mut rng).iter()
+    ///     .map(|r| Level::from_mean(None, r.inverse() * Vector3::z(), Vector3::repeat(1e-4), 400))
+    ///     .collect();
+    /// let cal = OrientationFree::default().solve(&levels)?;
+    /// let q = cal.quality.as_ref().unwrap();
+    /// let sd = q.norm_error_std(&Vector3::z());
+    /// assert!(sd > 0.0 && sd < 1e-3); // below 1 mg with 0.1 mg per pose
+    /// # Ok::<(), twelve_pos::Error>(())
+    /// ```
+    pub fn norm_error_std(&self, direction: &Vector3<f64>) -> f64 {
+        let r = Matrix3::from_fn(|i, j| self.rotation[i][j]);
+        norm_std(&self.theta(), &self.cov(), &(r.transpose() * direction))
+    }
+}
+
+/// Standard deviation of the norm at direction `d` (lower-triangular frame).
+pub(crate) fn norm_std(theta: &Theta, cov: &Cov, d: &Vector3<f64>) -> f64 {
+    let l = lower(theta);
+    let b = Vector3::new(theta[0], theta[1], theta[2]);
+    let Some(l_inv) = l.try_inverse() else {
+        return f64::INFINITY;
+    };
+    let a = b + l_inv * d.normalize();
+    let (_, g) = norm_gradient(theta, &a);
+    (g.transpose() * cov * g)[(0, 0)].max(0.0).sqrt()
+}
+
+/// Predicted norm error over 2000 directions of the sphere.
+pub(crate) fn predict_norm_error(theta: &Theta, cov: &Cov) -> NormErrorPrediction {
+    let dirs = sphere_directions(2000);
+    let mut sum = 0.0;
+    let mut worst = (0.0, Vector3::z());
+    for d in &dirs {
+        let s = norm_std(theta, cov, d);
+        sum += s * s;
+        if s > worst.0 {
+            worst = (s, *d);
+        }
+    }
+    NormErrorPrediction {
+        rms_mg: (sum / dirs.len() as f64).sqrt() * 1e3,
+        max_mg: worst.0 * 1e3,
+        worst_direction: worst.1.into(),
+    }
+}
+
+const AXES: [char; 3] = ['x', 'y', 'z'];
+
+/// The parameter table: bias, scale and cross-axis terms with standard deviations.
+pub(crate) fn parameter_table(theta: &Theta, cov: &Cov, model: NormModel) -> Vec<ParameterStd> {
+    let l = lower(theta);
+    let free = model.free();
+    let sd = |k: usize| cov[(k, k)].max(0.0).sqrt();
+    // Linear propagation g^T C g for a function of theta with gradient g.
+    let prop = |g: &Theta| (g.transpose() * cov * g)[(0, 0)].max(0.0).sqrt();
+    let mut out = Vec::with_capacity(9);
+    for i in 0..3 {
+        let col = l.column(i).norm();
+        out.push(ParameterStd {
+            name: format!("bias {}", AXES[i]),
+            value: theta[i],
+            std: sd(i),
+            unit: "sensor units".into(),
+            std_g: sd(i) * col,
+            fitted: true,
+        });
+    }
+    let diag = [3, 5, 8];
+    for i in 0..3 {
+        let lii = theta[diag[i]];
+        let s = sd(diag[i]);
+        out.push(ParameterStd {
+            name: format!("scale {}", AXES[i]),
+            value: 1.0 / lii,
+            std: s / (lii * lii),
+            unit: "sensor units per g".into(),
+            std_g: s / lii.abs(),
+            fitted: true,
+        });
+    }
+    // cross-axis i-j = L_ji / L_jj: (index of L_ji, index of L_jj).
+    let cross = [((0, 1), 4, 5), ((0, 2), 6, 8), ((1, 2), 7, 8)];
+    for ((i, j), k_off, k_diag) in cross {
+        let mut g = Theta::zeros();
+        g[k_off] = 1.0 / theta[k_diag];
+        g[k_diag] = -theta[k_off] / (theta[k_diag] * theta[k_diag]);
+        let s = prop(&g);
+        out.push(ParameterStd {
+            name: format!("cross-axis {}-{}", AXES[i], AXES[j]),
+            value: theta[k_off] / theta[k_diag],
+            std: s,
+            unit: "1".into(),
+            std_g: s,
+            fitted: free.contains(&k_off),
+        });
+    }
+    out
+}
+
+/// A fitted parameter is weak when its g-equivalent standard deviation exceeds this
+/// multiple of the median over the fitted parameters (and [`WEAK_FLOOR_G`]).
+///
+/// On a well-spread design the nine g-equivalent deviations lie within a factor of about
+/// 2 of each other (measured: 30 random poses 0.6-1.6x the median); a parameter that no
+/// pose excites stands out by 10x or more.
+pub const WEAK_FACTOR: f64 = 3.0;
+
+/// Below this g-equivalent standard deviation (0.1 mg) no parameter is called weak,
+/// whatever the ratio.
+pub const WEAK_FLOOR_G: f64 = 1e-4;
+
+/// The weakly determined fitted parameters, with what to record.
+pub(crate) fn weak_parameters(table: &[ParameterStd]) -> Vec<WeakParameter> {
+    let mut fitted: Vec<f64> = table.iter().filter(|p| p.fitted).map(|p| p.std_g).collect();
+    if fitted.is_empty() {
+        return Vec::new();
+    }
+    let median = crate::prefilter::median_in_place(&mut fitted);
+    table
+        .iter()
+        .filter(|p| p.fitted && p.std_g > WEAK_FACTOR * median && p.std_g > WEAK_FLOOR_G)
+        .map(|p| WeakParameter {
+            name: p.name.clone(),
+            std_g: p.std_g,
+            advice: advice_for(&p.name),
+        })
+        .collect()
+}
+
+/// What to record to determine parameter `name`.
+pub(crate) fn advice_for(name: &str) -> String {
+    let axes: Vec<char> = name.chars().filter(|c| AXES.contains(c)).collect();
+    if name.starts_with("cross-axis") && axes.len() >= 2 {
+        let (i, j) = (axes[axes.len() - 2], axes[axes.len() - 1]);
+        format!(
+            "add poses tilted between +{i} and +{j} (and -{i}/+{j}): {i} and {j} both about 45 deg \
+             from vertical, e.g. the board resting on an edge"
+        )
+    } else if let Some(&i) = axes.last() {
+        format!("add poses with the {i} axis pointing up and down")
+    } else {
+        "add poses in more directions".into()
+    }
+}
+
+pub(crate) fn mat3_rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    crate::calibration::rows(m)
+}
+
+pub(crate) fn cov_rows(c: &Cov) -> [[f64; 9]; 9] {
+    std::array::from_fn(|i| std::array::from_fn(|j| c[(i, j)]))
+}

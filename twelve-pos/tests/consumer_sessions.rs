@@ -1,0 +1,178 @@
+//! Typical consumer hand-held sessions (MPU-6050 class, raw counts, 4 mg noise, 100 Hz,
+//! a 36 s still start and nine poses held 2 s: each axis up and down plus tilts in the x-z
+//! and y-z planes, placed by hand to 2 deg): detected at the default settings, always
+//! solved, with honest standard deviations and a predicted norm error that matches the
+//! measured one.
+
+use accel_model::{
+    ErrorModel,
+    sim::{
+        HandSession, SensorSim, axis_and_tilt_directions, consumer_counts_sensor, poses_towards,
+        random_rotations,
+    },
+};
+use nalgebra::{Matrix3, Vector3};
+use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{
+    Calibration, Level,
+    detect::Detector,
+    io::Log,
+    quality::NormModel,
+    solver::{ModelSelection, OrientationFree, Solver},
+};
+
+const SEEDS: u64 = 200;
+
+/// One simulated session: the log and its true still periods.
+fn session(sim: &SensorSim, seed: u64) -> (Log, Vec<(f64, f64)>) {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let poses = poses_towards(&axis_and_tilt_directions(), 2.0, &mut rng);
+    let plan = HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true);
+    let rec = sim.hand_session(&plan, &mut rng).unwrap();
+    (
+        Log {
+            t: rec.t,
+            samples: rec.samples,
+        },
+        rec.still,
+    )
+}
+
+/// The detected levels, checked: ten poses, each inside a true still period.
+fn detected_levels(log: &Log, still: &[(f64, f64)]) -> Vec<Level> {
+    let found = Detector::default().detect(log).unwrap();
+    assert_eq!(found.len(), still.len(), "every pose found");
+    for iv in &found {
+        assert!(
+            still
+                .iter()
+                .any(|&(a, b)| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9),
+            "{:?} reaches into a move",
+            (iv.t_start, iv.t_end)
+        );
+    }
+    found.into_iter().map(|iv| iv.level).collect()
+}
+
+/// The true parameters `[b, L00, L10, L11, L20, L21, L22]` in the solver's frame:
+/// `L^T L = K^-T K^-1` with `L` lower-triangular, positive diagonal. With `J` the
+/// exchange matrix, `J S J = C C^T` (Cholesky) gives `L = J C^T J`.
+fn true_theta(truth: &ErrorModel) -> [f64; 9] {
+    let m = truth.matrix().try_inverse().unwrap();
+    let s = m.transpose() * m;
+    let j = Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0);
+    let c = (j * s * j).cholesky().unwrap().l();
+    let l = j * c.transpose() * j;
+    let b = truth.bias();
+    [
+        b.x,
+        b.y,
+        b.z,
+        l[(0, 0)],
+        l[(1, 0)],
+        l[(1, 1)],
+        l[(2, 0)],
+        l[(2, 1)],
+        l[(2, 2)],
+    ]
+}
+
+/// RMS of | |K^-1 (A - b)| - 1 | over 500 fresh directions, noise-free readings, mg.
+fn measured_rms_mg(cal: &Calibration, truth: &ErrorModel, seed: u64) -> f64 {
+    let dirs: Vec<Vector3<f64>> = random_rotations(500, &mut StdRng::seed_from_u64(seed))
+        .iter()
+        .map(|r| r.inverse() * Vector3::z())
+        .collect();
+    let ss: f64 = dirs
+        .iter()
+        .map(|f| (cal.model.correct(&truth.measure(f)).norm() - 1.0).powi(2))
+        .sum();
+    (ss / dirs.len() as f64).sqrt() * 1e3
+}
+
+#[test]
+fn consumer_sessions_are_solved_with_honest_uncertainty() {
+    let sim = consumer_counts_sensor();
+    let truth = sim.model().clone();
+    let theta_true = true_theta(&truth);
+    let mut within_3sd = [0usize; 9];
+    let mut full_solved = 0usize;
+    let (mut pred_full, mut meas_full) = (0.0, 0.0);
+    let (mut pred_auto, mut meas_auto, mut loo_auto) = (0.0, 0.0, 0.0);
+    let mut picks_scale = 0usize;
+    let mut xy_named = 0usize;
+    for seed in 0..SEEDS {
+        let (log, still) = session(&sim, seed);
+        let lv = detected_levels(&log, &still);
+        // Auto: every session solved.
+        let cal = OrientationFree::default()
+            .solve(&lv)
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        let q = cal.quality.as_ref().unwrap();
+        let choice = q.model_choice.as_ref().unwrap();
+        if choice.chosen == NormModel::Scale {
+            picks_scale += 1;
+        }
+        if q.weak.iter().any(|w| w.name == "cross-axis x-y") {
+            xy_named += 1;
+        }
+        pred_auto += q.predicted_norm_error.rms_mg;
+        meas_auto += measured_rms_mg(&cal, &truth, 10_000 + seed);
+        let chosen = choice
+            .candidates
+            .iter()
+            .find(|c| c.model == choice.chosen)
+            .unwrap();
+        loo_auto += chosen.score_mg.unwrap();
+        // The full model, where determined: coverage of its stated deviations.
+        let Ok(full) = OrientationFree::default()
+            .with_model(ModelSelection::Fixed(NormModel::Full))
+            .solve(&lv)
+        else {
+            continue;
+        };
+        full_solved += 1;
+        let fq = full.quality.as_ref().unwrap();
+        for k in 0..9 {
+            let sd = fq.covariance[k][k].sqrt();
+            if (fq.theta[k] - theta_true[k]).abs() <= 3.0 * sd {
+                within_3sd[k] += 1;
+            }
+        }
+        pred_full += fq.predicted_norm_error.rms_mg.powi(2);
+        meas_full += measured_rms_mg(&full, &truth, 10_000 + seed).powi(2);
+    }
+    let n = SEEDS as f64;
+    let nf = full_solved as f64;
+    println!(
+        "full model determined in {full_solved}/{SEEDS}; within 3 sd: {within_3sd:?}\n\
+         full: predicted rms {:.3} mg, measured {:.3} mg\n\
+         auto: scale chosen {picks_scale}/{SEEDS}; predicted {:.3}, score {:.3}, measured {:.3} mg; x-y named {xy_named}",
+        (pred_full / nf).sqrt(),
+        (meas_full / nf).sqrt(),
+        pred_auto / n,
+        loo_auto / n,
+        meas_auto / n
+    );
+    assert!(full_solved as f64 >= 0.9 * n, "full model refused too often");
+    for (k, &w) in within_3sd.iter().enumerate() {
+        assert!(
+            w as f64 >= 0.97 * nf,
+            "parameter {k}: {w} of {full_solved} within 3 sd"
+        );
+    }
+    // Mean squares over the seeds (an rms over seeds and directions): the mean of
+    // per-seed rms values would be biased low by Jensen's inequality, by up to
+    // E|z| = 0.80 when one parameter's error dominates, as the x-y term does here.
+    let ratio = (pred_full / meas_full).sqrt();
+    assert!(
+        (0.8..=1.2).contains(&ratio),
+        "predicted / measured rms norm error {ratio}"
+    );
+    assert_eq!(xy_named, SEEDS as usize, "the x-y term is named weak");
+    // No pose supports the x-y term: the automatic choice drops the cross-axis terms in
+    // most sessions (measured 166 of 200), and its error over the sphere is then smaller
+    // than the full model's.
+    assert!(picks_scale as f64 > 0.6 * n, "scale chosen {picks_scale} times");
+    assert!(meas_auto / n < (meas_full / nf).sqrt());
+}
