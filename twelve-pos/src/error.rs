@@ -132,6 +132,21 @@ pub enum Error {
         /// What is wrong and what to record instead.
         reason: String,
     },
+    /// A log's sampling interval is implausible for its time unit (e.g. milliseconds
+    /// read as seconds).
+    #[error(
+        "{path}: the median sampling interval is {interval_s:e} s with the time column in {unit},          outside 1 Hz to 50 kHz; {advice}"
+    )]
+    TimeScale {
+        /// File name.
+        path: String,
+        /// Median interval between samples, seconds (as read).
+        interval_s: f64,
+        /// The time unit used (`"s"`, `"ms"`, `"us"`).
+        unit: &'static str,
+        /// Which unit or option would make it plausible.
+        advice: String,
+    },
     /// An error of the underlying error model (e.g. a singular estimated `K`).
     #[error(transparent)]
     Model(#[from] accel_model::Error),

@@ -14,9 +14,9 @@ use accel_model::{
 use nalgebra::{Matrix3, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
-    Calibration, Level,
+    Calibration, Error, Level,
     detect::Detector,
-    io::Log,
+    io::{Log, LogFormat, TimeUnit, parse_log},
     quality::NormModel,
     solver::{ModelSelection, OrientationFree, Solver},
 };
@@ -175,4 +175,83 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
     // than the full model's.
     assert!(picks_scale as f64 > 0.6 * n, "scale chosen {picks_scale} times");
     assert!(meas_auto / n < (meas_full / nf).sqrt());
+}
+
+/// The session as another tool writes it, in several layouts.
+fn layouts(log: &Log) -> Vec<(&'static str, String, LogFormat)> {
+    use std::fmt::Write;
+    let rows = log.t.iter().zip(&log.samples).enumerate();
+    let gyro = |k: usize| format!("{},{},{}", k % 7, -((k % 5) as i64), 3);
+    let mut no_time = String::from(
+        "MPU6050 logger 1.4.2\ndevice: board-17, firmware 2.1\nstarted 2026-12-01 10:42:07, 100 Hz\n\nax,ay,az,gx,gy,gz\n",
+    );
+    let mut ms = String::from("# exported by imu-tool\ntimestamp_ms,temp,ax,ay,az\n");
+    let mut imu_tk = String::new();
+    let mut semicolon = String::from("Zeit;AX;AY;AZ\n");
+    for (k, (t, a)) in rows {
+        writeln!(no_time, "{},{},{},{}", a.x, a.y, a.z, gyro(k)).unwrap();
+        writeln!(ms, "{},{},{},{},{}", (t * 1e3).round(), 24.5, a.x, a.y, a.z).unwrap();
+        writeln!(imu_tk, "{:.3}   {} {}\t{}  0.01 0.02 0.03", t, a.x, a.y, a.z).unwrap();
+        let g = |v: f64| format!("{:.6}", v / 16384.0).replace('.', ",");
+        writeln!(semicolon, "{:.2};{};{};{}", t, g(a.x), g(a.y), g(a.z)).unwrap();
+    }
+    vec![
+        (
+            "preamble, gyro columns, no time",
+            no_time,
+            LogFormat::default().with_rate(100.0).unwrap(),
+        ),
+        (
+            "time in ms",
+            ms,
+            LogFormat::default()
+                .with_time_column("timestamp_ms")
+                .with_time_unit(TimeUnit::Milliseconds),
+        ),
+        ("imu_tk, whitespace, no header", imu_tk, LogFormat::default()),
+        (
+            "semicolons, decimal commas, in g",
+            semicolon,
+            LogFormat::default().with_time_column("zeit"),
+        ),
+    ]
+}
+
+#[test]
+fn consumer_logs_as_recorded_are_read() {
+    let sim = consumer_counts_sensor();
+    for seed in 0..5 {
+        let (log, still) = session(&sim, seed);
+        let direct = OrientationFree::default()
+            .solve(&detected_levels(&log, &still))
+            .unwrap();
+        for (name, text, format) in layouts(&log) {
+            let read = parse_log(text.as_bytes(), name, &format)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(read.t.len(), log.t.len(), "{name}");
+            let cal = OrientationFree::default()
+                .solve(&detected_levels(&read, &still))
+                .unwrap();
+            // Same intervals and levels up to the file's rounding (g with 6 decimals: 1 ug).
+            let scale = if name.starts_with("semicolons") {
+                16384.0
+            } else {
+                1.0
+            };
+            let db = (cal.model.bias() * scale - direct.model.bias()).abs().max();
+            assert!(db < 0.05, "{name}: bias differs by {db} counts");
+        }
+        // Milliseconds are not silently read as seconds.
+        let (_, ms, _) = layouts(&log).swap_remove(1);
+        let e = parse_log(
+            ms.as_bytes(),
+            "ms.csv",
+            &LogFormat::default().with_time_column("timestamp_ms"),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, Error::TimeScale { .. }) && e.to_string().contains("--time-unit ms"),
+            "{e}"
+        );
+    }
 }

@@ -4,7 +4,9 @@
 //! - static samples `position,ax,ay,az`: one raw sample per row (sensor units), `position`
 //!   1-based into the position table in use;
 //! - position table `position,fx,fy,fz`: ideal specific force in g, positions 1..=N each once;
-//! - continuous log `t,ax,ay,az`: time in seconds (strictly increasing), raw sensor units.
+//! - continuous log: `t,ax,ay,az` by default (seconds, raw sensor units), and logs as
+//!   other tools record them (metadata lines, other column names, extra columns, no time
+//!   column, ms/us time, semicolon, tab or whitespace separators): see [`LogFormat`].
 //!
 //! Every error names the source, the 1-based line and column, and what was expected.
 
@@ -14,16 +16,10 @@ use nalgebra::Vector3;
 
 use crate::{CalibrationFile, Error, PositionTable};
 
-/// A continuous log: sample times (s) and raw samples (sensor units).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Log {
-    /// Time of each sample, seconds, strictly increasing.
-    pub t: Vec<f64>,
-    /// Raw output per sample, sensor units.
-    pub samples: Vec<Vector3<f64>>,
-}
+mod log;
+pub use log::{Log, LogFormat, TimeUnit, parse_log, parse_log_csv, read_log, read_log_csv};
 
-fn open(path: &Path) -> Result<File, Error> {
+pub(crate) fn open(path: &Path) -> Result<File, Error> {
     File::open(path).map_err(|e| Error::Io {
         path: path.display().to_string(),
         message: e.to_string(),
@@ -145,46 +141,6 @@ pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionT
         ));
     }
     PositionTable::new(source, rows.into_iter().map(|r| r.2).collect())
-}
-
-/// Reads a continuous log `t,ax,ay,az`.
-///
-/// # Errors
-/// [`Error::Io`], [`Error::Csv`] for malformed rows or a time that does not increase.
-pub fn read_log_csv(path: impl AsRef<Path>) -> Result<Log, Error> {
-    let path = path.as_ref();
-    parse_log_csv(open(path)?, &path.display().to_string())
-}
-
-/// [`read_log_csv`] from any reader.
-pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
-    let mut log = Log::default();
-    parse_rows(reader, source, ["t", "ax", "ay", "az"], |line, cells| {
-        let t = parse_number(source, line, 1, "t", cells[0])?;
-        if let Some(&prev) = log.t.last()
-            && t <= prev
-        {
-            return Err(csv_error(
-                source,
-                line,
-                1,
-                format!("time {t} s does not increase (previous row: {prev} s)"),
-            ));
-        }
-        log.t.push(t);
-        log.samples
-            .push(parse_vector(source, line, &cells, ["ax", "ay", "az"])?);
-        Ok(())
-    })?;
-    if log.t.is_empty() {
-        return Err(csv_error(
-            source,
-            2,
-            0,
-            "no samples: expected rows t,ax,ay,az".into(),
-        ));
-    }
-    Ok(log)
 }
 
 /// Writes a calibration as pretty JSON to `path`, or to standard output when `path` is `-`.

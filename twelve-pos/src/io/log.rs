@@ -1,0 +1,479 @@
+//! The continuous-log reader: one reader for logs as people record them.
+//!
+//! What it accepts (see [`LogFormat`] for the settings):
+//! - free-form metadata lines before the header (device names, dates, `key: value` lines);
+//!   the header is the first line that names the three accelerometer columns;
+//! - the accelerometer columns by name (`ax,ay,az` by default, case-insensitive), anywhere
+//!   among other columns (gyro, temperature, counters), which are ignored;
+//! - a time column by name (`t`, `time` or `timestamp` unless named), in seconds,
+//!   milliseconds or microseconds ([`TimeUnit`]), or none and a sample rate;
+//! - comma, semicolon, tab or whitespace separators, detected from the header line (a
+//!   semicolon file may use decimal commas);
+//! - no header at all when every line is numbers: `t ax ay az [gx gy gz ...]` (the imu_tk
+//!   layout), or `ax ay az` with a rate.
+//!
+//! The separators are split by hand rather than with the `csv` crate because whitespace
+//! runs and free-form preambles are outside what a CSV parser accepts; no log format
+//! quotes its numbers.
+
+use std::{
+    io::{BufRead, BufReader, Read},
+    path::Path,
+};
+
+use nalgebra::Vector3;
+
+use super::{csv_error, open, parse_number};
+use crate::Error;
+
+/// A continuous log: sample times (s) and raw samples (sensor units).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Log {
+    /// Time of each sample, seconds, strictly increasing.
+    pub t: Vec<f64>,
+    /// Raw output per sample, sensor units.
+    pub samples: Vec<Vector3<f64>>,
+}
+
+/// Unit of a log's time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeUnit {
+    /// Seconds (default).
+    #[default]
+    Seconds,
+    /// Milliseconds.
+    Milliseconds,
+    /// Microseconds.
+    Microseconds,
+}
+
+impl TimeUnit {
+    /// Seconds per unit.
+    pub fn seconds(self) -> f64 {
+        match self {
+            TimeUnit::Seconds => 1.0,
+            TimeUnit::Milliseconds => 1e-3,
+            TimeUnit::Microseconds => 1e-6,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            TimeUnit::Seconds => "s",
+            TimeUnit::Milliseconds => "ms",
+            TimeUnit::Microseconds => "us",
+        }
+    }
+}
+
+/// Plausible sampling intervals of an accelerometer log, seconds: 1 Hz to 50 kHz.
+/// Outside, the time unit is almost surely wrong (100 Hz in ms read as seconds gives
+/// 10 s), and the reader says so instead of reading on.
+pub const PLAUSIBLE_INTERVAL_S: (f64, f64) = (2e-5, 1.0);
+
+/// How to read a continuous log. Defaults: accelerometer columns `ax, ay, az`; time column
+/// `t`, `time` or `timestamp` (the first present) in seconds; no rate; separator detected.
+///
+/// # Example
+/// ```
+/// use twelve_pos::io::{LogFormat, TimeUnit, parse_log};
+/// // A logger's file: a preamble, gyro columns, no time column, 100 Hz.
+/// let text = "MPU6050 logger v2\nrate: 100 Hz\nax,ay,az,gx,gy,gz\n12,-40,16390,1,2,3\n10,-38,16385,1,2,3\n";
+/// let log = parse_log(text.as_bytes(), "log.csv", &LogFormat::default().with_rate(100.0)?)?;
+/// assert_eq!(log.t, vec![0.0, 0.01]);
+/// assert_eq!(log.samples[1].z, 16385.0);
+/// // Time in milliseconds, semicolons, custom names.
+/// let text = "time;acc_x;acc_y;acc_z\n0;0;0;1\n10;0;0;1\n";
+/// let fmt = LogFormat::default().with_columns(["acc_x", "acc_y", "acc_z"]).with_time_unit(TimeUnit::Milliseconds);
+/// assert_eq!(parse_log(text.as_bytes(), "l.csv", &fmt)?.t[1], 0.01);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogFormat {
+    columns: [String; 3],
+    time_column: Option<String>,
+    time_unit: Option<TimeUnit>,
+    rate_hz: Option<f64>,
+}
+
+impl Default for LogFormat {
+    fn default() -> Self {
+        Self {
+            columns: ["ax".into(), "ay".into(), "az".into()],
+            time_column: None,
+            time_unit: None,
+            rate_hz: None,
+        }
+    }
+}
+
+/// Time column names looked for when none is given, in order.
+const TIME_NAMES: [&str; 3] = ["t", "time", "timestamp"];
+
+impl LogFormat {
+    /// Names of the x, y, z accelerometer columns (case-insensitive; default `ax, ay, az`).
+    pub fn with_columns(mut self, names: [&str; 3]) -> Self {
+        self.columns = names.map(|n| n.trim().to_ascii_lowercase());
+        self
+    }
+
+    /// Name of the time column (default: `t`, `time` or `timestamp`, whichever is present).
+    /// A named column must exist.
+    pub fn with_time_column(mut self, name: &str) -> Self {
+        self.time_column = Some(name.trim().to_ascii_lowercase());
+        self
+    }
+
+    /// Unit of the time column (default seconds).
+    pub fn with_time_unit(mut self, unit: TimeUnit) -> Self {
+        self.time_unit = Some(unit);
+        self
+    }
+
+    /// Sample rate in Hz, used when the log has no time column (time = row / rate).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] unless finite and > 0.
+    pub fn with_rate(mut self, hz: f64) -> Result<Self, Error> {
+        if !(hz > 0.0 && hz.is_finite()) {
+            return Err(Error::InvalidSetting {
+                name: "rate",
+                value: hz,
+                reason: "the sample rate must be finite and > 0 Hz".into(),
+            });
+        }
+        self.rate_hz = Some(hz);
+        Ok(self)
+    }
+}
+
+/// How cells are separated on a line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Separator {
+    Char(char),
+    Whitespace,
+}
+
+impl Separator {
+    /// The separator of a header (or first data) line: comma, semicolon, else whitespace
+    /// (tabs included: files mix tabs and spaces).
+    fn detect(line: &str) -> Self {
+        [',', ';']
+            .into_iter()
+            .find(|c| line.contains(*c))
+            .map_or(Separator::Whitespace, Separator::Char)
+    }
+
+    fn split(self, line: &str) -> Vec<&str> {
+        match self {
+            Separator::Char(c) => line.split(c).map(str::trim).collect(),
+            Separator::Whitespace => line.split_whitespace().collect(),
+        }
+    }
+}
+
+/// Column positions (0-based) once the layout is known.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    sep: Separator,
+    accel: [usize; 3],
+    time: Option<usize>,
+    unit: TimeUnit,
+}
+
+impl Layout {
+    fn width(&self) -> usize {
+        self.accel.iter().chain(self.time.iter()).max().map_or(0, |m| m + 1)
+    }
+}
+
+/// Reads a continuous log in `format`.
+///
+/// # Errors
+/// [`Error::Io`]; [`Error::Csv`] (file, line, column) for a missing header or column, a
+/// short row, a cell that is not a finite number, or a time that does not increase;
+/// [`Error::TimeScale`] when the sampling interval is implausible for the time unit.
+pub fn read_log(path: impl AsRef<Path>, format: &LogFormat) -> Result<Log, Error> {
+    let path = path.as_ref();
+    parse_log(open(path)?, &path.display().to_string(), format)
+}
+
+/// Reads a continuous log with the default [`LogFormat`] (`t,ax,ay,az` and its relatives).
+///
+/// # Errors
+/// As [`read_log`].
+pub fn read_log_csv(path: impl AsRef<Path>) -> Result<Log, Error> {
+    read_log(path, &LogFormat::default())
+}
+
+/// [`read_log_csv`] from any reader; `source` names it in errors.
+///
+/// # Errors
+/// As [`read_log`].
+pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
+    parse_log(reader, source, &LogFormat::default())
+}
+
+/// [`read_log`] from any reader; `source` names it in errors.
+///
+/// # Errors
+/// As [`read_log`].
+pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result<Log, Error> {
+    let mut log = Log::default();
+    let mut layout: Option<Layout> = None;
+    let mut skipped = 0usize;
+    let mut first_header_like: Option<(u64, String)> = None;
+    for (k, line) in BufReader::new(reader).lines().enumerate() {
+        let number = k as u64 + 1;
+        let line = line.map_err(|e| Error::Io {
+            path: source.to_string(),
+            message: format!("line {number}: {e}"),
+        })?;
+        let text = line.trim_start_matches('\u{feff}').trim();
+        if text.is_empty() || text.starts_with('#') {
+            continue;
+        }
+        let lay = match layout {
+            Some(l) => l,
+            None => match header_or_data(text, format, source, number)? {
+                Found::Header(l) => {
+                    layout = Some(l);
+                    continue;
+                }
+                Found::Headerless(l) => {
+                    layout = Some(l);
+                    l
+                }
+                Found::Neither => {
+                    skipped += 1;
+                    if first_header_like.is_none() && text.chars().any(|c| c.is_alphabetic()) {
+                        first_header_like = Some((number, text.to_string()));
+                    }
+                    continue;
+                }
+            },
+        };
+        push_row(&mut log, text, &lay, format, source, number)?;
+    }
+    let Some(lay) = layout else {
+        let [x, y, z] = &format.columns;
+        let seen = first_header_like
+            .map(|(n, t)| format!("; line {n} reads '{}'", t.chars().take(60).collect::<String>()))
+            .unwrap_or_default();
+        return Err(csv_error(
+            source,
+            1,
+            0,
+            format!(
+                "no header naming the columns {x}, {y}, {z} found in {skipped} non-comment lines{seen}; \
+                 name the accelerometer columns with --columns"
+            ),
+        ));
+    };
+    if log.t.is_empty() {
+        return Err(csv_error(source, 2, 0, "no samples after the header".into()));
+    }
+    if lay.time.is_some() {
+        check_interval(&log, source, lay.unit)?;
+    }
+    Ok(log)
+}
+
+enum Found {
+    Header(Layout),
+    Headerless(Layout),
+    Neither,
+}
+
+/// Decides what a line before the header is: the header, the first row of a headerless
+/// numeric file, or a metadata line to skip.
+fn header_or_data(
+    text: &str,
+    format: &LogFormat,
+    source: &str,
+    line: u64,
+) -> Result<Found, Error> {
+    let sep = Separator::detect(text);
+    let cells: Vec<String> = sep
+        .split(text)
+        .iter()
+        .map(|c| c.trim_matches('"').trim().to_ascii_lowercase())
+        .collect();
+    let find = |name: &str| cells.iter().position(|c| c == name);
+    if let [Some(x), Some(y), Some(z)] = format.columns.clone().map(|n| find(&n)) {
+        let time = match &format.time_column {
+            Some(name) => Some(find(name).ok_or_else(|| {
+                csv_error(
+                    source,
+                    line,
+                    0,
+                    format!("no time column '{name}' in the header '{text}'"),
+                )
+            })?),
+            None => TIME_NAMES.iter().find_map(|n| find(n)),
+        };
+        if time.is_none() && format.rate_hz.is_none() {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                format!(
+                    "the header '{text}' has no time column (t, time or timestamp); give the sample rate with --rate HZ or name the column with --time-column"
+                ),
+            ));
+        }
+        return Ok(Found::Header(Layout {
+            sep,
+            accel: [x, y, z],
+            time,
+            unit: format.time_unit.unwrap_or_default(),
+        }));
+    }
+    let numeric = !cells.is_empty() && cells.iter().all(|c| number(c, sep).is_some());
+    if !numeric {
+        return Ok(Found::Neither);
+    }
+    let custom = format.columns != LogFormat::default().columns || format.time_column.is_some();
+    match (cells.len(), format.rate_hz) {
+        _ if custom => Err(csv_error(
+            source,
+            line,
+            0,
+            "data before any header naming the columns given with --columns / --time-column".into(),
+        )),
+        (n, _) if n >= 4 => Ok(Found::Headerless(Layout {
+            sep,
+            accel: [1, 2, 3],
+            time: Some(0),
+            unit: format.time_unit.unwrap_or_default(),
+        })),
+        (3, Some(_)) => Ok(Found::Headerless(Layout {
+            sep,
+            accel: [0, 1, 2],
+            time: None,
+            unit: TimeUnit::Seconds,
+        })),
+        (n, _) => Err(csv_error(
+            source,
+            line,
+            0,
+            format!(
+                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' with --rate; found {n} numbers"
+            ),
+        )),
+    }
+}
+
+/// A number cell; with a semicolon separator a decimal comma is accepted too.
+fn number(cell: &str, sep: Separator) -> Option<f64> {
+    cell.parse::<f64>().ok().or_else(|| {
+        (sep == Separator::Char(';'))
+            .then(|| cell.replace(',', ".").parse::<f64>().ok())
+            .flatten()
+    })
+}
+
+fn push_row(
+    log: &mut Log,
+    text: &str,
+    lay: &Layout,
+    format: &LogFormat,
+    source: &str,
+    line: u64,
+) -> Result<(), Error> {
+    let cells = lay.sep.split(text);
+    if cells.len() < lay.width() {
+        return Err(csv_error(
+            source,
+            line,
+            cells.len() + 1,
+            format!(
+                "expected at least {} cells, found {}",
+                lay.width(),
+                cells.len()
+            ),
+        ));
+    }
+    let cell = |idx: usize, name: &str| -> Result<f64, Error> {
+        let raw = cells[idx];
+        match number(raw, lay.sep) {
+            Some(v) if v.is_finite() => Ok(v),
+            // Same wording as the other readers.
+            _ => parse_number(source, line, idx + 1, name, raw),
+        }
+    };
+    let names = &format.columns;
+    let a = Vector3::new(
+        cell(lay.accel[0], &names[0])?,
+        cell(lay.accel[1], &names[1])?,
+        cell(lay.accel[2], &names[2])?,
+    );
+    let t = match (lay.time, format.rate_hz) {
+        (Some(idx), _) => cell(idx, "t")? * lay.unit.seconds(),
+        (None, Some(hz)) => log.t.len() as f64 / hz,
+        (None, None) => unreachable_time(source, line)?,
+    };
+    if let Some(&prev) = log.t.last()
+        && t <= prev
+    {
+        return Err(csv_error(
+            source,
+            line,
+            lay.time.map_or(0, |i| i + 1),
+            format!("time {t} s does not increase (previous row: {prev} s)"),
+        ));
+    }
+    log.t.push(t);
+    log.samples.push(a);
+    Ok(())
+}
+
+/// A layout without time column is only built with a rate; kept as an error, not a panic.
+fn unreachable_time(source: &str, line: u64) -> Result<f64, Error> {
+    Err(csv_error(
+        source,
+        line,
+        0,
+        "no time column and no rate: give --rate HZ".into(),
+    ))
+}
+
+/// Rejects a median sampling interval outside [`PLAUSIBLE_INTERVAL_S`], naming the unit
+/// that would make it plausible.
+fn check_interval(log: &Log, source: &str, unit: TimeUnit) -> Result<(), Error> {
+    if log.t.len() < 2 {
+        return Ok(());
+    }
+    let mut dts: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
+    let dt = crate::prefilter::median_in_place(&mut dts);
+    let (lo, hi) = PLAUSIBLE_INTERVAL_S;
+    if (lo..=hi).contains(&dt) {
+        return Ok(());
+    }
+    // Which unit brings the raw interval into range?
+    let raw = dt / unit.seconds();
+    let better = [
+        TimeUnit::Seconds,
+        TimeUnit::Milliseconds,
+        TimeUnit::Microseconds,
+    ]
+    .into_iter()
+    .filter(|u| (lo..=hi).contains(&(raw * u.seconds())))
+    .map(|u| format!("--time-unit {}", u.name()))
+    .collect::<Vec<_>>();
+    let advice = if better.is_empty() {
+        "check the time column, or drop it and give --rate HZ".to_string()
+    } else {
+        format!(
+            "if the time column is not in {}, pass {} (or give --rate HZ)",
+            unit.name(),
+            better.join(" or ")
+        )
+    };
+    Err(Error::TimeScale {
+        path: source.to_string(),
+        interval_s: dt,
+        unit: unit.name(),
+        advice,
+    })
+}
