@@ -202,7 +202,7 @@ fn log_reader_errors_name_line_and_column() {
     assert_eq!(e.to_string(), "l.csv:2:3: expected a number for ay, found 'x'");
     // No header with the named columns, but a header-like line: say which.
     let e = parse_log("time,acc_x,acc_y,acc_z\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
-    assert!(e.to_string().contains("--columns") && e.to_string().contains("line 1 reads 'time,acc_x"), "{e}");
+    assert!(e.to_string().contains("--columns") && e.to_string().starts_with("l.csv:1:0: the header 'time,acc_x"), "{e}");
     // No time column and no rate.
     let e = parse_log("ax,ay,az\n1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("--rate"), "{e}");

@@ -235,7 +235,7 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
         }
         let lay = match layout {
             Some(l) => l,
-            None => match header_or_data(text, format, source, number)? {
+            None => match header_or_data(text, format, source, number, &first_header_like)? {
                 Found::Header(l) => {
                     layout = Some(l);
                     continue;
@@ -292,6 +292,7 @@ fn header_or_data(
     format: &LogFormat,
     source: &str,
     line: u64,
+    header_like: &Option<(u64, String)>,
 ) -> Result<Found, Error> {
     let sep = Separator::detect(text);
     let cells: Vec<String> = sep
@@ -334,6 +335,18 @@ fn header_or_data(
         return Ok(Found::Neither);
     }
     let custom = format.columns != LogFormat::default().columns || format.time_column.is_some();
+    if let Some((n, h)) = header_like {
+        // Numbers after a line with words: that line was meant as the header.
+        let [x, y, z] = &format.columns;
+        return Err(csv_error(
+            source,
+            *n,
+            0,
+            format!(
+                "the header '{h}' does not name the columns {x}, {y}, {z}; name the accelerometer columns with --columns"
+            ),
+        ));
+    }
     match (cells.len(), format.rate_hz) {
         _ if custom => Err(csv_error(
             source,
