@@ -458,8 +458,10 @@ pub fn poses_towards<R: Rng + ?Sized>(
         .iter()
         .map(|d| {
             // R d = e_z (specific force d in the sensor frame points up in the world).
-            let align = Rotation3::rotation_between(&d.normalize(), &Vector3::z())
-                .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+            let align =
+                Rotation3::rotation_between(&d.normalize(), &Vector3::z()).unwrap_or_else(|| {
+                    Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+                });
             let heading = Rotation3::from_axis_angle(
                 &Vector3::z_axis(),
                 rng.random::<f64>() * std::f64::consts::TAU,
@@ -482,9 +484,7 @@ pub fn poses_towards<R: Rng + ?Sized>(
 /// ```
 pub fn consumer_counts_sensor() -> SensorSim {
     let lsb = 16384.0;
-    let m = nalgebra::Matrix3::new(
-        1.0, 0.012, -0.008, -0.009, 1.0, 0.015, 0.006, -0.011, 1.0,
-    );
+    let m = nalgebra::Matrix3::new(1.0, 0.012, -0.008, -0.009, 1.0, 0.015, 0.006, -0.011, 1.0);
     let k = nalgebra::Matrix3::from_diagonal(&Vector3::new(1.021, 0.984, 1.016)) * m * lsb;
     let b = Vector3::new(0.050, -0.034, 0.080) * lsb;
     SensorSim::new(ErrorModel::new(b, k).expect("well conditioned"))

@@ -12,7 +12,8 @@ use twelve_pos::{
     detect::Detector,
     io, levels,
     prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
-    solver::{Ferraris, LeastSquares, OrientationFree, Paper, Solver},
+    quality::NormModel,
+    solver::{Ferraris, LeastSquares, ModelSelection, OrientationFree, Paper, Solver},
 };
 
 /// `--method` choice.
@@ -26,6 +27,29 @@ pub enum Method {
     Ferraris,
     /// Gravity-norm fit, no orientations needed (hand-placed poses, --log).
     OrientationFree,
+}
+
+/// `--model` choice for orientation-free fits.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ModelArg {
+    /// Both models; keep the one with the smaller expected norm error (max of the
+    /// leave-one-pose-out error and the predicted error over the sphere).
+    Auto,
+    /// Bias + lower-triangular K^-1: scale factors and cross-axis terms (9 parameters).
+    Full,
+    /// Bias + diagonal K^-1: scale factors only (6 parameters).
+    Scale,
+}
+
+/// `--time-unit` choice.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum TimeUnitArg {
+    /// Seconds.
+    S,
+    /// Milliseconds.
+    Ms,
+    /// Microseconds.
+    Us,
 }
 
 /// `--prefilter` choice.
@@ -73,21 +97,42 @@ pub struct Args {
     /// (default), classic-six (+x, -x, +y, -y, +z, -z), cube-26 (faces, edges, corners).
     #[arg(long)]
     pub positions: Option<String>,
-    /// Continuous log CSV `t,ax,ay,az` of a hand-held session: still intervals are
-    /// detected, then solved orientation-free.
+    /// Continuous log of a hand-held session (`t,ax,ay,az` by default; metadata lines,
+    /// other columns, no time column, ms/us time, `;` or whitespace separators are read
+    /// too): still intervals are detected, then solved orientation-free.
     #[arg(long, conflicts_with = "input")]
     pub log: Option<String>,
+    /// Log: the three accelerometer column names, comma-separated [default: ax,ay,az].
+    #[arg(long, value_delimiter = ',', num_args = 3)]
+    pub columns: Option<Vec<String>>,
+    /// Log: name of the time column [default: t, time or timestamp, whichever is present].
+    #[arg(long)]
+    pub time_column: Option<String>,
+    /// Log: unit of the time column.
+    #[arg(long, value_enum, default_value = "s")]
+    pub time_unit: TimeUnitArg,
+    /// Log: sample rate in Hz, for logs without a time column (time = row / rate).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Orientation-free model: auto (default), full or scale.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub model: ModelArg,
+    /// Write a calibration report (SVG): pose directions on the sphere coloured by their
+    /// norm residual over the predicted norm error, per-pose norm error before and after,
+    /// the parameter table and the model choice.
+    #[arg(long)]
+    pub report: Option<String>,
     /// Solver [default: least-squares, or orientation-free with --log].
     #[arg(long, value_enum)]
     pub method: Option<Method>,
-    /// Static detection: moving-variance window, seconds.
-    #[arg(long, default_value_t = 0.5)]
+    /// Static detection: moving-variance window, seconds (at least 7 samples).
+    #[arg(long, default_value_t = 0.25)]
     pub window: f64,
     /// Static detection: threshold as a multiple of the initial noise variance.
     #[arg(long, default_value_t = 4.0)]
     pub threshold_factor: f64,
     /// Static detection: minimum still duration, seconds.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 0.5)]
     pub min_duration: f64,
     /// Prefilter turning each position's samples into one level.
     #[arg(long, value_enum, default_value = "mean")]
@@ -141,7 +186,13 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         Method::Paper => Box::new(Paper::new(args.alpha, args.beta)?),
         Method::LeastSquares => Box::new(LeastSquares::default()),
         Method::Ferraris => Box::new(Ferraris),
-        Method::OrientationFree => Box::new(OrientationFree::default()),
+        Method::OrientationFree => {
+            Box::new(OrientationFree::default().with_model(match args.model {
+                ModelArg::Auto => ModelSelection::Auto,
+                ModelArg::Full => ModelSelection::Fixed(NormModel::Full),
+                ModelArg::Scale => ModelSelection::Fixed(NormModel::Scale),
+            }))
+        }
     };
     if args.log.is_some() && !matches!(method, Method::OrientationFree) {
         return Err("--log records unknown orientations: use --method orientation-free (the default for logs)".into());
@@ -156,7 +207,7 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let mut intervals = Vec::new();
     let cal = match (&args.input, &args.log) {
         (_, Some(path)) => {
-            let log = io::read_log_csv(path)?;
+            let log = io::read_log(path, &log_format(args)?)?;
             let detector = Detector::default()
                 .with_window(args.window)?
                 .with_threshold_factor(args.threshold_factor)?
@@ -177,16 +228,24 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
                     found.len(),
                     prefilter.name()
                 );
-                for (iv, r) in found.iter().zip(&cal.residuals) {
+                for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
                     println!(
-                        "  {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.2e} g",
+                        "  pose {:2}: {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.3} mg",
+                        k + 1,
                         iv.t_start,
                         iv.t_end,
                         iv.end - iv.start,
-                        r.x
+                        r * 1e3
                     );
                 }
                 print_calibration(&cal, None, "sensor units");
+            }
+            crate::print_weak(&cal);
+            if let Some(report) = &args.report {
+                twelve_pos::report::write_svg(report, &cal, &lv, path)?;
+                if !quiet {
+                    println!("wrote {report}");
+                }
             }
             intervals = found
                 .iter()
@@ -240,6 +299,25 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The log format configured from the command line.
+pub fn log_format(args: &Args) -> Result<io::LogFormat, twelve_pos::Error> {
+    let mut f = io::LogFormat::default().with_time_unit(match args.time_unit {
+        TimeUnitArg::S => io::TimeUnit::Seconds,
+        TimeUnitArg::Ms => io::TimeUnit::Milliseconds,
+        TimeUnitArg::Us => io::TimeUnit::Microseconds,
+    });
+    if let Some(c) = &args.columns {
+        f = f.with_columns([c[0].as_str(), c[1].as_str(), c[2].as_str()]);
+    }
+    if let Some(t) = &args.time_column {
+        f = f.with_time_column(t);
+    }
+    if let Some(hz) = args.rate {
+        f = f.with_rate(hz)?;
+    }
+    Ok(f)
 }
 
 /// The RPF prefilter configured from the command line.

@@ -77,6 +77,22 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
             c.x, c.y, c.z
         );
     }
+    if let Some(q) = &cal.quality {
+        print_quality(q);
+    }
+    if !cal.norm_residuals.is_empty() {
+        let worst = cal
+            .norm_residuals
+            .iter()
+            .map(|r| r.abs())
+            .fold(0.0, f64::max);
+        println!(
+            "largest norm residual: {:.3} mg ({} poses, {} degrees of freedom: with few poses this says little; see the leave-one-out figures)",
+            worst * 1e3,
+            cal.norm_residuals.len(),
+            cal.quality.as_ref().map_or(0, |q| q.dof)
+        );
+    }
     if !cal.residuals.is_empty() {
         let worst = cal
             .residuals
@@ -84,6 +100,79 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
             .map(|r| r.abs().max())
             .fold(0.0, f64::max);
         println!("largest residual: {worst:.3e} {units}");
+    }
+}
+
+/// Prints the quality of an orientation-free fit: noise scale, parameter table,
+/// predicted norm error, model choice.
+pub fn print_quality(q: &twelve_pos::quality::FitQuality) {
+    use twelve_pos::quality::NoiseSource;
+    let source = match q.noise_source {
+        NoiseSource::WithinPose => "within-pose scatter (residuals consistent with it)",
+        NoiseSource::Residuals => "residuals (larger than the within-pose scatter allows)",
+    };
+    println!(
+        "model {} ({} poses, {} dof, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
+        q.model.name(),
+        q.poses,
+        q.dof,
+        q.chi2,
+        q.noise_scale
+    );
+    println!("parameters (lower-triangular frame):");
+    for p in &q.parameters {
+        if p.fitted {
+            println!(
+                "  {:15} {:+.6e} +- {:.2e} {:20} ({:.3} mg at 1 g)",
+                p.name,
+                p.value,
+                p.std,
+                p.unit,
+                p.std_g * 1e3
+            );
+        } else {
+            println!("  {:15} not fitted (model {})", p.name, q.model.name());
+        }
+    }
+    let e = &q.predicted_norm_error;
+    println!(
+        "predicted norm error over the sphere (1 sigma, from the parameter covariance): rms {:.3} mg, largest {:.3} mg towards ({:+.2}, {:+.2}, {:+.2})",
+        e.rms_mg, e.max_mg, e.worst_direction[0], e.worst_direction[1], e.worst_direction[2]
+    );
+    if let Some(choice) = &q.model_choice {
+        println!("model choice (auto): {}", choice.chosen.name());
+        for c in &choice.candidates {
+            let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
+            println!(
+                "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{}",
+                c.model.name(),
+                f(c.loo_rms_mg),
+                f(c.predicted_rms_mg),
+                f(c.score_mg),
+                c.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
+            );
+        }
+        if choice.chosen == twelve_pos::quality::NormModel::Scale {
+            println!(
+                "  note: the scale model's predicted figure leaves out the cross-axis terms it does not fit; its leave-one-out figure includes them at the recorded poses"
+            );
+        }
+    }
+}
+
+/// Warns on stderr about weakly determined parameters, with the poses that fix them.
+pub fn print_weak(cal: &Calibration) {
+    let Some(q) = &cal.quality else { return };
+    for w in &q.weak {
+        let size = if w.std_g.is_finite() {
+            format!("+-{:.1e}", w.std_g)
+        } else {
+            "undetermined".into()
+        };
+        eprintln!(
+            "warning: {} weakly determined: {size}; {}",
+            w.name, w.advice
+        );
     }
 }
 
@@ -129,6 +218,41 @@ pub fn write_log_csv(
     }
     std::fs::write(path, text)?;
     Ok(truth)
+}
+
+/// Simulates a typical consumer hand-held session
+/// ([`accel_model::sim::consumer_counts_sensor`], 36 s still start, nine poses of 2 s:
+/// each axis up and down and tilts in the x-z and y-z planes, 2 deg hand placement, 1 s
+/// moves) and writes it as another tool would: metadata lines, `ax,ay,az,gx,gy,gz`
+/// (counts; the gyro columns are filler), no time column. Returns the true model.
+pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn std::error::Error>> {
+    use accel_model::sim::{
+        HandSession, axis_and_tilt_directions, consumer_counts_sensor, poses_towards,
+    };
+    use rand::{SeedableRng, rngs::StdRng};
+    use std::fmt::Write;
+    let sim = consumer_counts_sensor();
+    let mut rng = StdRng::seed_from_u64(seed);
+    let poses = poses_towards(&axis_and_tilt_directions(), 2.0, &mut rng);
+    let plan = HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true);
+    let rec = sim.hand_session(&plan, &mut rng)?;
+    let mut text = format!(
+        "IMU logger 1.4 (simulated), MPU6050 +-2g, 100 Hz\nseed {seed}\n\nax,ay,az,gx,gy,gz\n"
+    );
+    for (k, a) in rec.samples.iter().enumerate() {
+        writeln!(
+            text,
+            "{},{},{},{},{},{}",
+            a.x,
+            a.y,
+            a.z,
+            k % 7,
+            -((k % 5) as i64),
+            3
+        )?;
+    }
+    std::fs::write(path, text)?;
+    Ok(sim.model().clone())
 }
 
 /// The programs' exit convention: success, or one line `error: ...` on stderr and exit

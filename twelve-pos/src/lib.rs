@@ -45,6 +45,8 @@ mod level;
 pub mod position;
 pub mod prefilter;
 pub mod quality;
+#[cfg(feature = "report")]
+pub mod report;
 pub mod solver;
 
 pub use calibration::{Calibration, CalibrationFile, GroupEstimate};

@@ -125,6 +125,10 @@ pub struct ModelScore {
     pub predicted_rms_mg: Option<f64>,
     /// The score compared: max(`loo_rms_mg`, `predicted_rms_mg`), mg.
     pub score_mg: Option<f64>,
+    /// Each pose's norm error predicted by the fit to the other poses, mg (empty when
+    /// `loo_rms_mg` is `None`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loo_per_pose_mg: Vec<f64>,
     /// Why a figure is missing (too few poses, a left-out pose leaves it undetermined).
     pub note: Option<String>,
 }

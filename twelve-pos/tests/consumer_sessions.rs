@@ -154,7 +154,10 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         loo_auto / n,
         meas_auto / n
     );
-    assert!(full_solved as f64 >= 0.9 * n, "full model refused too often");
+    assert!(
+        full_solved as f64 >= 0.9 * n,
+        "full model refused too often"
+    );
     for (k, &w) in within_3sd.iter().enumerate() {
         assert!(
             w as f64 >= 0.97 * nf,
@@ -173,7 +176,10 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
     // No pose supports the x-y term: the automatic choice drops the cross-axis terms in
     // most sessions (measured 166 of 200), and its error over the sphere is then smaller
     // than the full model's.
-    assert!(picks_scale as f64 > 0.6 * n, "scale chosen {picks_scale} times");
+    assert!(
+        picks_scale as f64 > 0.6 * n,
+        "scale chosen {picks_scale} times"
+    );
     assert!(meas_auto / n < (meas_full / nf).sqrt());
 }
 
@@ -191,7 +197,12 @@ fn layouts(log: &Log) -> Vec<(&'static str, String, LogFormat)> {
     for (k, (t, a)) in rows {
         writeln!(no_time, "{},{},{},{}", a.x, a.y, a.z, gyro(k)).unwrap();
         writeln!(ms, "{},{},{},{},{}", (t * 1e3).round(), 24.5, a.x, a.y, a.z).unwrap();
-        writeln!(imu_tk, "{:.3}   {} {}\t{}  0.01 0.02 0.03", t, a.x, a.y, a.z).unwrap();
+        writeln!(
+            imu_tk,
+            "{:.3}   {} {}\t{}  0.01 0.02 0.03",
+            t, a.x, a.y, a.z
+        )
+        .unwrap();
         let g = |v: f64| format!("{:.6}", v / 16384.0).replace('.', ",");
         writeln!(semicolon, "{:.2};{};{};{}", t, g(a.x), g(a.y), g(a.z)).unwrap();
     }
@@ -208,7 +219,11 @@ fn layouts(log: &Log) -> Vec<(&'static str, String, LogFormat)> {
                 .with_time_column("timestamp_ms")
                 .with_time_unit(TimeUnit::Milliseconds),
         ),
-        ("imu_tk, whitespace, no header", imu_tk, LogFormat::default()),
+        (
+            "imu_tk, whitespace, no header",
+            imu_tk,
+            LogFormat::default(),
+        ),
         (
             "semicolons, decimal commas, in g",
             semicolon,
@@ -226,8 +241,8 @@ fn consumer_logs_as_recorded_are_read() {
             .solve(&detected_levels(&log, &still))
             .unwrap();
         for (name, text, format) in layouts(&log) {
-            let read = parse_log(text.as_bytes(), name, &format)
-                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let read =
+                parse_log(text.as_bytes(), name, &format).unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(read.t.len(), log.t.len(), "{name}");
             let cal = OrientationFree::default()
                 .solve(&detected_levels(&read, &still))

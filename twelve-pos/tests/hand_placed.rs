@@ -153,7 +153,10 @@ fn noise_free_poses_are_recovered_exactly() {
     let kk = |m: &Matrix3<f64>| m * m.transpose();
     assert!((kk(cal.model.matrix()) - kk(truth.matrix())).norm() < 1e-9);
     assert!(cal.norm_residuals.iter().all(|r| r.abs() < 1e-10));
-    assert!(cal.residuals.is_empty(), "norm residuals have their own field");
+    assert!(
+        cal.residuals.is_empty(),
+        "norm residuals have their own field"
+    );
     // Raw counts with a large offset need no unit conversion first.
     let counts = ErrorModel::new(
         Vector3::new(32768.0, 32700.0, 32900.0),

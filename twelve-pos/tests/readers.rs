@@ -195,14 +195,27 @@ fn log_reader_errors_name_line_and_column() {
     use twelve_pos::io::{LogFormat, parse_log};
     let f = LogFormat::default();
     // A short row: line 4, the first missing cell.
-    let e = parse_log("x: 1\nt,ax,ay,az\n0,1,2,3\n0.01,1,2\n".as_bytes(), "l.csv", &f).unwrap_err();
+    let e = parse_log(
+        "x: 1\nt,ax,ay,az\n0,1,2,3\n0.01,1,2\n".as_bytes(),
+        "l.csv",
+        &f,
+    )
+    .unwrap_err();
     assert!(e.to_string().starts_with("l.csv:4:4:"), "{e}");
     // A bad cell names its column by position and name.
     let e = parse_log("t;ax;ay;az\n0;1;x;3\n".as_bytes(), "l.csv", &f).unwrap_err();
-    assert_eq!(e.to_string(), "l.csv:2:3: expected a number for ay, found 'x'");
+    assert_eq!(
+        e.to_string(),
+        "l.csv:2:3: expected a number for ay, found 'x'"
+    );
     // No header with the named columns, but a header-like line: say which.
     let e = parse_log("time,acc_x,acc_y,acc_z\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
-    assert!(e.to_string().contains("--columns") && e.to_string().starts_with("l.csv:1:0: the header 'time,acc_x"), "{e}");
+    assert!(
+        e.to_string().contains("--columns")
+            && e.to_string()
+                .starts_with("l.csv:1:0: the header 'time,acc_x"),
+        "{e}"
+    );
     // No time column and no rate.
     let e = parse_log("ax,ay,az\n1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("--rate"), "{e}");
@@ -210,11 +223,20 @@ fn log_reader_errors_name_line_and_column() {
     let e = parse_log("1 2 3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("'ax ay az' with --rate"), "{e}");
     // Microseconds read as seconds.
-    let e = parse_log("t,ax,ay,az\n0,1,2,3\n10000,1,2,3\n20000,1,2,3\n".as_bytes(), "l.csv", &f)
-        .unwrap_err();
+    let e = parse_log(
+        "t,ax,ay,az\n0,1,2,3\n10000,1,2,3\n20000,1,2,3\n".as_bytes(),
+        "l.csv",
+        &f,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("--time-unit us"), "{e}");
     // A UTF-8 byte-order mark and a decimal comma with semicolons are accepted.
-    let ok = parse_log("\u{feff}t;ax;ay;az\n0;0,5;0;1\n0,01;0,5;0;1\n".as_bytes(), "l.csv", &f).unwrap();
+    let ok = parse_log(
+        "\u{feff}t;ax;ay;az\n0;0,5;0;1\n0,01;0,5;0;1\n".as_bytes(),
+        "l.csv",
+        &f,
+    )
+    .unwrap();
     assert_eq!(ok.samples[1].x, 0.5);
     assert_eq!(ok.t[1], 0.01);
 }

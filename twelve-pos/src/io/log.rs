@@ -183,7 +183,11 @@ struct Layout {
 
 impl Layout {
     fn width(&self) -> usize {
-        self.accel.iter().chain(self.time.iter()).max().map_or(0, |m| m + 1)
+        self.accel
+            .iter()
+            .chain(self.time.iter())
+            .max()
+            .map_or(0, |m| m + 1)
     }
 }
 
@@ -258,7 +262,12 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
     let Some(lay) = layout else {
         let [x, y, z] = &format.columns;
         let seen = first_header_like
-            .map(|(n, t)| format!("; line {n} reads '{}'", t.chars().take(60).collect::<String>()))
+            .map(|(n, t)| {
+                format!(
+                    "; line {n} reads '{}'",
+                    t.chars().take(60).collect::<String>()
+                )
+            })
             .unwrap_or_default();
         return Err(csv_error(
             source,
@@ -271,7 +280,12 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
         ));
     };
     if log.t.is_empty() {
-        return Err(csv_error(source, 2, 0, "no samples after the header".into()));
+        return Err(csv_error(
+            source,
+            2,
+            0,
+            "no samples after the header".into(),
+        ));
     }
     if lay.time.is_some() {
         check_interval(&log, source, lay.unit)?;

@@ -19,8 +19,7 @@ mod paper;
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
 pub use orientation_free::{
-    MAX_JACOBIAN_CONDITION, MAX_PARAMETER_STD, ModelSelection, OrientationFree,
-    geometry_condition,
+    MAX_JACOBIAN_CONDITION, MAX_PARAMETER_STD, ModelSelection, OrientationFree, geometry_condition,
 };
 pub use paper::Paper;
 

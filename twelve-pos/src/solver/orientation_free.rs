@@ -242,7 +242,11 @@ pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
     // near-zero cross-term column (axis-aligned poses plus noise) up to full size.
     let eig = raw.symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
-    if lo > 0.0 { (hi / lo).sqrt() } else { f64::INFINITY }
+    if lo > 0.0 {
+        (hi / lo).sqrt()
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Condition number of `X` from `X^T X` after scaling `X` to unit-norm columns; infinite
@@ -255,7 +259,11 @@ fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
     let scaled = SMatrix::<f64, 9, 9>::from_fn(|a, b| raw[(a, b)] / (d[a] * d[b]));
     let eig = scaled.symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
-    if lo > 0.0 { (hi / lo).sqrt() } else { f64::INFINITY }
+    if lo > 0.0 {
+        (hi / lo).sqrt()
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Directions `L (A_i - b)` normalised, under parameters `theta`.
@@ -448,7 +456,14 @@ fn fit_model(
     let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
     let ones = vec![1.0; a.len()];
     // Unweighted residuals are in g: 1e-10 g per pose is below anything physical.
-    let first = lm(start, &a, &ones, model.free(), max_iterations, 1e-20 * a.len() as f64)?;
+    let first = lm(
+        start,
+        &a,
+        &ones,
+        model.free(),
+        max_iterations,
+        1e-20 * a.len() as f64,
+    )?;
     let Some(w) = weights(&pose_sigmas(&first.theta, levels)) else {
         return Ok((first, None));
     };
@@ -480,12 +495,13 @@ impl OrientationFree {
             return Err(too_few(model, n_par, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w) = fit_model(initial_guess(&a), levels, model, self.max_iterations).map_err(
-            |reason| Error::SolverFailed {
-                solver: "orientation-free",
-                reason,
-            },
-        )?;
+        let (fit, w) =
+            fit_model(initial_guess(&a), levels, model, self.max_iterations).map_err(|reason| {
+                Error::SolverFailed {
+                    solver: "orientation-free",
+                    reason,
+                }
+            })?;
         let theta = fit.theta;
         let dof = p - n_par;
         let free = model.free();
@@ -553,10 +569,25 @@ impl OrientationFree {
         let table = quality::parameter_table(&theta, &cov, model);
         if !fit.converged {
             // A design check first: an undetermined parameter is the usual reason.
-            if let Some(bad) = table.iter().filter(|q| q.fitted).find(|q| !(q.std_g <= MAX_PARAMETER_STD)) {
-                return Err(degenerate(p, &directions(&theta, &a), cond, &format!("the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})", bad.name, bad.std_g)));
+            if let Some(bad) = table
+                .iter()
+                .filter(|q| q.fitted)
+                .find(|q| !(q.std_g <= MAX_PARAMETER_STD))
+            {
+                return Err(degenerate(
+                    p,
+                    &directions(&theta, &a),
+                    cond,
+                    &format!(
+                        "the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})",
+                        bad.name, bad.std_g
+                    ),
+                ));
             }
-            return Err(Error::SolverFailed { solver: "orientation-free", reason: not_converged(&fit, w.as_deref()) });
+            return Err(Error::SolverFailed {
+                solver: "orientation-free",
+                reason: not_converged(&fit, w.as_deref()),
+            });
         }
         if let Some(bad) = table
             .iter()
@@ -644,9 +675,9 @@ impl OrientationFree {
         Ok(cal)
     }
 
-    /// Leave-one-pose-out rms prediction error of the norm (mg) of `model`, warm-started
+    /// Leave-one-pose-out prediction errors of the norm (mg, per pose) of `model`, warm-started
     /// from the fit to all poses. `Err` says why it cannot be computed.
-    fn loo_rms_mg(&self, levels: &[Level], model: NormModel, all: &Theta) -> Result<f64, String> {
+    fn loo_mg(&self, levels: &[Level], model: NormModel, all: &Theta) -> Result<Vec<f64>, String> {
         let p = levels.len();
         if p < model.parameters() + 1 {
             return Err(format!(
@@ -654,7 +685,7 @@ impl OrientationFree {
                 model.parameters() + 1
             ));
         }
-        let mut sum = 0.0;
+        let mut out = Vec::with_capacity(p);
         for i in 0..p {
             let rest: Vec<Level> = levels
                 .iter()
@@ -665,15 +696,19 @@ impl OrientationFree {
             let (fit, w) = fit_model(*all, &rest, model, self.max_iterations)
                 .map_err(|e| format!("without pose {}: {e}", i + 1))?;
             if !fit.converged {
-                return Err(format!("without pose {}: {}", i + 1, not_converged(&fit, w.as_deref())));
+                return Err(format!(
+                    "without pose {}: {}",
+                    i + 1,
+                    not_converged(&fit, w.as_deref())
+                ));
             }
             let (n, _) = quality::norm_gradient(&fit.theta, &levels[i].mean);
             if !n.is_finite() {
                 return Err(format!("without pose {} the fit is undetermined", i + 1));
             }
-            sum += (n - 1.0).powi(2);
+            out.push((n - 1.0) * 1e3);
         }
-        Ok((sum / p as f64).sqrt() * 1e3)
+        Ok(out)
     }
 
     /// [`ModelSelection::Auto`]: both models; the smaller of max(leave-one-out rms,
@@ -709,14 +744,19 @@ impl OrientationFree {
                 Ok(cal) => {
                     let q = cal.quality.as_ref().expect("set by solve_model");
                     let theta = Theta::from_column_slice(&q.theta);
-                    let loo = self.loo_rms_mg(levels, model, &theta);
+                    let loo = self.loo_mg(levels, model, &theta);
+                    let rms = loo
+                        .as_ref()
+                        .ok()
+                        .map(|v| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
                     let pred = q.predicted_norm_error.rms_mg;
                     ModelScore {
                         model,
-                        loo_rms_mg: loo.as_ref().ok().copied(),
+                        loo_rms_mg: rms,
                         predicted_rms_mg: Some(pred),
-                        score_mg: loo.as_ref().ok().map(|l| l.max(pred)),
-                        note: loo.err(),
+                        score_mg: rms.map(|l| l.max(pred)),
+                        note: loo.as_ref().err().cloned(),
+                        loo_per_pose_mg: loo.unwrap_or_default(),
                     }
                 }
                 Err(e) => ModelScore {
@@ -725,6 +765,7 @@ impl OrientationFree {
                     predicted_rms_mg: None,
                     score_mg: None,
                     note: Some(e.to_string()),
+                    loo_per_pose_mg: Vec::new(),
                 },
             };
             fits.push(fit);
@@ -747,7 +788,11 @@ impl OrientationFree {
         };
         // The full model's weak parameters tell what to record even when it lost.
         let full_weak: Vec<WeakParameter> = match &fits[0] {
-            Ok(full) => full.quality.as_ref().map(|q| q.weak.clone()).unwrap_or_default(),
+            Ok(full) => full
+                .quality
+                .as_ref()
+                .map(|q| q.weak.clone())
+                .unwrap_or_default(),
             Err(_) => ["x-y", "x-z", "y-z"]
                 .iter()
                 .map(|pair| WeakParameter {
