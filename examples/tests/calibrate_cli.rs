@@ -161,3 +161,28 @@ fn figures_are_valid_svg_with_labels() {
         assert!(svg.contains(text), "missing {text}");
     }
 }
+
+/// A consumer session as another tool records it (metadata, gyro columns, no time
+/// column): refused without a rate, with a message that says what to pass; solved with
+/// `--rate 100`, the JSON carrying the quality and norm residuals in mg, and a report.
+#[test]
+fn consumer_log_as_recorded() {
+    let path = write("consumer.csv", "");
+    examples::write_consumer_log(&path, 3).unwrap();
+    let err = run_with(&["--log", &path]).unwrap_err();
+    assert!(err.contains("--rate"), "{err}");
+    let json = path.replace("consumer.csv", "consumer.json");
+    let svg = path.replace("consumer.csv", "consumer.svg");
+    run_with(&[
+        "--log", &path, "--rate", "100", "--output", &json, "--report", &svg,
+    ])
+    .unwrap();
+    let file = twelve_pos::io::read_calibration_json(&json).unwrap();
+    assert_eq!(file.norm_residuals_mg.len(), 10);
+    assert!(file.residuals.is_empty());
+    let q = file.quality.unwrap();
+    assert!(q.model_choice.is_some());
+    assert!(q.weak.iter().any(|w| w.name == "cross-axis x-y"));
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg_text.contains("<svg") && svg_text.contains("cross-axis x-y"));
+}

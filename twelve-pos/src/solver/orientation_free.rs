@@ -566,33 +566,12 @@ impl OrientationFree {
                 cov[(i, j)] = inv[(x, y)] * s2;
             }
         }
+        // An undetermined parameter first: it is also the usual reason for non-convergence.
         let table = quality::parameter_table(&theta, &cov, model);
-        if !fit.converged {
-            // A design check first: an undetermined parameter is the usual reason.
-            if let Some(bad) = table
-                .iter()
-                .filter(|q| q.fitted)
-                .find(|q| !(q.std_g <= MAX_PARAMETER_STD))
-            {
-                return Err(degenerate(
-                    p,
-                    &directions(&theta, &a),
-                    cond,
-                    &format!(
-                        "the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})",
-                        bad.name, bad.std_g
-                    ),
-                ));
-            }
-            return Err(Error::SolverFailed {
-                solver: "orientation-free",
-                reason: not_converged(&fit, w.as_deref()),
-            });
-        }
         if let Some(bad) = table
             .iter()
             .filter(|q| q.fitted)
-            .find(|q| !(q.std_g <= MAX_PARAMETER_STD))
+            .find(|q| q.std_g.is_nan() || q.std_g > MAX_PARAMETER_STD)
         {
             return Err(degenerate(
                 p,
@@ -604,10 +583,15 @@ impl OrientationFree {
                 ),
             ));
         }
+        if !fit.converged {
+            return Err(Error::SolverFailed {
+                solver: "orientation-free",
+                reason: not_converged(&fit, w.as_deref()),
+            });
+        }
         // Positive diagonal of L: flipping the sign of a row leaves every norm unchanged.
         // The parameters are sign-fixed the same way so that the quality refers to them.
         let mut theta = theta;
-        let mut cov = cov;
         let rows_of = [[3usize, 0, 0], [4, 5, 0], [6, 7, 8]];
         for row in 0..3 {
             if theta[rows_of[row][row]] < 0.0 {
