@@ -6,6 +6,9 @@
 //!     [--particles N] [--kernel gaussian|epanechnikov] [--resampler systematic|...]
 //!     [--likelihood student-t|gaussian] [--seed S]
 //!     [--alpha A --beta B] [--output result.json]
+//! cargo run --release --example calibrate -- --log handheld.csv [--rate HZ]
+//!     [--columns ax,ay,az] [--time-column t] [--time-unit s|ms|us]
+//!     [--model auto|full|scale] [--report report.svg] [--output result.json]
 //! ```
 //! Without `--input` it simulates a paper-like session (12 positions, 50 Hz x 40 s) and
 //! compares the result with the truth and with a pitch sweep (Table 4 style).
