@@ -86,10 +86,9 @@ fn diverging(t: f64) -> RGBColor {
 /// order given) as an SVG file; `title` heads it (e.g. the log's file name).
 ///
 /// # Errors
-/// A calibration
-/// without [`FitQuality`](crate::quality::FitQuality) (a known-position solver) or with a
-/// different number of poses than `levels` gives [`Error::SolverFailed`]; a file that
-/// cannot be written gives [`Error::Io`].
+/// A calibration without [`FitQuality`](crate::quality::FitQuality) (a known-position
+/// solver) or with a different number of poses than `levels` gives
+/// [`Error::SolverFailed`]; a file that cannot be written gives [`Error::Io`].
 ///
 /// # Example
 /// ```no_run
