@@ -446,6 +446,25 @@ pub fn axis_and_tilt_directions() -> Vec<Vector3<f64>> {
     ]
 }
 
+/// The typical consumer hand-held session: the poses of [`axis_and_tilt_directions`]
+/// placed by hand to 2 deg, a 36 s still start, the other poses held 2 s, 1 s moves that
+/// accelerate and brake, shaken at 0.1 g. Use with [`consumer_counts_sensor`].
+///
+/// # Example
+/// ```
+/// use accel_model::sim::{consumer_counts_sensor, consumer_hand_session};
+/// use rand::{SeedableRng, rngs::StdRng};
+/// let mut rng = StdRng::seed_from_u64(1);
+/// let plan = consumer_hand_session(&mut rng);
+/// let rec = consumer_counts_sensor().hand_session(&plan, &mut rng)?;
+/// assert_eq!(rec.still.len(), 10);
+/// # Ok::<(), accel_model::Error>(())
+/// ```
+pub fn consumer_hand_session<R: Rng + ?Sized>(rng: &mut R) -> HandSession {
+    let poses = poses_towards(&axis_and_tilt_directions(), 2.0, rng);
+    HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true)
+}
+
 /// Poses (sensor to world rotations) whose specific force points along each of
 /// `directions` (sensor frame), each with a random heading about the vertical and a hand's
 /// placement error: a random rotation with N(0, sigma^2) components, sigma in **degrees**.

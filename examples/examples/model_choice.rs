@@ -10,10 +10,7 @@
 
 use accel_model::{
     ErrorModel,
-    sim::{
-        HandSession, axis_and_tilt_directions, consumer_counts_sensor, poses_towards,
-        random_rotations,
-    },
+    sim::{consumer_counts_sensor, consumer_hand_session, random_rotations},
 };
 use clap::Parser;
 use nalgebra::{Matrix3, Vector3};
@@ -57,8 +54,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let (mut e_loo, mut e_auto, mut e_scale, mut e_full, mut n_full) = (0.0, 0.0, 0.0, 0.0, 0);
     for seed in 0..n {
         let mut rng = StdRng::seed_from_u64(seed);
-        let poses = poses_towards(&axis_and_tilt_directions(), 2.0, &mut rng);
-        let plan = HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true);
+        let plan = consumer_hand_session(&mut rng);
         let rec = sim.hand_session(&plan, &mut rng)?;
         let log = Log {
             t: rec.t,

@@ -103,7 +103,7 @@ pub struct Args {
     #[arg(long, conflicts_with = "input")]
     pub log: Option<String>,
     /// Log: the three accelerometer column names, comma-separated [default: ax,ay,az].
-    #[arg(long, value_delimiter = ',', num_args = 3)]
+    #[arg(long, value_delimiter = ',')]
     pub columns: Option<Vec<String>>,
     /// Log: name of the time column [default: t, time or timestamp, whichever is present].
     #[arg(long)]
@@ -302,14 +302,21 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
 }
 
 /// The log format configured from the command line.
-pub fn log_format(args: &Args) -> Result<io::LogFormat, twelve_pos::Error> {
+pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Error>> {
     let mut f = io::LogFormat::default().with_time_unit(match args.time_unit {
         TimeUnitArg::S => io::TimeUnit::Seconds,
         TimeUnitArg::Ms => io::TimeUnit::Milliseconds,
         TimeUnitArg::Us => io::TimeUnit::Microseconds,
     });
     if let Some(c) = &args.columns {
-        f = f.with_columns([c[0].as_str(), c[1].as_str(), c[2].as_str()]);
+        let [x, y, z] = c.as_slice() else {
+            return Err(format!(
+                "--columns needs three names, x,y,z (e.g. acc_x,acc_y,acc_z); got {}",
+                c.len()
+            )
+            .into());
+        };
+        f = f.with_columns([x.as_str(), y.as_str(), z.as_str()]);
     }
     if let Some(t) = &args.time_column {
         f = f.with_time_column(t);

@@ -164,11 +164,9 @@ pub fn print_quality(q: &twelve_pos::quality::FitQuality) {
 pub fn print_weak(cal: &Calibration) {
     let Some(q) = &cal.quality else { return };
     for w in &q.weak {
-        let size = if w.std_g.is_finite() {
-            format!("+-{:.1e}", w.std_g)
-        } else {
-            "undetermined".into()
-        };
+        let size = w
+            .std_g
+            .map_or("undetermined".into(), |s| format!("+-{s:.1e}"));
         eprintln!(
             "warning: {} weakly determined: {size}; {}",
             w.name, w.advice
@@ -226,15 +224,12 @@ pub fn write_log_csv(
 /// moves) and writes it as another tool would: metadata lines, `ax,ay,az,gx,gy,gz`
 /// (counts; the gyro columns are filler), no time column. Returns the true model.
 pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn std::error::Error>> {
-    use accel_model::sim::{
-        HandSession, axis_and_tilt_directions, consumer_counts_sensor, poses_towards,
-    };
+    use accel_model::sim::{consumer_counts_sensor, consumer_hand_session};
     use rand::{SeedableRng, rngs::StdRng};
     use std::fmt::Write;
     let sim = consumer_counts_sensor();
     let mut rng = StdRng::seed_from_u64(seed);
-    let poses = poses_towards(&axis_and_tilt_directions(), 2.0, &mut rng);
-    let plan = HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true);
+    let plan = consumer_hand_session(&mut rng);
     let rec = sim.hand_session(&plan, &mut rng)?;
     let mut text = format!(
         "IMU logger 1.4 (simulated), MPU6050 +-2g, 100 Hz\nseed {seed}\n\nax,ay,az,gx,gy,gz\n"

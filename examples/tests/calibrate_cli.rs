@@ -186,3 +186,42 @@ fn consumer_log_as_recorded() {
     let svg_text = std::fs::read_to_string(&svg).unwrap();
     assert!(svg_text.contains("<svg") && svg_text.contains("cross-axis x-y"));
 }
+
+/// A log with time in milliseconds, semicolons, custom column names and extra columns:
+/// refused without `--time-unit ms` (with that advice), solved with it; `--columns`
+/// needs three names.
+#[test]
+fn millisecond_log_with_named_columns() {
+    let path = write("consumer_ms_source.csv", "");
+    examples::write_consumer_log(&path, 4).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut out = String::from("# export\ntimestamp_ms;temp_c;acc_x;acc_y;acc_z;gyro_x\n");
+    let rows = text.lines().skip_while(|l| !l.starts_with("ax,")).skip(1);
+    for (k, row) in rows.enumerate() {
+        let c: Vec<&str> = row.split(',').collect();
+        out.push_str(&format!(
+            "{};25.1;{};{};{};{}\n",
+            1_700_000_000_000u64 + 10 * k as u64,
+            c[0],
+            c[1],
+            c[2],
+            c[3]
+        ));
+    }
+    let ms = write("consumer_ms.csv", &out);
+    let base = [
+        "--log",
+        &ms,
+        "--columns",
+        "acc_x,acc_y,acc_z",
+        "--time-column",
+        "timestamp_ms",
+    ];
+    let err = run_with(&base).unwrap_err();
+    assert!(err.contains("--time-unit ms"), "{err}");
+    let mut ok = base.to_vec();
+    ok.extend(["--time-unit", "ms"]);
+    run_with(&ok).unwrap();
+    let err = run_with(&["--log", &ms, "--columns", "acc_x,acc_y"]).unwrap_err();
+    assert!(err.contains("three names"), "{err}");
+}

@@ -59,7 +59,8 @@ pub struct StillInterval {
     pub level: Level,
 }
 
-fn positive(name: &'static str, v: f64) -> Result<f64, Error> {
+/// `v` when finite and > 0, else [`Error::InvalidSetting`] naming the setting.
+pub(crate) fn positive(name: &'static str, v: f64) -> Result<f64, Error> {
     if v > 0.0 && v.is_finite() {
         Ok(v)
     } else {

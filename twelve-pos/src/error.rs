@@ -135,7 +135,7 @@ pub enum Error {
     /// A log's sampling interval is implausible for its time unit (e.g. milliseconds
     /// read as seconds).
     #[error(
-        "{path}: the median sampling interval is {interval_s:e} s with the time column in {unit},          outside 1 Hz to 50 kHz; {advice}"
+        "{path}: the median sampling interval is {interval_s} s with the time column in {unit}, outside 1 Hz to 50 kHz; {advice}"
     )]
     TimeScale {
         /// File name.

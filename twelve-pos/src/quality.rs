@@ -94,8 +94,9 @@ pub struct ParameterStd {
 pub struct WeakParameter {
     /// Parameter name (as in [`ParameterStd::name`]).
     pub name: String,
-    /// Its standard deviation, g-equivalent (dimensionless for cross-axis terms).
-    pub std_g: f64,
+    /// Its standard deviation, g-equivalent (dimensionless for cross-axis terms); `None`
+    /// when the poses do not determine it at all.
+    pub std_g: Option<f64>,
     /// The poses that would determine it.
     pub advice: String,
 }
@@ -258,25 +259,36 @@ impl FitQuality {
     }
 }
 
-/// Standard deviation of the norm at direction `d` (lower-triangular frame).
-pub(crate) fn norm_std(theta: &Theta, cov: &Cov, d: &Vector3<f64>) -> f64 {
-    let l = lower(theta);
+/// Standard deviation of the norm at direction `d` (lower-triangular frame), given
+/// `L^-1`.
+fn norm_std_with(theta: &Theta, l_inv: &Matrix3<f64>, cov: &Cov, d: &Vector3<f64>) -> f64 {
     let b = Vector3::new(theta[0], theta[1], theta[2]);
-    let Some(l_inv) = l.try_inverse() else {
-        return f64::INFINITY;
-    };
-    let a = b + l_inv * d.normalize();
-    let (_, g) = norm_gradient(theta, &a);
+    let (_, g) = norm_gradient(theta, &(b + l_inv * d.normalize()));
     (g.transpose() * cov * g)[(0, 0)].max(0.0).sqrt()
+}
+
+/// [`norm_std_with`] computing `L^-1`; infinite when `L` is singular.
+pub(crate) fn norm_std(theta: &Theta, cov: &Cov, d: &Vector3<f64>) -> f64 {
+    lower(theta)
+        .try_inverse()
+        .map_or(f64::INFINITY, |l_inv| norm_std_with(theta, &l_inv, cov, d))
 }
 
 /// Predicted norm error over 2000 directions of the sphere.
 pub(crate) fn predict_norm_error(theta: &Theta, cov: &Cov) -> NormErrorPrediction {
     let dirs = sphere_directions(2000);
+    let Some(l_inv) = lower(theta).try_inverse() else {
+        // Not reached for a fitted model (its K exists); kept finite for the JSON file.
+        return NormErrorPrediction {
+            rms_mg: f64::MAX,
+            max_mg: f64::MAX,
+            worst_direction: [0.0, 0.0, 1.0],
+        };
+    };
     let mut sum = 0.0;
     let mut worst = (0.0, Vector3::z());
     for d in &dirs {
-        let s = norm_std(theta, cov, d);
+        let s = norm_std_with(theta, &l_inv, cov, d);
         sum += s * s;
         if s > worst.0 {
             worst = (s, *d);
@@ -346,8 +358,9 @@ pub(crate) fn parameter_table(theta: &Theta, cov: &Cov, model: NormModel) -> Vec
 /// multiple of the median over the fitted parameters (and [`WEAK_FLOOR_G`]).
 ///
 /// On a well-spread design the nine g-equivalent deviations lie within a factor of about
-/// 2 of each other (measured: 30 random poses 0.6-1.6x the median); a parameter that no
-/// pose excites stands out by 10x or more.
+/// 1.5 of their median (measured on the 30-random-pose log of `tests/hand_placed.rs`:
+/// 0.64-1.46x); on the consumer sessions of `tests/consumer_sessions.rs` the x-y term
+/// stands out by 10-100x.
 pub const WEAK_FACTOR: f64 = 3.0;
 
 /// Below this g-equivalent standard deviation (0.1 mg) no parameter is called weak,
@@ -366,7 +379,7 @@ pub(crate) fn weak_parameters(table: &[ParameterStd]) -> Vec<WeakParameter> {
         .filter(|p| p.fitted && p.std_g > WEAK_FACTOR * median && p.std_g > WEAK_FLOOR_G)
         .map(|p| WeakParameter {
             name: p.name.clone(),
-            std_g: p.std_g,
+            std_g: Some(p.std_g),
             advice: advice_for(&p.name),
         })
         .collect()
@@ -386,10 +399,6 @@ pub(crate) fn advice_for(name: &str) -> String {
     } else {
         "add poses in more directions".into()
     }
-}
-
-pub(crate) fn mat3_rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    crate::calibration::rows(m)
 }
 
 pub(crate) fn cov_rows(c: &Cov) -> [[f64; 9]; 9] {

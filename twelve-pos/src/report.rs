@@ -260,7 +260,8 @@ fn draw(
         .chain(&left_out)
         .copied()
         .fold(1e-3, f64::max)
-        * 2.0;
+        // Room above the tallest bar for the legend (1.5 decades on the log axis).
+        * 30.0;
     let p = levels.len();
     let mut chart = ChartBuilder::on(&bars)
         .caption(
@@ -281,55 +282,36 @@ fn draw(
         .draw()
         .map_err(|x| e(&x))?;
     let floor = lo.max(1e-4);
-    chart
-        .draw_series(before.iter().enumerate().map(|(k, v)| {
-            let x = k as f64 + 1.0;
-            Rectangle::new(
-                [(x - 0.39, floor), (x - 0.14, v.max(floor))],
-                RGBColor(180, 180, 180).filled(),
-            )
-        }))
-        .map_err(|x| e(&x))?
-        .label("before")
-        .legend(|(x, y)| {
-            Rectangle::new(
-                [(x, y - 5), (x + 12, y + 5)],
-                RGBColor(180, 180, 180).filled(),
-            )
-        });
-    chart
-        .draw_series(after.iter().enumerate().map(|(k, v)| {
-            let x = k as f64 + 1.0;
-            Rectangle::new(
-                [(x - 0.12, floor), (x + 0.12, v.max(floor))],
-                RGBColor(31, 119, 180).filled(),
-            )
-        }))
-        .map_err(|x| e(&x))?
-        .label("after: fit residual")
-        .legend(|(x, y)| {
-            Rectangle::new(
-                [(x, y - 5), (x + 12, y + 5)],
-                RGBColor(31, 119, 180).filled(),
-            )
-        });
-    if !left_out.is_empty() {
+    // Three bars per pose: (values, left edge, right edge as offsets from the pose, colour).
+    let groups: [(&[f64], f64, f64, RGBColor, &str); 3] = [
+        (&before, -0.39, -0.14, RGBColor(180, 180, 180), "before"),
+        (
+            &after,
+            -0.12,
+            0.12,
+            RGBColor(31, 119, 180),
+            "after: fit residual",
+        ),
+        (
+            &left_out,
+            0.14,
+            0.39,
+            RGBColor(255, 127, 14),
+            "after: pose left out of the fit",
+        ),
+    ];
+    for (values, x0, x1, colour, label) in groups {
+        if values.is_empty() {
+            continue;
+        }
         chart
-            .draw_series(left_out.iter().enumerate().map(|(k, v)| {
+            .draw_series(values.iter().enumerate().map(|(k, v)| {
                 let x = k as f64 + 1.0;
-                Rectangle::new(
-                    [(x + 0.14, floor), (x + 0.39, v.max(floor))],
-                    RGBColor(255, 127, 14).filled(),
-                )
+                Rectangle::new([(x + x0, floor), (x + x1, v.max(floor))], colour.filled())
             }))
             .map_err(|x| e(&x))?
-            .label("after: pose left out of the fit")
-            .legend(|(x, y)| {
-                Rectangle::new(
-                    [(x, y - 5), (x + 12, y + 5)],
-                    RGBColor(255, 127, 14).filled(),
-                )
-            });
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled()));
     }
     chart
         .configure_series_labels()

@@ -7,7 +7,7 @@
 use accel_model::{
     ErrorModel,
     sim::{
-        HandSession, SensorSim, axis_and_tilt_directions, consumer_counts_sensor, poses_towards,
+        HandSession, SensorSim, consumer_counts_sensor, consumer_hand_session, poses_towards,
         random_rotations,
     },
 };
@@ -26,8 +26,7 @@ const SEEDS: u64 = 200;
 /// One simulated session: the log and its true still periods.
 fn session(sim: &SensorSim, seed: u64) -> (Log, Vec<(f64, f64)>) {
     let mut rng = StdRng::seed_from_u64(seed);
-    let poses = poses_towards(&axis_and_tilt_directions(), 2.0, &mut rng);
-    let plan = HandSession::new(poses, 36.0, 2.0).with_moves(1.0, 0.1, true);
+    let plan = consumer_hand_session(&mut rng);
     let rec = sim.hand_session(&plan, &mut rng).unwrap();
     (
         Log {
@@ -116,14 +115,19 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         if q.weak.iter().any(|w| w.name == "cross-axis x-y") {
             xy_named += 1;
         }
-        pred_auto += q.predicted_norm_error.rms_mg;
-        meas_auto += measured_rms_mg(&cal, &truth, 10_000 + seed);
+        pred_auto += q.predicted_norm_error.rms_mg.powi(2);
+        meas_auto += measured_rms_mg(&cal, &truth, 10_000 + seed).powi(2);
+        // The JSON file round-trips (no non-finite number in the quality).
+        let text = serde_json::to_string(&cal.to_file()).unwrap();
+        let back = twelve_pos::io::parse_calibration_json(&text, "json")
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert_eq!(back.quality.as_ref(), cal.quality.as_ref());
         let chosen = choice
             .candidates
             .iter()
             .find(|c| c.model == choice.chosen)
             .unwrap();
-        loo_auto += chosen.score_mg.unwrap();
+        loo_auto += chosen.score_mg.unwrap().powi(2);
         // The full model, where determined: coverage of its stated deviations.
         let Ok(full) = OrientationFree::default()
             .with_model(ModelSelection::Fixed(NormModel::Full))
@@ -150,9 +154,9 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
          auto: scale chosen {picks_scale}/{SEEDS}; predicted {:.3}, score {:.3}, measured {:.3} mg; x-y named {xy_named}",
         (pred_full / nf).sqrt(),
         (meas_full / nf).sqrt(),
-        pred_auto / n,
-        loo_auto / n,
-        meas_auto / n
+        (pred_auto / n).sqrt(),
+        (loo_auto / n).sqrt(),
+        (meas_auto / n).sqrt()
     );
     assert!(
         full_solved as f64 >= 0.9 * n,
@@ -180,7 +184,10 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         picks_scale as f64 > 0.6 * n,
         "scale chosen {picks_scale} times"
     );
-    assert!(meas_auto / n < (meas_full / nf).sqrt());
+    assert!(
+        meas_auto / n < meas_full / nf,
+        "auto {meas_auto} vs full {meas_full}"
+    );
 }
 
 /// The session as another tool writes it, in several layouts.
@@ -268,5 +275,30 @@ fn consumer_logs_as_recorded_are_read() {
             matches!(&e, Error::TimeScale { .. }) && e.to_string().contains("--time-unit ms"),
             "{e}"
         );
+    }
+}
+
+/// Shorter holds, shorter and gentler moves, other rates: every pose is still found at
+/// the default settings and no interval reaches into a move (20 sessions each).
+#[test]
+fn short_poses_are_found_at_any_rate() {
+    for (hold, move_s, shake, rate) in [
+        (1.5, 0.6, 0.02, 100.0),
+        (1.5, 1.0, 0.1, 25.0),
+        (2.0, 1.0, 0.02, 25.0),
+        (1.5, 0.6, 0.1, 400.0),
+    ] {
+        let sim = consumer_counts_sensor().with_rate(rate);
+        for seed in 0..20 {
+            let mut rng = StdRng::seed_from_u64(seed);
+            let poses = poses_towards(&accel_model::sim::axis_and_tilt_directions(), 2.0, &mut rng);
+            let plan = HandSession::new(poses, 36.0, hold).with_moves(move_s, shake, true);
+            let rec = sim.hand_session(&plan, &mut rng).unwrap();
+            let log = Log {
+                t: rec.t,
+                samples: rec.samples,
+            };
+            detected_levels(&log, &rec.still);
+        }
     }
 }

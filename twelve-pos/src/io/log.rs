@@ -135,14 +135,7 @@ impl LogFormat {
     /// # Errors
     /// [`Error::InvalidSetting`] unless finite and > 0.
     pub fn with_rate(mut self, hz: f64) -> Result<Self, Error> {
-        if !(hz > 0.0 && hz.is_finite()) {
-            return Err(Error::InvalidSetting {
-                name: "rate",
-                value: hz,
-                reason: "the sample rate must be finite and > 0 Hz".into(),
-            });
-        }
-        self.rate_hz = Some(hz);
+        self.rate_hz = Some(crate::detect::positive("rate", hz)?);
         Ok(self)
     }
 }
@@ -172,20 +165,36 @@ impl Separator {
     }
 }
 
+/// Where a row's time comes from.
+#[derive(Debug, Clone, Copy)]
+enum Clock {
+    /// A time column (0-based) in a unit.
+    Column(usize, TimeUnit),
+    /// Row index over a rate (Hz).
+    Rate(f64),
+}
+
 /// Column positions (0-based) once the layout is known.
 #[derive(Debug, Clone, Copy)]
 struct Layout {
     sep: Separator,
     accel: [usize; 3],
-    time: Option<usize>,
-    unit: TimeUnit,
+    clock: Clock,
 }
 
 impl Layout {
+    fn time_column(&self) -> Option<usize> {
+        match self.clock {
+            Clock::Column(i, _) => Some(i),
+            Clock::Rate(_) => None,
+        }
+    }
+
     fn width(&self) -> usize {
         self.accel
             .iter()
-            .chain(self.time.iter())
+            .copied()
+            .chain(self.time_column())
             .max()
             .map_or(0, |m| m + 1)
     }
@@ -225,6 +234,7 @@ pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
 pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result<Log, Error> {
     let mut log = Log::default();
     let mut layout: Option<Layout> = None;
+    let mut last_line = 0u64;
     let mut skipped = 0usize;
     let mut first_header_like: Option<(u64, String)> = None;
     for (k, line) in BufReader::new(reader).lines().enumerate() {
@@ -233,6 +243,7 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
             path: source.to_string(),
             message: format!("line {number}: {e}"),
         })?;
+        last_line = number;
         let text = line.trim_start_matches('\u{feff}').trim();
         if text.is_empty() || text.starts_with('#') {
             continue;
@@ -282,13 +293,13 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
     if log.t.is_empty() {
         return Err(csv_error(
             source,
-            2,
+            last_line + 1,
             0,
             "no samples after the header".into(),
         ));
     }
-    if lay.time.is_some() {
-        check_interval(&log, source, lay.unit)?;
+    if let Clock::Column(_, unit) = lay.clock {
+        check_interval(&log, source, unit)?;
     }
     Ok(log)
 }
@@ -327,21 +338,24 @@ fn header_or_data(
             })?),
             None => TIME_NAMES.iter().find_map(|n| find(n)),
         };
-        if time.is_none() && format.rate_hz.is_none() {
-            return Err(csv_error(
-                source,
-                line,
-                0,
-                format!(
-                    "the header '{text}' has no time column (t, time or timestamp); give the sample rate with --rate HZ or name the column with --time-column"
-                ),
-            ));
-        }
+        let clock = match (time, format.rate_hz) {
+            (Some(i), _) => Clock::Column(i, format.time_unit.unwrap_or_default()),
+            (None, Some(hz)) => Clock::Rate(hz),
+            (None, None) => {
+                return Err(csv_error(
+                    source,
+                    line,
+                    0,
+                    format!(
+                        "the header '{text}' has no time column (t, time or timestamp); give the sample rate with --rate HZ or name the column with --time-column"
+                    ),
+                ));
+            }
+        };
         return Ok(Found::Header(Layout {
             sep,
             accel: [x, y, z],
-            time,
-            unit: format.time_unit.unwrap_or_default(),
+            clock,
         }));
     }
     let numeric = !cells.is_empty() && cells.iter().all(|c| number(c, sep).is_some());
@@ -371,14 +385,12 @@ fn header_or_data(
         (n, _) if n >= 4 => Ok(Found::Headerless(Layout {
             sep,
             accel: [1, 2, 3],
-            time: Some(0),
-            unit: format.time_unit.unwrap_or_default(),
+            clock: Clock::Column(0, format.time_unit.unwrap_or_default()),
         })),
-        (3, Some(_)) => Ok(Found::Headerless(Layout {
+        (3, Some(hz)) => Ok(Found::Headerless(Layout {
             sep,
             accel: [0, 1, 2],
-            time: None,
-            unit: TimeUnit::Seconds,
+            clock: Clock::Rate(hz),
         })),
         (n, _) => Err(csv_error(
             source,
@@ -435,10 +447,9 @@ fn push_row(
         cell(lay.accel[1], &names[1])?,
         cell(lay.accel[2], &names[2])?,
     );
-    let t = match (lay.time, format.rate_hz) {
-        (Some(idx), _) => cell(idx, "t")? * lay.unit.seconds(),
-        (None, Some(hz)) => log.t.len() as f64 / hz,
-        (None, None) => unreachable_time(source, line)?,
+    let t = match lay.clock {
+        Clock::Column(idx, unit) => cell(idx, "t")? * unit.seconds(),
+        Clock::Rate(hz) => log.t.len() as f64 / hz,
     };
     if let Some(&prev) = log.t.last()
         && t <= prev
@@ -446,23 +457,13 @@ fn push_row(
         return Err(csv_error(
             source,
             line,
-            lay.time.map_or(0, |i| i + 1),
+            lay.time_column().map_or(0, |i| i + 1),
             format!("time {t} s does not increase (previous row: {prev} s)"),
         ));
     }
     log.t.push(t);
     log.samples.push(a);
     Ok(())
-}
-
-/// A layout without time column is only built with a rate; kept as an error, not a panic.
-fn unreachable_time(source: &str, line: u64) -> Result<f64, Error> {
-    Err(csv_error(
-        source,
-        line,
-        0,
-        "no time column and no rate: give --rate HZ".into(),
-    ))
 }
 
 /// Rejects a median sampling interval outside [`PLAUSIBLE_INTERVAL_S`], naming the unit

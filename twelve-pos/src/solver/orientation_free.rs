@@ -19,9 +19,12 @@ pub const MAX_JACOBIAN_CONDITION: f64 = 1e6;
 /// Largest g-equivalent standard deviation of a fitted parameter that is accepted (0.05:
 /// an error of 5 % of 1 g in a reading). Beyond it the parameter is not determined by the
 /// poses but by their noise: typical MEMS cross-axis terms are below 2 %, so such an
-/// estimate carries no information. Axis-aligned poses with noise only (about 1e-2 to 1,
-/// measured) and poses clustered within 20 deg (above 0.1) fall here; hand-held sessions
-/// with every axis up and down and a few tilts stay below 1e-2.
+/// estimate carries no information. Measured with the full model (the largest deviation
+/// of a fit): the paper's twelve positions placed exactly, 2 mg noise, 2000 samples each:
+/// 0.8-1.6 (5 sessions); 20 poses within 20 deg: 0.5-10, or a singular Jacobian; the
+/// consumer sessions of `tests/consumer_sessions.rs`: x-y term 3.5e-3 to 3.6e-2 (median
+/// 1.0e-2) in 196 of 200, above the limit (5.2e-2 to 0.25) in 4, every other parameter
+/// below 3e-3.
 pub const MAX_PARAMETER_STD: f64 = 0.05;
 
 /// Which norm model(s) an [`OrientationFree`] fit uses.
@@ -216,7 +219,7 @@ fn initial_guess(a: &[Vector3<f64>]) -> Theta {
 /// classic six) leave the `xy, xz, yz` columns zero: the cross-axis terms are then
 /// invisible to a norm, however many repeats. A diagnostic: the solver decides by the
 /// parameters' standard deviations (measured: 9 random poses about 28, 12 about 7, 30
-/// about 3.5; the typical hand-held session of 10 poses with tilts in two planes 600).
+/// about 3.5).
 pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
     let row = |d: &Vector3<f64>| {
         SVector::<f64, 9>::from_column_slice(&[
@@ -240,7 +243,13 @@ pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
         .sum();
     // No column scaling here: the rows are dimensionless, and scaling would blow a
     // near-zero cross-term column (axis-aligned poses plus noise) up to full size.
-    let eig = raw.symmetric_eigenvalues();
+    gram_condition(&raw)
+}
+
+/// Condition number of a matrix `X` from its Gram matrix `X^T X`: sqrt of the eigenvalue
+/// ratio; infinite when singular.
+fn gram_condition(gram: &SMatrix<f64, 9, 9>) -> f64 {
+    let eig = gram.symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
     if lo > 0.0 {
         (hi / lo).sqrt()
@@ -256,14 +265,38 @@ fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
     if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return f64::INFINITY;
     }
-    let scaled = SMatrix::<f64, 9, 9>::from_fn(|a, b| raw[(a, b)] / (d[a] * d[b]));
-    let eig = scaled.symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    if lo > 0.0 {
-        (hi / lo).sqrt()
-    } else {
-        f64::INFINITY
-    }
+    gram_condition(&SMatrix::<f64, 9, 9>::from_fn(|a, b| {
+        raw[(a, b)] / (d[a] * d[b])
+    }))
+}
+
+/// The weighted information `J^T W J` of the free parameters: its column-normalised
+/// condition number and its inverse embedded in 9 x 9 (zero rows and columns for fixed
+/// parameters), `None` when singular.
+fn information(jac: &Mat<f64>, w: &[f64], free: &[usize]) -> (f64, Option<Cov>) {
+    // Padded with the identity so that one 9 x 9 type serves both models.
+    let jtj = SMatrix::<f64, 9, 9>::from_fn(|x, y| {
+        if x < free.len() && y < free.len() {
+            (0..jac.nrows())
+                .map(|i| w[i] * w[i] * jac[(i, free[x])] * jac[(i, free[y])])
+                .sum()
+        } else if x == y {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let cond = normalised_condition(&jtj);
+    let inv = jtj.try_inverse().map(|inv| {
+        let mut cov = Cov::zeros();
+        for (x, &i) in free.iter().enumerate() {
+            for (y, &j) in free.iter().enumerate() {
+                cov[(i, j)] = inv[(x, y)];
+            }
+        }
+        cov
+    });
+    (cond, inv)
 }
 
 /// Directions `L (A_i - b)` normalised, under parameters `theta`.
@@ -504,30 +537,16 @@ impl OrientationFree {
             })?;
         let theta = fit.theta;
         let dof = p - n_par;
-        let free = model.free();
         let unit = vec![1.0; p];
         let wv = w.as_deref().unwrap_or(&unit);
-        // Weighted J^T J on the free parameters.
-        let jtj_free = SMatrix::<f64, 9, 9>::from_fn(|x, y| {
-            if x < free.len() && y < free.len() {
-                (0..p)
-                    .map(|i| wv[i] * wv[i] * fit.jac[(i, free[x])] * fit.jac[(i, free[y])])
-                    .sum()
-            } else if x == y {
-                1.0
-            } else {
-                0.0
-            }
-        });
-        let cond = normalised_condition(&jtj_free);
-        if cond.is_nan() || cond > MAX_JACOBIAN_CONDITION {
-            return Err(degenerate(
-                p,
-                &directions(&theta, &a),
-                cond,
-                "bias, scale and cross-axis terms",
-            ));
-        }
+        let (cond, inv) = information(&fit.jac, wv, model.free());
+        // Directions for messages (the spread of the poses under the fitted parameters).
+        let dirs0 = directions(&theta, &a);
+        let undetermined = |c| degenerate(p, &dirs0, c, "bias, scale and cross-axis terms");
+        let inv = match inv {
+            Some(inv) if cond <= MAX_JACOBIAN_CONDITION => inv,
+            _ => return Err(undetermined(cond)),
+        };
         let chi2 = weighted_cost(&fit.r, wv);
         let (noise_source, s2) = match (&w, dof) {
             (None, 0) => {
@@ -552,30 +571,18 @@ impl OrientationFree {
                 }
             }
         };
-        let inv = jtj_free.try_inverse().ok_or_else(|| {
-            degenerate(
-                p,
-                &directions(&theta, &a),
-                f64::INFINITY,
-                "bias, scale and cross-axis terms",
-            )
-        })?;
-        let mut cov = Cov::zeros();
-        for (x, &i) in free.iter().enumerate() {
-            for (y, &j) in free.iter().enumerate() {
-                cov[(i, j)] = inv[(x, y)] * s2;
-            }
-        }
+        let mut cov = inv * s2;
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         let table = quality::parameter_table(&theta, &cov, model);
         if let Some(bad) = table
             .iter()
             .filter(|q| q.fitted)
-            .find(|q| q.std_g.is_nan() || q.std_g > MAX_PARAMETER_STD)
+            .filter(|q| q.std_g.is_nan() || q.std_g > MAX_PARAMETER_STD)
+            .max_by(|x, y| x.std_g.total_cmp(&y.std_g))
         {
             return Err(degenerate(
                 p,
-                &directions(&theta, &a),
+                &dirs0,
                 cond,
                 &format!(
                     "the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})",
@@ -654,7 +661,7 @@ impl OrientationFree {
             model_choice: None,
             theta: theta.into(),
             covariance: quality::cov_rows(&cov),
-            rotation: quality::mat3_rows(&rotation),
+            rotation: crate::calibration::rows(&rotation),
         });
         Ok(cal)
     }
@@ -705,7 +712,7 @@ impl OrientationFree {
         }
         let mut fits = Vec::new();
         let mut scores = Vec::new();
-        for model in [NormModel::Full, NormModel::Scale] {
+        for model in MODELS {
             let mut fit = self.solve_model(levels, model);
             // Axis-aligned poses only (the full model undetermined and every pose within
             // 10 deg of an axis): refuse rather than fall back to the scale model without
@@ -770,23 +777,22 @@ impl OrientationFree {
                 _ => Err(too_few(NormModel::Scale, min_needed, p)),
             };
         };
-        // The full model's weak parameters tell what to record even when it lost.
-        let full_weak: Vec<WeakParameter> = match &fits[0] {
-            Ok(full) => full
+        // The full model's weak parameters tell what to record even when it lost; when it
+        // could not be fitted, its cross-axis terms are assessed at the scale solution.
+        let full_weak: Vec<WeakParameter> = match (&fits[0], &fits[1]) {
+            (Ok(full), _) => full
                 .quality
                 .as_ref()
                 .map(|q| q.weak.clone())
                 .unwrap_or_default(),
-            Err(_) => ["x-y", "x-z", "y-z"]
-                .iter()
-                .map(|pair| WeakParameter {
-                    name: format!("cross-axis {pair}"),
-                    std_g: f64::INFINITY,
-                    advice: quality::advice_for(&format!("cross-axis {pair}")),
-                })
-                .collect(),
+            (Err(_), Ok(scale)) => scale
+                .quality
+                .as_ref()
+                .map(|q| undetermined_cross_terms(&Theta::from_column_slice(&q.theta), levels))
+                .unwrap_or_default(),
+            (Err(_), Err(_)) => Vec::new(),
         };
-        let chosen = NormModel::from_index(best);
+        let chosen = MODELS[best];
         let mut cal = fits.swap_remove(best)?;
         let q = cal.quality.as_mut().expect("set by solve_model");
         if chosen == NormModel::Scale {
@@ -804,14 +810,42 @@ impl OrientationFree {
     }
 }
 
-impl NormModel {
-    fn from_index(k: usize) -> Self {
-        if k == 0 {
-            NormModel::Full
-        } else {
-            NormModel::Scale
-        }
-    }
+/// The candidates of [`ModelSelection::Auto`], in the order scored.
+const MODELS: [NormModel; 2] = [NormModel::Full, NormModel::Scale];
+
+/// Cross-axis terms of the full model, linearised at `theta` (a scale-model solution,
+/// cross terms 0) with the within-pose weights: those above [`MAX_PARAMETER_STD`] or
+/// flagged weak, with what to record. All three when the information is singular.
+fn undetermined_cross_terms(theta: &Theta, levels: &[Level]) -> Vec<WeakParameter> {
+    let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
+    let mut jac = Mat::<f64>::zeros(a.len(), 9);
+    residuals(theta, &a, Some(&mut jac));
+    let w = weights(&pose_sigmas(theta, levels)).unwrap_or_else(|| vec![1.0; a.len()]);
+    let (_, inv) = information(&jac, &w, NormModel::Full.free());
+    let table = inv.map(|cov| quality::parameter_table(theta, &cov, NormModel::Full));
+    let weak = table
+        .as_deref()
+        .map(quality::weak_parameters)
+        .unwrap_or_default();
+    ["x-y", "x-z", "y-z"]
+        .iter()
+        .map(|pair| format!("cross-axis {pair}"))
+        .filter_map(|name| {
+            let std = table
+                .as_ref()
+                .and_then(|t| t.iter().find(|p| p.name == name))
+                .map(|p| p.std_g);
+            let flagged = weak.iter().any(|w| w.name == name);
+            match std {
+                Some(s) if s <= MAX_PARAMETER_STD && !flagged => None,
+                _ => Some(WeakParameter {
+                    advice: quality::advice_for(&name),
+                    std_g: std.filter(|s| s.is_finite()),
+                    name,
+                }),
+            }
+        })
+        .collect()
 }
 
 impl Solver for OrientationFree {
