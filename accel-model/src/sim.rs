@@ -192,7 +192,7 @@ impl SensorSim {
             let applied = placement_rotation(self.placement_deg, rng) * f;
             let mut position = Vec::with_capacity(samples);
             for _ in 0..samples {
-                position.push(self.sample(&applied, &mut drift, rng));
+                position.push(self.sample_unchecked(&applied, &mut drift, rng));
             }
             out.push(position);
             true_forces.push(applied);
@@ -205,7 +205,41 @@ impl SensorSim {
 
     /// One raw sample at specific force `f` (g), advancing the drift state `drift`
     /// (sensor units). The building block for custom trajectories.
+    ///
+    /// # Errors
+    /// The settings' errors, as [`static_session`](Self::static_session) (a rate of 0 would
+    /// make the drift step infinite), and [`Error::NonFinite`] for a non-finite `f` or
+    /// `drift`.
+    ///
+    /// # Example
+    /// ```
+    /// use accel_model::{ErrorModel, sim::SensorSim};
+    /// use nalgebra::Vector3;
+    /// use rand::{SeedableRng, rngs::StdRng};
+    /// let mut rng = StdRng::seed_from_u64(1);
+    /// let sim = SensorSim::new(ErrorModel::identity());
+    /// let a = sim.sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng)?;
+    /// assert_eq!(a, Vector3::z());
+    /// assert!(sim.with_rate(0.0).sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng).is_err());
+    /// # Ok::<(), accel_model::Error>(())
+    /// ```
     pub fn sample<R: Rng + ?Sized>(
+        &self,
+        f: &Vector3<f64>,
+        drift: &mut Vector3<f64>,
+        rng: &mut R,
+    ) -> Result<Vector3<f64>, Error> {
+        self.validate()?;
+        if !f.iter().chain(drift.iter()).all(|v| v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "force or drift",
+            });
+        }
+        Ok(self.sample_unchecked(f, drift, rng))
+    }
+
+    /// [`sample`](Self::sample) for settings already validated.
+    fn sample_unchecked<R: Rng + ?Sized>(
         &self,
         f: &Vector3<f64>,
         drift: &mut Vector3<f64>,
@@ -351,7 +385,7 @@ impl SensorSim {
                     rng: &mut R,
                     time: &mut f64| {
             rec.t.push(*time);
-            rec.samples.push(self.sample(f, drift, rng));
+            rec.samples.push(self.sample_unchecked(f, drift, rng));
             *time += dt;
         };
         let mut shake = Vector3::zeros();
@@ -546,6 +580,26 @@ pub fn placement_rotation<R: Rng + ?Sized>(sigma_deg: f64, rng: &mut R) -> Rotat
 mod tests {
     use super::*;
     use rand::{SeedableRng, rngs::StdRng};
+
+    #[test]
+    fn impossible_rates_are_errors_never_infinities() {
+        // Before: `sample` with a rate of 0 and a drift returned infinite readings.
+        let mut rng = StdRng::seed_from_u64(3);
+        for hz in [0.0, -5.0, f64::NAN, f64::INFINITY] {
+            let sim = SensorSim::new(ErrorModel::identity())
+                .with_bias_drift(1e-3)
+                .with_rate(hz);
+            let err = sim.sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng);
+            assert!(matches!(err, Err(Error::InvalidParameter { name: "rate_hz", .. })), "{hz}");
+            assert!(sim.static_session(&[Vector3::z()], 10, &mut rng).is_err());
+            let plan = HandSession::new(vec![Rotation3::identity()], 2.0, 1.0);
+            assert!(sim.hand_session(&plan, &mut rng).is_err());
+        }
+        let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(f64::NAN));
+        assert!(sim.sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng).is_err());
+        let ok = SensorSim::new(ErrorModel::identity());
+        assert!(ok.sample(&Vector3::repeat(f64::NAN), &mut Vector3::zeros(), &mut rng).is_err());
+    }
 
     #[test]
     fn noise_has_requested_std() {

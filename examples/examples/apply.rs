@@ -24,19 +24,24 @@ enum Unit {
     Mps2,
 }
 
+/// Correct raw accelerometer samples with a calibration JSON from `calibrate`: the output
+/// is the specific force f = K^-1 (A - b) in g (an upward axis reads +1 g) or m/s^2,
+/// with roll and pitch in degrees.
 #[derive(Debug, Parser)]
-#[command(about = "Correct raw accelerometer samples with a calibration JSON")]
+#[command(name = "apply", version, allow_negative_numbers = true)]
 struct Args {
     /// Calibration JSON (at least "bias" and "matrix").
     #[arg(long)]
     calibration: String,
-    /// Samples CSV: `t,ax,ay,az` or `position,ax,ay,az`.
+    /// Samples: static `position,ax,ay,az`, or a log in any layout `calibrate --log` reads
+    /// (`t,ax,ay,az`, metadata lines, extra columns, `;` or whitespace separators).
     #[arg(long)]
     input: String,
     /// Output unit.
     #[arg(long, value_enum, default_value = "g")]
     unit: Unit,
-    /// Latitude for local gravity (degrees); default standard gravity 9.80665 m/s^2.
+    /// Latitude for local gravity, degrees in -90..=90 (north positive); default standard
+    /// gravity 9.80665 m/s^2.
     #[arg(long)]
     latitude_deg: Option<f64>,
     /// Ellipsoidal height for local gravity (m).
@@ -52,6 +57,9 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         .model()
         .map_err(|e| format!("{}: {e}", a.calibration))?;
     let g = match a.latitude_deg {
+        Some(lat) if !(-90.0..=90.0).contains(&lat) => {
+            return Err(format!("--latitude-deg {lat}: a latitude is within -90..=90 degrees").into());
+        }
         Some(lat) => local_gravity(lat.to_radians(), a.height_m)?,
         None => STANDARD_GRAVITY,
     };
@@ -59,39 +67,7 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         Unit::G => 1.0,
         Unit::Mps2 => g,
     };
-    let text = std::fs::read_to_string(&a.input).map_err(|e| format!("{}: {e}", a.input))?;
-    let header = text
-        .lines()
-        .map(str::trim)
-        .find(|l| !l.is_empty() && !l.starts_with('#'))
-        .unwrap_or("");
-    let is_log = header.to_ascii_lowercase().starts_with("t,")
-        || header.to_ascii_lowercase().starts_with("t ,");
-    let (first, keys, samples): (&str, Vec<String>, Vec<nalgebra::Vector3<f64>>) = if is_log {
-        let log = io::parse_log_csv(text.as_bytes(), &a.input)?;
-        (
-            "t",
-            log.t.iter().map(|t| t.to_string()).collect(),
-            log.samples,
-        )
-    } else {
-        // Static samples: any 1-based position numbering; group order is kept per position.
-        let max = text
-            .lines()
-            .skip_while(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
-            .skip(1)
-            .filter_map(|l| l.split(',').next()?.trim().parse::<usize>().ok())
-            .max()
-            .unwrap_or(1);
-        let by_pos = io::parse_static_csv(text.as_bytes(), &a.input, max)?;
-        let mut keys = Vec::new();
-        let mut all = Vec::new();
-        for (p, s) in by_pos.iter().enumerate() {
-            keys.extend(std::iter::repeat_n((p + 1).to_string(), s.len()));
-            all.extend_from_slice(s);
-        }
-        ("position", keys, all)
-    };
+    let (first, keys, samples) = read_samples(&a.input)?;
     let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg\n");
     for (k, a_raw) in keys.iter().zip(&samples) {
         let f = model.correct(a_raw);
@@ -120,6 +96,35 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The input's first column name, the key per sample and the samples: static files keep
+/// their position numbers, logs their times (s).
+type Samples = (&'static str, Vec<String>, Vec<nalgebra::Vector3<f64>>);
+
+fn read_samples(path: &str) -> Result<Samples, Box<dyn std::error::Error>> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let header = text
+        .lines()
+        .map(|l| l.trim_start_matches('\u{feff}').trim())
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    let is_static = header
+        .split([',', ';', ' ', '\t'])
+        .next()
+        .is_some_and(|c| c.trim().eq_ignore_ascii_case("position"));
+    if !is_static {
+        let log = io::parse_log(text.as_bytes(), path, &io::LogFormat::default())?;
+        let keys = log.t.iter().map(|t| t.to_string()).collect();
+        return Ok(("t", keys, log.samples));
+    }
+    let mut keys = Vec::new();
+    let mut all = Vec::new();
+    for (p, s) in io::parse_static_by_number(text.as_bytes(), path)? {
+        keys.extend(std::iter::repeat_n(p.to_string(), s.len()));
+        all.extend(s);
+    }
+    Ok(("position", keys, all))
 }
 
 fn main() -> ExitCode {

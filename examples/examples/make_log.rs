@@ -15,6 +15,7 @@ use clap::Parser;
 use examples::write_log_csv;
 
 #[derive(Debug, Parser)]
+#[command(name = "make_log", version)]
 struct Args {
     /// Output file.
     #[arg(long)]

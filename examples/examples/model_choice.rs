@@ -23,6 +23,7 @@ use twelve_pos::{
 };
 
 #[derive(Debug, Parser)]
+#[command(name = "model_choice", version)]
 struct Args {
     /// Number of simulated sessions (seeds 0..N).
     #[arg(long, default_value_t = 200)]

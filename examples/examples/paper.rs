@@ -31,6 +31,7 @@ use twelve_pos::{
 };
 
 #[derive(Debug, Parser)]
+#[command(name = "paper", version)]
 struct Args {
     /// Where the SVG figures go.
     #[arg(long, default_value = "figures")]

@@ -25,6 +25,7 @@ use twelve_pos::{
 };
 
 #[derive(Debug, Parser)]
+#[command(name = "placement", version)]
 struct Args {
     /// Sessions per cell.
     #[arg(long, default_value_t = 10)]

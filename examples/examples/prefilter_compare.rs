@@ -23,6 +23,7 @@ use twelve_pos::{
 };
 
 #[derive(Debug, Parser)]
+#[command(name = "prefilter_compare", version)]
 struct Args {
     /// Simulated sessions per case.
     #[arg(long, default_value_t = 10)]

@@ -1,23 +1,28 @@
 //! The `calibrate` program's logic, kept in the library so that its behaviour on bad
 //! input is tested (`tests/calibrate_cli.rs`).
 
-use crate::{PAPER_NOISE_MPS2, nominal_mps2, paper_like_sensor, print_calibration};
+use std::{
+    io::IsTerminal,
+    time::{Duration, Instant},
+};
+
+use crate::{PAPER_NOISE_MPS2, calibration_text, nominal_mps2, paper_like_sensor};
 use accel_model::sim::SensorSim;
 use attitude::sweep::{self, Axis, RmseTable, SweepTable};
 use clap::{Parser, ValueEnum};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
-    Calibration, PositionTable,
+    Calibration, Level, PositionTable,
     detect::Detector,
-    io, levels,
+    io, levels_with_progress,
     prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
     quality::NormModel,
     solver::{Ferraris, LeastSquares, ModelSelection, OrientationFree, Paper, Solver},
 };
 
 /// `--method` choice.
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
 pub enum Method {
     /// Zhu et al. Eqs. 5-10: two groups of six blended by --alpha/--beta (paper's table only).
     Paper,
@@ -53,7 +58,7 @@ pub enum TimeUnitArg {
 }
 
 /// `--prefilter` choice.
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
 pub enum PrefilterKind {
     /// Sample mean: optimal for white noise.
     Mean,
@@ -86,9 +91,14 @@ pub enum LikelihoodArg {
     StudentT,
 }
 
-/// Calibrate a 3-axis accelerometer (A = b + K f) from static positions.
+/// Calibrate a 3-axis accelerometer (A = b + K f: bias b and matrix K in raw sensor
+/// units, specific force f in g, an upward axis reads +1 g) from static positions or a
+/// hand-held log. Without --input or --log it simulates a paper-like session.
+///
+/// Options that only apply to one mode (--alpha with --method paper, --particles with
+/// --prefilter rpf, the log options with --log) are warned about when given elsewhere.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(name = "calibrate", version, allow_negative_numbers = true)]
 pub struct Args {
     /// Static samples CSV `position,ax,ay,az` (raw sensor units). Omit to simulate.
     #[arg(long)]
@@ -108,195 +118,428 @@ pub struct Args {
     /// Log: name of the time column [default: t, time or timestamp, whichever is present].
     #[arg(long)]
     pub time_column: Option<String>,
-    /// Log: unit of the time column.
-    #[arg(long, value_enum, default_value = "s")]
-    pub time_unit: TimeUnitArg,
+    /// Log: unit of the time column [default: s].
+    #[arg(long, value_enum)]
+    pub time_unit: Option<TimeUnitArg>,
     /// Log: sample rate in Hz, for logs without a time column (time = row / rate).
     #[arg(long)]
     pub rate: Option<f64>,
-    /// Orientation-free model: auto (default), full or scale.
-    #[arg(long, value_enum, default_value = "auto")]
-    pub model: ModelArg,
-    /// Write a calibration report (SVG): pose directions on the sphere coloured by their
-    /// norm residual over the predicted norm error, per-pose norm error before and after,
-    /// the parameter table and the model choice.
+    /// Orientation-free model [default: auto].
+    #[arg(long, value_enum)]
+    pub model: Option<ModelArg>,
+    /// Write a calibration report (SVG, --log only): pose directions on the sphere
+    /// coloured by their norm residual over the predicted norm error, per-pose norm error
+    /// before and after, the parameter table and the model choice.
     #[arg(long)]
     pub report: Option<String>,
     /// Solver [default: least-squares, or orientation-free with --log].
     #[arg(long, value_enum)]
     pub method: Option<Method>,
-    /// Static detection: moving-variance window, seconds (at least 7 samples).
-    #[arg(long, default_value_t = 0.25)]
-    pub window: f64,
-    /// Static detection: threshold as a multiple of the initial noise variance.
-    #[arg(long, default_value_t = 4.0)]
-    pub threshold_factor: f64,
-    /// Static detection: minimum still duration, seconds.
-    #[arg(long, default_value_t = 0.5)]
-    pub min_duration: f64,
+    /// Static detection: moving-variance window, seconds (at least 7 samples) [default: 0.25].
+    #[arg(long)]
+    pub window: Option<f64>,
+    /// Static detection: threshold as a multiple of the initial noise variance [default: 4].
+    #[arg(long)]
+    pub threshold_factor: Option<f64>,
+    /// Static detection: minimum still duration, seconds [default: 0.5].
+    #[arg(long)]
+    pub min_duration: Option<f64>,
     /// Prefilter turning each position's samples into one level.
     #[arg(long, value_enum, default_value = "mean")]
     pub prefilter: PrefilterKind,
-    /// Paper method: weight of group 1 (positions 1, 3, ..., 11).
-    #[arg(long, default_value_t = 0.5)]
-    pub alpha: f64,
-    /// Paper method: weight of group 2 (positions 2, 4, ..., 12).
-    #[arg(long, default_value_t = 0.5)]
-    pub beta: f64,
+    /// Paper method: weight of group 1 (positions 1, 3, ..., 11) [default: 0.5].
+    #[arg(long)]
+    pub alpha: Option<f64>,
+    /// Paper method: weight of group 2 (positions 2, 4, ..., 12) [default: 0.5].
+    #[arg(long)]
+    pub beta: Option<f64>,
     /// Name of the raw output unit, recorded in the JSON (e.g. counts, V, m/s^2).
     #[arg(long)]
     pub units: Option<String>,
-    /// Write the calibration JSON here (`-` for standard output).
+    /// Write the calibration JSON here (`-` for standard output; the report then goes to
+    /// standard error).
     #[arg(long)]
     pub output: Option<String>,
-    /// Seed of the simulated session and of the RPF prefilter.
+    /// Seed of the simulated session and of the RPF prefilter's generator (which derives
+    /// one stream per position and axis from it).
     #[arg(long, default_value_t = 2017)]
     pub seed: u64,
-    /// RPF prefilter: number of particles.
-    #[arg(long, default_value_t = 1000)]
-    pub particles: usize,
-    /// RPF prefilter: regularisation kernel.
-    #[arg(long, value_enum, default_value = "gaussian")]
-    pub kernel: KernelArg,
-    /// RPF prefilter: resampling scheme.
-    #[arg(long, value_enum, default_value = "systematic")]
-    pub resampler: ResamplerArg,
-    /// RPF prefilter: observation density (student-t rejects shocks).
-    #[arg(long, value_enum, default_value = "student-t")]
-    pub likelihood: LikelihoodArg,
-    /// RPF prefilter: Student-t degrees of freedom.
-    #[arg(long, default_value_t = 4.0)]
-    pub nu: f64,
+    /// RPF prefilter: number of particles [default: 1000].
+    #[arg(long)]
+    pub particles: Option<usize>,
+    /// RPF prefilter: regularisation kernel [default: gaussian].
+    #[arg(long, value_enum)]
+    pub kernel: Option<KernelArg>,
+    /// RPF prefilter: resampling scheme [default: systematic].
+    #[arg(long, value_enum)]
+    pub resampler: Option<ResamplerArg>,
+    /// RPF prefilter: observation density, student-t rejects shocks [default: student-t].
+    #[arg(long, value_enum)]
+    pub likelihood: Option<LikelihoodArg>,
+    /// RPF prefilter: Student-t degrees of freedom [default: 4].
+    #[arg(long)]
+    pub nu: Option<f64>,
+    /// Run an RPF prefilter even when its estimated time is above an hour.
+    #[arg(long)]
+    pub force: bool,
+    /// No report and no progress; errors and warnings still go to standard error.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// An RPF prefilter estimated to take longer than this is refused without `--force`.
+pub const MAX_PREFILTER_TIME: Duration = Duration::from_secs(3600);
+
+/// An RPF prefilter estimated to take longer than this prints its estimate and progress.
+const SLOW_PREFILTER: Duration = Duration::from_secs(10);
+
+/// Where the report goes: stdout, or stderr when the JSON goes to stdout, or nowhere.
+#[derive(Debug, Clone, Copy)]
+struct Report {
+    to_stderr: bool,
+    quiet: bool,
+}
+
+impl Report {
+    fn new(args: &Args) -> Self {
+        Self {
+            to_stderr: args.output.as_deref() == Some("-"),
+            quiet: args.quiet,
+        }
+    }
+
+    /// Prints `text` (one or more lines) to the report's stream.
+    fn say(self, text: &str) {
+        let text = text.trim_end_matches('\n');
+        match (self.quiet, self.to_stderr) {
+            (true, _) => {}
+            (false, true) => eprintln!("{text}"),
+            (false, false) => println!("{text}"),
+        }
+    }
+
+    /// Progress is for a person watching: on a terminal, not with --quiet.
+    fn progress(self) -> bool {
+        !self.quiet && std::io::stderr().is_terminal()
+    }
 }
 
 /// Runs the calibration described by `args`; every failure comes back as one error.
 pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let table = match args.positions.as_deref() {
-        None | Some("paper-twelve") => PositionTable::paper_twelve(),
-        Some("classic-six") => PositionTable::classic_six(),
-        Some("cube-26") => PositionTable::cube_26(),
-        Some(path) => io::read_positions_csv(path)?,
-    };
     let method = args.method.unwrap_or(if args.log.is_some() {
         Method::OrientationFree
     } else {
         Method::LeastSquares
     });
-    let solver: Box<dyn Solver> = match method {
-        Method::Paper => Box::new(Paper::new(args.alpha, args.beta)?),
-        Method::LeastSquares => Box::new(LeastSquares::default()),
-        Method::Ferraris => Box::new(Ferraris),
-        Method::OrientationFree => {
-            Box::new(OrientationFree::default().with_model(match args.model {
-                ModelArg::Auto => ModelSelection::Auto,
-                ModelArg::Full => ModelSelection::Fixed(NormModel::Full),
-                ModelArg::Scale => ModelSelection::Fixed(NormModel::Scale),
-            }))
-        }
-    };
-    if args.log.is_some() && !matches!(method, Method::OrientationFree) {
+    for w in ignored_options(args, method) {
+        eprintln!("warning: {w}");
+    }
+    if args.log.is_some() && method != Method::OrientationFree {
         return Err("--log records unknown orientations: use --method orientation-free (the default for logs)".into());
     }
-    let prefilter: Box<dyn Prefilter> = match args.prefilter {
-        PrefilterKind::Mean => Box::new(Mean),
-        PrefilterKind::Median => Box::new(Median),
-        PrefilterKind::Rpf => Box::new(rpf_prefilter(args)?),
-    };
-    // Report text goes to stderr when the JSON goes to stdout, so stdout stays parseable.
-    let quiet = args.output.as_deref() == Some("-");
-    let mut intervals = Vec::new();
-    let cal = match (&args.input, &args.log) {
+    let table = position_table(args)?;
+    if method == Method::Paper && args.log.is_none() && table.len() != 12 {
+        return Err(format!(
+            "--method paper needs the paper's twelve-position table (Table 2); --positions {} has {} positions: use --method least-squares or ferraris",
+            table.name(),
+            table.len()
+        )
+        .into());
+    }
+    let solver = solver(args, method)?;
+    let prefilter = prefilter(args)?;
+    let report = Report::new(args);
+    let (cal, intervals) = match (&args.input, &args.log) {
         (_, Some(path)) => {
-            let log = io::read_log(path, &log_format(args)?)?;
-            let detector = Detector::default()
-                .with_window(args.window)?
-                .with_threshold_factor(args.threshold_factor)?
-                .with_min_duration(args.min_duration)?;
-            let found = detector.detect(&log).map_err(|e| format!("{path}: {e}"))?;
-            let series: Vec<Vec<Vector3<f64>>> = found
-                .iter()
-                .map(|iv| log.samples[iv.start..iv.end].to_vec())
-                .collect();
-            let lv = levels(prefilter.as_ref(), &series, None)?;
-            let cal = solver
-                .solve(&lv)
-                .map_err(|e| format!("{path}: {} still intervals detected: {e}", found.len()))?;
-            if !quiet {
-                println!(
-                    "{path}: {} samples, {} still intervals detected, prefilter {}",
-                    log.t.len(),
-                    found.len(),
-                    prefilter.name()
-                );
-                for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
-                    println!(
-                        "  pose {:2}: {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.3} mg",
-                        k + 1,
-                        iv.t_start,
-                        iv.t_end,
-                        iv.end - iv.start,
-                        r * 1e3
-                    );
-                }
-                print_calibration(&cal, None, "sensor units");
-            }
-            crate::print_weak(&cal);
-            if let Some(report) = &args.report {
-                twelve_pos::report::write_svg(report, &cal, &lv, path)?;
-                if !quiet {
-                    println!("wrote {report}");
-                }
-            }
-            intervals = found
-                .iter()
-                .zip(&lv)
-                .map(|(iv, l)| {
-                    serde_json::json!({
-                        "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
-                        "mean": [l.mean.x, l.mean.y, l.mean.z],
-                    })
-                })
-                .collect();
-            cal
+            let (cal, intervals) = from_log(args, path, prefilter.as_ref(), solver.as_ref())?;
+            (cal, Some(intervals))
         }
         (Some(path), None) => {
             let samples = io::read_static_csv(path, table.len())?;
-            let lv = levels(prefilter.as_ref(), &samples, Some(&table))?;
+            let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(&table))?;
             let cal = solver.solve(&lv)?;
-            if !quiet {
-                println!(
-                    "{path}: {} positions ({}), {} samples, prefilter {}",
-                    table.len(),
-                    table.name(),
-                    samples.iter().map(Vec::len).sum::<usize>(),
-                    prefilter.name()
-                );
-                print_calibration(&cal, None, "sensor units");
-            }
-            cal
+            report.say(&format!(
+                "{path}: {} positions ({}), {} samples, prefilter {}",
+                table.len(),
+                table.name(),
+                samples.iter().map(Vec::len).sum::<usize>(),
+                prefilter.name()
+            ));
+            report.say(&calibration_text(&cal, None, "sensor units"));
+            (cal, None)
         }
-        (None, None) => simulate(args, &table, prefilter.as_ref(), solver.as_ref(), quiet)?,
+        (None, None) => (
+            simulate(args, &table, prefilter.as_ref(), solver.as_ref(), report)?,
+            None,
+        ),
     };
     if let Some(out) = &args.output {
-        let mut file = cal.to_file();
-        file.extra
-            .insert("prefilter".into(), prefilter.name().into());
-        let units = match (&args.units, args.input.is_none() && args.log.is_none()) {
-            (Some(u), _) => u.clone(),
-            (None, true) => "m/s^2 (simulated)".into(),
-            (None, false) => "sensor units".into(),
-        };
-        file.extra.insert("units".into(), units.into());
-        if args.log.is_none() {
+        write_json(args, out, &cal, &table, prefilter.name(), intervals)?;
+        report.say(&format!("wrote {out}"));
+    }
+    Ok(())
+}
+
+/// Options given that the chosen mode does not use, each as a warning line.
+pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut check = |given: bool, what: &str, needs: &str| {
+        if given {
+            out.push(format!("{what} is ignored without {needs}"));
+        }
+    };
+    let rpf = args.prefilter == PrefilterKind::Rpf;
+    check(args.particles.is_some() && !rpf, "--particles", "--prefilter rpf");
+    check(args.kernel.is_some() && !rpf, "--kernel", "--prefilter rpf");
+    check(args.resampler.is_some() && !rpf, "--resampler", "--prefilter rpf");
+    check(args.likelihood.is_some() && !rpf, "--likelihood", "--prefilter rpf");
+    check(args.nu.is_some() && !rpf, "--nu", "--prefilter rpf");
+    let paper = method == Method::Paper;
+    check(args.alpha.is_some() && !paper, "--alpha", "--method paper");
+    check(args.beta.is_some() && !paper, "--beta", "--method paper");
+    check(
+        args.model.is_some() && method != Method::OrientationFree,
+        "--model",
+        "--method orientation-free",
+    );
+    let log = args.log.is_some();
+    for (given, name) in [
+        (args.columns.is_some(), "--columns"),
+        (args.time_column.is_some(), "--time-column"),
+        (args.time_unit.is_some(), "--time-unit"),
+        (args.rate.is_some(), "--rate"),
+        (args.window.is_some(), "--window"),
+        (args.threshold_factor.is_some(), "--threshold-factor"),
+        (args.min_duration.is_some(), "--min-duration"),
+        (args.report.is_some(), "--report"),
+    ] {
+        check(given && !log, name, "--log");
+    }
+    check(
+        args.positions.is_some() && log,
+        "--positions",
+        "--input (a log's poses are detected, not numbered)",
+    );
+    out
+}
+
+fn position_table(args: &Args) -> Result<PositionTable, twelve_pos::Error> {
+    Ok(match args.positions.as_deref() {
+        None | Some("paper-twelve") => PositionTable::paper_twelve(),
+        Some("classic-six") => PositionTable::classic_six(),
+        Some("cube-26") => PositionTable::cube_26(),
+        Some(path) => io::read_positions_csv(path)?,
+    })
+}
+
+fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twelve_pos::Error> {
+    Ok(match method {
+        Method::Paper => Box::new(Paper::new(
+            args.alpha.unwrap_or(0.5),
+            args.beta.unwrap_or(0.5),
+        )?),
+        Method::LeastSquares => Box::new(LeastSquares::default()),
+        Method::Ferraris => Box::new(Ferraris),
+        Method::OrientationFree => Box::new(OrientationFree::default().with_model(
+            match args.model.unwrap_or(ModelArg::Auto) {
+                ModelArg::Auto => ModelSelection::Auto,
+                ModelArg::Full => ModelSelection::Fixed(NormModel::Full),
+                ModelArg::Scale => ModelSelection::Fixed(NormModel::Scale),
+            },
+        )),
+    })
+}
+
+fn prefilter(args: &Args) -> Result<Box<dyn Prefilter>, twelve_pos::Error> {
+    Ok(match args.prefilter {
+        PrefilterKind::Mean => Box::new(Mean),
+        PrefilterKind::Median => Box::new(Median),
+        PrefilterKind::Rpf => Box::new(rpf_prefilter(args)?),
+    })
+}
+
+/// The levels of `samples`, with the RPF prefilter's running time estimated first:
+/// refused above [`MAX_PREFILTER_TIME`] (unless `--force`), announced with progress
+/// lines above 10 s.
+fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
+    args: &Args,
+    prefilter: &dyn Prefilter,
+    samples: &[S],
+    table: Option<&PositionTable>,
+) -> Result<Vec<Level>, Box<dyn std::error::Error>> {
+    let report = Report::new(args);
+    let mut show_progress = false;
+    if args.prefilter == PrefilterKind::Rpf {
+        let estimate = estimate_rpf_time(args, samples)?;
+        if estimate > MAX_PREFILTER_TIME && !args.force {
+            return Err(format!(
+                "the RPF prefilter with {} particles would take about {} on this machine; use fewer particles (the default 1000 reaches the noise limit at these lengths, see the README) or --force",
+                args.particles.unwrap_or(1000),
+                human(estimate)
+            )
+            .into());
+        }
+        if estimate > SLOW_PREFILTER {
+            eprintln!(
+                "RPF prefilter: {} positions, estimated {}",
+                samples.len(),
+                human(estimate)
+            );
+            show_progress = report.progress();
+        }
+    }
+    let start = Instant::now();
+    let progress = |done: usize, total: usize| {
+        if show_progress {
+            let t = start.elapsed();
+            let left = t.mul_f64((total - done) as f64 / done as f64);
+            eprintln!(
+                "  {done}/{total} positions, {} elapsed, about {} left",
+                human(t),
+                human(left)
+            );
+        }
+    };
+    Ok(levels_with_progress(prefilter, samples, table, &progress)?)
+}
+
+/// Times the configured RPF on a short probe (one axis, at most 50 samples and 20000
+/// particles) and
+/// scales it to the whole job over the worker threads.
+fn estimate_rpf_time<S: AsRef<[Vector3<f64>]>>(
+    args: &Args,
+    samples: &[S],
+) -> Result<Duration, Box<dyn std::error::Error>> {
+    let particles = args.particles.unwrap_or(1000);
+    let probe_particles = particles.min(20_000);
+    let Some(first) = samples.iter().map(AsRef::as_ref).find(|s| !s.is_empty()) else {
+        return Ok(Duration::ZERO);
+    };
+    // One axis on this thread; the full run filters three axes per position and keeps
+    // every worker thread busy with them.
+    let probe: Vec<f64> = first.iter().take(50).map(|a| a.x).collect();
+    let pf = rpf_prefilter_with(args, probe_particles)?;
+    let t0 = Instant::now();
+    pf.filter_series(0, 0, &probe)?;
+    let per_axis = t0.elapsed().as_secs_f64();
+    let threads = rayon::current_num_threads().max(1) as f64;
+    let total: usize = samples.iter().map(|s| s.as_ref().len()).sum();
+    let scale = (particles as f64 / probe_particles as f64) * (total as f64 / probe.len() as f64);
+    Ok(Duration::from_secs_f64((3.0 * per_axis * scale / threads).min(1e12)))
+}
+
+/// "3.2 s", "4 min", "2.5 h".
+fn human(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// Calibrates from a continuous log: detects the still intervals, reduces and solves
+/// them; returns the calibration and the intervals for the JSON.
+fn from_log(
+    args: &Args,
+    path: &str,
+    prefilter: &dyn Prefilter,
+    solver: &dyn Solver,
+) -> Result<(Calibration, Vec<serde_json::Value>), Box<dyn std::error::Error>> {
+    let report = Report::new(args);
+    let log = io::read_log(path, &log_format(args)?)?;
+    let found = detector(args)?
+        .detect(&log)
+        .map_err(|e| format!("{path}: {e}"))?;
+    let series: Vec<&[Vector3<f64>]> = found
+        .iter()
+        .map(|iv| &log.samples[iv.start..iv.end])
+        .collect();
+    let lv = solve_levels(args, prefilter, &series, None)?;
+    let cal = solver
+        .solve(&lv)
+        .map_err(|e| format!("{path}: {} still intervals detected: {e}", found.len()))?;
+    report.say(&format!(
+        "{path}: {} samples, {} still intervals detected, prefilter {}",
+        log.t.len(),
+        found.len(),
+        prefilter.name()
+    ));
+    for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
+        report.say(&format!(
+            "  pose {:2}: {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.3} mg",
+            k + 1,
+            iv.t_start,
+            iv.t_end,
+            iv.end - iv.start,
+            r * 1e3
+        ));
+    }
+    report.say(&calibration_text(&cal, None, "sensor units"));
+    crate::print_weak(&cal);
+    if let Some(svg) = &args.report {
+        twelve_pos::report::write_svg(svg, &cal, &lv, path)?;
+        report.say(&format!("wrote {svg}"));
+    }
+    let intervals = found
+        .iter()
+        .zip(&lv)
+        .map(|(iv, l)| {
+            serde_json::json!({
+                "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
+                "mean": [l.mean.x, l.mean.y, l.mean.z],
+            })
+        })
+        .collect();
+    Ok((cal, intervals))
+}
+
+fn detector(args: &Args) -> Result<Detector, twelve_pos::Error> {
+    let mut d = Detector::default();
+    if let Some(w) = args.window {
+        d = d.with_window(w)?;
+    }
+    if let Some(f) = args.threshold_factor {
+        d = d.with_threshold_factor(f)?;
+    }
+    if let Some(m) = args.min_duration {
+        d = d.with_min_duration(m)?;
+    }
+    Ok(d)
+}
+
+/// Writes the calibration JSON with the run's provenance; `-` is standard output.
+fn write_json(
+    args: &Args,
+    out: &str,
+    cal: &Calibration,
+    table: &PositionTable,
+    prefilter: &str,
+    intervals: Option<Vec<serde_json::Value>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut file = cal.to_file();
+    file.extra.insert("prefilter".into(), prefilter.into());
+    let units = match (&args.units, args.input.is_none() && args.log.is_none()) {
+        (Some(u), _) => u.clone(),
+        (None, true) => "m/s^2 (simulated)".into(),
+        (None, false) => "sensor units".into(),
+    };
+    file.extra.insert("units".into(), units.into());
+    match intervals {
+        None => {
             file.extra.insert("positions".into(), table.name().into());
-        } else {
+        }
+        Some(iv) => {
             file.extra
-                .insert("intervals".into(), serde_json::Value::Array(intervals));
+                .insert("intervals".into(), serde_json::Value::Array(iv));
         }
+    }
+    if out == "-" {
+        io::write_calibration(std::io::stdout().lock(), "standard output", &file)?;
+    } else {
         io::write_calibration_json(out, &file)?;
-        if out != "-" {
-            println!("wrote {out}");
-        }
     }
     Ok(())
 }
@@ -304,9 +547,9 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
 /// The log format configured from the command line.
 pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Error>> {
     let mut f = io::LogFormat::default().with_time_unit(match args.time_unit {
-        TimeUnitArg::S => io::TimeUnit::Seconds,
-        TimeUnitArg::Ms => io::TimeUnit::Milliseconds,
-        TimeUnitArg::Us => io::TimeUnit::Microseconds,
+        None | Some(TimeUnitArg::S) => io::TimeUnit::Seconds,
+        Some(TimeUnitArg::Ms) => io::TimeUnit::Milliseconds,
+        Some(TimeUnitArg::Us) => io::TimeUnit::Microseconds,
     });
     if let Some(c) = &args.columns {
         let [x, y, z] = c.as_slice() else {
@@ -329,23 +572,31 @@ pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Erro
 
 /// The RPF prefilter configured from the command line.
 pub fn rpf_prefilter(args: &Args) -> Result<RpfPrefilter, twelve_pos::Error> {
-    let likelihood = match args.likelihood {
+    rpf_prefilter_with(args, args.particles.unwrap_or(1000))
+}
+
+fn rpf_prefilter_with(args: &Args, particles: usize) -> Result<RpfPrefilter, twelve_pos::Error> {
+    let likelihood = match args.likelihood.unwrap_or(LikelihoodArg::StudentT) {
         LikelihoodArg::Gaussian => Likelihood::Gaussian,
-        LikelihoodArg::StudentT => Likelihood::StudentT { nu: args.nu },
+        LikelihoodArg::StudentT => Likelihood::StudentT {
+            nu: args.nu.unwrap_or(4.0),
+        },
     };
     Ok(RpfPrefilter::default()
-        .with_particles(args.particles)?
+        .with_particles(particles)?
         .with_likelihood(likelihood)?
-        .with_kernel(match args.kernel {
+        .with_kernel(match args.kernel.unwrap_or(KernelArg::Gaussian) {
             KernelArg::Gaussian => KernelKind::Gaussian,
             KernelArg::Epanechnikov => KernelKind::Epanechnikov,
         })
-        .with_resampler(match args.resampler {
-            ResamplerArg::Systematic => ResamplerKind::Systematic,
-            ResamplerArg::Stratified => ResamplerKind::Stratified,
-            ResamplerArg::Multinomial => ResamplerKind::Multinomial,
-            ResamplerArg::Residual => ResamplerKind::Residual,
-        })
+        .with_resampler(
+            match args.resampler.unwrap_or(ResamplerArg::Systematic) {
+                ResamplerArg::Systematic => ResamplerKind::Systematic,
+                ResamplerArg::Stratified => ResamplerKind::Stratified,
+                ResamplerArg::Multinomial => ResamplerKind::Multinomial,
+                ResamplerArg::Residual => ResamplerKind::Residual,
+            },
+        )
         .with_seed(args.seed))
 }
 
@@ -354,25 +605,25 @@ fn simulate(
     table: &PositionTable,
     prefilter: &dyn Prefilter,
     solver: &dyn Solver,
-    quiet: bool,
+    report: Report,
 ) -> Result<Calibration, Box<dyn std::error::Error>> {
     let truth = paper_like_sensor();
     let sim = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(PAPER_NOISE_MPS2));
     let mut rng = StdRng::seed_from_u64(args.seed);
     let rec = sim.static_session(table.forces(), 2000, &mut rng)?;
-    let lv = levels(prefilter, &rec.samples, Some(table))?;
+    let lv = solve_levels(args, prefilter, &rec.samples, Some(table))?;
     let cal = solver.solve(&lv)?;
-    if quiet {
+    if args.quiet {
         return Ok(cal);
     }
-    println!(
+    report.say(&format!(
         "simulated session: {} positions ({}), 50 Hz x 40 s each, noise {PAPER_NOISE_MPS2} m/s^2, seed {}, prefilter {}",
         table.len(),
         table.name(),
         args.seed,
         prefilter.name()
-    );
-    print_calibration(&cal, Some(&truth), "m/s^2");
+    ));
+    report.say(&calibration_text(&cal, Some(&truth), "m/s^2"));
     // A turntable pitch sweep (paper Table 4) and a roll sweep, 10 s per stop.
     let angles = sweep::paper_angles();
     let pitch = sweep::simulate(&sim, Axis::Pitch, &angles, 500, &mut rng)?;
@@ -380,8 +631,8 @@ fn simulate(
     let nominal = nominal_mps2();
     let pt = SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &cal.model);
     let rt = SweepTable::evaluate(Axis::Roll, &roll, &nominal, &cal.model);
-    println!("\npitch sweep (before = nominal 9.80665 m/s^2 per g, after = calibrated):");
-    print!("{pt}");
+    report.say("\npitch sweep (before = nominal 9.80665 m/s^2 per g, after = calibrated):");
+    report.say(&pt.to_string());
     let mut rmse = RmseTable::default();
     rmse.push(
         "uncalibrated",
@@ -389,7 +640,7 @@ fn simulate(
         &SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &nominal),
     );
     rmse.push(cal.method.clone(), &rt, &pt);
-    println!();
-    print!("{rmse}");
+    report.say("");
+    report.say(&rmse.to_string());
     Ok(cal)
 }

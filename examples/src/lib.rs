@@ -9,6 +9,14 @@ use accel_model::{ErrorModel, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};
 use twelve_pos::Calibration;
 
+/// `writeln!` into a report `String` (formatting into a `String` cannot fail).
+macro_rules! out {
+    ($o:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($o, $($arg)*);
+    }};
+}
+
 /// Nominal model of the simulated sensor: outputs in m/s^2, `A = g_n f`.
 pub fn nominal_mps2() -> ErrorModel {
     ErrorModel::new(Vector3::zeros(), Matrix3::identity() * STANDARD_GRAVITY).expect("diagonal")
@@ -33,12 +41,15 @@ pub fn paper_like_sensor() -> ErrorModel {
 /// White noise of the simulated sensor, m/s^2 (about 2 mg, a consumer MEMS part at 50 Hz).
 pub const PAPER_NOISE_MPS2: f64 = 0.02;
 
-/// Prints bias and `K` with standard deviations, and the truth beside them when known.
-pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &str) {
-    println!("method: {}", cal.method);
+/// Bias and `K` with standard deviations, and the truth beside them when known, as the
+/// lines of a report (the program prints them to stdout, or stderr when the JSON goes
+/// to stdout).
+pub fn calibration_text(cal: &Calibration, truth: Option<&ErrorModel>, units: &str) -> String {
+    let mut o = String::new();
+    out!(o, "method: {}", cal.method);
     let b = cal.model.bias();
     let bs = cal.bias_std;
-    println!("bias b ({units}):");
+    out!(o, "bias b ({units}):");
     for i in 0..3 {
         let std = bs.map_or(String::new(), |s| format!(" +- {:.2e}", s[i]));
         let t = truth.map_or(String::new(), |t| {
@@ -48,9 +59,9 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
                 b[i] - t.bias()[i]
             )
         });
-        println!("  {}: {:+.6}{std}{t}", ['x', 'y', 'z'][i], b[i]);
+        out!(o, "  {}: {:+.6}{std}{t}", ['x', 'y', 'z'][i], b[i]);
     }
-    println!("matrix K ({units} per g), row i = axis i:");
+    out!(o, "matrix K ({units} per g), row i = axis i:");
     for i in 0..3 {
         let row: Vec<String> = (0..3)
             .map(|j| {
@@ -60,25 +71,25 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
                 format!("{:+.6}{std}", cal.model.matrix()[(i, j)])
             })
             .collect();
-        println!("  [{}]", row.join(", "));
+        out!(o, "  [{}]", row.join(", "));
     }
     if let Some(t) = truth {
         let err = (cal.model.matrix() - t.matrix()).abs().max();
-        println!("  largest |K - K_true| = {err:.2e} {units} per g");
+        out!(o, "  largest |K - K_true| = {err:.2e} {units} per g");
     }
     let d = cal.model.decompose();
-    println!(
+    out!(o, 
         "scale factors ({units} per g): {:.6} {:.6} {:.6}",
         d.scale.x, d.scale.y, d.scale.z
     );
     if let Some(c) = cal.chi2_reduced {
-        println!(
+        out!(o, 
             "reduced chi-square per axis: {:.2} {:.2} {:.2}",
             c.x, c.y, c.z
         );
     }
     if let Some(q) = &cal.quality {
-        print_quality(q);
+        o.push_str(&quality_text(q));
     }
     if !cal.norm_residuals.is_empty() {
         let worst = cal
@@ -86,7 +97,7 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
             .iter()
             .map(|r| r.abs())
             .fold(0.0, f64::max);
-        println!(
+        out!(o, 
             "largest norm residual: {:.3} mg ({} poses, {} degrees of freedom: with few poses this says little; see the leave-one-out figures)",
             worst * 1e3,
             cal.norm_residuals.len(),
@@ -99,19 +110,21 @@ pub fn print_calibration(cal: &Calibration, truth: Option<&ErrorModel>, units: &
             .iter()
             .map(|r| r.abs().max())
             .fold(0.0, f64::max);
-        println!("largest residual: {worst:.3e} {units}");
+        out!(o, "largest residual: {worst:.3e} {units}");
     }
+    o
 }
 
-/// Prints the quality of an orientation-free fit: noise scale, parameter table,
-/// predicted norm error, model choice.
-pub fn print_quality(q: &twelve_pos::quality::FitQuality) {
+/// The quality of an orientation-free fit as report lines: noise scale, parameter
+/// table, predicted norm error, model choice.
+pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
+    let mut o = String::new();
     use twelve_pos::quality::NoiseSource;
     let source = match q.noise_source {
         NoiseSource::WithinPose => "within-pose scatter (residuals consistent with it)",
         NoiseSource::Residuals => "residuals (larger than the within-pose scatter allows)",
     };
-    println!(
+    out!(o, 
         "model {} ({} poses, {} dof, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
         q.model.name(),
         q.poses,
@@ -119,10 +132,10 @@ pub fn print_quality(q: &twelve_pos::quality::FitQuality) {
         q.chi2,
         q.noise_scale
     );
-    println!("parameters (lower-triangular frame):");
+    out!(o, "parameters (lower-triangular frame):");
     for p in &q.parameters {
         if p.fitted {
-            println!(
+            out!(o, 
                 "  {:15} {:+.6e} +- {:.2e} {:20} ({:.3} mg at 1 g)",
                 p.name,
                 p.value,
@@ -131,19 +144,19 @@ pub fn print_quality(q: &twelve_pos::quality::FitQuality) {
                 p.std_g * 1e3
             );
         } else {
-            println!("  {:15} not fitted (model {})", p.name, q.model.name());
+            out!(o, "  {:15} not fitted (model {})", p.name, q.model.name());
         }
     }
     let e = &q.predicted_norm_error;
-    println!(
+    out!(o, 
         "predicted norm error over the sphere (1 sigma, from the parameter covariance): rms {:.3} mg, largest {:.3} mg towards ({:+.2}, {:+.2}, {:+.2})",
         e.rms_mg, e.max_mg, e.worst_direction[0], e.worst_direction[1], e.worst_direction[2]
     );
     if let Some(choice) = &q.model_choice {
-        println!("model choice (auto): {}", choice.chosen.name());
+        out!(o, "model choice (auto): {}", choice.chosen.name());
         for c in &choice.candidates {
             let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
-            println!(
+            out!(o, 
                 "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{}",
                 c.model.name(),
                 f(c.loo_rms_mg),
@@ -153,11 +166,12 @@ pub fn print_quality(q: &twelve_pos::quality::FitQuality) {
             );
         }
         if choice.chosen == twelve_pos::quality::NormModel::Scale {
-            println!(
+            out!(o, 
                 "  note: the scale model's predicted figure leaves out the cross-axis terms it does not fit; its leave-one-out figure includes them at the recorded poses"
             );
         }
     }
+    o
 }
 
 /// Warns on stderr about weakly determined parameters, with the poses that fix them.

@@ -26,6 +26,28 @@ pub enum Error {
         /// Number of particles.
         particles: usize,
     },
+    /// A [`Resampler`](crate::Resampler) broke its contract: it must emit exactly one
+    /// ancestor per particle, each an index below the particle count.
+    #[error(
+        "resampler emitted {emitted} ancestors for {particles} particles{}; a Resampler must emit exactly one in-range ancestor per particle",
+        bad_ancestor.map_or(String::new(), |i| format!(", including out-of-range index {i}"))
+    )]
+    ResamplerContract {
+        /// Number of ancestors emitted.
+        emitted: usize,
+        /// Number of particles (the count required).
+        particles: usize,
+        /// The first ancestor index >= `particles`, if any.
+        bad_ancestor: Option<usize>,
+    },
+    /// The particle arrays could not be allocated.
+    #[error("cannot allocate {particles} particles ({bytes} bytes); use fewer particles")]
+    Allocation {
+        /// Number of particles asked for.
+        particles: usize,
+        /// Bytes needed (saturated at `usize::MAX`).
+        bytes: usize,
+    },
     /// The model's initial draw or propagation produced a non-finite particle.
     #[error("particle {particle} is not finite (model prior or transition produced NaN/inf)")]
     NonFiniteParticle {

@@ -162,7 +162,8 @@ where
     /// Draws `config.particles()` particles from the model's prior, equal weights.
     ///
     /// # Errors
-    /// [`Error::NonFiniteParticle`] when the prior draw is not finite.
+    /// [`Error::NonFiniteParticle`] when the prior draw is not finite, [`Error::Allocation`]
+    /// when the particle arrays do not fit in memory.
     pub fn new<R: Rng + ?Sized>(
         model: M,
         kernel: K,
@@ -171,7 +172,16 @@ where
         rng: &mut R,
     ) -> Result<Self, Error> {
         let n = config.particles;
-        let mut x = Vec::with_capacity(n);
+        // Three arrays (particles, their resampled copy, weights), reserved fallibly: an
+        // impossible particle count is an error, not an abort.
+        let bytes = n.saturating_mul(2 * size_of::<SVector<f64, D>>() + size_of::<f64>());
+        let too_big = |_| Error::Allocation { particles: n, bytes };
+        let mut x = Vec::new();
+        x.try_reserve_exact(n).map_err(too_big)?;
+        let mut x_next = Vec::new();
+        x_next.try_reserve_exact(n).map_err(too_big)?;
+        let mut w = Vec::new();
+        w.try_reserve_exact(n).map_err(too_big)?;
         for i in 0..n {
             let p = model.initial(rng);
             if !p.iter().all(|v| v.is_finite()) {
@@ -180,15 +190,17 @@ where
             x.push(p);
         }
         let h = config.bandwidth_scale * kernel.optimal_bandwidth(n, D);
+        x_next.extend_from_slice(&x);
+        w.resize(n, 1.0);
         Ok(Self {
             model,
             kernel,
             resampler,
             config,
             h,
-            x_next: x.clone(),
+            x_next,
             x,
-            w: vec![1.0; n],
+            w,
             w_sum: n as f64,
             log_norm: 0.0,
             segments: Vec::with_capacity(64),
@@ -198,8 +210,9 @@ where
     /// One filter step with observation `z` (paper Table 1, steps 1-6).
     ///
     /// # Errors
-    /// [`Error::NanLikelihood`] (NaN or +inf log-likelihood), [`Error::AllZeroLikelihood`].
-    /// On error the particles have been propagated but the observation is dropped: the
+    /// [`Error::NanLikelihood`] (NaN or +inf log-likelihood), [`Error::AllZeroLikelihood`],
+    /// [`Error::ResamplerContract`] (a user's [`Resampler`] emitted other than N in-range
+    /// ancestors; the particles are then left as propagated). On error the particles have been propagated but the observation is dropped: the
     /// weights are reset to equal, so the filter stays usable (its state holds no NaN).
     pub fn step<R: Rng + ?Sized>(
         &mut self,
@@ -283,7 +296,7 @@ where
         // Threshold 1 means "every step", also when all weights are equal (ESS = N).
         let resampled = self.config.threshold >= 1.0 || ess < self.config.threshold * n as f64;
         if resampled {
-            self.regularised_resample(&mean, &covariance, rng);
+            self.regularised_resample(&mean, &covariance, rng)?;
         } else if s < 1e-200 {
             // Keep the weights well inside the range of f64.
             self.w.iter_mut().for_each(|w| *w /= s);
@@ -304,13 +317,14 @@ where
     }
 
     /// Resample by `self.w` (sum `self.w_sum`) and jitter with the kernel scaled by
-    /// `h D_k`, in one loop (the resampler streams ancestors).
+    /// `h D_k`, in one loop (the resampler streams ancestors). A resampler that breaks
+    /// its contract (N ancestors, each < N) leaves the particles as they were.
     fn regularised_resample<R: Rng + ?Sized>(
         &mut self,
         mean: &SVector<f64, D>,
         covariance: &SMatrix<f64, D, D>,
         rng: &mut R,
-    ) {
+    ) -> Result<(), Error> {
         let h = self.h;
         let dk = if h > 0.0 {
             square_root(covariance, self.config.covariance_floor) * h
@@ -331,9 +345,18 @@ where
             resampler,
             ..
         } = self;
+        let n = x.len();
+        // The contract is checked in the loop (two predictable branches) so that a user's
+        // resampler cannot index out of bounds or leave stale particles.
         let mut j = 0;
+        let mut bad_ancestor = None;
         if h > 0.0 {
             resampler.resample_with(w, *w_sum, rng, |i, rng| {
+                if j >= n || i >= n {
+                    bad_ancestor = bad_ancestor.or((i >= n).then_some(i));
+                    j += 1;
+                    return;
+                }
                 let parent = x[i];
                 let base = if a < 1.0 {
                     mean + (parent - mean) * a
@@ -345,12 +368,25 @@ where
             });
         } else {
             resampler.resample_with(w, *w_sum, rng, |i, _| {
+                if j >= n || i >= n {
+                    bad_ancestor = bad_ancestor.or((i >= n).then_some(i));
+                    j += 1;
+                    return;
+                }
                 x_next[j] = x[i];
                 j += 1;
             });
         }
-        std::mem::swap(&mut self.x, &mut self.x_next);
         self.reset_weights();
+        if j != n || bad_ancestor.is_some() {
+            return Err(Error::ResamplerContract {
+                emitted: j,
+                particles: n,
+                bad_ancestor,
+            });
+        }
+        std::mem::swap(&mut self.x, &mut self.x_next);
+        Ok(())
     }
 
     /// The particles (state units).

@@ -315,3 +315,58 @@ fn degenerate_states_are_defined() {
             .all(|p| (p - SVector::from([3.0, -1.0])).norm() < 1e-3)
     );
 }
+
+/// A user's resampler that emits `count` ancestors, all equal to `index`.
+struct Broken {
+    count: usize,
+    index: usize,
+}
+
+impl rpf::Resampler for Broken {
+    fn resample_with<R, F>(&self, _w: &[f64], _total: f64, rng: &mut R, mut emit: F)
+    where
+        R: Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
+        for _ in 0..self.count {
+            emit(self.index, rng);
+        }
+    }
+}
+
+#[test]
+fn a_resampler_breaking_its_contract_is_a_typed_error() {
+    // Before the check, 101 ancestors indexed past the particle array (a panic) and 99
+    // left the last particle stale without a word.
+    let n = 100;
+    for (count, index, bad) in [(n + 1, 0, None), (n - 1, 0, None), (n, n + 5, Some(n + 5))] {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let model = RandomWalk::<1>::new(1.0, 1.0).unwrap();
+        let cfg = Config::new(n).unwrap().with_threshold(1.0).unwrap();
+        let mut f = Rpf::new(model, Gaussian, Broken { count, index }, cfg, &mut rng).unwrap();
+        let before = f.particles().to_vec();
+        let err = f.step(&V1::new(0.3), &mut rng).unwrap_err();
+        assert_eq!(
+            err,
+            Error::ResamplerContract {
+                emitted: count,
+                particles: n,
+                bad_ancestor: bad
+            }
+        );
+        // Particles as propagated (not a mix of resampled and stale), all finite.
+        assert_eq!(f.particles().len(), n);
+        assert!(f.particles().iter().all(|p| p[0].is_finite()));
+        assert_ne!(f.particles(), &before[..]);
+    }
+}
+
+#[test]
+fn an_impossible_particle_count_is_an_error_not_an_abort() {
+    // Before: `Vec::with_capacity` panicked with "capacity overflow".
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let model = RandomWalk::<1>::new(1.0, 1.0).unwrap();
+    let cfg = Config::new(usize::MAX / 2).unwrap();
+    let e = Rpf::new(model, Gaussian, Systematic, cfg, &mut rng).unwrap_err();
+    assert!(matches!(e, Error::Allocation { .. }), "{e}");
+}

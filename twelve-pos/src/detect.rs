@@ -150,44 +150,62 @@ impl Detector {
                 reason: "fewer than 3 samples".into(),
             });
         }
-        let dts: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
-        let dt = crate::prefilter::median_in_place(&mut dts.clone());
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(Error::BadLog {
-                reason: format!("the median time step is {dt} s; times must increase"),
-            });
-        }
-        if let Some(k) = dts.iter().position(|d| (d - dt).abs() > 0.5 * dt) {
-            let what = if dts[k] > dt {
-                "a gap"
-            } else {
-                "irregular sampling"
-            };
+        let dt = sample_period(&log.t)?;
+        // Saturating casts and sums: a window of 1e300 s is a clear error, not an overflow.
+        let half = ((self.window_s / dt / 2.0).round() as usize).max(3);
+        let window = half.saturating_mul(2).saturating_add(1);
+        let duration = log.t[n - 1] - log.t[0];
+        if window > n {
             return Err(Error::BadLog {
                 reason: format!(
-                    "{what} at t = {} s: {} s between samples where the log's period is {dt} s; \
-                     record at a constant rate without dropouts",
-                    log.t[k], dts[k]
+                    "the detection window ({} s, {window} samples at {:.4} Hz) is longer than the log ({duration:.3} s, {n} samples); use a window of a fraction of a pose, e.g. the default 0.25 s",
+                    self.window_s,
+                    1.0 / dt
                 ),
             });
         }
-        let half = ((self.window_s / dt / 2.0).round() as usize).max(3);
-        let v = moving_variance(&log.samples, half);
         let n_init = (self.initial_still_s / dt).round() as usize;
-        if n_init + 2 * half >= n {
+        if n_init < window {
             return Err(Error::BadLog {
                 reason: format!(
-                    "the log is shorter than its initial still period ({} s)",
+                    "the initial still period ({} s) holds {n_init} samples at {:.4} Hz, fewer than one detection window ({window} samples);                      the noise level cannot be learnt from it: use at least {:.3} s",
+                    self.initial_still_s,
+                    1.0 / dt,
+                    window as f64 * dt
+                ),
+            });
+        }
+        if n_init.saturating_add(2 * half) >= n {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the log ({duration:.3} s) is shorter than its initial still period ({} s) and one window;                      record the poses after the still start",
                     self.initial_still_s
                 ),
             });
         }
+        let v = moving_variance(&log.samples, half);
+        let v0 = self.initial_noise(log, &v, half, n_init)?;
+        let out = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
+        if out.is_empty() {
+            return Err(Error::TooFewPositions {
+                solver: "static detection",
+                needed: 1,
+                got: 0,
+                advice: "hold the sensor still for at least the minimum duration in each pose, or lower --min-duration / raise --threshold-factor",
+            });
+        }
+        Ok(out)
+    }
+
+    /// The windowed noise variance of the initial still period, after checking that the
+    /// period is still: its overall scatter close to the moving one (no slow rotation
+    /// inside), no other stretch of the log much quieter, and its two halves' means equal
+    /// within the noise (a slow turn or a uniformly shaken log fails this: chi-square
+    /// with 3 dof, 25 is p ~ 1e-5).
+    fn initial_noise(&self, log: &Log, v: &[f64], half: usize, n_init: usize) -> Result<f64, Error> {
+        let n = log.samples.len();
         let mut init: Vec<f64> = v[half..n_init.max(half + 1)].to_vec();
         let v0 = crate::prefilter::median_in_place(&mut init);
-        // The initial period must look like noise: its overall scatter close to the moving
-        // one (no slow rotation inside), no other stretch of the log much quieter, and its
-        // two halves' means equal within the noise (a slow turn or a uniformly shaken log
-        // fails this: chi-square with 3 dof, 25 is p ~ 1e-5).
         let (_, sd) = crate::prefilter::mean_and_std(&log.samples[..n_init]);
         let total = sd.norm_squared();
         let quietest = v[half..n - half]
@@ -199,11 +217,9 @@ impl Detector {
         let (m2, _) = crate::prefilter::mean_and_std(&log.samples[mid..n_init]);
         let drift =
             (m1 - m2).norm_squared() / (v0 * (1.0 / mid as f64 + 1.0 / (n_init - mid) as f64));
-        if total.is_nan()
-            || total > 3.0 * v0 + f64::MIN_POSITIVE
-            || quietest * 25.0 < v0
-            || drift > 25.0
-        {
+        // Written so that a NaN in any figure rejects (a NaN comparison is false).
+        let still = total <= 3.0 * v0 + f64::MIN_POSITIVE && quietest * 25.0 >= v0 && drift <= 25.0;
+        if !still {
             return Err(Error::BadLog {
                 reason: format!(
                     "the first {} s are not still (variance {total:.3e} vs windowed {v0:.3e}); start the \
@@ -212,43 +228,74 @@ impl Detector {
                 ),
             });
         }
-        let limit = self.threshold_factor * v0;
+        Ok(v0)
+    }
+
+    /// The runs of moving variance below `limit`, trimmed by half a window at each end
+    /// unless they touch the log's edge, at least the minimum duration long.
+    fn still_runs(
+        &self,
+        log: &Log,
+        v: &[f64],
+        half: usize,
+        limit: f64,
+        dt: f64,
+    ) -> Result<Vec<StillInterval>, Error> {
+        let n = v.len();
         let min_len = (self.min_duration_s / dt).round() as usize;
         let mut out = Vec::new();
         let mut k = 0;
         while k < n {
-            if v[k] < limit {
-                let s = k;
-                while k < n && v[k] < limit {
-                    k += 1;
-                }
-                // Trim half a window at each end unless the run touches the log's edge.
-                let a = if s == 0 { 0 } else { s + half };
-                let b = if k == n { n } else { k.saturating_sub(half) };
-                if b > a && b - a >= min_len.max(2) {
-                    let level = Mean.estimate(out.len() as u64, &log.samples[a..b])?;
-                    out.push(StillInterval {
-                        start: a,
-                        end: b,
-                        t_start: log.t[a],
-                        t_end: log.t[b - 1],
-                        level,
-                    });
-                }
-            } else {
+            if v[k] >= limit {
+                k += 1;
+                continue;
+            }
+            let s = k;
+            while k < n && v[k] < limit {
                 k += 1;
             }
-        }
-        if out.is_empty() {
-            return Err(Error::TooFewPositions {
-                solver: "static detection",
-                needed: 1,
-                got: 0,
-                advice: "hold the sensor still for at least the minimum duration in each pose, or lower --min-duration / raise --threshold-factor",
-            });
+            let a = if s == 0 { 0 } else { s + half };
+            let b = if k == n { n } else { k.saturating_sub(half) };
+            if b > a && b - a >= min_len.max(2) {
+                let level = Mean.estimate(out.len() as u64, &log.samples[a..b])?;
+                out.push(StillInterval {
+                    start: a,
+                    end: b,
+                    t_start: log.t[a],
+                    t_end: log.t[b - 1],
+                    level,
+                });
+            }
         }
         Ok(out)
     }
+}
+
+/// The median sample period of increasing times, s, after checking for gaps and
+/// irregular sampling (more than 50 % off the median).
+fn sample_period(t: &[f64]) -> Result<f64, Error> {
+    let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let dt = crate::prefilter::median_in_place(&mut dts.clone());
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(Error::BadLog {
+            reason: format!("the median time step is {dt} s; times must increase"),
+        });
+    }
+    if let Some(k) = dts.iter().position(|d| (d - dt).abs() > 0.5 * dt) {
+        let what = if dts[k] > dt {
+            "a gap"
+        } else {
+            "irregular sampling"
+        };
+        return Err(Error::BadLog {
+            reason: format!(
+                "{what} at t = {} s: {} s between samples where the log's period is {dt} s; \
+                 record at a constant rate without dropouts",
+                t[k], dts[k]
+            ),
+        });
+    }
+    Ok(dt)
 }
 
 /// Per-sample sum over axes of the variance in the window `[k - half, k + half]`

@@ -1,5 +1,5 @@
 /// Errors of the `twelve-pos` crate. Positions are reported **1-based**, as in the files.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
     /// Malformed CSV input.
@@ -15,15 +15,16 @@ pub enum Error {
         message: String,
     },
     /// A file could not be read or written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// File name.
         path: String,
-        /// The operating system's message.
-        message: String,
+        /// The operating system's error; its [`kind`](std::io::Error::kind) is reachable.
+        #[source]
+        source: std::sync::Arc<std::io::Error>,
     },
     /// Malformed JSON calibration file.
-    #[error("{path}:{line}:{column}: {message}")]
+    #[error("{path}:{line}:{column}: {source}")]
     Json {
         /// File name.
         path: String,
@@ -31,8 +32,9 @@ pub enum Error {
         line: usize,
         /// 1-based column.
         column: usize,
-        /// What was wrong.
-        message: String,
+        /// The JSON parser's error.
+        #[source]
+        source: std::sync::Arc<serde_json::Error>,
     },
     /// A sample is NaN or infinite.
     #[error("position {position}, sample {sample}, axis {axis}: value is not finite")]

@@ -41,8 +41,19 @@ impl Level {
 }
 
 /// Reduces each position's raw samples to a [`Level`] with `prefilter`, positions in
-/// parallel (rayon). With a table, `samples[p]` must belong to table position `p` and the
+/// parallel (rayon). `samples` may be owned series (`Vec<Vec<_>>`) or borrowed slices of
+/// a log (`&[&log.samples[a..b]]`), so no copy is needed. With a table, `samples[p]` must belong to table position `p` and the
 /// levels carry its reference force.
+///
+/// **Quantised, noise-free positions.** When a position's samples take at most two
+/// distinct values on an axis, the noise does not dither the quantiser: the mean is only
+/// known to the quantisation step `q`, whatever the number of samples. That axis' spread
+/// and standard error are then floored at `q / sqrt(12)` (a uniform error over one
+/// step; the spread becomes `std_error * sqrt(count)`, as in [`Level::from_mean`]), so a
+/// position whose samples are all identical does not become a near-zero standard
+/// deviation and an absurd chi-square. `q` is the gap between the two values,
+/// else the smallest gap between distinct values within any position of the session,
+/// else the last decimal digit the values carry (1 for integer counts).
 ///
 /// # Errors
 /// [`Error::MissingPosition`] when `samples` has fewer positions than the table (or more),
@@ -58,10 +69,40 @@ impl Level {
 /// assert!((lv[0].mean.z - 1.1).abs() < 1e-12);
 /// # Ok::<(), twelve_pos::Error>(())
 /// ```
-pub fn levels<P: Prefilter + ?Sized>(
+pub fn levels<P: Prefilter + ?Sized, S: AsRef<[Vector3<f64>]> + Sync>(
     prefilter: &P,
-    samples: &[Vec<Vector3<f64>>],
+    samples: &[S],
     table: Option<&PositionTable>,
+) -> Result<Vec<Level>, Error> {
+    levels_with_progress(prefilter, samples, table, &|_, _| {})
+}
+
+/// [`levels`], calling `progress(done, total)` each time a position's level is ready (from
+/// the worker threads, in completion order), so that a program can show progress of a
+/// long prefilter (the RPF at 1e6 particles takes minutes).
+///
+/// # Errors
+/// As [`levels`].
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use std::sync::atomic::{AtomicUsize, Ordering};
+/// use twelve_pos::{levels_with_progress, prefilter::Mean};
+/// let samples = vec![vec![Vector3::z(); 10]; 3];
+/// let calls = AtomicUsize::new(0);
+/// levels_with_progress(&Mean, &samples, None, &|_, total| {
+///     assert_eq!(total, 3);
+///     calls.fetch_add(1, Ordering::Relaxed);
+/// })?;
+/// assert_eq!(calls.into_inner(), 3);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+pub fn levels_with_progress<P: Prefilter + ?Sized, S: AsRef<[Vector3<f64>]> + Sync>(
+    prefilter: &P,
+    samples: &[S],
+    table: Option<&PositionTable>,
+    progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<Level>, Error> {
     if let Some(t) = table
         && samples.len() != t.len()
@@ -72,17 +113,100 @@ pub fn levels<P: Prefilter + ?Sized>(
         });
     }
     for (p, s) in samples.iter().enumerate() {
-        validate_samples(p, s)?;
+        validate_samples(p, s.as_ref())?;
     }
-    samples
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<Level> = samples
         .par_iter()
         .enumerate()
         .map(|(p, s)| {
-            let mut level = prefilter.estimate(p as u64, s)?;
+            let mut level = prefilter.estimate(p as u64, s.as_ref())?;
             level.reference = table.map(|t| t.forces()[p]);
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(k, samples.len());
             Ok(level)
         })
-        .collect()
+        .collect::<Result<_, Error>>()?;
+    floor_quantised(samples, &mut out);
+    Ok(out)
+}
+
+/// The two distinct values of an axis in a series, or one, or `None` for three or more.
+fn few_values(series: &[Vector3<f64>], axis: usize) -> Option<(f64, Option<f64>)> {
+    let first = series.first()?[axis];
+    let mut second = None;
+    for a in series {
+        let v = a[axis];
+        if v == first {
+            continue;
+        }
+        match second {
+            None => second = Some(v),
+            Some(s) if s == v => {}
+            Some(_) => return None,
+        }
+    }
+    Some((first, second))
+}
+
+/// Applies the quantisation floor described on [`levels`].
+fn floor_quantised<S: AsRef<[Vector3<f64>]>>(samples: &[S], levels: &mut [Level]) {
+    for axis in 0..3 {
+        let mut session_q: Option<f64> = None;
+        for (series, level) in samples.iter().zip(levels.iter_mut()) {
+            let Some((first, second)) = few_values(series.as_ref(), axis) else {
+                continue;
+            };
+            let q = match second {
+                Some(s) => (s - first).abs(),
+                None => *session_q.get_or_insert_with(|| session_step(samples, axis)),
+            };
+            // The error does not average down: the standard error is the floor itself, and
+            // the spread the per-sample figure that gives it (as in `Level::from_mean`),
+            // so that count-weighted solvers see the same uncertainty.
+            let floor = q / 12f64.sqrt();
+            if level.std_error[axis] < floor {
+                level.std_error[axis] = floor;
+                level.spread[axis] = floor * (level.count as f64).sqrt();
+            }
+        }
+    }
+}
+
+/// The quantisation step of an axis over a session: the smallest gap between distinct
+/// values within one position, else the last decimal digit the values carry.
+fn session_step<S: AsRef<[Vector3<f64>]>>(samples: &[S], axis: usize) -> f64 {
+    let mut best = f64::INFINITY;
+    let mut buf = Vec::new();
+    for series in samples {
+        buf.clear();
+        buf.extend(series.as_ref().iter().map(|a| a[axis]));
+        buf.sort_by(f64::total_cmp);
+        for w in buf.windows(2) {
+            let gap = w[1] - w[0];
+            if gap > 0.0 {
+                best = best.min(gap);
+            }
+        }
+    }
+    if best.is_finite() {
+        return best;
+    }
+    decimal_step(samples.iter().flat_map(|s| s.as_ref()).map(|a| a[axis]))
+}
+
+/// The coarsest power of ten (at most 1) of which every value is a multiple, to a
+/// relative 1e-9: 1 for integer counts, 1e-6 for values written with six decimals.
+fn decimal_step(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    (0..=15)
+        .map(|k| 10f64.powi(-k))
+        .find(|&q| {
+            values.clone().all(|v| {
+                let m = v / q;
+                (m - m.round()).abs() <= 1e-9 * m.abs().max(1.0)
+            })
+        })
+        .unwrap_or(f64::EPSILON)
 }
 
 /// Checks one position's samples: non-empty and finite. `p` is 0-based.

@@ -51,5 +51,5 @@ pub mod solver;
 
 pub use calibration::{Calibration, CalibrationFile, GroupEstimate};
 pub use error::Error;
-pub use level::{Level, levels};
+pub use level::{Level, levels, levels_with_progress};
 pub use position::PositionTable;

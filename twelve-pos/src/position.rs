@@ -50,9 +50,14 @@ impl PositionTable {
     /// Whether the positions determine a calibration is the solver's call (a least-squares
     /// fit needs four non-coplanar ones; the closed forms need +-x, +-y, +-z).
     ///
+    /// Each force must have norm 1 g within
+    /// [`REFERENCE_NORM_TOLERANCE`](crate::io::REFERENCE_NORM_TOLERANCE): a static
+    /// position feels gravity alone, and a table in m/s^2 or mg would scale `K` by that
+    /// factor unnoticed.
+    ///
     /// # Errors
     /// [`Error::TooFewPositions`] for an empty table, [`Error::InvalidSetting`] for a
-    /// non-finite or zero vector.
+    /// non-finite vector or a norm off 1 g (the message names the likely unit).
     pub fn new(name: impl Into<String>, forces: Vec<Vector3<f64>>) -> Result<Self, Error> {
         if forces.is_empty() {
             return Err(Error::TooFewPositions {
@@ -62,13 +67,13 @@ impl PositionTable {
                 advice: "give at least one position",
             });
         }
-        for f in &forces {
+        for (p, f) in forces.iter().enumerate() {
             let n = f.norm();
-            if !(n.is_finite() && n > 0.0) {
+            if let Some(problem) = crate::io::reference_norm_problem(n) {
                 return Err(Error::InvalidSetting {
                     name: "reference force norm",
                     value: n,
-                    reason: "each position needs a finite, non-zero specific force in g".into(),
+                    reason: format!("position {}: {problem}", p + 1),
                 });
             }
         }
@@ -184,5 +189,8 @@ mod tests {
         assert!(PositionTable::new("e", vec![]).is_err());
         assert!(PositionTable::new("z", vec![Vector3::zeros()]).is_err());
         assert!(PositionTable::new("n", vec![Vector3::new(f64::NAN, 0.0, 1.0)]).is_err());
+        let e = PositionTable::new("m", vec![Vector3::new(0.0, 0.0, 9.81)]).unwrap_err();
+        assert!(e.to_string().contains("m/s^2"), "{e}");
+        assert!(PositionTable::new("t", vec![Vector3::new(0.0, 0.0, 1.04)]).is_ok());
     }
 }

@@ -19,9 +19,11 @@ use plotters::prelude::*;
 use crate::{Calibration, Error, Level};
 
 fn plot_err(path: &str) -> impl Fn(String) -> Error + '_ {
-    move |message| Error::Io {
-        path: path.to_string(),
-        message: format!("writing the report: {message}"),
+    move |message| {
+        crate::io::io_error(
+            path,
+            std::io::Error::other(format!("writing the report: {message}")),
+        )
     }
 }
 

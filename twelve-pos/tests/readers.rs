@@ -48,13 +48,9 @@ fn static_csv_errors_name_line_and_column() {
     assert_eq!(csv_at(&static_err("pos,x,y,z\n1,0,0,1\n", 1)), (1, 1));
     assert_eq!(csv_at(&static_err("", 1)), (1, 0));
     let e = static_err(&format!("{head}1,0,0,1\n3,0,0,1\n"), 3);
-    assert_eq!(
-        e,
-        Error::MissingPositionInFile {
-            path: "s.csv".into(),
-            position: 2,
-            expected: 3
-        }
+    assert!(
+        matches!(&e, Error::MissingPositionInFile { path, position: 2, expected: 3 } if path == "s.csv"),
+        "{e:?}"
     );
     assert!(e.to_string().contains("position 2 of 3"));
     // Comments, padding and upper-case headers are accepted.

@@ -188,14 +188,16 @@ fn bad_settings_and_designs_are_typed_errors() {
         LeastSquares::default().solve(&lv),
         Err(Error::DegenerateDesign { condition, .. }) if condition > 1e6
     ));
-    // Coplanar off the origin: four corners of the tilted plane x + y + z = 1.
+    // Coplanar off the origin: four unit vectors on the plane z = 0.5 (a cone of tilts
+    // 60 deg from vertical), so z is collinear with the bias column.
+    let r = 0.75f64.sqrt();
     let plane = PositionTable::new(
         "plane",
         vec![
-            Vector3::x(),
-            Vector3::y(),
-            Vector3::z(),
-            Vector3::new(1.0, 1.0, -1.0),
+            Vector3::new(r, 0.0, 0.5),
+            Vector3::new(0.0, r, 0.5),
+            Vector3::new(-r, 0.0, 0.5),
+            Vector3::new(0.0, -r, 0.5),
         ],
     )
     .unwrap();
@@ -221,10 +223,13 @@ fn bad_settings_and_designs_are_typed_errors() {
         })
     ));
     let six = noise_free_levels(&model, &PositionTable::classic_six());
-    assert!(matches!(
-        Paper::default().solve(&six),
-        Err(Error::MissingPosition { .. })
-    ));
+    // The error says the method needs the twelve-position table, not "position 7 of 7".
+    let e = Paper::default().solve(&six).unwrap_err();
+    assert!(
+        matches!(e, Error::TooFewPositions { needed: 12, got: 6, .. }),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("twelve-position table"), "{e}");
     let mut unknown = six.clone();
     unknown[2].reference = None;
     assert!(matches!(

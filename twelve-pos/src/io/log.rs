@@ -23,7 +23,7 @@ use std::{
 
 use nalgebra::Vector3;
 
-use super::{csv_error, open, parse_number};
+use super::{MAX_ABS_READING, csv_error, io_error, open, out_of_range, parse_number};
 use crate::Error;
 
 /// A continuous log: sample times (s) and raw samples (sensor units).
@@ -239,9 +239,11 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
     let mut first_header_like: Option<(u64, String)> = None;
     for (k, line) in BufReader::new(reader).lines().enumerate() {
         let number = k as u64 + 1;
-        let line = line.map_err(|e| Error::Io {
-            path: source.to_string(),
-            message: format!("line {number}: {e}"),
+        let line = line.map_err(|e| {
+            io_error(
+                source,
+                std::io::Error::new(e.kind(), format!("line {number}: {e}")),
+            )
         })?;
         last_line = number;
         let text = line.trim_start_matches('\u{feff}').trim();
@@ -447,6 +449,16 @@ fn push_row(
         cell(lay.accel[1], &names[1])?,
         cell(lay.accel[2], &names[2])?,
     );
+    // Time may be large (epoch microseconds); only readings have a sensor's range.
+    if let Some(k) = (0..3).find(|&k| a[k].abs() > MAX_ABS_READING) {
+        let idx = lay.accel[k];
+        return Err(csv_error(
+            source,
+            line,
+            idx + 1,
+            out_of_range(&names[k], cells[idx]),
+        ));
+    }
     let t = match lay.clock {
         Clock::Column(idx, unit) => cell(idx, "t")? * unit.seconds(),
         Clock::Rate(hz) => log.t.len() as f64 / hz,

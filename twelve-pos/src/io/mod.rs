@@ -10,7 +10,12 @@
 //!
 //! Every error names the source, the 1-based line and column, and what was expected.
 
-use std::{fs::File, io::Read, path::Path};
+use std::{
+    collections::BTreeMap,
+    fs::File,
+    io::{Read, Write},
+    path::Path,
+};
 
 use nalgebra::Vector3;
 
@@ -19,11 +24,39 @@ use crate::{CalibrationFile, Error, PositionTable};
 mod log;
 pub use log::{Log, LogFormat, TimeUnit, parse_log, parse_log_csv, read_log, read_log_csv};
 
+/// Largest magnitude accepted in a sample cell, sensor units. No accelerometer output
+/// reaches it (a 32-bit ADC tops out at 2.1e9 counts), while a value beyond it (1e308,
+/// a corrupted cell) would overflow the solvers' sums into "singular K" far from its
+/// cause; the readers reject it at its line and column instead.
+pub const MAX_ABS_READING: f64 = 1e10;
+
+/// How far a position table's reference norm may be from 1 g: 5 %. Reference forces of a
+/// static calibration are gravity alone, 1 g; a table off by more was almost surely
+/// written in another unit (9.81 for m/s^2, 1000 for mg) and would scale K by that factor
+/// with a normal-looking chi-square.
+pub const REFERENCE_NORM_TOLERANCE: f64 = 0.05;
+
+pub(crate) fn io_error(path: &str, e: std::io::Error) -> Error {
+    Error::Io {
+        path: path.to_string(),
+        source: std::sync::Arc::new(e),
+    }
+}
+
+/// Opens a file for reading; a directory is refused here with its own message rather
+/// than later as an unreadable first row.
 pub(crate) fn open(path: &Path) -> Result<File, Error> {
-    File::open(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })
+    let name = path.display().to_string();
+    if path.is_dir() {
+        return Err(io_error(
+            &name,
+            std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "is a directory, expected a CSV file",
+            ),
+        ));
+    }
+    File::open(path).map_err(|e| io_error(&name, e))
 }
 
 /// Reads static samples; returns the samples of each position, `result[p - 1]` for
@@ -31,7 +64,8 @@ pub(crate) fn open(path: &Path) -> Result<File, Error> {
 ///
 /// # Errors
 /// [`Error::Io`], [`Error::Csv`] (bad header, wrong number of cells, text or NaN/inf in a
-/// number cell, position outside 1..=positions), [`Error::MissingPositionInFile`].
+/// number cell, a value beyond [`MAX_ABS_READING`], position outside 1..=positions),
+/// [`Error::MissingPositionInFile`].
 pub fn read_static_csv(
     path: impl AsRef<Path>,
     positions: usize,
@@ -41,6 +75,8 @@ pub fn read_static_csv(
 }
 
 /// [`read_static_csv`] from any reader; `source` names it in errors.
+///
+/// Memory follows the rows read, never a position number written in a cell.
 ///
 /// # Example
 /// ```
@@ -56,25 +92,86 @@ pub fn parse_static_csv<R: Read>(
     source: &str,
     positions: usize,
 ) -> Result<Vec<Vec<Vector3<f64>>>, Error> {
-    let mut out = vec![Vec::new(); positions];
+    let mut by_number = parse_static_rows(reader, source, positions)?;
+    (1..=positions)
+        .map(|p| {
+            by_number
+                .remove(&p)
+                .ok_or_else(|| Error::MissingPositionInFile {
+                    path: source.to_string(),
+                    position: p,
+                    expected: positions,
+                })
+        })
+        .collect()
+}
+
+/// Reads static samples `position,ax,ay,az` without a position table: the samples of each
+/// position number present, in increasing number (numbers need not be contiguous). For
+/// programs that correct static files, such as `apply`.
+///
+/// # Errors
+/// As [`read_static_csv`], without the table's range and completeness checks.
+pub fn read_static_by_number(
+    path: impl AsRef<Path>,
+) -> Result<Vec<(usize, Vec<Vector3<f64>>)>, Error> {
+    let path = path.as_ref();
+    parse_static_by_number(open(path)?, &path.display().to_string())
+}
+
+/// [`read_static_by_number`] from any reader.
+///
+/// # Example
+/// ```
+/// let csv = "position,ax,ay,az\n7,0,0,1\n3,0,0,-1\n7,0,0,1.1\n";
+/// let s = twelve_pos::io::parse_static_by_number(csv.as_bytes(), "inline")?;
+/// assert_eq!((s[0].0, s[1].0, s[1].1.len()), (3, 7, 2));
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+pub fn parse_static_by_number<R: Read>(
+    reader: R,
+    source: &str,
+) -> Result<Vec<(usize, Vec<Vector3<f64>>)>, Error> {
+    Ok(parse_static_rows(reader, source, usize::MAX)?
+        .into_iter()
+        .collect())
+}
+
+/// Static rows grouped by position number (1..=max). A map, so that memory follows the
+/// rows: a cell reading 18446744073709551615 is one entry, not a table of that size.
+fn parse_static_rows<R: Read>(
+    reader: R,
+    source: &str,
+    max: usize,
+) -> Result<BTreeMap<usize, Vec<Vector3<f64>>>, Error> {
+    let mut out: BTreeMap<usize, Vec<Vector3<f64>>> = BTreeMap::new();
     parse_rows(
         reader,
         source,
         ["position", "ax", "ay", "az"],
         |line, cells| {
-            let p = parse_index(source, line, cells[0], positions)?;
-            out[p - 1].push(parse_vector(source, line, &cells, ["ax", "ay", "az"])?);
+            let p = parse_index(source, line, cells[0], max)?;
+            let a = parse_vector(source, line, &cells, ["ax", "ay", "az"])?;
+            if let Some(k) = (0..3).find(|&k| a[k].abs() > MAX_ABS_READING) {
+                return Err(csv_error(
+                    source,
+                    line,
+                    k + 2,
+                    out_of_range(["ax", "ay", "az"][k], cells[k + 1]),
+                ));
+            }
+            out.entry(p).or_default().push(a);
             Ok(())
         },
     )?;
-    if let Some(p) = out.iter().position(Vec::is_empty) {
-        return Err(Error::MissingPositionInFile {
-            path: source.to_string(),
-            position: p + 1,
-            expected: positions,
-        });
-    }
     Ok(out)
+}
+
+/// The message for a reading beyond [`MAX_ABS_READING`].
+pub(crate) fn out_of_range(name: &str, cell: &str) -> String {
+    format!(
+        "{name} is {cell}: beyond +-{MAX_ABS_READING:e}, outside any sensor's range (a corrupted cell?)"
+    )
 }
 
 /// Reads a position table `position,fx,fy,fz` (g). The table's name is the file name.
@@ -105,13 +202,8 @@ pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionT
                 ));
             }
             let f = parse_vector(source, line, &cells, ["fx", "fy", "fz"])?;
-            if f.norm() == 0.0 {
-                return Err(csv_error(
-                    source,
-                    line,
-                    2,
-                    "a zero specific force is not a position".into(),
-                ));
+            if let Some(message) = reference_norm_problem(f.norm()) {
+                return Err(csv_error(source, line, 2, message));
             }
             rows.push((p, line, f));
             Ok(())
@@ -143,25 +235,73 @@ pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionT
     PositionTable::new(source, rows.into_iter().map(|r| r.2).collect())
 }
 
-/// Writes a calibration as pretty JSON to `path`, or to standard output when `path` is `-`.
+/// Why a reference norm (g) cannot be a static position's, naming the likely unit; `None`
+/// when it is within [`REFERENCE_NORM_TOLERANCE`] of 1 g.
+pub(crate) fn reference_norm_problem(norm: f64) -> Option<String> {
+    if !norm.is_finite() || norm == 0.0 {
+        return Some(format!(
+            "a reference specific force of norm {norm} is not a position; each row needs gravity's direction with norm 1 g"
+        ));
+    }
+    if (norm - 1.0).abs() <= REFERENCE_NORM_TOLERANCE {
+        return None;
+    }
+    let unit = [
+        (accel_model::STANDARD_GRAVITY, "m/s^2"),
+        (1000.0, "mg"),
+        (accel_model::STANDARD_GRAVITY / 0.3048, "ft/s^2"),
+    ]
+    .into_iter()
+    .find(|(g, _)| (norm / g - 1.0).abs() <= REFERENCE_NORM_TOLERANCE)
+    .map_or(String::new(), |(_, u)| {
+        format!(" (it looks like {u}: divide the row by its norm)")
+    });
+    Some(format!(
+        "the reference force has norm {norm:.4} g; a static position's is 1 g within {:.0} %{unit}",
+        REFERENCE_NORM_TOLERANCE * 100.0
+    ))
+}
+
+/// Writes a calibration as pretty JSON (with a final newline) to any writer.
+///
+/// # Errors
+/// [`Error::Io`] (`source` names the destination in the message).
+///
+/// # Example
+/// ```
+/// use twelve_pos::{Calibration, io};
+/// let cal = Calibration::bare(accel_model::ErrorModel::identity(), "identity");
+/// let mut buf = Vec::new();
+/// io::write_calibration(&mut buf, "memory", &cal.to_file())?;
+/// let back = io::parse_calibration_json(std::str::from_utf8(&buf).unwrap(), "memory")?;
+/// assert_eq!(back.model()?, cal.model);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+pub fn write_calibration<W: Write>(
+    mut writer: W,
+    source: &str,
+    file: &CalibrationFile,
+) -> Result<(), Error> {
+    serde_json::to_writer_pretty(&mut writer, file)
+        .map_err(|e| io_error(source, std::io::Error::other(e)))?;
+    writer
+        .write_all(b"\n")
+        .and_then(|()| writer.flush())
+        .map_err(|e| io_error(source, e))
+}
+
+/// Writes a calibration as pretty JSON to the file `path` (created or replaced).
 ///
 /// # Errors
 /// [`Error::Io`].
-pub fn write_calibration_json(path: &str, file: &CalibrationFile) -> Result<(), Error> {
-    let io_err = |e: std::io::Error| Error::Io {
-        path: path.to_string(),
-        message: e.to_string(),
-    };
-    let text = serde_json::to_string_pretty(file).map_err(|e| Error::Io {
-        path: path.to_string(),
-        message: e.to_string(),
-    })?;
-    if path == "-" {
-        println!("{text}");
-        Ok(())
-    } else {
-        std::fs::write(path, text + "\n").map_err(io_err)
-    }
+pub fn write_calibration_json(
+    path: impl AsRef<Path>,
+    file: &CalibrationFile,
+) -> Result<(), Error> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    let out = File::create(path).map_err(|e| io_error(&name, e))?;
+    write_calibration(std::io::BufWriter::new(out), &name, file)
 }
 
 /// Reads a calibration JSON file (at least `bias` and `matrix`).
@@ -170,23 +310,21 @@ pub fn write_calibration_json(path: &str, file: &CalibrationFile) -> Result<(), 
 /// [`Error::Io`], [`Error::Json`] with line and column.
 pub fn read_calibration_json(path: impl AsRef<Path>) -> Result<CalibrationFile, Error> {
     let path = path.as_ref();
+    let name = path.display().to_string();
     let mut text = String::new();
     open(path)?
         .read_to_string(&mut text)
-        .map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-    parse_calibration_json(&text, &path.display().to_string())
+        .map_err(|e| io_error(&name, e))?;
+    parse_calibration_json(&text, &name)
 }
 
 /// [`read_calibration_json`] from a string.
 pub fn parse_calibration_json(text: &str, source: &str) -> Result<CalibrationFile, Error> {
-    serde_json::from_str(text).map_err(|e| Error::Json {
+    serde_json::from_str(text.trim_start_matches('\u{feff}')).map_err(|e| Error::Json {
         path: source.to_string(),
         line: e.line(),
         column: e.column(),
-        message: e.to_string(),
+        source: std::sync::Arc::new(e),
     })
 }
 
@@ -220,7 +358,14 @@ fn parse_rows<R: Read>(
             Ok(false) => break,
             Ok(true) => {}
             Err(e) => {
-                let line = e.position().map_or(0, |p| p.line());
+                let Some(line) = e.position().map(csv::Position::line) else {
+                    // No position: the reader itself failed (not a row's fault).
+                    let e = match e.into_kind() {
+                        csv::ErrorKind::Io(e) => e,
+                        other => std::io::Error::other(format!("{other:?}")),
+                    };
+                    return Err(io_error(source, e));
+                };
                 return Err(csv_error(source, line, 0, format!("unreadable row: {e}")));
             }
         }

@@ -94,10 +94,15 @@ impl Solver for Paper {
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
         let mut estimates = Vec::with_capacity(2);
         for (g, idx) in self.groups.iter().enumerate() {
-            if let Some(&bad) = idx.iter().find(|&&i| i >= levels.len()) {
-                return Err(Error::MissingPosition {
-                    position: bad + 1,
-                    expected: levels.len().max(bad + 1),
+            if idx.iter().any(|&i| i >= levels.len()) {
+                let needed = self.groups.iter().flatten().max().map_or(0, |m| m + 1);
+                return Err(Error::TooFewPositions {
+                    solver: "paper",
+                    needed,
+                    got: levels.len(),
+                    advice: "the paper's method blends two groups of six from its twelve-position table \
+                             (Table 2, positions 1-12); for six positions use the least-squares or \
+                             ferraris method, or give the groups with Paper::with_groups",
                 });
             }
             let context = format!(" in group {} (positions {:?})", g + 1, one_based(idx));
