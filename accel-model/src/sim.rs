@@ -590,15 +590,30 @@ mod tests {
                 .with_bias_drift(1e-3)
                 .with_rate(hz);
             let err = sim.sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng);
-            assert!(matches!(err, Err(Error::InvalidParameter { name: "rate_hz", .. })), "{hz}");
+            assert!(
+                matches!(
+                    err,
+                    Err(Error::InvalidParameter {
+                        name: "rate_hz",
+                        ..
+                    })
+                ),
+                "{hz}"
+            );
             assert!(sim.static_session(&[Vector3::z()], 10, &mut rng).is_err());
             let plan = HandSession::new(vec![Rotation3::identity()], 2.0, 1.0);
             assert!(sim.hand_session(&plan, &mut rng).is_err());
         }
         let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(f64::NAN));
-        assert!(sim.sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng).is_err());
+        assert!(
+            sim.sample(&Vector3::z(), &mut Vector3::zeros(), &mut rng)
+                .is_err()
+        );
         let ok = SensorSim::new(ErrorModel::identity());
-        assert!(ok.sample(&Vector3::repeat(f64::NAN), &mut Vector3::zeros(), &mut rng).is_err());
+        assert!(
+            ok.sample(&Vector3::repeat(f64::NAN), &mut Vector3::zeros(), &mut rng)
+                .is_err()
+        );
     }
 
     #[test]

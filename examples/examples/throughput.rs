@@ -16,7 +16,11 @@ use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
 use rpf::{Config, Gaussian, Rpf, Systematic, model::RandomWalk};
 
 #[derive(Debug, Parser)]
-#[command(name = "throughput", version, about = "RPF throughput in particle-steps per second")]
+#[command(
+    name = "throughput",
+    version,
+    about = "RPF throughput in particle-steps per second"
+)]
 struct Args {
     /// Number of particles N.
     #[arg(long, default_value_t = 100_000)]

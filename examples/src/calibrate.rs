@@ -2,7 +2,8 @@
 //! input is tested (`tests/calibrate_cli.rs`).
 
 use std::{
-    io::IsTerminal,
+    cell::RefCell,
+    io::{IsTerminal, Write},
     time::{Duration, Instant},
 };
 
@@ -193,46 +194,74 @@ pub const MAX_PREFILTER_TIME: Duration = Duration::from_secs(3600);
 /// An RPF prefilter estimated to take longer than this prints its estimate and progress.
 const SLOW_PREFILTER: Duration = Duration::from_secs(10);
 
-/// Where the report goes: stdout, or stderr when the JSON goes to stdout, or nowhere.
-#[derive(Debug, Clone, Copy)]
-struct Report {
-    to_stderr: bool,
+/// Where the program's text goes: the report to `out` (or to `err` when the JSON goes to
+/// `out`), warnings and progress to `err`. Injected so that tests see both streams.
+pub struct Streams<'a> {
+    out: RefCell<&'a mut dyn Write>,
+    err: RefCell<&'a mut dyn Write>,
+    report_to_err: bool,
     quiet: bool,
+    progress: bool,
 }
 
-impl Report {
-    fn new(args: &Args) -> Self {
+impl<'a> Streams<'a> {
+    /// Streams for `args`; `progress` says whether progress lines are wanted (a terminal).
+    pub fn new(
+        args: &Args,
+        out: &'a mut dyn Write,
+        err: &'a mut dyn Write,
+        progress: bool,
+    ) -> Self {
         Self {
-            to_stderr: args.output.as_deref() == Some("-"),
+            out: RefCell::new(out),
+            err: RefCell::new(err),
+            report_to_err: args.output.as_deref() == Some("-"),
             quiet: args.quiet,
+            progress: progress && !args.quiet,
         }
     }
 
-    /// Prints `text` (one or more lines) to the report's stream.
-    fn say(self, text: &str) {
+    /// One or more report lines. A closed stream (`| head`) is the reader's choice and
+    /// is not an error, so write failures are ignored here.
+    fn say(&self, text: &str) {
+        if self.quiet {
+            return;
+        }
         let text = text.trim_end_matches('\n');
-        match (self.quiet, self.to_stderr) {
-            (true, _) => {}
-            (false, true) => eprintln!("{text}"),
-            (false, false) => println!("{text}"),
-        }
+        let mut w = if self.report_to_err {
+            self.err.borrow_mut()
+        } else {
+            self.out.borrow_mut()
+        };
+        let _ = writeln!(w, "{text}");
     }
 
-    /// Progress is for a person watching: on a terminal, not with --quiet.
-    fn progress(self) -> bool {
-        !self.quiet && std::io::stderr().is_terminal()
+    /// A line on the error stream (warnings, estimates), also with --quiet.
+    fn warn(&self, text: &str) {
+        let _ = writeln!(self.err.borrow_mut(), "{text}");
     }
 }
 
-/// Runs the calibration described by `args`; every failure comes back as one error.
+/// Runs the calibration described by `args` with the process' standard streams.
+///
+/// # Errors
+/// Every failure, as one error.
 pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    let (mut out, mut err) = (std::io::stdout(), std::io::stderr());
+    let terminal = err.is_terminal();
+    run_with(args, &Streams::new(args, &mut out, &mut err, terminal))
+}
+
+/// Runs the calibration described by `args`, writing to `streams`; every failure comes
+/// back as one error.
+pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
     let method = args.method.unwrap_or(if args.log.is_some() {
         Method::OrientationFree
     } else {
         Method::LeastSquares
     });
     for w in ignored_options(args, method) {
-        eprintln!("warning: {w}");
+        streams.warn(&format!("warning: {w}"));
     }
     if args.log.is_some() && method != Method::OrientationFree {
         return Err("--log records unknown orientations: use --method orientation-free (the default for logs)".into());
@@ -248,34 +277,39 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     }
     let solver = solver(args, method)?;
     let prefilter = prefilter(args)?;
-    let report = Report::new(args);
     let (cal, intervals) = match (&args.input, &args.log) {
         (_, Some(path)) => {
-            let (cal, intervals) = from_log(args, path, prefilter.as_ref(), solver.as_ref())?;
+            let (cal, intervals) =
+                from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
             (cal, Some(intervals))
         }
         (Some(path), None) => {
             let samples = io::read_static_csv(path, table.len())?;
-            let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(&table))?;
+            let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(&table), streams)?;
             let cal = solver.solve(&lv)?;
-            report.say(&format!(
+            streams.say(&format!(
                 "{path}: {} positions ({}), {} samples, prefilter {}",
                 table.len(),
                 table.name(),
                 samples.iter().map(Vec::len).sum::<usize>(),
                 prefilter.name()
             ));
-            report.say(&calibration_text(&cal, None, "sensor units"));
+            streams.say(&calibration_text(&cal, None, "sensor units"));
             (cal, None)
         }
         (None, None) => (
-            simulate(args, &table, prefilter.as_ref(), solver.as_ref(), report)?,
+            simulate(args, &table, prefilter.as_ref(), solver.as_ref(), streams)?,
             None,
         ),
     };
     if let Some(out) = &args.output {
-        write_json(args, out, &cal, &table, prefilter.name(), intervals)?;
-        report.say(&format!("wrote {out}"));
+        let file = json_file(args, &cal, &table, prefilter.name(), intervals);
+        if out == "-" {
+            io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", &file)?;
+        } else {
+            io::write_calibration_json(out, &file)?;
+            streams.say(&format!("wrote {out}"));
+        }
     }
     Ok(())
 }
@@ -289,10 +323,22 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         }
     };
     let rpf = args.prefilter == PrefilterKind::Rpf;
-    check(args.particles.is_some() && !rpf, "--particles", "--prefilter rpf");
+    check(
+        args.particles.is_some() && !rpf,
+        "--particles",
+        "--prefilter rpf",
+    );
     check(args.kernel.is_some() && !rpf, "--kernel", "--prefilter rpf");
-    check(args.resampler.is_some() && !rpf, "--resampler", "--prefilter rpf");
-    check(args.likelihood.is_some() && !rpf, "--likelihood", "--prefilter rpf");
+    check(
+        args.resampler.is_some() && !rpf,
+        "--resampler",
+        "--prefilter rpf",
+    );
+    check(
+        args.likelihood.is_some() && !rpf,
+        "--likelihood",
+        "--prefilter rpf",
+    );
     check(args.nu.is_some() && !rpf, "--nu", "--prefilter rpf");
     let paper = method == Method::Paper;
     check(args.alpha.is_some() && !paper, "--alpha", "--method paper");
@@ -366,8 +412,8 @@ fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
     prefilter: &dyn Prefilter,
     samples: &[S],
     table: Option<&PositionTable>,
+    streams: &Streams,
 ) -> Result<Vec<Level>, Box<dyn std::error::Error>> {
-    let report = Report::new(args);
     let mut show_progress = false;
     if args.prefilter == PrefilterKind::Rpf {
         let estimate = estimate_rpf_time(args, samples)?;
@@ -380,15 +426,17 @@ fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
             .into());
         }
         if estimate > SLOW_PREFILTER {
-            eprintln!(
+            streams.warn(&format!(
                 "RPF prefilter: {} positions, estimated {}",
                 samples.len(),
                 human(estimate)
-            );
-            show_progress = report.progress();
+            ));
+            show_progress = streams.progress;
         }
     }
     let start = Instant::now();
+    // Called from the worker threads: straight to the process' stderr, which is where
+    // progress was asked for (a terminal).
     let progress = |done: usize, total: usize| {
         if show_progress {
             let t = start.elapsed();
@@ -425,7 +473,9 @@ fn estimate_rpf_time<S: AsRef<[Vector3<f64>]>>(
     let threads = rayon::current_num_threads().max(1) as f64;
     let total: usize = samples.iter().map(|s| s.as_ref().len()).sum();
     let scale = (particles as f64 / probe_particles as f64) * (total as f64 / probe.len() as f64);
-    Ok(Duration::from_secs_f64((3.0 * per_axis * scale / threads).min(1e12)))
+    Ok(Duration::from_secs_f64(
+        (3.0 * per_axis * scale / threads).min(1e12),
+    ))
 }
 
 /// "3.2 s", "4 min", "2.5 h".
@@ -447,8 +497,8 @@ fn from_log(
     path: &str,
     prefilter: &dyn Prefilter,
     solver: &dyn Solver,
+    report: &Streams,
 ) -> Result<(Calibration, Vec<serde_json::Value>), Box<dyn std::error::Error>> {
-    let report = Report::new(args);
     let log = io::read_log(path, &log_format(args)?)?;
     let found = detector(args)?
         .detect(&log)
@@ -457,7 +507,7 @@ fn from_log(
         .iter()
         .map(|iv| &log.samples[iv.start..iv.end])
         .collect();
-    let lv = solve_levels(args, prefilter, &series, None)?;
+    let lv = solve_levels(args, prefilter, &series, None, report)?;
     let cal = solver
         .solve(&lv)
         .map_err(|e| format!("{path}: {} still intervals detected: {e}", found.len()))?;
@@ -478,7 +528,9 @@ fn from_log(
         ));
     }
     report.say(&calibration_text(&cal, None, "sensor units"));
-    crate::print_weak(&cal);
+    for w in crate::weak_warnings(&cal) {
+        report.warn(&w);
+    }
     if let Some(svg) = &args.report {
         twelve_pos::report::write_svg(svg, &cal, &lv, path)?;
         report.say(&format!("wrote {svg}"));
@@ -510,15 +562,14 @@ fn detector(args: &Args) -> Result<Detector, twelve_pos::Error> {
     Ok(d)
 }
 
-/// Writes the calibration JSON with the run's provenance; `-` is standard output.
-fn write_json(
+/// The calibration JSON with the run's provenance.
+fn json_file(
     args: &Args,
-    out: &str,
     cal: &Calibration,
     table: &PositionTable,
     prefilter: &str,
     intervals: Option<Vec<serde_json::Value>>,
-) -> Result<(), Box<dyn std::error::Error>> {
+) -> twelve_pos::CalibrationFile {
     let mut file = cal.to_file();
     file.extra.insert("prefilter".into(), prefilter.into());
     let units = match (&args.units, args.input.is_none() && args.log.is_none()) {
@@ -536,12 +587,7 @@ fn write_json(
                 .insert("intervals".into(), serde_json::Value::Array(iv));
         }
     }
-    if out == "-" {
-        io::write_calibration(std::io::stdout().lock(), "standard output", &file)?;
-    } else {
-        io::write_calibration_json(out, &file)?;
-    }
-    Ok(())
+    file
 }
 
 /// The log format configured from the command line.
@@ -589,14 +635,12 @@ fn rpf_prefilter_with(args: &Args, particles: usize) -> Result<RpfPrefilter, twe
             KernelArg::Gaussian => KernelKind::Gaussian,
             KernelArg::Epanechnikov => KernelKind::Epanechnikov,
         })
-        .with_resampler(
-            match args.resampler.unwrap_or(ResamplerArg::Systematic) {
-                ResamplerArg::Systematic => ResamplerKind::Systematic,
-                ResamplerArg::Stratified => ResamplerKind::Stratified,
-                ResamplerArg::Multinomial => ResamplerKind::Multinomial,
-                ResamplerArg::Residual => ResamplerKind::Residual,
-            },
-        )
+        .with_resampler(match args.resampler.unwrap_or(ResamplerArg::Systematic) {
+            ResamplerArg::Systematic => ResamplerKind::Systematic,
+            ResamplerArg::Stratified => ResamplerKind::Stratified,
+            ResamplerArg::Multinomial => ResamplerKind::Multinomial,
+            ResamplerArg::Residual => ResamplerKind::Residual,
+        })
         .with_seed(args.seed))
 }
 
@@ -605,13 +649,13 @@ fn simulate(
     table: &PositionTable,
     prefilter: &dyn Prefilter,
     solver: &dyn Solver,
-    report: Report,
+    report: &Streams,
 ) -> Result<Calibration, Box<dyn std::error::Error>> {
     let truth = paper_like_sensor();
     let sim = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(PAPER_NOISE_MPS2));
     let mut rng = StdRng::seed_from_u64(args.seed);
     let rec = sim.static_session(table.forces(), 2000, &mut rng)?;
-    let lv = solve_levels(args, prefilter, &rec.samples, Some(table))?;
+    let lv = solve_levels(args, prefilter, &rec.samples, Some(table), report)?;
     let cal = solver.solve(&lv)?;
     if args.quiet {
         return Ok(cal);

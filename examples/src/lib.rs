@@ -2,6 +2,7 @@
 //! printing. Not a library for users; see the `twelve-pos` crate.
 #![forbid(unsafe_code)]
 
+pub mod apply;
 pub mod calibrate;
 pub mod figures;
 
@@ -78,14 +79,20 @@ pub fn calibration_text(cal: &Calibration, truth: Option<&ErrorModel>, units: &s
         out!(o, "  largest |K - K_true| = {err:.2e} {units} per g");
     }
     let d = cal.model.decompose();
-    out!(o, 
+    out!(
+        o,
         "scale factors ({units} per g): {:.6} {:.6} {:.6}",
-        d.scale.x, d.scale.y, d.scale.z
+        d.scale.x,
+        d.scale.y,
+        d.scale.z
     );
     if let Some(c) = cal.chi2_reduced {
-        out!(o, 
+        out!(
+            o,
             "reduced chi-square per axis: {:.2} {:.2} {:.2}",
-            c.x, c.y, c.z
+            c.x,
+            c.y,
+            c.z
         );
     }
     if let Some(q) = &cal.quality {
@@ -97,7 +104,8 @@ pub fn calibration_text(cal: &Calibration, truth: Option<&ErrorModel>, units: &s
             .iter()
             .map(|r| r.abs())
             .fold(0.0, f64::max);
-        out!(o, 
+        out!(
+            o,
             "largest norm residual: {:.3} mg ({} poses, {} degrees of freedom: with few poses this says little; see the leave-one-out figures)",
             worst * 1e3,
             cal.norm_residuals.len(),
@@ -124,7 +132,8 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
         NoiseSource::WithinPose => "within-pose scatter (residuals consistent with it)",
         NoiseSource::Residuals => "residuals (larger than the within-pose scatter allows)",
     };
-    out!(o, 
+    out!(
+        o,
         "model {} ({} poses, {} dof, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
         q.model.name(),
         q.poses,
@@ -135,7 +144,8 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
     out!(o, "parameters (lower-triangular frame):");
     for p in &q.parameters {
         if p.fitted {
-            out!(o, 
+            out!(
+                o,
                 "  {:15} {:+.6e} +- {:.2e} {:20} ({:.3} mg at 1 g)",
                 p.name,
                 p.value,
@@ -148,15 +158,21 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
         }
     }
     let e = &q.predicted_norm_error;
-    out!(o, 
+    out!(
+        o,
         "predicted norm error over the sphere (1 sigma, from the parameter covariance): rms {:.3} mg, largest {:.3} mg towards ({:+.2}, {:+.2}, {:+.2})",
-        e.rms_mg, e.max_mg, e.worst_direction[0], e.worst_direction[1], e.worst_direction[2]
+        e.rms_mg,
+        e.max_mg,
+        e.worst_direction[0],
+        e.worst_direction[1],
+        e.worst_direction[2]
     );
     if let Some(choice) = &q.model_choice {
         out!(o, "model choice (auto): {}", choice.chosen.name());
         for c in &choice.candidates {
             let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
-            out!(o, 
+            out!(
+                o,
                 "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{}",
                 c.model.name(),
                 f(c.loo_rms_mg),
@@ -166,7 +182,8 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
             );
         }
         if choice.chosen == twelve_pos::quality::NormModel::Scale {
-            out!(o, 
+            out!(
+                o,
                 "  note: the scale model's predicted figure leaves out the cross-axis terms it does not fit; its leave-one-out figure includes them at the recorded poses"
             );
         }
@@ -174,18 +191,23 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
     o
 }
 
-/// Warns on stderr about weakly determined parameters, with the poses that fix them.
-pub fn print_weak(cal: &Calibration) {
-    let Some(q) = &cal.quality else { return };
-    for w in &q.weak {
-        let size = w
-            .std_g
-            .map_or("undetermined".into(), |s| format!("+-{s:.1e}"));
-        eprintln!(
-            "warning: {} weakly determined: {size}; {}",
-            w.name, w.advice
-        );
-    }
+/// Warnings (for stderr) about weakly determined parameters, with the poses that fix them.
+pub fn weak_warnings(cal: &Calibration) -> Vec<String> {
+    let Some(q) = &cal.quality else {
+        return Vec::new();
+    };
+    q.weak
+        .iter()
+        .map(|w| {
+            let size = w
+                .std_g
+                .map_or("undetermined".into(), |s| format!("+-{s:.1e}"));
+            format!(
+                "warning: {} weakly determined: {size}; {}",
+                w.name, w.advice
+            )
+        })
+        .collect()
 }
 
 /// A consumer MEMS part with outputs in g: 20-40 mg offsets, 1-2 % scale errors,

@@ -225,3 +225,184 @@ fn millisecond_log_with_named_columns() {
     let err = run_with(&["--log", &ms, "--columns", "acc_x,acc_y"]).unwrap_err();
     assert!(err.contains("three names"), "{err}");
 }
+
+/// Runs `calibrate` with captured streams: (result, stdout, stderr).
+fn run_captured(args: &[&str]) -> (Result<(), String>, String, String) {
+    use examples::calibrate::{Streams, run_with as run_streams};
+    let mut all = vec!["calibrate"];
+    all.extend_from_slice(args);
+    let parsed = match Args::try_parse_from(all) {
+        Ok(a) => a,
+        Err(e) => return (Err(e.to_string()), String::new(), String::new()),
+    };
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let result = {
+        let streams = Streams::new(&parsed, &mut out, &mut err, false);
+        run_streams(&parsed, &streams).map_err(|e| e.to_string())
+    };
+    let text = |b: Vec<u8>| String::from_utf8(b).unwrap();
+    (result, text(out), text(err))
+}
+
+#[test]
+fn json_on_stdout_puts_the_report_on_stderr() {
+    // Before: `--output -` dropped the report that the README says goes to stderr.
+    let (r, out, err) = run_captured(&["--output", "-"]);
+    r.unwrap();
+    let file = twelve_pos::io::parse_calibration_json(&out, "stdout").unwrap();
+    assert_eq!(file.method, "least-squares");
+    assert!(err.contains("method: least-squares"), "{err}");
+    assert!(err.contains("pitch sweep"), "{err}");
+    // --quiet keeps stdout to the JSON and stderr empty.
+    let (r, out, err) = run_captured(&["--output", "-", "--quiet"]);
+    r.unwrap();
+    assert!(out.trim_start().starts_with('{'));
+    assert_eq!(err, "");
+    // Without --output -, the report is on stdout.
+    let (r, out, _) = run_captured(&[]);
+    r.unwrap();
+    assert!(out.contains("method: least-squares"));
+}
+
+#[test]
+fn ignored_options_are_warned_about() {
+    let (r, _, err) = run_captured(&["--particles", "5000", "--alpha", "0.3", "--window", "1"]);
+    r.unwrap();
+    for w in [
+        "--particles is ignored without --prefilter rpf",
+        "--alpha is ignored without --method paper",
+        "--window is ignored without --log",
+    ] {
+        assert!(err.contains(w), "{w}: {err}");
+    }
+    let (r, _, err) = run_captured(&["--prefilter", "rpf", "--particles", "200", "--quiet"]);
+    r.unwrap();
+    assert!(!err.contains("--particles"), "{err}");
+}
+
+#[test]
+fn negative_numbers_reach_the_real_check() {
+    // Before: "unexpected argument '-1'" from the argument parser.
+    let err = run_with(&["--method", "paper", "--alpha", "-1", "--beta", "2"]).unwrap_err();
+    assert!(err.contains("invalid alpha = -1"), "{err}");
+}
+
+#[test]
+fn the_paper_method_names_the_table_it_needs() {
+    // Before: "position 7 of 7 has no samples".
+    let data = write("six_for_paper.csv", &six_rows(None, None));
+    let err = run_with(&[
+        "--method",
+        "paper",
+        "--positions",
+        "classic-six",
+        "--input",
+        &data,
+    ])
+    .unwrap_err();
+    assert!(err.contains("twelve-position table"), "{err}");
+    assert!(err.contains("has 6 positions"), "{err}");
+}
+
+#[test]
+fn an_rpf_that_cannot_finish_is_refused_with_its_estimate() {
+    // Before: `--particles 10000000` ran for minutes without a word. 1e9 particles on the
+    // simulated session is days of work on any machine; the estimate comes from a probe
+    // of 50 samples with 20000 particles, so the refusal itself is quick.
+    let err = run_with(&["--prefilter", "rpf", "--particles", "1000000000"]).unwrap_err();
+    assert!(err.contains("would take about"), "{err}");
+    assert!(err.contains("--force"), "{err}");
+}
+
+#[test]
+fn a_window_longer_than_the_log_is_named() {
+    let log = write("short_window.csv", "");
+    examples::write_log_csv(&log, 4, 1).unwrap();
+    let err = run_with(&["--log", &log, "--window", "1e9"]).unwrap_err();
+    assert!(err.contains("is longer than the log"), "{err}");
+}
+
+/// Runs `apply` and returns its CSV or its error.
+fn apply(args: &[&str]) -> Result<String, String> {
+    let mut all = vec!["apply"];
+    all.extend_from_slice(args);
+    let a = examples::apply::Args::try_parse_from(all).map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    examples::apply::run(&a, &mut out).map_err(|e| e.to_string())?;
+    Ok(String::from_utf8(out).unwrap())
+}
+
+#[test]
+fn apply_reads_what_calibrate_reads_and_names_its_errors() {
+    let cal = write("apply_cal.json", "");
+    run_with(&["--output", &cal, "--quiet"]).unwrap();
+    // A log with a byte-order mark (before: rejected by apply, accepted by calibrate).
+    let bom = write(
+        "bom.csv",
+        "\u{feff}t,ax,ay,az\n0,0.1,0.7,9.6\n0.02,0.1,0.7,9.6\n",
+    );
+    let out = apply(&["--calibration", &cal, "--input", &bom]).unwrap();
+    assert!(out.starts_with("t,fx,fy,fz"), "{out}");
+    assert_eq!(out.lines().count(), 3);
+    // A logger's layout: metadata line, semicolons, extra columns.
+    let logger = write(
+        "logger.csv",
+        "device X\ntime;ax;ay;az;temp\n0;0,1;0,7;9,6;25\n0,02;0,1;0,7;9,6;25\n",
+    );
+    assert!(apply(&["--calibration", &cal, "--input", &logger]).is_ok());
+    // Static files by position number, whatever the numbers (before: a number of
+    // 18446744073709551615 panicked with "capacity overflow"); no "table in use".
+    let big = write(
+        "big_positions.csv",
+        "position,ax,ay,az\n18446744073709551615,0,0,9.6\n3,0,0,9.6\n",
+    );
+    let out = apply(&["--calibration", &cal, "--input", &big]).unwrap();
+    let keys: Vec<&str> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(keys, ["3", "18446744073709551615"]);
+    let bad = write("bad_static.csv", "position,ax,ay,az\n0,0,0,9.6\n");
+    let err = apply(&["--calibration", &cal, "--input", &bad]).unwrap_err();
+    assert!(
+        err.contains(":2:1:") && !err.contains("table in use"),
+        "{err}"
+    );
+    // Latitude in degrees, named in degrees (before: the radians were reported).
+    let err = apply(&[
+        "--calibration",
+        &cal,
+        "--input",
+        &bom,
+        "--unit",
+        "mps2",
+        "--latitude-deg",
+        "100",
+    ])
+    .unwrap_err();
+    assert!(err.contains("--latitude-deg 100"), "{err}");
+    assert!(
+        apply(&[
+            "--calibration",
+            &cal,
+            "--input",
+            &bom,
+            "--latitude-deg",
+            "-33.9"
+        ])
+        .is_ok()
+    );
+    // A directory.
+    let dir = std::env::temp_dir().display().to_string();
+    let err = apply(&["--calibration", &cal, "--input", &dir]).unwrap_err();
+    assert!(
+        err.contains("is a directory") && !err.contains(":0:0"),
+        "{err}"
+    );
+    let err = run_with(&["--input", &dir]).unwrap_err();
+    assert!(
+        err.contains("is a directory") && !err.contains(":0:0"),
+        "{err}"
+    );
+}

@@ -175,7 +175,10 @@ where
         // Three arrays (particles, their resampled copy, weights), reserved fallibly: an
         // impossible particle count is an error, not an abort.
         let bytes = n.saturating_mul(2 * size_of::<SVector<f64, D>>() + size_of::<f64>());
-        let too_big = |_| Error::Allocation { particles: n, bytes };
+        let too_big = |_| Error::Allocation {
+            particles: n,
+            bytes,
+        };
         let mut x = Vec::new();
         x.try_reserve_exact(n).map_err(too_big)?;
         let mut x_next = Vec::new();

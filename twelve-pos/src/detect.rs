@@ -202,7 +202,13 @@ impl Detector {
     /// inside), no other stretch of the log much quieter, and its two halves' means equal
     /// within the noise (a slow turn or a uniformly shaken log fails this: chi-square
     /// with 3 dof, 25 is p ~ 1e-5).
-    fn initial_noise(&self, log: &Log, v: &[f64], half: usize, n_init: usize) -> Result<f64, Error> {
+    fn initial_noise(
+        &self,
+        log: &Log,
+        v: &[f64],
+        half: usize,
+        n_init: usize,
+    ) -> Result<f64, Error> {
         let n = log.samples.len();
         let mut init: Vec<f64> = v[half..n_init.max(half + 1)].to_vec();
         let v0 = crate::prefilter::median_in_place(&mut init);

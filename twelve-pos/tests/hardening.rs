@@ -23,10 +23,20 @@ fn a_huge_position_number_costs_one_row_not_a_table_of_that_size() {
     assert_eq!(numbers, vec![1, 1_000_000_000, usize::MAX]);
     let e = io::parse_static_csv(text.as_bytes(), "big.csv", 12).unwrap_err();
     assert!(
-        matches!(e, Error::Csv { line: 2, column: 1, .. }),
+        matches!(
+            e,
+            Error::Csv {
+                line: 2,
+                column: 1,
+                ..
+            }
+        ),
         "{e}"
     );
-    assert!(e.to_string().contains("outside the table in use (1..=12)"), "{e}");
+    assert!(
+        e.to_string().contains("outside the table in use (1..=12)"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -70,11 +80,31 @@ fn values_beyond_any_sensor_are_rejected_at_the_reader() {
         1,
     )
     .unwrap_err();
-    assert!(matches!(e, Error::Csv { line: 3, column: 3, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            Error::Csv {
+                line: 3,
+                column: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("outside any sensor's range"), "{e}");
-    let e = io::parse_log_csv("t,ax,ay,az\n0,0,0,1\n0.01,-2e11,0,1\n".as_bytes(), "l.csv")
-        .unwrap_err();
-    assert!(matches!(e, Error::Csv { line: 3, column: 2, .. }), "{e}");
+    let e =
+        io::parse_log_csv("t,ax,ay,az\n0,0,0,1\n0.01,-2e11,0,1\n".as_bytes(), "l.csv").unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Csv {
+                line: 3,
+                column: 2,
+                ..
+            }
+        ),
+        "{e}"
+    );
     // Large times (epoch microseconds) are not readings and stay accepted.
     let log = io::parse_log(
         "t,ax,ay,az\n1700000000000000,0,0,1\n1700000000010000,0,0,1\n".as_bytes(),
@@ -111,11 +141,18 @@ fn a_directory_is_named_as_such() {
 #[test]
 fn a_byte_order_mark_is_read_by_every_reader() {
     let bom = "\u{feff}";
-    let s = io::parse_static_csv(format!("{bom}position,ax,ay,az\n1,0,0,1\n").as_bytes(), "b", 1);
+    let s = io::parse_static_csv(
+        format!("{bom}position,ax,ay,az\n1,0,0,1\n").as_bytes(),
+        "b",
+        1,
+    );
     assert!(s.is_ok(), "{s:?}");
     let t = io::parse_positions_csv(format!("{bom}position,fx,fy,fz\n1,0,0,1\n").as_bytes(), "b");
     assert!(t.is_ok(), "{t:?}");
-    let l = io::parse_log_csv(format!("{bom}t,ax,ay,az\n0,0,0,1\n0.01,0,0,1\n").as_bytes(), "b");
+    let l = io::parse_log_csv(
+        format!("{bom}t,ax,ay,az\n0,0,0,1\n0.01,0,0,1\n").as_bytes(),
+        "b",
+    );
     assert!(l.is_ok(), "{l:?}");
 }
 
@@ -155,14 +192,20 @@ fn identical_samples_do_not_become_a_zero_standard_error() {
         }
     }
     let cal = LeastSquares::default().solve(&lv).unwrap();
-    let chi2 = cal.chi2_reduced.expect("twelve positions, eight dof per axis");
+    let chi2 = cal
+        .chi2_reduced
+        .expect("twelve positions, eight dof per axis");
     // Reduced chi-square with 8 dof: above 4 has p < 1e-4 (rounding errors are bounded,
     // lighter-tailed than Gaussian).
     assert!(chi2.iter().all(|&c| c < 4.0), "{chi2}");
     let bias_std = cal.bias_std.unwrap();
     for k in 0..3 {
         let err = (cal.model.bias()[k] - truth.bias()[k]).abs();
-        assert!(err < 4.0 * bias_std[k], "axis {k}: error {err} vs std {}", bias_std[k]);
+        assert!(
+            err < 4.0 * bias_std[k],
+            "axis {k}: error {err} vs std {}",
+            bias_std[k]
+        );
     }
 }
 
@@ -179,8 +222,15 @@ fn a_session_without_any_scatter_gets_a_finite_chi_square() {
         .unwrap();
     assert!(rec.samples.iter().all(|s| s.iter().all(|a| *a == s[0])));
     let lv = levels(&Mean, &rec.samples, Some(&table)).unwrap();
-    assert!(lv.iter().all(|l| (l.std_error.x - 0.01 / 12f64.sqrt()).abs() < 1e-12));
-    let chi2 = LeastSquares::default().solve(&lv).unwrap().chi2_reduced.unwrap();
+    assert!(
+        lv.iter()
+            .all(|l| (l.std_error.x - 0.01 / 12f64.sqrt()).abs() < 1e-12)
+    );
+    let chi2 = LeastSquares::default()
+        .solve(&lv)
+        .unwrap()
+        .chi2_reduced
+        .unwrap();
     assert!(chi2.iter().all(|&c| c.is_finite() && c < 100.0), "{chi2}");
     // Integer counts identical in every position: the last digit is 1 count.
     let counts: Vec<Vec<Vector3<f64>>> = table

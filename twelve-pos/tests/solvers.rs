@@ -226,7 +226,14 @@ fn bad_settings_and_designs_are_typed_errors() {
     // The error says the method needs the twelve-position table, not "position 7 of 7".
     let e = Paper::default().solve(&six).unwrap_err();
     assert!(
-        matches!(e, Error::TooFewPositions { needed: 12, got: 6, .. }),
+        matches!(
+            e,
+            Error::TooFewPositions {
+                needed: 12,
+                got: 6,
+                ..
+            }
+        ),
         "{e:?}"
     );
     assert!(e.to_string().contains("twelve-position table"), "{e}");

@@ -106,15 +106,16 @@ pub fn parse_static_csv<R: Read>(
         .collect()
 }
 
+/// Static samples by position number: `(number, samples)` in increasing number.
+pub type SamplesByNumber = Vec<(usize, Vec<Vector3<f64>>)>;
+
 /// Reads static samples `position,ax,ay,az` without a position table: the samples of each
 /// position number present, in increasing number (numbers need not be contiguous). For
 /// programs that correct static files, such as `apply`.
 ///
 /// # Errors
 /// As [`read_static_csv`], without the table's range and completeness checks.
-pub fn read_static_by_number(
-    path: impl AsRef<Path>,
-) -> Result<Vec<(usize, Vec<Vector3<f64>>)>, Error> {
+pub fn read_static_by_number(path: impl AsRef<Path>) -> Result<SamplesByNumber, Error> {
     let path = path.as_ref();
     parse_static_by_number(open(path)?, &path.display().to_string())
 }
@@ -128,10 +129,7 @@ pub fn read_static_by_number(
 /// assert_eq!((s[0].0, s[1].0, s[1].1.len()), (3, 7, 2));
 /// # Ok::<(), twelve_pos::Error>(())
 /// ```
-pub fn parse_static_by_number<R: Read>(
-    reader: R,
-    source: &str,
-) -> Result<Vec<(usize, Vec<Vector3<f64>>)>, Error> {
+pub fn parse_static_by_number<R: Read>(reader: R, source: &str) -> Result<SamplesByNumber, Error> {
     Ok(parse_static_rows(reader, source, usize::MAX)?
         .into_iter()
         .collect())
@@ -294,10 +292,7 @@ pub fn write_calibration<W: Write>(
 ///
 /// # Errors
 /// [`Error::Io`].
-pub fn write_calibration_json(
-    path: impl AsRef<Path>,
-    file: &CalibrationFile,
-) -> Result<(), Error> {
+pub fn write_calibration_json(path: impl AsRef<Path>, file: &CalibrationFile) -> Result<(), Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
     let out = File::create(path).map_err(|e| io_error(&name, e))?;

@@ -1,0 +1,128 @@
+//! The `apply` program's logic (see `examples/apply.rs`), in the library so that its
+//! behaviour on bad input is tested.
+
+use std::fmt::Write;
+
+use accel_model::{STANDARD_GRAVITY, local_gravity};
+use attitude::Attitude;
+use clap::{Parser, ValueEnum};
+use twelve_pos::io;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Unit {
+    /// Specific force in g.
+    G,
+    /// Specific force in m/s^2.
+    Mps2,
+}
+
+/// Correct raw accelerometer samples with a calibration JSON from `calibrate`: the output
+/// is the specific force f = K^-1 (A - b) in g (an upward axis reads +1 g) or m/s^2,
+/// with roll and pitch in degrees.
+#[derive(Debug, Parser)]
+#[command(name = "apply", version, allow_negative_numbers = true)]
+pub struct Args {
+    /// Calibration JSON (at least "bias" and "matrix").
+    #[arg(long)]
+    pub calibration: String,
+    /// Samples: static `position,ax,ay,az`, or a log in any layout `calibrate --log` reads
+    /// (`t,ax,ay,az`, metadata lines, extra columns, `;` or whitespace separators).
+    #[arg(long)]
+    pub input: String,
+    /// Output unit.
+    #[arg(long, value_enum, default_value = "g")]
+    pub unit: Unit,
+    /// Latitude for local gravity, degrees in -90..=90 (north positive); default standard
+    /// gravity 9.80665 m/s^2.
+    #[arg(long)]
+    pub latitude_deg: Option<f64>,
+    /// Ellipsoidal height for local gravity (m).
+    #[arg(long, default_value_t = 0.0)]
+    pub height_m: f64,
+    /// Output CSV (default: standard output).
+    #[arg(long)]
+    pub output: Option<String>,
+}
+
+/// Corrects the input described by `a`; the CSV goes to `--output` or to `stdout`.
+///
+/// # Errors
+/// Every failure, as one error naming the file (and line and column where there is one).
+pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
+    let model = io::read_calibration_json(&a.calibration)?
+        .model()
+        .map_err(|e| format!("{}: {e}", a.calibration))?;
+    let g = match a.latitude_deg {
+        Some(lat) if !(-90.0..=90.0).contains(&lat) => {
+            return Err(
+                format!("--latitude-deg {lat}: a latitude is within -90..=90 degrees").into(),
+            );
+        }
+        Some(lat) => local_gravity(lat.to_radians(), a.height_m)?,
+        None => STANDARD_GRAVITY,
+    };
+    let scale = match a.unit {
+        Unit::G => 1.0,
+        Unit::Mps2 => g,
+    };
+    let (first, keys, samples) = read_samples(&a.input)?;
+    let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg\n");
+    for (k, a_raw) in keys.iter().zip(&samples) {
+        let f = model.correct(a_raw);
+        let att = Attitude::from_specific_force(&f);
+        let v = f * scale;
+        writeln!(
+            out,
+            "{k},{:.6},{:.6},{:.6},{:.4},{:.4}",
+            v.x,
+            v.y,
+            v.z,
+            att.roll.to_degrees(),
+            att.pitch.to_degrees()
+        )?;
+    }
+    match &a.output {
+        Some(path) => std::fs::write(path, out).map_err(|e| format!("{path}: {e}"))?,
+        None => {
+            // A closed pipe (`apply ... | head`) is the reader's choice, not an error.
+            if let Err(e) = stdout.write_all(out.as_bytes())
+                && e.kind() != std::io::ErrorKind::BrokenPipe
+            {
+                return Err(e.into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The input's first column name, the key per sample and the samples: static files keep
+/// their position numbers, logs their times (s).
+type Samples = (&'static str, Vec<String>, Vec<nalgebra::Vector3<f64>>);
+
+fn read_samples(path: &str) -> Result<Samples, Box<dyn std::error::Error>> {
+    if std::path::Path::new(path).is_dir() {
+        return Err(format!("{path}: is a directory, expected a CSV file").into());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let header = text
+        .lines()
+        .map(|l| l.trim_start_matches('\u{feff}').trim())
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    let is_static = header
+        .split([',', ';', ' ', '\t'])
+        .next()
+        .is_some_and(|c| c.trim().eq_ignore_ascii_case("position"));
+    if !is_static {
+        let log = io::parse_log(text.as_bytes(), path, &io::LogFormat::default())?;
+        let keys = log.t.iter().map(|t| t.to_string()).collect();
+        return Ok(("t", keys, log.samples));
+    }
+    let mut keys = Vec::new();
+    let mut all = Vec::new();
+    for (p, s) in io::parse_static_by_number(text.as_bytes(), path)? {
+        keys.extend(std::iter::repeat_n(p.to_string(), s.len()));
+        all.extend(s);
+    }
+    Ok(("position", keys, all))
+}
