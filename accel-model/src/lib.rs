@@ -31,3 +31,8 @@ pub mod sim;
 pub use error::Error;
 pub use gravity::{STANDARD_GRAVITY, local_gravity};
 pub use model::{Decomposition, ErrorModel, MAX_CONDITION};
+
+/// The crate README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -1,5 +1,9 @@
-//! Pitch and roll from accelerometer specific force, and calibration sweeps that produce
-//! the paper's Table 4 (per-angle errors) and Table 5 (RMSE per method).
+//! Pitch and roll from accelerometer specific force, and (feature `sweep`) calibration
+//! sweeps that produce the paper's Table 4 (per-angle errors) and Table 5 (RMSE per
+//! method).
+//!
+//! Published as `accel-attitude` (the name `attitude` is taken on crates.io); the
+//! workspace's own code renames it back to `attitude`.
 //!
 //! # Frame and angles
 //! Sensor frame x, y, z; specific force `f` in g with an upward axis reading +1 g (level
@@ -16,7 +20,7 @@
 //!
 //! # Example
 //! ```
-//! use attitude::Attitude;
+//! use accel_attitude::Attitude;
 //! let a = Attitude::new(0.3, -0.5);
 //! let back = Attitude::from_specific_force(&a.specific_force());
 //! assert!((back.roll - 0.3).abs() < 1e-12 && (back.pitch + 0.5).abs() < 1e-12);
@@ -25,6 +29,7 @@
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]
 
+#[cfg(feature = "sweep")]
 pub mod sweep;
 
 use nalgebra::Vector3;
@@ -96,3 +101,8 @@ mod tests {
         assert!((r.y - 0.5).abs() < 1e-12);
     }
 }
+
+/// The crate README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

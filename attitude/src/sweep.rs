@@ -86,7 +86,7 @@ impl SweepTable {
     /// # Example
     /// ```
     /// use accel_model::ErrorModel;
-    /// use attitude::{Attitude, sweep::{Axis, SweepPoint, SweepTable}};
+    /// use accel_attitude::{Attitude, sweep::{Axis, SweepPoint, SweepTable}};
     /// let truth = ErrorModel::new(nalgebra::Vector3::new(0.02, 0.0, 0.0), nalgebra::Matrix3::identity())?;
     /// let points: Vec<SweepPoint> = [-0.5f64, 0.0, 0.5].iter().map(|&p| SweepPoint {
     ///     input: p, reading: truth.measure(&Attitude::new(0.0, p).specific_force()) }).collect();

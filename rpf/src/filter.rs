@@ -7,11 +7,11 @@ use crate::{Error, Kernel, Model, Resampler};
 ///
 /// # Example
 /// ```
-/// let cfg = rpf::Config::new(2000)?.with_threshold(0.3)?.with_shrinkage(true);
+/// let cfg = regularized_pf::Config::new(2000)?.with_threshold(0.3)?.with_shrinkage(true);
 /// assert_eq!(cfg.particles(), 2000);
-/// assert!(rpf::Config::new(0).is_err());
-/// assert!(rpf::Config::new(10)?.with_threshold(1.5).is_err());
-/// # Ok::<(), rpf::Error>(())
+/// assert!(regularized_pf::Config::new(0).is_err());
+/// assert!(regularized_pf::Config::new(10)?.with_threshold(1.5).is_err());
+/// # Ok::<(), regularized_pf::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Config {

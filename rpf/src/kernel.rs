@@ -26,7 +26,7 @@ pub trait Kernel {
     ///
     /// # Example
     /// ```
-    /// use rpf::{Gaussian, Kernel};
+    /// use regularized_pf::{Gaussian, Kernel};
     /// let h = Gaussian.optimal_bandwidth(1000, 1);
     /// assert!((h - (4.0f64 / 3.0).powf(0.2) * 1000f64.powf(-0.2)).abs() < 1e-15);
     /// ```

@@ -27,7 +27,7 @@
 //! use nalgebra::SVector;
 //! use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
 //! use rand_distr::{Distribution, StandardNormal};
-//! use rpf::{Config, Gaussian, Model, Rpf, Systematic};
+//! use regularized_pf::{Config, Gaussian, Model, Rpf, Systematic};
 //!
 //! /// x_k = x_(k-1) + N(0, 1), z_k = x_k + N(0, 1).
 //! struct RandomWalk;
@@ -50,7 +50,7 @@
 //! let mut filter = Rpf::new(RandomWalk, Gaussian, Systematic, Config::new(1000)?, &mut rng)?;
 //! let report = filter.step(&0.7, &mut rng)?;
 //! assert!(report.ess > 0.0 && report.ess <= 1000.0);
-//! # Ok::<(), rpf::Error>(())
+//! # Ok::<(), regularized_pf::Error>(())
 //! ```
 //!
 //! # References
@@ -73,3 +73,8 @@ pub use filter::{Config, Rpf, StepReport};
 pub use kernel::{Epanechnikov, Gaussian, Kernel};
 pub use model::Model;
 pub use resample::{Multinomial, Resampler, Residual, Stratified, Systematic};
+
+/// The crate README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -30,11 +30,11 @@ pub trait Model<const D: usize> {
 ///
 /// # Example
 /// ```
-/// use rpf::{Model, model::RandomWalk};
+/// use regularized_pf::{Model, model::RandomWalk};
 /// let m = RandomWalk::<2>::new(1.0, 1.0)?;
 /// let x = nalgebra::SVector::<f64, 2>::zeros();
 /// assert_eq!(m.log_likelihood(&x, &x), 0.0);
-/// # Ok::<(), rpf::Error>(())
+/// # Ok::<(), regularized_pf::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RandomWalk<const D: usize> {

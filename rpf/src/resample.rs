@@ -32,7 +32,7 @@ pub trait Resampler {
     /// # Example
     /// ```
     /// use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
-    /// use rpf::{Resampler, Systematic};
+    /// use regularized_pf::{Resampler, Systematic};
     /// let mut out = vec![0; 4];
     /// let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     /// Systematic.resample(&[0.0, 3.0, 1.0, 0.0], 4.0, &mut out, &mut rng);

@@ -3,7 +3,7 @@
 use nalgebra::SVector;
 use rand::{Rng, RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use rand_distr::{Distribution, StandardNormal};
-use rpf::{
+use regularized_pf::{
     Config, Epanechnikov, Error, Gaussian, Model, Rpf, Stratified, Systematic, model::RandomWalk,
 };
 
@@ -322,7 +322,7 @@ struct Broken {
     index: usize,
 }
 
-impl rpf::Resampler for Broken {
+impl regularized_pf::Resampler for Broken {
     fn resample_with<R, F>(&self, _w: &[f64], _total: f64, rng: &mut R, mut emit: F)
     where
         R: Rng + ?Sized,

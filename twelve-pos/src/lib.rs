@@ -53,3 +53,8 @@ pub use calibration::{Calibration, CalibrationFile, GroupEstimate};
 pub use error::Error;
 pub use level::{Level, levels, levels_with_progress};
 pub use position::PositionTable;
+
+/// The crate README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
