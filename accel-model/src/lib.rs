@@ -32,6 +32,10 @@ pub use error::Error;
 pub use gravity::{STANDARD_GRAVITY, local_gravity};
 pub use model::{Decomposition, ErrorModel, MAX_CONDITION};
 
+// The crates whose types appear in this crate's signatures (vectors, the simulator's RNG).
+pub use nalgebra;
+pub use rand;
+
 /// The crate README's example, compiled and run as a doctest.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

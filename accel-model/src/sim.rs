@@ -42,6 +42,7 @@ pub struct SensorSim {
 
 /// What [`SensorSim::static_session`] recorded.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct StaticRecording {
     /// Raw samples (sensor units), one vector per position, in the order given.
     pub samples: Vec<Vec<Vector3<f64>>>,
@@ -266,6 +267,7 @@ impl SensorSim {
 
 /// What [`SensorSim::continuous_log`] recorded.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct ContinuousRecording {
     /// Sample times, seconds from 0, at the simulator's rate.
     pub t: Vec<f64>,

@@ -32,6 +32,9 @@
 #[cfg(feature = "sweep")]
 pub mod sweep;
 
+// The vector type of this crate's signatures: `accel_attitude::nalgebra::Vector3`.
+pub use nalgebra;
+
 use nalgebra::Vector3;
 
 /// Roll and pitch in radians (see the crate docs for the frame).

@@ -41,6 +41,7 @@ impl Axis {
 /// One sweep stop: the true angle (radians) and the raw output there (sensor units,
 /// usually averaged over the stop).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SweepPoint {
     /// True (turntable) angle, radians.
     pub input: f64,
@@ -50,6 +51,7 @@ pub struct SweepPoint {
 
 /// One row of Table 4 (radians).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SweepRow {
     /// True angle.
     pub input: f64,
@@ -72,6 +74,7 @@ impl SweepRow {
 
 /// Table 4: per-angle outputs and absolute errors, before and after calibration.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SweepTable {
     /// The angle swept.
     pub axis: Axis,

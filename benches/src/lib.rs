@@ -56,7 +56,7 @@ impl<const D: usize> Bootstrap<D> {
             std::mem::swap(&mut self.x, &mut self.next);
             self.w.iter_mut().for_each(|w| *w = 1.0);
         } else {
-            // Keep weights in range (the RPF normalises through log-sum-exp instead).
+            // Keep weights in range (the RPF rescales by its running maximum instead).
             let inv = n as f64 / s;
             self.w.iter_mut().for_each(|w| *w *= inv);
         }

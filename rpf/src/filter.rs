@@ -118,6 +118,7 @@ fn non_negative(name: &'static str, value: f64) -> Result<f64, Error> {
 
 /// What one [`Rpf::step`] produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct StepReport<const D: usize> {
     /// Weighted posterior mean after the update (before any resampling).
     pub mean: SVector<f64, D>,

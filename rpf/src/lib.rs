@@ -6,12 +6,14 @@
 //! to the weighted particles instead of from the discrete set, so that resampled particles
 //! stay diverse:
 //!
-//! 1. `x_k^i ~ p(x_k | x_(k-1)^i)`, `w_k^i ∝ w_(k-1)^i p(z_k | x_k^i)` (log weights,
-//!    normalised by log-sum-exp);
-//! 2. `N_eff = 1 / sum (w^i)^2`;
+//! 1. `x_k^i ~ p(x_k | x_(k-1)^i)`, `w_k^i ∝ w_(k-1)^i p(z_k | x_k^i)`: linear weights,
+//!    each multiplied by `exp(log p - m)` with `m` the running maximum log-likelihood of
+//!    the step (a streaming log-sum-exp in one pass), so that no likelihood underflows;
+//! 2. `N_eff = (sum w^i)^2 / sum (w^i)^2`;
 //! 3. if `N_eff < N_thr`: weighted covariance `S_k` (before resampling), `D_k D_k^T = S_k`
-//!    (Cholesky; eigenvalue clipping when singular), resample, jitter
-//!    `x^i* = x^i + h_opt D_k eps^i` with `eps ~` the kernel, reset the weights.
+//!    (Cholesky; when `S_k` is singular, a diagonal load growing from `1e-12 tr S_k / D`
+//!    until it factors), resample, jitter `x^i* = x^i + h_opt D_k eps^i` with `eps ~`
+//!    the kernel, reset the weights.
 //!
 //! Pluggable parts: a [`Model`], a [`Kernel`] ([`Gaussian`], [`Epanechnikov`]), a
 //! [`Resampler`] ([`Multinomial`], [`Stratified`], [`Systematic`], [`Residual`]) and a
@@ -73,6 +75,11 @@ pub use filter::{Config, Rpf, StepReport};
 pub use kernel::{Epanechnikov, Gaussian, Kernel};
 pub use model::Model;
 pub use resample::{Multinomial, Resampler, Residual, Stratified, Systematic};
+
+// The crates whose types appear in this crate's signatures, so that users need no
+// version match by hand: `regularized_pf::nalgebra::SVector`, `regularized_pf::rand::Rng`.
+pub use nalgebra;
+pub use rand;
 
 /// The crate README's example, compiled and run as a doctest.
 #[cfg(doctest)]

@@ -163,7 +163,10 @@ fn bandwidth_constants() {
     assert!((Epanechnikov.bandwidth_constant(1) - a1).abs() < 1e-12);
     // n = 2: c_2 = pi, A = (8 / pi * 6 * 4 pi)^(1/6) = 192^(1/6).
     assert!((Epanechnikov.bandwidth_constant(2) - 192f64.powf(1.0 / 6.0)).abs() < 1e-12);
-    assert!((regularized_pf::kernel::unit_ball_volume(3) - 4.0 / 3.0 * std::f64::consts::PI).abs() < 1e-12);
+    assert!(
+        (regularized_pf::kernel::unit_ball_volume(3) - 4.0 / 3.0 * std::f64::consts::PI).abs()
+            < 1e-12
+    );
     let h = Gaussian.optimal_bandwidth(10_000, 1);
     assert!((h - (4.0f64 / 3.0).powf(0.2) * 10_000f64.powf(-0.2)).abs() < 1e-15);
 }

@@ -8,6 +8,7 @@ use crate::{Error, quality::FitQuality};
 ///
 /// Units: `bias_std` and `residuals` in sensor units, `matrix_std` in sensor units per g.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Calibration {
     /// The estimated `A = b + K f`.
     pub model: ErrorModel,
@@ -79,6 +80,7 @@ impl Calibration {
 
 /// An intermediate estimate, e.g. one of the paper's two groups of six (Eqs. 5-7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct GroupEstimate {
     /// Which group (`"group 1"`, `"group 2"`).
     pub name: String,
@@ -101,6 +103,7 @@ pub struct GroupEstimate {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct CalibrationFile {
     /// File format version ([`Self::FORMAT_VERSION`]).
     #[serde(default = "CalibrationFile::default_version")]

@@ -46,6 +46,7 @@ impl Default for Detector {
 
 /// One detected still interval.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct StillInterval {
     /// First sample (0-based index into the log).
     pub start: usize,

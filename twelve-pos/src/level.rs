@@ -7,6 +7,7 @@ use crate::{Error, PositionTable, prefilter::Prefilter};
 ///
 /// All vectors are per axis (x, y, z) in **sensor units**.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Level {
     /// Ideal specific force in g (sensor frame) if the position is known, `None` for a
     /// hand-placed pose or a detected still interval.

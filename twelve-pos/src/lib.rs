@@ -5,17 +5,30 @@
 //! ```text
 //! raw samples per position --Prefilter--> Level per position --Solver--> Calibration
 //! ```
-//! - [`position`]: position tables (the paper's Table 2 verbatim, the classic six,
-//!   user-defined), each entry the **ideal specific force in g** (an upward axis reads +1 g).
+//! - [`position`]: position tables (the paper's Table 2 verbatim, the classic six, the 26
+//!   faces, edges and corners of a cube, user-defined), each entry the **ideal specific
+//!   force in g** (an upward axis reads +1 g; norms 1 g within 5 %).
+//! - [`detect`]: still intervals of a continuous (hand-held) log, for the
+//!   orientation-free solver.
 //! - [`prefilter`]: [`Mean`](prefilter::Mean), [`Median`](prefilter::Median) and (from the
-//!   `rpf` crate) [`RpfPrefilter`](prefilter::RpfPrefilter) turn samples into a [`Level`].
+//!   `regularized-pf` crate, re-exported as [`rpf`]) [`RpfPrefilter`](prefilter::RpfPrefilter)
+//!   turn samples into a [`Level`]; [`levels`] runs one over every position in parallel.
 //! - [`solver`]: [`Paper`](solver::Paper) (Eqs. 5-10), [`LeastSquares`](solver::LeastSquares),
-//!   [`Ferraris`](solver::Ferraris), behind one [`Solver`](solver::Solver) trait.
+//!   [`Ferraris`](solver::Ferraris) for known positions, and
+//!   [`OrientationFree`](solver::OrientationFree) (gravity-norm fit) for hand-placed poses,
+//!   behind one [`Solver`](solver::Solver) trait.
 //! - [`quality`]: fit quality of orientation-free fits (parameter standard deviations,
 //!   predicted norm error over the sphere, weak parameters, model choice).
-//! - [`io`]: CSV readers (errors name file, line and column) and JSON calibration files.
+//! - [`io`]: CSV readers (errors name file, line and column), continuous logs in other
+//!   tools' layouts, and JSON calibration files (to a path or any `io::Write`).
+//! - `report` (feature `report`): the calibration report as SVG.
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
+//!
+//! **Randomness.** Only the RPF prefilter draws random numbers. It takes a caller's seed
+//! ([`RpfPrefilter::with_seed`](prefilter::RpfPrefilter::with_seed)) and derives one
+//! generator per position and axis from it, so results do not depend on thread count.
+//! The simulator and the `rpf` filter itself take the caller's generator.
 //!
 //! # Example
 //! ```
@@ -53,6 +66,13 @@ pub use calibration::{Calibration, CalibrationFile, GroupEstimate};
 pub use error::Error;
 pub use level::{Level, levels, levels_with_progress};
 pub use position::PositionTable;
+
+// The crates whose types appear in this crate's signatures, so that a user depends on
+// `twelve-pos` alone: `twelve_pos::nalgebra::Vector3`, `twelve_pos::accel_model::ErrorModel`,
+// `twelve_pos::rpf::Rpf` (the `regularized-pf` package).
+pub use accel_model;
+pub use nalgebra;
+pub use rpf;
 
 /// The crate README's example, compiled and run as a doctest.
 #[cfg(doctest)]

@@ -74,6 +74,7 @@ pub enum NoiseSource {
 
 /// One fitted (or fixed) parameter with its standard deviation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct ParameterStd {
     /// `"bias x"`, `"scale y"`, `"cross-axis x-y"` ...
     pub name: String,
@@ -91,6 +92,7 @@ pub struct ParameterStd {
 
 /// A weakly determined parameter and what to record to fix it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct WeakParameter {
     /// Parameter name (as in [`ParameterStd::name`]).
     pub name: String,
@@ -104,6 +106,7 @@ pub struct WeakParameter {
 /// The predicted standard deviation of the calibrated norm `|K^-1 (A - b)|` over all
 /// directions of gravity, mg.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct NormErrorPrediction {
     /// Root mean square over the sphere (uniformly spread directions), mg.
     pub rms_mg: f64,
@@ -115,6 +118,7 @@ pub struct NormErrorPrediction {
 
 /// One candidate of a model choice.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct ModelScore {
     /// The candidate model.
     pub model: NormModel,
@@ -137,6 +141,7 @@ pub struct ModelScore {
 /// How the model was chosen: each candidate's leave-one-pose-out and sphere figures (see
 /// [`ModelSelection::Auto`](crate::solver::ModelSelection::Auto)).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct ModelChoice {
     /// The model used.
     pub chosen: NormModel,
@@ -146,6 +151,7 @@ pub struct ModelChoice {
 
 /// Everything known about how good an orientation-free calibration is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct FitQuality {
     /// The fitted model.
     pub model: NormModel,

@@ -78,9 +78,10 @@ fn least_squares_and_paper_bias_on_hand_placed_data() {
     // Equal weights: least squares is exactly the closed form with the mean-of-six bias.
     let equal: Vec<Level> = lv
         .iter()
-        .map(|l| Level {
-            count: 1000,
-            ..l.clone()
+        .map(|l| {
+            let mut l = l.clone();
+            l.count = 1000;
+            l
         })
         .collect();
     let ls_equal = LeastSquares::default().solve(&equal).unwrap();

@@ -235,6 +235,7 @@ impl RpfPrefilter {
 /// One axis filtered: level, its standard error, the noise scale, and optionally the
 /// filtered series (sensor units).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct AxisFit {
     /// Posterior mean after the last sample.
     pub level: f64,
