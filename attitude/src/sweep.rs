@@ -41,7 +41,6 @@ impl Axis {
 /// One sweep stop: the true angle (radians) and the raw output there (sensor units,
 /// usually averaged over the stop).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
 pub struct SweepPoint {
     /// True (turntable) angle, radians.
     pub input: f64,
