@@ -526,6 +526,37 @@ pub fn poses_towards<R: Rng + ?Sized>(
         .collect()
 }
 
+/// Raw outputs (m/s^2) of the paper's sensor lying Z up, before calibration (Table 3).
+pub const PAPER_TABLE3_BEFORE: [f64; 3] = [0.1764706, 0.7794118, 9.647058];
+
+/// A sensor with the paper's Table 3 errors, outputs in m/s^2: lying Z up it reads exactly
+/// Table 3's uncalibrated 0.176, 0.779 and 9.647 m/s^2 (Z scale 1.6 % low), with cross-axis
+/// terms of 0.2-0.4 % that the paper does not report.
+pub fn paper_like_sensor() -> ErrorModel {
+    let g = crate::STANDARD_GRAVITY;
+    let k = nalgebra::Matrix3::new(
+        1.004, 0.003, -0.002, -0.0025, 0.997, 0.004, 0.0015, -0.003, 0.984,
+    ) * g;
+    // b = A(Z up) - K e_z, so that the Z-up reading is Table 3's.
+    let b = Vector3::from(PAPER_TABLE3_BEFORE) - k.column(2);
+    ErrorModel::new(b, k).expect("well conditioned")
+}
+
+/// White noise of the simulated sensor, m/s^2 (about 2 mg, a consumer MEMS part at 50 Hz).
+pub const PAPER_NOISE_MPS2: f64 = 0.02;
+
+/// A consumer MEMS part with outputs in g: 20-40 mg offsets, 1-2 % scale errors,
+/// 0.5-1 % cross-axis terms (the hand-held examples' and tests' sensor).
+pub fn handheld_sensor() -> ErrorModel {
+    ErrorModel::new(
+        Vector3::new(0.021, -0.034, 0.04),
+        nalgebra::Matrix3::new(
+            1.012, 0.008, -0.005, -0.006, 0.987, 0.009, 0.004, -0.007, 1.019,
+        ),
+    )
+    .expect("well conditioned")
+}
+
 /// A consumer MEMS accelerometer of the MPU-6050 class in raw counts at +-2 g
 /// (16384 counts per g nominal): offsets of 34-80 mg, scale errors of 1.6-2.1 %, 0.6-1.5 %
 /// cross-axis terms (of which 0.1-0.2 % non-orthogonality, the part a norm can see), white

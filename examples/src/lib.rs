@@ -23,24 +23,9 @@ pub fn nominal_mps2() -> ErrorModel {
     ErrorModel::new(Vector3::zeros(), Matrix3::identity() * STANDARD_GRAVITY).expect("diagonal")
 }
 
-/// Raw outputs (m/s^2) of the paper's sensor lying Z up, before calibration (Table 3).
-pub const PAPER_TABLE3_BEFORE: [f64; 3] = [0.1764706, 0.7794118, 9.647058];
-
-/// A sensor with the paper's Table 3 errors, outputs in m/s^2: lying Z up it reads exactly
-/// Table 3's uncalibrated 0.176, 0.779 and 9.647 m/s^2 (Z scale 1.6 % low), with cross-axis
-/// terms of 0.2-0.4 % that the paper does not report.
-pub fn paper_like_sensor() -> ErrorModel {
-    let g = STANDARD_GRAVITY;
-    let k = Matrix3::new(
-        1.004, 0.003, -0.002, -0.0025, 0.997, 0.004, 0.0015, -0.003, 0.984,
-    ) * g;
-    // b = A(Z up) - K e_z, so that the Z-up reading is Table 3's.
-    let b = Vector3::from(PAPER_TABLE3_BEFORE) - k.column(2);
-    ErrorModel::new(b, k).expect("well conditioned")
-}
-
-/// White noise of the simulated sensor, m/s^2 (about 2 mg, a consumer MEMS part at 50 Hz).
-pub const PAPER_NOISE_MPS2: f64 = 0.02;
+pub use accel_model::sim::{
+    PAPER_NOISE_MPS2, PAPER_TABLE3_BEFORE, handheld_sensor, paper_like_sensor,
+};
 
 /// Bias and `K` with standard deviations, and the truth beside them when known, as the
 /// lines of a report (the program prints them to stdout, or stderr when the JSON goes
@@ -208,18 +193,6 @@ pub fn weak_warnings(cal: &Calibration) -> Vec<String> {
             )
         })
         .collect()
-}
-
-/// A consumer MEMS part with outputs in g: 20-40 mg offsets, 1-2 % scale errors,
-/// 0.5-1 % cross-axis terms (the hand-held examples' sensor).
-pub fn handheld_sensor() -> ErrorModel {
-    ErrorModel::new(
-        Vector3::new(0.021, -0.034, 0.04),
-        Matrix3::new(
-            1.012, 0.008, -0.005, -0.006, 0.987, 0.009, 0.004, -0.007, 1.019,
-        ),
-    )
-    .expect("well conditioned")
 }
 
 /// Simulates a hand-held session ([`handheld_sensor`], 2 mg noise, 100 Hz, `poses`

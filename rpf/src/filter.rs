@@ -104,7 +104,8 @@ impl Config {
     }
 }
 
-fn non_negative(name: &'static str, value: f64) -> Result<f64, Error> {
+/// `value` when finite and >= 0, else [`Error::InvalidSetting`] naming the setting.
+pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64, Error> {
     if value >= 0.0 && value.is_finite() {
         Ok(value)
     } else {

@@ -51,13 +51,7 @@ impl<const D: usize> RandomWalk<D> {
     /// # Errors
     /// [`Error::InvalidSetting`](crate::Error::InvalidSetting) unless `q >= 0` and `r > 0`.
     pub fn new(q: f64, r: f64) -> Result<Self, crate::Error> {
-        if !(q >= 0.0 && q.is_finite()) {
-            return Err(crate::Error::InvalidSetting {
-                name: "q",
-                value: q,
-                reason: "process noise std must be finite and >= 0",
-            });
-        }
+        crate::filter::non_negative("q", q)?;
         if !(r > 0.0 && r.is_finite()) {
             return Err(crate::Error::InvalidSetting {
                 name: "r",

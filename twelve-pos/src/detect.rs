@@ -60,26 +60,13 @@ pub struct StillInterval {
     pub level: Level,
 }
 
-/// `v` when finite and > 0, else [`Error::InvalidSetting`] naming the setting.
-pub(crate) fn positive(name: &'static str, v: f64) -> Result<f64, Error> {
-    if v > 0.0 && v.is_finite() {
-        Ok(v)
-    } else {
-        Err(Error::InvalidSetting {
-            name,
-            value: v,
-            reason: "must be finite and > 0".into(),
-        })
-    }
-}
-
 impl Detector {
     /// Window length in seconds (default 0.25; at least 7 samples whatever the rate).
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] unless finite and > 0 (likewise for the other setters).
     pub fn with_window(mut self, seconds: f64) -> Result<Self, Error> {
-        self.window_s = positive("window_s", seconds)?;
+        self.window_s = crate::setting::positive("window_s", seconds)?;
         Ok(self)
     }
 
@@ -88,14 +75,7 @@ impl Detector {
     /// # Errors
     /// [`Error::InvalidSetting`] unless > 1.
     pub fn with_threshold_factor(mut self, factor: f64) -> Result<Self, Error> {
-        if !(factor > 1.0 && factor.is_finite()) {
-            return Err(Error::InvalidSetting {
-                name: "threshold_factor",
-                value: factor,
-                reason: "must be > 1".into(),
-            });
-        }
-        self.threshold_factor = factor;
+        self.threshold_factor = crate::setting::above("threshold_factor", factor, 1.0, false, "")?;
         Ok(self)
     }
 
@@ -104,7 +84,7 @@ impl Detector {
     /// # Errors
     /// [`Error::InvalidSetting`].
     pub fn with_min_duration(mut self, seconds: f64) -> Result<Self, Error> {
-        self.min_duration_s = positive("min_duration_s", seconds)?;
+        self.min_duration_s = crate::setting::positive("min_duration_s", seconds)?;
         Ok(self)
     }
 
@@ -113,7 +93,7 @@ impl Detector {
     /// # Errors
     /// [`Error::InvalidSetting`].
     pub fn with_initial_still(mut self, seconds: f64) -> Result<Self, Error> {
-        self.initial_still_s = positive("initial_still_s", seconds)?;
+        self.initial_still_s = crate::setting::positive("initial_still_s", seconds)?;
         Ok(self)
     }
 

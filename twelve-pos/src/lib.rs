@@ -60,6 +60,7 @@ pub mod prefilter;
 pub mod quality;
 #[cfg(feature = "report")]
 pub mod report;
+mod setting;
 pub mod solver;
 
 pub use calibration::{Calibration, CalibrationFile, GroupEstimate};

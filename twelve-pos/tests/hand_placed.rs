@@ -17,16 +17,7 @@ use twelve_pos::{
     solver::{LeastSquares, OrientationFree, Solver},
 };
 
-/// A consumer MEMS part in g: 20-40 mg offsets, 1-2 % scale errors, 0.5-1 % cross-axis.
-fn sensor() -> ErrorModel {
-    ErrorModel::new(
-        Vector3::new(0.021, -0.034, 0.04),
-        Matrix3::new(
-            1.012, 0.008, -0.005, -0.006, 0.987, 0.009, 0.004, -0.007, 1.019,
-        ),
-    )
-    .unwrap()
-}
+use accel_model::sim::handheld_sensor as sensor;
 
 const NOISE: f64 = 0.002; // 2 mg
 

@@ -135,7 +135,7 @@ impl LogFormat {
     /// # Errors
     /// [`Error::InvalidSetting`] unless finite and > 0.
     pub fn with_rate(mut self, hz: f64) -> Result<Self, Error> {
-        self.rate_hz = Some(crate::detect::positive("rate", hz)?);
+        self.rate_hz = Some(crate::setting::positive("rate", hz)?);
         Ok(self)
     }
 }

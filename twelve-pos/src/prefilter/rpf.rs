@@ -140,14 +140,8 @@ impl RpfPrefilter {
     /// # Errors
     /// [`Error::InvalidSetting`] for a non-positive or non-finite nu.
     pub fn with_likelihood(mut self, likelihood: Likelihood) -> Result<Self, Error> {
-        if let Likelihood::StudentT { nu } = likelihood
-            && !(nu > 0.0 && nu.is_finite())
-        {
-            return Err(Error::InvalidSetting {
-                name: "nu",
-                value: nu,
-                reason: "Student-t degrees of freedom must be finite and > 0".into(),
-            });
+        if let Likelihood::StudentT { nu } = likelihood {
+            crate::setting::above("nu", nu, 0.0, false, "Student-t degrees of freedom")?;
         }
         self.likelihood = likelihood;
         Ok(self)
@@ -158,14 +152,7 @@ impl RpfPrefilter {
     /// # Errors
     /// [`Error::InvalidSetting`] for a negative or non-finite value.
     pub fn with_process_noise(mut self, fraction: f64) -> Result<Self, Error> {
-        if !(fraction >= 0.0 && fraction.is_finite()) {
-            return Err(Error::InvalidSetting {
-                name: "process_noise",
-                value: fraction,
-                reason: "must be finite and >= 0".into(),
-            });
-        }
-        self.process_noise = fraction;
+        self.process_noise = crate::setting::non_negative("process_noise", fraction, "")?;
         Ok(self)
     }
 

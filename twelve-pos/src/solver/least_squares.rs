@@ -189,11 +189,5 @@ pub(crate) fn design_condition(refs: &[Vector3<f64>]) -> f64 {
             x * x.transpose()
         })
         .sum();
-    let eig = info.symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    if lo > 0.0 && hi.is_finite() {
-        (hi / lo).sqrt()
-    } else {
-        f64::INFINITY
-    }
+    super::gram_condition(&info)
 }

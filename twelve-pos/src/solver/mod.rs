@@ -61,3 +61,18 @@ pub(crate) fn reference_residuals(
         .filter_map(|l| l.reference.map(|f| l.mean - model.measure(&f)))
         .collect()
 }
+
+/// Condition number of a design `X` from its Gram matrix `X^T X`: the square root of the
+/// eigenvalue ratio; infinite when singular or not finite. The one conditioning measure
+/// of the solvers (least squares on `[1, f^T]`, the norm fit's rows).
+pub(crate) fn gram_condition<const N: usize>(gram: &nalgebra::SMatrix<f64, N, N>) -> f64 {
+    // Through a dynamic matrix: the static eigen-solver needs dimension bounds that a
+    // const generic cannot state; N is 4 or 9, so the copy costs nothing.
+    let eig = nalgebra::DMatrix::from_column_slice(N, N, gram.as_slice()).symmetric_eigenvalues();
+    let (lo, hi) = (eig.min(), eig.max());
+    if lo > 0.0 && hi.is_finite() {
+        (hi / lo).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}

@@ -243,19 +243,7 @@ pub fn geometry_condition(dirs: &[Vector3<f64>]) -> f64 {
         .sum();
     // No column scaling here: the rows are dimensionless, and scaling would blow a
     // near-zero cross-term column (axis-aligned poses plus noise) up to full size.
-    gram_condition(&raw)
-}
-
-/// Condition number of a matrix `X` from its Gram matrix `X^T X`: sqrt of the eigenvalue
-/// ratio; infinite when singular.
-fn gram_condition(gram: &SMatrix<f64, 9, 9>) -> f64 {
-    let eig = gram.symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    if lo > 0.0 {
-        (hi / lo).sqrt()
-    } else {
-        f64::INFINITY
-    }
+    super::gram_condition(&raw)
 }
 
 /// Condition number of `X` from `X^T X` after scaling `X` to unit-norm columns; infinite
@@ -265,7 +253,7 @@ fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
     if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return f64::INFINITY;
     }
-    gram_condition(&SMatrix::<f64, 9, 9>::from_fn(|a, b| {
+    super::gram_condition(&SMatrix::<f64, 9, 9>::from_fn(|a, b| {
         raw[(a, b)] / (d[a] * d[b])
     }))
 }

@@ -47,13 +47,7 @@ impl Paper {
     /// (to 1e-12): any other blend scales the whole model.
     pub fn new(alpha: f64, beta: f64) -> Result<Self, Error> {
         for (name, v) in [("alpha", alpha), ("beta", beta)] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(Error::InvalidSetting {
-                    name,
-                    value: v,
-                    reason: "blending weights must be finite and >= 0".into(),
-                });
-            }
+            crate::setting::non_negative(name, v, "a blending weight")?;
         }
         if (alpha + beta - 1.0).abs() > 1e-12 {
             return Err(Error::InvalidSetting {

@@ -30,14 +30,10 @@ pub fn relative_error(got: &ErrorModel, want: &ErrorModel) -> f64 {
     db.max(dk) / scale
 }
 
-/// A sensor roughly like the paper's (Table 3 order of magnitude), outputs in g:
-/// offsets 0.018 g and 0.079 g on X and Y, Z scale 1.6 % low, 0.3 % cross-axis terms.
+/// The paper-like sensor of the simulator ([`accel_model::sim::paper_like_sensor`],
+/// Table 3's errors) with its outputs in g instead of m/s^2.
 pub fn paper_like_sensor() -> ErrorModel {
-    ErrorModel::new(
-        Vector3::new(0.018, 0.0795, -0.004),
-        Matrix3::new(
-            1.004, 0.003, -0.002, -0.0025, 0.997, 0.0035, 0.0015, -0.003, 0.984,
-        ),
-    )
-    .unwrap()
+    let m = accel_model::sim::paper_like_sensor();
+    let g = accel_model::STANDARD_GRAVITY;
+    ErrorModel::new(m.bias() / g, m.matrix() / g).unwrap()
 }
