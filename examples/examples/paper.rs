@@ -56,7 +56,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
     let t0 = Instant::now();
     std::fs::create_dir_all(&a.out_dir)?;
-    let g = STANDARD_GRAVITY;
     let truth = paper_like_sensor();
     let sim = SensorSim::new(truth.clone())
         .with_noise(Vector3::repeat(PAPER_NOISE_MPS2))
@@ -76,6 +75,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         a.shock_rate * 100.0,
         a.placement_deg
     );
+    table3(&truth, &paper, &mut rng)?;
+
+    // Sweeps on the turntable: 10 s per stop.
+    let angles = sweep::paper_angles();
+    let pitch = sweep::simulate(&sim, Axis::Pitch, &angles, 500, &mut rng)?;
+    let roll = sweep::simulate(&sim, Axis::Roll, &angles, 500, &mut rng)?;
+    let pt = SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &paper.model);
+    println!(
+        "\nTable 4: pitch before (nominal 9.80665 m/s^2 per g, zero bias) and after calibration"
+    );
+    print!("{pt}");
+    println!("(paper: mean absolute error 0.98 deg before, 0.28 deg after)");
+
+    table5(&lv, &paper, &roll, &pitch)?;
+
+    let f3 = figure3(&a.out_dir, &rpf, &rec.samples[0], 1.0 / sim.rate_hz())?;
+    let f4 = figure4(&a.out_dir, &lv, &table, &paper)?;
+    let fp = pitch_figure(&a.out_dir, &pt)?;
+    println!(
+        "\nwrote {f3}, {f4}, {fp} in {:.2} s",
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Table 3: the output lying Z up before and after the paper's calibration.
+fn table3(
+    truth: &accel_model::ErrorModel,
+    paper: &twelve_pos::Calibration,
+    rng: &mut StdRng,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let g = STANDARD_GRAVITY;
     println!("\nTable 3: output lying Z up (m/s^2), before and after calibration (paper's method)");
     println!(
         "| sensitive axis | ideal | before (this run) | after (this run) | paper before | paper after |"
@@ -83,7 +114,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("|---|---:|---:|---:|---:|---:|");
     let z_up = Vector3::z();
     let sim_exact = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(PAPER_NOISE_MPS2));
-    let still = sim_exact.static_session(&[z_up], 500, &mut rng)?;
+    let still = sim_exact.static_session(&[z_up], 500, rng)?;
     let raw = still.samples[0].iter().sum::<Vector3<f64>>() / 500.0;
     let after = paper.model.correct(&raw) * g;
     let paper_after = [0.008706, 0.024124, 9.788650];
@@ -99,18 +130,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
 
-    // Sweeps on the turntable: 10 s per stop.
-    let angles = sweep::paper_angles();
-    let pitch = sweep::simulate(&sim, Axis::Pitch, &angles, 500, &mut rng)?;
-    let roll = sweep::simulate(&sim, Axis::Roll, &angles, 500, &mut rng)?;
-    let pt = SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &paper.model);
-    println!(
-        "\nTable 4: pitch before (nominal 9.80665 m/s^2 per g, zero bias) and after calibration"
-    );
-    print!("{pt}");
-    println!("(paper: mean absolute error 0.98 deg before, 0.28 deg after)");
+    Ok(())
+}
 
-    // Table 5: roll and pitch RMSE per method, all on the same RPF-filtered levels.
+/// Table 5: roll and pitch RMSE per method, all on the same RPF-filtered levels.
+fn table5(
+    lv: &[Level],
+    paper: &twelve_pos::Calibration,
+    roll: &[sweep::SweepPoint],
+    pitch: &[sweep::SweepPoint],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let nominal = nominal_mps2();
     let group1: Vec<Level> = lv.iter().step_by(2).cloned().collect();
     let six = Paper::new(1.0, 0.0)?.solve(&lv)?;
     let methods: Vec<(String, Result<twelve_pos::Calibration, twelve_pos::Error>)> = vec![
@@ -154,11 +184,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("{s}");
     }
 
-    // Figure 3: raw vs RPF-filtered samples of position 1 (Z up), each axis.
-    let dt = 1.0 / sim.rate_hz();
+    Ok(())
+}
+
+/// Figure 3: raw vs RPF-filtered samples of position 1 (Z up), each axis; returns the path.
+fn figure3(
+    out_dir: &str,
+    rpf: &RpfPrefilter,
+    samples: &[Vector3<f64>],
+    dt: f64,
+) -> Result<String, Box<dyn std::error::Error>> {
     let mut panels = Vec::new();
     for axis in 0..3 {
-        let z: Vec<f64> = rec.samples[0].iter().map(|s| s[axis]).collect();
+        let z: Vec<f64> = samples.iter().map(|s| s[axis]).collect();
         let fit = rpf.filter_series(0, axis, &z)?;
         let filtered = fit.series.unwrap_or_default();
         let name = ["X", "Y", "Z"][axis];
@@ -193,14 +231,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ],
         });
     }
-    let f3 = format!("{}/fig3_rpf.svg", a.out_dir);
+    let f3 = format!("{}/fig3_rpf.svg", out_dir);
     write_svg(
         &f3,
         "Figure 3: raw vs RPF-filtered accelerometer samples (simulated, 50 Hz x 40 s)",
         &panels,
     )?;
 
-    // Figure 4: each position's output error (output - ideal) before and after calibration.
+    Ok(f3)
+}
+
+/// Figure 4: each position's output error (output - ideal) before and after calibration.
+fn figure4(
+    out_dir: &str,
+    lv: &[Level],
+    table: &PositionTable,
+    paper: &twelve_pos::Calibration,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let g = STANDARD_GRAVITY;
     let mut panels = Vec::new();
     for axis in 0..3 {
         let name = ["X", "Y", "Z"][axis];
@@ -216,14 +264,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ],
         });
     }
-    let f4 = format!("{}/fig4_calibration.svg", a.out_dir);
+    let f4 = format!("{}/fig4_calibration.svg", out_dir);
     write_svg(
         &f4,
         "Figure 4: accelerometer output before vs after calibration (paper's method)",
         &panels,
     )?;
 
-    // Pitch error against angle.
+    Ok(f4)
+}
+
+/// Pitch error against the turntable angle; returns the path.
+fn pitch_figure(out_dir: &str, pt: &SweepTable) -> Result<String, Box<dyn std::error::Error>> {
     let deg = |r: f64| r.to_degrees();
     let panel = Panel {
         title: "absolute pitch error on a -60..60 deg turntable sweep".into(),
@@ -252,11 +304,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
         ],
     };
-    let fp = format!("{}/pitch_error.svg", a.out_dir);
+    let fp = format!("{}/pitch_error.svg", out_dir);
     write_svg(&fp, "Pitch error vs angle (cf. paper Table 4)", &[panel])?;
-    println!(
-        "\nwrote {f3}, {f4}, {fp} in {:.2} s",
-        t0.elapsed().as_secs_f64()
-    );
-    Ok(())
+    Ok(fp)
 }

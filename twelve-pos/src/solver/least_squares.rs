@@ -87,85 +87,19 @@ impl Solver for LeastSquares {
             });
         }
         let p = levels.len();
-        let row = |f: &Vector3<f64>, c: usize| if c == 0 { 1.0 } else { f[c - 1] };
         let mut bias = Vector3::zeros();
         let mut k = Matrix3::zeros();
         let mut bias_std = Vector3::zeros();
         let mut k_std = Matrix3::zeros();
         let mut chi2 = Vector3::zeros();
         for axis in 0..3 {
-            let w: Vec<f64> = levels
-                .iter()
-                .map(|l| match self.weighting {
-                    Weighting::Count => l.count as f64,
-                    Weighting::InverseVariance => l.std_error[axis].powi(-2),
-                })
-                .collect();
-            if let Some(bad) = w.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
-                return Err(Error::InvalidSetting {
-                    name: "level weight",
-                    value: w[bad],
-                    reason: format!(
-                        "level {} has a zero count or zero standard error on axis {axis}",
-                        bad + 1
-                    ),
-                });
-            }
-            let x = Mat::<f64>::from_fn(p, 4, |r, c| w[r].sqrt() * row(&refs[r], c));
-            let y = Mat::<f64>::from_fn(p, 1, |r, _| w[r].sqrt() * levels[r].mean[axis]);
-            let qr = x.qr();
-            let sol = qr.solve_lstsq(&y);
-            let theta = Vector4::from_fn(|i, _| sol[(i, 0)]);
-            let r = qr.thin_R();
-            let r = Matrix4::from_fn(|i, j| r[(i, j)]);
-            let r_inv = r.try_inverse().ok_or_else(|| Error::DegenerateDesign {
-                condition: f64::INFINITY,
-                reason: "weighted design is rank deficient".into(),
-            })?;
-            let cov_unit = r_inv * r_inv.transpose();
-            // Weighted residual sum of squares between positions.
-            let between: f64 = (0..p)
-                .map(|q| {
-                    let fit = theta.dot(&Vector4::from_fn(|c, _| row(&refs[q], c)));
-                    w[q] * (levels[q].mean[axis] - fit).powi(2)
-                })
-                .sum();
-            let scale = match self.weighting {
-                Weighting::Count => {
-                    // Residual variance of OLS over all samples: within-position scatter
-                    // plus the between-position misfit, over N - 4 degrees of freedom.
-                    let n: f64 = levels.iter().map(|l| l.count as f64).sum();
-                    let within: f64 = levels
-                        .iter()
-                        .map(|l| (l.count.saturating_sub(1)) as f64 * l.spread[axis].powi(2))
-                        .sum();
-                    chi2[axis] = if p > 4 {
-                        // Between-position misfit against what the within scatter predicts.
-                        let s2 = within / (n - p as f64).max(1.0);
-                        between / ((p - 4) as f64 * s2)
-                    } else {
-                        f64::NAN
-                    };
-                    if n > 4.0 {
-                        (within + between) / (n - 4.0)
-                    } else {
-                        0.0
-                    }
-                }
-                Weighting::InverseVariance => {
-                    chi2[axis] = if p > 4 {
-                        between / (p - 4) as f64
-                    } else {
-                        f64::NAN
-                    };
-                    if chi2[axis] > 1.0 { chi2[axis] } else { 1.0 }
-                }
-            };
+            let (theta, std, c) = self.fit_axis(levels, &refs, axis)?;
+            chi2[axis] = c;
             bias[axis] = theta[0];
-            bias_std[axis] = (scale * cov_unit[(0, 0)]).sqrt();
+            bias_std[axis] = std[0];
             for j in 0..3 {
                 k[(axis, j)] = theta[j + 1];
-                k_std[(axis, j)] = (scale * cov_unit[(j + 1, j + 1)]).sqrt();
+                k_std[(axis, j)] = std[j + 1];
             }
         }
         let model = ErrorModel::new(bias, k)?;
@@ -177,6 +111,91 @@ impl Solver for LeastSquares {
         cal.chi2_reduced = (p > 4 && chi2.iter().all(|c| c.is_finite())).then_some(chi2);
         cal.condition = Some(condition);
         Ok(cal)
+    }
+}
+
+impl LeastSquares {
+    /// One axis' row `(b_i, K_i1, K_i2, K_i3)` by weighted least squares over the
+    /// positions: the estimate, its standard deviations and the reduced chi-square of
+    /// the between-position misfit (NaN with four positions).
+    fn fit_axis(
+        &self,
+        levels: &[Level],
+        refs: &[Vector3<f64>],
+        axis: usize,
+    ) -> Result<(Vector4<f64>, Vector4<f64>, f64), Error> {
+        let p = levels.len();
+        let row = |f: &Vector3<f64>, c: usize| if c == 0 { 1.0 } else { f[c - 1] };
+        let w: Vec<f64> = levels
+            .iter()
+            .map(|l| match self.weighting {
+                Weighting::Count => l.count as f64,
+                Weighting::InverseVariance => l.std_error[axis].powi(-2),
+            })
+            .collect();
+        if let Some(bad) = w.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
+            return Err(Error::InvalidSetting {
+                name: "level weight",
+                value: w[bad],
+                reason: format!(
+                    "level {} has a zero count or zero standard error on axis {axis}",
+                    bad + 1
+                ),
+            });
+        }
+        let x = Mat::<f64>::from_fn(p, 4, |r, c| w[r].sqrt() * row(&refs[r], c));
+        let y = Mat::<f64>::from_fn(p, 1, |r, _| w[r].sqrt() * levels[r].mean[axis]);
+        let qr = x.qr();
+        let sol = qr.solve_lstsq(&y);
+        let theta = Vector4::from_fn(|i, _| sol[(i, 0)]);
+        let r = qr.thin_R();
+        let r = Matrix4::from_fn(|i, j| r[(i, j)]);
+        let r_inv = r.try_inverse().ok_or_else(|| Error::DegenerateDesign {
+            condition: f64::INFINITY,
+            reason: "weighted design is rank deficient".into(),
+        })?;
+        let cov_unit = r_inv * r_inv.transpose();
+        // Weighted residual sum of squares between positions.
+        let between: f64 = (0..p)
+            .map(|q| {
+                let fit = theta.dot(&Vector4::from_fn(|c, _| row(&refs[q], c)));
+                w[q] * (levels[q].mean[axis] - fit).powi(2)
+            })
+            .sum();
+        let (chi2, scale) = match self.weighting {
+            Weighting::Count => {
+                // Residual variance of OLS over all samples: within-position scatter
+                // plus the between-position misfit, over N - 4 degrees of freedom.
+                let n: f64 = levels.iter().map(|l| l.count as f64).sum();
+                let within: f64 = levels
+                    .iter()
+                    .map(|l| (l.count.saturating_sub(1)) as f64 * l.spread[axis].powi(2))
+                    .sum();
+                let chi2 = if p > 4 {
+                    // Between-position misfit against what the within scatter predicts.
+                    let s2 = within / (n - p as f64).max(1.0);
+                    between / ((p - 4) as f64 * s2)
+                } else {
+                    f64::NAN
+                };
+                let scale = if n > 4.0 {
+                    (within + between) / (n - 4.0)
+                } else {
+                    0.0
+                };
+                (chi2, scale)
+            }
+            Weighting::InverseVariance => {
+                let chi2 = if p > 4 {
+                    between / (p - 4) as f64
+                } else {
+                    f64::NAN
+                };
+                (chi2, if chi2 > 1.0 { chi2 } else { 1.0 })
+            }
+        };
+        let std = Vector4::from_fn(|i, _| (scale * cov_unit[(i, i)]).sqrt());
+        Ok((theta, std, chi2))
     }
 }
 

@@ -507,6 +507,76 @@ fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
     }
 }
 
+/// The noise scale of a fit with `dof` spare poses and weighted cost `chi2`: the
+/// within-pose scatter (factor 1) unless the residuals exceed its 99 % chi-square
+/// quantile, then the residuals; without weights (no scatter) only the residuals.
+fn noise_scale(
+    weighted: bool,
+    chi2: f64,
+    dof: usize,
+    n_par: usize,
+) -> Result<(NoiseSource, f64), Error> {
+    Ok(match (weighted, dof) {
+        (false, 0) => {
+            return Err(Error::TooFewPositions {
+                solver: "orientation-free",
+                needed: n_par + 1,
+                got: n_par,
+                advice: "the levels carry no within-pose scatter (zero standard errors), so \
+                         the noise can only come from spare poses; record more poses",
+            });
+        }
+        (false, _) => (NoiseSource::Residuals, chi2 / dof as f64),
+        (true, 0) => (NoiseSource::WithinPose, 1.0),
+        (true, _) => {
+            let q99 = ChiSquared::new(dof as f64)
+                .map(|d| d.inverse_cdf(0.99))
+                .unwrap_or(f64::INFINITY);
+            if chi2 > q99 {
+                (NoiseSource::Residuals, chi2 / dof as f64)
+            } else {
+                (NoiseSource::WithinPose, 1.0)
+            }
+        }
+    })
+}
+
+/// Makes the diagonal of L positive: flipping the sign of a row leaves every norm
+/// unchanged, so the parameters (and their covariance) are sign-fixed the same way and
+/// the quality refers to them.
+fn fix_signs(theta: &mut Theta, cov: &mut Cov) {
+    let rows_of = [[3usize, 0, 0], [4, 5, 0], [6, 7, 8]];
+    for row in 0..3 {
+        if theta[rows_of[row][row]] < 0.0 {
+            for &k in &rows_of[row][..=row] {
+                theta[k] = -theta[k];
+                for m in 0..9 {
+                    cov[(k, m)] = -cov[(k, m)];
+                    cov[(m, k)] = -cov[(m, k)];
+                }
+            }
+        }
+    }
+}
+
+/// Standard deviations of the entries of `K = L^-1 R^T` by linear propagation,
+/// `dK = -L^-1 dL L^-1 R^T`; the Procrustes rotation is taken as exact (its uncertainty
+/// is not propagated).
+fn matrix_std(l_inv: &Matrix3<f64>, rotation: &Matrix3<f64>, cov: &Cov) -> Matrix3<f64> {
+    let mut k_std = Matrix3::zeros();
+    for (i, j) in (0..3).flat_map(|i| (0..3).map(move |j| (i, j))) {
+        let grad: SVector<f64, 6> = SVector::from_fn(|c, _| {
+            let (pr, qc) = quality::L_ENTRIES[c];
+            let mut e = Matrix3::zeros();
+            e[(pr, qc)] = 1.0;
+            -(l_inv * e * l_inv * rotation.transpose())[(i, j)]
+        });
+        let sub = cov.fixed_view::<6, 6>(3, 3);
+        k_std[(i, j)] = (grad.transpose() * sub * grad)[(0, 0)].max(0.0).sqrt();
+    }
+    k_std
+}
+
 impl OrientationFree {
     /// One model fitted, checked and turned into a calibration with its quality.
     fn solve_model(&self, levels: &[Level], model: NormModel) -> Result<Calibration, Error> {
@@ -536,29 +606,7 @@ impl OrientationFree {
             _ => return Err(undetermined(cond)),
         };
         let chi2 = weighted_cost(&fit.r, wv);
-        let (noise_source, s2) = match (&w, dof) {
-            (None, 0) => {
-                return Err(Error::TooFewPositions {
-                    solver: "orientation-free",
-                    needed: n_par + 1,
-                    got: p,
-                    advice: "the levels carry no within-pose scatter (zero standard errors), so \
-                             the noise can only come from spare poses; record more poses",
-                });
-            }
-            (None, _) => (NoiseSource::Residuals, chi2 / dof as f64),
-            (Some(_), 0) => (NoiseSource::WithinPose, 1.0),
-            (Some(_), _) => {
-                let q99 = ChiSquared::new(dof as f64)
-                    .map(|d| d.inverse_cdf(0.99))
-                    .unwrap_or(f64::INFINITY);
-                if chi2 > q99 {
-                    (NoiseSource::Residuals, chi2 / dof as f64)
-                } else {
-                    (NoiseSource::WithinPose, 1.0)
-                }
-            }
-        };
+        let (noise_source, s2) = noise_scale(w.is_some(), chi2, dof, n_par)?;
         let mut cov = inv * s2;
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         let table = quality::parameter_table(&theta, &cov, model);
@@ -584,21 +632,8 @@ impl OrientationFree {
                 reason: not_converged(&fit, w.as_deref()),
             });
         }
-        // Positive diagonal of L: flipping the sign of a row leaves every norm unchanged.
-        // The parameters are sign-fixed the same way so that the quality refers to them.
         let mut theta = theta;
-        let rows_of = [[3usize, 0, 0], [4, 5, 0], [6, 7, 8]];
-        for row in 0..3 {
-            if theta[rows_of[row][row]] < 0.0 {
-                for &k in &rows_of[row][..=row] {
-                    theta[k] = -theta[k];
-                    for m in 0..9 {
-                        cov[(k, m)] = -cov[(k, m)];
-                        cov[(m, k)] = -cov[(m, k)];
-                    }
-                }
-            }
-        }
+        fix_signs(&mut theta, &mut cov);
         let table = quality::parameter_table(&theta, &cov, model);
         let l = lower(&theta);
         let bias = Vector3::new(theta[0], theta[1], theta[2]);
@@ -616,19 +651,7 @@ impl OrientationFree {
         })?;
         let k = l_inv * rotation.transpose();
         let model_fit = ErrorModel::new(bias, k)?;
-        // dK = -K dL L^-1 (then rotated): entries of K by linear propagation.
-        // The Procrustes rotation is taken as exact (its uncertainty is not propagated).
-        let mut k_std = Matrix3::zeros();
-        for (i, j) in (0..3).flat_map(|i| (0..3).map(move |j| (i, j))) {
-            let grad: SVector<f64, 6> = SVector::from_fn(|c, _| {
-                let (pr, qc) = quality::L_ENTRIES[c];
-                let mut e = Matrix3::zeros();
-                e[(pr, qc)] = 1.0;
-                -(l_inv * e * l_inv * rotation.transpose())[(i, j)]
-            });
-            let sub = cov.fixed_view::<6, 6>(3, 3);
-            k_std[(i, j)] = (grad.transpose() * sub * grad)[(0, 0)].max(0.0).sqrt();
-        }
+        let k_std = matrix_std(&l_inv, &rotation, &cov);
         let mut cal = Calibration::bare(model_fit, self.name());
         cal.bias_std = Some(Vector3::from_fn(|i, _| cov[(i, i)].max(0.0).sqrt()));
         cal.matrix_std = Some(k_std);
@@ -690,6 +713,46 @@ impl OrientationFree {
         Ok(out)
     }
 
+    /// The automatic choice's figures for one model's fit (or its failure).
+    fn score(
+        &self,
+        levels: &[Level],
+        model: NormModel,
+        fit: &Result<Calibration, Error>,
+    ) -> ModelScore {
+        let quality = fit.as_ref().map(|cal| cal.quality.as_ref());
+        match quality {
+            Ok(Some(q)) => {
+                let theta = Theta::from_column_slice(&q.theta);
+                let loo = self.loo_mg(levels, model, &theta);
+                let rms = loo
+                    .as_ref()
+                    .ok()
+                    .map(|v| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
+                let pred = q.predicted_norm_error.rms_mg;
+                ModelScore {
+                    model,
+                    loo_rms_mg: rms,
+                    predicted_rms_mg: Some(pred),
+                    score_mg: rms.map(|l| l.max(pred)),
+                    note: loo.as_ref().err().cloned(),
+                    loo_per_pose_mg: loo.unwrap_or_default(),
+                }
+            }
+            other => ModelScore {
+                model,
+                loo_rms_mg: None,
+                predicted_rms_mg: None,
+                score_mg: None,
+                note: Some(match other {
+                    Err(e) => e.to_string(),
+                    _ => "no fit quality".into(),
+                }),
+                loo_per_pose_mg: Vec::new(),
+            },
+        }
+    }
+
     /// [`ModelSelection::Auto`]: both models; the smaller of max(leave-one-out rms,
     /// predicted rms over the sphere) wins (see [`ModelSelection::Auto`]).
     fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
@@ -708,45 +771,11 @@ impl OrientationFree {
             // explicit `Fixed(Scale)` still fits bias and scale factors.
             if model == NormModel::Scale
                 && let (Err(full_err @ Error::DegenerateDesign { .. }), Ok(cal)) = (&fits[0], &fit)
-                && let Some(q) = &cal.quality
+                && near_axis_only(levels, cal)
             {
-                let theta = Theta::from_column_slice(&q.theta);
-                let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-                let near_axis = directions(&theta, &a)
-                    .iter()
-                    .all(|d| d.abs().max() > 10f64.to_radians().cos());
-                if near_axis {
-                    fit = Err(full_err.clone());
-                }
+                fit = Err(full_err.clone());
             }
-            let score = match &fit {
-                Ok(cal) => {
-                    let q = cal.quality.as_ref().expect("set by solve_model");
-                    let theta = Theta::from_column_slice(&q.theta);
-                    let loo = self.loo_mg(levels, model, &theta);
-                    let rms = loo
-                        .as_ref()
-                        .ok()
-                        .map(|v| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
-                    let pred = q.predicted_norm_error.rms_mg;
-                    ModelScore {
-                        model,
-                        loo_rms_mg: rms,
-                        predicted_rms_mg: Some(pred),
-                        score_mg: rms.map(|l| l.max(pred)),
-                        note: loo.as_ref().err().cloned(),
-                        loo_per_pose_mg: loo.unwrap_or_default(),
-                    }
-                }
-                Err(e) => ModelScore {
-                    model,
-                    loo_rms_mg: None,
-                    predicted_rms_mg: None,
-                    score_mg: None,
-                    note: Some(e.to_string()),
-                    loo_per_pose_mg: Vec::new(),
-                },
-            };
+            let score = self.score(levels, model, &fit);
             fits.push(fit);
             scores.push(score);
         }
@@ -800,6 +829,18 @@ impl OrientationFree {
 
 /// The candidates of [`ModelSelection::Auto`], in the order scored.
 const MODELS: [NormModel; 2] = [NormModel::Full, NormModel::Scale];
+
+/// Whether every pose of a fit lies within 10 deg of an axis.
+fn near_axis_only(levels: &[Level], cal: &Calibration) -> bool {
+    let Some(q) = &cal.quality else {
+        return false;
+    };
+    let theta = Theta::from_column_slice(&q.theta);
+    let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
+    directions(&theta, &a)
+        .iter()
+        .all(|d| d.abs().max() > 10f64.to_radians().cos())
+}
 
 /// Cross-axis terms of the full model, linearised at `theta` (a scale-model solution,
 /// cross terms 0) with the within-pose weights: those above [`MAX_PARAMETER_STD`] or
