@@ -142,7 +142,7 @@ fn table5(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let nominal = nominal_mps2();
     let group1: Vec<Level> = lv.iter().step_by(2).cloned().collect();
-    let six = Paper::new(1.0, 0.0)?.solve(&lv)?;
+    let six = Paper::new(1.0, 0.0)?.solve(lv)?;
     let methods: Vec<(String, Result<twelve_pos::Calibration, twelve_pos::Error>)> = vec![
         ("six-position (one group of Eqs. 5-7)".into(), Ok(six)),
         (
@@ -152,11 +152,11 @@ fn table5(
         ("paper (alpha = beta = 0.5)".into(), Ok(paper.clone())),
         (
             "least squares (12 positions)".into(),
-            LeastSquares::default().solve(&lv),
+            LeastSquares::default().solve(lv),
         ),
         (
             "orientation-free (12 positions)".into(),
-            OrientationFree::default().solve(&lv),
+            OrientationFree::default().solve(lv),
         ),
     ];
     let mut rmse = RmseTable::default();
