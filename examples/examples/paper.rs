@@ -162,16 +162,16 @@ fn table5(
     let mut rmse = RmseTable::default();
     rmse.push(
         "uncalibrated",
-        &SweepTable::evaluate(Axis::Roll, &roll, &nominal, &nominal),
-        &SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &nominal),
+        &SweepTable::evaluate(Axis::Roll, roll, &nominal, &nominal),
+        &SweepTable::evaluate(Axis::Pitch, pitch, &nominal, &nominal),
     );
     let mut skipped = Vec::new();
     for (name, cal) in &methods {
         match cal {
             Ok(c) => rmse.push(
                 name.clone(),
-                &SweepTable::evaluate(Axis::Roll, &roll, &nominal, &c.model),
-                &SweepTable::evaluate(Axis::Pitch, &pitch, &nominal, &c.model),
+                &SweepTable::evaluate(Axis::Roll, roll, &nominal, &c.model),
+                &SweepTable::evaluate(Axis::Pitch, pitch, &nominal, &c.model),
             ),
             Err(e) => skipped.push(format!("{name}: not applicable ({e})")),
         }
