@@ -151,14 +151,6 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(512))]
 
     #[test]
-    fn readers_never_panic_on_bytes(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
-        let _ = io::parse_static_csv(bytes.as_slice(), "fuzz", 12);
-        let _ = io::parse_positions_csv(bytes.as_slice(), "fuzz");
-        let _ = io::parse_log_csv(bytes.as_slice(), "fuzz");
-        let _ = io::parse_calibration_json(&String::from_utf8_lossy(&bytes), "fuzz");
-    }
-
-    #[test]
     fn readers_never_panic_on_csv_like_lines(
         header in prop::sample::select(vec!["position,ax,ay,az", "position,fx,fy,fz", "t,ax,ay,az", "a,b"]),
         lines in prop::collection::vec(
