@@ -5,14 +5,16 @@
 //!     [--method paper|least-squares|ferraris] [--prefilter mean|median|rpf]
 //!     [--particles N] [--kernel gaussian|epanechnikov] [--resampler systematic|...]
 //!     [--likelihood student-t|gaussian] [--seed S]
-//!     [--alpha A --beta B] [--output result.json]
+//!     [--alpha A --beta B] [--output result.json|-] [--quiet] [--force]
 //! cargo run --release --example calibrate -- --log handheld.csv [--rate HZ]
 //!     [--columns ax,ay,az] [--time-column t] [--time-unit s|ms|us]
 //!     [--model auto|full|scale] [--report report.svg] [--output result.json]
 //! ```
 //! Without `--input` it simulates a paper-like session (12 positions, 50 Hz x 40 s) and
 //! compares the result with the truth and with a pitch sweep (Table 4 style).
-//! On bad input it prints one line `error: FILE:LINE:COLUMN: what was expected` and exits 1.
+//! On bad input it prints one line `error: FILE:LINE:COLUMN: what was expected` and exits 1;
+//! a malformed command line exits 2. With `--output -` the JSON goes to stdout and the
+//! report to stderr.
 
 use std::process::ExitCode;
 
