@@ -1,8 +1,5 @@
 use crate::Error;
 
-/// Standard gravity g_n = 9.80665 m/s^2 (CGPM 1901), the default conversion from g to m/s^2.
-pub const STANDARD_GRAVITY: f64 = 9.806_65;
-
 // WGS-84 defining and derived constants (NIMA TR8350.2, 3rd ed., Tables 3.1-3.4).
 const GAMMA_E: f64 = 9.780_325_335_9; // normal gravity at the equator, m/s^2
 const SOMIGLIANA_K: f64 = 0.001_931_852_652_41;

@@ -9,6 +9,13 @@
 //!   factors, its off-diagonal terms the misalignment / cross-axis sensitivity.
 //! - Correction is `f = K^-1 (A - b)`; multiply by [`local_gravity`] for m/s^2.
 //!
+//! # Firmware (`no_std`)
+//! With `default-features = false` the crate builds without the standard library and
+//! without allocation: [`ErrorModel`] (construction, `measure`, `correct`) and
+//! [`Correction`], the correction as plain `f32` or `f64` arrays that a firmware image
+//! holds as a `const` (the `calibrate --export rust=...` snippet writes one). The
+//! simulator and [`local_gravity`] need the default feature `std`.
+//!
 //! # Example
 //! ```
 //! use accel_model::ErrorModel;
@@ -19,21 +26,31 @@
 //! assert!((model.correct(&a) - f).norm() < 1e-12);
 //! # Ok::<(), accel_model::Error>(())
 //! ```
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]
 
+mod correction;
 mod error;
+#[cfg(feature = "std")]
 mod gravity;
 mod model;
+#[cfg(feature = "std")]
 pub mod sim;
 
+pub use correction::Correction;
 pub use error::Error;
-pub use gravity::{STANDARD_GRAVITY, local_gravity};
+#[cfg(feature = "std")]
+pub use gravity::local_gravity;
 pub use model::{Decomposition, ErrorModel, MAX_CONDITION};
+
+/// Standard gravity g_n = 9.80665 m/s^2 (CGPM 1901), the default conversion from g to m/s^2.
+pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
 // The crates whose types appear in this crate's signatures (vectors, the simulator's RNG).
 pub use nalgebra;
+#[cfg(feature = "std")]
 pub use rand;
 
 /// The crate README's example, compiled and run as a doctest.

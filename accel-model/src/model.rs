@@ -158,7 +158,7 @@ impl ErrorModel {
 
     /// `K` as row-major nested arrays (the JSON file layout).
     pub fn matrix_rows(&self) -> [[f64; 3]; 3] {
-        std::array::from_fn(|i| std::array::from_fn(|j| self.matrix[(i, j)]))
+        core::array::from_fn(|i| core::array::from_fn(|j| self.matrix[(i, j)]))
     }
 
     /// `K^-1`, g per sensor unit (cached).
@@ -179,6 +179,24 @@ impl ErrorModel {
     /// Specific force `f = K^-1 (A - b)` in g from raw output `A` (sensor units).
     pub fn correct(&self, a: &Vector3<f64>) -> Vector3<f64> {
         self.inverse * (a - self.bias)
+    }
+
+    /// The correction as plain `f64` arrays (see [`Correction`](crate::Correction)).
+    pub fn correction(&self) -> crate::Correction<f64> {
+        crate::Correction::new(
+            (*self.bias()).into(),
+            core::array::from_fn(|i| core::array::from_fn(|j| self.inverse[(i, j)])),
+        )
+    }
+
+    /// The correction in `f32` for firmware without a double-precision unit: `K^-1` and
+    /// `b` rounded to `f32` (relative error about 6e-8 per entry).
+    pub fn correction_f32(&self) -> crate::Correction<f32> {
+        let c = self.correction();
+        crate::Correction::new(
+            c.bias().map(|v| v as f32),
+            c.k_inv().map(|row| row.map(|v| v as f32)),
+        )
     }
 
     /// Splits `K` into scale factors and misalignment.
@@ -245,6 +263,24 @@ mod tests {
             // Relative to the scale of the numbers involved: |b| / min scale.
             let scale = 1.0 + model.bias().norm() / model.decompose().scale.min();
             prop_assert!((back - f).norm() <= 1e-9 * scale, "{back} vs {f}");
+        }
+
+        #[test]
+        fn array_correction_matches_the_model(model in arb_model(), f in prop::array::uniform3(-4.0..4.0f64)) {
+            let a = model.measure(&Vector3::from(f));
+            let want = model.correct(&a);
+            let got = model.correction().correct(a.into());
+            // Same arithmetic, other grouping: rounding only.
+            let scale = 1.0 + (a - model.bias()).norm() * model.inverse().norm();
+            prop_assert!((Vector3::from(got) - want).norm() <= 1e-14 * scale);
+            // f32: every input and entry rounded to 24 bits (relative 6e-8); A - b cancels
+            // up to |A| / |A - b|, so the bound carries |A| and |b|.
+            let got32 = model.correction_f32().correct(a.map(|v| v as f32).into());
+            let got32 = Vector3::new(f64::from(got32[0]), f64::from(got32[1]), f64::from(got32[2]));
+            let bound = 8.0 * f64::from(f32::EPSILON)
+                * (a.norm() + model.bias().norm())
+                * model.inverse().norm();
+            prop_assert!((got32 - want).norm() <= bound + 1e-6, "{got32} vs {want} (bound {bound})");
         }
 
         #[test]

@@ -10,6 +10,11 @@
 //!   2 s (each axis up and down, tilts in the x-z and y-z planes, placed by hand to 2 deg),
 //!   written with metadata lines, `ax,ay,az,gx,gy,gz` columns and no time column: read it
 //!   with `calibrate --log consumer.csv --rate 100`.
+//! - `batch`: `--out` is a directory that receives `--units` unit logs (consumer parts in
+//!   counts, `t,ax,ay,az`), per 20 units 15 good, one with a 0.15 g bias, one with a
+//!   scale 8 % off, one corrupted cell, one empty file and one log in motion throughout:
+//!   `calibrate --batch DIR --output-dir OUT --max-bias 0.1 --max-scale-error 0.05
+//!   --max-norm-error-mg 10 --nominal-scale 16384`.
 
 use clap::Parser;
 use examples::write_log_csv;
@@ -26,17 +31,25 @@ struct Args {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Session style: random or consumer.
+    /// Session style: random, consumer or batch.
     #[arg(long, default_value = "random")]
     style: String,
+    /// Batch style: number of units.
+    #[arg(long, default_value_t = 200)]
+    units: usize,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
+    if a.style == "batch" {
+        let units = examples::write_batch(&a.out, a.units, a.seed)?;
+        println!("wrote {} unit logs to {}", units.len(), a.out);
+        return Ok(());
+    }
     let truth = match a.style.as_str() {
         "random" => write_log_csv(&a.out, a.poses, a.seed)?,
         "consumer" => examples::write_consumer_log(&a.out, a.seed)?,
-        other => return Err(format!("--style {other}: expected random or consumer").into()),
+        other => return Err(format!("--style {other}: expected random, consumer or batch").into()),
     };
     println!(
         "wrote {} ({} style); true bias {:?} (units of the log)",

@@ -98,7 +98,7 @@ pub enum LikelihoodArg {
 ///
 /// Options that only apply to one mode (--alpha with --method paper, --particles with
 /// --prefilter rpf, the log options with --log) are warned about when given elsewhere.
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, Parser)]
 #[command(name = "calibrate", version, allow_negative_numbers = true)]
 pub struct Args {
     /// Static samples CSV `position,ax,ay,az` (raw sensor units). Omit to simulate.
@@ -186,6 +186,34 @@ pub struct Args {
     /// No report and no progress; errors and warnings still go to standard error.
     #[arg(long)]
     pub quiet: bool,
+    /// Also write the result as FORMAT=PATH: imu-tk, imucal, ardupilot, px4, c-header,
+    /// rust or json (repeatable). What a format cannot hold is a warning on stderr.
+    #[arg(long)]
+    pub export: Vec<String>,
+    /// Gravity for --export formats in m/s^2, m/s^2 per g [default: 9.81 for imucal
+    /// (its default), 9.80665 otherwise].
+    #[arg(long)]
+    pub gravity: Option<f64>,
+    /// Many units: every *.csv in DIR is one unit's recording (a log, or static samples
+    /// `position,...` with --positions), solved in parallel; needs --output-dir. Exit code
+    /// 1 when any unit fails.
+    #[arg(long, conflicts_with_all = ["input", "log"])]
+    pub batch: Option<String>,
+    /// Batch: where UNIT.json and summary.csv go.
+    #[arg(long)]
+    pub output_dir: Option<String>,
+    /// Batch: largest bias |b_i| / K_ii, g.
+    #[arg(long)]
+    pub max_bias: Option<f64>,
+    /// Batch: largest scale error |K_ii / nominal - 1| (e.g. 0.05 for 5 %).
+    #[arg(long)]
+    pub max_scale_error: Option<f64>,
+    /// Batch: largest predicted rms norm error over the sphere, mg (logs, orientation-free).
+    #[arg(long)]
+    pub max_norm_error_mg: Option<f64>,
+    /// Batch: nominal scale factor, sensor units per g [default: the batch's median per axis].
+    #[arg(long)]
+    pub nominal_scale: Option<f64>,
 }
 
 /// An RPF prefilter estimated to take longer than this is refused without `--force`.
@@ -221,9 +249,23 @@ impl<'a> Streams<'a> {
         }
     }
 
+    /// The same streams with the report and progress off (a batch unit).
+    pub fn silenced(self) -> Self {
+        Self {
+            quiet: true,
+            progress: false,
+            ..self
+        }
+    }
+
+    /// Whether progress lines are wanted (a terminal, not --quiet).
+    pub fn wants_progress(&self) -> bool {
+        self.progress
+    }
+
     /// One or more report lines. A closed stream (`| head`) is the reader's choice and
     /// is not an error, so write failures are ignored here.
-    fn say(&self, text: &str) {
+    pub(crate) fn say(&self, text: &str) {
         if self.quiet {
             return;
         }
@@ -237,7 +279,7 @@ impl<'a> Streams<'a> {
     }
 
     /// A line on the error stream (warnings, estimates), also with --quiet.
-    fn warn(&self, text: &str) {
+    pub(crate) fn warn(&self, text: &str) {
         let _ = writeln!(self.err.borrow_mut(), "{text}");
     }
 }
@@ -275,35 +317,25 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         )
         .into());
     }
-    let solver = solver(args, method)?;
-    let prefilter = prefilter(args)?;
-    let (cal, intervals) = match (&args.input, &args.log) {
-        (_, Some(path)) => {
-            let (cal, intervals) =
-                from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
-            (cal, Some(intervals))
+    let exports: Vec<crate::convert::Target> = args
+        .export
+        .iter()
+        .map(|t| crate::convert::parse_target(t))
+        .collect::<Result<_, _>>()?;
+    if let Some(dir) = &args.batch {
+        return crate::batch::run(args, dir, streams);
+    }
+    let file = match (&args.input, &args.log) {
+        (_, Some(path)) => calibrate_file(args, path, false, &table, streams)?.1,
+        (Some(path), None) => calibrate_file(args, path, true, &table, streams)?.1,
+        (None, None) => {
+            let prefilter = prefilter(args)?;
+            let solver = solver(args, method)?;
+            let cal = simulate(args, &table, prefilter.as_ref(), solver.as_ref(), streams)?;
+            json_file(args, &cal, &table, prefilter.name(), None)
         }
-        (Some(path), None) => {
-            let samples = io::read_static_csv(path, table.len())?;
-            let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(&table), streams)?;
-            let cal = solver.solve(&lv)?;
-            streams.say(&format!(
-                "{path}: {} positions ({}), {} samples, prefilter {}",
-                table.len(),
-                table.name(),
-                samples.iter().map(Vec::len).sum::<usize>(),
-                prefilter.name()
-            ));
-            streams.say(&calibration_text(&cal, None, "sensor units"));
-            (cal, None)
-        }
-        (None, None) => (
-            simulate(args, &table, prefilter.as_ref(), solver.as_ref(), streams)?,
-            None,
-        ),
     };
     if let Some(out) = &args.output {
-        let file = json_file(args, &cal, &table, prefilter.name(), intervals);
         if out == "-" {
             io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", &file)?;
         } else {
@@ -311,7 +343,57 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
             streams.say(&format!("wrote {out}"));
         }
     }
+    for t in &exports {
+        if let Some(w) = crate::convert::write_target(&file, t, args.gravity)? {
+            streams.warn(&w);
+        }
+        streams.say(&format!("wrote {}", t.path));
+    }
     Ok(())
+}
+
+/// The method `args` ask for (least squares for static files, orientation-free for logs).
+fn method_of(args: &Args, is_static: bool) -> Method {
+    args.method.unwrap_or(if is_static {
+        Method::LeastSquares
+    } else {
+        Method::OrientationFree
+    })
+}
+
+/// Calibrates one recording (static samples, or a log) with the settings of `args`;
+/// returns the calibration and its JSON file with the run's provenance.
+pub(crate) fn calibrate_file(
+    args: &Args,
+    path: &str,
+    is_static: bool,
+    table: &PositionTable,
+    streams: &Streams,
+) -> Result<(Calibration, twelve_pos::CalibrationFile), Box<dyn std::error::Error>> {
+    let method = method_of(args, is_static);
+    if !is_static && method != Method::OrientationFree {
+        return Err(format!("{path}: a log records unknown orientations: use --method orientation-free (the default for logs)").into());
+    }
+    let solver = solver(args, method)?;
+    let prefilter = prefilter(args)?;
+    if !is_static {
+        let (cal, intervals) = from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
+        let file = json_file(args, &cal, table, prefilter.name(), Some(intervals));
+        return Ok((cal, file));
+    }
+    let samples = io::read_static_csv(path, table.len())?;
+    let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(table), streams)?;
+    let cal = solver.solve(&lv).map_err(|e| format!("{path}: {e}"))?;
+    streams.say(&format!(
+        "{path}: {} positions ({}), {} samples, prefilter {}",
+        table.len(),
+        table.name(),
+        samples.iter().map(Vec::len).sum::<usize>(),
+        prefilter.name()
+    ));
+    streams.say(&calibration_text(&cal, None, "sensor units"));
+    let file = json_file(args, &cal, table, prefilter.name(), None);
+    Ok((cal, file))
 }
 
 /// Options given that the chosen mode does not use, each as a warning line.
@@ -343,12 +425,14 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
     let paper = method == Method::Paper;
     check(args.alpha.is_some() && !paper, "--alpha", "--method paper");
     check(args.beta.is_some() && !paper, "--beta", "--method paper");
+    // A batch may hold logs and static files: its log options are not ignored.
+    let batch = args.batch.is_some();
     check(
-        args.model.is_some() && method != Method::OrientationFree,
+        args.model.is_some() && method != Method::OrientationFree && !batch,
         "--model",
         "--method orientation-free",
     );
-    let log = args.log.is_some();
+    let log = args.log.is_some() || batch;
     for (given, name) in [
         (args.columns.is_some(), "--columns"),
         (args.time_column.is_some(), "--time-column"),
@@ -362,14 +446,43 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         check(given && !log, name, "--log");
     }
     check(
-        args.positions.is_some() && log,
+        args.positions.is_some() && args.log.is_some(),
         "--positions",
         "--input (a log's poses are detected, not numbered)",
+    );
+    for (given, name) in [
+        (args.output_dir.is_some(), "--output-dir"),
+        (args.max_bias.is_some(), "--max-bias"),
+        (args.max_scale_error.is_some(), "--max-scale-error"),
+        (args.max_norm_error_mg.is_some(), "--max-norm-error-mg"),
+        (args.nominal_scale.is_some(), "--nominal-scale"),
+    ] {
+        check(given && !batch, name, "--batch");
+    }
+    check(
+        batch && args.output.is_some(),
+        "--output",
+        "a single recording (a batch writes --output-dir)",
+    );
+    check(
+        batch && !args.export.is_empty(),
+        "--export",
+        "a single recording",
+    );
+    check(
+        batch && args.report.is_some(),
+        "--report",
+        "a single recording",
+    );
+    check(
+        args.gravity.is_some() && args.export.is_empty(),
+        "--gravity",
+        "--export",
     );
     out
 }
 
-fn position_table(args: &Args) -> Result<PositionTable, twelve_pos::Error> {
+pub(crate) fn position_table(args: &Args) -> Result<PositionTable, twelve_pos::Error> {
     Ok(match args.positions.as_deref() {
         None | Some("paper-twelve") => PositionTable::paper_twelve(),
         Some("classic-six") => PositionTable::classic_six(),

@@ -3,7 +3,9 @@
 #![forbid(unsafe_code)]
 
 pub mod apply;
+pub mod batch;
 pub mod calibrate;
+pub mod convert;
 pub mod figures;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
@@ -257,6 +259,141 @@ pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn s
     }
     std::fs::write(path, text)?;
     Ok(sim.model().clone())
+}
+
+/// Simulates one production unit: a consumer part (16384 counts per g, 4 mg noise,
+/// 1-count quantisation, 100 Hz) with the true model `model` (counts), held through the
+/// consumer session of nine poses, written as `t,ax,ay,az` (s, counts).
+pub fn write_unit_log(
+    path: &str,
+    model: ErrorModel,
+    seed: u64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use accel_model::sim::{SensorSim, consumer_hand_session};
+    use rand::{SeedableRng, rngs::StdRng};
+    use std::fmt::Write;
+    let sim = SensorSim::new(model)
+        .with_noise(Vector3::repeat(0.004 * 16384.0))
+        .with_quantization(1.0)
+        .with_rate(100.0);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let rec = sim.hand_session(&consumer_hand_session(&mut rng), &mut rng)?;
+    let mut text = String::from("t,ax,ay,az\n");
+    for (k, a) in rec.samples.iter().enumerate() {
+        writeln!(text, "{:.2},{},{},{}", k as f64 * 0.01, a.x, a.y, a.z)?;
+    }
+    std::fs::write(path, text)?;
+    Ok(())
+}
+
+/// What a simulated batch unit is meant to show in the summary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnitKind {
+    /// Within the limits of [`BATCH_LIMITS`].
+    Good,
+    /// A bias of 0.15 g on one axis (limit 0.1 g).
+    BiasOut,
+    /// A scale factor 8 % off nominal on one axis (limit 5 %).
+    ScaleOut,
+    /// A corrupted cell on line 500.
+    BadCell,
+    /// An empty file.
+    Empty,
+    /// A log in motion from the start (no still period).
+    Motion,
+}
+
+/// The acceptance limits the simulated batch is made for: `--max-bias 0.1
+/// --max-scale-error 0.05 --max-norm-error-mg 10 --nominal-scale 16384`.
+pub const BATCH_LIMITS: [&str; 8] = [
+    "--max-bias",
+    "0.1",
+    "--max-scale-error",
+    "0.05",
+    "--max-norm-error-mg",
+    "10",
+    "--nominal-scale",
+    "16384",
+];
+
+/// Writes `count` simulated unit logs into `dir` (`unit-000.csv` ...): per 20 units, 15
+/// good ones (bias within +-0.05 g, scale within +-2 %, cross-axis within +-1 %), one
+/// of each out-of-limit kind and one of each malformed kind. Returns each unit's name
+/// and kind.
+pub fn write_batch(
+    dir: &str,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<(String, UnitKind)>, Box<dyn std::error::Error>> {
+    use rand::{RngExt, SeedableRng, rngs::StdRng};
+    std::fs::create_dir_all(dir)?;
+    let kinds = [
+        UnitKind::BiasOut,
+        UnitKind::ScaleOut,
+        UnitKind::BadCell,
+        UnitKind::Empty,
+        UnitKind::Motion,
+    ];
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(count);
+    for u in 0..count {
+        let kind = if u % 20 < 15 {
+            UnitKind::Good
+        } else {
+            kinds[u % 20 - 15]
+        };
+        let name = format!("unit-{u:03}");
+        let path = format!("{dir}/{name}.csv");
+        let lsb = 16384.0;
+        let mut bias = Vector3::from_fn(|_, _| rng.random_range(-0.05..0.05));
+        let mut scale = Vector3::from_fn(|_, _| 1.0 + rng.random_range(-0.02..0.02));
+        let axis = u % 3;
+        match kind {
+            UnitKind::BiasOut => bias[axis] = 0.15,
+            UnitKind::ScaleOut => scale[axis] = 1.08,
+            _ => {}
+        }
+        let m = Matrix3::from_fn(|i, j| {
+            if i == j {
+                1.0
+            } else {
+                rng.random_range(-0.01..0.01)
+            }
+        });
+        let model = ErrorModel::new(bias * lsb, Matrix3::from_diagonal(&scale) * m * lsb)?;
+        match kind {
+            UnitKind::Empty => std::fs::write(&path, "")?,
+            UnitKind::Motion => {
+                use std::fmt::Write;
+                let mut text = String::from("t,ax,ay,az\n");
+                for k in 0..3000 {
+                    let a = 0.002 * k as f64;
+                    let f = Vector3::new(a.sin(), (0.7 * a).sin() * a.cos(), a.cos());
+                    let r = model.measure(&f);
+                    writeln!(
+                        text,
+                        "{:.2},{:.0},{:.0},{:.0}",
+                        k as f64 * 0.01,
+                        r.x,
+                        r.y,
+                        r.z
+                    )?;
+                }
+                std::fs::write(&path, text)?;
+            }
+            _ => {
+                write_unit_log(&path, model, seed.wrapping_add(u as u64))?;
+                if kind == UnitKind::BadCell {
+                    let text = std::fs::read_to_string(&path)?;
+                    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+                    lines[499] = "4.98,12,oops,16001".into();
+                    std::fs::write(&path, lines.join("\n") + "\n")?;
+                }
+            }
+        }
+        out.push((name, kind));
+    }
+    Ok(out)
 }
 
 /// The programs' exit convention: success, or one line `error: ...` on stderr and exit

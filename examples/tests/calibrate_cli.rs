@@ -406,3 +406,155 @@ fn apply_reads_what_calibrate_reads_and_names_its_errors() {
         "{err}"
     );
 }
+
+#[test]
+fn a_batch_of_200_units_names_each_failure() {
+    use examples::{BATCH_LIMITS, UnitKind, write_batch};
+    let dir = std::env::temp_dir().join(format!("batch-{}", std::process::id()));
+    let (input, out) = (dir.join("in"), dir.join("out"));
+    let units = write_batch(input.to_str().unwrap(), 200, 7).unwrap();
+    let mut args = vec![
+        "--batch",
+        input.to_str().unwrap(),
+        "--output-dir",
+        out.to_str().unwrap(),
+    ];
+    args.extend(BATCH_LIMITS);
+    let (r, report, _) = run_captured(&args);
+    // Exit code 1: some units failed; the batch itself ran to the end.
+    let err = r.unwrap_err();
+    assert!(err.contains("50 of 200 units failed"), "{err}");
+    assert!(report.contains("150 passed"), "{report}");
+    let mut rdr = csv::Reader::from_path(out.join("summary.csv")).unwrap();
+    let header = rdr.headers().unwrap().clone();
+    assert_eq!(
+        [&header[0], &header[1], &header[2]],
+        ["unit", "status", "reason"]
+    );
+    let rows: Vec<csv::StringRecord> = rdr.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 200);
+    for ((name, kind), row) in units.iter().zip(&rows) {
+        assert_eq!(&row[0], name);
+        let (status, reason) = (&row[1], &row[2]);
+        let axis = ["x", "y", "z"][name[5..].parse::<usize>().unwrap() % 3];
+        let ok = match kind {
+            UnitKind::Good => status == "pass" && reason.is_empty(),
+            UnitKind::BiasOut => {
+                status == "fail"
+                    && reason.starts_with(&format!("bias {axis} "))
+                    && !reason.contains("scale")
+            }
+            UnitKind::ScaleOut => {
+                status == "fail"
+                    && reason.starts_with(&format!("scale {axis} "))
+                    && !reason.contains("bias")
+            }
+            UnitKind::BadCell => {
+                status == "error" && reason.contains(&format!("{name}.csv:500:3:"))
+            }
+            UnitKind::Empty => status == "error" && reason.contains("empty file"),
+            UnitKind::Motion => status == "error" && reason.contains("not still"),
+        };
+        assert!(ok, "{name} ({kind:?}): {status}, {reason}");
+        // Every calibrated unit has its JSON; the failed readings have none.
+        assert_eq!(
+            out.join(format!("{name}.json")).exists(),
+            status != "error",
+            "{name}"
+        );
+    }
+    // A good unit's JSON is a calibration file with its name.
+    let good = twelve_pos::io::read_calibration_json(out.join("unit-000.json")).unwrap();
+    assert_eq!(good.extra["unit"], "unit-000");
+    // A batch without --output-dir, or of an empty directory, is refused up front.
+    let err = run_with(&["--batch", input.to_str().unwrap()]).unwrap_err();
+    assert!(err.contains("--output-dir"), "{err}");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let err = run_with(&[
+        "--batch",
+        empty.to_str().unwrap(),
+        "--output-dir",
+        out.to_str().unwrap(),
+    ])
+    .unwrap_err();
+    assert!(err.contains("no *.csv"), "{err}");
+}
+
+#[test]
+fn export_writes_every_format_and_states_what_is_lost() {
+    let dir = std::env::temp_dir().join(format!("export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |name: &str| dir.join(name).display().to_string();
+    let specs: Vec<String> = [
+        ("imu-tk", "imu.calib"),
+        ("imucal", "imucal.json"),
+        ("ardupilot", "ap.param"),
+        ("px4", "px4.params"),
+        ("c-header", "accel.h"),
+        ("rust", "accel.rs"),
+        ("json", "copy.json"),
+    ]
+    .iter()
+    .map(|(f, n)| format!("{f}={}", p(n)))
+    .collect();
+    let result = p("result.json");
+    let mut args = vec!["--quiet", "--output", result.as_str()];
+    for s in &specs {
+        args.extend(["--export", s.as_str()]);
+    }
+    // The simulated sensor is in m/s^2 with cross-axis terms: the autopilot formats hold
+    // its diagonal and say what they drop.
+    let (r, _, err) = run_captured(&args);
+    r.unwrap();
+    assert!(
+        err.contains("ap.param (ardupilot): cross-axis terms"),
+        "{err}"
+    );
+    assert!(err.contains("px4.params (px4): cross-axis terms"), "{err}");
+    assert!(!err.contains("imu.calib"), "{err}");
+    for s in &specs {
+        let path = s.split_once('=').unwrap().1;
+        assert!(std::fs::metadata(path).unwrap().len() > 50, "{path}");
+    }
+    // convert: back from imu_tk and imucal to this workspace's JSON, equal to the result.
+    let original = twelve_pos::io::read_calibration_json(p("result.json"))
+        .unwrap()
+        .model()
+        .unwrap();
+    for (from, g) in [("imu-tk", "9.80665"), ("imucal", "9.81")] {
+        let name = if from == "imu-tk" {
+            "imu.calib"
+        } else {
+            "imucal.json"
+        };
+        let back = p(&format!("back-{from}.json"));
+        let a = examples::convert::Args::try_parse_from([
+            "convert",
+            "--from",
+            &format!("{from}={}", p(name)),
+            "--to",
+            &format!("json={back}"),
+            "--gravity",
+            g,
+        ])
+        .unwrap();
+        let mut warn = Vec::new();
+        examples::convert::run(&a, &mut warn).unwrap();
+        assert!(warn.is_empty());
+        let m = twelve_pos::io::read_calibration_json(&back)
+            .unwrap()
+            .model()
+            .unwrap();
+        assert!(
+            (m.matrix() - original.matrix()).abs().max() < 1e-12,
+            "{from}"
+        );
+        assert!((m.bias() - original.bias()).abs().max() < 1e-12, "{from}");
+    }
+    // Bad specs are refused before any work.
+    let err = run_with(&["--export", "mavlink=x"]).unwrap_err();
+    assert!(err.contains("imu-tk") && err.contains("json"), "{err}");
+    let err = run_with(&["--export", "ardupilot"]).unwrap_err();
+    assert!(err.contains("FORMAT=PATH"), "{err}");
+}

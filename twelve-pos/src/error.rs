@@ -149,6 +149,22 @@ pub enum Error {
         /// Which unit or option would make it plausible.
         advice: String,
     },
+    /// An unknown or unsupported calibration format name.
+    #[error("unknown or unsupported format '{name}'; formats: {known}")]
+    InvalidFormat {
+        /// The name given.
+        name: String,
+        /// The names that work here.
+        known: String,
+    },
+    /// A calibration whose units do not fit the target format.
+    #[error("{what}: {expected}")]
+    UnitMismatch {
+        /// What was found.
+        what: String,
+        /// What the format needs.
+        expected: String,
+    },
     /// An error of the underlying error model (e.g. a singular estimated `K`).
     #[error(transparent)]
     Model(#[from] accel_model::Error),

@@ -21,6 +21,8 @@
 //!   predicted norm error over the sphere, weak parameters, model choice).
 //! - [`io`]: CSV readers (errors name file, line and column), continuous logs in other
 //!   tools' layouts, and JSON calibration files (to a path or any `io::Write`).
+//! - [`interop`]: export and import in imu_tk, imucal, ArduPilot and PX4 formats, and a C
+//!   header and Rust `const` for firmware.
 //! - `report` (feature `report`): the calibration report as SVG.
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
@@ -53,6 +55,7 @@
 mod calibration;
 pub mod detect;
 mod error;
+pub mod interop;
 pub mod io;
 mod level;
 pub mod position;

@@ -120,3 +120,48 @@ fn least_squares_and_paper_bias_on_hand_placed_data() {
     );
     assert!(ls.chi2_reduced.unwrap().max() > 10.0);
 }
+
+#[test]
+fn imucal_file_imports_to_what_ferraris_computes_and_exports_back() {
+    use twelve_pos::interop::{Format, export, import};
+    let text =
+        std::fs::read_to_string(format!("{DIR}/ferraris_reference_calibration.json")).unwrap();
+    let g = Format::Imucal.default_gravity();
+    assert_eq!(g, 9.81, "imucal's Ferraris default expected_g");
+    let imported = import(
+        &text,
+        "ferraris_reference_calibration.json",
+        Format::Imucal,
+        g,
+    )
+    .unwrap();
+    let ours = Ferraris.solve(&imucal_levels(&Mean)).unwrap().model;
+    for i in 0..3 {
+        let rel = (imported.bias()[i] - ours.bias()[i]).abs() / ours.bias()[i].abs();
+        assert!(rel < 1e-6, "bias {i}: {rel:e}");
+    }
+    let rel = (imported.matrix() - ours.matrix()).abs().max() / ours.matrix().abs().max();
+    assert!(rel < 1e-6, "matrix: {rel:e}");
+    // Ours exported in imucal's layout: the same K_a, R_a and b_a as imucal's own file.
+    let out = export(&ours, Format::Imucal, g, "a.u.").unwrap();
+    assert!(out.lost.is_none());
+    let mine: serde_json::Value = serde_json::from_str(&out.text).unwrap();
+    let theirs: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for key in ["K_a", "R_a"] {
+        for i in 0..3 {
+            for j in 0..3 {
+                let (a, b) = (
+                    mine[key][i][j].as_f64().unwrap(),
+                    theirs[key][i][j].as_f64().unwrap(),
+                );
+                assert!(
+                    (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+                    "{key}[{i}][{j}]: {a} vs {b}"
+                );
+            }
+        }
+    }
+    for key in ["cal_type", "acc_unit", "_format_version"] {
+        assert_eq!(mine[key], theirs[key], "{key}");
+    }
+}

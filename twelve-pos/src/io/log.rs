@@ -273,6 +273,15 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
         push_row(&mut log, text, &lay, format, source, number)?;
     }
     let Some(lay) = layout else {
+        if skipped == 0 {
+            return Err(csv_error(
+                source,
+                1,
+                0,
+                "empty file: expected a header naming the accelerometer columns, then samples"
+                    .into(),
+            ));
+        }
         let [x, y, z] = &format.columns;
         let seen = first_header_like
             .map(|(n, t)| {

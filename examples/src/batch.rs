@@ -1,0 +1,272 @@
+//! `calibrate --batch DIR --output-dir OUT`: one recording per unit, solved in parallel
+//! (rayon, one unit per task), a JSON per unit and `summary.csv` with acceptance limits.
+//! A bad file fails its unit with the reason, never the batch.
+
+use std::{
+    path::{Path, PathBuf},
+    sync::atomic::{AtomicUsize, Ordering},
+};
+
+use rayon::prelude::*;
+use twelve_pos::{Calibration, PositionTable};
+
+use crate::calibrate::{Args, Streams};
+
+/// Acceptance limits of a batch; `None` is not checked.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Limits {
+    /// Largest |b_i| / K_ii, g.
+    pub max_bias_g: Option<f64>,
+    /// Largest |K_ii / nominal_i - 1| (dimensionless).
+    pub max_scale_error: Option<f64>,
+    /// Largest predicted rms norm error over the sphere, mg (orientation-free fits).
+    pub max_norm_error_mg: Option<f64>,
+}
+
+/// One unit's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unit {
+    /// The file stem.
+    pub name: String,
+    /// The calibration, or why there is none.
+    pub result: Result<Calibration, String>,
+}
+
+/// The unit's figures checked against the limits: the violations, empty when it passes.
+pub fn violations(cal: &Calibration, nominal: &[f64; 3], limits: &Limits) -> Vec<String> {
+    let k = cal.model.matrix();
+    let b = cal.model.bias();
+    let mut out = Vec::new();
+    if let Some(max) = limits.max_bias_g {
+        for i in 0..3 {
+            let bias_g = b[i].abs() / k[(i, i)].abs();
+            if bias_g > max {
+                out.push(format!(
+                    "bias {} {:.4} g over --max-bias {max}",
+                    ["x", "y", "z"][i],
+                    bias_g
+                ));
+            }
+        }
+    }
+    if let Some(max) = limits.max_scale_error {
+        for i in 0..3 {
+            let err = k[(i, i)] / nominal[i] - 1.0;
+            if err.abs() > max {
+                out.push(format!(
+                    "scale {} {:+.4} off nominal {} over --max-scale-error {max}",
+                    ["x", "y", "z"][i],
+                    err,
+                    nominal[i]
+                ));
+            }
+        }
+    }
+    if let Some(max) = limits.max_norm_error_mg {
+        match predicted_norm_error_mg(cal) {
+            Some(e) if e > max => out.push(format!(
+                "predicted norm error {e:.3} mg over --max-norm-error-mg {max}"
+            )),
+            Some(_) => {}
+            None => out.push(format!(
+                "--max-norm-error-mg cannot be checked: method {} predicts no norm error (use logs, orientation-free)",
+                cal.method
+            )),
+        }
+    }
+    out
+}
+
+fn predicted_norm_error_mg(cal: &Calibration) -> Option<f64> {
+    cal.quality.as_ref().map(|q| q.predicted_norm_error.rms_mg)
+}
+
+/// The recordings of a batch: every `*.csv` in `dir`, sorted by name.
+///
+/// # Errors
+/// When `dir` cannot be listed or holds no CSV file.
+pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("--batch {dir}: {e}"))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv")))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(format!("--batch {dir}: no *.csv recordings"));
+    }
+    Ok(files)
+}
+
+/// Whether a file is static samples (`position,...` header) rather than a log.
+fn is_static(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .map(|l| l.trim_start_matches('\u{feff}').trim().to_string())
+                .find(|l| !l.is_empty() && !l.starts_with('#'))
+        })
+        .is_some_and(|h| h.to_ascii_lowercase().starts_with("position"))
+}
+
+/// Calibrates every recording of `args.batch`, writes `OUT/UNIT.json` and
+/// `OUT/summary.csv`; returns an error when any unit failed (exit code 1), naming how
+/// many.
+///
+/// # Errors
+/// Unusable settings or directories; and "N of M units failed" after the summary is
+/// written.
+pub fn run(args: &Args, dir: &str, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
+    let out_dir = args
+        .output_dir
+        .as_deref()
+        .ok_or("--batch needs --output-dir OUT for the per-unit JSON and summary.csv")?;
+    std::fs::create_dir_all(out_dir).map_err(|e| format!("--output-dir {out_dir}: {e}"))?;
+    let files = recordings(dir)?;
+    let limits = Limits {
+        max_bias_g: args.max_bias,
+        max_scale_error: args.max_scale_error,
+        max_norm_error_mg: args.max_norm_error_mg,
+    };
+    let table = crate::calibrate::position_table(args)?;
+    // Per unit: no single-recording outputs (they would overwrite each other).
+    let mut unit_args = args.clone();
+    unit_args.report = None;
+    unit_args.output = None;
+    unit_args.export.clear();
+    let args = &unit_args;
+    let done = AtomicUsize::new(0);
+    let progress = streams.wants_progress();
+    let total = files.len();
+    let units: Vec<Unit> = files
+        .par_iter()
+        .map(|path| {
+            let name = path
+                .file_stem()
+                .map_or("unit".into(), |s| s.to_string_lossy().into_owned());
+            let result = calibrate_unit(args, path, &table, out_dir, &name);
+            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if progress && (k.is_multiple_of(10) || k == total) {
+                eprintln!("  {k}/{total} units");
+            }
+            Unit { name, result }
+        })
+        .collect();
+    let nominal = nominal_scale(args, &units);
+    let failed = write_summary(out_dir, &units, &nominal, &limits)?;
+    streams.say(&format!(
+        "{dir}: {total} units, {} passed, {failed} failed; wrote {out_dir}/summary.csv",
+        total - failed
+    ));
+    if failed > 0 {
+        return Err(format!("{failed} of {total} units failed (see {out_dir}/summary.csv)").into());
+    }
+    Ok(())
+}
+
+/// One unit: calibrate its recording with the run's settings, write its JSON.
+fn calibrate_unit(
+    args: &Args,
+    path: &Path,
+    table: &PositionTable,
+    out_dir: &str,
+    name: &str,
+) -> Result<Calibration, String> {
+    let p = path.display().to_string();
+    let (mut sink_out, mut sink_err) = (std::io::sink(), std::io::sink());
+    let quiet = Streams::new(args, &mut sink_out, &mut sink_err, false).silenced();
+    let (cal, file) = crate::calibrate::calibrate_file(args, &p, is_static(path), table, &quiet)
+        .map_err(|e| e.to_string())?;
+    let mut file = file;
+    file.extra.insert("unit".into(), name.into());
+    let json = format!("{out_dir}/{name}.json");
+    twelve_pos::io::write_calibration_json(&json, &file).map_err(|e| e.to_string())?;
+    Ok(cal)
+}
+
+/// The nominal scale per axis: `--nominal-scale`, else the median over the units that
+/// calibrated (units of one batch are one part type).
+fn nominal_scale(args: &Args, units: &[Unit]) -> [f64; 3] {
+    if let Some(s) = args.nominal_scale {
+        return [s; 3];
+    }
+    std::array::from_fn(|i| {
+        let mut v: Vec<f64> = units
+            .iter()
+            .filter_map(|u| u.result.as_ref().ok())
+            .map(|c| c.model.matrix()[(i, i)])
+            .collect();
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    })
+}
+
+/// Writes `summary.csv`; returns the number of failed units (error or out of limits).
+fn write_summary(
+    out_dir: &str,
+    units: &[Unit],
+    nominal: &[f64; 3],
+    limits: &Limits,
+) -> Result<usize, Box<dyn std::error::Error>> {
+    let path = format!("{out_dir}/summary.csv");
+    let mut w = csv::Writer::from_path(&path).map_err(|e| format!("{path}: {e}"))?;
+    w.write_record([
+        "unit",
+        "status",
+        "reason",
+        "method",
+        "bias_x",
+        "bias_y",
+        "bias_z",
+        "scale_x",
+        "scale_y",
+        "scale_z",
+        "cross_xy",
+        "cross_xz",
+        "cross_yx",
+        "cross_yz",
+        "cross_zx",
+        "cross_zy",
+        "predicted_norm_error_mg",
+        "pass",
+    ])?;
+    let mut failed = 0;
+    for u in units {
+        let mut row: Vec<String> = vec![u.name.clone()];
+        match &u.result {
+            Err(reason) => {
+                failed += 1;
+                row.extend(["error".into(), reason.clone()]);
+                row.extend(std::iter::repeat_n(String::new(), 14));
+                row.push("false".into());
+            }
+            Ok(cal) => {
+                let v = violations(cal, nominal, limits);
+                let pass = v.is_empty();
+                if !pass {
+                    failed += 1;
+                }
+                row.push(if pass { "pass" } else { "fail" }.into());
+                row.push(v.join("; "));
+                row.push(cal.method.clone());
+                let b = cal.model.bias();
+                let d = cal.model.decompose();
+                row.extend((0..3).map(|i| format!("{:?}", b[i])));
+                row.extend((0..3).map(|i| format!("{:?}", d.scale[i])));
+                for (i, j) in [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)] {
+                    row.push(format!("{:?}", d.misalignment[(i, j)]));
+                }
+                row.push(predicted_norm_error_mg(cal).map_or(String::new(), |e| format!("{e:.4}")));
+                row.push(pass.to_string());
+            }
+        }
+        w.write_record(&row)?;
+    }
+    w.flush().map_err(|e| format!("{path}: {e}"))?;
+    Ok(failed)
+}

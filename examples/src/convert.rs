@@ -1,0 +1,132 @@
+//! The `convert` program's logic and the `--export FORMAT=PATH` option shared with
+//! `calibrate`: this workspace's calibration JSON to and from the formats of
+//! [`twelve_pos::interop`].
+
+use clap::Parser;
+use twelve_pos::{
+    CalibrationFile,
+    interop::{self, Format},
+    io,
+};
+
+/// `FORMAT=PATH` as given on the command line; `json` is this workspace's JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    /// `None` for this workspace's JSON.
+    pub format: Option<Format>,
+    /// Output or input path (`-` for standard output when writing).
+    pub path: String,
+}
+
+/// Parses `FORMAT=PATH` (`imu-tk=imu.calib`, `json=result.json`).
+///
+/// # Errors
+/// A message naming the formats when FORMAT is unknown or `=PATH` is missing.
+pub fn parse_target(spec: &str) -> Result<Target, String> {
+    let (name, path) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("'{spec}': expected FORMAT=PATH, e.g. ardupilot=accel.param"))?;
+    if path.is_empty() {
+        return Err(format!("'{spec}': the path after '=' is empty"));
+    }
+    let format = if name.eq_ignore_ascii_case("json") {
+        None
+    } else {
+        Some(Format::from_name(name).map_err(|e| format!("{e}, json"))?)
+    };
+    Ok(Target {
+        format,
+        path: path.to_string(),
+    })
+}
+
+/// Writes `file`'s model in `target`'s format; returns the warning for what the format
+/// could not hold, if anything. `gravity` overrides the format's default (m/s^2 per g).
+///
+/// # Errors
+/// Conversion and file errors, naming the path.
+pub fn write_target(
+    file: &CalibrationFile,
+    target: &Target,
+    gravity: Option<f64>,
+) -> Result<Option<String>, Box<dyn std::error::Error>> {
+    let Some(format) = target.format else {
+        io::write_calibration_json(&target.path, file)?;
+        return Ok(None);
+    };
+    let model = file.model()?;
+    let units = file
+        .extra
+        .get("units")
+        .and_then(|u| u.as_str())
+        .unwrap_or("sensor units");
+    let g = gravity.unwrap_or(format.default_gravity());
+    let out = interop::export(&model, format, g, units)
+        .map_err(|e| format!("{}={}: {e}", format.name(), target.path))?;
+    std::fs::write(&target.path, &out.text).map_err(|e| format!("{}: {e}", target.path))?;
+    Ok(out
+        .lost
+        .map(|l| format!("warning: {} ({}): {}", target.path, format.name(), l.what)))
+}
+
+/// Reads a calibration from `source` in its format.
+///
+/// # Errors
+/// Reader and conversion errors, naming the path (and line and column where there is one).
+pub fn read_target(
+    source: &Target,
+    gravity: Option<f64>,
+) -> Result<CalibrationFile, Box<dyn std::error::Error>> {
+    let Some(format) = source.format else {
+        return Ok(io::read_calibration_json(&source.path)?);
+    };
+    let text =
+        std::fs::read_to_string(&source.path).map_err(|e| format!("{}: {e}", source.path))?;
+    let g = gravity.unwrap_or(format.default_gravity());
+    let model = interop::import(&text, &source.path, format, g)?;
+    let mut file = twelve_pos::Calibration::bare(model, "imported").to_file();
+    file.extra.insert(
+        "imported_from".into(),
+        format!("{} {}", format.name(), source.path).into(),
+    );
+    Ok(file)
+}
+
+/// Convert a calibration between this workspace's JSON and other tools' formats:
+/// imu-tk (imu_tk CalibratedTriad text), imucal (Ferraris JSON), ardupilot (INS_ACC*
+/// parameters), px4 (CAL_ACC0_* parameters), c-header and rust (firmware, write only).
+/// What a diagonal-only format cannot hold is stated on stderr, never dropped silently.
+#[derive(Debug, Parser)]
+#[command(name = "convert", version, allow_negative_numbers = true)]
+pub struct Args {
+    /// Input as FORMAT=PATH (json, imu-tk, imucal, ardupilot, px4).
+    #[arg(long)]
+    pub from: String,
+    /// Output as FORMAT=PATH (json, imu-tk, imucal, ardupilot, px4, c-header, rust);
+    /// repeatable.
+    #[arg(long, required = true)]
+    pub to: Vec<String>,
+    /// Gravity of the formats in m/s^2 (m/s^2 per g) [default: 9.81 for imucal, 9.80665
+    /// otherwise].
+    #[arg(long)]
+    pub gravity: Option<f64>,
+}
+
+/// Runs the conversion; warnings for lost terms go to `warn`.
+///
+/// # Errors
+/// The first failure, naming the file.
+pub fn run(a: &Args, warn: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
+    let from = parse_target(&a.from)?;
+    let targets: Vec<Target> =
+        a.to.iter()
+            .map(|t| parse_target(t))
+            .collect::<Result<_, _>>()?;
+    let file = read_target(&from, a.gravity)?;
+    for t in &targets {
+        if let Some(w) = write_target(&file, t, a.gravity)? {
+            writeln!(warn, "{w}")?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,315 @@
+//! Conversions checked against the other tools' own equations, written out here: imu_tk
+//! `X' = T K (X - B)`, ArduPilot `a = (raw - INS_ACCOFFS) * INS_ACCSCAL`, PX4
+//! `a = (raw - off) .* scale`, and the C header compiled and run with the system's C
+//! compiler. (imucal's file against its own result: `imucal_golden.rs`.)
+
+use accel_model::ErrorModel;
+use nalgebra::{Matrix3, Vector3};
+use proptest::prelude::*;
+use twelve_pos::{
+    Error,
+    interop::{Format, export, import},
+};
+
+const G: f64 = accel_model::STANDARD_GRAVITY;
+
+/// A consumer part in counts with cross-axis terms.
+fn counts_model() -> ErrorModel {
+    ErrorModel::new(
+        Vector3::new(120.5, -340.25, 88.0),
+        Matrix3::new(
+            16420.0, 131.0, -90.0, -118.0, 16290.0, 240.0, 75.0, -160.0, 16610.0,
+        ),
+    )
+    .unwrap()
+}
+
+/// A sensor already in m/s^2 (an autopilot driver's output); `cross` scales its
+/// cross-axis terms (0: diagonal).
+fn mps2_model(cross: f64) -> ErrorModel {
+    let k = Matrix3::new(
+        1.012,
+        0.004 * cross,
+        -0.003 * cross,
+        -0.002 * cross,
+        0.987,
+        0.005 * cross,
+        0.001 * cross,
+        -0.004 * cross,
+        1.019,
+    ) * G;
+    ErrorModel::new(Vector3::new(0.21, -0.34, 0.4), k).unwrap()
+}
+
+fn readings(model: &ErrorModel) -> Vec<Vector3<f64>> {
+    [
+        Vector3::z(),
+        -Vector3::x(),
+        Vector3::new(0.3, -0.5, 0.81).normalize(),
+        Vector3::new(-0.7, 0.7, -0.14).normalize(),
+    ]
+    .iter()
+    .map(|f| model.measure(f))
+    .collect()
+}
+
+/// imu_tk's file read as its `CalibratedTriad::load` reads it: 21 numbers, T then K then B.
+fn imu_tk_apply(text: &str, x: &Vector3<f64>) -> Vector3<f64> {
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert_eq!(v.len(), 21);
+    let t = Matrix3::from_row_slice(&v[0..9]);
+    let k = Matrix3::from_row_slice(&v[9..18]);
+    let b = Vector3::new(v[18], v[19], v[20]);
+    t * k * (x - b)
+}
+
+#[test]
+fn imu_tk_file_applied_with_imu_tk_equation_reproduces_the_correction() {
+    let model = counts_model();
+    for g in [1.0, G, 9.81] {
+        let out = export(&model, Format::ImuTk, g, "counts").unwrap();
+        assert!(out.lost.is_none());
+        for a in readings(&model) {
+            // X' is in the unit of imu_tk's gravity magnitude: g * f.
+            let theirs = imu_tk_apply(&out.text, &a) / g;
+            let ours = model.correct(&a);
+            assert!((theirs - ours).abs().max() < 1e-12, "{theirs} vs {ours}");
+        }
+        let back = import(&out.text, "t.calib", Format::ImuTk, g).unwrap();
+        assert!((back.matrix() - model.matrix()).abs().max() < 1e-15 * 16610.0 * 4.0);
+        assert_eq!(back.bias(), model.bias());
+    }
+}
+
+/// ArduPilot's `.param` lines and PX4's QGC lines as a map name -> value.
+fn params(text: &str) -> std::collections::HashMap<String, f64> {
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let cells: Vec<&str> = l.split([',', '\t']).collect();
+            let (name, value) = if cells.len() == 2 {
+                (cells[0], cells[1])
+            } else {
+                (cells[2], cells[3])
+            };
+            (name.to_string(), value.parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn autopilot_parameters_applied_with_their_equations() {
+    let cases = [
+        (
+            Format::ArduPilot,
+            ["INS_ACCOFFS_X", "INS_ACCOFFS_Y", "INS_ACCOFFS_Z"],
+            ["INS_ACCSCAL_X", "INS_ACCSCAL_Y", "INS_ACCSCAL_Z"],
+        ),
+        (
+            Format::Px4,
+            ["CAL_ACC0_XOFF", "CAL_ACC0_YOFF", "CAL_ACC0_ZOFF"],
+            ["CAL_ACC0_XSCALE", "CAL_ACC0_YSCALE", "CAL_ACC0_ZSCALE"],
+        ),
+    ];
+    for (format, off, scale) in cases {
+        // Diagonal model: exact.
+        let model = mps2_model(0.0);
+        let out = export(&model, format, G, "m/s^2").unwrap();
+        assert!(out.lost.is_none(), "{:?}", out.lost);
+        let p = params(&out.text);
+        for a in readings(&model) {
+            let theirs = Vector3::from_fn(|i, _| (a[i] - p[off[i]]) * p[scale[i]]);
+            let ours = model.correct(&a) * G;
+            assert!(
+                (theirs - ours).abs().max() < 1e-12,
+                "{format:?}: {theirs} vs {ours}"
+            );
+        }
+        let back = import(&out.text, "p", format, G).unwrap();
+        assert!((back.matrix() - model.matrix()).abs().max() < 1e-13);
+        // Full model: the diagonal part is written, the cross-axis part is stated as lost
+        // with its size, and that size bounds the error of the autopilot's correction.
+        let model = mps2_model(1.0);
+        let out = export(&model, format, G, "m/s^2").unwrap();
+        let lost = out.lost.expect("cross-axis terms cannot be held");
+        assert!(out.text.contains("LOST: cross-axis terms"), "{}", out.text);
+        let p = params(&out.text);
+        let mut worst: f64 = 0.0;
+        for a in readings(&model) {
+            let theirs = Vector3::from_fn(|i, _| (a[i] - p[off[i]]) * p[scale[i]]);
+            worst = worst.max(((theirs - model.correct(&a) * G) / G).abs().max());
+        }
+        assert!(
+            worst > 1e-4 && worst <= lost.max_g + 1e-12,
+            "{format:?}: {worst} vs {}",
+            lost.max_g
+        );
+    }
+    // A model in counts is refused for the m/s^2 formats, not written in the wrong unit.
+    let e = export(&counts_model(), Format::ArduPilot, G, "counts").unwrap_err();
+    assert!(matches!(e, Error::UnitMismatch { .. }), "{e}");
+    assert!(e.to_string().contains("already in m/s^2"), "{e}");
+}
+
+/// Compiles `main` against the exported header with the system C compiler and runs it.
+fn run_c(header: &str, main: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("interop-c-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("accel_calibration.h"), header).unwrap();
+    std::fs::write(dir.join("main.c"), main).unwrap();
+    let exe = dir.join("main");
+    let cc = std::process::Command::new("cc")
+        .args(["-std=c99", "-Wall", "-Werror", "-o"])
+        .arg(&exe)
+        .arg(dir.join("main.c"))
+        .output()
+        .expect("a C compiler: the Rust toolchain links with cc");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let out = std::process::Command::new(&exe).output().unwrap();
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn c_header_compiles_and_corrects_like_the_model() {
+    let model = counts_model();
+    let out = export(&model, Format::CHeader, G, "counts").unwrap();
+    assert!(
+        out.text.contains("f = K^-1 (A - b)")
+            || out
+                .text
+                .contains("accel_k_inv[i][j] * (A[j] - accel_bias[j])")
+    );
+    let a = readings(&model);
+    let mut main = String::from(
+        "#include <stdio.h>\n#include \"accel_calibration.h\"\nint main(void) {\n    double f[3];\n",
+    );
+    for r in &a {
+        main.push_str(&format!(
+            "    {{ const double a[3] = {{{:?}, {:?}, {:?}}}; accel_correct(a, f); printf(\"%.17g %.17g %.17g\\n\", f[0], f[1], f[2]); }}\n",
+            r.x, r.y, r.z
+        ));
+        // The float arrays, by hand as firmware would.
+        main.push_str(&format!(
+            "    {{ const float a[3] = {{{:?}f, {:?}f, {:?}f}}; for (int i = 0; i < 3; ++i) {{ float s = 0; for (int j = 0; j < 3; ++j) s += accel_k_inv_f[i][j] * (a[j] - accel_bias_f[j]); printf(\"%.9g \", (double)s); }} printf(\"\\n\"); }}\n",
+            r.x as f32, r.y as f32, r.z as f32
+        ));
+    }
+    main.push_str("    return 0;\n}\n");
+    let printed = run_c(&out.text, &main);
+    let lines: Vec<Vec<f64>> = printed
+        .lines()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(lines.len(), 2 * a.len());
+    for (k, r) in a.iter().enumerate() {
+        let ours = model.correct(r);
+        let (double, float) = (&lines[2 * k], &lines[2 * k + 1]);
+        for i in 0..3 {
+            assert!(
+                (double[i] - ours[i]).abs() < 1e-12,
+                "double {i}: {} vs {}",
+                double[i],
+                ours[i]
+            );
+            // f32 carries 24 bits: raw counts of 1.6e4 lose 1e-3 counts, 6e-8 g; the
+            // differences A - b cancel a little more.
+            assert!(
+                (float[i] - ours[i]).abs() < 2e-5,
+                "float {i}: {} vs {}",
+                float[i],
+                ours[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn rust_snippet_holds_the_exact_numbers() {
+    let model = counts_model();
+    let out = export(&model, Format::Rust, G, "counts").unwrap();
+    let numbers = |block: &str| -> Vec<f64> {
+        block
+            .split(|c: char| !(c.is_ascii_digit() || "-.e".contains(c)))
+            .filter(|s| s.chars().any(|c| c.is_ascii_digit()))
+            .map(|s| s.parse().unwrap())
+            .collect()
+    };
+    let (f64_block, f32_block) = out.text.split_once("pub const ACCEL_F32").unwrap();
+    let f64_block = f64_block.split_once("Correction::new(").unwrap().1;
+    let f32_block = f32_block.split_once("Correction::new(").unwrap().1;
+    let c = model.correction();
+    let want: Vec<f64> = c
+        .bias()
+        .into_iter()
+        .chain(c.k_inv().into_iter().flatten())
+        .collect();
+    assert_eq!(numbers(f64_block), want);
+    let want32: Vec<f64> = want.iter().map(|v| f64::from(*v as f32)).collect();
+    let got32: Vec<f64> = numbers(f32_block)
+        .iter()
+        .map(|v| f64::from(*v as f32))
+        .collect();
+    assert_eq!(got32, want32);
+    assert!(import(&out.text, "s.rs", Format::Rust, G).is_err());
+}
+
+#[test]
+fn malformed_files_name_line_and_column() {
+    let e = import("1 0 0\n0 1 0\n0 0 x\n", "t.calib", Format::ImuTk, G).unwrap_err();
+    assert!(e.to_string().starts_with("t.calib:3:3:"), "{e}");
+    let e = import("1 0 0\n0 1 0\n", "t.calib", Format::ImuTk, G).unwrap_err();
+    assert!(
+        e.to_string().contains("6 numbers, the format has 21"),
+        "{e}"
+    );
+    let e = import(
+        "INS_ACCOFFS_X,0.1\nINS_ACCOFFS_Y,zz\n",
+        "a.param",
+        Format::ArduPilot,
+        G,
+    )
+    .unwrap_err();
+    assert!(e.to_string().starts_with("a.param:2:2:"), "{e}");
+    let e = import("INS_ACCOFFS_X,0.1\n", "a.param", Format::ArduPilot, G).unwrap_err();
+    assert!(e.to_string().contains("no INS_ACCOFFS_Y"), "{e}");
+    let e = import("{\"acc_unit\": \"m/s^2\"", "c.json", Format::Imucal, G).unwrap_err();
+    assert!(matches!(e, Error::Json { .. }), "{e}");
+    assert!(
+        Format::from_name("mavlink")
+            .unwrap_err()
+            .to_string()
+            .contains("imu-tk")
+    );
+    assert!(export(&counts_model(), Format::ImuTk, 0.0, "counts").is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Ours -> format -> ours is exact (to rounding) for the formats that hold the model.
+    #[test]
+    fn round_trips_are_exact(
+        b in prop::array::uniform3(-3e4..3e4f64),
+        scale in prop::array::uniform3(0.5..2e4f64),
+        m in prop::array::uniform6(-0.05..0.05f64),
+        g in 1.0..10.0f64,
+    ) {
+        let k = Matrix3::from_diagonal(&Vector3::from(scale))
+            * Matrix3::new(1.0, m[0], m[1], m[2], 1.0, m[3], m[4], m[5], 1.0);
+        let model = ErrorModel::new(Vector3::from(b), k).unwrap();
+        for format in [Format::ImuTk, Format::Imucal] {
+            let out = export(&model, format, g, "units").unwrap();
+            let back = import(&out.text, "rt", format, g).unwrap();
+            let rel = (back.matrix() - model.matrix()).abs().max() / model.matrix().abs().max();
+            prop_assert!(rel < 1e-14, "{:?}: {:e}", format, rel);
+            prop_assert!((back.bias() - model.bias()).abs().max() <= 1e-15 * model.bias().abs().max());
+        }
+    }
+}
