@@ -31,6 +31,8 @@ pub struct Detector {
     threshold_factor: f64,
     min_duration_s: f64,
     initial_still_s: f64,
+    /// Summed per-axis white-noise variance per sample, when known from a noise model.
+    known_variance: Option<f64>,
 }
 
 impl Default for Detector {
@@ -40,6 +42,7 @@ impl Default for Detector {
             threshold_factor: 4.0,
             min_duration_s: 0.5,
             initial_still_s: 2.0,
+            known_variance: None,
         }
     }
 }
@@ -97,6 +100,19 @@ impl Detector {
         Ok(self)
     }
 
+    /// The noise from a [`NoiseModel`](crate::noise::NoiseModel) of the same sensor: the
+    /// threshold becomes `threshold_factor` times its summed per-sample white-noise
+    /// variance, instead of the variance learnt from the log's initial still period
+    /// (which is then not needed: the log may start moving at once).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] when the model's variance is not finite and > 0.
+    pub fn with_noise_model(mut self, noise: &crate::noise::NoiseModel) -> Result<Self, Error> {
+        let v = noise.sample_std().norm_squared();
+        self.known_variance = Some(crate::setting::positive("noise variance", v)?);
+        Ok(self)
+    }
+
     /// Finds the still intervals of `log`.
     ///
     /// # Errors
@@ -145,6 +161,11 @@ impl Detector {
                 ),
             });
         }
+        let v = moving_variance(&log.samples, half);
+        if let Some(v0) = self.known_variance {
+            let out = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
+            return found(out);
+        }
         let n_init = (self.initial_still_s / dt).round() as usize;
         if n_init < window {
             return Err(Error::BadLog {
@@ -164,18 +185,8 @@ impl Detector {
                 ),
             });
         }
-        let v = moving_variance(&log.samples, half);
         let v0 = self.initial_noise(log, &v, half, n_init)?;
-        let out = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
-        if out.is_empty() {
-            return Err(Error::TooFewPositions {
-                solver: "static detection",
-                needed: 1,
-                got: 0,
-                advice: "hold the sensor still for at least the minimum duration in each pose, or lower --min-duration / raise --threshold-factor",
-            });
-        }
-        Ok(out)
+        found(self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?)
     }
 
     /// The windowed noise variance of the initial still period, after checking that the
@@ -256,6 +267,19 @@ impl Detector {
         }
         Ok(out)
     }
+}
+
+/// The intervals found, or the error that says none was.
+fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
+    if out.is_empty() {
+        return Err(Error::TooFewPositions {
+            solver: "static detection",
+            needed: 1,
+            got: 0,
+            advice: "hold the sensor still for at least the minimum duration in each pose, or lower --min-duration / raise --threshold-factor",
+        });
+    }
+    Ok(out)
 }
 
 /// The median sample period of increasing times, s, after checking for gaps and

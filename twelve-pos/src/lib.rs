@@ -23,6 +23,8 @@
 //!   tools' layouts, and JSON calibration files (to a path or any `io::Write`).
 //! - [`interop`]: export and import in imu_tk, imucal, ArduPilot and PX4 formats, and a C
 //!   header and Rust `const` for firmware.
+//! - [`noise`]: overlapping Allan deviation and the fitted noise terms of a still
+//!   recording ([`NoiseModel`](noise::NoiseModel)), for the detector and the RPF prefilter.
 //! - `report` (feature `report`): the calibration report as SVG.
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
@@ -57,6 +59,7 @@ pub mod detect;
 mod error;
 pub mod interop;
 pub mod io;
+pub mod noise;
 mod level;
 pub mod position;
 pub mod prefilter;

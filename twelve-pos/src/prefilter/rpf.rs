@@ -91,6 +91,9 @@ pub struct RpfPrefilter {
     resampler: ResamplerKind,
     likelihood: Likelihood,
     process_noise: f64,
+    /// Known noise per axis (sample standard deviation, level random walk per sample),
+    /// from a [`NoiseModel`](crate::noise::NoiseModel), instead of the per-series guess.
+    known_noise: Option<(Vector3<f64>, Vector3<f64>)>,
     seed: u64,
 }
 
@@ -106,6 +109,7 @@ impl Default for RpfPrefilter {
             resampler: ResamplerKind::Systematic,
             likelihood: Likelihood::StudentT { nu: 4.0 },
             process_noise: 1e-4,
+            known_noise: None,
             seed: 0,
         }
     }
@@ -165,6 +169,25 @@ impl RpfPrefilter {
         Ok(self)
     }
 
+    /// The noise from a [`NoiseModel`](crate::noise::NoiseModel) of the same sensor: the
+    /// likelihood scale is its white-noise sample deviation `N sqrt(rate)` and the level
+    /// random walk its `K / sqrt(rate)` per sample, instead of a scale guessed from each
+    /// series and the fixed process-noise fraction.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a sample deviation that is not finite and > 0, or a
+    /// walk that is negative or not finite.
+    pub fn with_noise_model(mut self, noise: &crate::noise::NoiseModel) -> Result<Self, Error> {
+        let std = noise.sample_std();
+        let walk = noise.walk_per_sample();
+        for k in 0..3 {
+            crate::setting::positive("white noise sample deviation", std[k])?;
+            crate::setting::non_negative("level random walk per sample", walk[k], "")?;
+        }
+        self.known_noise = Some((std, walk));
+        Ok(self)
+    }
+
     /// Master seed (default 0).
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
@@ -187,7 +210,13 @@ impl RpfPrefilter {
                 position: key as usize + 1,
             });
         }
-        let sigma = noise_scale(z);
+        let (sigma, q) = match self.known_noise {
+            Some((std, walk)) => (std[axis], walk[axis]),
+            None => {
+                let sigma = noise_scale(z);
+                (sigma, self.process_noise * sigma)
+            }
+        };
         let start = median(&z[..z.len().min(25)]);
         if sigma == 0.0 {
             // Constant data: nothing to filter.
@@ -198,7 +227,7 @@ impl RpfPrefilter {
                 series: keep_series.then(|| vec![start; z.len()]),
             });
         }
-        let model = StaticLevel::new(start, sigma, self.process_noise * sigma, self.likelihood);
+        let model = StaticLevel::new(start, sigma, q, self.likelihood);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(series_seed(self.seed, key, axis));
         let job = Job {
             model,
