@@ -10,6 +10,9 @@
 //!   2 s (each axis up and down, tilts in the x-z and y-z planes, placed by hand to 2 deg),
 //!   written with metadata lines, `ax,ay,az,gx,gy,gz` columns and no time column: read it
 //!   with `calibrate --log consumer.csv --rate 100`.
+//! - `still`: the consumer part of `consumer` lying z up for `--seconds` (default 3600),
+//!   4 mg white noise and a 10 ug/sqrt(s) bias random walk, `t,ax,ay,az` (s, counts):
+//!   the input of the `allan` example.
 //! - `batch`: `--out` is a directory that receives `--units` unit logs (consumer parts in
 //!   counts, `t,ax,ay,az`), per 20 units 15 good, one with a 0.15 g bias, one with a
 //!   scale 8 % off, one corrupted cell, one empty file and one log in motion throughout:
@@ -31,9 +34,12 @@ struct Args {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Session style: random, consumer or batch.
+    /// Session style: random, consumer, still or batch.
     #[arg(long, default_value = "random")]
     style: String,
+    /// Still style: duration, s.
+    #[arg(long, default_value_t = 3600.0)]
+    seconds: f64,
     /// Batch style: number of units.
     #[arg(long, default_value_t = 200)]
     units: usize,
@@ -41,6 +47,14 @@ struct Args {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
+    if a.style == "still" {
+        let truth = examples::write_still_log(&a.out, a.seconds, a.seed)?;
+        println!(
+            "wrote {} ({} s still, z up); white noise {:.1} counts per sample, bias walk {:.3} counts/sqrt(s)",
+            a.out, a.seconds, truth.0, truth.1
+        );
+        return Ok(());
+    }
     if a.style == "batch" {
         let units = examples::write_batch(&a.out, a.units, a.seed)?;
         println!("wrote {} unit logs to {}", units.len(), a.out);
@@ -49,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let truth = match a.style.as_str() {
         "random" => write_log_csv(&a.out, a.poses, a.seed)?,
         "consumer" => examples::write_consumer_log(&a.out, a.seed)?,
-        other => return Err(format!("--style {other}: expected random, consumer or batch").into()),
+        other => return Err(format!("--style {other}: expected random, consumer, still or batch").into()),
     };
     println!(
         "wrote {} ({} style); true bias {:?} (units of the log)",

@@ -2,6 +2,7 @@
 //! printing. Not a library for users; see the `twelve-pos` crate.
 #![forbid(unsafe_code)]
 
+pub mod allan;
 pub mod apply;
 pub mod batch;
 pub mod calibrate;
@@ -284,6 +285,31 @@ pub fn write_unit_log(
     }
     std::fs::write(path, text)?;
     Ok(())
+}
+
+/// Simulates the consumer part ([`accel_model::sim::consumer_counts_sensor`]) lying z up
+/// for `seconds` with a 10 ug/sqrt(s) bias random walk and writes `t,ax,ay,az` (s,
+/// counts) at 100 Hz. Returns the true white noise per sample and the walk (counts,
+/// counts/sqrt(s)).
+pub fn write_still_log(
+    path: &str,
+    seconds: f64,
+    seed: u64,
+) -> Result<(f64, f64), Box<dyn std::error::Error>> {
+    use rand::{SeedableRng, rngs::StdRng};
+    use std::fmt::Write;
+    let walk = 10e-6 * 16384.0;
+    let sim = accel_model::sim::consumer_counts_sensor().with_bias_drift(walk);
+    let n = (seconds * sim.rate_hz()).round() as usize;
+    let mut rng = StdRng::seed_from_u64(seed);
+    let rec = sim.static_session(&[Vector3::z()], n, &mut rng)?;
+    let mut text = String::with_capacity(n * 24);
+    text.push_str("t,ax,ay,az\n");
+    for (k, a) in rec.samples[0].iter().enumerate() {
+        writeln!(text, "{:.2},{},{},{}", k as f64 / sim.rate_hz(), a.x, a.y, a.z)?;
+    }
+    std::fs::write(path, text)?;
+    Ok((sim.noise_std().x, walk))
 }
 
 /// What a simulated batch unit is meant to show in the summary.

@@ -18,8 +18,9 @@
 //!
 //! **Terms.** `sigma^2(tau) = N^2 / tau + (0.664 B)^2 + K^2 tau / 3`:
 //! - `N`, white noise (velocity random walk for an accelerometer), units/sqrt(Hz);
-//! - `B`, bias instability: the flat minimum of the deviation divided by 0.664
-//!   (`sqrt(2 ln 2 / pi)`), with that point's confidence interval;
+//! - `B`, bias instability: the flat minimum of the deviation (among points with at
+//!   least [`MIN_EDF`] degrees of freedom) divided by 0.664 (`sqrt(2 ln 2 / pi)`), with
+//!   that point's confidence interval;
 //! - `K`, rate random walk, units/sqrt(s).
 //!
 //! `N` and `K` come from a weighted least-squares fit of that three-term variance to all
@@ -38,6 +39,10 @@ use crate::Error;
 /// `sqrt(2 ln 2 / pi)`: the flat Allan deviation of flicker noise over its bias
 /// instability `B`.
 pub const FLICKER_FLOOR: f64 = 0.664;
+
+/// Fewest equivalent degrees of freedom of a point that may be the bias-instability
+/// minimum (its 68.3 % interval then spans about +-25 %).
+pub const MIN_EDF: f64 = 10.0;
 
 /// Two-sided confidence of the per-point intervals: one sigma.
 pub const CONFIDENCE: f64 = 0.683;
@@ -327,13 +332,25 @@ fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) 
     let mut alphas = vec![0; points.len()];
     let mut coef = [0.0; 3];
     let mut cov = Matrix3::zeros();
-    for _ in 0..2 {
+    // Weights from the observed variances first, then from the fitted model: weighting by
+    // the observed value favours points that scattered low (a low point gets a large
+    // weight), which biases K low where only a few long cluster times see it.
+    let mut reference: Vec<f64> = points.iter().map(|p| p.1 * p.1).collect();
+    for _ in 0..4 {
         let edfs: Vec<f64> = clusters
             .iter()
             .zip(&alphas)
             .map(|(&m, &a)| edf(phase_len, m, a))
             .collect();
-        (coef, cov) = weighted_fit(points, &edfs);
+        (coef, cov) = weighted_fit(points, &edfs, &reference);
+        reference = points
+            .iter()
+            .zip(&reference)
+            .map(|(&(tau, _, _), &old)| {
+                let m = coef[0] / tau + coef[1] + coef[2] * tau;
+                if m > 0.0 { m } else { old }
+            })
+            .collect();
         alphas = points
             .iter()
             .map(|&(tau, _, _)| {
@@ -363,8 +380,13 @@ fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) 
             }
         })
         .collect();
-    let min = fits
-        .iter()
+    // The flat minimum among points with at least MIN_EDF degrees of freedom: the last
+    // cluster times have two or three, and their scatter would otherwise pick a low
+    // outlier as the "minimum".
+    let trusted: Vec<&PointFit> = fits.iter().filter(|p| p.edf >= MIN_EDF).collect();
+    let pool: Vec<&PointFit> = if trusted.is_empty() { fits.iter().collect() } else { trusted };
+    let min = pool
+        .into_iter()
         .min_by(|p, q| p.dev.total_cmp(&q.dev))
         .cloned()
         .unwrap_or(PointFit {
@@ -399,21 +421,26 @@ fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) 
 }
 
 /// Weighted least squares of `sigma^2 = a / tau + b + c tau` with weights
-/// `edf / (2 sigma^4)` (the variance of a variance estimate), terms kept non-negative
-/// by dropping a negative one and refitting. Returns `(a, b, c)` and their covariance,
-/// scaled by the reduced chi-square when above 1.
-fn weighted_fit(points: &[(f64, f64, usize)], edfs: &[f64]) -> ([f64; 3], Matrix3<f64>) {
+/// `edf / (2 v^2)` (the variance of a variance estimate whose expectation is `v`, the
+/// `reference` variance per point), terms kept non-negative by dropping a negative one
+/// and refitting. Returns `(a, b, c)` and their covariance, scaled by the reduced
+/// chi-square when above 1.
+fn weighted_fit(
+    points: &[(f64, f64, usize)],
+    edfs: &[f64],
+    reference: &[f64],
+) -> ([f64; 3], Matrix3<f64>) {
     let mut active = [true; 3];
     loop {
         let basis = |tau: f64| Vector3::new(1.0 / tau, 1.0, tau);
         let mut info = Matrix3::zeros();
         let mut rhs = Vector3::zeros();
-        for (&(tau, dev, _), &e) in points.iter().zip(edfs) {
+        for ((&(tau, dev, _), &e), &r) in points.iter().zip(edfs).zip(reference) {
             let v = dev * dev;
-            if v <= 0.0 {
+            if v <= 0.0 || r <= 0.0 {
                 continue;
             }
-            let w = e / (2.0 * v * v);
+            let w = e / (2.0 * r * r);
             let x = basis(tau).component_mul(&Vector3::from_fn(|i, _| f64::from(u8::from(active[i]))));
             info += x * x.transpose() * w;
             rhs += x * (w * v);
@@ -439,10 +466,11 @@ fn weighted_fit(points: &[(f64, f64, usize)], edfs: &[f64]) -> ([f64; 3], Matrix
         let chi2: f64 = points
             .iter()
             .zip(edfs)
-            .map(|(&(tau, dev, _), &e)| {
+            .zip(reference)
+            .map(|((&(tau, dev, _), &e), &r)| {
                 let v = dev * dev;
                 let m = basis(tau).dot(&coef);
-                if v > 0.0 { e / (2.0 * v * v) * (v - m).powi(2) } else { 0.0 }
+                if v > 0.0 && r > 0.0 { e / (2.0 * r * r) * (v - m).powi(2) } else { 0.0 }
             })
             .sum();
         let scale = if dof > 0 { (chi2 / dof as f64).max(1.0) } else { 1.0 };
