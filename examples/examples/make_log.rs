@@ -63,7 +63,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let truth = match a.style.as_str() {
         "random" => write_log_csv(&a.out, a.poses, a.seed)?,
         "consumer" => examples::write_consumer_log(&a.out, a.seed)?,
-        other => return Err(format!("--style {other}: expected random, consumer, still or batch").into()),
+        other => {
+            return Err(
+                format!("--style {other}: expected random, consumer, still or batch").into(),
+            );
+        }
     };
     println!(
         "wrote {} ({} style); true bias {:?} (units of the log)",

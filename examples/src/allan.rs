@@ -33,8 +33,11 @@ pub struct Args {
     pub plot: Option<String>,
 }
 
+/// Still samples (sensor units) and their rate (Hz).
+type Still = (Vec<Vector3<f64>>, f64);
+
 /// Reads the still samples and their rate.
-fn read(a: &Args) -> Result<(Vec<Vector3<f64>>, f64), Box<dyn std::error::Error>> {
+fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(&a.input).map_err(|e| format!("{}: {e}", a.input))?;
     let header = text
         .lines()
@@ -44,10 +47,20 @@ fn read(a: &Args) -> Result<(Vec<Vector3<f64>>, f64), Box<dyn std::error::Error>
     if header.to_ascii_lowercase().starts_with("position") {
         let by = io::parse_static_by_number(text.as_bytes(), &a.input)?;
         if by.len() != 1 {
-            return Err(format!("{}: {} positions; a noise recording is one still position", a.input, by.len()).into());
+            return Err(format!(
+                "{}: {} positions; a noise recording is one still position",
+                a.input,
+                by.len()
+            )
+            .into());
         }
-        let rate = a.rate.ok_or_else(|| format!("{}: a static file has no times: give --rate HZ", a.input))?;
-        return Ok((by.into_iter().next().map(|(_, s)| s).unwrap_or_default(), rate));
+        let rate = a
+            .rate
+            .ok_or_else(|| format!("{}: a static file has no times: give --rate HZ", a.input))?;
+        return Ok((
+            by.into_iter().next().map(|(_, s)| s).unwrap_or_default(),
+            rate,
+        ));
     }
     let mut format = io::LogFormat::default();
     if let Some(c) = &a.columns {
@@ -71,7 +84,9 @@ fn read(a: &Args) -> Result<(Vec<Vector3<f64>>, f64), Box<dyn std::error::Error>
 
 /// The table: one line per cluster time.
 pub fn table(noise: &NoiseModel) -> String {
-    let mut out = String::from("tau_s      | x: adev [68.3 % interval]          | y                                  | z\n");
+    let mut out = String::from(
+        "tau_s      | x: adev [68.3 % interval]          | y                                  | z\n",
+    );
     for p in &noise.points {
         out.push_str(&format!("{:10.4} |", p.tau_s));
         for k in 0..3 {
@@ -106,12 +121,22 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     let (samples, rate) = read(a)?;
     let noise = twelve_pos::noise::characterise(&samples, rate, None)
         .map_err(|e| format!("{}: {e}", a.input))?;
-    writeln!(out, "{}: {} samples at {rate} Hz ({:.1} s)", a.input, samples.len(), samples.len() as f64 / rate)?;
+    writeln!(
+        out,
+        "{}: {} samples at {rate} Hz ({:.1} s)",
+        a.input,
+        samples.len(),
+        samples.len() as f64 / rate
+    )?;
     write!(out, "{}", table(&noise))?;
     if let Some(c) = &a.calibration {
         let model = io::read_calibration_json(c)?.model()?;
         let ug = noise.white_noise_ug(&model);
-        writeln!(out, "white noise once calibrated ({c}): {:.2} {:.2} {:.2} ug/sqrt(Hz)", ug.x, ug.y, ug.z)?;
+        writeln!(
+            out,
+            "white noise once calibrated ({c}): {:.2} {:.2} {:.2} ug/sqrt(Hz)",
+            ug.x, ug.y, ug.z
+        )?;
     }
     if let Some(path) = &a.output {
         let text = serde_json::to_string_pretty(&noise)?;
@@ -127,18 +152,33 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
 
 /// The log-log plot: points with their intervals per axis, and the fitted slopes
 /// (-1/2 white noise, 0 bias instability, +1/2 rate random walk) of the x axis.
-pub fn plot(path: &str, noise: &NoiseModel, source: &str) -> Result<(), Box<dyn std::error::Error>> {
-    let colors = [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(214, 39, 40)];
+pub fn plot(
+    path: &str,
+    noise: &NoiseModel,
+    source: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+    ];
     let taus: Vec<f64> = noise.points.iter().map(|p| p.tau_s).collect();
     let (t0, t1) = (taus[0] * 0.7, taus[taus.len() - 1] * 1.4);
     let lows = noise.points.iter().flat_map(|p| p.low).filter(|v| *v > 0.0);
-    let highs = noise.points.iter().flat_map(|p| p.high).filter(|v| v.is_finite());
+    let highs = noise
+        .points
+        .iter()
+        .flat_map(|p| p.high)
+        .filter(|v| v.is_finite());
     let y0 = lows.fold(f64::INFINITY, f64::min) * 0.5;
     let y1 = highs.fold(0.0, f64::max) * 2.0;
     let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(format!("Overlapping Allan deviation: {source}"), ("sans-serif", 22))
+        .caption(
+            format!("Overlapping Allan deviation: {source}"),
+            ("sans-serif", 22),
+        )
         .margin(15)
         .x_label_area_size(50)
         .y_label_area_size(90)
@@ -153,7 +193,14 @@ pub fn plot(path: &str, noise: &NoiseModel, source: &str) -> Result<(), Box<dyn 
         let c = colors[k];
         chart
             .draw_series(noise.points.iter().map(|p| {
-                ErrorBar::new_vertical(p.tau_s, p.low[k].max(y0), p.deviation[k], p.high[k].min(y1), c.filled(), 6)
+                ErrorBar::new_vertical(
+                    p.tau_s,
+                    p.low[k].max(y0),
+                    p.deviation[k],
+                    p.high[k].min(y1),
+                    c.filled(),
+                    6,
+                )
             }))?
             .label(format!("{axis} (68.3 % intervals)"))
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
@@ -162,12 +209,24 @@ pub fn plot(path: &str, noise: &NoiseModel, source: &str) -> Result<(), Box<dyn 
     let n = noise.white_noise_density[0];
     let b = noise.bias_instability[0] * twelve_pos::noise::FLICKER_FLOOR;
     let kk = noise.random_walk[0];
-    let grid: Vec<f64> = (0..=60).map(|i| t0 * (t1 / t0).powf(i as f64 / 60.0)).collect();
+    let grid: Vec<f64> = (0..=60)
+        .map(|i| t0 * (t1 / t0).powf(i as f64 / 60.0))
+        .collect();
     let gray = RGBColor(90, 90, 90);
-    let lines: [(String, Box<dyn Fn(f64) -> f64>); 3] = [
-        (format!("x, slope -1/2: N = {n:.3e} /sqrt(Hz)"), Box::new(move |t: f64| n / t.sqrt())),
-        (format!("x, slope 0: 0.664 B, B = {:.3e}", noise.bias_instability[0]), Box::new(move |_| b)),
-        (format!("x, slope +1/2: K = {kk:.3e} /sqrt(s)"), Box::new(move |t: f64| kk * (t / 3.0).sqrt())),
+    type Curve = Box<dyn Fn(f64) -> f64>;
+    let lines: [(String, Curve); 3] = [
+        (
+            format!("x, slope -1/2: N = {n:.3e} /sqrt(Hz)"),
+            Box::new(move |t: f64| n / t.sqrt()),
+        ),
+        (
+            format!("x, slope 0: 0.664 B, B = {:.3e}", noise.bias_instability[0]),
+            Box::new(move |_| b),
+        ),
+        (
+            format!("x, slope +1/2: K = {kk:.3e} /sqrt(s)"),
+            Box::new(move |t: f64| kk * (t / 3.0).sqrt()),
+        ),
     ];
     for (k, (label, f)) in lines.into_iter().enumerate() {
         let style = ShapeStyle::from(gray).stroke_width(1 + k as u32);

@@ -180,6 +180,11 @@ pub struct Args {
     /// RPF prefilter: Student-t degrees of freedom [default: 4].
     #[arg(long)]
     pub nu: Option<f64>,
+    /// A noise model JSON from the `allan` example (a still recording of the same sensor):
+    /// the still detector's threshold and the RPF prefilter's likelihood scale and level
+    /// random walk come from it instead of being guessed from each recording.
+    #[arg(long)]
+    pub noise: Option<String>,
     /// Run an RPF prefilter even when its estimated time is above an hour.
     #[arg(long)]
     pub force: bool,
@@ -509,7 +514,7 @@ fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twelve_pos::Er
     })
 }
 
-fn prefilter(args: &Args) -> Result<Box<dyn Prefilter>, twelve_pos::Error> {
+fn prefilter(args: &Args) -> Result<Box<dyn Prefilter>, Box<dyn std::error::Error>> {
     Ok(match args.prefilter {
         PrefilterKind::Mean => Box::new(Mean),
         PrefilterKind::Median => Box::new(Median),
@@ -661,8 +666,24 @@ fn from_log(
     Ok((cal, intervals))
 }
 
-fn detector(args: &Args) -> Result<Detector, twelve_pos::Error> {
+/// The noise model of `--noise`, if given.
+fn noise_model(
+    args: &Args,
+) -> Result<Option<twelve_pos::noise::NoiseModel>, Box<dyn std::error::Error>> {
+    let Some(path) = &args.noise else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| format!("--noise {path}: {e}"))?;
+    let model = serde_json::from_str(&text)
+        .map_err(|e| format!("--noise {path}:{}:{}: {e}", e.line(), e.column()))?;
+    Ok(Some(model))
+}
+
+fn detector(args: &Args) -> Result<Detector, Box<dyn std::error::Error>> {
     let mut d = Detector::default();
+    if let Some(n) = noise_model(args)? {
+        d = d.with_noise_model(&n)?;
+    }
     if let Some(w) = args.window {
         d = d.with_window(w)?;
     }
@@ -730,18 +751,25 @@ pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Erro
 }
 
 /// The RPF prefilter configured from the command line.
-pub fn rpf_prefilter(args: &Args) -> Result<RpfPrefilter, twelve_pos::Error> {
+pub fn rpf_prefilter(args: &Args) -> Result<RpfPrefilter, Box<dyn std::error::Error>> {
     rpf_prefilter_with(args, args.particles.unwrap_or(1000))
 }
 
-fn rpf_prefilter_with(args: &Args, particles: usize) -> Result<RpfPrefilter, twelve_pos::Error> {
+fn rpf_prefilter_with(
+    args: &Args,
+    particles: usize,
+) -> Result<RpfPrefilter, Box<dyn std::error::Error>> {
     let likelihood = match args.likelihood.unwrap_or(LikelihoodArg::StudentT) {
         LikelihoodArg::Gaussian => Likelihood::Gaussian,
         LikelihoodArg::StudentT => Likelihood::StudentT {
             nu: args.nu.unwrap_or(4.0),
         },
     };
-    Ok(RpfPrefilter::default()
+    let mut pf = RpfPrefilter::default();
+    if let Some(n) = noise_model(args)? {
+        pf = pf.with_noise_model(&n)?;
+    }
+    Ok(pf
         .with_particles(particles)?
         .with_likelihood(likelihood)?
         .with_kernel(match args.kernel.unwrap_or(KernelArg::Gaussian) {

@@ -306,7 +306,14 @@ pub fn write_still_log(
     let mut text = String::with_capacity(n * 24);
     text.push_str("t,ax,ay,az\n");
     for (k, a) in rec.samples[0].iter().enumerate() {
-        writeln!(text, "{:.2},{},{},{}", k as f64 / sim.rate_hz(), a.x, a.y, a.z)?;
+        writeln!(
+            text,
+            "{:.2},{},{},{}",
+            k as f64 / sim.rate_hz(),
+            a.x,
+            a.y,
+            a.z
+        )?;
     }
     std::fs::write(path, text)?;
     Ok((sim.noise_std().x, walk))

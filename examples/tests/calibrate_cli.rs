@@ -558,3 +558,80 @@ fn export_writes_every_format_and_states_what_is_lost() {
     let err = run_with(&["--export", "ardupilot"]).unwrap_err();
     assert!(err.contains("FORMAT=PATH"), "{err}");
 }
+
+#[test]
+fn allan_then_calibrate_with_the_noise_model() {
+    let dir = std::env::temp_dir().join(format!("allan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n).display().to_string();
+    let (white, walk) = examples::write_still_log(&p("still.csv"), 1800.0, 5).unwrap();
+    let a = examples::allan::Args::try_parse_from([
+        "allan",
+        "--input",
+        &p("still.csv"),
+        "--output",
+        &p("noise.json"),
+        "--plot",
+        &p("allan.svg"),
+    ])
+    .unwrap();
+    let mut out = Vec::new();
+    examples::allan::run(&a, &mut out).unwrap();
+    let table = String::from_utf8(out).unwrap();
+    assert!(table.contains("N ") && table.contains("K "), "{table}");
+    let noise: twelve_pos::noise::NoiseModel =
+        serde_json::from_str(&std::fs::read_to_string(p("noise.json")).unwrap()).unwrap();
+    // 30 min at 100 Hz: the white-noise density to 2 % (its standard error is 0.1 %).
+    let n_true = white / 10.0;
+    for k in 0..3 {
+        assert!(
+            (noise.white_noise_density[k] / n_true - 1.0).abs() < 0.02,
+            "{}",
+            noise.white_noise_density[k]
+        );
+    }
+    assert!(walk > 0.0);
+    let svg = std::fs::read_to_string(p("allan.svg")).unwrap();
+    assert!(
+        svg.contains("slope -1/2") && svg.contains("cluster time"),
+        "labels"
+    );
+    // A log that starts moving: refused without a noise model (its first seconds are
+    // not still), calibrated with one.
+    examples::write_consumer_log(&p("consumer.csv"), 3).unwrap();
+    let text = std::fs::read_to_string(p("consumer.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let cut: Vec<&str> = lines[..4].iter().chain(&lines[3604..]).copied().collect();
+    std::fs::write(p("moving.csv"), cut.join("\n") + "\n").unwrap();
+    let err = run_with(&["--log", &p("moving.csv"), "--rate", "100", "--quiet"]).unwrap_err();
+    assert!(err.contains("not still"), "{err}");
+    run_with(&[
+        "--log",
+        &p("moving.csv"),
+        "--rate",
+        "100",
+        "--noise",
+        &p("noise.json"),
+        "--quiet",
+        "--output",
+        &p("moving.json"),
+    ])
+    .unwrap();
+    let file = twelve_pos::io::read_calibration_json(p("moving.json")).unwrap();
+    assert!(file.extra["intervals"].as_array().unwrap().len() >= 8);
+    // Bad input to allan: a rate of zero, too few samples.
+    std::fs::write(
+        p("short.csv"),
+        "t,ax,ay,az\n0,1,1,1\n0.01,1,1,1\n0.02,1,1,1\n",
+    )
+    .unwrap();
+    let a = examples::allan::Args::try_parse_from(["allan", "--input", &p("short.csv")]).unwrap();
+    let e = examples::allan::run(&a, &mut Vec::new())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("short.csv") && e.contains("longer"), "{e}");
+    let a =
+        examples::allan::Args::try_parse_from(["allan", "--input", &p("still.csv"), "--rate", "0"])
+            .unwrap();
+    assert!(examples::allan::run(&a, &mut Vec::new()).is_err());
+}

@@ -198,10 +198,16 @@ fn phase(y: &[f64], rate: f64) -> Vec<f64> {
 pub fn edf(n: usize, m: usize, alpha: i32) -> f64 {
     let (n, m) = (n as f64, m as f64);
     match alpha {
-        0 => (3.0 * (n - 1.0) / (2.0 * m) - 2.0 * (n - 2.0) / n) * (4.0 * m * m) / (4.0 * m * m + 5.0),
+        0 => {
+            (3.0 * (n - 1.0) / (2.0 * m) - 2.0 * (n - 2.0) / n) * (4.0 * m * m)
+                / (4.0 * m * m + 5.0)
+        }
         -1 if m < 2.0 => 2.0 * (n - 2.0) / (2.3 * n - 4.9),
         -1 => 5.0 * n * n / (4.0 * m * (n + 3.0 * m)),
-        _ => (n - 2.0) / (m * (n - 3.0).powi(2)) * ((n - 1.0).powi(2) - 3.0 * m * (n - 1.0) + 4.0 * m * m),
+        _ => {
+            (n - 2.0) / (m * (n - 3.0).powi(2))
+                * ((n - 1.0).powi(2) - 3.0 * m * (n - 1.0) + 4.0 * m * m)
+        }
     }
     .max(1.0)
 }
@@ -384,7 +390,11 @@ fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) 
     // cluster times have two or three, and their scatter would otherwise pick a low
     // outlier as the "minimum".
     let trusted: Vec<&PointFit> = fits.iter().filter(|p| p.edf >= MIN_EDF).collect();
-    let pool: Vec<&PointFit> = if trusted.is_empty() { fits.iter().collect() } else { trusted };
+    let pool: Vec<&PointFit> = if trusted.is_empty() {
+        fits.iter().collect()
+    } else {
+        trusted
+    };
     let min = pool
         .into_iter()
         .min_by(|p, q| p.dev.total_cmp(&q.dev))
@@ -441,7 +451,8 @@ fn weighted_fit(
                 continue;
             }
             let w = e / (2.0 * r * r);
-            let x = basis(tau).component_mul(&Vector3::from_fn(|i, _| f64::from(u8::from(active[i]))));
+            let x =
+                basis(tau).component_mul(&Vector3::from_fn(|i, _| f64::from(u8::from(active[i]))));
             info += x * x.transpose() * w;
             rhs += x * (w * v);
         }
@@ -462,7 +473,9 @@ fn weighted_fit(
                 continue;
             }
         }
-        let dof = points.len().saturating_sub(active.iter().filter(|a| **a).count());
+        let dof = points
+            .len()
+            .saturating_sub(active.iter().filter(|a| **a).count());
         let chi2: f64 = points
             .iter()
             .zip(edfs)
@@ -470,10 +483,18 @@ fn weighted_fit(
             .map(|((&(tau, dev, _), &e), &r)| {
                 let v = dev * dev;
                 let m = basis(tau).dot(&coef);
-                if v > 0.0 && r > 0.0 { e / (2.0 * r * r) * (v - m).powi(2) } else { 0.0 }
+                if v > 0.0 && r > 0.0 {
+                    e / (2.0 * r * r) * (v - m).powi(2)
+                } else {
+                    0.0
+                }
             })
             .sum();
-        let scale = if dof > 0 { (chi2 / dof as f64).max(1.0) } else { 1.0 };
+        let scale = if dof > 0 {
+            (chi2 / dof as f64).max(1.0)
+        } else {
+            1.0
+        };
         let mut cov = inv * scale;
         for i in 0..3 {
             if !active[i] {

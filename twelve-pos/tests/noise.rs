@@ -22,23 +22,35 @@ fn overlapping_allan_equals_allantools() {
         .skip(1)
         .map(|l| l.parse().unwrap())
         .collect();
-    let reference: Vec<(f64, f64, usize)> = std::fs::read_to_string(format!("{DATA}/reference.csv"))
-        .unwrap()
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            (c[0].parse().unwrap(), c[1].parse().unwrap(), c[2].parse().unwrap())
-        })
-        .collect();
+    let reference: Vec<(f64, f64, usize)> =
+        std::fs::read_to_string(format!("{DATA}/reference.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .skip(1)
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                (
+                    c[0].parse().unwrap(),
+                    c[1].parse().unwrap(),
+                    c[2].parse().unwrap(),
+                )
+            })
+            .collect();
     let clusters = octave_clusters(y.len());
-    assert_eq!(clusters.len(), reference.len(), "the same octave cluster times");
+    assert_eq!(
+        clusters.len(),
+        reference.len(),
+        "the same octave cluster times"
+    );
     let ours = overlapping_allan(&y, 100.0, &clusters).unwrap();
     for ((tau, dev, n), (rtau, rdev, rn)) in ours.iter().zip(&reference) {
         assert!((tau - rtau).abs() < 1e-12 * rtau);
         assert_eq!(n, rn);
-        assert!((dev / rdev - 1.0).abs() < 1e-9, "tau {tau}: {dev} vs {rdev}");
+        assert!(
+            (dev / rdev - 1.0).abs() < 1e-9,
+            "tau {tau}: {dev} vs {rdev}"
+        );
     }
 }
 
@@ -121,9 +133,9 @@ impl Truth {
 #[test]
 fn fitted_noise_terms_match_the_simulated_sensor() {
     let truth = Truth {
-        white: 2e-3,   // 2 mg per sample at 100 Hz: N = 0.2 mg/sqrt(Hz)
-        walk: 1e-5,    // K = 10 ug/sqrt(s)
-        q: 1.5e-5,     // flicker floor of a few tens of ug
+        white: 2e-3, // 2 mg per sample at 100 Hz: N = 0.2 mg/sqrt(Hz)
+        walk: 1e-5,  // K = 10 ug/sqrt(s)
+        q: 1.5e-5,   // flicker floor of a few tens of ug
         taus: (0..9).map(|j| 0.3 * 10f64.powf(j as f64 / 2.0)).collect(),
         rate: 100.0,
     };
@@ -135,9 +147,16 @@ fn fitted_noise_terms_match_the_simulated_sensor() {
         let noise = characterise(&s, truth.rate, None).unwrap();
         for axis in 0..3 {
             let n = noise.white_noise_density[axis];
-            assert!((n / n_true - 1.0).abs() < 0.05, "seed {seed} axis {axis}: N {n} vs {n_true}");
+            assert!(
+                (n / n_true - 1.0).abs() < 0.05,
+                "seed {seed} axis {axis}: N {n} vs {n_true}"
+            );
             let k = noise.random_walk[axis];
-            assert!((k / truth.walk - 1.0).abs() < 0.25, "seed {seed} axis {axis}: K {k} vs {}", truth.walk);
+            assert!(
+                (k / truth.walk - 1.0).abs() < 0.25,
+                "seed {seed} axis {axis}: K {k} vs {}",
+                truth.walk
+            );
             // B against the exact deviation at the same cluster time, within the stated
             // 68.3 % interval (counted) and always within the 99.7 % one.
             let tau = noise.bias_instability_tau_s[axis];
@@ -155,21 +174,43 @@ fn fitted_noise_terms_match_the_simulated_sensor() {
                 p.deviation[axis] * (p.edf[axis] / chi.inverse_cdf(0.00135)).sqrt(),
             );
             let d_true = truth.avar(p.cluster).sqrt();
-            assert!(lo <= d_true && d_true <= hi, "seed {seed} axis {axis}: {d_true} outside [{lo}, {hi}]");
-            println!("seed {seed} axis {axis}: N {n:.4e} ({:+.2} %), K {k:.3e} ({:+.1} %), B {b:.3e} +- {se:.1e} vs {b_true:.3e} at {tau} s", (n / n_true - 1.0) * 100.0, (k / truth.walk - 1.0) * 100.0);
+            assert!(
+                lo <= d_true && d_true <= hi,
+                "seed {seed} axis {axis}: {d_true} outside [{lo}, {hi}]"
+            );
+            println!(
+                "seed {seed} axis {axis}: N {n:.4e} ({:+.2} %), K {k:.3e} ({:+.1} %), B {b:.3e} +- {se:.1e} vs {b_true:.3e} at {tau} s",
+                (n / n_true - 1.0) * 100.0,
+                (k / truth.walk - 1.0) * 100.0
+            );
         }
     }
     // 12 cases of a 68.3 % interval: below 5 inside has probability 0.6 %.
-    assert!(inside >= 5, "{inside} of {cases} inside the stated interval");
+    assert!(
+        inside >= 5,
+        "{inside} of {cases} inside the stated interval"
+    );
     println!("B inside its stated 68.3 % interval in {inside} of {cases} cases");
 }
 
 #[test]
 fn noise_model_round_trips_through_json() {
-    let truth = Truth { white: 1e-3, walk: 0.0, q: 0.0, taus: vec![], rate: 50.0 };
+    let truth = Truth {
+        white: 1e-3,
+        walk: 0.0,
+        q: 0.0,
+        taus: vec![],
+        rate: 50.0,
+    };
     let noise = characterise(&truth.simulate(20_000, 9), 50.0, None).unwrap();
     let text = serde_json::to_string(&noise).unwrap();
-    for key in ["white_noise_density", "bias_instability", "random_walk", "rate", "points"] {
+    for key in [
+        "white_noise_density",
+        "bias_instability",
+        "random_walk",
+        "rate",
+        "points",
+    ] {
         assert!(text.contains(&format!("\"{key}\"")), "{key}");
     }
     let back: twelve_pos::noise::NoiseModel = serde_json::from_str(&text).unwrap();
@@ -179,15 +220,25 @@ fn noise_model_round_trips_through_json() {
 #[test]
 fn bad_input_is_a_typed_error() {
     let s = vec![Vector3::repeat(1.0); 8];
-    assert!(matches!(characterise(&s, 100.0, None), Err(Error::TooFewPositions { .. })));
+    assert!(matches!(
+        characterise(&s, 100.0, None),
+        Err(Error::TooFewPositions { .. })
+    ));
     let mut s = vec![Vector3::repeat(1.0); 1000];
     s[17].y = f64::NAN;
     assert!(matches!(
         characterise(&s, 100.0, None),
-        Err(Error::NonFinite { sample: 18, axis: 'y', .. })
+        Err(Error::NonFinite {
+            sample: 18,
+            axis: 'y',
+            ..
+        })
     ));
     let s = vec![Vector3::repeat(1.0); 1000];
-    assert!(matches!(characterise(&s, 0.0, None), Err(Error::InvalidSetting { name: "rate", .. })));
+    assert!(matches!(
+        characterise(&s, 0.0, None),
+        Err(Error::InvalidSetting { name: "rate", .. })
+    ));
     assert!(overlapping_allan(&[1.0; 10], 1.0, &[5]).is_err());
     assert!(overlapping_allan(&[1.0; 10], 1.0, &[0]).is_err());
 }
