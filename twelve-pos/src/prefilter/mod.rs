@@ -53,31 +53,83 @@ impl Prefilter for Mean {
 
     fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
         crate::level::validate_samples(key as usize, samples)?;
-        let n = samples.len();
-        let (mean, spread) = mean_and_std(samples);
-        Ok(Level {
-            reference: None,
-            mean,
-            std_error: spread / (n as f64).sqrt(),
-            spread,
-            count: n,
-        })
+        let mut acc = LevelAccumulator::default();
+        samples.iter().for_each(|a| acc.push(a));
+        Ok(acc.level())
     }
 }
 
-/// Per-axis mean and sample standard deviation (two-pass, so a large raw offset such as
-/// 32768 counts loses no precision).
+/// Per-axis mean and sample standard deviation in one pass of sums about the first
+/// sample (so that a large raw offset such as 32768 counts loses no precision), exactly
+/// what [`LevelAccumulator`] computes sample by sample: the same level whether the samples
+/// are all at hand or streamed in (the live session).
 pub(crate) fn mean_and_std(samples: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
-    let n = samples.len() as f64;
-    let mean = samples.iter().sum::<Vector3<f64>>() / n;
-    if samples.len() < 2 {
-        return (mean, Vector3::zeros());
+    let mut acc = LevelAccumulator::default();
+    samples.iter().for_each(|a| acc.push(a));
+    acc.mean_and_std()
+}
+
+/// Streaming sums of one series for the [`Mean`] level: first sample `c`, `sum (a - c)`,
+/// `sum (a - c)^2` per axis, count. Memory is constant; [`Mean`] uses the same sums, so
+/// a streamed level equals the batch one to the last digit.
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use twelve_pos::prefilter::{LevelAccumulator, Mean, Prefilter};
+/// let s = [Vector3::new(1.0, 2.0, 3.0), Vector3::new(1.5, 2.0, 2.0), Vector3::new(0.5, 2.5, 3.0)];
+/// let mut acc = LevelAccumulator::default();
+/// s.iter().for_each(|a| acc.push(a));
+/// assert_eq!(acc.level(), Mean.estimate(0, &s)?);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LevelAccumulator {
+    first: Option<Vector3<f64>>,
+    sum: Vector3<f64>,
+    sum_sq: Vector3<f64>,
+    count: usize,
+}
+
+impl LevelAccumulator {
+    /// Adds one sample (sensor units).
+    pub fn push(&mut self, a: &Vector3<f64>) {
+        let c = *self.first.get_or_insert(*a);
+        let d = a - c;
+        self.sum += d;
+        self.sum_sq += d.component_mul(&d);
+        self.count += 1;
     }
-    let ss: Vector3<f64> = samples
-        .iter()
-        .map(|a| (a - mean).component_mul(&(a - mean)))
-        .sum();
-    (mean, (ss / (n - 1.0)).map(f64::sqrt))
+
+    /// Number of samples.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    fn mean_and_std(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let Some(c) = self.first else {
+            return (Vector3::repeat(f64::NAN), Vector3::zeros());
+        };
+        let n = self.count as f64;
+        let mean = c + self.sum / n;
+        if self.count < 2 {
+            return (mean, Vector3::zeros());
+        }
+        let ss = self.sum_sq - self.sum.component_mul(&self.sum) / n;
+        (mean, (ss / (n - 1.0)).map(|v| v.max(0.0).sqrt()))
+    }
+
+    /// The level as [`Mean`] gives it (no reference).
+    pub fn level(&self) -> Level {
+        let (mean, spread) = self.mean_and_std();
+        Level {
+            reference: None,
+            mean,
+            std_error: spread / (self.count.max(1) as f64).sqrt(),
+            spread,
+            count: self.count,
+        }
+    }
 }
 
 /// The per-axis sample median: robust to shocks and outliers.
