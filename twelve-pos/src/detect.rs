@@ -113,6 +113,31 @@ impl Detector {
         Ok(self)
     }
 
+    /// Window length, s.
+    pub fn window_s(&self) -> f64 {
+        self.window_s
+    }
+
+    /// Threshold as a multiple of the noise variance.
+    pub fn threshold_factor(&self) -> f64 {
+        self.threshold_factor
+    }
+
+    /// Minimum still duration, s.
+    pub fn min_duration_s(&self) -> f64 {
+        self.min_duration_s
+    }
+
+    /// Length of the initial still period, s.
+    pub fn initial_still_s(&self) -> f64 {
+        self.initial_still_s
+    }
+
+    /// The summed per-sample noise variance from a noise model, when given.
+    pub fn known_variance(&self) -> Option<f64> {
+        self.known_variance
+    }
+
     /// Finds the still intervals of `log`.
     ///
     /// # Errors

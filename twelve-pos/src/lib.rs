@@ -23,6 +23,8 @@
 //!   tools' layouts, and JSON calibration files (to a path or any `io::Write`).
 //! - [`interop`]: export and import in imu_tk, imucal, ArduPilot and PX4 formats, and a C
 //!   header and Rust `const` for firmware.
+//! - [`live`]: the still detector sample by sample, for a live session (same result as
+//!   [`detect`] on the whole log, constant memory).
 //! - [`noise`]: overlapping Allan deviation and the fitted noise terms of a still
 //!   recording ([`NoiseModel`](noise::NoiseModel)), for the detector and the RPF prefilter.
 //! - `report` (feature `report`): the calibration report as SVG.
@@ -60,6 +62,7 @@ mod error;
 pub mod interop;
 pub mod io;
 mod level;
+pub mod live;
 pub mod noise;
 pub mod position;
 pub mod prefilter;

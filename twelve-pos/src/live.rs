@@ -1,0 +1,371 @@
+//! Still detection sample by sample, for a live session: the same rule and the same
+//! arithmetic as [`Detector::detect`](crate::detect::Detector::detect), so a stream gives
+//! the intervals and levels that the whole log gives, to the last digit, in memory that
+//! does not grow with the stream (a ring of one window, the first seconds for the noise
+//! level, and a constant-size [`LevelAccumulator`] for the pose being held).
+
+use std::collections::VecDeque;
+
+use nalgebra::Vector3;
+
+use crate::{
+    Error, Level,
+    detect::{Detector, StillInterval},
+    prefilter::LevelAccumulator,
+};
+
+/// A pose found by the [`OnlineDetector`]: the same fields as a batch [`StillInterval`].
+pub type Pose = StillInterval;
+
+/// The online still detector; feed it with [`push`](Self::push), end with
+/// [`finish`](Self::finish).
+///
+/// # Example
+/// ```
+/// use accel_model::{ErrorModel, sim::{SensorSim, random_rotations}};
+/// use nalgebra::Vector3;
+/// use rand::{SeedableRng, rngs::StdRng};
+/// use twelve_pos::{detect::Detector, io::Log, live::OnlineDetector};
+/// let mut rng = StdRng::seed_from_u64(1);
+/// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002)).with_rate(100.0);
+/// let rec = sim.continuous_log(&random_rotations(4, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)?;
+/// let mut online = OnlineDetector::new(Detector::default(), 0.01)?;
+/// let mut poses = Vec::new();
+/// for (t, a) in rec.t.iter().zip(&rec.samples) {
+///     poses.extend(online.push(*t, *a)?);
+/// }
+/// poses.extend(online.finish()?);
+/// let batch = Detector::default().detect(&Log { t: rec.t, samples: rec.samples })?;
+/// assert_eq!(poses, batch);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct OnlineDetector {
+    detector: Detector,
+    dt: f64,
+    half: usize,
+    min_len: usize,
+    n_init: usize,
+    /// Samples seen.
+    n: usize,
+    first: Option<Vector3<f64>>,
+    /// Running sums of `a - first` and its square: prefix sums S[n].
+    s1: Vector3<f64>,
+    s2: Vector3<f64>,
+    /// Prefix sums `S[i]` for the last `2 half + 2` values of `i`, oldest first.
+    prefix: VecDeque<(Vector3<f64>, Vector3<f64>)>,
+    /// The last `2 half + 1` samples `(index, t, a)`.
+    ring: VecDeque<(usize, f64, Vector3<f64>)>,
+    /// The first `n_init + 2 half + 1` samples, for the noise level and early poses.
+    early: Vec<(f64, Vector3<f64>)>,
+    /// Centers processed so far.
+    next_center: usize,
+    /// Moving variance of the centers before the noise level is known.
+    pending: Vec<f64>,
+    v0: Option<f64>,
+    run: Option<Run>,
+    poses: usize,
+}
+
+#[derive(Debug, Clone)]
+struct Run {
+    a: usize,
+    next: usize,
+    acc: LevelAccumulator,
+    t_start: f64,
+    t_last: f64,
+}
+
+impl OnlineDetector {
+    /// An online detector with `detector`'s settings for samples `dt` seconds apart.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a `dt` that is not finite and > 0.
+    pub fn new(detector: Detector, dt: f64) -> Result<Self, Error> {
+        let dt = crate::setting::positive("sample interval", dt)?;
+        let half = ((detector.window_s() / dt / 2.0).round() as usize).max(3);
+        let min_len = (detector.min_duration_s() / dt).round() as usize;
+        let n_init = (detector.initial_still_s() / dt).round() as usize;
+        let v0 = detector
+            .known_variance()
+            .map(|v| detector.threshold_factor() * v);
+        let window = half.saturating_mul(2).saturating_add(1);
+        if v0.is_none() && n_init < window {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the initial still period ({} s) holds {n_init} samples at {:.4} Hz, fewer than one detection window ({window} samples)",
+                    detector.initial_still_s(),
+                    1.0 / dt
+                ),
+            });
+        }
+        Ok(Self {
+            detector,
+            dt,
+            half,
+            min_len,
+            n_init,
+            n: 0,
+            first: None,
+            s1: Vector3::zeros(),
+            s2: Vector3::zeros(),
+            prefix: VecDeque::from([(Vector3::zeros(), Vector3::zeros())]),
+            ring: VecDeque::new(),
+            early: Vec::new(),
+            next_center: 0,
+            pending: Vec::new(),
+            v0,
+            run: None,
+            poses: 0,
+        })
+    }
+
+    /// The threshold on the moving variance once known (sensor units squared).
+    pub fn limit(&self) -> Option<f64> {
+        self.v0
+    }
+
+    /// Samples seen.
+    pub fn samples(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the sensor is being held still now (a pose is accumulating).
+    pub fn holding(&self) -> Option<f64> {
+        self.run.as_ref().map(|r| r.t_last - r.t_start)
+    }
+
+    /// Adds one sample at time `t` (s); returns the pose that this sample completed, if
+    /// any.
+    ///
+    /// # Errors
+    /// [`Error::BadLog`] for a gap or irregular sampling (more than 50 % off `dt`), or an
+    /// initial period that is not still; [`Error::NonFinite`] for a non-finite sample.
+    pub fn push(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
+        if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
+            return Err(Error::NonFinite {
+                position: self.poses + 1,
+                sample: self.n + 1,
+                axis: ['x', 'y', 'z'][axis],
+            });
+        }
+        if let Some(&(_, prev, _)) = self.ring.back() {
+            let d = t - prev;
+            if (d - self.dt).abs() > 0.5 * self.dt {
+                let what = if d > self.dt {
+                    "a gap"
+                } else {
+                    "irregular sampling"
+                };
+                return Err(Error::BadLog {
+                    reason: format!(
+                        "{what} at t = {prev} s: {d} s between samples where the stream's period is {} s",
+                        self.dt
+                    ),
+                });
+            }
+        }
+        let c = *self.first.get_or_insert(a);
+        let d = a - c;
+        self.s1 += d;
+        self.s2 += d.component_mul(&d);
+        self.prefix.push_back((self.s1, self.s2));
+        while self.prefix.len() > 2 * self.half + 2 {
+            self.prefix.pop_front();
+        }
+        self.ring.push_back((self.n, t, a));
+        while self.ring.len() > 2 * self.half + 1 {
+            self.ring.pop_front();
+        }
+        if self.early.len() < self.n_init + 2 * self.half + 1 {
+            self.early.push((t, a));
+        }
+        self.n += 1;
+        // Center k has its full window once sample k + half is in.
+        if self.n > self.half {
+            let k = self.n - 1 - self.half;
+            return self.center(k, None);
+        }
+        Ok(Vec::new())
+    }
+
+    /// Ends the stream: the last half window of centers, a pose still being held, and
+    /// the checks that need the whole stream. Returns the poses completed.
+    ///
+    /// # Errors
+    /// As [`Detector::detect`] for a stream too short for its initial period.
+    pub fn finish(mut self) -> Result<Vec<Pose>, Error> {
+        let total = self.n;
+        let window = self.half.saturating_mul(2).saturating_add(1);
+        if total < 3 || window > total {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the stream ended after {total} samples, fewer than one detection window ({window})"
+                ),
+            });
+        }
+        if self.v0.is_none() && self.n_init.saturating_add(2 * self.half) >= total {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the stream ({total} samples) is shorter than its initial still period ({} s) and one window",
+                    self.detector.initial_still_s()
+                ),
+            });
+        }
+        let mut out = Vec::new();
+        while self.next_center < total {
+            let k = self.next_center;
+            out.extend(self.center(k, Some(total))?);
+        }
+        if let Some(run) = self.run.take() {
+            let mut run = run;
+            for i in run.next..total {
+                let (t, a) = self.sample(i);
+                run.acc.push(&a);
+                run.t_last = t;
+            }
+            run.next = total;
+            out.extend(self.close(run, total));
+        }
+        Ok(out)
+    }
+
+    /// The sample at index `i` (from the ring or the early buffer).
+    fn sample(&self, i: usize) -> (f64, Vector3<f64>) {
+        if let Some(&(t, a)) = self.early.get(i) {
+            return (t, a);
+        }
+        let front = self.ring.front().map_or(0, |r| r.0);
+        let (_, t, a) = self.ring[i - front];
+        (t, a)
+    }
+
+    /// The prefix sums `S[i]`.
+    fn prefix_at(&self, i: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let oldest = self.n + 1 - self.prefix.len();
+        self.prefix[i - oldest]
+    }
+
+    /// Processes center `k` (the batch detector's moving-variance index); `end` is the
+    /// stream length at the end of the stream.
+    fn center(&mut self, k: usize, end: Option<usize>) -> Result<Vec<Pose>, Error> {
+        self.next_center = k + 1;
+        let n = end.unwrap_or(self.n);
+        let lo = k.saturating_sub(self.half);
+        let hi = (k + self.half + 1).min(n);
+        let m = (hi - lo) as f64;
+        let (p_lo, q_lo) = self.prefix_at(lo);
+        let (p_hi, q_hi) = self.prefix_at(hi);
+        let mean = (p_hi - p_lo) / m;
+        let var = (q_hi - q_lo) / m - mean.component_mul(&mean);
+        let v = var.iter().map(|v| v.max(0.0)).sum::<f64>() * m / (m - 1.0).max(1.0);
+        let Some(limit) = self.v0 else {
+            self.pending.push(v);
+            if k + 1 == self.n_init.max(self.half + 1) {
+                let limit = self.noise_level()?;
+                self.v0 = Some(limit);
+                // Replay the centers seen so far.
+                let pending = std::mem::take(&mut self.pending);
+                let done = pending
+                    .into_iter()
+                    .enumerate()
+                    .filter_map(|(c, v)| self.classify(c, v, limit))
+                    .collect();
+                return Ok(done);
+            }
+            return Ok(Vec::new());
+        };
+        if self.detector.known_variance().is_none()
+            && k >= self.half
+            && k + self.half < n
+            && v * 25.0 < limit / self.detector.threshold_factor()
+        {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "a stretch at t = {:.2} s is 25x quieter than the first {} s, which were therefore not still; start with the sensor resting untouched",
+                    self.sample(k).0,
+                    self.detector.initial_still_s()
+                ),
+            });
+        }
+        Ok(self.classify(k, v, limit).into_iter().collect())
+    }
+
+    /// The noise level from the initial period, with the batch detector's checks.
+    fn noise_level(&self) -> Result<f64, Error> {
+        let mut init: Vec<f64> = self.pending[self.half..].to_vec();
+        let v0 = crate::prefilter::median_in_place(&mut init);
+        let samples: Vec<Vector3<f64>> = self.early[..self.n_init].iter().map(|s| s.1).collect();
+        let (_, sd) = crate::prefilter::mean_and_std(&samples);
+        let total = sd.norm_squared();
+        let mid = self.n_init / 2;
+        let (m1, _) = crate::prefilter::mean_and_std(&samples[..mid]);
+        let (m2, _) = crate::prefilter::mean_and_std(&samples[mid..]);
+        let drift =
+            (m1 - m2).norm_squared() / (v0 * (1.0 / mid as f64 + 1.0 / (self.n_init - mid) as f64));
+        let quiet_so_far = self.pending[self.half..]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let still =
+            total <= 3.0 * v0 + f64::MIN_POSITIVE && quiet_so_far * 25.0 >= v0 && drift <= 25.0;
+        if !still {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "the first {} s are not still (variance {total:.3e} vs windowed {v0:.3e}); start the \
+                     recording with the sensor resting untouched for a few seconds",
+                    self.detector.initial_still_s()
+                ),
+            });
+        }
+        Ok(self.detector.threshold_factor() * v0)
+    }
+
+    /// The run logic of the batch detector at center `k`.
+    fn classify(&mut self, k: usize, v: f64, limit: f64) -> Option<Pose> {
+        if v >= limit {
+            let run = self.run.take()?;
+            return self.close(run, k.saturating_sub(self.half));
+        }
+        let half = self.half;
+        let mut run = self.run.take().unwrap_or_else(|| {
+            let a = if k == 0 { 0 } else { k + half };
+            Run {
+                a,
+                next: a,
+                acc: LevelAccumulator::default(),
+                t_start: f64::NAN,
+                t_last: f64::NAN,
+            }
+        });
+        // The pose holds its samples up to index k - half (trimmed by half a window).
+        let upto = (k + 1).saturating_sub(half);
+        for i in run.next..upto {
+            let (t, a) = self.sample(i);
+            if run.t_start.is_nan() {
+                run.t_start = t;
+            }
+            run.acc.push(&a);
+            run.t_last = t;
+        }
+        run.next = run.next.max(upto);
+        self.run = Some(run);
+        None
+    }
+
+    /// A finished run `[a, b)` as a pose when long enough.
+    fn close(&mut self, run: Run, b: usize) -> Option<Pose> {
+        if b > run.a && b - run.a >= self.min_len.max(2) && run.acc.count() == b - run.a {
+            let level: Level = run.acc.level();
+            self.poses += 1;
+            return Some(StillInterval {
+                start: run.a,
+                end: b,
+                t_start: run.t_start,
+                t_end: run.t_last,
+                level,
+            });
+        }
+        None
+    }
+}

@@ -1,0 +1,97 @@
+//! The online detector against the batch one: the same poses and levels, bit for bit.
+
+use accel_model::ErrorModel;
+use accel_model::sim::{
+    SensorSim, consumer_counts_sensor, consumer_hand_session, random_rotations,
+};
+use nalgebra::Vector3;
+use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{detect::Detector, io::Log, live::OnlineDetector};
+
+fn online(
+    detector: Detector,
+    log: &Log,
+    dt: f64,
+) -> Result<Vec<twelve_pos::live::Pose>, twelve_pos::Error> {
+    let mut d = OnlineDetector::new(detector, dt)?;
+    let mut out = Vec::new();
+    for (t, a) in log.t.iter().zip(&log.samples) {
+        out.extend(d.push(*t, *a)?);
+    }
+    out.extend(d.finish()?);
+    Ok(out)
+}
+
+#[test]
+fn streamed_poses_equal_the_batch_ones() {
+    let mut compared = 0;
+    for seed in 0..40u64 {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let log = if seed % 2 == 0 {
+            let sim = consumer_counts_sensor();
+            let rec = sim
+                .hand_session(&consumer_hand_session(&mut rng), &mut rng)
+                .unwrap();
+            Log {
+                t: rec.t,
+                samples: rec.samples,
+            }
+        } else {
+            let sim = SensorSim::new(ErrorModel::identity())
+                .with_noise(Vector3::repeat(0.002))
+                .with_rate(100.0);
+            let rec = sim
+                .continuous_log(
+                    &random_rotations(12, &mut rng),
+                    3.0,
+                    2.0,
+                    1.5,
+                    0.3,
+                    &mut rng,
+                )
+                .unwrap();
+            Log {
+                t: rec.t,
+                samples: rec.samples,
+            }
+        };
+        for det in [
+            Detector::default(),
+            Detector::default()
+                .with_window(0.5)
+                .unwrap()
+                .with_min_duration(1.0)
+                .unwrap(),
+        ] {
+            let batch = det.detect(&log);
+            let streamed = online(det, &log, 0.01);
+            match (batch, streamed) {
+                (Ok(b), Ok(s)) => {
+                    assert_eq!(b, s, "seed {seed}");
+                    compared += b.len();
+                }
+                (Err(_), Err(_)) => {}
+                (b, s) => panic!("seed {seed}: batch {b:?} vs streamed {s:?}"),
+            }
+        }
+    }
+    assert!(compared > 400, "{compared} poses compared");
+}
+
+#[test]
+fn a_stream_in_motion_is_refused_like_the_log() {
+    let t: Vec<f64> = (0..2000).map(|k| k as f64 * 0.01).collect();
+    let samples: Vec<Vector3<f64>> = t
+        .iter()
+        .map(|&t| Vector3::new((0.3 * t).sin(), 0.0, (0.3 * t).cos()))
+        .collect();
+    let log = Log { t, samples };
+    assert!(Detector::default().detect(&log).is_err());
+    let e = online(Detector::default(), &log, 0.01).unwrap_err();
+    assert!(e.to_string().contains("not still"), "{e}");
+    // A gap in the stream is named.
+    let mut d = OnlineDetector::new(Detector::default(), 0.01).unwrap();
+    d.push(0.0, Vector3::z()).unwrap();
+    let e = d.push(0.5, Vector3::z()).unwrap_err();
+    assert!(e.to_string().contains("a gap"), "{e}");
+}
