@@ -233,86 +233,186 @@ pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
 /// As [`read_log`].
 pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result<Log, Error> {
     let mut log = Log::default();
-    let mut layout: Option<Layout> = None;
-    let mut last_line = 0u64;
-    let mut skipped = 0usize;
-    let mut first_header_like: Option<(u64, String)> = None;
-    for (k, line) in BufReader::new(reader).lines().enumerate() {
-        let number = k as u64 + 1;
+    let mut lines = LogLines::new(format.clone(), source);
+    for line in BufReader::new(reader).lines() {
+        let number = lines.line() + 1;
         let line = line.map_err(|e| {
             io_error(
                 source,
                 std::io::Error::new(e.kind(), format!("line {number}: {e}")),
             )
         })?;
-        last_line = number;
-        let text = line.trim_start_matches('\u{feff}').trim();
-        if text.is_empty() || text.starts_with('#') {
-            continue;
+        if let Some((t, a)) = lines.push(&line)? {
+            log.t.push(t);
+            log.samples.push(a);
         }
-        let lay = match layout {
-            Some(l) => l,
-            None => match header_or_data(text, format, source, number, &first_header_like)? {
-                Found::Header(l) => {
-                    layout = Some(l);
-                    continue;
-                }
-                Found::Headerless(l) => {
-                    layout = Some(l);
-                    l
-                }
-                Found::Neither => {
-                    skipped += 1;
-                    if first_header_like.is_none() && text.chars().any(|c| c.is_alphabetic()) {
-                        first_header_like = Some((number, text.to_string()));
-                    }
-                    continue;
-                }
-            },
-        };
-        push_row(&mut log, text, &lay, format, source, number)?;
     }
-    let Some(lay) = layout else {
-        if skipped == 0 {
-            return Err(csv_error(
-                source,
-                1,
-                0,
-                "empty file: expected a header naming the accelerometer columns, then samples"
-                    .into(),
-            ));
-        }
-        let [x, y, z] = &format.columns;
-        let seen = first_header_like
-            .map(|(n, t)| {
-                format!(
-                    "; line {n} reads '{}'",
-                    t.chars().take(60).collect::<String>()
-                )
-            })
-            .unwrap_or_default();
-        return Err(csv_error(
-            source,
-            1,
-            0,
-            format!(
-                "no header naming the columns {x}, {y}, {z} found in {skipped} non-comment lines{seen}; \
-                 name the accelerometer columns with --columns"
-            ),
-        ));
-    };
-    if log.t.is_empty() {
-        return Err(csv_error(
-            source,
-            last_line + 1,
-            0,
-            "no samples after the header".into(),
-        ));
-    }
-    if let Clock::Column(_, unit) = lay.clock {
+    lines.finish()?;
+    if let Some(unit) = lines.time_unit() {
         check_interval(&log, source, unit)?;
     }
     Ok(log)
+}
+
+/// A log read line by line: what [`parse_log`] does, for a stream (the live session).
+/// Memory is constant: only the layout and the last time are kept.
+///
+/// # Example
+/// ```
+/// use twelve_pos::io::{LogFormat, LogLines};
+/// let mut lines = LogLines::new(LogFormat::default(), "stream");
+/// assert_eq!(lines.push("logger v1").unwrap(), None);
+/// assert_eq!(lines.push("t,ax,ay,az").unwrap(), None);
+/// let (t, a) = lines.push("0.01,0,0,1").unwrap().unwrap();
+/// assert_eq!((t, a.z), (0.01, 1.0));
+/// assert!(lines.push("0.02,0,x,1").is_err()); // named: stream:4:3
+/// ```
+#[derive(Debug, Clone)]
+pub struct LogLines {
+    format: LogFormat,
+    source: String,
+    layout: Option<Layout>,
+    line: u64,
+    skipped: usize,
+    first_header_like: Option<(u64, String)>,
+    count: usize,
+    last_t: Option<f64>,
+}
+
+impl LogLines {
+    /// A reader of lines in `format`; `source` names the stream in errors.
+    pub fn new(format: LogFormat, source: &str) -> Self {
+        Self {
+            format,
+            source: source.to_string(),
+            layout: None,
+            line: 0,
+            skipped: 0,
+            first_header_like: None,
+            count: 0,
+            last_t: None,
+        }
+    }
+
+    /// Lines read so far.
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    /// Samples read so far.
+    pub fn samples(&self) -> usize {
+        self.count
+    }
+
+    /// The time column's unit, when the layout has one.
+    fn time_unit(&self) -> Option<TimeUnit> {
+        match self.layout?.clock {
+            Clock::Column(_, unit) => Some(unit),
+            Clock::Rate(_) => None,
+        }
+    }
+
+    /// Reads the next line: `Some((t, a))` for a sample (time in s, raw reading), `None`
+    /// for a comment, metadata or header line.
+    ///
+    /// # Errors
+    /// [`Error::Csv`] naming the line and column, as [`parse_log`]. The reader stays
+    /// usable: a stream may report the line and go on.
+    pub fn push(&mut self, line: &str) -> Result<Option<(f64, Vector3<f64>)>, Error> {
+        self.line += 1;
+        let number = self.line;
+        let text = line.trim_start_matches('\u{feff}').trim();
+        if text.is_empty() || text.starts_with('#') {
+            return Ok(None);
+        }
+        let lay = match self.layout {
+            Some(l) => l,
+            None => match header_or_data(
+                text,
+                &self.format,
+                &self.source,
+                number,
+                &self.first_header_like,
+            )? {
+                Found::Header(l) => {
+                    self.layout = Some(l);
+                    return Ok(None);
+                }
+                Found::Headerless(l) => {
+                    self.layout = Some(l);
+                    l
+                }
+                Found::Neither => {
+                    self.skipped += 1;
+                    if self.first_header_like.is_none() && text.chars().any(|c| c.is_alphabetic())
+                    {
+                        self.first_header_like = Some((number, text.to_string()));
+                    }
+                    return Ok(None);
+                }
+            },
+        };
+        let (t, a) = parse_row(
+            text,
+            &lay,
+            &self.format,
+            &self.source,
+            number,
+            self.count,
+            self.last_t,
+        )?;
+        self.count += 1;
+        self.last_t = Some(t);
+        Ok(Some((t, a)))
+    }
+
+    /// The end of the input: the errors for no header or no samples.
+    ///
+    /// # Errors
+    /// [`Error::Csv`].
+    pub fn finish(&self) -> Result<(), Error> {
+        if self.layout.is_none() {
+            if self.skipped == 0 {
+                return Err(csv_error(
+                    &self.source,
+                    1,
+                    0,
+                    "empty file: expected a header naming the accelerometer columns, then samples"
+                        .into(),
+                ));
+            }
+            let [x, y, z] = &self.format.columns;
+            let seen = self
+                .first_header_like
+                .as_ref()
+                .map(|(n, t)| {
+                    format!(
+                        "; line {n} reads '{}'",
+                        t.chars().take(60).collect::<String>()
+                    )
+                })
+                .unwrap_or_default();
+            return Err(csv_error(
+                &self.source,
+                1,
+                0,
+                format!(
+                    "no header naming the columns {x}, {y}, {z} found in {} non-comment lines{seen}; \
+                     name the accelerometer columns with --columns",
+                    self.skipped
+                ),
+            ));
+        }
+        if self.count == 0 {
+            return Err(csv_error(
+                &self.source,
+                self.line + 1,
+                0,
+                "no samples after the header".into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 enum Found {
@@ -423,14 +523,16 @@ fn number(cell: &str, sep: Separator) -> Option<f64> {
     })
 }
 
-fn push_row(
-    log: &mut Log,
+/// One data row: `(t, a)`; `count` samples and the last time `prev` came before it.
+fn parse_row(
     text: &str,
     lay: &Layout,
     format: &LogFormat,
     source: &str,
     line: u64,
-) -> Result<(), Error> {
+    count: usize,
+    prev: Option<f64>,
+) -> Result<(f64, Vector3<f64>), Error> {
     let cells = lay.sep.split(text);
     if cells.len() < lay.width() {
         return Err(csv_error(
@@ -470,9 +572,9 @@ fn push_row(
     }
     let t = match lay.clock {
         Clock::Column(idx, unit) => cell(idx, "t")? * unit.seconds(),
-        Clock::Rate(hz) => log.t.len() as f64 / hz,
+        Clock::Rate(hz) => count as f64 / hz,
     };
-    if let Some(&prev) = log.t.last()
+    if let Some(prev) = prev
         && t <= prev
     {
         return Err(csv_error(
@@ -482,9 +584,7 @@ fn push_row(
             format!("time {t} s does not increase (previous row: {prev} s)"),
         ));
     }
-    log.t.push(t);
-    log.samples.push(a);
-    Ok(())
+    Ok((t, a))
 }
 
 /// Rejects a median sampling interval outside [`PLAUSIBLE_INTERVAL_S`], naming the unit
