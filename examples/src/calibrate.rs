@@ -180,6 +180,20 @@ pub struct Args {
     /// RPF prefilter: Student-t degrees of freedom [default: 4].
     #[arg(long)]
     pub nu: Option<f64>,
+    /// A live session on a stream: `-` for standard input (`cat /dev/ttyACM0 | ...`), or
+    /// a device or growing file; the same formats as --log (with --rate when there is no
+    /// time column). Prints each captured pose and the direction to hold next on stderr,
+    /// stops at --target-mg, at the end of input, after --stall-timeout or on Ctrl-C, then
+    /// writes what --log writes.
+    #[arg(long, conflicts_with_all = ["input", "log", "batch"])]
+    pub live: Option<String>,
+    /// Live: stop when the predicted rms norm error over the sphere is below this (mg),
+    /// with at least 12 poses [default: 1.5; 0 runs to the end of input].
+    #[arg(long)]
+    pub target_mg: Option<f64>,
+    /// Live: end the session after this many seconds without data [default: 5].
+    #[arg(long)]
+    pub stall_timeout: Option<f64>,
     /// A noise model JSON from the `allan` example (a still recording of the same sensor):
     /// the still detector's threshold and the RPF prefilter's likelihood scale and level
     /// random walk come from it instead of being guessed from each recording.
@@ -283,6 +297,14 @@ impl<'a> Streams<'a> {
         let _ = writeln!(w, "{text}");
     }
 
+    /// The JSON on the output stream (`--output -`).
+    pub(crate) fn write_json(
+        &self,
+        file: &twelve_pos::CalibrationFile,
+    ) -> Result<(), twelve_pos::Error> {
+        io::write_calibration(&mut *self.out.borrow_mut(), "standard output", file)
+    }
+
     /// A line on the error stream (warnings, estimates), also with --quiet.
     pub(crate) fn warn(&self, text: &str) {
         let _ = writeln!(self.err.borrow_mut(), "{text}");
@@ -302,15 +324,17 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
 /// Runs the calibration described by `args`, writing to `streams`; every failure comes
 /// back as one error.
 pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
-    let method = args.method.unwrap_or(if args.log.is_some() {
-        Method::OrientationFree
-    } else {
-        Method::LeastSquares
-    });
+    let method = args
+        .method
+        .unwrap_or(if args.log.is_some() || args.live.is_some() {
+            Method::OrientationFree
+        } else {
+            Method::LeastSquares
+        });
     for w in ignored_options(args, method) {
         streams.warn(&format!("warning: {w}"));
     }
-    if args.log.is_some() && method != Method::OrientationFree {
+    if (args.log.is_some() || args.live.is_some()) && method != Method::OrientationFree {
         return Err("--log records unknown orientations: use --method orientation-free (the default for logs)".into());
     }
     let table = position_table(args)?;
@@ -329,6 +353,9 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         .collect::<Result<_, _>>()?;
     if let Some(dir) = &args.batch {
         return crate::batch::run(args, dir, streams);
+    }
+    if let Some(src) = &args.live {
+        return crate::live::run(args, src, streams);
     }
     let file = match (&args.input, &args.log) {
         (_, Some(path)) => calibrate_file(args, path, false, &table, streams)?.1,
@@ -437,7 +464,7 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         "--model",
         "--method orientation-free",
     );
-    let log = args.log.is_some() || batch;
+    let log = args.log.is_some() || batch || args.live.is_some();
     for (given, name) in [
         (args.columns.is_some(), "--columns"),
         (args.time_column.is_some(), "--time-column"),
@@ -496,7 +523,7 @@ pub(crate) fn position_table(args: &Args) -> Result<PositionTable, twelve_pos::E
     })
 }
 
-fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twelve_pos::Error> {
+pub(crate) fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twelve_pos::Error> {
     Ok(match method {
         Method::Paper => Box::new(Paper::new(
             args.alpha.unwrap_or(0.5),
@@ -679,7 +706,7 @@ fn noise_model(
     Ok(Some(model))
 }
 
-fn detector(args: &Args) -> Result<Detector, Box<dyn std::error::Error>> {
+pub(crate) fn detector(args: &Args) -> Result<Detector, Box<dyn std::error::Error>> {
     let mut d = Detector::default();
     if let Some(n) = noise_model(args)? {
         d = d.with_noise_model(&n)?;
@@ -697,7 +724,7 @@ fn detector(args: &Args) -> Result<Detector, Box<dyn std::error::Error>> {
 }
 
 /// The calibration JSON with the run's provenance.
-fn json_file(
+pub(crate) fn json_file(
     args: &Args,
     cal: &Calibration,
     table: &PositionTable,

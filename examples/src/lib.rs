@@ -8,6 +8,7 @@ pub mod batch;
 pub mod calibrate;
 pub mod convert;
 pub mod figures;
+pub mod live;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};

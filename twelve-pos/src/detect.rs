@@ -174,7 +174,7 @@ impl Detector {
         }
         let dt = sample_period(&log.t)?;
         // Saturating casts and sums: a window of 1e300 s is a clear error, not an overflow.
-        let half = ((self.window_s / dt / 2.0).round() as usize).max(3);
+        let half = samples_in(self.window_s / 2.0, dt).max(3);
         let window = half.saturating_mul(2).saturating_add(1);
         let duration = log.t[n - 1] - log.t[0];
         if window > n {
@@ -191,7 +191,7 @@ impl Detector {
             let out = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
             return found(out);
         }
-        let n_init = (self.initial_still_s / dt).round() as usize;
+        let n_init = samples_in(self.initial_still_s, dt);
         if n_init < window {
             return Err(Error::BadLog {
                 reason: format!(
@@ -265,7 +265,7 @@ impl Detector {
         dt: f64,
     ) -> Result<Vec<StillInterval>, Error> {
         let n = v.len();
-        let min_len = (self.min_duration_s / dt).round() as usize;
+        let min_len = samples_in(self.min_duration_s, dt);
         let mut out = Vec::new();
         let mut k = 0;
         while k < n {
@@ -292,6 +292,14 @@ impl Detector {
         }
         Ok(out)
     }
+}
+
+/// Samples in `seconds` at interval `dt`, rounded. A relative nudge of 1e-9 settles the
+/// half-way cases (0.25 s at 100 Hz is 12.5 half-windows) the same way whether `dt` came
+/// out a rounding error above or below 0.01, so the batch and the live detector (which
+/// see `dt` from different samples) agree.
+pub(crate) fn samples_in(seconds: f64, dt: f64) -> usize {
+    (seconds / dt * (1.0 + 1e-9)).round() as usize
 }
 
 /// The intervals found, or the error that says none was.

@@ -83,9 +83,9 @@ impl OnlineDetector {
     /// [`Error::InvalidSetting`] for a `dt` that is not finite and > 0.
     pub fn new(detector: Detector, dt: f64) -> Result<Self, Error> {
         let dt = crate::setting::positive("sample interval", dt)?;
-        let half = ((detector.window_s() / dt / 2.0).round() as usize).max(3);
-        let min_len = (detector.min_duration_s() / dt).round() as usize;
-        let n_init = (detector.initial_still_s() / dt).round() as usize;
+        let half = crate::detect::samples_in(detector.window_s() / 2.0, dt).max(3);
+        let min_len = crate::detect::samples_in(detector.min_duration_s(), dt);
+        let n_init = crate::detect::samples_in(detector.initial_still_s(), dt);
         let v0 = detector
             .known_variance()
             .map(|v| detector.threshold_factor() * v);

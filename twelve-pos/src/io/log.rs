@@ -344,8 +344,7 @@ impl LogLines {
                 }
                 Found::Neither => {
                     self.skipped += 1;
-                    if self.first_header_like.is_none() && text.chars().any(|c| c.is_alphabetic())
-                    {
+                    if self.first_header_like.is_none() && text.chars().any(|c| c.is_alphabetic()) {
                         self.first_header_like = Some((number, text.to_string()));
                     }
                     return Ok(None);

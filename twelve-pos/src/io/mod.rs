@@ -22,7 +22,9 @@ use nalgebra::Vector3;
 use crate::{CalibrationFile, Error, PositionTable};
 
 mod log;
-pub use log::{Log, LogFormat, LogLines, TimeUnit, parse_log, parse_log_csv, read_log, read_log_csv};
+pub use log::{
+    Log, LogFormat, LogLines, TimeUnit, parse_log, parse_log_csv, read_log, read_log_csv,
+};
 
 /// Largest magnitude accepted in a sample cell, sensor units. No accelerometer output
 /// reaches it (a 32-bit ADC tops out at 2.1e9 counts), while a value beyond it (1e308,

@@ -1,0 +1,443 @@
+//! `calibrate --live SRC`: a guided session on a stream (standard input, a device or a
+//! growing file). Still poses are detected as the samples arrive
+//! ([`twelve_pos::live::OnlineDetector`], the batch detector's rule and arithmetic in
+//! constant memory); after each pose one line says what was captured and what to hold
+//! next; the session stops at the target, at the end of input, after a stall or on
+//! Ctrl-C, and then solves and writes exactly what `--log` writes for the same samples.
+
+use std::{
+    io::{BufRead, BufReader, IsTerminal, Read},
+    sync::{
+        Arc,
+        atomic::{AtomicBool, Ordering},
+        mpsc,
+    },
+    time::{Duration, Instant},
+};
+
+use nalgebra::Vector3;
+use twelve_pos::{
+    Calibration, Level,
+    io::LogLines,
+    live::{OnlineDetector, Pose},
+    quality::NormModel,
+    solver::{ModelSelection, OrientationFree, Solver},
+};
+
+use crate::calibrate::{Args, Streams};
+
+/// Default stop target: predicted rms norm error over the sphere, mg. 1.5 mg is what a
+/// consumer part (4 mg noise) reaches with about a dozen well-spread 2 s poses (the
+/// README's consumer sessions: 1.6 mg with nine to ten poses); asking for less mostly
+/// buys longer holds, not better directions.
+pub const DEFAULT_TARGET_MG: f64 = 1.5;
+
+/// Fewest poses before the session may stop at the target: the full model's nine
+/// parameters plus three spare.
+pub const MIN_POSES: usize = 12;
+
+/// What ended the session.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stop {
+    /// The predicted norm error reached the target.
+    Target,
+    /// The input ended.
+    EndOfInput,
+    /// No data for the stall timeout.
+    Stalled(f64),
+    /// Ctrl-C.
+    Interrupted,
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stop::Target => write!(f, "target reached"),
+            Stop::EndOfInput => write!(f, "end of input"),
+            Stop::Stalled(s) => write!(f, "the stream stalled for {s} s"),
+            Stop::Interrupted => write!(f, "interrupted (Ctrl-C)"),
+        }
+    }
+}
+
+/// The 26 directions of a box: faces, edges, corners, with their names.
+pub fn box_directions() -> Vec<(Vector3<f64>, String)> {
+    let mut out = Vec::new();
+    for x in -1i32..=1 {
+        for y in -1i32..=1 {
+            for z in -1i32..=1 {
+                if (x, y, z) == (0, 0, 0) {
+                    continue;
+                }
+                let mut name = String::new();
+                for (v, axis) in [(x, "x"), (y, "y"), (z, "z")] {
+                    if v != 0 {
+                        name.push_str(if v > 0 { "+" } else { "-" });
+                        name.push_str(axis);
+                    }
+                }
+                let kind = match x.abs() + y.abs() + z.abs() {
+                    1 => "face",
+                    2 => "edge",
+                    _ => "corner",
+                };
+                out.push((
+                    Vector3::new(f64::from(x), f64::from(y), f64::from(z)).normalize(),
+                    format!("{name} up ({kind})"),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Angle within which a pose counts as a box direction, degrees (half the 45-degree
+/// spacing between neighbouring box directions).
+const COVER_DEG: f64 = 22.5;
+
+/// The name of the box direction nearest `d` when within [`COVER_DEG`], else the vector.
+pub fn name_direction(d: &Vector3<f64>) -> String {
+    let (best, name) = nearest(d);
+    if best.dot(d).acos().to_degrees() <= COVER_DEG {
+        name
+    } else {
+        format!("({:+.2}, {:+.2}, {:+.2})", d.x, d.y, d.z)
+    }
+}
+
+fn nearest(d: &Vector3<f64>) -> (Vector3<f64>, String) {
+    box_directions()
+        .into_iter()
+        .max_by(|a, b| a.0.dot(d).total_cmp(&b.0.dot(d)))
+        .unwrap_or((Vector3::z(), "+z up (face)".into()))
+}
+
+/// The session's state between poses.
+struct Session {
+    poses: Vec<Pose>,
+    directions: Vec<Vector3<f64>>,
+}
+
+impl Session {
+    /// Directions of the poses: the calibrated specific force once a fit exists,
+    /// otherwise the raw level's direction (close enough to name a box face).
+    fn direction(level: &Level, cal: Option<&Calibration>) -> Vector3<f64> {
+        let f = cal.map_or(level.mean, |c| c.model.correct(&level.mean));
+        f.normalize()
+    }
+
+    fn covered(&self) -> Vec<bool> {
+        box_directions()
+            .iter()
+            .map(|(b, _)| {
+                self.directions
+                    .iter()
+                    .any(|d| b.dot(d).acos().to_degrees() <= COVER_DEG)
+            })
+            .collect()
+    }
+
+    /// The uncovered box direction farthest from every captured pose (the largest gap
+    /// in the geometry), or the least-visited one when all are covered.
+    fn next(&self) -> String {
+        let dirs = box_directions();
+        dirs.iter()
+            .max_by(|a, b| {
+                let gap = |c: &Vector3<f64>| {
+                    self.directions
+                        .iter()
+                        .map(|d| c.dot(d).clamp(-1.0, 1.0).acos())
+                        .fold(f64::INFINITY, f64::min)
+                };
+                gap(&a.0).total_cmp(&gap(&b.0))
+            })
+            .map_or_else(String::new, |(_, n)| n.clone())
+    }
+}
+
+/// A status fit after each pose: the full model from 12 poses, the scale model from 7,
+/// without the leave-one-out figures (the final solve is the `--log` one).
+fn status_fit(levels: &[Level]) -> Option<Calibration> {
+    let model = match levels.len() {
+        n if n >= 12 => NormModel::Full,
+        n if n >= 7 => NormModel::Scale,
+        _ => return None,
+    };
+    OrientationFree::default()
+        .with_model(ModelSelection::Fixed(model))
+        .solve(levels)
+        .ok()
+}
+
+/// Lines of the source, read on their own thread so that the session can notice a stall
+/// and Ctrl-C; a growing file is followed at its end (`tail -f`).
+fn spawn_reader(src: &str) -> Result<mpsc::Receiver<std::io::Result<String>>, String> {
+    let (tx, rx) = mpsc::sync_channel(4096);
+    let reader: Box<dyn Read + Send> = if src == "-" {
+        Box::new(std::io::stdin())
+    } else {
+        if std::path::Path::new(src).is_dir() {
+            return Err(format!("--live {src}: is a directory"));
+        }
+        Box::new(std::fs::File::open(src).map_err(|e| format!("--live {src}: {e}"))?)
+    };
+    let follow = src != "-";
+    std::thread::spawn(move || {
+        let mut r = BufReader::new(reader);
+        let mut partial = String::new();
+        loop {
+            let mut buf = String::new();
+            match r.read_line(&mut buf) {
+                Ok(0) if follow => std::thread::sleep(Duration::from_millis(20)),
+                Ok(0) => {
+                    // The input ended, possibly mid-line: that line is the last.
+                    if !partial.is_empty() {
+                        let _ = tx.send(Ok(std::mem::take(&mut partial)));
+                    }
+                    return;
+                }
+                Ok(_) => {
+                    partial.push_str(&buf);
+                    if partial.ends_with('\n') {
+                        let line = std::mem::take(&mut partial);
+                        if tx.send(Ok(line)).is_err() {
+                            return;
+                        }
+                    }
+                }
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    return;
+                }
+            }
+        }
+    });
+    Ok(rx)
+}
+
+/// Runs a live session on `src` (`-` for standard input).
+///
+/// # Errors
+/// Unusable settings or source; the detector's errors that end a session (a gap, a
+/// start that is not still) after reporting what was captured; the final solve's.
+pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
+    if args.prefilter != crate::calibrate::PrefilterKind::Mean {
+        return Err(
+            "--live uses the mean prefilter (the others need each pose's samples at once)".into(),
+        );
+    }
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // A second session in the same process (tests) keeps the first handler.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let target = args.target_mg.unwrap_or(DEFAULT_TARGET_MG);
+    let stall = Duration::from_secs_f64(args.stall_timeout.unwrap_or(5.0).max(0.05));
+    let rx = spawn_reader(src)?;
+    let mut lines = LogLines::new(crate::calibrate::log_format(args)?, src_name(src));
+    let detector = crate::calibrate::detector(args)?;
+    let terminal = std::io::stderr().is_terminal() && !args.quiet;
+    streams.warn(&format!(
+        "live session on {}: hold the sensor still for {} s, then hold each direction named below for 2 s; stops at {target} mg predicted norm error (at least {MIN_POSES} poses), at the end of input, after {} s without data, or on Ctrl-C",
+        src_name(src),
+        detector.initial_still_s(),
+        stall.as_secs_f64()
+    ));
+    let mut online: Option<OnlineDetector> = None;
+    let mut early: Vec<(f64, Vector3<f64>)> = Vec::new();
+    let mut session = Session {
+        poses: Vec::new(),
+        directions: Vec::new(),
+    };
+    let mut garbage = 0usize;
+    let mut last_data = Instant::now();
+    let mut last_draw = Instant::now();
+    let stop = loop {
+        if interrupted.load(Ordering::SeqCst) {
+            break Stop::Interrupted;
+        }
+        let line = match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(Ok(l)) => l,
+            Ok(Err(e)) => return Err(format!("{}: {e}", src_name(src)).into()),
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                if last_data.elapsed() >= stall {
+                    break Stop::Stalled(stall.as_secs_f64());
+                }
+                continue;
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => break Stop::EndOfInput,
+        };
+        last_data = Instant::now();
+        let sample = match lines.push(line.trim_end_matches(['\n', '\r'])) {
+            Ok(s) => s,
+            Err(e) => {
+                garbage += 1;
+                streams.warn(&format!("warning: {e} (line ignored)"));
+                continue;
+            }
+        };
+        let Some((t, a)) = sample else { continue };
+        let found = match online.as_mut() {
+            Some(d) => d.push(t, a)?,
+            None => {
+                // The sample interval from the first 50 samples (or --rate), then replay.
+                early.push((t, a));
+                if early.len() < 50 && args.rate.is_none() {
+                    continue;
+                }
+                let dt = match args.rate {
+                    Some(hz) => 1.0 / hz,
+                    None => {
+                        let mut d: Vec<f64> = early.windows(2).map(|w| w[1].0 - w[0].0).collect();
+                        d.sort_by(f64::total_cmp);
+                        d[d.len() / 2]
+                    }
+                };
+                let mut d = OnlineDetector::new(detector, dt)?;
+                let mut found = Vec::new();
+                for (t, a) in early.drain(..) {
+                    found.extend(d.push(t, a)?);
+                }
+                online = Some(d);
+                found
+            }
+        };
+        let mut predicted = f64::INFINITY;
+        for pose in found {
+            predicted = report_pose(&mut session, pose, streams);
+        }
+        if session.poses.len() >= MIN_POSES && predicted <= target {
+            break Stop::Target;
+        }
+        if terminal && last_draw.elapsed() > Duration::from_millis(200) {
+            last_draw = Instant::now();
+            let holding = online
+                .as_ref()
+                .and_then(OnlineDetector::holding)
+                .map_or("moving".to_string(), |s| format!("holding still {s:.1} s"));
+            eprint!(
+                "\r\x1b[K  {} samples, {} poses, {holding}",
+                lines.samples(),
+                session.poses.len()
+            );
+        }
+    };
+    if terminal {
+        eprint!("\r\x1b[K");
+    }
+    // The end of the stream: a pose still being held counts, as in --log.
+    if let Some(d) = online
+        && stop != Stop::Target
+    {
+        match d.finish() {
+            Ok(rest) => {
+                for pose in rest {
+                    report_pose(&mut session, pose, streams);
+                }
+            }
+            Err(e) if session.poses.is_empty() => {
+                return Err(format!("{}: {e}", src_name(src)).into());
+            }
+            Err(e) => streams.warn(&format!("warning: {e}")),
+        }
+    }
+    streams.warn(&format!(
+        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored)",
+        session.poses.len(),
+        lines.samples()
+    ));
+    finish(args, src, &session, stop, streams)
+}
+
+fn src_name(src: &str) -> &str {
+    if src == "-" { "standard input" } else { src }
+}
+
+fn levels_of(session: &Session) -> Vec<Level> {
+    session.poses.iter().map(|p| p.level.clone()).collect()
+}
+
+/// Prints one pose's line; returns the predicted norm error after it (mg, infinite
+/// before a fit is possible).
+fn report_pose(session: &mut Session, pose: Pose, streams: &Streams) -> f64 {
+    session.poses.push(pose);
+    let levels = levels_of(session);
+    let fit = status_fit(&levels);
+    session.directions = levels
+        .iter()
+        .map(|l| Session::direction(l, fit.as_ref()))
+        .collect();
+    let pose = &session.poses[session.poses.len() - 1];
+    let dir = session.directions[session.directions.len() - 1];
+    let covered = session.covered().iter().filter(|c| **c).count();
+    let predicted = fit
+        .as_ref()
+        .and_then(|c| c.quality.as_ref())
+        .map_or(f64::INFINITY, |q| q.predicted_norm_error.rms_mg);
+    let err = if predicted.is_finite() {
+        format!("{predicted:.2} mg")
+    } else {
+        format!("n/a until {} poses", 7)
+    };
+    streams.warn(&format!(
+        "pose {:2}: held {:.1} s, {} | covered {covered}/26 | predicted norm error {err} | next: hold {}",
+        session.poses.len(),
+        pose.t_end - pose.t_start,
+        name_direction(&dir),
+        session.next()
+    ));
+    predicted
+}
+
+/// The final solve and outputs, as `--log` does them; the JSON is written to a temporary
+/// file and renamed, so an interrupted session never leaves half a file.
+fn finish(
+    args: &Args,
+    src: &str,
+    session: &Session,
+    stop: Stop,
+    streams: &Streams,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let levels = levels_of(session);
+    let method = crate::calibrate::Method::OrientationFree;
+    let solver = crate::calibrate::solver(args, method)?;
+    let cal = solver.solve(&levels).map_err(|e| {
+        format!(
+            "{}: {} poses captured ({stop}): {e}",
+            src_name(src),
+            levels.len()
+        )
+    })?;
+    streams.say(&crate::calibration_text(&cal, None, "sensor units"));
+    for w in crate::weak_warnings(&cal) {
+        streams.warn(&w);
+    }
+    if let Some(svg) = &args.report {
+        twelve_pos::report::write_svg(svg, &cal, &levels, src_name(src))?;
+    }
+    let intervals = session
+        .poses
+        .iter()
+        .map(|iv| {
+            serde_json::json!({
+                "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
+                "mean": [iv.level.mean.x, iv.level.mean.y, iv.level.mean.z],
+            })
+        })
+        .collect();
+    let table = crate::calibrate::position_table(args)?;
+    let mut file = crate::calibrate::json_file(args, &cal, &table, "mean", Some(intervals));
+    file.extra.insert("stop".into(), stop.to_string().into());
+    if let Some(out) = &args.output {
+        if out == "-" {
+            streams.write_json(&file)?;
+        } else {
+            let tmp = format!("{out}.partial");
+            twelve_pos::io::write_calibration_json(&tmp, &file)?;
+            std::fs::rename(&tmp, out).map_err(|e| format!("{out}: {e}"))?;
+            streams.say(&format!("wrote {out}"));
+        }
+    }
+    Ok(())
+}
