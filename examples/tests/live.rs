@@ -1,0 +1,225 @@
+//! `calibrate --live` as a user runs it: the example binary on a paced pipe, in a
+//! pseudo-terminal, interrupted with SIGINT, and fed garbage. (The binary is built by
+//! `cargo test` with the package's examples.)
+
+use std::{
+    io::{BufRead, BufReader, Write},
+    path::PathBuf,
+    process::{Command, Stdio},
+    time::{Duration, Instant},
+};
+
+use clap::Parser;
+
+fn binary() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir.join("examples").join("calibrate");
+    assert!(
+        bin.exists(),
+        "{} not built: run `cargo test -p examples` (it builds the examples)",
+        bin.display()
+    );
+    bin
+}
+
+fn tmp(name: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("live-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name).display().to_string()
+}
+
+/// `calibrate --log` in-process on the same file: the reference result.
+fn log_result(log: &str) -> twelve_pos::CalibrationFile {
+    let out = tmp(&format!("{}.log.json", log.len()));
+    let args = examples::calibrate::Args::try_parse_from([
+        "calibrate",
+        "--log",
+        log,
+        "--output",
+        &out,
+        "--quiet",
+    ])
+    .unwrap();
+    examples::calibrate::run(&args).unwrap();
+    twelve_pos::io::read_calibration_json(&out).unwrap()
+}
+
+fn same(a: &twelve_pos::CalibrationFile, b: &twelve_pos::CalibrationFile) {
+    assert_eq!(a.bias, b.bias, "bias to the last digit");
+    assert_eq!(a.matrix, b.matrix, "matrix to the last digit");
+    assert_eq!(a.extra["intervals"], b.extra["intervals"]);
+}
+
+#[test]
+fn a_paced_pipe_gives_the_log_result_to_the_last_digit() {
+    let log = tmp("paced.csv");
+    examples::write_log_csv(&log, 12, 11).unwrap();
+    let reference = log_result(&log);
+    let out = tmp("paced.json");
+    let mut child = Command::new(binary())
+        .args([
+            "--live",
+            "-",
+            "--target-mg",
+            "0",
+            "--output",
+            &out,
+            "--quiet",
+        ])
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    // 10x real time: the log is 100 Hz, so 1000 lines per second, in bursts of 20.
+    let start = Instant::now();
+    for (k, chunk) in text.lines().collect::<Vec<_>>().chunks(20).enumerate() {
+        for line in chunk {
+            writeln!(stdin, "{line}").unwrap();
+        }
+        stdin.flush().unwrap();
+        let due = start + Duration::from_millis(20 * (k as u64 + 1));
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+    }
+    drop(stdin);
+    let output = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{err}");
+    assert!(err.contains("session ended: end of input"), "{err}");
+    assert!(err.contains("pose 12:"), "{err}");
+    let live = twelve_pos::io::read_calibration_json(&out).unwrap();
+    same(&reference, &live);
+    assert_eq!(live.extra["stop"], "end of input");
+}
+
+#[test]
+fn in_a_terminal_the_status_shows_poses_and_the_next_direction() {
+    let log = tmp("tty.csv");
+    examples::write_log_csv(&log, 8, 12).unwrap();
+    let out = tmp("tty.json");
+    // script(1) runs the program on a pseudo-terminal; the file is followed like a
+    // growing file and the session ends on the 0.5 s stall after its end.
+    let cmd = format!(
+        "{} --live {log} --target-mg 0 --stall-timeout 0.5 --output {out}",
+        binary().display()
+    );
+    let output = Command::new("script")
+        .args(["-qfec", &cmd, "/dev/null"])
+        .output()
+        .expect("script(1) from util-linux");
+    let screen = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{screen}");
+    assert!(screen.contains("pose  3:"), "{screen}");
+    assert!(screen.contains("next: hold"), "{screen}");
+    assert!(screen.contains("covered"), "{screen}");
+    assert!(screen.contains("the stream stalled for 0.5 s"), "{screen}");
+    assert!(std::fs::metadata(&out).is_ok());
+}
+
+#[test]
+fn ctrl_c_ends_the_session_with_what_was_captured() {
+    let log = tmp("sigint.csv");
+    examples::write_log_csv(&log, 30, 13).unwrap();
+    let out = tmp("sigint.json");
+    let mut child = Command::new(binary())
+        .args([
+            "--live",
+            "-",
+            "--target-mg",
+            "0",
+            "--stall-timeout",
+            "30",
+            "--output",
+            &out,
+        ])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<String> = text.lines().map(str::to_string).collect();
+    // Half of the session, then keep the pipe open (a board still connected).
+    let feeder = std::thread::spawn(move || {
+        for line in &lines[..lines.len() / 2] {
+            if writeln!(stdin, "{line}").is_err() {
+                return;
+            }
+        }
+        let _ = stdin.flush();
+        std::thread::sleep(Duration::from_secs(20));
+    });
+    let stderr = child.stderr.take().unwrap();
+    let mut seen = Vec::new();
+    for line in BufReader::new(stderr).lines() {
+        let line = line.unwrap();
+        let ready = line.starts_with("pose  8:");
+        seen.push(line);
+        if ready {
+            break;
+        }
+    }
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    drop(feeder);
+    assert!(status.success(), "{seen:?}");
+    let file = twelve_pos::io::read_calibration_json(&out).unwrap();
+    assert_eq!(file.extra["stop"], "interrupted (Ctrl-C)");
+    assert!(file.extra["intervals"].as_array().unwrap().len() >= 8);
+    assert!(!std::path::Path::new(&format!("{out}.partial")).exists());
+}
+
+#[test]
+fn garbage_and_a_cut_last_line_lose_no_pose() {
+    let log = tmp("clean.csv");
+    examples::write_log_csv(&log, 10, 14).unwrap();
+    let reference = log_result(&log);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut dirty = String::new();
+    for (k, line) in text.lines().enumerate() {
+        dirty.push_str(line);
+        dirty.push('\n');
+        if k % 997 == 500 {
+            dirty.push_str("\u{1b}[0m garbage from the serial port\n0.5,zz,1,2\n");
+        }
+    }
+    dirty.push_str("99999.9,0.1"); // cut mid-line, no newline
+    let out = tmp("dirty.json");
+    let mut child = Command::new(binary())
+        .args([
+            "--live",
+            "-",
+            "--target-mg",
+            "0",
+            "--output",
+            &out,
+            "--quiet",
+        ])
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(dirty.as_bytes())
+        .unwrap();
+    let output = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{err}");
+    assert!(err.contains("(line ignored)"), "{err}");
+    assert!(err.contains("expected a number"), "{err}");
+    let ignored = err.matches("(line ignored)").count();
+    assert!(ignored >= 9, "{ignored}: {err}");
+    let live = twelve_pos::io::read_calibration_json(&out).unwrap();
+    same(&reference, &live);
+}
