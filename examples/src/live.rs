@@ -93,7 +93,7 @@ pub fn box_directions() -> Vec<(Vector3<f64>, String)> {
 
 /// Angle within which a pose counts as a box direction, degrees (half the 45-degree
 /// spacing between neighbouring box directions).
-const COVER_DEG: f64 = 22.5;
+pub const COVER_DEG: f64 = 22.5;
 
 /// The name of the box direction nearest `d` when within [`COVER_DEG`], else the vector.
 pub fn name_direction(d: &Vector3<f64>) -> String {
