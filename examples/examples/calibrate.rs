@@ -9,6 +9,11 @@
 //! cargo run --release --example calibrate -- --log handheld.csv [--rate HZ]
 //!     [--columns ax,ay,az] [--time-column t] [--time-unit s|ms|us]
 //!     [--model auto|full|scale] [--report report.svg] [--output result.json]
+//!     [--noise noise.json] [--export FORMAT=PATH ...]
+//! cat /dev/ttyACM0 | cargo run --release --example calibrate -- --live - [--rate HZ]
+//!     [--target-mg 1.5] [--stall-timeout 5] [--output result.json]
+//! cargo run --release --example calibrate -- --batch DIR --output-dir OUT
+//!     [--max-bias G] [--max-scale-error E] [--max-norm-error-mg MG] [--nominal-scale S]
 //! ```
 //! Without `--input` it simulates a paper-like session (12 positions, 50 Hz x 40 s) and
 //! compares the result with the truth and with a pitch sweep (Table 4 style).

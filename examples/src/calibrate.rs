@@ -93,8 +93,9 @@ pub enum LikelihoodArg {
 }
 
 /// Calibrate a 3-axis accelerometer (A = b + K f: bias b and matrix K in raw sensor
-/// units, specific force f in g, an upward axis reads +1 g) from static positions or a
-/// hand-held log. Without --input or --log it simulates a paper-like session.
+/// units, specific force f in g, an upward axis reads +1 g) from static positions
+/// (--input), a hand-held log (--log), a live stream (--live) or a directory of units
+/// (--batch). Without any of them it simulates a paper-like session.
 ///
 /// Options that only apply to one mode (--alpha with --method paper, --particles with
 /// --prefilter rpf, the log options with --log) are warned about when given elsewhere.
