@@ -619,6 +619,17 @@ fn allan_then_calibrate_with_the_noise_model() {
     .unwrap();
     let file = twelve_pos::io::read_calibration_json(p("moving.json")).unwrap();
     assert!(file.extra["intervals"].as_array().unwrap().len() >= 8);
+    // A noise model of another sensor or unit (counts against a log in g) is refused.
+    examples::write_log_csv(&p("in_g.csv"), 10, 2).unwrap();
+    let err = run_with(&[
+        "--log",
+        &p("in_g.csv"),
+        "--noise",
+        &p("noise.json"),
+        "--quiet",
+    ])
+    .unwrap_err();
+    assert!(err.contains("is the noise model from this sensor"), "{err}");
     // Bad input to allan: a rate of zero, too few samples.
     std::fs::write(
         p("short.csv"),

@@ -189,6 +189,18 @@ impl Detector {
         let v = moving_variance(&log.samples, half);
         if let Some(v0) = self.known_variance {
             let out = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
+            // A noise model of another sensor or unit (counts for a log in g) makes the
+            // whole log one still interval: say so rather than return one pose.
+            if let [only] = out.as_slice()
+                && (only.end - only.start) as f64 >= 0.9 * n as f64
+            {
+                let median = crate::prefilter::median_in_place(&mut v.clone());
+                return Err(Error::BadLog {
+                    reason: format!(
+                        "with the noise model's variance {v0:.3e} (sensor units^2 per sample) the whole log is one still interval, while its moving variance has median {median:.3e}: is the noise model from this sensor, in this log's units?"
+                    ),
+                });
+            }
             return found(out);
         }
         let n_init = samples_in(self.initial_still_s, dt);
