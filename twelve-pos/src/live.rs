@@ -120,6 +120,12 @@ impl OnlineDetector {
         })
     }
 
+    /// Samples in one detection window, `2 half + 1` (saturating: a window of 1e300 s is
+    /// an error at the end of the stream, not an overflow).
+    fn window(&self) -> usize {
+        self.half.saturating_mul(2).saturating_add(1)
+    }
+
     /// The threshold on the moving variance once known (sensor units squared).
     pub fn limit(&self) -> Option<f64> {
         self.v0
@@ -170,14 +176,14 @@ impl OnlineDetector {
         self.s1 += d;
         self.s2 += d.component_mul(&d);
         self.prefix.push_back((self.s1, self.s2));
-        while self.prefix.len() > 2 * self.half + 2 {
+        while self.prefix.len() > self.window().saturating_add(1) {
             self.prefix.pop_front();
         }
         self.ring.push_back((self.n, t, a));
-        while self.ring.len() > 2 * self.half + 1 {
+        while self.ring.len() > self.window() {
             self.ring.pop_front();
         }
-        if self.early.len() < self.n_init + 2 * self.half + 1 {
+        if self.early.len() < self.n_init.saturating_add(self.window()) {
             self.early.push((t, a));
         }
         self.n += 1;
@@ -196,7 +202,7 @@ impl OnlineDetector {
     /// As [`Detector::detect`] for a stream too short for its initial period.
     pub fn finish(mut self) -> Result<Vec<Pose>, Error> {
         let total = self.n;
-        let window = self.half.saturating_mul(2).saturating_add(1);
+        let window = self.window();
         if total < 3 || window > total {
             return Err(Error::BadLog {
                 reason: format!(
@@ -204,7 +210,7 @@ impl OnlineDetector {
                 ),
             });
         }
-        if self.v0.is_none() && self.n_init.saturating_add(2 * self.half) >= total {
+        if self.v0.is_none() && self.n_init.saturating_add(self.window() - 1) >= total {
             return Err(Error::BadLog {
                 reason: format!(
                     "the stream ({total} samples) is shorter than its initial still period ({} s) and one window",

@@ -95,3 +95,22 @@ fn a_stream_in_motion_is_refused_like_the_log() {
     let e = d.push(0.5, Vector3::z()).unwrap_err();
     assert!(e.to_string().contains("a gap"), "{e}");
 }
+
+#[test]
+fn impossible_windows_end_the_stream_with_an_error_not_a_panic() {
+    for w in [1e9, 1e300] {
+        let det = Detector::default().with_window(w).unwrap();
+        let mut d = match OnlineDetector::new(det, 0.01) {
+            Ok(d) => d,
+            Err(e) => {
+                assert!(e.to_string().contains("window"), "{e}");
+                continue;
+            }
+        };
+        for k in 0..500 {
+            d.push(k as f64 * 0.01, Vector3::z()).unwrap();
+        }
+        let e = d.finish().unwrap_err();
+        assert!(e.to_string().contains("window"), "{e}");
+    }
+}
