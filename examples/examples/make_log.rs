@@ -22,6 +22,8 @@
 use clap::Parser;
 use examples::write_log_csv;
 
+/// Write a simulated session: a hand-held log (random or consumer style), a still
+/// recording for `allan`, or a directory of unit logs for `calibrate --batch`.
 #[derive(Debug, Parser)]
 #[command(name = "make_log", version)]
 struct Args {

@@ -22,6 +22,7 @@ use twelve_pos::{
     solver::{ModelSelection, OrientationFree, Solver},
 };
 
+/// The orientation-free model choice (auto, full, scale) on simulated consumer sessions.
 #[derive(Debug, Parser)]
 #[command(name = "model_choice", version)]
 struct Args {

@@ -30,6 +30,7 @@ use twelve_pos::{
     solver::{Ferraris, LeastSquares, OrientationFree, Paper, Solver},
 };
 
+/// Redo the paper's experiment on a simulated turntable: Tables 3-5 and Figures 3-4.
 #[derive(Debug, Parser)]
 #[command(name = "paper", version)]
 struct Args {

@@ -24,6 +24,8 @@ use twelve_pos::{
     solver::{Ferraris, LeastSquares, OrientationFree, Paper, Solver},
 };
 
+/// What placement error does to each solver, and what to do without a turntable
+/// (simulated sessions).
 #[derive(Debug, Parser)]
 #[command(name = "placement", version)]
 struct Args {

@@ -22,6 +22,7 @@ use twelve_pos::{
     solver::{LeastSquares, Solver},
 };
 
+/// Prefilters compared on simulated positions: mean, median and RPF, white noise and shocks.
 #[derive(Debug, Parser)]
 #[command(name = "prefilter_compare", version)]
 struct Args {
