@@ -160,15 +160,21 @@ fn draw(
         (&north, 1.0, "upper hemisphere (z up)"),
         (&south, -1.0, "lower hemisphere (z down)"),
     ] {
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!("{name}: predicted norm error 0 (light) to {top_mg:.2} mg (dark)"),
+        // Title first, then a square plotting area, so that the disc is a circle.
+        let inner = area
+            .titled(
+                &format!("{name}: predicted norm error 0 (light) to {top_mg:.2} mg (dark)"),
                 ("sans-serif", 15),
             )
+            .map_err(|x| e(&x))?;
+        let (w, h) = inner.dim_in_pixel();
+        let side = w.min(h);
+        let square = inner.shrink(((w - side) / 2, (h - side) / 2), (side, side));
+        let mut chart = ChartBuilder::on(&square)
             .margin(10)
             .build_cartesian_2d(-1.5f64..1.5f64, -1.5f64..1.5f64)
             .map_err(|x| e(&x))?;
-        let n = 60;
+        let n = 80;
         let step = 3.0 / n as f64;
         let mut cells = Vec::new();
         for i in 0..n {
@@ -177,6 +183,11 @@ fn draw(
                     -1.5 + (i as f64 + 0.5) * step,
                     -1.5 + (j as f64 + 0.5) * step,
                 );
+                // Only cells wholly inside the rim (radius sqrt 2), so none sticks out.
+                let corner = (x.abs() + step / 2.0).powi(2) + (y.abs() + step / 2.0).powi(2);
+                if corner > 2.0 {
+                    continue;
+                }
                 if let Some(d) = unproject(x, y, sz) {
                     let mg = q.norm_error_std(&d) * 1e3;
                     cells.push(Rectangle::new(
@@ -343,6 +354,9 @@ fn draw(
         format!(
             "predicted norm error: rms {:.3} mg, largest {:.3} mg",
             q.predicted_norm_error.rms_mg, q.predicted_norm_error.max_mg
+        ),
+        format!(
+            "pose markers: norm residual, blue -{res_scale:.3} mg .. white 0 .. red +{res_scale:.3} mg"
         ),
         String::new(),
         "parameter|value|std|mg at 1 g".into(),
