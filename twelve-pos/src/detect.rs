@@ -239,17 +239,30 @@ impl Detector {
         n_init: usize,
     ) -> Result<f64, Error> {
         let n = log.samples.len();
-        let mut init: Vec<f64> = v[half..n_init.max(half + 1)].to_vec();
-        let v0 = crate::prefilter::median_in_place(&mut init);
-        let (_, sd) = crate::prefilter::mean_and_std(&log.samples[..n_init]);
-        let total = sd.norm_squared();
         let quietest = v[half..n - half]
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min);
+        self.start_noise(&v[half..n_init.max(half + 1)], &log.samples[..n_init], quietest)
+    }
+
+    /// The noise variance of the initial still period from its moving variances
+    /// `v_init` and its samples, after the checks that it is still; `quietest` is the
+    /// smallest full-window moving variance seen anywhere (the whole log, or the stream
+    /// so far in a live session). Shared by the batch and the online detector.
+    pub(crate) fn start_noise(
+        &self,
+        v_init: &[f64],
+        samples: &[Vector3<f64>],
+        quietest: f64,
+    ) -> Result<f64, Error> {
+        let v0 = crate::prefilter::median_in_place(&mut v_init.to_vec());
+        let (_, sd) = crate::prefilter::mean_and_std(samples);
+        let total = sd.norm_squared();
+        let n_init = samples.len();
         let mid = n_init / 2;
-        let (m1, _) = crate::prefilter::mean_and_std(&log.samples[..mid]);
-        let (m2, _) = crate::prefilter::mean_and_std(&log.samples[mid..n_init]);
+        let (m1, _) = crate::prefilter::mean_and_std(&samples[..mid]);
+        let (m2, _) = crate::prefilter::mean_and_std(&samples[mid..]);
         let drift =
             (m1 - m2).norm_squared() / (v0 * (1.0 / mid as f64 + 1.0 / (n_init - mid) as f64));
         // Written so that a NaN in any figure rejects (a NaN comparison is false).

@@ -299,31 +299,10 @@ impl OnlineDetector {
 
     /// The noise level from the initial period, with the batch detector's checks.
     fn noise_level(&self) -> Result<f64, Error> {
-        let mut init: Vec<f64> = self.pending[self.half..].to_vec();
-        let v0 = crate::prefilter::median_in_place(&mut init);
+        let v_init = &self.pending[self.half..];
         let samples: Vec<Vector3<f64>> = self.early[..self.n_init].iter().map(|s| s.1).collect();
-        let (_, sd) = crate::prefilter::mean_and_std(&samples);
-        let total = sd.norm_squared();
-        let mid = self.n_init / 2;
-        let (m1, _) = crate::prefilter::mean_and_std(&samples[..mid]);
-        let (m2, _) = crate::prefilter::mean_and_std(&samples[mid..]);
-        let drift =
-            (m1 - m2).norm_squared() / (v0 * (1.0 / mid as f64 + 1.0 / (self.n_init - mid) as f64));
-        let quiet_so_far = self.pending[self.half..]
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        let still =
-            total <= 3.0 * v0 + f64::MIN_POSITIVE && quiet_so_far * 25.0 >= v0 && drift <= 25.0;
-        if !still {
-            return Err(Error::BadLog {
-                reason: format!(
-                    "the first {} s are not still (variance {total:.3e} vs windowed {v0:.3e}); start the \
-                     recording with the sensor resting untouched for a few seconds",
-                    self.detector.initial_still_s()
-                ),
-            });
-        }
+        let quiet_so_far = v_init.iter().copied().fold(f64::INFINITY, f64::min);
+        let v0 = self.detector.start_noise(v_init, &samples, quiet_so_far)?;
         Ok(self.detector.threshold_factor() * v0)
     }
 
