@@ -280,7 +280,7 @@ mod tests {
             let bound = 8.0 * f64::from(f32::EPSILON)
                 * (a.norm() + model.bias().norm())
                 * model.inverse().norm();
-            prop_assert!((got32 - want).norm() <= bound + 1e-6, "{got32} vs {want} (bound {bound})");
+            prop_assert!((got32 - want).norm() <= bound, "{got32} vs {want} (bound {bound})");
         }
 
         #[test]

@@ -104,15 +104,7 @@ fn read_samples(path: &str) -> Result<Samples, Box<dyn std::error::Error>> {
         return Err(format!("{path}: is a directory, expected a CSV file").into());
     }
     let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-    let header = text
-        .lines()
-        .map(|l| l.trim_start_matches('\u{feff}').trim())
-        .find(|l| !l.is_empty() && !l.starts_with('#'))
-        .unwrap_or("");
-    let is_static = header
-        .split([',', ';', ' ', '\t'])
-        .next()
-        .is_some_and(|c| c.trim().eq_ignore_ascii_case("position"));
+    let is_static = io::is_static_samples(&text);
     if !is_static {
         let log = io::parse_log(text.as_bytes(), path, &io::LogFormat::default())?;
         let keys = log.t.iter().map(|t| t.to_string()).collect();

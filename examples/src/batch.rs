@@ -101,14 +101,7 @@ pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
 
 /// Whether a file is static samples (`position,...` header) rather than a log.
 fn is_static(path: &Path) -> bool {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .map(|l| l.trim_start_matches('\u{feff}').trim().to_string())
-                .find(|l| !l.is_empty() && !l.starts_with('#'))
-        })
-        .is_some_and(|h| h.to_ascii_lowercase().starts_with("position"))
+    std::fs::read_to_string(path).is_ok_and(|t| twelve_pos::io::is_static_samples(&t))
 }
 
 /// Calibrates every recording of `args.batch`, writes `OUT/UNIT.json` and

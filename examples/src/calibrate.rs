@@ -684,14 +684,20 @@ fn from_log(
     let intervals = found
         .iter()
         .zip(&lv)
-        .map(|(iv, l)| {
-            serde_json::json!({
-                "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
-                "mean": [l.mean.x, l.mean.y, l.mean.z],
-            })
-        })
+        .map(|(iv, l)| interval_json(iv, l))
         .collect();
     Ok((cal, intervals))
+}
+
+/// One detected interval in the JSON: times (s), sample count and the level it gave.
+pub(crate) fn interval_json(
+    iv: &twelve_pos::detect::StillInterval,
+    level: &Level,
+) -> serde_json::Value {
+    serde_json::json!({
+        "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
+        "mean": [level.mean.x, level.mean.y, level.mean.z],
+    })
 }
 
 /// The noise model of `--noise`, if given.

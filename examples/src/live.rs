@@ -60,35 +60,26 @@ impl std::fmt::Display for Stop {
     }
 }
 
-/// The 26 directions of a box: faces, edges, corners, with their names.
+/// The 26 directions of a box (the `cube-26` table: faces, edges, corners) with their
+/// names, `+x-z up (edge)`.
 pub fn box_directions() -> Vec<(Vector3<f64>, String)> {
-    let mut out = Vec::new();
-    for x in -1i32..=1 {
-        for y in -1i32..=1 {
-            for z in -1i32..=1 {
-                if (x, y, z) == (0, 0, 0) {
-                    continue;
+    twelve_pos::PositionTable::cube_26()
+        .forces()
+        .iter()
+        .map(|d| {
+            let mut name = String::new();
+            let mut nonzero = 0;
+            for (v, axis) in d.iter().zip(["x", "y", "z"]) {
+                if v.abs() > 1e-9 {
+                    nonzero += 1;
+                    name.push_str(if *v > 0.0 { "+" } else { "-" });
+                    name.push_str(axis);
                 }
-                let mut name = String::new();
-                for (v, axis) in [(x, "x"), (y, "y"), (z, "z")] {
-                    if v != 0 {
-                        name.push_str(if v > 0 { "+" } else { "-" });
-                        name.push_str(axis);
-                    }
-                }
-                let kind = match x.abs() + y.abs() + z.abs() {
-                    1 => "face",
-                    2 => "edge",
-                    _ => "corner",
-                };
-                out.push((
-                    Vector3::new(f64::from(x), f64::from(y), f64::from(z)).normalize(),
-                    format!("{name} up ({kind})"),
-                ));
             }
-        }
-    }
-    out
+            let kind = ["face", "edge", "corner"][nonzero - 1];
+            (*d, format!("{name} up ({kind})"))
+        })
+        .collect()
 }
 
 /// Angle within which a pose counts as a box direction, degrees (half the 45-degree
@@ -419,12 +410,7 @@ fn finish(
     let intervals = session
         .poses
         .iter()
-        .map(|iv| {
-            serde_json::json!({
-                "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
-                "mean": [iv.level.mean.x, iv.level.mean.y, iv.level.mean.z],
-            })
-        })
+        .map(|iv| crate::calibrate::interval_json(iv, &iv.level))
         .collect();
     let table = crate::calibrate::position_table(args)?;
     let mut file = crate::calibrate::json_file(args, &cal, &table, "mean", Some(intervals));

@@ -45,6 +45,19 @@ fn log_result(log: &str) -> twelve_pos::CalibrationFile {
     twelve_pos::io::read_calibration_json(&out).unwrap()
 }
 
+/// The binary reading the live stream from a pipe, run to the end of input
+/// (`--target-mg 0`), writing `out`; `extra` adds options.
+fn spawn_live(out: &str, extra: &[&str]) -> std::process::Child {
+    Command::new(binary())
+        .args(["--live", "-", "--target-mg", "0", "--output", out])
+        .args(extra)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 fn same(a: &twelve_pos::CalibrationFile, b: &twelve_pos::CalibrationFile) {
     assert_eq!(a.bias, b.bias, "bias to the last digit");
     assert_eq!(a.matrix, b.matrix, "matrix to the last digit");
@@ -57,20 +70,7 @@ fn a_paced_pipe_gives_the_log_result_to_the_last_digit() {
     examples::write_log_csv(&log, 12, 11).unwrap();
     let reference = log_result(&log);
     let out = tmp("paced.json");
-    let mut child = Command::new(binary())
-        .args([
-            "--live",
-            "-",
-            "--target-mg",
-            "0",
-            "--output",
-            &out,
-            "--quiet",
-        ])
-        .stdin(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_live(&out, &["--quiet"]);
     let mut stdin = child.stdin.take().unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     // 10x real time: the log is 100 Hz, so 1000 lines per second, in bursts of 20.
@@ -125,22 +125,7 @@ fn ctrl_c_ends_the_session_with_what_was_captured() {
     let log = tmp("sigint.csv");
     examples::write_log_csv(&log, 30, 13).unwrap();
     let out = tmp("sigint.json");
-    let mut child = Command::new(binary())
-        .args([
-            "--live",
-            "-",
-            "--target-mg",
-            "0",
-            "--stall-timeout",
-            "30",
-            "--output",
-            &out,
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_live(&out, &["--stall-timeout", "30"]);
     let mut stdin = child.stdin.take().unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     let lines: Vec<String> = text.lines().map(str::to_string).collect();
@@ -193,20 +178,7 @@ fn garbage_and_a_cut_last_line_lose_no_pose() {
     }
     dirty.push_str("99999.9,0.1"); // cut mid-line, no newline
     let out = tmp("dirty.json");
-    let mut child = Command::new(binary())
-        .args([
-            "--live",
-            "-",
-            "--target-mg",
-            "0",
-            "--output",
-            &out,
-            "--quiet",
-        ])
-        .stdin(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_live(&out, &["--quiet"]);
     child
         .stdin
         .take()

@@ -243,7 +243,11 @@ impl Detector {
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min);
-        self.start_noise(&v[half..n_init.max(half + 1)], &log.samples[..n_init], quietest)
+        self.start_noise(
+            &v[half..n_init.max(half + 1)],
+            &log.samples[..n_init],
+            quietest,
+        )
     }
 
     /// The noise variance of the initial still period from its moving variances

@@ -218,10 +218,11 @@ fn c_header_compiles_and_corrects_like_the_model() {
                 double[i],
                 ours[i]
             );
-            // f32 carries 24 bits: raw counts of 1.6e4 lose 1e-3 counts, 6e-8 g; the
-            // differences A - b cancel a little more.
+            // f32 carries 24 bits: readings and biases of 1.6e4 counts are rounded by up
+            // to 5e-4 counts (3e-8 g each), K^-1 by 6e-8 relative, and the three-term
+            // sum in f32 adds a few 6e-8: about 2e-7 g in all, bound at 1e-6.
             assert!(
-                (float[i] - ours[i]).abs() < 2e-5,
+                (float[i] - ours[i]).abs() < 1e-6,
                 "float {i}: {} vs {}",
                 float[i],
                 ours[i]

@@ -108,6 +108,23 @@ pub fn parse_static_csv<R: Read>(
         .collect()
 }
 
+/// Whether `text` holds static samples: its first line that is not blank or a comment
+/// starts with a `position` cell (any separator, a byte-order mark allowed). Anything
+/// else is a log for [`parse_log`]. For programs that take either kind of file.
+///
+/// # Example
+/// ```
+/// assert!(twelve_pos::io::is_static_samples("# bench 2\n\u{feff}Position,ax,ay,az\n1,0,0,1\n"));
+/// assert!(!twelve_pos::io::is_static_samples("logger v1\nt;ax;ay;az\n"));
+/// ```
+pub fn is_static_samples(text: &str) -> bool {
+    text.lines()
+        .map(|l| l.trim_start_matches('\u{feff}').trim())
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .and_then(|h| h.split([',', ';', ' ', '\t']).next())
+        .is_some_and(|c| c.trim().eq_ignore_ascii_case("position"))
+}
+
 /// Static samples by position number: `(number, samples)` in increasing number.
 pub type SamplesByNumber = Vec<(usize, Vec<Vector3<f64>>)>;
 
