@@ -100,8 +100,14 @@ pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
 }
 
 /// Whether a file is static samples (`position,...` header) rather than a log.
+/// Only the start of the file is read (the header is in the first lines; the file is
+/// read in full once, by its reader).
 fn is_static(path: &Path) -> bool {
-    std::fs::read_to_string(path).is_ok_and(|t| twelve_pos::io::is_static_samples(&t))
+    use std::io::Read;
+    let mut head = Vec::with_capacity(8192);
+    std::fs::File::open(path)
+        .and_then(|f| f.take(8192).read_to_end(&mut head))
+        .is_ok_and(|_| twelve_pos::io::is_static_samples(&String::from_utf8_lossy(&head)))
 }
 
 /// Calibrates every recording of `args.batch`, writes `OUT/UNIT.json` and

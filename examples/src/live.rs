@@ -47,6 +47,9 @@ pub enum Stop {
     Stalled(f64),
     /// Ctrl-C.
     Interrupted,
+    /// The stream broke the detector's rules (a gap, a start that is not still): the
+    /// poses captured before are still solved and written, then the program fails.
+    Failed(String),
 }
 
 impl std::fmt::Display for Stop {
@@ -56,6 +59,7 @@ impl std::fmt::Display for Stop {
             Stop::EndOfInput => write!(f, "end of input"),
             Stop::Stalled(s) => write!(f, "the stream stalled for {s} s"),
             Stop::Interrupted => write!(f, "interrupted (Ctrl-C)"),
+            Stop::Failed(why) => write!(f, "stopped: {why}"),
         }
     }
 }
@@ -269,8 +273,8 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             }
         };
         let Some((t, a)) = sample else { continue };
-        let found = match online.as_mut() {
-            Some(d) => d.push(t, a)?,
+        let pushed = match online.as_mut() {
+            Some(d) => d.push(t, a),
             None => {
                 // The sample interval from the first 50 samples (or --rate), then replay.
                 early.push((t, a));
@@ -286,13 +290,22 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
                     }
                 };
                 let mut d = OnlineDetector::new(detector, dt)?;
-                let mut found = Vec::new();
+                let mut found = Ok(Vec::new());
                 for (t, a) in early.drain(..) {
-                    found.extend(d.push(t, a)?);
+                    found = found.and_then(|mut f: Vec<Pose>| {
+                        f.extend(d.push(t, a)?);
+                        Ok(f)
+                    });
                 }
                 online = Some(d);
                 found
             }
+        };
+        // A detector error ends the session, keeping what was captured: the detector's
+        // state is that of the last good sample, so it can still be finished.
+        let found = match pushed {
+            Ok(f) => f,
+            Err(e) => break Stop::Failed(e.to_string()),
         };
         let mut predicted = f64::INFINITY;
         for pose in found {
@@ -338,7 +351,20 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         session.poses.len(),
         lines.samples()
     ));
-    finish(args, src, &session, stop, streams)
+    let failed = match &stop {
+        Stop::Failed(why) => Some(why.clone()),
+        _ => None,
+    };
+    finish(args, src, &session, stop, streams)?;
+    match failed {
+        Some(why) => Err(format!(
+            "{}: {why}; the {} poses captured before were solved and written",
+            src_name(src),
+            session.poses.len()
+        )
+        .into()),
+        None => Ok(()),
+    }
 }
 
 fn src_name(src: &str) -> &str {

@@ -195,3 +195,40 @@ fn garbage_and_a_cut_last_line_lose_no_pose() {
     let live = twelve_pos::io::read_calibration_json(&out).unwrap();
     same(&reference, &live);
 }
+
+#[test]
+fn a_gap_in_the_stream_ends_the_session_keeping_the_captured_poses() {
+    let log = tmp("gap.csv");
+    examples::write_log_csv(&log, 20, 15).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // Drop 50 samples (0.5 s) two thirds of the way in: a serial dropout.
+    let cut = lines.len() * 2 / 3;
+    let gapped: Vec<&str> = lines[..cut]
+        .iter()
+        .chain(&lines[cut + 50..])
+        .copied()
+        .collect();
+    let out = tmp("gap.json");
+    let mut child = spawn_live(&out, &[]);
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all((gapped.join("\n") + "\n").as_bytes())
+        .unwrap();
+    let output = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    // A typed error and exit code 1, after the JSON of what was captured.
+    assert!(!output.status.success(), "{err}");
+    assert!(err.contains("a gap at t ="), "{err}");
+    let file = twelve_pos::io::read_calibration_json(&out).unwrap();
+    assert!(
+        file.extra["stop"]
+            .as_str()
+            .unwrap()
+            .starts_with("stopped: unusable log: a gap")
+    );
+    let poses = file.extra["intervals"].as_array().unwrap().len();
+    assert!((10..20).contains(&poses), "{poses} poses kept");
+}

@@ -138,7 +138,11 @@ impl OnlineDetector {
 
     /// Whether the sensor is being held still now (a pose is accumulating).
     pub fn holding(&self) -> Option<f64> {
-        self.run.as_ref().map(|r| r.t_last - r.t_start)
+        // A run is open a half window before its first sample is kept.
+        self.run
+            .as_ref()
+            .map(|r| r.t_last - r.t_start)
+            .filter(|d| d.is_finite())
     }
 
     /// Adds one sample at time `t` (s); returns the pose that this sample completed, if
