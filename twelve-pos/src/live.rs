@@ -126,16 +126,6 @@ impl OnlineDetector {
         self.half.saturating_mul(2).saturating_add(1)
     }
 
-    /// The threshold on the moving variance once known (sensor units squared).
-    pub fn limit(&self) -> Option<f64> {
-        self.v0
-    }
-
-    /// Samples seen.
-    pub fn samples(&self) -> usize {
-        self.n
-    }
-
     /// Whether the sensor is being held still now (a pose is accumulating).
     pub fn holding(&self) -> Option<f64> {
         // A run is open a half window before its first sample is kept.

@@ -13,6 +13,14 @@ use twelve_pos::{
     solver::{LeastSquares, Solver},
 };
 
+/// Line and column of a CSV error.
+fn at(e: &Error) -> (u64, usize) {
+    match e {
+        Error::Csv { line, column, .. } => (*line, *column),
+        other => panic!("expected a CSV error, got {other:?}"),
+    }
+}
+
 #[test]
 fn a_huge_position_number_costs_one_row_not_a_table_of_that_size() {
     // Before: `vec![Vec::new(); positions]` sized by the largest number in the file
@@ -22,17 +30,7 @@ fn a_huge_position_number_costs_one_row_not_a_table_of_that_size() {
     let numbers: Vec<usize> = by_number.iter().map(|(p, _)| *p).collect();
     assert_eq!(numbers, vec![1, 1_000_000_000, usize::MAX]);
     let e = io::parse_static_csv(text.as_bytes(), "big.csv", 12).unwrap_err();
-    assert!(
-        matches!(
-            e,
-            Error::Csv {
-                line: 2,
-                column: 1,
-                ..
-            }
-        ),
-        "{e}"
-    );
+    assert_eq!(at(&e), (2, 1), "{e}");
     assert!(
         e.to_string().contains("outside the table in use (1..=12)"),
         "{e}"
@@ -80,31 +78,11 @@ fn values_beyond_any_sensor_are_rejected_at_the_reader() {
         1,
     )
     .unwrap_err();
-    assert!(
-        matches!(
-            e,
-            Error::Csv {
-                line: 3,
-                column: 3,
-                ..
-            }
-        ),
-        "{e}"
-    );
+    assert_eq!(at(&e), (3, 3), "{e}");
     assert!(e.to_string().contains("outside any sensor's range"), "{e}");
     let e =
         io::parse_log_csv("t,ax,ay,az\n0,0,0,1\n0.01,-2e11,0,1\n".as_bytes(), "l.csv").unwrap_err();
-    assert!(
-        matches!(
-            e,
-            Error::Csv {
-                line: 3,
-                column: 2,
-                ..
-            }
-        ),
-        "{e}"
-    );
+    assert_eq!(at(&e), (3, 2), "{e}");
     // Large times (epoch microseconds) are not readings and stay accepted.
     let log = io::parse_log(
         "t,ax,ay,az\n1700000000000000,0,0,1\n1700000000010000,0,0,1\n".as_bytes(),
