@@ -47,19 +47,31 @@ struct Args {
     units: usize,
 }
 
+/// `println!` that treats a closed stdout (`make_log ... | head -1`) as the reader's
+/// choice rather than a panic.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
     if a.style == "still" {
         let truth = examples::write_still_log(&a.out, a.seconds, a.seed)?;
-        println!(
+        say!(
             "wrote {} ({} s still, z up); white noise {:.1} counts per sample, bias walk {:.3} counts/sqrt(s)",
-            a.out, a.seconds, truth.0, truth.1
+            a.out,
+            a.seconds,
+            truth.0,
+            truth.1
         );
         return Ok(());
     }
     if a.style == "batch" {
         let units = examples::write_batch(&a.out, a.units, a.seed)?;
-        println!("wrote {} unit logs to {}", units.len(), a.out);
+        say!("wrote {} unit logs to {}", units.len(), a.out);
         return Ok(());
     }
     let truth = match a.style.as_str() {
@@ -71,12 +83,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     };
-    println!(
+    say!(
         "wrote {} ({} style); true bias {:?} (units of the log)",
         a.out,
         a.style,
         truth.bias().as_slice()
     );
-    println!("true K:{}", truth.matrix());
+    say!("true K:{}", truth.matrix());
     Ok(())
 }
