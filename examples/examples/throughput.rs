@@ -1,19 +1,51 @@
-//! Particle-steps per second of the regularized particle filter, single thread.
+//! Particle-steps per second of the regularized particle filter.
 //!
 //! ```text
-//! cargo run --release --example throughput -- --particles N --steps T --dim D [--baseline]
+//! cargo run --release --example throughput -- --particles N --steps T --dim D \
+//!     [--engine batch|scalar|adapter] [--threads K] [--resampler R] [--kernel K] [--baseline]
 //! ```
 //! Model: random walk x_k = x_(k-1) + N(0, I), observation z_k = x_k + N(0, I) from a
-//! simulated track, systematic resampling at N_eff < N/2, Gaussian kernel. `--baseline`
-//! also times the minimal bootstrap filter of the `benches` package on the same track.
-//! The last line printed is the RPF's particle-steps per second.
+//! simulated track, resampling at N_eff < N/2, Gaussian kernel by default. Engines:
+//! `batch` (the batched [`rpf::batch::BatchRpf`] with the model's batch form), `scalar`
+//! (the per-particle [`rpf::Rpf`]) and `adapter` (the batch engine running the
+//! per-particle model through [`rpf::batch::PerParticle`]). `--threads` sets the size of
+//! rayon's pool (the batch engine then uses threads from any size with more than one
+//! chunk); `--baseline` also times the minimal bootstrap filter of the `benches` package,
+//! single thread, on the same track. The last line printed is the filter's
+//! particle-steps per second.
 
 use std::time::Instant;
 
 use benches::{Bootstrap, track};
-use clap::Parser;
+use clap::{Parser, ValueEnum};
+use nalgebra::SVector;
 use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
-use rpf::{Config, Gaussian, Rpf, Systematic, model::RandomWalk};
+use rpf::batch::{BatchModel, BatchRpf, Parallel, PerParticle, Simd};
+use rpf::{
+    Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Rpf, Stratified,
+    Systematic, model::RandomWalk,
+};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Engine {
+    Batch,
+    Scalar,
+    Adapter,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ResamplerArg {
+    Systematic,
+    Stratified,
+    Multinomial,
+    Residual,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum KernelArg {
+    Gaussian,
+    Epanechnikov,
+}
 
 #[derive(Debug, Parser)]
 #[command(
@@ -31,7 +63,22 @@ struct Args {
     /// State dimension D (1 to 6).
     #[arg(long, default_value_t = 1)]
     dim: usize,
-    /// Also time the minimal bootstrap baseline.
+    /// Which filter.
+    #[arg(long, value_enum, default_value_t = Engine::Batch)]
+    engine: Engine,
+    /// Threads of rayon's pool (batch and adapter engines); 1 = single thread.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Resampling scheme.
+    #[arg(long, value_enum, default_value_t = ResamplerArg::Systematic)]
+    resampler: ResamplerArg,
+    /// Regularisation kernel.
+    #[arg(long, value_enum, default_value_t = KernelArg::Gaussian)]
+    kernel: KernelArg,
+    /// Run the batch engine's portable code instead of the detected SIMD level.
+    #[arg(long)]
+    portable: bool,
+    /// Also time the minimal bootstrap baseline (single thread).
     #[arg(long)]
     baseline: bool,
     /// Seed.
@@ -39,47 +86,133 @@ struct Args {
     seed: u64,
 }
 
-fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
+type Track<const D: usize> = Vec<SVector<f64, D>>;
+
+fn report(name: &str, a: &Args, dt: f64, resamples: usize) {
+    let work = (a.particles * a.steps) as f64;
+    println!(
+        "{name}: N = {}, D = {}, T = {}, {dt:.3} s, {:.2} ns per particle-step, resampled {resamples}/{} steps",
+        a.particles,
+        a.dim,
+        a.steps,
+        dt * 1e9 / work,
+        a.steps
+    );
+}
+
+fn scalar<const D: usize, K: Kernel, S: Resampler>(
+    a: &Args,
+    zs: &Track<D>,
+    kernel: K,
+    resampler: S,
+) -> Result<f64, Box<dyn std::error::Error>> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(a.seed);
-    let zs = track::<D, _>(a.steps, &mut rng);
-    let n = a.particles;
-    let work = (n * a.steps) as f64;
-    if a.baseline {
-        let mut b = Bootstrap::<D>::new(n, &mut rng);
-        let t0 = Instant::now();
-        let resamples = zs.iter().filter(|z| b.step(z, &mut rng)).count();
-        let dt = t0.elapsed().as_secs_f64();
-        println!(
-            "baseline bootstrap: {:.3e} particle-steps/s ({dt:.3} s, resampled {resamples}/{} steps)",
-            work / dt,
-            a.steps
-        );
-    }
     let model = RandomWalk::<D>::new(1.0, 1.0)?;
-    let mut f = Rpf::new(model, Gaussian, Systematic, Config::new(n)?, &mut rng)?;
+    let mut f = Rpf::new(model, kernel, resampler, Config::new(a.particles)?, &mut rng)?;
     let t0 = Instant::now();
     let mut resamples = 0;
-    for z in &zs {
+    for z in zs {
         resamples += usize::from(f.step(z, &mut rng)?.resampled);
     }
     let dt = t0.elapsed().as_secs_f64();
-    println!(
-        "rpf: N = {n}, D = {D}, T = {}, {dt:.3} s, resampled {resamples}/{} steps",
-        a.steps, a.steps
-    );
+    report("scalar rpf", a, dt, resamples);
+    Ok(dt)
+}
+
+fn batch<const D: usize, M, K, S>(
+    a: &Args,
+    zs: &Track<D>,
+    model: M,
+    kernel: K,
+    resampler: S,
+) -> Result<f64, Box<dyn std::error::Error>>
+where
+    M: BatchModel<D, Observation = SVector<f64, D>>,
+    K: Kernel + Sync,
+    S: Resampler,
+{
+    let simd = if a.portable { Simd::Portable } else { Simd::Auto };
+    let parallel = if a.threads > 1 { Parallel::Always } else { Parallel::Never };
+    let mut f = BatchRpf::new(model, kernel, resampler, Config::new(a.particles)?, a.seed)?
+        .with_parallel(parallel)
+        .with_simd(simd);
+    let t0 = Instant::now();
+    let mut resamples = 0;
+    for z in zs {
+        resamples += usize::from(f.step(z)?.resampled);
+    }
+    let dt = t0.elapsed().as_secs_f64();
+    let name = format!("{:?} engine, {} thread(s)", a.engine, a.threads).to_lowercase();
+    report(&name, a, dt, resamples);
+    Ok(dt)
+}
+
+fn with_parts<const D: usize, K: Kernel + Sync, S: Resampler>(
+    a: &Args,
+    zs: &Track<D>,
+    kernel: K,
+    resampler: S,
+) -> Result<f64, Box<dyn std::error::Error>> {
+    let model = RandomWalk::<D>::new(1.0, 1.0)?;
+    match a.engine {
+        Engine::Scalar => scalar(a, zs, kernel, resampler),
+        Engine::Batch => batch(a, zs, model, kernel, resampler),
+        Engine::Adapter => batch(a, zs, PerParticle(model), kernel, resampler),
+    }
+}
+
+fn with_kernel<const D: usize, K: Kernel + Sync>(
+    a: &Args,
+    zs: &Track<D>,
+    kernel: K,
+) -> Result<f64, Box<dyn std::error::Error>> {
+    match a.resampler {
+        ResamplerArg::Systematic => with_parts(a, zs, kernel, Systematic),
+        ResamplerArg::Stratified => with_parts(a, zs, kernel, Stratified),
+        ResamplerArg::Multinomial => with_parts(a, zs, kernel, Multinomial),
+        ResamplerArg::Residual => with_parts(a, zs, kernel, Residual),
+    }
+}
+
+fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(a.seed);
+    let zs = track::<D, _>(a.steps, &mut rng);
+    let work = (a.particles * a.steps) as f64;
+    if a.baseline {
+        let mut b = Bootstrap::<D>::new(a.particles, &mut rng);
+        let t0 = Instant::now();
+        let resamples = zs.iter().filter(|z| b.step(z, &mut rng)).count();
+        let dt = t0.elapsed().as_secs_f64();
+        report("baseline bootstrap", a, dt, resamples);
+    }
+    let dt = match a.kernel {
+        KernelArg::Gaussian => with_kernel(a, &zs, Gaussian)?,
+        KernelArg::Epanechnikov => with_kernel(a, &zs, Epanechnikov)?,
+    };
     println!("{:.3e} particle-steps/s", work / dt);
     Ok(())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
-    match a.dim {
-        1 => run::<1>(&a),
-        2 => run::<2>(&a),
-        3 => run::<3>(&a),
-        4 => run::<4>(&a),
-        5 => run::<5>(&a),
-        6 => run::<6>(&a),
-        d => Err(format!("--dim {d}: supported dimensions are 1 to 6").into()),
+    if a.threads == 0 {
+        return Err("--threads must be at least 1".into());
     }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()?;
+    // Errors cross the pool's boundary as text (a boxed error is not Send).
+    let result = pool.install(|| {
+        match a.dim {
+            1 => run::<1>(&a),
+            2 => run::<2>(&a),
+            3 => run::<3>(&a),
+            4 => run::<4>(&a),
+            5 => run::<5>(&a),
+            6 => run::<6>(&a),
+            d => Err(format!("--dim {d}: supported dimensions are 1 to 6").into()),
+        }
+        .map_err(|e| e.to_string())
+    });
+    Ok(result?)
 }

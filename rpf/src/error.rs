@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 /// Errors of the particle filter. When a step fails the observation is dropped and the
 /// weights are reset to equal (see [`Rpf::step`](crate::Rpf::step)); the filter stays usable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,3 +1,5 @@
+#![forbid(unsafe_code)]
+
 use nalgebra::{SMatrix, SVector};
 use rand::Rng;
 
@@ -101,6 +103,21 @@ impl Config {
     /// N_eff threshold as a fraction of N.
     pub fn threshold(&self) -> f64 {
         self.threshold
+    }
+
+    /// Factor on the optimal bandwidth.
+    pub fn bandwidth_scale(&self) -> f64 {
+        self.bandwidth_scale
+    }
+
+    /// Whether Liu-West shrinkage is on.
+    pub fn shrinkage(&self) -> bool {
+        self.shrinkage
+    }
+
+    /// Variance added to the covariance's diagonal before its factorisation.
+    pub fn covariance_floor(&self) -> f64 {
+        self.covariance_floor
     }
 }
 
@@ -432,7 +449,7 @@ where
 /// equal, or collinear), a diagonal floor starting at `1e-12 * trace / D` is grown tenfold
 /// until it succeeds. (Eigenvalue clipping would need `DimSub` bounds on `D` that leak into
 /// every user's signature; the floor changes `S` by as little.)
-fn square_root<const D: usize>(s: &SMatrix<f64, D, D>, floor: f64) -> SMatrix<f64, D, D> {
+pub(crate) fn square_root<const D: usize>(s: &SMatrix<f64, D, D>, floor: f64) -> SMatrix<f64, D, D> {
     let id = SMatrix::<f64, D, D>::identity();
     if let Some(ch) = (s + id * floor).cholesky() {
         return ch.l();

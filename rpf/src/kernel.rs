@@ -7,8 +7,12 @@
 //! - Epanechnikov kernel: `A = [8 c_n^-1 (n + 4) (2 sqrt(pi))^n]^(1/(n+4))`, `c_n` the volume
 //!   of the unit n-ball.
 
+#![forbid(unsafe_code)]
+
 use nalgebra::SVector;
 use rand::{Rng, RngExt};
+
+use crate::batch::Noise;
 use rand_distr::{Distribution, StandardNormal};
 
 /// A regularisation kernel `K` (paper Eq. 3).
@@ -21,6 +25,20 @@ pub trait Kernel {
 
     /// Per-coordinate variance of a draw in `n` dimensions.
     fn variance(&self, n: usize) -> f64;
+
+    /// Fills `eps` with independent draws for the batch engine: coordinate `r` of draw
+    /// `i` is `eps[r][i]` (all slices have the same length). The default draws one
+    /// [`sample`](Kernel::sample) at a time with `noise` as the RNG; the crate's kernels
+    /// draw in bulk.
+    fn fill_batch<const D: usize>(&self, eps: [&mut [f64]; D], noise: &mut Noise) {
+        let n = eps.first().map_or(0, |c| c.len());
+        for i in 0..n {
+            let e = self.sample::<D, Noise>(noise);
+            for r in 0..D {
+                eps[r][i] = e[r];
+            }
+        }
+    }
 
     /// `h_opt = A(n) N^(-1/(n+4))` for `particles` particles in `n` dimensions.
     ///
@@ -44,6 +62,13 @@ impl Kernel for Gaussian {
     #[inline]
     fn sample<const D: usize, R: Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, D> {
         SVector::from_fn(|_, _| StandardNormal.sample(rng))
+    }
+
+    #[inline(always)]
+    fn fill_batch<const D: usize>(&self, eps: [&mut [f64]; D], noise: &mut Noise) {
+        for col in eps {
+            noise.fill_normals(col);
+        }
     }
 
     fn bandwidth_constant(&self, n: usize) -> f64 {
@@ -86,6 +111,39 @@ impl Kernel for Epanechnikov {
             _ => u.powf(1.0 / (D as f64 + 2.0)),
         };
         g * (r / norm2.sqrt())
+    }
+
+    #[inline(always)]
+    fn fill_batch<const D: usize>(&self, mut eps: [&mut [f64]; D], noise: &mut Noise) {
+        // The same construction as `sample`, in blocks: D + 2 normals and a uniform per
+        // draw, the radius U^(1/(D+2)) through the polynomial exp and ln.
+        const BLOCK: usize = 64;
+        let n = eps.first().map_or(0, |c| c.len());
+        for col in eps.iter_mut() {
+            noise.fill_normals(col);
+        }
+        let inv_dim = 1.0 / (D as f64 + 2.0);
+        let (mut a, mut b, mut u) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        let mut start = 0;
+        while start < n {
+            let len = BLOCK.min(n - start);
+            noise.fill_normals(&mut a[..len]);
+            noise.fill_normals(&mut b[..len]);
+            noise.fill_uniforms(&mut u[..len]);
+            for k in 0..len {
+                let i = start + k;
+                let mut norm2 = a[k] * a[k] + b[k] * b[k];
+                for col in eps.iter() {
+                    norm2 += col[i] * col[i];
+                }
+                let r = crate::fastmath::exp(crate::fastmath::ln(u[k]) * inv_dim);
+                let scale = r / norm2.sqrt();
+                for col in eps.iter_mut() {
+                    col[i] *= scale;
+                }
+            }
+            start += len;
+        }
     }
 
     fn bandwidth_constant(&self, n: usize) -> f64 {

@@ -60,15 +60,21 @@
 //!   *Sequential Monte Carlo Methods in Practice*, Springer 2001, pp. 247-271.
 //! - J. Liu, M. West, "Combined parameter and state estimation in simulation-based
 //!   filtering", same volume, pp. 197-223 (variance-preserving shrinkage).
-#![forbid(unsafe_code)]
+// `unsafe` is denied everywhere but in `simd` (runtime-detected AVX2); every other
+// module forbids it.
+#![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]
 
+pub mod batch;
 mod error;
+pub mod fastmath;
 mod filter;
 pub mod kernel;
 pub mod model;
 pub mod resample;
+#[allow(unsafe_code)]
+mod simd;
 
 pub use error::Error;
 pub use filter::{Config, Rpf, StepReport};

@@ -1,5 +1,7 @@
 //! State-space models: the [`Model`] trait and the reference [`RandomWalk`].
 
+#![forbid(unsafe_code)]
+
 use nalgebra::SVector;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -83,6 +85,41 @@ impl<const D: usize> RandomWalk<D> {
     /// Observation noise std.
     pub fn r(&self) -> f64 {
         self.r
+    }
+}
+
+/// The batch form of the same model (the engine's fast path): the random-walk step adds
+/// `q` times bulk normals to each coordinate column.
+impl<const D: usize> crate::batch::BatchModel<D> for RandomWalk<D> {
+    type Observation = SVector<f64, D>;
+
+    fn initial(&self, x: [&mut [f64]; D], noise: &mut crate::batch::Noise) {
+        for (r, col) in x.into_iter().enumerate() {
+            noise.fill_normals(col);
+            col.iter_mut().for_each(|v| *v = self.m0[r] + self.p0 * *v);
+        }
+    }
+
+    #[inline(always)]
+    fn propagate(&self, x: [&mut [f64]; D], noise: &mut crate::batch::Noise) {
+        if self.q > 0.0 {
+            for col in x {
+                noise.add_scaled_normals(col, self.q);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn weigh(&self, x: [&[f64]; D], z: &SVector<f64, D>, out: &mut [f64]) {
+        let c = -0.5 * self.inv_r2;
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (r, col) in x.iter().enumerate() {
+            let zr = z[r];
+            for (o, &v) in out.iter_mut().zip(col.iter()) {
+                let d = zr - v;
+                *o += c * d * d;
+            }
+        }
     }
 }
 

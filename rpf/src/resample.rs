@@ -6,6 +6,8 @@
 //! R. Douc, O. Cappé, E. Moulines, "Comparison of resampling schemes for particle
 //! filtering", ISPA 2005.
 
+#![forbid(unsafe_code)]
+
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, Exp1};
 
@@ -26,6 +28,15 @@ pub trait Resampler {
     where
         R: Rng + ?Sized,
         F: FnMut(usize, &mut R);
+
+    /// `Some(u)` for a scheme whose k-th of N points is `(k + u) total / N` with one
+    /// uniform `u` in [0, 1) (systematic resampling), drawn from `rng`; `None` (the
+    /// default) otherwise. The batch engine uses it to resample chunks in parallel; for
+    /// other schemes it calls [`resample_with`](Resampler::resample_with).
+    fn comb_offset<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<f64> {
+        let _ = rng;
+        None
+    }
 
     /// Fills `out` (as long as `weights`) with ancestor indices.
     ///
@@ -159,6 +170,10 @@ impl Resampler for Systematic {
         let step = total / n as f64;
         let u: f64 = rng.random();
         walk(weights, n, rng, |k, _| (k as f64 + u) * step, emit);
+    }
+
+    fn comb_offset<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<f64> {
+        Some(rng.random())
     }
 }
 

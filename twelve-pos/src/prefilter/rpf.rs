@@ -1,13 +1,12 @@
 //! The paper's prefilter: a regularized particle filter on a static-level model, per
 //! position and axis.
 
-use nalgebra::{SVector, Vector3};
-use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
-use rand_distr::{Distribution, StandardNormal};
+use nalgebra::Vector3;
 use rayon::prelude::*;
+use rpf::batch::{BatchModel, BatchRpf, Noise, Parallel, Weights};
 use rpf::{
-    Config, Epanechnikov, Gaussian, Kernel, Model, Multinomial, Resampler, Residual, Rpf,
-    Stratified, Systematic,
+    Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Stratified,
+    Systematic,
 };
 
 use super::Prefilter;
@@ -60,9 +59,21 @@ pub enum ResamplerKind {
 ///
 /// with `sigma` the noise scale estimated robustly from the data (1.4826 x the median
 /// absolute first difference / sqrt 2, insensitive to the level and to isolated spikes)
-/// and `q` a small process-noise fraction (default 1e-4, i.e. a memory of ~1e4 samples,
-/// longer than a 2000-sample position). The level is the posterior mean after the last
-/// sample and its standard error the posterior standard deviation.
+/// and `q` a process-noise fraction, **0 by default: a static level is a constant**. The
+/// level is the posterior mean after the last sample and its standard error the
+/// posterior standard deviation.
+///
+/// Why `q = 0`: with a random walk of `q sigma` per sample the posterior forgets data
+/// older than about `1/q` samples while it keeps stating a standard deviation that shrinks
+/// only to `sigma sqrt(q)`; with 1e6 samples and the former default `q = 1e-4` the
+/// reduced chi-square of the levels was 11-35. With `q = 0` the filter is the Bayesian
+/// posterior of a constant: the regularisation jitter (Liu-West shrinkage, always on)
+/// scales with the posterior spread, which itself shrinks as `1/sqrt(k)`, so bandwidth and
+/// artificial noise shrink with the effective sample count, and resampling happens only
+/// about `log2(k)` times. Measured in the README (section 3): errors and stated standard
+/// deviations match the mean's from 1e2 to 1e6 samples. A drifting level can still be
+/// tracked with [`with_process_noise`](Self::with_process_noise) or a noise model's
+/// random walk ([`with_noise_model`](Self::with_noise_model)).
 ///
 /// Positions and axes are filtered in parallel (rayon); each series' RNG is seeded from
 /// `(seed, position, axis)`, so results do not depend on the number of threads.
@@ -99,7 +110,7 @@ pub struct RpfPrefilter {
 
 impl Default for RpfPrefilter {
     /// 1000 particles, Gaussian kernel, systematic resampling at N_eff < N/2, Student-t
-    /// likelihood with nu = 4, process noise 1e-4 sigma, seed 0.
+    /// likelihood with nu = 4, no process noise (a constant level), seed 0.
     fn default() -> Self {
         Self {
             config: Config::new(1000)
@@ -108,7 +119,7 @@ impl Default for RpfPrefilter {
             kernel: KernelKind::Gaussian,
             resampler: ResamplerKind::Systematic,
             likelihood: Likelihood::StudentT { nu: 4.0 },
-            process_noise: 1e-4,
+            process_noise: 0.0,
             known_noise: None,
             seed: 0,
         }
@@ -151,7 +162,9 @@ impl RpfPrefilter {
         Ok(self)
     }
 
-    /// Process noise per sample as a fraction of the noise scale (default 1e-4).
+    /// Process noise per sample as a fraction of the noise scale (default 0: a constant
+    /// level). A value `q > 0` tracks a level drifting by `q sigma` per sample, with a
+    /// memory of about `1/q` samples.
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] for a negative or non-finite value.
@@ -227,18 +240,14 @@ impl RpfPrefilter {
                 series: keep_series.then(|| vec![start; z.len()]),
             });
         }
-        let model = StaticLevel::new(start, sigma, q, self.likelihood);
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(series_seed(self.seed, key, axis));
         let job = Job {
-            model,
+            level: StaticLevel::new(start, sigma, q, self.likelihood),
             config: self.config,
             z,
             keep_series,
+            seed: series_seed(self.seed, key, axis),
         };
-        let (level, std_error, series) = match self.kernel {
-            KernelKind::Gaussian => job.with_kernel(Gaussian, self.resampler, &mut rng),
-            KernelKind::Epanechnikov => job.with_kernel(Epanechnikov, self.resampler, &mut rng),
-        }?;
+        let (level, std_error, series) = job.with_likelihood(self.kernel, self.resampler)?;
         Ok(AxisFit {
             level,
             std_error,
@@ -263,44 +272,73 @@ pub struct AxisFit {
     pub series: Option<Vec<f64>>,
 }
 
-/// One series to filter; the kernel and resampler are chosen at run time and
-/// monomorphised here (two steps, so the eight combinations are not written out).
+/// One series to filter; the likelihood, kernel and resampler are chosen at run time and
+/// monomorphised here (three steps, so the 24 combinations are not written out).
 struct Job<'a> {
-    model: StaticLevel,
+    level: StaticLevel,
     config: Config,
     z: &'a [f64],
     keep_series: bool,
+    seed: u64,
 }
 
 type Fit = (f64, f64, Option<Vec<f64>>);
 
 impl Job<'_> {
-    fn with_kernel<K: Kernel>(
+    fn with_likelihood(self, kernel: KernelKind, resampler: ResamplerKind) -> Result<Fit, Error> {
+        let level = self.level;
+        match level.likelihood {
+            Likelihood::Gaussian => self.with_kernel(GaussianLevel(level), kernel, resampler),
+            // nu = 4: the density itself is a square root and a division.
+            Likelihood::StudentT { nu } if nu == 4.0 => {
+                self.with_kernel(StudentT4Level(level), kernel, resampler)
+            }
+            Likelihood::StudentT { .. } => {
+                self.with_kernel(StudentLevel(level), kernel, resampler)
+            }
+        }
+    }
+
+    fn with_kernel<M: BatchModel<1, Observation = f64>>(
         self,
+        model: M,
+        kernel: KernelKind,
+        resampler: ResamplerKind,
+    ) -> Result<Fit, Error> {
+        match kernel {
+            KernelKind::Gaussian => self.with_resampler(model, Gaussian, resampler),
+            KernelKind::Epanechnikov => self.with_resampler(model, Epanechnikov, resampler),
+        }
+    }
+
+    fn with_resampler<M: BatchModel<1, Observation = f64>, K: Kernel + Sync>(
+        self,
+        model: M,
         kernel: K,
         resampler: ResamplerKind,
-        rng: &mut Xoshiro256PlusPlus,
     ) -> Result<Fit, Error> {
         match resampler {
-            ResamplerKind::Systematic => self.run(kernel, Systematic, rng),
-            ResamplerKind::Stratified => self.run(kernel, Stratified, rng),
-            ResamplerKind::Multinomial => self.run(kernel, Multinomial, rng),
-            ResamplerKind::Residual => self.run(kernel, Residual, rng),
+            ResamplerKind::Systematic => self.run(model, kernel, Systematic),
+            ResamplerKind::Stratified => self.run(model, kernel, Stratified),
+            ResamplerKind::Multinomial => self.run(model, kernel, Multinomial),
+            ResamplerKind::Residual => self.run(model, kernel, Residual),
         }
     }
 
     /// Level (posterior mean after the last sample), its std, and the filtered series.
-    fn run<K: Kernel, S: Resampler>(
+    /// One thread per series: the prefilter runs series in parallel instead.
+    fn run<M: BatchModel<1, Observation = f64>, K: Kernel + Sync, S: Resampler>(
         self,
+        model: M,
         kernel: K,
         resampler: S,
-        rng: &mut Xoshiro256PlusPlus,
     ) -> Result<Fit, Error> {
-        let mut f = Rpf::new(self.model, kernel, resampler, self.config, rng)?;
+        let mut f = BatchRpf::new(model, kernel, resampler, self.config, self.seed)?
+            .with_parallel(Parallel::Never);
         let mut series = self.keep_series.then(|| Vec::with_capacity(self.z.len()));
         let mut last = None;
         for v in self.z {
-            let r = f.step(v, rng)?;
+            let r = f.step(v)?;
             if let Some(s) = series.as_mut() {
                 s.push(r.mean[0]);
             }
@@ -366,32 +404,87 @@ impl StaticLevel {
     }
 }
 
-impl Model<1> for StaticLevel {
-    type Observation = f64;
-
-    fn initial<R: Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, 1> {
-        // Prior: the median of the first samples, spread by one noise sigma.
-        let e: f64 = StandardNormal.sample(rng);
-        SVector::from([self.start + self.sigma * e])
+impl StaticLevel {
+    /// Prior: the median of the first samples, spread by one noise sigma.
+    #[inline(always)]
+    fn initial(&self, x: &mut [f64], noise: &mut Noise) {
+        noise.fill_normals(x);
+        x.iter_mut().for_each(|v| *v = self.start + self.sigma * *v);
     }
 
-    #[inline]
-    fn propagate<R: Rng + ?Sized>(&self, x: &mut SVector<f64, 1>, rng: &mut R) {
+    /// The level's random walk (none by default: a static level is a constant).
+    #[inline(always)]
+    fn propagate(&self, x: &mut [f64], noise: &mut Noise) {
         if self.q > 0.0 {
-            let e: f64 = StandardNormal.sample(rng);
-            x[0] += self.q * e;
+            noise.add_scaled_normals(x, self.q);
         }
     }
+}
 
-    #[inline]
-    fn log_likelihood(&self, x: &SVector<f64, 1>, z: &f64) -> f64 {
-        let r = z - x[0];
-        match self.likelihood {
-            Likelihood::Gaussian => -0.5 * r * r * self.inv_sigma2,
-            // Constant terms dropped: they cancel in the weights.
-            Likelihood::StudentT { .. } => {
-                -self.half_nu_plus_one * (r * r * self.inv_nu_sigma2).ln_1p()
-            }
+/// Gaussian noise: log-likelihood `-r^2 / 2 sigma^2`.
+struct GaussianLevel(StaticLevel);
+/// Student-t noise, any nu: log-likelihood `-(nu + 1)/2 ln(1 + r^2 / nu sigma^2)` through
+/// the vectorisable polynomial `ln`.
+struct StudentLevel(StaticLevel);
+/// Student-t noise with nu = 4: the likelihood itself, `(1 + r^2 / 4 sigma^2)^-2.5`.
+struct StudentT4Level(StaticLevel);
+
+impl BatchModel<1> for GaussianLevel {
+    type Observation = f64;
+    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        self.0.initial(x, noise);
+    }
+    #[inline(always)]
+    fn propagate(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        self.0.propagate(x, noise);
+    }
+    #[inline(always)]
+    fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
+        let c = -0.5 * self.0.inv_sigma2;
+        for (o, &v) in out.iter_mut().zip(x) {
+            let r = z - v;
+            *o = c * r * r;
+        }
+    }
+}
+
+impl BatchModel<1> for StudentLevel {
+    type Observation = f64;
+    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        self.0.initial(x, noise);
+    }
+    #[inline(always)]
+    fn propagate(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        self.0.propagate(x, noise);
+    }
+    #[inline(always)]
+    fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
+        // Constant terms dropped: they cancel in the weights.
+        let (a, c) = (self.0.inv_nu_sigma2, -self.0.half_nu_plus_one);
+        for (o, &v) in out.iter_mut().zip(x) {
+            let r = z - v;
+            *o = c * rpf::fastmath::ln(1.0 + r * r * a);
+        }
+    }
+}
+
+impl BatchModel<1> for StudentT4Level {
+    type Observation = f64;
+    const WEIGHTS: Weights = Weights::Linear;
+    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        self.0.initial(x, noise);
+    }
+    #[inline(always)]
+    fn propagate(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        self.0.propagate(x, noise);
+    }
+    #[inline(always)]
+    fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
+        let a = self.0.inv_nu_sigma2;
+        for (o, &v) in out.iter_mut().zip(x) {
+            let r = z - v;
+            let b = 1.0 + r * r * a;
+            *o = 1.0 / (b * b * b.sqrt());
         }
     }
 }

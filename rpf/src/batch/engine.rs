@@ -1,0 +1,930 @@
+//! [`BatchRpf`]: the chunked structure-of-arrays filter.
+
+use nalgebra::{SMatrix, SVector};
+use rayon::prelude::*;
+
+use super::{BatchModel, Noise, Weights};
+use crate::filter::{StepReport, square_root};
+use crate::simd::{self, Level, Simd, Task};
+use crate::fastmath::{self, Arith};
+use crate::{Config, Error, Kernel, Resampler};
+
+/// Particles per chunk: the unit of work, of random streams and of thread scheduling.
+/// Fixed (not derived from the thread count) so that results do not depend on threads.
+/// 1024 keeps a chunk's coordinate columns, weights and log-likelihoods (8 KiB each) in a
+/// 32 KiB L1 cache for D <= 2.
+pub const CHUNK: usize = 1024;
+
+/// Below this many particles [`Parallel::Auto`] stays on one thread: measured with the
+/// `throughput` example on this project's 2-core machine, two threads are slower below
+/// about 8e3 particles (the step is then shorter than the fork-join cost) and faster above.
+pub const PARALLEL_MIN: usize = 16_384;
+
+/// Lane accumulators per sum: enough independent additions to fill AVX2's pipelines.
+const LANES: usize = 8;
+
+/// When the filter uses rayon's threads (the current pool: use
+/// `rayon::ThreadPool::install` to pick their number).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Parallel {
+    /// Threads from [`PARALLEL_MIN`] particles on (default).
+    #[default]
+    Auto,
+    /// Always one thread.
+    Never,
+    /// Threads whenever there is more than one chunk.
+    Always,
+}
+
+/// Per-chunk weight sums, relative to the chunk's scale: `s = sum w`, `s2 = sum w^2`,
+/// moments of `x - shift`.
+#[derive(Debug, Clone, Copy)]
+struct Sums<const D: usize> {
+    s: f64,
+    s2: f64,
+    m1: [f64; D],
+    m2: [[f64; D]; D],
+}
+
+impl<const D: usize> Sums<D> {
+    const ZERO: Self = Self {
+        s: 0.0,
+        s2: 0.0,
+        m1: [0.0; D],
+        m2: [[0.0; D]; D],
+    };
+
+    fn scale(&mut self, f: f64) {
+        self.s *= f;
+        self.s2 *= f * f;
+        self.m1.iter_mut().for_each(|v| *v *= f);
+        self.m2.iter_mut().flatten().for_each(|v| *v *= f);
+    }
+}
+
+/// What a chunk owns: its random stream, its weight scale and its scratch.
+#[derive(Debug, Clone)]
+struct Chunk<const D: usize> {
+    /// Number of real particles (CHUNK except in the last chunk).
+    len: usize,
+    noise: Noise,
+    /// The chunk's weights are `w_i exp(log_scale)`.
+    log_scale: f64,
+    sums: Sums<D>,
+    /// `exp(log_scale - max log_scale)`, set by the combination of the sums.
+    factor: f64,
+    /// Ancestors of this chunk's output particles (gather pass).
+    ancestors: Vec<u32>,
+    /// Kernel draws, D columns of CHUNK.
+    eps: Vec<f64>,
+}
+
+/// The batched regularized particle filter (see the [module docs](super)).
+///
+/// Same settings and semantics as [`Rpf`](crate::Rpf): [`Config`] (particles, threshold,
+/// bandwidth scale, Liu-West shrinkage, covariance floor), a [`Kernel`], a [`Resampler`].
+/// Randomness comes from `seed` only: chunk `c` draws from stream `c` of it, the
+/// resampler from one more stream.
+#[derive(Debug, Clone)]
+pub struct BatchRpf<M, K, S, const D: usize> {
+    model: M,
+    kernel: K,
+    resampler: S,
+    config: Config,
+    h: f64,
+    n: usize,
+    parallel: Parallel,
+    level: Level,
+    /// Chunk-major structure of arrays: chunk c's coordinate r is
+    /// `x[(c * D + r) * CHUNK..][..len]`.
+    x: Vec<f64>,
+    x_next: Vec<f64>,
+    /// Linear weights relative to the chunk's scale; 0 in the padding of the last chunk.
+    w: Vec<f64>,
+    /// Log-likelihoods (or likelihoods) of the last step.
+    ll: Vec<f64>,
+    chunks: Vec<Chunk<D>>,
+    /// Children of each input chunk (systematic resampling), or all ancestors (the
+    /// sequential schemes) in `children[0]`.
+    children: Vec<Vec<u32>>,
+    /// First output index of each entry of `children`.
+    child_start: Vec<usize>,
+    /// Flattened global weights for the sequential resamplers.
+    flat: Vec<f64>,
+    master: Noise,
+    /// ln of the total weight (state of the log-evidence).
+    log_total: f64,
+    log_norm: f64,
+}
+
+/// The `D` coordinate columns of a chunk's particles, `len` long.
+#[inline(always)]
+fn columns_mut<const D: usize>(xs: &mut [f64], len: usize) -> [&mut [f64]; D] {
+    let mut it = xs.chunks_exact_mut(CHUNK);
+    std::array::from_fn(|_| match it.next() {
+        Some(c) => &mut c[..len],
+        None => &mut [],
+    })
+}
+
+#[inline(always)]
+fn columns<const D: usize>(xs: &[f64], len: usize) -> [&[f64]; D] {
+    let mut it = xs.chunks_exact(CHUNK);
+    std::array::from_fn(|_| match it.next() {
+        Some(c) => &c[..len],
+        None => &[],
+    })
+}
+
+/// Where particle `i`'s coordinate 0 is in the chunk-major array (coordinate r: + r CHUNK).
+#[inline(always)]
+fn slot<const D: usize>(i: usize) -> usize {
+    (i / CHUNK) * CHUNK * D + i % CHUNK
+}
+
+impl<M, K, S, const D: usize> BatchRpf<M, K, S, D>
+where
+    M: BatchModel<D>,
+    K: Kernel + Sync,
+    S: Resampler,
+{
+    /// Draws `config.particles()` particles from the model's prior, equal weights.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for `D = 0` or more than `u32::MAX` particles,
+    /// [`Error::Allocation`] when the arrays do not fit in memory,
+    /// [`Error::NonFiniteParticle`] when the prior draw is not finite.
+    pub fn new(model: M, kernel: K, resampler: S, config: Config, seed: u64) -> Result<Self, Error> {
+        let n = config.particles();
+        if D == 0 || n > u32::MAX as usize {
+            return Err(Error::InvalidSetting {
+                name: if D == 0 { "D" } else { "particles" },
+                value: if D == 0 { 0.0 } else { n as f64 },
+                reason: "the batch engine needs D >= 1 and at most 2^32 - 1 particles",
+            });
+        }
+        let n_chunks = n.div_ceil(CHUNK);
+        let padded = n_chunks * CHUNK;
+        // Two particle arrays, weights, log-likelihoods, ancestors.
+        let bytes = padded.saturating_mul(8 * (2 * D + 2) + 4);
+        let alloc = |len: usize| -> Result<Vec<f64>, Error> {
+            let mut v = Vec::new();
+            v.try_reserve_exact(len).map_err(|_| Error::Allocation {
+                particles: n,
+                bytes,
+            })?;
+            v.resize(len, 0.0);
+            Ok(v)
+        };
+        let mut x = alloc(padded * D)?;
+        let x_next = alloc(padded * D)?;
+        let mut w = alloc(padded)?;
+        w[..n].iter_mut().for_each(|v| *v = 1.0);
+        let ll = alloc(padded)?;
+        let chunks: Vec<Chunk<D>> = (0..n_chunks)
+            .map(|c| Chunk {
+                len: CHUNK.min(n - c * CHUNK),
+                noise: Noise::from_seed_and_stream(seed, c as u64),
+                log_scale: 0.0,
+                sums: Sums::ZERO,
+                factor: 1.0,
+                ancestors: Vec::with_capacity(CHUNK),
+                eps: vec![0.0; D * CHUNK],
+            })
+            .collect();
+        let mut f = Self {
+            h: config.bandwidth_scale() * kernel.optimal_bandwidth(n, D),
+            model,
+            kernel,
+            resampler,
+            config,
+            n,
+            parallel: Parallel::Auto,
+            level: Level::detect(Simd::Auto),
+            x: Vec::new(),
+            x_next,
+            w,
+            ll,
+            chunks,
+            children: vec![Vec::new(); n_chunks],
+            child_start: vec![0; n_chunks],
+            flat: Vec::new(),
+            master: Noise::from_seed_and_stream(seed, u64::MAX),
+            log_total: (n as f64).ln(),
+            log_norm: 0.0,
+        };
+        let fused = f.level != Level::Portable;
+        for ch in &mut f.chunks {
+            ch.noise.set_fused(fused);
+        }
+        let model = &f.model;
+        let level = f.level;
+        for_each_chunk(
+            f.use_threads(),
+            x.chunks_mut(CHUNK * D).zip(f.chunks.iter_mut()),
+            |(xs, ch)| {
+                simd::run(level, Initial { model, xs, ch })
+            },
+        );
+        f.x = x;
+        if let Some(particle) = f.first_non_finite_particle() {
+            return Err(Error::NonFiniteParticle { particle });
+        }
+        Ok(f)
+    }
+
+    /// Thread policy (default [`Parallel::Auto`]). Results do not depend on it.
+    pub fn with_parallel(mut self, parallel: Parallel) -> Self {
+        self.parallel = parallel;
+        self
+    }
+
+    /// Instruction set of the hot loops (default [`Simd::Auto`]). The AVX2 path rounds
+    /// its polynomials with fused multiply-adds, so the levels differ in the last bits;
+    /// the initial particles (drawn at construction) use the detected level.
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.level = Level::detect(simd);
+        let fused = self.level != Level::Portable;
+        for ch in &mut self.chunks {
+            ch.noise.set_fused(fused);
+        }
+        self
+    }
+
+    fn use_threads(&self) -> bool {
+        match self.parallel {
+            Parallel::Never => false,
+            Parallel::Always => self.chunks.len() > 1,
+            Parallel::Auto => self.n >= PARALLEL_MIN && rayon::current_num_threads() > 1,
+        }
+    }
+
+    /// One filter step with observation `z`: [`Rpf::step`](crate::Rpf::step)'s semantics
+    /// (report, errors, and the weights reset to equal after an error).
+    ///
+    /// # Errors
+    /// [`Error::NanLikelihood`] (NaN or +inf log-likelihood, or a negative linear one),
+    /// [`Error::AllZeroLikelihood`], [`Error::NonFiniteParticle`],
+    /// [`Error::ResamplerContract`].
+    pub fn step(&mut self, z: &M::Observation) -> Result<StepReport<D>, Error> {
+        let shift: [f64; D] = std::array::from_fn(|r| self.x[r * CHUNK]);
+        let threads = self.use_threads();
+        let level = self.level;
+        let model = &self.model;
+        for_each_chunk(
+            threads,
+            self.x
+                .chunks_mut(CHUNK * D)
+                .zip(self.w.chunks_mut(CHUNK))
+                .zip(self.ll.chunks_mut(CHUNK))
+                .zip(self.chunks.iter_mut()),
+            |(((xs, w), ll), ch)| {
+                simd::run(
+                    level,
+                    Weigh {
+                        model,
+                        z,
+                        xs,
+                        w,
+                        ll,
+                        ch,
+                        shift: &shift,
+                    },
+                );
+            },
+        );
+        let (total, lmax) = match self.combine() {
+            Ok(t) => t,
+            Err(e) => {
+                self.reset_weights();
+                return Err(e);
+            }
+        };
+        let Sums { s, s2, m1, m2 } = total;
+        let d1: [f64; D] = std::array::from_fn(|r| m1[r] / s);
+        let mean = SVector::<f64, D>::from_fn(|r, _| shift[r] + d1[r]);
+        let covariance = SMatrix::<f64, D, D>::from_fn(|r, c| {
+            let (a, b) = if r <= c { (r, c) } else { (c, r) };
+            m2[a][b] / s - d1[a] * d1[b]
+        });
+        if !mean.iter().chain(covariance.iter()).all(|v| v.is_finite()) {
+            let particle = self.first_non_finite_particle().unwrap_or(0);
+            self.reset_weights();
+            return Err(Error::NonFiniteParticle { particle });
+        }
+        let log_total = s.ln() + lmax;
+        let log_evidence = log_total - self.log_total;
+        self.log_total = log_total;
+        self.log_norm += log_evidence;
+        let ess = s * s / s2;
+        let resampled = self.config.threshold() >= 1.0 || ess < self.config.threshold() * self.n as f64;
+        if resampled {
+            self.regularised_resample(&mean, &covariance, s)?;
+        }
+        Ok(StepReport {
+            mean,
+            covariance,
+            ess,
+            resampled,
+            log_evidence,
+        })
+    }
+
+    /// Combines the chunk sums in chunk order (bit-identical whatever the threads): the
+    /// total sums relative to `exp(lmax)`, and `lmax`. Sets each chunk's factor.
+    fn combine(&mut self) -> Result<(Sums<D>, f64), Error> {
+        let mut lmax = f64::NEG_INFINITY;
+        for (c, ch) in self.chunks.iter().enumerate() {
+            if !ch.sums.s.is_finite() {
+                let start = c * CHUNK;
+                let bad = self.w[start..start + ch.len].iter().position(|w| !w.is_finite());
+                return Err(Error::NanLikelihood {
+                    particle: start + bad.unwrap_or(0),
+                });
+            }
+            if ch.sums.s > 0.0 && ch.log_scale > lmax {
+                lmax = ch.log_scale;
+            }
+        }
+        if lmax == f64::NEG_INFINITY {
+            return Err(Error::AllZeroLikelihood { particles: self.n });
+        }
+        let mut total = Sums::<D>::ZERO;
+        for ch in &mut self.chunks {
+            ch.factor = (ch.log_scale - lmax).exp();
+            let f = ch.factor;
+            let p = &ch.sums;
+            total.s += f * p.s;
+            total.s2 += f * f * p.s2;
+            for r in 0..D {
+                total.m1[r] += f * p.m1[r];
+                for c in r..D {
+                    total.m2[r][c] += f * p.m2[r][c];
+                }
+            }
+        }
+        Ok((total, lmax))
+    }
+
+    fn reset_weights(&mut self) {
+        self.w[..self.n].iter_mut().for_each(|w| *w = 1.0);
+        for ch in &mut self.chunks {
+            ch.log_scale = 0.0;
+            ch.factor = 1.0;
+        }
+        self.log_total = (self.n as f64).ln();
+    }
+
+    fn first_non_finite_particle(&self) -> Option<usize> {
+        (0..self.n).find(|&i| (0..D).any(|r| !self.x[slot::<D>(i) + r * CHUNK].is_finite()))
+    }
+
+    /// Resample by the weights (total `s` relative to the largest chunk scale), copy and
+    /// jitter by `h D_k` (with Liu-West shrinkage if configured).
+    fn regularised_resample(
+        &mut self,
+        mean: &SVector<f64, D>,
+        covariance: &SMatrix<f64, D, D>,
+        s: f64,
+    ) -> Result<(), Error> {
+        let h = self.h;
+        let dk = if h > 0.0 {
+            square_root(covariance, self.config.covariance_floor()) * h
+        } else {
+            SMatrix::zeros()
+        };
+        let a = if self.config.shrinkage() && h > 0.0 {
+            (1.0 - h * h * self.kernel.variance(D)).max(0.0).sqrt()
+        } else {
+            1.0
+        };
+        let threads = self.use_threads();
+        if let Some(u) = self.resampler.comb_offset(&mut self.master) {
+            self.systematic_children(s, u, threads);
+        } else if let Err(e) = self.sequential_ancestors(s) {
+            self.reset_weights();
+            return Err(e);
+        }
+        let jitter = Jitter {
+            dk: std::array::from_fn(|r| std::array::from_fn(|c| dk[(r, c)])),
+            mean: std::array::from_fn(|r| mean[r]),
+            a,
+            on: h > 0.0,
+        };
+        let Self {
+            x,
+            x_next,
+            chunks,
+            children,
+            child_start,
+            kernel,
+            level,
+            ..
+        } = self;
+        let (x, children, child_start, kernel, level) =
+            (&*x, &*children, &*child_start, &*kernel, *level);
+        for_each_chunk(
+            threads,
+            x_next.chunks_mut(CHUNK * D).zip(chunks.iter_mut()).enumerate(),
+            |(c, (out, ch))| {
+                simd::run(
+                    level,
+                    Gather {
+                        first: c * CHUNK,
+                        out,
+                        ch,
+                        x,
+                        children,
+                        starts: child_start,
+                        kernel,
+                        jitter: &jitter,
+                    },
+                )
+            },
+        );
+        std::mem::swap(&mut self.x, &mut self.x_next);
+        self.reset_weights();
+        Ok(())
+    }
+
+    /// Systematic resampling chunk by chunk: the points `(j + u) s / N` below each
+    /// chunk's cumulative weight give its first child, then each chunk writes its
+    /// particles' children independently.
+    fn systematic_children(&mut self, s: f64, u: f64, threads: bool) {
+        let n = self.n;
+        let comb = Comb {
+            inv_step: n as f64 / s,
+            u,
+            n,
+        };
+        let mut p = 0.0;
+        for (c, ch) in self.chunks.iter().enumerate() {
+            self.child_start[c] = comb.below(p);
+            p += ch.factor * ch.sums.s;
+        }
+        self.child_start[0] = 0;
+        let starts = &self.child_start;
+        let (w, chunks) = (&self.w, &self.chunks);
+        let n_chunks = chunks.len();
+        let mut cum0 = Vec::with_capacity(n_chunks);
+        let mut p = 0.0;
+        for ch in chunks {
+            cum0.push(p);
+            p += ch.factor * ch.sums.s;
+        }
+        let level = self.level;
+        for_each_chunk(threads, self.children.iter_mut().enumerate(), |(c, out)| {
+            let ch = &chunks[c];
+            let task = Children {
+                w: &w[c * CHUNK..c * CHUNK + ch.len],
+                factor: ch.factor,
+                cum0: cum0[c],
+                first: (c * CHUNK) as u32,
+                lo: starts[c],
+                hi: if c + 1 < n_chunks { starts[c + 1] } else { n },
+                comb: &comb,
+                out,
+            };
+            simd::run(level, task);
+        });
+    }
+
+    /// Any other resampler: the flattened weights, its ancestors in `children[0]`.
+    fn sequential_ancestors(&mut self, s: f64) -> Result<(), Error> {
+        let n = self.n;
+        self.flat.clear();
+        for (c, ch) in self.chunks.iter().enumerate() {
+            let start = c * CHUNK;
+            let f = ch.factor;
+            self.flat.extend(self.w[start..start + ch.len].iter().map(|w| w * f));
+        }
+        self.child_start.iter_mut().for_each(|v| *v = n);
+        self.child_start[0] = 0;
+        for v in &mut self.children {
+            v.clear();
+        }
+        let out = &mut self.children[0];
+        let mut bad_ancestor = None;
+        let mut emitted = 0;
+        self.resampler.resample_with(&self.flat, s, &mut self.master, |i, _| {
+            emitted += 1;
+            if i >= n {
+                bad_ancestor = bad_ancestor.or(Some(i));
+            } else if out.len() < n {
+                out.push(i as u32);
+            }
+        });
+        if emitted != n || bad_ancestor.is_some() {
+            return Err(Error::ResamplerContract {
+                emitted,
+                particles: n,
+                bad_ancestor,
+            });
+        }
+        Ok(())
+    }
+
+    /// The particles (state units), in order (allocates).
+    pub fn particles(&self) -> Vec<SVector<f64, D>> {
+        (0..self.n).map(|i| self.particle_unchecked(i)).collect()
+    }
+
+    /// Particle `i`, or `None` past the end.
+    pub fn particle(&self, i: usize) -> Option<SVector<f64, D>> {
+        (i < self.n).then(|| self.particle_unchecked(i))
+    }
+
+    fn particle_unchecked(&self, i: usize) -> SVector<f64, D> {
+        let k = slot::<D>(i);
+        SVector::from_fn(|r, _| self.x[k + r * CHUNK])
+    }
+
+    /// Normalised weights, summing to 1, in particle order (allocates).
+    pub fn weights(&self) -> Vec<f64> {
+        let lmax = self
+            .chunks
+            .iter()
+            .map(|c| c.log_scale)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut out = Vec::with_capacity(self.n);
+        for (c, ch) in self.chunks.iter().enumerate() {
+            let f = (ch.log_scale - lmax).exp();
+            out.extend(self.w[c * CHUNK..c * CHUNK + ch.len].iter().map(|w| w * f));
+        }
+        let total: f64 = out.iter().sum();
+        out.iter_mut().for_each(|w| *w /= total);
+        out
+    }
+
+    /// Total log-evidence `ln p(z_1:k)` so far, as [`Rpf::log_evidence`](crate::Rpf::log_evidence).
+    pub fn log_evidence(&self) -> f64 {
+        self.log_norm
+    }
+
+    /// The regularisation bandwidth in use, `bandwidth_scale * h_opt(N, D)`.
+    pub fn bandwidth(&self) -> f64 {
+        self.h
+    }
+
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+}
+
+/// Runs `f` on every item, on rayon's threads when `threads`. Items are independent
+/// chunks, so the result is the same either way.
+fn for_each_chunk<I, F>(threads: bool, items: I, f: F)
+where
+    I: Iterator + Send,
+    I::Item: Send,
+    F: Fn(I::Item) + Sync + Send,
+{
+    if threads {
+        // A few pointers per chunk, collected so that rayon can split them evenly.
+        let items: Vec<I::Item> = items.collect();
+        items.into_par_iter().for_each(f);
+    } else {
+        items.for_each(f);
+    }
+}
+
+/// Draws one chunk's particles from the prior.
+struct Initial<'a, M, const D: usize> {
+    model: &'a M,
+    xs: &'a mut [f64],
+    ch: &'a mut Chunk<D>,
+}
+
+impl<M: BatchModel<D>, const D: usize> Task for Initial<'_, M, D> {
+    type Output = ();
+    #[inline(always)]
+    fn call<A: Arith>(self) {
+        let n = self.ch.len;
+        self.model
+            .initial(columns_mut::<D>(self.xs, n), &mut self.ch.noise);
+    }
+}
+
+/// Propagates and weighs one chunk, leaves its sums in `ch.sums`.
+struct Weigh<'a, M: BatchModel<D>, const D: usize> {
+    model: &'a M,
+    z: &'a M::Observation,
+    xs: &'a mut [f64],
+    w: &'a mut [f64],
+    ll: &'a mut [f64],
+    ch: &'a mut Chunk<D>,
+    shift: &'a [f64; D],
+}
+
+impl<M: BatchModel<D>, const D: usize> Task for Weigh<'_, M, D> {
+    type Output = ();
+    #[inline(always)]
+    fn call<A: Arith>(self) {
+        let Self {
+            model,
+            z,
+            xs,
+            w,
+            ll,
+            ch,
+            shift,
+        } = self;
+        weigh_chunk::<A, M, D>(model, z, xs, w, ll, ch, shift);
+    }
+}
+
+#[inline(always)]
+fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
+    model: &M,
+    z: &M::Observation,
+    xs: &mut [f64],
+    w: &mut [f64],
+    ll: &mut [f64],
+    ch: &mut Chunk<D>,
+    shift: &[f64; D],
+) {
+    let n = ch.len;
+    let (w, ll) = (&mut w[..n], &mut ll[..n]);
+    model.propagate(columns_mut::<D>(xs, n), &mut ch.noise);
+    let x = columns::<D>(xs, n);
+    model.weigh(x, z, ll);
+    match M::WEIGHTS {
+        Weights::Log => {
+            let mut m = [f64::NEG_INFINITY; LANES];
+            let mut it = ll.chunks_exact(LANES);
+            for c in &mut it {
+                for l in 0..LANES {
+                    m[l] = if c[l] > m[l] { c[l] } else { m[l] };
+                }
+            }
+            for &v in it.remainder() {
+                m[0] = if v > m[0] { v } else { m[0] };
+            }
+            let mut mc = m.iter().fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+            // Every particle impossible (or NaN): weights become 0 (or NaN, reported).
+            if mc == f64::NEG_INFINITY {
+                mc = 0.0;
+            }
+            for (wi, &l) in w.iter_mut().zip(ll.iter()) {
+                *wi *= fastmath::exp_a::<A>(l - mc);
+            }
+            ch.log_scale += mc;
+        }
+        Weights::Linear => {
+            for (wi, &l) in w.iter_mut().zip(ll.iter()) {
+                // A negative likelihood is out of contract: NaN, reported by the step.
+                *wi *= if l >= 0.0 { l } else { f64::NAN };
+            }
+        }
+    }
+    let mut sums = moments(w, x, shift);
+    // Keep the stored weights well inside f64's range (a chunk's scale absorbs the rest).
+    if sums.s > 0.0 && (sums.s < 1e-100 || sums.s > 1e100) && sums.s.is_finite() {
+        let inv = 1.0 / sums.s;
+        w.iter_mut().for_each(|v| *v *= inv);
+        ch.log_scale += sums.s.ln();
+        sums.scale(inv);
+    }
+    ch.sums = sums;
+}
+
+/// Weight sums and moments of `x - shift`, in LANES independent accumulators.
+#[inline(always)]
+fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<D> {
+    let n = w.len();
+    let mut s = [0.0; LANES];
+    let mut s2 = [0.0; LANES];
+    let mut m1 = [[0.0; LANES]; D];
+    let mut m2 = [[[0.0; LANES]; D]; D];
+    let full = n - n % LANES;
+    let mut i = 0;
+    while i < full {
+        let wv: [f64; LANES] = std::array::from_fn(|l| w[i + l]);
+        let d: [[f64; LANES]; D] = std::array::from_fn(|r| std::array::from_fn(|l| x[r][i + l] - shift[r]));
+        for l in 0..LANES {
+            s[l] += wv[l];
+            s2[l] += wv[l] * wv[l];
+        }
+        for r in 0..D {
+            let wd: [f64; LANES] = std::array::from_fn(|l| wv[l] * d[r][l]);
+            for l in 0..LANES {
+                m1[r][l] += wd[l];
+            }
+            for c in r..D {
+                for l in 0..LANES {
+                    m2[r][c][l] += wd[l] * d[c][l];
+                }
+            }
+        }
+        i += LANES;
+    }
+    for i in full..n {
+        let wi = w[i];
+        s[0] += wi;
+        s2[0] += wi * wi;
+        for r in 0..D {
+            let wd = wi * (x[r][i] - shift[r]);
+            m1[r][0] += wd;
+            for c in r..D {
+                m2[r][c][0] += wd * (x[c][i] - shift[c]);
+            }
+        }
+    }
+    let sum = |a: &[f64; LANES]| a.iter().sum::<f64>();
+    let mut out = Sums::<D>::ZERO;
+    out.s = sum(&s);
+    out.s2 = sum(&s2);
+    for r in 0..D {
+        out.m1[r] = sum(&m1[r]);
+        for c in r..D {
+            out.m2[r][c] = sum(&m2[r][c]);
+        }
+    }
+    out
+}
+
+/// Children of one input chunk under systematic resampling: output indices `lo..hi`
+/// belong to this chunk's particles; particle k's children are the points below its
+/// cumulative weight not taken by earlier particles. Written branch-free: every particle
+/// writes its index into four slots from its first child on (a later particle with
+/// children overwrites those it did not own), and only a particle with more than four
+/// children takes the loop.
+struct Children<'a> {
+    w: &'a [f64],
+    factor: f64,
+    cum0: f64,
+    first: u32,
+    lo: usize,
+    hi: usize,
+    comb: &'a Comb,
+    out: &'a mut Vec<u32>,
+}
+
+/// The systematic points `(j + u) / inv_step`, j in 0..n.
+struct Comb {
+    inv_step: f64,
+    u: f64,
+    n: usize,
+}
+
+impl Comb {
+    /// Number of points below `p`, in [0, n]: `ceil(p inv_step - u)`.
+    #[inline(always)]
+    fn below(&self, p: f64) -> usize {
+        let t = p * self.inv_step - self.u;
+        let k = t as i64; // saturating; NaN gives 0
+        let k = k + i64::from(t > k as f64);
+        k.clamp(0, self.n as i64) as usize
+    }
+}
+
+impl Task for Children<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn call<A: Arith>(self) {
+        let Self {
+            w,
+            factor,
+            cum0,
+            first,
+            lo,
+            hi,
+            comb,
+            out,
+        } = self;
+        children_of_chunk(w, factor, cum0, first, lo, hi, comb, out);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn children_of_chunk(
+    w: &[f64],
+    factor: f64,
+    cum0: f64,
+    first: u32,
+    lo: usize,
+    hi: usize,
+    comb: &Comb,
+    out: &mut Vec<u32>,
+) {
+    let count = hi - lo;
+    out.clear();
+    out.resize(count + 4, 0);
+    let mut cum = cum0;
+    let mut j = lo;
+    let last = w.len().saturating_sub(1);
+    for (k, &wk) in w.iter().enumerate() {
+        cum += wk * factor;
+        let end = if k == last { hi } else { comb.below(cum).clamp(j, hi) };
+        let idx = first + k as u32;
+        let o = j - lo;
+        out[o..o + 4].copy_from_slice(&[idx; 4]);
+        if end - j > 4 {
+            out[o + 4..end - lo].iter_mut().for_each(|v| *v = idx);
+        }
+        j = end;
+    }
+    out.truncate(count);
+}
+
+/// The jitter of the resampled particles: `x* = m + a (x - m) + dk eps`.
+struct Jitter<const D: usize> {
+    dk: [[f64; D]; D],
+    mean: [f64; D],
+    a: f64,
+    on: bool,
+}
+
+/// Fills output chunk `out` (first output index `first`) from the ancestors in
+/// `children` (entry e covers outputs from `starts[e]`), then jitters it.
+struct Gather<'a, K, const D: usize> {
+    first: usize,
+    out: &'a mut [f64],
+    ch: &'a mut Chunk<D>,
+    x: &'a [f64],
+    children: &'a [Vec<u32>],
+    starts: &'a [usize],
+    kernel: &'a K,
+    jitter: &'a Jitter<D>,
+}
+
+impl<K: Kernel, const D: usize> Task for Gather<'_, K, D> {
+    type Output = ();
+    #[inline(always)]
+    fn call<A: Arith>(self) {
+        let Self {
+            first,
+            out,
+            ch,
+            x,
+            children,
+            starts,
+            kernel,
+            jitter,
+        } = self;
+        gather_chunk(first, out, ch, x, children, starts, kernel, jitter);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn gather_chunk<K: Kernel, const D: usize>(
+    first: usize,
+    out: &mut [f64],
+    ch: &mut Chunk<D>,
+    x: &[f64],
+    children: &[Vec<u32>],
+    starts: &[usize],
+    kernel: &K,
+    jitter: &Jitter<D>,
+) {
+    let n = ch.len;
+    // Ancestors of outputs first..first + n, from the entries that cover them.
+    ch.ancestors.clear();
+    let mut e = starts.partition_point(|&s| s <= first).saturating_sub(1);
+    let mut j = first;
+    while ch.ancestors.len() < n && e < children.len() {
+        let src = &children[e];
+        let off = j - starts[e];
+        if off < src.len() {
+            let take = (src.len() - off).min(n - ch.ancestors.len());
+            ch.ancestors.extend_from_slice(&src[off..off + take]);
+            j += take;
+        }
+        e += 1;
+    }
+    // Padding in case of a short list (cannot happen for a valid resampling).
+    ch.ancestors.resize(n, 0);
+    let mut cols = columns_mut::<D>(out, n);
+    for r in 0..D {
+        let col = &mut cols[r];
+        for (o, &i) in col.iter_mut().zip(&ch.ancestors) {
+            *o = x[slot::<D>(i as usize) + r * CHUNK];
+        }
+    }
+    if !jitter.on {
+        return;
+    }
+    kernel.fill_batch(columns_mut::<D>(&mut ch.eps, n), &mut ch.noise);
+    let eps = columns::<D>(&ch.eps, n);
+    for r in 0..D {
+        let (m, a) = (jitter.mean[r], jitter.a);
+        let col = &mut cols[r];
+        if a < 1.0 {
+            col.iter_mut().for_each(|v| *v = m + a * (*v - m));
+        }
+        for c in 0..=r {
+            let g = jitter.dk[r][c];
+            for (v, &e) in col.iter_mut().zip(eps[c]) {
+                *v += g * e;
+            }
+        }
+    }
+}

@@ -1,0 +1,276 @@
+//! [`Noise`]: the batch engine's random numbers, eight xoshiro256++ streams side by side.
+
+use std::convert::Infallible;
+
+use rand::TryRng;
+use wide::u64x4;
+
+use crate::fastmath::{self, Arith, Fused, Separate};
+
+/// Lanes of the generator: eight 64-bit states per word fill two AVX2 registers.
+const LANES: usize = 8;
+/// Box-Muller turns two uniforms into two normals, so one refill gives 16 normals.
+const NORMALS_PER_REFILL: usize = 2 * LANES;
+/// Normals made per pass of [`Noise::block_normals`] (2 KiB of raw draws and of output).
+const BLOCK: usize = 256;
+
+/// A block random number generator: eight independent xoshiro256++ streams advanced
+/// together, standard normals by a branch-free Box-Muller on them (the polynomial
+/// [`fastmath`] `ln`, `sqrt` and `sin_cos_turns`), and bulk uniforms.
+///
+/// Each chunk of the batch engine owns one, seeded from the caller's seed and the chunk
+/// number, so that a chunk draws the same numbers whichever thread runs it. It also
+/// implements [`rand::Rng`] (one lane's output at a time, in lane order), so a
+/// per-particle [`Model`](crate::Model) can draw from it through the adapter.
+///
+/// Normals: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)` with `u1` in (0, 1] and `u2` in
+/// [0, 1) at 52-bit resolution, so the largest normal is 8.49 (beyond it the tail mass is
+/// 2e-17). KS and tail-frequency tests are in `tests/batch.rs`.
+///
+/// # Example
+/// ```
+/// use regularized_pf::batch::Noise;
+/// let mut noise = Noise::from_seed_and_stream(7, 0);
+/// let mut z = vec![0.0; 1000];
+/// noise.fill_normals(&mut z);
+/// let mean = z.iter().sum::<f64>() / 1000.0;
+/// assert!(mean.abs() < 0.15); // 4.7 standard errors
+/// ```
+#[derive(Debug, Clone)]
+pub struct Noise {
+    s: State,
+    /// Normals of the last refill not yet handed out (`spare_len` of them, from the end).
+    spare: [f64; NORMALS_PER_REFILL],
+    spare_len: usize,
+    /// Raw outputs for the `Rng` interface, used from `bits_pos` on.
+    bits: [u64; LANES],
+    bits_pos: usize,
+    /// Box-Muller with fused multiply-adds: set by the batch engine when it runs on
+    /// AVX2 + FMA, where they halve the instruction count.
+    fused: bool,
+}
+
+/// Two halves of four lanes, each the four xoshiro256++ state words.
+type State = [[u64x4; 4]; 2];
+
+/// SplitMix64, the seeding generator recommended for xoshiro.
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A uniform in [1, 2) from the top 52 bits, built from bits: AVX2 has no conversion
+/// from 64-bit integers to floats, so `(bits >> 11) as f64` would not vectorise.
+#[inline(always)]
+fn one_to_two(bits: u64) -> f64 {
+    f64::from_bits(0x3ff0_0000_0000_0000 | (bits >> 12))
+}
+
+impl Noise {
+    /// Stream `stream` of master seed `seed`: the 32 state words come from SplitMix64
+    /// started at a hash of both, so streams of one seed are independent in practice.
+    pub fn from_seed_and_stream(seed: u64, stream: u64) -> Self {
+        let mut sm = seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03).rotate_left(17);
+        // Mix twice so that adjacent streams start from unrelated SplitMix positions.
+        sm = splitmix(&mut sm) ^ stream;
+        let mut words = [[0u64; LANES]; 4];
+        for lane in 0..LANES {
+            for word in &mut words {
+                word[lane] = splitmix(&mut sm);
+            }
+            // xoshiro's one forbidden state is all zeros.
+            if words.iter().all(|w| w[lane] == 0) {
+                words[0][lane] = 1;
+            }
+        }
+        let half = |h: usize| -> [u64x4; 4] {
+            std::array::from_fn(|w| {
+                let v = &words[w][4 * h..4 * h + 4];
+                u64x4::from([v[0], v[1], v[2], v[3]])
+            })
+        };
+        Self {
+            s: [half(0), half(1)],
+            spare: [0.0; NORMALS_PER_REFILL],
+            spare_len: 0,
+            bits: [0; LANES],
+            bits_pos: LANES,
+            fused: false,
+        }
+    }
+
+    /// Selects fused multiply-adds (only fast in code compiled for FMA).
+    pub(crate) fn set_fused(&mut self, fused: bool) {
+        self.fused = fused;
+    }
+
+    /// Fills `out` with independent standard normals.
+    #[inline(always)]
+    pub fn fill_normals(&mut self, out: &mut [f64]) {
+        self.for_each_block(out, |dst, z| dst.copy_from_slice(z));
+    }
+
+    /// `x[i] += scale * z_i` with fresh standard normals `z_i`: a random-walk step in one
+    /// pass, without a buffer of normals.
+    #[inline(always)]
+    pub fn add_scaled_normals(&mut self, x: &mut [f64], scale: f64) {
+        self.for_each_block(x, |dst, z| {
+            for (d, &v) in dst.iter_mut().zip(z) {
+                *d += scale * v;
+            }
+        });
+    }
+
+    /// Calls `f(part, normals)` on consecutive parts of `out` with as many fresh normals:
+    /// spare normals of the last call first, then whole refills, then a last refill whose
+    /// unused normals are kept for the next call.
+    #[inline(always)]
+    fn for_each_block(&mut self, out: &mut [f64], f: impl FnMut(&mut [f64], &[f64])) {
+        if self.fused {
+            self.for_each_block_with::<Fused>(out, f);
+        } else {
+            self.for_each_block_with::<Separate>(out, f);
+        }
+    }
+
+    #[inline(always)]
+    fn for_each_block_with<A: Arith>(
+        &mut self,
+        out: &mut [f64],
+        mut f: impl FnMut(&mut [f64], &[f64]),
+    ) {
+        let take = self.spare_len.min(out.len());
+        let (head, rest) = out.split_at_mut(take);
+        if take > 0 {
+            let from = self.spare_len - take;
+            f(head, &self.spare[from..self.spare_len]);
+            self.spare_len = from;
+        }
+        let mut block = [0.0; BLOCK];
+        let mut parts = rest.chunks_exact_mut(BLOCK);
+        for part in &mut parts {
+            self.block_normals::<A>(&mut block, BLOCK);
+            f(part, &block);
+        }
+        let tail = parts.into_remainder();
+        if !tail.is_empty() {
+            // Whole refills of 16 for the tail; the unused ones become the spare.
+            let used = tail.len();
+            let made = used.div_ceil(NORMALS_PER_REFILL) * NORMALS_PER_REFILL;
+            self.block_normals::<A>(&mut block, made);
+            f(tail, &block[..used]);
+            let rest = made - used;
+            self.spare[..rest].copy_from_slice(&block[used..made]);
+            self.spare_len = rest;
+        }
+    }
+
+    /// The first `count` (a multiple of 16, at most BLOCK) entries of `block` with
+    /// normals, in two passes: the generator alone (its 32 state words stay in registers),
+    /// then Box-Muller on the raw draws (its constants do).
+    #[inline(always)]
+    fn block_normals<A: Arith>(&mut self, block: &mut [f64; BLOCK], count: usize) {
+        let mut raw = [0u64; BLOCK];
+        let mut st = self.s;
+        for c in raw[..count].chunks_exact_mut(LANES) {
+            c.copy_from_slice(&step_lanes(&mut st));
+        }
+        self.s = st;
+        for (z, r) in block[..count]
+            .chunks_exact_mut(NORMALS_PER_REFILL)
+            .zip(raw[..count].chunks_exact(NORMALS_PER_REFILL))
+        {
+            for l in 0..LANES {
+                // u1 in (0, 1] so that ln u1 is finite; u2 in [0, 1).
+                let u1 = 2.0 - one_to_two(r[l]);
+                let u2 = one_to_two(r[l + LANES]) - 1.0;
+                let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
+                let (s, c) = fastmath::sin_cos_turns_a::<A>(u2);
+                z[l] = rad * c;
+                z[l + LANES] = rad * s;
+            }
+        }
+    }
+
+    /// Fills `out` with uniforms in [0, 1) at 52-bit resolution.
+    #[inline(always)]
+    pub fn fill_uniforms(&mut self, out: &mut [f64]) {
+        let mut st = self.s;
+        let mut chunks = out.chunks_exact_mut(LANES);
+        for c in &mut chunks {
+            let a = step_lanes(&mut st);
+            for l in 0..LANES {
+                c[l] = one_to_two(a[l]) - 1.0;
+            }
+        }
+        self.s = st;
+        for u in chunks.into_remainder() {
+            *u = one_to_two(self.next_bits()) - 1.0;
+        }
+    }
+
+    /// One uniform in [0, 1) at 52-bit resolution.
+    pub fn uniform(&mut self) -> f64 {
+        one_to_two(self.next_bits()) - 1.0
+    }
+
+    fn next_bits(&mut self) -> u64 {
+        if self.bits_pos == LANES {
+            self.bits = step_lanes(&mut self.s);
+            self.bits_pos = 0;
+        }
+        let v = self.bits[self.bits_pos];
+        self.bits_pos += 1;
+        v
+    }
+}
+
+/// One xoshiro256++ step of every lane of state `s`, four lanes per `wide::u64x4` (plain
+/// arrays were compiled to scalar rotates: AVX2 has no 64-bit vector rotate, and LLVM's
+/// cost model preferred the scalar one).
+#[inline(always)]
+fn step_lanes(s: &mut State) -> [u64; LANES] {
+    let lo = step_half(&mut s[0]);
+    let hi = step_half(&mut s[1]);
+    let (lo, hi) = (lo.to_array(), hi.to_array());
+    [lo[0], lo[1], lo[2], lo[3], hi[0], hi[1], hi[2], hi[3]]
+}
+
+#[inline(always)]
+fn step_half(s: &mut [u64x4; 4]) -> u64x4 {
+    let [s0, s1, s2, s3] = *s;
+    let sum = s0 + s3;
+    let out = ((sum << 23u32) | (sum >> 41u32)) + s0;
+    let t = s1 << 17u32;
+    let s2 = s2 ^ s0;
+    let s3 = s3 ^ s1;
+    let s1 = s1 ^ s2;
+    let s0 = s0 ^ s3;
+    let s2 = s2 ^ t;
+    let s3 = (s3 << 45u32) | (s3 >> 19u32);
+    *s = [s0, s1, s2, s3];
+    out
+}
+
+impl TryRng for Noise {
+    type Error = Infallible;
+
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        Ok((self.next_bits() >> 32) as u32)
+    }
+
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(self.next_bits())
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(8) {
+            let v = self.next_bits().to_le_bytes();
+            chunk.copy_from_slice(&v[..chunk.len()]);
+        }
+        Ok(())
+    }
+}

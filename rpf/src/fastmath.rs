@@ -1,0 +1,268 @@
+//! Branch-free `exp`, `ln` and `sin`/`cos` for the batch engine's hot loops.
+//!
+//! libm's `exp` and `log` are calls the compiler cannot vectorise; these are straight-line
+//! code (range reduction, a polynomial, an exponent built from bits, selects for the
+//! special values) that LLVM turns into SIMD when a loop applies them to a slice.
+//!
+//! Each comes in two forms: [`exp`], [`ln`], [`sin_cos_turns`] with separate multiplies
+//! and adds (fast on any CPU), and [`exp_fma`], [`ln_fma`], [`sin_cos_turns_fma`] with
+//! fused multiply-adds (`f64::mul_add`: half the instructions where the code is compiled
+//! for FMA, as the batch engine's AVX2 path is; a slow library call elsewhere). The two
+//! forms round differently in the last bit.
+//!
+//! Accuracy (tested in `tests/fastmath.rs` against `f64::exp` and `f64::ln`):
+//! - [`exp`]: relative error below 1e-15 for every `x` in [-708, 709.7] (normal results);
+//!   `exp(x)` is 0 for `x < -745.2` and for `-inf`, `+inf` above 709.79, NaN for NaN.
+//!   Between -745 and -708 the result is subnormal and only absolutely accurate.
+//! - [`ln`]: relative error below 1e-15 for every positive finite `x`, subnormals
+//!   included; `ln(0) = -inf`, `ln(+inf) = +inf`, NaN for negative `x` and NaN.
+//! - [`sin_cos_turns`]: absolute error below 1e-15 (used by Box-Muller, where the angle is a
+//!   uniform fraction of a turn).
+
+#![forbid(unsafe_code)]
+
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1; // 0x3fe62e42_fee00000: 21 low bits zero
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LOG2_E: f64 = std::f64::consts::LOG2_E;
+/// 2^52.
+const TWO52: f64 = 4_503_599_627_370_496.0;
+/// 1.5 * 2^52: adding it rounds to the nearest integer (ties to even) and leaves that
+/// integer in the low mantissa bits.
+const SHIFTER: f64 = 6_755_399_441_055_744.0;
+
+/// `2^k` for an integer `k` in [-1022, 1023], built from bits.
+#[inline(always)]
+fn pow2i(k: i64) -> f64 {
+    f64::from_bits(((k + 1023) as u64) << 52)
+}
+
+/// How a polynomial step `a b + c` is computed: fused or separately rounded.
+pub(crate) trait Arith {
+    fn madd(a: f64, b: f64, c: f64) -> f64;
+}
+
+/// `a.mul_add(b, c)`: one instruction with FMA.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Fused;
+
+impl Arith for Fused {
+    #[inline(always)]
+    fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
+}
+
+/// `a * b + c`, two roundings (LLVM does not contract them).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Separate;
+
+impl Arith for Separate {
+    #[inline(always)]
+    fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+}
+
+/// `e^x`, branch-free (see the module docs for the accuracy).
+///
+/// # Example
+/// ```
+/// let x = -3.25_f64;
+/// assert!((regularized_pf::fastmath::exp(x) / x.exp() - 1.0).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn exp(x: f64) -> f64 {
+    exp_a::<Separate>(x)
+}
+
+/// [`exp`] with fused multiply-adds.
+///
+/// # Example
+/// ```
+/// let x = 12.5_f64;
+/// assert!((regularized_pf::fastmath::exp_fma(x) / x.exp() - 1.0).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn exp_fma(x: f64) -> f64 {
+    exp_a::<Fused>(x)
+}
+
+/// [`ln`] with fused multiply-adds.
+///
+/// # Example
+/// ```
+/// let x = 7.0e-300_f64;
+/// assert!((regularized_pf::fastmath::ln_fma(x) / x.ln() - 1.0).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn ln_fma(x: f64) -> f64 {
+    ln_a::<Fused>(x)
+}
+
+/// [`sin_cos_turns`] with fused multiply-adds.
+///
+/// # Example
+/// ```
+/// let (s, c) = regularized_pf::fastmath::sin_cos_turns_fma(0.25);
+/// assert!((s - 1.0).abs() < 1e-15 && c.abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn sin_cos_turns_fma(t: f64) -> (f64, f64) {
+    sin_cos_turns_a::<Fused>(t)
+}
+
+#[inline(always)]
+pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
+    // Clamp (keeping NaN: a comparison with NaN is false) so that k stays in [-1443, 1443].
+    let x = if x < -1000.0 { -1000.0 } else { x };
+    let x = if x > 1000.0 { 1000.0 } else { x };
+    let t = x * LOG2_E + SHIFTER;
+    let kf = t - SHIFTER;
+    let k = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
+    // r = x - k ln 2 in [-0.347, 0.347]; k * LN2_HI is exact for |k| < 2^21.
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
+    // Taylor to degree 13: the remainder is below 4e-18 relative on |r| <= ln(2)/2.
+    let p = 1.0 / 6_227_020_800.0;
+    let p = A::madd(p, r, 1.0 / 479_001_600.0);
+    let p = A::madd(p, r, 1.0 / 39_916_800.0);
+    let p = A::madd(p, r, 1.0 / 3_628_800.0);
+    let p = A::madd(p, r, 1.0 / 362_880.0);
+    let p = A::madd(p, r, 1.0 / 40_320.0);
+    let p = A::madd(p, r, 1.0 / 5_040.0);
+    let p = A::madd(p, r, 1.0 / 720.0);
+    let p = A::madd(p, r, 1.0 / 120.0);
+    let p = A::madd(p, r, 1.0 / 24.0);
+    let p = A::madd(p, r, 1.0 / 6.0);
+    let p = A::madd(p, r, 0.5);
+    let p = p * r * r + r + 1.0;
+    // 2^k in two factors so that every k of the clamped range is representable; the
+    // product rounds to 0 below the subnormals and to inf above f64::MAX. (The halving
+    // is a logical shift of k + 2048 > 0: AVX2 has no 64-bit arithmetic shift.)
+    let k1 = (((k + 2048) as u64) >> 1) as i64 - 1024;
+    let k2 = k - k1;
+    p * pow2i(k1) * pow2i(k2)
+}
+
+/// Natural logarithm, branch-free (see the module docs for the accuracy).
+///
+/// # Example
+/// ```
+/// let x = 0.013_f64;
+/// assert!((regularized_pf::fastmath::ln(x) / x.ln() - 1.0).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    ln_a::<Separate>(x)
+}
+
+#[inline(always)]
+pub(crate) fn ln_a<A: Arith>(x: f64) -> f64 {
+    // Subnormals: scale by 2^54 first.
+    let tiny = x < f64::MIN_POSITIVE;
+    let xs = if tiny { x * 18_014_398_509_481_984.0 } else { x };
+    let bits = xs.to_bits();
+    // The biased exponent as a float without an integer conversion (AVX2 has none for
+    // 64-bit integers): 2^52 + e read from bits, minus 2^52.
+    let biased = f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - TWO52;
+    let e = biased - 1023.0 - if tiny { 54.0 } else { 0.0 };
+    // Mantissa in [1, 2), then into [sqrt(1/2), sqrt(2)) so that ln m is small.
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let big = m > std::f64::consts::SQRT_2;
+    let m = if big { m * 0.5 } else { m };
+    let e = if big { e + 1.0 } else { e };
+    // ln m = 2 atanh(f), f = (m - 1) / (m + 1), |f| <= 0.1716: the odd series to f^23 leaves
+    // a remainder below 1e-18 relative.
+    let f = (m - 1.0) / (m + 1.0);
+    let s = f * f;
+    let p = 1.0 / 23.0;
+    let p = A::madd(p, s, 1.0 / 21.0);
+    let p = A::madd(p, s, 1.0 / 19.0);
+    let p = A::madd(p, s, 1.0 / 17.0);
+    let p = A::madd(p, s, 1.0 / 15.0);
+    let p = A::madd(p, s, 1.0 / 13.0);
+    let p = A::madd(p, s, 1.0 / 11.0);
+    let p = A::madd(p, s, 1.0 / 9.0);
+    let p = A::madd(p, s, 1.0 / 7.0);
+    let p = A::madd(p, s, 1.0 / 5.0);
+    let p = A::madd(p, s, 1.0 / 3.0);
+    let two_f = f + f;
+    let y = e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO));
+    // Special values last, as selects.
+    let y = if x == 0.0 { f64::NEG_INFINITY } else { y };
+    let y = if x == f64::INFINITY { f64::INFINITY } else { y };
+    if x < 0.0 || x.is_nan() { f64::NAN } else { y }
+}
+
+/// `ln u` for `u` in (0, 1], a normal float (Box-Muller's radius): [`ln`] without the
+/// special cases, and the exponent subtraction exact because `u <= 1`.
+#[inline(always)]
+pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
+    let bits = u.to_bits();
+    let biased = f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - TWO52;
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let big = m > std::f64::consts::SQRT_2;
+    let m = if big { m * 0.5 } else { m };
+    let e = if big { biased - 1022.0 } else { biased - 1023.0 };
+    let f = (m - 1.0) / (m + 1.0);
+    let s = f * f;
+    let p = 1.0 / 23.0;
+    let p = A::madd(p, s, 1.0 / 21.0);
+    let p = A::madd(p, s, 1.0 / 19.0);
+    let p = A::madd(p, s, 1.0 / 17.0);
+    let p = A::madd(p, s, 1.0 / 15.0);
+    let p = A::madd(p, s, 1.0 / 13.0);
+    let p = A::madd(p, s, 1.0 / 11.0);
+    let p = A::madd(p, s, 1.0 / 9.0);
+    let p = A::madd(p, s, 1.0 / 7.0);
+    let p = A::madd(p, s, 1.0 / 5.0);
+    let p = A::madd(p, s, 1.0 / 3.0);
+    let two_f = f + f;
+    e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO))
+}
+
+/// `(sin 2 pi t, cos 2 pi t)` for `t` in [0, 1] turns, branch-free.
+///
+/// # Example
+/// ```
+/// let (s, c) = regularized_pf::fastmath::sin_cos_turns(0.125);
+/// assert!((s - 0.5f64.sqrt()).abs() < 1e-15 && (c - 0.5f64.sqrt()).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn sin_cos_turns(t: f64) -> (f64, f64) {
+    sin_cos_turns_a::<Separate>(t)
+}
+
+#[inline(always)]
+pub(crate) fn sin_cos_turns_a<A: Arith>(t: f64) -> (f64, f64) {
+    // Quarter turns: q = round(4 t), remainder r in [-1/8, 1/8] turn = [-pi/4, pi/4] rad.
+    let u = 4.0 * t + SHIFTER;
+    let q = u.to_bits().wrapping_sub(SHIFTER.to_bits());
+    let r = (4.0 * t - (u - SHIFTER)) * std::f64::consts::FRAC_PI_2;
+    let r2 = r * r;
+    // Taylor to degree 17 (sin) and 18 (cos): remainders below 5e-17 on |r| <= pi/4.
+    let sp = -1.0 / 355_687_428_096_000.0;
+    let sp = A::madd(sp, r2, 1.0 / 1_307_674_368_000.0);
+    let sp = A::madd(sp, r2, -1.0 / 6_227_020_800.0);
+    let sp = A::madd(sp, r2, 1.0 / 39_916_800.0);
+    let sp = A::madd(sp, r2, -1.0 / 362_880.0);
+    let sp = A::madd(sp, r2, 1.0 / 5_040.0);
+    let sp = A::madd(sp, r2, -1.0 / 120.0);
+    let sp = A::madd(sp, r2, 1.0 / 6.0);
+    let sin = r - r * r2 * sp;
+    let cp = 1.0 / 6_402_373_705_728_000.0;
+    let cp = A::madd(cp, r2, -1.0 / 20_922_789_888_000.0);
+    let cp = A::madd(cp, r2, 1.0 / 87_178_291_200.0);
+    let cp = A::madd(cp, r2, -1.0 / 479_001_600.0);
+    let cp = A::madd(cp, r2, 1.0 / 3_628_800.0);
+    let cp = A::madd(cp, r2, -1.0 / 40_320.0);
+    let cp = A::madd(cp, r2, 1.0 / 720.0);
+    let cp = A::madd(cp, r2, -1.0 / 24.0);
+    let cp = A::madd(cp, r2, 0.5);
+    let cos = 1.0 - r2 * cp;
+    // Rotate by q quarter turns: (s, c) -> (c, -s) -> (-s, -c) -> (-c, s).
+    let odd = q & 1 == 1;
+    let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
+    let s = if q & 2 == 2 { -s } else { s };
+    let c = if (q + 1) & 2 == 2 { -c } else { c };
+    (s, c)
+}
