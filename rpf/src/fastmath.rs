@@ -33,7 +33,7 @@ const SHIFTER: f64 = 6_755_399_441_055_744.0;
 /// `2^k` for an integer `k` in [-1022, 1023], built from bits.
 #[inline(always)]
 fn pow2i(k: i64) -> f64 {
-    f64::from_bits(((k + 1023) as u64) << 52)
+    f64::from_bits((k.wrapping_add(1023) as u64) << 52)
 }
 
 /// How a polynomial step `a b + c` is computed: fused or separately rounded.
@@ -138,8 +138,9 @@ pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
     // 2^k in two factors so that every k of the clamped range is representable; the
     // product rounds to 0 below the subnormals and to inf above f64::MAX. (The halving
     // is a logical shift of k + 2048 > 0: AVX2 has no 64-bit arithmetic shift.)
-    let k1 = (((k + 2048) as u64) >> 1) as i64 - 1024;
-    let k2 = k - k1;
+    // Wrapping: for a NaN input k is garbage (and the result NaN anyway).
+    let k1 = ((k.wrapping_add(2048) as u64) >> 1) as i64 - 1024;
+    let k2 = k.wrapping_sub(k1);
     p * pow2i(k1) * pow2i(k2)
 }
 

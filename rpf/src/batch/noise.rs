@@ -102,7 +102,14 @@ impl Noise {
         }
     }
 
-    /// Selects fused multiply-adds (only fast in code compiled for FMA).
+    /// Selects fused multiply-adds in Box-Muller's polynomials (default off): what the
+    /// batch engine uses on AVX2 + FMA. Only fast in code compiled for FMA (elsewhere
+    /// `mul_add` is a library call); the normals differ from the default in the last bits.
+    pub fn with_fma(mut self, fused: bool) -> Self {
+        self.fused = fused;
+        self
+    }
+
     pub(crate) fn set_fused(&mut self, fused: bool) {
         self.fused = fused;
     }

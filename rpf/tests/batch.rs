@@ -1,0 +1,385 @@
+//! The batch engine: the exact (Kalman) posterior, unbiased resampling across chunks,
+//! bit-identical results across thread counts, the vectorised normals, bad input.
+
+use nalgebra::SVector;
+use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
+use rand_distr::{Distribution, StandardNormal};
+use regularized_pf::batch::{BatchModel, BatchRpf, Noise, Parallel, PerParticle, Simd, Weights};
+use regularized_pf::{
+    Config, Epanechnikov, Error, Gaussian, Kernel, Multinomial, Resampler, Residual, Stratified,
+    Systematic, model::RandomWalk,
+};
+use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
+
+type V1 = SVector<f64, 1>;
+
+fn track(steps: usize, seed: u64) -> Vec<V1> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut x = 0.0;
+    (0..steps)
+        .map(|_| {
+            let (w, v): (f64, f64) = (
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            );
+            x += w;
+            V1::new(x + v)
+        })
+        .collect()
+}
+
+fn kalman(zs: &[V1]) -> Vec<(f64, f64)> {
+    let (mut m, mut p) = (0.0, 1.0);
+    zs.iter()
+        .map(|z| {
+            let pp = p + 1.0;
+            let k = pp / (pp + 1.0);
+            m += k * (z[0] - m);
+            p = (1.0 - k) * pp;
+            (m, p)
+        })
+        .collect()
+}
+
+/// Mean over steps 10..60 of |mean - m_KF| / sqrt(P_KF) and |var / P_KF - 1|.
+fn errors_against_kalman<M, K>(model: M, kernel: K, n: usize, simd: Simd, seed: u64) -> (f64, f64)
+where
+    M: BatchModel<1, Observation = V1>,
+    K: Kernel + Sync,
+{
+    let zs = track(60, 99);
+    let kf = kalman(&zs);
+    let cfg = Config::new(n).unwrap().with_shrinkage(true);
+    let mut f = BatchRpf::new(model, kernel, Systematic, cfg, seed)
+        .unwrap()
+        .with_simd(simd);
+    let (mut em, mut ev) = (0.0, 0.0);
+    for (k, (z, &(m, p))) in zs.iter().zip(&kf).enumerate() {
+        let r = f.step(z).unwrap();
+        if k >= 10 {
+            em += (r.mean[0] - m).abs() / p.sqrt();
+            ev += (r.covariance[(0, 0)] / p - 1.0).abs();
+        }
+    }
+    (em / 50.0, ev / 50.0)
+}
+
+/// The bounds of `tests/filter.rs` (1.6 sqrt(2/N) on the mean, 1.6 sqrt(4/N) on the
+/// variance: twice the expected Monte-Carlo error with ESS >= N/2), for the batch model,
+/// the per-particle adapter, both kernels and both SIMD levels.
+#[test]
+fn converges_to_the_kalman_filter() {
+    let rw = RandomWalk::<1>::new(1.0, 1.0).unwrap();
+    for n in [1_000usize, 10_000, 100_000] {
+        let tol_m = 1.6 * (2.0 / n as f64).sqrt();
+        let tol_v = 1.6 * (4.0 / n as f64).sqrt();
+        let cases = [
+            ("batch", errors_against_kalman(rw, Gaussian, n, Simd::Auto, 7)),
+            ("portable", errors_against_kalman(rw, Gaussian, n, Simd::Portable, 8)),
+            ("adapter", errors_against_kalman(PerParticle(rw), Gaussian, n, Simd::Auto, 9)),
+            ("epanechnikov", errors_against_kalman(rw, Epanechnikov, n, Simd::Auto, 10)),
+        ];
+        for (name, (em, ev)) in cases {
+            assert!(em < tol_m, "{name}, N = {n}: mean error {em} (tolerance {tol_m})");
+            assert!(ev < tol_v, "{name}, N = {n}: variance error {ev} (tolerance {tol_v})");
+        }
+    }
+}
+
+/// Uniform prior on (0, 1), weights x^3, no propagation: the offspring of each particle
+/// are visible as copies when the bandwidth is 0.
+#[derive(Clone, Copy)]
+struct Cubed;
+impl BatchModel<1> for Cubed {
+    type Observation = ();
+    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        noise.fill_uniforms(x);
+    }
+    fn propagate(&self, _x: [&mut [f64]; 1], _noise: &mut Noise) {}
+    fn weigh(&self, [x]: [&[f64]; 1], _z: &(), out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = 3.0 * v.ln();
+        }
+    }
+}
+
+/// The same weights as plain likelihoods.
+#[derive(Clone, Copy)]
+struct CubedLinear;
+impl BatchModel<1> for CubedLinear {
+    type Observation = ();
+    const WEIGHTS: Weights = Weights::Linear;
+    fn initial(&self, x: [&mut [f64]; 1], noise: &mut Noise) {
+        Cubed.initial(x, noise);
+    }
+    fn propagate(&self, _x: [&mut [f64]; 1], _noise: &mut Noise) {}
+    fn weigh(&self, [x]: [&[f64]; 1], _z: &(), out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = v * v * v;
+        }
+    }
+}
+
+/// (value, copies) of every particle after one resampling step of `n` particles.
+fn offspring<M: BatchModel<1, Observation = ()> + Clone + Send, S: Resampler + Send>(
+    model: M,
+    s: S,
+    n: usize,
+    seed: u64,
+    threads: usize,
+) -> Vec<(f64, usize)> {
+    let cfg = Config::new(n)
+        .unwrap()
+        .with_threshold(1.0)
+        .unwrap()
+        .with_bandwidth_scale(0.0)
+        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut f = BatchRpf::new(model, Gaussian, s, cfg, seed)
+            .unwrap()
+            .with_parallel(Parallel::Always);
+        let before: Vec<f64> = f.particles().iter().map(|p| p[0]).collect();
+        assert!(f.step(&()).unwrap().resampled);
+        let mut after: Vec<f64> = f.particles().iter().map(|p| p[0]).collect();
+        after.sort_by(f64::total_cmp);
+        before
+            .iter()
+            .map(|&v| {
+                let lo = after.partition_point(|&a| a < v);
+                let hi = after.partition_point(|&a| a <= v);
+                (v, hi - lo)
+            })
+            .collect()
+    })
+}
+
+/// Systematic resampling run chunk by chunk (3.4 chunks of 1024): every particle has
+/// floor(N w) or ceil(N w) children, also across chunk boundaries, on 1 and 2 threads.
+#[test]
+fn systematic_children_are_floor_or_ceil_of_n_w_across_chunks() {
+    let n = 3500;
+    for threads in [1, 2] {
+        for (seed, linear) in [(1, false), (2, true), (3, false)] {
+            let kids = if linear {
+                offspring(CubedLinear, Systematic, n, seed, threads)
+            } else {
+                offspring(Cubed, Systematic, n, seed, threads)
+            };
+            let total: f64 = kids.iter().map(|(v, _)| v.powi(3)).sum();
+            assert_eq!(kids.iter().map(|k| k.1).sum::<usize>(), n);
+            for (v, c) in kids {
+                let e = n as f64 * v.powi(3) / total;
+                assert!(
+                    (c as f64 - e).abs() < 1.0 + 1e-9,
+                    "value {v}: {c} children, expected {e}"
+                );
+            }
+        }
+    }
+}
+
+/// Chi-square of children per value bin over 200 resamplings against N W_bin / W: every
+/// scheme (the sequential ones through the flattened weights) is unbiased. Multinomial
+/// has the largest variance, so chi-square(K - 1)'s 0.999 quantile is conservative for
+/// the others; a biased scheme gives thousands.
+#[test]
+fn every_resampler_is_unbiased_on_the_engine() {
+    fn chi2<S: Resampler + Copy + Send>(s: S) -> (f64, f64) {
+        let (n, bins, reps) = (2500, 20, 200);
+        let (mut obs, mut exp) = (vec![0.0; bins], vec![0.0; bins]);
+        for rep in 0..reps {
+            let kids = offspring(Cubed, s, n, 100 + rep, 1);
+            let total: f64 = kids.iter().map(|(v, _)| v.powi(3)).sum();
+            for (v, c) in kids {
+                let b = ((v * bins as f64) as usize).min(bins - 1);
+                obs[b] += c as f64;
+                exp[b] += n as f64 * v.powi(3) / total;
+            }
+        }
+        let stat: f64 = obs.iter().zip(&exp).map(|(o, e)| (o - e).powi(2) / e).sum();
+        (stat, ChiSquared::new(bins as f64 - 1.0).unwrap().inverse_cdf(0.999))
+    }
+    for (name, (stat, crit)) in [
+        ("systematic", chi2(Systematic)),
+        ("stratified", chi2(Stratified)),
+        ("multinomial", chi2(Multinomial)),
+        ("residual", chi2(Residual)),
+    ] {
+        assert!(stat < crit, "{name}: chi-square {stat} (critical {crit})");
+    }
+}
+
+/// (particles, weights, per-step mean, ess, resampled) of 30 steps of a 2-D random walk.
+type Run = (Vec<SVector<f64, 2>>, Vec<f64>, Vec<(SVector<f64, 2>, f64, bool)>);
+
+fn run_2d<S: Resampler + Send, K: Kernel + Sync + Send>(s: S, k: K, threads: usize, parallel: Parallel) -> Run {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let model = RandomWalk::<2>::new(0.5, 1.0).unwrap();
+        let cfg = Config::new(5000).unwrap().with_shrinkage(true);
+        let mut f = BatchRpf::new(model, k, s, cfg, 11).unwrap().with_parallel(parallel);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut reports = Vec::new();
+        for _ in 0..30 {
+            let z = SVector::<f64, 2>::from_fn(|_, _| StandardNormal.sample(&mut rng));
+            let r = f.step(&z).unwrap();
+            reports.push((r.mean, r.ess, r.resampled));
+        }
+        (f.particles(), f.weights(), reports)
+    })
+}
+
+/// Same seed, one thread or two (5 chunks), the parallel and the sequential resamplers:
+/// bit-identical states, weights and reports.
+#[test]
+fn results_are_bit_identical_across_thread_counts() {
+    fn check<S: Resampler + Copy + Send, K: Kernel + Sync + Copy + Send>(s: S, k: K) {
+        let one = run_2d(s, k, 1, Parallel::Never);
+        let two = run_2d(s, k, 2, Parallel::Always);
+        let one_forced = run_2d(s, k, 1, Parallel::Always);
+        let bits = |r: &Run| -> Vec<u64> {
+            r.0.iter()
+                .flat_map(|p| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+                .chain(r.1.iter().map(|w| w.to_bits()))
+                .chain(r.2.iter().flat_map(|(m, e, _)| [m[0].to_bits(), m[1].to_bits(), e.to_bits()]))
+                .collect()
+        };
+        assert_eq!(bits(&one), bits(&two));
+        assert_eq!(bits(&one), bits(&one_forced));
+        assert!(one.2.iter().any(|r| r.2), "no resampling happened");
+    }
+    check(Systematic, Gaussian);
+    check(Stratified, Gaussian);
+    check(Residual, Epanechnikov);
+}
+
+/// KS statistic of `xs` against `cdf`.
+fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len() as f64;
+    xs.iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let f = cdf(x);
+            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// 1e6 normals drawn in pieces of awkward lengths (the spare-normal bookkeeping), both
+/// arithmetic forms: KS at alpha = 0.001 (critical 1.949 / sqrt(n)), mean and variance
+/// within 5 standard errors, and the lag-1 correlation within 5 / sqrt(n).
+#[test]
+fn vectorised_normals_are_standard_normal() {
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    for fma in [false, true] {
+        let mut noise = Noise::from_seed_and_stream(3, 1).with_fma(fma);
+        let mut xs = Vec::with_capacity(1_000_000);
+        let mut piece = 1;
+        while xs.len() < 1_000_000 {
+            let mut buf = vec![0.0; piece.min(1_000_000 - xs.len())];
+            noise.fill_normals(&mut buf);
+            xs.extend_from_slice(&buf);
+            piece = piece * 7 % 1031 + 1;
+        }
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        let lag1 = xs.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / n;
+        assert!(mean.abs() < 5.0 / n.sqrt(), "mean {mean}");
+        assert!((var - 1.0).abs() < 5.0 * (2.0 / n).sqrt(), "variance {var}");
+        assert!(lag1.abs() < 5.0 / n.sqrt(), "lag-1 correlation {lag1}");
+        let d = ks(xs, |x| normal.cdf(x));
+        assert!(d < 1.949 / n.sqrt(), "KS {d}");
+    }
+    // add_scaled_normals draws the same stream as fill_normals.
+    let (mut a, mut b) = (Noise::from_seed_and_stream(4, 0), Noise::from_seed_and_stream(4, 0));
+    let mut x = vec![1.0; 777];
+    let mut z = vec![0.0; 777];
+    a.add_scaled_normals(&mut x, 2.0);
+    b.fill_normals(&mut z);
+    assert!(x.iter().zip(&z).all(|(x, z)| *x == 1.0 + 2.0 * z));
+}
+
+#[test]
+fn uniforms_are_uniform_and_streams_differ() {
+    let mut noise = Noise::from_seed_and_stream(5, 0);
+    let mut u = vec![0.0; 200_000];
+    noise.fill_uniforms(&mut u);
+    assert!(u.iter().all(|&v| (0.0..1.0).contains(&v)));
+    let n = u.len() as f64;
+    let d = ks(u.clone(), |x| x.clamp(0.0, 1.0));
+    assert!(d < 1.949 / n.sqrt(), "KS {d}");
+    let mut other = vec![0.0; 200_000];
+    Noise::from_seed_and_stream(5, 1).fill_uniforms(&mut other);
+    let corr = u.iter().zip(&other).map(|(a, b)| (a - 0.5) * (b - 0.5)).sum::<f64>() / n * 12.0;
+    assert!(corr.abs() < 5.0 / n.sqrt(), "correlation of streams 0 and 1: {corr}");
+}
+
+/// Tail frequencies over 1e8 draws: P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7
+/// (6334 and 57.3 expected), within 4 Poisson standard deviations. About 1 minute.
+#[test]
+#[ignore]
+fn normal_tails_over_1e8_draws() {
+    let mut noise = Noise::from_seed_and_stream(6, 0);
+    let mut buf = vec![0.0; 1 << 16];
+    let (mut over4, mut over5, mut drawn) = (0u64, 0u64, 0u64);
+    while drawn < 100_000_000 {
+        noise.fill_normals(&mut buf);
+        over4 += buf.iter().filter(|z| z.abs() > 4.0).count() as u64;
+        over5 += buf.iter().filter(|z| z.abs() > 5.0).count() as u64;
+        drawn += buf.len() as u64;
+    }
+    let n = drawn as f64;
+    for (count, p) in [(over4, 6.334_248e-5), (over5, 5.733_031e-7)] {
+        let e = n * p;
+        assert!((count as f64 - e).abs() < 4.0 * e.sqrt(), "{count} beyond, expected {e}");
+    }
+}
+
+/// A model whose weigh writes a given value, and whose propagation can poison a particle.
+#[derive(Clone, Copy)]
+struct Fixed {
+    ll: f64,
+    poison: bool,
+}
+impl BatchModel<1> for Fixed {
+    type Observation = ();
+    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
+        noise.fill_normals(x);
+    }
+    fn propagate(&self, [x]: [&mut [f64]; 1], _noise: &mut Noise) {
+        if self.poison && x.len() > 7 {
+            x[7] = f64::NAN;
+        }
+    }
+    fn weigh(&self, [_x]: [&[f64]; 1], _z: &(), out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = self.ll);
+        if self.ll == 1.0 && out.len() > 3 {
+            out[3] = f64::NAN;
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_a_typed_error_and_the_filter_survives() {
+    let cfg = Config::new(3000).unwrap();
+    let mk = |ll, poison| BatchRpf::new(Fixed { ll, poison }, Gaussian, Systematic, cfg, 1).unwrap();
+    // NaN at particle 3 of chunk 0.
+    assert_eq!(mk(1.0, false).step(&()).unwrap_err(), Error::NanLikelihood { particle: 3 });
+    assert!(matches!(mk(f64::INFINITY, false).step(&()), Err(Error::NanLikelihood { .. })));
+    assert_eq!(
+        mk(f64::NEG_INFINITY, false).step(&()).unwrap_err(),
+        Error::AllZeroLikelihood { particles: 3000 }
+    );
+    let mut f = mk(0.0, true);
+    assert!(matches!(f.step(&()), Err(Error::NonFiniteParticle { .. })));
+    // Weights were reset: still normalised and finite.
+    let w = f.weights();
+    assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12 && w.iter().all(|w| w.is_finite()));
+    // Equal finite log-likelihoods: ESS = N, no resampling at threshold 0.5.
+    let r = mk(-3.0, false).step(&()).unwrap();
+    assert!((r.ess - 3000.0).abs() < 1e-6 && !r.resampled);
+    assert!(f.particle(3000).is_none() && f.particle(2999).is_some());
+}
