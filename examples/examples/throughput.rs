@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! cargo run --release --example throughput -- --particles N --steps T --dim D \
-//!     [--engine batch|scalar|adapter] [--threads K] [--resampler R] [--kernel K] [--baseline]
+//!     [--engine batch|scalar|adapter] [--threads K] [--resampler R] [--kernel K]
+//!     [--simd auto|avx2|portable] [--baseline]
 //! ```
 //! Model: random walk x_k = x_(k-1) + N(0, I), observation z_k = x_k + N(0, I) from a
 //! simulated track, resampling at N_eff < N/2, Gaussian kernel by default. Engines:
@@ -42,6 +43,13 @@ enum ResamplerArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SimdArg {
+    Auto,
+    Avx2,
+    Portable,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum KernelArg {
     Gaussian,
     Epanechnikov,
@@ -75,9 +83,9 @@ struct Args {
     /// Regularisation kernel.
     #[arg(long, value_enum, default_value_t = KernelArg::Gaussian)]
     kernel: KernelArg,
-    /// Run the batch engine's portable code instead of the detected SIMD level.
-    #[arg(long)]
-    portable: bool,
+    /// Instruction set of the batch engine (auto: the best detected, AVX-512 or AVX2).
+    #[arg(long, value_enum, default_value_t = SimdArg::Auto)]
+    simd: SimdArg,
     /// Also time the minimal bootstrap baseline (single thread).
     #[arg(long)]
     baseline: bool,
@@ -108,7 +116,13 @@ fn scalar<const D: usize, K: Kernel, S: Resampler>(
 ) -> Result<f64, Box<dyn std::error::Error>> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(a.seed);
     let model = RandomWalk::<D>::new(1.0, 1.0)?;
-    let mut f = Rpf::new(model, kernel, resampler, Config::new(a.particles)?, &mut rng)?;
+    let mut f = Rpf::new(
+        model,
+        kernel,
+        resampler,
+        Config::new(a.particles)?,
+        &mut rng,
+    )?;
     let t0 = Instant::now();
     let mut resamples = 0;
     for z in zs {
@@ -131,8 +145,16 @@ where
     K: Kernel + Sync,
     S: Resampler,
 {
-    let simd = if a.portable { Simd::Portable } else { Simd::Auto };
-    let parallel = if a.threads > 1 { Parallel::Always } else { Parallel::Never };
+    let simd = match a.simd {
+        SimdArg::Auto => Simd::Auto,
+        SimdArg::Avx2 => Simd::Avx2,
+        SimdArg::Portable => Simd::Portable,
+    };
+    let parallel = if a.threads > 1 {
+        Parallel::Always
+    } else {
+        Parallel::Never
+    };
     let mut f = BatchRpf::new(model, kernel, resampler, Config::new(a.particles)?, a.seed)?
         .with_parallel(parallel)
         .with_simd(simd);

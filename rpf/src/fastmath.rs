@@ -160,7 +160,11 @@ pub fn ln(x: f64) -> f64 {
 pub(crate) fn ln_a<A: Arith>(x: f64) -> f64 {
     // Subnormals: scale by 2^54 first.
     let tiny = x < f64::MIN_POSITIVE;
-    let xs = if tiny { x * 18_014_398_509_481_984.0 } else { x };
+    let xs = if tiny {
+        x * 18_014_398_509_481_984.0
+    } else {
+        x
+    };
     let bits = xs.to_bits();
     // The biased exponent as a float without an integer conversion (AVX2 has none for
     // 64-bit integers): 2^52 + e read from bits, minus 2^52.
@@ -203,7 +207,11 @@ pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
     let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
     let big = m > std::f64::consts::SQRT_2;
     let m = if big { m * 0.5 } else { m };
-    let e = if big { biased - 1022.0 } else { biased - 1023.0 };
+    let e = if big {
+        biased - 1022.0
+    } else {
+        biased - 1023.0
+    };
     let f = (m - 1.0) / (m + 1.0);
     let s = f * f;
     let p = 1.0 / 23.0;

@@ -449,7 +449,10 @@ where
 /// equal, or collinear), a diagonal floor starting at `1e-12 * trace / D` is grown tenfold
 /// until it succeeds. (Eigenvalue clipping would need `DimSub` bounds on `D` that leak into
 /// every user's signature; the floor changes `S` by as little.)
-pub(crate) fn square_root<const D: usize>(s: &SMatrix<f64, D, D>, floor: f64) -> SMatrix<f64, D, D> {
+pub(crate) fn square_root<const D: usize>(
+    s: &SMatrix<f64, D, D>,
+    floor: f64,
+) -> SMatrix<f64, D, D> {
     let id = SMatrix::<f64, D, D>::identity();
     if let Some(ch) = (s + id * floor).cholesky() {
         return ch.l();

@@ -1,22 +1,30 @@
-//! The crate's one `unsafe` module: running a hot closure compiled for AVX2 + FMA when the
-//! CPU has them (runtime detection), else as portable code.
+//! The crate's one `unsafe` module: running a hot task compiled for AVX-512 or AVX2 + FMA
+//! when the CPU has them (runtime detection), else as portable code.
 //!
-//! The batch engine's loops are written over plain arrays and slices; inside
-//! [`run`] at [`Level::Avx2`] they are inlined into a function compiled with
-//! `#[target_feature(enable = "avx2,fma")]`, where LLVM vectorises them 4 doubles wide.
-//! 512-bit vectors were not used: the prototype measured them slower than 256-bit.
-//! No code relies on fused multiply-adds (the polynomials are written as separate
-//! The AVX2 path also uses fused multiply-adds in the polynomials, so the two levels
-//! differ in the last bits (each is deterministic; `tests/batch.rs` checks both).
+//! The batch engine's loops are written over plain arrays and slices; inside [`run`] at
+//! [`Level::Avx2`] they are inlined into a function compiled with
+//! `#[target_feature(enable = "avx2,fma")]`, where LLVM vectorises them 4 doubles wide,
+//! and at [`Level::Avx512`] into one compiled for AVX-512 F/VL/DQ/BW, where LLVM uses
+//! 8-wide vectors, 32 registers (the polynomials' constants stay in registers) and the
+//! 64-bit rotate. Measured on this project's Ice Lake server (`throughput`, README):
+//! Box-Muller 3.3 ns per normal on AVX2 and 1.8 ns on AVX-512.
+//!
+//! Both vector levels evaluate the polynomials with fused multiply-adds and the same
+//! operation order, so they give bit-identical results (`tests/batch.rs`); the portable
+//! level rounds each multiply and add separately and differs in the last bits.
 
 use crate::fastmath::{Arith, Fused, Separate};
 
 /// Which instruction set the batch engine's hot loops run with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Simd {
-    /// The best the CPU offers (AVX2 + FMA on x86-64 when detected, else portable).
+    /// The best the CPU offers (on x86-64: AVX-512 F/VL/DQ/BW, else AVX2 + FMA, when
+    /// detected; else portable).
     #[default]
     Auto,
+    /// At most AVX2 + FMA (portable if the CPU lacks them): for CPUs that slow their
+    /// clock on 512-bit instructions. Results are bit-identical to the AVX-512 level.
+    Avx2,
     /// Portable code for the build's baseline target (SSE2 on x86-64): the fallback for
     /// CPUs without AVX2, selectable to test it on any machine.
     Portable,
@@ -29,18 +37,30 @@ pub(crate) enum Level {
     /// Only constructed by [`Level::detect`] after the CPU reported AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// Only constructed by [`Level::detect`] after the CPU reported AVX2, FMA and
+    /// AVX-512 F, VL, DQ and BW.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Level {
     pub(crate) fn detect(choice: Simd) -> Self {
         match choice {
             Simd::Portable => Level::Portable,
-            Simd::Auto => {
+            Simd::Auto | Simd::Avx2 => {
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma")
                 {
-                    return Level::Avx2;
+                    let wide = std::arch::is_x86_feature_detected!("avx512f")
+                        && std::arch::is_x86_feature_detected!("avx512vl")
+                        && std::arch::is_x86_feature_detected!("avx512dq")
+                        && std::arch::is_x86_feature_detected!("avx512bw");
+                    return if wide && choice == Simd::Auto {
+                        Level::Avx512
+                    } else {
+                        Level::Avx2
+                    };
                 }
                 Level::Portable
             }
@@ -63,6 +83,12 @@ fn run_avx2<T: Task>(task: T) -> T::Output {
     task.call::<Fused>()
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq,avx512bw")]
+fn run_avx512<T: Task>(task: T) -> T::Output {
+    task.call::<Fused>()
+}
+
 /// Runs `task` at `level`.
 #[inline(always)]
 pub(crate) fn run<T: Task>(level: Level, task: T) -> T::Output {
@@ -72,5 +98,9 @@ pub(crate) fn run<T: Task>(level: Level, task: T) -> T::Output {
         // SAFETY: `Level::Avx2` is only built by `Level::detect` after
         // `is_x86_feature_detected!` reported both features on this CPU.
         Level::Avx2 => unsafe { run_avx2(task) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Level::Avx512` is only built by `Level::detect` after
+        // `is_x86_feature_detected!` reported every feature of `run_avx512` on this CPU.
+        Level::Avx512 => unsafe { run_avx512(task) },
     }
 }

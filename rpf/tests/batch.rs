@@ -74,14 +74,32 @@ fn converges_to_the_kalman_filter() {
         let tol_m = 1.6 * (2.0 / n as f64).sqrt();
         let tol_v = 1.6 * (4.0 / n as f64).sqrt();
         let cases = [
-            ("batch", errors_against_kalman(rw, Gaussian, n, Simd::Auto, 7)),
-            ("portable", errors_against_kalman(rw, Gaussian, n, Simd::Portable, 8)),
-            ("adapter", errors_against_kalman(PerParticle(rw), Gaussian, n, Simd::Auto, 9)),
-            ("epanechnikov", errors_against_kalman(rw, Epanechnikov, n, Simd::Auto, 10)),
+            (
+                "batch",
+                errors_against_kalman(rw, Gaussian, n, Simd::Auto, 7),
+            ),
+            (
+                "portable",
+                errors_against_kalman(rw, Gaussian, n, Simd::Portable, 8),
+            ),
+            (
+                "adapter",
+                errors_against_kalman(PerParticle(rw), Gaussian, n, Simd::Auto, 9),
+            ),
+            (
+                "epanechnikov",
+                errors_against_kalman(rw, Epanechnikov, n, Simd::Auto, 10),
+            ),
         ];
         for (name, (em, ev)) in cases {
-            assert!(em < tol_m, "{name}, N = {n}: mean error {em} (tolerance {tol_m})");
-            assert!(ev < tol_v, "{name}, N = {n}: variance error {ev} (tolerance {tol_v})");
+            assert!(
+                em < tol_m,
+                "{name}, N = {n}: mean error {em} (tolerance {tol_m})"
+            );
+            assert!(
+                ev < tol_v,
+                "{name}, N = {n}: variance error {ev} (tolerance {tol_v})"
+            );
         }
     }
 }
@@ -134,7 +152,10 @@ fn offspring<M: BatchModel<1, Observation = ()> + Clone + Send, S: Resampler + S
         .unwrap()
         .with_bandwidth_scale(0.0)
         .unwrap();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut f = BatchRpf::new(model, Gaussian, s, cfg, seed)
             .unwrap()
@@ -198,7 +219,12 @@ fn every_resampler_is_unbiased_on_the_engine() {
             }
         }
         let stat: f64 = obs.iter().zip(&exp).map(|(o, e)| (o - e).powi(2) / e).sum();
-        (stat, ChiSquared::new(bins as f64 - 1.0).unwrap().inverse_cdf(0.999))
+        (
+            stat,
+            ChiSquared::new(bins as f64 - 1.0)
+                .unwrap()
+                .inverse_cdf(0.999),
+        )
     }
     for (name, (stat, crit)) in [
         ("systematic", chi2(Systematic)),
@@ -211,14 +237,30 @@ fn every_resampler_is_unbiased_on_the_engine() {
 }
 
 /// (particles, weights, per-step mean, ess, resampled) of 30 steps of a 2-D random walk.
-type Run = (Vec<SVector<f64, 2>>, Vec<f64>, Vec<(SVector<f64, 2>, f64, bool)>);
+type Run = (
+    Vec<SVector<f64, 2>>,
+    Vec<f64>,
+    Vec<(SVector<f64, 2>, f64, bool)>,
+);
 
-fn run_2d<S: Resampler + Send, K: Kernel + Sync + Send>(s: S, k: K, threads: usize, parallel: Parallel) -> Run {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+fn run_2d<S: Resampler + Send, K: Kernel + Sync + Send>(
+    s: S,
+    k: K,
+    threads: usize,
+    parallel: Parallel,
+    simd: Simd,
+) -> Run {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let model = RandomWalk::<2>::new(0.5, 1.0).unwrap();
         let cfg = Config::new(5000).unwrap().with_shrinkage(true);
-        let mut f = BatchRpf::new(model, k, s, cfg, 11).unwrap().with_parallel(parallel);
+        let mut f = BatchRpf::new(model, k, s, cfg, 11)
+            .unwrap()
+            .with_parallel(parallel)
+            .with_simd(simd);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         let mut reports = Vec::new();
         for _ in 0..30 {
@@ -231,22 +273,28 @@ fn run_2d<S: Resampler + Send, K: Kernel + Sync + Send>(s: S, k: K, threads: usi
 }
 
 /// Same seed, one thread or two (5 chunks), the parallel and the sequential resamplers:
-/// bit-identical states, weights and reports.
+/// bit-identical states, weights and reports; and the same between the AVX-512 and AVX2
+/// levels (on a CPU with both; elsewhere both resolve to the same level).
 #[test]
 fn results_are_bit_identical_across_thread_counts() {
     fn check<S: Resampler + Copy + Send, K: Kernel + Sync + Copy + Send>(s: S, k: K) {
-        let one = run_2d(s, k, 1, Parallel::Never);
-        let two = run_2d(s, k, 2, Parallel::Always);
-        let one_forced = run_2d(s, k, 1, Parallel::Always);
+        let one = run_2d(s, k, 1, Parallel::Never, Simd::Auto);
+        let two = run_2d(s, k, 2, Parallel::Always, Simd::Auto);
+        let one_forced = run_2d(s, k, 1, Parallel::Always, Simd::Auto);
+        let avx2 = run_2d(s, k, 2, Parallel::Always, Simd::Avx2);
         let bits = |r: &Run| -> Vec<u64> {
             r.0.iter()
                 .flat_map(|p| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
                 .chain(r.1.iter().map(|w| w.to_bits()))
-                .chain(r.2.iter().flat_map(|(m, e, _)| [m[0].to_bits(), m[1].to_bits(), e.to_bits()]))
+                .chain(
+                    r.2.iter()
+                        .flat_map(|(m, e, _)| [m[0].to_bits(), m[1].to_bits(), e.to_bits()]),
+                )
                 .collect()
         };
         assert_eq!(bits(&one), bits(&two));
         assert_eq!(bits(&one), bits(&one_forced));
+        assert_eq!(bits(&one), bits(&avx2));
         assert!(one.2.iter().any(|r| r.2), "no resampling happened");
     }
     check(Systematic, Gaussian);
@@ -267,14 +315,14 @@ fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// 1e6 normals drawn in pieces of awkward lengths (the spare-normal bookkeeping), both
-/// arithmetic forms: KS at alpha = 0.001 (critical 1.949 / sqrt(n)), mean and variance
+/// 1e6 normals drawn in pieces of awkward lengths (the spare-normal bookkeeping), at the
+/// detected and the portable level: KS at alpha = 0.001 (critical 1.949 / sqrt(n)), mean and variance
 /// within 5 standard errors, and the lag-1 correlation within 5 / sqrt(n).
 #[test]
 fn vectorised_normals_are_standard_normal() {
     let normal = Normal::new(0.0, 1.0).unwrap();
-    for fma in [false, true] {
-        let mut noise = Noise::from_seed_and_stream(3, 1).with_fma(fma);
+    for simd in [Simd::Auto, Simd::Portable] {
+        let mut noise = Noise::from_seed_and_stream(3, 1).with_simd(simd);
         let mut xs = Vec::with_capacity(1_000_000);
         let mut piece = 1;
         while xs.len() < 1_000_000 {
@@ -294,7 +342,10 @@ fn vectorised_normals_are_standard_normal() {
         assert!(d < 1.949 / n.sqrt(), "KS {d}");
     }
     // add_scaled_normals draws the same stream as fill_normals.
-    let (mut a, mut b) = (Noise::from_seed_and_stream(4, 0), Noise::from_seed_and_stream(4, 0));
+    let (mut a, mut b) = (
+        Noise::from_seed_and_stream(4, 0),
+        Noise::from_seed_and_stream(4, 0),
+    );
     let mut x = vec![1.0; 777];
     let mut z = vec![0.0; 777];
     a.add_scaled_normals(&mut x, 2.0);
@@ -313,8 +364,17 @@ fn uniforms_are_uniform_and_streams_differ() {
     assert!(d < 1.949 / n.sqrt(), "KS {d}");
     let mut other = vec![0.0; 200_000];
     Noise::from_seed_and_stream(5, 1).fill_uniforms(&mut other);
-    let corr = u.iter().zip(&other).map(|(a, b)| (a - 0.5) * (b - 0.5)).sum::<f64>() / n * 12.0;
-    assert!(corr.abs() < 5.0 / n.sqrt(), "correlation of streams 0 and 1: {corr}");
+    let corr = u
+        .iter()
+        .zip(&other)
+        .map(|(a, b)| (a - 0.5) * (b - 0.5))
+        .sum::<f64>()
+        / n
+        * 12.0;
+    assert!(
+        corr.abs() < 5.0 / n.sqrt(),
+        "correlation of streams 0 and 1: {corr}"
+    );
 }
 
 /// Tail frequencies over 1e8 draws: P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7
@@ -334,7 +394,10 @@ fn normal_tails_over_1e8_draws() {
     let n = drawn as f64;
     for (count, p) in [(over4, 6.334_248e-5), (over5, 5.733_031e-7)] {
         let e = n * p;
-        assert!((count as f64 - e).abs() < 4.0 * e.sqrt(), "{count} beyond, expected {e}");
+        assert!(
+            (count as f64 - e).abs() < 4.0 * e.sqrt(),
+            "{count} beyond, expected {e}"
+        );
     }
 }
 
@@ -365,10 +428,17 @@ impl BatchModel<1> for Fixed {
 #[test]
 fn bad_input_is_a_typed_error_and_the_filter_survives() {
     let cfg = Config::new(3000).unwrap();
-    let mk = |ll, poison| BatchRpf::new(Fixed { ll, poison }, Gaussian, Systematic, cfg, 1).unwrap();
+    let mk =
+        |ll, poison| BatchRpf::new(Fixed { ll, poison }, Gaussian, Systematic, cfg, 1).unwrap();
     // NaN at particle 3 of chunk 0.
-    assert_eq!(mk(1.0, false).step(&()).unwrap_err(), Error::NanLikelihood { particle: 3 });
-    assert!(matches!(mk(f64::INFINITY, false).step(&()), Err(Error::NanLikelihood { .. })));
+    assert_eq!(
+        mk(1.0, false).step(&()).unwrap_err(),
+        Error::NanLikelihood { particle: 3 }
+    );
+    assert!(matches!(
+        mk(f64::INFINITY, false).step(&()),
+        Err(Error::NanLikelihood { .. })
+    ));
     assert_eq!(
         mk(f64::NEG_INFINITY, false).step(&()).unwrap_err(),
         Error::AllZeroLikelihood { particles: 3000 }

@@ -14,9 +14,19 @@ fn rel(a: f64, b: f64) -> f64 {
 fn exp_is_within_1e_15_relative_over_its_normal_range() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     let (lo, hi) = (-708.0, 709.7);
-    let mut xs: Vec<f64> = (0..2_000_000).map(|_| lo + (hi - lo) * rng.random::<f64>()).collect();
+    let mut xs: Vec<f64> = (0..2_000_000)
+        .map(|_| lo + (hi - lo) * rng.random::<f64>())
+        .collect();
     xs.extend((-708..=709).map(f64::from));
-    xs.extend([lo, hi, 0.0, -0.0, 1e-300, -1e-300, 0.5 * std::f64::consts::LN_2]);
+    xs.extend([
+        lo,
+        hi,
+        0.0,
+        -0.0,
+        1e-300,
+        -1e-300,
+        0.5 * std::f64::consts::LN_2,
+    ]);
     for f in [exp, exp_fma] {
         let worst = xs.iter().map(|&x| rel(f(x), x.exp())).fold(0.0, f64::max);
         assert!(worst < 1e-15, "worst relative error {worst}");
@@ -49,7 +59,14 @@ fn ln_is_within_1e_15_relative_for_every_positive_finite_input() {
         .collect();
     xs.extend((1..2000).map(|k| 1.0 + k as f64 * 1e-6));
     xs.extend((1..2000).map(|k| 1.0 - k as f64 * 1e-6));
-    xs.extend([f64::MIN_POSITIVE, 5e-324, f64::MAX, 2.0, 0.5, std::f64::consts::SQRT_2]);
+    xs.extend([
+        f64::MIN_POSITIVE,
+        5e-324,
+        f64::MAX,
+        2.0,
+        0.5,
+        std::f64::consts::SQRT_2,
+    ]);
     for f in [ln, ln_fma] {
         let worst = xs
             .iter()
@@ -67,12 +84,18 @@ fn ln_is_within_1e_15_relative_for_every_positive_finite_input() {
 #[test]
 fn sin_cos_turns_is_within_1e_15_absolute() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-    let ts: Vec<f64> = (0..1_000_000).map(|_| rng.random::<f64>()).chain([0.0, 0.25, 0.5, 0.75, 1.0]).collect();
+    let ts: Vec<f64> = (0..1_000_000)
+        .map(|_| rng.random::<f64>())
+        .chain([0.0, 0.25, 0.5, 0.75, 1.0])
+        .collect();
     for f in [sin_cos_turns, sin_cos_turns_fma] {
         for &t in &ts {
             let a = std::f64::consts::TAU * t;
             let (s, c) = f(t);
-            assert!((s - a.sin()).abs() < 1e-15 && (c - a.cos()).abs() < 1e-15, "t = {t}");
+            assert!(
+                (s - a.sin()).abs() < 1e-15 && (c - a.cos()).abs() < 1e-15,
+                "t = {t}"
+            );
         }
     }
 }

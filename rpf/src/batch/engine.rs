@@ -4,9 +4,9 @@ use nalgebra::{SMatrix, SVector};
 use rayon::prelude::*;
 
 use super::{BatchModel, Noise, Weights};
+use crate::fastmath::{self, Arith};
 use crate::filter::{StepReport, square_root};
 use crate::simd::{self, Level, Simd, Task};
-use crate::fastmath::{self, Arith};
 use crate::{Config, Error, Kernel, Resampler};
 
 /// Particles per chunk: the unit of work, of random streams and of thread scheduling.
@@ -154,7 +154,13 @@ where
     /// [`Error::InvalidSetting`] for `D = 0` or more than `u32::MAX` particles,
     /// [`Error::Allocation`] when the arrays do not fit in memory,
     /// [`Error::NonFiniteParticle`] when the prior draw is not finite.
-    pub fn new(model: M, kernel: K, resampler: S, config: Config, seed: u64) -> Result<Self, Error> {
+    pub fn new(
+        model: M,
+        kernel: K,
+        resampler: S,
+        config: Config,
+        seed: u64,
+    ) -> Result<Self, Error> {
         let n = config.particles();
         if D == 0 || n > u32::MAX as usize {
             return Err(Error::InvalidSetting {
@@ -213,18 +219,16 @@ where
             log_total: (n as f64).ln(),
             log_norm: 0.0,
         };
-        let fused = f.level != Level::Portable;
+        let level = f.level;
         for ch in &mut f.chunks {
-            ch.noise.set_fused(fused);
+            ch.noise.set_level(level);
         }
         let model = &f.model;
         let level = f.level;
         for_each_chunk(
             f.use_threads(),
             x.chunks_mut(CHUNK * D).zip(f.chunks.iter_mut()),
-            |(xs, ch)| {
-                simd::run(level, Initial { model, xs, ch })
-            },
+            |(xs, ch)| simd::run(level, Initial { model, xs, ch }),
         );
         f.x = x;
         if let Some(particle) = f.first_non_finite_particle() {
@@ -239,14 +243,15 @@ where
         self
     }
 
-    /// Instruction set of the hot loops (default [`Simd::Auto`]). The AVX2 path rounds
-    /// its polynomials with fused multiply-adds, so the levels differ in the last bits;
-    /// the initial particles (drawn at construction) use the detected level.
+    /// Instruction set of the hot loops (default [`Simd::Auto`]). The AVX2 and AVX-512
+    /// paths give bit-identical results; they round the polynomials with fused
+    /// multiply-adds, so the portable level differs from them in the last bits. The
+    /// initial particles (drawn at construction) use the detected level.
     pub fn with_simd(mut self, simd: Simd) -> Self {
         self.level = Level::detect(simd);
-        let fused = self.level != Level::Portable;
+        let level = self.level;
         for ch in &mut self.chunks {
-            ch.noise.set_fused(fused);
+            ch.noise.set_level(level);
         }
         self
     }
@@ -317,7 +322,8 @@ where
         self.log_total = log_total;
         self.log_norm += log_evidence;
         let ess = s * s / s2;
-        let resampled = self.config.threshold() >= 1.0 || ess < self.config.threshold() * self.n as f64;
+        let resampled =
+            self.config.threshold() >= 1.0 || ess < self.config.threshold() * self.n as f64;
         if resampled {
             self.regularised_resample(&mean, &covariance, s)?;
         }
@@ -337,7 +343,9 @@ where
         for (c, ch) in self.chunks.iter().enumerate() {
             if !ch.sums.s.is_finite() {
                 let start = c * CHUNK;
-                let bad = self.w[start..start + ch.len].iter().position(|w| !w.is_finite());
+                let bad = self.w[start..start + ch.len]
+                    .iter()
+                    .position(|w| !w.is_finite());
                 return Err(Error::NanLikelihood {
                     particle: start + bad.unwrap_or(0),
                 });
@@ -425,7 +433,10 @@ where
             (&*x, &*children, &*child_start, &*kernel, *level);
         for_each_chunk(
             threads,
-            x_next.chunks_mut(CHUNK * D).zip(chunks.iter_mut()).enumerate(),
+            x_next
+                .chunks_mut(CHUNK * D)
+                .zip(chunks.iter_mut())
+                .enumerate(),
             |(c, (out, ch))| {
                 simd::run(
                     level,
@@ -496,7 +507,8 @@ where
         for (c, ch) in self.chunks.iter().enumerate() {
             let start = c * CHUNK;
             let f = ch.factor;
-            self.flat.extend(self.w[start..start + ch.len].iter().map(|w| w * f));
+            self.flat
+                .extend(self.w[start..start + ch.len].iter().map(|w| w * f));
         }
         self.child_start.iter_mut().for_each(|v| *v = n);
         self.child_start[0] = 0;
@@ -506,14 +518,15 @@ where
         let out = &mut self.children[0];
         let mut bad_ancestor = None;
         let mut emitted = 0;
-        self.resampler.resample_with(&self.flat, s, &mut self.master, |i, _| {
-            emitted += 1;
-            if i >= n {
-                bad_ancestor = bad_ancestor.or(Some(i));
-            } else if out.len() < n {
-                out.push(i as u32);
-            }
-        });
+        self.resampler
+            .resample_with(&self.flat, s, &mut self.master, |i, _| {
+                emitted += 1;
+                if i >= n {
+                    bad_ancestor = bad_ancestor.or(Some(i));
+                } else if out.len() < n {
+                    out.push(i as u32);
+                }
+            });
         if emitted != n || bad_ancestor.is_some() {
             return Err(Error::ResamplerContract {
                 emitted,
@@ -666,7 +679,9 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
             for &v in it.remainder() {
                 m[0] = if v > m[0] { v } else { m[0] };
             }
-            let mut mc = m.iter().fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+            let mut mc = m
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
             // Every particle impossible (or NaN): weights become 0 (or NaN, reported).
             if mc == f64::NEG_INFINITY {
                 mc = 0.0;
@@ -706,7 +721,8 @@ fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<
     let mut i = 0;
     while i < full {
         let wv: [f64; LANES] = std::array::from_fn(|l| w[i + l]);
-        let d: [[f64; LANES]; D] = std::array::from_fn(|r| std::array::from_fn(|l| x[r][i + l] - shift[r]));
+        let d: [[f64; LANES]; D] =
+            std::array::from_fn(|r| std::array::from_fn(|l| x[r][i + l] - shift[r]));
         for l in 0..LANES {
             s[l] += wv[l];
             s2[l] += wv[l] * wv[l];
@@ -822,7 +838,11 @@ fn children_of_chunk(
     let last = w.len().saturating_sub(1);
     for (k, &wk) in w.iter().enumerate() {
         cum += wk * factor;
-        let end = if k == last { hi } else { comb.below(cum).clamp(j, hi) };
+        let end = if k == last {
+            hi
+        } else {
+            comb.below(cum).clamp(j, hi)
+        };
         let idx = first + k as u32;
         let o = j - lo;
         out[o..o + 4].copy_from_slice(&[idx; 4]);

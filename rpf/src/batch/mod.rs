@@ -68,8 +68,8 @@ use nalgebra::SVector;
 
 pub use self::engine::{BatchRpf, CHUNK, PARALLEL_MIN, Parallel};
 pub use self::noise::Noise;
-pub use crate::simd::Simd;
 use crate::Model;
+pub use crate::simd::Simd;
 
 /// What [`BatchModel::weigh`] writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,6 +87,10 @@ pub enum Weights {
 /// State coordinate `r` of a block of particles is the slice `x[r]`; all `D` slices
 /// have the block's length. Random numbers come from the chunk's [`Noise`], which fills
 /// whole slices with normals or uniforms (and is a [`rand::Rng`] for anything else).
+///
+/// Mark `propagate` and `weigh` `#[inline]` (or `#[inline(always)]`): the engine runs
+/// them inside functions compiled for AVX2 or AVX-512, and only code inlined there is
+/// vectorised for those. ([`Noise`]'s normals are made at the detected level either way.)
 pub trait BatchModel<const D: usize>: Sync {
     /// The observation type `z_k`.
     type Observation: Sync + ?Sized;

@@ -5,7 +5,8 @@ use std::convert::Infallible;
 use rand::TryRng;
 use wide::u64x4;
 
-use crate::fastmath::{self, Arith, Fused, Separate};
+use crate::fastmath::{self, Arith};
+use crate::simd::{self, Level, Simd, Task};
 
 /// Lanes of the generator: eight 64-bit states per word fill two AVX2 registers.
 const LANES: usize = 8;
@@ -45,9 +46,10 @@ pub struct Noise {
     /// Raw outputs for the `Rng` interface, used from `bits_pos` on.
     bits: [u64; LANES],
     bits_pos: usize,
-    /// Box-Muller with fused multiply-adds: set by the batch engine when it runs on
-    /// AVX2 + FMA, where they halve the instruction count.
-    fused: bool,
+    /// Instruction set of Box-Muller. Each block of normals is made inside a function
+    /// compiled for it (`simd::run`), so the normals are fast even when the caller (a
+    /// user's model not inlined into the engine) is compiled for the baseline target.
+    level: Level,
 }
 
 /// Two halves of four lanes, each the four xoshiro256++ state words.
@@ -98,20 +100,20 @@ impl Noise {
             spare_len: 0,
             bits: [0; LANES],
             bits_pos: LANES,
-            fused: false,
+            level: Level::detect(Simd::Auto),
         }
     }
 
-    /// Selects fused multiply-adds in Box-Muller's polynomials (default off): what the
-    /// batch engine uses on AVX2 + FMA. Only fast in code compiled for FMA (elsewhere
-    /// `mul_add` is a library call); the normals differ from the default in the last bits.
-    pub fn with_fma(mut self, fused: bool) -> Self {
-        self.fused = fused;
+    /// Instruction set of Box-Muller (default [`Simd::Auto`], the best the CPU has). The
+    /// AVX2 and AVX-512 levels give the same normals; the portable level differs from
+    /// them in the last bits (it rounds the polynomials' multiplies and adds separately).
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.level = Level::detect(simd);
         self
     }
 
-    pub(crate) fn set_fused(&mut self, fused: bool) {
-        self.fused = fused;
+    pub(crate) fn set_level(&mut self, level: Level) {
+        self.level = level;
     }
 
     /// Fills `out` with independent standard normals.
@@ -135,20 +137,7 @@ impl Noise {
     /// spare normals of the last call first, then whole refills, then a last refill whose
     /// unused normals are kept for the next call.
     #[inline(always)]
-    fn for_each_block(&mut self, out: &mut [f64], f: impl FnMut(&mut [f64], &[f64])) {
-        if self.fused {
-            self.for_each_block_with::<Fused>(out, f);
-        } else {
-            self.for_each_block_with::<Separate>(out, f);
-        }
-    }
-
-    #[inline(always)]
-    fn for_each_block_with<A: Arith>(
-        &mut self,
-        out: &mut [f64],
-        mut f: impl FnMut(&mut [f64], &[f64]),
-    ) {
+    fn for_each_block(&mut self, out: &mut [f64], mut f: impl FnMut(&mut [f64], &[f64])) {
         let take = self.spare_len.min(out.len());
         let (head, rest) = out.split_at_mut(take);
         if take > 0 {
@@ -159,7 +148,7 @@ impl Noise {
         let mut block = [0.0; BLOCK];
         let mut parts = rest.chunks_exact_mut(BLOCK);
         for part in &mut parts {
-            self.block_normals::<A>(&mut block, BLOCK);
+            self.block_normals(&mut block, BLOCK);
             f(part, &block);
         }
         let tail = parts.into_remainder();
@@ -167,7 +156,7 @@ impl Noise {
             // Whole refills of 16 for the tail; the unused ones become the spare.
             let used = tail.len();
             let made = used.div_ceil(NORMALS_PER_REFILL) * NORMALS_PER_REFILL;
-            self.block_normals::<A>(&mut block, made);
+            self.block_normals(&mut block, made);
             f(tail, &block[..used]);
             let rest = made - used;
             self.spare[..rest].copy_from_slice(&block[used..made]);
@@ -176,16 +165,39 @@ impl Noise {
     }
 
     /// The first `count` (a multiple of 16, at most BLOCK) entries of `block` with
-    /// normals, in two passes: the generator alone (its 32 state words stay in registers),
-    /// then Box-Muller on the raw draws (its constants do).
+    /// normals, compiled for the generator's level.
     #[inline(always)]
-    fn block_normals<A: Arith>(&mut self, block: &mut [f64; BLOCK], count: usize) {
+    fn block_normals(&mut self, block: &mut [f64; BLOCK], count: usize) {
+        simd::run(
+            self.level,
+            BlockNormals {
+                s: &mut self.s,
+                block,
+                count,
+            },
+        );
+    }
+}
+
+/// One block of normals in two passes: the generator alone (its 32 state words stay in
+/// registers), then Box-Muller on the raw draws (its constants do).
+struct BlockNormals<'a> {
+    s: &'a mut State,
+    block: &'a mut [f64; BLOCK],
+    count: usize,
+}
+
+impl Task for BlockNormals<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn call<A: Arith>(self) {
+        let Self { s, block, count } = self;
         let mut raw = [0u64; BLOCK];
-        let mut st = self.s;
+        let mut st = *s;
         for c in raw[..count].chunks_exact_mut(LANES) {
             c.copy_from_slice(&step_lanes(&mut st));
         }
-        self.s = st;
+        *s = st;
         for (z, r) in block[..count]
             .chunks_exact_mut(NORMALS_PER_REFILL)
             .zip(raw[..count].chunks_exact(NORMALS_PER_REFILL))
@@ -201,7 +213,9 @@ impl Noise {
             }
         }
     }
+}
 
+impl Noise {
     /// Fills `out` with uniforms in [0, 1) at 52-bit resolution.
     #[inline(always)]
     pub fn fill_uniforms(&mut self, out: &mut [f64]) {

@@ -293,9 +293,7 @@ impl Job<'_> {
             Likelihood::StudentT { nu } if nu == 4.0 => {
                 self.with_kernel(StudentT4Level(level), kernel, resampler)
             }
-            Likelihood::StudentT { .. } => {
-                self.with_kernel(StudentLevel(level), kernel, resampler)
-            }
+            Likelihood::StudentT { .. } => self.with_kernel(StudentLevel(level), kernel, resampler),
         }
     }
 
