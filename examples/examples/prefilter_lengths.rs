@@ -8,7 +8,9 @@
 //! Per length L: K series (K = budget / L, 20 to 400) of a level with white Gaussian noise
 //! (sigma = 0.01), filtered by the default prefilter (Student-t, nu = 4, N = 1000, constant
 //! level) and averaged by the mean. Printed: RMS level error of each in units of
-//! sigma / sqrt(L), their ratio, the reduced chi-square mean((error / stated sd)^2), and with
+//! sigma / sqrt(L), their ratio, the reduced chi-square mean((error / stated sd)^2) of the
+//! filter and of the mean (with its exact sd sigma / sqrt(L): the spread of the data's own
+//! chi-square over K series is sqrt(2 / K)), and with
 //! `--shock-rate` of the samples hit by 20-60 sigma spikes the RMS error ratio mean / rpf.
 //! Series run in parallel on rayon's threads, each from its own seed.
 
@@ -74,7 +76,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let rows: Vec<[f64; 5]> = (0..k)
             .into_par_iter()
             .map(|s| -> Result<[f64; 5], twelve_pos::Error> {
-                let (clean, shocked) = series(len, a.shock_rate, 1000 + s as u64);
+                // Each (length, series) its own seed, so that lengths are independent.
+                let seed = (len as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ s as u64;
+                let (clean, shocked) = series(len, a.shock_rate, seed);
                 let fit = pf.clone().with_seed(s as u64).filter_series(0, 0, &clean)?;
                 let shock_fit = pf
                     .clone()
@@ -94,10 +98,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let rms = |i: usize| (rows.iter().map(|r| r[i] * r[i]).sum::<f64>() / k as f64).sqrt();
         let chi2 = rows.iter().map(|r| r[2]).sum::<f64>() / k as f64;
         println!(
-            "| {len} | {k} | {:.3} | {:.3} | {:.3} | {chi2:.2} | {:.1} | {dt:.1} |",
+            "| {len} | {k} | {:.3} | {:.3} | {:.3} | {chi2:.2} | {:.2} | {:.1} | {dt:.1} |",
             rms(0) / unit,
             rms(1) / unit,
             rms(0) / rms(1),
+            (rms(1) / unit).powi(2),
             rms(4) / rms(3)
         );
     }

@@ -798,6 +798,21 @@ impl Comb {
         let k = k + i64::from(t > k as f64);
         k.clamp(0, self.n as i64) as usize
     }
+
+    /// [`below`](Self::below) clamped to `[lo, hi]` (whole numbers below 2^32), in
+    /// floating point so that it vectorises (AVX2 has no conversion between 64-bit
+    /// integers and floats): the ceiling by rounding with 2^52, read from the bits.
+    #[inline(always)]
+    fn below_clamped(&self, p: f64, lo: f64, hi: f64) -> u32 {
+        const TWO52: f64 = 4_503_599_627_370_496.0;
+        let t = p * self.inv_step - self.u;
+        // NaN compares false and becomes lo.
+        let t = if t > lo { t } else { lo };
+        let t = if t < hi { t } else { hi };
+        let r = (t + TWO52) - TWO52; // nearest whole number
+        let c = if t > r { r + 1.0 } else { r };
+        ((c + TWO52).to_bits() - TWO52.to_bits()) as u32
+    }
 }
 
 impl Task for Children<'_> {
@@ -831,18 +846,45 @@ fn children_of_chunk(
     out: &mut Vec<u32>,
 ) {
     let count = hi - lo;
+    let m = w.len();
+    // Pass 1, vectorised: the end of each particle's children, the number of points
+    // below its cumulative weight. The prefix sums are a log-step scan within 8 lanes
+    // plus one carried add per 8 particles (a plain running sum carries an add's latency
+    // per particle). Sums of non-negative terms are monotone, so the ends are too.
+    let mut ends = [0u32; CHUNK];
+    let (lo_f, hi_f) = (lo as f64, hi as f64);
+    let mut carry = cum0;
+    let mut it = w.chunks_exact(LANES);
+    let mut k = 0;
+    for c in &mut it {
+        let mut a: [f64; LANES] = std::array::from_fn(|l| c[l] * factor);
+        for shift in [1, 2, 4] {
+            let b: [f64; LANES] =
+                std::array::from_fn(|l| if l >= shift { a[l - shift] } else { 0.0 });
+            a = std::array::from_fn(|l| a[l] + b[l]);
+        }
+        for l in 0..LANES {
+            ends[k + l] = comb.below_clamped(carry + a[l], lo_f, hi_f);
+        }
+        carry += a[LANES - 1];
+        k += LANES;
+    }
+    for &wk in it.remainder() {
+        carry += wk * factor;
+        ends[k] = comb.below_clamped(carry, lo_f, hi_f);
+        k += 1;
+    }
+    if m > 0 {
+        ends[m - 1] = hi as u32; // the chunk's points all belong to it
+    }
+    // Pass 2: every particle writes its index into four slots from its first child on (a
+    // later particle with children overwrites those it did not own); only a particle
+    // with more than four children takes the loop.
     out.clear();
     out.resize(count + 4, 0);
-    let mut cum = cum0;
     let mut j = lo;
-    let last = w.len().saturating_sub(1);
-    for (k, &wk) in w.iter().enumerate() {
-        cum += wk * factor;
-        let end = if k == last {
-            hi
-        } else {
-            comb.below(cum).clamp(j, hi)
-        };
+    for (k, &end) in ends[..m].iter().enumerate() {
+        let end = end as usize;
         let idx = first + k as u32;
         let o = j - lo;
         out[o..o + 4].copy_from_slice(&[idx; 4]);
