@@ -709,60 +709,73 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     ch.sums = sums;
 }
 
-/// Weight sums and moments of `x - shift`, in LANES independent accumulators.
+/// Weight sums and moments of `x - shift`: one pass per sum, each a plain loop with
+/// LANES independent accumulators. (One fused pass over all the sums kept
+/// 2 + D + D (D + 1) / 2 lane arrays alive, which LLVM spilled: at D = 3 it cost 4 ns
+/// per particle against 1 ns for the separate passes over the L1-resident columns.)
 #[inline(always)]
 fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<D> {
-    let n = w.len();
+    let mut out = Sums::<D>::ZERO;
     let mut s = [0.0; LANES];
     let mut s2 = [0.0; LANES];
-    let mut m1 = [[0.0; LANES]; D];
-    let mut m2 = [[[0.0; LANES]; D]; D];
-    let full = n - n % LANES;
-    let mut i = 0;
-    while i < full {
-        let wv: [f64; LANES] = std::array::from_fn(|l| w[i + l]);
-        let d: [[f64; LANES]; D] =
-            std::array::from_fn(|r| std::array::from_fn(|l| x[r][i + l] - shift[r]));
+    let mut wc = w.chunks_exact(LANES);
+    for c in &mut wc {
         for l in 0..LANES {
-            s[l] += wv[l];
-            s2[l] += wv[l] * wv[l];
-        }
-        for r in 0..D {
-            let wd: [f64; LANES] = std::array::from_fn(|l| wv[l] * d[r][l]);
-            for l in 0..LANES {
-                m1[r][l] += wd[l];
-            }
-            for c in r..D {
-                for l in 0..LANES {
-                    m2[r][c][l] += wd[l] * d[c][l];
-                }
-            }
-        }
-        i += LANES;
-    }
-    for i in full..n {
-        let wi = w[i];
-        s[0] += wi;
-        s2[0] += wi * wi;
-        for r in 0..D {
-            let wd = wi * (x[r][i] - shift[r]);
-            m1[r][0] += wd;
-            for c in r..D {
-                m2[r][c][0] += wd * (x[c][i] - shift[c]);
-            }
+            s[l] += c[l];
+            s2[l] += c[l] * c[l];
         }
     }
-    let sum = |a: &[f64; LANES]| a.iter().sum::<f64>();
-    let mut out = Sums::<D>::ZERO;
-    out.s = sum(&s);
-    out.s2 = sum(&s2);
+    for &v in wc.remainder() {
+        s[0] += v;
+        s2[0] += v * v;
+    }
+    out.s = s.iter().sum();
+    out.s2 = s2.iter().sum();
     for r in 0..D {
-        out.m1[r] = sum(&m1[r]);
+        out.m1[r] = weighted_sum(w, x[r], shift[r], None);
         for c in r..D {
-            out.m2[r][c] = sum(&m2[r][c]);
+            out.m2[r][c] = weighted_sum(w, x[r], shift[r], Some((x[c], shift[c])));
         }
     }
     out
+}
+
+/// `sum_i w_i (a_i - sa)` or, with `b`, `sum_i w_i (a_i - sa) (b_i - sb)`, in LANES
+/// accumulators.
+#[inline(always)]
+fn weighted_sum(w: &[f64], a: &[f64], sa: f64, b: Option<(&[f64], f64)>) -> f64 {
+    let mut acc = [0.0; LANES];
+    let full = w.len() - w.len() % LANES;
+    let (wh, wt) = w.split_at(full);
+    let (ah, at) = a[..w.len()].split_at(full);
+    match b {
+        None => {
+            for (wc, ac) in wh.chunks_exact(LANES).zip(ah.chunks_exact(LANES)) {
+                for l in 0..LANES {
+                    acc[l] += wc[l] * (ac[l] - sa);
+                }
+            }
+            for (wi, ai) in wt.iter().zip(at) {
+                acc[0] += wi * (ai - sa);
+            }
+        }
+        Some((b, sb)) => {
+            let (bh, bt) = b[..w.len()].split_at(full);
+            for ((wc, ac), bc) in wh
+                .chunks_exact(LANES)
+                .zip(ah.chunks_exact(LANES))
+                .zip(bh.chunks_exact(LANES))
+            {
+                for l in 0..LANES {
+                    acc[l] += wc[l] * (ac[l] - sa) * (bc[l] - sb);
+                }
+            }
+            for ((wi, ai), bi) in wt.iter().zip(at).zip(bt) {
+                acc[0] += wi * (ai - sa) * (bi - sb);
+            }
+        }
+    }
+    acc.iter().sum()
 }
 
 /// Children of one input chunk under systematic resampling: output indices `lo..hi`
