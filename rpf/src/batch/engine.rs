@@ -15,12 +15,16 @@ use crate::{Config, Error, Kernel, Resampler};
 /// 32 KiB L1 cache for D <= 2.
 pub const CHUNK: usize = 1024;
 
-/// Below this many particles [`Parallel::Auto`] stays on one thread: measured with the
-/// `throughput` example on this project's 2-core machine, two threads are slower below
-/// about 8e3 particles (the step is then shorter than the fork-join cost) and faster above.
-pub const PARALLEL_MIN: usize = 16_384;
+/// Below this many particles [`Parallel::Auto`] stays on one thread. Two chunks are the
+/// least that can be split, and measured with the `throughput` example (D = 1, this
+/// project's 2-core machine) two threads already pay there: 7.8 -> 5.2 ns per
+/// particle-step at 2048 particles, 7.5 -> 4.2 ns at 16384, 7.8 -> 4.0 ns at 65536. A
+/// caller that runs many filters side by side (as the prefilter does, one per series)
+/// should pass [`Parallel::Never`] and parallelise over the filters instead.
+pub const PARALLEL_MIN: usize = 2 * CHUNK;
 
-/// Lane accumulators per sum: enough independent additions to fill AVX2's pipelines.
+/// Lane accumulators per sum: enough independent additions to fill the pipelines (one
+/// AVX-512 or two AVX2 registers).
 const LANES: usize = 8;
 
 /// When the filter uses rayon's threads (the current pool: use
