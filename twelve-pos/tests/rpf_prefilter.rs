@@ -133,3 +133,48 @@ fn bad_settings_are_errors() {
             .is_err()
     );
 }
+
+/// The default prefilter (Student-t, N = 1000, constant level) at 1e2, 1e3 and 1e4
+/// samples per series: as accurate as the mean on white noise (RMS error ratio below 1.2;
+/// measured 1.04-1.05 at 1e2-1e6 by `examples/prefilter_lengths`), honest about it
+/// (reduced chi-square of the level errors against the stated standard errors in
+/// [0.5, 2]: over 3 K series its sampling sd is sqrt(2 / 3K) < 0.1), and with 3 % shocks
+/// of 20-60 sigma at least 3x better than the mean (measured 5.5-7.4x).
+#[test]
+fn as_good_as_the_mean_at_every_length_and_honest_about_it() {
+    let truth = Vector3::new(0.3, -0.2, 0.93);
+    let rpf = RpfPrefilter::default();
+    for (len, count) in [(100, 100), (1000, 60), (10_000, 12)] {
+        let data = |shock_rate: f64, seed: u64| {
+            let sim = SensorSim::new(ErrorModel::identity())
+                .with_noise(Vector3::repeat(SIGMA))
+                .with_shocks(shock_rate, 20.0, 60.0);
+            let forces = vec![truth; count];
+            sim.static_session(&forces, len, &mut StdRng::seed_from_u64(seed))
+                .unwrap()
+                .samples
+        };
+        let rms = |lv: &[twelve_pos::Level]| {
+            let sq: f64 = lv.iter().map(|l| (l.mean - truth).norm_squared()).sum();
+            (sq / (3 * lv.len()) as f64).sqrt()
+        };
+        let clean = data(0.0, len as u64);
+        let lv_rpf = levels(&rpf, &clean, None).unwrap();
+        let lv_mean = levels(&Mean, &clean, None).unwrap();
+        let ratio = rms(&lv_rpf) / rms(&lv_mean);
+        assert!(ratio < 1.2, "{len} samples: rpf / mean error {ratio}");
+        let chi2 = lv_rpf
+            .iter()
+            .flat_map(|l| (0..3).map(move |i| ((l.mean[i] - truth[i]) / l.std_error[i]).powi(2)))
+            .sum::<f64>()
+            / (3 * count) as f64;
+        assert!(
+            (0.5..2.0).contains(&chi2),
+            "{len} samples: chi-square {chi2}"
+        );
+        let shocked = data(0.03, len as u64 + 1);
+        let gain = rms(&levels(&Mean, &shocked, None).unwrap())
+            / rms(&levels(&rpf, &shocked, None).unwrap());
+        assert!(gain > 3.0, "{len} samples, shocks: mean / rpf error {gain}");
+    }
+}
