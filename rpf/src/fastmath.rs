@@ -21,8 +21,8 @@
 
 #![forbid(unsafe_code)]
 
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1; // 0x3fe62e42_fee00000: 21 low bits zero
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000); // ln 2 with 21 low bits zero
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76); // ln 2 - LN2_HI
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 /// 2^52.
 const TWO52: f64 = 4_503_599_627_370_496.0;

@@ -290,7 +290,7 @@ impl Job<'_> {
         match level.likelihood {
             Likelihood::Gaussian => self.with_kernel(GaussianLevel(level), kernel, resampler),
             // nu = 4: the density itself is a square root and a division.
-            Likelihood::StudentT { nu } if nu == 4.0 => {
+            Likelihood::StudentT { nu: 4.0 } => {
                 self.with_kernel(StudentT4Level(level), kernel, resampler)
             }
             Likelihood::StudentT { .. } => self.with_kernel(StudentLevel(level), kernel, resampler),
