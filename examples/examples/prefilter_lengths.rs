@@ -66,10 +66,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
     let pf = RpfPrefilter::default();
     println!(
-        "| samples | series | rpf error | mean error | rpf / mean | rpf chi2 | mean / rpf, {:.0} % shocks | s |",
+        "| samples | series | rpf error | mean error | rpf / mean | rpf chi2 | mean chi2 | mean / rpf, {:.0} % shocks | s |",
         a.shock_rate * 100.0
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for &len in &a.lengths {
         let k = ((a.budget / len as f64) as usize).clamp(20, 400);
         let t0 = std::time::Instant::now();

@@ -199,7 +199,9 @@ pub(crate) fn ln_a<A: Arith>(x: f64) -> f64 {
 }
 
 /// `ln u` for `u` in (0, 1], a normal float (Box-Muller's radius): [`ln`] without the
-/// special cases, and the exponent subtraction exact because `u <= 1`.
+/// special cases and with a shorter series (to f^15, 4 terms fewer): the remainder is
+/// below 1.2e-14 absolute, 3e-14 relative, far below anything a sample of normals can
+/// show (tested in this module).
 #[inline(always)]
 pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
     let bits = u.to_bits();
@@ -214,11 +216,7 @@ pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
     };
     let f = (m - 1.0) / (m + 1.0);
     let s = f * f;
-    let p = 1.0 / 23.0;
-    let p = A::madd(p, s, 1.0 / 21.0);
-    let p = A::madd(p, s, 1.0 / 19.0);
-    let p = A::madd(p, s, 1.0 / 17.0);
-    let p = A::madd(p, s, 1.0 / 15.0);
+    let p = 1.0 / 15.0;
     let p = A::madd(p, s, 1.0 / 13.0);
     let p = A::madd(p, s, 1.0 / 11.0);
     let p = A::madd(p, s, 1.0 / 9.0);
@@ -227,6 +225,37 @@ pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
     let p = A::madd(p, s, 1.0 / 3.0);
     let two_f = f + f;
     e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO))
+}
+
+/// `(sin 2 pi t, cos 2 pi t)` for Box-Muller's angle, `t` in [0, 1): [`sin_cos_turns`]
+/// with shorter series (sin to r^13, cos to r^14, 4 terms fewer): errors below 2.5e-14
+/// absolute (tested in this module).
+#[inline(always)]
+pub(crate) fn sin_cos_turns_short<A: Arith>(t: f64) -> (f64, f64) {
+    let u = 4.0 * t + SHIFTER;
+    let q = u.to_bits().wrapping_sub(SHIFTER.to_bits());
+    let r = (4.0 * t - (u - SHIFTER)) * std::f64::consts::FRAC_PI_2;
+    let r2 = r * r;
+    let sp = -1.0 / 6_227_020_800.0;
+    let sp = A::madd(sp, r2, 1.0 / 39_916_800.0);
+    let sp = A::madd(sp, r2, -1.0 / 362_880.0);
+    let sp = A::madd(sp, r2, 1.0 / 5_040.0);
+    let sp = A::madd(sp, r2, -1.0 / 120.0);
+    let sp = A::madd(sp, r2, 1.0 / 6.0);
+    let sin = r - r * r2 * sp;
+    let cp = 1.0 / 87_178_291_200.0;
+    let cp = A::madd(cp, r2, -1.0 / 479_001_600.0);
+    let cp = A::madd(cp, r2, 1.0 / 3_628_800.0);
+    let cp = A::madd(cp, r2, -1.0 / 40_320.0);
+    let cp = A::madd(cp, r2, 1.0 / 720.0);
+    let cp = A::madd(cp, r2, -1.0 / 24.0);
+    let cp = A::madd(cp, r2, 0.5);
+    let cos = 1.0 - r2 * cp;
+    let odd = q & 1 == 1;
+    let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
+    let s = if q & 2 == 2 { -s } else { s };
+    let c = if (q + 1) & 2 == 2 { -c } else { c };
+    (s, c)
 }
 
 /// `(sin 2 pi t, cos 2 pi t)` for `t` in [0, 1] turns, branch-free.
@@ -274,4 +303,34 @@ pub(crate) fn sin_cos_turns_a<A: Arith>(t: f64) -> (f64, f64) {
     let s = if q & 2 == 2 { -s } else { s };
     let c = if (q + 1) & 2 == 2 { -c } else { c };
     (s, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Box-Muller's short forms against std on a dense grid of their input ranges, both
+    /// arithmetic forms.
+    #[test]
+    fn short_forms_are_accurate_to_their_stated_bounds() {
+        fn check<A: Arith>() {
+            let n = 1_000_000;
+            for i in 0..=n {
+                // (0, 1]: from 2^-52 up, denser near 0 through the square.
+                let v = (i as f64 / n as f64).powi(2).max(f64::EPSILON);
+                let (l, want) = (ln_unit::<A>(v), v.ln());
+                assert!(
+                    (l - want).abs() <= 1.2e-14 + 3e-14 * want.abs(),
+                    "ln {v}: {l} vs {want}"
+                );
+                let t = i as f64 / (n as f64 + 1.0);
+                let (s, c) = sin_cos_turns_short::<A>(t);
+                let a = std::f64::consts::TAU * t;
+                assert!((s - a.sin()).abs() < 2.5e-14, "sin {t}");
+                assert!((c - a.cos()).abs() < 2.5e-14, "cos {t}");
+            }
+        }
+        check::<Separate>();
+        check::<Fused>();
+    }
 }

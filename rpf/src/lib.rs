@@ -20,6 +20,17 @@
 //! [`Config`] (particle count, threshold as a fraction of N, bandwidth scale,
 //! variance-preserving Liu-West shrinkage).
 //!
+//! **Two engines, one filter.** [`Rpf`] steps a per-particle [`Model`] with the caller's
+//! RNG: the simplest to write and to reason about. [`batch::BatchRpf`] is the fast path: a
+//! [`batch::BatchModel`] works on blocks of particles stored coordinate by coordinate,
+//! random numbers come in blocks from per-chunk generators seeded from one `u64`, the hot
+//! loops run vectorised (AVX-512 or AVX2 detected at run time, a portable fallback
+//! otherwise) and large filters use rayon's threads with results bit-identical for any
+//! thread count. On this project's machine (N = 1e5, one core) a step costs 7.8 ns per
+//! particle at D = 1 against 20 ns for [`Rpf`] and 17.7 ns for a bare bootstrap loop (the
+//! README has the tables). A per-particle model runs on the batch engine through
+//! [`batch::PerParticle`].
+//!
 //! **Generic letters.** `D` is the state dimension; states are `SVector<f64, D>` so that
 //! the hot loop compiles to scalar code for small `D`. `R` is the caller's random number
 //! generator: the library never creates one, and a fixed seed reproduces a run bit for bit.
@@ -60,8 +71,8 @@
 //!   *Sequential Monte Carlo Methods in Practice*, Springer 2001, pp. 247-271.
 //! - J. Liu, M. West, "Combined parameter and state estimation in simulation-based
 //!   filtering", same volume, pp. 197-223 (variance-preserving shrinkage).
-// `unsafe` is denied everywhere but in `simd` (runtime-detected AVX2); every other
-// module forbids it.
+// `unsafe` is denied everywhere but in `simd` (calls into functions compiled for the
+// AVX2 / AVX-512 features detected at run time); every other module forbids it.
 #![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]

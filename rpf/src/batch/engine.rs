@@ -152,7 +152,9 @@ where
     K: Kernel + Sync,
     S: Resampler,
 {
-    /// Draws `config.particles()` particles from the model's prior, equal weights.
+    /// Draws `config.particles()` particles from the model's prior, equal weights. Every
+    /// random number of the filter comes from `seed`: chunk `c` draws from stream `c` of
+    /// it, so a seed reproduces a run bit for bit on any number of threads.
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] for `D = 0` or more than `u32::MAX` particles,
@@ -239,6 +241,33 @@ where
             return Err(Error::NonFiniteParticle { particle });
         }
         Ok(f)
+    }
+
+    /// [`new`](Self::new) seeded from the caller's generator (one `u64` drawn from it),
+    /// for code that threads one RNG through a whole run.
+    ///
+    /// # Errors
+    /// As [`new`](Self::new).
+    ///
+    /// # Example
+    /// ```
+    /// use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
+    /// use regularized_pf::batch::BatchRpf;
+    /// use regularized_pf::{Config, Gaussian, Systematic, model::RandomWalk};
+    /// let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    /// let model = RandomWalk::<1>::new(1.0, 1.0)?;
+    /// let f = BatchRpf::from_rng(model, Gaussian, Systematic, Config::new(100)?, &mut rng)?;
+    /// assert_eq!(f.particles().len(), 100);
+    /// # Ok::<(), regularized_pf::Error>(())
+    /// ```
+    pub fn from_rng<R: rand::Rng + ?Sized>(
+        model: M,
+        kernel: K,
+        resampler: S,
+        config: Config,
+        rng: &mut R,
+    ) -> Result<Self, Error> {
+        Self::new(model, kernel, resampler, config, rng.next_u64())
     }
 
     /// Thread policy (default [`Parallel::Auto`]). Results do not depend on it.

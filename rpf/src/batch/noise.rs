@@ -207,7 +207,7 @@ impl Task for BlockNormals<'_> {
                 let u1 = 2.0 - one_to_two(r[l]);
                 let u2 = one_to_two(r[l + LANES]) - 1.0;
                 let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
-                let (s, c) = fastmath::sin_cos_turns_a::<A>(u2);
+                let (s, c) = fastmath::sin_cos_turns_short::<A>(u2);
                 z[l] = rad * c;
                 z[l + LANES] = rad * s;
             }
