@@ -26,7 +26,7 @@
 //! resampler runs in parallel, the other schemes (and a user's) run sequentially through
 //! [`Resampler::resample_with`](crate::Resampler::resample_with) on the flattened weights.
 //!
-//! A per-particle [`Model`](crate::Model) runs on the engine through [`PerParticle`].
+//! A per-particle [`Model`] runs on the engine through [`PerParticle`].
 //!
 //! # Example: a batch model
 //! ```
