@@ -378,9 +378,10 @@ fn uniforms_are_uniform_and_streams_differ() {
 }
 
 /// Tail frequencies over 1e8 draws: P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7
-/// (6334 and 57.3 expected), within 4 Poisson standard deviations. About 1 minute.
+/// (6334 and 57.3 expected), within 4 Poisson standard deviations. Written as a long
+/// ignored test, but 1e8 block normals take 0.2 s in release and 2 s in the test
+/// profile, so it runs in CI.
 #[test]
-#[ignore]
 fn normal_tails_over_1e8_draws() {
     let mut noise = Noise::from_seed_and_stream(6, 0);
     let mut buf = vec![0.0; 1 << 16];
