@@ -27,7 +27,7 @@
 //! loops run vectorised (AVX-512 or AVX2 detected at run time, a portable fallback
 //! otherwise) and large filters use rayon's threads with results bit-identical for any
 //! thread count. On this project's machine (N = 1e5, one core) a step costs 7.8 ns per
-//! particle at D = 1 against 20 ns for [`Rpf`] and 17.7 ns for a bare bootstrap loop (the
+//! particle at D = 1 against 23.7 ns for [`Rpf`] and 17.6 ns for a bare bootstrap loop (the
 //! README has the tables). A per-particle model runs on the batch engine through
 //! [`batch::PerParticle`].
 //!
