@@ -2,7 +2,7 @@
 //! bit-identical results across thread counts, the vectorised normals, bad input.
 
 use nalgebra::SVector;
-use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
+use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use rand_distr::{Distribution, StandardNormal};
 use regularized_pf::batch::{BatchModel, BatchRpf, Noise, Parallel, PerParticle, Simd, Weights};
 use regularized_pf::{
@@ -89,6 +89,10 @@ fn converges_to_the_kalman_filter() {
             (
                 "epanechnikov",
                 errors_against_kalman(rw, Epanechnikov, n, Simd::Auto, 10),
+            ),
+            (
+                "user kernel",
+                errors_against_kalman(rw, UniformKernel, n, Simd::Auto, 11),
             ),
         ];
         for (name, (em, ev)) in cases {
@@ -453,4 +457,68 @@ fn bad_input_is_a_typed_error_and_the_filter_survives() {
     let r = mk(-3.0, false).step(&()).unwrap();
     assert!((r.ess - 3000.0).abs() < 1e-6 && !r.resampled);
     assert!(f.particle(3000).is_none() && f.particle(2999).is_some());
+}
+
+/// A user's kernel with only the required methods (drawn one particle at a time through
+/// `Kernel::fill_batch`'s default): uniform on [-sqrt 3, sqrt 3] per coordinate, variance 1.
+#[derive(Clone, Copy)]
+struct UniformKernel;
+
+impl Kernel for UniformKernel {
+    fn sample<const D: usize, R: rand::Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, D> {
+        SVector::from_fn(|_, _| 3f64.sqrt() * (2.0 * rng.random::<f64>() - 1.0))
+    }
+    fn bandwidth_constant(&self, n: usize) -> f64 {
+        (4.0 / (n as f64 + 2.0)).powf(1.0 / (n as f64 + 4.0))
+    }
+    fn variance(&self, _n: usize) -> f64 {
+        1.0
+    }
+}
+
+/// A user's resampler that emits `count` ancestors, all equal to `index`.
+struct Broken {
+    count: usize,
+    index: usize,
+}
+
+impl Resampler for Broken {
+    fn resample_with<R, F>(&self, _w: &[f64], _total: f64, rng: &mut R, mut emit: F)
+    where
+        R: rand::Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
+        for _ in 0..self.count {
+            emit(self.index, rng);
+        }
+    }
+}
+
+/// On the batch engine too, a resampler emitting too many, too few or out-of-range
+/// ancestors is a typed error, and the particles stay as propagated (finite, N of them)
+/// with equal weights.
+#[test]
+fn a_resampler_breaking_its_contract_is_a_typed_error_on_the_engine() {
+    let n = 3000; // three chunks
+    for (count, index, bad) in [(n + 1, 0, None), (n - 1, 0, None), (n, n + 5, Some(n + 5))] {
+        let model = RandomWalk::<1>::new(1.0, 1.0).unwrap();
+        let cfg = Config::new(n).unwrap().with_threshold(1.0).unwrap();
+        let mut f = BatchRpf::new(model, Gaussian, Broken { count, index }, cfg, 4).unwrap();
+        let err = f.step(&V1::new(0.3)).unwrap_err();
+        assert_eq!(
+            err,
+            Error::ResamplerContract {
+                emitted: count,
+                particles: n,
+                bad_ancestor: bad
+            }
+        );
+        assert_eq!(f.particles().len(), n);
+        assert!(f.particles().iter().all(|p| p[0].is_finite()));
+        assert!(
+            f.weights()
+                .iter()
+                .all(|&w| (w - 1.0 / n as f64).abs() < 1e-15)
+        );
+    }
 }
