@@ -38,6 +38,14 @@ pub trait Resampler {
         None
     }
 
+    /// `true` for stratified resampling: the k-th of N points is `(k + u_k) total / N`
+    /// with independent uniforms `u_k` in [0, 1). The batch engine then draws the `u_k`
+    /// itself and resamples chunks in parallel, as for [`comb_offset`](Self::comb_offset).
+    /// Default `false`.
+    fn is_stratified(&self) -> bool {
+        false
+    }
+
     /// Fills `out` (as long as `weights`) with ancestor indices.
     ///
     /// # Example
@@ -138,6 +146,10 @@ where
 pub struct Stratified;
 
 impl Resampler for Stratified {
+    fn is_stratified(&self) -> bool {
+        true
+    }
+
     fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
     where
         R: Rng + ?Sized,

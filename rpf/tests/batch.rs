@@ -204,6 +204,28 @@ fn systematic_children_are_floor_or_ceil_of_n_w_across_chunks() {
     }
 }
 
+/// Stratified resampling, also run chunk by chunk: one point per stratum of width
+/// W / N, so a particle's interval of N w strata holds within 2 of N w points (and the
+/// counts add up to N), on 1 and 2 threads.
+#[test]
+fn stratified_children_are_within_two_of_n_w_across_chunks() {
+    let n = 3500;
+    for threads in [1, 2] {
+        for seed in [4, 5] {
+            let kids = offspring(Cubed, Stratified, n, seed, threads);
+            let total: f64 = kids.iter().map(|(v, _)| v.powi(3)).sum();
+            assert_eq!(kids.iter().map(|k| k.1).sum::<usize>(), n);
+            for (v, c) in kids {
+                let e = n as f64 * v.powi(3) / total;
+                assert!(
+                    (c as f64 - e).abs() < 2.0,
+                    "value {v}: {c} children, expected {e}"
+                );
+            }
+        }
+    }
+}
+
 /// Chi-square of children per value bin over 200 resamplings against N W_bin / W: every
 /// scheme (the sequential ones through the flattened weights) is unbiased. Multinomial
 /// has the largest variance, so chi-square(K - 1)'s 0.999 quantile is conservative for

@@ -115,6 +115,8 @@ pub struct BatchRpf<M, K, S, const D: usize> {
     child_start: Vec<usize>,
     /// Flattened global weights for the sequential resamplers.
     flat: Vec<f64>,
+    /// Stratified resampling's uniforms, one per stratum (kept to reuse the allocation).
+    strata: Vec<f64>,
     master: Noise,
     /// ln of the total weight (state of the log-evidence).
     log_total: f64,
@@ -221,6 +223,7 @@ where
             children: vec![Vec::new(); n_chunks],
             child_start: vec![0; n_chunks],
             flat: Vec::new(),
+            strata: Vec::new(),
             master: Noise::from_seed_and_stream(seed, u64::MAX),
             log_total: (n as f64).ln(),
             log_norm: 0.0,
@@ -441,7 +444,21 @@ where
         };
         let threads = self.use_threads();
         if let Some(u) = self.resampler.comb_offset(&mut self.master) {
-            self.systematic_children(s, u, threads);
+            let comb = Comb {
+                inv_step: self.n as f64 / s,
+                u,
+            };
+            self.parallel_children(&comb, threads);
+        } else if self.resampler.is_stratified() {
+            let mut u = std::mem::take(&mut self.strata);
+            u.resize(self.n, 0.0);
+            self.master.fill_uniforms(&mut u);
+            let strata = Strata {
+                inv_step: self.n as f64 / s,
+                u: &u,
+            };
+            self.parallel_children(&strata, threads);
+            self.strata = u;
         } else if let Err(e) = self.sequential_ancestors(s) {
             self.reset_weights();
             return Err(e);
@@ -491,19 +508,14 @@ where
         Ok(())
     }
 
-    /// Systematic resampling chunk by chunk: the points `(j + u) s / N` below each
-    /// chunk's cumulative weight give its first child, then each chunk writes its
-    /// particles' children independently.
-    fn systematic_children(&mut self, s: f64, u: f64, threads: bool) {
+    /// Systematic or stratified resampling chunk by chunk: the points below each chunk's
+    /// cumulative weight give its first child, then each chunk writes its particles'
+    /// children independently.
+    fn parallel_children<P: Points>(&mut self, points: &P, threads: bool) {
         let n = self.n;
-        let comb = Comb {
-            inv_step: n as f64 / s,
-            u,
-            n,
-        };
         let mut p = 0.0;
         for (c, ch) in self.chunks.iter().enumerate() {
-            self.child_start[c] = comb.below(p);
+            self.child_start[c] = points.below_clamped(p, 0.0, n as f64) as usize;
             p += ch.factor * ch.sums.s;
         }
         self.child_start[0] = 0;
@@ -526,7 +538,7 @@ where
                 first: (c * CHUNK) as u32,
                 lo: starts[c],
                 hi: if c + 1 < n_chunks { starts[c + 1] } else { n },
-                comb: &comb,
+                points,
                 out,
             };
             simd::run(level, task);
@@ -817,51 +829,86 @@ fn weighted_sum(w: &[f64], a: &[f64], sa: f64, b: Option<(&[f64], f64)>) -> f64 
 /// writes its index into four slots from its first child on (a later particle with
 /// children overwrites those it did not own), and only a particle with more than four
 /// children takes the loop.
-struct Children<'a> {
+struct Children<'a, P> {
     w: &'a [f64],
     factor: f64,
     cum0: f64,
     first: u32,
     lo: usize,
     hi: usize,
-    comb: &'a Comb,
+    points: &'a P,
     out: &'a mut Vec<u32>,
 }
 
-/// The systematic points `(j + u) / inv_step`, j in 0..n.
+/// A sorted set of N resampling points on [0, total): how many lie below a cumulative
+/// weight.
+trait Points: Sync {
+    /// Number of points below `p`, clamped to `[lo, hi]` (whole numbers below 2^32).
+    /// Monotone in `p`; NaN gives `lo`. In floating point, branch-free, so that the
+    /// children's first pass vectorises (AVX2 has no conversion between 64-bit integers
+    /// and floats).
+    fn below_clamped(&self, p: f64, lo: f64, hi: f64) -> u32;
+}
+
+const TWO52: f64 = 4_503_599_627_370_496.0;
+
+/// `x` rounded to the nearest whole number, for `0 <= x < 2^51`.
+#[inline(always)]
+fn nearest(x: f64) -> f64 {
+    (x + TWO52) - TWO52
+}
+
+/// The whole number `x` (`0 <= x < 2^32`) as an integer, read from the bits of `x + 2^52`.
+#[inline(always)]
+fn whole_to_u32(x: f64) -> u32 {
+    ((x + TWO52).to_bits() - TWO52.to_bits()) as u32
+}
+
+/// Systematic points `(j + u) / inv_step`, j in 0..N.
 struct Comb {
     inv_step: f64,
     u: f64,
-    n: usize,
 }
 
-impl Comb {
-    /// Number of points below `p`, in [0, n]: `ceil(p inv_step - u)`.
-    #[inline(always)]
-    fn below(&self, p: f64) -> usize {
-        let t = p * self.inv_step - self.u;
-        let k = t as i64; // saturating; NaN gives 0
-        let k = k + i64::from(t > k as f64);
-        k.clamp(0, self.n as i64) as usize
-    }
-
-    /// [`below`](Self::below) clamped to `[lo, hi]` (whole numbers below 2^32), in
-    /// floating point so that it vectorises (AVX2 has no conversion between 64-bit
-    /// integers and floats): the ceiling by rounding with 2^52, read from the bits.
+impl Points for Comb {
+    /// `ceil(p inv_step - u)`, clamped.
     #[inline(always)]
     fn below_clamped(&self, p: f64, lo: f64, hi: f64) -> u32 {
-        const TWO52: f64 = 4_503_599_627_370_496.0;
         let t = p * self.inv_step - self.u;
-        // NaN compares false and becomes lo.
         let t = if t > lo { t } else { lo };
         let t = if t < hi { t } else { hi };
-        let r = (t + TWO52) - TWO52; // nearest whole number
-        let c = if t > r { r + 1.0 } else { r };
-        ((c + TWO52).to_bits() - TWO52.to_bits()) as u32
+        let r = nearest(t);
+        whole_to_u32(if t > r { r + 1.0 } else { r })
     }
 }
 
-impl Task for Children<'_> {
+/// Stratified points `(j + u_j) / inv_step`, j in 0..n, one uniform per stratum.
+struct Strata<'a> {
+    inv_step: f64,
+    u: &'a [f64],
+}
+
+impl Points for Strata<'_> {
+    /// With `t = p inv_step` and `j = floor t`: every point of the strata below `j` lies
+    /// below `p`, the one of stratum `j` if `u_j < t - j`, none above.
+    #[inline(always)]
+    fn below_clamped(&self, p: f64, lo: f64, hi: f64) -> u32 {
+        let n = self.u.len() as f64;
+        let t = p * self.inv_step;
+        let t = if t > 0.0 { t } else { 0.0 };
+        let t = if t < n { t } else { n };
+        let r = nearest(t);
+        let j = if r > t { r - 1.0 } else { r };
+        // Stratum j exists for j < n; at t = n all n points are below.
+        let idx = whole_to_u32(if j < n - 1.0 { j } else { n - 1.0 }) as usize;
+        let uj = self.u.get(idx).copied().unwrap_or(1.0);
+        let count = if j < n && uj < t - j { j + 1.0 } else { j };
+        let count = if count > lo { count } else { lo };
+        whole_to_u32(if count < hi { count } else { hi })
+    }
+}
+
+impl<P: Points> Task for Children<'_, P> {
     type Output = ();
     #[inline(always)]
     fn call<A: Arith>(self) {
@@ -872,23 +919,23 @@ impl Task for Children<'_> {
             first,
             lo,
             hi,
-            comb,
+            points,
             out,
         } = self;
-        children_of_chunk(w, factor, cum0, first, lo, hi, comb, out);
+        children_of_chunk(w, factor, cum0, first, lo, hi, points, out);
     }
 }
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn children_of_chunk(
+fn children_of_chunk<P: Points>(
     w: &[f64],
     factor: f64,
     cum0: f64,
     first: u32,
     lo: usize,
     hi: usize,
-    comb: &Comb,
+    points: &P,
     out: &mut Vec<u32>,
 ) {
     let count = hi - lo;
@@ -910,14 +957,14 @@ fn children_of_chunk(
             a = std::array::from_fn(|l| a[l] + b[l]);
         }
         for l in 0..LANES {
-            ends[k + l] = comb.below_clamped(carry + a[l], lo_f, hi_f);
+            ends[k + l] = points.below_clamped(carry + a[l], lo_f, hi_f);
         }
         carry += a[LANES - 1];
         k += LANES;
     }
     for &wk in it.remainder() {
         carry += wk * factor;
-        ends[k] = comb.below_clamped(carry, lo_f, hi_f);
+        ends[k] = points.below_clamped(carry, lo_f, hi_f);
         k += 1;
     }
     if m > 0 {
