@@ -11,8 +11,8 @@
 //! - **branch-free arithmetic**: the polynomial [`fastmath`](crate::fastmath) `exp`; one
 //!   maximum log-likelihood per chunk instead of a running-maximum branch per particle;
 //!   weight sums and first and second moments in lane accumulators;
-//! - **a branch-free systematic resampler** run chunk by chunk, then the copy and jitter
-//!   as a separate gather pass;
+//! - **branch-free systematic and stratified resampling** run chunk by chunk, then the
+//!   copy and jitter as a separate gather pass;
 //! - **explicit SIMD**: the hot loops run compiled for AVX2 + FMA when the CPU has them
 //!   (runtime detection), else portable ([`Simd`]);
 //! - **threads**: chunks are mapped onto rayon's threads above [`PARALLEL_MIN`] particles
@@ -23,7 +23,10 @@
 //! Kernels, resamplers, the threshold and shrinkage stay pluggable: the Gaussian and
 //! Epanechnikov kernels draw in bulk ([`Kernel::fill_batch`](crate::Kernel::fill_batch)),
 //! a user's kernel is drawn one particle at a time through the same trait; the systematic
-//! resampler runs in parallel, the other schemes (and a user's) run sequentially through
+//! and stratified resamplers run chunk by chunk in parallel
+//! ([`Resampler::comb_offset`](crate::Resampler::comb_offset),
+//! [`Resampler::is_stratified`](crate::Resampler::is_stratified)), the other schemes (and
+//! a user's) run sequentially through
 //! [`Resampler::resample_with`](crate::Resampler::resample_with) on the flattened weights.
 //!
 //! A per-particle [`Model`] runs on the engine through [`PerParticle`].
