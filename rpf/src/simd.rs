@@ -6,8 +6,9 @@
 //! `#[target_feature(enable = "avx2,fma")]`, where LLVM vectorises them 4 doubles wide,
 //! and at [`Level::Avx512`] into one compiled for AVX-512 F/VL/DQ/BW, where LLVM uses
 //! 8-wide vectors, 32 registers (the polynomials' constants stay in registers) and the
-//! 64-bit rotate. Measured on this project's Ice Lake server (`throughput`, README):
-//! Box-Muller 3.3 ns per normal on AVX2 and 1.8 ns on AVX-512.
+//! 64-bit rotate. Measured on this project's Ice Lake server (README, section 3):
+//! Box-Muller 3.0 ns per normal on AVX2 and 1.8 ns on AVX-512, a D = 1 step 10.8 and
+//! 7.8 ns per particle.
 //!
 //! Both vector levels evaluate the polynomials with fused multiply-adds and the same
 //! operation order, so they give bit-identical results (`tests/batch.rs`); the portable

@@ -13,9 +13,9 @@
 //!   weight sums and first and second moments in lane accumulators;
 //! - **branch-free systematic and stratified resampling** run chunk by chunk, then the
 //!   copy and jitter as a separate gather pass;
-//! - **explicit SIMD**: the hot loops run compiled for AVX2 + FMA when the CPU has them
-//!   (runtime detection), else portable ([`Simd`]);
-//! - **threads**: chunks are mapped onto rayon's threads above [`PARALLEL_MIN`] particles
+//! - **explicit SIMD**: the hot loops run compiled for AVX-512 or AVX2 + FMA when the CPU
+//!   has them (runtime detection), else portable ([`Simd`]);
+//! - **threads**: chunks are mapped onto rayon's threads from [`PARALLEL_MIN`] particles
 //!   ([`Parallel`]). Every chunk draws from its own stream and the chunk sums are combined
 //!   in chunk order, so **a seed gives bit-identical states and weights whatever the
 //!   number of threads** (and whatever the SIMD level).
