@@ -43,9 +43,11 @@
 //!     fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
 //!         noise.fill_normals(x); // prior N(0, 1)
 //!     }
+//!     #[inline] // compiled into the engine's AVX-512 / AVX2 code
 //!     fn propagate(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
 //!         noise.add_scaled_normals(x, 0.1);
 //!     }
+//!     #[inline]
 //!     fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
 //!         for (o, &xi) in out.iter_mut().zip(x) {
 //!             *o = -0.5 * (z - xi) * (z - xi); // ln p(z | x) up to a constant
