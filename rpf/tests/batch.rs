@@ -11,35 +11,8 @@ use regularized_pf::{
 };
 use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
 
-type V1 = SVector<f64, 1>;
-
-fn track(steps: usize, seed: u64) -> Vec<V1> {
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let mut x = 0.0;
-    (0..steps)
-        .map(|_| {
-            let (w, v): (f64, f64) = (
-                StandardNormal.sample(&mut rng),
-                StandardNormal.sample(&mut rng),
-            );
-            x += w;
-            V1::new(x + v)
-        })
-        .collect()
-}
-
-fn kalman(zs: &[V1]) -> Vec<(f64, f64)> {
-    let (mut m, mut p) = (0.0, 1.0);
-    zs.iter()
-        .map(|z| {
-            let pp = p + 1.0;
-            let k = pp / (pp + 1.0);
-            m += k * (z[0] - m);
-            p = (1.0 - k) * pp;
-            (m, p)
-        })
-        .collect()
-}
+mod common;
+use common::{V1, kalman, ks, track};
 
 /// Mean over steps 10..60 of |mean - m_KF| / sqrt(P_KF) and |var / P_KF - 1|.
 fn errors_against_kalman<M, K>(model: M, kernel: K, n: usize, simd: Simd, seed: u64) -> (f64, f64)
@@ -329,18 +302,6 @@ fn results_are_bit_identical_across_thread_counts() {
 }
 
 /// KS statistic of `xs` against `cdf`.
-fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    let n = xs.len() as f64;
-    xs.iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            let f = cdf(x);
-            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
-        })
-        .fold(0.0, f64::max)
-}
-
 /// 1e6 normals drawn in pieces of awkward lengths (the spare-normal bookkeeping), at the
 /// detected and the portable level: KS at alpha = 0.001 (critical 1.949 / sqrt(n)), mean and variance
 /// within 5 standard errors, and the lag-1 correlation within 5 / sqrt(n).

@@ -7,37 +7,8 @@ use regularized_pf::{
     Config, Epanechnikov, Error, Gaussian, Model, Rpf, Stratified, Systematic, model::RandomWalk,
 };
 
-type V1 = SVector<f64, 1>;
-
-/// Observations of the 1-D random walk x_k = x_(k-1) + N(0, 1), z_k = x_k + N(0, 1).
-fn track(steps: usize, seed: u64) -> Vec<V1> {
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let mut x = 0.0;
-    (0..steps)
-        .map(|_| {
-            let (w, v): (f64, f64) = (
-                StandardNormal.sample(&mut rng),
-                StandardNormal.sample(&mut rng),
-            );
-            x += w;
-            V1::new(x + v)
-        })
-        .collect()
-}
-
-/// Kalman filter for the same model, prior N(0, 1): (mean, variance) per step.
-fn kalman(zs: &[V1]) -> Vec<(f64, f64)> {
-    let (mut m, mut p) = (0.0, 1.0);
-    zs.iter()
-        .map(|z| {
-            let pp = p + 1.0;
-            let k = pp / (pp + 1.0);
-            m += k * (z[0] - m);
-            p = (1.0 - k) * pp;
-            (m, p)
-        })
-        .collect()
-}
+mod common;
+use common::{V1, kalman, track};
 
 /// Mean over steps of |mean - m_KF| / sqrt(P_KF) and of |var / P_KF - 1|.
 fn errors_against_kalman(n: usize, shrinkage: bool, seed: u64) -> (f64, f64) {

@@ -9,6 +9,9 @@ use regularized_pf::{
 };
 use statrs::distribution::{Beta, ChiSquared, ContinuousCDF, Normal};
 
+mod common;
+use common::ks;
+
 /// Chi-square of total offspring counts over `reps` resamplings against N w_i per
 /// resampling. For multinomial resampling the statistic is chi-square(K - 1); the other
 /// schemes have smaller offspring variance, so the same critical value is conservative.
@@ -76,19 +79,6 @@ fn deterministic_parts_of_the_schemes() {
             assert!((c - wi).abs() <= 1.0 + 1e-12);
         }
     }
-}
-
-/// Kolmogorov-Smirnov statistic of `xs` against `cdf`.
-fn ks(mut xs: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    let n = xs.len() as f64;
-    xs.iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            let f = cdf(x);
-            (f - i as f64 / n).abs().max(((i + 1) as f64 / n - f).abs())
-        })
-        .fold(0.0, f64::max)
 }
 
 /// KS critical value at alpha = 0.001 for n draws (asymptotic, 1.949 / sqrt(n)).
