@@ -36,6 +36,100 @@ fn pow2i(k: i64) -> f64 {
     f64::from_bits((k.wrapping_add(1023) as u64) << 52)
 }
 
+/// `c[0] x^(K-1) + c[1] x^(K-2) + ... + c[K-1]` by Horner's rule, highest coefficient
+/// first (unrolled: `K` is a constant).
+#[inline(always)]
+fn horner<A: Arith, const K: usize>(x: f64, c: &[f64; K]) -> f64 {
+    let mut p = c[0];
+    for &ci in &c[1..] {
+        p = A::madd(p, x, ci);
+    }
+    p
+}
+
+/// exp: Taylor to degree 13 (`p` of `1 + r + r^2 p(r)`), remainder below 4e-18 relative
+/// on |r| <= ln(2)/2.
+const EXP_SERIES: [f64; 12] = [
+    1.0 / 6_227_020_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 39_916_800.0,
+    1.0 / 3_628_800.0,
+    1.0 / 362_880.0,
+    1.0 / 40_320.0,
+    1.0 / 5_040.0,
+    1.0 / 720.0,
+    1.0 / 120.0,
+    1.0 / 24.0,
+    1.0 / 6.0,
+    0.5,
+];
+/// ln m = 2 atanh(f) = 2 f (1 + f^2 p(f^2)), f = (m - 1) / (m + 1), |f| <= 0.1716: the
+/// odd series to f^23 leaves a remainder below 1e-18 relative.
+const LN_SERIES: [f64; 11] = [
+    1.0 / 23.0,
+    1.0 / 21.0,
+    1.0 / 19.0,
+    1.0 / 17.0,
+    1.0 / 15.0,
+    1.0 / 13.0,
+    1.0 / 11.0,
+    1.0 / 9.0,
+    1.0 / 7.0,
+    1.0 / 5.0,
+    1.0 / 3.0,
+];
+/// Box-Muller's ln: the series to f^15 (remainder below 1.2e-14 absolute).
+const LN_SERIES_SHORT: [f64; 7] = [
+    1.0 / 15.0,
+    1.0 / 13.0,
+    1.0 / 11.0,
+    1.0 / 9.0,
+    1.0 / 7.0,
+    1.0 / 5.0,
+    1.0 / 3.0,
+];
+/// sin r = r - r^3 p(r^2): Taylor to degree 17, remainder below 5e-17 on |r| <= pi/4.
+const SIN_SERIES: [f64; 8] = [
+    -1.0 / 355_687_428_096_000.0,
+    1.0 / 1_307_674_368_000.0,
+    -1.0 / 6_227_020_800.0,
+    1.0 / 39_916_800.0,
+    -1.0 / 362_880.0,
+    1.0 / 5_040.0,
+    -1.0 / 120.0,
+    1.0 / 6.0,
+];
+/// cos r = 1 - r^2 p(r^2): Taylor to degree 18, remainder below 5e-17 on |r| <= pi/4.
+const COS_SERIES: [f64; 9] = [
+    1.0 / 6_402_373_705_728_000.0,
+    -1.0 / 20_922_789_888_000.0,
+    1.0 / 87_178_291_200.0,
+    -1.0 / 479_001_600.0,
+    1.0 / 3_628_800.0,
+    -1.0 / 40_320.0,
+    1.0 / 720.0,
+    -1.0 / 24.0,
+    0.5,
+];
+/// Box-Muller's sin to degree 13 and cos to degree 14 (errors below 2.5e-14).
+const SIN_SERIES_SHORT: [f64; 6] = [
+    -1.0 / 6_227_020_800.0,
+    1.0 / 39_916_800.0,
+    -1.0 / 362_880.0,
+    1.0 / 5_040.0,
+    -1.0 / 120.0,
+    1.0 / 6.0,
+];
+const COS_SERIES_SHORT: [f64; 7] = [
+    1.0 / 87_178_291_200.0,
+    -1.0 / 479_001_600.0,
+    1.0 / 3_628_800.0,
+    -1.0 / 40_320.0,
+    1.0 / 720.0,
+    -1.0 / 24.0,
+    0.5,
+];
+
 /// How a polynomial step `a b + c` is computed: fused or separately rounded.
 pub(crate) trait Arith {
     fn madd(a: f64, b: f64, c: f64) -> f64;
@@ -121,19 +215,7 @@ pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
     let k = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
     // r = x - k ln 2 in [-0.347, 0.347]; k * LN2_HI is exact for |k| < 2^21.
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    // Taylor to degree 13: the remainder is below 4e-18 relative on |r| <= ln(2)/2.
-    let p = 1.0 / 6_227_020_800.0;
-    let p = A::madd(p, r, 1.0 / 479_001_600.0);
-    let p = A::madd(p, r, 1.0 / 39_916_800.0);
-    let p = A::madd(p, r, 1.0 / 3_628_800.0);
-    let p = A::madd(p, r, 1.0 / 362_880.0);
-    let p = A::madd(p, r, 1.0 / 40_320.0);
-    let p = A::madd(p, r, 1.0 / 5_040.0);
-    let p = A::madd(p, r, 1.0 / 720.0);
-    let p = A::madd(p, r, 1.0 / 120.0);
-    let p = A::madd(p, r, 1.0 / 24.0);
-    let p = A::madd(p, r, 1.0 / 6.0);
-    let p = A::madd(p, r, 0.5);
+    let p = horner::<A, 12>(r, &EXP_SERIES);
     let p = p * r * r + r + 1.0;
     // 2^k in two factors so that every k of the clamped range is representable; the
     // product rounds to 0 below the subnormals and to inf above f64::MAX. (The halving
@@ -165,37 +247,32 @@ pub(crate) fn ln_a<A: Arith>(x: f64) -> f64 {
     } else {
         x
     };
-    let bits = xs.to_bits();
-    // The biased exponent as a float without an integer conversion (AVX2 has none for
-    // 64-bit integers): 2^52 + e read from bits, minus 2^52.
-    let biased = f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - TWO52;
-    let e = biased - 1023.0 - if tiny { 54.0 } else { 0.0 };
-    // Mantissa in [1, 2), then into [sqrt(1/2), sqrt(2)) so that ln m is small.
-    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    let big = m > std::f64::consts::SQRT_2;
-    let m = if big { m * 0.5 } else { m };
-    let e = if big { e + 1.0 } else { e };
-    // ln m = 2 atanh(f), f = (m - 1) / (m + 1), |f| <= 0.1716: the odd series to f^23 leaves
-    // a remainder below 1e-18 relative.
-    let f = (m - 1.0) / (m + 1.0);
-    let s = f * f;
-    let p = 1.0 / 23.0;
-    let p = A::madd(p, s, 1.0 / 21.0);
-    let p = A::madd(p, s, 1.0 / 19.0);
-    let p = A::madd(p, s, 1.0 / 17.0);
-    let p = A::madd(p, s, 1.0 / 15.0);
-    let p = A::madd(p, s, 1.0 / 13.0);
-    let p = A::madd(p, s, 1.0 / 11.0);
-    let p = A::madd(p, s, 1.0 / 9.0);
-    let p = A::madd(p, s, 1.0 / 7.0);
-    let p = A::madd(p, s, 1.0 / 5.0);
-    let p = A::madd(p, s, 1.0 / 3.0);
-    let two_f = f + f;
-    let y = e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO));
+    let y = ln_normal::<A, 11>(xs, if tiny { 54.0 } else { 0.0 }, &LN_SERIES);
     // Special values last, as selects.
     let y = if x == 0.0 { f64::NEG_INFINITY } else { y };
     let y = if x == f64::INFINITY { f64::INFINITY } else { y };
     if x < 0.0 || x.is_nan() { f64::NAN } else { y }
+}
+
+/// `ln x - shift ln 2` for a positive normal float `x` (no special values): exponent and
+/// mantissa from the bits, the mantissa into [sqrt(1/2), sqrt(2)), then the atanh series
+/// `c`.
+#[inline(always)]
+fn ln_normal<A: Arith, const K: usize>(x: f64, shift: f64, c: &[f64; K]) -> f64 {
+    let bits = x.to_bits();
+    // The biased exponent as a float without an integer conversion (AVX2 has none for
+    // 64-bit integers): 2^52 + e read from bits, minus 2^52.
+    let biased = f64::from_bits(0x4330_0000_0000_0000 | ((bits >> 52) & 0x7ff)) - TWO52;
+    let e = biased - 1023.0 - shift;
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let big = m > std::f64::consts::SQRT_2;
+    let m = if big { m * 0.5 } else { m };
+    let e = if big { e + 1.0 } else { e };
+    let f = (m - 1.0) / (m + 1.0);
+    let s = f * f;
+    let p = horner::<A, K>(s, c);
+    let two_f = f + f;
+    e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO))
 }
 
 /// `ln u` for `u` in (0, 1], a normal float (Box-Muller's radius): [`ln`] without the
@@ -204,27 +281,7 @@ pub(crate) fn ln_a<A: Arith>(x: f64) -> f64 {
 /// show (tested in this module).
 #[inline(always)]
 pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
-    let bits = u.to_bits();
-    let biased = f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - TWO52;
-    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    let big = m > std::f64::consts::SQRT_2;
-    let m = if big { m * 0.5 } else { m };
-    let e = if big {
-        biased - 1022.0
-    } else {
-        biased - 1023.0
-    };
-    let f = (m - 1.0) / (m + 1.0);
-    let s = f * f;
-    let p = 1.0 / 15.0;
-    let p = A::madd(p, s, 1.0 / 13.0);
-    let p = A::madd(p, s, 1.0 / 11.0);
-    let p = A::madd(p, s, 1.0 / 9.0);
-    let p = A::madd(p, s, 1.0 / 7.0);
-    let p = A::madd(p, s, 1.0 / 5.0);
-    let p = A::madd(p, s, 1.0 / 3.0);
-    let two_f = f + f;
-    e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO))
+    ln_normal::<A, 7>(u, 0.0, &LN_SERIES_SHORT)
 }
 
 /// `(sin 2 pi t, cos 2 pi t)` for Box-Muller's angle, `t` in [0, 1): [`sin_cos_turns`]
@@ -232,30 +289,7 @@ pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
 /// absolute (tested in this module).
 #[inline(always)]
 pub(crate) fn sin_cos_turns_short<A: Arith>(t: f64) -> (f64, f64) {
-    let u = 4.0 * t + SHIFTER;
-    let q = u.to_bits().wrapping_sub(SHIFTER.to_bits());
-    let r = (4.0 * t - (u - SHIFTER)) * std::f64::consts::FRAC_PI_2;
-    let r2 = r * r;
-    let sp = -1.0 / 6_227_020_800.0;
-    let sp = A::madd(sp, r2, 1.0 / 39_916_800.0);
-    let sp = A::madd(sp, r2, -1.0 / 362_880.0);
-    let sp = A::madd(sp, r2, 1.0 / 5_040.0);
-    let sp = A::madd(sp, r2, -1.0 / 120.0);
-    let sp = A::madd(sp, r2, 1.0 / 6.0);
-    let sin = r - r * r2 * sp;
-    let cp = 1.0 / 87_178_291_200.0;
-    let cp = A::madd(cp, r2, -1.0 / 479_001_600.0);
-    let cp = A::madd(cp, r2, 1.0 / 3_628_800.0);
-    let cp = A::madd(cp, r2, -1.0 / 40_320.0);
-    let cp = A::madd(cp, r2, 1.0 / 720.0);
-    let cp = A::madd(cp, r2, -1.0 / 24.0);
-    let cp = A::madd(cp, r2, 0.5);
-    let cos = 1.0 - r2 * cp;
-    let odd = q & 1 == 1;
-    let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
-    let s = if q & 2 == 2 { -s } else { s };
-    let c = if (q + 1) & 2 == 2 { -c } else { c };
-    (s, c)
+    sin_cos_series::<A, 6, 7>(t, &SIN_SERIES_SHORT, &COS_SERIES_SHORT)
 }
 
 /// `(sin 2 pi t, cos 2 pi t)` for `t` in [0, 1] turns, branch-free.
@@ -272,31 +306,23 @@ pub fn sin_cos_turns(t: f64) -> (f64, f64) {
 
 #[inline(always)]
 pub(crate) fn sin_cos_turns_a<A: Arith>(t: f64) -> (f64, f64) {
+    sin_cos_series::<A, 8, 9>(t, &SIN_SERIES, &COS_SERIES)
+}
+
+/// `(sin 2 pi t, cos 2 pi t)` with the series `sc` (sin) and `cc` (cos).
+#[inline(always)]
+fn sin_cos_series<A: Arith, const KS: usize, const KC: usize>(
+    t: f64,
+    sc: &[f64; KS],
+    cc: &[f64; KC],
+) -> (f64, f64) {
     // Quarter turns: q = round(4 t), remainder r in [-1/8, 1/8] turn = [-pi/4, pi/4] rad.
     let u = 4.0 * t + SHIFTER;
     let q = u.to_bits().wrapping_sub(SHIFTER.to_bits());
     let r = (4.0 * t - (u - SHIFTER)) * std::f64::consts::FRAC_PI_2;
     let r2 = r * r;
-    // Taylor to degree 17 (sin) and 18 (cos): remainders below 5e-17 on |r| <= pi/4.
-    let sp = -1.0 / 355_687_428_096_000.0;
-    let sp = A::madd(sp, r2, 1.0 / 1_307_674_368_000.0);
-    let sp = A::madd(sp, r2, -1.0 / 6_227_020_800.0);
-    let sp = A::madd(sp, r2, 1.0 / 39_916_800.0);
-    let sp = A::madd(sp, r2, -1.0 / 362_880.0);
-    let sp = A::madd(sp, r2, 1.0 / 5_040.0);
-    let sp = A::madd(sp, r2, -1.0 / 120.0);
-    let sp = A::madd(sp, r2, 1.0 / 6.0);
-    let sin = r - r * r2 * sp;
-    let cp = 1.0 / 6_402_373_705_728_000.0;
-    let cp = A::madd(cp, r2, -1.0 / 20_922_789_888_000.0);
-    let cp = A::madd(cp, r2, 1.0 / 87_178_291_200.0);
-    let cp = A::madd(cp, r2, -1.0 / 479_001_600.0);
-    let cp = A::madd(cp, r2, 1.0 / 3_628_800.0);
-    let cp = A::madd(cp, r2, -1.0 / 40_320.0);
-    let cp = A::madd(cp, r2, 1.0 / 720.0);
-    let cp = A::madd(cp, r2, -1.0 / 24.0);
-    let cp = A::madd(cp, r2, 0.5);
-    let cos = 1.0 - r2 * cp;
+    let sin = r - r * r2 * horner::<A, KS>(r2, sc);
+    let cos = 1.0 - r2 * horner::<A, KC>(r2, cc);
     // Rotate by q quarter turns: (s, c) -> (c, -s) -> (-s, -c) -> (-c, s).
     let odd = q & 1 == 1;
     let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
