@@ -228,10 +228,7 @@ where
             log_total: (n as f64).ln(),
             log_norm: 0.0,
         };
-        let level = f.level;
-        for ch in &mut f.chunks {
-            ch.noise.set_level(level);
-        }
+        // Each chunk's `Noise` detected the same level as `f.level` when it was made.
         let model = &f.model;
         let level = f.level;
         for_each_chunk(

@@ -8,6 +8,7 @@ use rpf::{
     Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Stratified,
     Systematic,
 };
+use std::marker::PhantomData;
 
 use super::Prefilter;
 use crate::{Error, Level};
@@ -288,12 +289,16 @@ impl Job<'_> {
     fn with_likelihood(self, kernel: KernelKind, resampler: ResamplerKind) -> Result<Fit, Error> {
         let level = self.level;
         match level.likelihood {
-            Likelihood::Gaussian => self.with_kernel(GaussianLevel(level), kernel, resampler),
+            Likelihood::Gaussian => {
+                self.with_kernel(LevelModel::<GaussianNoise>::new(level), kernel, resampler)
+            }
             // nu = 4: the density itself is a square root and a division.
             Likelihood::StudentT { nu: 4.0 } => {
-                self.with_kernel(StudentT4Level(level), kernel, resampler)
+                self.with_kernel(LevelModel::<StudentT4Noise>::new(level), kernel, resampler)
             }
-            Likelihood::StudentT { .. } => self.with_kernel(StudentLevel(level), kernel, resampler),
+            Likelihood::StudentT { .. } => {
+                self.with_kernel(LevelModel::<StudentNoise>::new(level), kernel, resampler)
+            }
         }
     }
 
@@ -419,16 +424,25 @@ impl StaticLevel {
     }
 }
 
-/// Gaussian noise: log-likelihood `-r^2 / 2 sigma^2`.
-struct GaussianLevel(StaticLevel);
-/// Student-t noise, any nu: log-likelihood `-(nu + 1)/2 ln(1 + r^2 / nu sigma^2)` through
-/// the vectorisable polynomial `ln`.
-struct StudentLevel(StaticLevel);
-/// Student-t noise with nu = 4: the likelihood itself, `(1 + r^2 / 4 sigma^2)^-2.5`.
-struct StudentT4Level(StaticLevel);
+/// The static level with a noise likelihood `N`: one batch model for the three
+/// likelihoods, which differ only in what `weigh` writes.
+struct LevelModel<N>(StaticLevel, PhantomData<fn() -> N>);
 
-impl BatchModel<1> for GaussianLevel {
+impl<N> LevelModel<N> {
+    fn new(level: StaticLevel) -> Self {
+        Self(level, PhantomData)
+    }
+}
+
+/// What a noise likelihood writes for the residuals `z - x` of a block of particles.
+trait LevelNoise {
+    const WEIGHTS: Weights;
+    fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]);
+}
+
+impl<N: LevelNoise> BatchModel<1> for LevelModel<N> {
     type Observation = f64;
+    const WEIGHTS: Weights = N::WEIGHTS;
     fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
         self.0.initial(x, noise);
     }
@@ -438,7 +452,23 @@ impl BatchModel<1> for GaussianLevel {
     }
     #[inline(always)]
     fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
-        let c = -0.5 * self.0.inv_sigma2;
+        N::weigh(&self.0, x, *z, out);
+    }
+}
+
+/// Gaussian noise: log-likelihood `-r^2 / 2 sigma^2`.
+struct GaussianNoise;
+/// Student-t noise, any nu: log-likelihood `-(nu + 1)/2 ln(1 + r^2 / nu sigma^2)` through
+/// the vectorisable polynomial `ln`.
+struct StudentNoise;
+/// Student-t noise with nu = 4: the likelihood itself, `(1 + r^2 / 4 sigma^2)^-2.5`.
+struct StudentT4Noise;
+
+impl LevelNoise for GaussianNoise {
+    const WEIGHTS: Weights = Weights::Log;
+    #[inline(always)]
+    fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
+        let c = -0.5 * level.inv_sigma2;
         for (o, &v) in out.iter_mut().zip(x) {
             let r = z - v;
             *o = c * r * r;
@@ -446,19 +476,12 @@ impl BatchModel<1> for GaussianLevel {
     }
 }
 
-impl BatchModel<1> for StudentLevel {
-    type Observation = f64;
-    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
-        self.0.initial(x, noise);
-    }
+impl LevelNoise for StudentNoise {
+    const WEIGHTS: Weights = Weights::Log;
     #[inline(always)]
-    fn propagate(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
-        self.0.propagate(x, noise);
-    }
-    #[inline(always)]
-    fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
+    fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
         // Constant terms dropped: they cancel in the weights.
-        let (a, c) = (self.0.inv_nu_sigma2, -self.0.half_nu_plus_one);
+        let (a, c) = (level.inv_nu_sigma2, -level.half_nu_plus_one);
         for (o, &v) in out.iter_mut().zip(x) {
             let r = z - v;
             *o = c * rpf::fastmath::ln(1.0 + r * r * a);
@@ -466,19 +489,11 @@ impl BatchModel<1> for StudentLevel {
     }
 }
 
-impl BatchModel<1> for StudentT4Level {
-    type Observation = f64;
+impl LevelNoise for StudentT4Noise {
     const WEIGHTS: Weights = Weights::Linear;
-    fn initial(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
-        self.0.initial(x, noise);
-    }
     #[inline(always)]
-    fn propagate(&self, [x]: [&mut [f64]; 1], noise: &mut Noise) {
-        self.0.propagate(x, noise);
-    }
-    #[inline(always)]
-    fn weigh(&self, [x]: [&[f64]; 1], z: &f64, out: &mut [f64]) {
-        let a = self.0.inv_nu_sigma2;
+    fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
+        let a = level.inv_nu_sigma2;
         for (o, &v) in out.iter_mut().zip(x) {
             let r = z - v;
             let b = 1.0 + r * r * a;
