@@ -101,47 +101,18 @@ fn step(c: &mut Criterion) {
         g.measurement_time(Duration::from_secs(if n >= 1_000_000 { 4 } else { 2 }))
             .warm_up_time(Duration::from_millis(500))
             .sample_size(10);
-        baseline_case::<1>(&mut g, n);
-        rpf_case::<1, _, _>(&mut g, "scalar", n, Gaussian, Systematic);
-        batch_case(
-            &mut g,
-            "batch",
-            n,
-            walk::<1>(),
-            Gaussian,
-            Systematic,
-            Parallel::Never,
-        );
-        batch_case(
-            &mut g,
-            &threads,
-            n,
-            walk::<1>(),
-            Gaussian,
-            Systematic,
-            Parallel::Always,
-        );
-        baseline_case::<3>(&mut g, n);
-        rpf_case::<3, _, _>(&mut g, "scalar", n, Gaussian, Systematic);
-        batch_case(
-            &mut g,
-            "batch",
-            n,
-            walk::<3>(),
-            Gaussian,
-            Systematic,
-            Parallel::Never,
-        );
-        batch_case(
-            &mut g,
-            &threads,
-            n,
-            walk::<3>(),
-            Gaussian,
-            Systematic,
-            Parallel::Always,
-        );
+        engines::<1>(&mut g, n, &threads);
+        engines::<3>(&mut g, n, &threads);
         g.finish();
+    }
+}
+
+/// Baseline, scalar filter, batch engine on one thread and on the pool, at one size.
+fn engines<const D: usize>(g: &mut Group<'_>, n: usize, threads: &str) {
+    baseline_case::<D>(g, n);
+    rpf_case::<D, _, _>(g, "scalar", n, Gaussian, Systematic);
+    for (name, parallel) in [("batch", Parallel::Never), (threads, Parallel::Always)] {
+        batch_case(g, name, n, walk::<D>(), Gaussian, Systematic, parallel);
     }
 }
 
