@@ -752,9 +752,9 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
 }
 
 /// Weight sums and moments of `x - shift`: one pass per sum, each a plain loop with
-/// LANES independent accumulators. (One fused pass over all the sums kept
-/// 2 + D + D (D + 1) / 2 lane arrays alive, which LLVM spilled: at D = 3 it cost 4 ns
-/// per particle against 1 ns for the separate passes over the L1-resident columns.)
+/// LANES independent accumulators over the L1-resident columns. (One fused pass over all
+/// the sums kept 2 + D + D (D + 1) / 2 lane arrays alive, which LLVM spilled: the separate
+/// passes took a D = 3 step from 28.9 to 25.7 ns per particle, D = 1 from 8.4 to 7.9.)
 #[inline(always)]
 fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<D> {
     let mut out = Sums::<D>::ZERO;
