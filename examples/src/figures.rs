@@ -78,6 +78,14 @@ pub fn write_svg(
             .configure_mesh()
             .x_desc(panel.x_label.as_str())
             .y_desc(panel.y_label.as_str())
+            // Whole-number ticks (positions, degrees, seconds) without a trailing ".0".
+            .x_label_formatter(&|v| {
+                if v.fract() == 0.0 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v}")
+                }
+            })
             .draw()?;
         for s in &panel.series {
             let color = s.color;
