@@ -114,16 +114,20 @@ pub struct Args {
     /// too): still intervals are detected, then solved orientation-free.
     #[arg(long, conflicts_with = "input")]
     pub log: Option<String>,
-    /// Log: the three accelerometer column names, comma-separated [default: ax,ay,az].
+    /// Log: the three accelerometer column names, comma-separated, or their 1-based
+    /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az].
     #[arg(long, value_delimiter = ',')]
     pub columns: Option<Vec<String>>,
-    /// Log: name of the time column [default: t, time or timestamp, whichever is present].
+    /// Log: name of the time column, or its 1-based position in a file without a header
+    /// [default: t, time or timestamp, whichever is present; none in a headerless file
+    /// read with --rate].
     #[arg(long)]
     pub time_column: Option<String>,
     /// Log: unit of the time column [default: s].
     #[arg(long, value_enum)]
     pub time_unit: Option<TimeUnitArg>,
-    /// Log: sample rate in Hz, for logs without a time column (time = row / rate).
+    /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
+    /// headerless file read with --rate has no time column unless --time-column names one.
     #[arg(long)]
     pub rate: Option<f64>,
     /// Orientation-free model [default: auto].

@@ -228,3 +228,35 @@ fn log_reader_errors_name_line_and_column() {
     assert_eq!(ok.samples[1].x, 0.5);
     assert_eq!(ok.t[1], 0.01);
 }
+
+/// The MPU-9150 logs as recorded (`ax ay az wx wy wz`, no header, no time column, 100 Hz):
+/// a rate means there is no time column, and columns can be named by 1-based position.
+#[test]
+fn headerless_logs_with_a_rate_and_positional_columns() {
+    let text = "-8.42090 0.06710 5.24511 0.03515 0.00213 0.04155\n\
+                -8.47839 -0.01432 5.18763 0.03089 0.00107 0.02983\n\
+                -8.37774 -0.04787 5.04391 0.02876 -0.00426 0.02663\n";
+    let rate = io::LogFormat::default().with_rate(100.0).unwrap();
+    let log = io::parse_log(text.as_bytes(), "imu0.log", &rate).unwrap();
+    assert_eq!(log.t, vec![0.0, 0.01, 0.02]);
+    assert_eq!(log.samples[1], Vector3::new(-8.47839, -0.01432, 5.18763));
+    // The gyroscope columns as if they were the accelerometer's, by position.
+    let fmt = rate.clone().with_columns(["4", "5", "6"]);
+    let log = io::parse_log(text.as_bytes(), "imu0.log", &fmt).unwrap();
+    assert_eq!(log.samples[2], Vector3::new(0.02876, -0.00426, 0.02663));
+    // Without a rate the first column is time (imu_tk's layout) ...
+    let imu_tk = "0.00 0 0 1\n0.01 0 0 1\n";
+    let log = io::parse_log_csv(imu_tk.as_bytes(), "t.txt").unwrap();
+    assert_eq!((log.t[1], log.samples[1].z), (0.01, 1.0));
+    // ... and a time column named by position wins over the rate.
+    let fmt = rate.with_time_column("1").with_columns(["2", "3", "4"]);
+    let log = io::parse_log(imu_tk.as_bytes(), "t.txt", &fmt).unwrap();
+    assert_eq!(log.t, vec![0.0, 0.01]);
+    // Positions beyond the row, and names where no header can hold them, are errors.
+    let far = io::LogFormat::default().with_rate(100.0).unwrap().with_columns(["5", "6", "7"]);
+    let e = io::parse_log(text.as_bytes(), "imu0.log", &far).unwrap_err();
+    assert!(e.to_string().contains("found 6 numbers, the layout needs 7"), "{e}");
+    let named = io::LogFormat::default().with_columns(["acc_x", "acc_y", "acc_z"]);
+    let e = io::parse_log(text.as_bytes(), "imu0.log", &named).unwrap_err();
+    assert!(e.to_string().contains("1-based position"), "{e}");
+}

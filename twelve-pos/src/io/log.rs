@@ -10,7 +10,8 @@
 //! - comma, semicolon, tab or whitespace separators, detected from the header line (a
 //!   semicolon file may use decimal commas);
 //! - no header at all when every line is numbers: `t ax ay az [gx gy gz ...]` (the imu_tk
-//!   layout), or `ax ay az` with a rate.
+//!   layout), or with a rate `ax ay az [wx wy wz ...]` (no time column unless one is named
+//!   by its 1-based position); columns may be named by 1-based position (`"2"`).
 //!
 //! The separators are split by hand rather than with the `csv` crate because whitespace
 //! runs and free-form preambles are outside what a CSV parser accepts; no log format
@@ -112,13 +113,17 @@ const TIME_NAMES: [&str; 3] = ["t", "time", "timestamp"];
 
 impl LogFormat {
     /// Names of the x, y, z accelerometer columns (case-insensitive; default `ax, ay, az`).
+    /// In a file without a header, 1-based positions written as numbers (`["2", "3",
+    /// "4"]`) name the columns instead.
     pub fn with_columns(mut self, names: [&str; 3]) -> Self {
         self.columns = names.map(|n| n.trim().to_ascii_lowercase());
         self
     }
 
     /// Name of the time column (default: `t`, `time` or `timestamp`, whichever is present).
-    /// A named column must exist.
+    /// A named column must exist. In a file without a header, its 1-based position
+    /// (`"1"`); without a header and with a rate, the file has no time column unless this
+    /// names one.
     pub fn with_time_column(mut self, name: &str) -> Self {
         self.time_column = Some(name.trim().to_ascii_lowercase());
         self
@@ -130,13 +135,24 @@ impl LogFormat {
         self
     }
 
-    /// Sample rate in Hz, used when the log has no time column (time = row / rate).
+    /// Sample rate in Hz, used when the log has no time column (time = row / rate). A
+    /// headerless file read with a rate has no time column unless
+    /// [`with_time_column`](Self::with_time_column) names its position.
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] unless finite and > 0.
     pub fn with_rate(mut self, hz: f64) -> Result<Self, Error> {
         self.rate_hz = Some(crate::setting::positive("rate", hz)?);
         Ok(self)
+    }
+}
+
+impl LogFormat {
+    /// The accelerometer columns as 0-based positions, when all three are given as 1-based
+    /// numbers.
+    fn positions(&self) -> Option<[usize; 3]> {
+        let [x, y, z] = &self.columns;
+        Some([position_of(x)?, position_of(y)?, position_of(z)?])
     }
 }
 
@@ -472,9 +488,18 @@ fn header_or_data(
     if !numeric {
         return Ok(Found::Neither);
     }
-    let custom = format.columns != LogFormat::default().columns || format.time_column.is_some();
-    if let Some((n, h)) = header_like {
-        // Numbers after a line with words: that line was meant as the header.
+    let positional = format.positions();
+    if positional.is_none() && format.columns != LogFormat::default().columns {
+        return Err(csv_error(
+            source,
+            line,
+            0,
+            "data before any header naming the columns given with --columns; a file without a header takes --columns by 1-based position (e.g. --columns 2,3,4)".into(),
+        ));
+    }
+    if let (Some((n, h)), None) = (header_like, positional) {
+        // Numbers after a line with words: that line was meant as the header (with
+        // columns by position, a header that names other things is just skipped).
         let [x, y, z] = &format.columns;
         return Err(csv_error(
             source,
@@ -485,32 +510,46 @@ fn header_or_data(
             ),
         ));
     }
-    match (cells.len(), format.rate_hz) {
-        _ if custom => Err(csv_error(
-            source,
-            line,
-            0,
-            "data before any header naming the columns given with --columns / --time-column".into(),
-        )),
-        (n, _) if n >= 4 => Ok(Found::Headerless(Layout {
-            sep,
-            accel: [1, 2, 3],
-            clock: Clock::Column(0, format.time_unit.unwrap_or_default()),
-        })),
-        (3, Some(hz)) => Ok(Found::Headerless(Layout {
-            sep,
-            accel: [0, 1, 2],
-            clock: Clock::Rate(hz),
-        })),
-        (n, _) => Err(csv_error(
+    let unit = format.time_unit.unwrap_or_default();
+    let clock = match (&format.time_column, format.rate_hz) {
+        (Some(name), _) => match position_of(name) {
+            Some(i) => Clock::Column(i, unit),
+            None => {
+                return Err(csv_error(
+                    source,
+                    line,
+                    0,
+                    format!("no header line, so the time column '{name}' cannot be found by name; give its 1-based position (e.g. --time-column 1)"),
+                ));
+            }
+        },
+        // A rate says there is no time column (the MPU-9150 logs: `ax ay az wx wy wz`).
+        (None, Some(hz)) => Clock::Rate(hz),
+        (None, None) => Clock::Column(0, unit),
+    };
+    let accel = positional.unwrap_or(match clock {
+        Clock::Column(0, _) => [1, 2, 3],
+        _ => [0, 1, 2],
+    });
+    let lay = Layout { sep, accel, clock };
+    if cells.len() < lay.width() {
+        let n = cells.len();
+        return Err(csv_error(
             source,
             line,
             0,
             format!(
-                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' with --rate; found {n} numbers"
+                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' with --rate (other columns after them), or the columns by 1-based position with --columns (and --time-column); found {n} numbers, the layout needs {}",
+                lay.width()
             ),
-        )),
+        ));
     }
+    Ok(Found::Headerless(lay))
+}
+
+/// A 1-based column position written as a name (`"2"`), 0-based.
+fn position_of(name: &str) -> Option<usize> {
+    name.trim().parse::<usize>().ok().filter(|&p| p >= 1).map(|p| p - 1)
 }
 
 /// A number cell; with a semicolon separator a decimal comma is accepted too.
