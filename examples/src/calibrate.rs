@@ -130,6 +130,12 @@ pub struct Args {
     /// headerless file read with --rate has no time column unless --time-column names one.
     #[arg(long)]
     pub rate: Option<f64>,
+    /// Log: also score the poses by K-fold cross-validation (poses i mod K held out, the
+    /// first pose always kept): held-out norm error per pose and pooled rms (mg) for the
+    /// chosen model and the fixed full and scale models, on stdout and in the JSON
+    /// (`cross_validation`). K defaults to 5.
+    #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K")]
+    pub cross_validate: Option<usize>,
     /// Orientation-free model [default: auto].
     #[arg(long, value_enum)]
     pub model: Option<ModelArg>,
@@ -414,8 +420,12 @@ pub(crate) fn calibrate_file(
     let solver = solver(args, method)?;
     let prefilter = prefilter(args)?;
     if !is_static {
-        let (cal, intervals) = from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
-        let file = json_file(args, &cal, table, prefilter.name(), Some(intervals));
+        let (cal, intervals, cv) =
+            from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
+        let mut file = json_file(args, &cal, table, prefilter.name(), Some(intervals));
+        if let Some(cv) = cv {
+            file.extra.insert("cross_validation".into(), cv);
+        }
         return Ok((cal, file));
     }
     let samples = io::read_static_csv(path, table.len())?;
@@ -656,15 +666,22 @@ fn human(d: Duration) -> String {
     }
 }
 
+/// The log's result: the calibration, its intervals and its cross-validation (JSON).
+type LogResult = (
+    Calibration,
+    Vec<serde_json::Value>,
+    Option<serde_json::Value>,
+);
+
 /// Calibrates from a continuous log: detects the still intervals, reduces and solves
-/// them; returns the calibration and the intervals for the JSON.
+/// them; returns the calibration, the intervals and the cross-validation for the JSON.
 fn from_log(
     args: &Args,
     path: &str,
     prefilter: &dyn Prefilter,
     solver: &dyn Solver,
     report: &Streams,
-) -> Result<(Calibration, Vec<serde_json::Value>), Box<dyn std::error::Error>> {
+) -> Result<LogResult, Box<dyn std::error::Error>> {
     let log = io::read_log(path, &log_format(args)?)?;
     let found = detector(args)?
         .detect(&log)
@@ -706,7 +723,45 @@ fn from_log(
         .zip(&lv)
         .map(|(iv, l)| interval_json(iv, l))
         .collect();
-    Ok((cal, intervals))
+    let cv = match args.cross_validate {
+        Some(k) => Some(cross_validation(solver, &lv, k, report)?),
+        None => None,
+    };
+    Ok((cal, intervals, cv))
+}
+
+/// `--cross-validate K`: the chosen solver and the fixed full and scale models scored on
+/// held-out poses, printed and as JSON.
+fn cross_validation(
+    solver: &dyn Solver,
+    lv: &[Level],
+    folds: usize,
+    report: &Streams,
+) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
+    let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
+    let scale = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Scale));
+    let candidates: [(&str, &dyn Solver); 3] =
+        [("chosen", solver), ("full", &full), ("scale", &scale)];
+    report.say(&format!(
+        "cross-validation, {folds} folds (poses i mod {folds} held out, pose 1 kept): held-out norm error, mg"
+    ));
+    let mut json = serde_json::Map::new();
+    for (name, s) in candidates {
+        match twelve_pos::validate::cross_validate(s, lv, folds) {
+            Ok(cv) => {
+                let z = cv
+                    .z_rms
+                    .map_or(String::new(), |z| format!(", rms of error / stated {z:.2}"));
+                report.say(&format!("  {name:6}: rms {:.3} mg{z}", cv.rms_mg));
+                json.insert(name.into(), serde_json::to_value(&cv)?);
+            }
+            Err(e) => {
+                report.say(&format!("  {name:6}: not scored: {e}"));
+                json.insert(name.into(), serde_json::json!({ "error": e.to_string() }));
+            }
+        }
+    }
+    Ok(serde_json::Value::Object(json))
 }
 
 /// One detected interval in the JSON: times (s), sample count and the level it gave.

@@ -453,7 +453,7 @@ fn a_batch_of_200_units_names_each_failure() {
                 status == "error" && reason.contains(&format!("{name}.csv:500:3:"))
             }
             UnitKind::Empty => status == "error" && reason.contains("empty file"),
-            UnitKind::Motion => status == "error" && reason.contains("not still"),
+            UnitKind::Motion => status == "error" && reason.contains("no still period"),
         };
         assert!(ok, "{name} ({kind:?}): {status}, {reason}");
         // Every calibrated unit has its JSON; the failed readings have none.
@@ -596,15 +596,25 @@ fn allan_then_calibrate_with_the_noise_model() {
         svg.contains("slope -1/2") && svg.contains("cluster time"),
         "labels"
     );
-    // A log that starts moving: refused without a noise model (its first seconds are
-    // not still), calibrated with one.
+    // A log that starts moving: calibrated with the noise learnt from the whole log, and
+    // with a noise model; the initial-still rule of the live session is not used by --log.
     examples::write_consumer_log(&p("consumer.csv"), 3).unwrap();
     let text = std::fs::read_to_string(p("consumer.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let cut: Vec<&str> = lines[..4].iter().chain(&lines[3604..]).copied().collect();
     std::fs::write(p("moving.csv"), cut.join("\n") + "\n").unwrap();
-    let err = run_with(&["--log", &p("moving.csv"), "--rate", "100", "--quiet"]).unwrap_err();
-    assert!(err.contains("not still"), "{err}");
+    run_with(&[
+        "--log",
+        &p("moving.csv"),
+        "--rate",
+        "100",
+        "--quiet",
+        "--output",
+        &p("moving_own.json"),
+    ])
+    .unwrap();
+    let own = twelve_pos::io::read_calibration_json(p("moving_own.json")).unwrap();
+    assert!(own.extra["intervals"].as_array().unwrap().len() >= 8);
     run_with(&[
         "--log",
         &p("moving.csv"),

@@ -2,23 +2,42 @@
 //!
 //! **Rule.** For each sample the moving variance of each axis over a centred window of
 //! `window_s` seconds is summed over the axes, `v_k = var_x + var_y + var_z` (sensor
-//! units squared). The noise level `v_0` is the median of `v_k` over the initial still
-//! period (`initial_still_s`, during which the user must hold the sensor still); a sample
-//! is still when `v_k < threshold_factor * v_0`. Runs of still samples at least
-//! `min_duration_s` long, trimmed by half a window at each end (where the window still
-//! straddles motion), are the intervals. This is the detector of Tedaldi, Pretto &
-//! Menegatti (ICRA 2014) with its threshold tied to the measured noise, so it works in any
-//! unit without tuning.
+//! units squared). A sample is still when `v_k < threshold_factor * v_0`. Runs of still
+//! samples at least `min_duration_s` long, trimmed by half a window at each end (where the
+//! window still straddles motion), are the intervals. This is the detector of Tedaldi,
+//! Pretto & Menegatti (ICRA 2014) with its threshold tied to the measured noise, so it
+//! works in any unit without tuning.
 //!
-//! **Defaults and how they adapt.** Window 0.25 s, factor 4, minimum 0.5 s, initial period
-//! 2 s. The window is converted to samples with the log's own median sampling interval
-//! (25 samples at 100 Hz), and never fewer than 7 samples (at 10 Hz it spans 0.7 s), so
-//! that the moving variance of pure noise stays well below 4x its median. The threshold
-//! follows the noise of the initial still period, in whatever unit the log is in. A pose
-//! loses one window to smear and trim (0.25 s at each end), so poses held 1.5 s give
-//! intervals of about 1 s; measured on simulated consumer sessions (4 mg noise, 1.5-2 s
-//! holds, 0.6-1 s moves, 25-400 Hz) every pose was found and no interval reached into a
-//! move. The previous 0.5 s window with a 1 s minimum lost every 1.5 s pose.
+//! **The noise level `v_0` comes from the whole log** (default): it is the fixed point of
+//! `v_0 = median{v_k : v_k < threshold_factor * v_0}`, started from the 2 % quantile of
+//! `v_k` (the quietest windows) and floored at the variance of the log's quantisation step.
+//! For white noise this is the noise itself (the median of a 24-dof moving variance is
+//! 0.97 of its mean, and the cut at 4x removes almost nothing); where hand tremor, not the
+//! sensor, sets the floor of a held pose (a 1e-4 g sensor in a hand), the typical held
+//! window is what the fixed point finds, so the threshold follows the hand. The log may
+//! start moving: nothing is assumed about its first seconds. Measured on the five real
+//! MPU-9150 sessions of `../shared/data/mpu9150-mikoff/` (README): `v_0` within 10 % of
+//! the median over their initial still second, 22 poses found in each.
+//!
+//! **Checks on each interval** (whole-log noise level only): its overall scatter must be
+//! close to its windowed one (at most 3x: a slow turn inside an interval fails this and the
+//! interval is dropped), and adjacent intervals whose levels agree within the still noise
+//! (`|m_1 - m_2|^2 < v_0`, with the samples between them at that level too) and that are
+//! less than 1 s apart are one pose split by a twitch, and are merged. A log where no
+//! interval survives is refused ("no still period").
+//!
+//! **Defaults and how they adapt.** Window 0.25 s, factor 4, minimum 0.5 s. The window is
+//! converted to samples with the log's own median sampling interval (25 samples at
+//! 100 Hz), and never fewer than 7 samples (at 10 Hz it spans 0.7 s), so that the moving
+//! variance of pure noise stays well below 4x its median. A pose loses one window to smear
+//! and trim (0.25 s at each end), so poses held 1.5 s give intervals of about 1 s;
+//! measured on simulated consumer sessions (4 mg noise, 1.5-2 s holds, 0.6-1 s moves,
+//! 25-400 Hz) every pose was found and no interval reached into a move.
+//!
+//! **The initial-still rule** ([`Detector::with_initial_still`], and always in the live
+//! session, which cannot see the future): `v_0` is the median of `v_k` over the first
+//! seconds, during which the user must hold the sensor still; no interval checks or
+//! merging, so a stream and the whole log give the same intervals to the last digit.
 
 use nalgebra::Vector3;
 
@@ -31,6 +50,8 @@ pub struct Detector {
     threshold_factor: f64,
     min_duration_s: f64,
     initial_still_s: f64,
+    /// Whether the noise level comes from the initial still period (else the whole log).
+    from_start: bool,
     /// Summed per-axis white-noise variance per sample, when known from a noise model.
     known_variance: Option<f64>,
 }
@@ -42,6 +63,7 @@ impl Default for Detector {
             threshold_factor: 4.0,
             min_duration_s: 0.5,
             initial_still_s: 2.0,
+            from_start: false,
             known_variance: None,
         }
     }
@@ -91,12 +113,15 @@ impl Detector {
         Ok(self)
     }
 
-    /// Length of the initial still period in seconds (default 2).
+    /// Learn the noise level from an initial still period of this many seconds instead of
+    /// the whole log (the rule of the live session; see the module docs). Default: the
+    /// whole log; the live session's period is 2 s unless set here.
     ///
     /// # Errors
     /// [`Error::InvalidSetting`].
     pub fn with_initial_still(mut self, seconds: f64) -> Result<Self, Error> {
         self.initial_still_s = crate::setting::positive("initial_still_s", seconds)?;
+        self.from_start = true;
         Ok(self)
     }
 
@@ -128,9 +153,16 @@ impl Detector {
         self.min_duration_s
     }
 
-    /// Length of the initial still period, s.
+    /// Length of the initial still period, s (used by the live session, and by
+    /// [`detect`](Self::detect) after [`with_initial_still`](Self::with_initial_still)).
     pub fn initial_still_s(&self) -> f64 {
         self.initial_still_s
+    }
+
+    /// Whether [`detect`](Self::detect) learns the noise from the initial still period
+    /// (`true` after [`with_initial_still`](Self::with_initial_still)) or the whole log.
+    pub fn noise_from_start(&self) -> bool {
+        self.from_start
     }
 
     /// The summed per-sample noise variance from a noise model, when given.
@@ -142,9 +174,10 @@ impl Detector {
     ///
     /// # Errors
     /// [`Error::BadLog`] for irregular timestamps or gaps (more than 50 % off the median
-    /// sample period), a log shorter than the initial period, or an initial period that is
-    /// not still (its overall scatter above 3x the windowed one, its halves' means apart by
-    /// more than the noise allows, or another stretch of the log 25x quieter);
+    /// sample period), a constant log, a log with no still period; with the initial-still
+    /// rule, a log shorter than the initial period, or an initial period that is not still
+    /// (its overall scatter above 3x the windowed one, its halves' means apart by more than
+    /// the noise allows, or another stretch of the log 25x quieter);
     /// [`Error::TooFewPositions`] when no interval is found.
     ///
     /// # Example
@@ -202,6 +235,11 @@ impl Detector {
                 });
             }
             return found(out);
+        }
+        if !self.from_start {
+            let v0 = log_noise(&log.samples, &v[half..n - half])?;
+            let runs = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
+            return self.checked(log, &v, runs, v0);
         }
         let n_init = samples_in(self.initial_still_s, dt);
         if n_init < window {
@@ -321,6 +359,135 @@ impl Detector {
         }
         Ok(out)
     }
+}
+
+impl Detector {
+    /// The whole-log rule's interval checks: drop intervals whose overall scatter is more
+    /// than 3x their windowed one (motion inside), merge neighbours that are one pose.
+    fn checked(
+        &self,
+        log: &Log,
+        v: &[f64],
+        runs: Vec<StillInterval>,
+        v0: f64,
+    ) -> Result<Vec<StillInterval>, Error> {
+        let total = runs.len();
+        let mut kept: Vec<StillInterval> = Vec::with_capacity(total);
+        for iv in runs {
+            let own = crate::prefilter::median_in_place(&mut v[iv.start..iv.end].to_vec());
+            let scatter = iv.level.spread.norm_squared();
+            // Written so that a NaN rejects.
+            if !(scatter <= 3.0 * own.max(v0) + f64::MIN_POSITIVE) {
+                continue;
+            }
+            match kept.last_mut() {
+                Some(prev) if same_pose(log, prev, &iv, v0) => {
+                    *prev = interval(log, prev.start, iv.end)?;
+                }
+                _ => kept.push(iv),
+            }
+        }
+        if kept.is_empty() && total > 0 {
+            return Err(Error::BadLog {
+                reason: format!(
+                    "no still period: {} of the log drift{} (overall scatter more than 3x the windowed variance, still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose",
+                    if total == 1 {
+                        "the quietest stretch".to_string()
+                    } else {
+                        format!("all {total} quietest stretches")
+                    },
+                    if total == 1 { "s" } else { "" },
+                ),
+            });
+        }
+        found(kept)
+    }
+}
+
+/// Whether interval `b` (after `a`) is the same pose as `a`: less than 1 s between them,
+/// levels within the still noise of each other, and the samples between at that level.
+fn same_pose(log: &Log, a: &StillInterval, b: &StillInterval, v0: f64) -> bool {
+    if b.t_start - a.t_end >= 1.0 {
+        return false;
+    }
+    let close = |m: &Vector3<f64>| (m - a.level.mean).norm_squared() < v0;
+    let gap = &log.samples[a.end..b.start];
+    let gap_mean = if gap.is_empty() {
+        a.level.mean
+    } else {
+        gap.iter().sum::<Vector3<f64>>() / gap.len() as f64
+    };
+    close(&b.level.mean) && close(&gap_mean)
+}
+
+/// The interval `[a, b)` of `log` with its mean level.
+fn interval(log: &Log, a: usize, b: usize) -> Result<StillInterval, Error> {
+    Ok(StillInterval {
+        start: a,
+        end: b,
+        t_start: log.t[a],
+        t_end: log.t[b - 1],
+        level: Mean.estimate(a as u64, &log.samples[a..b])?,
+    })
+}
+
+/// Fraction of the full windows from whose quantile the fixed point starts (the quietest
+/// windows).
+const QUIET_QUANTILE: f64 = 0.02;
+
+/// The whole log's still-noise level `v_0` (see the module docs): the fixed point of
+/// `v_0 = median{v < 4 v_0}` over the full windows `v`, from their 2 % quantile, floored
+/// at the quantisation variance.
+fn log_noise(samples: &[Vector3<f64>], v: &[f64]) -> Result<f64, Error> {
+    let floor = quantisation_variance(samples);
+    let mut sorted: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let Some(&q) = sorted.get((QUIET_QUANTILE * sorted.len() as f64) as usize) else {
+        return Err(Error::BadLog {
+            reason: "no full detection window in the log".into(),
+        });
+    };
+    let mut v0 = q.max(floor);
+    if !(v0 > 0.0) {
+        return Err(Error::BadLog {
+            reason: "the log is constant (every reading the same on all three axes): no noise to learn the still threshold from; is the sensor connected, and are these the accelerometer columns?".into(),
+        });
+    }
+    // Monotone from below: the median of a longer prefix is not smaller, so this rises to
+    // the smallest fixed point above the start and stops on the sorted values' grid.
+    for _ in 0..100 {
+        let count = sorted.partition_point(|&x| x < 4.0 * v0);
+        let next = if count == 0 {
+            v0
+        } else {
+            sorted[count / 2].max(floor)
+        };
+        if next <= v0 {
+            break;
+        }
+        v0 = next;
+    }
+    Ok(v0)
+}
+
+/// The summed per-axis variance of uniform quantisation, `sum delta_k^2 / 12`, with
+/// `delta_k` the smallest non-zero step between consecutive readings of axis k (0 for an
+/// axis that never changes).
+fn quantisation_variance(samples: &[Vector3<f64>]) -> f64 {
+    (0..3)
+        .map(|k| {
+            let step = samples
+                .windows(2)
+                .map(|w| (w[1][k] - w[0][k]).abs())
+                .filter(|d| *d > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            if step.is_finite() {
+                step * step / 12.0
+            } else {
+                0.0
+            }
+        })
+        .sum()
 }
 
 /// Samples in `seconds` at interval `dt`, rounded. A relative nudge of 1e-9 settles the

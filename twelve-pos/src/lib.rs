@@ -71,6 +71,7 @@ pub mod quality;
 pub mod report;
 mod setting;
 pub mod solver;
+pub mod validate;
 
 pub use calibration::{Calibration, CalibrationFile, GroupEstimate};
 pub use error::Error;

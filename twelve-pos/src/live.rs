@@ -1,6 +1,9 @@
 //! Still detection sample by sample, for a live session: the same rule and the same
-//! arithmetic as [`Detector::detect`](crate::detect::Detector::detect), so a stream gives
-//! the intervals and levels that the whole log gives, to the last digit, in memory that
+//! arithmetic as [`Detector::detect`](crate::detect::Detector::detect) with the
+//! initial-still rule ([`Detector::with_initial_still`]: a stream cannot learn its noise
+//! from data it has not seen yet, so it learns it from its first seconds, 2 s unless set),
+//! so a stream gives the intervals and levels that the whole log gives under that rule, to
+//! the last digit, in memory that
 //! does not grow with the stream (a ring of one window, the first seconds for the noise
 //! level, and a constant-size [`LevelAccumulator`] for the pose being held).
 
@@ -35,7 +38,7 @@ pub type Pose = StillInterval;
 ///     poses.extend(online.push(*t, *a)?);
 /// }
 /// poses.extend(online.finish()?);
-/// let batch = Detector::default().detect(&Log { t: rec.t, samples: rec.samples })?;
+/// let batch = Detector::default().with_initial_still(2.0)?.detect(&Log { t: rec.t, samples: rec.samples })?;
 /// assert_eq!(poses, batch);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```

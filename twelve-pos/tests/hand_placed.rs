@@ -243,7 +243,7 @@ fn failure_cases_say_what_to_record() {
         })
         .unwrap_err();
     assert!(
-        matches!(&e, Error::BadLog { reason } if reason.contains("resting untouched")),
+        matches!(&e, Error::BadLog { reason } if reason.contains("no still period")),
         "{e}"
     );
     // Gaps and irregular timestamps.

@@ -246,9 +246,13 @@ fn a_tiny_initial_still_period_is_refused_not_trusted() {
             "{s}: {e}"
         );
     }
-    // And with a long enough period, the turning log is still refused.
-    let e = Detector::default().detect(&log).unwrap_err();
+    // And with a long enough period, the turning log is still refused ...
+    let det = Detector::default().with_initial_still(2.0).unwrap();
+    let e = det.detect(&log).unwrap_err();
     assert!(e.to_string().contains("not still"), "{e}");
+    // ... and by the whole-log rule (the default), which finds no still period in it.
+    let e = Detector::default().detect(&log).unwrap_err();
+    assert!(e.to_string().contains("no still period"), "{e}");
 }
 
 #[test]

@@ -55,9 +55,11 @@ fn streamed_poses_equal_the_batch_ones() {
                 samples: rec.samples,
             }
         };
+        // The stream learns its noise from the first 2 s; so does the batch rule compared.
+        let start = Detector::default().with_initial_still(2.0).unwrap();
         for det in [
-            Detector::default(),
-            Detector::default()
+            start,
+            start
                 .with_window(0.5)
                 .unwrap()
                 .with_min_duration(1.0)

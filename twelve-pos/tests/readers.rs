@@ -253,9 +253,16 @@ fn headerless_logs_with_a_rate_and_positional_columns() {
     let log = io::parse_log(imu_tk.as_bytes(), "t.txt", &fmt).unwrap();
     assert_eq!(log.t, vec![0.0, 0.01]);
     // Positions beyond the row, and names where no header can hold them, are errors.
-    let far = io::LogFormat::default().with_rate(100.0).unwrap().with_columns(["5", "6", "7"]);
+    let far = io::LogFormat::default()
+        .with_rate(100.0)
+        .unwrap()
+        .with_columns(["5", "6", "7"]);
     let e = io::parse_log(text.as_bytes(), "imu0.log", &far).unwrap_err();
-    assert!(e.to_string().contains("found 6 numbers, the layout needs 7"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("found 6 numbers, the layout needs 7"),
+        "{e}"
+    );
     let named = io::LogFormat::default().with_columns(["acc_x", "acc_y", "acc_z"]);
     let e = io::parse_log(text.as_bytes(), "imu0.log", &named).unwrap_err();
     assert!(e.to_string().contains("1-based position"), "{e}");

@@ -519,7 +519,9 @@ fn header_or_data(
                     source,
                     line,
                     0,
-                    format!("no header line, so the time column '{name}' cannot be found by name; give its 1-based position (e.g. --time-column 1)"),
+                    format!(
+                        "no header line, so the time column '{name}' cannot be found by name; give its 1-based position (e.g. --time-column 1)"
+                    ),
                 ));
             }
         },
@@ -549,7 +551,11 @@ fn header_or_data(
 
 /// A 1-based column position written as a name (`"2"`), 0-based.
 fn position_of(name: &str) -> Option<usize> {
-    name.trim().parse::<usize>().ok().filter(|&p| p >= 1).map(|p| p - 1)
+    name.trim()
+        .parse::<usize>()
+        .ok()
+        .filter(|&p| p >= 1)
+        .map(|p| p - 1)
 }
 
 /// A number cell; with a semicolon separator a decimal comma is accepted too.
