@@ -312,6 +312,7 @@ impl SensorSim {
                 move_s,
                 shake_g,
                 smooth_moves: false,
+                tremor_g: 0.0,
             },
             rng,
         )
@@ -350,6 +351,7 @@ impl SensorSim {
             move_s,
             shake_g,
             smooth_moves,
+            tremor_g,
         } = session;
         if holds_s.len() != poses.len() {
             return Err(Error::InvalidParameter {
@@ -358,11 +360,11 @@ impl SensorSim {
                 reason: "needs one hold duration per pose",
             });
         }
-        for (name, v) in holds_s
-            .iter()
-            .map(|h| ("hold_s", *h))
-            .chain([("move_s", *move_s), ("shake_g", *shake_g)])
-        {
+        for (name, v) in holds_s.iter().map(|h| ("hold_s", *h)).chain([
+            ("move_s", *move_s),
+            ("shake_g", *shake_g),
+            ("tremor_g", *tremor_g),
+        ]) {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(Error::InvalidParameter {
                     name,
@@ -391,11 +393,17 @@ impl SensorSim {
             *time += dt;
         };
         let mut shake = Vector3::zeros();
+        let mut tremor = Tremor::new(dt);
         for (k, pose) in poses.iter().enumerate() {
             let f = pose.inverse() * up;
             let t0 = time;
             for _ in 0..(holds_s[k] * self.rate_hz).round() as usize {
-                push(&mut rec, &f, &mut drift, rng, &mut time);
+                let fk = if *tremor_g > 0.0 {
+                    pose.inverse() * (up + tremor.step(*tremor_g, rng))
+                } else {
+                    f
+                };
+                push(&mut rec, &fk, &mut drift, rng, &mut time);
             }
             rec.still.push((t0, time - dt));
             rec.true_forces.push(f);
@@ -435,6 +443,44 @@ pub struct HandSession {
     pub shake_g: f64,
     /// Moves that accelerate and brake (smoothstep) instead of constant angular speed.
     pub smooth_moves: bool,
+    /// RMS of the hand's tremor during holds, g per axis (world frame): white noise
+    /// low-passed at 10 Hz, its amplitude wandering by a factor of about 2 over a second
+    /// (a hand tenses and relaxes), so some windows of a hold are several times louder
+    /// than others. 0 (default): the sensor rests on something.
+    pub tremor_g: f64,
+}
+
+/// The tremor process of [`HandSession::tremor_g`]: a 10 Hz first-order low-pass of white
+/// noise, times `exp(e - s^2)` with `e` a 1 s first-order low-pass of white noise of
+/// standard deviation `s = 0.7` (so the mean square is kept).
+#[derive(Debug, Clone)]
+struct Tremor {
+    alpha: f64,
+    beta: f64,
+    x: Vec3,
+    e: f64,
+}
+
+impl Tremor {
+    const ENVELOPE_SD: f64 = 0.7;
+
+    fn new(dt: f64) -> Self {
+        Self {
+            alpha: (-2.0 * std::f64::consts::PI * 10.0 * dt).exp(),
+            beta: (-dt / 1.0).exp(),
+            x: Vector3::zeros(),
+            e: 0.0,
+        }
+    }
+
+    fn step<R: Rng + ?Sized>(&mut self, rms_g: f64, rng: &mut R) -> Vec3 {
+        let a = self.alpha;
+        self.x = self.x * a + gaussian3(rng) * (1.0 - a * a).sqrt();
+        let b = self.beta;
+        let s = Self::ENVELOPE_SD;
+        self.e = self.e * b + gaussian3(rng).x * s * (1.0 - b * b).sqrt();
+        self.x * rms_g * (self.e - s * s).exp()
+    }
 }
 
 impl HandSession {
@@ -450,7 +496,14 @@ impl HandSession {
             move_s: 1.5,
             shake_g: 0.3,
             smooth_moves: false,
+            tremor_g: 0.0,
         }
+    }
+
+    /// The hand's tremor during holds, g RMS per axis (see [`tremor_g`](Self::tremor_g)).
+    pub fn with_tremor(mut self, rms_g: f64) -> Self {
+        self.tremor_g = rms_g;
+        self
     }
 
     /// Move duration (s), shake (g RMS) and whether moves accelerate and brake.

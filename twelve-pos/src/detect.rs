@@ -19,12 +19,23 @@
 //! MPU-9150 sessions of `../shared/data/mpu9150-mikoff/` (README): `v_0` within 10 % of
 //! the median over their initial still second, 22 poses found in each.
 //!
-//! **Checks on each interval** (whole-log noise level only): its overall scatter must be
-//! close to its windowed one (at most 3x: a slow turn inside an interval fails this and the
-//! interval is dropped), and adjacent intervals whose levels agree within the still noise
-//! (`|m_1 - m_2|^2 < v_0`, with the samples between them at that level too) and that are
-//! less than 1 s apart are one pose split by a twitch, and are merged. A log where no
-//! interval survives is refused ("no still period").
+//! **The hand's floor.** A low-noise sensor (1e-4 g) in a trembling hand has held windows
+//! whose variance wanders tenfold with the tremor; the threshold is never below that of a
+//! [`TREMOR_FLOOR_G`] (2 mg per axis) scatter, converted to sensor units by the size of
+//! 1 g seen in the candidate poses. Far below consumer parts' noise, it changes nothing on
+//! them.
+//!
+//! **Merging, then checks** (whole-log rule only). Neighbouring runs less than
+//! [`MERGE_GAP_S`] apart whose levels agree within the pieces' own scatter (and whose gap
+//! sits at that level too) are one pose cut by a twitch or a tremor burst, and are merged
+//! before the minimum duration applies. An interval is then dropped when it drifts (the
+//! means of its thirds differ by more than its scatter: a slow turn) or scatters by more
+//! than [`MAX_STILL_SD_G`] (0.05 g per axis: a log shaken throughout). A log where no
+//! interval survives is refused ("no still period"). Measured on simulated 16-pose
+//! sessions of a 1e-4 g sensor with 0-3 mg of tremor whose amplitude wanders over a
+//! second (`tests/sensors_unlike_ours.rs`, 80 sessions): every pose found whole, none
+//! reaching into a move; on the five MPU-9150 sessions 22 poses each, 21 with the first
+//! pose cut out.
 //!
 //! **Defaults and how they adapt.** Window 0.25 s, factor 4, minimum 0.5 s. The window is
 //! converted to samples with the log's own median sampling interval (25 samples at
@@ -238,8 +249,7 @@ impl Detector {
         }
         if !self.from_start {
             let v0 = log_noise(&log.samples, &v[half..n - half])?;
-            let runs = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
-            return self.checked(log, &v, runs, v0);
+            return found(self.whole_log_intervals(log, &v, half, v0, dt)?);
         }
         let n_init = samples_in(self.initial_still_s, dt);
         if n_init < window {
@@ -331,66 +341,68 @@ impl Detector {
         limit: f64,
         dt: f64,
     ) -> Result<Vec<StillInterval>, Error> {
-        let n = v.len();
-        let min_len = samples_in(self.min_duration_s, dt);
-        let mut out = Vec::new();
-        let mut k = 0;
-        while k < n {
-            if v[k] >= limit {
-                k += 1;
-                continue;
-            }
-            let s = k;
-            while k < n && v[k] < limit {
-                k += 1;
-            }
-            let a = if s == 0 { 0 } else { s + half };
-            let b = if k == n { n } else { k.saturating_sub(half) };
-            if b > a && b - a >= min_len.max(2) {
-                let level = Mean.estimate(out.len() as u64, &log.samples[a..b])?;
-                out.push(StillInterval {
-                    start: a,
-                    end: b,
-                    t_start: log.t[a],
-                    t_end: log.t[b - 1],
-                    level,
-                });
-            }
-        }
-        Ok(out)
+        let min_len = samples_in(self.min_duration_s, dt).max(2);
+        runs(v, half, limit)
+            .into_iter()
+            .filter(|&(a, b)| b - a >= min_len)
+            .map(|(a, b)| interval(log, a, b))
+            .collect()
     }
-}
 
-impl Detector {
-    /// The whole-log rule's interval checks: drop intervals whose overall scatter is more
-    /// than 3x their windowed one (motion inside), merge neighbours that are one pose.
-    fn checked(
+    /// The whole-log rule (see the module docs): runs below `threshold_factor * v0`,
+    /// neighbours that are one pose merged (before the minimum duration, so that a pose
+    /// cut into short pieces by a twitch is whole again), then the minimum duration and
+    /// the drift check.
+    fn whole_log_intervals(
         &self,
         log: &Log,
         v: &[f64],
-        runs: Vec<StillInterval>,
+        half: usize,
         v0: f64,
+        dt: f64,
     ) -> Result<Vec<StillInterval>, Error> {
-        let total = runs.len();
-        let mut kept: Vec<StillInterval> = Vec::with_capacity(total);
-        for iv in runs {
-            let own = crate::prefilter::median_in_place(&mut v[iv.start..iv.end].to_vec());
-            let scatter = iv.level.spread.norm_squared();
-            // Written so that a NaN rejects.
-            if !(scatter <= 3.0 * own.max(v0) + f64::MIN_POSITIVE) {
-                continue;
-            }
-            match kept.last_mut() {
-                Some(prev) if same_pose(log, prev, &iv, v0) => {
-                    *prev = interval(log, prev.start, iv.end)?;
-                }
-                _ => kept.push(iv),
+        let min_len = samples_in(self.min_duration_s, dt).max(2);
+        // The hand's floor and the ceiling of a still scatter, in sensor units through the
+        // size of 1 g seen in the poses (or, with fewer than 4, in the whole log).
+        let candidates = runs(v, half, self.threshold_factor * v0);
+        let g = g_unit(&log.samples, &candidates).or_else(|| {
+            let every: Vec<(usize, usize)> = (0..log.samples.len() / (2 * half + 1))
+                .map(|k| (k * (2 * half + 1), (k + 1) * (2 * half + 1)))
+                .collect();
+            g_unit(&log.samples, &every)
+        });
+        let v0 = g.map_or(v0, |g| v0.max(3.0 * (TREMOR_FLOOR_G * g).powi(2)));
+        let ceiling = g.map_or(f64::INFINITY, |g| 3.0 * (MAX_STILL_SD_G * g).powi(2));
+        let mut merged: Vec<(usize, usize)> = Vec::new();
+        // Runs shorter than a window are flickers inside a burst: their few samples give
+        // no level to compare, so they count as part of the gap around them.
+        let window = 2 * half + 1;
+        for (a, b) in runs(v, half, self.threshold_factor * v0)
+            .into_iter()
+            .filter(|&(a, b)| b - a >= window)
+        {
+            match merged.last_mut() {
+                Some(prev) if same_pose(&log.samples, *prev, (a, b), dt) => prev.1 = b,
+                _ => merged.push((a, b)),
             }
         }
-        if kept.is_empty() && total > 0 {
+        let long: Vec<(usize, usize)> = merged
+            .into_iter()
+            .filter(|&(a, b)| b - a >= min_len)
+            .collect();
+        let kept: Vec<StillInterval> = long
+            .iter()
+            .filter(|&&(a, b)| {
+                let piece = &log.samples[a..b];
+                !drifts(piece) && mean_and_scatter(piece).1 <= ceiling
+            })
+            .map(|&(a, b)| interval(log, a, b))
+            .collect::<Result<_, _>>()?;
+        if kept.is_empty() && !long.is_empty() {
+            let total = long.len();
             return Err(Error::BadLog {
                 reason: format!(
-                    "no still period: {} of the log drift{} (overall scatter more than 3x the windowed variance, still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose",
+                    "no still period: {} of the log drift{} or scatter by more than {MAX_STILL_SD_G} g per axis (still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose",
                     if total == 1 {
                         "the quietest stretch".to_string()
                     } else {
@@ -400,24 +412,131 @@ impl Detector {
                 ),
             });
         }
-        found(kept)
+        Ok(kept)
     }
 }
 
-/// Whether interval `b` (after `a`) is the same pose as `a`: less than 1 s between them,
-/// levels within the still noise of each other, and the samples between at that level.
-fn same_pose(log: &Log, a: &StillInterval, b: &StillInterval, v0: f64) -> bool {
-    if b.t_start - a.t_end >= 1.0 {
+/// The floor of the still level set by a hand, g RMS per axis: the threshold is never
+/// below `threshold_factor * 3 * (TREMOR_FLOOR_G g)^2`, so that a low-noise sensor (an
+/// AHRS at 1e-4 g) held by a hand whose tremor is 1-3 mg does not see each tremor burst
+/// as motion. Far below the noise of consumer parts (the MPU-9150 sessions: 6 mg per
+/// axis, the floor changes nothing there). A move of 5 deg/s still exceeds it (a ramp of
+/// 22 mg in a 0.25 s window), and slower creep is caught by the drift check.
+pub const TREMOR_FLOOR_G: f64 = 2e-3;
+
+/// The largest per-sample scatter of a still interval, g RMS per axis: a pose held by
+/// hand scatters by the sensor's noise and the hand's tremor (a few mg; 6 mg on the
+/// MPU-9150 sessions), a shaken sensor by tenths of a g. An interval above it is motion
+/// that happened to be uniform (a log shaken throughout), not a pose.
+pub const MAX_STILL_SD_G: f64 = 0.05;
+
+/// The size of 1 g in sensor units, from the levels of candidate still runs: the median
+/// distance of the run means from the centre of their per-axis range (which is the bias
+/// when the poses point each axis up and down). `None` with fewer than 4 runs. Poses that
+/// do not cover both directions make it smaller, and the tremor floor with it: the
+/// conservative side.
+fn g_unit(samples: &[Vector3<f64>], runs: &[(usize, usize)]) -> Option<f64> {
+    if runs.len() < 4 {
+        return None;
+    }
+    let means: Vec<Vector3<f64>> = runs
+        .iter()
+        .map(|&(a, b)| mean_and_scatter(&samples[a..b]).0)
+        .collect();
+    let lo = means
+        .iter()
+        .fold(Vector3::repeat(f64::INFINITY), |m, x| m.inf(x));
+    let hi = means
+        .iter()
+        .fold(Vector3::repeat(f64::NEG_INFINITY), |m, x| m.sup(x));
+    let centre = (lo + hi) / 2.0;
+    let mut r: Vec<f64> = means.iter().map(|m| (m - centre).norm()).collect();
+    let g = crate::prefilter::median_in_place(&mut r);
+    (g.is_finite() && g > 0.0).then_some(g)
+}
+
+/// Longest gap between two pieces of one pose that are merged, s. A hand's twitch or a
+/// tremor burst lasts up to about a second (a simulated 1e-3 g tremor on a 1e-4 g sensor
+/// cut one 5 s pose with a 1.04 s gap); the levels, not the gap, tell two poses apart.
+pub const MERGE_GAP_S: f64 = 3.0;
+
+/// The runs `[a, b)` of `v < limit`, trimmed by half a window at each end unless they
+/// touch the log's edge; empty runs left out.
+fn runs(v: &[f64], half: usize, limit: f64) -> Vec<(usize, usize)> {
+    let n = v.len();
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < n {
+        if v[k] >= limit {
+            k += 1;
+            continue;
+        }
+        let s = k;
+        while k < n && v[k] < limit {
+            k += 1;
+        }
+        let a = if s == 0 { 0 } else { s + half };
+        let b = if k == n { n } else { k.saturating_sub(half) };
+        if b > a {
+            out.push((a, b));
+        }
+    }
+    out
+}
+
+/// The mean and the per-sample variance summed over the axes of `samples`.
+fn mean_and_scatter(samples: &[Vector3<f64>]) -> (Vector3<f64>, f64) {
+    let (mean, sd) = crate::prefilter::mean_and_std(samples);
+    (mean, sd.norm_squared())
+}
+
+/// Whether an interval of `n` samples drifts: the means of its thirds differ by more than
+/// its per-sample scatter (`|m_i - m_j|^2 > (1 + 36 / n) sum_k s_k^2`). White noise or tremor averages out of a third
+/// (the difference is about `6 s^2 / n`); a slow turn does not (a linear ramp of range R
+/// gives 0.44 R^2 against a scatter of 0.083 R^2). A burst (a knock, the hand tensing)
+/// raises the scatter, not the thirds' difference, and is kept.
+fn drifts(samples: &[Vector3<f64>]) -> bool {
+    let n = samples.len();
+    if n < 6 {
         return false;
     }
-    let close = |m: &Vector3<f64>| (m - a.level.mean).norm_squared() < v0;
-    let gap = &log.samples[a.end..b.start];
-    let gap_mean = if gap.is_empty() {
-        a.level.mean
-    } else {
-        gap.iter().sum::<Vector3<f64>>() / gap.len() as f64
+    let (_, scatter) = mean_and_scatter(samples);
+    let third = |k: usize| mean_and_scatter(&samples[k * n / 3..(k + 1) * n / 3]).0;
+    let m = [third(0), third(1), third(2)];
+    let worst = [(0, 1), (0, 2), (1, 2)]
+        .iter()
+        .map(|&(i, j)| (m[i] - m[j]).norm_squared())
+        .fold(0.0, f64::max);
+    // For white noise `worst / scatter` is about `2 chi2_3 / n`; the `36 / n` allowance
+    // keeps a short pose (25 samples at 25 Hz) from failing by chance (chi2_3 > 30:
+    // p < 1e-5). Written so that a NaN drifts.
+    let limit = scatter * (1.0 + 36.0 / n as f64);
+    worst.is_nan() || limit.is_nan() || worst > limit
+}
+
+/// Whether run `b` (after run `a`) is the same pose as `a`: less than [`MERGE_GAP_S`]
+/// between them,
+/// their levels within the pieces' own scatter of each other (`|m_a - m_b|^2 <= s_a^2 +
+/// s_b^2`, summed over axes), and the mean of the samples between them as well (within
+/// that plus its own wander). Two poses differ by
+/// degrees (tens of mg and more); pieces of one pose by a fraction of its noise.
+fn same_pose(s: &[Vector3<f64>], a: (usize, usize), b: (usize, usize), dt: f64) -> bool {
+    if (b.0 - a.1) as f64 * dt >= MERGE_GAP_S {
+        return false;
+    }
+    let (ma, sa) = mean_and_scatter(&s[a.0..a.1]);
+    let (mb, sb) = mean_and_scatter(&s[b.0..b.1]);
+    let bound = sa + sb;
+    let gap = &s[a.1..b.0];
+    let gap_ok = gap.is_empty() || {
+        // The gap's own mean wanders with its burst: allow 10x its naive squared standard
+        // error (the burst's samples are correlated over a few samples). A move away and
+        // back (1 g of level change) stays far outside.
+        let (mg, sg) = mean_and_scatter(gap);
+        let bound = bound + 10.0 * sg / gap.len() as f64;
+        (mg - ma).norm_squared() <= bound && (mg - mb).norm_squared() <= bound
     };
-    close(&b.level.mean) && close(&gap_mean)
+    (ma - mb).norm_squared() <= bound && gap_ok
 }
 
 /// The interval `[a, b)` of `log` with its mean level.
@@ -448,7 +567,7 @@ fn log_noise(samples: &[Vector3<f64>], v: &[f64]) -> Result<f64, Error> {
         });
     };
     let mut v0 = q.max(floor);
-    if !(v0 > 0.0) {
+    if v0.is_nan() || v0 <= 0.0 {
         return Err(Error::BadLog {
             reason: "the log is constant (every reading the same on all three axes): no noise to learn the still threshold from; is the sensor connected, and are these the accelerometer columns?".into(),
         });

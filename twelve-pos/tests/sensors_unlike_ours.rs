@@ -1,0 +1,79 @@
+//! Sensors unlike ours: a low-noise sensor (1e-4 g, an AHRS class part) held in a hand
+//! whose tremor, not the sensor, sets the floor of each pose, in a log that starts moving;
+//! 16 poses, the range where a 6-or-9 model choice is hardest. Detection must find every
+//! pose whole and never reach into a move.
+
+use accel_model::{
+    ErrorModel,
+    sim::{HandSession, SensorSim, handheld_sensor, random_rotations},
+};
+use nalgebra::Vector3;
+use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{Level, detect::Detector, io::Log};
+
+/// One session: the log (first pose's hold cut to its last second, so the log starts
+/// with a move) and the true still periods.
+fn session(seed: u64, tremor_g: f64) -> (Log, Vec<(f64, f64)>) {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let truth: ErrorModel = handheld_sensor();
+    let sim = SensorSim::new(truth)
+        .with_noise(Vector3::repeat(1e-4))
+        .with_rate(100.0);
+    let plan = HandSession::new(random_rotations(16, &mut rng), 5.0, 5.0)
+        .with_moves(1.5, 0.2, true)
+        .with_tremor(tremor_g);
+    let rec = sim.hand_session(&plan, &mut rng).unwrap();
+    // Start at 4.5 s: half a second of the first pose (too short to count), then moves.
+    let k = rec.t.iter().position(|&t| t >= 4.5).unwrap();
+    let t0 = rec.t[k];
+    let log = Log {
+        t: rec.t[k..].iter().map(|t| t - t0).collect(),
+        samples: rec.samples[k..].to_vec(),
+    };
+    let still = rec.still[1..]
+        .iter()
+        .map(|(a, b)| (a - t0, b - t0))
+        .collect();
+    (log, still)
+}
+
+/// Detected levels, checked: one interval per true pose, each inside it.
+pub fn detected(log: &Log, still: &[(f64, f64)], what: &str) -> Vec<Level> {
+    let found = Detector::default().detect(log).unwrap();
+    for iv in &found {
+        assert!(
+            still
+                .iter()
+                .any(|&(a, b)| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9),
+            "{what}: {:?} reaches into a move",
+            (iv.t_start, iv.t_end)
+        );
+    }
+    let covered: Vec<f64> = still
+        .iter()
+        .map(|&(a, b)| {
+            found
+                .iter()
+                .filter(|iv| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9)
+                .map(|iv| iv.t_end - iv.t_start)
+                .sum::<f64>()
+                / (b - a)
+        })
+        .collect();
+    assert_eq!(
+        found.len(),
+        still.len(),
+        "{what}: one interval per pose, covered {covered:.2?}"
+    );
+    found.into_iter().map(|iv| iv.level).collect()
+}
+
+#[test]
+fn a_low_noise_sensor_in_a_trembling_hand_gives_every_pose_whole() {
+    for seed in 0..20 {
+        for tremor in [0.0, 3e-4, 1e-3, 3e-3] {
+            let (log, still) = session(seed, tremor);
+            detected(&log, &still, &format!("seed {seed}, tremor {tremor} g"));
+        }
+    }
+}
