@@ -157,13 +157,20 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
         e.worst_direction[2]
     );
     if let Some(choice) = &q.model_choice {
-        out!(o, "model choice (auto): {}", choice.chosen.name());
+        out!(
+            o,
+            "model choice (auto, by the evidence): {}",
+            choice.label()
+        );
         for c in &choice.candidates {
             let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
+            let e = c
+                .log_evidence
+                .map_or(String::new(), |e| format!(", log-evidence {e:.1}"));
             out!(
                 o,
-                "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{}",
-                c.model.name(),
+                "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{e}{}",
+                c.label(),
                 f(c.loo_rms_mg),
                 f(c.predicted_rms_mg),
                 f(c.score_mg),

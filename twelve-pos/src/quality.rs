@@ -122,6 +122,14 @@ pub struct NormErrorPrediction {
 pub struct ModelScore {
     /// The candidate model.
     pub model: NormModel,
+    /// The standard deviation of the Gaussian prior on the cross-axis terms
+    /// (dimensionless), when the candidate has one (full model only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_axis_prior_sd: Option<f64>,
+    /// Log marginal likelihood (Laplace approximation, up to a constant shared by the
+    /// candidates; larger is better), when the fit has within-pose weights.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_evidence: Option<f64>,
     /// Leave-one-pose-out rms prediction error of the norm, mg; `None` when it could not
     /// be computed (see `note`).
     pub loo_rms_mg: Option<f64>,
@@ -138,6 +146,34 @@ pub struct ModelScore {
     pub note: Option<String>,
 }
 
+/// `"full"`, `"scale"`, or `"full, cross-axis prior 0.5 %"`.
+fn model_label(model: NormModel, prior_sd: Option<f64>) -> String {
+    match prior_sd {
+        Some(sd) => format!("{}, cross-axis prior {} %", model.name(), sd * 100.0),
+        None => model.name().to_string(),
+    }
+}
+
+impl ModelScore {
+    /// The candidate's name: the model, and its cross-axis prior when it has one
+    /// (`"full, cross-axis prior 0.5 %"`).
+    pub fn label(&self) -> String {
+        model_label(self.model, self.cross_axis_prior_sd)
+    }
+
+    /// Whether this is the candidate that `choice` chose.
+    pub fn is_chosen(&self, choice: &ModelChoice) -> bool {
+        self.model == choice.chosen && self.cross_axis_prior_sd == choice.chosen_prior_sd
+    }
+}
+
+impl ModelChoice {
+    /// The chosen candidate's name (see [`ModelScore::label`]).
+    pub fn label(&self) -> String {
+        model_label(self.chosen, self.chosen_prior_sd)
+    }
+}
+
 /// How the model was chosen: each candidate's leave-one-pose-out and sphere figures (see
 /// [`ModelSelection::Auto`](crate::solver::ModelSelection::Auto)).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -145,6 +181,9 @@ pub struct ModelScore {
 pub struct ModelChoice {
     /// The model used.
     pub chosen: NormModel,
+    /// Its cross-axis prior's standard deviation, when it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chosen_prior_sd: Option<f64>,
     /// Every candidate with its figures.
     pub candidates: Vec<ModelScore>,
 }
@@ -176,6 +215,13 @@ pub struct FitQuality {
     pub weak: Vec<WeakParameter>,
     /// The model choice, when the model was chosen automatically.
     pub model_choice: Option<ModelChoice>,
+    /// The standard deviation of the Gaussian prior on the three cross-axis terms
+    /// (dimensionless; 0.01 is 1 % cross-axis sensitivity), when the fit used one: the
+    /// parameters, their covariance and the predicted norm error are then the posterior's,
+    /// so a cross-axis term that no pose determines is uncertain by the prior's width, not
+    /// by zero.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_axis_prior_sd: Option<f64>,
     /// Fitted parameters `[b_x, b_y, b_z, L00, L10, L11, L20, L21, L22]` in the
     /// lower-triangular frame (bias in sensor units, `L` in g per sensor unit).
     pub theta: [f64; 9],

@@ -256,7 +256,7 @@ fn draw(
     let left_out: Vec<f64> = q
         .model_choice
         .as_ref()
-        .and_then(|c| c.candidates.iter().find(|s| s.model == q.model))
+        .and_then(|c| c.candidates.iter().find(|s| s.is_chosen(c)))
         .map(|s| s.loo_per_pose_mg.iter().map(|v| v.abs()).collect())
         .unwrap_or_default();
     let lo = after
@@ -376,12 +376,12 @@ fn draw(
     }
     if let Some(choice) = &q.model_choice {
         lines.push(String::new());
-        lines.push(format!("model choice: {}", choice.chosen.name()));
+        lines.push(format!("model choice: {}", choice.label()));
         for c in &choice.candidates {
             let f = |v: Option<f64>| v.map_or("n/a".into(), |v| format!("{v:.3}"));
             lines.push(format!(
-                "  {:5} leave-one-out {} mg, sphere {} mg",
-                c.model.name(),
+                "  {} leave-one-out {} mg, sphere {} mg",
+                c.label(),
                 f(c.loo_rms_mg),
                 f(c.predicted_rms_mg)
             ));

@@ -109,7 +109,8 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
             .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
         let q = cal.quality.as_ref().unwrap();
         let choice = q.model_choice.as_ref().unwrap();
-        if choice.chosen == NormModel::Scale {
+        // The scale model, or the full model shrunk by a cross-axis prior.
+        if choice.chosen == NormModel::Scale || choice.chosen_prior_sd.is_some() {
             picks_scale += 1;
         }
         if q.weak.iter().any(|w| w.name == "cross-axis x-y") {
@@ -125,7 +126,7 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         let chosen = choice
             .candidates
             .iter()
-            .find(|c| c.model == choice.chosen)
+            .find(|c| c.model == choice.chosen && c.cross_axis_prior_sd == choice.chosen_prior_sd)
             .unwrap();
         loo_auto += chosen.score_mg.unwrap().powi(2);
         // The full model, where determined: coverage of its stated deviations.
@@ -177,9 +178,9 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         "predicted / measured rms norm error {ratio}"
     );
     assert_eq!(xy_named, SEEDS as usize, "the x-y term is named weak");
-    // No pose supports the x-y term: the automatic choice drops the cross-axis terms in
-    // most sessions (measured 166 of 200), and its error over the sphere is then smaller
-    // than the full model's.
+    // No pose supports the x-y term: the automatic choice drops or shrinks the cross-axis
+    // terms in most sessions (scale model or a cross-axis prior), and its error over the
+    // sphere is then smaller than the full model's.
     assert!(
         picks_scale as f64 > 0.6 * n,
         "scale chosen {picks_scale} times"

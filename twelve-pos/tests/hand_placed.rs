@@ -14,7 +14,7 @@ use twelve_pos::{
     levels,
     prefilter::Mean,
     quality::NormModel,
-    solver::{LeastSquares, OrientationFree, Solver},
+    solver::{LeastSquares, ModelSelection, OrientationFree, Solver},
 };
 
 use accel_model::sim::handheld_sensor as sensor;
@@ -139,7 +139,14 @@ fn noise_free_poses_are_recovered_exactly() {
             )
         })
         .collect();
-    let cal = OrientationFree::default().solve(&lv).unwrap();
+    // The prior-free full model recovers exact data exactly; the automatic choice may
+    // shrink the cross-axis terms by a prior (bias within its stated deviations, below).
+    let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
+    let auto = OrientationFree::default().solve(&lv).unwrap();
+    let sd = auto.bias_std.unwrap();
+    let off = auto.model.bias() - truth.bias();
+    assert!((0..3).all(|k| off[k].abs() <= 3.0 * sd[k]), "{off} vs {sd}");
+    let cal = full.solve(&lv).unwrap();
     assert!((cal.model.bias() - truth.bias()).norm() < 1e-9);
     let kk = |m: &Matrix3<f64>| m * m.transpose();
     assert!((kk(cal.model.matrix()) - kk(truth.matrix())).norm() < 1e-9);
@@ -165,7 +172,7 @@ fn noise_free_poses_are_recovered_exactly() {
             )
         })
         .collect();
-    let cal = OrientationFree::default().solve(&lv).unwrap();
+    let cal = full.solve(&lv).unwrap();
     assert!((cal.model.bias() - counts.bias()).norm() < 1e-6);
 }
 

@@ -112,6 +112,7 @@ pub struct OrientationFree {
     align: bool,
     max_iterations: usize,
     selection: ModelSelection,
+    prior: Option<f64>,
 }
 
 impl Default for OrientationFree {
@@ -120,6 +121,7 @@ impl Default for OrientationFree {
             align: true,
             max_iterations: 200,
             selection: ModelSelection::Auto,
+            prior: None,
         }
     }
 }
@@ -143,6 +145,17 @@ impl OrientationFree {
         self.selection = selection;
         self
     }
+
+    /// A Gaussian prior of standard deviation `sd` (dimensionless: 0.01 is 1 %) on the
+    /// three cross-axis terms of a fixed full model ([`ModelSelection::Fixed`] with
+    /// [`NormModel::Full`]; ignored otherwise: `Auto` chooses its own width). Default none.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] unless finite and > 0.
+    pub fn with_cross_axis_prior(mut self, sd: f64) -> Result<Self, Error> {
+        self.prior = Some(crate::setting::positive("cross_axis_prior_sd", sd)?);
+        Ok(self)
+    }
 }
 
 /// Residuals |L (A_i - b)| - 1 (g) and their Jacobian (P x 9).
@@ -163,6 +176,39 @@ fn residuals(theta: &Theta, a: &[Vector3<f64>], jac: Option<&mut Mat<f64>>) -> V
 
 fn weighted_cost(r: &[f64], w: &[f64]) -> f64 {
     r.iter().zip(w).map(|(v, w)| (v * w).powi(2)).sum()
+}
+
+/// The cross-axis terms as `(numerator, denominator)` indices into theta:
+/// `x-y = L10 / L11`, `x-z = L20 / L22`, `y-z = L21 / L22` (see [`crate::quality`]).
+const CROSS_TERMS: [(usize, usize); 3] = [(4, 5), (6, 8), (7, 8)];
+
+/// The prior's pseudo-residuals `c_k / sd` and their gradients in theta, for a Gaussian
+/// prior of standard deviation `sd` on each cross-axis term.
+fn prior_rows(theta: &Theta, sd: f64) -> [(f64, Theta); 3] {
+    CROSS_TERMS.map(|(n, d)| {
+        let mut g = Theta::zeros();
+        g[n] = 1.0 / (theta[d] * sd);
+        g[d] = -theta[n] / (theta[d] * theta[d] * sd);
+        (theta[n] / (theta[d] * sd), g)
+    })
+}
+
+/// The prior's information `sum g g^T` (zero without a prior).
+fn prior_information(theta: &Theta, prior: Option<f64>) -> Cov {
+    prior.map_or(Cov::zeros(), |sd| {
+        prior_rows(theta, sd)
+            .iter()
+            .map(|(_, g)| g * g.transpose())
+            .sum()
+    })
+}
+
+/// The weighted pose cost plus the prior's.
+fn total_cost(r: &[f64], w: &[f64], theta: &Theta, prior: Option<f64>) -> f64 {
+    let p: f64 = prior.map_or(0.0, |sd| {
+        prior_rows(theta, sd).iter().map(|(c, _)| c * c).sum()
+    });
+    weighted_cost(r, w) + p
 }
 
 /// Initial guess: axis-aligned ellipsoid `sum_k c_k x_k^2 + d_k x_k = 1` by least squares
@@ -262,12 +308,26 @@ fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
 /// condition number and its inverse embedded in 9 x 9 (zero rows and columns for fixed
 /// parameters), `None` when singular.
 fn information(jac: &Mat<f64>, w: &[f64], free: &[usize]) -> (f64, Option<Cov>) {
+    information_with(jac, w, free, &Cov::zeros(), 1.0)
+}
+
+/// [`information`] of the posterior: `J^T W J / s2 + prior` (the prior's information is
+/// not scaled by the noise scale `s2`: it is knowledge, not data).
+fn information_with(
+    jac: &Mat<f64>,
+    w: &[f64],
+    free: &[usize],
+    prior: &Cov,
+    s2: f64,
+) -> (f64, Option<Cov>) {
     // Padded with the identity so that one 9 x 9 type serves both models.
     let jtj = SMatrix::<f64, 9, 9>::from_fn(|x, y| {
         if x < free.len() && y < free.len() {
             (0..jac.nrows())
                 .map(|i| w[i] * w[i] * jac[(i, free[x])] * jac[(i, free[y])])
-                .sum()
+                .sum::<f64>()
+                / s2
+                + prior[(free[x], free[y])]
         } else if x == y {
             1.0
         } else {
@@ -333,13 +393,16 @@ fn lm(
     free: &[usize],
     max_iterations: usize,
     abs_gain: f64,
+    prior: Option<f64>,
 ) -> Result<Fit, String> {
     let p = a.len();
     let m = free.len();
+    // The prior adds three pseudo-observations of the cross-axis terms.
+    let q = if prior.is_some() { 3 } else { 0 };
     let mut theta = theta0;
     let mut jac = Mat::<f64>::zeros(p, 9);
     let mut r = residuals(&theta, a, Some(&mut jac));
-    let mut c = weighted_cost(&r, w);
+    let mut c = total_cost(&r, w, &theta, prior);
     if !c.is_finite() {
         return Err("the initial guess gives non-finite residuals".into());
     }
@@ -349,26 +412,36 @@ fn lm(
         iterations += 1;
         // Augmented least squares [W J; sqrt(lambda) D] delta = [-W r; 0], D = column norms
         // (Marquardt scaling), solved by QR rather than the normal equations.
+        let rows = prior.map(|sd| prior_rows(&theta, sd));
+        let prior_at = |i: usize| rows.as_ref().map(|r| &r[i - p]);
         let scale: Vec<f64> = free
             .iter()
             .map(|&k| {
-                (0..p)
-                    .map(|i| (w[i] * jac[(i, k)]).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-                    .max(1e-300)
+                let data: f64 = (0..p).map(|i| (w[i] * jac[(i, k)]).powi(2)).sum();
+                let known: f64 = rows.iter().flatten().map(|(_, g)| g[k] * g[k]).sum();
+                (data + known).sqrt().max(1e-300)
             })
             .collect();
-        let aug = Mat::<f64>::from_fn(p + m, m, |i, k| {
+        let aug = Mat::<f64>::from_fn(p + q + m, m, |i, k| {
             if i < p {
                 w[i] * jac[(i, free[k])]
-            } else if i - p == k {
+            } else if i < p + q {
+                prior_at(i).map_or(0.0, |(_, g)| g[free[k]])
+            } else if i - p - q == k {
                 lambda.sqrt() * scale[k]
             } else {
                 0.0
             }
         });
-        let rhs = Mat::<f64>::from_fn(p + m, 1, |i, _| if i < p { -w[i] * r[i] } else { 0.0 });
+        let rhs = Mat::<f64>::from_fn(p + q + m, 1, |i, _| {
+            if i < p {
+                -w[i] * r[i]
+            } else if i < p + q {
+                prior_at(i).map_or(0.0, |(c, _)| -c)
+            } else {
+                0.0
+            }
+        });
         let delta = aug.qr().solve_lstsq(&rhs);
         let mut step = Theta::zeros();
         for (k, &idx) in free.iter().enumerate() {
@@ -379,7 +452,7 @@ fn lm(
         }
         let trial = theta + step;
         let rt = residuals(&trial, a, None);
-        let ct = weighted_cost(&rt, w);
+        let ct = total_cost(&rt, w, &trial, prior);
         if ct < c {
             let small_step = step.norm() <= 1e-12 * (theta.norm() + 1e-12);
             let small_gain = (c - ct) <= (1e-14 * c).max(abs_gain);
@@ -473,6 +546,7 @@ fn fit_model(
     levels: &[Level],
     model: NormModel,
     max_iterations: usize,
+    prior: Option<f64>,
 ) -> Result<(Fit, Option<Vec<f64>>), String> {
     let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
     let ones = vec![1.0; a.len()];
@@ -484,6 +558,7 @@ fn fit_model(
         model.free(),
         max_iterations,
         1e-20 * a.len() as f64,
+        None,
     )?;
     let Some(w) = weights(&pose_sigmas(&first.theta, levels)) else {
         return Ok((first, None));
@@ -491,7 +566,17 @@ fn fit_model(
     if !first.converged {
         return Ok((first, Some(w)));
     }
-    let fit = lm(first.theta, &a, &w, model.free(), max_iterations, 1e-9)?;
+    // The prior is in units of the weighted cost (chi-square), so it joins here; the
+    // unweighted start (residuals in g) is the prior-free fit.
+    let fit = lm(
+        first.theta,
+        &a,
+        &w,
+        model.free(),
+        max_iterations,
+        1e-9,
+        prior,
+    )?;
     Ok((fit, Some(w)))
 }
 
@@ -578,26 +663,34 @@ fn matrix_std(l_inv: &Matrix3<f64>, rotation: &Matrix3<f64>, cov: &Cov) -> Matri
 }
 
 impl OrientationFree {
-    /// One model fitted, checked and turned into a calibration with its quality.
-    fn solve_model(&self, levels: &[Level], model: NormModel) -> Result<Calibration, Error> {
+    /// One model fitted with an optional Gaussian prior (standard deviation, dimensionless)
+    /// on the cross-axis terms (full model only), checked and turned into a calibration.
+    fn solve_with_prior(
+        &self,
+        levels: &[Level],
+        model: NormModel,
+        prior: Option<f64>,
+    ) -> Result<Calibration, Error> {
+        let prior = prior.filter(|_| model == NormModel::Full);
         let p = levels.len();
         let n_par = model.parameters();
         if p < n_par {
             return Err(too_few(model, n_par, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w) =
-            fit_model(initial_guess(&a), levels, model, self.max_iterations).map_err(|reason| {
-                Error::SolverFailed {
-                    solver: "orientation-free",
-                    reason,
-                }
+        let (fit, w) = fit_model(initial_guess(&a), levels, model, self.max_iterations, prior)
+            .map_err(|reason| Error::SolverFailed {
+                solver: "orientation-free",
+                reason,
             })?;
         let theta = fit.theta;
         let dof = p - n_par;
         let unit = vec![1.0; p];
         let wv = w.as_deref().unwrap_or(&unit);
-        let (cond, inv) = information(&fit.jac, wv, model.free());
+        // Without within-pose weights the prior was not applied (its scale is chi-square).
+        let prior = prior.filter(|_| w.is_some());
+        let known = prior_information(&fit.theta, prior);
+        let (cond, inv) = information_with(&fit.jac, wv, model.free(), &known, 1.0);
         // Directions for messages (the spread of the poses under the fitted parameters).
         let dirs0 = directions(&theta, &a);
         let undetermined = |c| degenerate(p, &dirs0, c, "bias, scale and cross-axis terms");
@@ -607,7 +700,12 @@ impl OrientationFree {
         };
         let chi2 = weighted_cost(&fit.r, wv);
         let (noise_source, s2) = noise_scale(w.is_some(), chi2, dof, n_par)?;
-        let mut cov = inv * s2;
+        let mut cov = match prior {
+            None => inv * s2,
+            Some(_) => information_with(&fit.jac, wv, model.free(), &known, s2)
+                .1
+                .unwrap_or(inv * s2),
+        };
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         let table = quality::parameter_table(&theta, &cov, model);
         if let Some(bad) = table
@@ -670,6 +768,7 @@ impl OrientationFree {
             parameters: table,
             predicted_norm_error: quality::predict_norm_error(&theta, &cov),
             model_choice: None,
+            cross_axis_prior_sd: prior,
             theta: theta.into(),
             covariance: quality::cov_rows(&cov),
             rotation: crate::calibration::rows(&rotation),
@@ -677,14 +776,14 @@ impl OrientationFree {
         Ok(cal)
     }
 
-    /// Leave-one-pose-out prediction errors of the norm (mg, per pose) of `model`, warm-started
-    /// from the fit to all poses. `Err` says why it cannot be computed.
-    fn loo_mg(&self, levels: &[Level], model: NormModel, all: &Theta) -> Result<Vec<f64>, String> {
+    /// Leave-one-pose-out prediction errors of the norm (mg, per pose) of candidate `c`,
+    /// warm-started from the fit to all poses. `Err` says why it cannot be computed.
+    fn loo_mg(&self, levels: &[Level], c: Candidate, all: &Theta) -> Result<Vec<f64>, String> {
         let p = levels.len();
-        if p < model.parameters() + 1 {
+        if p < c.model.parameters() + 1 {
             return Err(format!(
                 "needs {} poses to leave one out, got {p}",
-                model.parameters() + 1
+                c.model.parameters() + 1
             ));
         }
         let mut out = Vec::with_capacity(p);
@@ -695,7 +794,7 @@ impl OrientationFree {
                 .filter(|(k, _)| *k != i)
                 .map(|(_, l)| l.clone())
                 .collect();
-            let (fit, w) = fit_model(*all, &rest, model, self.max_iterations)
+            let (fit, w) = fit_model(*all, &rest, c.model, self.max_iterations, c.prior)
                 .map_err(|e| format!("without pose {}: {e}", i + 1))?;
             if !fit.converged {
                 return Err(format!(
@@ -713,25 +812,31 @@ impl OrientationFree {
         Ok(out)
     }
 
-    /// The automatic choice's figures for one model's fit (or its failure).
+    /// The automatic choice's figures for one candidate's fit (or its failure).
     fn score(
         &self,
         levels: &[Level],
-        model: NormModel,
+        c: Candidate,
         fit: &Result<Calibration, Error>,
     ) -> ModelScore {
         let quality = fit.as_ref().map(|cal| cal.quality.as_ref());
         match quality {
             Ok(Some(q)) => {
                 let theta = Theta::from_column_slice(&q.theta);
-                let loo = self.loo_mg(levels, model, &theta);
+                let loo = self.loo_mg(levels, c, &theta);
                 let rms = loo
                     .as_ref()
                     .ok()
                     .map(|v| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
                 let pred = q.predicted_norm_error.rms_mg;
                 ModelScore {
-                    model,
+                    model: c.model,
+                    cross_axis_prior_sd: c.prior,
+                    // A full model without a prior has no proper evidence (its flat prior
+                    // on the cross-axis terms has no normalisation).
+                    log_evidence: (c.model == NormModel::Scale || c.prior.is_some())
+                        .then(|| log_evidence(q))
+                        .flatten(),
                     loo_rms_mg: rms,
                     predicted_rms_mg: Some(pred),
                     score_mg: rms.map(|l| l.max(pred)),
@@ -740,7 +845,9 @@ impl OrientationFree {
                 }
             }
             other => ModelScore {
-                model,
+                model: c.model,
+                cross_axis_prior_sd: c.prior,
+                log_evidence: None,
                 loo_rms_mg: None,
                 predicted_rms_mg: None,
                 score_mg: None,
@@ -753,50 +860,76 @@ impl OrientationFree {
         }
     }
 
-    /// [`ModelSelection::Auto`]: both models; the smaller of max(leave-one-out rms,
-    /// predicted rms over the sphere) wins (see [`ModelSelection::Auto`]).
+    /// [`ModelSelection::Auto`]: every candidate of [`CANDIDATES`]; the smallest
+    /// max(leave-one-out rms, predicted rms over the sphere) wins (see
+    /// [`ModelSelection::Auto`]).
     fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
         let p = levels.len();
         let min_needed = NormModel::Scale.parameters() + 1;
         if p < min_needed {
             return Err(too_few(NormModel::Scale, min_needed, p));
         }
-        let mut fits = Vec::new();
-        let mut scores = Vec::new();
-        for model in MODELS {
-            let mut fit = self.solve_model(levels, model);
-            // Axis-aligned poses only (the full model undetermined and every pose within
-            // 10 deg of an axis): refuse rather than fall back to the scale model without
-            // being asked, since no pose tells whether cross-axis terms matter. An
-            // explicit `Fixed(Scale)` still fits bias and scale factors.
-            if model == NormModel::Scale
-                && let (Err(full_err @ Error::DegenerateDesign { .. }), Ok(cal)) = (&fits[0], &fit)
-                && near_axis_only(levels, cal)
-            {
-                fit = Err(full_err.clone());
-            }
-            let score = self.score(levels, model, &fit);
-            fits.push(fit);
-            scores.push(score);
+        let mut fits: Vec<Result<Calibration, Error>> = CANDIDATES
+            .iter()
+            .map(|c| self.solve_with_prior(levels, c.model, c.prior))
+            .collect();
+        let full = &fits[0];
+        let scale_at = CANDIDATES.len() - 1;
+        // Axis-aligned poses only (the full model undetermined and every pose within 10 deg
+        // of an axis): refuse rather than answer from the prior or the scale model without
+        // being asked, since no pose tells whether cross-axis terms matter. An explicit
+        // `Fixed(Scale)` still fits bias and scale factors.
+        if let (Err(full_err @ Error::DegenerateDesign { .. }), Ok(cal)) = (full, &fits[scale_at])
+            && near_axis_only(levels, cal)
+        {
+            let e = full_err.clone();
+            fits.iter_mut().for_each(|f| *f = Err(e.clone()));
         }
-        let best = (0..2)
-            .filter(|&k| scores[k].score_mg.is_some())
-            .min_by(|&x, &y| {
-                scores[x]
-                    .score_mg
-                    .partial_cmp(&scores[y].score_mg)
-                    .unwrap_or(std::cmp::Ordering::Equal)
+        let scores: Vec<ModelScore> = CANDIDATES
+            .iter()
+            .zip(&fits)
+            .map(|(c, f)| self.score(levels, *c, f))
+            .collect();
+        // The evidence chooses the prior's width (the scale model as width 0); without it
+        // (no within-pose weights), the leave-one-out score chooses among all.
+        let by_evidence = (1..CANDIDATES.len())
+            .filter(|&k| scores[k].log_evidence.is_some() && scores[k].score_mg.is_some())
+            .max_by(|&x, &y| {
+                let e = |k: usize| scores[k].log_evidence.unwrap_or(f64::NEG_INFINITY);
+                e(x).total_cmp(&e(y))
             });
+        // The widest prior preferred: the data determine the cross-axis terms alone (a
+        // 5 % prior shrinks them by sd_data^2 / (sd_data^2 + 0.05^2)), so the prior-free
+        // fit is reported, exact for exact data.
+        let widest = CANDIDATES.len() - 2;
+        let by_evidence = by_evidence.map(|k| {
+            if k == widest && scores[0].score_mg.is_some() {
+                0
+            } else {
+                k
+            }
+        });
+        let best = by_evidence.or_else(|| {
+            (0..CANDIDATES.len())
+                .filter(|&k| scores[k].score_mg.is_some())
+                .min_by(|&x, &y| {
+                    scores[x]
+                        .score_mg
+                        .partial_cmp(&scores[y].score_mg)
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                })
+        });
         let Some(best) = best else {
-            // Neither model can be checked: report the simpler model's reason.
+            // No candidate can be checked: report the simpler model's reason.
             return match fits.pop() {
                 Some(Err(e)) => Err(e),
                 _ => Err(too_few(NormModel::Scale, min_needed, p)),
             };
         };
-        // The full model's weak parameters tell what to record even when it lost; when it
-        // could not be fitted, its cross-axis terms are assessed at the scale solution.
-        let full_weak: Vec<WeakParameter> = match (&fits[0], &fits[1]) {
+        // The plain full model's weak parameters tell what to record even when it lost;
+        // when it could not be fitted, its cross-axis terms are assessed at the scale
+        // solution.
+        let full_weak: Vec<WeakParameter> = match (&fits[0], &fits[scale_at]) {
             (Ok(full), _) => full
                 .quality
                 .as_ref()
@@ -809,10 +942,10 @@ impl OrientationFree {
                 .unwrap_or_default(),
             (Err(_), Err(_)) => Vec::new(),
         };
-        let chosen = MODELS[best];
+        let chosen = CANDIDATES[best];
         let mut cal = fits.swap_remove(best)?;
         let q = cal.quality.as_mut().expect("set by solve_model");
-        if chosen == NormModel::Scale {
+        if chosen != CANDIDATES[0] {
             for wk in full_weak {
                 if !q.weak.iter().any(|x| x.name == wk.name) {
                     q.weak.push(wk);
@@ -820,15 +953,96 @@ impl OrientationFree {
             }
         }
         q.model_choice = Some(ModelChoice {
-            chosen,
+            chosen: chosen.model,
+            chosen_prior_sd: chosen.prior,
             candidates: scores,
         });
         Ok(cal)
     }
 }
 
-/// The candidates of [`ModelSelection::Auto`], in the order scored.
-const MODELS: [NormModel; 2] = [NormModel::Full, NormModel::Scale];
+/// The Laplace approximation of a fit's log marginal likelihood (evidence), up to a
+/// constant shared by every candidate: `-(chi2 / s^2 + prior cost) / 2 - P ln(s) -
+/// ln det(H) / 2 + ln N(prior)`, with `H` the posterior information of the free
+/// parameters (the inverse of the reported covariance), flat priors on bias and scale
+/// (shared, so they cancel) and the cross-axis prior's normalisation `-sum ln(sd L_jj)`
+/// in the parameters of `L`. The scale model is the limit of a prior of width 0. `None`
+/// without within-pose weights or with a singular covariance.
+///
+/// # References
+/// D. J. C. MacKay, "Bayesian interpolation", Neural Computation 4 (1992): the evidence
+/// chooses a regulariser's width from the data that were fitted.
+fn log_evidence(q: &FitQuality) -> Option<f64> {
+    let theta = Theta::from_column_slice(&q.theta);
+    let free = q.model.free();
+    let cov = SMatrix::<f64, 9, 9>::from_fn(|x, y| {
+        if x < free.len() && y < free.len() {
+            q.covariance[free[x]][free[y]]
+        } else if x == y {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let chol = cov.cholesky()?;
+    let log_det_cov: f64 = 2.0 * chol.l().diagonal().iter().map(|d| d.ln()).sum::<f64>();
+    let s2 = q.noise_scale * q.noise_scale;
+    let (prior_cost, prior_norm) = q.cross_axis_prior_sd.map_or((0.0, 0.0), |sd| {
+        let cost: f64 = prior_rows(&theta, sd).iter().map(|(c, _)| c * c).sum();
+        let norm: f64 = CROSS_TERMS
+            .iter()
+            .map(|&(_, d)| -(sd * theta[d].abs()).ln())
+            .sum();
+        (cost, norm)
+    });
+    let z = -0.5 * (q.chi2 / s2 + prior_cost) - 0.5 * q.poses as f64 * s2.ln()
+        + 0.5 * log_det_cov
+        + prior_norm;
+    z.is_finite().then_some(z)
+}
+
+/// One candidate of [`ModelSelection::Auto`]: a norm model and, for the full model, an
+/// optional Gaussian prior on the cross-axis terms (standard deviation, dimensionless).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    model: NormModel,
+    prior: Option<f64>,
+}
+
+/// The candidates of [`ModelSelection::Auto`], in the order scored: the plain full model
+/// first, the scale model last, between them the full model with a cross-axis prior of
+/// 0.2 % to 5 % (datasheets state +-1-2 % cross-axis sensitivity; the five MPU-9150 units
+/// measure about 0.5 %): the width is chosen by the data, through the same score.
+const CANDIDATES: [Candidate; 7] = [
+    Candidate {
+        model: NormModel::Full,
+        prior: None,
+    },
+    Candidate {
+        model: NormModel::Full,
+        prior: Some(0.002),
+    },
+    Candidate {
+        model: NormModel::Full,
+        prior: Some(0.005),
+    },
+    Candidate {
+        model: NormModel::Full,
+        prior: Some(0.01),
+    },
+    Candidate {
+        model: NormModel::Full,
+        prior: Some(0.02),
+    },
+    Candidate {
+        model: NormModel::Full,
+        prior: Some(0.05),
+    },
+    Candidate {
+        model: NormModel::Scale,
+        prior: None,
+    },
+];
 
 /// Whether every pose of a fit lies within 10 deg of an axis.
 fn near_axis_only(levels: &[Level], cal: &Calibration) -> bool {
@@ -885,7 +1099,7 @@ impl Solver for OrientationFree {
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
         match self.selection {
             ModelSelection::Auto => self.solve_auto(levels),
-            ModelSelection::Fixed(model) => self.solve_model(levels, model),
+            ModelSelection::Fixed(model) => self.solve_with_prior(levels, model, self.prior),
         }
     }
 }
