@@ -74,7 +74,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let all = poses(&log, &Mean)?;
         let mut cases: Vec<(String, Vec<Level>)> = vec![
-            (format!("{name}"), all.clone()),
+            (name.clone(), all.clone()),
             (format!("{name} cut 7.5 s"), poses(&cut, &Mean)?),
         ];
         for n in [12, 14, 16] {
