@@ -16,7 +16,7 @@ use twelve_pos::{
     detect::Detector,
     io::{self, Log, LogFormat},
     levels,
-    prefilter::{Mean, Prefilter, RpfPrefilter},
+    prefilter::{Likelihood, Mean, Prefilter, RpfPrefilter},
     quality::NormModel,
     solver::{ModelSelection, OrientationFree, Solver},
     validate::cross_validate,
@@ -29,6 +29,9 @@ struct Args {
     /// Folder with imu0.log .. imu4.log.
     #[arg(long, default_value = "twelve-pos/tests/data/mpu9150-mikoff")]
     dir: String,
+    /// Student-t degrees of freedom of the RPF prefilter [default: the prefilter's].
+    #[arg(long)]
+    nu: Option<f64>,
 }
 
 fn poses(log: &Log, prefilter: &dyn Prefilter) -> Result<Vec<Level>, twelve_pos::Error> {
@@ -60,7 +63,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{:22} {:>5}  {:>12}  {:>12}  {:>12}  auto / best fixed",
         "session", "poses", "auto", "full (9)", "scale (6)"
     );
-    let rpf = RpfPrefilter::default();
+    let rpf = match args.nu {
+        Some(nu) => RpfPrefilter::default().with_likelihood(Likelihood::StudentT { nu })?,
+        None => RpfPrefilter::default(),
+    };
     for k in 0..5 {
         let name = format!("imu{k}.log");
         let log = io::read_log(

@@ -188,7 +188,7 @@ pub struct Args {
     /// RPF prefilter: observation density, student-t rejects shocks [default: student-t].
     #[arg(long, value_enum)]
     pub likelihood: Option<LikelihoodArg>,
-    /// RPF prefilter: Student-t degrees of freedom [default: 4].
+    /// RPF prefilter: Student-t degrees of freedom [default: 30].
     #[arg(long)]
     pub nu: Option<f64>,
     /// A live session on a stream: `-` for standard input (`cat /dev/ttyACM0 | ...`), or
@@ -871,7 +871,7 @@ fn rpf_prefilter_with(
     let likelihood = match args.likelihood.unwrap_or(LikelihoodArg::StudentT) {
         LikelihoodArg::Gaussian => Likelihood::Gaussian,
         LikelihoodArg::StudentT => Likelihood::StudentT {
-            nu: args.nu.unwrap_or(4.0),
+            nu: args.nu.unwrap_or(twelve_pos::prefilter::DEFAULT_NU),
         },
     };
     let mut pf = RpfPrefilter::default();

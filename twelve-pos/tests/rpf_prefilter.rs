@@ -139,7 +139,8 @@ fn bad_settings_are_errors() {
 /// measured 1.04-1.05 at 1e2-1e6 by `examples/prefilter_lengths`), honest about it
 /// (reduced chi-square of the level errors against the stated standard errors in
 /// [0.5, 2]: over 3 K series its sampling sd is sqrt(2 / 3K) < 0.1), and with 3 % shocks
-/// of 20-60 sigma at least 3x better than the mean (measured 5.5-7.4x).
+/// of 20-60 sigma at least 3x better than the mean (measured 4.0-4.5x since the samples are
+/// filtered in a random order and nu = 30; 5.5-7.4x before, with nu = 4 in time order).
 #[test]
 fn as_good_as_the_mean_at_every_length_and_honest_about_it() {
     let truth = Vector3::new(0.3, -0.2, 0.93);

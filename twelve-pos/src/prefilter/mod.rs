@@ -5,7 +5,7 @@
 
 mod rpf;
 
-pub use self::rpf::{AxisFit, KernelKind, Likelihood, ResamplerKind, RpfPrefilter};
+pub use self::rpf::{AxisFit, DEFAULT_NU, KernelKind, Likelihood, ResamplerKind, RpfPrefilter};
 
 use nalgebra::Vector3;
 

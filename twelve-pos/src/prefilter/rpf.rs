@@ -8,7 +8,23 @@ use rpf::{
     Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Stratified,
     Systematic,
 };
+use rand::{SeedableRng, seq::SliceRandom};
 use std::marker::PhantomData;
+
+/// Default Student-t degrees of freedom of the prefilter's likelihood: 30. A core that is
+/// Gaussian to within a few per cent (so on clean or merely non-Gaussian real poses the
+/// level is the efficient mean's) with polynomial tails that still reject gross shocks (a
+/// 20-60 sigma spike gets weight 0.07-0.01). Measured (`twelve-pos/tests/rpf_prefilter.rs`
+/// and `examples/real_sessions.rs`): clean white noise, error / mean's 1.00-1.01 at 1e2-1e4
+/// samples (nu = 4: 1.06-1.12); 3 % shocks of 20-60 sigma, 4.0-4.5x better than the mean
+/// (nu = 4: 3.9-4.3x); the five real MPU-9150 sessions, held-out error / the mean's
+/// 1.00-1.15 (nu = 4: 0.96-1.25), whose poses hold 3-5 sigma samples that a nu = 4
+/// likelihood discounts although they are part of the level.
+pub const DEFAULT_NU: f64 = 30.0;
+
+/// Mixed into a series' seed for the order in which its samples are filtered (a stream
+/// of its own, so the filter's own draws are those of the time-ordered run).
+const ORDER_SEED: u64 = 0x6f72_6465_7273_6565;
 
 use super::Prefilter;
 use crate::{Error, Level};
@@ -111,7 +127,8 @@ pub struct RpfPrefilter {
 
 impl Default for RpfPrefilter {
     /// 1000 particles, Gaussian kernel, systematic resampling at N_eff < N/2, Student-t
-    /// likelihood with nu = 4, no process noise (a constant level), seed 0.
+    /// likelihood with nu = 30 ([`DEFAULT_NU`]), no process noise (a constant level),
+    /// samples filtered in a seeded random order, seed 0.
     fn default() -> Self {
         Self {
             config: Config::new(1000)
@@ -119,7 +136,7 @@ impl Default for RpfPrefilter {
                 .with_shrinkage(true),
             kernel: KernelKind::Gaussian,
             resampler: ResamplerKind::Systematic,
-            likelihood: Likelihood::StudentT { nu: 4.0 },
+            likelihood: Likelihood::StudentT { nu: DEFAULT_NU },
             process_noise: 0.0,
             known_noise: None,
             seed: 0,
@@ -151,7 +168,7 @@ impl RpfPrefilter {
         self
     }
 
-    /// Observation density (default Student-t, nu = 4).
+    /// Observation density (default Student-t, nu = [`DEFAULT_NU`]).
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] for a non-positive or non-finite nu.
@@ -230,6 +247,24 @@ impl RpfPrefilter {
                 let sigma = noise_scale(z);
                 (sigma, self.process_noise * sigma)
             }
+        };
+        // Under a constant level (q = 0) the samples are exchangeable: the exact posterior
+        // does not depend on their order, but a particle filter does. Its cloud narrows as
+        // 1/sqrt(k) and cannot follow a level that settles or drifts after the hand lets
+        // go (measured: pose 1 of imu2.log, a 9 mg settle over 7 s, y level 8.8 standard
+        // errors from the mean, stated error 0.21x the mean's). Filtered in a seeded
+        // random order, a trend is just more scatter and the filter stays on the
+        // posterior of all samples. The curve of `filter_series` (the paper's Figure 3)
+        // and a random-walk level (q > 0) keep the time order.
+        let shuffled: Vec<f64>;
+        let z = if q == 0.0 && !keep_series {
+            let mut v = z.to_vec();
+            let mut rng = rand::rngs::StdRng::seed_from_u64(series_seed(self.seed, key, axis) ^ ORDER_SEED);
+            v.shuffle(&mut rng);
+            shuffled = v;
+            &shuffled[..]
+        } else {
+            z
         };
         let start = median(&z[..z.len().min(25)]);
         if sigma == 0.0 {
