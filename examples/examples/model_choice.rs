@@ -122,7 +122,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         rms(e_loo, n)
     );
     println!(
-        "| auto: max(leave-one-out, predicted over the sphere) | {auto_picks_full} | {:.3} |",
+        "| auto: cross-axis prior, width by the evidence (scale model as width 0) | {auto_picks_full} | {:.3} |",
         rms(e_auto, n)
     );
     Ok(())

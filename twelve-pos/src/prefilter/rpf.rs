@@ -2,13 +2,13 @@
 //! position and axis.
 
 use nalgebra::Vector3;
+use rand::{SeedableRng, seq::SliceRandom};
 use rayon::prelude::*;
 use rpf::batch::{BatchModel, BatchRpf, Noise, Parallel, Weights};
 use rpf::{
     Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Stratified,
     Systematic,
 };
-use rand::{SeedableRng, seq::SliceRandom};
 use std::marker::PhantomData;
 
 /// Default Student-t degrees of freedom of the prefilter's likelihood: 30. A core that is
@@ -259,7 +259,8 @@ impl RpfPrefilter {
         let shuffled: Vec<f64>;
         let z = if q == 0.0 && !keep_series {
             let mut v = z.to_vec();
-            let mut rng = rand::rngs::StdRng::seed_from_u64(series_seed(self.seed, key, axis) ^ ORDER_SEED);
+            let mut rng =
+                rand::rngs::StdRng::seed_from_u64(series_seed(self.seed, key, axis) ^ ORDER_SEED);
             v.shuffle(&mut rng);
             shuffled = v;
             &shuffled[..]
@@ -310,6 +311,7 @@ pub struct AxisFit {
 
 /// One series to filter; the likelihood, kernel and resampler are chosen at run time and
 /// monomorphised here (three steps, so the 24 combinations are not written out).
+#[derive(Clone, Copy)]
 struct Job<'a> {
     level: StaticLevel,
     config: Config,
@@ -331,6 +333,14 @@ impl Job<'_> {
             Likelihood::StudentT { nu: 4.0 } => {
                 self.with_kernel(LevelModel::<StudentT4Noise>::new(level), kernel, resampler)
             }
+            // nu = 30 (the default): the density by repeated squaring, in linear weights;
+            // when every particle's weight underflows (a reading 1e10 sigma out), the
+            // same series again in log weights.
+            Likelihood::StudentT { nu: DEFAULT_NU } => self
+                .with_kernel(LevelModel::<StudentT30Noise>::new(level), kernel, resampler)
+                .or_else(|_| {
+                    self.with_kernel(LevelModel::<StudentNoise>::new(level), kernel, resampler)
+                }),
             Likelihood::StudentT { .. } => {
                 self.with_kernel(LevelModel::<StudentNoise>::new(level), kernel, resampler)
             }
@@ -496,6 +506,8 @@ struct GaussianNoise;
 /// Student-t noise, any nu: log-likelihood `-(nu + 1)/2 ln(1 + r^2 / nu sigma^2)` through
 /// the vectorisable polynomial `ln`.
 struct StudentNoise;
+/// Student-t noise with nu = 30: the likelihood itself, `(1 + r^2 / 30 sigma^2)^-15.5`.
+struct StudentT30Noise;
 /// Student-t noise with nu = 4: the likelihood itself, `(1 + r^2 / 4 sigma^2)^-2.5`.
 struct StudentT4Noise;
 
@@ -520,6 +532,23 @@ impl LevelNoise for StudentNoise {
         for (o, &v) in out.iter_mut().zip(x) {
             let r = z - v;
             *o = c * rpf::fastmath::ln(1.0 + r * r * a);
+        }
+    }
+}
+
+impl LevelNoise for StudentT30Noise {
+    const WEIGHTS: Weights = Weights::Linear;
+    #[inline(always)]
+    fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
+        let a = level.inv_nu_sigma2;
+        for (o, &v) in out.iter_mut().zip(x) {
+            let r = z - v;
+            let b = 1.0 + r * r * a;
+            // b^-15.5 = 1 / (b^8 b^4 b^2 b sqrt(b)).
+            let b2 = b * b;
+            let b4 = b2 * b2;
+            let b8 = b4 * b4;
+            *o = 1.0 / (b8 * b4 * b2 * b * b.sqrt());
         }
     }
 }
