@@ -113,6 +113,14 @@ pub fn table(noise: &NoiseModel) -> String {
 /// # Errors
 /// Reader and analysis errors, naming the file.
 pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
+    let outs: Vec<(&str, &str)> = [("--output", &a.output), ("--plot", &a.plot)]
+        .into_iter()
+        .filter_map(|(o, p)| p.as_deref().map(|p| (o, p)))
+        .collect();
+    let ins: Vec<&str> = std::iter::once(a.input.as_str())
+        .chain(a.calibration.as_deref())
+        .collect();
+    crate::outputs::check(&outs, &ins, &[])?;
     let (samples, rate) = read(a)?;
     let noise = twelve_pos::noise::characterise(&samples, rate, None)
         .map_err(|e| format!("{}: {e}", a.input))?;
@@ -135,7 +143,7 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     }
     if let Some(path) = &a.output {
         let text = serde_json::to_string_pretty(&noise)?;
-        std::fs::write(path, text + "\n").map_err(|e| format!("{path}: {e}"))?;
+        twelve_pos::io::write_file(path, text + "\n")?;
         writeln!(out, "wrote {path}")?;
     }
     if let Some(path) = &a.plot {
@@ -149,6 +157,18 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
 /// (-1/2 white noise, 0 bias instability, +1/2 rate random walk) of the x axis.
 pub fn plot(
     path: &str,
+    noise: &NoiseModel,
+    source: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
+    // Drawn in memory, then written whole: a failure keeps the previous file.
+    let mut svg = String::new();
+    draw_plot(&mut svg, noise, source)?;
+    twelve_pos::io::write_file(path, svg)?;
+    Ok(())
+}
+
+fn draw_plot(
+    svg: &mut String,
     noise: &NoiseModel,
     source: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
@@ -167,7 +187,7 @@ pub fn plot(
         .filter(|v| v.is_finite());
     let y0 = lows.fold(f64::INFINITY, f64::min) * 0.5;
     let y1 = highs.fold(0.0, f64::max) * 2.0;
-    let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (1000, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(

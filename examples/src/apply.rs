@@ -49,6 +49,9 @@ pub struct Args {
 /// # Errors
 /// Every failure, as one error naming the file (and line and column where there is one).
 pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(out) = &a.output {
+        crate::outputs::check(&[("--output", out)], &[&a.input, &a.calibration], &[])?;
+    }
     let model = io::read_calibration_json(&a.calibration)?
         .model()
         .map_err(|e| format!("{}: {e}", a.calibration))?;
@@ -82,7 +85,7 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
         )?;
     }
     match &a.output {
-        Some(path) => std::fs::write(path, out).map_err(|e| format!("{path}: {e}"))?,
+        Some(path) => twelve_pos::io::write_file(path, out)?,
         None => {
             // A closed pipe (`apply ... | head`) is the reader's choice, not an error.
             if let Err(e) = stdout.write_all(out.as_bytes())

@@ -99,6 +99,27 @@ pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
     Ok(files)
 }
 
+/// The unit names (file stems) of `files`, checked to be distinct ignoring case: `dup.csv`
+/// and `dup.CSV` would write one `dup.json` over the other (and on a case-insensitive file
+/// system they are one file).
+fn unique_names(files: &[PathBuf]) -> Result<(), String> {
+    let mut seen: Vec<(String, &PathBuf)> = Vec::new();
+    for f in files {
+        let stem = f
+            .file_stem()
+            .map_or(String::new(), |s| s.to_string_lossy().to_lowercase());
+        if let Some((_, other)) = seen.iter().find(|(s, _)| *s == stem) {
+            return Err(format!(
+                "--batch: {} and {} give the same unit name (their results would overwrite each other); rename one",
+                other.display(),
+                f.display()
+            ));
+        }
+        seen.push((stem, f));
+    }
+    Ok(())
+}
+
 /// Whether a file is static samples (`position,...` header) rather than a log.
 /// Only the start of the file is read (the header is in the first lines; the file is
 /// read in full once, by its reader).
@@ -123,7 +144,14 @@ pub fn run(args: &Args, dir: &str, streams: &Streams) -> Result<(), Box<dyn std:
         .as_deref()
         .ok_or("--batch needs --output-dir OUT for the per-unit JSON and summary.csv")?;
     std::fs::create_dir_all(out_dir).map_err(|e| format!("--output-dir {out_dir}: {e}"))?;
+    if std::fs::canonicalize(out_dir).ok() == std::fs::canonicalize(dir).ok() {
+        return Err(format!(
+            "--output-dir {out_dir} is the --batch directory: its summary.csv would be read as a unit by the next batch; write the results to another directory"
+        )
+        .into());
+    }
     let files = recordings(dir)?;
+    unique_names(&files)?;
     let limits = Limits {
         max_bias_g: args.max_bias,
         max_scale_error: args.max_scale_error,
@@ -176,7 +204,7 @@ fn calibrate_unit(
     let p = path.display().to_string();
     let (mut sink_out, mut sink_err) = (std::io::sink(), std::io::sink());
     let quiet = Streams::new(args, &mut sink_out, &mut sink_err, false).silenced();
-    let (cal, file) = crate::calibrate::calibrate_file(args, &p, is_static(path), table, &quiet)
+    let (cal, file, _) = crate::calibrate::calibrate_file(args, &p, is_static(path), table, &quiet)
         .map_err(|e| e.to_string())?;
     let mut file = file;
     file.extra.insert("unit".into(), name.into());
@@ -213,7 +241,8 @@ fn write_summary(
     limits: &Limits,
 ) -> Result<usize, Box<dyn std::error::Error>> {
     let path = format!("{out_dir}/summary.csv");
-    let mut w = csv::Writer::from_path(&path).map_err(|e| format!("{path}: {e}"))?;
+    // Built in memory, then written whole: a failure keeps the previous summary.
+    let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "unit",
         "status",
@@ -266,6 +295,7 @@ fn write_summary(
         }
         w.write_record(&row)?;
     }
-    w.flush().map_err(|e| format!("{path}: {e}"))?;
+    let bytes = w.into_inner().map_err(|e| format!("{path}: {e}"))?;
+    twelve_pos::io::write_file(&path, bytes)?;
     Ok(failed)
 }

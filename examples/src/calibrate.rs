@@ -128,13 +128,13 @@ pub struct Args {
     pub time_unit: Option<TimeUnitArg>,
     /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
     /// headerless file read with --rate has no time column unless --time-column names one.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::rate_hz, allow_hyphen_values = true)]
     pub rate: Option<f64>,
     /// Log: also score the poses by K-fold cross-validation (poses i mod K held out, the
     /// first pose always kept): held-out norm error per pose and pooled rms (mg) for the
     /// chosen model and the fixed full and scale models, on stdout and in the JSON
     /// (`cross_validation`). K defaults to 5.
-    #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K")]
+    #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K", value_parser = crate::numbers::count)]
     pub cross_validate: Option<usize>,
     /// Orientation-free model [default: auto].
     #[arg(long, value_enum)]
@@ -148,22 +148,22 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub method: Option<Method>,
     /// Static detection: moving-variance window, seconds (at least 7 samples) [default: 0.25].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub window: Option<f64>,
     /// Static detection: threshold as a multiple of the initial noise variance [default: 4].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::above_one, allow_hyphen_values = true)]
     pub threshold_factor: Option<f64>,
     /// Static detection: minimum still duration, seconds [default: 0.5].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub min_duration: Option<f64>,
     /// Prefilter turning each position's samples into one level.
     #[arg(long, value_enum, default_value = "mean")]
     pub prefilter: PrefilterKind,
     /// Paper method: weight of group 1 (positions 1, 3, ..., 11) [default: 0.5].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::finite, allow_hyphen_values = true)]
     pub alpha: Option<f64>,
     /// Paper method: weight of group 2 (positions 2, 4, ..., 12) [default: 0.5].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::finite, allow_hyphen_values = true)]
     pub beta: Option<f64>,
     /// Name of the raw output unit, recorded in the JSON (e.g. counts, V, m/s^2).
     #[arg(long)]
@@ -177,7 +177,7 @@ pub struct Args {
     #[arg(long, default_value_t = 2017)]
     pub seed: u64,
     /// RPF prefilter: number of particles [default: 1000].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::count, allow_hyphen_values = true)]
     pub particles: Option<usize>,
     /// RPF prefilter: regularisation kernel [default: gaussian].
     #[arg(long, value_enum)]
@@ -189,7 +189,7 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub likelihood: Option<LikelihoodArg>,
     /// RPF prefilter: Student-t degrees of freedom [default: 30].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub nu: Option<f64>,
     /// A live session on a stream: `-` for standard input (`cat /dev/ttyACM0 | ...`), or
     /// a device or growing file; the same formats as --log (with --rate when there is no
@@ -200,10 +200,10 @@ pub struct Args {
     pub live: Option<String>,
     /// Live: stop when the predicted rms norm error over the sphere is below this (mg),
     /// with at least 12 poses [default: 1.5; 0 runs to the end of input].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::non_negative, allow_hyphen_values = true)]
     pub target_mg: Option<f64>,
     /// Live: end the session after this many seconds without data [default: 5].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::timeout_s, allow_hyphen_values = true)]
     pub stall_timeout: Option<f64>,
     /// A noise model JSON from the `allan` example (a still recording of the same sensor):
     /// the still detector's threshold and the RPF prefilter's likelihood scale and level
@@ -222,7 +222,7 @@ pub struct Args {
     pub export: Vec<String>,
     /// Gravity for --export formats in m/s^2, m/s^2 per g [default: 9.81 for imucal
     /// (its default), 9.80665 otherwise].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub gravity: Option<f64>,
     /// Many units: every *.csv in DIR is one unit's recording (a log, or static samples
     /// `position,...` with --positions), solved in parallel; needs --output-dir. Exit code
@@ -233,16 +233,16 @@ pub struct Args {
     #[arg(long)]
     pub output_dir: Option<String>,
     /// Batch: largest bias |b_i| / K_ii, g.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub max_bias: Option<f64>,
     /// Batch: largest scale error |K_ii / nominal - 1| (e.g. 0.05 for 5 %).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub max_scale_error: Option<f64>,
     /// Batch: largest predicted rms norm error over the sphere, mg (logs, orientation-free).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub max_norm_error_mg: Option<f64>,
     /// Batch: nominal scale factor, sensor units per g [default: the batch's median per axis].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub nominal_scale: Option<f64>,
 }
 
@@ -362,20 +362,27 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         .iter()
         .map(|t| crate::convert::parse_target(t))
         .collect::<Result<_, _>>()?;
+    check_outputs(args, &exports)?;
     if let Some(dir) = &args.batch {
         return crate::batch::run(args, dir, streams);
     }
     if let Some(src) = &args.live {
         return crate::live::run(args, src, streams);
     }
-    let file = match (&args.input, &args.log) {
-        (_, Some(path)) => calibrate_file(args, path, false, &table, streams)?.1,
-        (Some(path), None) => calibrate_file(args, path, true, &table, streams)?.1,
+    let (file, report) = match (&args.input, &args.log) {
+        (_, Some(path)) => {
+            let (_, file, report) = calibrate_file(args, path, false, &table, streams)?;
+            (file, report)
+        }
+        (Some(path), None) => {
+            let (_, file, report) = calibrate_file(args, path, true, &table, streams)?;
+            (file, report)
+        }
         (None, None) => {
             let prefilter = prefilter(args)?;
             let solver = solver(args, method)?;
             let cal = simulate(args, &table, prefilter.as_ref(), solver.as_ref(), streams)?;
-            json_file(args, &cal, &table, prefilter.name(), None)
+            (json_file(args, &cal, &table, prefilter.name(), None), None)
         }
     };
     if let Some(out) = &args.output {
@@ -386,6 +393,12 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
             streams.say(&format!("wrote {out}"));
         }
     }
+    // The calibration first, then the report: a report that cannot be written does
+    // not cost the result.
+    if let (Some(path), Some(svg)) = (&args.report, report) {
+        io::write_file(path, svg)?;
+        streams.say(&format!("wrote {path}"));
+    }
     for t in &exports {
         if let Some(w) = crate::convert::write_target(&file, t, args.gravity)? {
             streams.warn(&w);
@@ -394,6 +407,49 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
     }
     Ok(())
 }
+
+/// A result refused unless it is plausible ([`twelve_pos::solver::check_plausible`]) or
+/// `--force` is given (then a warning, and `forced` in the JSON).
+pub(crate) fn accept(
+    args: &Args,
+    cal: &Calibration,
+    source: &str,
+    streams: &Streams,
+) -> Result<(), String> {
+    match twelve_pos::solver::check_plausible(cal) {
+        Ok(()) => Ok(()),
+        Err(e) if args.force => {
+            streams.warn(&format!("warning: {source}: {e} (kept: --force)"));
+            Ok(())
+        }
+        Err(e) => Err(format!(
+            "{source}: {e}; nothing was written (--force writes it anyway, marked as forced)"
+        )),
+    }
+}
+
+/// Every output of `args` checked before the work starts (see [`crate::outputs::check`]).
+fn check_outputs(args: &Args, exports: &[crate::convert::Target]) -> Result<(), String> {
+    let mut outs: Vec<(&str, &str)> = Vec::new();
+    outs.extend(args.output.as_deref().map(|p| ("--output", p)));
+    outs.extend(args.report.as_deref().map(|p| ("--report", p)));
+    outs.extend(exports.iter().map(|t| ("--export", t.path.as_str())));
+    let ins: Vec<&str> = [
+        &args.input,
+        &args.log,
+        &args.live,
+        &args.noise,
+        &args.positions,
+    ]
+    .into_iter()
+    .flatten()
+    .map(String::as_str)
+    .collect();
+    crate::outputs::check(&outs, &ins, &["--output"])
+}
+
+/// The calibration of one recording, its JSON file, and the report SVG when asked for.
+pub(crate) type FileResult = (Calibration, twelve_pos::CalibrationFile, Option<String>);
 
 /// The method `args` ask for (least squares for static files, orientation-free for logs).
 fn method_of(args: &Args, is_static: bool) -> Method {
@@ -405,14 +461,15 @@ fn method_of(args: &Args, is_static: bool) -> Method {
 }
 
 /// Calibrates one recording (static samples, or a log) with the settings of `args`;
-/// returns the calibration and its JSON file with the run's provenance.
+/// returns the calibration, its JSON file with the run's provenance and the report SVG
+/// (logs with `--report`), which the caller writes after the JSON.
 pub(crate) fn calibrate_file(
     args: &Args,
     path: &str,
     is_static: bool,
     table: &PositionTable,
     streams: &Streams,
-) -> Result<(Calibration, twelve_pos::CalibrationFile), Box<dyn std::error::Error>> {
+) -> Result<FileResult, Box<dyn std::error::Error>> {
     let method = method_of(args, is_static);
     if !is_static && method != Method::OrientationFree {
         return Err(format!("{path}: a log records unknown orientations: use --method orientation-free (the default for logs)").into());
@@ -420,17 +477,18 @@ pub(crate) fn calibrate_file(
     let solver = solver(args, method)?;
     let prefilter = prefilter(args)?;
     if !is_static {
-        let (cal, intervals, cv) =
+        let (cal, intervals, cv, report) =
             from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
         let mut file = json_file(args, &cal, table, prefilter.name(), Some(intervals));
         if let Some(cv) = cv {
             file.extra.insert("cross_validation".into(), cv);
         }
-        return Ok((cal, file));
+        return Ok((cal, file, report));
     }
     let samples = io::read_static_csv(path, table.len())?;
     let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(table), streams)?;
     let cal = solver.solve(&lv).map_err(|e| format!("{path}: {e}"))?;
+    accept(args, &cal, path, streams)?;
     streams.say(&format!(
         "{path}: {} positions ({}), {} samples, prefilter {}",
         table.len(),
@@ -440,7 +498,7 @@ pub(crate) fn calibrate_file(
     ));
     streams.say(&calibration_text(&cal, None, "sensor units"));
     let file = json_file(args, &cal, table, prefilter.name(), None);
-    Ok((cal, file))
+    Ok((cal, file, None))
 }
 
 /// Options given that the chosen mode does not use, each as a warning line.
@@ -666,11 +724,13 @@ fn human(d: Duration) -> String {
     }
 }
 
-/// The log's result: the calibration, its intervals and its cross-validation (JSON).
+/// The log's result: the calibration, its intervals and its cross-validation (JSON), and
+/// the report SVG when asked for.
 type LogResult = (
     Calibration,
     Vec<serde_json::Value>,
     Option<serde_json::Value>,
+    Option<String>,
 );
 
 /// Calibrates from a continuous log: detects the still intervals, reduces and solves
@@ -694,6 +754,7 @@ fn from_log(
     let cal = solver
         .solve(&lv)
         .map_err(|e| format!("{path}: {} still intervals detected: {e}", found.len()))?;
+    accept(args, &cal, path, report)?;
     report.say(&format!(
         "{path}: {} samples, {} still intervals detected, prefilter {}",
         log.t.len(),
@@ -714,10 +775,10 @@ fn from_log(
     for w in crate::weak_warnings(&cal) {
         report.warn(&w);
     }
-    if let Some(svg) = &args.report {
-        twelve_pos::report::write_svg(svg, &cal, &lv, path)?;
-        report.say(&format!("wrote {svg}"));
-    }
+    let svg = match &args.report {
+        Some(_) => Some(twelve_pos::report::render_svg(&cal, &lv, path)?),
+        None => None,
+    };
     let intervals = found
         .iter()
         .zip(&lv)
@@ -727,7 +788,7 @@ fn from_log(
         Some(k) => Some(cross_validation(solver, &lv, k, report)?),
         None => None,
     };
-    Ok((cal, intervals, cv))
+    Ok((cal, intervals, cv, svg))
 }
 
 /// `--cross-validate K`: the chosen solver and the fixed full and scale models scored on
@@ -815,6 +876,10 @@ pub(crate) fn json_file(
 ) -> twelve_pos::CalibrationFile {
     let mut file = cal.to_file();
     file.extra.insert("prefilter".into(), prefilter.into());
+    // Only a forced result gets here implausible: the file says so.
+    if let Err(e) = twelve_pos::solver::check_plausible(cal) {
+        file.extra.insert("forced".into(), e.to_string().into());
+    }
     let units = match (&args.units, args.input.is_none() && args.log.is_none()) {
         (Some(u), _) => u.clone(),
         (None, true) => "m/s^2 (simulated)".into(),
@@ -861,8 +926,18 @@ pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Erro
 
 /// The RPF prefilter configured from the command line.
 pub fn rpf_prefilter(args: &Args) -> Result<RpfPrefilter, Box<dyn std::error::Error>> {
-    rpf_prefilter_with(args, args.particles.unwrap_or(1000))
+    let particles = args.particles.unwrap_or(1000);
+    if particles < MIN_PARTICLES && !args.force {
+        return Err(format!(
+            "--particles {particles}: below {MIN_PARTICLES} particles the filter's posterior is a handful of points and its stated standard error does not hold (with 2-10, levels 10-41 stated standard deviations off were seen); use the default 1000, or --force"
+        )
+        .into());
+    }
+    rpf_prefilter_with(args, particles)
 }
+
+/// Fewest RPF particles accepted without `--force`.
+pub const MIN_PARTICLES: usize = 100;
 
 fn rpf_prefilter_with(
     args: &Args,

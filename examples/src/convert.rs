@@ -63,7 +63,7 @@ pub fn write_target(
     let g = gravity.unwrap_or(format.default_gravity());
     let out = interop::export(&model, format, g, units)
         .map_err(|e| format!("{}={}: {e}", format.name(), target.path))?;
-    std::fs::write(&target.path, &out.text).map_err(|e| format!("{}: {e}", target.path))?;
+    twelve_pos::io::write_file(&target.path, &out.text)?;
     Ok(out
         .lost
         .map(|l| format!("warning: {} ({}): {}", target.path, format.name(), l.what)))

@@ -61,8 +61,16 @@ pub fn write_svg(
     title: &str,
     panels: &[Panel],
 ) -> Result<(), Box<dyn std::error::Error>> {
+    // Drawn in memory, then written whole: a failure keeps the previous file.
+    let mut svg = String::new();
+    draw(&mut svg, title, panels)?;
+    twelve_pos::io::write_file(path, svg)?;
+    Ok(())
+}
+
+fn draw(svg: &mut String, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std::error::Error>> {
     let height = 60 + 300 * panels.len() as u32;
-    let root = SVGBackend::new(path, (960, height)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (960, height)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
     let areas = root.split_evenly((panels.len(), 1));

@@ -9,6 +9,8 @@ pub mod calibrate;
 pub mod convert;
 pub mod figures;
 pub mod live;
+pub mod numbers;
+pub mod outputs;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};

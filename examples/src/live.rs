@@ -181,8 +181,13 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<std::io::Result<String>>, St
         let mut r = BufReader::new(reader);
         let mut partial = String::new();
         loop {
-            let mut buf = String::new();
-            match r.read_line(&mut buf) {
+            // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The
+            // line is decoded lossily and, when it is a sample, fails to parse and is
+            // reported and skipped.
+            let mut bytes = Vec::new();
+            let read = r.read_until(b'\n', &mut bytes);
+            let buf = String::from_utf8_lossy(&bytes).into_owned();
+            match read {
                 Ok(0) if follow => std::thread::sleep(Duration::from_millis(20)),
                 Ok(0) => {
                     // The input ended, possibly mid-line: that line is the last.
@@ -208,6 +213,40 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<std::io::Result<String>>, St
         }
     });
     Ok(rx)
+}
+
+/// Most samples in a row that a lost line (a corrupted or cut line, skipped) may leave out
+/// before the hole counts as a gap that ends the session.
+const MAX_FILLED: usize = 5;
+
+/// A time step of 2 to [`MAX_FILLED`] + 1 sample intervals after the last good sample is
+/// one or more lost lines: they are filled with the last good reading at their times, so
+/// that one bad byte does not end a session as a gap would (a held pose gains a few
+/// copies of its own level; a move, a few samples of smear). Larger holes are left to the
+/// detector, which reports them as a gap.
+fn fill_missing(
+    d: &mut OnlineDetector,
+    dt: f64,
+    last: &mut Option<(f64, Vector3<f64>)>,
+    next: (f64, Vector3<f64>),
+    filled: &mut usize,
+) -> Result<Vec<Pose>, twelve_pos::Error> {
+    let mut found = Vec::new();
+    let Some((t0, a0)) = *last else {
+        return Ok(found);
+    };
+    let steps = ((next.0 - t0) / dt).round();
+    let lost = (2.0..=(MAX_FILLED + 1) as f64).contains(&steps);
+    if !lost {
+        return Ok(found);
+    }
+    for k in 1..steps as usize {
+        let t = t0 + k as f64 * dt;
+        found.extend(d.push(t, a0)?);
+        *filled += 1;
+        *last = Some((t, a0));
+    }
+    Ok(found)
 }
 
 /// Runs a live session on `src` (`-` for standard input).
@@ -246,6 +285,11 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         directions: Vec::new(),
     };
     let mut garbage = 0usize;
+    // The sample interval once known, the last sample given to the detector, and how many
+    // samples were filled in for lines that were lost (see `fill_missing`).
+    let mut dt_live = f64::NAN;
+    let mut last_good: Option<(f64, Vector3<f64>)> = None;
+    let mut filled = 0usize;
     let mut last_data = Instant::now();
     let mut last_draw = Instant::now();
     let stop = loop {
@@ -274,7 +318,12 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         };
         let Some((t, a)) = sample else { continue };
         let pushed = match online.as_mut() {
-            Some(d) => d.push(t, a),
+            Some(d) => fill_missing(d, dt_live, &mut last_good, (t, a), &mut filled).and_then(
+                |mut found| {
+                    found.extend(d.push(t, a)?);
+                    Ok(found)
+                },
+            ),
             None => {
                 // The sample interval from the first 50 samples (or --rate), then replay.
                 early.push((t, a));
@@ -289,6 +338,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
                         d[d.len() / 2]
                     }
                 };
+                dt_live = dt;
                 let mut d = OnlineDetector::new(detector, dt)?;
                 let mut found = Ok(Vec::new());
                 for (t, a) in early.drain(..) {
@@ -307,6 +357,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             Ok(f) => f,
             Err(e) => break Stop::Failed(e.to_string()),
         };
+        last_good = Some((t, a));
         let mut predicted = f64::INFINITY;
         for pose in found {
             predicted = report_pose(&mut session, pose, streams);
@@ -347,7 +398,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         }
     }
     streams.warn(&format!(
-        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored)",
+        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {filled} lost samples filled)",
         session.poses.len(),
         lines.samples()
     ));
@@ -426,12 +477,10 @@ fn finish(
             levels.len()
         )
     })?;
+    crate::calibrate::accept(args, &cal, src_name(src), streams)?;
     streams.say(&crate::calibration_text(&cal, None, "sensor units"));
     for w in crate::weak_warnings(&cal) {
         streams.warn(&w);
-    }
-    if let Some(svg) = &args.report {
-        twelve_pos::report::write_svg(svg, &cal, &levels, src_name(src))?;
     }
     let intervals = session
         .poses
@@ -445,11 +494,14 @@ fn finish(
         if out == "-" {
             streams.write_json(&file)?;
         } else {
-            let tmp = format!("{out}.partial");
-            twelve_pos::io::write_calibration_json(&tmp, &file)?;
-            std::fs::rename(&tmp, out).map_err(|e| format!("{out}: {e}"))?;
+            // Whole or absent (a temporary in the same directory, then a rename).
+            twelve_pos::io::write_calibration_json(out, &file)?;
             streams.say(&format!("wrote {out}"));
         }
+    }
+    // The report after the calibration: its failure does not cost the session.
+    if let Some(svg) = &args.report {
+        twelve_pos::report::write_svg(svg, &cal, &levels, src_name(src))?;
     }
     Ok(())
 }

@@ -656,3 +656,115 @@ fn allan_then_calibrate_with_the_noise_model() {
             .unwrap();
     assert!(examples::allan::run(&a, &mut Vec::new()).is_err());
 }
+
+/// Issue 18: results that cannot be right are refused with what to fix (and written only
+/// with --force, marked as forced); outputs are checked before the work; numbers are
+/// checked by the argument layer.
+#[test]
+fn implausible_results_and_bad_outputs_are_refused_before_anything_is_written() {
+    // Twelve positions all recorded in one orientation (noise only).
+    let mut same = vec!["position,ax,ay,az".to_string()];
+    for p in 1..=12 {
+        for k in 0..40 {
+            let n = |i: usize| ((p * 40 + k) as f64 * (1.3 + i as f64)).sin() * 2e-3;
+            same.push(format!(
+                "{p},{},{},{}",
+                0.01 + n(0),
+                -0.02 + n(1),
+                1.0 + n(2)
+            ));
+        }
+    }
+    let same = write("same.csv", &(same.join("\n") + "\n"));
+    let out = write("same.json", "previous result\n");
+    for method in ["least-squares", "paper", "ferraris"] {
+        let err = run_with(&[
+            "--input", &same, "--method", method, "--quiet", "--output", &out,
+        ])
+        .unwrap_err();
+        assert!(err.contains("implausible calibration"), "{method}: {err}");
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "previous result\n");
+    }
+    // Positions mislabelled by one (classic six, labels rotated).
+    let six = six_rows(None, None);
+    let shifted: String = six
+        .lines()
+        .enumerate()
+        .map(|(k, l)| {
+            if k == 0 {
+                return format!("{l}\n");
+            }
+            let (p, rest) = l.split_once(',').unwrap();
+            let p: usize = p.parse().unwrap();
+            format!("{},{rest}\n", p % 6 + 1)
+        })
+        .collect();
+    let shifted = write("shifted.csv", &shifted);
+    let args = [
+        "--input",
+        shifted.as_str(),
+        "--positions",
+        "classic-six",
+        "--quiet",
+    ];
+    let err = run_with(&[&args[..], &["--output", &out]].concat()).unwrap_err();
+    assert!(err.contains("implausible calibration"), "{err}");
+    // Forced: written, and marked.
+    let forced = write("forced.json", "");
+    run_with(&[&args[..], &["--output", &forced, "--force"]].concat()).unwrap();
+    let file = twelve_pos::io::read_calibration_json(&forced).unwrap();
+    assert!(
+        file.extra["forced"]
+            .as_str()
+            .unwrap()
+            .contains("implausible")
+    );
+
+    // Outputs checked before any work.
+    let good = write("good.csv", &six);
+    let six_args = [
+        "--input",
+        good.as_str(),
+        "--positions",
+        "classic-six",
+        "--quiet",
+    ];
+    let missing = std::env::temp_dir().join("no-such-dir-calibrate/x.json");
+    let missing = missing.display().to_string();
+    let export_same = format!("imu-tk={out}");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--output", &missing], "does not exist"),
+        (
+            vec!["--output", &out, "--export", &export_same],
+            "writes the same file",
+        ),
+        (vec!["--output", &good], "is also an input"),
+        (
+            vec!["--export", "json=-"],
+            "only --output - writes to standard output",
+        ),
+    ];
+    for (extra, want) in &cases {
+        let err = run_with(&[&six_args[..], extra].concat()).unwrap_err();
+        assert!(err.contains(want), "{extra:?}: {err}");
+    }
+    // Numbers: finite and in range, or a usage error naming the range.
+    for (opt, value, want) in [
+        ("--max-bias", "nan", "not finite"),
+        ("--nominal-scale", "0", "not > 0"),
+        ("--nominal-scale", "-3", "not > 0"),
+        ("--stall-timeout", "inf", "not finite"),
+        ("--stall-timeout", "1e20", "more than a day"),
+        ("--target-mg", "-1", "negative"),
+        ("--rate", "-inf", "not finite"),
+        ("--rate", "1e9", "outside 1 Hz..50 kHz"),
+        ("--threshold-factor", "1", "not > 1"),
+    ] {
+        let err = run_with(&[opt, value]).unwrap_err();
+        assert!(err.contains(want), "{opt} {value}: {err}");
+    }
+    // Too few particles for the RPF's stated error.
+    let err = run_with(&[&six_args[..], &["--prefilter", "rpf", "--particles", "5"]].concat())
+        .unwrap_err();
+    assert!(err.contains("below 100 particles"), "{err}");
+}

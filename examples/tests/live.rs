@@ -232,3 +232,46 @@ fn a_gap_in_the_stream_ends_the_session_keeping_the_captured_poses() {
     let poses = file.extra["intervals"].as_array().unwrap().len();
     assert!((10..20).contains(&poses), "{poses} poses kept");
 }
+
+/// Issue 18: one non-UTF-8 byte, a few corrupted sample lines and a time that goes
+/// backwards once lose no pose and do not end the session (they used to: a Latin-1 degree
+/// sign ended it with no JSON; a corrupted line counted as a gap).
+#[test]
+fn bad_bytes_and_lost_lines_do_not_end_the_session() {
+    let log = tmp("bytes.csv");
+    examples::write_log_csv(&log, 12, 21).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut dirty: Vec<u8> = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        match k {
+            // A Latin-1 degree sign in a comment line, then one inside a sample line.
+            300 => dirty.extend_from_slice(b"# temperature 21\xb0C\n"),
+            // A corrupted sample (lost: the next sample is two intervals later).
+            900 | 1800 => {
+                dirty.extend_from_slice(b"0.\xb012,zz\n");
+                continue;
+            }
+            // A time that goes backwards once.
+            2400 => dirty.extend_from_slice(b"0.001,0,0,1\n"),
+            _ => {}
+        }
+        dirty.extend_from_slice(line.as_bytes());
+        dirty.push(b'\n');
+    }
+    let live = |bytes: &[u8], name: &str| {
+        let out = tmp(name);
+        let mut child = spawn_live(&out, &["--quiet"]);
+        child.stdin.take().unwrap().write_all(bytes).unwrap();
+        let output = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(output.status.success(), "{err}");
+        (twelve_pos::io::read_calibration_json(&out).unwrap(), err)
+    };
+    let (clean, _) = live(text.as_bytes(), "bytes-clean.json");
+    let (file, err) = live(&dirty, "bytes.json");
+    assert!(err.contains("2 lost samples filled"), "{err}");
+    assert_eq!(file.extra["stop"], clean.extra["stop"]);
+    let poses = |f: &twelve_pos::CalibrationFile| f.extra["intervals"].as_array().unwrap().len();
+    assert!(poses(&clean) >= 10, "{}", poses(&clean));
+    assert_eq!(poses(&file), poses(&clean), "every pose kept");
+}

@@ -128,6 +128,14 @@ pub enum Error {
         /// What happened and what to do.
         reason: String,
     },
+    /// A result the data cannot support (see
+    /// [`check_plausible`](crate::solver::check_plausible)): a scale factor not positive
+    /// or not significant, or residuals far beyond placement error.
+    #[error("implausible calibration: {reason}")]
+    Implausible {
+        /// What is wrong and the likely cause.
+        reason: String,
+    },
     /// A continuous log that static detection cannot use.
     #[error("unusable log: {reason}")]
     BadLog {

@@ -104,6 +104,17 @@ pub fn write_svg(
     levels: &[Level],
     title: &str,
 ) -> Result<(), Error> {
+    let q = checked_quality(cal, levels)?;
+    // Drawn in memory, then written whole (a failure keeps the previous report).
+    let svg = render(cal, q, levels, title).map_err(plot_err(path))?;
+    crate::io::write_file(path, svg)
+}
+
+/// The fit quality the report draws, after checking that `levels` are the fit's.
+fn checked_quality<'a>(
+    cal: &'a Calibration,
+    levels: &[Level],
+) -> Result<&'a crate::quality::FitQuality, Error> {
     let Some(q) = &cal.quality else {
         return Err(Error::SolverFailed {
             solver: "report",
@@ -120,18 +131,39 @@ pub fn write_svg(
             ),
         });
     }
-    draw(path, cal, q, levels, title).map_err(plot_err(path))
+    Ok(q)
+}
+
+/// The report of [`write_svg`] as SVG text, for a caller that writes it later (after the
+/// calibration file, as `calibrate` does) or elsewhere.
+///
+/// # Errors
+/// As [`write_svg`], with `"report"` in place of the path.
+pub fn render_svg(cal: &Calibration, levels: &[Level], title: &str) -> Result<String, Error> {
+    let q = checked_quality(cal, levels)?;
+    render(cal, q, levels, title).map_err(plot_err("report"))
+}
+
+fn render(
+    cal: &Calibration,
+    q: &crate::quality::FitQuality,
+    levels: &[Level],
+    title: &str,
+) -> Result<String, String> {
+    let mut svg = String::new();
+    draw(&mut svg, cal, q, levels, title)?;
+    Ok(svg)
 }
 
 fn draw(
-    path: &str,
+    svg: &mut String,
     cal: &Calibration,
     q: &crate::quality::FitQuality,
     levels: &[Level],
     title: &str,
 ) -> Result<(), String> {
     let e = |x: &dyn std::fmt::Display| x.to_string();
-    let root = SVGBackend::new(path, (1200, 1060)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (1200, 1060)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let root = root
         .titled(

@@ -21,9 +21,12 @@ use nalgebra::Vector3;
 
 use crate::{CalibrationFile, Error, PositionTable};
 
+mod atomic;
 mod log;
+pub use atomic::{write_atomically, write_file};
 pub use log::{
-    Log, LogFormat, LogLines, TimeUnit, parse_log, parse_log_csv, read_log, read_log_csv,
+    Log, LogFormat, LogLines, PLAUSIBLE_INTERVAL_S, TimeUnit, parse_log, parse_log_csv, read_log,
+    read_log_csv,
 };
 
 /// Largest magnitude accepted in a sample cell, sensor units. No accelerometer output
@@ -307,15 +310,17 @@ pub fn write_calibration<W: Write>(
         .map_err(|e| io_error(source, e))
 }
 
-/// Writes a calibration as pretty JSON to the file `path` (created or replaced).
+/// Writes a calibration as pretty JSON to the file `path` (created or replaced, through a
+/// temporary file and a rename: a failure keeps the previous file).
 ///
 /// # Errors
 /// [`Error::Io`].
 pub fn write_calibration_json(path: impl AsRef<Path>, file: &CalibrationFile) -> Result<(), Error> {
-    let path = path.as_ref();
-    let name = path.display().to_string();
-    let out = File::create(path).map_err(|e| io_error(&name, e))?;
-    write_calibration(std::io::BufWriter::new(out), &name, file)
+    // Whole or absent: a failure keeps the previous file (see [`write_atomically`]).
+    write_atomically(path, |w| {
+        serde_json::to_writer_pretty(&mut *w, file).map_err(std::io::Error::other)?;
+        w.write_all(b"\n")
+    })
 }
 
 /// Reads a calibration JSON file (at least `bias` and `matrix`).

@@ -15,6 +15,7 @@ mod ferraris;
 mod least_squares;
 mod orientation_free;
 mod paper;
+mod plausible;
 
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
@@ -22,6 +23,7 @@ pub use orientation_free::{
     MAX_JACOBIAN_CONDITION, MAX_PARAMETER_STD, ModelSelection, OrientationFree, geometry_condition,
 };
 pub use paper::Paper;
+pub use plausible::{MAX_RESIDUAL_FRACTION, MIN_SCALE_SIGMAS, check_plausible};
 
 use crate::{Calibration, Error, Level};
 
