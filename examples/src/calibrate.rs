@@ -485,6 +485,9 @@ pub(crate) fn calibrate_file(
         }
         return Ok((cal, file, report));
     }
+    if method == Method::OrientationFree && args.positions.is_none() {
+        return static_poses(args, path, prefilter.as_ref(), solver.as_ref(), streams);
+    }
     let samples = io::read_static_csv(path, table.len())?;
     let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(table), streams)?;
     let cal = solver.solve(&lv).map_err(|e| format!("{path}: {e}"))?;
@@ -498,6 +501,42 @@ pub(crate) fn calibrate_file(
     ));
     streams.say(&calibration_text(&cal, None, "sensor units"));
     let file = json_file(args, &cal, table, prefilter.name(), None);
+    Ok((cal, file, None))
+}
+
+/// Static samples solved orientation-free without a table: every position number present
+/// is one hand-placed pose (any count, numbers need not be contiguous), as a log's still
+/// intervals are.
+fn static_poses(
+    args: &Args,
+    path: &str,
+    prefilter: &dyn Prefilter,
+    solver: &dyn Solver,
+    streams: &Streams,
+) -> Result<FileResult, Box<dyn std::error::Error>> {
+    let by_number = io::read_static_by_number(path)?;
+    let samples: Vec<&[Vector3<f64>]> = by_number.iter().map(|(_, s)| s.as_slice()).collect();
+    let lv = solve_levels(args, prefilter, &samples, None, streams)?;
+    let cal = solver.solve(&lv).map_err(|e| format!("{path}: {e}"))?;
+    accept(args, &cal, path, streams)?;
+    streams.say(&format!(
+        "{path}: {} poses (no table: orientation-free), {} samples, prefilter {}",
+        lv.len(),
+        samples.iter().map(|s| s.len()).sum::<usize>(),
+        prefilter.name()
+    ));
+    streams.say(&calibration_text(&cal, None, "sensor units"));
+    let mut file = json_file(
+        args,
+        &cal,
+        &PositionTable::paper_twelve(),
+        prefilter.name(),
+        None,
+    );
+    file.extra.insert(
+        "positions".into(),
+        "none: hand-placed poses by position number".into(),
+    );
     Ok((cal, file, None))
 }
 

@@ -768,3 +768,44 @@ fn implausible_results_and_bad_outputs_are_refused_before_anything_is_written() 
         .unwrap_err();
     assert!(err.contains("below 100 particles"), "{err}");
 }
+
+/// Issue 17: per-pose static data solved orientation-free needs no table (18 pose labels
+/// used to fail with "position 13 is outside the table in use (1..=12)").
+#[test]
+fn static_poses_without_a_table_solve_orientation_free() {
+    use accel_model::sim::{SensorSim, handheld_sensor, random_rotations};
+    use rand::{SeedableRng, rngs::StdRng};
+    let mut rng = StdRng::seed_from_u64(18);
+    let truth = handheld_sensor();
+    let forces: Vec<_> = random_rotations(18, &mut rng)
+        .iter()
+        .map(|r| r.inverse() * nalgebra::Vector3::z())
+        .collect();
+    let sim = SensorSim::new(truth.clone()).with_noise(nalgebra::Vector3::repeat(2e-3));
+    let session = sim.static_session(&forces, 300, &mut rng).unwrap();
+    let mut text = String::from("position,ax,ay,az\n");
+    for (p, samples) in session.samples.iter().enumerate() {
+        for a in samples {
+            // Labels need not be contiguous: 10, 20, ..., 180.
+            text.push_str(&format!("{},{},{},{}\n", 10 * (p + 1), a.x, a.y, a.z));
+        }
+    }
+    let input = write("poses18.csv", &text);
+    let out = write("poses18.json", "");
+    run_with(&[
+        "--input",
+        &input,
+        "--method",
+        "orientation-free",
+        "--quiet",
+        "--output",
+        &out,
+    ])
+    .unwrap();
+    let file = twelve_pos::io::read_calibration_json(&out).unwrap();
+    let bias = nalgebra::Vector3::from(file.bias);
+    let sd = nalgebra::Vector3::from(file.bias_std.unwrap());
+    let off = bias - truth.bias();
+    assert!((0..3).all(|k| off[k].abs() < 4.0 * sd[k]), "{off} vs {sd}");
+    assert_eq!(file.norm_residuals_mg.len(), 18);
+}
