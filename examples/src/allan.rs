@@ -94,15 +94,22 @@ pub fn table(noise: &NoiseModel) -> String {
         out.push('\n');
     }
     for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let walk = match (noise.random_walk[k], noise.random_walk_se[k]) {
+            (Some(v), Some(se)) => format!("K {v:.4e} +- {se:.1e} units/sqrt(s)"),
+            _ => format!(
+                "K not resolved, below {:.2e} units/sqrt(s)",
+                noise.random_walk_bound[k].unwrap_or(f64::NAN)
+            ),
+        };
         out.push_str(&format!(
-            "{axis}: N {:.4e} +- {:.1e} units/sqrt(Hz), B {:.4e} +- {:.1e} units (minimum at {:.4} s), K {:.4e} +- {:.1e} units/sqrt(s)\n",
+            "{axis}: N {:.4e} +- {:.1e} units/sqrt(Hz), B {:.4e} +- {:.1e} units (minimum at {:.4} s), {walk}; IEEE 952 tangents N {:.4e}, K {:.4e}\n",
             noise.white_noise_density[k],
             noise.white_noise_density_se[k],
             noise.bias_instability[k],
             noise.bias_instability_se[k],
             noise.bias_instability_tau_s[k],
-            noise.random_walk[k],
-            noise.random_walk_se[k]
+            noise.white_noise_tangent[k],
+            noise.random_walk_tangent[k],
         ));
     }
     out
@@ -223,7 +230,7 @@ fn draw_plot(
     // The fitted terms of x as lines over the whole range.
     let n = noise.white_noise_density[0];
     let b = noise.bias_instability[0] * twelve_pos::noise::FLICKER_FLOOR;
-    let kk = noise.random_walk[0];
+    let kk = noise.random_walk[0].unwrap_or(0.0);
     let grid: Vec<f64> = (0..=60)
         .map(|i| t0 * (t1 / t0).powf(i as f64 / 60.0))
         .collect();

@@ -85,10 +85,28 @@ pub struct NoiseModel {
     pub bias_instability_se: [f64; 3],
     /// Cluster time of the minimum, s.
     pub bias_instability_tau_s: [f64; 3],
-    /// Rate random walk `K` (`sigma(tau) = K sqrt(tau / 3)`), units/sqrt(s).
-    pub random_walk: [f64; 3],
-    /// Standard error of `K`.
-    pub random_walk_se: [f64; 3],
+    /// Rate random walk `K` (`sigma(tau) = K sqrt(tau / 3)`), units/sqrt(s); `None` (JSON
+    /// `null`) when the fit does not resolve it (fitted as 0, or below twice its standard
+    /// error): the recording is too short for the term, and `random_walk_bound` says how
+    /// large it can be. Never an exact zero with zero uncertainty.
+    pub random_walk: [Option<f64>; 3],
+    /// Standard error of `K`, when resolved.
+    pub random_walk_se: [Option<f64>; 3],
+    /// A one-sided upper bound on an unresolved `K` (units/sqrt(s)): the smallest
+    /// `high(tau) sqrt(3 / tau)` over the points with enough degrees of freedom, with
+    /// `high` the upper end of each point's 68.3 % interval (a rate random walk alone
+    /// cannot exceed a point's interval).
+    #[serde(default)]
+    pub random_walk_bound: [Option<f64>; 3],
+    /// IEEE Std 952 reading of `N`: the slope -1/2 line tangent to the curve from below,
+    /// `min sigma(tau) sqrt(tau)` over the points with enough degrees of freedom (what
+    /// graphical tools print), units/sqrt(Hz).
+    #[serde(default)]
+    pub white_noise_tangent: [f64; 3],
+    /// IEEE Std 952 reading of `K`: the slope +1/2 line tangent to the curve from below,
+    /// `min sigma(tau) sqrt(3 / tau)`, units/sqrt(s). An upper bound on `K` in any case.
+    #[serde(default)]
+    pub random_walk_tangent: [f64; 3],
     /// The Allan deviation.
     pub points: Vec<AllanPoint>,
 }
@@ -102,7 +120,8 @@ impl NoiseModel {
     /// The level random walk per sample, `K / sqrt(rate)`, units (the bias drift from
     /// one sample to the next).
     pub fn walk_per_sample(&self) -> Vector3<f64> {
-        Vector3::from(self.random_walk) / self.rate.sqrt()
+        // An unresolved walk is below what the recording can see: a constant level.
+        Vector3::from(self.random_walk.map(|k| k.unwrap_or(0.0))) / self.rate.sqrt()
     }
 
     /// The white-noise density in ug/sqrt(Hz) once calibrated: `|K^-1| N` per axis with
@@ -304,8 +323,13 @@ pub fn characterise(
         bias_instability: per(&|a| a.b),
         bias_instability_se: per(&|a| a.b_se),
         bias_instability_tau_s: per(&|a| a.b_tau),
-        random_walk: per(&|a| a.k),
-        random_walk_se: per(&|a| a.k_se),
+        random_walk: std::array::from_fn(|i| axes[i].k_resolved().then_some(axes[i].k)),
+        random_walk_se: std::array::from_fn(|i| axes[i].k_resolved().then_some(axes[i].k_se)),
+        random_walk_bound: std::array::from_fn(|i| {
+            (!axes[i].k_resolved()).then(|| axes[i].tangent(|p| p.high, |t| (3.0 / t).sqrt()))
+        }),
+        white_noise_tangent: per(&|a| a.tangent(|p| p.dev, f64::sqrt)),
+        random_walk_tangent: per(&|a| a.tangent(|p| p.dev, |t| (3.0 / t).sqrt())),
         points,
     })
 }
@@ -318,6 +342,27 @@ struct PointFit {
     high: f64,
     edf: f64,
     terms: usize,
+}
+
+impl AxisNoise {
+    /// Whether `K` is resolved: fitted above 0 and above twice its standard error.
+    fn k_resolved(&self) -> bool {
+        self.k > 0.0 && self.k > 2.0 * self.k_se
+    }
+
+    /// `min over points of value(p) * scale(tau)`: a line of the given slope tangent to
+    /// the curve (or its upper interval) from below.
+    /// Points with fewer than [`MIN_EDF`] degrees of freedom are left out when any other
+    /// remains: the last cluster times scatter by a factor of 2 and would set the line.
+    fn tangent(&self, value: impl Fn(&PointFit) -> f64, scale: impl Fn(f64) -> f64) -> f64 {
+        let any_trusted = self.points.iter().any(|p| p.edf >= MIN_EDF);
+        self.points
+            .iter()
+            .filter(|p| !any_trusted || p.edf >= MIN_EDF)
+            .map(|p| value(p) * scale(p.tau))
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min)
+    }
 }
 
 #[derive(Debug, Clone)]

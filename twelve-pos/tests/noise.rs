@@ -151,7 +151,7 @@ fn fitted_noise_terms_match_the_simulated_sensor() {
                 (n / n_true - 1.0).abs() < 0.05,
                 "seed {seed} axis {axis}: N {n} vs {n_true}"
             );
-            let k = noise.random_walk[axis];
+            let k = noise.random_walk[axis].expect("a simulated walk is resolved");
             assert!(
                 (k / truth.walk - 1.0).abs() < 0.25,
                 "seed {seed} axis {axis}: K {k} vs {}",
@@ -241,4 +241,52 @@ fn bad_input_is_a_typed_error() {
     ));
     assert!(overlapping_allan(&[1.0; 10], 1.0, &[5]).is_err());
     assert!(overlapping_allan(&[1.0; 10], 1.0, &[0]).is_err());
+}
+
+/// Issue 17: a term the recording cannot resolve is not an exact zero with zero error.
+/// White noise only (no walk): K is `None` (JSON `null`) with a one-sided bound that
+/// holds the truth (0) and stays small. The tangent reading of N is the minimum of
+/// `sigma sqrt(tau)` over noisy points, so it reads low (here 0.6-1.0 of the fitted N,
+/// which is within 5 % of the truth).
+#[test]
+fn an_unresolved_random_walk_is_null_with_a_bound() {
+    let truth = Truth {
+        white: 1e-3,
+        walk: 0.0,
+        q: 0.0,
+        taus: vec![],
+        rate: 50.0,
+    };
+    let noise = characterise(&truth.simulate(50_000, 4), 50.0, None).unwrap();
+    let mut unresolved = 0;
+    for axis in 0..3 {
+        match noise.random_walk[axis] {
+            None => {
+                unresolved += 1;
+                let bound = noise.random_walk_bound[axis].unwrap();
+                // The walk that would double the deviation at the longest cluster time.
+                assert!(bound > 0.0 && bound < 1e-3, "axis {axis}: bound {bound}");
+                assert!(noise.random_walk_se[axis].is_none());
+            }
+            Some(k) => {
+                // Resolved by chance: then significant (above twice its error).
+                assert!(k > 2.0 * noise.random_walk_se[axis].unwrap());
+            }
+        }
+        let (n, tangent) = (
+            noise.white_noise_density[axis],
+            noise.white_noise_tangent[axis],
+        );
+        let ratio = tangent / n;
+        assert!(
+            (0.6..=1.0 + 1e-12).contains(&ratio),
+            "axis {axis}: N {n} vs tangent {tangent}"
+        );
+        assert!(noise.random_walk_tangent[axis] > 0.0);
+    }
+    assert!(unresolved >= 2, "{unresolved} of 3 unresolved");
+    let text = serde_json::to_string(&noise).unwrap();
+    assert!(text.contains("\"random_walk\":[null"), "{}", &text[..300]);
+    let back: twelve_pos::noise::NoiseModel = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.random_walk, noise.random_walk);
 }
