@@ -132,6 +132,13 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
         q.chi2,
         q.noise_scale
     );
+    if q.extra_pose_sd_mg > 0.0 {
+        out!(
+            o,
+            "extra error per pose {:.3} mg beyond its within-pose scatter (settling, temperature, the hand, model misfit), in the weights and every stated error",
+            q.extra_pose_sd_mg
+        );
+    }
     out!(o, "parameters (lower-triangular frame):");
     for p in &q.parameters {
         if p.fitted {

@@ -222,6 +222,13 @@ pub struct FitQuality {
     /// by zero.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cross_axis_prior_sd: Option<f64>,
+    /// The error each pose carries beyond its within-pose scatter, mg (standard deviation
+    /// of the norm): placement, settling, temperature, model misfit, estimated from the
+    /// residuals (`sum r_i^2 / (s_i^2 + e^2) = dof`, Paule-Mandel) and included in the
+    /// weights, the covariance and every stated error; 0 when the residuals are within
+    /// the within-pose scatter.
+    #[serde(default)]
+    pub extra_pose_sd_mg: f64,
     /// Fitted parameters `[b_x, b_y, b_z, L00, L10, L11, L20, L21, L22]` in the
     /// lower-triangular frame (bias in sensor units, `L` in g per sensor unit).
     pub theta: [f64; 9],

@@ -10,7 +10,8 @@
 //!
 //! **Stated error.** When the fit reports its quality ([`FitQuality`]), the error it
 //! states for the held-out pose is the predicted norm error in that pose's direction
-//! combined with the pose's own standard error propagated to the norm; `z = error /
+//! combined with the pose's own standard error propagated to the norm and the fit's
+//! extra per-pose error ([`FitQuality::extra_pose_sd_mg`]); `z = error /
 //! stated` should then have an rms near 1 (below: the fit is too modest; above: it is too
 //! confident).
 //!
@@ -72,10 +73,11 @@ fn score(cal: &crate::Calibration, lv: &Level) -> (f64, Option<f64>) {
     // d|f|/dA = f^T K^-1 / |f|: the pose's own standard error through the norm.
     let grad = cal.model.inverse().transpose() * (f / norm);
     let own = grad.component_mul(&lv.std_error).norm();
-    let stated = cal
-        .quality
-        .as_ref()
-        .map(|q: &FitQuality| q.norm_error_std(&(f / norm)).hypot(own) * 1e3);
+    // A new pose carries the fit's extra per-pose error too (what its own scatter does
+    // not show: settling, temperature, the hand), not only its own standard error.
+    let stated = cal.quality.as_ref().map(|q: &FitQuality| {
+        (q.norm_error_std(&(f / norm)).hypot(own) * 1e3).hypot(q.extra_pose_sd_mg)
+    });
     ((norm - 1.0) * 1e3, stated)
 }
 

@@ -77,3 +77,40 @@ fn a_low_noise_sensor_in_a_trembling_hand_gives_every_pose_whole() {
         }
     }
 }
+
+/// Each pose's level off by 1 mg per axis that its within-pose scatter (0.1 mg standard
+/// error) does not show (settling, temperature, the hand): the stated error must hold on
+/// held-out poses anyway (issue 17: the AHRS sessions' prediction was 2-4x too
+/// confident). Without the extra per-pose term the rms of held-out error / stated error
+/// was 2.09 here (scaling the covariance by chi2 / dof does not reach a new pose's own
+/// extra error).
+#[test]
+fn the_stated_error_holds_when_poses_scatter_beyond_their_noise() {
+    use accel_model::sim::gaussian3;
+    use twelve_pos::{solver::OrientationFree, validate::cross_validate};
+    let truth = handheld_sensor();
+    let (mut zs, mut extra) = (Vec::new(), Vec::new());
+    for seed in 0..10 {
+        let mut rng = StdRng::seed_from_u64(100 + seed);
+        let levels: Vec<Level> = random_rotations(22, &mut rng)
+            .iter()
+            .map(|r| {
+                let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
+                Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
+            })
+            .collect();
+        let cv = cross_validate(&OrientationFree::default(), &levels, 5).unwrap();
+        zs.push(cv.z_rms.unwrap());
+        let cal = twelve_pos::solver::Solver::solve(&OrientationFree::default(), &levels).unwrap();
+        extra.push(cal.quality.unwrap().extra_pose_sd_mg);
+    }
+    let z = (zs.iter().map(|z| z * z).sum::<f64>() / zs.len() as f64).sqrt();
+    println!("rms z {z:.2}, extra per-pose error {extra:.2?} mg");
+    assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
+    // The extra error found is the norm's share of 1 mg per axis: about 1 mg.
+    let mean = extra.iter().sum::<f64>() / extra.len() as f64;
+    assert!(
+        (0.5..=1.5).contains(&mean),
+        "extra per-pose error {mean:.2} mg ({extra:.2?})"
+    );
+}

@@ -547,7 +547,7 @@ fn fit_model(
     model: NormModel,
     max_iterations: usize,
     prior: Option<f64>,
-) -> Result<(Fit, Option<Vec<f64>>), String> {
+) -> Result<(Fit, Option<Vec<f64>>, f64), String> {
     let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
     let ones = vec![1.0; a.len()];
     // Unweighted residuals are in g: 1e-10 g per pose is below anything physical.
@@ -561,14 +561,14 @@ fn fit_model(
         None,
     )?;
     let Some(w) = weights(&pose_sigmas(&first.theta, levels)) else {
-        return Ok((first, None));
+        return Ok((first, None, 0.0));
     };
     if !first.converged {
-        return Ok((first, Some(w)));
+        return Ok((first, Some(w), 0.0));
     }
     // The prior is in units of the weighted cost (chi-square), so it joins here; the
     // unweighted start (residuals in g) is the prior-free fit.
-    let fit = lm(
+    let mut fit = lm(
         first.theta,
         &a,
         &w,
@@ -577,7 +577,81 @@ fn fit_model(
         1e-9,
         prior,
     )?;
-    Ok((fit, Some(w)))
+    // The scatter between poses beyond their within-pose noise (placement, settling,
+    // temperature, model misfit) as one extra variance per pose, re-weighted until it
+    // is consistent with the residuals (three passes settle it).
+    let dof = a.len().saturating_sub(model.parameters());
+    let within: Vec<f64> = w.iter().map(|w| 1.0 / w).collect();
+    // Only when the residuals exceed the within-pose scatter beyond chance (the 90 %
+    // chi-square quantile): with 1-4 spare poses the estimate would otherwise inflate
+    // the errors of a third of the sessions whose scatter explains them (measured on the
+    // consumer sessions: predicted / measured norm error 1.29 instead of 1.08).
+    let q90 = ChiSquared::new(dof.max(1) as f64)
+        .map(|d| d.inverse_cdf(0.9))
+        .unwrap_or(f64::INFINITY);
+    let significant = dof > 0 && weighted_cost(&fit.r, &w) > q90;
+    let mut weights = w;
+    let mut extra = 0.0;
+    for _ in 0..3 {
+        if !fit.converged || !significant {
+            break;
+        }
+        let tau2 = extra_variance(&fit.r, &within, dof);
+        if tau2 <= 0.0 {
+            break;
+        }
+        let next: Vec<f64> = within.iter().map(|s| 1.0 / (s * s + tau2).sqrt()).collect();
+        fit = lm(
+            fit.theta,
+            &a,
+            &next,
+            model.free(),
+            max_iterations,
+            1e-9,
+            prior,
+        )?;
+        weights = next;
+        extra = tau2;
+    }
+    Ok((fit, Some(weights), extra))
+}
+
+/// The extra per-pose variance `tau^2` (g^2) that makes the residuals consistent with
+/// their stated errors: the root of `sum r_i^2 / (s_i^2 + tau^2) = dof` (the Paule-Mandel
+/// estimator of meta-analysis), 0 when the residuals are within the within-pose scatter
+/// already (`sum r_i^2 / s_i^2 <= dof`) or there are no spare poses. Unlike scaling every
+/// error by `sqrt(chi2 / dof)`, it adds the same error to long and short poses: a hand's
+/// placement does not average out with a longer hold.
+///
+/// # References
+/// R. C. Paule, J. Mandel, "Consensus values and weighting factors", J. Res. NBS 87
+/// (1982).
+fn extra_variance(r: &[f64], sigmas: &[f64], dof: usize) -> f64 {
+    if dof == 0 {
+        return 0.0;
+    }
+    let excess = |t2: f64| -> f64 {
+        r.iter()
+            .zip(sigmas)
+            .map(|(r, s)| r * r / (s * s + t2))
+            .sum::<f64>()
+            - dof as f64
+    };
+    let at_zero = excess(0.0);
+    if at_zero.is_nan() || at_zero <= 0.0 {
+        return 0.0;
+    }
+    // At t2 = sum r^2 / dof the sum is below dof: the root lies in between.
+    let (mut lo, mut hi) = (0.0, r.iter().map(|r| r * r).sum::<f64>() / dof as f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if excess(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
@@ -678,11 +752,13 @@ impl OrientationFree {
             return Err(too_few(model, n_par, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w) = fit_model(initial_guess(&a), levels, model, self.max_iterations, prior)
-            .map_err(|reason| Error::SolverFailed {
-                solver: "orientation-free",
-                reason,
-            })?;
+        let (fit, w, extra) =
+            fit_model(initial_guess(&a), levels, model, self.max_iterations, prior).map_err(
+                |reason| Error::SolverFailed {
+                    solver: "orientation-free",
+                    reason,
+                },
+            )?;
         let theta = fit.theta;
         let dof = p - n_par;
         let unit = vec![1.0; p];
@@ -769,6 +845,7 @@ impl OrientationFree {
             predicted_norm_error: quality::predict_norm_error(&theta, &cov),
             model_choice: None,
             cross_axis_prior_sd: prior,
+            extra_pose_sd_mg: extra.sqrt() * 1e3,
             theta: theta.into(),
             covariance: quality::cov_rows(&cov),
             rotation: crate::calibration::rows(&rotation),
@@ -794,7 +871,7 @@ impl OrientationFree {
                 .filter(|(k, _)| *k != i)
                 .map(|(_, l)| l.clone())
                 .collect();
-            let (fit, w) = fit_model(*all, &rest, c.model, self.max_iterations, c.prior)
+            let (fit, w, _) = fit_model(*all, &rest, c.model, self.max_iterations, c.prior)
                 .map_err(|e| format!("without pose {}: {e}", i + 1))?;
             if !fit.converged {
                 return Err(format!(
@@ -835,7 +912,7 @@ impl OrientationFree {
                     // A full model without a prior has no proper evidence (its flat prior
                     // on the cross-axis terms has no normalisation).
                     log_evidence: (c.model == NormModel::Scale || c.prior.is_some())
-                        .then(|| log_evidence(q))
+                        .then(|| log_evidence(q).map(|z| z + extra_norm(q, levels)))
                         .flatten(),
                     loo_rms_mg: rms,
                     predicted_rms_mg: Some(pred),
@@ -999,6 +1076,22 @@ fn log_evidence(q: &FitQuality) -> Option<f64> {
         + 0.5 * log_det_cov
         + prior_norm;
     z.is_finite().then_some(z)
+}
+
+/// The evidence's likelihood normalisation for a fit whose poses carry an extra variance
+/// `tau^2` (see [`extra_variance`]): `-sum ln(1 + tau^2 / s_i^2) / 2`, relative to the
+/// within-pose errors `s_i` that every candidate shares. Without it a model that misfits
+/// would hide its misfit in `tau` and look as likely as one that fits.
+fn extra_norm(q: &FitQuality, levels: &[Level]) -> f64 {
+    let tau2 = (q.extra_pose_sd_mg * 1e-3).powi(2);
+    if tau2 <= 0.0 {
+        return 0.0;
+    }
+    let theta = Theta::from_column_slice(&q.theta);
+    let Some(w) = weights(&pose_sigmas(&theta, levels)) else {
+        return 0.0;
+    };
+    -0.5 * w.iter().map(|w| (1.0 + tau2 * w * w).ln()).sum::<f64>()
 }
 
 /// One candidate of [`ModelSelection::Auto`]: a norm model and, for the full model, an
