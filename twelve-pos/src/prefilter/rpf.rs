@@ -528,11 +528,8 @@ impl LevelNoise for StudentNoise {
     #[inline(always)]
     fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
         // Constant terms dropped: they cancel in the weights.
-        let (a, c) = (level.inv_nu_sigma2, -level.half_nu_plus_one);
-        for (o, &v) in out.iter_mut().zip(x) {
-            let r = z - v;
-            *o = c * rpf::fastmath::ln(1.0 + r * r * a);
-        }
+        let c = -level.half_nu_plus_one;
+        weigh_t(level, x, z, out, |b| c * rpf::fastmath::ln(b));
     }
 }
 
@@ -540,16 +537,13 @@ impl LevelNoise for StudentT30Noise {
     const WEIGHTS: Weights = Weights::Linear;
     #[inline(always)]
     fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
-        let a = level.inv_nu_sigma2;
-        for (o, &v) in out.iter_mut().zip(x) {
-            let r = z - v;
-            let b = 1.0 + r * r * a;
-            // b^-15.5 = 1 / (b^8 b^4 b^2 b sqrt(b)).
+        // b^-15.5 = 1 / (b^8 b^4 b^2 b sqrt(b)).
+        weigh_t(level, x, z, out, |b| {
             let b2 = b * b;
             let b4 = b2 * b2;
             let b8 = b4 * b4;
-            *o = 1.0 / (b8 * b4 * b2 * b * b.sqrt());
-        }
+            1.0 / (b8 * b4 * b2 * b * b.sqrt())
+        });
     }
 }
 
@@ -557,12 +551,18 @@ impl LevelNoise for StudentT4Noise {
     const WEIGHTS: Weights = Weights::Linear;
     #[inline(always)]
     fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
-        let a = level.inv_nu_sigma2;
-        for (o, &v) in out.iter_mut().zip(x) {
-            let r = z - v;
-            let b = 1.0 + r * r * a;
-            *o = 1.0 / (b * b * b.sqrt());
-        }
+        weigh_t(level, x, z, out, |b| 1.0 / (b * b * b.sqrt()));
+    }
+}
+
+/// The Student-t weights' shared loop: `out_i = density(1 + (z - x_i)^2 / (nu sigma^2))`,
+/// inlined into each density so that the loop stays one vectorised pass.
+#[inline(always)]
+fn weigh_t(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64], density: impl Fn(f64) -> f64) {
+    let a = level.inv_nu_sigma2;
+    for (o, &v) in out.iter_mut().zip(x) {
+        let r = z - v;
+        *o = density(1.0 + r * r * a);
     }
 }
 
