@@ -150,7 +150,8 @@ pub struct Args {
     /// Static detection: moving-variance window, seconds (at least 7 samples) [default: 0.25].
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub window: Option<f64>,
-    /// Static detection: threshold as a multiple of the initial noise variance [default: 4].
+    /// Static detection: threshold as a multiple of the still noise variance (learnt from
+    /// the whole log; from the first 2 s in a live session) [default: 4].
     #[arg(long, value_parser = crate::numbers::above_one, allow_hyphen_values = true)]
     pub threshold_factor: Option<f64>,
     /// Static detection: minimum still duration, seconds [default: 0.5].

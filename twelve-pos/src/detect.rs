@@ -106,7 +106,8 @@ impl Detector {
         Ok(self)
     }
 
-    /// Threshold as a multiple of the initial noise variance (default 4).
+    /// Threshold as a multiple of the still noise variance `v_0` (default 4; see the
+    /// module docs for where `v_0` comes from).
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] unless > 1.
@@ -138,8 +139,8 @@ impl Detector {
 
     /// The noise from a [`NoiseModel`](crate::noise::NoiseModel) of the same sensor: the
     /// threshold becomes `threshold_factor` times its summed per-sample white-noise
-    /// variance, instead of the variance learnt from the log's initial still period
-    /// (which is then not needed: the log may start moving at once).
+    /// variance, instead of the variance learnt from the log (or, in a live session, from
+    /// its initial still period, which is then not needed).
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] when the model's variance is not finite and > 0.
@@ -255,7 +256,7 @@ impl Detector {
         if n_init < window {
             return Err(Error::BadLog {
                 reason: format!(
-                    "the initial still period ({} s) holds {n_init} samples at {:.4} Hz, fewer than one detection window ({window} samples);                      the noise level cannot be learnt from it: use at least {:.3} s",
+                    "the initial still period ({} s) holds {n_init} samples at {:.4} Hz, fewer than one detection window ({window} samples); the noise level cannot be learnt from it: use at least {:.3} s",
                     self.initial_still_s,
                     1.0 / dt,
                     window as f64 * dt
@@ -265,7 +266,7 @@ impl Detector {
         if n_init.saturating_add(2 * half) >= n {
             return Err(Error::BadLog {
                 reason: format!(
-                    "the log ({duration:.3} s) is shorter than its initial still period ({} s) and one window;                      record the poses after the still start",
+                    "the log ({duration:.3} s) is shorter than its initial still period ({} s) and one window; record the poses after the still start",
                     self.initial_still_s
                 ),
             });
