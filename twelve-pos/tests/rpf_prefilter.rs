@@ -4,6 +4,7 @@
 use accel_model::{ErrorModel, sim::SensorSim};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 use twelve_pos::{
     Error, levels,
     prefilter::{KernelKind, Likelihood, Mean, Prefilter, ResamplerKind, RpfPrefilter},
@@ -32,7 +33,9 @@ fn rms_error(pf: &dyn Prefilter, data: &[Vec<Vector3<f64>>]) -> f64 {
 
 /// White noise: the RPF's level error is at the noise limit (the mean's), its stated
 /// standard error is sigma / sqrt(N) to within 15 %. 12 series x 3 axes = 36 draws: the
-/// RMS of 36 unit normals lies in [0.7, 1.3] with probability > 0.99.
+/// RMS of 36 unit normals is sqrt(chi2_36 / 36), so the band is that distribution's
+/// central 99.9 % (about [0.63, 1.40]; the former [0.7, 1.3] was left 1.03 % of the
+/// time), the RPF's allowed 5 % more for its Monte-Carlo noise.
 #[test]
 fn white_noise_at_the_noise_limit() {
     let data = sessions(0.0, 12, 1);
@@ -43,8 +46,11 @@ fn white_noise_at_the_noise_limit() {
         .unwrap();
     let e_rpf = rms_error(&rpf, &data);
     let e_mean = rms_error(&Mean, &data);
-    assert!((0.7..1.3).contains(&e_mean), "mean {e_mean}");
-    assert!((0.7..1.35).contains(&e_rpf), "rpf {e_rpf}");
+    let chi2 = ChiSquared::new(36.0).unwrap();
+    let band = |p: f64| (chi2.inverse_cdf(p) / 36.0).sqrt();
+    let (lo, hi) = (band(0.0005), band(0.9995));
+    assert!((lo..hi).contains(&e_mean), "mean {e_mean} outside [{lo}, {hi}]");
+    assert!((lo..1.05 * hi).contains(&e_rpf), "rpf {e_rpf}");
     let lv = levels(&rpf, &data, None).unwrap();
     for l in &lv {
         for i in 0..3 {
