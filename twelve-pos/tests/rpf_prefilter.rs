@@ -49,7 +49,10 @@ fn white_noise_at_the_noise_limit() {
     let chi2 = ChiSquared::new(36.0).unwrap();
     let band = |p: f64| (chi2.inverse_cdf(p) / 36.0).sqrt();
     let (lo, hi) = (band(0.0005), band(0.9995));
-    assert!((lo..hi).contains(&e_mean), "mean {e_mean} outside [{lo}, {hi}]");
+    assert!(
+        (lo..hi).contains(&e_mean),
+        "mean {e_mean} outside [{lo}, {hi}]"
+    );
     assert!((lo..1.05 * hi).contains(&e_rpf), "rpf {e_rpf}");
     let lv = levels(&rpf, &data, None).unwrap();
     for l in &lv {
