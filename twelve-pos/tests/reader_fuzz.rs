@@ -201,6 +201,56 @@ proptest! {
         }
     }
 
+    /// What must be accepted is accepted (issue 18/19: the properties above check only
+    /// what is accepted, so a reader that refused everything would pass them): clean
+    /// static rows of positions 1..=P covering every position read back exactly, by
+    /// number and against a P-position table; a clean log in any separator and preamble
+    /// at 100 Hz reads every row.
+    #[test]
+    fn well_formed_files_are_accepted(
+        values in prop::collection::vec(prop::collection::vec(good_value(), 3), 1..60),
+        positions in 1usize..=12,
+        preamble in prop::collection::vec("[A-Za-z][A-Za-z0-9 :=.-]{0,29}", 0..3),
+        sep in prop::sample::select(vec![",", ";", "\t", " "]),
+    ) {
+        // Static: row k belongs to position k mod P + 1 (every position present when
+        // there are at least P rows).
+        let rows: Vec<Vec<String>> = values
+            .iter()
+            .enumerate()
+            .map(|(k, v)| {
+                let mut r = vec![(k % positions + 1).to_string()];
+                r.extend(v.iter().cloned());
+                r
+            })
+            .collect();
+        let t = text("position,ax,ay,az", &rows);
+        let by_number = io::parse_static_by_number(t.as_bytes(), "fuzz");
+        prop_assert!(by_number.is_ok(), "{:?}", by_number.err());
+        let samples: usize = by_number.unwrap().iter().map(|(_, s)| s.len()).sum();
+        prop_assert_eq!(samples, values.len());
+        if values.len() >= positions {
+            let by_position = io::parse_static_csv(t.as_bytes(), "fuzz", positions);
+            prop_assert!(by_position.is_ok(), "{:?}", by_position.err());
+            prop_assert_eq!(by_position.unwrap().len(), positions);
+        }
+        // A log.
+        // Metadata lines as loggers write them (a word that is not a number first: a
+        // line reading "inf" alone would be a headerless data row).
+        let mut l: String = preamble.iter().map(|p| format!("logger {p}\n")).collect();
+        l.push_str(&["t", "ax", "ay", "az"].join(sep));
+        l.push('\n');
+        for (k, v) in values.iter().enumerate() {
+            let mut cells = vec![format!("{}", k as f64 * 0.01)];
+            cells.extend(v.iter().cloned());
+            l.push_str(&cells.join(sep));
+            l.push('\n');
+        }
+        let log = io::parse_log(l.as_bytes(), "fuzz", &LogFormat::default());
+        prop_assert!(log.is_ok(), "{:?}\n{}", log.as_ref().err(), l);
+        prop_assert_eq!(log.unwrap().samples.len(), values.len());
+    }
+
     #[test]
     fn readers_never_panic_on_bytes(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
         let _ = io::parse_static_csv(bytes.as_slice(), "fuzz", 12);
