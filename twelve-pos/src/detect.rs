@@ -9,15 +9,18 @@
 //! works in any unit without tuning.
 //!
 //! **The noise level `v_0` comes from the whole log** (default): it is the fixed point of
-//! `v_0 = median{v_k : v_k < threshold_factor * v_0}`, started from the 2 % quantile of
+//! `v_0 = median{v_k : v_k < 4 v_0}` ([`FIXED_POINT_CUT`]; a noise estimate, so it does
+//! not move with `threshold_factor`), started from the 2 % quantile of
 //! `v_k` (the quietest windows) and floored at the variance of the log's quantisation step.
 //! For white noise this is the noise itself (the median of a 24-dof moving variance is
 //! 0.97 of its mean, and the cut at 4x removes almost nothing); where hand tremor, not the
 //! sensor, sets the floor of a held pose (a 1e-4 g sensor in a hand), the typical held
 //! window is what the fixed point finds, so the threshold follows the hand. The log may
-//! start moving: nothing is assumed about its first seconds. Measured on the five real
-//! MPU-9150 sessions of `../shared/data/mpu9150-mikoff/` (README): `v_0` within 10 % of
-//! the median over their initial still second, 22 poses found in each.
+//! start moving: nothing is assumed about its first seconds. On the five real MPU-9150
+//! sessions (`tests/mpu9150_sessions.rs`) 22 poses are found in each, and `v_0` is
+//! 0.84-0.95 of the median moving variance over each log's first, 7 s still pose (a
+//! replica of this arithmetic in numpy; that pose settles and is a little noisier than
+//! the typical one).
 //!
 //! **The hand's floor.** A low-noise sensor (1e-4 g) in a trembling hand has held windows
 //! whose variance wanders tenfold with the tremor; the threshold is never below that of a
@@ -372,16 +375,18 @@ impl Detector {
                 .collect();
             g_unit(&log.samples, &every)
         });
-        let v0 = g.map_or(v0, |g| v0.max(3.0 * (TREMOR_FLOOR_G * g).powi(2)));
+        let floor = g.map_or(0.0, |g| 3.0 * (TREMOR_FLOOR_G * g).powi(2));
         let ceiling = g.map_or(f64::INFINITY, |g| 3.0 * (MAX_STILL_SD_G * g).powi(2));
+        let (v0, candidates) = if floor > v0 {
+            (floor, runs(v, half, self.threshold_factor * floor))
+        } else {
+            (v0, candidates)
+        };
         let mut merged: Vec<(usize, usize)> = Vec::new();
         // Runs shorter than a window are flickers inside a burst: their few samples give
         // no level to compare, so they count as part of the gap around them.
         let window = 2 * half + 1;
-        for (a, b) in runs(v, half, self.threshold_factor * v0)
-            .into_iter()
-            .filter(|&(a, b)| b - a >= window)
-        {
+        for (a, b) in candidates.into_iter().filter(|&(a, b)| b - a >= window) {
             match merged.last_mut() {
                 Some(prev) if same_pose(&log.samples, *prev, (a, b), dt) => prev.1 = b,
                 _ => merged.push((a, b)),
@@ -492,8 +497,9 @@ fn mean_and_scatter(samples: &[Vector3<f64>]) -> (Vector3<f64>, f64) {
 }
 
 /// Whether an interval of `n` samples drifts: the means of its thirds differ by more than
-/// its per-sample scatter (`|m_i - m_j|^2 > (1 + 36 / n) sum_k s_k^2`). White noise or tremor averages out of a third
-/// (the difference is about `6 s^2 / n`); a slow turn does not (a linear ramp of range R
+/// its per-sample scatter (`|m_i - m_j|^2 > (1 + 36 / n) sum_k s_k^2`). White noise or
+/// tremor averages out of a third (the difference is about `6 s^2 / n`); a slow turn does
+/// not (a linear ramp of range R
 /// gives 0.44 R^2 against a scatter of 0.083 R^2). A burst (a knock, the hand tensing)
 /// raises the scatter, not the thirds' difference, and is kept.
 fn drifts(samples: &[Vector3<f64>]) -> bool {
@@ -516,11 +522,10 @@ fn drifts(samples: &[Vector3<f64>]) -> bool {
 }
 
 /// Whether run `b` (after run `a`) is the same pose as `a`: less than [`MERGE_GAP_S`]
-/// between them,
-/// their levels within the pieces' own scatter of each other (`|m_a - m_b|^2 <= s_a^2 +
-/// s_b^2`, summed over axes), and the mean of the samples between them as well (within
-/// that plus its own wander). Two poses differ by
-/// degrees (tens of mg and more); pieces of one pose by a fraction of its noise.
+/// between them, their levels within the pieces' own scatter of each other (`|m_a -
+/// m_b|^2 <= s_a^2 + s_b^2`, summed over axes), and the mean of the samples between them
+/// as well (within that plus its own wander). Two poses differ by degrees (tens of mg and
+/// more); pieces of one pose by a fraction of its noise.
 fn same_pose(s: &[Vector3<f64>], a: (usize, usize), b: (usize, usize), dt: f64) -> bool {
     if (b.0 - a.1) as f64 * dt >= MERGE_GAP_S {
         return false;
@@ -555,6 +560,11 @@ fn interval(log: &Log, a: usize, b: usize) -> Result<StillInterval, Error> {
 /// windows).
 const QUIET_QUANTILE: f64 = 0.02;
 
+/// The cut of the noise fixed point `v_0 = median{v < FIXED_POINT_CUT v_0}`: 4, at which
+/// the moving variance of white noise (24 degrees of freedom per axis at 100 Hz) is cut
+/// at p < 1e-6, so that the median is that of the still windows alone.
+pub const FIXED_POINT_CUT: f64 = 4.0;
+
 /// The whole log's still-noise level `v_0` (see the module docs): the fixed point of
 /// `v_0 = median{v < 4 v_0}` over the full windows `v`, from their 2 % quantile, floored
 /// at the quantisation variance.
@@ -568,7 +578,8 @@ fn log_noise(samples: &[Vector3<f64>], v: &[f64]) -> Result<f64, Error> {
         });
     };
     let mut v0 = q.max(floor);
-    if v0.is_nan() || v0 <= 0.0 {
+    let constant = sorted.last().is_none_or(|&top| top <= 0.0);
+    if constant || v0.is_nan() || v0 <= 0.0 {
         return Err(Error::BadLog {
             reason: "the log is constant (every reading the same on all three axes): no noise to learn the still threshold from; is the sensor connected, and are these the accelerometer columns?".into(),
         });
@@ -576,7 +587,7 @@ fn log_noise(samples: &[Vector3<f64>], v: &[f64]) -> Result<f64, Error> {
     // Monotone from below: the median of a longer prefix is not smaller, so this rises to
     // the smallest fixed point above the start and stops on the sorted values' grid.
     for _ in 0..100 {
-        let count = sorted.partition_point(|&x| x < 4.0 * v0);
+        let count = sorted.partition_point(|&x| x < FIXED_POINT_CUT * v0);
         let next = if count == 0 {
             v0
         } else {
@@ -592,7 +603,8 @@ fn log_noise(samples: &[Vector3<f64>], v: &[f64]) -> Result<f64, Error> {
 
 /// The summed per-axis variance of uniform quantisation, `sum delta_k^2 / 12`, with
 /// `delta_k` the smallest non-zero step between consecutive readings of axis k (0 for an
-/// axis that never changes).
+/// axis that never changes). One pass: the levels' quantisation step (`level.rs`) sorts
+/// each short position, which over a 1e7-sample log would cost three sorts for a floor.
 fn quantisation_variance(samples: &[Vector3<f64>]) -> f64 {
     (0..3)
         .map(|k| {
