@@ -120,6 +120,9 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
     let mut o = String::new();
     use twelve_pos::quality::NoiseSource;
     let source = match q.noise_source {
+        NoiseSource::WithinPose if q.extra_pose_sd_mg > 0.0 => {
+            "within-pose scatter and the extra error per pose below"
+        }
         NoiseSource::WithinPose => "within-pose scatter (residuals consistent with it)",
         NoiseSource::Residuals => "residuals (larger than the within-pose scatter allows)",
     };

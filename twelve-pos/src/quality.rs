@@ -1,17 +1,18 @@
 //! Fit quality of a norm-only (orientation-free) calibration: how good the result is, in
 //! numbers a user can act on.
 //!
-//! - **Parameter standard deviations** from the covariance `s^2 (J^T W J)^-1`, where `W`
-//!   weights each pose by the within-pose scatter of its level and `s^2` is 1 unless the
-//!   residuals are significantly larger than that scatter allows ([`NoiseSource`]).
+//! - **Parameter standard deviations** from the covariance `(J^T W J + P)^-1`, where `W`
+//!   weights each pose by the within-pose scatter of its level and the extra per-pose
+//!   error the residuals call for, and `P` is the cross-axis prior's information, if any
+//!   ([`NoiseSource`]).
 //! - **Predicted norm error over the whole sphere**: the standard deviation of
 //!   `|K^-1 (A - b)|` for a sensor at rest in direction `d`, propagated from the parameter
 //!   covariance, as its rms and its largest value over 2000 directions (mg).
 //! - **Weak parameters**, by name, with the poses that would fix them.
-//! - **Model choice** ([`ModelChoice`]): leave-one-pose-out prediction error of the norm for
-//!   each candidate model, the honest figure for fits with few poses (their own residuals
-//!   say little: a 9-parameter fit of 10 poses has one degree of freedom), beside the
-//!   predicted error over the sphere.
+//! - **Model choice** ([`ModelChoice`]): each candidate's evidence (which chooses), its
+//!   leave-one-pose-out prediction error of the norm (the honest figure for fits with few
+//!   poses: a 9-parameter fit of 10 poses has one degree of freedom) and its predicted
+//!   error over the sphere.
 //!
 //! **Units and frame.** Norm errors and their standard deviations are in **mg** (1e-3 of the
 //! specific force magnitude 1 g). Parameters are those of the fitted `K^-1 = L` in the
@@ -63,12 +64,11 @@ impl NormModel {
 #[serde(rename_all = "kebab-case")]
 pub enum NoiseSource {
     /// The within-pose scatter of the levels (their standard errors), propagated to each
-    /// pose's norm: used unless the residuals are significantly larger.
+    /// pose's norm, plus the extra per-pose error when the residuals call for one
+    /// ([`FitQuality::extra_pose_sd_mg`]): factor 1.
     WithinPose,
-    /// The residuals: their chi-square exceeded the 99 % quantile for the degrees of
-    /// freedom, so the scatter between poses (placement of a hand, drift, model error) is
-    /// larger than the scatter within them, and the covariance is scaled up by
-    /// `chi2 / dof`.
+    /// The residuals: the levels carry no within-pose scatter (all standard errors zero),
+    /// so the covariance is scaled by `chi2 / dof` of the unweighted residuals.
     Residuals,
 }
 
@@ -198,8 +198,8 @@ pub struct FitQuality {
     pub poses: usize,
     /// Degrees of freedom of the residuals (poses - fitted parameters).
     pub dof: usize,
-    /// Weighted residual sum of squares (chi-square with `dof` degrees of freedom when
-    /// the within-pose scatter is the whole story).
+    /// Weighted residual sum of squares, with the fit's weights (the extra per-pose
+    /// error included: about `dof` whenever there is one).
     pub chi2: f64,
     /// Where the covariance's noise scale comes from.
     pub noise_source: NoiseSource,

@@ -30,15 +30,18 @@ pub const MAX_PARAMETER_STD: f64 = 0.05;
 /// Which norm model(s) an [`OrientationFree`] fit uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ModelSelection {
-    /// Fit both [`NormModel::Full`] and [`NormModel::Scale`] and keep the one whose norm
-    /// error is expected to be smaller (default). A model's score is the larger of two rms
-    /// figures (mg): its leave-one-pose-out prediction error at the recorded poses (which
-    /// catches misfit and overfitting, but sees only the directions that were recorded),
-    /// and its predicted error over the whole sphere from its covariance (which sees the
-    /// directions no pose probes). Leave-one-out alone preferred the full model on most
-    /// typical consumer sessions (10 poses, tilts in two planes) whose x-y term no pose
-    /// determines, although its error over the sphere was the larger (README, section 4).
-    /// Needs one pose more than the model has parameters.
+    /// The full model with a Gaussian prior on its three cross-axis terms, the prior's
+    /// width chosen by the evidence (the marginal likelihood, Laplace approximation) among
+    /// 0.2, 0.5, 1, 2 and 5 %, with the scale model as width 0 (default). The posterior
+    /// covariance carries the prior, so a term no pose determines is uncertain by the
+    /// prior's width. Every candidate, the prior-free full model too, is also scored by
+    /// its leave-one-pose-out and predicted rms norm errors (reported in
+    /// [`ModelChoice`](crate::quality::ModelChoice); they choose only when the levels carry
+    /// no within-pose scatter, which the evidence needs). Measured: on the simulated
+    /// consumer sessions (no pose between x and y) 0.94 mg over the sphere, against 1.60 mg
+    /// for the former larger-of-the-two-scores rule and 3.56 mg for the plain full model;
+    /// on the five real 22-pose MPU-9150 sessions within 1 % of the plain full model
+    /// (README, section 4b). Needs one pose more than the scale model has parameters.
     #[default]
     Auto,
     /// Fit this model.
@@ -57,19 +60,21 @@ pub enum ModelSelection {
 /// references by Procrustes (Kabsch, SVD), so that `K` is comparable with the other solvers;
 /// switch off with [`with_alignment(false)`](Self::with_alignment).
 ///
-/// **Models** ([`ModelSelection`]): `full` (bias + lower-triangular `L`, 9 parameters),
-/// `scale` (bias + diagonal `L`, 6), or `auto` (default): both, keeping the smaller
-/// leave-one-pose-out rms norm error. With few poses a fit's own residuals say nothing
-/// (9 parameters from 10 poses leave one degree of freedom); predicting each pose from
-/// the others does.
+/// **Models** ([`ModelSelection`]): `full` (bias + lower-triangular `L`, 9 parameters,
+/// optionally with a cross-axis prior: [`with_cross_axis_prior`](Self::with_cross_axis_prior)),
+/// `scale` (bias + diagonal `L`, 6), or `auto` (default): the full model with a prior
+/// whose width the evidence chooses (see [`ModelSelection::Auto`]).
 ///
-/// **Weights.** Each pose's norm residual is weighted by its standard deviation, the
-/// level's standard error propagated through the norm; the fit runs unweighted first, then
-/// weighted from there. **Uncertainty**: covariance `s^2 (J^T W J)^-1` with `s = 1`
-/// (within-pose scatter) unless the residual chi-square exceeds its 99 % quantile, then
-/// `s^2 = chi2 / dof` (see [`NoiseSource`](crate::quality::NoiseSource)); propagated to
-/// `K`, to the norm over the sphere, and to the named parameters of
-/// [`FitQuality`](crate::quality::FitQuality).
+/// **Weights.** Each pose's norm residual is weighted by its standard deviation: the
+/// level's standard error propagated through the norm, and, when the residuals exceed
+/// that scatter beyond chance (their chi-square above its 90 % quantile), an extra error
+/// per pose estimated from them (placement, settling, temperature, model misfit; see
+/// [`FitQuality::extra_pose_sd_mg`](crate::quality::FitQuality)). The fit runs unweighted
+/// first, then weighted from there. **Uncertainty**: covariance `(J^T W J + P)^-1` (`P`
+/// the prior's information), propagated to `K`, to the norm over the sphere, and to the
+/// named parameters of [`FitQuality`](crate::quality::FitQuality); without within-pose
+/// scatter (all standard errors zero) the residuals set the scale instead
+/// ([`NoiseSource::Residuals`](crate::quality::NoiseSource)).
 ///
 /// **Refusals.** Uncertainty decides, not a fixed geometry cap: a fit is refused only when
 /// its Jacobian is singular to working precision ([`MAX_JACOBIAN_CONDITION`]) or a fitted
@@ -568,7 +573,7 @@ fn fit_model(
     }
     // The prior is in units of the weighted cost (chi-square), so it joins here; the
     // unweighted start (residuals in g) is the prior-free fit.
-    let mut fit = lm(
+    let fit = lm(
         first.theta,
         &a,
         &w,
@@ -577,41 +582,41 @@ fn fit_model(
         1e-9,
         prior,
     )?;
-    // The scatter between poses beyond their within-pose noise (placement, settling,
-    // temperature, model misfit) as one extra variance per pose, re-weighted until it
-    // is consistent with the residuals (three passes settle it).
     let dof = a.len().saturating_sub(model.parameters());
-    let within: Vec<f64> = w.iter().map(|w| 1.0 / w).collect();
-    // Only when the residuals exceed the within-pose scatter beyond chance (the 90 %
-    // chi-square quantile): with 1-4 spare poses the estimate would otherwise inflate
-    // the errors of a third of the sessions whose scatter explains them (measured on the
-    // consumer sessions: predicted / measured norm error 1.29 instead of 1.08).
+    with_extra_error(fit, w, dof, |theta, w| {
+        lm(theta, &a, w, model.free(), max_iterations, 1e-9, prior)
+    })
+}
+
+/// A weighted fit re-weighted with the extra per-pose variance (see [`extra_variance`])
+/// when its residuals exceed the within-pose scatter beyond chance: their chi-square above
+/// its 90 % quantile (with 1-4 spare poses the estimate would otherwise inflate the stated
+/// errors of a third of the sessions whose scatter explains them; measured on the
+/// consumer sessions, predicted / measured norm error 1.18 with this test, 1.29 without,
+/// 1.08 with no extra error at all). Three passes settle the variance. `refit` fits from
+/// a start with given weights. Returns the fit, its weights and the variance (g^2).
+fn with_extra_error(
+    mut fit: Fit,
+    w: Vec<f64>,
+    dof: usize,
+    refit: impl Fn(Theta, &[f64]) -> Result<Fit, String>,
+) -> Result<(Fit, Option<Vec<f64>>, f64), String> {
     let q90 = ChiSquared::new(dof.max(1) as f64)
         .map(|d| d.inverse_cdf(0.9))
         .unwrap_or(f64::INFINITY);
-    let significant = dof > 0 && weighted_cost(&fit.r, &w) > q90;
-    let mut weights = w;
-    let mut extra = 0.0;
+    if dof == 0 || !fit.converged || weighted_cost(&fit.r, &w) <= q90 {
+        return Ok((fit, Some(w), 0.0));
+    }
+    let within: Vec<f64> = w.iter().map(|w| 1.0 / w).collect();
+    let (mut weights, mut extra) = (w, 0.0);
     for _ in 0..3 {
-        if !fit.converged || !significant {
-            break;
-        }
         let tau2 = extra_variance(&fit.r, &within, dof);
-        if tau2 <= 0.0 {
+        if !fit.converged || tau2 <= 0.0 {
             break;
         }
         let next: Vec<f64> = within.iter().map(|s| 1.0 / (s * s + tau2).sqrt()).collect();
-        fit = lm(
-            fit.theta,
-            &a,
-            &next,
-            model.free(),
-            max_iterations,
-            1e-9,
-            prior,
-        )?;
-        weights = next;
-        extra = tau2;
+        fit = refit(fit.theta, &next)?;
+        (weights, extra) = (next, tau2);
     }
     Ok((fit, Some(weights), extra))
 }
@@ -666,9 +671,10 @@ fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
     }
 }
 
-/// The noise scale of a fit with `dof` spare poses and weighted cost `chi2`: the
-/// within-pose scatter (factor 1) unless the residuals exceed its 99 % chi-square
-/// quantile, then the residuals; without weights (no scatter) only the residuals.
+/// The noise scale of a fit with `dof` spare poses and weighted cost `chi2`: with weights,
+/// factor 1 (the weights already hold the extra per-pose error that an excess of the
+/// residuals calls for, see [`with_extra_error`]); without weights (no within-pose
+/// scatter) the residuals.
 fn noise_scale(
     weighted: bool,
     chi2: f64,
@@ -686,17 +692,7 @@ fn noise_scale(
             });
         }
         (false, _) => (NoiseSource::Residuals, chi2 / dof as f64),
-        (true, 0) => (NoiseSource::WithinPose, 1.0),
-        (true, _) => {
-            let q99 = ChiSquared::new(dof as f64)
-                .map(|d| d.inverse_cdf(0.99))
-                .unwrap_or(f64::INFINITY);
-            if chi2 > q99 {
-                (NoiseSource::Residuals, chi2 / dof as f64)
-            } else {
-                (NoiseSource::WithinPose, 1.0)
-            }
-        }
+        (true, _) => (NoiseSource::WithinPose, 1.0),
     })
 }
 
@@ -904,7 +900,7 @@ impl OrientationFree {
                 let rms = loo
                     .as_ref()
                     .ok()
-                    .map(|v| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
+                    .and_then(|v| crate::prefilter::rms(v.iter().copied()));
                 let pred = q.predicted_norm_error.rms_mg;
                 ModelScore {
                     model: c.model,
@@ -937,9 +933,10 @@ impl OrientationFree {
         }
     }
 
-    /// [`ModelSelection::Auto`]: every candidate of [`CANDIDATES`]; the smallest
-    /// max(leave-one-out rms, predicted rms over the sphere) wins (see
-    /// [`ModelSelection::Auto`]).
+    /// [`ModelSelection::Auto`]: every candidate of [`CANDIDATES`] fitted and scored; the
+    /// largest evidence wins among the priors and the scale model, or, without
+    /// within-pose scatter, the smallest max(leave-one-out rms, predicted rms over the
+    /// sphere) among all (see [`ModelSelection::Auto`]).
     fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
         let p = levels.len();
         let min_needed = NormModel::Scale.parameters() + 1;
@@ -975,17 +972,6 @@ impl OrientationFree {
                 let e = |k: usize| scores[k].log_evidence.unwrap_or(f64::NEG_INFINITY);
                 e(x).total_cmp(&e(y))
             });
-        // The widest prior preferred: the data determine the cross-axis terms alone (a
-        // 5 % prior shrinks them by sd_data^2 / (sd_data^2 + 0.05^2)), so the prior-free
-        // fit is reported, exact for exact data.
-        let widest = CANDIDATES.len() - 2;
-        let by_evidence = by_evidence.map(|k| {
-            if k == widest && scores[0].score_mg.is_some() {
-                0
-            } else {
-                k
-            }
-        });
         let best = by_evidence.or_else(|| {
             (0..CANDIDATES.len())
                 .filter(|&k| scores[k].score_mg.is_some())
@@ -1105,7 +1091,7 @@ struct Candidate {
 /// The candidates of [`ModelSelection::Auto`], in the order scored: the plain full model
 /// first, the scale model last, between them the full model with a cross-axis prior of
 /// 0.2 % to 5 % (datasheets state +-1-2 % cross-axis sensitivity; the five MPU-9150 units
-/// measure about 0.5 %): the width is chosen by the data, through the same score.
+/// measure about 0.5 %): the evidence chooses the width.
 const CANDIDATES: [Candidate; 7] = [
     Candidate {
         model: NormModel::Full,
