@@ -188,3 +188,29 @@ fn as_good_as_the_mean_at_every_length_and_honest_about_it() {
         assert!(gain > 3.0, "{len} samples, shocks: mean / rpf error {gain}");
     }
 }
+
+/// A reading 1e12 sigma from the level (a corrupted cell within the readers' range): the
+/// default nu = 30 density in linear weights would underflow to 0 for every particle at
+/// once and fail the step; capped, the spike is ignored and the level is the rest's.
+#[test]
+fn a_gross_spike_neither_fails_nor_moves_the_level() {
+    use twelve_pos::prefilter::Prefilter;
+    let mut samples = sessions(0.0, 1, 11).remove(0);
+    let spike = samples.len() / 2;
+    samples[spike] = Vector3::repeat(1e9);
+    let lv = RpfPrefilter::default().estimate(0, &samples).unwrap();
+    let clean: Vec<Vector3<f64>> = samples
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k != spike)
+        .map(|(_, a)| *a)
+        .collect();
+    let mean = Mean.estimate(0, &clean).unwrap();
+    for i in 0..3 {
+        let z = (lv.mean[i] - mean.mean[i]) / mean.std_error[i];
+        assert!(
+            z.abs() < 3.0,
+            "axis {i}: {z} standard errors from the clean mean"
+        );
+    }
+}

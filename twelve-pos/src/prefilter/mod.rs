@@ -175,6 +175,14 @@ pub(crate) fn median_and_mad_sigma(v: &mut [f64]) -> (f64, f64) {
 }
 
 /// Median of a non-empty slice of finite values (reorders it).
+/// Root mean square of `values`; `None` when there are none.
+pub(crate) fn rms(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (s, n) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (n > 0).then(|| (s / n as f64).sqrt())
+}
+
 pub(crate) fn median_in_place(v: &mut [f64]) -> f64 {
     let n = v.len();
     let mid = n / 2;

@@ -311,7 +311,6 @@ pub struct AxisFit {
 
 /// One series to filter; the likelihood, kernel and resampler are chosen at run time and
 /// monomorphised here (three steps, so the 24 combinations are not written out).
-#[derive(Clone, Copy)]
 struct Job<'a> {
     level: StaticLevel,
     config: Config,
@@ -333,14 +332,10 @@ impl Job<'_> {
             Likelihood::StudentT { nu: 4.0 } => {
                 self.with_kernel(LevelModel::<StudentT4Noise>::new(level), kernel, resampler)
             }
-            // nu = 30 (the default): the density by repeated squaring, in linear weights;
-            // when every particle's weight underflows (a reading 1e10 sigma out), the
-            // same series again in log weights.
-            Likelihood::StudentT { nu: DEFAULT_NU } => self
-                .with_kernel(LevelModel::<StudentT30Noise>::new(level), kernel, resampler)
-                .or_else(|_| {
-                    self.with_kernel(LevelModel::<StudentNoise>::new(level), kernel, resampler)
-                }),
+            // nu = 30 (the default): the density by repeated squaring, in linear weights.
+            Likelihood::StudentT { nu: DEFAULT_NU } => {
+                self.with_kernel(LevelModel::<StudentT30Noise>::new(level), kernel, resampler)
+            }
             Likelihood::StudentT { .. } => {
                 self.with_kernel(LevelModel::<StudentNoise>::new(level), kernel, resampler)
             }
@@ -537,8 +532,15 @@ impl LevelNoise for StudentT30Noise {
     const WEIGHTS: Weights = Weights::Linear;
     #[inline(always)]
     fn weigh(level: &StaticLevel, x: &[f64], z: f64, out: &mut [f64]) {
-        // b^-15.5 = 1 / (b^8 b^4 b^2 b sqrt(b)).
+        // b^-15.5 = 1 / (b^8 b^4 b^2 b sqrt(b)). Capped at b = 1e12 (a reading 5e6 sigma
+        // from the particle), where the density is 1e-186: the engine multiplies it into
+        // stored weights that it keeps above 1e-100 per chunk, so the product stays a
+        // normal double (uncapped, a 1e11 sigma spike gave 0 for every particle and
+        // `AllZeroLikelihood`). At the cap the density is flat, which is what a Student-t
+        // does with so gross an outlier anyway (two particles' weights tend to a ratio
+        // of 1).
         weigh_t(level, x, z, out, |b| {
+            let b = b.min(1e12);
             let b2 = b * b;
             let b4 = b2 * b2;
             let b8 = b4 * b4;
