@@ -40,7 +40,7 @@ struct Args {
     #[arg(long, default_value = "random")]
     style: String,
     /// Still style: duration, s.
-    #[arg(long, default_value_t = 3600.0)]
+    #[arg(long, default_value_t = 3600.0, value_parser = examples::numbers::positive, allow_hyphen_values = true)]
     seconds: f64,
     /// Batch style: number of units.
     #[arg(long, default_value_t = 200)]

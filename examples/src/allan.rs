@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long)]
     pub input: String,
     /// Sample rate in Hz (logs without a time column, static files).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::rate_hz, allow_hyphen_values = true)]
     pub rate: Option<f64>,
     /// Log: the three accelerometer column names, comma-separated [default: ax,ay,az].
     #[arg(long, value_delimiter = ',')]

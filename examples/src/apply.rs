@@ -34,10 +34,10 @@ pub struct Args {
     pub unit: Unit,
     /// Latitude for local gravity, degrees in -90..=90 (north positive); default standard
     /// gravity 9.80665 m/s^2.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::finite, allow_hyphen_values = true)]
     pub latitude_deg: Option<f64>,
     /// Ellipsoidal height for local gravity (m).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::numbers::height_m, allow_hyphen_values = true)]
     pub height_m: f64,
     /// Output CSV (default: standard output).
     #[arg(long)]

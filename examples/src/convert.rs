@@ -108,7 +108,7 @@ pub struct Args {
     pub to: Vec<String>,
     /// Gravity of the formats in m/s^2 (m/s^2 per g) [default: 9.81 for imucal, 9.80665
     /// otherwise].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub gravity: Option<f64>,
 }
 

@@ -651,10 +651,19 @@ fn allan_then_calibrate_with_the_noise_model() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("short.csv") && e.contains("longer"), "{e}");
-    let a =
-        examples::allan::Args::try_parse_from(["allan", "--input", &p("still.csv"), "--rate", "0"])
-            .unwrap();
-    assert!(examples::allan::run(&a, &mut Vec::new()).is_err());
+    // A rate of zero (or NaN) is refused by the argument layer, with the range.
+    for rate in ["0", "nan"] {
+        let e = examples::allan::Args::try_parse_from([
+            "allan",
+            "--input",
+            &p("still.csv"),
+            "--rate",
+            rate,
+        ])
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("1 Hz..50 kHz"), "{e}");
+    }
 }
 
 /// Issue 18: results that cannot be right are refused with what to fix (and written only
@@ -751,14 +760,22 @@ fn implausible_results_and_bad_outputs_are_refused_before_anything_is_written() 
     // Numbers: finite and in range, or a usage error naming the range.
     for (opt, value, want) in [
         ("--max-bias", "nan", "not finite"),
-        ("--nominal-scale", "0", "not > 0"),
-        ("--nominal-scale", "-3", "not > 0"),
+        (
+            "--nominal-scale",
+            "0",
+            "out of range; give a finite number > 0",
+        ),
+        (
+            "--nominal-scale",
+            "-3",
+            "out of range; give a finite number > 0",
+        ),
         ("--stall-timeout", "inf", "not finite"),
-        ("--stall-timeout", "1e20", "more than a day"),
-        ("--target-mg", "-1", "negative"),
+        ("--stall-timeout", "1e20", "0 < seconds <= 86400"),
+        ("--target-mg", "-1", "a finite number >= 0"),
         ("--rate", "-inf", "not finite"),
-        ("--rate", "1e9", "outside 1 Hz..50 kHz"),
-        ("--threshold-factor", "1", "not > 1"),
+        ("--rate", "1e9", "within 1 Hz..50 kHz"),
+        ("--threshold-factor", "1", "a number > 1"),
     ] {
         let err = run_with(&[opt, value]).unwrap_err();
         assert!(err.contains(want), "{opt} {value}: {err}");

@@ -32,7 +32,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Error, Level, quality::FitQuality, solver::Solver};
+use crate::{Error, Level, prefilter::rms, quality::FitQuality, solver::Solver};
 
 /// One held-out pose's score.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,8 +44,9 @@ pub struct HeldOutPose {
     pub fold: usize,
     /// Its norm error under the fit to the other poses, `|K^-1 (A - b)| - 1`, mg.
     pub error_mg: f64,
-    /// The error that fit states for it (predicted norm error in its direction and its
-    /// own standard error, combined), mg; `None` when the solver reports no quality.
+    /// The error that fit states for it (predicted norm error in its direction, its own
+    /// standard error and the fit's extra per-pose error, combined), mg; `None` when the
+    /// solver reports no quality.
     pub stated_mg: Option<f64>,
 }
 
@@ -125,16 +126,12 @@ pub fn cross_validate(
         }
     }
     held_out.sort_by_key(|h| h.pose);
-    let rms = |v: &mut dyn Iterator<Item = f64>| {
-        let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
-        (s / n.max(1) as f64).sqrt()
-    };
-    let rms_mg = rms(&mut held_out.iter().map(|h| h.error_mg));
+    let rms_mg = rms(held_out.iter().map(|h| h.error_mg)).unwrap_or(0.0);
     let z_rms = held_out
         .iter()
         .map(|h| h.stated_mg.map(|s| h.error_mg / s))
         .collect::<Option<Vec<f64>>>()
-        .map(|z| rms(&mut z.into_iter()));
+        .and_then(rms);
     Ok(CrossValidation {
         solver: solver.name().to_string(),
         folds,

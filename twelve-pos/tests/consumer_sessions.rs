@@ -13,9 +13,10 @@ use accel_model::{
 };
 use nalgebra::{Matrix3, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
+mod support;
+
 use twelve_pos::{
     Calibration, Error, Level,
-    detect::Detector,
     io::{Log, LogFormat, TimeUnit, parse_log},
     quality::NormModel,
     solver::{ModelSelection, OrientationFree, Solver},
@@ -39,18 +40,7 @@ fn session(sim: &SensorSim, seed: u64) -> (Log, Vec<(f64, f64)>) {
 
 /// The detected levels, checked: ten poses, each inside a true still period.
 fn detected_levels(log: &Log, still: &[(f64, f64)]) -> Vec<Level> {
-    let found = Detector::default().detect(log).unwrap();
-    assert_eq!(found.len(), still.len(), "every pose found");
-    for iv in &found {
-        assert!(
-            still
-                .iter()
-                .any(|&(a, b)| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9),
-            "{:?} reaches into a move",
-            (iv.t_start, iv.t_end)
-        );
-    }
-    found.into_iter().map(|iv| iv.level).collect()
+    support::detected_in_still(log, still, "consumer session")
 }
 
 /// The true parameters `[b, L00, L10, L11, L20, L21, L22]` in the solver's frame:

@@ -56,6 +56,7 @@ fn every_session_read_verbatim_and_every_pose_found_with_or_without_a_still_star
 #[test]
 fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
     let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
+    let scale = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Scale));
     let (mut chosen_ss, mut full_ss, mut n) = (0.0, 0.0, 0.0);
     for k in 0..5 {
         for log in [session(k), cut(&session(k), 7.5)] {
@@ -69,8 +70,15 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
             // The stated error holds on held-out poses: the band for real sessions.
             let z = chosen.z_rms.unwrap();
             assert!((0.7..=1.5).contains(&z), "imu{k}: rms z {z}");
-            // Every session at the noise level of a consumer part: well under 1 mg.
-            assert!(chosen.rms_mg < 0.6, "imu{k}: {} mg", chosen.rms_mg);
+            // Each session within 1.10x the better plain fit (the bound per
+            // session; measured 0.99-1.01x).
+            let six = cross_validate(&scale, &lv, 5).unwrap();
+            let best = nine.rms_mg.min(six.rms_mg);
+            assert!(
+                chosen.rms_mg <= 1.10 * best,
+                "imu{k}: {} vs {best} mg",
+                chosen.rms_mg
+            );
         }
     }
     let (chosen, nine) = ((chosen_ss / n).sqrt(), (full_ss / n).sqrt());

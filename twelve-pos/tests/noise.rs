@@ -265,7 +265,21 @@ fn an_unresolved_random_walk_is_null_with_a_bound() {
                 unresolved += 1;
                 let bound = noise.random_walk_bound[axis].unwrap();
                 // The walk that would double the deviation at the longest cluster time.
-                assert!(bound > 0.0 && bound < 1e-3, "axis {axis}: bound {bound}");
+                // White noise alone puts the longest trusted point (10+ degrees of
+                // freedom) at N / sqrt(tau), its upper 68 % end at most 1.4x that: the
+                // bound is then at most 1.4 N sqrt(3) / tau; allow 1.5x.
+                let n = noise.white_noise_density[axis];
+                let tau = noise
+                    .points
+                    .iter()
+                    .filter(|p| p.edf[axis] >= 10.0)
+                    .map(|p| p.tau_s)
+                    .fold(0.0, f64::max);
+                let limit = 1.5 * 1.4 * n * 3f64.sqrt() / tau;
+                assert!(
+                    bound > 0.0 && bound <= limit,
+                    "axis {axis}: bound {bound} vs {limit} (tau {tau} s)"
+                );
                 assert!(noise.random_walk_se[axis].is_none());
             }
             Some(k) => {

@@ -9,7 +9,9 @@ use accel_model::{
 };
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
-use twelve_pos::{Level, detect::Detector, io::Log};
+use twelve_pos::{Level, io::Log};
+
+mod support;
 
 /// One session: the log (first pose's hold cut to its last second, so the log starts
 /// with a move) and the true still periods.
@@ -37,43 +39,12 @@ fn session(seed: u64, tremor_g: f64) -> (Log, Vec<(f64, f64)>) {
     (log, still)
 }
 
-/// Detected levels, checked: one interval per true pose, each inside it.
-pub fn detected(log: &Log, still: &[(f64, f64)], what: &str) -> Vec<Level> {
-    let found = Detector::default().detect(log).unwrap();
-    for iv in &found {
-        assert!(
-            still
-                .iter()
-                .any(|&(a, b)| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9),
-            "{what}: {:?} reaches into a move",
-            (iv.t_start, iv.t_end)
-        );
-    }
-    let covered: Vec<f64> = still
-        .iter()
-        .map(|&(a, b)| {
-            found
-                .iter()
-                .filter(|iv| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9)
-                .map(|iv| iv.t_end - iv.t_start)
-                .sum::<f64>()
-                / (b - a)
-        })
-        .collect();
-    assert_eq!(
-        found.len(),
-        still.len(),
-        "{what}: one interval per pose, covered {covered:.2?}"
-    );
-    found.into_iter().map(|iv| iv.level).collect()
-}
-
 #[test]
 fn a_low_noise_sensor_in_a_trembling_hand_gives_every_pose_whole() {
     for seed in 0..20 {
         for tremor in [0.0, 3e-4, 1e-3, 3e-3] {
             let (log, still) = session(seed, tremor);
-            detected(&log, &still, &format!("seed {seed}, tremor {tremor} g"));
+            support::detected_in_still(&log, &still, &format!("seed {seed}, tremor {tremor} g"));
         }
     }
 }
@@ -107,10 +78,12 @@ fn the_stated_error_holds_when_poses_scatter_beyond_their_noise() {
     let z = (zs.iter().map(|z| z * z).sum::<f64>() / zs.len() as f64).sqrt();
     println!("rms z {z:.2}, extra per-pose error {extra:.2?} mg");
     assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
-    // The extra error found is the norm's share of 1 mg per axis: about 1 mg.
+    // The extra error found is the norm's share of 1 mg per axis: 1 mg. Each estimate has
+    // 13 degrees of freedom (relative sd of tau about 1 / sqrt(2 * 13) = 0.2), so the
+    // mean of ten is within 0.2 of it at 3 sd.
     let mean = extra.iter().sum::<f64>() / extra.len() as f64;
     assert!(
-        (0.5..=1.5).contains(&mean),
+        (0.8..=1.2).contains(&mean),
         "extra per-pose error {mean:.2} mg ({extra:.2?})"
     );
 }

@@ -68,13 +68,10 @@ pub fn check_plausible(cal: &Calibration) -> Result<(), Error> {
             });
         }
     }
-    let rms = |v: &mut dyn Iterator<Item = f64>| {
-        let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-        (n > 0).then(|| (s / n as f64).sqrt())
-    };
-    let fraction = rms(&mut cal.residuals.iter().map(|r| r.norm_squared()))
+    use crate::prefilter::rms;
+    let fraction = rms(cal.residuals.iter().map(|r| r.norm()))
         .map(|r| r / response)
-        .or_else(|| rms(&mut cal.norm_residuals.iter().map(|r| r * r)));
+        .or_else(|| rms(cal.norm_residuals.iter().copied()));
     if let Some(f) = fraction
         && (f.is_nan() || f > MAX_RESIDUAL_FRACTION)
     {

@@ -4,6 +4,7 @@
 use accel_model::{Decomposition, ErrorModel};
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
+use twelve_pos::{Level, detect::Detector, io::Log};
 
 /// Random sensors: bias up to +-3e4 sensor units, scale 0.5..2e4 per g, misalignment up
 /// to +-5 %, covering "volts", "g" and "raw counts with a large offset".
@@ -36,4 +37,36 @@ pub fn paper_like_sensor() -> ErrorModel {
     let m = accel_model::sim::paper_like_sensor();
     let g = accel_model::STANDARD_GRAVITY;
     ErrorModel::new(m.bias() / g, m.matrix() / g).unwrap()
+}
+
+/// The levels of `Detector::default()` on a simulated log, checked against the true still
+/// periods: one interval per pose, each inside it (none reaching into a move).
+pub fn detected_in_still(log: &Log, still: &[(f64, f64)], what: &str) -> Vec<Level> {
+    let found = Detector::default().detect(log).unwrap();
+    for iv in &found {
+        assert!(
+            still
+                .iter()
+                .any(|&(a, b)| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9),
+            "{what}: {:?} reaches into a move",
+            (iv.t_start, iv.t_end)
+        );
+    }
+    let covered: Vec<f64> = still
+        .iter()
+        .map(|&(a, b)| {
+            found
+                .iter()
+                .filter(|iv| iv.t_start >= a - 1e-9 && iv.t_end <= b + 1e-9)
+                .map(|iv| iv.t_end - iv.t_start)
+                .sum::<f64>()
+                / (b - a)
+        })
+        .collect();
+    assert_eq!(
+        found.len(),
+        still.len(),
+        "{what}: one interval per pose, covered {covered:.2?}"
+    );
+    found.into_iter().map(|iv| iv.level).collect()
 }
