@@ -383,7 +383,15 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
             let prefilter = prefilter(args)?;
             let solver = solver(args, method)?;
             let cal = simulate(args, &table, prefilter.as_ref(), solver.as_ref(), streams)?;
-            (json_file(args, &cal, &table, prefilter.name(), None), None)
+            (
+                json_file(
+                    args,
+                    &cal,
+                    prefilter.name(),
+                    Recording::Positions(table.name()),
+                ),
+                None,
+            )
         }
     };
     if let Some(out) = &args.output {
@@ -480,66 +488,52 @@ pub(crate) fn calibrate_file(
     if !is_static {
         let (cal, intervals, cv, report) =
             from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
-        let mut file = json_file(args, &cal, table, prefilter.name(), Some(intervals));
+        let mut file = json_file(
+            args,
+            &cal,
+            prefilter.name(),
+            Recording::Intervals(intervals),
+        );
         if let Some(cv) = cv {
             file.extra.insert("cross_validation".into(), cv);
         }
         return Ok((cal, file, report));
     }
-    if method == Method::OrientationFree && args.positions.is_none() {
-        return static_poses(args, path, prefilter.as_ref(), solver.as_ref(), streams);
-    }
-    let samples = io::read_static_csv(path, table.len())?;
-    let lv = solve_levels(args, prefilter.as_ref(), &samples, Some(table), streams)?;
+    // Orientation-free without --positions: every position number present is one
+    // hand-placed pose (any count, numbers need not be contiguous), as a log's still
+    // intervals are.
+    let no_table = method == Method::OrientationFree && args.positions.is_none();
+    let (samples, table_used, positions) = if no_table {
+        let poses = io::read_static_by_number(path)?.into_iter().map(|(_, s)| s);
+        (poses.collect(), None, NO_TABLE)
+    } else {
+        (
+            io::read_static_csv(path, table.len())?,
+            Some(table),
+            table.name(),
+        )
+    };
+    let lv = solve_levels(args, prefilter.as_ref(), &samples, table_used, streams)?;
     let cal = solver.solve(&lv).map_err(|e| format!("{path}: {e}"))?;
     accept(args, &cal, path, streams)?;
     streams.say(&format!(
-        "{path}: {} positions ({}), {} samples, prefilter {}",
-        table.len(),
-        table.name(),
+        "{path}: {} positions ({positions}), {} samples, prefilter {}",
+        lv.len(),
         samples.iter().map(Vec::len).sum::<usize>(),
         prefilter.name()
     ));
     streams.say(&calibration_text(&cal, None, "sensor units"));
-    let file = json_file(args, &cal, table, prefilter.name(), None);
+    let file = json_file(
+        args,
+        &cal,
+        prefilter.name(),
+        Recording::Positions(positions),
+    );
     Ok((cal, file, None))
 }
 
-/// Static samples solved orientation-free without a table: every position number present
-/// is one hand-placed pose (any count, numbers need not be contiguous), as a log's still
-/// intervals are.
-fn static_poses(
-    args: &Args,
-    path: &str,
-    prefilter: &dyn Prefilter,
-    solver: &dyn Solver,
-    streams: &Streams,
-) -> Result<FileResult, Box<dyn std::error::Error>> {
-    let by_number = io::read_static_by_number(path)?;
-    let samples: Vec<&[Vector3<f64>]> = by_number.iter().map(|(_, s)| s.as_slice()).collect();
-    let lv = solve_levels(args, prefilter, &samples, None, streams)?;
-    let cal = solver.solve(&lv).map_err(|e| format!("{path}: {e}"))?;
-    accept(args, &cal, path, streams)?;
-    streams.say(&format!(
-        "{path}: {} poses (no table: orientation-free), {} samples, prefilter {}",
-        lv.len(),
-        samples.iter().map(|s| s.len()).sum::<usize>(),
-        prefilter.name()
-    ));
-    streams.say(&calibration_text(&cal, None, "sensor units"));
-    let mut file = json_file(
-        args,
-        &cal,
-        &PositionTable::paper_twelve(),
-        prefilter.name(),
-        None,
-    );
-    file.extra.insert(
-        "positions".into(),
-        "none: hand-placed poses by position number".into(),
-    );
-    Ok((cal, file, None))
-}
+/// The `positions` of a static file solved without a table.
+const NO_TABLE: &str = "none: hand-placed poses by position number";
 
 /// Options given that the chosen mode does not use, each as a warning line.
 pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
@@ -910,9 +904,8 @@ pub(crate) fn detector(args: &Args) -> Result<Detector, Box<dyn std::error::Erro
 pub(crate) fn json_file(
     args: &Args,
     cal: &Calibration,
-    table: &PositionTable,
     prefilter: &str,
-    intervals: Option<Vec<serde_json::Value>>,
+    recording: Recording,
 ) -> twelve_pos::CalibrationFile {
     let mut file = cal.to_file();
     file.extra.insert("prefilter".into(), prefilter.into());
@@ -920,22 +913,33 @@ pub(crate) fn json_file(
     if let Err(e) = twelve_pos::solver::check_plausible(cal) {
         file.extra.insert("forced".into(), e.to_string().into());
     }
-    let units = match (&args.units, args.input.is_none() && args.log.is_none()) {
+    let simulated =
+        args.input.is_none() && args.log.is_none() && args.live.is_none() && args.batch.is_none();
+    let units = match (&args.units, simulated) {
         (Some(u), _) => u.clone(),
         (None, true) => "m/s^2 (simulated)".into(),
         (None, false) => "sensor units".into(),
     };
     file.extra.insert("units".into(), units.into());
-    match intervals {
-        None => {
-            file.extra.insert("positions".into(), table.name().into());
+    match recording {
+        Recording::Positions(name) => {
+            file.extra.insert("positions".into(), name.into());
         }
-        Some(iv) => {
+        Recording::Intervals(iv) => {
             file.extra
                 .insert("intervals".into(), serde_json::Value::Array(iv));
         }
     }
     file
+}
+
+/// What a calibration file records of its recording: the position table used (static
+/// samples), or the still intervals found (a log or a live stream).
+pub(crate) enum Recording<'a> {
+    /// The name of the position table, or [`NO_TABLE`].
+    Positions(&'a str),
+    /// Each still interval as JSON ([`interval_json`]).
+    Intervals(Vec<serde_json::Value>),
 }
 
 /// The log format configured from the command line.

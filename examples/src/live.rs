@@ -487,8 +487,8 @@ fn finish(
         .iter()
         .map(|iv| crate::calibrate::interval_json(iv, &iv.level))
         .collect();
-    let table = crate::calibrate::position_table(args)?;
-    let mut file = crate::calibrate::json_file(args, &cal, &table, "mean", Some(intervals));
+    let recording = crate::calibrate::Recording::Intervals(intervals);
+    let mut file = crate::calibrate::json_file(args, &cal, "mean", recording);
     file.extra.insert("stop".into(), stop.to_string().into());
     if let Some(out) = &args.output {
         if out == "-" {

@@ -270,6 +270,8 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
     let (clean, _) = live(text.as_bytes(), "bytes-clean.json");
     let (file, err) = live(&dirty, "bytes.json");
     assert!(err.contains("2 lost samples filled"), "{err}");
+    // A live session's units are the sensor's (they read "m/s^2 (simulated)" before).
+    assert_eq!(file.extra["units"], "sensor units");
     assert_eq!(file.extra["stop"], clean.extra["stop"]);
     let poses = |f: &twelve_pos::CalibrationFile| f.extra["intervals"].as_array().unwrap().len();
     assert!(poses(&clean) >= 10, "{}", poses(&clean));
