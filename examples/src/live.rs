@@ -215,40 +215,6 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<std::io::Result<String>>, St
     Ok(rx)
 }
 
-/// Most samples in a row that a lost line (a corrupted or cut line, skipped) may leave out
-/// before the hole counts as a gap that ends the session.
-const MAX_FILLED: usize = 5;
-
-/// A time step of 2 to [`MAX_FILLED`] + 1 sample intervals after the last good sample is
-/// one or more lost lines: they are filled with the last good reading at their times, so
-/// that one bad byte does not end a session as a gap would (a held pose gains a few
-/// copies of its own level; a move, a few samples of smear). Larger holes are left to the
-/// detector, which reports them as a gap.
-fn fill_missing(
-    d: &mut OnlineDetector,
-    dt: f64,
-    last: &mut Option<(f64, Vector3<f64>)>,
-    next: (f64, Vector3<f64>),
-    filled: &mut usize,
-) -> Result<Vec<Pose>, twelve_pos::Error> {
-    let mut found = Vec::new();
-    let Some((t0, a0)) = *last else {
-        return Ok(found);
-    };
-    let steps = ((next.0 - t0) / dt).round();
-    let lost = (2.0..=(MAX_FILLED + 1) as f64).contains(&steps);
-    if !lost {
-        return Ok(found);
-    }
-    for k in 1..steps as usize {
-        let t = t0 + k as f64 * dt;
-        found.extend(d.push(t, a0)?);
-        *filled += 1;
-        *last = Some((t, a0));
-    }
-    Ok(found)
-}
-
 /// Runs a live session on `src` (`-` for standard input).
 ///
 /// # Errors
@@ -285,11 +251,6 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         directions: Vec::new(),
     };
     let mut garbage = 0usize;
-    // The sample interval once known, the last sample given to the detector, and how many
-    // samples were filled in for lines that were lost (see `fill_missing`).
-    let mut dt_live = f64::NAN;
-    let mut last_good: Option<(f64, Vector3<f64>)> = None;
-    let mut filled = 0usize;
     let mut last_data = Instant::now();
     let mut last_draw = Instant::now();
     let stop = loop {
@@ -318,12 +279,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         };
         let Some((t, a)) = sample else { continue };
         let pushed = match online.as_mut() {
-            Some(d) => fill_missing(d, dt_live, &mut last_good, (t, a), &mut filled).and_then(
-                |mut found| {
-                    found.extend(d.push(t, a)?);
-                    Ok(found)
-                },
-            ),
+            Some(d) => d.push(t, a),
             None => {
                 // The sample interval from the first 50 samples (or --rate), then replay.
                 early.push((t, a));
@@ -338,7 +294,6 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
                         d[d.len() / 2]
                     }
                 };
-                dt_live = dt;
                 let mut d = OnlineDetector::new(detector, dt)?;
                 let mut found = Ok(Vec::new());
                 for (t, a) in early.drain(..) {
@@ -357,7 +312,6 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             Ok(f) => f,
             Err(e) => break Stop::Failed(e.to_string()),
         };
-        last_good = Some((t, a));
         let mut predicted = f64::INFINITY;
         for pose in found {
             predicted = report_pose(&mut session, pose, streams);
@@ -381,6 +335,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
     if terminal {
         eprint!("\r\x1b[K");
     }
+    let filled = online.as_ref().map_or(0, OnlineDetector::filled);
     // The end of the stream: a pose still being held counts, as in --log.
     if let Some(d) = online
         && stop != Stop::Target

@@ -17,6 +17,10 @@ use crate::{
     prefilter::LevelAccumulator,
 };
 
+/// Most samples in a row that [`OnlineDetector::push`] fills in for lost lines before the
+/// hole counts as a gap: 5 (50 ms at 100 Hz, well below a pose's 0.5 s minimum).
+pub const MAX_FILLED: usize = 5;
+
 /// A pose found by the [`OnlineDetector`]: the same fields as a batch [`StillInterval`].
 pub type Pose = StillInterval;
 
@@ -68,6 +72,8 @@ pub struct OnlineDetector {
     v0: Option<f64>,
     run: Option<Run>,
     poses: usize,
+    /// Samples filled in for lost lines (see [`push`](Self::push)).
+    filled: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -120,6 +126,7 @@ impl OnlineDetector {
             v0,
             run: None,
             poses: 0,
+            filled: 0,
         })
     }
 
@@ -138,13 +145,43 @@ impl OnlineDetector {
             .filter(|d| d.is_finite())
     }
 
-    /// Adds one sample at time `t` (s); returns the pose that this sample completed, if
-    /// any.
+    /// Adds one sample at time `t` (s); returns the poses that this sample completed.
+    ///
+    /// **Lost lines.** A sample 2 to [`MAX_FILLED`] + 1 intervals after the previous one
+    /// (a serial line cut or corrupted, and skipped by the reader) is preceded by copies
+    /// of the previous reading at the missing times, counted in
+    /// [`filled`](Self::filled): one bad byte must not end a session as a gap does. A
+    /// held pose gains a few copies of its own level, a move a few samples of smear. A
+    /// finished log has every line to read, so [`Detector::detect`] reports such a hole
+    /// at its place instead.
     ///
     /// # Errors
-    /// [`Error::BadLog`] for a gap or irregular sampling (more than 50 % off `dt`), or an
-    /// initial period that is not still; [`Error::NonFinite`] for a non-finite sample.
+    /// [`Error::BadLog`] for a larger gap or irregular sampling (more than 50 % off `dt`),
+    /// or an initial period that is not still; [`Error::NonFinite`] for a non-finite
+    /// sample.
     pub fn push(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
+        let mut found = Vec::new();
+        if let Some(&(_, prev, last)) = self.ring.back() {
+            let steps = ((t - prev) / self.dt).round();
+            let on_grid = ((t - prev) - steps * self.dt).abs() <= 0.5 * self.dt;
+            if on_grid && (2.0..=(MAX_FILLED + 1) as f64).contains(&steps) {
+                for k in 1..steps as usize {
+                    found.extend(self.push_one(prev + k as f64 * self.dt, last)?);
+                    self.filled += 1;
+                }
+            }
+        }
+        found.extend(self.push_one(t, a)?);
+        Ok(found)
+    }
+
+    /// Samples filled in so far for lost lines (see [`push`](Self::push)).
+    pub fn filled(&self) -> usize {
+        self.filled
+    }
+
+    /// [`push`](Self::push) of one sample, without filling.
+    fn push_one(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
         if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
             return Err(Error::NonFinite {
                 position: self.poses + 1,

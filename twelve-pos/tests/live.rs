@@ -116,3 +116,48 @@ fn impossible_windows_end_the_stream_with_an_error_not_a_panic() {
         assert!(e.to_string().contains("window"), "{e}");
     }
 }
+
+/// Lost lines: up to `MAX_FILLED` missing samples are filled (counted), and the stream
+/// gives the poses of the complete one; one more is a gap.
+#[test]
+fn a_few_lost_samples_are_filled_more_are_a_gap() {
+    let mut rng = StdRng::seed_from_u64(7);
+    let sim = SensorSim::new(ErrorModel::identity())
+        .with_noise(Vector3::repeat(0.002))
+        .with_rate(100.0);
+    let rec = sim
+        .continuous_log(&random_rotations(6, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)
+        .unwrap();
+    let full = Log {
+        t: rec.t,
+        samples: rec.samples,
+    };
+    let det = Detector::default().with_initial_still(2.0).unwrap();
+    let complete = online(det, &full, 0.01).unwrap();
+    let without = |from: usize, count: usize| Log {
+        t: [&full.t[..from], &full.t[from + count..]].concat(),
+        samples: [&full.samples[..from], &full.samples[from + count..]].concat(),
+    };
+    // Lost in the middle of the third pose and in a move.
+    let mid = (complete[2].start + complete[2].end) / 2;
+    let moving = complete[3].start - 40;
+    let mut lossy = without(mid, twelve_pos::live::MAX_FILLED);
+    lossy = Log {
+        t: [&lossy.t[..moving], &lossy.t[moving + 2..]].concat(),
+        samples: [&lossy.samples[..moving], &lossy.samples[moving + 2..]].concat(),
+    };
+    let mut d = OnlineDetector::new(det, 0.01).unwrap();
+    let mut poses = Vec::new();
+    for (t, a) in lossy.t.iter().zip(&lossy.samples) {
+        poses.extend(d.push(*t, *a).unwrap());
+    }
+    assert_eq!(d.filled(), twelve_pos::live::MAX_FILLED + 2);
+    poses.extend(d.finish().unwrap());
+    assert_eq!(poses.len(), complete.len());
+    for (p, c) in poses.iter().zip(&complete) {
+        assert!((p.t_start - c.t_start).abs() < 0.05 && (p.t_end - c.t_end).abs() < 0.05);
+    }
+    // One sample more is a gap.
+    let err = online(det, &without(mid, twelve_pos::live::MAX_FILLED + 1), 0.01).unwrap_err();
+    assert!(err.to_string().contains("a gap"), "{err}");
+}
