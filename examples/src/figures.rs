@@ -94,6 +94,7 @@ fn draw(svg: &mut String, title: &str, panels: &[Panel]) -> Result<(), Box<dyn s
                     format!("{v}")
                 }
             })
+            .y_label_formatter(&|v| tick(*v, y1 - y0))
             .draw()?;
         for s in &panel.series {
             let color = s.color;
@@ -123,4 +124,20 @@ fn draw(svg: &mut String, title: &str, panels: &[Panel]) -> Result<(), Box<dyn s
     }
     root.present()?;
     Ok(())
+}
+
+/// A y tick with the decimals its axis needs (ten ticks over `span`), and never "-0.0":
+/// a tick at zero that the axis arithmetic lands a rounding error below it reads "0".
+fn tick(v: f64, span: f64) -> String {
+    let step = (span / 10.0).abs();
+    let decimals = if step > 0.0 && step.is_finite() {
+        (-step.log10()).ceil().max(0.0) as usize
+    } else {
+        1
+    };
+    let text = format!("{v:.decimals$}");
+    match text.trim_start_matches('-').trim_matches(['0', '.']) {
+        "" => format!("{:.decimals$}", 0.0),
+        _ => text,
+    }
 }

@@ -129,7 +129,7 @@ pub fn quality_text(q: &twelve_pos::quality::FitQuality) -> String {
     out!(
         o,
         "model {} ({} poses, {} dof, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
-        q.model.name(),
+        q.model_label(),
         q.poses,
         q.dof,
         q.chi2,

@@ -167,6 +167,14 @@ impl ModelScore {
     }
 }
 
+impl FitQuality {
+    /// The fitted model's name with its cross-axis prior, when it has one (`"full"`,
+    /// `"full, cross-axis prior 0.5 %"`).
+    pub fn model_label(&self) -> String {
+        model_label(self.model, self.cross_axis_prior_sd)
+    }
+}
+
 impl ModelChoice {
     /// The chosen candidate's name (see [`ModelScore::label`]).
     pub fn label(&self) -> String {

@@ -170,7 +170,7 @@ fn draw(
             &format!(
                 "Calibration report: {title} ({} poses, model {})",
                 q.poses,
-                q.model.name()
+                q.model_label()
             ),
             ("sans-serif", 24),
         )
@@ -370,15 +370,19 @@ fn draw(
     let mut lines = vec![
         format!(
             "model: {} ({} poses, {} degrees of freedom)",
-            q.model.name(),
+            q.model_label(),
             q.poses,
             q.dof
         ),
         format!(
             "noise scale: {} (factor {:.2}, chi-square {:.2})",
             match q.noise_source {
-                crate::quality::NoiseSource::WithinPose => "within-pose scatter",
-                crate::quality::NoiseSource::Residuals => "residuals",
+                crate::quality::NoiseSource::WithinPose if q.extra_pose_sd_mg > 0.0 => format!(
+                    "within-pose scatter + {:.3} mg per pose",
+                    q.extra_pose_sd_mg
+                ),
+                crate::quality::NoiseSource::WithinPose => "within-pose scatter".into(),
+                crate::quality::NoiseSource::Residuals => "residuals".into(),
             },
             q.noise_scale,
             q.chi2
