@@ -10,6 +10,9 @@
 //!   2 s (each axis up and down, tilts in the x-z and y-z planes, placed by hand to 2 deg),
 //!   written with metadata lines, `ax,ay,az,gx,gy,gz` columns and no time column: read it
 //!   with `calibrate --log consumer.csv --rate 100`.
+//! - `tremor`: a sensor unlike the default: 1e-4 g noise, a trembling hand (2 mg), 16
+//!   random poses held 5 s, a log that starts moving, time in milliseconds (`time_ms`):
+//!   read it with `calibrate --log tremor.csv --time-column time_ms --time-unit ms`.
 //! - `still`: the consumer part of `consumer` lying z up for `--seconds` (default 3600),
 //!   4 mg white noise and a 10 ug/sqrt(s) bias random walk, `t,ax,ay,az` (s, counts):
 //!   the input of the `allan` example.
@@ -36,7 +39,7 @@ struct Args {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Session style: random, consumer, still or batch.
+    /// Session style: random, consumer, tremor, still or batch.
     #[arg(long, default_value = "random")]
     style: String,
     /// Still style: duration, s.
@@ -77,10 +80,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let truth = match a.style.as_str() {
         "random" => write_log_csv(&a.out, a.poses, a.seed)?,
         "consumer" => examples::write_consumer_log(&a.out, a.seed)?,
+        "tremor" => examples::write_tremor_log(&a.out, a.seed)?,
         other => {
-            return Err(
-                format!("--style {other}: expected random, consumer, still or batch").into(),
-            );
+            return Err(format!(
+                "--style {other}: expected random, consumer, tremor, still or batch"
+            )
+            .into());
         }
     };
     say!(

@@ -282,6 +282,40 @@ pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn s
     Ok(sim.model().clone())
 }
 
+/// A sensor unlike the default: a low-noise part (1e-4 g per axis, output in g) held by a
+/// hand with 2 mg of tremor whose amplitude wanders over a second, 16 random poses held
+/// 5 s with 1.5 s moves, the log starting in a move (the first pose cut to its last
+/// 0.5 s), written as `time_ms,ax,ay,az` with the time in milliseconds. Read it with
+/// `calibrate --log F --time-column time_ms --time-unit ms`. Returns the true model.
+pub fn write_tremor_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn std::error::Error>> {
+    use accel_model::sim::{HandSession, SensorSim, random_rotations};
+    use rand::{SeedableRng, rngs::StdRng};
+    use std::fmt::Write;
+    let truth = handheld_sensor();
+    let sim = SensorSim::new(truth.clone())
+        .with_noise(Vector3::repeat(1e-4))
+        .with_rate(100.0);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let plan = HandSession::new(random_rotations(16, &mut rng), 5.0, 5.0)
+        .with_moves(1.5, 0.2, true)
+        .with_tremor(2e-3);
+    let rec = sim.hand_session(&plan, &mut rng)?;
+    let start = rec.t.iter().position(|&t| t >= 4.5).unwrap_or(0);
+    let mut text = String::from("time_ms,ax,ay,az\n");
+    for (t, a) in rec.t[start..].iter().zip(&rec.samples[start..]) {
+        writeln!(
+            text,
+            "{:.1},{},{},{}",
+            (t - rec.t[start]) * 1e3,
+            a.x,
+            a.y,
+            a.z
+        )?;
+    }
+    std::fs::write(path, text)?;
+    Ok(truth)
+}
+
 /// Simulates one production unit: a consumer part (16384 counts per g, 4 mg noise,
 /// 1-count quantisation, 100 Hz) with the true model `model` (counts), held through the
 /// consumer session of nine poses, written as `t,ax,ay,az` (s, counts).

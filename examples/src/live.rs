@@ -449,8 +449,16 @@ fn finish(
         if out == "-" {
             streams.write_json(&file)?;
         } else {
-            // Whole or absent (a temporary in the same directory, then a rename).
-            twelve_pos::io::write_calibration_json(out, &file)?;
+            // Whole or absent (a temporary in the same directory, then a rename). A
+            // session cannot be recorded again: when the file cannot be written (a full
+            // disk), the calibration goes to standard output instead of being lost.
+            if let Err(e) = twelve_pos::io::write_calibration_json(out, &file) {
+                streams.warn(&format!(
+                    "error: {e}; the session's calibration follows on standard output"
+                ));
+                streams.write_json(&file)?;
+                return Err(format!("{e} (the calibration was written to standard output)").into());
+            }
             streams.say(&format!("wrote {out}"));
         }
     }

@@ -13,15 +13,7 @@ fn static_err(text: &str, positions: usize) -> Error {
 }
 
 fn csv_at(e: &Error) -> (u64, usize) {
-    match e {
-        Error::Csv {
-            line, column, path, ..
-        } => {
-            assert_eq!(path, "s.csv");
-            (*line, *column)
-        }
-        other => panic!("expected a CSV error, got {other:?}"),
-    }
+    csv_at_named(e, "s.csv")
 }
 
 #[test]
@@ -266,4 +258,34 @@ fn headerless_logs_with_a_rate_and_positional_columns() {
     let named = io::LogFormat::default().with_columns(["acc_x", "acc_y", "acc_z"]);
     let e = io::parse_log(text.as_bytes(), "imu0.log", &named).unwrap_err();
     assert!(e.to_string().contains("1-based position"), "{e}");
+}
+
+/// Non-UTF-8 bytes: a Latin-1 degree sign in a logger's preamble is read past; in a
+/// sample it is a cell that is not a number, named by line and column (it used to make
+/// the whole file unreadable: "stream did not contain valid UTF-8").
+#[test]
+fn latin1_bytes_are_read_past_or_named() {
+    let mut ok = b"logger v1, 21\xb0C\nt,ax,ay,az\n".to_vec();
+    ok.extend_from_slice(b"0,0,0,1\n0.01,0,0,1\n");
+    let log = io::parse_log(&ok[..], "l.csv", &io::LogFormat::default()).unwrap();
+    assert_eq!(log.samples.len(), 2);
+    let bad = b"t,ax,ay,az\n0,0,0,1\n0.01,0,0\xb0,1\n";
+    let e = io::parse_log(&bad[..], "l.csv", &io::LogFormat::default()).unwrap_err();
+    assert_eq!(csv_at_named(&e, "l.csv"), (3, 3), "{e}");
+}
+
+/// The line and column of a CSV error from `path`.
+fn csv_at_named(e: &Error, path: &str) -> (u64, usize) {
+    match e {
+        Error::Csv {
+            line,
+            column,
+            path: p,
+            ..
+        } => {
+            assert_eq!(p, path);
+            (*line, *column)
+        }
+        other => panic!("expected a CSV error, got {other:?}"),
+    }
 }

@@ -250,15 +250,25 @@ pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
 pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result<Log, Error> {
     let mut log = Log::default();
     let mut lines = LogLines::new(format.clone(), source);
-    for line in BufReader::new(reader).lines() {
+    let mut reader = BufReader::new(reader);
+    let mut bytes = Vec::new();
+    loop {
+        bytes.clear();
         let number = lines.line() + 1;
-        let line = line.map_err(|e| {
+        let read = reader.read_until(b'\n', &mut bytes).map_err(|e| {
             io_error(
                 source,
                 std::io::Error::new(e.kind(), format!("line {number}: {e}")),
             )
         })?;
-        if let Some((t, a)) = lines.push(&line)? {
+        if read == 0 {
+            break;
+        }
+        // Bytes decoded lossily, not refused: a logger's Latin-1 preamble ("21\xb0C")
+        // must not make the file unreadable; a bad byte in a sample is then a cell
+        // that is not a number, named by line and column.
+        let text = String::from_utf8_lossy(&bytes);
+        if let Some((t, a)) = lines.push(text.trim_end_matches(['\n', '\r']))? {
             log.t.push(t);
             log.samples.push(a);
         }
