@@ -67,6 +67,17 @@ struct Truth {
 }
 
 impl Truth {
+    /// White noise of `white` per sample at `rate` Hz, nothing else.
+    fn white_only(white: f64, rate: f64) -> Self {
+        Self {
+            white,
+            walk: 0.0,
+            q: 0.0,
+            taus: vec![],
+            rate,
+        }
+    }
+
     fn simulate(&self, n: usize, seed: u64) -> Vec<Vector3<f64>> {
         let mut rng = StdRng::seed_from_u64(seed);
         let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
@@ -195,13 +206,7 @@ fn fitted_noise_terms_match_the_simulated_sensor() {
 
 #[test]
 fn noise_model_round_trips_through_json() {
-    let truth = Truth {
-        white: 1e-3,
-        walk: 0.0,
-        q: 0.0,
-        taus: vec![],
-        rate: 50.0,
-    };
+    let truth = Truth::white_only(1e-3, 50.0);
     let noise = characterise(&truth.simulate(20_000, 9), 50.0, None).unwrap();
     let text = serde_json::to_string(&noise).unwrap();
     for key in [
@@ -250,13 +255,7 @@ fn bad_input_is_a_typed_error() {
 /// which is within 5 % of the truth).
 #[test]
 fn an_unresolved_random_walk_is_null_with_a_bound() {
-    let truth = Truth {
-        white: 1e-3,
-        walk: 0.0,
-        q: 0.0,
-        taus: vec![],
-        rate: 50.0,
-    };
+    let truth = Truth::white_only(1e-3, 50.0);
     let noise = characterise(&truth.simulate(50_000, 4), 50.0, None).unwrap();
     let mut unresolved = 0;
     for axis in 0..3 {
