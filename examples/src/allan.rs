@@ -38,7 +38,7 @@ type Still = (Vec<Vector3<f64>>, f64);
 
 /// Reads the still samples and their rate.
 fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
-    let text = std::fs::read_to_string(&a.input).map_err(|e| format!("{}: {e}", a.input))?;
+    let text = io::read_text(&a.input)?;
     if io::is_static_samples(&text) {
         let by = io::parse_static_by_number(text.as_bytes(), &a.input)?;
         if by.len() != 1 {

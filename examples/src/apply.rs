@@ -106,7 +106,7 @@ fn read_samples(path: &str) -> Result<Samples, Box<dyn std::error::Error>> {
     if std::path::Path::new(path).is_dir() {
         return Err(format!("{path}: is a directory, expected a CSV file").into());
     }
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let text = io::read_text(path)?;
     let is_static = io::is_static_samples(&text);
     if !is_static {
         let log = io::parse_log(text.as_bytes(), path, &io::LogFormat::default())?;

@@ -877,7 +877,7 @@ fn noise_model(
     let Some(path) = &args.noise else {
         return Ok(None);
     };
-    let text = std::fs::read_to_string(path).map_err(|e| format!("--noise {path}: {e}"))?;
+    let text = twelve_pos::io::read_text(path).map_err(|e| format!("--noise {e}"))?;
     let model = serde_json::from_str(&text)
         .map_err(|e| format!("--noise {path}:{}:{}: {e}", e.line(), e.column()))?;
     Ok(Some(model))

@@ -80,8 +80,7 @@ pub fn read_target(
     let Some(format) = source.format else {
         return Ok(io::read_calibration_json(&source.path)?);
     };
-    let text =
-        std::fs::read_to_string(&source.path).map_err(|e| format!("{}: {e}", source.path))?;
+    let text = io::read_text(&source.path)?;
     let g = gravity.unwrap_or(format.default_gravity());
     let model = interop::import(&text, &source.path, format, g)?;
     let mut file = twelve_pos::Calibration::bare(model, "imported").to_file();

@@ -164,9 +164,21 @@ fn status_fit(levels: &[Level]) -> Option<Calibration> {
         .ok()
 }
 
+/// What the reader thread passes on.
+enum Incoming {
+    /// One line, its end included.
+    Line(String),
+    /// A line that was not passed on (longer than [`twelve_pos::io::MAX_LINE_BYTES`]):
+    /// reported and skipped, never counted as a gap.
+    Skipped(String),
+    /// The source failed to read: the session ends, keeping what it captured.
+    Failed(std::io::Error),
+}
+
 /// Lines of the source, read on their own thread so that the session can notice a stall
-/// and Ctrl-C; a growing file is followed at its end (`tail -f`).
-fn spawn_reader(src: &str) -> Result<mpsc::Receiver<std::io::Result<String>>, String> {
+/// and Ctrl-C; a growing file is followed at its end (`tail -f`). Memory is bounded: a
+/// line longer than [`twelve_pos::io::MAX_LINE_BYTES`] is dropped as it arrives.
+fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
     let (tx, rx) = mpsc::sync_channel(4096);
     let reader: Box<dyn Read + Send> = if src == "-" {
         Box::new(std::io::stdin())
@@ -177,38 +189,63 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<std::io::Result<String>>, St
         Box::new(std::fs::File::open(src).map_err(|e| format!("--live {src}: {e}"))?)
     };
     let follow = src != "-";
+    let max = twelve_pos::io::MAX_LINE_BYTES;
     std::thread::spawn(move || {
         let mut r = BufReader::new(reader);
-        let mut partial = String::new();
+        // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The line is
+        // decoded lossily and, when it is a sample, fails to parse and is reported and
+        // skipped.
+        let mut partial: Vec<u8> = Vec::new();
+        let mut number = 0u64;
+        // Inside a line already reported as too long: dropped up to its end.
+        let mut dropping = false;
         loop {
-            // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The
-            // line is decoded lossily and, when it is a sample, fails to parse and is
-            // reported and skipped.
-            let mut bytes = Vec::new();
-            let read = r.read_until(b'\n', &mut bytes);
-            let buf = String::from_utf8_lossy(&bytes).into_owned();
-            match read {
-                Ok(0) if follow => std::thread::sleep(Duration::from_millis(20)),
+            let room = (max + 1).saturating_sub(partial.len()) as u64;
+            let read = (&mut r).take(room.max(1)).read_until(b'\n', &mut partial);
+            let message = match read {
+                Ok(0) if follow => {
+                    std::thread::sleep(Duration::from_millis(20));
+                    continue;
+                }
                 Ok(0) => {
                     // The input ended, possibly mid-line: that line is the last.
-                    if !partial.is_empty() {
-                        let _ = tx.send(Ok(std::mem::take(&mut partial)));
+                    if !partial.is_empty() && !dropping {
+                        let line = String::from_utf8_lossy(&partial).into_owned();
+                        let _ = tx.send(Incoming::Line(line));
                     }
                     return;
                 }
                 Ok(_) => {
-                    partial.push_str(&buf);
-                    if partial.ends_with('\n') {
-                        let line = std::mem::take(&mut partial);
-                        if tx.send(Ok(line)).is_err() {
-                            return;
-                        }
+                    let ended = partial.ends_with(b"\n");
+                    if ended {
+                        number += 1;
+                    }
+                    if dropping {
+                        partial.clear();
+                        dropping = !ended;
+                        continue;
+                    }
+                    if ended {
+                        let line = String::from_utf8_lossy(&partial).into_owned();
+                        partial.clear();
+                        Incoming::Line(line)
+                    } else if partial.len() > max {
+                        partial.clear();
+                        dropping = true;
+                        Incoming::Skipped(format!(
+                            "line {}: longer than {max} bytes without a line end (binary data?)",
+                            number + 1
+                        ))
+                    } else {
+                        continue;
                     }
                 }
-                Err(e) => {
-                    let _ = tx.send(Err(e));
-                    return;
-                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => Incoming::Failed(e),
+            };
+            let last = matches!(message, Incoming::Failed(_));
+            if tx.send(message).is_err() || last {
+                return;
             }
         }
     });
@@ -258,8 +295,16 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             break Stop::Interrupted;
         }
         let line = match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(Ok(l)) => l,
-            Ok(Err(e)) => return Err(format!("{}: {e}", src_name(src)).into()),
+            Ok(Incoming::Line(l)) => l,
+            Ok(Incoming::Skipped(why)) => {
+                garbage += 1;
+                streams.warn(&format!("warning: {}: {why} (line ignored)", src_name(src)));
+                continue;
+            }
+            // A read error ends the session; what was captured is still solved and written.
+            Ok(Incoming::Failed(e)) => {
+                break Stop::Failed(format!("reading {}: {e}", src_name(src)));
+            }
             Err(mpsc::RecvTimeoutError::Timeout) => {
                 if last_data.elapsed() >= stall {
                     break Stop::Stalled(stall.as_secs_f64());

@@ -289,3 +289,27 @@ fn csv_at_named(e: &Error, path: &str) -> (u64, usize) {
         other => panic!("expected a CSV error, got {other:?}"),
     }
 }
+
+/// Input that is not text stops at its line and column after at most one line's worth
+/// of bytes: a NUL byte (binary, UTF-16) or a line without an end (`/dev/zero`). An
+/// endless reader proves the bound: the readers would never return without it.
+#[test]
+fn binary_and_endless_input_is_refused_at_its_line() {
+    let log = "t,ax,ay,az\n0,0,0,1\n0.01,0,\0,1\n";
+    let e = io::parse_log_csv(log.as_bytes(), "b.csv").unwrap_err();
+    assert_eq!(csv_at_named(&e, "b.csv"), (3, 8), "{e}");
+    let e =
+        io::parse_static_csv("position,ax,ay,az\n1,0,\0,1\n".as_bytes(), "s.csv", 1).unwrap_err();
+    assert_eq!(csv_at(&e), (2, 5), "{e}");
+    // An endless line of digits: no NUL, so only the length bound can stop it.
+    let endless = std::io::repeat(b'1');
+    let e = io::parse_log_csv(endless, "zero").unwrap_err();
+    assert_eq!(csv_at_named(&e, "zero"), (1, io::MAX_LINE_BYTES + 1), "{e}");
+    let e = io::parse_static_csv(std::io::repeat(b'1'), "s.csv", 1).unwrap_err();
+    assert_eq!(csv_at(&e), (1, io::MAX_LINE_BYTES + 1), "{e}");
+    // Text right at the bound passes.
+    let mut text = String::new();
+    let line = "1".repeat(io::MAX_LINE_BYTES) + "\n";
+    std::io::Read::read_to_string(&mut io::TextReader::new(line.as_bytes()), &mut text).unwrap();
+    assert_eq!(text.len(), io::MAX_LINE_BYTES + 1);
+}

@@ -250,12 +250,15 @@ pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
 pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result<Log, Error> {
     let mut log = Log::default();
     let mut lines = LogLines::new(format.clone(), source);
-    let mut reader = BufReader::new(reader);
+    let mut reader = BufReader::new(super::TextReader::new(reader));
     let mut bytes = Vec::new();
     loop {
         bytes.clear();
         let number = lines.line() + 1;
         let read = reader.read_until(b'\n', &mut bytes).map_err(|e| {
+            if super::text::fault_of(&e).is_some() {
+                return io_error(source, e);
+            }
             io_error(
                 source,
                 std::io::Error::new(e.kind(), format!("line {number}: {e}")),

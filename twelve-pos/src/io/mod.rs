@@ -23,11 +23,13 @@ use crate::{CalibrationFile, Error, PositionTable};
 
 mod atomic;
 mod log;
+mod text;
 pub use atomic::{write_atomically, write_file};
 pub use log::{
     Log, LogFormat, LogLines, PLAUSIBLE_INTERVAL_S, TimeUnit, parse_log, parse_log_csv, read_log,
     read_log_csv,
 };
+pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text};
 
 /// Largest magnitude accepted in a sample cell, sensor units. No accelerometer output
 /// reaches it (a 32-bit ADC tops out at 2.1e9 counts), while a value beyond it (1e308,
@@ -41,7 +43,12 @@ pub const MAX_ABS_READING: f64 = 1e10;
 /// with a normal-looking chi-square.
 pub const REFERENCE_NORM_TOLERANCE: f64 = 0.05;
 
+/// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the
+/// [`Error::Csv`] at its line and column.
 pub(crate) fn io_error(path: &str, e: std::io::Error) -> Error {
+    if let Some(f) = text::fault_of(&e) {
+        return csv_error(path, f.line, f.column, f.message.clone());
+    }
     Error::Io {
         path: path.to_string(),
         source: std::sync::Arc::new(e),
@@ -330,11 +337,7 @@ pub fn write_calibration_json(path: impl AsRef<Path>, file: &CalibrationFile) ->
 pub fn read_calibration_json(path: impl AsRef<Path>) -> Result<CalibrationFile, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    let mut text = String::new();
-    open(path)?
-        .read_to_string(&mut text)
-        .map_err(|e| io_error(&name, e))?;
-    parse_calibration_json(&text, &name)
+    parse_calibration_json(&read_text(path)?, &name)
 }
 
 /// [`read_calibration_json`] from a string.
@@ -368,7 +371,7 @@ fn parse_rows<R: Read>(
         .flexible(true)
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_reader(reader);
+        .from_reader(TextReader::new(reader));
     let want = header.join(",");
     let mut record = csv::StringRecord::new();
     let mut seen_header = false;

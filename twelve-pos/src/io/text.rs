@@ -1,0 +1,144 @@
+//! Text input with bounded lines: every reader of this crate reads through
+//! [`TextReader`], so a file that is not text (`/dev/zero`, a binary dump, a UTF-16
+//! export) is refused at its line and column instead of growing one "line" until memory
+//! runs out.
+
+use std::io::Read;
+
+/// Longest line accepted, bytes (1 MiB). A log line of a hundred 20-digit columns is
+/// 2 KiB and a calibration JSON written on one line a few KiB; a longer line is not a
+/// line of a text log.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// Why a [`TextReader`] stopped: carried inside the [`std::io::Error`] it returns, and
+/// turned by the crate's readers into [`crate::Error::Csv`] at `line`, `column`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TextFault {
+    /// 1-based line.
+    pub line: u64,
+    /// 1-based byte column.
+    pub column: usize,
+    /// What was found and what to do.
+    pub message: String,
+}
+
+impl std::fmt::Display for TextFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "line {}, column {}: {}",
+            self.line, self.column, self.message
+        )
+    }
+}
+
+impl std::error::Error for TextFault {}
+
+/// A [`Read`] adapter that passes text through and fails, with a [`TextFault`], at the
+/// first NUL byte (binary data or UTF-16, which no CSV log contains) or at a line longer
+/// than [`MAX_LINE_BYTES`]. Memory is constant: it counts, it does not buffer.
+///
+/// # Example
+/// ```
+/// use std::io::Read;
+/// use twelve_pos::io::TextReader;
+/// let mut text = String::new();
+/// TextReader::new("t,ax\n0,1\n".as_bytes()).read_to_string(&mut text).unwrap();
+/// assert_eq!(text, "t,ax\n0,1\n");
+/// let err = TextReader::new("t,ax\n0,\0\n".as_bytes())
+///     .read_to_string(&mut text)
+///     .unwrap_err();
+/// assert!(err.to_string().starts_with("line 2, column 3: a NUL byte"));
+/// ```
+#[derive(Debug)]
+pub struct TextReader<R> {
+    inner: R,
+    line: u64,
+    column: usize,
+    max_line: usize,
+}
+
+impl<R: Read> TextReader<R> {
+    /// Wraps `inner` with the limit [`MAX_LINE_BYTES`].
+    pub fn new(inner: R) -> Self {
+        Self::with_max_line(inner, MAX_LINE_BYTES)
+    }
+
+    /// Wraps `inner` with a line limit of `max_line` bytes (at least 1).
+    pub fn with_max_line(inner: R, max_line: usize) -> Self {
+        Self {
+            inner,
+            line: 1,
+            column: 0,
+            max_line: max_line.max(1),
+        }
+    }
+
+    fn fault(&self, column: usize, message: String) -> std::io::Error {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            TextFault {
+                line: self.line,
+                column,
+                message,
+            },
+        )
+    }
+}
+
+impl<R: Read> Read for TextReader<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                self.line += 1;
+                self.column = 0;
+                continue;
+            }
+            self.column += 1;
+            if b == 0 {
+                return Err(self.fault(
+                    self.column,
+                    "a NUL byte: binary data, not a text log (a UTF-16 export? save it as UTF-8)"
+                        .into(),
+                ));
+            }
+            if self.column > self.max_line {
+                return Err(self.fault(
+                    self.column,
+                    format!(
+                        "the line is longer than {} bytes without a line end: not a text log",
+                        self.max_line
+                    ),
+                ));
+            }
+        }
+        Ok(n)
+    }
+}
+
+/// The [`TextFault`] inside an I/O error, if a [`TextReader`] raised it.
+pub(crate) fn fault_of(e: &std::io::Error) -> Option<&TextFault> {
+    e.get_ref()
+        .and_then(|inner| inner.downcast_ref::<TextFault>())
+}
+
+/// Reads a whole text file through a [`TextReader`], decoding bytes lossily (as the log
+/// reader does: a Latin-1 byte in a comment must not make the file unreadable; in a
+/// number cell it is then named by the parser).
+///
+/// # Errors
+/// [`crate::Error::Io`] (missing, unreadable, a directory);
+/// [`crate::Error::Csv`] at the line and column of a NUL byte or an overlong line.
+pub fn read_text(path: impl AsRef<std::path::Path>) -> Result<String, crate::Error> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    let mut bytes = Vec::new();
+    TextReader::new(super::open(path)?)
+        .read_to_end(&mut bytes)
+        .map_err(|e| super::io_error(&name, e))?;
+    Ok(match String::from_utf8(bytes) {
+        Ok(text) => text,
+        Err(e) => String::from_utf8_lossy(e.as_bytes()).into_owned(),
+    })
+}
