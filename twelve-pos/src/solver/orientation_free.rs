@@ -859,6 +859,9 @@ impl OrientationFree {
                 c.model.parameters() + 1
             ));
         }
+        if p > EXACT_LOO_MAX_POSES {
+            return self.loo_mg_linearised(levels, c, all);
+        }
         let mut out = Vec::with_capacity(p);
         for i in 0..p {
             let rest: Vec<Level> = levels
@@ -883,6 +886,37 @@ impl OrientationFree {
             out.push((n - 1.0) * 1e3);
         }
         Ok(out)
+    }
+
+    /// [`Self::loo_mg`] without refitting: the leave-one-out residual of pose `i` is
+    /// `r_i / (1 - h_i)`, `h_i = w_i^2 J_i H^-1 J_i^T` its leverage in the weighted fit
+    /// (`H` the posterior information, prior included). Exact for a linear model; for
+    /// this one it differs from the refit by terms of order `1 / P^2`. One fit instead
+    /// of `P`: linear time in the pose count (see [`EXACT_LOO_MAX_POSES`]).
+    fn loo_mg_linearised(
+        &self,
+        levels: &[Level],
+        c: Candidate,
+        all: &Theta,
+    ) -> Result<Vec<f64>, String> {
+        let (fit, w, _) = fit_model(*all, levels, c.model, self.max_iterations, c.prior)?;
+        if !fit.converged {
+            return Err(not_converged(&fit, w.as_deref()));
+        }
+        let w = w.unwrap_or_else(|| vec![1.0; levels.len()]);
+        let prior = prior_information(&fit.theta, c.prior);
+        let (_, cov) = information_with(&fit.jac, &w, c.model.free(), &prior, 1.0);
+        let cov = cov.ok_or("the fit to all poses is undetermined")?;
+        (0..levels.len())
+            .map(|i| {
+                let j = Theta::from_fn(|k, _| fit.jac[(i, k)]);
+                let h = w[i] * w[i] * (j.transpose() * cov * j)[(0, 0)];
+                if !(h < 1.0 - 1e-9) {
+                    return Err(format!("pose {} alone determines a parameter", i + 1));
+                }
+                Ok(fit.r[i] / (1.0 - h) * 1e3)
+            })
+            .collect()
     }
 
     /// The automatic choice's figures for one candidate's fit (or its failure).
@@ -1088,6 +1122,14 @@ struct Candidate {
     prior: Option<f64>,
 }
 
+/// Above this many poses the automatic choice's leave-one-out errors are the linearised
+/// ones (one fit per candidate, see `loo_mg_linearised`) instead of one refit per pose
+/// left out: refitting costs time in the square of the pose count (2000 poses took 42 s
+/// on this machine, 4000 a few minutes). At 100 poses the two agree to a few per cent
+/// (tested in `solvers.rs`), and the choice is made by the evidence whenever poses have
+/// within-pose scatter, so only the reported figure changes.
+pub const EXACT_LOO_MAX_POSES: usize = 100;
+
 /// The candidates of [`ModelSelection::Auto`], in the order scored: the plain full model
 /// first, the scale model last, between them the full model with a cross-axis prior of
 /// 0.2 % to 5 % (datasheets state +-1-2 % cross-axis sensitivity; the five MPU-9150 units
@@ -1198,4 +1240,60 @@ fn procrustes(f: &[Vector3<f64>], levels: &[Level]) -> Matrix3<f64> {
     let v = v_t.transpose();
     let d = (v * u.transpose()).determinant().signum();
     v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// `p` hand-held poses of a sensor with 1 % cross-axis terms, 0.3 mg standard error
+    /// per axis and 1 mg placement scatter on the norm (so the extra error is active).
+    fn session(p: usize, seed: u64) -> Vec<Level> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let k = Matrix3::new(1.02, 0.01, -0.012, 0.0, 0.98, 0.008, 0.0, 0.0, 1.01);
+        let b = Vector3::new(0.02, -0.01, 0.03);
+        let mut n = || -> f64 { StandardNormal.sample(&mut rng) };
+        (0..p)
+            .map(|_| {
+                let f = Vector3::new(n(), n(), n()).normalize() * (1.0 + 1e-3 * n());
+                let e = Vector3::new(n(), n(), n()) * 3e-4;
+                let se = Vector3::repeat(3e-4);
+                Level::from_mean(None, b + k * f + e, se, 200)
+            })
+            .collect()
+    }
+
+    /// The linearised leave-one-out errors agree with refitting: per pose within 5 % of
+    /// the pose's error (plus 0.02 mg), and in rms within 2 %, for every candidate, at
+    /// the pose count where the solver switches (100) and above it. (On 16 poses they
+    /// differ by up to 10 %: why short sessions refit.)
+    #[test]
+    fn linearised_leave_one_out_matches_refits() {
+        let solver = OrientationFree::default();
+        for (p, seed) in [(EXACT_LOO_MAX_POSES, 1), (150, 2)] {
+            let levels = session(p, seed);
+            for c in CANDIDATES {
+                let Ok(cal) = solver.solve_with_prior(&levels, c.model, c.prior) else {
+                    continue;
+                };
+                let theta = Theta::from_column_slice(&cal.quality.as_ref().unwrap().theta);
+                let exact = solver.loo_mg(&levels, c, &theta).unwrap();
+                let lin = solver.loo_mg_linearised(&levels, c, &theta).unwrap();
+                for (i, (e, l)) in exact.iter().zip(&lin).enumerate() {
+                    assert!(
+                        (e - l).abs() <= 0.05 * e.abs() + 0.02,
+                        "{p} poses, {c:?}, pose {i}: refit {e} mg, linearised {l} mg"
+                    );
+                }
+                let rms = |v: &[f64]| crate::prefilter::rms(v.iter().copied()).unwrap();
+                let (re, rl) = (rms(&exact), rms(&lin));
+                assert!(
+                    (rl / re - 1.0).abs() < 0.02,
+                    "{p} poses, {c:?}: rms {re} vs {rl}"
+                );
+            }
+        }
+    }
 }
