@@ -911,7 +911,7 @@ impl OrientationFree {
             .map(|i| {
                 let j = Theta::from_fn(|k, _| fit.jac[(i, k)]);
                 let h = w[i] * w[i] * (j.transpose() * cov * j)[(0, 0)];
-                if !(h < 1.0 - 1e-9) {
+                if h.is_nan() || h >= 1.0 - 1e-9 {
                     return Err(format!("pose {} alone determines a parameter", i + 1));
                 }
                 Ok(fit.r[i] / (1.0 - h) * 1e3)
