@@ -16,12 +16,9 @@ pub struct Args {
     /// `position,ax,ay,az` of one position (then --rate is required).
     #[arg(long)]
     pub input: String,
-    /// Sample rate in Hz (logs without a time column, static files).
-    #[arg(long, value_parser = crate::numbers::rate_hz, allow_hyphen_values = true)]
-    pub rate: Option<f64>,
-    /// Log: the three accelerometer column names, comma-separated [default: ax,ay,az].
-    #[arg(long, value_delimiter = ',')]
-    pub columns: Option<Vec<String>>,
+    /// How the log is laid out (a static file's rate: --rate).
+    #[command(flatten)]
+    pub layout: crate::log_args::LogArgs,
     /// A calibration JSON: also print the white noise in ug/sqrt(Hz).
     #[arg(long)]
     pub calibration: Option<String>,
@@ -31,6 +28,10 @@ pub struct Args {
     /// Write the log-log plot (SVG) here.
     #[arg(long)]
     pub plot: Option<String>,
+    /// Analyse a recording whose mean moves (refused otherwise as not still), and print
+    /// the ug/sqrt(Hz) of a --calibration whose corrected mean is not 1 g.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Still samples (sensor units) and their rate (Hz).
@@ -50,6 +51,7 @@ fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
             .into());
         }
         let rate = a
+            .layout
             .rate
             .ok_or_else(|| format!("{}: a static file has no times: give --rate HZ", a.input))?;
         return Ok((
@@ -57,23 +59,13 @@ fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
             rate,
         ));
     }
-    let mut format = io::LogFormat::default();
-    if let Some(c) = &a.columns {
-        let [x, y, z] = c.as_slice() else {
-            return Err("--columns needs three names".into());
-        };
-        format = format.with_columns([x.as_str(), y.as_str(), z.as_str()]);
+    let log = io::parse_log(text.as_bytes(), &a.input, &a.layout.format()?)?;
+    if log.t.len() < 2 {
+        return Err(format!("{}: one sample", a.input).into());
     }
-    if let Some(hz) = a.rate {
-        format = format.with_rate(hz)?;
-    }
-    let log = io::parse_log(text.as_bytes(), &a.input, &format)?;
-    let rate = match a.rate {
-        Some(hz) => hz,
-        // The mean rate over the whole log: written times are rounded, their span is not.
-        None if log.t.len() > 1 => (log.t.len() - 1) as f64 / (log.t[log.t.len() - 1] - log.t[0]),
-        None => return Err(format!("{}: one sample", a.input).into()),
-    };
+    // The mean rate over the whole log: written times are rounded, their span is not.
+    // (A --rate that disagrees with a time column is refused by the reader.)
+    let rate = (log.t.len() - 1) as f64 / (log.t[log.t.len() - 1] - log.t[0]);
     Ok((log.samples, rate))
 }
 
@@ -129,8 +121,36 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
         .collect();
     crate::outputs::check(&outs, &ins, &[])?;
     let (samples, rate) = read(a)?;
-    let noise = twelve_pos::noise::characterise(&samples, rate, None)
-        .map_err(|e| format!("{}: {e}", a.input))?;
+    // Before the analysis: a calibration that does not fit fails fast.
+    let calibration = match &a.calibration {
+        Some(c) => {
+            let model = io::read_calibration_json(c)?.model()?;
+            // The calibration must be of this sensor in these units: its correction of the
+            // recording's mean reads 1 g. Another unit's (or a g-unit calibration of a
+            // counts recording) would print millions of ug/sqrt(Hz).
+            let mean = samples.iter().sum::<Vector3<f64>>() / samples.len() as f64;
+            let g = model.correct(&mean).norm();
+            if !(0.9..=1.1).contains(&g) && !a.force {
+                return Err(format!(
+                    "--calibration {c}: corrects the recording's mean to {g:.4} g, not 1 g: a calibration of another sensor, or of other units (counts vs m/s^2); use the calibration of this recording's sensor, or --force"
+                )
+                .into());
+            }
+            Some((c, model))
+        }
+        None => None,
+    };
+    let noise = twelve_pos::noise::characterise_with(&samples, rate, None, !a.force).map_err(
+        |e| match e {
+            twelve_pos::Error::NotANoiseRecording { reason } if reason.contains("moved") => {
+                format!(
+                    "{}: not a usable noise recording: {reason} (or --force)",
+                    a.input
+                )
+            }
+            e => format!("{}: {e}", a.input),
+        },
+    )?;
     writeln!(
         out,
         "{}: {} samples at {rate} Hz ({:.1} s)",
@@ -139,8 +159,7 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
         samples.len() as f64 / rate
     )?;
     write!(out, "{}", table(&noise))?;
-    if let Some(c) = &a.calibration {
-        let model = io::read_calibration_json(c)?.model()?;
+    if let Some((c, model)) = &calibration {
         let ug = noise.white_noise_ug(&model);
         writeln!(
             out,
@@ -169,7 +188,7 @@ pub fn plot(
 ) -> Result<(), Box<dyn std::error::Error>> {
     // Drawn in memory, then written whole: a failure keeps the previous file.
     let mut svg = String::new();
-    draw_plot(&mut svg, noise, source)?;
+    draw_plot(&mut svg, noise, source).map_err(|e| format!("--plot {path}: {e}"))?;
     twelve_pos::io::write_file(path, svg)?;
     Ok(())
 }
@@ -185,7 +204,10 @@ fn draw_plot(
         RGBColor(214, 39, 40),
     ];
     let taus: Vec<f64> = noise.points.iter().map(|p| p.tau_s).collect();
-    let (t0, t1) = (taus[0] * 0.7, taus[taus.len() - 1] * 1.4);
+    let (Some(first), Some(last)) = (taus.first(), taus.last()) else {
+        return Err("nothing to plot: no cluster times".into());
+    };
+    let (t0, t1) = (first * 0.7, last * 1.4);
     let lows = noise.points.iter().flat_map(|p| p.low).filter(|v| *v > 0.0);
     let highs = noise
         .points
@@ -194,6 +216,14 @@ fn draw_plot(
         .filter(|v| v.is_finite());
     let y0 = lows.fold(f64::INFINITY, f64::min) * 0.5;
     let y1 = highs.fold(0.0, f64::max) * 2.0;
+    // A log axis needs a positive, finite, non-empty range (the analysis refuses constant
+    // axes; this keeps a hand-built model from drawing an unbounded plot).
+    if !(y0 > 0.0 && y1 > y0 && y1.is_finite() && t0 > 0.0 && t1 > t0 && t1.is_finite()) {
+        return Err(format!(
+            "nothing to plot: the deviations span [{y0:e}, {y1:e}] over tau [{t0:e}, {t1:e}] s"
+        )
+        .into());
+    }
     let root = SVGBackend::with_string(svg, (1000, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)

@@ -42,6 +42,9 @@ pub struct Args {
     /// Output CSV (default: standard output).
     #[arg(long)]
     pub output: Option<String>,
+    /// How a log input is laid out.
+    #[command(flatten)]
+    pub layout: crate::log_args::LogArgs,
 }
 
 /// Corrects the input described by `a`; the CSV goes to `--output` or to `stdout`.
@@ -68,7 +71,7 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
         Unit::G => 1.0,
         Unit::Mps2 => g,
     };
-    let (first, keys, samples) = read_samples(&a.input)?;
+    let (first, keys, samples) = read_samples(&a.input, &a.layout)?;
     let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg\n");
     for (k, a_raw) in keys.iter().zip(&samples) {
         let f = model.correct(a_raw);
@@ -102,14 +105,17 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
 /// their position numbers, logs their times (s).
 type Samples = (&'static str, Vec<String>, Vec<nalgebra::Vector3<f64>>);
 
-fn read_samples(path: &str) -> Result<Samples, Box<dyn std::error::Error>> {
+fn read_samples(
+    path: &str,
+    layout: &crate::log_args::LogArgs,
+) -> Result<Samples, Box<dyn std::error::Error>> {
     if std::path::Path::new(path).is_dir() {
         return Err(format!("{path}: is a directory, expected a CSV file").into());
     }
     let text = io::read_text(path)?;
     let is_static = io::is_static_samples(&text);
     if !is_static {
-        let log = io::parse_log(text.as_bytes(), path, &io::LogFormat::default())?;
+        let log = io::parse_log(text.as_bytes(), path, &layout.format()?)?;
         let keys = log.t.iter().map(|t| t.to_string()).collect();
         return Ok(("t", keys, log.samples));
     }

@@ -47,17 +47,6 @@ pub enum ModelArg {
     Scale,
 }
 
-/// `--time-unit` choice.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum TimeUnitArg {
-    /// Seconds.
-    S,
-    /// Milliseconds.
-    Ms,
-    /// Microseconds.
-    Us,
-}
-
 /// `--prefilter` choice.
 #[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
 pub enum PrefilterKind {
@@ -114,22 +103,8 @@ pub struct Args {
     /// too): still intervals are detected, then solved orientation-free.
     #[arg(long, conflicts_with = "input")]
     pub log: Option<String>,
-    /// Log: the three accelerometer column names, comma-separated, or their 1-based
-    /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az].
-    #[arg(long, value_delimiter = ',')]
-    pub columns: Option<Vec<String>>,
-    /// Log: name of the time column, or its 1-based position in a file without a header
-    /// [default: t, time or timestamp, whichever is present; none in a headerless file
-    /// read with --rate].
-    #[arg(long)]
-    pub time_column: Option<String>,
-    /// Log: unit of the time column [default: s].
-    #[arg(long, value_enum)]
-    pub time_unit: Option<TimeUnitArg>,
-    /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
-    /// headerless file read with --rate has no time column unless --time-column names one.
-    #[arg(long, value_parser = crate::numbers::rate_hz, allow_hyphen_values = true)]
-    pub rate: Option<f64>,
+    #[command(flatten)]
+    pub layout: crate::log_args::LogArgs,
     /// Log: also score the poses by K-fold cross-validation (poses i mod K held out, the
     /// first pose always kept): held-out norm error per pose and pooled rms (mg) for the
     /// chosen model and the fixed full and scale models, on stdout and in the JSON
@@ -572,16 +547,12 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         "--method orientation-free",
     );
     let log = args.log.is_some() || batch || args.live.is_some();
-    for (given, name) in [
-        (args.columns.is_some(), "--columns"),
-        (args.time_column.is_some(), "--time-column"),
-        (args.time_unit.is_some(), "--time-unit"),
-        (args.rate.is_some(), "--rate"),
+    for (given, name) in args.layout.given().into_iter().chain([
         (args.window.is_some(), "--window"),
         (args.threshold_factor.is_some(), "--threshold-factor"),
         (args.min_duration.is_some(), "--min-duration"),
         (args.report.is_some(), "--report"),
-    ] {
+    ]) {
         check(given && !log, name, "--log");
     }
     check(
@@ -944,28 +915,7 @@ pub(crate) enum Recording<'a> {
 
 /// The log format configured from the command line.
 pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Error>> {
-    let mut f = io::LogFormat::default().with_time_unit(match args.time_unit {
-        None | Some(TimeUnitArg::S) => io::TimeUnit::Seconds,
-        Some(TimeUnitArg::Ms) => io::TimeUnit::Milliseconds,
-        Some(TimeUnitArg::Us) => io::TimeUnit::Microseconds,
-    });
-    if let Some(c) = &args.columns {
-        let [x, y, z] = c.as_slice() else {
-            return Err(format!(
-                "--columns needs three names, x,y,z (e.g. acc_x,acc_y,acc_z); got {}",
-                c.len()
-            )
-            .into());
-        };
-        f = f.with_columns([x.as_str(), y.as_str(), z.as_str()]);
-    }
-    if let Some(t) = &args.time_column {
-        f = f.with_time_column(t);
-    }
-    if let Some(hz) = args.rate {
-        f = f.with_rate(hz)?;
-    }
-    Ok(f)
+    args.layout.format()
 }
 
 /// The RPF prefilter configured from the command line.

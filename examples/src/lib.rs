@@ -9,6 +9,7 @@ pub mod calibrate;
 pub mod convert;
 pub mod figures;
 pub mod live;
+pub mod log_args;
 pub mod numbers;
 pub mod outputs;
 

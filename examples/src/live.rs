@@ -328,10 +328,10 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             None => {
                 // The sample interval from the first 50 samples (or --rate), then replay.
                 early.push((t, a));
-                if early.len() < 50 && args.rate.is_none() {
+                if early.len() < 50 && args.layout.rate.is_none() {
                     continue;
                 }
-                let dt = match args.rate {
+                let dt = match args.layout.rate {
                     Some(hz) => 1.0 / hz,
                     None => {
                         let mut d: Vec<f64> = early.windows(2).map(|w| w[1].0 - w[0].0).collect();

@@ -157,6 +157,27 @@ pub enum Error {
         /// Which unit or option would make it plausible.
         advice: String,
     },
+    /// A log read with a sample rate also has a time column, and the two disagree by more
+    /// than 1 %: one of them is wrong, and which cannot be told from the file.
+    #[error(
+        "{path}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, or name the right time column",
+        (column_hz * 1e4).round() / 1e4
+    )]
+    RateConflict {
+        /// File name.
+        path: String,
+        /// The rate of the time column, Hz (from its median interval).
+        column_hz: f64,
+        /// The rate given, Hz.
+        given_hz: f64,
+    },
+    /// A recording given for noise characterisation cannot be analysed as one: too short
+    /// for three terms, an axis that never changes, or a sensor that moved.
+    #[error("not a usable noise recording: {reason}")]
+    NotANoiseRecording {
+        /// What was found and what to record instead.
+        reason: String,
+    },
     /// An unknown or unsupported calibration format name.
     #[error("unknown or unsupported format '{name}'; formats: {known}")]
     InvalidFormat {

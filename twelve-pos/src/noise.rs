@@ -44,6 +44,21 @@ pub const FLICKER_FLOOR: f64 = 0.664;
 /// minimum (its 68.3 % interval then spans about +-25 %).
 pub const MIN_EDF: f64 = 10.0;
 
+/// Fewest octave cluster times fitted: three per term (white noise, bias instability,
+/// random walk), so that no term is set by one or two points. 513 samples or more.
+pub const MIN_CLUSTER_TIMES: usize = 9;
+
+/// How far a one-second mean of a still recording may move from the recording's
+/// median one-second mean, as a fraction of that mean's norm: 0.1 (6 degrees of tilt
+/// for an accelerometer, whose mean is gravity). Thermal drift of a bias stays well
+/// below it over hours; a sensor picked up or turned exceeds it at once.
+pub const MAX_STILL_MOVE: f64 = 0.1;
+
+/// What is added to that bound, in standard deviations of a one-second mean (from the
+/// sample-to-sample noise): 100. It matters when the mean is near zero (a gyroscope's
+/// bias), where 10 % of the mean is nothing; a rotation by hand reads thousands.
+pub const MAX_STILL_MOVE_SIGMAS: f64 = 100.0;
+
 /// Two-sided confidence of the per-point intervals: one sigma.
 pub const CONFIDENCE: f64 = 0.683;
 
@@ -246,8 +261,9 @@ fn interval(dev: f64, edf: f64) -> (f64, f64) {
 /// `clusters` the cluster sizes (default [`octave_clusters`]).
 ///
 /// # Errors
-/// As [`overlapping_allan`]; [`Error::TooFewPositions`] for fewer than 3 cluster times
-/// (too short a recording to fit three terms).
+/// As [`overlapping_allan`]; [`Error::NotANoiseRecording`] for fewer than
+/// [`MIN_CLUSTER_TIMES`] cluster times (too short a recording to fit three terms), an
+/// axis that reads the same in every sample, or a sensor that moved ([`check_still`]).
 ///
 /// # Example
 /// ```
@@ -271,6 +287,21 @@ pub fn characterise(
     rate: f64,
     clusters: Option<&[usize]>,
 ) -> Result<NoiseModel, Error> {
+    characterise_with(samples, rate, clusters, true)
+}
+
+/// [`characterise`], with the stillness check ([`check_still`]) optional: for a user who
+/// knows the recording is still although its mean moves (a gyroscope whose bias drifts
+/// with temperature by more than [`MAX_STILL_MOVE_SIGMAS`] one-second deviations).
+///
+/// # Errors
+/// As [`characterise`], without the stillness refusal when `require_still` is false.
+pub fn characterise_with(
+    samples: &[Vector3<f64>],
+    rate: f64,
+    clusters: Option<&[usize]>,
+    require_still: bool,
+) -> Result<NoiseModel, Error> {
     let rate = crate::setting::positive("rate", rate)?;
     if let Some((k, axis)) = samples
         .iter()
@@ -284,13 +315,26 @@ pub fn characterise(
         });
     }
     let clusters = clusters.map_or_else(|| octave_clusters(samples.len()), <[usize]>::to_vec);
-    if clusters.len() < 3 {
-        return Err(Error::TooFewPositions {
-            solver: "noise characterisation",
-            needed: 3,
-            got: clusters.len(),
-            advice: "record the sensor still for longer: three cluster times need at least 9 samples, a useful analysis hours",
+    if clusters.len() < MIN_CLUSTER_TIMES {
+        return Err(Error::NotANoiseRecording {
+            reason: format!(
+                "{} samples give {} cluster times; fitting white noise, bias instability and random walk needs {MIN_CLUSTER_TIMES} (three per term), at least 513 samples; record the sensor still for longer (a useful bias instability needs hours)",
+                samples.len(),
+                clusters.len()
+            ),
         });
+    }
+    if let Some(axis) = (0..3).find(|&k| samples.iter().all(|a| a[k] == samples[0][k])) {
+        return Err(Error::NotANoiseRecording {
+            reason: format!(
+                "axis {} reads {} in every sample: a stuck or saturated axis, or a quantisation step coarser than the noise; there is no noise to analyse",
+                ['x', 'y', 'z'][axis],
+                samples[0][axis]
+            ),
+        });
+    }
+    if require_still {
+        check_still(samples, rate)?;
     }
     let axes: Vec<AxisNoise> = (0..3)
         .into_par_iter()
@@ -332,6 +376,74 @@ pub fn characterise(
         random_walk_tangent: per(&|a| a.tangent(|p| p.dev, |t| (3.0 / t).sqrt())),
         points,
     })
+}
+
+/// Checks that a recording is still: every one-second mean (or an eighth of the
+/// recording, if shorter) within `MAX_STILL_MOVE |m| + MAX_STILL_MOVE_SIGMAS s` of
+/// the median one-second mean `m`, on each axis, with `s` the standard deviation of a
+/// one-second mean from the sample-to-sample differences. [`characterise`] calls it: a
+/// sensor that moved gives an Allan deviation of the motion (a white noise fitted as 0,
+/// a "bias instability" of degrees).
+///
+/// # Errors
+/// [`Error::NotANoiseRecording`] naming the time and the size of the first move.
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// let still: Vec<Vector3<f64>> = (0..2000)
+///     .map(|k| Vector3::new(0.0, 1e-3 * ((k * 7919) % 13) as f64, 1.0))
+///     .collect();
+/// assert!(twelve_pos::noise::check_still(&still, 100.0).is_ok());
+/// let mut turned = still.clone();
+/// turned[1500..].iter_mut().for_each(|a| *a = Vector3::new(0.0, 1.0, 0.0));
+/// assert!(twelve_pos::noise::check_still(&turned, 100.0).is_err());
+/// ```
+pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
+    let window = (rate.round() as usize).clamp(1, (samples.len() / 8).max(1));
+    let means: Vec<Vector3<f64>> = samples
+        .chunks_exact(window)
+        .map(|c| c.iter().sum::<Vector3<f64>>() / window as f64)
+        .collect();
+    if means.len() < 3 {
+        return Ok(());
+    }
+    let median = Vector3::from_fn(|k, _| {
+        let mut v: Vec<f64> = means.iter().map(|m| m[k]).collect();
+        crate::prefilter::median_in_place(&mut v)
+    });
+    for k in 0..3 {
+        // Robust sample sd from first differences (MAD), the rms when quantisation makes
+        // most differences zero.
+        let mut d: Vec<f64> = samples
+            .windows(2)
+            .map(|w| (w[1][k] - w[0][k]).abs())
+            .collect();
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+        let mad = crate::prefilter::median_in_place(&mut d) / 0.6745;
+        let sd = if mad > 0.0 { mad } else { rms } / std::f64::consts::SQRT_2;
+        let limit =
+            MAX_STILL_MOVE * median.norm() + MAX_STILL_MOVE_SIGMAS * sd / (window as f64).sqrt();
+        if let Some((w, m)) = means
+            .iter()
+            .enumerate()
+            .find(|(_, m)| (m[k] - median[k]).abs() > limit)
+        {
+            return Err(Error::NotANoiseRecording {
+                reason: format!(
+                    "the sensor moved: axis {} averages {:.6e} over {:.2}-{:.2} s, {:.3e} from the recording's median {:.6e} (more than {:.3e}); an Allan analysis needs the sensor untouched from start to end (cut the recording to its still part)",
+                    ['x', 'y', 'z'][k],
+                    m[k],
+                    (w * window) as f64 / rate,
+                    ((w + 1) * window) as f64 / rate,
+                    (m[k] - median[k]).abs(),
+                    median[k],
+                    limit
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 #[derive(Debug, Clone)]

@@ -7,7 +7,10 @@ use rand_distr::{Distribution, StandardNormal};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use twelve_pos::{
     Error,
-    noise::{FLICKER_FLOOR, characterise, octave_clusters, overlapping_allan},
+    noise::{
+        FLICKER_FLOOR, MAX_STILL_MOVE, characterise, characterise_with, octave_clusters,
+        overlapping_allan,
+    },
 };
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/allan");
@@ -227,7 +230,7 @@ fn bad_input_is_a_typed_error() {
     let s = vec![Vector3::repeat(1.0); 8];
     assert!(matches!(
         characterise(&s, 100.0, None),
-        Err(Error::TooFewPositions { .. })
+        Err(Error::NotANoiseRecording { .. })
     ));
     let mut s = vec![Vector3::repeat(1.0); 1000];
     s[17].y = f64::NAN;
@@ -302,4 +305,53 @@ fn an_unresolved_random_walk_is_null_with_a_bound() {
     assert!(text.contains("\"random_walk\":[null"), "{}", &text[..300]);
     let back: twelve_pos::noise::NoiseModel = serde_json::from_str(&text).unwrap();
     assert_eq!(back.random_walk, noise.random_walk);
+}
+
+/// Issue 18: what is not a noise recording is refused with its reason, not fitted into
+/// `N 0 +- 0` or all zeros: too few cluster times, an axis that never changes, a sensor
+/// that moved. Still recordings pass: an accelerometer (gravity on z, 2 mg white noise,
+/// a bias walk of 1 mg/sqrt(s), 100 times this file's other walk, wandering +-60 mg over
+/// the hour) and a gyroscope-like one (mean near zero, a walk of 0.1 mg/sqrt(s)).
+#[test]
+fn what_is_not_a_noise_recording_is_refused() {
+    let reason = |r: Result<twelve_pos::noise::NoiseModel, Error>| match r {
+        Err(Error::NotANoiseRecording { reason }) => reason,
+        other => panic!("expected a refusal, got {other:?}"),
+    };
+    let gyro = Truth {
+        walk: 1e-4,
+        ..Truth::white_only(2e-3, 100.0)
+    };
+    assert!(characterise(&gyro.simulate(360_000, 6), 100.0, None).is_ok());
+    let truth = Truth {
+        walk: 1e-3,
+        ..Truth::white_only(2e-3, 100.0)
+    };
+    let mut still = truth.simulate(360_000, 5);
+    still.iter_mut().for_each(|a| a.z += 1.0);
+    assert!(
+        characterise(&still, 100.0, None).is_ok(),
+        "a still accelerometer"
+    );
+    // 512 samples give 8 octave cluster times: below three per term.
+    assert!(reason(characterise(&still[..512], 100.0, None)).contains("8 cluster times"));
+    assert!(characterise(&still[..513], 100.0, None).is_ok());
+    let mut stuck = still[..10_000].to_vec();
+    stuck.iter_mut().for_each(|a| a.y = 12.0);
+    assert!(reason(characterise(&stuck, 100.0, None)).contains("axis y reads 12"));
+    // Turned by 10 degrees about x for one minute in the middle of the hour: a move of
+    // 0.17 g on y, above MAX_STILL_MOVE (0.1 of the 1 g mean) plus 100 sd (0.02 g).
+    let mut moved = still.clone();
+    let (s, c) = 10f64.to_radians().sin_cos();
+    for a in &mut moved[180_000..186_000] {
+        *a = nalgebra::Vector3::new(a.x, c * a.y - s * a.z, s * a.y + c * a.z);
+    }
+    assert!(s > MAX_STILL_MOVE);
+    let why = reason(characterise(&moved, 100.0, None));
+    assert!(
+        why.contains("moved") && why.contains("1800.00-1801.00 s"),
+        "{why}"
+    );
+    // Forced, it is analysed.
+    assert!(characterise_with(&moved, 100.0, None, false).is_ok());
 }

@@ -278,7 +278,18 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
     }
     lines.finish()?;
     if let Some(unit) = lines.time_unit() {
-        check_interval(&log, source, unit)?;
+        let dt = check_interval(&log, source, unit)?;
+        // A rate given for a log whose time column was used: they must agree, or the
+        // caller (who takes the rate as the truth) would be silently wrong.
+        if let (Some(dt), Some(hz)) = (dt, format.rate_hz)
+            && ((1.0 / dt) / hz - 1.0).abs() > 0.01
+        {
+            return Err(Error::RateConflict {
+                path: source.to_string(),
+                column_hz: 1.0 / dt,
+                given_hz: hz,
+            });
+        }
     }
     Ok(log)
 }
@@ -645,16 +656,16 @@ fn parse_row(
 }
 
 /// Rejects a median sampling interval outside [`PLAUSIBLE_INTERVAL_S`], naming the unit
-/// that would make it plausible.
-fn check_interval(log: &Log, source: &str, unit: TimeUnit) -> Result<(), Error> {
+/// that would make it plausible; returns the median interval (s, `None` for one sample).
+fn check_interval(log: &Log, source: &str, unit: TimeUnit) -> Result<Option<f64>, Error> {
     if log.t.len() < 2 {
-        return Ok(());
+        return Ok(None);
     }
     let mut dts: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = crate::prefilter::median_in_place(&mut dts);
     let (lo, hi) = PLAUSIBLE_INTERVAL_S;
     if (lo..=hi).contains(&dt) {
-        return Ok(());
+        return Ok(Some(dt));
     }
     // Which unit brings the raw interval into range?
     let raw = dt / unit.seconds();

@@ -1,0 +1,80 @@
+//! The log-layout options every program that reads a log takes (`calibrate`, `apply`,
+//! `allan`): one definition, so that a message advising `--time-unit` or `--rate` is
+//! right in each of them.
+
+use clap::{Args, ValueEnum};
+use twelve_pos::io;
+
+/// Unit of a log's time column.
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
+pub enum TimeUnitArg {
+    /// Seconds.
+    S,
+    /// Milliseconds.
+    Ms,
+    /// Microseconds.
+    Us,
+}
+
+/// How a continuous log is laid out.
+#[derive(Debug, Clone, Default, Args)]
+pub struct LogArgs {
+    /// Log: the three accelerometer column names, comma-separated, or their 1-based
+    /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az].
+    #[arg(long, value_delimiter = ',')]
+    pub columns: Option<Vec<String>>,
+    /// Log: name of the time column, or its 1-based position in a file without a header
+    /// [default: t, time or timestamp, whichever is present; none in a headerless file
+    /// read with --rate].
+    #[arg(long)]
+    pub time_column: Option<String>,
+    /// Log: unit of the time column [default: s].
+    #[arg(long, value_enum)]
+    pub time_unit: Option<TimeUnitArg>,
+    /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
+    /// headerless file read with --rate has no time column unless --time-column names
+    /// one. With a time column, it must agree with the column's rate within 1 %.
+    #[arg(long, value_parser = crate::numbers::rate_hz, allow_hyphen_values = true)]
+    pub rate: Option<f64>,
+}
+
+impl LogArgs {
+    /// The options given, by flag (for "ignored option" warnings).
+    pub fn given(&self) -> [(bool, &'static str); 4] {
+        [
+            (self.columns.is_some(), "--columns"),
+            (self.time_column.is_some(), "--time-column"),
+            (self.time_unit.is_some(), "--time-unit"),
+            (self.rate.is_some(), "--rate"),
+        ]
+    }
+
+    /// The reader's format.
+    ///
+    /// # Errors
+    /// `--columns` without three names; an invalid rate.
+    pub fn format(&self) -> Result<io::LogFormat, Box<dyn std::error::Error>> {
+        let mut f = io::LogFormat::default().with_time_unit(match self.time_unit {
+            None | Some(TimeUnitArg::S) => io::TimeUnit::Seconds,
+            Some(TimeUnitArg::Ms) => io::TimeUnit::Milliseconds,
+            Some(TimeUnitArg::Us) => io::TimeUnit::Microseconds,
+        });
+        if let Some(c) = &self.columns {
+            let [x, y, z] = c.as_slice() else {
+                return Err(format!(
+                    "--columns needs three names, x,y,z (e.g. acc_x,acc_y,acc_z); got {}",
+                    c.len()
+                )
+                .into());
+            };
+            f = f.with_columns([x.as_str(), y.as_str(), z.as_str()]);
+        }
+        if let Some(t) = &self.time_column {
+            f = f.with_time_column(t);
+        }
+        if let Some(hz) = self.rate {
+            f = f.with_rate(hz)?;
+        }
+        Ok(f)
+    }
+}
