@@ -160,7 +160,7 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     )?;
     write!(out, "{}", table(&noise))?;
     if let Some((c, model)) = &calibration {
-        let ug = noise.white_noise_ug(&model);
+        let ug = noise.white_noise_ug(model);
         writeln!(
             out,
             "white noise once calibrated ({c}): {:.2} {:.2} {:.2} ug/sqrt(Hz)",
