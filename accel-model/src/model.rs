@@ -224,7 +224,13 @@ impl Default for ErrorModel {
 
 /// 2-norm condition number; infinite for a singular or non-finite matrix.
 pub(crate) fn condition_number(m: &Matrix3<f64>) -> f64 {
-    let sv = m.singular_values();
+    // Scaled by the largest entry first: the condition number does not depend on scale,
+    // and 1e300 I would otherwise overflow the SVD into "inf".
+    let peak = m.amax();
+    if !(peak > 0.0 && peak.is_finite()) {
+        return f64::INFINITY;
+    }
+    let sv = (m / peak).singular_values();
     let max = sv.max();
     let min = sv.min();
     if min > 0.0 && max.is_finite() {

@@ -33,21 +33,32 @@ struct Args {
     /// Output file.
     #[arg(long)]
     out: String,
-    /// Number of still poses.
-    #[arg(long, default_value_t = 30)]
-    poses: usize,
+    /// Number of still poses, 7..=20000 (20000 poses are about 1e7 rows, 600 MB).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(7..=20_000))]
+    poses: u32,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Session style: random, consumer, tremor, still or batch.
     #[arg(long, default_value = "random")]
     style: String,
-    /// Still style: duration, s.
-    #[arg(long, default_value_t = 3600.0, value_parser = examples::numbers::positive, allow_hyphen_values = true)]
+    /// Still style: duration, s, up to 100000 (1e7 rows at 100 Hz, 300 MB).
+    #[arg(long, default_value_t = 3600.0, value_parser = still_seconds, allow_hyphen_values = true)]
     seconds: f64,
-    /// Batch style: number of units.
-    #[arg(long, default_value_t = 200)]
-    units: usize,
+    /// Batch style: number of units, 1..=10000.
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    units: u32,
+}
+
+/// A still recording's length: finite, > 0 and at most 100000 s.
+fn still_seconds(s: &str) -> Result<f64, String> {
+    let v = examples::numbers::positive(s)?;
+    if v > 100_000.0 {
+        return Err(format!(
+            "{v} s is out of range; give at most 100000 s (27.8 h)"
+        ));
+    }
+    Ok(v)
 }
 
 /// `println!` that treats a closed stdout (`make_log ... | head -1`) as the reader's
@@ -59,8 +70,11 @@ macro_rules! say {
     }};
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let a = Args::parse();
+fn main() -> std::process::ExitCode {
+    examples::exit_code(run(&Args::parse()))
+}
+
+fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
     if a.style == "still" {
         let truth = examples::write_still_log(&a.out, a.seconds, a.seed)?;
         say!(
@@ -73,12 +87,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Ok(());
     }
     if a.style == "batch" {
-        let units = examples::write_batch(&a.out, a.units, a.seed)?;
+        let units = examples::write_batch(&a.out, a.units as usize, a.seed)?;
         say!("wrote {} unit logs to {}", units.len(), a.out);
         return Ok(());
     }
     let truth = match a.style.as_str() {
-        "random" => write_log_csv(&a.out, a.poses, a.seed)?,
+        "random" => write_log_csv(&a.out, a.poses as usize, a.seed)?,
         "consumer" => examples::write_consumer_log(&a.out, a.seed)?,
         "tremor" => examples::write_tremor_log(&a.out, a.seed)?,
         other => {

@@ -124,7 +124,9 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     // Before the analysis: a calibration that does not fit fails fast.
     let calibration = match &a.calibration {
         Some(c) => {
-            let model = io::read_calibration_json(c)?.model()?;
+            let model = io::read_calibration_json(c)?
+                .model()
+                .map_err(|e| format!("{c}: {e}"))?;
             // The calibration must be of this sensor in these units: its correction of the
             // recording's mean reads 1 g. Another unit's (or a g-unit calibration of a
             // counts recording) would print millions of ug/sqrt(Hz).

@@ -592,11 +592,17 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
     out
 }
 
-pub(crate) fn position_table(args: &Args) -> Result<PositionTable, twelve_pos::Error> {
+pub(crate) fn position_table(args: &Args) -> Result<PositionTable, Box<dyn std::error::Error>> {
     Ok(match args.positions.as_deref() {
         None | Some("paper-twelve") => PositionTable::paper_twelve(),
         Some("classic-six") => PositionTable::classic_six(),
         Some("cube-26") => PositionTable::cube_26(),
+        Some(path) if !std::path::Path::new(path).exists() => {
+            return Err(format!(
+                "--positions {path}: neither a table file (no such file) nor a built-in table (paper-twelve, classic-six, cube-26)"
+            )
+            .into());
+        }
         Some(path) => io::read_positions_csv(path)?,
     })
 }
@@ -848,9 +854,10 @@ fn noise_model(
     let Some(path) = &args.noise else {
         return Ok(None);
     };
-    let text = twelve_pos::io::read_text(path).map_err(|e| format!("--noise {e}"))?;
-    let model = serde_json::from_str(&text)
-        .map_err(|e| format!("--noise {path}:{}:{}: {e}", e.line(), e.column()))?;
+    let model = twelve_pos::noise::read_noise_model(path).map_err(|e| match e {
+        twelve_pos::Error::InvalidSetting { .. } => format!("--noise {path}: {e}"),
+        e => format!("--noise {e}"),
+    })?;
     Ok(Some(model))
 }
 

@@ -78,12 +78,16 @@ pub fn read_target(
     gravity: Option<f64>,
 ) -> Result<CalibrationFile, Box<dyn std::error::Error>> {
     let Some(format) = source.format else {
-        return Ok(io::read_calibration_json(&source.path)?);
+        let file = io::read_calibration_json(&source.path)?;
+        // Checked here, where the file is known, rather than when it is written out.
+        file.model().map_err(|e| format!("{}: {e}", source.path))?;
+        return Ok(file);
     };
     let text = io::read_text(&source.path)?;
     let g = gravity.unwrap_or(format.default_gravity());
     let model = interop::import(&text, &source.path, format, g)?;
     let mut file = twelve_pos::Calibration::bare(model, "imported").to_file();
+    file.model().map_err(|e| format!("{}: {e}", source.path))?;
     file.extra.insert(
         "imported_from".into(),
         format!("{} {}", format.name(), source.path).into(),

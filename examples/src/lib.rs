@@ -247,7 +247,7 @@ pub fn write_log_csv(
     for (t, a) in rec.t.iter().zip(&rec.samples) {
         writeln!(text, "{t:.2},{:.6},{:.6},{:.6}", a.x, a.y, a.z)?;
     }
-    std::fs::write(path, text)?;
+    twelve_pos::io::write_file(path, text)?;
     Ok(truth)
 }
 
@@ -279,7 +279,7 @@ pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn s
             3
         )?;
     }
-    std::fs::write(path, text)?;
+    twelve_pos::io::write_file(path, text)?;
     Ok(sim.model().clone())
 }
 
@@ -313,7 +313,7 @@ pub fn write_tremor_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn std
             a.z
         )?;
     }
-    std::fs::write(path, text)?;
+    twelve_pos::io::write_file(path, text)?;
     Ok(truth)
 }
 
@@ -338,7 +338,7 @@ pub fn write_unit_log(
     for (k, a) in rec.samples.iter().enumerate() {
         writeln!(text, "{:.2},{},{},{}", k as f64 * 0.01, a.x, a.y, a.z)?;
     }
-    std::fs::write(path, text)?;
+    twelve_pos::io::write_file(path, text)?;
     Ok(())
 }
 
@@ -370,7 +370,7 @@ pub fn write_still_log(
             a.z
         )?;
     }
-    std::fs::write(path, text)?;
+    twelve_pos::io::write_file(path, text)?;
     Ok((sim.noise_std().x, walk))
 }
 
@@ -414,7 +414,7 @@ pub fn write_batch(
     seed: u64,
 ) -> Result<Vec<(String, UnitKind)>, Box<dyn std::error::Error>> {
     use rand::{RngExt, SeedableRng, rngs::StdRng};
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{dir}: {e}"))?;
     let kinds = [
         UnitKind::BiasOut,
         UnitKind::ScaleOut,
@@ -450,7 +450,7 @@ pub fn write_batch(
         });
         let model = ErrorModel::new(bias * lsb, Matrix3::from_diagonal(&scale) * m * lsb)?;
         match kind {
-            UnitKind::Empty => std::fs::write(&path, "")?,
+            UnitKind::Empty => twelve_pos::io::write_file(&path, "")?,
             UnitKind::Motion => {
                 use std::fmt::Write;
                 let mut text = String::from("t,ax,ay,az\n");
@@ -467,7 +467,7 @@ pub fn write_batch(
                         r.z
                     )?;
                 }
-                std::fs::write(&path, text)?;
+                twelve_pos::io::write_file(&path, text)?;
             }
             _ => {
                 write_unit_log(&path, model, seed.wrapping_add(u as u64))?;
@@ -475,7 +475,7 @@ pub fn write_batch(
                     let text = std::fs::read_to_string(&path)?;
                     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
                     lines[499] = "4.98,12,oops,16001".into();
-                    std::fs::write(&path, lines.join("\n") + "\n")?;
+                    twelve_pos::io::write_file(&path, lines.join("\n") + "\n")?;
                 }
             }
         }

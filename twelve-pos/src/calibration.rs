@@ -165,9 +165,30 @@ impl CalibrationFile {
     /// The error model in the file.
     ///
     /// # Errors
-    /// [`Error::Model`] when `matrix` is singular or an entry is not finite.
+    /// [`Error::Model`] when `matrix` is singular or an entry is not finite;
+    /// [`Error::Implausible`] for a bias beyond [`crate::io::MAX_ABS_READING`] or a
+    /// matrix whose largest entry is outside `1e-6..=MAX_ABS_READING`.
     pub fn model(&self) -> Result<ErrorModel, Error> {
         let m = self.matrix;
+        // What no sensor's calibration holds is refused before it corrects anything: a
+        // bias beyond any reading (1e308 would turn every output into -1e308), or a K
+        // whose scale is outside 1e-6..1e10 sensor units per g (a corrupted file).
+        let max = crate::io::MAX_ABS_READING;
+        if let Some(b) = self.bias.iter().find(|b| b.abs() > max) {
+            return Err(Error::Implausible {
+                reason: format!(
+                    "bias {b:e} is beyond +-{max:e}, outside any sensor's range (a corrupted file?)"
+                ),
+            });
+        }
+        let peak = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+        if peak.is_finite() && !(1e-6..=max).contains(&peak) {
+            return Err(Error::Implausible {
+                reason: format!(
+                    "matrix K's largest entry is {peak:e} sensor units per g, outside 1e-6..{max:e} (a corrupted file?)"
+                ),
+            });
+        }
         Ok(ErrorModel::new(
             Vector3::from(self.bias),
             Matrix3::from_fn(|i, j| m[i][j]),

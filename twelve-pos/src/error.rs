@@ -23,8 +23,8 @@ pub enum Error {
         #[source]
         source: std::sync::Arc<std::io::Error>,
     },
-    /// Malformed JSON calibration file.
-    #[error("{path}:{line}:{column}: {source}")]
+    /// Malformed JSON file (calibration, noise model, imported imucal file).
+    #[error("{path}:{line}:{column}: {}{}", if field.is_empty() || field == "." { String::new() } else { format!("field {field}: ") }, json_message(source))]
     Json {
         /// File name.
         path: String,
@@ -32,6 +32,8 @@ pub enum Error {
         line: usize,
         /// 1-based column.
         column: usize,
+        /// Where in the document, as `white_noise_density[2]` (`.` or empty at the top).
+        field: String,
         /// The JSON parser's error.
         #[source]
         source: std::sync::Arc<serde_json::Error>,
@@ -145,7 +147,8 @@ pub enum Error {
     /// A log's sampling interval is implausible for its time unit (e.g. milliseconds
     /// read as seconds).
     #[error(
-        "{path}: the median sampling interval is {interval_s} s with the time column in {unit}, outside 1 Hz to 50 kHz; {advice}"
+        "{path}: the median sampling interval is {} s with the time column in {unit}, outside 1 Hz to 50 kHz; {advice}",
+        crate::error::short(*interval_s)
     )]
     TimeScale {
         /// File name.
@@ -200,4 +203,24 @@ pub enum Error {
     /// An error of the particle filter.
     #[error(transparent)]
     Filter(#[from] rpf::Error),
+}
+
+/// A number for a message: as written when it is short (`0.01`, `250`), in scientific
+/// notation with 4 significant digits otherwise (`1.0000e308`, not 309 digits).
+pub(crate) fn short(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.len() <= 12 {
+        plain
+    } else {
+        format!("{v:.4e}")
+    }
+}
+
+/// serde_json's message without its trailing " at line L column C" (the error names them
+/// first already).
+fn json_message(e: &serde_json::Error) -> String {
+    let text = e.to_string();
+    let tail = format!(" at line {} column {}", e.line(), e.column());
+    text.strip_suffix(&tail)
+        .map_or(text.clone(), str::to_string)
 }

@@ -305,12 +305,6 @@ fn imucal_json(k: &Matrix3<f64>, b: &Vector3<f64>, g: f64, units: &str) -> Strin
 }
 
 fn import_imucal(text: &str, source: &str, g: f64) -> Result<ErrorModel, Error> {
-    let json_err = |e: serde_json::Error| Error::Json {
-        path: source.to_string(),
-        line: e.line(),
-        column: e.column(),
-        source: std::sync::Arc::new(e),
-    };
     #[derive(serde::Deserialize)]
     struct Ferraris {
         acc_unit: String,
@@ -321,7 +315,7 @@ fn import_imucal(text: &str, source: &str, g: f64) -> Result<ErrorModel, Error> 
         #[serde(rename = "b_a")]
         b_a: [f64; 3],
     }
-    let f: Ferraris = serde_json::from_str(text).map_err(json_err)?;
+    let f: Ferraris = crate::io::parse_json(text, source)?;
     let unit = match f.acc_unit.as_str() {
         "m/s^2" | "m/s2" | "m s^-2" => g,
         "g" => 1.0,

@@ -446,6 +446,22 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
     Ok(())
 }
 
+/// Reads a noise model JSON (as the `allan` program writes it, from [`characterise`]).
+///
+/// # Errors
+/// [`Error::Io`]; [`Error::Json`] naming the line, column and field; [`Error::InvalidSetting`]
+/// for a rate or white-noise density that is not finite and > 0.
+pub fn read_noise_model(path: impl AsRef<std::path::Path>) -> Result<NoiseModel, Error> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    let model: NoiseModel = crate::io::parse_json(&crate::io::read_text(path)?, &name)?;
+    crate::setting::positive("rate", model.rate)?;
+    for v in model.white_noise_density {
+        crate::setting::positive("white_noise_density", v)?;
+    }
+    Ok(model)
+}
+
 #[derive(Debug, Clone)]
 struct PointFit {
     tau: f64,

@@ -48,10 +48,36 @@ pub fn write_atomically(
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
+    if !dir.is_dir() {
+        return Err(fail(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!("the directory {} does not exist", dir.display()),
+        )));
+    }
+    if path.is_dir() {
+        return Err(fail(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "is a directory; give a file name",
+        )));
+    }
+    // The temporary's own name is left out of errors: the user named `path`.
     let tmp = tempfile::Builder::new()
         .prefix(".tmp-")
         .tempfile_in(dir)
-        .map_err(fail)?;
+        .map_err(|e| {
+            use std::io::ErrorKind as K;
+            let why = match e.kind() {
+                K::PermissionDenied => "permission denied".to_string(),
+                K::ReadOnlyFilesystem => "a read-only file system".to_string(),
+                K::StorageFull => "no space left".to_string(),
+                K::NotFound => "files cannot be created there".to_string(),
+                other => other.to_string(),
+            };
+            fail(std::io::Error::new(
+                e.kind(),
+                format!("cannot create a file in {}: {why}", dir.display()),
+            ))
+        })?;
     // The temporary is private (0600); the result gets the permissions of the file it
     // replaces, or those of a new file (0644 before the umask on Unix).
     let perms = match std::fs::metadata(path) {

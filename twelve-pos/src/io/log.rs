@@ -469,6 +469,19 @@ fn header_or_data(
     line: u64,
     header_like: &Option<(u64, String)>,
 ) -> Result<Found, Error> {
+    let [x, y, z] = &format.columns;
+    let time = format.time_column.as_ref();
+    if x == y || y == z || x == z || time.is_some_and(|t| t == x || t == y || t == z) {
+        return Err(csv_error(
+            source,
+            line,
+            0,
+            format!(
+                "the columns x {x}, y {y}, z {z}{} name one column twice: give three different accelerometer columns (and a time column that is none of them)",
+                time.map(|t| format!(", time {t}")).unwrap_or_default()
+            ),
+        ));
+    }
     let sep = Separator::detect(text);
     let cells: Vec<String> = sep
         .split(text)
@@ -649,7 +662,11 @@ fn parse_row(
             source,
             line,
             lay.time_column().map_or(0, |i| i + 1),
-            format!("time {t} s does not increase (previous row: {prev} s)"),
+            format!(
+                "time {} s does not increase (previous row: {} s)",
+                crate::error::short(t),
+                crate::error::short(prev)
+            ),
         ));
     }
     Ok((t, a))

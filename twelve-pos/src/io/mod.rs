@@ -342,12 +342,30 @@ pub fn read_calibration_json(path: impl AsRef<Path>) -> Result<CalibrationFile, 
 
 /// [`read_calibration_json`] from a string.
 pub fn parse_calibration_json(text: &str, source: &str) -> Result<CalibrationFile, Error> {
-    serde_json::from_str(text.trim_start_matches('\u{feff}')).map_err(|e| Error::Json {
+    parse_json(text, source)
+}
+
+/// Any JSON document of this crate from a string (a byte-order mark allowed); errors name
+/// the field (`matrix[1]`), not only the line and column.
+///
+/// # Errors
+/// [`Error::Json`].
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source: &str) -> Result<T, Error> {
+    let json = |field: String, e: serde_json::Error| Error::Json {
         path: source.to_string(),
         line: e.line(),
         column: e.column(),
+        field,
         source: std::sync::Arc::new(e),
-    })
+    };
+    let mut de = serde_json::Deserializer::from_str(text.trim_start_matches('\u{feff}'));
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = e.path().to_string();
+        json(field, e.into_inner())
+    })?;
+    // Trailing text after the document.
+    de.end().map_err(|e| json(String::new(), e))?;
+    Ok(value)
 }
 
 fn csv_error(source: &str, line: u64, column: usize, message: String) -> Error {
