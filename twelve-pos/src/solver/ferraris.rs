@@ -1,5 +1,3 @@
-use accel_model::ErrorModel;
-
 use super::{Solver, axis_pairs::AxisPairs, reference_residuals};
 use crate::{Calibration, Error, Level};
 
@@ -23,7 +21,7 @@ impl Solver for Ferraris {
         let pairs = AxisPairs::find("ferraris", "", levels.iter())?;
         let (b, bv) = pairs.axis_bias();
         let (k, kv) = pairs.matrix();
-        let model = ErrorModel::new(b, k)?;
+        let model = super::plausible::fitted_model(b, k)?;
         let mut cal = Calibration::bare(model, self.name());
         cal.bias_std = Some(bv.map(f64::sqrt));
         cal.matrix_std = Some(kv.map(f64::sqrt));

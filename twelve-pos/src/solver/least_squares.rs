@@ -1,4 +1,3 @@
-use accel_model::ErrorModel;
 use faer::{Mat, linalg::solvers::SolveLstsq};
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
@@ -102,7 +101,7 @@ impl Solver for LeastSquares {
                 k_std[(axis, j)] = std[j + 1];
             }
         }
-        let model = ErrorModel::new(bias, k)?;
+        let model = super::plausible::fitted_model(bias, k)?;
         let mut cal = Calibration::bare(model, self.name());
         cal.bias_std = Some(bias_std);
         cal.matrix_std = Some(k_std);

@@ -1,5 +1,3 @@
-use accel_model::ErrorModel;
-
 use super::{Solver, axis_pairs::AxisPairs, reference_residuals};
 use crate::{Calibration, Error, GroupEstimate, Level, calibration::rows};
 
@@ -107,7 +105,7 @@ impl Solver for Paper {
         }
         let (a, c) = (self.alpha, self.beta);
         let [(b1, bv1, k1, kv1), (b2, bv2, k2, kv2)] = [estimates[0], estimates[1]];
-        let model = ErrorModel::new(b1 * a + b2 * c, k1 * a + k2 * c)?;
+        let model = super::plausible::fitted_model(b1 * a + b2 * c, k1 * a + k2 * c)?;
         let mut cal = Calibration::bare(model, self.name());
         cal.bias_std = Some((bv1 * a * a + bv2 * c * c).map(f64::sqrt));
         cal.matrix_std = Some((kv1 * a * a + kv2 * c * c).map(f64::sqrt));

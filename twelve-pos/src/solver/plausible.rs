@@ -49,21 +49,23 @@ pub fn check_plausible(cal: &Calibration) -> Result<(), Error> {
     let names = ['x', 'y', 'z'];
     for j in 0..3 {
         let kjj = k[(j, j)];
-        if kjj.is_nan() || kjj <= 0.0 {
-            return Err(Error::Implausible {
-                reason: format!(
-                    "scale factor {} is {kjj:.4e}: the {} axis reads less at +1 g than at -1 g; are the positions labelled as in the table, the table's forces the specific force (+1 g on the axis that points up), and the columns ax, ay, az in order?",
-                    names[j], names[j]
-                ),
-            });
-        }
+        // Significance first: a scale factor consistent with zero means the sensor did not
+        // respond, whatever the sign of its noise.
         if let Some(sd) = cal.matrix_std.map(|s| s[(j, j)])
-            && kjj < MIN_SCALE_SIGMAS * sd
+            && kjj.abs() < MIN_SCALE_SIGMAS * sd
         {
             return Err(Error::Implausible {
                 reason: format!(
                     "scale factor {} is {kjj:.4e} +- {sd:.1e}: the sensor did not respond to the positions; were they recorded in different orientations, and labelled in order?",
                     names[j]
+                ),
+            });
+        }
+        if kjj.is_nan() || kjj <= 0.0 {
+            return Err(Error::Implausible {
+                reason: format!(
+                    "scale factor {} is {kjj:.4e}: the {} axis reads less at +1 g than at -1 g; are the positions labelled as in the table, the table's forces the specific force (+1 g on the axis that points up), and the columns ax, ay, az in order?",
+                    names[j], names[j]
                 ),
             });
         }
@@ -84,4 +86,25 @@ pub fn check_plausible(cal: &Calibration) -> Result<(), Error> {
         });
     }
     Ok(())
+}
+
+/// The fitted model `A = b + K f`; a singular `K` is the data's fault (levels that do not
+/// differ with the orientation), so it is refused as implausible with that cause rather
+/// than as a bare "singular matrix".
+///
+/// # Errors
+/// [`Error::Implausible`] for a singular or ill-conditioned `K`; [`Error::Model`] for
+/// non-finite entries.
+pub(crate) fn fitted_model(
+    bias: nalgebra::Vector3<f64>,
+    k: nalgebra::Matrix3<f64>,
+) -> Result<accel_model::ErrorModel, Error> {
+    accel_model::ErrorModel::new(bias, k).map_err(|e| match e {
+        accel_model::Error::SingularMatrix { condition, .. } => Error::Implausible {
+            reason: format!(
+                "the fitted K is singular (condition number {condition:.3e}): the levels do not change with the positions as a sensor's do; the sensor did not respond to the positions, or were they all recorded in one orientation, or labelled wrongly?"
+            ),
+        },
+        e => Error::Model(e),
+    })
 }

@@ -1,0 +1,1328 @@
+//! The attack suite (issue 18): the programs as built, run as separate processes on
+//! several hundred hostile inputs (files, options, streams, exports, batches) generated
+//! here. Every case must end with exit code 0, 1 or 2 within a time bound under a memory
+//! limit, print no panic, say what is wrong on one line without runs of spaces, leave no
+//! temporary file, and, when it succeeds with a calibration, write a finite and plausible
+//! one. Cases the issue lists carry their expected outcome and a word of the message.
+//! (The binaries are built by `cargo test` with the package's examples.)
+
+use std::{
+    io::{Read, Write},
+    path::{Path, PathBuf},
+    process::{Command, Stdio},
+    time::{Duration, Instant},
+};
+
+use rayon::prelude::*;
+
+/// Per case: a wall-clock bound (a hang guard, not a speed test; the slowest honest
+/// case takes about a second) and an address-space limit for the process.
+const TIME_BOUND: Duration = Duration::from_secs(60);
+const MEMORY_LIMIT_KB: u64 = 4_000_000;
+
+fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir.join("examples").join(name);
+    assert!(
+        bin.exists(),
+        "{} not built: run `cargo test -p examples` (it builds the examples)",
+        bin.display()
+    );
+    bin
+}
+
+/// What a case must end with.
+#[derive(Debug, Clone, PartialEq)]
+enum Expect {
+    /// Any of 0, 1, 2 (the properties still hold).
+    Any,
+    /// Exit 0.
+    Ok,
+    /// Exit 1 or 2, with this word in standard error.
+    Refused(String),
+}
+
+fn refused(word: &str) -> Expect {
+    Expect::Refused(word.to_string())
+}
+
+#[derive(Debug, Clone)]
+struct Case {
+    name: String,
+    program: &'static str,
+    args: Vec<String>,
+    /// Fed to standard input (else none).
+    stdin: Option<PathBuf>,
+    expect: Expect,
+    /// A calibration JSON the case writes when it succeeds (checked for plausibility).
+    output: Option<PathBuf>,
+}
+
+struct Outcome {
+    code: Option<i32>,
+    stderr: String,
+    elapsed: Duration,
+}
+
+fn run(case: &Case, dir: &Path) -> Outcome {
+    let start = Instant::now();
+    // The memory limit through the shell, then `exec`: the limit applies to the program.
+    let mut cmd = Command::new("sh");
+    cmd.arg("-c")
+        .arg(format!("ulimit -v {MEMORY_LIMIT_KB}; exec \"$0\" \"$@\""))
+        .arg(binary(case.program))
+        .args(&case.args)
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    match &case.stdin {
+        Some(p) => cmd.stdin(std::fs::File::open(p).unwrap()),
+        None => cmd.stdin(Stdio::null()),
+    };
+    let mut child = cmd.spawn().unwrap();
+    let mut err_pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = Vec::new();
+        let _ = err_pipe.read_to_end(&mut s);
+        String::from_utf8_lossy(&s).into_owned()
+    });
+    let code = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if start.elapsed() > TIME_BOUND {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    Outcome {
+        code,
+        stderr: reader.join().unwrap(),
+        elapsed: start.elapsed(),
+    }
+}
+
+/// The properties every case must have; `Err` says which failed.
+fn check(case: &Case, out: &Outcome) -> Result<(), String> {
+    let code = out
+        .code
+        .ok_or_else(|| format!("killed after {:?} (time bound) or by a signal", out.elapsed))?;
+    if !(0..=2).contains(&code) {
+        return Err(format!("exit code {code}"));
+    }
+    for bad in [
+        "panicked",
+        "RUST_BACKTRACE",
+        "memory allocation",
+        "stack overflow",
+    ] {
+        if out.stderr.contains(bad) {
+            return Err(format!("'{bad}' in stderr"));
+        }
+    }
+    let errors: Vec<&str> = out
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("error:"))
+        .collect();
+    if code == 1 && errors.len() != 1 {
+        return Err(format!("exit 1 with {} 'error:' lines", errors.len()));
+    }
+    for e in &errors {
+        if e.contains("   ") {
+            return Err(format!("a run of spaces in '{e}'"));
+        }
+        if e.trim() == "error:" {
+            return Err("an empty error".into());
+        }
+    }
+    match &case.expect {
+        Expect::Any => {}
+        Expect::Ok if code != 0 => return Err(format!("expected success, got {code}")),
+        Expect::Ok => {}
+        Expect::Refused(word) => {
+            if code == 0 {
+                return Err("expected a refusal, got exit 0".into());
+            }
+            if !out.stderr.to_lowercase().contains(&word.to_lowercase()) {
+                return Err(format!("the refusal does not say '{word}'"));
+            }
+        }
+    }
+    if code == 0
+        && let Some(path) = &case.output
+        && path.exists()
+    {
+        plausible(path)?;
+    }
+    Ok(())
+}
+
+/// A calibration a case wrote: it reads back, its numbers are finite, `K` is
+/// invertible with a positive diagonal, and its bias is within the sensor's range.
+fn plausible(path: &Path) -> Result<(), String> {
+    let file = twelve_pos::io::read_calibration_json(path).map_err(|e| e.to_string())?;
+    let model = file
+        .model()
+        .map_err(|e| format!("written calibration: {e}"))?;
+    let k = model.matrix();
+    if (0..3).any(|i| !(k[(i, i)] > 0.0)) {
+        return Err(format!("written K has a diagonal <= 0: {k}"));
+    }
+    if file.extra.get("forced").is_some() {
+        return Err("forced without --force".into());
+    }
+    Ok(())
+}
+
+/// The input files: good ones and hostile ones, by name.
+struct Files {
+    dir: PathBuf,
+    names: Vec<(&'static str, PathBuf)>,
+}
+
+impl Files {
+    fn get(&self, name: &str) -> String {
+        self.names
+            .iter()
+            .find(|(n, _)| *n == name)
+            .unwrap_or_else(|| panic!("no fixture {name}"))
+            .1
+            .display()
+            .to_string()
+    }
+}
+
+fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+/// `log` with line `k` (0-based, after the header) replaced by `with`.
+fn replace_line(text: &str, k: usize, with: &str) -> String {
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[k] = with;
+    lines.join("\n") + "\n"
+}
+
+fn fixtures(dir: &Path) -> Files {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/data");
+    let mut names: Vec<(&'static str, PathBuf)> = Vec::new();
+    let mut add = |n: &'static str, p: PathBuf| names.push((n, p));
+    // Good inputs.
+    let log = dir.join("log30.csv");
+    examples::write_log_csv(log.to_str().unwrap(), 30, 1).unwrap();
+    add("log30", log.clone());
+    let consumer = dir.join("consumer.csv");
+    examples::write_consumer_log(consumer.to_str().unwrap(), 2).unwrap();
+    add("consumer", consumer);
+    let tremor = dir.join("tremor.csv");
+    examples::write_tremor_log(tremor.to_str().unwrap(), 3).unwrap();
+    add("tremor", tremor);
+    let still = dir.join("still.csv");
+    examples::write_still_log(still.to_str().unwrap(), 300.0, 4).unwrap();
+    add("still", still.clone());
+    add("six", PathBuf::from(format!("{data}/classic_six.csv")));
+    add("imucal", PathBuf::from(format!("{data}/imucal_static.csv")));
+    add(
+        "mpu9150",
+        PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../twelve-pos/tests/data/mpu9150-mikoff/imu1.log"
+        )),
+    );
+    let text = std::fs::read_to_string(&log).unwrap();
+    let n = text.lines().count();
+    // Hostile files.
+    add("empty", write(dir, "empty.csv", ""));
+    add("header_only", write(dir, "header_only.csv", "t,ax,ay,az\n"));
+    add("comments", write(dir, "comments.csv", "# a\n# b\n\n"));
+    add(
+        "nul",
+        write(dir, "nul.csv", replace_line(&text, 5, "0.05,0,\0,1")),
+    );
+    add("long_line", write(dir, "long.csv", "7".repeat(3 << 20)));
+    let utf16: Vec<u8> = "\u{feff}t,ax,ay,az\n0,0,0,1\n"
+        .encode_utf16()
+        .flat_map(u16::to_le_bytes)
+        .collect();
+    add("utf16", write(dir, "utf16.csv", utf16));
+    let mut latin1 = b"# room 21\xb0C\n".to_vec();
+    latin1.extend_from_slice(text.as_bytes());
+    add("latin1_preamble", write(dir, "latin1.csv", &latin1));
+    let mut bad_byte = text.clone().into_bytes();
+    let at = text.lines().take(40).map(|l| l.len() + 1).sum::<usize>() + 2;
+    bad_byte[at] = 0xb0;
+    add("latin1_cell", write(dir, "latin1_cell.csv", bad_byte));
+    add("crlf", write(dir, "crlf.csv", text.replace('\n', "\r\n")));
+    add("bom", write(dir, "bom.csv", format!("\u{feff}{text}")));
+    add(
+        "nan_cell",
+        write(dir, "nan.csv", replace_line(&text, 9, "0.09,NaN,0,1")),
+    );
+    add(
+        "inf_cell",
+        write(dir, "inf.csv", replace_line(&text, 9, "0.09,0,inf,1")),
+    );
+    add(
+        "huge_cell",
+        write(dir, "huge.csv", replace_line(&text, 9, "0.09,0,0,1e308")),
+    );
+    add(
+        "text_cell",
+        write(dir, "text.csv", replace_line(&text, 9, "0.09,0,abc,1")),
+    );
+    add(
+        "short_row",
+        write(dir, "short.csv", replace_line(&text, 9, "0.09,0,0")),
+    );
+    add("cut_last", write(dir, "cut.csv", &text[..text.len() - 7]));
+    add(
+        "back_time",
+        write(dir, "back.csv", replace_line(&text, n / 2, "0.5,0,0,1")),
+    );
+    add("dup_time", {
+        let line = text.lines().nth(100).unwrap().to_string();
+        write(dir, "dup.csv", replace_line(&text, 101, &line))
+    });
+    add(
+        "huge_time",
+        write(dir, "hugetime.csv", "t,ax,ay,az\n0,0,0,1\n1e308,0,0,1\n"),
+    );
+    add(
+        "neg_time",
+        write(dir, "negtime.csv", text.replacen("\n0.", "\n-1000.", 3)),
+    );
+    add("one_sample", write(dir, "one.csv", "t,ax,ay,az\n0,0,0,1\n"));
+    add("ms_log", {
+        let ms: String = text
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 0 {
+                    return "time_ms,ax,ay,az\n".to_string();
+                }
+                let (t, rest) = l.split_once(',').unwrap();
+                format!("{},{rest}\n", t.parse::<f64>().unwrap() * 1e3)
+            })
+            .collect();
+        write(dir, "ms.csv", ms)
+    });
+    add("constant", {
+        let c: String = std::iter::once("t,ax,ay,az\n".to_string())
+            .chain((0..3000).map(|k| format!("{},0.1,0.2,0.97\n", k as f64 / 100.0)))
+            .collect();
+        write(dir, "constant.csv", c)
+    });
+    add("rotating", {
+        // Turning steadily about x for 60 s: never still.
+        let c: String = std::iter::once("t,ax,ay,az\n".to_string())
+            .chain((0..6000).map(|k| {
+                let a = k as f64 * 0.002;
+                let e = 1e-3 * ((k * 7919) % 13) as f64;
+                format!("{},{e},{},{}\n", k as f64 / 100.0, a.sin(), a.cos())
+            }))
+            .collect();
+        write(dir, "rotating.csv", c)
+    });
+    add("ten_samples", {
+        let s: String = std::fs::read_to_string(&still)
+            .unwrap()
+            .lines()
+            .take(11)
+            .map(|l| format!("{l}\n"))
+            .collect();
+        write(dir, "ten.csv", s)
+    });
+    let static_rows = |f: &dyn Fn(usize) -> [f64; 3], positions: usize| -> String {
+        let mut s = String::from("position,ax,ay,az\n");
+        for p in 1..=positions {
+            for k in 0..20 {
+                let v = f(p);
+                let e = 1e-3 * ((k * 7 + p * 3) % 11) as f64 / 11.0;
+                s += &format!("{p},{},{},{}\n", v[0] + e, v[1] - e, v[2] + e);
+            }
+        }
+        s
+    };
+    let six = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    add(
+        "same_orientation",
+        write(dir, "same.csv", static_rows(&|_| [0.0, 0.0, 1.0], 12)),
+    );
+    add("same_noisy", {
+        // Twelve positions of one orientation with independent noise per sample.
+        let mut x: u64 = 88172645463325252;
+        let mut noise = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            2e-3 * ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        };
+        let mut t = String::from("position,ax,ay,az\n");
+        for p in 1..=12 {
+            for _ in 0..50 {
+                t += &format!("{p},{},{},{}\n", noise(), noise(), 1.0 + noise());
+            }
+        }
+        write(dir, "same_noisy.csv", t)
+    });
+    add(
+        "mislabelled",
+        write(dir, "mislabelled.csv", static_rows(&|p| six[p % 6], 6)),
+    );
+    add(
+        "one_position",
+        write(dir, "onepos.csv", static_rows(&|_| [0.0, 0.0, 1.0], 1)),
+    );
+    add(
+        "pos_zero",
+        write(dir, "pos0.csv", "position,ax,ay,az\n0,0,0,1\n"),
+    );
+    add(
+        "pos_huge",
+        write(
+            dir,
+            "poshuge.csv",
+            "position,ax,ay,az\n18446744073709551616,0,0,1\n",
+        ),
+    );
+    add(
+        "pos_neg",
+        write(dir, "posneg.csv", "position,ax,ay,az\n-3,0,0,1\n"),
+    );
+    add(
+        "six_mps2",
+        write(
+            dir,
+            "six_mps2.csv",
+            static_rows(&|p| six[p - 1].map(|v| 9.81 * v), 6),
+        ),
+    );
+    add("dir", {
+        let d = dir.join("a_directory");
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    });
+    add("missing", dir.join("no_such_file.csv"));
+    add("dev_zero", PathBuf::from("/dev/zero"));
+    add("random_bytes", {
+        let mut x: u64 = 0x9e3779b97f4a7c15;
+        let bytes: Vec<u8> = (0..200_000)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 24) as u8
+            })
+            .collect();
+        write(dir, "random.bin", bytes)
+    });
+    // Calibration files.
+    let good = dir.join("good.json");
+    twelve_pos::io::write_calibration_json(
+        &good,
+        &twelve_pos::Calibration::bare(accel_model::ErrorModel::identity(), "test").to_file(),
+    )
+    .unwrap();
+    add("cal_good", good);
+    let cal = |b: &str, m: &str| format!("{{\"bias\":{b},\"matrix\":{m}}}");
+    let eye = "[[1,0,0],[0,1,0],[0,0,1]]";
+    add(
+        "cal_bias_huge",
+        write(dir, "c_bias.json", cal("[1e308,0,0]", eye)),
+    );
+    add(
+        "cal_k_huge",
+        write(
+            dir,
+            "c_khuge.json",
+            cal("[0,0,0]", "[[1e300,0,0],[0,1e300,0],[0,0,1e300]]"),
+        ),
+    );
+    add(
+        "cal_singular",
+        write(
+            dir,
+            "c_sing.json",
+            cal("[0,0,0]", "[[1,0,0],[1,0,0],[0,0,1]]"),
+        ),
+    );
+    add(
+        "cal_nan",
+        write(dir, "c_nan.json", cal("[\"NaN\",0,0]", eye)),
+    );
+    add("cal_short", write(dir, "c_short.json", cal("[0,0]", eye)));
+    add(
+        "cal_truncated",
+        write(dir, "c_trunc.json", "{\"bias\":[0,0,0],\"matr"),
+    );
+    add("cal_array", write(dir, "c_array.json", "[1,2,3]"));
+    add("cal_empty", write(dir, "c_empty.json", "{}"));
+    add("cal_counts", {
+        // A calibration in counts (16384 per g): not the unit of the g logs.
+        write(
+            dir,
+            "c_counts.json",
+            cal("[0,0,0]", "[[16384,0,0],[0,16384,0],[0,0,16384]]"),
+        )
+    });
+    // A batch directory of five unit logs, and one with a name clash by case.
+    let batch = dir.join("batch");
+    examples::write_batch(batch.to_str().unwrap(), 5, 7).unwrap();
+    add("batch", batch.clone());
+    let clash = dir.join("clash");
+    std::fs::create_dir_all(&clash).unwrap();
+    let first = std::fs::read_dir(&batch)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .min()
+        .unwrap();
+    std::fs::copy(&first, clash.join("dup.csv")).unwrap();
+    std::fs::copy(&first, clash.join("dup.CSV")).unwrap();
+    add("clash", clash);
+    Files {
+        dir: dir.to_path_buf(),
+        names,
+    }
+}
+
+/// Strings for numeric options that are never numbers in range.
+const NOT_NUMBERS: [&str; 5] = ["nan", "inf", "-inf", "abc", ""];
+/// Numbers at the edges: each option refuses or uses them, never panics.
+const EDGES: [&str; 5] = ["-1", "0", "1e308", "1e-308", "18446744073709551616"];
+
+fn cases(f: &Files) -> Vec<Case> {
+    let mut out = Vec::new();
+    let mut k = 0usize;
+    let mut next_output = || {
+        k += 1;
+        f.dir.join(format!("out-{k}.json"))
+    };
+    let mut case = |name: String,
+                    program: &'static str,
+                    args: Vec<String>,
+                    expect: Expect,
+                    output: Option<PathBuf>| {
+        out.push(Case {
+            name,
+            program,
+            args,
+            stdin: None,
+            expect,
+            output,
+        });
+    };
+    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let inputs: Vec<&str> = f
+        .names
+        .iter()
+        .map(|(n, _)| *n)
+        .filter(|n| !n.starts_with("cal_") && *n != "batch" && *n != "clash")
+        .collect();
+    // Every input through every reading mode.
+    for name in &inputs {
+        let p = f.get(name);
+        for mode in ["--input", "--log"] {
+            let o = next_output();
+            let mut args = s(&[mode, &p, "--quiet", "--output"]);
+            args.push(o.display().to_string());
+            case(
+                format!("calibrate {mode} {name}"),
+                "calibrate",
+                args,
+                Expect::Any,
+                Some(o),
+            );
+        }
+        let o = next_output();
+        case(
+            format!("calibrate --log {name} --rate 100"),
+            "calibrate",
+            s(&[
+                "--log",
+                &p,
+                "--rate",
+                "100",
+                "--quiet",
+                "--output",
+                o.to_str().unwrap(),
+            ]),
+            Expect::Any,
+            Some(o),
+        );
+        let o = next_output();
+        case(
+            format!("calibrate --input {name} orientation-free"),
+            "calibrate",
+            s(&[
+                "--input",
+                &p,
+                "--method",
+                "orientation-free",
+                "--quiet",
+                "--output",
+                o.to_str().unwrap(),
+            ]),
+            Expect::Any,
+            Some(o),
+        );
+        let o = next_output();
+        case(
+            format!("calibrate --live {name}"),
+            "calibrate",
+            s(&[
+                "--live",
+                &p,
+                "--stall-timeout",
+                "0.3",
+                "--quiet",
+                "--output",
+                o.to_str().unwrap(),
+            ]),
+            Expect::Any,
+            Some(o),
+        );
+        case(
+            format!("apply --input {name}"),
+            "apply",
+            s(&["--calibration", &f.get("cal_good"), "--input", &p]),
+            Expect::Any,
+            None,
+        );
+        case(
+            format!("allan --input {name}"),
+            "allan",
+            s(&["--input", &p]),
+            Expect::Any,
+            None,
+        );
+        case(
+            format!("allan --input {name} --rate 100"),
+            "allan",
+            s(&[
+                "--input",
+                &p,
+                "--rate",
+                "100",
+                "--plot",
+                f.dir.join(format!("plot-{name}.svg")).to_str().unwrap(),
+            ]),
+            Expect::Any,
+            None,
+        );
+    }
+    // Calibration files through every program that reads one.
+    for (name, _) in f.names.iter().filter(|(n, _)| n.starts_with("cal_")) {
+        let p = f.get(name);
+        let expect = match *name {
+            "cal_good" | "cal_counts" => Expect::Any,
+            _ => refused(&p),
+        };
+        case(
+            format!("apply --calibration {name}"),
+            "apply",
+            s(&["--calibration", &p, "--input", &f.get("six")]),
+            expect.clone(),
+            None,
+        );
+        case(
+            format!("convert {name} to c-header"),
+            "convert",
+            s(&[
+                "--from",
+                &format!("json={p}"),
+                "--to",
+                &format!("c-header={}", f.dir.join(format!("{name}.h")).display()),
+            ]),
+            expect,
+            None,
+        );
+        case(
+            format!("allan --calibration {name}"),
+            "allan",
+            s(&["--input", &f.get("still"), "--calibration", &p]),
+            Expect::Any,
+            None,
+        );
+    }
+    // Numeric options: never a panic; what is not a number is refused.
+    let numeric: [(&'static str, &[&str]); 19] = [
+        ("--particles", &["--prefilter", "rpf"]),
+        ("--alpha", &["--method", "paper"]),
+        ("--beta", &["--method", "paper"]),
+        ("--seed", &["--prefilter", "rpf"]),
+        ("--nu", &["--prefilter", "rpf"]),
+        ("--window", &["--log", "LOG"]),
+        ("--threshold-factor", &["--log", "LOG"]),
+        ("--min-duration", &["--log", "LOG"]),
+        ("--rate", &["--log", "LOG"]),
+        ("--cross-validate", &["--log", "LOG"]),
+        ("--target-mg", &["--live", "LOG"]),
+        ("--stall-timeout", &["--live", "LOG"]),
+        (
+            "--gravity",
+            &[
+                "--input",
+                "SIX",
+                "--positions",
+                "classic-six",
+                "--export",
+                "imucal=EXP",
+            ],
+        ),
+        (
+            "--max-bias",
+            &["--batch", "BATCH", "--output-dir", "OUTDIR"],
+        ),
+        (
+            "--max-scale-error",
+            &["--batch", "BATCH", "--output-dir", "OUTDIR"],
+        ),
+        (
+            "--max-norm-error-mg",
+            &["--batch", "BATCH", "--output-dir", "OUTDIR"],
+        ),
+        (
+            "--nominal-scale",
+            &["--batch", "BATCH", "--output-dir", "OUTDIR"],
+        ),
+        ("--latitude-deg", &[]),
+        ("--height-m", &[]),
+    ];
+    for (flag, base) in numeric {
+        let program = if matches!(flag, "--latitude-deg" | "--height-m") {
+            "apply"
+        } else {
+            "calibrate"
+        };
+        for (i, v) in NOT_NUMBERS.iter().chain(&EDGES).enumerate() {
+            let mut args: Vec<String> = base
+                .iter()
+                .map(|a| match *a {
+                    "LOG" => f.get("log30"),
+                    "SIX" => f.get("six"),
+                    "BATCH" => f.get("batch"),
+                    "OUTDIR" => f.dir.join(format!("bo-{flag}-{i}")).display().to_string(),
+                    "imucal=EXP" => {
+                        format!("imucal={}", f.dir.join(format!("e-{i}.json")).display())
+                    }
+                    x => x.to_string(),
+                })
+                .collect();
+            let o = next_output();
+            if program == "apply" {
+                args.extend(s(&[
+                    "--calibration",
+                    &f.get("cal_good"),
+                    "--input",
+                    &f.get("six"),
+                ]));
+            } else {
+                if base.is_empty() || base[0] == "--prefilter" || base[0] == "--method" {
+                    args.extend(s(&["--input", &f.get("imucal")]));
+                }
+                if flag == "--stall-timeout" || flag == "--target-mg" {
+                    args.extend(s(&["--stall-timeout", "0.3"]));
+                }
+                if base.first() != Some(&"--batch") {
+                    args.extend(s(&["--quiet", "--output", o.to_str().unwrap()]));
+                }
+            }
+            args.push(format!("{flag}={v}"));
+            let expect = if i < NOT_NUMBERS.len() {
+                refused(flag)
+            } else {
+                Expect::Any
+            };
+            case(
+                format!("{program} {flag}={v}"),
+                program,
+                args,
+                expect,
+                Some(o),
+            );
+        }
+    }
+    // The cases the issue lists, with their expected outcome.
+    let log = f.get("log30");
+    let six = f.get("six");
+    for method in ["least-squares", "ferraris", "paper"] {
+        let o = next_output();
+        case(
+            format!("same orientation with noise, {method}"),
+            "calibrate",
+            s(&[
+                "--input",
+                &f.get("same_noisy"),
+                "--method",
+                method,
+                "--output",
+                o.to_str().unwrap(),
+            ]),
+            refused("did not respond"),
+            Some(o),
+        );
+    }
+    let o = next_output();
+    case(
+        "same orientation".into(),
+        "calibrate",
+        s(&[
+            "--input",
+            &f.get("same_orientation"),
+            "--output",
+            o.to_str().unwrap(),
+        ]),
+        refused("did not respond"),
+        Some(o),
+    );
+    for method in ["least-squares", "ferraris", "paper"] {
+        let o = next_output();
+        case(
+            format!("same orientation, {method}"),
+            "calibrate",
+            s(&[
+                "--input",
+                &f.get("same_orientation"),
+                "--method",
+                method,
+                "--output",
+                o.to_str().unwrap(),
+            ]),
+            refused("implausible"),
+            Some(o),
+        );
+    }
+    for prefilter in ["median", "rpf"] {
+        let o = next_output();
+        case(
+            format!("same orientation, {prefilter}"),
+            "calibrate",
+            s(&[
+                "--input",
+                &f.get("same_orientation"),
+                "--prefilter",
+                prefilter,
+                "--output",
+                o.to_str().unwrap(),
+            ]),
+            refused("implausible"),
+            Some(o),
+        );
+    }
+    let o = next_output();
+    case(
+        "mislabelled".into(),
+        "calibrate",
+        s(&[
+            "--input",
+            &f.get("mislabelled"),
+            "--positions",
+            "classic-six",
+            "--output",
+            o.to_str().unwrap(),
+        ]),
+        refused("implausible"),
+        Some(o),
+    );
+    for p in ["2", "5", "10"] {
+        case(
+            format!("--particles {p}"),
+            "calibrate",
+            s(&[
+                "--input",
+                &f.get("imucal"),
+                "--prefilter",
+                "rpf",
+                "--particles",
+                p,
+            ]),
+            refused("particles"),
+            None,
+        );
+    }
+    case(
+        "allan on motion".into(),
+        "allan",
+        s(&["--input", &f.get("rotating")]),
+        refused("moved"),
+        None,
+    );
+    case(
+        "allan on 10 samples".into(),
+        "allan",
+        s(&["--input", &f.get("ten_samples")]),
+        refused("cluster times"),
+        None,
+    );
+    case(
+        "allan on a constant".into(),
+        "allan",
+        s(&[
+            "--input",
+            &f.get("constant"),
+            "--plot",
+            f.dir.join("const.svg").to_str().unwrap(),
+        ]),
+        refused("every sample"),
+        None,
+    );
+    case(
+        "allan --rate 50 on 100 Hz".into(),
+        "allan",
+        s(&["--input", &f.get("still"), "--rate", "50"]),
+        refused("time column gives 100"),
+        None,
+    );
+    case(
+        "allan --calibration of another unit".into(),
+        "allan",
+        s(&[
+            "--input",
+            &f.get("still"),
+            "--calibration",
+            &f.get("cal_good"),
+        ]),
+        refused("not 1 g"),
+        None,
+    );
+    case(
+        "allan good".into(),
+        "allan",
+        s(&[
+            "--input",
+            &f.get("still"),
+            "--plot",
+            f.dir.join("good.svg").to_str().unwrap(),
+            "--output",
+            f.dir.join("noise.json").to_str().unwrap(),
+        ]),
+        Expect::Ok,
+        None,
+    );
+    for (flag, v) in [
+        ("--max-bias", "nan"),
+        ("--nominal-scale", "0"),
+        ("--nominal-scale", "-1"),
+        ("--max-scale-error", "-0.1"),
+    ] {
+        case(
+            format!("batch {flag} {v}"),
+            "calibrate",
+            s(&[
+                "--batch",
+                &f.get("batch"),
+                "--output-dir",
+                f.dir.join(format!("b{flag}{v}")).to_str().unwrap(),
+                &format!("{flag}={v}"),
+            ]),
+            refused(flag),
+            None,
+        );
+    }
+    for (flag, v) in [
+        ("--target-mg", "nan"),
+        ("--target-mg", "-1"),
+        ("--stall-timeout", "nan"),
+        ("--stall-timeout", "-1"),
+        ("--stall-timeout", "0"),
+        ("--stall-timeout", "inf"),
+        ("--stall-timeout", "1e20"),
+    ] {
+        case(
+            format!("live {flag} {v}"),
+            "calibrate",
+            s(&["--live", &log, &format!("{flag}={v}")]),
+            refused(flag),
+            None,
+        );
+    }
+    let x = f.dir.join("same-path.out").display().to_string();
+    case(
+        "two exports on one path".into(),
+        "calibrate",
+        s(&[
+            "--input",
+            &six,
+            "--positions",
+            "classic-six",
+            "--export",
+            &format!("imu-tk={x}"),
+            "--export",
+            &format!("c-header={x}"),
+        ]),
+        refused(&x),
+        None,
+    );
+    case(
+        "--output and --report on one path".into(),
+        "calibrate",
+        s(&["--log", &log, "--output", &x, "--report", &x]),
+        refused(&x),
+        None,
+    );
+    case(
+        "apply --output onto its input".into(),
+        "apply",
+        s(&[
+            "--calibration",
+            &f.get("cal_good"),
+            "--input",
+            &six,
+            "--output",
+            &six,
+        ]),
+        refused(&six),
+        None,
+    );
+    case(
+        "--output onto the input".into(),
+        "calibrate",
+        s(&[
+            "--input",
+            &six,
+            "--positions",
+            "classic-six",
+            "--output",
+            &six,
+        ]),
+        refused(&six),
+        None,
+    );
+    case(
+        "--export json=-".into(),
+        "calibrate",
+        s(&[
+            "--input",
+            &six,
+            "--positions",
+            "classic-six",
+            "--export",
+            "json=-",
+        ]),
+        Expect::Any,
+        None,
+    );
+    case(
+        "--output into a missing directory".into(),
+        "calibrate",
+        s(&[
+            "--log",
+            &log,
+            "--output",
+            f.dir.join("missing-dir/x.json").to_str().unwrap(),
+        ]),
+        refused("missing-dir"),
+        None,
+    );
+    case(
+        "--live --output into a missing directory".into(),
+        "calibrate",
+        s(&[
+            "--live",
+            &log,
+            "--stall-timeout",
+            "0.3",
+            "--output",
+            f.dir.join("missing-dir/x.json").to_str().unwrap(),
+        ]),
+        refused("missing-dir"),
+        None,
+    );
+    case(
+        "--report to an unwritable path".into(),
+        "calibrate",
+        s(&[
+            "--log",
+            &log,
+            "--report",
+            "/proc/x.svg",
+            "--output",
+            f.dir.join("r.json").to_str().unwrap(),
+        ]),
+        refused("/proc"),
+        None,
+    );
+    case(
+        "batch with a name clash".into(),
+        "calibrate",
+        s(&[
+            "--batch",
+            &f.get("clash"),
+            "--output-dir",
+            f.dir.join("clash-out").to_str().unwrap(),
+        ]),
+        refused("dup"),
+        None,
+    );
+    case(
+        "batch output inside its input".into(),
+        "calibrate",
+        s(&["--batch", &f.get("batch"), "--output-dir", &f.get("batch")]),
+        refused("batch"),
+        None,
+    );
+    case(
+        "make_log 1e9 poses".into(),
+        "make_log",
+        s(&[
+            "--poses",
+            "1000000000",
+            "--out",
+            f.dir.join("m.csv").to_str().unwrap(),
+        ]),
+        refused("--poses"),
+        None,
+    );
+    case(
+        "make_log 1e12 s".into(),
+        "make_log",
+        s(&[
+            "--style",
+            "still",
+            "--seconds",
+            "1e12",
+            "--out",
+            f.dir.join("m.csv").to_str().unwrap(),
+        ]),
+        refused("--seconds"),
+        None,
+    );
+    case(
+        "make_log into a missing directory".into(),
+        "make_log",
+        s(&["--out", f.dir.join("nowhere/m.csv").to_str().unwrap()]),
+        refused("does not exist"),
+        None,
+    );
+    case(
+        "--positions twelve".into(),
+        "calibrate",
+        s(&["--input", &six, "--positions", "twelve"]),
+        refused("built-in"),
+        None,
+    );
+    case(
+        "--columns ax,ax,ax".into(),
+        "calibrate",
+        s(&["--log", &log, "--columns", "ax,ax,ax"]),
+        refused("twice"),
+        None,
+    );
+    case(
+        "--rate 1e9".into(),
+        "calibrate",
+        s(&["--log", &log, "--rate", "1e9"]),
+        refused("50 kHz"),
+        None,
+    );
+    case(
+        "huge time".into(),
+        "calibrate",
+        s(&["--log", &f.get("huge_time")]),
+        refused("1.0000e308"),
+        None,
+    );
+    case(
+        "/dev/zero --log".into(),
+        "calibrate",
+        s(&["--log", "/dev/zero"]),
+        refused("NUL"),
+        None,
+    );
+    case(
+        "/dev/zero --input".into(),
+        "calibrate",
+        s(&["--input", "/dev/zero"]),
+        refused("NUL"),
+        None,
+    );
+    case(
+        "/dev/zero apply".into(),
+        "apply",
+        s(&["--calibration", "/dev/zero", "--input", &six]),
+        refused("NUL"),
+        None,
+    );
+    case(
+        "/dev/zero allan".into(),
+        "allan",
+        s(&["--input", "/dev/zero"]),
+        refused("NUL"),
+        None,
+    );
+    case(
+        "a 3 MiB line".into(),
+        "calibrate",
+        s(&["--log", &f.get("long_line")]),
+        refused("longer than"),
+        None,
+    );
+    case(
+        "apply takes --time-unit".into(),
+        "apply",
+        s(&[
+            "--calibration",
+            &f.get("cal_good"),
+            "--input",
+            &f.get("ms_log"),
+            "--time-column",
+            "time_ms",
+            "--time-unit",
+            "ms",
+        ]),
+        Expect::Ok,
+        None,
+    );
+    case(
+        "allan takes --time-unit".into(),
+        "allan",
+        s(&[
+            "--input",
+            &f.get("ms_log"),
+            "--time-column",
+            "time_ms",
+            "--time-unit",
+            "ms",
+            "--force",
+        ]),
+        Expect::Ok,
+        None,
+    );
+    case(
+        "the good log".into(),
+        "calibrate",
+        s(&[
+            "--log",
+            &log,
+            "--output",
+            f.dir.join("good-log.json").to_str().unwrap(),
+        ]),
+        Expect::Ok,
+        Some(f.dir.join("good-log.json")),
+    );
+    case(
+        "the MPU-9150 session".into(),
+        "calibrate",
+        s(&[
+            "--log",
+            &f.get("mpu9150"),
+            "--rate",
+            "100",
+            "--output",
+            f.dir.join("mpu.json").to_str().unwrap(),
+        ]),
+        Expect::Ok,
+        Some(f.dir.join("mpu.json")),
+    );
+    // Streams on standard input: a bad byte, a corrupt line, a time going back, a cut
+    // last line, a gap: the session keeps its poses and writes them.
+    let text = std::fs::read_to_string(f.get("log30")).unwrap();
+    let n = text.lines().count();
+    let streams: [(&str, String); 5] = [
+        ("latin-1 byte", replace_line(&text, n / 3, "0.5,0,\u{b0},1")),
+        ("corrupt line", replace_line(&text, n / 3, "0.5,0,")),
+        ("time going back", replace_line(&text, n / 3, "0.001,0,0,1")),
+        ("cut last line", text[..text.len() - 5].to_string()),
+        ("a NUL byte", replace_line(&text, n / 3, "0.5,\0,0,1")),
+    ];
+    for (name, body) in streams {
+        let input = write(
+            &f.dir,
+            &format!("stream-{}.csv", name.replace(' ', "-")),
+            body,
+        );
+        let o = f
+            .dir
+            .join(format!("stream-{}.json", name.replace(' ', "-")));
+        out.push(Case {
+            name: format!("--live - with {name}"),
+            program: "calibrate",
+            args: s(&["--live", "-", "--quiet", "--output", o.to_str().unwrap()]),
+            stdin: Some(input),
+            expect: Expect::Ok,
+            output: Some(o),
+        });
+    }
+    out
+}
+
+#[test]
+fn hostile_inputs_end_cleanly() {
+    let dir = std::env::temp_dir().join(format!("attack-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let files = fixtures(&dir);
+    let cases = cases(&files);
+    assert!(cases.len() >= 300, "{} cases", cases.len());
+    let failures: Vec<String> = cases
+        .par_iter()
+        .filter_map(|c| {
+            let out = run(c, &dir);
+            check(c, &out).err().map(|why| {
+                format!(
+                    "{} ({} {}): {why}\n  stderr: {}",
+                    c.name,
+                    c.program,
+                    c.args.join(" "),
+                    out.stderr
+                        .trim()
+                        .lines()
+                        .last()
+                        .unwrap_or("")
+                        .chars()
+                        .take(300)
+                        .collect::<String>()
+                )
+            })
+        })
+        .collect();
+    // No temporary file survives any case.
+    let leftovers: Vec<String> = walk(&dir)
+        .into_iter()
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(".tmp-"))
+        })
+        .map(|p| p.display().to_string())
+        .collect();
+    // `-` is standard output wherever a path is taken: no file of that name.
+    let dash = dir.join("-").exists();
+    let _ = std::io::stderr().flush();
+    assert!(
+        failures.is_empty() && leftovers.is_empty() && !dash,
+        "{} of {} cases failed:\n{}\nleft-over temporaries: {leftovers:?}\na file named '-': {dash}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(walk(&p));
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
