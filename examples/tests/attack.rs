@@ -169,7 +169,7 @@ fn plausible(path: &Path) -> Result<(), String> {
         .model()
         .map_err(|e| format!("written calibration: {e}"))?;
     let k = model.matrix();
-    if (0..3).any(|i| !(k[(i, i)] > 0.0)) {
+    if (0..3).any(|i| k[(i, i)].is_nan() || k[(i, i)] <= 0.0) {
         return Err(format!("written K has a diagonal <= 0: {k}"));
     }
     if file.extra.get("forced").is_some() {
