@@ -51,7 +51,11 @@ pub fn write_target(
     gravity: Option<f64>,
 ) -> Result<Option<String>, Box<dyn std::error::Error>> {
     let Some(format) = target.format else {
-        io::write_calibration_json(&target.path, file)?;
+        if target.path == "-" {
+            io::write_calibration(&mut std::io::stdout(), "standard output", file)?;
+        } else {
+            io::write_calibration_json(&target.path, file)?;
+        }
         return Ok(None);
     };
     let model = file.model()?;
@@ -63,7 +67,14 @@ pub fn write_target(
     let g = gravity.unwrap_or(format.default_gravity());
     let out = interop::export(&model, format, g, units)
         .map_err(|e| format!("{}={}: {e}", format.name(), target.path))?;
-    twelve_pos::io::write_file(&target.path, &out.text)?;
+    if target.path == "-" {
+        use std::io::Write as _;
+        std::io::stdout()
+            .write_all(out.text.as_bytes())
+            .map_err(|e| format!("standard output: {e}"))?;
+    } else {
+        twelve_pos::io::write_file(&target.path, &out.text)?;
+    }
     Ok(out
         .lost
         .map(|l| format!("warning: {} ({}): {}", target.path, format.name(), l.what)))
@@ -106,7 +117,7 @@ pub struct Args {
     #[arg(long)]
     pub from: String,
     /// Output as FORMAT=PATH (json, imu-tk, imucal, ardupilot, px4, c-header, rust);
-    /// repeatable.
+    /// repeatable; PATH `-` is standard output.
     #[arg(long, required = true)]
     pub to: Vec<String>,
     /// Gravity of the formats in m/s^2 (m/s^2 per g) [default: 9.81 for imucal, 9.80665
@@ -125,6 +136,13 @@ pub fn run(a: &Args, warn: &mut dyn std::io::Write) -> Result<(), Box<dyn std::e
         a.to.iter()
             .map(|t| parse_target(t))
             .collect::<Result<_, _>>()?;
+    // Before anything is written: no output on the input or on another output; `-` is
+    // standard output (once).
+    let outs: Vec<(&str, &str)> = targets.iter().map(|t| ("--to", t.path.as_str())).collect();
+    if targets.iter().filter(|t| t.path == "-").count() > 1 {
+        return Err("--to: standard output (-) given twice; one output can go there".into());
+    }
+    crate::outputs::check(&outs, &[from.path.as_str()], &["--to"])?;
     let file = read_target(&from, a.gravity)?;
     for t in &targets {
         if let Some(w) = write_target(&file, t, a.gravity)? {

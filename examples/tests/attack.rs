@@ -1228,6 +1228,53 @@ fn cases(f: &Files) -> Vec<Case> {
         Expect::Ok,
         Some(f.dir.join("mpu.json")),
     );
+    let cal = f.get("cal_good");
+    for (name, to, expect) in [
+        ("convert to -", vec![format!("c-header=-")], Expect::Ok),
+        ("convert json to -", vec![format!("json=-")], Expect::Ok),
+        (
+            "convert onto its input",
+            vec![format!("imu-tk={cal}")],
+            refused("also an input"),
+        ),
+        (
+            "convert twice to one file",
+            vec![format!("imu-tk={x}"), format!("rust={x}")],
+            refused("same file"),
+        ),
+        (
+            "convert twice to -",
+            vec!["rust=-".to_string(), "c-header=-".to_string()],
+            refused("twice"),
+        ),
+        (
+            "convert into a missing directory",
+            vec![format!("json={}", f.dir.join("nowhere/x.json").display())],
+            refused("does not exist"),
+        ),
+    ] {
+        let mut args = s(&["--from", &format!("json={cal}")]);
+        for t in to {
+            args.extend(["--to".to_string(), t]);
+        }
+        case(name.into(), "convert", args, expect, None);
+    }
+    for (flag, v) in [("--output", "-"), ("--plot", "-")] {
+        case(
+            format!("allan {flag} {v}"),
+            "allan",
+            s(&["--input", &f.get("still"), flag, v]),
+            refused(flag),
+            None,
+        );
+    }
+    case(
+        "apply --output -".into(),
+        "apply",
+        s(&["--calibration", &cal, "--input", &six, "--output", "-"]),
+        refused("--output"),
+        None,
+    );
     // Streams on standard input: a bad byte, a corrupt line, a time going back, a cut
     // last line, a gap: the session keeps its poses and writes them.
     let text = std::fs::read_to_string(f.get("log30")).unwrap();
