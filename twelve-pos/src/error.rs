@@ -64,6 +64,17 @@ pub enum Error {
         /// Number of positions the table has.
         expected: usize,
     },
+    /// More sample series than the table has positions: which series belong to which
+    /// position cannot be told.
+    #[error(
+        "{given} sample series for a table of {expected} positions: one series per table position, in order"
+    )]
+    ExtraPositions {
+        /// Number of series given.
+        given: usize,
+        /// Number of positions the table has.
+        expected: usize,
+    },
     /// A file's rows do not cover every position of the table.
     #[error(
         "{path}: position {position} of {expected} has no rows (the table in use has {expected} positions)"

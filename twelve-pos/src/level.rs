@@ -57,8 +57,8 @@ impl Level {
 /// else the last decimal digit the values carry (1 for integer counts).
 ///
 /// # Errors
-/// [`Error::MissingPosition`] when `samples` has fewer positions than the table (or more),
-/// [`Error::EmptyPosition`], [`Error::NonFinite`] (1-based position and sample), and the
+/// [`Error::MissingPosition`] when `samples` has fewer positions than the table,
+/// [`Error::ExtraPositions`] when it has more, [`Error::EmptyPosition`], [`Error::NonFinite`] (1-based position and sample), and the
 /// prefilter's own errors.
 ///
 /// # Example
@@ -105,13 +105,19 @@ pub fn levels_with_progress<P: Prefilter + ?Sized, S: AsRef<[Vector3<f64>]> + Sy
     table: Option<&PositionTable>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<Level>, Error> {
-    if let Some(t) = table
-        && samples.len() != t.len()
-    {
-        return Err(Error::MissingPosition {
-            position: samples.len().min(t.len()) + 1,
-            expected: t.len(),
-        });
+    if let Some(t) = table {
+        if samples.len() > t.len() {
+            return Err(Error::ExtraPositions {
+                given: samples.len(),
+                expected: t.len(),
+            });
+        }
+        if samples.len() < t.len() {
+            return Err(Error::MissingPosition {
+                position: samples.len() + 1,
+                expected: t.len(),
+            });
+        }
     }
     for (p, s) in samples.iter().enumerate() {
         validate_samples(p, s.as_ref())?;

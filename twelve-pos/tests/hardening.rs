@@ -268,3 +268,25 @@ fn a_window_longer_than_the_log_says_so() {
         assert!(e.to_string().contains("is longer than the log"), "{e}");
     }
 }
+
+/// Issue 19: more sample series than table positions has its own error (it was reported
+/// as position 7 of 6 "has no samples"); fewer still names the first missing position.
+#[test]
+fn more_series_than_positions_is_its_own_error() {
+    let table = PositionTable::classic_six();
+    let series = |n: usize| vec![vec![Vector3::new(0.0, 0.0, 1.0); 3]; n];
+    assert!(matches!(
+        levels(&Mean, &series(7), Some(&table)),
+        Err(Error::ExtraPositions {
+            given: 7,
+            expected: 6
+        })
+    ));
+    assert!(matches!(
+        levels(&Mean, &series(4), Some(&table)),
+        Err(Error::MissingPosition {
+            position: 5,
+            expected: 6
+        })
+    ));
+}

@@ -180,12 +180,14 @@ fn run_c(header: &str, main: &str) -> String {
 fn c_header_compiles_and_corrects_like_the_model() {
     let model = counts_model();
     let out = export(&model, Format::CHeader, G, "counts").unwrap();
-    assert!(
-        out.text.contains("f = K^-1 (A - b)")
-            || out
-                .text
-                .contains("accel_k_inv[i][j] * (A[j] - accel_bias[j])")
-    );
+    // The header states its convention: the model, the sign and the correction.
+    for stated in [
+        "Model A = b + K f",
+        "an upward axis reads +1 g",
+        "f[i] = sum_j accel_k_inv[i][j] * (A[j] - accel_bias[j])   (g)",
+    ] {
+        assert!(out.text.contains(stated), "{stated}");
+    }
     let a = readings(&model);
     let mut main = String::from(
         "#include <stdio.h>\n#include \"accel_calibration.h\"\nint main(void) {\n    double f[3];\n",
