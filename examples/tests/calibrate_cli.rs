@@ -826,3 +826,30 @@ fn static_poses_without_a_table_solve_orientation_free() {
     assert!((0..3).all(|k| off[k].abs() < 4.0 * sd[k]), "{off} vs {sd}");
     assert_eq!(file.norm_residuals_mg.len(), 18);
 }
+
+/// Issue 19: the library's one call (`session::LogCalibration`) is what `calibrate --log`
+/// computes: on a real MPU-9150 session, the same bias and matrix to the last bit, and
+/// the same intervals.
+#[test]
+fn the_library_call_is_the_program() {
+    let log = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../twelve-pos/tests/data/mpu9150-mikoff/imu2.log"
+    );
+    let out = write("lib-vs-cli.json", "");
+    run_with(&["--log", log, "--rate", "100", "--quiet", "--output", &out]).unwrap();
+    let cli = twelve_pos::io::read_calibration_json(&out).unwrap();
+    let format = twelve_pos::io::LogFormat::default().with_rate(100.0).unwrap();
+    let lib = twelve_pos::session::LogCalibration::default()
+        .run_file(log, &format)
+        .unwrap();
+    let file = lib.calibration.to_file();
+    assert_eq!(file.bias, cli.bias);
+    assert_eq!(file.matrix, cli.matrix);
+    let intervals = cli.extra["intervals"].as_array().unwrap();
+    assert_eq!(intervals.len(), lib.intervals.len());
+    for (j, iv) in intervals.iter().zip(&lib.intervals) {
+        assert_eq!(j["t_start"].as_f64().unwrap(), iv.t_start);
+        assert_eq!(j["samples"].as_u64().unwrap() as usize, iv.end - iv.start);
+    }
+}

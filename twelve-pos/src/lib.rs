@@ -27,6 +27,8 @@
 //!   [`detect`] on the whole log, constant memory).
 //! - [`noise`]: overlapping Allan deviation and the fitted noise terms of a still
 //!   recording ([`NoiseModel`](noise::NoiseModel)), for the detector and the RPF prefilter.
+//! - [`session`]: the main job in one call, a continuous log in and a checked calibration
+//!   out ([`LogCalibration`](session::LogCalibration): detect, reduce, solve, check).
 //! - `report` (feature `report`): the calibration report as SVG.
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
@@ -69,6 +71,7 @@ pub mod prefilter;
 pub mod quality;
 #[cfg(feature = "report")]
 pub mod report;
+pub mod session;
 mod setting;
 pub mod solver;
 pub mod validate;
