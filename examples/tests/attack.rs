@@ -759,85 +759,47 @@ fn cases(f: &Files) -> Vec<Case> {
     // The cases the issue lists, with their expected outcome.
     let log = f.get("log30");
     let six = f.get("six");
-    for method in ["least-squares", "ferraris", "paper"] {
+    // Static files that cannot give a calibration, through every solver and prefilter.
+    let static_refusals: [(&str, &[&str], &str); 10] = [
+        (
+            "same_noisy",
+            &["--method", "least-squares"],
+            "did not respond",
+        ),
+        ("same_noisy", &["--method", "ferraris"], "did not respond"),
+        ("same_noisy", &["--method", "paper"], "did not respond"),
+        ("same_orientation", &[], "did not respond"),
+        (
+            "same_orientation",
+            &["--method", "least-squares"],
+            "implausible",
+        ),
+        ("same_orientation", &["--method", "ferraris"], "implausible"),
+        ("same_orientation", &["--method", "paper"], "implausible"),
+        (
+            "same_orientation",
+            &["--prefilter", "median"],
+            "implausible",
+        ),
+        ("same_orientation", &["--prefilter", "rpf"], "implausible"),
+        (
+            "mislabelled",
+            &["--positions", "classic-six"],
+            "implausible",
+        ),
+    ];
+    for (fixture, extra, word) in static_refusals {
         let o = next_output();
+        let mut args = s(&["--input", &f.get(fixture), "--output", o.to_str().unwrap()]);
+        args.extend(s(extra));
         case(
-            format!("same orientation with noise, {method}"),
+            format!("{fixture} {}", extra.join(" ")),
             "calibrate",
-            s(&[
-                "--input",
-                &f.get("same_noisy"),
-                "--method",
-                method,
-                "--output",
-                o.to_str().unwrap(),
-            ]),
-            refused("did not respond"),
+            args,
+            refused(word),
             Some(o),
         );
     }
-    let o = next_output();
-    case(
-        "same orientation".into(),
-        "calibrate",
-        s(&[
-            "--input",
-            &f.get("same_orientation"),
-            "--output",
-            o.to_str().unwrap(),
-        ]),
-        refused("did not respond"),
-        Some(o),
-    );
-    for method in ["least-squares", "ferraris", "paper"] {
-        let o = next_output();
-        case(
-            format!("same orientation, {method}"),
-            "calibrate",
-            s(&[
-                "--input",
-                &f.get("same_orientation"),
-                "--method",
-                method,
-                "--output",
-                o.to_str().unwrap(),
-            ]),
-            refused("implausible"),
-            Some(o),
-        );
-    }
-    for prefilter in ["median", "rpf"] {
-        let o = next_output();
-        case(
-            format!("same orientation, {prefilter}"),
-            "calibrate",
-            s(&[
-                "--input",
-                &f.get("same_orientation"),
-                "--prefilter",
-                prefilter,
-                "--output",
-                o.to_str().unwrap(),
-            ]),
-            refused("implausible"),
-            Some(o),
-        );
-    }
-    let o = next_output();
-    case(
-        "mislabelled".into(),
-        "calibrate",
-        s(&[
-            "--input",
-            &f.get("mislabelled"),
-            "--positions",
-            "classic-six",
-            "--output",
-            o.to_str().unwrap(),
-        ]),
-        refused("implausible"),
-        Some(o),
-    );
     for p in ["2", "5", "10"] {
         case(
             format!("--particles {p}"),

@@ -839,7 +839,9 @@ fn the_library_call_is_the_program() {
     let out = write("lib-vs-cli.json", "");
     run_with(&["--log", log, "--rate", "100", "--quiet", "--output", &out]).unwrap();
     let cli = twelve_pos::io::read_calibration_json(&out).unwrap();
-    let format = twelve_pos::io::LogFormat::default().with_rate(100.0).unwrap();
+    let format = twelve_pos::io::LogFormat::default()
+        .with_rate(100.0)
+        .unwrap();
     let lib = twelve_pos::session::LogCalibration::default()
         .run_file(log, &format)
         .unwrap();
