@@ -854,4 +854,11 @@ fn the_library_call_is_the_program() {
         assert_eq!(j["t_start"].as_f64().unwrap(), iv.t_start);
         assert_eq!(j["samples"].as_u64().unwrap() as usize, iv.end - iv.start);
     }
+    // The intervals and levels serialise and read back unchanged.
+    let text = serde_json::to_string(&lib.intervals).unwrap();
+    let back: Vec<twelve_pos::detect::StillInterval> = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, lib.intervals);
+    let text = serde_json::to_string(&lib.levels).unwrap();
+    let back: Vec<twelve_pos::Level> = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, lib.levels);
 }

@@ -83,8 +83,9 @@ impl Default for Detector {
     }
 }
 
-/// One detected still interval.
-#[derive(Debug, Clone, PartialEq)]
+/// One detected still interval. Serialises with serde (the level's vectors as `[x, y, z]`),
+/// for a caller that stores or sends what was detected.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct StillInterval {
     /// First sample (0-based index into the log).

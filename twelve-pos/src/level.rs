@@ -5,8 +5,9 @@ use crate::{Error, PositionTable, prefilter::Prefilter};
 
 /// One static position reduced to a level: what solvers see.
 ///
-/// All vectors are per axis (x, y, z) in **sensor units**.
-#[derive(Debug, Clone, PartialEq)]
+/// All vectors are per axis (x, y, z) in **sensor units**. Serialises with serde (vectors
+/// as `[x, y, z]`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct Level {
     /// Ideal specific force in g (sensor frame) if the position is known, `None` for a
