@@ -8,20 +8,12 @@ use std::{
 };
 
 use rayon::prelude::*;
-use twelve_pos::{Calibration, PositionTable};
+use twelve_pos::{
+    Calibration, PositionTable,
+    acceptance::{Limits, Violation},
+};
 
 use crate::calibrate::{Args, Streams};
-
-/// Acceptance limits of a batch; `None` is not checked.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Limits {
-    /// Largest |b_i| / K_ii, g.
-    pub max_bias_g: Option<f64>,
-    /// Largest |K_ii / nominal_i - 1| (dimensionless).
-    pub max_scale_error: Option<f64>,
-    /// Largest predicted rms norm error over the sphere, mg (orientation-free fits).
-    pub max_norm_error_mg: Option<f64>,
-}
 
 /// One unit's outcome.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,53 +24,21 @@ pub struct Unit {
     pub result: Result<Calibration, String>,
 }
 
-/// The unit's figures checked against the limits: the violations, empty when it passes.
+/// The unit's figures checked against the limits ([`Limits::violations`]), each named
+/// with the option that set its limit; empty when it passes.
 pub fn violations(cal: &Calibration, nominal: &[f64; 3], limits: &Limits) -> Vec<String> {
-    let k = cal.model.matrix();
-    let b = cal.model.bias();
-    let mut out = Vec::new();
-    if let Some(max) = limits.max_bias_g {
-        for i in 0..3 {
-            let bias_g = b[i].abs() / k[(i, i)].abs();
-            if bias_g > max {
-                out.push(format!(
-                    "bias {} {:.4} g over --max-bias {max}",
-                    ["x", "y", "z"][i],
-                    bias_g
-                ));
-            }
-        }
-    }
-    if let Some(max) = limits.max_scale_error {
-        for i in 0..3 {
-            let err = k[(i, i)] / nominal[i] - 1.0;
-            if err.abs() > max {
-                out.push(format!(
-                    "scale {} {:+.4} off nominal {} over --max-scale-error {max}",
-                    ["x", "y", "z"][i],
-                    err,
-                    nominal[i]
-                ));
-            }
-        }
-    }
-    if let Some(max) = limits.max_norm_error_mg {
-        match predicted_norm_error_mg(cal) {
-            Some(e) if e > max => out.push(format!(
-                "predicted norm error {e:.3} mg over --max-norm-error-mg {max}"
-            )),
-            Some(_) => {}
-            None => out.push(format!(
-                "--max-norm-error-mg cannot be checked: method {} predicts no norm error (use logs, orientation-free)",
-                cal.method
-            )),
-        }
-    }
-    out
-}
-
-fn predicted_norm_error_mg(cal: &Calibration) -> Option<f64> {
-    cal.quality.as_ref().map(|q| q.predicted_norm_error.rms_mg)
+    limits
+        .violations(cal, nominal)
+        .iter()
+        .map(|v| {
+            let flag = match v {
+                Violation::Bias { .. } => "--max-bias",
+                Violation::Scale { .. } => "--max-scale-error",
+                _ => "--max-norm-error-mg",
+            };
+            format!("{v} ({flag})")
+        })
+        .collect()
 }
 
 /// The recordings of a batch: every `*.csv` in `dir`, sorted by name.
@@ -216,21 +176,12 @@ fn calibrate_unit(
 /// The nominal scale per axis: `--nominal-scale`, else the median over the units that
 /// calibrated (units of one batch are one part type).
 fn nominal_scale(args: &Args, units: &[Unit]) -> [f64; 3] {
-    if let Some(s) = args.nominal_scale {
-        return [s; 3];
+    match args.nominal_scale {
+        Some(s) => [s; 3],
+        None => twelve_pos::acceptance::nominal_scale(
+            units.iter().filter_map(|u| u.result.as_ref().ok()),
+        ),
     }
-    std::array::from_fn(|i| {
-        let mut v: Vec<f64> = units
-            .iter()
-            .filter_map(|u| u.result.as_ref().ok())
-            .map(|c| c.model.matrix()[(i, i)])
-            .collect();
-        if v.is_empty() {
-            return f64::NAN;
-        }
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    })
 }
 
 /// Writes `summary.csv`; returns the number of failed units (error or out of limits).
@@ -289,7 +240,9 @@ fn write_summary(
                 for (i, j) in [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)] {
                     row.push(format!("{:?}", d.misalignment[(i, j)]));
                 }
-                row.push(predicted_norm_error_mg(cal).map_or(String::new(), |e| format!("{e:.4}")));
+                row.push(cal.quality.as_ref().map_or(String::new(), |q| {
+                    format!("{:.4}", q.predicted_norm_error.rms_mg)
+                }));
                 row.push(pass.to_string());
             }
         }

@@ -27,6 +27,8 @@
 //!   [`detect`] on the whole log, constant memory).
 //! - [`noise`]: overlapping Allan deviation and the fitted noise terms of a still
 //!   recording ([`NoiseModel`](noise::NoiseModel)), for the detector and the RPF prefilter.
+//! - [`acceptance`]: production limits ([`Limits`](acceptance::Limits)) and the
+//!   violations of a unit's calibration.
 //! - [`session`]: the main job in one call, a continuous log in and a checked calibration
 //!   out ([`LogCalibration`](session::LogCalibration): detect, reduce, solve, check).
 //! - `report` (feature `report`): the calibration report as SVG.
@@ -58,6 +60,7 @@
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]
 
+pub mod acceptance;
 mod calibration;
 pub mod detect;
 mod error;
