@@ -199,3 +199,102 @@ impl CalibrationFile {
 pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
     std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
+
+/// `writeln!` into a `String` (which cannot fail).
+macro_rules! w {
+    ($o:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($o, $($arg)*);
+    }};
+}
+
+impl Calibration {
+    /// The calibration as report lines: method, bias and `K` with their standard
+    /// deviations (in `units`, `K` in `units` per g), scale factors, chi-square, the fit
+    /// quality ([`FitQuality`](crate::quality::FitQuality)'s `Display`) and the largest
+    /// residuals; with `truth`, each bias beside its true value and the largest `K` error.
+    /// What `calibrate` prints; `Display` is `text("sensor units", None)`.
+    pub fn text(&self, units: &str, truth: Option<&ErrorModel>) -> String {
+        let mut o = String::new();
+        w!(o, "method: {}", self.method);
+        let b = self.model.bias();
+        let bs = self.bias_std;
+        w!(o, "bias b ({units}):");
+        for i in 0..3 {
+            let std = bs.map_or(String::new(), |s| format!(" +- {:.2e}", s[i]));
+            let t = truth.map_or(String::new(), |t| {
+                format!(
+                    "   truth {:+.6}  error {:+.2e}",
+                    t.bias()[i],
+                    b[i] - t.bias()[i]
+                )
+            });
+            w!(o, "  {}: {:+.6}{std}{t}", ['x', 'y', 'z'][i], b[i]);
+        }
+        w!(o, "matrix K ({units} per g), row i = axis i:");
+        for i in 0..3 {
+            let row: Vec<String> = (0..3)
+                .map(|j| {
+                    let std = self
+                        .matrix_std
+                        .map_or(String::new(), |s| format!(" +- {:.1e}", s[(i, j)]));
+                    format!("{:+.6}{std}", self.model.matrix()[(i, j)])
+                })
+                .collect();
+            w!(o, "  [{}]", row.join(", "));
+        }
+        if let Some(t) = truth {
+            let err = (self.model.matrix() - t.matrix()).abs().max();
+            w!(o, "  largest |K - K_true| = {err:.2e} {units} per g");
+        }
+        let d = self.model.decompose();
+        w!(
+            o,
+            "scale factors ({units} per g): {:.6} {:.6} {:.6}",
+            d.scale.x,
+            d.scale.y,
+            d.scale.z
+        );
+        if let Some(c) = self.chi2_reduced {
+            w!(
+                o,
+                "reduced chi-square per axis: {:.2} {:.2} {:.2}",
+                c.x,
+                c.y,
+                c.z
+            );
+        }
+        if let Some(q) = &self.quality {
+            o.push_str(&q.to_string());
+        }
+        if !self.norm_residuals.is_empty() {
+            let worst = self
+                .norm_residuals
+                .iter()
+                .map(|r| r.abs())
+                .fold(0.0, f64::max);
+            w!(
+                o,
+                "largest norm residual: {:.3} mg ({} poses, {} degrees of freedom: with few poses this says little; see the leave-one-out figures)",
+                worst * 1e3,
+                self.norm_residuals.len(),
+                self.quality.as_ref().map_or(0, |q| q.dof)
+            );
+        }
+        if !self.residuals.is_empty() {
+            let worst = self
+                .residuals
+                .iter()
+                .map(|r| r.abs().max())
+                .fold(0.0, f64::max);
+            w!(o, "largest residual: {worst:.3e} {units}");
+        }
+        o
+    }
+}
+
+impl std::fmt::Display for Calibration {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text("sensor units", None))
+    }
+}

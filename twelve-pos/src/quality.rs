@@ -471,3 +471,103 @@ pub(crate) fn advice_for(name: &str) -> String {
 pub(crate) fn cov_rows(c: &Cov) -> [[f64; 9]; 9] {
     std::array::from_fn(|i| std::array::from_fn(|j| c[(i, j)]))
 }
+
+/// `writeln!` into a `String` (which cannot fail).
+macro_rules! w {
+    ($o:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($o, $($arg)*);
+    }};
+}
+
+impl std::fmt::Display for FitQuality {
+    /// Report lines: model, noise scale and its source, extra per-pose error, the
+    /// parameter table with units, the predicted norm error and the model choice.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut o = String::new();
+
+        let source = match self.noise_source {
+            NoiseSource::WithinPose if self.extra_pose_sd_mg > 0.0 => {
+                "within-pose scatter and the extra error per pose below"
+            }
+            NoiseSource::WithinPose => "within-pose scatter (residuals consistent with it)",
+            NoiseSource::Residuals => "residuals (larger than the within-pose scatter allows)",
+        };
+        w!(
+            o,
+            "model {} ({} poses, {} dof, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
+            self.model_label(),
+            self.poses,
+            self.dof,
+            self.chi2,
+            self.noise_scale
+        );
+        if self.extra_pose_sd_mg > 0.0 {
+            w!(
+                o,
+                "extra error per pose {:.3} mg beyond its within-pose scatter (settling, temperature, the hand, model misfit), in the weights and every stated error",
+                self.extra_pose_sd_mg
+            );
+        }
+        w!(o, "parameters (lower-triangular frame):");
+        for p in &self.parameters {
+            if p.fitted {
+                w!(
+                    o,
+                    "  {:15} {:+.6e} +- {:.2e} {:20} ({:.3} mg at 1 g)",
+                    p.name,
+                    p.value,
+                    p.std,
+                    p.unit,
+                    p.std_g * 1e3
+                );
+            } else {
+                w!(
+                    o,
+                    "  {:15} not fitted (model {})",
+                    p.name,
+                    self.model.name()
+                );
+            }
+        }
+        let e = &self.predicted_norm_error;
+        w!(
+            o,
+            "predicted norm error over the sphere (1 sigma, from the parameter covariance): rms {:.3} mg, largest {:.3} mg towards ({:+.2}, {:+.2}, {:+.2})",
+            e.rms_mg,
+            e.max_mg,
+            e.worst_direction[0],
+            e.worst_direction[1],
+            e.worst_direction[2]
+        );
+        if let Some(choice) = &self.model_choice {
+            w!(
+                o,
+                "model choice (auto, by the evidence): {}",
+                choice.label()
+            );
+            for c in &choice.candidates {
+                let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
+                let e = c
+                    .log_evidence
+                    .map_or(String::new(), |e| format!(", log-evidence {e:.1}"));
+                w!(
+                    o,
+                    "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{e}{}",
+                    c.label(),
+                    f(c.loo_rms_mg),
+                    f(c.predicted_rms_mg),
+                    f(c.score_mg),
+                    c.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
+                );
+            }
+            if choice.chosen == NormModel::Scale {
+                w!(
+                    o,
+                    "  note: the scale model's predicted figure leaves out the cross-axis terms it does not fit; its leave-one-out figure includes them at the recorded poses"
+                );
+            }
+        }
+        f.write_str(&o)
+    }
+}

@@ -57,6 +57,9 @@ pub struct LogCalibrated {
 /// assert!((out.calibration.model.bias() - truth.bias()).norm() < 2e-3);
 /// let q = out.calibration.quality.as_ref().unwrap();
 /// assert!(q.predicted_norm_error.rms_mg < 1.0);
+/// // What `calibrate` prints: bias and K with their sds, the quality, the model choice.
+/// let text = out.calibration.to_string();
+/// assert!(text.contains("bias b (sensor units):") && text.contains("model choice"));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct LogCalibration<'a> {
