@@ -680,47 +680,14 @@ fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
     Ok(levels_with_progress(prefilter, samples, table, &progress)?)
 }
 
-/// Times the configured RPF on a short probe (one axis, at most 20000 particles) and
-/// scales it to the whole job over the worker threads. The per-sample cost is the
-/// difference between a 250- and a 50-sample run over the 200 extra samples: the first
-/// samples of a series resample far more often than the rest (with a constant level,
-/// resampling happens at roughly doubling sample counts), so timing them alone
-/// overestimated a long run by 1.5x.
+/// The RPF prefilter's time on `samples` with the command line's settings
+/// ([`RpfPrefilter::estimate_duration`]).
 fn estimate_rpf_time<S: AsRef<[Vector3<f64>]>>(
     args: &Args,
     samples: &[S],
 ) -> Result<Duration, Box<dyn std::error::Error>> {
     let particles = args.particles.unwrap_or(1000);
-    let probe_particles = particles.min(20_000);
-    let Some(first) = samples.iter().map(AsRef::as_ref).find(|s| !s.is_empty()) else {
-        return Ok(Duration::ZERO);
-    };
-    // One axis on this thread; the full run filters three axes per position and keeps
-    // every worker thread busy with them.
-    let long: Vec<f64> = first.iter().take(250).map(|a| a.x).collect();
-    let short = &long[..long.len().min(50)];
-    let pf = rpf_prefilter_with(args, probe_particles)?;
-    let time = |z: &[f64]| -> Result<f64, twelve_pos::Error> {
-        let t0 = Instant::now();
-        pf.filter_series(0, 0, z)?;
-        Ok(t0.elapsed().as_secs_f64())
-    };
-    let t_short = time(short)?;
-    let per_sample = if long.len() > short.len() {
-        let t_long = time(&long)?;
-        // Timer noise can make the difference tiny or negative: not below a tenth of the
-        // short run's average.
-        ((t_long - t_short) / (long.len() - short.len()) as f64)
-            .max(0.1 * t_short / short.len() as f64)
-    } else {
-        t_short / short.len() as f64
-    };
-    let threads = rayon::current_num_threads().max(1) as f64;
-    let total: usize = samples.iter().map(|s| s.as_ref().len()).sum();
-    let scale = (particles as f64 / probe_particles as f64) * total as f64;
-    Ok(Duration::from_secs_f64(
-        (3.0 * per_sample * scale / threads).min(1e12),
-    ))
+    Ok(rpf_prefilter_with(args, particles)?.estimate_duration(samples)?)
 }
 
 /// "3.2 s", "4 min", "2.5 h".

@@ -156,6 +156,72 @@ impl RpfPrefilter {
         Ok(self)
     }
 
+    /// Number of particles.
+    pub fn particles(&self) -> usize {
+        self.config.particles()
+    }
+
+    /// How long [`levels`](crate::levels) with this prefilter would take on `samples`
+    /// (one series per position) on this machine, over rayon's worker threads, measured by
+    /// filtering a probe of the first non-empty series (its first 50 and 250 samples of
+    /// x, at most 20000 particles) and scaling by samples, particles and threads. A
+    /// long job can then be refused or announced before it starts. The per-sample cost is
+    /// the difference of the two probes over their 200 extra samples: the first samples
+    /// of a series resample far more often than the rest, so timing them alone
+    /// overestimated a long run by 1.5x. A measurement, so it varies from call to call
+    /// (on this project's machine: 36 s estimated for 12 x 1e6 samples that took 42 s,
+    /// see the README).
+    ///
+    /// # Errors
+    /// The filter's, as [`filter_series`](Self::filter_series).
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::Vector3;
+    /// use twelve_pos::prefilter::RpfPrefilter;
+    /// let series = vec![vec![Vector3::new(0.0, 0.0, 1.0); 500]; 12];
+    /// let d = RpfPrefilter::default().estimate_duration(&series)?;
+    /// assert!(d.as_secs_f64() > 0.0);
+    /// # Ok::<(), twelve_pos::Error>(())
+    /// ```
+    pub fn estimate_duration<S: AsRef<[Vector3<f64>]>>(
+        &self,
+        samples: &[S],
+    ) -> Result<std::time::Duration, Error> {
+        use std::time::{Duration, Instant};
+        let particles = self.particles();
+        let probe_particles = particles.min(20_000);
+        let Some(first) = samples.iter().map(AsRef::as_ref).find(|s| !s.is_empty()) else {
+            return Ok(Duration::ZERO);
+        };
+        // One axis on this thread; the full run filters three axes per position and keeps
+        // every worker thread busy with them.
+        let long: Vec<f64> = first.iter().take(250).map(|a| a.x).collect();
+        let short = &long[..long.len().min(50)];
+        let probe = self.clone().with_particles(probe_particles)?;
+        let time = |z: &[f64]| -> Result<f64, Error> {
+            let t0 = Instant::now();
+            probe.filter_series(0, 0, z)?;
+            Ok(t0.elapsed().as_secs_f64())
+        };
+        let t_short = time(short)?;
+        let per_sample = if long.len() > short.len() {
+            let t_long = time(&long)?;
+            // Timer noise can make the difference tiny or negative: not below a tenth of
+            // the short run's average.
+            ((t_long - t_short) / (long.len() - short.len()) as f64)
+                .max(0.1 * t_short / short.len() as f64)
+        } else {
+            t_short / short.len() as f64
+        };
+        let threads = rayon::current_num_threads().max(1) as f64;
+        let total: usize = samples.iter().map(|s| s.as_ref().len()).sum();
+        let scale = (particles as f64 / probe_particles as f64) * total as f64;
+        Ok(Duration::from_secs_f64(
+            (3.0 * per_sample * scale / threads).min(1e12),
+        ))
+    }
+
     /// Regularisation kernel (default Gaussian).
     pub fn with_kernel(mut self, kernel: KernelKind) -> Self {
         self.kernel = kernel;
