@@ -593,18 +593,20 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
 }
 
 pub(crate) fn position_table(args: &Args) -> Result<PositionTable, Box<dyn std::error::Error>> {
-    Ok(match args.positions.as_deref() {
-        None | Some("paper-twelve") => PositionTable::paper_twelve(),
-        Some("classic-six") => PositionTable::classic_six(),
-        Some("cube-26") => PositionTable::cube_26(),
-        Some(path) if !std::path::Path::new(path).exists() => {
-            return Err(format!(
-                "--positions {path}: neither a table file (no such file) nor a built-in table (paper-twelve, classic-six, cube-26)"
-            )
-            .into());
-        }
-        Some(path) => io::read_positions_csv(path)?,
-    })
+    let Some(name) = args.positions.as_deref() else {
+        return Ok(PositionTable::paper_twelve());
+    };
+    if let Some(table) = PositionTable::built_in(name) {
+        return Ok(table);
+    }
+    if !std::path::Path::new(name).exists() {
+        return Err(format!(
+            "--positions {name}: neither a table file (no such file) nor a built-in table ({})",
+            PositionTable::BUILT_IN.join(", ")
+        )
+        .into());
+    }
+    Ok(io::read_positions_csv(name)?)
 }
 
 pub(crate) fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twelve_pos::Error> {

@@ -561,3 +561,19 @@ fn rust_snippet(b: &Vector3<f64>, k_inv: &Matrix3<f64>, units: &str) -> String {
         arrays("f32"),
     )
 }
+
+impl std::fmt::Display for Format {
+    /// The command-line name ([`Format::name`]).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Format {
+    type Err = Error;
+
+    /// [`Format::from_name`]: `"imu-tk".parse::<Format>()`.
+    fn from_str(s: &str) -> Result<Self, Error> {
+        Self::from_name(s)
+    }
+}

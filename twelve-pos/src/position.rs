@@ -83,6 +83,26 @@ impl PositionTable {
         })
     }
 
+    /// The built-in tables' names: `paper-twelve`, `classic-six`, `cube-26`.
+    pub const BUILT_IN: [&'static str; 3] = ["paper-twelve", "classic-six", "cube-26"];
+
+    /// A built-in table by name ([`Self::BUILT_IN`], any case), `None` for another name.
+    ///
+    /// # Example
+    /// ```
+    /// let t = twelve_pos::PositionTable::built_in("classic-six").unwrap();
+    /// assert_eq!(t.len(), 6);
+    /// assert!(twelve_pos::PositionTable::built_in("twelve").is_none());
+    /// ```
+    pub fn built_in(name: &str) -> Option<Self> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "paper-twelve" => Some(Self::paper_twelve()),
+            "classic-six" => Some(Self::classic_six()),
+            "cube-26" => Some(Self::cube_26()),
+            _ => None,
+        }
+    }
+
     /// The paper's twelve positions (Table 2), as specific force: `f_p = -(gravity row)`.
     ///
     /// Positions 1, 3, 5, 7, 9, 11 form the paper's first group (+z, -z, +y, -y, +x, -x),

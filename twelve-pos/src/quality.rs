@@ -571,3 +571,25 @@ impl std::fmt::Display for FitQuality {
         f.write_str(&o)
     }
 }
+
+impl std::fmt::Display for NormModel {
+    /// `full` or `scale` ([`NormModel::name`]).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for NormModel {
+    type Err = crate::Error;
+
+    /// `full` or `scale`, any case.
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
+        [NormModel::Full, NormModel::Scale]
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| crate::Error::InvalidFormat {
+                name: s.to_string(),
+                known: "full, scale".into(),
+            })
+    }
+}

@@ -316,3 +316,25 @@ proptest! {
         }
     }
 }
+
+/// Issue 19: formats, norm models and built-in tables by name, as a caller parses them
+/// from its own configuration: `Display` and `FromStr` round trip, case-insensitive;
+/// an unknown name lists the known ones.
+#[test]
+fn names_parse_and_print() {
+    for f in Format::ALL {
+        assert_eq!(f.to_string().parse::<Format>().unwrap(), f);
+        assert_eq!(f.to_string().to_uppercase().parse::<Format>().unwrap(), f);
+    }
+    let e = "imu_tk".parse::<Format>().unwrap_err().to_string();
+    assert!(e.contains("imu-tk") && e.contains("c-header"), "{e}");
+    use twelve_pos::quality::NormModel;
+    for m in [NormModel::Full, NormModel::Scale] {
+        assert_eq!(m.to_string().parse::<NormModel>().unwrap(), m);
+    }
+    assert!("auto".parse::<NormModel>().is_err());
+    for name in twelve_pos::PositionTable::BUILT_IN {
+        let t = twelve_pos::PositionTable::built_in(name).unwrap();
+        assert_eq!(t.name(), name);
+    }
+}
