@@ -19,6 +19,7 @@ use twelve_pos::{
     io, levels_with_progress,
     prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
     quality::NormModel,
+    session::{LogCalibrated, LogCalibration},
     solver::{Ferraris, LeastSquares, ModelSelection, OrientationFree, Paper, Solver},
 };
 
@@ -635,9 +636,8 @@ fn prefilter(args: &Args) -> Result<Box<dyn Prefilter>, Box<dyn std::error::Erro
     })
 }
 
-/// The levels of `samples`, with the RPF prefilter's running time estimated first:
-/// refused above [`MAX_PREFILTER_TIME`] (unless `--force`), announced with progress
-/// lines above 10 s.
+/// The levels of `samples`, with the RPF prefilter's running time estimated first
+/// ([`rpf_gate`]) and progress lines when it is long.
 fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
     args: &Args,
     prefilter: &dyn Prefilter,
@@ -645,31 +645,48 @@ fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
     table: Option<&PositionTable>,
     streams: &Streams,
 ) -> Result<Vec<Level>, Box<dyn std::error::Error>> {
-    let mut show_progress = false;
-    if args.prefilter == PrefilterKind::Rpf {
-        let estimate = estimate_rpf_time(args, samples)?;
-        if estimate > MAX_PREFILTER_TIME && !args.force {
-            return Err(format!(
-                "the RPF prefilter with {} particles would take about {} on this machine; use fewer particles (the default 1000 reaches the noise limit at these lengths, see the README) or --force",
-                args.particles.unwrap_or(1000),
-                human(estimate)
-            )
-            .into());
-        }
-        if estimate > SLOW_PREFILTER {
-            streams.warn(&format!(
-                "RPF prefilter: {} positions, estimated {}",
-                samples.len(),
-                human(estimate)
-            ));
-            show_progress = streams.progress;
-        }
+    let progress = progress_lines(rpf_gate(args, samples, streams)?);
+    Ok(levels_with_progress(prefilter, samples, table, &progress)?)
+}
+
+/// The RPF prefilter's running time estimated before it runs: refused above
+/// [`MAX_PREFILTER_TIME`] (unless `--force`), announced above 10 s. Returns whether to
+/// print progress lines.
+fn rpf_gate<S: AsRef<[Vector3<f64>]>>(
+    args: &Args,
+    samples: &[S],
+    streams: &Streams,
+) -> Result<bool, Box<dyn std::error::Error>> {
+    if args.prefilter != PrefilterKind::Rpf {
+        return Ok(false);
     }
+    let estimate = estimate_rpf_time(args, samples)?;
+    if estimate > MAX_PREFILTER_TIME && !args.force {
+        return Err(format!(
+            "the RPF prefilter with {} particles would take about {} on this machine; use fewer particles (the default 1000 reaches the noise limit at these lengths, see the README) or --force",
+            args.particles.unwrap_or(1000),
+            human(estimate)
+        )
+        .into());
+    }
+    if estimate > SLOW_PREFILTER {
+        streams.warn(&format!(
+            "RPF prefilter: {} positions, estimated {}",
+            samples.len(),
+            human(estimate)
+        ));
+        return Ok(streams.progress);
+    }
+    Ok(false)
+}
+
+/// Progress lines with elapsed and remaining time, when `show`. Called from the worker
+/// threads: straight to the process' stderr, which is where progress was asked for (a
+/// terminal).
+fn progress_lines(show: bool) -> impl Fn(usize, usize) + Sync {
     let start = Instant::now();
-    // Called from the worker threads: straight to the process' stderr, which is where
-    // progress was asked for (a terminal).
-    let progress = |done: usize, total: usize| {
-        if show_progress {
+    move |done: usize, total: usize| {
+        if show {
             let t = start.elapsed();
             let left = t.mul_f64((total - done) as f64 / done as f64);
             eprintln!(
@@ -678,8 +695,7 @@ fn solve_levels<S: AsRef<[Vector3<f64>]> + Sync>(
                 human(left)
             );
         }
-    };
-    Ok(levels_with_progress(prefilter, samples, table, &progress)?)
+    }
 }
 
 /// The RPF prefilter's time on `samples` with the command line's settings
@@ -730,10 +746,21 @@ fn from_log(
         .iter()
         .map(|iv| &log.samples[iv.start..iv.end])
         .collect();
-    let lv = solve_levels(args, prefilter, &series, None, report)?;
-    let cal = solver
-        .solve(&lv)
-        .map_err(|e| format!("{path}: {} still intervals detected: {e}", found.len()))?;
+    let progress = progress_lines(rpf_gate(args, &series, report)?);
+    let detected = found.len();
+    // The library's steps after detection (plausibility is `accept`'s, with --force).
+    let LogCalibrated {
+        calibration: cal,
+        intervals: found,
+        levels: lv,
+        ..
+    } = LogCalibration::default()
+        .with_prefilter(prefilter)
+        .with_solver(solver)
+        .with_plausibility_check(false)
+        .with_progress(&progress)
+        .solve(&log, found)
+        .map_err(|e| format!("{path}: {detected} still intervals detected: {e}"))?;
     accept(args, &cal, path, report)?;
     report.say(&format!(
         "{path}: {} samples, {} still intervals detected, prefilter {}",

@@ -46,6 +46,18 @@ pub trait Prefilter: Sync {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Mean;
 
+/// A borrowed prefilter is one (so a `&dyn Prefilter` can be handed to what takes
+/// `impl Prefilter`, such as [`LogCalibration`](crate::session::LogCalibration)).
+impl<P: Prefilter + ?Sized> Prefilter for &P {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
+        (**self).estimate(key, samples)
+    }
+}
+
 impl Prefilter for Mean {
     fn name(&self) -> &'static str {
         "mean"

@@ -53,6 +53,18 @@ pub trait Solver {
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error>;
 }
 
+/// A borrowed solver is one (see the [`Prefilter`](crate::prefilter::Prefilter) impl of
+/// the same kind).
+impl<S: Solver + ?Sized> Solver for &S {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
+        (**self).solve(levels)
+    }
+}
+
 /// Residuals `mean - (b + K f_ref)` for levels that have a reference.
 pub(crate) fn reference_residuals(
     model: &accel_model::ErrorModel,
