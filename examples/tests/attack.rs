@@ -260,31 +260,19 @@ fn fixtures(dir: &Path) -> Files {
     add("latin1_cell", write(dir, "latin1_cell.csv", bad_byte));
     add("crlf", write(dir, "crlf.csv", text.replace('\n', "\r\n")));
     add("bom", write(dir, "bom.csv", format!("\u{feff}{text}")));
-    add(
-        "nan_cell",
-        write(dir, "nan.csv", replace_line(&text, 9, "0.09,NaN,0,1")),
-    );
-    add(
-        "inf_cell",
-        write(dir, "inf.csv", replace_line(&text, 9, "0.09,0,inf,1")),
-    );
-    add(
-        "huge_cell",
-        write(dir, "huge.csv", replace_line(&text, 9, "0.09,0,0,1e308")),
-    );
-    add(
-        "text_cell",
-        write(dir, "text.csv", replace_line(&text, 9, "0.09,0,abc,1")),
-    );
-    add(
-        "short_row",
-        write(dir, "short.csv", replace_line(&text, 9, "0.09,0,0")),
-    );
+    // One damaged line in the good log: (name, file, line after the header, new text).
+    let damaged: [(&'static str, &str, usize, &str); 6] = [
+        ("nan_cell", "nan.csv", 9, "0.09,NaN,0,1"),
+        ("inf_cell", "inf.csv", 9, "0.09,0,inf,1"),
+        ("huge_cell", "huge.csv", 9, "0.09,0,0,1e308"),
+        ("text_cell", "text.csv", 9, "0.09,0,abc,1"),
+        ("short_row", "short.csv", 9, "0.09,0,0"),
+        ("back_time", "back.csv", n / 2, "0.5,0,0,1"),
+    ];
+    for (name, file, line, with) in damaged {
+        add(name, write(dir, file, replace_line(&text, line, with)));
+    }
     add("cut_last", write(dir, "cut.csv", &text[..text.len() - 7]));
-    add(
-        "back_time",
-        write(dir, "back.csv", replace_line(&text, n / 2, "0.5,0,0,1")),
-    );
     add("dup_time", {
         let line = text.lines().nth(100).unwrap().to_string();
         write(dir, "dup.csv", replace_line(&text, 101, &line))
