@@ -144,12 +144,7 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     };
     let noise = twelve_pos::noise::characterise_with(&samples, rate, None, !a.force).map_err(
         |e| match e {
-            twelve_pos::Error::NotANoiseRecording { reason } if reason.contains("moved") => {
-                format!(
-                    "{}: not a usable noise recording: {reason} (or --force)",
-                    a.input
-                )
-            }
+            e @ twelve_pos::Error::NotStill { .. } => format!("{}: {e} (or --force)", a.input),
             e => format!("{}: {e}", a.input),
         },
     )?;

@@ -186,10 +186,19 @@ pub enum Error {
         given_hz: f64,
     },
     /// A recording given for noise characterisation cannot be analysed as one: too short
-    /// for three terms, an axis that never changes, or a sensor that moved.
+    /// for three terms, or an axis that never changes.
     #[error("not a usable noise recording: {reason}")]
     NotANoiseRecording {
         /// What was found and what to record instead.
+        reason: String,
+    },
+    /// A recording given for noise characterisation moved
+    /// ([`check_still`](crate::noise::check_still)); unlike
+    /// [`NotANoiseRecording`](Error::NotANoiseRecording) a caller who knows better may
+    /// analyse it anyway ([`characterise_with`](crate::noise::characterise_with)).
+    #[error("not a still recording: {reason}")]
+    NotStill {
+        /// When and by how much the sensor moved.
         reason: String,
     },
     /// An unknown or unsupported calibration format name.

@@ -263,7 +263,8 @@ fn interval(dev: f64, edf: f64) -> (f64, f64) {
 /// # Errors
 /// As [`overlapping_allan`]; [`Error::NotANoiseRecording`] for fewer than
 /// [`MIN_CLUSTER_TIMES`] cluster times (too short a recording to fit three terms), an
-/// axis that reads the same in every sample, or a sensor that moved ([`check_still`]).
+/// axis that reads the same in every sample; [`Error::NotStill`] for a sensor that moved
+/// ([`check_still`]).
 ///
 /// # Example
 /// ```
@@ -386,7 +387,7 @@ pub fn characterise_with(
 /// a "bias instability" of degrees).
 ///
 /// # Errors
-/// [`Error::NotANoiseRecording`] naming the time and the size of the first move.
+/// [`Error::NotStill`] naming the time and the size of the first move.
 ///
 /// # Example
 /// ```
@@ -429,7 +430,7 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
             .enumerate()
             .find(|(_, m)| (m[k] - median[k]).abs() > limit)
         {
-            return Err(Error::NotANoiseRecording {
+            return Err(Error::NotStill {
                 reason: format!(
                     "the sensor moved: axis {} averages {:.6e} over {:.2}-{:.2} s, {:.3e} from the recording's median {:.6e} (more than {:.3e}); an Allan analysis needs the sensor untouched from start to end (cut the recording to its still part)",
                     ['x', 'y', 'z'][k],

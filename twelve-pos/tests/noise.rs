@@ -310,7 +310,7 @@ fn an_unresolved_random_walk_is_null_with_a_bound() {
 /// Issue 18: what is not a noise recording is refused with its reason, not fitted into
 /// `N 0 +- 0` or all zeros: too few cluster times, an axis that never changes, a sensor
 /// that moved. Still recordings pass: an accelerometer (gravity on z, 2 mg white noise,
-/// a bias walk of 1 mg/sqrt(s), 100 times this file's other walk, wandering +-60 mg over
+/// a bias walk of 1 mg/sqrt(s), 100 times this file's other walk: 60 mg sd after
 /// the hour) and a gyroscope-like one (mean near zero, a walk of 0.1 mg/sqrt(s)).
 #[test]
 fn what_is_not_a_noise_recording_is_refused() {
@@ -347,7 +347,10 @@ fn what_is_not_a_noise_recording_is_refused() {
         *a = nalgebra::Vector3::new(a.x, c * a.y - s * a.z, s * a.y + c * a.z);
     }
     assert!(s > MAX_STILL_MOVE);
-    let why = reason(characterise(&moved, 100.0, None));
+    let why = match characterise(&moved, 100.0, None) {
+        Err(Error::NotStill { reason }) => reason,
+        other => panic!("expected NotStill, got {other:?}"),
+    };
     assert!(
         why.contains("moved") && why.contains("1800.00-1801.00 s"),
         "{why}"
