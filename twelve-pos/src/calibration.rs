@@ -200,14 +200,6 @@ pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
     std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
 
-/// `writeln!` into a `String` (which cannot fail).
-macro_rules! w {
-    ($o:expr, $($arg:tt)*) => {{
-        use std::fmt::Write as _;
-        let _ = writeln!($o, $($arg)*);
-    }};
-}
-
 impl Calibration {
     /// The calibration as report lines: method, bias and `K` with their standard
     /// deviations (in `units`, `K` in `units` per g), scale factors, chi-square, the fit

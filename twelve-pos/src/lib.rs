@@ -60,6 +60,15 @@
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]
 
+/// `writeln!` into a report `String` (which cannot fail); for the `Display` and text
+/// methods of every module below.
+macro_rules! w {
+    ($o:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($o, $($arg)*);
+    }};
+}
+
 pub mod acceptance;
 mod calibration;
 pub mod detect;

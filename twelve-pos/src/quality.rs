@@ -472,14 +472,6 @@ pub(crate) fn cov_rows(c: &Cov) -> [[f64; 9]; 9] {
     std::array::from_fn(|i| std::array::from_fn(|j| c[(i, j)]))
 }
 
-/// `writeln!` into a `String` (which cannot fail).
-macro_rules! w {
-    ($o:expr, $($arg:tt)*) => {{
-        use std::fmt::Write as _;
-        let _ = writeln!($o, $($arg)*);
-    }};
-}
-
 impl std::fmt::Display for FitQuality {
     /// Report lines: model, noise scale and its source, extra per-pose error, the
     /// parameter table with units, the predicted norm error and the model choice.
