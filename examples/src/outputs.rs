@@ -47,6 +47,11 @@ pub fn check(outputs: &[(&str, &str)], inputs: &[&str], stdout_ok: &[&str]) -> R
         if p.is_dir() {
             return Err(format!("{option} {path}: is a directory; give a file name"));
         }
+        // A device, FIFO or terminal (`/dev/null`, `/dev/stdout`) is written in place by
+        // `write_atomically`: no temporary is made beside it, and two outputs may share it.
+        if std::fs::metadata(p).is_ok_and(|m| !m.is_file()) {
+            continue;
+        }
         let dir = match p.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),

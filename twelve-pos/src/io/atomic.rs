@@ -4,6 +4,13 @@
 //! previous file and leaves no partial file behind (the temporary is removed when
 //! dropped). The `tempfile` crate makes the temporary; the rename is atomic on one file
 //! system, which "the same directory" guarantees.
+//!
+//! Two kinds of path are not replaced. A path that names something other than a regular
+//! file (a device such as `/dev/null` or `/dev/stdout`, a FIFO, a terminal) is written in
+//! place: renaming a regular file over it would replace the device, and a user who runs
+//! the program as root with `--output /dev/null` would turn the system's `/dev/null`
+//! into a regular file that collects everything later sent there. A symbolic link stays a
+//! link: the file it points to is the one replaced.
 
 use std::{
     io::{BufWriter, Write},
@@ -14,7 +21,8 @@ use crate::Error;
 
 /// Writes a file at `path` whole or not at all: `write` fills a buffered writer on a
 /// temporary file in `path`'s directory, which is then flushed, synced and renamed onto
-/// `path`.
+/// `path`. A device, FIFO or terminal at `path` is written in place instead, and a
+/// symbolic link is followed (see the module documentation).
 ///
 /// # Errors
 /// [`Error::Io`] naming `path` when the directory does not exist or is not writable, when
@@ -41,9 +49,20 @@ pub fn write_atomically(
     path: impl AsRef<Path>,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), Error> {
-    let path = path.as_ref();
-    let name = path.display().to_string();
+    let given = path.as_ref();
+    let name = given.display().to_string();
     let fail = |e: std::io::Error| super::io_error(&name, e);
+    if let Ok(m) = std::fs::metadata(given) {
+        if !m.is_file() && !m.is_dir() {
+            return write_in_place(given, write).map_err(fail);
+        }
+    }
+    // A link to an existing file: replace the file it points to and keep the link.
+    let resolved = match std::fs::symlink_metadata(given) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(given).ok(),
+        _ => None,
+    };
+    let path = resolved.as_deref().unwrap_or(given);
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -95,6 +114,18 @@ pub fn write_atomically(
     tmp.as_file().sync_all().map_err(fail)?;
     tmp.persist(path).map_err(|e| fail(e.error))?;
     Ok(())
+}
+
+/// Writes into an existing device, FIFO or terminal: there is no previous content to
+/// keep and no directory entry to replace.
+fn write_in_place(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let file = std::fs::OpenOptions::new().write(true).open(path)?;
+    let mut w = BufWriter::new(file);
+    write(&mut w)?;
+    w.flush()
 }
 
 /// [`write_atomically`] for bytes in memory.
