@@ -52,10 +52,8 @@ pub fn write_atomically(
     let given = path.as_ref();
     let name = given.display().to_string();
     let fail = |e: std::io::Error| super::io_error(&name, e);
-    if let Ok(m) = std::fs::metadata(given) {
-        if !m.is_file() && !m.is_dir() {
-            return write_in_place(given, write).map_err(fail);
-        }
+    if std::fs::metadata(given).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        return write_in_place(given, write).map_err(fail);
     }
     // A link to an existing file: replace the file it points to and keep the link.
     let resolved = match std::fs::symlink_metadata(given) {
