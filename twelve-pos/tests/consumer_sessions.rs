@@ -118,7 +118,10 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
             .iter()
             .find(|c| c.model == choice.chosen && c.cross_axis_prior_sd == choice.chosen_prior_sd)
             .unwrap();
-        loo_auto += chosen.score_mg.unwrap().powi(2);
+        loo_auto += chosen
+            .score_mg
+            .unwrap_or_else(|| panic!("seed {seed}: {chosen:?}"))
+            .powi(2);
         // The full model, where determined: coverage of its stated deviations.
         let Ok(full) = OrientationFree::default()
             .with_model(ModelSelection::Fixed(NormModel::Full))

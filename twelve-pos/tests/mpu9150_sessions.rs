@@ -87,3 +87,33 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
         "pooled held-out {chosen:.3} mg vs 9-parameter {nine:.3} mg"
     );
 }
+
+/// Short sessions, where a 6-or-9 choice is hardest: the first 12, 14 and 16 poses of
+/// each log (5-fold training sets of 9-13 poses). Against the better of the plain fits,
+/// chosen after the fact for each session, the automatic choice is on average (geometric
+/// mean) no worse, and never more than twice as bad. Measured: geometric mean 0.96, worst
+/// 1.62 (imu1, 14 poses); before prior candidates were allowed on 7-8 poses and the
+/// candidates' evidence shared one noise model, 1.12 and 6.09 (imu2, 12 poses).
+#[test]
+fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
+    let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
+    let scale = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Scale));
+    let mut ratios = Vec::new();
+    for k in 0..5 {
+        let all = poses(&session(k));
+        for n in [12, 14, 16] {
+            let lv = &all[..n];
+            let rms = |s: &OrientationFree| cross_validate(s, lv, 5).unwrap().rms_mg;
+            let best = rms(&full).min(rms(&scale));
+            ratios.push((k, n, rms(&OrientationFree::default()) / best));
+        }
+    }
+    let geo = (ratios.iter().map(|r| r.2.ln()).sum::<f64>() / ratios.len() as f64).exp();
+    assert!(geo <= 1.0, "geometric mean {geo:.3}: {ratios:.2?}");
+    for (k, n, r) in &ratios {
+        assert!(
+            *r <= 2.0,
+            "imu{k}, first {n} poses: {r:.2}x the better plain fit"
+        );
+    }
+}

@@ -37,11 +37,17 @@ pub enum ModelSelection {
     /// prior's width. Every candidate, the prior-free full model too, is also scored by
     /// its leave-one-pose-out and predicted rms norm errors (reported in
     /// [`ModelChoice`](crate::quality::ModelChoice); they choose only when the levels carry
-    /// no within-pose scatter, which the evidence needs). Measured: on the simulated
-    /// consumer sessions (no pose between x and y) 0.94 mg over the sphere, against 1.60 mg
-    /// for the former larger-of-the-two-scores rule and 3.56 mg for the plain full model;
-    /// on the five real 22-pose MPU-9150 sessions within 1 % of the plain full model
-    /// (README, section 4b). Needs one pose more than the scale model has parameters.
+    /// no within-pose scatter, which the evidence needs). Every candidate's evidence is
+    /// computed with one extra per-pose error, that of the most flexible fit (the plain
+    /// full model, else the widest prior), so that a model cannot hide its misfit in a
+    /// larger extra error of its own; the chosen candidate is then reported with its own.
+    /// A prior model needs the scale model's poses only (the prior stands in for three).
+    /// Measured: on the simulated consumer sessions (no pose between x and y) 0.97 mg over
+    /// the sphere, against 1.60 mg for the former larger-of-the-two-scores rule and 3.65 mg
+    /// for the plain full model; on the five real 22-pose MPU-9150 sessions within 1 % of
+    /// the plain full model, and on their first 12-16 poses 0.96x the better plain fit in
+    /// geometric mean, 1.62x at worst (README, section 4b). Needs one pose more than the
+    /// scale model has parameters.
     #[default]
     Auto,
     /// Fit this model.
@@ -546,21 +552,33 @@ fn weights(sigmas: &[f64]) -> Option<Vec<f64>> {
 /// weighted by the within-pose scatter. Returns the fit (converged or not: the caller
 /// checks the design first, since a degenerate design is the usual reason for
 /// non-convergence) and the weights (`None`: no within-pose scatter, unit weights).
+/// `fixed_extra`: the extra per-pose variance (g^2) to use instead of estimating it from
+/// the residuals (see [`with_extra_error`]); the automatic choice compares candidates
+/// under one shared noise model this way.
 fn fit_model(
     start: Theta,
     levels: &[Level],
     model: NormModel,
     max_iterations: usize,
     prior: Option<f64>,
+    fixed_extra: Option<f64>,
 ) -> Result<(Fit, Option<Vec<f64>>, f64), String> {
     let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
     let ones = vec![1.0; a.len()];
+    // The unweighted start has no prior; with fewer poses than the full model has
+    // parameters (a prior makes 7 or 8 enough) it would be undetermined, so it fits the
+    // scale model and the prior brings in the cross-axis terms below.
+    let start_model = if a.len() < model.parameters() {
+        NormModel::Scale
+    } else {
+        model
+    };
     // Unweighted residuals are in g: 1e-10 g per pose is below anything physical.
     let first = lm(
         start,
         &a,
         &ones,
-        model.free(),
+        start_model.free(),
         max_iterations,
         1e-20 * a.len() as f64,
         None,
@@ -570,6 +588,22 @@ fn fit_model(
     };
     if !first.converged {
         return Ok((first, Some(w), 0.0));
+    }
+    if let Some(tau2) = fixed_extra.filter(|t| *t > 0.0) {
+        let w: Vec<f64> = w
+            .iter()
+            .map(|w| 1.0 / (1.0 / (w * w) + tau2).sqrt())
+            .collect();
+        let fit = lm(
+            first.theta,
+            &a,
+            &w,
+            model.free(),
+            max_iterations,
+            1e-9,
+            prior,
+        )?;
+        return Ok((fit, Some(w), tau2));
     }
     // The prior is in units of the weighted cost (chi-square), so it joins here; the
     // unweighted start (residuals in g) is the prior-free fit.
@@ -582,7 +616,10 @@ fn fit_model(
         1e-9,
         prior,
     )?;
-    let dof = a.len().saturating_sub(model.parameters());
+    if fixed_extra.is_some() {
+        return Ok((fit, Some(w), 0.0));
+    }
+    let dof = a.len().saturating_sub(needed_poses(model, prior));
     with_extra_error(fit, w, dof, |theta, w| {
         lm(theta, &a, w, model.free(), max_iterations, 1e-9, prior)
     })
@@ -657,6 +694,16 @@ fn extra_variance(r: &[f64], sigmas: &[f64], dof: usize) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// The poses a fit needs: its parameters, less the three cross-axis terms when a prior
+/// determines them (the prior's pseudo-observations stand in for three poses; the
+/// degrees of freedom are `poses - needed_poses`).
+fn needed_poses(model: NormModel, prior: Option<f64>) -> usize {
+    match (model, prior) {
+        (NormModel::Full, Some(_)) => NormModel::Scale.parameters(),
+        _ => model.parameters(),
+    }
 }
 
 fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
@@ -741,26 +788,44 @@ impl OrientationFree {
         model: NormModel,
         prior: Option<f64>,
     ) -> Result<Calibration, Error> {
+        self.solve_with_extra(levels, model, prior, None)
+    }
+
+    /// [`Self::solve_with_prior`] with the extra per-pose variance (g^2) fixed instead of
+    /// estimated (`None`: estimated).
+    fn solve_with_extra(
+        &self,
+        levels: &[Level],
+        model: NormModel,
+        prior: Option<f64>,
+        fixed_extra: Option<f64>,
+    ) -> Result<Calibration, Error> {
         let prior = prior.filter(|_| model == NormModel::Full);
         let p = levels.len();
         let n_par = model.parameters();
-        if p < n_par {
-            return Err(too_few(model, n_par, p));
+        let needed = needed_poses(model, prior);
+        if p < needed {
+            return Err(too_few(model, needed, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w, extra) =
-            fit_model(initial_guess(&a), levels, model, self.max_iterations, prior).map_err(
-                |reason| Error::SolverFailed {
-                    solver: "orientation-free",
-                    reason,
-                },
-            )?;
+        let (fit, w, extra) = fit_model(
+            initial_guess(&a),
+            levels,
+            model,
+            self.max_iterations,
+            prior,
+            fixed_extra,
+        )
+        .map_err(|reason| Error::SolverFailed {
+            solver: "orientation-free",
+            reason,
+        })?;
         let theta = fit.theta;
-        let dof = p - n_par;
         let unit = vec![1.0; p];
         let wv = w.as_deref().unwrap_or(&unit);
         // Without within-pose weights the prior was not applied (its scale is chi-square).
         let prior = prior.filter(|_| w.is_some());
+        let dof = p.saturating_sub(needed_poses(model, prior));
         let known = prior_information(&fit.theta, prior);
         let (cond, inv) = information_with(&fit.jac, wv, model.free(), &known, 1.0);
         // Directions for messages (the spread of the poses under the fitted parameters).
@@ -853,11 +918,9 @@ impl OrientationFree {
     /// warm-started from the fit to all poses. `Err` says why it cannot be computed.
     fn loo_mg(&self, levels: &[Level], c: Candidate, all: &Theta) -> Result<Vec<f64>, String> {
         let p = levels.len();
-        if p < c.model.parameters() + 1 {
-            return Err(format!(
-                "needs {} poses to leave one out, got {p}",
-                c.model.parameters() + 1
-            ));
+        let needed = needed_poses(c.model, c.prior) + 1;
+        if p < needed {
+            return Err(format!("needs {needed} poses to leave one out, got {p}"));
         }
         if p > EXACT_LOO_MAX_POSES {
             return self.loo_mg_linearised(levels, c, all);
@@ -870,7 +933,7 @@ impl OrientationFree {
                 .filter(|(k, _)| *k != i)
                 .map(|(_, l)| l.clone())
                 .collect();
-            let (fit, w, _) = fit_model(*all, &rest, c.model, self.max_iterations, c.prior)
+            let (fit, w, _) = fit_model(*all, &rest, c.model, self.max_iterations, c.prior, None)
                 .map_err(|e| format!("without pose {}: {e}", i + 1))?;
             if !fit.converged {
                 return Err(format!(
@@ -899,7 +962,7 @@ impl OrientationFree {
         c: Candidate,
         all: &Theta,
     ) -> Result<Vec<f64>, String> {
-        let (fit, w, _) = fit_model(*all, levels, c.model, self.max_iterations, c.prior)?;
+        let (fit, w, _) = fit_model(*all, levels, c.model, self.max_iterations, c.prior, None)?;
         if !fit.converged {
             return Err(not_converged(&fit, w.as_deref()));
         }
@@ -993,11 +1056,33 @@ impl OrientationFree {
             let e = full_err.clone();
             fits.iter_mut().for_each(|f| *f = Err(e.clone()));
         }
-        let scores: Vec<ModelScore> = CANDIDATES
+        let mut scores: Vec<ModelScore> = CANDIDATES
             .iter()
             .zip(&fits)
             .map(|(c, f)| self.score(levels, *c, f))
             .collect();
+        // One noise model for every candidate's evidence: the extra per-pose error of the
+        // most flexible fit. Each candidate's own estimate would let a model that misfits
+        // hide its misfit in a larger extra error (on 10-13 real MPU-9150 poses the scale
+        // model won that way against cross-axis terms of 0.6 % that every fold measured).
+        let shared = shared_extra_variance(&fits);
+        for (k, c) in CANDIDATES.iter().enumerate() {
+            let own = fits[k]
+                .as_ref()
+                .ok()
+                .and_then(|cal| cal.quality.as_ref())
+                .map(|q| (q.extra_pose_sd_mg * 1e-3).powi(2));
+            let Some(own) = own else { continue };
+            if (own - shared).abs() <= 1e-3 * shared.max(own) {
+                continue;
+            }
+            scores[k].log_evidence = self
+                .solve_with_extra(levels, c.model, c.prior, Some(shared))
+                .ok()
+                .and_then(|cal| cal.quality)
+                .filter(|_| c.model == NormModel::Scale || c.prior.is_some())
+                .and_then(|q| log_evidence(&q).map(|z| z + extra_norm(&q, levels)));
+        }
         // The evidence chooses the prior's width (the scale model as width 0); without it
         // (no within-pose weights), the leave-one-out score chooses among all.
         let by_evidence = (1..CANDIDATES.len())
@@ -1112,6 +1197,18 @@ fn extra_norm(q: &FitQuality, levels: &[Level]) -> f64 {
         return 0.0;
     };
     -0.5 * w.iter().map(|w| (1.0 + tau2 * w * w).ln()).sum::<f64>()
+}
+
+/// The extra per-pose variance (g^2) that every candidate's evidence is computed with:
+/// that of the first fit with spare poses in the order plain full model, widest prior to
+/// narrowest, scale model (the most flexible fit's residuals hold the least model misfit).
+fn shared_extra_variance(fits: &[Result<Calibration, Error>]) -> f64 {
+    let order = std::iter::once(0).chain((1..CANDIDATES.len() - 1).rev());
+    order
+        .chain(std::iter::once(CANDIDATES.len() - 1))
+        .filter_map(|k| fits.get(k)?.as_ref().ok()?.quality.as_ref())
+        .find(|q| q.dof > 0)
+        .map_or(0.0, |q| (q.extra_pose_sd_mg * 1e-3).powi(2))
 }
 
 /// One candidate of [`ModelSelection::Auto`]: a norm model and, for the full model, an
