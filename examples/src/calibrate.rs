@@ -783,7 +783,11 @@ fn from_log(
         report.warn(&w);
     }
     let svg = match &args.report {
-        Some(_) => Some(twelve_pos::report::render_svg(&cal, &lv, path)?),
+        Some(_) => Some(twelve_pos::report::render_svg(
+            &cal,
+            &lv,
+            crate::title_name(path),
+        )?),
         None => None,
     };
     let intervals = found

@@ -32,6 +32,15 @@ pub fn calibration_text(cal: &Calibration, truth: Option<&ErrorModel>, units: &s
     cal.text(units, truth)
 }
 
+/// A path's last component, for titles: a plot headed with the whole path of a file deep
+/// in a tree reads worse and leaks the directory layout into shared pictures.
+pub fn title_name(path: &str) -> &str {
+    std::path::Path::new(path)
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or(path)
+}
+
 /// Warnings (for stderr) about weakly determined parameters, with the poses that fix them.
 pub fn weak_warnings(cal: &Calibration) -> Vec<String> {
     let Some(q) = &cal.quality else {

@@ -509,7 +509,7 @@ fn finish(
     }
     // The report after the calibration: its failure does not cost the session.
     if let Some(svg) = &args.report {
-        twelve_pos::report::write_svg(svg, &cal, &levels, src_name(src))?;
+        twelve_pos::report::write_svg(svg, &cal, &levels, crate::title_name(src_name(src)))?;
     }
     Ok(())
 }

@@ -56,21 +56,12 @@ fn unproject(x: f64, y: f64, sz: f64) -> Option<Vector3<f64>> {
     })
 }
 
-/// A sequential colour map (light yellow to dark purple) for `t` in [0, 1].
+/// The background's sequential map for `t` in [0, 1]: white (well determined) to dark
+/// grey (no pose determines the norm there). Grey, so that the pose discs' blue-white-red
+/// never shares a colour with it.
 fn heat(t: f64) -> RGBColor {
-    let stops = [
-        (255.0, 255.0, 204.0),
-        (254.0, 178.0, 76.0),
-        (240.0, 59.0, 32.0),
-        (128.0, 0.0, 38.0),
-        (40.0, 0.0, 40.0),
-    ];
-    let t = t.clamp(0.0, 1.0) * (stops.len() - 1) as f64;
-    let k = (t.floor() as usize).min(stops.len() - 2);
-    let f = t - k as f64;
-    let (a, b) = (stops[k], stops[k + 1]);
-    let mix = |x: f64, y: f64| (x + (y - x) * f).round() as u8;
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    let v = (250.0 - 150.0 * t.clamp(0.0, 1.0)).round() as u8;
+    RGBColor(v, v, v)
 }
 
 /// A diverging colour (blue - white - red) for `t` in [-1, 1].
@@ -82,6 +73,85 @@ fn diverging(t: f64) -> RGBColor {
     } else {
         RGBColor(255, c(t), c(t))
     }
+}
+
+/// An axis-aligned box in pixels: `(left, top, right, bottom)`.
+type PixelBox = (f64, f64, f64, f64);
+
+fn overlaps(a: &PixelBox, b: &PixelBox) -> bool {
+    a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+}
+
+/// Places text labels of the given pixel sizes next to their anchors (pose discs) so that
+/// no label overlaps another label, an obstacle (the discs, the axis labels) or leaves
+/// `bounds`: the first free spot among eight directions at growing distances, and beside
+/// the anchor when none is free. Returns each label's centre in pixels.
+fn place_labels(
+    anchors: &[(f64, f64)],
+    sizes: &[(f64, f64)],
+    obstacles: &[PixelBox],
+    bounds: PixelBox,
+    radius: f64,
+) -> Vec<(f64, f64)> {
+    let mut taken: Vec<PixelBox> = obstacles.to_vec();
+    let mut out = Vec::with_capacity(anchors.len());
+    for (&(ax, ay), &(w, h)) in anchors.iter().zip(sizes) {
+        let boxed = |cx: f64, cy: f64| (cx - w / 2.0, cy - h / 2.0, cx + w / 2.0, cy + h / 2.0);
+        let inside =
+            |b: &PixelBox| b.0 >= bounds.0 && b.1 >= bounds.1 && b.2 <= bounds.2 && b.3 <= bounds.3;
+        let mut chosen = None;
+        'search: for ring in 0..6 {
+            for dir in 0..8 {
+                let a = dir as f64 * std::f64::consts::FRAC_PI_4;
+                // Distance from the anchor to the label's centre: clear of the disc by a
+                // pixel or two, plus half the label's extent in that direction.
+                let reach = radius + 2.0 + ring as f64 * 12.0;
+                let (dx, dy) = (a.cos(), -a.sin());
+                let c = (ax + dx * (reach + w / 2.0), ay + dy * (reach + h / 2.0));
+                let b = boxed(c.0, c.1);
+                if inside(&b) && !taken.iter().any(|t| overlaps(t, &b)) {
+                    chosen = Some(c);
+                    break 'search;
+                }
+            }
+        }
+        let c = chosen.unwrap_or((ax + radius + 2.0 + w / 2.0, ay));
+        taken.push(boxed(c.0, c.1));
+        out.push(c);
+    }
+    out
+}
+
+/// `"1 pose"`, `"2 poses"`.
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// A log axis's tick label: `1000`, `10`, `1`, `0.1`, `0.01`, without a trailing `.0`.
+fn log_tick(v: f64) -> String {
+    if v >= 1.0 {
+        format!("{v:.0}")
+    } else {
+        let digits = (-v.log10()).ceil().clamp(1.0, 9.0) as usize;
+        format!("{v:.digits$}")
+    }
+}
+
+/// Splits `text` into lines of at most `width` characters at spaces.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for word in text.split_whitespace() {
+        let last = lines.last_mut().expect("never empty");
+        if !last.is_empty() && last.len() + 1 + word.len() > width {
+            lines.push(word.to_string());
+        } else {
+            if !last.is_empty() {
+                last.push(' ');
+            }
+            last.push_str(word);
+        }
+    }
+    lines
 }
 
 /// Writes the report of an orientation-free calibration `cal` fitted to `levels` (in the
@@ -155,6 +225,108 @@ fn render(
     Ok(svg)
 }
 
+/// `v` to `n` significant digits, plainly between 1e-3 and 1e6 and in e-notation outside.
+fn sig(v: f64, n: usize) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if (-3..6).contains(&e) {
+        let decimals = (n as i32 - 1 - e).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.*e}", n.saturating_sub(1))
+    }
+}
+
+/// The unit of a parameter of the table: biases are in the input's units, scale factors
+/// in input units per g, cross-axis terms are ratios.
+fn unit_of(name: &str) -> &'static str {
+    if name.starts_with("bias") {
+        "input units"
+    } else if name.starts_with("scale") {
+        "input / g"
+    } else {
+        "ratio"
+    }
+}
+
+/// The text panel's lines; `|` separates table columns.
+fn table_lines(q: &crate::quality::FitQuality) -> Vec<String> {
+    let mut lines = vec![
+        format!(
+            "model: {} ({}, {})",
+            q.model_label(),
+            count(q.poses, "pose", "poses"),
+            count(q.dof, "degree of freedom", "degrees of freedom")
+        ),
+        format!(
+            "noise scale: {} (factor {:.2}, chi-square {:.2})",
+            match q.noise_source {
+                crate::quality::NoiseSource::WithinPose if q.extra_pose_sd_mg > 0.0 => format!(
+                    "within-pose scatter + {:.3} mg per pose",
+                    q.extra_pose_sd_mg
+                ),
+                crate::quality::NoiseSource::WithinPose => "within-pose scatter".into(),
+                crate::quality::NoiseSource::Residuals => "residuals".into(),
+            },
+            q.noise_scale,
+            q.chi2
+        ),
+        format!(
+            "predicted norm error: rms {:.3} mg, largest {:.3} mg",
+            q.predicted_norm_error.rms_mg, q.predicted_norm_error.max_mg
+        ),
+        String::new(),
+        "parameter|value|unit|std|mg at 1 g".into(),
+    ];
+    for par in &q.parameters {
+        lines.push(if par.fitted {
+            format!(
+                "{}|{}|{}|{}|{:.3}",
+                par.name,
+                sig(par.value, 6),
+                unit_of(&par.name),
+                sig(par.std, 3),
+                par.std_g * 1e3
+            )
+        } else {
+            format!("{}|not fitted|{}", par.name, unit_of(&par.name))
+        });
+    }
+    if let Some(choice) = &q.model_choice {
+        lines.push(String::new());
+        lines.push(format!("model choice: {}", choice.label()));
+        for c in &choice.candidates {
+            let f = |v: Option<f64>| v.map_or("n/a".into(), |v| format!("{v:.3}"));
+            lines.push(format!(
+                "  {}: leave-one-out {} mg, sphere {} mg",
+                c.label(),
+                f(c.loo_rms_mg),
+                f(c.predicted_rms_mg)
+            ));
+        }
+    }
+    if !q.weak.is_empty() {
+        lines.push(String::new());
+        lines.push("weak (add poses to fix):".into());
+        for w in &q.weak {
+            lines.push(format!("  {}:", w.name));
+            for line in wrap(&w.advice, TABLE_WRAP) {
+                lines.push(format!("    {line}"));
+            }
+        }
+    }
+    lines
+}
+
+/// Characters per line of wrapped advice in the text panel (600 px at 14 px sans-serif).
+const TABLE_WRAP: usize = 70;
+/// Pixel height of a text panel line.
+const LINE_PX: i32 = 19;
+/// Radius of a pose disc, px.
+const DISC_PX: f64 = 9.0;
+
 fn draw(
     svg: &mut String,
     cal: &Calibration,
@@ -162,20 +334,30 @@ fn draw(
     levels: &[Level],
     title: &str,
 ) -> Result<(), String> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
     let e = |x: &dyn std::fmt::Display| x.to_string();
-    let root = SVGBackend::with_string(svg, (1200, 1060)).into_drawing_area();
+    let centred = |size: u32| {
+        TextStyle::from(("sans-serif", size).into_font()).pos(Pos::new(HPos::Center, VPos::Center))
+    };
+    let lines = table_lines(q);
+    // The canvas grows with the text panel, so that nothing is cut at the bottom.
+    let (title_px, top_px, strip_px) = (40u32, 490u32, 80u32);
+    let bottom_px = (480).max(30 + LINE_PX * lines.len() as i32) as u32;
+    let height = title_px + top_px + strip_px + bottom_px;
+    let root = SVGBackend::with_string(svg, (1200, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let root = root
         .titled(
             &format!(
-                "Calibration report: {title} ({} poses, model {})",
-                q.poses,
+                "Calibration report: {title} ({}, model {})",
+                count(q.poses, "pose", "poses"),
                 q.model_label()
             ),
             ("sans-serif", 24),
         )
         .map_err(|x| e(&x))?;
-    let (top, bottom) = root.split_vertically(520);
+    let (top, rest) = root.split_vertically(top_px);
+    let (strip, bottom) = rest.split_vertically(strip_px);
     let (north, south) = top.split_horizontally(600);
     let (bars, table) = bottom.split_horizontally(600);
 
@@ -188,6 +370,11 @@ fn draw(
     let top_mg = q.predicted_norm_error.max_mg.max(1e-6);
     let res_mg: Vec<f64> = cal.norm_residuals.iter().map(|r| r * 1e3).collect();
     let res_scale = res_mg.iter().map(|r| r.abs()).fold(1e-6, f64::max);
+    let rim_r = 2f64.sqrt();
+    // The smallest predicted error drawn: a map that varies by 2x or more shows where
+    // poses are missing; one that hardly varies only says how large the error is.
+    let mut low_mg = f64::INFINITY;
+    let span = 1.75;
     for (area, sz, name) in [
         (&north, 1.0, "upper hemisphere (z up)"),
         (&south, -1.0, "lower hemisphere (z down)"),
@@ -195,7 +382,7 @@ fn draw(
         // Title first, then a square plotting area, so that the disc is a circle.
         let inner = area
             .titled(
-                &format!("{name}: predicted norm error 0 (light) to {top_mg:.2} mg (dark)"),
+                &format!("{name}, equal-area projection"),
                 ("sans-serif", 15),
             )
             .map_err(|x| e(&x))?;
@@ -203,74 +390,199 @@ fn draw(
         let side = w.min(h);
         let square = inner.shrink(((w - side) / 2, (h - side) / 2), (side, side));
         let mut chart = ChartBuilder::on(&square)
-            .margin(10)
-            .build_cartesian_2d(-1.5f64..1.5f64, -1.5f64..1.5f64)
+            .margin(4)
+            .build_cartesian_2d(-span..span, -span..span)
             .map_err(|x| e(&x))?;
-        let n = 80;
-        let step = 3.0 / n as f64;
+        let n = 90;
+        let step = 2.0 * span / n as f64;
         let mut cells = Vec::new();
         for i in 0..n {
             for j in 0..n {
                 let (x, y) = (
-                    -1.5 + (i as f64 + 0.5) * step,
-                    -1.5 + (j as f64 + 0.5) * step,
+                    -span + (i as f64 + 0.5) * step,
+                    -span + (j as f64 + 0.5) * step,
                 );
-                // Only cells wholly inside the rim (radius sqrt 2), so none sticks out.
-                let corner = (x.abs() + step / 2.0).powi(2) + (y.abs() + step / 2.0).powi(2);
-                if corner > 2.0 {
+                // Cells reaching over the rim are drawn and then masked, for a round edge.
+                if (x * x + y * y).sqrt() > rim_r + step {
                     continue;
                 }
-                if let Some(d) = unproject(x, y, sz) {
+                let d = unproject(x, y, sz).or_else(|| {
+                    unproject(
+                        x * 0.999 * rim_r / x.hypot(y),
+                        y * 0.999 * rim_r / x.hypot(y),
+                        sz,
+                    )
+                });
+                if let Some(d) = d {
                     let mg = q.norm_error_std(&d) * 1e3;
+                    low_mg = low_mg.min(mg);
+                    // A little overlap, so that no seam shows between cells.
+                    let half = 0.6 * step;
                     cells.push(Rectangle::new(
-                        [
-                            (x - step / 2.0, y - step / 2.0),
-                            (x + step / 2.0, y + step / 2.0),
-                        ],
+                        [(x - half, y - half), (x + half, y + half)],
                         heat(mg / top_mg).filled(),
                     ));
                 }
             }
         }
         chart.draw_series(cells).map_err(|x| e(&x))?;
-        // Rim (the equator) and axis labels.
-        let rim: Vec<(f64, f64)> = (0..=100)
+        // White outside the rim: the circle counter-clockwise, the square clockwise, so
+        // the nonzero fill rule leaves the disc open.
+        let mut mask: Vec<(f64, f64)> = (0..=200)
             .map(|k| {
-                let a = k as f64 / 100.0 * std::f64::consts::TAU;
-                (2f64.sqrt() * a.cos(), 2f64.sqrt() * a.sin())
+                let a = k as f64 / 200.0 * std::f64::consts::TAU;
+                (rim_r * a.cos(), rim_r * a.sin())
+            })
+            .collect();
+        mask.extend([
+            (span, 0.0),
+            (span, -span),
+            (-span, -span),
+            (-span, span),
+            (span, span),
+            (span, 0.0),
+        ]);
+        chart
+            .draw_series(std::iter::once(Polygon::new(mask, WHITE.filled())))
+            .map_err(|x| e(&x))?;
+        let rim: Vec<(f64, f64)> = (0..=200)
+            .map(|k| {
+                let a = k as f64 / 200.0 * std::f64::consts::TAU;
+                (rim_r * a.cos(), rim_r * a.sin())
             })
             .collect();
         chart
             .draw_series(LineSeries::new(rim, BLACK.stroke_width(1)))
             .map_err(|x| e(&x))?;
-        for (label, pos) in [
-            ("+x", (1.42, 0.0)),
-            ("-x", (-1.5, 0.0)),
-            ("+y", (-0.05, 1.45)),
-            ("-y", (-0.05, -1.4)),
-        ] {
+        // Pixel geometry of the chart, for placing labels clear of each other.
+        // (The chart maps linearly: its origin and unit steps in pixels.)
+        let at = |p: (f64, f64)| {
+            let (x, y) = chart.backend_coord(&p);
+            (x as f64, y as f64)
+        };
+        let (o, sx, sy) = {
+            let (o, ux, uy) = (at((0.0, 0.0)), at((1.0, 0.0)), at((0.0, 1.0)));
+            (o, ux.0 - o.0, uy.1 - o.1)
+        };
+        let px = |p: (f64, f64)| (o.0 + p.0 * sx, o.1 + p.1 * sy);
+        let data = |c: (f64, f64)| ((c.0 - o.0) / sx, (c.1 - o.1) / sy);
+        let text_box = |c: (f64, f64), chars: usize| {
+            let (w, h) = (7.5 * chars as f64 + 2.0, 14.0);
+            (c.0 - w / 2.0, c.1 - h / 2.0, c.0 + w / 2.0, c.1 + h / 2.0)
+        };
+        let axis_labels = [
+            ("+x", (1.6, 0.0)),
+            ("-x", (-1.6, 0.0)),
+            ("+y", (0.0, 1.6)),
+            ("-y", (0.0, -1.6)),
+        ];
+        let mut obstacles: Vec<PixelBox> = Vec::new();
+        for (label, pos) in axis_labels {
+            obstacles.push(text_box(px(pos), 2));
             chart
-                .draw_series(std::iter::once(Text::new(label, pos, ("sans-serif", 14))))
+                .draw_series(std::iter::once(Text::new(label, pos, centred(14))))
                 .map_err(|x| e(&x))?;
         }
-        for (k, d) in dirs.iter().enumerate() {
-            if (d.z >= 0.0) != (sz > 0.0) {
-                continue;
-            }
-            let p = project(d);
+        let here: Vec<usize> = (0..dirs.len())
+            .filter(|&k| (dirs[k].z >= 0.0) == (sz > 0.0))
+            .collect();
+        let anchors: Vec<(f64, f64)> = here.iter().map(|&k| px(project(&dirs[k]))).collect();
+        for a in &anchors {
+            let r = DISC_PX + 1.0;
+            obstacles.push((a.0 - r, a.1 - r, a.0 + r, a.1 + r));
+        }
+        let names: Vec<String> = here.iter().map(|k| format!("{}", k + 1)).collect();
+        let sizes: Vec<(f64, f64)> = names
+            .iter()
+            .map(|n| (7.5 * n.len() as f64 + 2.0, 14.0))
+            .collect();
+        let (l, t) = (px((-span, span)), px((span, -span)));
+        let placed = place_labels(&anchors, &sizes, &obstacles, (l.0, l.1, t.0, t.1), DISC_PX);
+        for (i, &k) in here.iter().enumerate() {
+            let p = project(&dirs[k]);
             let c = diverging(res_mg[k] / res_scale);
+            // A white halo and a black outline keep every disc visible on light and dark.
             chart
                 .draw_series([
-                    Circle::new(p, 9, c.filled()),
-                    Circle::new(p, 9, BLACK.stroke_width(1)),
+                    Circle::new(p, DISC_PX as i32 + 2, WHITE.filled()),
+                    Circle::new(p, DISC_PX as i32, c.filled()),
+                    Circle::new(p, DISC_PX as i32, BLACK.stroke_width(2)),
                 ])
                 .map_err(|x| e(&x))?;
             chart
                 .draw_series(std::iter::once(Text::new(
-                    format!("{}", k + 1),
-                    (p.0 + 0.07, p.1 + 0.07),
-                    ("sans-serif", 13),
+                    names[i].clone(),
+                    data(placed[i]),
+                    centred(13),
                 )))
+                .map_err(|x| e(&x))?;
+        }
+    }
+
+    // The two colour keys: the background's predicted error and the discs' residual.
+    let background = if top_mg > 2.0 * low_mg {
+        "background: predicted norm error (1 sd), mg; add poses where it is dark"
+    } else {
+        "background: predicted norm error (1 sd), mg"
+    };
+    let keys: [(i32, &str, Box<dyn Fn(f64) -> RGBColor>, [(f64, String); 3]); 2] = [
+        (
+            90,
+            background,
+            Box::new(heat),
+            [
+                (0.0, "0".into()),
+                (0.5, sig(top_mg / 2.0, 3)),
+                (1.0, sig(top_mg, 3)),
+            ],
+        ),
+        (
+            690,
+            "pose discs: norm residual of the fit, mg",
+            Box::new(|t| diverging(2.0 * t - 1.0)),
+            [
+                (0.0, format!("-{}", sig(res_scale, 3))),
+                (0.5, "0".into()),
+                (1.0, format!("+{}", sig(res_scale, 3))),
+            ],
+        ),
+    ];
+    let (bar_w, bar_y) = (420, 30);
+    for (x0, caption, colour, ticks) in &keys {
+        strip
+            .draw(&Text::new(
+                caption.to_string(),
+                (x0 + bar_w / 2, 12),
+                centred(14),
+            ))
+            .map_err(|x| e(&x))?;
+        let cells = 84;
+        for c in 0..cells {
+            let (a, b) = (x0 + bar_w * c / cells, x0 + bar_w * (c + 1) / cells);
+            let t = (c as f64 + 0.5) / cells as f64;
+            strip
+                .draw(&Rectangle::new(
+                    [(a, bar_y), (b, bar_y + 16)],
+                    colour(t).filled(),
+                ))
+                .map_err(|x| e(&x))?;
+        }
+        strip
+            .draw(&Rectangle::new(
+                [(*x0, bar_y), (x0 + bar_w, bar_y + 16)],
+                BLACK.stroke_width(1),
+            ))
+            .map_err(|x| e(&x))?;
+        for (t, label) in ticks {
+            let x = x0 + (bar_w as f64 * t).round() as i32;
+            strip
+                .draw(&PathElement::new(
+                    vec![(x, bar_y + 16), (x, bar_y + 21)],
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(|x| e(&x))?;
+            strip
+                .draw(&Text::new(label.clone(), (x, bar_y + 31), centred(13)))
                 .map_err(|x| e(&x))?;
         }
     }
@@ -294,25 +606,64 @@ fn draw(
     let lo = after
         .iter()
         .chain(&before)
+        .chain(&left_out)
         .copied()
         .filter(|v| *v > 0.0)
         .fold(f64::INFINITY, f64::min)
         .min(1e3)
         * 0.5;
+    // The axis ends just above the tallest bar (the legend sits above the chart).
     let hi = before
         .iter()
         .chain(&after)
         .chain(&left_out)
         .copied()
         .fold(1e-3, f64::max)
-        // Room above the tallest bar for the legend (1.5 decades on the log axis).
-        * 30.0;
+        * 1.6;
     let p = levels.len();
-    let mut chart = ChartBuilder::on(&bars)
-        .caption(
-            "per-pose norm error, mg: before (raw / median raw norm), fit, left out",
-            ("sans-serif", 15),
-        )
+    let (legend, plot) = bars.split_vertically(56);
+    legend
+        .draw(&Text::new(
+            "per-pose norm error, mg (log scale)",
+            (300, 12),
+            centred(15),
+        ))
+        .map_err(|x| e(&x))?;
+    let groups: [(&[f64], f64, f64, RGBColor, &str); 3] = [
+        (
+            &before,
+            -0.39,
+            -0.14,
+            RGBColor(170, 170, 170),
+            "before (raw / median raw norm)",
+        ),
+        (&after, -0.12, 0.12, RGBColor(31, 119, 180), "fit residual"),
+        (
+            &left_out,
+            0.14,
+            0.39,
+            RGBColor(255, 127, 14),
+            "pose left out of the fit",
+        ),
+    ];
+    let mut x = 40;
+    for (values, _, _, colour, label) in &groups {
+        if values.is_empty() {
+            continue;
+        }
+        legend
+            .draw(&Rectangle::new([(x, 32), (x + 14, 44)], colour.filled()))
+            .map_err(|x| e(&x))?;
+        legend
+            .draw(&Text::new(
+                label.to_string(),
+                (x + 20, 31),
+                ("sans-serif", 13),
+            ))
+            .map_err(|x| e(&x))?;
+        x += 34 + (6.6 * label.len() as f64) as i32;
+    }
+    let mut chart = ChartBuilder::on(&plot)
         .margin(12)
         .x_label_area_size(35)
         .y_label_area_size(60)
@@ -324,28 +675,11 @@ fn draw(
         .y_desc("| |f| - 1 g |, mg")
         .x_labels(p.min(20))
         .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|v| log_tick(*v))
         .draw()
         .map_err(|x| e(&x))?;
     let floor = lo.max(1e-4);
-    // Three bars per pose: (values, left edge, right edge as offsets from the pose, colour).
-    let groups: [(&[f64], f64, f64, RGBColor, &str); 3] = [
-        (&before, -0.39, -0.14, RGBColor(180, 180, 180), "before"),
-        (
-            &after,
-            -0.12,
-            0.12,
-            RGBColor(31, 119, 180),
-            "after: fit residual",
-        ),
-        (
-            &left_out,
-            0.14,
-            0.39,
-            RGBColor(255, 127, 14),
-            "after: pose left out of the fit",
-        ),
-    ];
-    for (values, x0, x1, colour, label) in groups {
+    for (values, x0, x1, colour, _) in groups {
         if values.is_empty() {
             continue;
         }
@@ -354,94 +688,19 @@ fn draw(
                 let x = k as f64 + 1.0;
                 Rectangle::new([(x + x0, floor), (x + x1, v.max(floor))], colour.filled())
             }))
-            .map_err(|x| e(&x))?
-            .label(label)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled()));
+            .map_err(|x| e(&x))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|x| e(&x))?;
 
-    // The table.
-    let mut lines = vec![
-        format!(
-            "model: {} ({} poses, {} degrees of freedom)",
-            q.model_label(),
-            q.poses,
-            q.dof
-        ),
-        format!(
-            "noise scale: {} (factor {:.2}, chi-square {:.2})",
-            match q.noise_source {
-                crate::quality::NoiseSource::WithinPose if q.extra_pose_sd_mg > 0.0 => format!(
-                    "within-pose scatter + {:.3} mg per pose",
-                    q.extra_pose_sd_mg
-                ),
-                crate::quality::NoiseSource::WithinPose => "within-pose scatter".into(),
-                crate::quality::NoiseSource::Residuals => "residuals".into(),
-            },
-            q.noise_scale,
-            q.chi2
-        ),
-        format!(
-            "predicted norm error: rms {:.3} mg, largest {:.3} mg",
-            q.predicted_norm_error.rms_mg, q.predicted_norm_error.max_mg
-        ),
-        format!(
-            "pose markers: norm residual, blue -{res_scale:.3} mg .. white 0 .. red +{res_scale:.3} mg"
-        ),
-        String::new(),
-        "parameter|value|std|mg at 1 g".into(),
-    ];
-    for par in &q.parameters {
-        lines.push(if par.fitted {
-            format!(
-                "{}|{:+.5e}|{:.2e}|{:.3}",
-                par.name,
-                par.value,
-                par.std,
-                par.std_g * 1e3
-            )
-        } else {
-            format!("{}|not fitted", par.name)
-        });
-    }
-    if let Some(choice) = &q.model_choice {
-        lines.push(String::new());
-        lines.push(format!("model choice: {}", choice.label()));
-        for c in &choice.candidates {
-            let f = |v: Option<f64>| v.map_or("n/a".into(), |v| format!("{v:.3}"));
-            lines.push(format!(
-                "  {} leave-one-out {} mg, sphere {} mg",
-                c.label(),
-                f(c.loo_rms_mg),
-                f(c.predicted_rms_mg)
-            ));
-        }
-    }
-    if !q.weak.is_empty() {
-        lines.push(String::new());
-        lines.push("weak (add poses to fix):".into());
-        for w in &q.weak {
-            lines.push(format!("  {}:", w.name));
-            let words: Vec<&str> = w.advice.split(' ').collect();
-            for chunk in words.chunks(9) {
-                lines.push(format!("    {}", chunk.join(" ")));
-            }
-        }
-    }
-    // Columns at fixed offsets: SVG collapses runs of spaces.
-    let columns = [20, 170, 310, 410];
+    // The text panel. Columns at fixed offsets: SVG collapses runs of spaces.
+    let columns = [20, 150, 255, 370, 470];
     for (k, line) in lines.iter().enumerate() {
         for (cell, x) in line.split('|').zip(columns) {
+            // Indents as offsets too (leading spaces would collapse).
+            let indent = (cell.len() - cell.trim_start().len()) as i32;
             table
                 .draw(&Text::new(
-                    cell.to_string(),
-                    (x, 20 + 19 * k as i32),
+                    cell.trim_start().to_string(),
+                    (x + 8 * indent, 20 + LINE_PX * k as i32),
                     ("sans-serif", 14),
                 ))
                 .map_err(|x| e(&x))?;
@@ -449,4 +708,108 @@ fn draw(
     }
     root.present().map_err(|x| e(&x))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::{OrientationFree, Solver};
+    use accel_model::sim::random_rotations;
+    use rand::{SeedableRng, rngs::StdRng};
+
+    /// Poses piled on one spot and crowded round it: every label clear of every other
+    /// label and of every disc, and inside the bounds.
+    #[test]
+    fn labels_never_overlap_each_other_or_a_disc() {
+        let anchors = [
+            (100.0, 100.0),
+            (100.0, 100.0),
+            (104.0, 98.0),
+            (118.0, 100.0),
+            (100.0, 118.0),
+            (82.0, 100.0),
+            (12.0, 12.0),
+        ];
+        let sizes: Vec<(f64, f64)> = (0..anchors.len())
+            .map(|k| (7.5 * (1 + k / 5) as f64 + 2.0, 14.0))
+            .collect();
+        let r = DISC_PX + 1.0;
+        let discs: Vec<PixelBox> = anchors
+            .iter()
+            .map(|a| (a.0 - r, a.1 - r, a.0 + r, a.1 + r))
+            .collect();
+        let bounds = (0.0, 0.0, 300.0, 300.0);
+        let placed = place_labels(&anchors, &sizes, &discs, bounds, DISC_PX);
+        let boxes: Vec<PixelBox> = placed
+            .iter()
+            .zip(&sizes)
+            .map(|(c, (w, h))| (c.0 - w / 2.0, c.1 - h / 2.0, c.0 + w / 2.0, c.1 + h / 2.0))
+            .collect();
+        for (i, b) in boxes.iter().enumerate() {
+            assert!(
+                b.0 >= 0.0 && b.1 >= 0.0 && b.2 <= 300.0 && b.3 <= 300.0,
+                "label {i} out: {b:?}"
+            );
+            for d in &discs {
+                assert!(!overlaps(b, d), "label {i} {b:?} on disc {d:?}");
+            }
+            for (j, o) in boxes.iter().enumerate().filter(|(j, _)| *j != i) {
+                assert!(!overlaps(b, o), "labels {i} and {j} overlap");
+            }
+        }
+    }
+
+    #[test]
+    fn tick_and_count_texts() {
+        let ticks: Vec<String> = [1000.0, 100.0, 10.0, 1.0, 0.1, 0.01, 0.001]
+            .map(log_tick)
+            .into();
+        assert_eq!(ticks, ["1000", "100", "10", "1", "0.1", "0.01", "0.001"]);
+        assert_eq!(
+            count(1, "degree of freedom", "degrees of freedom"),
+            "1 degree of freedom"
+        );
+        assert_eq!(count(4, "pose", "poses"), "4 poses");
+        assert_eq!(wrap("a bb ccc dddd", 6), ["a bb", "ccc", "dddd"]);
+        assert_eq!(sig(819.90123, 6), "819.901");
+        assert_eq!(sig(5.97e-4, 3), "5.97e-4");
+    }
+
+    /// Every text of a report with long advice lies inside the canvas: the canvas grows
+    /// with the text panel.
+    #[test]
+    fn all_text_inside_the_canvas() {
+        let levels: Vec<Level> = random_rotations(14, &mut StdRng::seed_from_u64(3))
+            .iter()
+            .map(|r| Level::from_mean(None, r.inverse() * Vector3::z(), Vector3::repeat(1e-4), 300))
+            .collect();
+        let mut cal = OrientationFree::default().solve(&levels).unwrap();
+        let q = cal.quality.as_mut().unwrap();
+        for k in 0..12 {
+            q.weak.push(crate::quality::WeakParameter {
+                name: format!("term {k}"),
+                std_g: Some(0.01),
+                advice: "add poses tilted between +x and +y (and -x/+y): x and y both about 45 deg from vertical, e.g. the board resting on an edge".into(),
+            });
+        }
+        let svg = render_svg(&cal, &levels, "session.csv").unwrap();
+        let attr = |tag: &str, name: &str| -> Vec<f64> {
+            svg.split(&format!("<{tag} "))
+                .skip(1)
+                .filter_map(|t| {
+                    let v = t.split(&format!(" {name}=\"")).nth(1)?;
+                    v.split('"').next()?.parse().ok()
+                })
+                .collect()
+        };
+        let height = attr("svg", "height")[0];
+        let ys = attr("text", "y");
+        assert!(ys.len() > 100, "{} texts", ys.len());
+        for y in ys {
+            assert!(
+                (0.0..=height).contains(&y),
+                "text at y {y} outside 0..{height}"
+            );
+        }
+    }
 }
