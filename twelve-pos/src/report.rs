@@ -75,6 +75,10 @@ fn diverging(t: f64) -> RGBColor {
     }
 }
 
+/// A colour key: its left edge (px), caption, colour of `t` in [0, 1], and ticks (`t`,
+/// label).
+type ColourKey<'a> = (i32, &'a str, fn(f64) -> RGBColor, [(f64, String); 3]);
+
 /// An axis-aligned box in pixels: `(left, top, right, bottom)`.
 type PixelBox = (f64, f64, f64, f64);
 
@@ -525,11 +529,11 @@ fn draw(
     } else {
         "background: predicted norm error (1 sd), mg"
     };
-    let keys: [(i32, &str, Box<dyn Fn(f64) -> RGBColor>, [(f64, String); 3]); 2] = [
+    let keys: [ColourKey; 2] = [
         (
             90,
             background,
-            Box::new(heat),
+            heat,
             [
                 (0.0, "0".into()),
                 (0.5, sig(top_mg / 2.0, 3)),
@@ -539,7 +543,7 @@ fn draw(
         (
             690,
             "pose discs: norm residual of the fit, mg",
-            Box::new(|t| diverging(2.0 * t - 1.0)),
+            |t| diverging(2.0 * t - 1.0),
             [
                 (0.0, format!("-{}", sig(res_scale, 3))),
                 (0.5, "0".into()),
