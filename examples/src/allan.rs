@@ -176,8 +176,9 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     Ok(())
 }
 
-/// The log-log plot: points with their intervals per axis, and the fitted slopes
-/// (-1/2 white noise, 0 bias instability, +1/2 rate random walk) of the x axis.
+/// The log-log plot: points with their intervals per axis, and every axis's fitted terms
+/// in its colour (dashed: white noise, slope -1/2; dotted: bias instability, slope 0;
+/// long dashes: rate random walk, slope +1/2), with the legend beside the chart.
 pub fn plot(
     path: &str,
     noise: &NoiseModel,
@@ -185,9 +186,28 @@ pub fn plot(
 ) -> Result<(), Box<dyn std::error::Error>> {
     // Drawn in memory, then written whole: a failure keeps the previous file.
     let mut svg = String::new();
-    draw_plot(&mut svg, noise, source).map_err(|e| format!("--plot {path}: {e}"))?;
+    draw_plot(&mut svg, noise, crate::title_name(source))
+        .map_err(|e| format!("--plot {path}: {e}"))?;
     twelve_pos::io::write_file(path, svg)?;
     Ok(())
+}
+
+/// A range widened to whole decades (and a hair beyond, so that rounding in the log axis
+/// keeps the end ticks), so that each end carries a labelled tick.
+fn decades(lo: f64, hi: f64) -> (f64, f64) {
+    (
+        10f64.powf(lo.log10().floor()) * 0.98,
+        10f64.powf(hi.log10().ceil()) * 1.02,
+    )
+}
+
+/// Whether axis `k` has a deviation to draw (positive and finite at some cluster time); a
+/// constant axis (allowed with `--force`) is left out and said so in the legend.
+fn drawable(noise: &NoiseModel, k: usize) -> bool {
+    noise
+        .points
+        .iter()
+        .any(|p| p.deviation[k] > 0.0 && p.deviation[k].is_finite())
 }
 
 fn draw_plot(
@@ -195,6 +215,7 @@ fn draw_plot(
     noise: &NoiseModel,
     source: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    use twelve_pos::report::tick_label;
     let colors = [
         RGBColor(31, 119, 180),
         RGBColor(44, 160, 44),
@@ -204,15 +225,19 @@ fn draw_plot(
     let (Some(first), Some(last)) = (taus.first(), taus.last()) else {
         return Err("nothing to plot: no cluster times".into());
     };
-    let (t0, t1) = (first * 0.7, last * 1.4);
-    let lows = noise.points.iter().flat_map(|p| p.low).filter(|v| *v > 0.0);
-    let highs = noise
-        .points
-        .iter()
-        .flat_map(|p| p.high)
-        .filter(|v| v.is_finite());
-    let y0 = lows.fold(f64::INFINITY, f64::min) * 0.5;
-    let y1 = highs.fold(0.0, f64::max) * 2.0;
+    let shown: Vec<usize> = (0..3).filter(|&k| drawable(noise, k)).collect();
+    let values = |pick: fn(&twelve_pos::noise::AllanPoint, usize) -> f64| {
+        let shown = &shown;
+        noise
+            .points
+            .iter()
+            .flat_map(move |p| shown.iter().map(move |&k| pick(p, k)))
+            .filter(|v| *v > 0.0 && v.is_finite())
+    };
+    let lo = values(|p, k| p.low[k]).chain(values(|p, k| p.deviation[k]));
+    let hi = values(|p, k| p.high[k]).chain(values(|p, k| p.deviation[k]));
+    let (y0, y1) = decades(lo.fold(f64::INFINITY, f64::min), hi.fold(0.0, f64::max));
+    let (t0, t1) = decades(first * 0.9, last * 1.1);
     // A log axis needs a positive, finite, non-empty range (the analysis refuses constant
     // axes; this keeps a hand-built model from drawing an unbounded plot).
     if !(y0 > 0.0 && y1 > y0 && y1.is_finite() && t0 > 0.0 && t1 > t0 && t1.is_finite()) {
@@ -221,83 +246,213 @@ fn draw_plot(
         )
         .into());
     }
-    let root = SVGBackend::with_string(svg, (1000, 700)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (1250, 700)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("Overlapping Allan deviation: {source}"),
-            ("sans-serif", 22),
-        )
+    let root = root.titled(
+        &format!("Overlapping Allan deviation: {source}"),
+        ("sans-serif", 22),
+    )?;
+    let (left, legend) = root.split_horizontally(900);
+    let mut chart = ChartBuilder::on(&left)
         .margin(15)
         .x_label_area_size(50)
-        .y_label_area_size(90)
+        .y_label_area_size(80)
         .build_cartesian_2d((t0..t1).log_scale(), (y0..y1).log_scale())?;
     chart
         .configure_mesh()
-        .x_desc("cluster time tau (s)")
-        .y_desc("Allan deviation (sensor units)")
-        .y_label_formatter(&|v| format!("{v:.1e}"))
+        .x_desc("cluster time tau, s")
+        .y_desc("Allan deviation, sensor units")
+        .x_label_formatter(&|v| tick_label(*v))
+        .y_label_formatter(&|v| tick_label(*v))
         .draw()?;
-    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+    for &k in &shown {
         let c = colors[k];
-        chart
-            .draw_series(noise.points.iter().map(|p| {
-                ErrorBar::new_vertical(
-                    p.tau_s,
-                    p.low[k].max(y0),
-                    p.deviation[k],
-                    p.high[k].min(y1),
-                    c.filled(),
-                    6,
-                )
-            }))?
-            .label(format!("{axis} (68.3 % intervals)"))
-            .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+        chart.draw_series(
+            noise
+                .points
+                .iter()
+                .filter(|p| p.deviation[k] > 0.0 && p.deviation[k].is_finite())
+                .map(|p| {
+                    ErrorBar::new_vertical(
+                        p.tau_s,
+                        p.low[k].max(y0),
+                        p.deviation[k],
+                        p.high[k].min(y1),
+                        c.filled(),
+                        6,
+                    )
+                }),
+        )?;
     }
-    // The fitted terms of x as lines over the whole range.
-    let n = noise.white_noise_density[0];
-    let b = noise.bias_instability[0] * twelve_pos::noise::FLICKER_FLOOR;
-    let kk = noise.random_walk[0].unwrap_or(0.0);
-    let grid: Vec<f64> = (0..=60)
-        .map(|i| t0 * (t1 / t0).powf(i as f64 / 60.0))
+    // Each axis's fitted terms as lines over the whole range, in its colour.
+    let grid: Vec<f64> = (0..=80)
+        .map(|i| t0 * (t1 / t0).powf(i as f64 / 80.0))
         .collect();
-    let gray = RGBColor(90, 90, 90);
     type Curve = Box<dyn Fn(f64) -> f64>;
-    let lines: [(String, Curve); 3] = [
-        (
-            format!("x, slope -1/2: N = {n:.3e} /sqrt(Hz)"),
-            Box::new(move |t: f64| n / t.sqrt()),
-        ),
-        (
-            format!("x, slope 0: 0.664 B, B = {:.3e}", noise.bias_instability[0]),
-            Box::new(move |_| b),
-        ),
-        (
-            format!("x, slope +1/2: K = {kk:.3e} /sqrt(s)"),
-            Box::new(move |t: f64| kk * (t / 3.0).sqrt()),
-        ),
-    ];
-    for (k, (label, f)) in lines.into_iter().enumerate() {
-        let style = ShapeStyle::from(gray).stroke_width(1 + k as u32);
-        let pts: Vec<(f64, f64)> = grid
-            .iter()
-            .map(|&t| (t, f(t)))
-            .filter(|&(_, v)| v > y0 && v < y1)
-            .collect();
-        if pts.is_empty() {
+    // (dash, gap) in pixels: white noise, bias instability, rate random walk.
+    let dashes = [(9u32, 5u32), (2, 4), (18, 5)];
+    for &k in &shown {
+        let n = noise.white_noise_density[k];
+        let b = noise.bias_instability[k] * twelve_pos::noise::FLICKER_FLOOR;
+        let curves: [Option<Curve>; 3] = [
+            Some(Box::new(move |t: f64| n / t.sqrt())),
+            Some(Box::new(move |_| b)),
+            noise.random_walk[k]
+                .map(|kk| -> Curve { Box::new(move |t: f64| kk * (t / 3.0).sqrt()) }),
+        ];
+        for (f, (dash, gap)) in curves.into_iter().zip(dashes) {
+            let Some(f) = f else { continue };
+            let pts: Vec<(f64, f64)> = grid
+                .iter()
+                .map(|&t| (t, f(t)))
+                .filter(|&(_, v)| v >= y0 && v <= y1)
+                .collect();
+            if pts.len() < 2 {
+                continue;
+            }
+            let style = ShapeStyle::from(colors[k]).stroke_width(2);
+            chart.draw_series(DashedLineSeries::new(pts, dash, gap, style))?;
+        }
+    }
+    // The legend, beside the chart so that it never covers a point.
+    let mut y = 40;
+    let text = |area: &DrawingArea<SVGBackend, _>, s: String, x: i32, y: i32, size: u32| {
+        area.draw(&Text::new(s, (x, y), ("sans-serif", size)))
+    };
+    text(&legend, "points: 68.3 % intervals".into(), 10, y, 14)?;
+    y += 30;
+    for k in 0..3 {
+        let axis = ["x", "y", "z"][k];
+        let c = colors[k];
+        if !shown.contains(&k) {
+            text(&legend, format!("{axis}: constant, not drawn"), 10, y, 14)?;
+            y += 30;
             continue;
         }
-        chart
-            .draw_series(LineSeries::new(pts, style))?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        legend.draw(&Circle::new((18, y + 7), 5, c.filled()))?;
+        text(&legend, format!("{axis} axis"), 32, y, 15)?;
+        y += 22;
+        let k_text = match (noise.random_walk[k], noise.random_walk_bound[k]) {
+            (Some(v), _) => format!("K = {} units/sqrt(s)", tick_label_sig(v)),
+            (None, Some(bound)) => {
+                format!(
+                    "K not resolved, below {} units/sqrt(s)",
+                    tick_label_sig(bound)
+                )
+            }
+            (None, None) => "K not resolved".into(),
+        };
+        let rows = [
+            format!(
+                "N = {} units/sqrt(Hz)",
+                tick_label_sig(noise.white_noise_density[k])
+            ),
+            format!("B = {} units", tick_label_sig(noise.bias_instability[k])),
+            k_text,
+        ];
+        for (row, (dash, gap)) in rows.into_iter().zip(dashes) {
+            let style = ShapeStyle::from(c).stroke_width(2);
+            legend.draw(&PathElement::new(
+                vec![(20, y + 7), (20 + dash as i32, y + 7)],
+                style,
+            ))?;
+            if 20 + dash + gap < 48 {
+                let x = (20 + dash + gap) as i32;
+                legend.draw(&PathElement::new(
+                    vec![(x, y + 7), ((x + dash as i32).min(50), y + 7)],
+                    style,
+                ))?;
+            }
+            text(&legend, row, 58, y, 13)?;
+            y += 20;
+        }
+        y += 14;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    y += 10;
+    for line in [
+        "dashed: white noise N / sqrt(tau)",
+        "dotted: bias instability 0.664 B",
+        "long dashes: rate random walk K sqrt(tau / 3)",
+    ] {
+        text(&legend, line.into(), 10, y, 13)?;
+        y += 20;
+    }
     root.present()?;
     Ok(())
+}
+
+/// A fitted value to 4 significant digits (`6.550`, `0.1764`, `2.200e-4`).
+fn tick_label_sig(v: f64) -> String {
+    twelve_pos::report::significant(v, 4)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, Normal};
+
+    /// The texts of an SVG's `<text>` elements.
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                Some(
+                    t.split_once('>')?
+                        .1
+                        .split_once("</text>")?
+                        .0
+                        .trim()
+                        .to_string(),
+                )
+            })
+            .collect()
+    }
+
+    /// A low-noise recording (2e-4 units per sample, so the deviations span 1e-5..1e-3
+    /// units, where the old plot labelled only part of the range), with z's deviation
+    /// zeroed as a hand-edited model might have it: a labelled tick in every decade the
+    /// data span, no `.0` tick, z left out and said so, the file name (not the path) in
+    /// the title, and the fitted terms of every drawn axis in the legend with units.
+    #[test]
+    fn the_plot_labels_every_decade_and_leaves_out_a_constant_axis() {
+        let mut rng = StdRng::seed_from_u64(7);
+        let normal = Normal::new(0.0, 2e-4).unwrap();
+        let samples: Vec<Vector3<f64>> = (0..60_000)
+            .map(|_| {
+                Vector3::new(
+                    normal.sample(&mut rng),
+                    normal.sample(&mut rng),
+                    1.0 + normal.sample(&mut rng),
+                )
+            })
+            .collect();
+        let noise = twelve_pos::noise::characterise(&samples, 100.0, None).unwrap();
+        let mut json = serde_json::to_value(&noise).unwrap();
+        for p in json["points"].as_array_mut().unwrap() {
+            for key in ["deviation", "low", "high"] {
+                p[key][2] = 0.0.into();
+            }
+        }
+        let edited: NoiseModel = serde_json::from_value(json).unwrap();
+        let mut svg = String::new();
+        draw_plot(&mut svg, &edited, crate::title_name("/some/dir/still.csv")).unwrap();
+        let t = texts(&svg);
+        let devs = edited.points.iter().flat_map(|p| p.deviation[..2].to_vec());
+        let (lo, hi) = devs.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+        for k in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
+            let label = twelve_pos::report::tick_label(10f64.powi(k));
+            assert!(t.contains(&label), "no tick {label} in {t:?}");
+        }
+        assert!(!t.iter().any(|s| s.ends_with(".0")), "{t:?}");
+        assert!(t.iter().any(|s| s == "z: constant, not drawn"), "{t:?}");
+        assert!(
+            t.iter()
+                .any(|s| s.contains("still.csv") && !s.contains("/some/dir"))
+        );
+        for axis in 0..2 {
+            let n = twelve_pos::report::significant(edited.white_noise_density[axis], 4);
+            assert!(t.contains(&format!("N = {n} units/sqrt(Hz)")), "{t:?}");
+        }
+    }
 }

@@ -131,13 +131,35 @@ fn count(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
 }
 
-/// A log axis's tick label: `1000`, `10`, `1`, `0.1`, `0.01`, without a trailing `.0`.
-fn log_tick(v: f64) -> String {
-    if v >= 1.0 {
-        format!("{v:.0}")
+/// A tick label for an axis of any scale: the shortest text for the value to 6
+/// significant digits, plain from 1e-3 to 1e5 (`1000`, `10`, `1`, `0.1`, `0.002`, never a
+/// trailing `.0`) and in e-notation outside (`2e-4`, `1.5e6`).
+///
+/// # Example
+/// ```
+/// use twelve_pos::report::tick_label;
+/// assert_eq!(tick_label(1000.0), "1000");
+/// assert_eq!(tick_label(0.1), "0.1");
+/// assert_eq!(tick_label(2.0000000000000004e-4), "2e-4");
+/// ```
+pub fn tick_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let trim = |s: String| -> String {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    let e = v.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        trim(format!("{v:.*}", (5 - e).max(0) as usize))
     } else {
-        let digits = (-v.log10()).ceil().clamp(1.0, 9.0) as usize;
-        format!("{v:.digits$}")
+        let text = format!("{v:.5e}");
+        let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+        format!("{}e{exponent}", trim(mantissa.to_string()))
     }
 }
 
@@ -229,8 +251,16 @@ fn render(
     Ok(svg)
 }
 
-/// `v` to `n` significant digits, plainly between 1e-3 and 1e6 and in e-notation outside.
-fn sig(v: f64, n: usize) -> String {
+/// `v` to `n` significant digits, plainly between 1e-3 and 1e6 and in e-notation outside
+/// (`819.901`, `0.00364`, `5.97e-4`): numbers for a reader, not for a parser.
+///
+/// # Example
+/// ```
+/// use twelve_pos::report::significant;
+/// assert_eq!(significant(819.90123, 6), "819.901");
+/// assert_eq!(significant(5.9712e-4, 3), "5.97e-4");
+/// ```
+pub fn significant(v: f64, n: usize) -> String {
     if v == 0.0 || !v.is_finite() {
         return format!("{v}");
     }
@@ -289,9 +319,9 @@ fn table_lines(q: &crate::quality::FitQuality) -> Vec<String> {
             format!(
                 "{}|{}|{}|{}|{:.3}",
                 par.name,
-                sig(par.value, 6),
+                significant(par.value, 6),
                 unit_of(&par.name),
-                sig(par.std, 3),
+                significant(par.std, 3),
                 par.std_g * 1e3
             )
         } else {
@@ -536,8 +566,8 @@ fn draw(
             heat,
             [
                 (0.0, "0".into()),
-                (0.5, sig(top_mg / 2.0, 3)),
-                (1.0, sig(top_mg, 3)),
+                (0.5, significant(top_mg / 2.0, 3)),
+                (1.0, significant(top_mg, 3)),
             ],
         ),
         (
@@ -545,9 +575,9 @@ fn draw(
             "pose discs: norm residual of the fit, mg",
             |t| diverging(2.0 * t - 1.0),
             [
-                (0.0, format!("-{}", sig(res_scale, 3))),
+                (0.0, format!("-{}", significant(res_scale, 3))),
                 (0.5, "0".into()),
-                (1.0, format!("+{}", sig(res_scale, 3))),
+                (1.0, format!("+{}", significant(res_scale, 3))),
             ],
         ),
     ];
@@ -679,7 +709,7 @@ fn draw(
         .y_desc("| |f| - 1 g |, mg")
         .x_labels(p.min(20))
         .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|v| log_tick(*v))
+        .y_label_formatter(&|v| tick_label(*v))
         .draw()
         .map_err(|x| e(&x))?;
     let floor = lo.max(1e-4);
@@ -775,8 +805,8 @@ mod tests {
         );
         assert_eq!(count(4, "pose", "poses"), "4 poses");
         assert_eq!(wrap("a bb ccc dddd", 6), ["a bb", "ccc", "dddd"]);
-        assert_eq!(sig(819.90123, 6), "819.901");
-        assert_eq!(sig(5.97e-4, 3), "5.97e-4");
+        assert_eq!(significant(819.90123, 6), "819.901");
+        assert_eq!(significant(5.97e-4, 3), "5.97e-4");
     }
 
     /// Every text of a report with long advice lies inside the canvas: the canvas grows
