@@ -795,10 +795,15 @@ mod tests {
 
     #[test]
     fn tick_and_count_texts() {
-        let ticks: Vec<String> = [1000.0, 100.0, 10.0, 1.0, 0.1, 0.01, 0.001]
-            .map(log_tick)
+        let ticks: Vec<String> = [1000.0, 100.0, 10.0, 1.0, 0.1, 0.01, 0.001, 2e-4, 1.5e6]
+            .map(tick_label)
             .into();
-        assert_eq!(ticks, ["1000", "100", "10", "1", "0.1", "0.01", "0.001"]);
+        assert_eq!(
+            ticks,
+            [
+                "1000", "100", "10", "1", "0.1", "0.01", "0.001", "2e-4", "1.5e6"
+            ]
+        );
         assert_eq!(
             count(1, "degree of freedom", "degrees of freedom"),
             "1 degree of freedom"
