@@ -102,12 +102,20 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
             .into());
         }
     };
+    // Ten significant digits at most: the simulator's values, not their binary expansions
+    // (`200.73676799999998`).
+    let sig = |v: &f64| twelve_pos::numbers::trimmed(*v, 10);
+    let bias: Vec<String> = truth.bias().iter().map(sig).collect();
     say!(
-        "wrote {} ({} style); true bias {:?} (units of the log)",
+        "wrote {} ({} style); true bias [{}] (units of the log)",
         a.out,
         a.style,
-        truth.bias().as_slice()
+        bias.join(", ")
     );
-    say!("true K:{}", truth.matrix());
+    say!("true K (units of the log per g), row i = axis i:");
+    for row in truth.matrix().row_iter() {
+        let cells: Vec<String> = row.iter().map(|v| format!("{:>12}", sig(v))).collect();
+        say!("  [{}]", cells.join(", "));
+    }
     Ok(())
 }

@@ -215,7 +215,7 @@ fn draw_plot(
     noise: &NoiseModel,
     source: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    use twelve_pos::report::tick_label;
+    use twelve_pos::numbers::tick_label;
     let colors = [
         RGBColor(31, 119, 180),
         RGBColor(44, 160, 44),
@@ -383,7 +383,7 @@ fn draw_plot(
 
 /// A fitted value to 4 significant digits (`6.550`, `0.1764`, `2.200e-4`).
 fn tick_label_sig(v: f64) -> String {
-    twelve_pos::report::significant(v, 4)
+    twelve_pos::numbers::significant(v, 4)
 }
 
 #[cfg(test)]
@@ -441,7 +441,7 @@ mod tests {
         let devs = edited.points.iter().flat_map(|p| p.deviation[..2].to_vec());
         let (lo, hi) = devs.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
         for k in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
-            let label = twelve_pos::report::tick_label(10f64.powi(k));
+            let label = twelve_pos::numbers::tick_label(10f64.powi(k));
             assert!(t.contains(&label), "no tick {label} in {t:?}");
         }
         assert!(!t.iter().any(|s| s.ends_with(".0")), "{t:?}");
@@ -451,7 +451,7 @@ mod tests {
                 .any(|s| s.contains("still.csv") && !s.contains("/some/dir"))
         );
         for axis in 0..2 {
-            let n = twelve_pos::report::significant(edited.white_noise_density[axis], 4);
+            let n = twelve_pos::numbers::significant(edited.white_noise_density[axis], 4);
             assert!(t.contains(&format!("N = {n} units/sqrt(Hz)")), "{t:?}");
         }
     }

@@ -88,8 +88,9 @@ impl std::fmt::Display for Violation {
                 max,
             } => write!(
                 f,
-                "scale {} {error:+.4} off nominal {nominal} over the limit {max}",
-                AXES[*axis]
+                "scale {} {error:+.4} off nominal {} over the limit {max}",
+                AXES[*axis],
+                crate::numbers::significant(*nominal, 7)
             ),
             Violation::NormError { mg, max } => {
                 write!(f, "predicted norm error {mg:.3} mg over the limit {max} mg")

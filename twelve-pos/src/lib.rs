@@ -78,6 +78,7 @@ pub mod io;
 mod level;
 pub mod live;
 pub mod noise;
+pub mod numbers;
 pub mod position;
 pub mod prefilter;
 pub mod quality;

@@ -16,6 +16,7 @@
 use nalgebra::Vector3;
 use plotters::prelude::*;
 
+use crate::numbers::{significant, tick_label};
 use crate::{Calibration, Error, Level};
 
 fn plot_err(path: &str) -> impl Fn(String) -> Error + '_ {
@@ -131,38 +132,6 @@ fn count(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
 }
 
-/// A tick label for an axis of any scale: the shortest text for the value to 6
-/// significant digits, plain from 1e-3 to 1e5 (`1000`, `10`, `1`, `0.1`, `0.002`, never a
-/// trailing `.0`) and in e-notation outside (`2e-4`, `1.5e6`).
-///
-/// # Example
-/// ```
-/// use twelve_pos::report::tick_label;
-/// assert_eq!(tick_label(1000.0), "1000");
-/// assert_eq!(tick_label(0.1), "0.1");
-/// assert_eq!(tick_label(2.0000000000000004e-4), "2e-4");
-/// ```
-pub fn tick_label(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let trim = |s: String| -> String {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    };
-    let e = v.abs().log10().floor() as i32;
-    if (-3..5).contains(&e) {
-        trim(format!("{v:.*}", (5 - e).max(0) as usize))
-    } else {
-        let text = format!("{v:.5e}");
-        let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
-        format!("{}e{exponent}", trim(mantissa.to_string()))
-    }
-}
-
 /// Splits `text` into lines of at most `width` characters at spaces.
 fn wrap(text: &str, width: usize) -> Vec<String> {
     let mut lines = vec![String::new()];
@@ -249,28 +218,6 @@ fn render(
     let mut svg = String::new();
     draw(&mut svg, cal, q, levels, title)?;
     Ok(svg)
-}
-
-/// `v` to `n` significant digits, plainly between 1e-3 and 1e6 and in e-notation outside
-/// (`819.901`, `0.00364`, `5.97e-4`): numbers for a reader, not for a parser.
-///
-/// # Example
-/// ```
-/// use twelve_pos::report::significant;
-/// assert_eq!(significant(819.90123, 6), "819.901");
-/// assert_eq!(significant(5.9712e-4, 3), "5.97e-4");
-/// ```
-pub fn significant(v: f64, n: usize) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let e = v.abs().log10().floor() as i32;
-    if (-3..6).contains(&e) {
-        let decimals = (n as i32 - 1 - e).max(0) as usize;
-        format!("{v:.decimals$}")
-    } else {
-        format!("{v:.*e}", n.saturating_sub(1))
-    }
 }
 
 /// The unit of a parameter of the table: biases are in the input's units, scale factors
