@@ -15,26 +15,16 @@ use std::{
     time::{Duration, Instant},
 };
 
-use nalgebra::Vector3;
 use twelve_pos::{
-    Calibration, Level,
     io::LogLines,
-    live::{OnlineDetector, Pose},
-    quality::NormModel,
-    solver::{ModelSelection, OrientationFree, Solver},
+    live::{Event, LiveSession},
 };
 
 use crate::calibrate::{Args, Streams};
 
-/// Default stop target: predicted rms norm error over the sphere, mg. 1.5 mg is what a
-/// consumer part (4 mg noise) reaches with about a dozen well-spread 2 s poses (the
-/// README's consumer sessions: 1.6 mg with nine to ten poses); asking for less mostly
-/// buys longer holds, not better directions.
-pub const DEFAULT_TARGET_MG: f64 = 1.5;
-
-/// Fewest poses before the session may stop at the target: the full model's nine
-/// parameters plus three spare.
-pub const MIN_POSES: usize = 12;
+pub use twelve_pos::live::{
+    COVER_DEG, DEFAULT_TARGET_MG, MIN_POSES, box_directions, name_direction,
+};
 
 /// What ended the session.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,106 +52,6 @@ impl std::fmt::Display for Stop {
             Stop::Failed(why) => write!(f, "stopped: {why}"),
         }
     }
-}
-
-/// The 26 directions of a box (the `cube-26` table: faces, edges, corners) with their
-/// names, `+x-z up (edge)`.
-pub fn box_directions() -> Vec<(Vector3<f64>, String)> {
-    twelve_pos::PositionTable::cube_26()
-        .forces()
-        .iter()
-        .map(|d| {
-            let mut name = String::new();
-            let mut nonzero = 0;
-            for (v, axis) in d.iter().zip(["x", "y", "z"]) {
-                if v.abs() > 1e-9 {
-                    nonzero += 1;
-                    name.push_str(if *v > 0.0 { "+" } else { "-" });
-                    name.push_str(axis);
-                }
-            }
-            let kind = ["face", "edge", "corner"][nonzero - 1];
-            (*d, format!("{name} up ({kind})"))
-        })
-        .collect()
-}
-
-/// Angle within which a pose counts as a box direction, degrees (half the 45-degree
-/// spacing between neighbouring box directions).
-pub const COVER_DEG: f64 = 22.5;
-
-/// The name of the box direction nearest `d` when within [`COVER_DEG`], else the vector.
-pub fn name_direction(d: &Vector3<f64>) -> String {
-    let (best, name) = nearest(d);
-    if best.dot(d).acos().to_degrees() <= COVER_DEG {
-        name
-    } else {
-        format!("({:+.2}, {:+.2}, {:+.2})", d.x, d.y, d.z)
-    }
-}
-
-fn nearest(d: &Vector3<f64>) -> (Vector3<f64>, String) {
-    box_directions()
-        .into_iter()
-        .max_by(|a, b| a.0.dot(d).total_cmp(&b.0.dot(d)))
-        .unwrap_or((Vector3::z(), "+z up (face)".into()))
-}
-
-/// The session's state between poses.
-struct Session {
-    poses: Vec<Pose>,
-    directions: Vec<Vector3<f64>>,
-}
-
-impl Session {
-    /// Directions of the poses: the calibrated specific force once a fit exists,
-    /// otherwise the raw level's direction (close enough to name a box face).
-    fn direction(level: &Level, cal: Option<&Calibration>) -> Vector3<f64> {
-        let f = cal.map_or(level.mean, |c| c.model.correct(&level.mean));
-        f.normalize()
-    }
-
-    fn covered(&self) -> Vec<bool> {
-        box_directions()
-            .iter()
-            .map(|(b, _)| {
-                self.directions
-                    .iter()
-                    .any(|d| b.dot(d).acos().to_degrees() <= COVER_DEG)
-            })
-            .collect()
-    }
-
-    /// The uncovered box direction farthest from every captured pose (the largest gap
-    /// in the geometry), or the least-visited one when all are covered.
-    fn next(&self) -> String {
-        let dirs = box_directions();
-        dirs.iter()
-            .max_by(|a, b| {
-                let gap = |c: &Vector3<f64>| {
-                    self.directions
-                        .iter()
-                        .map(|d| c.dot(d).clamp(-1.0, 1.0).acos())
-                        .fold(f64::INFINITY, f64::min)
-                };
-                gap(&a.0).total_cmp(&gap(&b.0))
-            })
-            .map_or_else(String::new, |(_, n)| n.clone())
-    }
-}
-
-/// A status fit after each pose: the full model from 12 poses, the scale model from 7,
-/// without the leave-one-out figures (the final solve is the `--log` one).
-fn status_fit(levels: &[Level]) -> Option<Calibration> {
-    let model = match levels.len() {
-        n if n >= 12 => NormModel::Full,
-        n if n >= 7 => NormModel::Scale,
-        _ => return None,
-    };
-    OrientationFree::default()
-        .with_model(ModelSelection::Fixed(model))
-        .solve(levels)
-        .ok()
 }
 
 /// What the reader thread passes on.
@@ -281,12 +171,8 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         detector.initial_still_s(),
         stall.as_secs_f64()
     ));
-    let mut online: Option<OnlineDetector> = None;
-    let mut early: Vec<(f64, Vector3<f64>)> = Vec::new();
-    let mut session = Session {
-        poses: Vec::new(),
-        directions: Vec::new(),
-    };
+    let mut session =
+        LiveSession::new(detector, args.layout.rate)?.with_target(target, MIN_POSES)?;
     let mut garbage = 0usize;
     let mut last_data = Instant::now();
     let mut last_draw = Instant::now();
@@ -323,84 +209,47 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             }
         };
         let Some((t, a)) = sample else { continue };
-        let pushed = match online.as_mut() {
-            Some(d) => d.push(t, a),
-            None => {
-                // The sample interval from the first 50 samples (or --rate), then replay.
-                early.push((t, a));
-                if early.len() < 50 && args.layout.rate.is_none() {
-                    continue;
-                }
-                let dt = match args.layout.rate {
-                    Some(hz) => 1.0 / hz,
-                    None => {
-                        let mut d: Vec<f64> = early.windows(2).map(|w| w[1].0 - w[0].0).collect();
-                        d.sort_by(f64::total_cmp);
-                        d[d.len() / 2]
-                    }
-                };
-                let mut d = OnlineDetector::new(detector, dt)?;
-                let mut found = Ok(Vec::new());
-                for (t, a) in early.drain(..) {
-                    found = found.and_then(|mut f: Vec<Pose>| {
-                        f.extend(d.push(t, a)?);
-                        Ok(f)
-                    });
-                }
-                online = Some(d);
-                found
-            }
-        };
         // A detector error ends the session, keeping what was captured: the detector's
         // state is that of the last good sample, so it can still be finished.
-        let found = match pushed {
-            Ok(f) => f,
+        let events = match session.push(t, a) {
+            Ok(events) => events,
             Err(e) => break Stop::Failed(e.to_string()),
         };
-        let mut predicted = f64::INFINITY;
-        for pose in found {
-            predicted = report_pose(&mut session, pose, streams);
-        }
-        if session.poses.len() >= MIN_POSES && predicted <= target {
+        if report(&events, streams) {
             break Stop::Target;
         }
         if terminal && last_draw.elapsed() > Duration::from_millis(200) {
             last_draw = Instant::now();
-            let holding = online
-                .as_ref()
-                .and_then(OnlineDetector::holding)
+            let holding = session
+                .holding()
                 .map_or("moving".to_string(), |s| format!("holding still {s:.1} s"));
             eprint!(
                 "\r\x1b[K  {} samples, {} poses, {holding}",
                 lines.samples(),
-                session.poses.len()
+                session.poses().len()
             );
         }
     };
     if terminal {
         eprint!("\r\x1b[K");
     }
-    let filled = online.as_ref().map_or(0, OnlineDetector::filled);
     // The end of the stream: a pose still being held counts, as in --log.
-    if let Some(d) = online
-        && stop != Stop::Target
-    {
-        match d.finish() {
-            Ok(rest) => {
-                for pose in rest {
-                    report_pose(&mut session, pose, streams);
-                }
+    if stop != Stop::Target {
+        match session.finish() {
+            Ok(events) => {
+                report(&events, streams);
             }
-            Err(e) if session.poses.is_empty() => {
+            Err(e) if session.poses().is_empty() => {
                 return Err(format!("{}: {e}", src_name(src)).into());
             }
             Err(e) => streams.warn(&format!("warning: {e}")),
         }
     }
     streams.warn(&format!(
-        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {filled} lost samples filled)",
-        session.poses.len(),
-        lines.samples()
+        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {} lost samples filled)",
+        session.poses().len(),
+        lines.samples(),
+        session.filled()
     ));
     let failed = match &stop {
         Stop::Failed(why) => Some(why.clone()),
@@ -411,7 +260,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         Some(why) => Err(format!(
             "{}: {why}; the {} poses captured before were solved and written",
             src_name(src),
-            session.poses.len()
+            session.poses().len()
         )
         .into()),
         None => Ok(()),
@@ -422,40 +271,30 @@ fn src_name(src: &str) -> &str {
     if src == "-" { "standard input" } else { src }
 }
 
-fn levels_of(session: &Session) -> Vec<Level> {
-    session.poses.iter().map(|p| p.level.clone()).collect()
-}
-
-/// Prints one pose's line; returns the predicted norm error after it (mg, infinite
-/// before a fit is possible).
-fn report_pose(session: &mut Session, pose: Pose, streams: &Streams) -> f64 {
-    session.poses.push(pose);
-    let levels = levels_of(session);
-    let fit = status_fit(&levels);
-    session.directions = levels
-        .iter()
-        .map(|l| Session::direction(l, fit.as_ref()))
-        .collect();
-    let pose = &session.poses[session.poses.len() - 1];
-    let dir = session.directions[session.directions.len() - 1];
-    let covered = session.covered().iter().filter(|c| **c).count();
-    let predicted = fit
-        .as_ref()
-        .and_then(|c| c.quality.as_ref())
-        .map_or(f64::INFINITY, |q| q.predicted_norm_error.rms_mg);
-    let err = if predicted.is_finite() {
-        format!("{predicted:.2} mg")
-    } else {
-        format!("n/a until {} poses", 7)
-    };
-    streams.warn(&format!(
-        "pose {:2}: held {:.1} s, {} | covered {covered}/26 | predicted norm error {err} | next: hold {}",
-        session.poses.len(),
-        pose.t_end - pose.t_start,
-        name_direction(&dir),
-        session.next()
-    ));
-    predicted
+/// Prints one line per captured pose; true when the target was reached.
+fn report(events: &[Event], streams: &Streams) -> bool {
+    let mut reached = false;
+    for event in events {
+        match event {
+            Event::Pose(p) => {
+                let err = p.predicted_mg.map_or_else(
+                    || "n/a until 7 poses".to_string(),
+                    |mg| format!("{mg:.2} mg"),
+                );
+                streams.warn(&format!(
+                    "pose {:2}: held {:.1} s, {} | covered {}/26 | predicted norm error {err} | next: hold {}",
+                    p.number,
+                    p.pose.t_end - p.pose.t_start,
+                    p.direction_name,
+                    p.covered,
+                    p.next
+                ));
+            }
+            Event::TargetReached { .. } => reached = true,
+            _ => {}
+        }
+    }
+    reached
 }
 
 /// The final solve and outputs, as `--log` does them; the JSON is written to a temporary
@@ -463,11 +302,11 @@ fn report_pose(session: &mut Session, pose: Pose, streams: &Streams) -> f64 {
 fn finish(
     args: &Args,
     src: &str,
-    session: &Session,
+    session: &LiveSession,
     stop: Stop,
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let levels = levels_of(session);
+    let levels = session.levels();
     let method = crate::calibrate::Method::OrientationFree;
     let solver = crate::calibrate::solver(args, method)?;
     let cal = solver.solve(&levels).map_err(|e| {
@@ -483,7 +322,7 @@ fn finish(
         streams.warn(&w);
     }
     let intervals = session
-        .poses
+        .poses()
         .iter()
         .map(|iv| crate::calibrate::interval_json(iv, &iv.level))
         .collect();

@@ -593,7 +593,7 @@ fn allan_then_calibrate_with_the_noise_model() {
     assert!(walk > 0.0);
     let svg = std::fs::read_to_string(p("allan.svg")).unwrap();
     assert!(
-        svg.contains("slope -1/2") && svg.contains("cluster time"),
+        svg.contains("white noise N / sqrt(tau)") && svg.contains("cluster time"),
         "labels"
     );
     // A log that starts moving: calibrated with the noise learnt from the whole log, and

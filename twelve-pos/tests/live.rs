@@ -161,3 +161,94 @@ fn a_few_lost_samples_are_filled_more_are_a_gap() {
     let err = online(det, &without(mid, twelve_pos::live::MAX_FILLED + 1), 0.01).unwrap_err();
     assert!(err.to_string().contains("a gap"), "{err}");
 }
+
+/// The guided session, driven as a GUI would: its poses are the batch detector's (with
+/// the rate given, and learnt from the first samples), each reported by exactly one event
+/// in order, the target event only once the pose count and the predicted error allow it,
+/// and a finished session refuses more samples.
+#[test]
+fn the_guided_session_reports_every_pose_once_and_the_target_when_reached() {
+    use twelve_pos::live::{Event, LiveSession};
+    let mut reached_somewhere = 0;
+    for seed in 0..6u64 {
+        let mut rng = StdRng::seed_from_u64(100 + seed);
+        let sim = SensorSim::new(ErrorModel::identity())
+            .with_noise(Vector3::repeat(0.002))
+            .with_rate(100.0);
+        let rec = sim
+            .continuous_log(
+                &random_rotations(16, &mut rng),
+                3.0,
+                2.0,
+                1.5,
+                0.3,
+                &mut rng,
+            )
+            .unwrap();
+        let log = Log {
+            t: rec.t,
+            samples: rec.samples,
+        };
+        let batch = Detector::default()
+            .with_initial_still(2.0)
+            .unwrap()
+            .detect(&log)
+            .unwrap();
+        for rate in [Some(100.0), None] {
+            let target = 1.0;
+            let mut s = LiveSession::new(Detector::default(), rate)
+                .unwrap()
+                .with_target(target, 12)
+                .unwrap();
+            let mut events = Vec::new();
+            for (t, a) in log.t.iter().zip(&log.samples) {
+                events.extend(s.push(*t, *a).unwrap());
+            }
+            events.extend(s.finish().unwrap());
+            assert_eq!(s.poses(), &batch[..], "seed {seed}, rate {rate:?}");
+            let numbers: Vec<usize> = events
+                .iter()
+                .filter_map(|e| match e {
+                    Event::Pose(p) => Some(p.number),
+                    _ => None,
+                })
+                .collect();
+            assert_eq!(numbers, (1..=batch.len()).collect::<Vec<_>>());
+            let mut last_pose = None;
+            for e in &events {
+                match e {
+                    Event::Pose(p) => last_pose = Some(p.clone()),
+                    Event::TargetReached {
+                        predicted_mg,
+                        poses,
+                    } => {
+                        let p = last_pose.as_ref().unwrap();
+                        assert!(*poses >= 12 && *predicted_mg <= target, "{e:?}");
+                        assert_eq!((p.number, p.predicted_mg), (*poses, Some(*predicted_mg)));
+                        reached_somewhere += 1;
+                    }
+                    _ => {}
+                }
+            }
+            // No target event for a pose that did not qualify.
+            for e in &events {
+                if let Event::Pose(p) = e {
+                    let qualifies = p.number >= 12 && p.predicted_mg.is_some_and(|m| m <= target);
+                    let followed = events.iter().any(
+                        |f| matches!(f, Event::TargetReached { poses, .. } if *poses == p.number),
+                    );
+                    assert_eq!(
+                        qualifies, followed,
+                        "pose {}: {:?}",
+                        p.number, p.predicted_mg
+                    );
+                }
+            }
+            assert!(
+                s.push(1e9, Vector3::z()).is_err(),
+                "a finished session takes no more"
+            );
+        }
+    }
+    assert!(reached_somewhere > 0, "the target was never reached");
+}

@@ -7,6 +7,12 @@
 //! does not grow with the stream (a ring of one window, the first seconds for the noise
 //! level, and a constant-size [`LevelAccumulator`] for the pose being held).
 
+mod guided;
+pub use guided::{
+    COVER_DEG, Captured, DEFAULT_TARGET_MG, Event, LiveSession, MIN_POSES, RATE_SAMPLES,
+    box_directions, name_direction,
+};
+
 use std::collections::VecDeque;
 
 use nalgebra::Vector3;
