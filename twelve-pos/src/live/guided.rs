@@ -184,12 +184,16 @@ impl LiveSession {
     }
 
     /// Stop target: predicted rms norm error over the sphere (mg), reached with at least
-    /// `min_poses` poses.
+    /// `min_poses` poses; 0 never stops the session at a target.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] unless `target_mg` is finite and > 0.
+    /// [`Error::InvalidSetting`] unless `target_mg` is finite and >= 0.
     pub fn with_target(mut self, target_mg: f64, min_poses: usize) -> Result<Self, Error> {
-        self.target_mg = crate::setting::positive("target_mg", target_mg)?;
+        self.target_mg = crate::setting::non_negative(
+            "target_mg",
+            target_mg,
+            "0 (never stop at a target) or a target in mg",
+        )?;
         self.min_poses = min_poses.max(1);
         Ok(self)
     }
