@@ -7,7 +7,6 @@ use std::{
     sync::atomic::{AtomicUsize, Ordering},
 };
 
-use rayon::prelude::*;
 use twelve_pos::{
     Calibration, PositionTable,
     acceptance::{Limits, Violation},
@@ -15,30 +14,15 @@ use twelve_pos::{
 
 use crate::calibrate::{Args, Streams};
 
-/// One unit's outcome.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Unit {
-    /// The file stem.
-    pub name: String,
-    /// The calibration, or why there is none.
-    pub result: Result<Calibration, String>,
-}
-
-/// The unit's figures checked against the limits ([`Limits::violations`]), each named
-/// with the option that set its limit; empty when it passes.
-pub fn violations(cal: &Calibration, nominal: &[f64; 3], limits: &Limits) -> Vec<String> {
-    limits
-        .violations(cal, nominal)
-        .iter()
-        .map(|v| {
-            let flag = match v {
-                Violation::Bias { .. } => "--max-bias",
-                Violation::Scale { .. } => "--max-scale-error",
-                _ => "--max-norm-error-mg",
-            };
-            format!("{v} ({flag})")
-        })
-        .collect()
+/// A violation worded with the option that set its limit: `bias x 0.1487 g over the limit
+/// 0.1 g (--max-bias)`.
+pub fn describe(v: &Violation) -> String {
+    let flag = match v {
+        Violation::Bias { .. } => "--max-bias",
+        Violation::Scale { .. } => "--max-scale-error",
+        _ => "--max-norm-error-mg",
+    };
+    format!("{v} ({flag})")
 }
 
 /// The recordings of a batch: every `*.csv` in `dir`, sorted by name.
@@ -127,22 +111,29 @@ pub fn run(args: &Args, dir: &str, streams: &Streams) -> Result<(), Box<dyn std:
     let done = AtomicUsize::new(0);
     let progress = streams.wants_progress();
     let total = files.len();
-    let units: Vec<Unit> = files
-        .par_iter()
-        .map(|path| {
-            let name = path
-                .file_stem()
-                .map_or("unit".into(), |s| s.to_string_lossy().into_owned());
-            let result = calibrate_unit(args, path, &table, out_dir, &name);
+    let named = files.iter().map(|path| {
+        let name = path
+            .file_stem()
+            .map_or("unit".into(), |s| s.to_string_lossy().into_owned());
+        (name, path)
+    });
+    let batch = twelve_pos::acceptance::run_batch(
+        named,
+        |name, path| {
+            let result = calibrate_unit(args, path, &table, out_dir, name);
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
             if progress && (k.is_multiple_of(10) || k == total) {
                 eprintln!("  {k}/{total} units");
             }
-            Unit { name, result }
-        })
-        .collect();
-    let nominal = nominal_scale(args, &units);
-    let failed = write_summary(out_dir, &units, &nominal, &limits)?;
+            result
+        },
+        &limits,
+        args.nominal_scale.map(|s| [s; 3]),
+    );
+    // Built in memory, then written whole: a failure keeps the previous summary.
+    let summary = format!("{out_dir}/summary.csv");
+    twelve_pos::io::write_file(&summary, batch.summary_csv_with(describe)?)?;
+    let failed = batch.failed();
     streams.say(&format!(
         "{dir}: {total} units, {} passed, {failed} failed; wrote {out_dir}/summary.csv",
         total - failed
@@ -171,84 +162,4 @@ fn calibrate_unit(
     let json = format!("{out_dir}/{name}.json");
     twelve_pos::io::write_calibration_json(&json, &file).map_err(|e| e.to_string())?;
     Ok(cal)
-}
-
-/// The nominal scale per axis: `--nominal-scale`, else the median over the units that
-/// calibrated (units of one batch are one part type).
-fn nominal_scale(args: &Args, units: &[Unit]) -> [f64; 3] {
-    match args.nominal_scale {
-        Some(s) => [s; 3],
-        None => twelve_pos::acceptance::nominal_scale(
-            units.iter().filter_map(|u| u.result.as_ref().ok()),
-        ),
-    }
-}
-
-/// Writes `summary.csv`; returns the number of failed units (error or out of limits).
-fn write_summary(
-    out_dir: &str,
-    units: &[Unit],
-    nominal: &[f64; 3],
-    limits: &Limits,
-) -> Result<usize, Box<dyn std::error::Error>> {
-    let path = format!("{out_dir}/summary.csv");
-    // Built in memory, then written whole: a failure keeps the previous summary.
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record([
-        "unit",
-        "status",
-        "reason",
-        "method",
-        "bias_x",
-        "bias_y",
-        "bias_z",
-        "scale_x",
-        "scale_y",
-        "scale_z",
-        "cross_xy",
-        "cross_xz",
-        "cross_yx",
-        "cross_yz",
-        "cross_zx",
-        "cross_zy",
-        "predicted_norm_error_mg",
-        "pass",
-    ])?;
-    let mut failed = 0;
-    for u in units {
-        let mut row: Vec<String> = vec![u.name.clone()];
-        match &u.result {
-            Err(reason) => {
-                failed += 1;
-                row.extend(["error".into(), reason.clone()]);
-                row.extend(std::iter::repeat_n(String::new(), 14));
-                row.push("false".into());
-            }
-            Ok(cal) => {
-                let v = violations(cal, nominal, limits);
-                let pass = v.is_empty();
-                if !pass {
-                    failed += 1;
-                }
-                row.push(if pass { "pass" } else { "fail" }.into());
-                row.push(v.join("; "));
-                row.push(cal.method.clone());
-                let b = cal.model.bias();
-                let d = cal.model.decompose();
-                row.extend((0..3).map(|i| format!("{:?}", b[i])));
-                row.extend((0..3).map(|i| format!("{:?}", d.scale[i])));
-                for (i, j) in [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)] {
-                    row.push(format!("{:?}", d.misalignment[(i, j)]));
-                }
-                row.push(cal.quality.as_ref().map_or(String::new(), |q| {
-                    format!("{:.4}", q.predicted_norm_error.rms_mg)
-                }));
-                row.push(pass.to_string());
-            }
-        }
-        w.write_record(&row)?;
-    }
-    let bytes = w.into_inner().map_err(|e| format!("{path}: {e}"))?;
-    twelve_pos::io::write_file(&path, bytes)?;
-    Ok(failed)
 }

@@ -163,3 +163,237 @@ pub fn nominal_scale<'a>(cals: impl IntoIterator<Item = &'a Calibration>) -> [f6
         v[v.len() / 2]
     })
 }
+
+/// One unit of a production batch: its name, its calibration (or why there is none) and
+/// what its calibration violates. It passes when it calibrated and violates nothing.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct UnitVerdict<E> {
+    /// The unit's name (a file stem, a serial number).
+    pub name: String,
+    /// Its calibration, or the error that stopped it.
+    pub result: Result<Calibration, E>,
+    /// The limits it violates (empty when it failed to calibrate: see `result`).
+    pub violations: Vec<Violation>,
+}
+
+impl<E> UnitVerdict<E> {
+    /// Calibrated and within every limit.
+    pub fn passed(&self) -> bool {
+        self.result.is_ok() && self.violations.is_empty()
+    }
+}
+
+/// A judged batch: the nominal scale used and every unit's verdict, in input order.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Batch<E> {
+    /// Nominal scale per axis (sensor units per g): given, or the median of the units
+    /// that calibrated ([`nominal_scale`]).
+    pub nominal: [f64; 3],
+    /// The units.
+    pub units: Vec<UnitVerdict<E>>,
+}
+
+impl<E: std::fmt::Display> Batch<E> {
+    /// Units that failed (an error or a violated limit).
+    pub fn failed(&self) -> usize {
+        self.units.iter().filter(|u| !u.passed()).count()
+    }
+
+    /// The summary as CSV text, one row per unit: `unit,status,reason,method`, bias and
+    /// scale per axis (sensor units, sensor units per g), the six misalignment terms,
+    /// the predicted norm error (mg) and `pass`. `describe` words a violation (the CLI
+    /// adds the option that set the limit); numbers are written to round-trip.
+    ///
+    /// # Errors
+    /// [`Error::Io`](crate::Error::Io) if the CSV writer fails (it writes to memory).
+    pub fn summary_csv_with(
+        &self,
+        describe: impl Fn(&Violation) -> String,
+    ) -> Result<String, crate::Error> {
+        let fail = |e: &dyn std::fmt::Display| {
+            crate::io::io_error("summary", std::io::Error::other(e.to_string()))
+        };
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record([
+            "unit",
+            "status",
+            "reason",
+            "method",
+            "bias_x",
+            "bias_y",
+            "bias_z",
+            "scale_x",
+            "scale_y",
+            "scale_z",
+            "cross_xy",
+            "cross_xz",
+            "cross_yx",
+            "cross_yz",
+            "cross_zx",
+            "cross_zy",
+            "predicted_norm_error_mg",
+            "pass",
+        ])
+        .map_err(|e| fail(&e))?;
+        for u in &self.units {
+            let mut row: Vec<String> = vec![u.name.clone()];
+            match &u.result {
+                Err(reason) => {
+                    row.extend(["error".into(), reason.to_string()]);
+                    row.extend(std::iter::repeat_n(String::new(), 14));
+                }
+                Ok(cal) => {
+                    row.push(if u.passed() { "pass" } else { "fail" }.into());
+                    let reasons: Vec<String> = u.violations.iter().map(&describe).collect();
+                    row.push(reasons.join("; "));
+                    row.push(cal.method.clone());
+                    let b = cal.model.bias();
+                    let d = cal.model.decompose();
+                    row.extend((0..3).map(|i| format!("{:?}", b[i])));
+                    row.extend((0..3).map(|i| format!("{:?}", d.scale[i])));
+                    for (i, j) in [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)] {
+                        row.push(format!("{:?}", d.misalignment[(i, j)]));
+                    }
+                    row.push(cal.quality.as_ref().map_or(String::new(), |q| {
+                        format!("{:.4}", q.predicted_norm_error.rms_mg)
+                    }));
+                }
+            }
+            row.push(u.passed().to_string());
+            w.write_record(&row).map_err(|e| fail(&e))?;
+        }
+        let bytes = w.into_inner().map_err(|e| fail(&e))?;
+        String::from_utf8(bytes).map_err(|e| fail(&e))
+    }
+}
+
+/// Runs a production batch: `calibrate` on every unit (in parallel, rayon, one unit per
+/// task; a unit's error fails that unit, never the batch), then every calibration judged
+/// against `limits` with the nominal scale given or, when `None`, the median over the
+/// units that calibrated (units of one batch are one part type). Verdicts keep the input
+/// order.
+///
+/// # Example
+/// ```
+/// use twelve_pos::{Calibration, acceptance::{Limits, run_batch}};
+/// use twelve_pos::accel_model::ErrorModel;
+/// use twelve_pos::nalgebra::{Matrix3, Vector3};
+/// // Three "units": biases of 0.01, 0.2 and 0.02 g on x, 16384 counts per g.
+/// let units = [("a", 0.01), ("b", 0.2), ("c", 0.02)].map(|(n, b)| (n.to_string(), b));
+/// let limits = Limits { max_bias_g: Some(0.1), ..Limits::default() };
+/// let batch = run_batch(units, |_name, bias_g: f64| {
+///     let model = ErrorModel::new(Vector3::new(bias_g * 16384.0, 0.0, 0.0), Matrix3::identity() * 16384.0)?;
+///     Ok::<_, twelve_pos::Error>(Calibration::bare(model, "unit test"))
+/// }, &limits, None);
+/// assert_eq!(batch.failed(), 1);
+/// assert!(!batch.units[1].passed());
+/// println!("{}", batch.summary_csv_with(|v| v.to_string())?);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+pub fn run_batch<T, E, F>(
+    units: impl IntoIterator<Item = (String, T)>,
+    calibrate: F,
+    limits: &Limits,
+    nominal: Option<[f64; 3]>,
+) -> Batch<E>
+where
+    T: Send,
+    E: Send,
+    F: Fn(&str, T) -> Result<Calibration, E> + Sync,
+{
+    use rayon::prelude::*;
+    let units: Vec<(String, T)> = units.into_iter().collect();
+    let done: Vec<(String, Result<Calibration, E>)> = units
+        .into_par_iter()
+        .map(|(name, unit)| {
+            let result = calibrate(&name, unit);
+            (name, result)
+        })
+        .collect();
+    judge(done, limits, nominal)
+}
+
+/// Judges units already calibrated (see [`run_batch`]).
+pub fn judge<E>(
+    units: impl IntoIterator<Item = (String, Result<Calibration, E>)>,
+    limits: &Limits,
+    nominal: Option<[f64; 3]>,
+) -> Batch<E> {
+    let units: Vec<(String, Result<Calibration, E>)> = units.into_iter().collect();
+    let nominal =
+        nominal.unwrap_or_else(|| nominal_scale(units.iter().filter_map(|(_, r)| r.as_ref().ok())));
+    let units = units
+        .into_iter()
+        .map(|(name, result)| UnitVerdict {
+            violations: result
+                .as_ref()
+                .map_or_else(|_| Vec::new(), |cal| limits.violations(cal, &nominal)),
+            name,
+            result,
+        })
+        .collect();
+    Batch { nominal, units }
+}
+
+#[cfg(test)]
+mod batch_tests {
+    use super::*;
+    use accel_model::ErrorModel;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// 40 units in parallel: verdicts in input order, a unit's error kept as its reason
+    /// (the batch goes on), the nominal the median of the calibrated units, and the
+    /// summary one row per unit with the verdict in `pass`.
+    #[test]
+    fn a_batch_keeps_order_errors_and_the_median_nominal() {
+        let units = (0..40).map(|k| (format!("unit-{k:02}"), k));
+        let limits = Limits {
+            max_scale_error: Some(0.0105),
+            ..Limits::default()
+        };
+        let batch = run_batch(
+            units,
+            |_, k: usize| {
+                if k % 10 == 3 {
+                    return Err(format!("unit {k}: empty file"));
+                }
+                // Scale 16384 (1 + (k - 20) / 1000): units 0..9 are more than 1 % low.
+                let s = 16384.0 * (1.0 + (k as f64 - 20.0) / 1000.0);
+                let model = ErrorModel::new(Vector3::zeros(), Matrix3::identity() * s)
+                    .map_err(|e| e.to_string())?;
+                Ok(Calibration::bare(model, "test"))
+            },
+            &limits,
+            None,
+        );
+        let names: Vec<&str> = batch.units.iter().map(|u| u.name.as_str()).collect();
+        let expected: Vec<String> = (0..40).map(|k| format!("unit-{k:02}")).collect();
+        assert_eq!(names, expected);
+        // The median (element 18 of 36, sorted) of the calibrated scales (k without 3,
+        // 13, 23, 33): k = 20, 16384.
+        assert!(
+            (batch.nominal[0] / 16384.0 - 1.0).abs() < 1e-12,
+            "{:?}",
+            batch.nominal
+        );
+        for (k, u) in batch.units.iter().enumerate() {
+            let off = (k as f64 - 20.0) / 1000.0;
+            let expect_pass = k % 10 != 3 && off.abs() <= 0.0105;
+            assert_eq!(u.passed(), expect_pass, "unit {k}: {:?}", u.violations);
+        }
+        let csv = batch.summary_csv_with(|v| v.to_string()).unwrap();
+        assert_eq!(csv.lines().count(), 41);
+        assert!(
+            csv.lines()
+                .nth(4)
+                .unwrap()
+                .starts_with("unit-03,error,unit 3: empty file")
+        );
+        assert_eq!(
+            batch.failed(),
+            batch.units.iter().filter(|u| !u.passed()).count()
+        );
+    }
+}
