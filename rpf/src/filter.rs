@@ -312,7 +312,6 @@ where
         let mut covariance = m2 / s - d1 * d1.transpose();
         covariance = (covariance + covariance.transpose()) * 0.5;
         let log_evidence = m + s.ln() - self.w_sum.ln();
-        self.log_norm += log_evidence;
         self.w_sum = s;
         let ess = s * s / s2;
         // Threshold 1 means "every step", also when all weights are equal (ESS = N).
@@ -324,6 +323,9 @@ where
             self.w.iter_mut().for_each(|w| *w /= s);
             self.w_sum = 1.0;
         }
+        // Only a step that succeeded adds to the evidence (a resampler that broke its
+        // contract fails the step).
+        self.log_norm += log_evidence;
         Ok(StepReport {
             mean,
             covariance,

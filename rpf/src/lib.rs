@@ -91,7 +91,7 @@ pub use error::Error;
 pub use filter::{Config, Rpf, StepReport};
 pub use kernel::{Epanechnikov, Gaussian, Kernel};
 pub use model::Model;
-pub use resample::{Multinomial, Resampler, Residual, Stratified, Systematic};
+pub use resample::{BuiltIn, Multinomial, Resampler, Residual, Stratified, Systematic};
 
 // The crates whose types appear in this crate's signatures, so that users need no
 // version match by hand: `regularized_pf::nalgebra::SVector`, `regularized_pf::rand::Rng`.

@@ -29,21 +29,14 @@ pub trait Resampler {
         R: Rng + ?Sized,
         F: FnMut(usize, &mut R);
 
-    /// `Some(u)` for a scheme whose k-th of N points is `(k + u) total / N` with one
-    /// uniform `u` in [0, 1) (systematic resampling), drawn from `rng`; `None` (the
-    /// default) otherwise. The batch engine uses it to resample chunks in parallel; for
-    /// other schemes it calls [`resample_with`](Resampler::resample_with).
-    fn comb_offset<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<f64> {
-        let _ = rng;
+    /// Which of this crate's schemes the resampler is, for the batch engine's parallel
+    /// fast path (systematic and stratified resampling split into chunks); `None` (the
+    /// default) for any other scheme, which the engine calls through
+    /// [`resample_with`](Resampler::resample_with). A [`BuiltIn`] cannot be made outside
+    /// this crate, so a user's resampler is never silently replaced by the engine's own
+    /// scheme; one that wraps a built-in scheme may pass on that scheme's answer.
+    fn built_in(&self) -> Option<BuiltIn> {
         None
-    }
-
-    /// `true` for stratified resampling: the k-th of N points is `(k + u_k) total / N`
-    /// with independent uniforms `u_k` in [0, 1). The batch engine then draws the `u_k`
-    /// itself and resamples chunks in parallel, as for [`comb_offset`](Self::comb_offset).
-    /// Default `false`.
-    fn is_stratified(&self) -> bool {
-        false
     }
 
     /// Fills `out` (as long as `weights`) with ancestor indices.
@@ -72,6 +65,20 @@ pub trait Resampler {
             }
         });
     }
+}
+
+/// Proof that a resampler is one of this crate's schemes (see [`Resampler::built_in`]):
+/// its field is private, so only this crate's resamplers return one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BuiltIn(pub(crate) Scheme);
+
+/// The schemes with a parallel path in the batch engine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Scheme {
+    /// One uniform shared by all strata.
+    Systematic,
+    /// One uniform per stratum.
+    Stratified,
 }
 
 /// Walks the cumulative weights with `count` increasing points in [0, total), the k-th
@@ -146,8 +153,8 @@ where
 pub struct Stratified;
 
 impl Resampler for Stratified {
-    fn is_stratified(&self) -> bool {
-        true
+    fn built_in(&self) -> Option<BuiltIn> {
+        Some(BuiltIn(Scheme::Stratified))
     }
 
     fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
@@ -184,8 +191,8 @@ impl Resampler for Systematic {
         walk(weights, n, rng, |k, _| (k as f64 + u) * step, emit);
     }
 
-    fn comb_offset<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<f64> {
-        Some(rng.random())
+    fn built_in(&self) -> Option<BuiltIn> {
+        Some(BuiltIn(Scheme::Systematic))
     }
 }
 

@@ -2,9 +2,9 @@
 //! when the CPU has them (runtime detection), else as portable code.
 //!
 //! The batch engine's loops are written over plain arrays and slices; inside [`run`] at
-//! [`Level::Avx2`] they are inlined into a function compiled with
+//! the AVX2 level they are inlined into a function compiled with
 //! `#[target_feature(enable = "avx2,fma")]`, where LLVM vectorises them 4 doubles wide,
-//! and at [`Level::Avx512`] into one compiled for AVX-512 F/VL/DQ/BW, where LLVM uses
+//! and at the AVX-512 level into one compiled for AVX-512 F/VL/DQ/BW, where LLVM uses
 //! 8-wide vectors, 32 registers (the polynomials' constants stay in registers) and the
 //! 64-bit rotate. Measured on this project's Ice Lake server (README, section 3):
 //! Box-Muller 3.0 ns per normal on AVX2 and 1.8 ns on AVX-512, a D = 1 step 10.8 and
@@ -31,23 +31,31 @@ pub enum Simd {
     Portable,
 }
 
-/// A [`Simd`] choice resolved against the CPU.
+/// A [`Simd`] choice resolved against the CPU: an unforgeable token. Its field is private
+/// to this module, so the only way to hold a vector level anywhere in the crate is
+/// [`Level::detect`], after the CPU reported the features; [`run`] relies on that to call
+/// the target-feature functions (before, the variants were crate-visible, and any module,
+/// under `forbid(unsafe_code)`, could build `Avx512` on a CPU without it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Level {
+pub(crate) struct Level(Kind);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
     Portable,
-    /// Only constructed by [`Level::detect`] after the CPU reported AVX2 and FMA.
+    /// Only made by [`Level::detect`] after the CPU reported AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
     Avx2,
-    /// Only constructed by [`Level::detect`] after the CPU reported AVX2, FMA and
-    /// AVX-512 F, VL, DQ and BW.
+    /// Only made by [`Level::detect`] after the CPU reported AVX2, FMA and AVX-512 F,
+    /// VL, DQ and BW.
     #[cfg(target_arch = "x86_64")]
     Avx512,
 }
 
 impl Level {
+    /// The level `choice` resolves to on this CPU (feature detection; `std` caches it).
     pub(crate) fn detect(choice: Simd) -> Self {
         match choice {
-            Simd::Portable => Level::Portable,
+            Simd::Portable => Level(Kind::Portable),
             Simd::Auto | Simd::Avx2 => {
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2")
@@ -57,13 +65,13 @@ impl Level {
                         && std::arch::is_x86_feature_detected!("avx512vl")
                         && std::arch::is_x86_feature_detected!("avx512dq")
                         && std::arch::is_x86_feature_detected!("avx512bw");
-                    return if wide && choice == Simd::Auto {
-                        Level::Avx512
+                    return Level(if wide && choice == Simd::Auto {
+                        Kind::Avx512
                     } else {
-                        Level::Avx2
-                    };
+                        Kind::Avx2
+                    });
                 }
-                Level::Portable
+                Level(Kind::Portable)
             }
         }
     }
@@ -93,15 +101,15 @@ fn run_avx512<T: Task>(task: T) -> T::Output {
 /// Runs `task` at `level`.
 #[inline(always)]
 pub(crate) fn run<T: Task>(level: Level, task: T) -> T::Output {
-    match level {
-        Level::Portable => task.call::<Separate>(),
+    match level.0 {
+        Kind::Portable => task.call::<Separate>(),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Level::Avx2` is only built by `Level::detect` after
-        // `is_x86_feature_detected!` reported both features on this CPU.
-        Level::Avx2 => unsafe { run_avx2(task) },
+        // SAFETY: a `Level` holding `Kind::Avx2` is only made by `Level::detect` (the
+        // field is private to this module) after `is_x86_feature_detected!` reported both
+        // features on this CPU.
+        Kind::Avx2 => unsafe { run_avx2(task) },
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Level::Avx512` is only built by `Level::detect` after
-        // `is_x86_feature_detected!` reported every feature of `run_avx512` on this CPU.
-        Level::Avx512 => unsafe { run_avx512(task) },
+        // SAFETY: as above, for every feature of `run_avx512`.
+        Kind::Avx512 => unsafe { run_avx512(task) },
     }
 }

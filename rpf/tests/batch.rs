@@ -487,7 +487,10 @@ fn a_resampler_breaking_its_contract_is_a_typed_error_on_the_engine() {
         let model = RandomWalk::<1>::new(1.0, 1.0).unwrap();
         let cfg = Config::new(n).unwrap().with_threshold(1.0).unwrap();
         let mut f = BatchRpf::new(model, Gaussian, Broken { count, index }, cfg, 4).unwrap();
+        let evidence = f.log_evidence();
         let err = f.step(&V1::new(0.3)).unwrap_err();
+        // A failed step adds nothing to the evidence.
+        assert_eq!(f.log_evidence(), evidence);
         assert_eq!(
             err,
             Error::ResamplerContract {
@@ -504,4 +507,30 @@ fn a_resampler_breaking_its_contract_is_a_typed_error_on_the_engine() {
                 .all(|&w| (w - 1.0 / n as f64).abs() < 1e-15)
         );
     }
+}
+
+/// A user's resampler is what the engine runs: the parallel fast path is only for this
+/// crate's schemes (`Resampler::built_in` needs a `BuiltIn`, which only this crate can
+/// make). Before, a user's type that answered `is_stratified() == true` was silently
+/// replaced by the engine's stratified scheme. Here every child descends from particle 7,
+/// so with the kernel off (bandwidth scale 0) all particles equal its propagated value.
+#[test]
+fn the_engine_runs_a_users_resampler_not_its_own() {
+    let n = 2500;
+    let model = RandomWalk::<1>::new(1.0, 1.0).unwrap();
+    let cfg = Config::new(n)
+        .unwrap()
+        .with_threshold(1.0)
+        .unwrap()
+        .with_bandwidth_scale(0.0)
+        .unwrap();
+    let mut f = BatchRpf::new(model, Gaussian, Broken { count: n, index: 7 }, cfg, 9).unwrap();
+    f.step(&V1::new(0.3)).unwrap();
+    let p = f.particles();
+    assert!(
+        p.iter().all(|x| x == &p[0]),
+        "not all children of one particle"
+    );
+    assert!(regularized_pf::Systematic.built_in().is_some());
+    assert!(Broken { count: 1, index: 0 }.built_in().is_none());
 }

@@ -316,7 +316,11 @@ fn a_resampler_breaking_its_contract_is_a_typed_error() {
         let cfg = Config::new(n).unwrap().with_threshold(1.0).unwrap();
         let mut f = Rpf::new(model, Gaussian, Broken { count, index }, cfg, &mut rng).unwrap();
         let before = f.particles().to_vec();
+        let evidence = f.log_evidence();
         let err = f.step(&V1::new(0.3), &mut rng).unwrap_err();
+        // A failed step adds nothing to the evidence (before: its increment was added
+        // ahead of the resampling that failed).
+        assert_eq!(f.log_evidence(), evidence);
         assert_eq!(
             err,
             Error::ResamplerContract {

@@ -6,8 +6,10 @@ use rayon::prelude::*;
 use super::{BatchModel, Noise, Weights};
 use crate::fastmath::{self, Arith};
 use crate::filter::{StepReport, square_root};
+use crate::resample::Scheme;
 use crate::simd::{self, Level, Simd, Task};
 use crate::{Config, Error, Kernel, Resampler};
+use rand::RngExt;
 
 /// Particles per chunk: the unit of work, of random streams and of thread scheduling.
 /// Fixed (not derived from the thread count) so that results do not depend on threads.
@@ -126,6 +128,9 @@ pub struct BatchRpf<M, K, S, const D: usize> {
 /// The `D` coordinate columns of a chunk's particles, `len` long.
 #[inline(always)]
 fn columns_mut<const D: usize>(xs: &mut [f64], len: usize) -> [&mut [f64]; D] {
+    // A chunk's block always holds D columns of CHUNK values: a missing one is a bug of
+    // the engine's layout, not data (an empty column would silently skip a coordinate).
+    debug_assert!(xs.len() >= D * CHUNK, "{} values for {D} columns", xs.len());
     let mut it = xs.chunks_exact_mut(CHUNK);
     std::array::from_fn(|_| match it.next() {
         Some(c) => &mut c[..len],
@@ -135,6 +140,7 @@ fn columns_mut<const D: usize>(xs: &mut [f64], len: usize) -> [&mut [f64]; D] {
 
 #[inline(always)]
 fn columns<const D: usize>(xs: &[f64], len: usize) -> [&[f64]; D] {
+    debug_assert!(xs.len() >= D * CHUNK, "{} values for {D} columns", xs.len());
     let mut it = xs.chunks_exact(CHUNK);
     std::array::from_fn(|_| match it.next() {
         Some(c) => &c[..len],
@@ -195,10 +201,12 @@ where
         let mut w = alloc(padded)?;
         w[..n].iter_mut().for_each(|v| *v = 1.0);
         let ll = alloc(padded)?;
+        // The CPU's level, detected once for the engine and handed to every chunk.
+        let level = Level::detect(Simd::Auto);
         let chunks: Vec<Chunk<D>> = (0..n_chunks)
             .map(|c| Chunk {
                 len: CHUNK.min(n - c * CHUNK),
-                noise: Noise::from_seed_and_stream(seed, c as u64),
+                noise: Noise::seeded_at(seed, c as u64, level),
                 log_scale: 0.0,
                 sums: Sums::ZERO,
                 factor: 1.0,
@@ -214,7 +222,7 @@ where
             config,
             n,
             parallel: Parallel::Auto,
-            level: Level::detect(Simd::Auto),
+            level,
             x: Vec::new(),
             x_next,
             w,
@@ -224,13 +232,11 @@ where
             child_start: vec![0; n_chunks],
             flat: Vec::new(),
             strata: Vec::new(),
-            master: Noise::from_seed_and_stream(seed, u64::MAX),
+            master: Noise::seeded_at(seed, u64::MAX, level),
             log_total: (n as f64).ln(),
             log_norm: 0.0,
         };
-        // Each chunk's `Noise` detected the same level as `f.level` when it was made.
         let model = &f.model;
-        let level = f.level;
         for_each_chunk(
             f.use_threads(),
             x.chunks_mut(CHUNK * D).zip(f.chunks.iter_mut()),
@@ -353,13 +359,15 @@ where
         let log_total = s.ln() + lmax;
         let log_evidence = log_total - self.log_total;
         self.log_total = log_total;
-        self.log_norm += log_evidence;
         let ess = s * s / s2;
         let resampled =
             self.config.threshold() >= 1.0 || ess < self.config.threshold() * self.n as f64;
         if resampled {
             self.regularised_resample(&mean, &covariance, s)?;
         }
+        // Only a step that succeeded adds to the evidence (a resampler that broke its
+        // contract fails the step).
+        self.log_norm += log_evidence;
         Ok(StepReport {
             mean,
             covariance,
@@ -440,13 +448,14 @@ where
             1.0
         };
         let threads = self.use_threads();
-        if let Some(u) = self.resampler.comb_offset(&mut self.master) {
+        let scheme = self.resampler.built_in().map(|b| b.0);
+        if scheme == Some(Scheme::Systematic) {
             let comb = Comb {
                 inv_step: self.n as f64 / s,
-                u,
+                u: self.master.random(),
             };
             self.parallel_children(&comb, threads);
-        } else if self.resampler.is_stratified() {
+        } else if scheme == Some(Scheme::Stratified) {
             let mut u = std::mem::take(&mut self.strata);
             u.resize(self.n, 0.0);
             self.master.fill_uniforms(&mut u);
@@ -1052,7 +1061,10 @@ fn gather_chunk<K: Kernel, const D: usize>(
         }
         e += 1;
     }
-    // Padding in case of a short list (cannot happen for a valid resampling).
+    // The children lists cover every output of a valid resampling; a short list is a
+    // bug of the engine (padding it with particle 0 would hide it as data). Release
+    // builds still pad, so that no index goes out of bounds.
+    debug_assert_eq!(ch.ancestors.len(), n, "ancestors for {n} outputs");
     ch.ancestors.resize(n, 0);
     let mut cols = columns_mut::<D>(out, n);
     for r in 0..D {

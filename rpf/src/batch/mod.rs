@@ -24,9 +24,8 @@
 //! Epanechnikov kernels draw in bulk ([`Kernel::fill_batch`](crate::Kernel::fill_batch)),
 //! a user's kernel is drawn one particle at a time through the same trait; the systematic
 //! and stratified resamplers run chunk by chunk in parallel
-//! ([`Resampler::comb_offset`](crate::Resampler::comb_offset),
-//! [`Resampler::is_stratified`](crate::Resampler::is_stratified)), the other schemes (and
-//! a user's) run sequentially through
+//! ([`Resampler::built_in`](crate::Resampler::built_in), which only this crate's schemes
+//! answer), the other schemes (and a user's) run sequentially through
 //! [`Resampler::resample_with`](crate::Resampler::resample_with) on the flattened weights.
 //!
 //! A per-particle [`Model`] runs on the engine through [`PerParticle`].

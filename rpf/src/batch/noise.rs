@@ -75,6 +75,12 @@ impl Noise {
     /// Stream `stream` of master seed `seed`: the 32 state words come from SplitMix64
     /// started at a hash of both, so streams of one seed are independent in practice.
     pub fn from_seed_and_stream(seed: u64, stream: u64) -> Self {
+        Self::seeded_at(seed, stream, Level::detect(Simd::Auto))
+    }
+
+    /// [`Self::from_seed_and_stream`] at a level already detected (an engine detects
+    /// once for all its chunks).
+    pub(crate) fn seeded_at(seed: u64, stream: u64, level: Level) -> Self {
         let mut sm = seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03).rotate_left(17);
         // Mix twice so that adjacent streams start from unrelated SplitMix positions.
         sm = splitmix(&mut sm) ^ stream;
@@ -100,7 +106,7 @@ impl Noise {
             spare_len: 0,
             bits: [0; LANES],
             bits_pos: LANES,
-            level: Level::detect(Simd::Auto),
+            level,
         }
     }
 
