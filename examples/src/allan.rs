@@ -71,37 +71,42 @@ fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
 
 /// The table: one line per cluster time.
 pub fn table(noise: &NoiseModel) -> String {
-    let mut out = String::from(
-        "tau_s      | x: adev [68.3 % interval]          | y                                  | z\n",
+    use twelve_pos::numbers::{significant as sig, trimmed};
+    let mut out = format!(
+        "{:>10} | {:<32} | {:<32} | z\n",
+        "tau_s", "x: adev [68.3 % interval]", "y"
     );
     for p in &noise.points {
-        out.push_str(&format!("{:10.4} |", p.tau_s));
+        out.push_str(&format!("{:>10} |", trimmed(p.tau_s, 6)));
         for k in 0..3 {
-            out.push_str(&format!(
-                " {:.4e} [{:.3e}, {:.3e}] |",
-                p.deviation[k], p.low[k], p.high[k]
-            ));
+            let cell = format!(
+                "{} [{}, {}]",
+                sig(p.deviation[k], 5),
+                sig(p.low[k], 4),
+                sig(p.high[k], 4)
+            );
+            out.push_str(&format!(" {cell:<32} |"));
         }
-        out.pop();
+        out.truncate(out.trim_end_matches([' ', '|']).len());
         out.push('\n');
     }
     for (k, axis) in ["x", "y", "z"].iter().enumerate() {
         let walk = match (noise.random_walk[k], noise.random_walk_se[k]) {
-            (Some(v), Some(se)) => format!("K {v:.4e} +- {se:.1e} units/sqrt(s)"),
+            (Some(v), Some(se)) => format!("K {} +- {} units/sqrt(s)", sig(v, 5), sig(se, 2)),
             _ => format!(
-                "K not resolved, below {:.2e} units/sqrt(s)",
-                noise.random_walk_bound[k].unwrap_or(f64::NAN)
+                "K not resolved, below {} units/sqrt(s)",
+                sig(noise.random_walk_bound[k].unwrap_or(f64::NAN), 3)
             ),
         };
         out.push_str(&format!(
-            "{axis}: N {:.4e} +- {:.1e} units/sqrt(Hz), B {:.4e} +- {:.1e} units (minimum at {:.4} s), {walk}; IEEE 952 tangents N {:.4e}, K {:.4e}\n",
-            noise.white_noise_density[k],
-            noise.white_noise_density_se[k],
-            noise.bias_instability[k],
-            noise.bias_instability_se[k],
-            noise.bias_instability_tau_s[k],
-            noise.white_noise_tangent[k],
-            noise.random_walk_tangent[k],
+            "{axis}: N {} +- {} units/sqrt(Hz), B {} +- {} units (minimum at {} s), {walk}; IEEE 952 tangents N {}, K {}\n",
+            sig(noise.white_noise_density[k], 5),
+            sig(noise.white_noise_density_se[k], 2),
+            sig(noise.bias_instability[k], 5),
+            sig(noise.bias_instability_se[k], 2),
+            trimmed(noise.bias_instability_tau_s[k], 6),
+            sig(noise.white_noise_tangent[k], 5),
+            sig(noise.random_walk_tangent[k], 5),
         ));
     }
     out
