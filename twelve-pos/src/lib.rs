@@ -73,6 +73,7 @@ pub mod acceptance;
 mod calibration;
 pub mod detect;
 mod error;
+pub mod gyro;
 pub mod interop;
 pub mod io;
 mod level;

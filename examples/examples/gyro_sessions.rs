@@ -1,0 +1,125 @@
+//! The gyroscope of the five real MPU-9150 sessions (`twelve-pos/tests/data/mpu9150-mikoff/`,
+//! MIT) calibrated from the same hand-held logs as the accelerometer
+//! ([`twelve_pos::gyro::calibrate`]), beside the values the data set's paper publishes
+//! (ICINS 2020, its table copied in the data's README). Bias in deg/s, scale as
+//! `K_g,ii - 1` per mille, residual angles of the gravity direction carried over each
+//! move, degrees.
+//!
+//! ```text
+//! cargo run --release --example gyro_sessions
+//! ```
+
+use twelve_pos::{
+    detect::Detector,
+    gyro,
+    io::{self, LogFormat},
+    levels,
+    prefilter::Mean,
+    solver::{OrientationFree, Solver},
+};
+
+/// The published gyroscope bias (deg/s) and scale (per mille) of units #1..#5.
+const PUBLISHED_BIAS: [[f64; 3]; 5] = [
+    [1.146, -0.401, 1.261],
+    [-0.573, 1.089, 0.286],
+    [0.573, -0.344, 1.261],
+    [-1.261, 1.031, 4.813],
+    [-1.031, 0.401, 1.432],
+];
+const PUBLISHED_SCALE: [[f64; 3]; 5] = [
+    [0.041, 0.457, 0.826],
+    [0.007, 0.26, -0.179],
+    [-0.058, 0.277, 0.242],
+    [0.227, 0.599, 0.308],
+    [0.226, 0.57, 0.853],
+];
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let dir = "twelve-pos/tests/data/mpu9150-mikoff";
+    println!(
+        "{:5} {:>5}  {:>22}  {:>22}  {:>24}  {:>20}  {:>12}",
+        "unit",
+        "moves",
+        "bias deg/s",
+        "published",
+        "K_g,ii - 1 (per mille)",
+        "published",
+        "rms deg b/a"
+    );
+    for k in 0..5 {
+        let path = format!("{dir}/imu{k}.log");
+        let fmt = LogFormat::default().with_rate(100.0)?;
+        let log = io::read_log(&path, &fmt)?;
+        let rates = io::read_log(&path, &fmt.clone().with_columns(["4", "5", "6"]))?;
+        let found = Detector::default().detect(&log)?;
+        let series: Vec<&[_]> = found
+            .iter()
+            .map(|iv| &log.samples[iv.start..iv.end])
+            .collect();
+        let lv = levels(&Mean, &series, None)?;
+        let cal = OrientationFree::default().solve(&lv)?;
+        let g = gyro::calibrate(
+            &log.t,
+            &rates.samples,
+            &found,
+            |a| cal.model.correct(a),
+            1.0,
+        )?;
+        let held = gyro::cross_validate(
+            &log.t,
+            &rates.samples,
+            &found,
+            |a| cal.model.correct(a),
+            1.0,
+            5,
+        )?;
+        let held_rms = (held.iter().map(|v| v * v).sum::<f64>() / held.len() as f64).sqrt();
+        let deg = g.bias.map(f64::to_degrees);
+        let deg_sd = g.bias_std.map(f64::to_degrees);
+        let scale = g.matrix.diagonal().map(|v| (v - 1.0) * 1e3);
+        let scale_sd = g.matrix_std.diagonal().map(|v| v * 1e3);
+        let before = (g.moves.iter().map(|m| m.before_deg.powi(2)).sum::<f64>()
+            / g.moves.len() as f64)
+            .sqrt();
+        let p = PUBLISHED_BIAS[k];
+        let s = PUBLISHED_SCALE[k];
+        println!(
+            "imu{k}  {:>5}  {:+.3} {:+.3} {:+.3}  {:+.3} {:+.3} {:+.3}  {:+5.1} {:+5.1} {:+5.1} (sd {:.1} {:.1} {:.1})  {:+.2} {:+.2} {:+.2}  {:.2} / {:.2}",
+            g.moves.len(),
+            deg.x,
+            deg.y,
+            deg.z,
+            p[0],
+            p[1],
+            p[2],
+            scale.x,
+            scale.y,
+            scale.z,
+            scale_sd.x,
+            scale_sd.y,
+            scale_sd.z,
+            s[0],
+            s[1],
+            s[2],
+            before,
+            g.rms_deg
+        );
+        println!("       held-out (5-fold over moves) rms {held_rms:.2} deg");
+        println!(
+            "       bias sd {:.4} {:.4} {:.4} deg/s; turned {:.0} {:.0} {:.0} deg about x y z; K_g:",
+            deg_sd.x, deg_sd.y, deg_sd.z, g.turned_deg.x, g.turned_deg.y, g.turned_deg.z
+        );
+        for r in 0..3 {
+            println!(
+                "         [{:+.5} {:+.5} {:+.5}] +- [{:.5} {:.5} {:.5}]",
+                g.matrix[(r, 0)],
+                g.matrix[(r, 1)],
+                g.matrix[(r, 2)],
+                g.matrix_std[(r, 0)],
+                g.matrix_std[(r, 1)],
+                g.matrix_std[(r, 2)]
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,418 @@
+//! The gyroscope from the same hand-held log: bias from the still poses, scale factors and
+//! cross-axis terms from the moves between them, whose start and end attitudes the
+//! calibrated accelerometer measures.
+//!
+//! **Model and conventions.** `G = b_g + K_g w`: `G` the raw gyroscope output (sensor
+//! units), `w` the true angular rate in rad/s in the calibrated accelerometer's frame (the
+//! frame of `f = K^-1 (A - b)`), `K_g` a full 3x3 (scale factors, cross-axis terms and the
+//! rotation between the two triads; sensor units per rad/s). Correction:
+//! `w = K_g^-1 (G - b_g)`. Rates are right-handed about each axis.
+//!
+//! **Estimate.**
+//! - Bias: the mean of the gyroscope over every still pose (weighted by samples), with the
+//!   standard deviation of the pose means over the square root of their number (drift
+//!   between poses included). The Earth turns at 7.29e-5 rad/s (15 deg/h): a bias below that
+//!   is not meaningful without the latitude and heading.
+//! - `K_g^-1`: for each move between consecutive still poses, the corrected rate is
+//!   integrated on the log's timestamps (quaternion exponential of the trapezoidal rate,
+//!   second order; exact for a constant rate) to the rotation `Q` from the first pose's
+//!   body frame to the next one's; the first pose's gravity direction `u_i` (calibrated
+//!   accelerometer) is carried to `Q^T u_i` and compared with the next pose's `u_{i+1}`.
+//!   Levenberg-Marquardt over all moves on the nine entries of `K_g^-1` (bias fixed), with
+//!   a numerical Jacobian; covariance `s^2 (J^T J)^-1`, `s^2` the residuals' variance on
+//!   `2 moves - 9` degrees of freedom (a direction has two), propagated to `K_g`.
+//!   Rotations about gravity leave no trace in the direction, so each scale factor needs
+//!   moves that turn about its axis while that axis is not vertical.
+//!
+//! **Not yet included**: the accelerometer calibration's own uncertainty (taken as exact),
+//! and a time offset between the two triads.
+//!
+//! # References
+//! D. Tedaldi, A. Pretto, E. Menegatti, "A robust and easy to implement method for IMU
+//! calibration without external equipments", ICRA 2014 (the gravity-direction cost).
+
+use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
+
+use crate::{Error, detect::StillInterval};
+
+/// The Earth's rotation rate, rad/s (15.04 deg/h): the floor below which a gyroscope bias
+/// cannot be told from the Earth's rate without the latitude and heading.
+pub const EARTH_RATE: f64 = 7.292_115e-5;
+
+/// Fewest moves accepted: nine parameters, two components per move, and spare moves.
+pub const MIN_MOVES: usize = 6;
+
+/// A calibrated gyroscope: `G = bias + matrix w` (`w` in rad/s, in the calibrated
+/// accelerometer's frame).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct GyroCalibration {
+    /// `b_g`, sensor units.
+    pub bias: Vector3<f64>,
+    /// Standard deviation of the bias, sensor units.
+    pub bias_std: Vector3<f64>,
+    /// `K_g`, sensor units per rad/s.
+    pub matrix: Matrix3<f64>,
+    /// Standard deviation of each entry of `K_g`.
+    pub matrix_std: Matrix3<f64>,
+    /// Each move's residual angle between the carried and the measured gravity direction,
+    /// degrees, before (nominal `K_g` = identity times the start scale, bias removed) and
+    /// after the fit.
+    pub moves: Vec<MoveResidual>,
+    /// Root mean square of the moves' residual angles after the fit, degrees.
+    pub rms_deg: f64,
+    /// Total rotation angle about each body axis over all moves, degrees (how well each
+    /// scale factor is determined: a scale factor needs turns about its axis).
+    pub turned_deg: Vector3<f64>,
+}
+
+impl GyroCalibration {
+    /// The angular rate (rad/s) of a raw reading `g`: `K_g^-1 (g - b_g)`.
+    pub fn correct(&self, g: &Vector3<f64>) -> Option<Vector3<f64>> {
+        self.matrix.try_inverse().map(|t| t * (g - self.bias))
+    }
+}
+
+/// One move between consecutive still poses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct MoveResidual {
+    /// Index of the pose the move starts from (0-based, into the intervals given).
+    pub from: usize,
+    /// Rotation angle of the move, degrees.
+    pub angle_deg: f64,
+    /// Residual before the fit, degrees.
+    pub before_deg: f64,
+    /// Residual after the fit, degrees.
+    pub after_deg: f64,
+}
+
+/// One move's data: the gravity directions before and after, and the rate samples
+/// between them (time in s, bias removed).
+struct Move {
+    from: usize,
+    u0: Vector3<f64>,
+    u1: Vector3<f64>,
+    t: Vec<f64>,
+    g: Vec<Vector3<f64>>,
+}
+
+/// The rotation from the body frame at `t[0]` to the body frame at the last time, for
+/// body rates `t_inv * g_k` (rad/s): the product of quaternion exponentials of the
+/// trapezoidal rate over each step.
+fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
+    let mut q = UnitQuaternion::identity();
+    for k in 1..m.t.len() {
+        let dt = m.t[k] - m.t[k - 1];
+        let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
+        q *= UnitQuaternion::from_scaled_axis(w * dt);
+    }
+    q
+}
+
+/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`.
+fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
+    let mut r = DVector::zeros(3 * moves.len());
+    for (k, m) in moves.iter().enumerate() {
+        let q = integrate(t_inv, m);
+        let carried = q.inverse() * m.u0;
+        let d = carried - m.u1;
+        r.fixed_rows_mut::<3>(3 * k).copy_from(&d);
+    }
+    r
+}
+
+/// Levenberg-Marquardt on the nine entries of `K_g^-1` (row-major) from `start`, with a
+/// central-difference Jacobian. Returns the parameters, the cost and the Jacobian there.
+fn fit(moves: &[&Move], start: &Matrix3<f64>) -> Result<(DVector<f64>, f64, DMatrix<f64>), Error> {
+    let mut p = DVector::from_row_slice(start.transpose().as_slice());
+    // Levenberg-Marquardt with a central-difference Jacobian (9 parameters).
+    let jacobian = |p: &DVector<f64>| -> DMatrix<f64> {
+        let mut j = DMatrix::zeros(3 * moves.len(), 9);
+        for c in 0..9 {
+            let h = 1e-6 * p.amax().max(1e-12);
+            let (mut hi, mut lo) = (p.clone(), p.clone());
+            hi[c] += h;
+            lo[c] -= h;
+            let d = (residuals(&from_params(&hi), moves) - residuals(&from_params(&lo), moves))
+                / (2.0 * h);
+            j.set_column(c, &d);
+        }
+        j
+    };
+    let mut r = residuals(&from_params(&p), moves);
+    let mut cost = r.norm_squared();
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    for _ in 0..100 {
+        let j = jacobian(&p);
+        let jtj = j.transpose() * &j;
+        let g = j.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..20 {
+            let mut a = jtj.clone();
+            for d in 0..9 {
+                a[(d, d)] += lambda * jtj[(d, d)].max(1e-30);
+            }
+            let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let trial = &p + &step;
+            let r_trial = residuals(&from_params(&trial), moves);
+            let c_trial = r_trial.norm_squared();
+            if c_trial.is_finite() && c_trial <= cost {
+                let small = step.norm() <= 1e-12 * p.norm() || (cost - c_trial) <= 1e-15 * cost;
+                p = trial;
+                r = r_trial;
+                cost = c_trial;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = true;
+                converged = small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved || converged {
+            converged = true;
+            break;
+        }
+    }
+    if !converged || !cost.is_finite() {
+        return Err(Error::SolverFailed {
+            solver: "gyroscope",
+            reason: "the move fit did not converge".into(),
+        });
+    }
+    let j = jacobian(&p);
+    Ok((p, cost, j))
+}
+
+fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.normalize()
+        .dot(&b.normalize())
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees()
+}
+
+fn from_params(p: &DVector<f64>) -> Matrix3<f64> {
+    Matrix3::from_row_slice(p.as_slice())
+}
+
+/// The bias, its standard deviation and the moves.
+type Prepared = (Vector3<f64>, Vector3<f64>, Vec<Move>);
+
+/// Checks the input; returns the bias, its sd and the moves.
+fn prepare(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+) -> Result<Prepared, Error> {
+    crate::setting::positive("units_per_rad_s", units_per_rad_s)?;
+    if t.len() != gyro.len() {
+        return Err(Error::InvalidSetting {
+            name: "gyro",
+            value: gyro.len() as f64,
+            reason: format!("{} gyroscope samples for {} times", gyro.len(), t.len()),
+        });
+    }
+    if let Some(iv) = intervals
+        .iter()
+        .find(|iv| iv.end > t.len() || iv.start >= iv.end)
+    {
+        return Err(Error::InvalidSetting {
+            name: "intervals",
+            value: iv.end as f64,
+            reason: format!(
+                "interval {}..{} outside the log's {} samples",
+                iv.start,
+                iv.end,
+                t.len()
+            ),
+        });
+    }
+    let moves_n = intervals.len().saturating_sub(1);
+    if moves_n < MIN_MOVES {
+        return Err(Error::TooFewPositions {
+            solver: "gyroscope",
+            needed: MIN_MOVES + 1,
+            got: intervals.len(),
+            advice: "record still poses with turns about every axis between them",
+        });
+    }
+    // Bias: sample-weighted mean of the still poses; its sd from the scatter of the pose
+    // means (drift between poses included).
+    let means: Vec<(Vector3<f64>, usize)> = intervals
+        .iter()
+        .map(|iv| {
+            let s: Vector3<f64> = gyro[iv.start..iv.end].iter().sum();
+            (s / (iv.end - iv.start) as f64, iv.end - iv.start)
+        })
+        .collect();
+    let total: usize = means.iter().map(|m| m.1).sum();
+    let bias: Vector3<f64> = means
+        .iter()
+        .map(|(m, n)| m * *n as f64)
+        .sum::<Vector3<f64>>()
+        / total as f64;
+    let k = means.len() as f64;
+    let bias_std = means
+        .iter()
+        .map(|(m, _)| (m - bias).component_mul(&(m - bias)))
+        .sum::<Vector3<f64>>()
+        .map(|v| (v / (k - 1.0)).sqrt() / k.sqrt());
+    // Moves: from the last sample of one pose to the first of the next, with the
+    // session's bias. The pose means scatter by about 0.1 deg/s on the real MPU-9150
+    // units, yet a bias drawn linearly between the two poses' means predicted held-out
+    // moves worse on all five (5-fold rms 0.32-0.44 deg against 0.30-0.36), and
+    // integrating from pose middle to pose middle worse still (0.70 deg in the fit).
+    let moves: Vec<Move> = intervals
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| {
+            let (a, b) = (&w[0], &w[1]);
+            let range = (a.end - 1)..=b.start;
+            Move {
+                from: i,
+                u0: correct(&a.level.mean).normalize(),
+                u1: correct(&b.level.mean).normalize(),
+                t: t[range.clone()].to_vec(),
+                g: gyro[range].iter().map(|g| g - bias).collect(),
+            }
+        })
+        .collect();
+    Ok((bias, bias_std, moves))
+}
+
+/// Cross-validation over moves: `folds` fits, each leaving out the moves `i` with
+/// `i % folds == fold`; returns each move's held-out residual angle (degrees, in move
+/// order), the figure a new session would see. Inputs as [`calibrate`].
+///
+/// # Errors
+/// As [`calibrate`], and [`Error::InvalidSetting`] for fewer than 2 folds or a fold that
+/// leaves fewer than [`MIN_MOVES`] moves to fit.
+pub fn cross_validate(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+    folds: usize,
+) -> Result<Vec<f64>, Error> {
+    let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
+    let train_size = moves.len() - moves.len().div_ceil(folds.max(1));
+    if folds < 2 || train_size < MIN_MOVES {
+        return Err(Error::InvalidSetting {
+            name: "folds",
+            value: folds as f64,
+            reason: format!(
+                "needs 2 or more folds that leave {MIN_MOVES} moves to fit ({} moves)",
+                moves.len()
+            ),
+        });
+    }
+    let start = Matrix3::identity() / units_per_rad_s;
+    let mut out = vec![f64::NAN; moves.len()];
+    for fold in 0..folds {
+        let train: Vec<&Move> = moves
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % folds != fold)
+            .map(|(_, m)| m)
+            .collect();
+        let (p, _, _) = fit(&train, &start)?;
+        let t_inv = from_params(&p);
+        for (i, m) in moves.iter().enumerate().filter(|(i, _)| i % folds == fold) {
+            let carried = integrate(&t_inv, m).inverse() * m.u0;
+            out[i] = angle_deg(&carried, &m.u1);
+        }
+    }
+    Ok(out)
+}
+
+/// Calibrates the gyroscope from a hand-held log.
+///
+/// - `t`: sample times, s; `gyro`: raw gyroscope samples (sensor units), one per time;
+/// - `intervals`: the still poses (the accelerometer's detection, in log order), each with
+///   its level;
+/// - `correct`: the accelerometer correction (raw level to specific force, any unit; only
+///   its direction is used), e.g. `|a| cal.model.correct(a)`;
+/// - `units_per_rad_s`: the gyroscope's nominal scale, the fit's start (1 for rad/s,
+///   57.29578 for deg/s, the datasheet's LSB per rad/s for counts).
+///
+/// # Errors
+/// [`Error::InvalidSetting`] for mismatched lengths or a scale that is not finite and > 0;
+/// [`Error::TooFewPositions`] for fewer than [`MIN_MOVES`] moves; [`Error::SolverFailed`]
+/// when the fit does not converge or the moves do not determine the parameters (no turns
+/// about an axis).
+pub fn calibrate(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+) -> Result<GyroCalibration, Error> {
+    let (bias, bias_std, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
+    let start = Matrix3::identity() / units_per_rad_s;
+    let all: Vec<&Move> = moves.iter().collect();
+    let before = residuals(&start, &all);
+    let (p, cost, j) = fit(&all, &start)?;
+    let t_inv = from_params(&p);
+    let dof = (2 * moves.len()).saturating_sub(9).max(1);
+    let s2 = cost / dof as f64;
+    let cov = (j.transpose() * &j)
+        .try_inverse()
+        .ok_or_else(|| Error::SolverFailed {
+            solver: "gyroscope",
+            reason: "the moves do not determine K_g (turn about every axis between poses)".into(),
+        })?
+        * s2;
+    let matrix = t_inv.try_inverse().ok_or_else(|| Error::SolverFailed {
+        solver: "gyroscope",
+        reason: "the fitted K_g^-1 is singular".into(),
+    })?;
+    // dK = -K dT K: each entry's variance from the covariance of T's entries.
+    let matrix_std = Matrix3::from_fn(|a, b| {
+        let grad = DVector::from_fn(9, |c, _| {
+            let mut e = Matrix3::zeros();
+            e[(c / 3, c % 3)] = 1.0;
+            -(matrix * e * matrix)[(a, b)]
+        });
+        (grad.transpose() * &cov * &grad)[(0, 0)].max(0.0).sqrt()
+    });
+    let after = residuals(&t_inv, &all);
+    let mut turned = Vector3::zeros();
+    let moves_out: Vec<MoveResidual> = moves
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let q = integrate(&t_inv, m);
+            turned += q.scaled_axis().abs();
+            let res = |r: &DVector<f64>| {
+                let d: Vector3<f64> = r.fixed_rows::<3>(3 * k).into_owned();
+                angle_deg(&(m.u1 + d), &m.u1)
+            };
+            MoveResidual {
+                from: m.from,
+                angle_deg: q.angle().to_degrees(),
+                before_deg: res(&before),
+                after_deg: res(&after),
+            }
+        })
+        .collect();
+    let rms_deg = (moves_out.iter().map(|m| m.after_deg.powi(2)).sum::<f64>()
+        / moves_out.len() as f64)
+        .sqrt();
+    Ok(GyroCalibration {
+        bias,
+        bias_std,
+        matrix,
+        matrix_std,
+        moves: moves_out,
+        rms_deg,
+        turned_deg: turned.map(f64::to_degrees),
+    })
+}

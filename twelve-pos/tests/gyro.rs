@@ -1,0 +1,144 @@
+//! The gyroscope from a simulated hand-held session with known truth: poses held still,
+//! turned between at a constant body rate, the accelerometer and the gyroscope sampled at
+//! 100 Hz with white noise. The fit must find `K_g` and the bias within their stated
+//! standard deviations (z-scores over seeds and entries), and predict held-out moves.
+
+use accel_model::sim::random_rotations;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rand::{SeedableRng, rngs::StdRng};
+use rand_distr::{Distribution, Normal};
+use twelve_pos::{detect::Detector, gyro, io::Log};
+
+struct Session {
+    t: Vec<f64>,
+    accel: Vec<Vector3<f64>>,
+    gyro: Vec<Vector3<f64>>,
+}
+
+/// `poses` held `hold_s` (the first 3 s), moved between in `move_s` at a constant body
+/// rate; the gyroscope reads `bias + k w + noise`, the accelerometer (ideal, g) `R^T e_z +
+/// noise`.
+fn session(seed: u64, poses: usize, k: &Matrix3<f64>, bias: &Vector3<f64>) -> Session {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let rs = random_rotations(poses, &mut rng);
+    let (dt, hold_s, move_s) = (0.01, 2.0, 1.5);
+    let acc_noise = Normal::new(0.0, 0.002).unwrap();
+    let gyro_noise = Normal::new(0.0, 0.002).unwrap();
+    let mut s = Session {
+        t: Vec::new(),
+        accel: Vec::new(),
+        gyro: Vec::new(),
+    };
+    let push = |s: &mut Session, r: &Rotation3<f64>, w: Vector3<f64>, rng: &mut StdRng| {
+        let n3 = |d: &Normal<f64>, rng: &mut StdRng| {
+            Vector3::new(d.sample(rng), d.sample(rng), d.sample(rng))
+        };
+        s.t.push(s.t.len() as f64 * dt);
+        s.accel
+            .push(r.inverse() * Vector3::z() + n3(&acc_noise, rng));
+        s.gyro.push(bias + k * w + n3(&gyro_noise, rng));
+    };
+    for (i, r) in rs.iter().enumerate() {
+        let hold = if i == 0 { 3.0 } else { hold_s };
+        for _ in 0..(hold / dt) as usize {
+            push(&mut s, r, Vector3::zeros(), &mut rng);
+        }
+        if let Some(next) = rs.get(i + 1) {
+            // Body rate: R(t) = R_i exp(t w), so w = log(R_i^T R_{i+1}) / T.
+            let w = (r.inverse() * next).scaled_axis() / move_s;
+            let steps = (move_s / dt) as usize;
+            for j in 0..steps {
+                let at = *r * Rotation3::from_scaled_axis(w * (j as f64 + 0.5) * dt);
+                push(&mut s, &at, w, &mut rng);
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn a_simulated_gyroscope_is_recovered_within_its_stated_errors() {
+    let k = Matrix3::new(
+        1.01, 0.004, -0.003, 0.002, 0.995, 0.006, -0.005, 0.003, 1.02,
+    );
+    let bias = Vector3::new(0.01, -0.02, 0.005);
+    let (mut z2, mut n) = (0.0, 0.0);
+    for seed in 0..8 {
+        let s = session(seed, 20, &k, &bias);
+        let log = Log {
+            t: s.t.clone(),
+            samples: s.accel.clone(),
+        };
+        let found = Detector::default().detect(&log).unwrap();
+        assert_eq!(found.len(), 20, "seed {seed}");
+        let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let z = (g.matrix[(i, j)] - k[(i, j)]) / g.matrix_std[(i, j)];
+                assert!(
+                    z.abs() < 5.0,
+                    "seed {seed}: K[{i}][{j}] {} vs {}",
+                    g.matrix[(i, j)],
+                    k[(i, j)]
+                );
+                z2 += z * z;
+                n += 1.0;
+            }
+            let zb = (g.bias[i] - bias[i]) / g.bias_std[i];
+            assert!(
+                zb.abs() < 5.0,
+                "seed {seed}: bias {i} {} vs {}",
+                g.bias[i],
+                bias[i]
+            );
+        }
+        // The fit explains the moves; uncalibrated (identity) they miss by the scale and
+        // cross-axis errors.
+        let before = g
+            .moves
+            .iter()
+            .map(|m| m.before_deg.powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let after = g
+            .moves
+            .iter()
+            .map(|m| m.after_deg.powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(after < 0.5 * before, "seed {seed}: {after} vs {before}");
+        // Held-out moves predicted about as well as fitted ones (no overfit).
+        let held = gyro::cross_validate(&s.t, &s.gyro, &found, |a| *a, 1.0, 5).unwrap();
+        let held_rms = (held.iter().map(|v| v * v).sum::<f64>() / held.len() as f64).sqrt();
+        assert!(
+            held_rms < 3.0 * g.rms_deg.max(0.01),
+            "seed {seed}: held-out {held_rms} vs fit {}",
+            g.rms_deg
+        );
+    }
+    // The stated standard deviations are honest: rms z over 72 entries near 1 (a
+    // chi-square with 72 degrees of freedom: 0.75-1.25 at far beyond 99 %).
+    let z_rms = (z2 / n).sqrt();
+    println!("rms z of K_g over {n} entries: {z_rms:.2}");
+    assert!((0.6..=1.5).contains(&z_rms), "rms z of K_g: {z_rms}");
+}
+
+#[test]
+fn too_few_moves_and_mismatched_input_are_typed_errors() {
+    let k = Matrix3::identity();
+    let s = session(1, 5, &k, &Vector3::zeros());
+    let log = Log {
+        t: s.t.clone(),
+        samples: s.accel.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    assert!(matches!(
+        gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0),
+        Err(twelve_pos::Error::TooFewPositions { .. })
+    ));
+    assert!(matches!(
+        gyro::calibrate(&s.t[1..], &s.gyro, &found, |a| *a, 1.0),
+        Err(twelve_pos::Error::InvalidSetting { .. })
+    ));
+    assert!(gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, f64::NAN).is_err());
+}
