@@ -58,21 +58,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         let lv = levels(&Mean, &series, None)?;
         let cal = OrientationFree::default().solve(&lv)?;
-        let g = gyro::calibrate(
-            &log.t,
-            &rates.samples,
-            &found,
-            |a| cal.model.correct(a),
-            1.0,
-        )?;
-        let held = gyro::cross_validate(
-            &log.t,
-            &rates.samples,
-            &found,
-            |a| cal.model.correct(a),
-            1.0,
-            5,
-        )?;
+        let correct = |a: &nalgebra::Vector3<f64>| cal.model.correct(a);
+        let g = gyro::calibrate(&log.t, &rates.samples, &found, correct, 1.0)?;
+        let held = gyro::cross_validate(&log.t, &rates.samples, &found, correct, 1.0, 5)?;
         let held_rms = (held.iter().map(|v| v * v).sum::<f64>() / held.len() as f64).sqrt();
         let deg = g.bias.map(f64::to_degrees);
         let deg_sd = g.bias_std.map(f64::to_degrees);

@@ -589,22 +589,15 @@ fn fit_model(
     if !first.converged {
         return Ok((first, Some(w), 0.0));
     }
-    if let Some(tau2) = fixed_extra.filter(|t| *t > 0.0) {
-        let w: Vec<f64> = w
-            .iter()
+    // A fixed extra variance joins the weights once; otherwise it is estimated below.
+    let tau2 = fixed_extra.map_or(0.0, |t| t.max(0.0));
+    let w: Vec<f64> = if tau2 > 0.0 {
+        w.iter()
             .map(|w| 1.0 / (1.0 / (w * w) + tau2).sqrt())
-            .collect();
-        let fit = lm(
-            first.theta,
-            &a,
-            &w,
-            model.free(),
-            max_iterations,
-            1e-9,
-            prior,
-        )?;
-        return Ok((fit, Some(w), tau2));
-    }
+            .collect()
+    } else {
+        w
+    };
     // The prior is in units of the weighted cost (chi-square), so it joins here; the
     // unweighted start (residuals in g) is the prior-free fit.
     let fit = lm(
@@ -617,7 +610,7 @@ fn fit_model(
         prior,
     )?;
     if fixed_extra.is_some() {
-        return Ok((fit, Some(w), 0.0));
+        return Ok((fit, Some(w), tau2));
     }
     let dof = a.len().saturating_sub(needed_poses(model, prior));
     with_extra_error(fit, w, dof, |theta, w| {
