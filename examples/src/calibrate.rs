@@ -112,6 +112,17 @@ pub struct Args {
     /// (`cross_validation`). K defaults to 5.
     #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K", value_parser = crate::numbers::count)]
     pub cross_validate: Option<usize>,
+    /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
+    /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, whichever
+    /// the file has]. The gyroscope is then calibrated from the same log (JSON `gyro`).
+    #[arg(long, value_delimiter = ',')]
+    pub gyro_columns: Option<Vec<String>>,
+    /// Log: the gyroscope's unit [default: rad/s].
+    #[arg(long, value_enum)]
+    pub gyro_unit: Option<crate::gyro_cli::GyroUnit>,
+    /// Log: do not calibrate the gyroscope even when the log has gyroscope columns.
+    #[arg(long, conflicts_with = "gyro_columns")]
+    pub no_gyro: bool,
     /// Orientation-free model [default: auto].
     #[arg(long, value_enum)]
     pub model: Option<ModelArg>,
@@ -462,7 +473,7 @@ pub(crate) fn calibrate_file(
     let solver = solver(args, method)?;
     let prefilter = prefilter(args)?;
     if !is_static {
-        let (cal, intervals, cv, report) =
+        let (cal, intervals, cv, report, gyro) =
             from_log(args, path, prefilter.as_ref(), solver.as_ref(), streams)?;
         let mut file = json_file(
             args,
@@ -472,6 +483,9 @@ pub(crate) fn calibrate_file(
         );
         if let Some(cv) = cv {
             file.extra.insert("cross_validation".into(), cv);
+        }
+        if let Some(gyro) = gyro {
+            file.extra.insert("gyro".into(), gyro);
         }
         return Ok((cal, file, report));
     }
@@ -721,12 +735,13 @@ fn human(d: Duration) -> String {
 }
 
 /// The log's result: the calibration, its intervals and its cross-validation (JSON), and
-/// the report SVG when asked for.
+/// the report SVG when asked for, and the gyroscope's calibration (JSON) when the log has one.
 type LogResult = (
     Calibration,
     Vec<serde_json::Value>,
     Option<serde_json::Value>,
     Option<String>,
+    Option<serde_json::Value>,
 );
 
 /// Calibrates from a continuous log: detects the still intervals, reduces and solves
@@ -799,7 +814,8 @@ fn from_log(
         Some(k) => Some(cross_validation(solver, &lv, k, report)?),
         None => None,
     };
-    Ok((cal, intervals, cv, svg))
+    let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &found, &cal, report)?;
+    Ok((cal, intervals, cv, svg, gyro))
 }
 
 /// `--cross-validate K`: the chosen solver and the fixed full and scale models scored on

@@ -8,6 +8,7 @@ pub mod batch;
 pub mod calibrate;
 pub mod convert;
 pub mod figures;
+pub mod gyro_cli;
 pub mod live;
 pub mod log_args;
 pub mod numbers;

@@ -862,3 +862,57 @@ fn the_library_call_is_the_program() {
     let back: Vec<twelve_pos::Level> = serde_json::from_str(&text).unwrap();
     assert_eq!(back, lib.levels);
 }
+
+/// A real MPU-9150 log (headerless, `ax ay az wx wy wz`): with `--gyro-columns 4,5,6` the
+/// JSON carries the gyroscope, its bias within 0.3 deg/s of the data set's published one
+/// and its held-out move error below the nominal scale's; without the columns named, a
+/// headerless file has no gyroscope, and `--no-gyro` skips it.
+#[test]
+fn the_gyroscope_from_the_same_real_log() {
+    let log = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../twelve-pos/tests/data/mpu9150-mikoff/imu0.log"
+    );
+    let json = write("gyro.json", "");
+    let (r, _, err) = run_captured(&[
+        "--log",
+        log,
+        "--rate",
+        "100",
+        "--gyro-columns",
+        "4,5,6",
+        "--output",
+        &json,
+    ]);
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let g = &file["gyro"];
+    let published_deg = [1.146, -0.401, 1.261];
+    for (k, p) in published_deg.iter().enumerate() {
+        let b = g["bias"][k].as_f64().unwrap().to_degrees();
+        assert!((b - p).abs() < 0.3, "bias {k}: {b} deg/s vs published {p}");
+    }
+    let held = g["held_out_rms_deg"].as_f64().unwrap();
+    let nominal = g["nominal_rms_deg"].as_f64().unwrap();
+    assert!(held < nominal, "held out {held} vs nominal {nominal}");
+    assert_eq!(g["moves"].as_array().unwrap().len(), 21);
+    let plain = write("plain.json", "");
+    let (r, _, _) = run_captured(&["--log", log, "--rate", "100", "--output", &plain]);
+    r.unwrap();
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plain).unwrap()).unwrap();
+    assert!(file.get("gyro").is_none());
+    let (r, _, _) = run_captured(&[
+        "--log",
+        log,
+        "--rate",
+        "100",
+        "--gyro-columns",
+        "4,5,6",
+        "--no-gyro",
+        "--output",
+        &plain,
+    ]);
+    assert!(r.is_err(), "--no-gyro conflicts with --gyro-columns");
+}

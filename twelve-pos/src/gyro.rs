@@ -42,6 +42,14 @@ pub const EARTH_RATE: f64 = 7.292_115e-5;
 /// Fewest moves accepted: nine parameters, two components per move, and spare moves.
 pub const MIN_MOVES: usize = 6;
 
+/// Largest accepted departure of a fitted scale factor from the nominal scale given
+/// (0.2: 20 %; MEMS datasheets state 1-3 %). Beyond it the columns or the unit are wrong.
+pub const MAX_SCALE_OFF: f64 = 0.2;
+
+/// Largest accepted rms residual of the moves after the fit, degrees (5; the real
+/// MPU-9150 sessions fit to 0.23-0.27 deg).
+pub const MAX_RMS_DEG: f64 = 5.0;
+
 /// A calibrated gyroscope: `G = bias + matrix w` (`w` in rad/s, in the calibrated
 /// accelerometer's frame).
 #[derive(Debug, Clone, PartialEq)]
@@ -347,7 +355,8 @@ pub fn cross_validate(
 /// [`Error::InvalidSetting`] for mismatched lengths or a scale that is not finite and > 0;
 /// [`Error::TooFewPositions`] for fewer than [`MIN_MOVES`] moves; [`Error::SolverFailed`]
 /// when the fit does not converge or the moves do not determine the parameters (no turns
-/// about an axis).
+/// about an axis); [`Error::Implausible`] for a fit beyond [`MAX_SCALE_OFF`] or
+/// [`MAX_RMS_DEG`] (wrong columns or unit).
 pub fn calibrate(
     t: &[f64],
     gyro: &[Vector3<f64>],
@@ -356,6 +365,7 @@ pub fn calibrate(
     units_per_rad_s: f64,
 ) -> Result<GyroCalibration, Error> {
     let (bias, bias_std, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
+    let scale_start = 1.0 / units_per_rad_s;
     let start = Matrix3::identity() / units_per_rad_s;
     let all: Vec<&Move> = moves.iter().collect();
     let before = residuals(&start, &all);
@@ -406,6 +416,22 @@ pub fn calibrate(
     let rms_deg = (moves_out.iter().map(|m| m.after_deg.powi(2)).sum::<f64>()
         / moves_out.len() as f64)
         .sqrt();
+    // A gyroscope whose fitted scale is far from its nominal one, or whose moves stay
+    // unexplained, does not measure these moves (wrong columns or unit, a placeholder
+    // column): refused rather than returned.
+    let off = (0..3)
+        .map(|a| (matrix[(a, a)] * scale_start - 1.0).abs())
+        .fold(0.0, f64::max);
+    if off > MAX_SCALE_OFF || rms_deg > MAX_RMS_DEG || !off.is_finite() {
+        return Err(Error::Implausible {
+            reason: format!(
+                "the gyroscope does not measure the moves: scale {:.3} {:.3} {:.3} times the nominal, residual {rms_deg:.2} deg rms (limits {MAX_SCALE_OFF} and {MAX_RMS_DEG} deg); check the gyroscope columns and unit",
+                matrix[(0, 0)] * scale_start,
+                matrix[(1, 1)] * scale_start,
+                matrix[(2, 2)] * scale_start
+            ),
+        });
+    }
     Ok(GyroCalibration {
         bias,
         bias_std,

@@ -142,3 +142,31 @@ fn too_few_moves_and_mismatched_input_are_typed_errors() {
     ));
     assert!(gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, f64::NAN).is_err());
 }
+
+/// The wrong unit (rad/s data declared deg/s) or a placeholder column is refused as
+/// implausible, not returned as a calibration.
+#[test]
+fn a_gyroscope_that_does_not_measure_the_moves_is_refused() {
+    let k = Matrix3::identity();
+    let s = session(3, 12, &k, &Vector3::zeros());
+    let log = Log {
+        t: s.t.clone(),
+        samples: s.accel.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    let deg = 180.0 / std::f64::consts::PI;
+    assert!(matches!(
+        gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, deg),
+        Err(twelve_pos::Error::Implausible { .. })
+    ));
+    // A column that reads noise only (no rotation recorded).
+    let flat: Vec<Vector3<f64>> = s
+        .gyro
+        .iter()
+        .enumerate()
+        .map(|(i, _)| Vector3::repeat(1e-3 * (i % 3) as f64))
+        .collect();
+    assert!(gyro::calibrate(&s.t, &flat, &found, |a| *a, 1.0).is_err());
+    // The right unit passes.
+    assert!(gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).is_ok());
+}

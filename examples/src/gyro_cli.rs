@@ -1,0 +1,176 @@
+//! `calibrate --log` with gyroscope columns: the gyroscope calibrated from the same log
+//! after the accelerometer ([`twelve_pos::gyro`]), printed and put in the JSON as `gyro`.
+
+use nalgebra::{Matrix3, Vector3};
+use serde_json::json;
+use twelve_pos::{Calibration, detect::StillInterval, gyro, io};
+
+use crate::calibrate::{Args, Streams};
+
+/// Gyroscope columns tried when none are named: the first set the file has.
+const DEFAULT_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
+
+/// The gyroscope's unit: its nominal scale, sensor units per rad/s (the fit's start).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum GyroUnit {
+    /// rad/s.
+    #[default]
+    #[value(name = "rad/s")]
+    RadS,
+    /// deg/s.
+    #[value(name = "deg/s")]
+    DegS,
+}
+
+impl GyroUnit {
+    fn per_rad_s(self) -> f64 {
+        match self {
+            GyroUnit::RadS => 1.0,
+            GyroUnit::DegS => 180.0 / std::f64::consts::PI,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            GyroUnit::RadS => "rad/s",
+            GyroUnit::DegS => "deg/s",
+        }
+    }
+}
+
+fn rows(m: &Matrix3<f64>) -> Vec<[f64; 3]> {
+    (0..3).map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]]).collect()
+}
+
+fn v3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// The gyroscope columns' samples, when named (`--gyro-columns`) or found by their usual
+/// names; `None` without gyroscope columns or with `--no-gyro`.
+///
+/// # Errors
+/// Named columns that cannot be read, or a sample count that differs from the
+/// accelerometer's.
+fn read_rates(args: &Args, path: &str, n: usize) -> Result<Option<Vec<Vector3<f64>>>, String> {
+    if args.no_gyro {
+        return Ok(None);
+    }
+    let fmt = crate::calibrate::log_format(args).map_err(|e| e.to_string())?;
+    let rates = match &args.gyro_columns {
+        Some(cols) => {
+            let [a, b, c] = cols.as_slice() else {
+                return Err(format!(
+                    "--gyro-columns: give three columns, got {}",
+                    cols.len()
+                ));
+            };
+            let names = [a.as_str(), b.as_str(), c.as_str()];
+            Some(
+                io::read_log(path, &fmt.with_columns(names))
+                    .map_err(|e| format!("--gyro-columns: {e}"))?,
+            )
+        }
+        None => DEFAULT_COLUMNS
+            .iter()
+            .find_map(|names| io::read_log(path, &fmt.clone().with_columns(*names)).ok()),
+    };
+    let Some(rates) = rates else { return Ok(None) };
+    if rates.samples.len() != n {
+        return Err(format!(
+            "{path}: {} gyroscope samples for {n} accelerometer samples",
+            rates.samples.len()
+        ));
+    }
+    Ok(Some(rates.samples))
+}
+
+/// Calibrates the gyroscope of the log at `path` when it has gyroscope columns; prints
+/// the result and returns the JSON `gyro` object.
+///
+/// # Errors
+/// As [`read_rates`]; a gyroscope fit that fails is reported as a warning and leaves the
+/// accelerometer's calibration standing (`None`).
+pub fn calibrate(
+    args: &Args,
+    path: &str,
+    t: &[f64],
+    intervals: &[StillInterval],
+    cal: &Calibration,
+    streams: &Streams,
+) -> Result<Option<serde_json::Value>, Box<dyn std::error::Error>> {
+    let Some(rates) = read_rates(args, path, t.len())? else {
+        return Ok(None);
+    };
+    let unit = args.gyro_unit.unwrap_or_default();
+    let correct = |a: &Vector3<f64>| cal.model.correct(a);
+    let fitted = gyro::calibrate(t, &rates, intervals, correct, unit.per_rad_s()).map(|g| {
+        let held = gyro::cross_validate(t, &rates, intervals, correct, unit.per_rad_s(), 5)
+            .ok()
+            .map(|h| (h.iter().map(|v| v * v).sum::<f64>() / h.len() as f64).sqrt());
+        (g, held)
+    });
+    let (g, held) = match fitted {
+        Ok(x) => x,
+        Err(e) => {
+            streams.warn(&format!("warning: {path}: gyroscope not calibrated: {e}"));
+            return Ok(None);
+        }
+    };
+    let before =
+        (g.moves.iter().map(|m| m.before_deg.powi(2)).sum::<f64>() / g.moves.len() as f64).sqrt();
+    streams.say(&format!(
+        "gyroscope ({} moves; G = b_g + K_g w, G in {}, w in rad/s in the calibrated accelerometer frame):",
+        g.moves.len(),
+        unit.name()
+    ));
+    streams.say(&format!(
+        "  bias b_g: {:+.6} {:+.6} {:+.6} +- {:.1e} {:.1e} {:.1e} {} (the Earth's rate is {:.1e} rad/s)",
+        g.bias.x,
+        g.bias.y,
+        g.bias.z,
+        g.bias_std.x,
+        g.bias_std.y,
+        g.bias_std.z,
+        unit.name(),
+        gyro::EARTH_RATE
+    ));
+    streams.say(&format!(
+        "  matrix K_g ({} per rad/s), row i = axis i:",
+        unit.name()
+    ));
+    for r in 0..3 {
+        streams.say(&format!(
+            "    [{:+.6} +- {:.1e}, {:+.6} +- {:.1e}, {:+.6} +- {:.1e}]",
+            g.matrix[(r, 0)],
+            g.matrix_std[(r, 0)],
+            g.matrix[(r, 1)],
+            g.matrix_std[(r, 1)],
+            g.matrix[(r, 2)],
+            g.matrix_std[(r, 2)]
+        ));
+    }
+    streams.say(&format!(
+        "  gravity carried over each move: rms {before:.3} deg with the nominal scale, {:.3} deg fitted{}",
+        g.rms_deg,
+        held.map_or(String::new(), |h| format!(", {h:.3} deg held out (5 folds of moves)"))
+    ));
+    Ok(Some(json!({
+        "model": "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)",
+        "units": unit.name(),
+        "bias": v3(&g.bias),
+        "bias_std": v3(&g.bias_std),
+        "matrix": rows(&g.matrix),
+        "matrix_std": rows(&g.matrix_std),
+        "rms_deg": g.rms_deg,
+        "nominal_rms_deg": before,
+        "held_out_rms_deg": held,
+        "turned_deg": v3(&g.turned_deg),
+        "moves": g.moves.iter().map(|m| json!({
+            "from_pose": m.from + 1,
+            "angle_deg": m.angle_deg,
+            "nominal_deg": m.before_deg,
+            "fitted_deg": m.after_deg,
+        })).collect::<Vec<_>>(),
+    })))
+}
