@@ -89,7 +89,8 @@ fn read_rates(args: &Args, path: &str, n: usize) -> Result<Option<Vec<Vector3<f6
 /// the result and returns the JSON `gyro` object.
 ///
 /// # Errors
-/// As [`read_rates`]; a gyroscope fit that fails is reported as a warning and leaves the
+/// Named gyroscope columns that cannot be read, or a sample count that differs from the
+/// accelerometer's; a gyroscope fit that fails is reported as a warning and leaves the
 /// accelerometer's calibration standing (`None`).
 pub fn calibrate(
     args: &Args,
