@@ -114,7 +114,9 @@ pub fn calibrate(
     let (g, held) = match fitted {
         Ok(x) => x,
         Err(e) => {
-            streams.warn(&format!("warning: {path}: gyroscope not calibrated: {e}"));
+            streams.warn(&format!(
+                "warning: {path}: gyroscope not calibrated: {e} (--no-gyro skips the gyroscope columns)"
+            ));
             return Ok(None);
         }
     };
