@@ -12,9 +12,9 @@ use regularized_pf::{Multinomial, Resampler, Residual, Stratified, Systematic};
 fn weight() -> impl Strategy<Value = f64> {
     prop_oneof![
         2 => Just(0.0),
-        1 => (1e-300f64..1e-290),
-        4 => (0.0f64..1.0),
-        1 => (1e100f64..1e200),
+        1 => 1e-300f64..1e-290,
+        4 => 0.0f64..1.0,
+        1 => 1e100f64..1e200,
     ]
 }
 
