@@ -158,7 +158,11 @@ pub fn calibrate(
         g.rms_deg,
         held.map_or(String::new(), |h| format!(", {h:.3} deg held out (5 folds of moves)"))
     ));
+    for w in &g.weak {
+        streams.warn(&format!("warning: gyroscope {w}"));
+    }
     Ok(Some(json!({
+        "weak": g.weak,
         "model": "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)",
         "units": unit.name(),
         "bias": v3(&g.bias),

@@ -72,7 +72,15 @@ pub struct GyroCalibration {
     /// Total rotation angle about each body axis over all moves, degrees (how well each
     /// scale factor is determined: a scale factor needs turns about its axis).
     pub turned_deg: Vector3<f64>,
+    /// Scale factors whose relative standard deviation exceeds [`WEAK_SCALE_STD`], each
+    /// with the rotations that would determine it (`"scale z: turn about z, with z not
+    /// vertical"`).
+    pub weak: Vec<String>,
 }
+
+/// Relative standard deviation above which a gyroscope scale factor is named weak (1 %:
+/// MEMS datasheets state 1-3 % scale tolerance, so a poorer estimate adds nothing).
+pub const WEAK_SCALE_STD: f64 = 0.01;
 
 impl GyroCalibration {
     /// The angular rate (rad/s) of a raw reading `g`: `K_g^-1 (g - b_g)`.
@@ -432,7 +440,20 @@ pub fn calibrate(
             ),
         });
     }
+    let weak = ["x", "y", "z"]
+        .iter()
+        .enumerate()
+        .filter(|&(a, _)| matrix_std[(a, a)] > WEAK_SCALE_STD * matrix[(a, a)].abs())
+        .map(|(a, axis)| {
+            format!(
+                "scale {axis}: +-{:.1} %, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses",
+                100.0 * matrix_std[(a, a)] / matrix[(a, a)].abs(),
+                turned[a].to_degrees()
+            )
+        })
+        .collect();
     Ok(GyroCalibration {
+        weak,
         bias,
         bias_std,
         matrix,

@@ -21,6 +21,15 @@ struct Session {
 fn session(seed: u64, poses: usize, k: &Matrix3<f64>, bias: &Vector3<f64>) -> Session {
     let mut rng = StdRng::seed_from_u64(seed);
     let rs = random_rotations(poses, &mut rng);
+    session_of(&rs, &mut rng, k, bias)
+}
+
+fn session_of(
+    rs: &[Rotation3<f64>],
+    rng: &mut StdRng,
+    k: &Matrix3<f64>,
+    bias: &Vector3<f64>,
+) -> Session {
     let (dt, hold_s, move_s) = (0.01, 2.0, 1.5);
     let acc_noise = Normal::new(0.0, 0.002).unwrap();
     let gyro_noise = Normal::new(0.0, 0.002).unwrap();
@@ -41,7 +50,7 @@ fn session(seed: u64, poses: usize, k: &Matrix3<f64>, bias: &Vector3<f64>) -> Se
     for (i, r) in rs.iter().enumerate() {
         let hold = if i == 0 { 3.0 } else { hold_s };
         for _ in 0..(hold / dt) as usize {
-            push(&mut s, r, Vector3::zeros(), &mut rng);
+            push(&mut s, r, Vector3::zeros(), rng);
         }
         if let Some(next) = rs.get(i + 1) {
             // Body rate: R(t) = R_i exp(t w), so w = log(R_i^T R_{i+1}) / T.
@@ -49,7 +58,7 @@ fn session(seed: u64, poses: usize, k: &Matrix3<f64>, bias: &Vector3<f64>) -> Se
             let steps = (move_s / dt) as usize;
             for j in 0..steps {
                 let at = *r * Rotation3::from_scaled_axis(w * (j as f64 + 0.5) * dt);
-                push(&mut s, &at, w, &mut rng);
+                push(&mut s, &at, w, rng);
             }
         }
     }
@@ -169,4 +178,39 @@ fn a_gyroscope_that_does_not_measure_the_moves_is_refused() {
     assert!(gyro::calibrate(&s.t, &flat, &found, |a| *a, 1.0).is_err());
     // The right unit passes.
     assert!(gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).is_ok());
+}
+
+/// Moves that turn about y only: the x and z scale factors are named weak, with the turn
+/// that fixes them, or the fit is refused as undetermined; never a confident x scale.
+#[test]
+fn a_scale_factor_without_turns_about_its_axis_is_named_weak() {
+    let mut rng = StdRng::seed_from_u64(11);
+    let base = Rotation3::from_euler_angles(0.4, 0.3, 0.2);
+    let rs: Vec<Rotation3<f64>> = (0..16)
+        .map(|i| base * Rotation3::from_euler_angles(0.0, 0.9 * ((i * 7) % 5) as f64 - 1.8, 0.0))
+        .collect();
+    let s = session_of(&rs, &mut rng, &Matrix3::identity(), &Vector3::zeros());
+    let log = Log {
+        t: s.t.clone(),
+        samples: s.accel.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    match gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0) {
+        Ok(g) => {
+            println!("turned {:?}, weak {:?}", g.turned_deg, g.weak);
+            assert!(
+                g.weak.iter().any(|w| w.starts_with("scale x")),
+                "{:?}, sd {}",
+                g.weak,
+                g.matrix_std[(0, 0)]
+            );
+        }
+        Err(e) => assert!(
+            matches!(
+                e,
+                twelve_pos::Error::SolverFailed { .. } | twelve_pos::Error::Implausible { .. }
+            ),
+            "{e}"
+        ),
+    }
 }
