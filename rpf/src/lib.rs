@@ -83,6 +83,7 @@ pub mod fastmath;
 mod filter;
 pub mod kernel;
 pub mod model;
+mod particle_filter;
 pub mod resample;
 #[allow(unsafe_code)]
 mod simd;
@@ -91,6 +92,7 @@ pub use error::Error;
 pub use filter::{Config, Rpf, StepReport};
 pub use kernel::{Epanechnikov, Gaussian, Kernel};
 pub use model::Model;
+pub use particle_filter::{OwnedRng, ParticleFilter};
 pub use resample::{BuiltIn, Multinomial, Resampler, Residual, Stratified, Systematic};
 
 // The crates whose types appear in this crate's signatures, so that users need no

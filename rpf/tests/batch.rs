@@ -534,3 +534,45 @@ fn the_engine_runs_a_users_resampler_not_its_own() {
     assert!(regularized_pf::Systematic.built_in().is_some());
     assert!(Broken { count: 1, index: 0 }.built_in().is_none());
 }
+
+/// Both engines through one trait: the same generic code tracks the random walk on either,
+/// and each estimate stays within 4 Monte Carlo standard errors of the Kalman filter's
+/// (posterior sd / sqrt(N_eff), N_eff at least N / 4 here).
+#[test]
+fn both_engines_run_through_one_filter_trait() {
+    use regularized_pf::{ParticleFilter, Rpf};
+    fn run<F: ParticleFilter<1, Observation = V1>>(f: &mut F, zs: &[V1]) -> Vec<f64> {
+        zs.iter()
+            .map(|z| {
+                f.step(z).unwrap();
+                let w: f64 = f.weights().iter().sum();
+                assert!((w - 1.0).abs() < 1e-9, "weights sum to {w}");
+                f.estimate()[0]
+            })
+            .collect()
+    }
+    let zs = track(50, 21);
+    let exact = kalman(&zs);
+    let n = 4000;
+    let model = || RandomWalk::<1>::new(1.0, 1.0).unwrap();
+    let cfg = || Config::new(n).unwrap();
+    let reference = run(
+        &mut Rpf::seed_from_u64(model(), Gaussian, Systematic, cfg(), 5).unwrap(),
+        &zs,
+    );
+    let batch = run(
+        &mut BatchRpf::seed_from_u64(model(), Gaussian, Systematic, cfg(), 5).unwrap(),
+        &zs,
+    );
+    for (k, ((a, b), (m, p))) in reference.iter().zip(&batch).zip(&exact).enumerate() {
+        let se = (p / (n as f64 / 4.0)).sqrt();
+        assert!(
+            (a - m).abs() < 4.0 * se + 0.02,
+            "reference, step {k}: {a} vs {m}"
+        );
+        assert!(
+            (b - m).abs() < 4.0 * se + 0.02,
+            "batch, step {k}: {b} vs {m}"
+        );
+    }
+}
