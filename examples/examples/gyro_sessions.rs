@@ -26,6 +26,14 @@ const PUBLISHED_BIAS: [[f64; 3]; 5] = [
     [-1.261, 1.031, 4.813],
     [-1.031, 0.401, 1.432],
 ];
+/// The published accelerometer-gyroscope misalignment (deg) of units #1..#5.
+const PUBLISHED_EPS: [[f64; 3]; 5] = [
+    [0.03, -0.364, -0.074],
+    [-0.565, 0.013, 0.069],
+    [0.142, -0.482, -0.079],
+    [-0.102, -0.129, 0.015],
+    [0.077, -0.223, 0.075],
+];
 const PUBLISHED_SCALE: [[f64; 3]; 5] = [
     [0.041, 0.457, 0.826],
     [0.007, 0.26, -0.179],
@@ -93,6 +101,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             g.rms_deg
         );
         println!("       held-out (5-fold over moves) rms {held_rms:.2} deg");
+        let d = g.decompose();
+        let e = PUBLISHED_EPS[k];
+        println!(
+            "       triad rotation {:+.3} {:+.3} {:+.3} deg (published acc-gyro eps {:+.3} {:+.3} {:+.3})",
+            d.rotation_deg.x, d.rotation_deg.y, d.rotation_deg.z, e[0], e[1], e[2]
+        );
         println!(
             "       bias sd {:.4} {:.4} {:.4} deg/s; turned {:.0} {:.0} {:.0} deg about x y z; K_g:",
             deg_sd.x, deg_sd.y, deg_sd.z, g.turned_deg.x, g.turned_deg.y, g.turned_deg.z

@@ -158,11 +158,31 @@ pub fn calibrate(
         g.rms_deg,
         held.map_or(String::new(), |h| format!(", {h:.3} deg held out (5 folds of moves)"))
     ));
+    let d = g.decompose();
+    streams.say(&format!(
+        "  K_g = S T R: scale {:.6} {:.6} {:.6} {} per rad/s, non-orthogonality {:+.5} {:+.5} {:+.5}, rotation from the accelerometer frame {:+.3} {:+.3} {:+.3} deg",
+        d.scale.x,
+        d.scale.y,
+        d.scale.z,
+        unit.name(),
+        d.non_orthogonality.x,
+        d.non_orthogonality.y,
+        d.non_orthogonality.z,
+        d.rotation_deg.x,
+        d.rotation_deg.y,
+        d.rotation_deg.z
+    ));
     for w in &g.weak {
         streams.warn(&format!("warning: gyroscope {w}"));
     }
     Ok(Some(json!({
         "weak": g.weak,
+        "decomposition": {
+            "convention": "K_g = S T R: S scale (units per rad/s), T unit lower-triangular non-orthogonality, R rotation from the accelerometer frame (rotation vector, deg)",
+            "scale": v3(&d.scale),
+            "non_orthogonality": v3(&d.non_orthogonality),
+            "rotation_deg": v3(&d.rotation_deg),
+        },
         "model": "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)",
         "units": unit.name(),
         "bias": v3(&g.bias),
