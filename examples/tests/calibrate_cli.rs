@@ -832,10 +832,7 @@ fn static_poses_without_a_table_solve_orientation_free() {
 /// the same intervals.
 #[test]
 fn the_library_call_is_the_program() {
-    let log = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../twelve-pos/tests/data/mpu9150-mikoff/imu2.log"
-    );
+    let log = &mpu9150("imu2");
     let out = write("lib-vs-cli.json", "");
     run_with(&["--log", log, "--rate", "100", "--quiet", "--output", &out]).unwrap();
     let cli = twelve_pos::io::read_calibration_json(&out).unwrap();
@@ -869,10 +866,7 @@ fn the_library_call_is_the_program() {
 /// headerless file has no gyroscope, and `--no-gyro` skips it.
 #[test]
 fn the_gyroscope_from_the_same_real_log() {
-    let log = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../twelve-pos/tests/data/mpu9150-mikoff/imu0.log"
-    );
+    let log = &mpu9150("imu0");
     let json = write("gyro.json", "");
     let (r, _, err) = run_captured(&[
         "--log",
@@ -915,4 +909,12 @@ fn the_gyroscope_from_the_same_real_log() {
         &plain,
     ]);
     assert!(r.is_err(), "--no-gyro conflicts with --gyro-columns");
+}
+
+/// The path of a real MPU-9150 session in `twelve-pos/tests/data/mpu9150-mikoff/`.
+fn mpu9150(name: &str) -> String {
+    format!(
+        "{}/../twelve-pos/tests/data/mpu9150-mikoff/{name}.log",
+        env!("CARGO_MANIFEST_DIR")
+    )
 }

@@ -8,6 +8,21 @@ use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{detect::Detector, io::Log, live::OnlineDetector};
 
+/// `poses` random poses of an ideal sensor (2 mg noise, 100 Hz): 3 s still first, 2 s
+/// holds, 1.5 s moves shaken at 0.3 g.
+fn random_session(poses: usize, rng: &mut StdRng) -> Log {
+    let sim = SensorSim::new(ErrorModel::identity())
+        .with_noise(Vector3::repeat(0.002))
+        .with_rate(100.0);
+    let rec = sim
+        .continuous_log(&random_rotations(poses, rng), 3.0, 2.0, 1.5, 0.3, rng)
+        .unwrap();
+    Log {
+        t: rec.t,
+        samples: rec.samples,
+    }
+}
+
 fn online(
     detector: Detector,
     log: &Log,
@@ -37,23 +52,7 @@ fn streamed_poses_equal_the_batch_ones() {
                 samples: rec.samples,
             }
         } else {
-            let sim = SensorSim::new(ErrorModel::identity())
-                .with_noise(Vector3::repeat(0.002))
-                .with_rate(100.0);
-            let rec = sim
-                .continuous_log(
-                    &random_rotations(12, &mut rng),
-                    3.0,
-                    2.0,
-                    1.5,
-                    0.3,
-                    &mut rng,
-                )
-                .unwrap();
-            Log {
-                t: rec.t,
-                samples: rec.samples,
-            }
+            random_session(12, &mut rng)
         };
         // The stream learns its noise from the first 2 s; so does the batch rule compared.
         let start = Detector::default().with_initial_still(2.0).unwrap();
@@ -172,23 +171,7 @@ fn the_guided_session_reports_every_pose_once_and_the_target_when_reached() {
     let mut reached_somewhere = 0;
     for seed in 0..6u64 {
         let mut rng = StdRng::seed_from_u64(100 + seed);
-        let sim = SensorSim::new(ErrorModel::identity())
-            .with_noise(Vector3::repeat(0.002))
-            .with_rate(100.0);
-        let rec = sim
-            .continuous_log(
-                &random_rotations(16, &mut rng),
-                3.0,
-                2.0,
-                1.5,
-                0.3,
-                &mut rng,
-            )
-            .unwrap();
-        let log = Log {
-            t: rec.t,
-            samples: rec.samples,
-        };
+        let log = random_session(16, &mut rng);
         let batch = Detector::default()
             .with_initial_still(2.0)
             .unwrap()
