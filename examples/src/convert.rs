@@ -65,7 +65,29 @@ pub fn write_target(
         .and_then(|u| u.as_str())
         .unwrap_or("sensor units");
     let g = gravity.unwrap_or(format.default_gravity());
-    let out = interop::export(&model, format, g, units)
+    // The gyroscope of `calibrate --log` with gyroscope columns, when the file has one.
+    let gyro = file.extra.get("gyro").and_then(|v| {
+        let num = |x: &serde_json::Value| x.as_f64();
+        let bias: Vec<f64> = v["bias"]
+            .as_array()?
+            .iter()
+            .map(num)
+            .collect::<Option<_>>()?;
+        let rows: Vec<Vec<f64>> = v["matrix"]
+            .as_array()?
+            .iter()
+            .map(|r| r.as_array()?.iter().map(num).collect::<Option<Vec<f64>>>())
+            .collect::<Option<_>>()?;
+        let (b, m) = (bias.as_slice(), rows.as_slice());
+        if b.len() != 3 || m.len() != 3 || m.iter().any(|r| r.len() != 3) {
+            return None;
+        }
+        Some(interop::GyroPart {
+            bias: nalgebra::Vector3::new(b[0], b[1], b[2]),
+            matrix: nalgebra::Matrix3::from_fn(|i, j| m[i][j]),
+        })
+    });
+    let out = interop::export_with_gyro(&model, gyro.as_ref(), format, g, units)
         .map_err(|e| format!("{}={}: {e}", format.name(), target.path))?;
     if target.path == "-" {
         use std::io::Write as _;

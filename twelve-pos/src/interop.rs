@@ -146,6 +146,55 @@ pub fn export(
     gravity: f64,
     units: &str,
 ) -> Result<Exported, Error> {
+    export_with_gyro(model, None, format, gravity, units)
+}
+
+/// A gyroscope calibration to export beside the accelerometer: `G = bias + matrix w`, `w`
+/// in rad/s in the calibrated accelerometer's frame (see [`crate::gyro`]); `bias` in the
+/// gyroscope's raw units, `matrix` in raw units per rad/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GyroPart {
+    /// `b_g`, raw units.
+    pub bias: Vector3<f64>,
+    /// `K_g`, raw units per rad/s.
+    pub matrix: Matrix3<f64>,
+}
+
+/// [`export`] with the gyroscope when there is one. imucal's file holds it exactly
+/// (`w = R_g^-1 K_g^-1 (G - b_g)` in deg/s, so `K_g R_g = K_g,ours * pi / 180` with unit
+/// rows in `R_g`, `K_ga` zero); the other formats hold the accelerometer only, and say
+/// that the gyroscope was left out in [`Exported::lost`].
+///
+/// # Errors
+/// As [`export`].
+pub fn export_with_gyro(
+    model: &ErrorModel,
+    gyro: Option<&GyroPart>,
+    format: Format,
+    gravity: f64,
+    units: &str,
+) -> Result<Exported, Error> {
+    let mut out = export_accel(model, gyro, format, gravity, units)?;
+    if gyro.is_some() && format != Format::Imucal {
+        let what = format!(
+            "the gyroscope calibration ({} files hold the accelerometer only; imucal holds both)",
+            format.name()
+        );
+        match out.lost.as_mut() {
+            Some(lost) => lost.what = format!("{}; also {what}", lost.what),
+            None => out.lost = Some(Lost { what, max_g: 0.0 }),
+        }
+    }
+    Ok(out)
+}
+
+fn export_accel(
+    model: &ErrorModel,
+    gyro: Option<&GyroPart>,
+    format: Format,
+    gravity: f64,
+    units: &str,
+) -> Result<Exported, Error> {
     let g = crate::setting::positive("gravity", gravity)?;
     let b = model.bias();
     let k_inv = model.inverse();
@@ -155,7 +204,7 @@ pub fn export(
             lost: None,
         },
         Format::Imucal => Exported {
-            text: imucal_json(model.matrix(), b, g, units),
+            text: imucal_json(model.matrix(), b, g, units, gyro),
             lost: None,
         },
         Format::ArduPilot | Format::Px4 => diagonal(model, format, g)?,
@@ -273,31 +322,54 @@ fn numbers(text: &str, source: &str, n: usize) -> Result<Vec<f64>, Error> {
     Ok(out)
 }
 
-/// imucal's `FerrarisCalibrationInfo` JSON, accelerometer part; the gyroscope part is
-/// the identity (this workspace calibrates accelerometers only).
-fn imucal_json(k: &Matrix3<f64>, b: &Vector3<f64>, g: f64, units: &str) -> String {
-    // K / g = K_a R_a with K_a diagonal and R_a's rows of unit length.
-    let kg = k / g;
-    let norms = Vector3::from_fn(|i, _| kg.row(i).norm());
-    let r = Matrix3::from_fn(|i, j| kg[(i, j)] / norms[i]);
+/// imucal's `FerrarisCalibrationInfo` JSON: the accelerometer, and the gyroscope when
+/// given (identity otherwise).
+fn imucal_json(
+    k: &Matrix3<f64>,
+    b: &Vector3<f64>,
+    g: f64,
+    units: &str,
+    gyro: Option<&GyroPart>,
+) -> String {
+    // M = K_x R_x with K_x diagonal (the row norms) and R_x's rows of unit length.
+    let split = |m: &Matrix3<f64>| {
+        let norms = Vector3::from_fn(|i, _| m.row(i).norm());
+        let r = Matrix3::from_fn(|i, j| m[(i, j)] / norms[i]);
+        (Matrix3::from_diagonal(&norms), r)
+    };
     let rows = |m: &Matrix3<f64>| {
         (0..3)
             .map(|i| vec![m[(i, 0)], m[(i, 1)], m[(i, 2)]])
             .collect::<Vec<_>>()
+    };
+    // Accelerometer: K / g = K_a R_a. Gyroscope: imucal's output is deg/s, so
+    // K_g R_g = K_g,ours (per rad/s) * pi / 180.
+    let (k_a, r_a) = split(&(k / g));
+    let (k_g, r_g, b_g, note) = match gyro {
+        Some(gp) => {
+            let (kg, rg) = split(&(gp.matrix * (std::f64::consts::PI / 180.0)));
+            (kg, rg, gp.bias, "gyroscope from the same log")
+        }
+        None => (
+            Matrix3::identity(),
+            Matrix3::identity(),
+            Vector3::zeros(),
+            "accelerometer only (gyroscope fields identity)",
+        ),
     };
     let value = serde_json::json!({
         "acc_unit": "m/s^2",
         "gyr_unit": "deg/s",
         "from_acc_unit": units,
         "from_gyr_unit": "a.u.",
-        "comment": format!("mems-accel-cal export, g = {g} m/s^2; accelerometer only (gyroscope fields identity)"),
-        "K_a": rows(&Matrix3::from_diagonal(&norms)),
-        "R_a": rows(&r),
+        "comment": format!("mems-accel-cal export, g = {g} m/s^2; {note}"),
+        "K_a": rows(&k_a),
+        "R_a": rows(&r_a),
         "b_a": [b.x, b.y, b.z],
-        "K_g": rows(&Matrix3::identity()),
-        "R_g": rows(&Matrix3::identity()),
+        "K_g": rows(&k_g),
+        "R_g": rows(&r_g),
         "K_ga": rows(&Matrix3::zeros()),
-        "b_g": [0.0, 0.0, 0.0],
+        "b_g": [b_g.x, b_g.y, b_g.z],
         "cal_type": "Ferraris",
         "_format_version": "2.0",
     });

@@ -338,3 +338,47 @@ fn names_parse_and_print() {
         assert_eq!(t.name(), name);
     }
 }
+
+/// The gyroscope in imucal's file, checked with imucal's own formula (its
+/// `FerrarisCalibrationInfo.calibrate_gyro`: `w = R_g^-1 K_g^-1 (G - K_ga a - b_g)`, in
+/// deg/s): a raw reading made by our model from a known rate comes back as that rate in
+/// deg/s. `K_g` is diagonal and `R_g`'s rows have unit length, as imucal computes them.
+/// The accelerometer-only formats say that they left the gyroscope out.
+#[test]
+fn the_gyroscope_goes_into_imucal_exactly_and_is_named_lost_elsewhere() {
+    use nalgebra::{Matrix3, Vector3};
+    use twelve_pos::interop::{Format, GyroPart, export_with_gyro};
+    let accel = accel_model::ErrorModel::new(
+        Vector3::new(0.1, -0.2, 0.3),
+        Matrix3::new(9.8, 0.02, -0.01, 0.0, 9.7, 0.03, 0.0, 0.0, 9.9),
+    )
+    .unwrap();
+    let gyro = GyroPart {
+        bias: Vector3::new(0.02, -0.01, 0.005),
+        matrix: Matrix3::new(1.01, 0.004, -0.006, 0.002, 0.99, 0.003, 0.007, -0.002, 1.02),
+    };
+    let out = export_with_gyro(&accel, Some(&gyro), Format::Imucal, 9.81, "m/s^2").unwrap();
+    assert!(out.lost.is_none());
+    let v: serde_json::Value = serde_json::from_str(&out.text).unwrap();
+    let m = |key: &str| Matrix3::from_fn(|i, j| v[key][i][j].as_f64().unwrap());
+    let (k_g, r_g) = (m("K_g"), m("R_g"));
+    let b_g = Vector3::from_fn(|i, _| v["b_g"][i].as_f64().unwrap());
+    for i in 0..3 {
+        assert!((r_g.row(i).norm() - 1.0).abs() < 1e-12);
+        for j in 0..3 {
+            assert!(i == j || k_g[(i, j)] == 0.0);
+        }
+    }
+    let w_rad = Vector3::new(0.3, -1.2, 0.7);
+    let raw = gyro.bias + gyro.matrix * w_rad;
+    let w_deg = r_g.try_inverse().unwrap() * k_g.try_inverse().unwrap() * (raw - b_g);
+    assert!(
+        (w_deg - w_rad.map(f64::to_degrees)).norm() < 1e-9,
+        "{w_deg:?}"
+    );
+    for f in [Format::ImuTk, Format::CHeader, Format::ArduPilot] {
+        let out = export_with_gyro(&accel, Some(&gyro), f, 9.81, "m/s^2").unwrap();
+        let lost = out.lost.expect("the gyroscope is named lost");
+        assert!(lost.what.contains("gyroscope"), "{}", lost.what);
+    }
+}
