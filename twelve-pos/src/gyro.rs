@@ -235,6 +235,15 @@ fn prepare(
             reason: format!("{} gyroscope samples for {} times", gyro.len(), t.len()),
         });
     }
+    if let Some(k) =
+        (0..t.len()).find(|&k| !t[k].is_finite() || !gyro[k].iter().all(|v| v.is_finite()))
+    {
+        return Err(Error::InvalidSetting {
+            name: "gyro",
+            value: k as f64,
+            reason: format!("sample {k}: time or gyroscope reading is not finite"),
+        });
+    }
     if let Some(iv) = intervals
         .iter()
         .find(|iv| iv.end > t.len() || iv.start >= iv.end)

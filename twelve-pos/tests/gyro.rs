@@ -150,6 +150,12 @@ fn too_few_moves_and_mismatched_input_are_typed_errors() {
         Err(twelve_pos::Error::InvalidSetting { .. })
     ));
     assert!(gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, f64::NAN).is_err());
+    let mut bad = s.gyro.clone();
+    bad[700] = Vector3::new(f64::NAN, 0.0, 0.0);
+    assert!(matches!(
+        gyro::calibrate(&s.t, &bad, &found, |a| *a, 1.0),
+        Err(twelve_pos::Error::InvalidSetting { .. })
+    ));
 }
 
 /// The wrong unit (rad/s data declared deg/s) or a placeholder column is refused as
