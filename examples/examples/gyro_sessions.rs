@@ -101,6 +101,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             g.rms_deg
         );
         println!("       held-out (5-fold over moves) rms {held_rms:.2} deg");
+        if let Some(extra) = gyro::accel_contribution(&log.t, &rates.samples, &found, &cal, 1.0)? {
+            println!(
+                "       from the accelerometer's uncertainty: diagonal sd +{:.2} +{:.2} +{:.2} per mille (in quadrature with the fit's {:.2} {:.2} {:.2})",
+                extra[(0, 0)] * 1e3,
+                extra[(1, 1)] * 1e3,
+                extra[(2, 2)] * 1e3,
+                g.matrix_std[(0, 0)] * 1e3,
+                g.matrix_std[(1, 1)] * 1e3,
+                g.matrix_std[(2, 2)] * 1e3
+            );
+        }
         let d = g.decompose();
         let e = PUBLISHED_EPS[k];
         println!(

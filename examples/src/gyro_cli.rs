@@ -120,6 +120,15 @@ pub fn calibrate(
             return Ok(None);
         }
     };
+    // The accelerometer's own uncertainty, added in quadrature (on the real MPU-9150
+    // sessions 0.04-0.09 per mille against the fit's 1.6-2.3: small, but carried).
+    let from_accel = gyro::accel_contribution(t, &rates, intervals, cal, unit.per_rad_s())
+        .ok()
+        .flatten();
+    let mut g = g;
+    if let Some(a) = &from_accel {
+        g.matrix_std = g.matrix_std.zip_map(a, |f, a| f.hypot(a));
+    }
     let before =
         (g.moves.iter().map(|m| m.before_deg.powi(2)).sum::<f64>() / g.moves.len() as f64).sqrt();
     streams.say(&format!(
@@ -189,6 +198,7 @@ pub fn calibrate(
         "bias_std": v3(&g.bias_std),
         "matrix": rows(&g.matrix),
         "matrix_std": rows(&g.matrix_std),
+        "matrix_std_from_accel": from_accel.as_ref().map(rows),
         "rms_deg": g.rms_deg,
         "nominal_rms_deg": before,
         "held_out_rms_deg": held,

@@ -520,6 +520,51 @@ impl GyroCalibration {
     }
 }
 
+/// The standard deviation that the accelerometer calibration's own uncertainty adds to
+/// each entry of `K_g` (sensor units per rad/s): the gravity directions the moves are
+/// scored against come from the accelerometer's fit, so its parameter errors move `K_g`.
+/// Propagated deterministically: the gyroscope is refitted with the accelerometer's
+/// parameters moved by plus and minus one standard deviation along each eigenvector of
+/// their covariance (central differences, linear in the errors; two fits per fitted
+/// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`]. Needs an
+/// orientation-free accelerometer fit (its [`FitQuality`](crate::quality::FitQuality));
+/// `None` otherwise. Inputs as [`calibrate`].
+///
+/// # Errors
+/// As [`calibrate`], for a refit that fails.
+pub fn accel_contribution(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    accel: &crate::Calibration,
+    units_per_rad_s: f64,
+) -> Result<Option<Matrix3<f64>>, Error> {
+    let Some(q) = accel.quality.as_ref() else {
+        return Ok(None);
+    };
+    let theta = nalgebra::SVector::<f64, 9>::from_column_slice(&q.theta);
+    let cov = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| q.covariance[i][j]);
+    let rotation = Matrix3::from_fn(|i, j| q.rotation[i][j]);
+    let eigen = cov.symmetric_eigen();
+    let fit_at = |th: &nalgebra::SVector<f64, 9>| {
+        let l = crate::quality::lower(th);
+        let b = Vector3::new(th[0], th[1], th[2]);
+        let correct = |a: &Vector3<f64>| rotation * l * (a - b);
+        calibrate(t, gyro, intervals, correct, units_per_rad_s).map(|g| g.matrix)
+    };
+    let mut var = Matrix3::zeros();
+    for (k, &lambda) in eigen.eigenvalues.iter().enumerate() {
+        if !(lambda > 0.0 && lambda.is_finite()) {
+            continue;
+        }
+        let step = eigen.eigenvectors.column(k) * lambda.sqrt();
+        let (plus, minus) = (fit_at(&(theta + step))?, fit_at(&(theta - step))?);
+        let d = (plus - minus) / 2.0;
+        var += d.component_mul(&d);
+    }
+    Ok(Some(var.map(f64::sqrt)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

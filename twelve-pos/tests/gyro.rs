@@ -220,3 +220,46 @@ fn a_scale_factor_without_turns_about_its_axis_is_named_weak() {
         ),
     }
 }
+
+/// The accelerometer's uncertainty carried into `K_g`: finite, small beside the fit's own
+/// on a well-measured session, and growing as the square root of the accelerometer's
+/// covariance (scaled by 100: the contribution by 10), so the propagation follows it.
+#[test]
+fn the_accelerometer_uncertainty_is_carried_into_k_g() {
+    use twelve_pos::solver::{OrientationFree, Solver};
+    let k = Matrix3::new(
+        1.01, 0.004, -0.003, 0.002, 0.995, 0.006, -0.005, 0.003, 1.02,
+    );
+    let s = session(4, 20, &k, &Vector3::zeros());
+    let log = Log {
+        t: s.t.clone(),
+        samples: s.accel.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    let levels: Vec<_> = found.iter().map(|iv| iv.level.clone()).collect();
+    let mut accel = OrientationFree::default().solve(&levels).unwrap();
+    let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| accel.model.correct(a), 1.0).unwrap();
+    let c1 = gyro::accel_contribution(&s.t, &s.gyro, &found, &accel, 1.0)
+        .unwrap()
+        .unwrap();
+    for i in 0..3 {
+        assert!(
+            c1[(i, i)].is_finite() && c1[(i, i)] < g.matrix_std[(i, i)],
+            "{c1:?} vs {:?}",
+            g.matrix_std
+        );
+    }
+    let q = accel.quality.as_mut().unwrap();
+    for row in q.covariance.iter_mut() {
+        for v in row.iter_mut() {
+            *v *= 100.0;
+        }
+    }
+    let c2 = gyro::accel_contribution(&s.t, &s.gyro, &found, &accel, 1.0)
+        .unwrap()
+        .unwrap();
+    for i in 0..3 {
+        let ratio = c2[(i, i)] / c1[(i, i)];
+        assert!((9.0..=11.0).contains(&ratio), "axis {i}: {ratio}");
+    }
+}
