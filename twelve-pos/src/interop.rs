@@ -33,7 +33,8 @@ use accel_model::ErrorModel;
 pub enum Format {
     /// imu_tk's `CalibratedTriad` text file.
     ImuTk,
-    /// imucal's Ferraris calibration JSON (accelerometer part; gyroscope identity).
+    /// imucal's Ferraris calibration JSON (the accelerometer, and the gyroscope when
+    /// exported with one: [`export_with_gyro`]; identity otherwise).
     Imucal,
     /// ArduPilot parameters (`NAME,VALUE` lines, Mission Planner's `.param` layout).
     ArduPilot,
