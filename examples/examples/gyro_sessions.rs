@@ -69,14 +69,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let correct = |a: &nalgebra::Vector3<f64>| cal.model.correct(a);
         let g = gyro::calibrate(&log.t, &rates.samples, &found, correct, 1.0)?;
         let held = gyro::cross_validate(&log.t, &rates.samples, &found, correct, 1.0, 5)?;
-        let held_rms = (held.iter().map(|v| v * v).sum::<f64>() / held.len() as f64).sqrt();
+        let held_rms = held.rms_deg;
         let deg = g.bias.map(f64::to_degrees);
         let deg_sd = g.bias_std.map(f64::to_degrees);
         let scale = g.matrix.diagonal().map(|v| (v - 1.0) * 1e3);
         let scale_sd = g.matrix_std.diagonal().map(|v| v * 1e3);
-        let before = (g.moves.iter().map(|m| m.before_deg.powi(2)).sum::<f64>()
-            / g.moves.len() as f64)
-            .sqrt();
+        let before = g.nominal_rms_deg;
         let p = PUBLISHED_BIAS[k];
         let s = PUBLISHED_SCALE[k];
         println!(

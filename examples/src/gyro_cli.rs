@@ -108,7 +108,7 @@ pub fn calibrate(
     let fitted = gyro::calibrate(t, &rates, intervals, correct, unit.per_rad_s()).map(|g| {
         let held = gyro::cross_validate(t, &rates, intervals, correct, unit.per_rad_s(), 5)
             .ok()
-            .map(|h| (h.iter().map(|v| v * v).sum::<f64>() / h.len() as f64).sqrt());
+            .map(|h| h.rms_deg);
         (g, held)
     });
     let (g, held) = match fitted {
@@ -129,8 +129,7 @@ pub fn calibrate(
     if let Some(a) = &from_accel {
         g.matrix_std = g.matrix_std.zip_map(a, |f, a| f.hypot(a));
     }
-    let before =
-        (g.moves.iter().map(|m| m.before_deg.powi(2)).sum::<f64>() / g.moves.len() as f64).sqrt();
+    let before = g.nominal_rms_deg;
     streams.say(&format!(
         "gyroscope ({} moves; G = b_g + K_g w, G in {}, w in rad/s in the calibrated accelerometer frame):",
         g.moves.len(),

@@ -22,9 +22,7 @@ use twelve_pos::{
 
 use crate::calibrate::{Args, Streams};
 
-pub use twelve_pos::live::{
-    COVER_DEG, DEFAULT_TARGET_MG, MIN_POSES, box_directions, name_direction,
-};
+use twelve_pos::live::{DEFAULT_TARGET_MG, MIN_POSES};
 
 /// What ended the session.
 #[derive(Debug, Clone, PartialEq)]

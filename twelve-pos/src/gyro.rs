@@ -69,6 +69,8 @@ pub struct GyroCalibration {
     pub moves: Vec<MoveResidual>,
     /// Root mean square of the moves' residual angles after the fit, degrees.
     pub rms_deg: f64,
+    /// The same with the nominal scale (`before_deg`), degrees.
+    pub nominal_rms_deg: f64,
     /// Total rotation angle about each body axis over all moves, degrees (how well each
     /// scale factor is determined: a scale factor needs turns about its axis).
     pub turned_deg: Vector3<f64>,
@@ -312,9 +314,19 @@ fn prepare(
     Ok((bias, bias_std, moves))
 }
 
+/// Held-out residuals of [`cross_validate`].
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct HeldOut {
+    /// Each move's held-out residual angle, degrees, in move order.
+    pub per_move_deg: Vec<f64>,
+    /// Their root mean square, degrees.
+    pub rms_deg: f64,
+}
+
 /// Cross-validation over moves: `folds` fits, each leaving out the moves `i` with
-/// `i % folds == fold`; returns each move's held-out residual angle (degrees, in move
-/// order), the figure a new session would see. Inputs as [`calibrate`].
+/// `i % folds == fold`; returns each move's held-out residual angle and their rms, the
+/// figure a new session would see. Inputs as [`calibrate`].
 ///
 /// # Errors
 /// As [`calibrate`], and [`Error::InvalidSetting`] for fewer than 2 folds or a fold that
@@ -326,7 +338,7 @@ pub fn cross_validate(
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
     folds: usize,
-) -> Result<Vec<f64>, Error> {
+) -> Result<HeldOut, Error> {
     let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
     let train_size = moves.len() - moves.len().div_ceil(folds.max(1));
     if folds < 2 || train_size < MIN_MOVES {
@@ -355,7 +367,11 @@ pub fn cross_validate(
             out[i] = angle_deg(&carried, &m.u1);
         }
     }
-    Ok(out)
+    let rms_deg = crate::prefilter::rms(out.iter().copied()).unwrap_or(f64::NAN);
+    Ok(HeldOut {
+        per_move_deg: out,
+        rms_deg,
+    })
 }
 
 /// Calibrates the gyroscope from a hand-held log.
@@ -430,9 +446,10 @@ pub fn calibrate(
             }
         })
         .collect();
-    let rms_deg = (moves_out.iter().map(|m| m.after_deg.powi(2)).sum::<f64>()
-        / moves_out.len() as f64)
-        .sqrt();
+    let rms = |v: &dyn Fn(&MoveResidual) -> f64| {
+        crate::prefilter::rms(moves_out.iter().map(v)).unwrap_or(f64::NAN)
+    };
+    let (rms_deg, nominal_rms_deg) = (rms(&|m| m.after_deg), rms(&|m| m.before_deg));
     // A gyroscope whose fitted scale is far from its nominal one, or whose moves stay
     // unexplained, does not measure these moves (wrong columns or unit, a placeholder
     // column): refused rather than returned.
@@ -469,6 +486,7 @@ pub fn calibrate(
         matrix_std,
         moves: moves_out,
         rms_deg,
+        nominal_rms_deg,
         turned_deg: turned.map(f64::to_degrees),
     })
 }
@@ -584,6 +602,7 @@ mod tests {
             matrix_std: Matrix3::zeros(),
             moves: Vec::new(),
             rms_deg: 0.0,
+            nominal_rms_deg: 0.0,
             turned_deg: Vector3::zeros(),
             weak: Vec::new(),
         };

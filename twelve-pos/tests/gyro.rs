@@ -103,33 +103,24 @@ fn a_simulated_gyroscope_is_recovered_within_its_stated_errors() {
         }
         // The fit explains the moves; uncalibrated (identity) they miss by the scale and
         // cross-axis errors.
-        let before = g
-            .moves
-            .iter()
-            .map(|m| m.before_deg.powi(2))
-            .sum::<f64>()
-            .sqrt();
-        let after = g
-            .moves
-            .iter()
-            .map(|m| m.after_deg.powi(2))
-            .sum::<f64>()
-            .sqrt();
+        let (before, after) = (g.nominal_rms_deg, g.rms_deg);
         assert!(after < 0.5 * before, "seed {seed}: {after} vs {before}");
         // Held-out moves predicted about as well as fitted ones (no overfit).
         let held = gyro::cross_validate(&s.t, &s.gyro, &found, |a| *a, 1.0, 5).unwrap();
-        let held_rms = (held.iter().map(|v| v * v).sum::<f64>() / held.len() as f64).sqrt();
+        let held_rms = held.rms_deg;
         assert!(
             held_rms < 3.0 * g.rms_deg.max(0.01),
             "seed {seed}: held-out {held_rms} vs fit {}",
             g.rms_deg
         );
     }
-    // The stated standard deviations are honest: rms z over 72 entries near 1 (a
-    // chi-square with 72 degrees of freedom: 0.75-1.25 at far beyond 99 %).
+    // The stated standard deviations are honest: rms z over the 72 entries near 1. For 72
+    // independent unit normals rms z has sd 1/sqrt(144) = 0.083, so 0.7-1.3 is 3.6 sd
+    // (the nine entries of one seed are correlated, which widens the spread somewhat).
+    // Measured 1.03.
     let z_rms = (z2 / n).sqrt();
     println!("rms z of K_g over {n} entries: {z_rms:.2}");
-    assert!((0.6..=1.5).contains(&z_rms), "rms z of K_g: {z_rms}");
+    assert!((0.7..=1.3).contains(&z_rms), "rms z of K_g: {z_rms}");
 }
 
 #[test]

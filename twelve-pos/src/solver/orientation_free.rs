@@ -995,11 +995,7 @@ impl OrientationFree {
                 ModelScore {
                     model: c.model,
                     cross_axis_prior_sd: c.prior,
-                    // A full model without a prior has no proper evidence (its flat prior
-                    // on the cross-axis terms has no normalisation).
-                    log_evidence: (c.model == NormModel::Scale || c.prior.is_some())
-                        .then(|| log_evidence(q).map(|z| z + extra_norm(q, levels)))
-                        .flatten(),
+                    log_evidence: candidate_evidence(c, q, levels),
                     loo_rms_mg: rms,
                     predicted_rms_mg: Some(pred),
                     score_mg: rms.map(|l| l.max(pred)),
@@ -1060,21 +1056,20 @@ impl OrientationFree {
         // model won that way against cross-axis terms of 0.6 % that every fold measured).
         let shared = shared_extra_variance(&fits);
         for (k, c) in CANDIDATES.iter().enumerate() {
-            let own = fits[k]
-                .as_ref()
-                .ok()
-                .and_then(|cal| cal.quality.as_ref())
-                .map(|q| (q.extra_pose_sd_mg * 1e-3).powi(2));
-            let Some(own) = own else { continue };
-            if (own - shared).abs() <= 1e-3 * shared.max(own) {
+            // Only candidates with an evidence, and only when their own extra error
+            // differs from the shared one, are refitted.
+            let Some(q) = fits[k].as_ref().ok().and_then(|cal| cal.quality.as_ref()) else {
+                continue;
+            };
+            let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
+            if scores[k].log_evidence.is_none() || (own - shared).abs() <= 1e-3 * shared.max(own) {
                 continue;
             }
             scores[k].log_evidence = self
                 .solve_with_extra(levels, c.model, c.prior, Some(shared))
                 .ok()
                 .and_then(|cal| cal.quality)
-                .filter(|_| c.model == NormModel::Scale || c.prior.is_some())
-                .and_then(|q| log_evidence(&q).map(|z| z + extra_norm(&q, levels)));
+                .and_then(|q| candidate_evidence(*c, &q, levels));
         }
         // The evidence chooses the prior's width (the scale model as width 0); without it
         // (no within-pose weights), the leave-one-out score chooses among all.
@@ -1190,6 +1185,15 @@ fn extra_norm(q: &FitQuality, levels: &[Level]) -> f64 {
         return 0.0;
     };
     -0.5 * w.iter().map(|w| (1.0 + tau2 * w * w).ln()).sum::<f64>()
+}
+
+/// A candidate's log-evidence with its likelihood normalisation ([`extra_norm`]); `None`
+/// for the full model without a prior (its flat prior on the cross-axis terms has no
+/// normalisation) and without within-pose weights.
+fn candidate_evidence(c: Candidate, q: &FitQuality, levels: &[Level]) -> Option<f64> {
+    (c.model == NormModel::Scale || c.prior.is_some())
+        .then(|| log_evidence(q).map(|z| z + extra_norm(q, levels)))
+        .flatten()
 }
 
 /// The extra per-pose variance (g^2) that every candidate's evidence is computed with:
