@@ -109,8 +109,8 @@ pub struct Args {
     /// Log: also score the poses by K-fold cross-validation (poses i mod K held out, the
     /// first pose always kept): held-out norm error per pose and pooled rms (mg) for the
     /// chosen model and the fixed full and scale models, on stdout and in the JSON
-    /// (`cross_validation`). K defaults to 5.
-    #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K", value_parser = crate::numbers::count)]
+    /// (`cross_validation`). K (>= 2) defaults to 5; more folds than poses is leave-one-out.
+    #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K", value_parser = crate::numbers::folds)]
     pub cross_validate: Option<usize>,
     /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
     /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, whichever
@@ -830,8 +830,17 @@ fn cross_validation(
     let scale = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Scale));
     let candidates: [(&str, &dyn Solver); 3] =
         [("chosen", solver), ("full", &full), ("scale", &scale)];
+    // More folds than a session has poses to hold out is leave-one-out: said, not refused
+    // (the pose count is known only after detection).
+    let asked = folds;
+    let folds = folds.min(lv.len().saturating_sub(1)).max(2);
+    let lowered = if folds < asked {
+        format!(" (lowered from {asked}: {} poses, one held out per fold)", lv.len())
+    } else {
+        String::new()
+    };
     report.say(&format!(
-        "cross-validation, {folds} folds (poses i mod {folds} held out, pose 1 kept): held-out norm error, mg"
+        "cross-validation, {folds} folds{lowered} (poses i mod {folds} held out, pose 1 kept): held-out norm error, mg"
     ));
     let mut json = serde_json::Map::new();
     for (name, s) in candidates {

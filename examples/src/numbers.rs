@@ -77,6 +77,14 @@ pub fn height_m(s: &str) -> Result<f64, String> {
     )
 }
 
+/// A number of cross-validation folds, >= 2 (one fold would hold out every pose).
+pub fn folds(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if n >= 2 => Ok(n),
+        _ => Err(format!("'{s}' is not a whole number >= 2 (folds)")),
+    }
+}
+
 /// A count >= 1.
 pub fn count(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {

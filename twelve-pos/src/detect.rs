@@ -409,7 +409,7 @@ impl Detector {
             let total = long.len();
             return Err(Error::BadLog {
                 reason: format!(
-                    "no still period: {} of the log drift{} or scatter by more than {MAX_STILL_SD_G} g per axis (still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose",
+                    "no still period: {} of the log drift{} or scatter by more than {MAX_STILL_SD_G} g per axis (still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose (a raised --threshold-factor merges poses and moves into one stretch)",
                     if total == 1 {
                         "the quietest stretch".to_string()
                     } else {

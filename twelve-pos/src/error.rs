@@ -94,7 +94,7 @@ pub enum Error {
         position: usize,
     },
     /// Too few positions for the solver.
-    #[error("{solver} needs at least {needed} positions, got {got}; {advice}")]
+    #[error("{solver} needs at least {needed} position{}, got {got}; {advice}", if *needed == 1 { "" } else { "s" })]
     TooFewPositions {
         /// The solver's name.
         solver: &'static str,

@@ -199,11 +199,33 @@ fn fit(moves: &[&Move], start: &Matrix3<f64>) -> Result<(DVector<f64>, f64, DMat
     if !converged || !cost.is_finite() {
         return Err(Error::SolverFailed {
             solver: "gyroscope",
-            reason: "the move fit did not converge".into(),
+            reason: format!("the move fit did not converge; {}", implausible_advice(&[])),
         });
     }
     let j = jacobian(&p);
     Ok((p, cost, j))
+}
+
+/// What to check when the gyroscope does not measure the moves. Three scales that agree
+/// with each other but not with the nominal one point at a common factor: the time base
+/// or the unit, not the columns.
+fn implausible_advice(scales: &[f64]) -> String {
+    let common = scales.len() == 3
+        && scales.iter().all(|s| s.is_finite() && *s > 0.0)
+        && {
+            let (lo, hi) = scales
+                .iter()
+                .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &s| (lo.min(s), hi.max(s)));
+            hi / lo < 1.05
+        };
+    if common {
+        let m = scales.iter().sum::<f64>() / 3.0;
+        format!(
+            "all three scales are about {m:.3}x: check the time base (--rate, --time-unit) and the unit (--gyro-unit; deg/s read as rad/s is 57.3x)"
+        )
+    } else {
+        "check the gyroscope columns (order and sign) and the unit (--gyro-unit; deg/s read as rad/s is 57.3x)".into()
+    }
 }
 
 fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
@@ -457,12 +479,15 @@ pub fn calibrate(
         .map(|a| (matrix[(a, a)] * scale_start - 1.0).abs())
         .fold(0.0, f64::max);
     if off > MAX_SCALE_OFF || rms_deg > MAX_RMS_DEG || !off.is_finite() {
+        let scales: [f64; 3] = core::array::from_fn(|a| matrix[(a, a)] * scale_start);
         return Err(Error::Implausible {
             reason: format!(
-                "the gyroscope does not measure the moves: scale {:.3} {:.3} {:.3} times the nominal, residual {rms_deg:.2} deg rms (limits {MAX_SCALE_OFF} and {MAX_RMS_DEG} deg); check the gyroscope columns and unit",
-                matrix[(0, 0)] * scale_start,
-                matrix[(1, 1)] * scale_start,
-                matrix[(2, 2)] * scale_start
+                "the gyroscope does not measure the moves: scale {:.3} {:.3} {:.3} times the nominal, residual {rms_deg:.2} deg rms (at most {:.0} % off the nominal and {MAX_RMS_DEG} deg rms); {}",
+                scales[0],
+                scales[1],
+                scales[2],
+                MAX_SCALE_OFF * 100.0,
+                implausible_advice(&scales)
             ),
         });
     }

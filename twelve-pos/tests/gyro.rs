@@ -173,6 +173,21 @@ fn a_gyroscope_that_does_not_measure_the_moves_is_refused() {
         .map(|(i, _)| Vector3::repeat(1e-3 * (i % 3) as f64))
         .collect();
     assert!(gyro::calibrate(&s.t, &flat, &found, |a| *a, 1.0).is_err());
+    // Time stamps at half the true rate: every scale doubles, and the refusal points at
+    // the time base rather than the columns.
+    let slow: Vec<f64> = s.t.iter().map(|t| 2.0 * t).collect();
+    let slow_found = Detector::default()
+        .detect(&Log {
+            t: slow.clone(),
+            samples: s.accel.clone(),
+        })
+        .unwrap();
+    match gyro::calibrate(&slow, &s.gyro, &slow_found, |a| *a, 1.0) {
+        Err(twelve_pos::Error::Implausible { reason }) => {
+            assert!(reason.contains("time base"), "{reason}")
+        }
+        other => panic!("a doubled time base was not refused: {other:?}"),
+    }
     // The right unit passes.
     assert!(gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).is_ok());
 }
