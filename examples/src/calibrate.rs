@@ -835,7 +835,10 @@ fn cross_validation(
     let asked = folds;
     let folds = folds.min(lv.len().saturating_sub(1)).max(2);
     let lowered = if folds < asked {
-        format!(" (lowered from {asked}: {} poses, one held out per fold)", lv.len())
+        format!(
+            " (lowered from {asked}: {} poses, one held out per fold)",
+            lv.len()
+        )
     } else {
         String::new()
     };

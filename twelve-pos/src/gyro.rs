@@ -210,14 +210,14 @@ fn fit(moves: &[&Move], start: &Matrix3<f64>) -> Result<(DVector<f64>, f64, DMat
 /// with each other but not with the nominal one point at a common factor: the time base
 /// or the unit, not the columns.
 fn implausible_advice(scales: &[f64]) -> String {
-    let common = scales.len() == 3
-        && scales.iter().all(|s| s.is_finite() && *s > 0.0)
-        && {
-            let (lo, hi) = scales
-                .iter()
-                .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &s| (lo.min(s), hi.max(s)));
-            hi / lo < 1.05
-        };
+    let common = scales.len() == 3 && scales.iter().all(|s| s.is_finite() && *s > 0.0) && {
+        let (lo, hi) = scales
+            .iter()
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &s| {
+                (lo.min(s), hi.max(s))
+            });
+        hi / lo < 1.05
+    };
     if common {
         let m = scales.iter().sum::<f64>() / 3.0;
         format!(

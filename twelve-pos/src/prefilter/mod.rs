@@ -32,7 +32,9 @@ pub trait Prefilter: Sync {
 
 /// The sample mean: the minimum-variance unbiased level for white Gaussian noise.
 ///
-/// Standard error `s / sqrt(n)` with `s` the sample standard deviation (0 for one sample).
+/// Standard error `s / sqrt(n)` with `s` the sample standard deviation (0 for one sample),
+/// widened by [`serial_factor`] when the samples are serially correlated (a trembling
+/// hand, a sensor's low-pass filter).
 ///
 /// # Example
 /// ```
@@ -71,6 +73,51 @@ impl Prefilter for Mean {
     }
 }
 
+/// A lag-1 autocorrelation below `SERIAL_CUT_SIGMA / sqrt(n)` is taken as white noise:
+/// under white noise the estimate is about normal with sd `1 / sqrt(n)`, so 3 sigma leaves
+/// a white axis alone in all but 0.13 % of cases, and what it can miss costs at most
+/// `sqrt((1 + 3/sqrt(n)) / (1 - 3/sqrt(n)))` (1.14x at 500 samples).
+pub const SERIAL_CUT_SIGMA: f64 = 3.0;
+
+/// The largest lag-1 autocorrelation used (a factor of at most `sqrt(39)`, 6.2x): beyond
+/// it the pose is a drift, not noise, and the detector's drift test is the judge.
+pub const MAX_LAG1: f64 = 0.95;
+
+/// Per axis, the factor by which serial correlation widens the standard error of a pose's
+/// level, `sqrt((1 + r) / (1 - r))` with `r` the lag-1 autocorrelation of the samples: the
+/// long-run variance of a first-order autoregressive process over its variance.
+///
+/// Why: a pose's samples are not independent when a hand trembles or the sensor filters
+/// (tremor low-passed at 10 Hz and sampled at 100 Hz has `r` about 0.5: the plain `s /
+/// sqrt(n)` is then 1.7x too small, and a fit weighted by it states errors that held-out
+/// poses exceed). The first-order model is exact for a one-pole low-pass, conservative for
+/// an oscillating tremor (which averages out faster) and blind to a drift slower than the
+/// pose (the detector's drift test). `r` at or below `SERIAL_CUT_SIGMA / sqrt(n)` counts as
+/// 0 (white noise is left alone), and so does a negative `r` (anti-correlated samples are
+/// not trusted to narrow the error); it is capped at [`MAX_LAG1`].
+///
+/// Measured: on `make_log --style tremor` (1e-4 g noise, 2 mg tremor, `r` about 0.52) the
+/// factor is 1.7-1.8, and the held-out z of `calibrate --log ... --cross-validate` went from
+/// 1.18, 1.96, 2.32 to 0.81, 1.12, 1.64 (seeds 1-3); on the five MPU-9150 sessions (median
+/// `r` 0.03) most axes keep factor 1 and the held-out error is unchanged to 2 %.
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector3;
+/// use twelve_pos::prefilter::serial_factor;
+/// // Alternating samples are anti-correlated: no widening.
+/// let alt: Vec<_> = (0..100).map(|k| Vector3::repeat((k % 2) as f64)).collect();
+/// assert_eq!(serial_factor(&alt), Vector3::repeat(1.0));
+/// // A slow ramp up and down is strongly correlated: widened.
+/// let slow: Vec<_> = (0..100).map(|k| Vector3::repeat((k as f64 / 10.0).sin())).collect();
+/// assert!(serial_factor(&slow).x > 2.0);
+/// ```
+pub fn serial_factor(samples: &[Vector3<f64>]) -> Vector3<f64> {
+    let mut acc = LevelAccumulator::default();
+    samples.iter().for_each(|a| acc.push(a));
+    acc.serial_factor()
+}
+
 /// Per-axis mean and sample standard deviation in one pass of sums about the first
 /// sample (so that a large raw offset such as 32768 counts loses no precision), exactly
 /// what [`LevelAccumulator`] computes sample by sample: the same level whether the samples
@@ -98,8 +145,10 @@ pub(crate) fn mean_and_std(samples: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LevelAccumulator {
     first: Option<Vector3<f64>>,
+    prev: Vector3<f64>,
     sum: Vector3<f64>,
     sum_sq: Vector3<f64>,
+    sum_lag: Vector3<f64>,
     count: usize,
 }
 
@@ -108,6 +157,10 @@ impl LevelAccumulator {
     pub fn push(&mut self, a: &Vector3<f64>) {
         let c = *self.first.get_or_insert(*a);
         let d = a - c;
+        if self.count > 0 {
+            self.sum_lag += d.component_mul(&self.prev);
+        }
+        self.prev = d;
         self.sum += d;
         self.sum_sq += d.component_mul(&d);
         self.count += 1;
@@ -131,13 +184,43 @@ impl LevelAccumulator {
         (mean, (ss / (n - 1.0)).map(|v| v.max(0.0).sqrt()))
     }
 
+    /// Per axis, the lag-1 autocorrelation of the samples (0 below 3 samples or for a
+    /// constant axis).
+    pub fn lag1(&self) -> Vector3<f64> {
+        if self.count < 3 {
+            return Vector3::zeros();
+        }
+        let n = self.count as f64;
+        let m = self.sum / n;
+        let c0 = (self.sum_sq / n - m.component_mul(&m)).map(|v| v.max(0.0));
+        let c1 = self.sum_lag / (n - 1.0) - m.component_mul(&m);
+        Vector3::from_fn(|i, _| {
+            if c0[i] > 0.0 {
+                (c1[i] / c0[i]).clamp(-1.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// Per axis, the factor by which serial correlation widens the standard error of the
+    /// mean (see [`serial_factor`]).
+    pub fn serial_factor(&self) -> Vector3<f64> {
+        let cut = SERIAL_CUT_SIGMA / (self.count.max(1) as f64).sqrt();
+        self.lag1().map(|r| {
+            let r = if r > cut { r.min(MAX_LAG1) } else { 0.0 };
+            ((1.0 + r) / (1.0 - r)).sqrt()
+        })
+    }
+
     /// The level as [`Mean`] gives it (no reference).
     pub fn level(&self) -> Level {
         let (mean, spread) = self.mean_and_std();
         Level {
             reference: None,
             mean,
-            std_error: spread / (self.count.max(1) as f64).sqrt(),
+            std_error: (spread / (self.count.max(1) as f64).sqrt())
+                .component_mul(&self.serial_factor()),
             spread,
             count: self.count,
         }
@@ -148,7 +231,8 @@ impl LevelAccumulator {
 ///
 /// Noise scale from the median absolute deviation, `spread = 1.4826 MAD` (consistent for
 /// Gaussian noise); standard error `sqrt(pi/2) spread / sqrt(n)`, the median's asymptotic
-/// standard error under Gaussian noise (efficiency 2/pi against the mean).
+/// standard error under Gaussian noise (efficiency 2/pi against the mean), widened by
+/// [`serial_factor`] for serially correlated samples.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Median;
 
@@ -171,7 +255,8 @@ impl Prefilter for Median {
         Ok(Level {
             reference: None,
             mean,
-            std_error: spread * (std::f64::consts::FRAC_PI_2 / n as f64).sqrt(),
+            std_error: (spread * (std::f64::consts::FRAC_PI_2 / n as f64).sqrt())
+                .component_mul(&serial_factor(samples)),
             spread,
             count: n,
         })
@@ -241,6 +326,43 @@ mod tests {
             let ratio = sq / stated;
             assert!((ratio - 1.0).abs() < 0.21, "{}: ratio {ratio}", pf.name());
         }
+    }
+
+    /// First-order autoregressive samples, `x_k = r x_{k-1} + e_k`, unit innovations.
+    fn ar1(r: f64, n: usize, rng: &mut StdRng) -> Vec<Vector3<f64>> {
+        use rand_distr::{Distribution, StandardNormal};
+        let mut x = Vector3::zeros();
+        (0..n)
+            .map(|_| {
+                let e = Vector3::from_fn(|_, _| StandardNormal.sample(&mut *rng));
+                x = x * r + e;
+                x
+            })
+            .collect()
+    }
+
+    #[test]
+    fn serially_correlated_samples_get_an_honest_standard_error() {
+        // 400 series of 500 AR(1) samples, r = 0.5 (tremor low-passed at 10 Hz, sampled
+        // at 100 Hz): the scatter of the means over their stated standard errors must be
+        // 1 within the 3-sigma sampling error of a variance from 1200 axes (+-12 %); the
+        // plain s / sqrt(n) would give 3.
+        let mut rng = StdRng::seed_from_u64(5);
+        let (mut sq, mut stated) = (0.0, 0.0);
+        for _ in 0..400 {
+            let lv = Mean.estimate(0, &ar1(0.5, 500, &mut rng)).unwrap();
+            sq += lv.mean.norm_squared();
+            stated += lv.std_error.norm_squared();
+        }
+        let ratio = sq / stated;
+        assert!((ratio - 1.0).abs() < 0.12, "ratio {ratio}");
+        // White samples keep the plain error: the 3-sigma cut passes all but about
+        // 0.13 % of axes (expected 1.6 of 1200; more than 8 is p < 1e-4).
+        let widened = (0..400)
+            .map(|_| serial_factor(&ar1(0.0, 500, &mut rng)))
+            .map(|f| f.iter().filter(|&&v| v > 1.0).count())
+            .sum::<usize>();
+        assert!(widened <= 8, "{widened} of 1200 white axes widened");
     }
 
     #[test]

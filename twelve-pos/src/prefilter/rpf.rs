@@ -473,10 +473,13 @@ impl Prefilter for RpfPrefilter {
                 self.run(key, axis, &z, false)
             })
             .collect::<Result<_, _>>()?;
+        // The filter's posterior assumes independent samples, as the mean's s / sqrt(n)
+        // does: widened the same way for serially correlated ones.
+        let serial = super::serial_factor(samples);
         Ok(Level {
             reference: None,
             mean: Vector3::from_fn(|i, _| fits[i].level),
-            std_error: Vector3::from_fn(|i, _| fits[i].std_error),
+            std_error: Vector3::from_fn(|i, _| fits[i].std_error * serial[i]),
             spread: Vector3::from_fn(|i, _| fits[i].spread),
             count: samples.len(),
         })
