@@ -25,8 +25,9 @@
 //! [`batch::BatchModel`] works on blocks of particles stored coordinate by coordinate,
 //! random numbers come in blocks from per-chunk generators seeded from one `u64`, the hot
 //! loops run vectorised (AVX-512 or AVX2 detected at run time, a portable fallback
-//! otherwise) and large filters use rayon's threads with results bit-identical for any
-//! thread count. On this project's machine (N = 1e5, one core) a step costs 7.8 ns per
+//! otherwise) and large filters use rayon's threads (default feature `parallel`; without
+//! it everything runs on the calling thread) with results bit-identical for any thread
+//! count. On this project's machine (N = 1e5, one core) a step costs 7.8 ns per
 //! particle at D = 1 against 23.7 ns for [`Rpf`] and 17.6 ns for a bare bootstrap loop (the
 //! README has the tables). A per-particle model runs on the batch engine through
 //! [`batch::PerParticle`].

@@ -1,6 +1,7 @@
 //! [`BatchRpf`]: the chunked structure-of-arrays filter.
 
 use nalgebra::{SMatrix, SVector};
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 use super::{BatchModel, Noise, Weights};
@@ -299,7 +300,7 @@ where
         match self.parallel {
             Parallel::Never => false,
             Parallel::Always => self.chunks.len() > 1,
-            Parallel::Auto => self.n >= PARALLEL_MIN && rayon::current_num_threads() > 1,
+            Parallel::Auto => self.n >= PARALLEL_MIN && threads_available(),
         }
     }
 
@@ -649,13 +650,24 @@ where
     I::Item: Send,
     F: Fn(I::Item) + Sync + Send,
 {
+    #[cfg(feature = "parallel")]
     if threads {
         // A few pointers per chunk, collected so that rayon can split them evenly.
         let items: Vec<I::Item> = items.collect();
         items.into_par_iter().for_each(f);
-    } else {
-        items.for_each(f);
+        return;
     }
+    #[cfg(not(feature = "parallel"))]
+    let _ = threads;
+    items.for_each(f);
+}
+
+/// Whether more than one thread can run chunks (always false without `parallel`).
+fn threads_available() -> bool {
+    #[cfg(feature = "parallel")]
+    return rayon::current_num_threads() > 1;
+    #[cfg(not(feature = "parallel"))]
+    false
 }
 
 /// Draws one chunk's particles from the prior.

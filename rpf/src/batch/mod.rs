@@ -16,7 +16,8 @@
 //! - **explicit SIMD**: the hot loops run compiled for AVX-512 or AVX2 + FMA when the CPU
 //!   has them (runtime detection), else portable ([`Simd`]);
 //! - **threads**: chunks are mapped onto rayon's threads from [`PARALLEL_MIN`] particles
-//!   ([`Parallel`]). Every chunk draws from its own stream and the chunk sums are combined
+//!   ([`Parallel`]; default feature `parallel`, without which every mode runs on the
+//!   calling thread). Every chunk draws from its own stream and the chunk sums are combined
 //!   in chunk order, so **a seed gives bit-identical states and weights whatever the
 //!   number of threads** (and whatever the SIMD level).
 //!
