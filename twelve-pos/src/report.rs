@@ -308,6 +308,41 @@ const LINE_PX: i32 = 19;
 /// Radius of a pose disc, px.
 const DISC_PX: f64 = 9.0;
 
+/// A plotters error as the report's message.
+fn err(x: impl std::fmt::Display) -> String {
+    x.to_string()
+}
+
+/// Text centred on its anchor.
+fn centred(size: u32) -> TextStyle<'static> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    TextStyle::from(("sans-serif", size).into_font()).pos(Pos::new(HPos::Center, VPos::Center))
+}
+
+/// A panel of the report's canvas.
+type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+/// A hemisphere chart in projected coordinates.
+type SphereChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Half the side of a hemisphere chart, in projected units (the rim is at sqrt(2)).
+const SPAN: f64 = 1.75;
+/// Radius of the rim of the equal-area projection.
+const RIM: f64 = std::f64::consts::SQRT_2;
+
+/// The poses as the hemisphere panels draw them.
+struct Poses<'a> {
+    /// Unit directions in the frame of the returned model.
+    dirs: &'a [Vector3<f64>],
+    /// Norm residuals, mg.
+    res_mg: &'a [f64],
+    /// The residual that takes the full colour, mg.
+    res_scale: f64,
+}
+
 fn draw(
     svg: &mut String,
     cal: &Calibration,
@@ -315,18 +350,13 @@ fn draw(
     levels: &[Level],
     title: &str,
 ) -> Result<(), String> {
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
-    let e = |x: &dyn std::fmt::Display| x.to_string();
-    let centred = |size: u32| {
-        TextStyle::from(("sans-serif", size).into_font()).pos(Pos::new(HPos::Center, VPos::Center))
-    };
     let lines = table_lines(q);
     // The canvas grows with the text panel, so that nothing is cut at the bottom.
     let (title_px, top_px, strip_px) = (40u32, 490u32, 80u32);
     let bottom_px = (480).max(30 + LINE_PX * lines.len() as i32) as u32;
     let height = title_px + top_px + strip_px + bottom_px;
     let root = SVGBackend::with_string(svg, (1200, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(&x))?;
+    root.fill(&WHITE).map_err(err)?;
     let root = root
         .titled(
             &format!(
@@ -336,13 +366,12 @@ fn draw(
             ),
             ("sans-serif", 24),
         )
-        .map_err(|x| e(&x))?;
+        .map_err(err)?;
     let (top, rest) = root.split_vertically(top_px);
     let (strip, bottom) = rest.split_vertically(strip_px);
     let (north, south) = top.split_horizontally(600);
     let (bars, table) = bottom.split_horizontally(600);
 
-    // Pose directions in the frame of the returned model.
     let dirs: Vec<Vector3<f64>> = levels
         .iter()
         .map(|l| cal.model.correct(&l.mean).normalize())
@@ -350,157 +379,203 @@ fn draw(
     // Colour scale of the background: 0 .. the largest predicted sd on the sphere.
     let top_mg = q.predicted_norm_error.max_mg.max(1e-6);
     let res_mg: Vec<f64> = cal.norm_residuals.iter().map(|r| r * 1e3).collect();
-    let res_scale = res_mg.iter().map(|r| r.abs()).fold(1e-6, f64::max);
-    let rim_r = 2f64.sqrt();
-    // The smallest predicted error drawn: a map that varies by 2x or more shows where
-    // poses are missing; one that hardly varies only says how large the error is.
+    let poses = Poses {
+        dirs: &dirs,
+        res_mg: &res_mg,
+        res_scale: res_mg.iter().map(|r| r.abs()).fold(1e-6, f64::max),
+    };
     let mut low_mg = f64::INFINITY;
-    let span = 1.75;
     for (area, sz, name) in [
         (&north, 1.0, "upper hemisphere (z up)"),
         (&south, -1.0, "lower hemisphere (z down)"),
     ] {
-        // Title first, then a square plotting area, so that the disc is a circle.
-        let inner = area
-            .titled(
-                &format!("{name}, equal-area projection"),
-                ("sans-serif", 15),
-            )
-            .map_err(|x| e(&x))?;
-        let (w, h) = inner.dim_in_pixel();
-        let side = w.min(h);
-        let square = inner.shrink(((w - side) / 2, (h - side) / 2), (side, side));
-        let mut chart = ChartBuilder::on(&square)
-            .margin(4)
-            .build_cartesian_2d(-span..span, -span..span)
-            .map_err(|x| e(&x))?;
-        let n = 90;
-        let step = 2.0 * span / n as f64;
-        let mut cells = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                let (x, y) = (
-                    -span + (i as f64 + 0.5) * step,
-                    -span + (j as f64 + 0.5) * step,
-                );
-                // Cells reaching over the rim are drawn and then masked, for a round edge.
-                if (x * x + y * y).sqrt() > rim_r + step {
-                    continue;
-                }
-                let d = unproject(x, y, sz).or_else(|| {
-                    unproject(
-                        x * 0.999 * rim_r / x.hypot(y),
-                        y * 0.999 * rim_r / x.hypot(y),
-                        sz,
-                    )
-                });
-                if let Some(d) = d {
-                    let mg = q.norm_error_std(&d) * 1e3;
-                    low_mg = low_mg.min(mg);
-                    // A little overlap, so that no seam shows between cells.
-                    let half = 0.6 * step;
-                    cells.push(Rectangle::new(
-                        [(x - half, y - half), (x + half, y + half)],
-                        heat(mg / top_mg).filled(),
-                    ));
-                }
+        low_mg = low_mg.min(draw_hemisphere(area, sz, name, q, top_mg, &poses)?);
+    }
+    draw_colour_keys(&strip, top_mg, low_mg, poses.res_scale)?;
+    draw_pose_bars(&bars, levels, &res_mg, q)?;
+    draw_table(&table, &lines)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// One hemisphere (`sz` +1 upper, -1 lower): the predicted norm error as a grey map, the
+/// rim, the axis labels and the pose discs with their numbers. Returns the smallest
+/// predicted error drawn, mg.
+fn draw_hemisphere(
+    area: &Area,
+    sz: f64,
+    name: &str,
+    q: &crate::quality::FitQuality,
+    top_mg: f64,
+    poses: &Poses,
+) -> Result<f64, String> {
+    // Title first, then a square plotting area, so that the disc is a circle.
+    let inner = area
+        .titled(
+            &format!("{name}, equal-area projection"),
+            ("sans-serif", 15),
+        )
+        .map_err(err)?;
+    let (w, h) = inner.dim_in_pixel();
+    let side = w.min(h);
+    let square = inner.shrink(((w - side) / 2, (h - side) / 2), (side, side));
+    let mut chart = ChartBuilder::on(&square)
+        .margin(4)
+        .build_cartesian_2d(-SPAN..SPAN, -SPAN..SPAN)
+        .map_err(err)?;
+    let low_mg = draw_heat_map(&mut chart, sz, q, top_mg)?;
+    draw_rim(&mut chart)?;
+    draw_pose_discs(&mut chart, sz, poses)?;
+    Ok(low_mg)
+}
+
+/// The predicted norm error over the hemisphere as grey cells (darker is larger, `top_mg`
+/// black). Returns the smallest predicted error drawn, mg.
+fn draw_heat_map(
+    chart: &mut SphereChart,
+    sz: f64,
+    q: &crate::quality::FitQuality,
+    top_mg: f64,
+) -> Result<f64, String> {
+    let n = 90;
+    let step = 2.0 * SPAN / n as f64;
+    let mut low_mg = f64::INFINITY;
+    let mut cells = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (x, y) = (
+                -SPAN + (i as f64 + 0.5) * step,
+                -SPAN + (j as f64 + 0.5) * step,
+            );
+            // Cells reaching over the rim are drawn and then masked, for a round edge.
+            if (x * x + y * y).sqrt() > RIM + step {
+                continue;
+            }
+            let d = unproject(x, y, sz).or_else(|| {
+                unproject(
+                    x * 0.999 * RIM / x.hypot(y),
+                    y * 0.999 * RIM / x.hypot(y),
+                    sz,
+                )
+            });
+            if let Some(d) = d {
+                let mg = q.norm_error_std(&d) * 1e3;
+                low_mg = low_mg.min(mg);
+                // A little overlap, so that no seam shows between cells.
+                let half = 0.6 * step;
+                cells.push(Rectangle::new(
+                    [(x - half, y - half), (x + half, y + half)],
+                    heat(mg / top_mg).filled(),
+                ));
             }
         }
-        chart.draw_series(cells).map_err(|x| e(&x))?;
-        // White outside the rim: the circle counter-clockwise, the square clockwise, so
-        // the nonzero fill rule leaves the disc open.
-        let mut mask: Vec<(f64, f64)> = (0..=200)
-            .map(|k| {
-                let a = k as f64 / 200.0 * std::f64::consts::TAU;
-                (rim_r * a.cos(), rim_r * a.sin())
-            })
-            .collect();
-        mask.extend([
-            (span, 0.0),
-            (span, -span),
-            (-span, -span),
-            (-span, span),
-            (span, span),
-            (span, 0.0),
-        ]);
-        chart
-            .draw_series(std::iter::once(Polygon::new(mask, WHITE.filled())))
-            .map_err(|x| e(&x))?;
-        let rim: Vec<(f64, f64)> = (0..=200)
-            .map(|k| {
-                let a = k as f64 / 200.0 * std::f64::consts::TAU;
-                (rim_r * a.cos(), rim_r * a.sin())
-            })
-            .collect();
-        chart
-            .draw_series(LineSeries::new(rim, BLACK.stroke_width(1)))
-            .map_err(|x| e(&x))?;
-        // Pixel geometry of the chart, for placing labels clear of each other.
-        // (The chart maps linearly: its origin and unit steps in pixels.)
-        let at = |p: (f64, f64)| {
-            let (x, y) = chart.backend_coord(&p);
-            (x as f64, y as f64)
-        };
-        let (o, sx, sy) = {
-            let (o, ux, uy) = (at((0.0, 0.0)), at((1.0, 0.0)), at((0.0, 1.0)));
-            (o, ux.0 - o.0, uy.1 - o.1)
-        };
-        let px = |p: (f64, f64)| (o.0 + p.0 * sx, o.1 + p.1 * sy);
-        let data = |c: (f64, f64)| ((c.0 - o.0) / sx, (c.1 - o.1) / sy);
-        let text_box = |c: (f64, f64), chars: usize| {
-            let (w, h) = (7.5 * chars as f64 + 2.0, 14.0);
-            (c.0 - w / 2.0, c.1 - h / 2.0, c.0 + w / 2.0, c.1 + h / 2.0)
-        };
-        let axis_labels = [
-            ("+x", (1.6, 0.0)),
-            ("-x", (-1.6, 0.0)),
-            ("+y", (0.0, 1.6)),
-            ("-y", (0.0, -1.6)),
-        ];
-        let mut obstacles: Vec<PixelBox> = Vec::new();
-        for (label, pos) in axis_labels {
-            obstacles.push(text_box(px(pos), 2));
-            chart
-                .draw_series(std::iter::once(Text::new(label, pos, centred(14))))
-                .map_err(|x| e(&x))?;
-        }
-        let here: Vec<usize> = (0..dirs.len())
-            .filter(|&k| (dirs[k].z >= 0.0) == (sz > 0.0))
-            .collect();
-        let anchors: Vec<(f64, f64)> = here.iter().map(|&k| px(project(&dirs[k]))).collect();
-        for a in &anchors {
-            let r = DISC_PX + 1.0;
-            obstacles.push((a.0 - r, a.1 - r, a.0 + r, a.1 + r));
-        }
-        let names: Vec<String> = here.iter().map(|k| format!("{}", k + 1)).collect();
-        let sizes: Vec<(f64, f64)> = names
-            .iter()
-            .map(|n| (7.5 * n.len() as f64 + 2.0, 14.0))
-            .collect();
-        let (l, t) = (px((-span, span)), px((span, -span)));
-        let placed = place_labels(&anchors, &sizes, &obstacles, (l.0, l.1, t.0, t.1), DISC_PX);
-        for (i, &k) in here.iter().enumerate() {
-            let p = project(&dirs[k]);
-            let c = diverging(res_mg[k] / res_scale);
-            // A white halo and a black outline keep every disc visible on light and dark.
-            chart
-                .draw_series([
-                    Circle::new(p, DISC_PX as i32 + 2, WHITE.filled()),
-                    Circle::new(p, DISC_PX as i32, c.filled()),
-                    Circle::new(p, DISC_PX as i32, BLACK.stroke_width(2)),
-                ])
-                .map_err(|x| e(&x))?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    names[i].clone(),
-                    data(placed[i]),
-                    centred(13),
-                )))
-                .map_err(|x| e(&x))?;
-        }
     }
+    chart.draw_series(cells).map_err(err)?;
+    Ok(low_mg)
+}
 
-    // The two colour keys: the background's predicted error and the discs' residual.
+/// White outside the rim (masking the map's square cells), then the rim itself.
+fn draw_rim(chart: &mut SphereChart) -> Result<(), String> {
+    let circle: Vec<(f64, f64)> = (0..=200)
+        .map(|k| {
+            let a = k as f64 / 200.0 * std::f64::consts::TAU;
+            (RIM * a.cos(), RIM * a.sin())
+        })
+        .collect();
+    // The circle counter-clockwise, the square clockwise, so the nonzero fill rule leaves
+    // the disc open.
+    let mut mask = circle.clone();
+    mask.extend([
+        (SPAN, 0.0),
+        (SPAN, -SPAN),
+        (-SPAN, -SPAN),
+        (-SPAN, SPAN),
+        (SPAN, SPAN),
+        (SPAN, 0.0),
+    ]);
+    chart
+        .draw_series(std::iter::once(Polygon::new(mask, WHITE.filled())))
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(circle, BLACK.stroke_width(1)))
+        .map_err(err)?;
+    Ok(())
+}
+
+/// The axis labels, and the hemisphere's poses as discs coloured by their residual, each
+/// numbered with a label placed clear of every other label and disc.
+fn draw_pose_discs(chart: &mut SphereChart, sz: f64, poses: &Poses) -> Result<(), String> {
+    // Pixel geometry of the chart, for placing labels clear of each other.
+    // (The chart maps linearly: its origin and unit steps in pixels.)
+    let at = |p: (f64, f64)| {
+        let (x, y) = chart.backend_coord(&p);
+        (x as f64, y as f64)
+    };
+    let (o, sx, sy) = {
+        let (o, ux, uy) = (at((0.0, 0.0)), at((1.0, 0.0)), at((0.0, 1.0)));
+        (o, ux.0 - o.0, uy.1 - o.1)
+    };
+    let px = |p: (f64, f64)| (o.0 + p.0 * sx, o.1 + p.1 * sy);
+    let data = |c: (f64, f64)| ((c.0 - o.0) / sx, (c.1 - o.1) / sy);
+    let text_box = |c: (f64, f64), chars: usize| {
+        let (w, h) = (7.5 * chars as f64 + 2.0, 14.0);
+        (c.0 - w / 2.0, c.1 - h / 2.0, c.0 + w / 2.0, c.1 + h / 2.0)
+    };
+    let axis_labels = [
+        ("+x", (1.6, 0.0)),
+        ("-x", (-1.6, 0.0)),
+        ("+y", (0.0, 1.6)),
+        ("-y", (0.0, -1.6)),
+    ];
+    let mut obstacles: Vec<PixelBox> = Vec::new();
+    for (label, pos) in axis_labels {
+        obstacles.push(text_box(px(pos), 2));
+        chart
+            .draw_series(std::iter::once(Text::new(label, pos, centred(14))))
+            .map_err(err)?;
+    }
+    let dirs = poses.dirs;
+    let here: Vec<usize> = (0..dirs.len())
+        .filter(|&k| (dirs[k].z >= 0.0) == (sz > 0.0))
+        .collect();
+    let anchors: Vec<(f64, f64)> = here.iter().map(|&k| px(project(&dirs[k]))).collect();
+    for a in &anchors {
+        let r = DISC_PX + 1.0;
+        obstacles.push((a.0 - r, a.1 - r, a.0 + r, a.1 + r));
+    }
+    let names: Vec<String> = here.iter().map(|k| format!("{}", k + 1)).collect();
+    let sizes: Vec<(f64, f64)> = names
+        .iter()
+        .map(|n| (7.5 * n.len() as f64 + 2.0, 14.0))
+        .collect();
+    let (l, t) = (px((-SPAN, SPAN)), px((SPAN, -SPAN)));
+    let placed = place_labels(&anchors, &sizes, &obstacles, (l.0, l.1, t.0, t.1), DISC_PX);
+    for (i, &k) in here.iter().enumerate() {
+        let p = project(&dirs[k]);
+        let c = diverging(poses.res_mg[k] / poses.res_scale);
+        // A white halo and a black outline keep every disc visible on light and dark.
+        chart
+            .draw_series([
+                Circle::new(p, DISC_PX as i32 + 2, WHITE.filled()),
+                Circle::new(p, DISC_PX as i32, c.filled()),
+                Circle::new(p, DISC_PX as i32, BLACK.stroke_width(2)),
+            ])
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                names[i].clone(),
+                data(placed[i]),
+                centred(13),
+            )))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The two colour keys: the background's predicted error and the discs' residual.
+fn draw_colour_keys(strip: &Area, top_mg: f64, low_mg: f64, res_scale: f64) -> Result<(), String> {
+    // A map that varies by 2x or more shows where poses are missing; one that hardly
+    // varies only says how large the error is.
     let background = if top_mg > 2.0 * low_mg {
         "background: predicted norm error (1 sd), mg; add poses where it is dark"
     } else {
@@ -536,7 +611,7 @@ fn draw(
                 (x0 + bar_w / 2, 12),
                 centred(14),
             ))
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         let cells = 84;
         for c in 0..cells {
             let (a, b) = (x0 + bar_w * c / cells, x0 + bar_w * (c + 1) / cells);
@@ -546,14 +621,14 @@ fn draw(
                     [(a, bar_y), (b, bar_y + 16)],
                     colour(t).filled(),
                 ))
-                .map_err(|x| e(&x))?;
+                .map_err(err)?;
         }
         strip
             .draw(&Rectangle::new(
                 [(*x0, bar_y), (x0 + bar_w, bar_y + 16)],
                 BLACK.stroke_width(1),
             ))
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         for (t, label) in ticks {
             let x = x0 + (bar_w as f64 * t).round() as i32;
             strip
@@ -561,14 +636,23 @@ fn draw(
                     vec![(x, bar_y + 16), (x, bar_y + 21)],
                     BLACK.stroke_width(1),
                 ))
-                .map_err(|x| e(&x))?;
+                .map_err(err)?;
             strip
                 .draw(&Text::new(label.clone(), (x, bar_y + 31), centred(13)))
-                .map_err(|x| e(&x))?;
+                .map_err(err)?;
         }
     }
+    Ok(())
+}
 
-    // Per-pose norm error before and after, mg.
+/// Per-pose norm error before and after the fit, and with the pose left out, mg, as
+/// grouped bars on a log axis with their legend above.
+fn draw_pose_bars(
+    bars: &Area,
+    levels: &[Level],
+    res_mg: &[f64],
+    q: &crate::quality::FitQuality,
+) -> Result<(), String> {
     let raw: Vec<f64> = levels.iter().map(|l| l.mean.norm()).collect();
     let mut sorted = raw.clone();
     let median = crate::prefilter::median_in_place(&mut sorted).max(f64::MIN_POSITIVE);
@@ -584,32 +668,14 @@ fn draw(
         .and_then(|c| c.candidates.iter().find(|s| s.is_chosen(c)))
         .map(|s| s.loo_per_pose_mg.iter().map(|v| v.abs()).collect())
         .unwrap_or_default();
-    let lo = after
-        .iter()
-        .chain(&before)
-        .chain(&left_out)
-        .copied()
+    let all = || before.iter().chain(&after).chain(&left_out).copied();
+    let lo = all()
         .filter(|v| *v > 0.0)
         .fold(f64::INFINITY, f64::min)
         .min(1e3)
         * 0.5;
     // The axis ends just above the tallest bar (the legend sits above the chart).
-    let hi = before
-        .iter()
-        .chain(&after)
-        .chain(&left_out)
-        .copied()
-        .fold(1e-3, f64::max)
-        * 1.6;
-    let p = levels.len();
-    let (legend, plot) = bars.split_vertically(56);
-    legend
-        .draw(&Text::new(
-            "per-pose norm error, mg (log scale)",
-            (300, 12),
-            centred(15),
-        ))
-        .map_err(|x| e(&x))?;
+    let hi = all().fold(1e-3, f64::max) * 1.6;
     let groups: [(&[f64], f64, f64, RGBColor, &str); 3] = [
         (
             &before,
@@ -627,6 +693,14 @@ fn draw(
             "pose left out of the fit",
         ),
     ];
+    let (legend, plot) = bars.split_vertically(56);
+    legend
+        .draw(&Text::new(
+            "per-pose norm error, mg (log scale)",
+            (300, 12),
+            centred(15),
+        ))
+        .map_err(err)?;
     let mut x = 40;
     for (values, _, _, colour, label) in &groups {
         if values.is_empty() {
@@ -634,22 +708,23 @@ fn draw(
         }
         legend
             .draw(&Rectangle::new([(x, 32), (x + 14, 44)], colour.filled()))
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         legend
             .draw(&Text::new(
                 label.to_string(),
                 (x + 20, 31),
                 ("sans-serif", 13),
             ))
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         x += 34 + (6.6 * label.len() as f64) as i32;
     }
+    let p = levels.len();
     let mut chart = ChartBuilder::on(&plot)
         .margin(12)
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(0.5f64..(p as f64 + 0.5), (lo.max(1e-4)..hi).log_scale())
-        .map_err(|x| e(&x))?;
+        .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("pose")
@@ -658,7 +733,7 @@ fn draw(
         .x_label_formatter(&|x| format!("{x:.0}"))
         .y_label_formatter(&|v| tick_label(*v))
         .draw()
-        .map_err(|x| e(&x))?;
+        .map_err(err)?;
     let floor = lo.max(1e-4);
     for (values, x0, x1, colour, _) in groups {
         if values.is_empty() {
@@ -669,10 +744,13 @@ fn draw(
                 let x = k as f64 + 1.0;
                 Rectangle::new([(x + x0, floor), (x + x1, v.max(floor))], colour.filled())
             }))
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
     }
+    Ok(())
+}
 
-    // The text panel. Columns at fixed offsets: SVG collapses runs of spaces.
+/// The text panel. Columns at fixed offsets: SVG collapses runs of spaces.
+fn draw_table(table: &Area, lines: &[String]) -> Result<(), String> {
     let columns = [20, 150, 255, 370, 470];
     for (k, line) in lines.iter().enumerate() {
         for (cell, x) in line.split('|').zip(columns) {
@@ -684,10 +762,9 @@ fn draw(
                     (x + 8 * indent, 20 + LINE_PX * k as i32),
                     ("sans-serif", 14),
                 ))
-                .map_err(|x| e(&x))?;
+                .map_err(err)?;
         }
     }
-    root.present().map_err(|x| e(&x))?;
     Ok(())
 }
 
