@@ -215,17 +215,32 @@ fn drawable(noise: &NoiseModel, k: usize) -> bool {
         .any(|p| p.deviation[k] > 0.0 && p.deviation[k].is_finite())
 }
 
+/// The axes' colours in the plot (x, y, z).
+const COLOURS: [RGBColor; 3] = [
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+];
+/// (dash, gap) in pixels of the fitted terms: white noise, bias instability, rate random
+/// walk.
+const DASHES: [(u32, u32); 3] = [(9, 5), (2, 4), (18, 5)];
+
+/// The chart of the Allan deviation on log axes.
+type AllanChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<
+        plotters::coord::combinators::LogCoord<f64>,
+        plotters::coord::combinators::LogCoord<f64>,
+    >,
+>;
+
 fn draw_plot(
     svg: &mut String,
     noise: &NoiseModel,
     source: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use twelve_pos::numbers::tick_label;
-    let colors = [
-        RGBColor(31, 119, 180),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-    ];
     let taus: Vec<f64> = noise.points.iter().map(|p| p.tau_s).collect();
     let (Some(first), Some(last)) = (taus.first(), taus.last()) else {
         return Err("nothing to plot: no cluster times".into());
@@ -270,8 +285,22 @@ fn draw_plot(
         .x_label_formatter(&|v| tick_label(*v))
         .y_label_formatter(&|v| tick_label(*v))
         .draw()?;
-    for &k in &shown {
-        let c = colors[k];
+    draw_points(&mut chart, noise, &shown, (y0, y1))?;
+    draw_terms(&mut chart, noise, &shown, (t0, t1), (y0, y1))?;
+    draw_legend(&legend, noise, &shown)?;
+    root.present()?;
+    Ok(())
+}
+
+/// Each shown axis's deviations with their 68.3 % intervals (clipped to `y`).
+fn draw_points(
+    chart: &mut AllanChart,
+    noise: &NoiseModel,
+    shown: &[usize],
+    (y0, y1): (f64, f64),
+) -> Result<(), Box<dyn std::error::Error>> {
+    for &k in shown {
+        let c = COLOURS[k];
         chart.draw_series(
             noise
                 .points
@@ -289,14 +318,22 @@ fn draw_plot(
                 }),
         )?;
     }
-    // Each axis's fitted terms as lines over the whole range, in its colour.
+    Ok(())
+}
+
+/// Each shown axis's fitted terms as lines over the whole range, in its colour.
+fn draw_terms(
+    chart: &mut AllanChart,
+    noise: &NoiseModel,
+    shown: &[usize],
+    (t0, t1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<(), Box<dyn std::error::Error>> {
     let grid: Vec<f64> = (0..=80)
         .map(|i| t0 * (t1 / t0).powf(i as f64 / 80.0))
         .collect();
     type Curve = Box<dyn Fn(f64) -> f64>;
-    // (dash, gap) in pixels: white noise, bias instability, rate random walk.
-    let dashes = [(9u32, 5u32), (2, 4), (18, 5)];
-    for &k in &shown {
+    for &k in shown {
         let n = noise.white_noise_density[k];
         let b = noise.bias_instability[k] * twelve_pos::noise::FLICKER_FLOOR;
         let curves: [Option<Curve>; 3] = [
@@ -305,7 +342,7 @@ fn draw_plot(
             noise.random_walk[k]
                 .map(|kk| -> Curve { Box::new(move |t: f64| kk * (t / 3.0).sqrt()) }),
         ];
-        for (f, (dash, gap)) in curves.into_iter().zip(dashes) {
+        for (f, (dash, gap)) in curves.into_iter().zip(DASHES) {
             let Some(f) = f else { continue };
             let pts: Vec<(f64, f64)> = grid
                 .iter()
@@ -315,27 +352,36 @@ fn draw_plot(
             if pts.len() < 2 {
                 continue;
             }
-            let style = ShapeStyle::from(colors[k]).stroke_width(2);
+            let style = ShapeStyle::from(COLOURS[k]).stroke_width(2);
             chart.draw_series(DashedLineSeries::new(pts, dash, gap, style))?;
         }
     }
-    // The legend, beside the chart so that it never covers a point.
+    Ok(())
+}
+
+/// The legend, beside the chart so that it never covers a point: per axis its N, B and K
+/// with the line style of each, then what the dashes mean.
+fn draw_legend(
+    legend: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    noise: &NoiseModel,
+    shown: &[usize],
+) -> Result<(), Box<dyn std::error::Error>> {
     let mut y = 40;
     let text = |area: &DrawingArea<SVGBackend, _>, s: String, x: i32, y: i32, size: u32| {
         area.draw(&Text::new(s, (x, y), ("sans-serif", size)))
     };
-    text(&legend, "points: 68.3 % intervals".into(), 10, y, 14)?;
+    text(legend, "points: 68.3 % intervals".into(), 10, y, 14)?;
     y += 30;
     for k in 0..3 {
         let axis = ["x", "y", "z"][k];
-        let c = colors[k];
+        let c = COLOURS[k];
         if !shown.contains(&k) {
-            text(&legend, format!("{axis}: constant, not drawn"), 10, y, 14)?;
+            text(legend, format!("{axis}: constant, not drawn"), 10, y, 14)?;
             y += 30;
             continue;
         }
         legend.draw(&Circle::new((18, y + 7), 5, c.filled()))?;
-        text(&legend, format!("{axis} axis"), 32, y, 15)?;
+        text(legend, format!("{axis} axis"), 32, y, 15)?;
         y += 22;
         let k_text = match (noise.random_walk[k], noise.random_walk_bound[k]) {
             (Some(v), _) => format!("K = {} units/sqrt(s)", tick_label_sig(v)),
@@ -355,7 +401,7 @@ fn draw_plot(
             format!("B = {} units", tick_label_sig(noise.bias_instability[k])),
             k_text,
         ];
-        for (row, (dash, gap)) in rows.into_iter().zip(dashes) {
+        for (row, (dash, gap)) in rows.into_iter().zip(DASHES) {
             let style = ShapeStyle::from(c).stroke_width(2);
             legend.draw(&PathElement::new(
                 vec![(20, y + 7), (20 + dash as i32, y + 7)],
@@ -368,7 +414,7 @@ fn draw_plot(
                     style,
                 ))?;
             }
-            text(&legend, row, 58, y, 13)?;
+            text(legend, row, 58, y, 13)?;
             y += 20;
         }
         y += 14;
@@ -379,10 +425,9 @@ fn draw_plot(
         "dotted: bias instability 0.664 B",
         "long dashes: rate random walk K sqrt(tau / 3)",
     ] {
-        text(&legend, line.into(), 10, y, 13)?;
+        text(legend, line.into(), 10, y, 13)?;
         y += 20;
     }
-    root.present()?;
     Ok(())
 }
 
