@@ -645,14 +645,9 @@ fn draw_colour_keys(strip: &Area, top_mg: f64, low_mg: f64, res_scale: f64) -> R
     Ok(())
 }
 
-/// Per-pose norm error before and after the fit, and with the pose left out, mg, as
-/// grouped bars on a log axis with their legend above.
-fn draw_pose_bars(
-    bars: &Area,
-    levels: &[Level],
-    res_mg: &[f64],
-    q: &crate::quality::FitQuality,
-) -> Result<(), String> {
+/// Per pose, mg: the raw norm's distance from the median raw norm, the fit's residual,
+/// and the residual with the pose left out of the fit (empty without a model choice).
+fn pose_errors(levels: &[Level], res_mg: &[f64], q: &crate::quality::FitQuality) -> [Vec<f64>; 3] {
     let raw: Vec<f64> = levels.iter().map(|l| l.mean.norm()).collect();
     let mut sorted = raw.clone();
     let median = crate::prefilter::median_in_place(&mut sorted).max(f64::MIN_POSITIVE);
@@ -668,6 +663,18 @@ fn draw_pose_bars(
         .and_then(|c| c.candidates.iter().find(|s| s.is_chosen(c)))
         .map(|s| s.loo_per_pose_mg.iter().map(|v| v.abs()).collect())
         .unwrap_or_default();
+    [before, after, left_out]
+}
+
+/// Per-pose norm error before and after the fit, and with the pose left out, mg, as
+/// grouped bars on a log axis with their legend above.
+fn draw_pose_bars(
+    bars: &Area,
+    levels: &[Level],
+    res_mg: &[f64],
+    q: &crate::quality::FitQuality,
+) -> Result<(), String> {
+    let [before, after, left_out] = pose_errors(levels, res_mg, q);
     let all = || before.iter().chain(&after).chain(&left_out).copied();
     let lo = all()
         .filter(|v| *v > 0.0)
@@ -676,7 +683,7 @@ fn draw_pose_bars(
         * 0.5;
     // The axis ends just above the tallest bar (the legend sits above the chart).
     let hi = all().fold(1e-3, f64::max) * 1.6;
-    let groups: [(&[f64], f64, f64, RGBColor, &str); 3] = [
+    let groups: [BarGroup; 3] = [
         (
             &before,
             -0.39,
@@ -694,30 +701,7 @@ fn draw_pose_bars(
         ),
     ];
     let (legend, plot) = bars.split_vertically(56);
-    legend
-        .draw(&Text::new(
-            "per-pose norm error, mg (log scale)",
-            (300, 12),
-            centred(15),
-        ))
-        .map_err(err)?;
-    let mut x = 40;
-    for (values, _, _, colour, label) in &groups {
-        if values.is_empty() {
-            continue;
-        }
-        legend
-            .draw(&Rectangle::new([(x, 32), (x + 14, 44)], colour.filled()))
-            .map_err(err)?;
-        legend
-            .draw(&Text::new(
-                label.to_string(),
-                (x + 20, 31),
-                ("sans-serif", 13),
-            ))
-            .map_err(err)?;
-        x += 34 + (6.6 * label.len() as f64) as i32;
-    }
+    draw_bar_legend(&legend, &groups)?;
     let p = levels.len();
     let mut chart = ChartBuilder::on(&plot)
         .margin(12)
@@ -745,6 +729,39 @@ fn draw_pose_bars(
                 Rectangle::new([(x + x0, floor), (x + x1, v.max(floor))], colour.filled())
             }))
             .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// One group of bars: values (mg), the bar's left and right offsets from the pose
+/// number, its colour and its legend label.
+type BarGroup<'a> = (&'a [f64], f64, f64, RGBColor, &'a str);
+
+/// The bar chart's title and a colour swatch with its label per non-empty group.
+fn draw_bar_legend(legend: &Area, groups: &[BarGroup]) -> Result<(), String> {
+    legend
+        .draw(&Text::new(
+            "per-pose norm error, mg (log scale)",
+            (300, 12),
+            centred(15),
+        ))
+        .map_err(err)?;
+    let mut x = 40;
+    for (values, _, _, colour, label) in groups {
+        if values.is_empty() {
+            continue;
+        }
+        legend
+            .draw(&Rectangle::new([(x, 32), (x + 14, 44)], colour.filled()))
+            .map_err(err)?;
+        legend
+            .draw(&Text::new(
+                label.to_string(),
+                (x + 20, 31),
+                ("sans-serif", 13),
+            ))
+            .map_err(err)?;
+        x += 34 + (6.6 * label.len() as f64) as i32;
     }
     Ok(())
 }
