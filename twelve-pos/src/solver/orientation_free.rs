@@ -42,8 +42,8 @@ pub enum ModelSelection {
     /// full model, else the widest prior), so that a model cannot hide its misfit in a
     /// larger extra error of its own; the chosen candidate is then reported with its own.
     /// A prior model needs the scale model's poses only (the prior stands in for three).
-    /// Measured: on the simulated consumer sessions (no pose between x and y) 0.97 mg over
-    /// the sphere, against 1.60 mg for the former larger-of-the-two-scores rule and 3.65 mg
+    /// Measured: on the simulated consumer sessions (no pose between x and y) 0.96 mg over
+    /// the sphere, against 1.60 mg for the former larger-of-the-two-scores rule and 3.56 mg
     /// for the plain full model; on the five real 22-pose MPU-9150 sessions within 1 % of
     /// the plain full model, and on their first 12-16 poses 0.95x the better plain fit in
     /// geometric mean, 1.64x at worst (README, section 4b). Needs one pose more than the
