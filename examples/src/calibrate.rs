@@ -351,6 +351,17 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         .map(|t| crate::convert::parse_target(t))
         .collect::<Result<_, _>>()?;
     check_outputs(args, &exports)?;
+    // A gyroscope file needs a log with gyroscope columns: said before the work.
+    if exports
+        .iter()
+        .any(|t| t.format == Some(twelve_pos::interop::Format::ImuTkGyro))
+        && (args.log.is_none() || args.no_gyro)
+    {
+        return Err(
+            "--export imu-tk-gyro writes the gyroscope: only --log with gyroscope columns (and without --no-gyro) calibrates one"
+                .into(),
+        );
+    }
     if let Some(dir) = &args.batch {
         return crate::batch::run(args, dir, streams);
     }

@@ -129,8 +129,9 @@ pub fn read_target(
 }
 
 /// Convert a calibration between this workspace's JSON and other tools' formats:
-/// imu-tk (imu_tk CalibratedTriad text), imucal (Ferraris JSON), ardupilot (INS_ACC*
-/// parameters), px4 (CAL_ACC0_* parameters), c-header and rust (firmware, write only).
+/// imu-tk (imu_tk CalibratedTriad text), imu-tk-gyro (the gyroscope's, write only), imucal
+/// (Ferraris JSON), ardupilot (INS_ACC* parameters), px4 (CAL_ACC0_* parameters), c-header
+/// and rust (firmware, write only).
 /// What a diagonal-only format cannot hold is stated on stderr, never dropped silently.
 #[derive(Debug, Parser)]
 #[command(name = "convert", version, allow_negative_numbers = true)]

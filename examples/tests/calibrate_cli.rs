@@ -911,6 +911,53 @@ fn the_gyroscope_from_the_same_real_log() {
     assert!(r.is_err(), "--no-gyro conflicts with --gyro-columns");
 }
 
+/// `--export imu-tk-gyro=F` writes imu_tk's gyroscope file, which reads back as the
+/// JSON's gyroscope; a mode that calibrates no gyroscope refuses it before any work.
+#[test]
+fn the_gyroscope_exports_to_imu_tk() {
+    let log = &mpu9150("imu0");
+    let json = write("gyro_tk.json", "");
+    let calib = write("gyro_tk.calib", "");
+    let (r, _, err) = run_captured(&[
+        "--log",
+        log,
+        "--rate",
+        "100",
+        "--gyro-columns",
+        "4,5,6",
+        "--output",
+        &json,
+        "--export",
+        &format!("imu-tk-gyro={calib}"),
+    ]);
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let back = twelve_pos::interop::import_gyro(&std::fs::read_to_string(&calib).unwrap(), &calib)
+        .unwrap();
+    for i in 0..3 {
+        assert_eq!(back.bias[i], file["gyro"]["bias"][i].as_f64().unwrap());
+        for j in 0..3 {
+            let m = file["gyro"]["matrix"][i][j].as_f64().unwrap();
+            assert!((back.matrix[(i, j)] - m).abs() < 1e-12, "{i},{j}");
+        }
+    }
+    let out = write("no_gyro.json", "");
+    let (r, _, _) = run_captured(&[
+        "--log",
+        log,
+        "--rate",
+        "100",
+        "--no-gyro",
+        "--output",
+        &out,
+        "--export",
+        &format!("imu-tk-gyro={calib}"),
+    ]);
+    let e = r.unwrap_err().to_string();
+    assert!(e.contains("imu-tk-gyro"), "{e}");
+}
+
 /// The path of a real MPU-9150 session in `twelve-pos/tests/data/mpu9150-mikoff/`.
 fn mpu9150(name: &str) -> String {
     format!(

@@ -209,6 +209,15 @@ pub enum Error {
         /// The names that work here.
         known: String,
     },
+    /// The calibration lacks what the format holds (a gyroscope file without a
+    /// gyroscope calibration).
+    #[error("{format}: {reason}")]
+    NothingToExport {
+        /// The format's name.
+        format: String,
+        /// What is missing, and how to get it.
+        reason: String,
+    },
     /// A calibration whose units do not fit the target format.
     #[error("{what}: {expected}")]
     UnitMismatch {

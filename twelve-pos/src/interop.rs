@@ -5,6 +5,7 @@
 //! | format | its model | exact? |
 //! |---|---|---|
 //! | [`Format::ImuTk`] | imu_tk `CalibratedTriad::save`: `X' = T K (X - B)`, `T` 3x3 (unit diagonal), `K` diagonal, `B` bias; `X'` in the unit of its gravity magnitude | yes: `T K = g K^-1`, `B = b` |
+//! | [`Format::ImuTkGyro`] | imu_tk's gyroscope `CalibratedTriad`, the same layout: `w = T K (G - B)`, `w` in rad/s | yes: `T K = K_g^-1`, `B = b_g` (needs a gyroscope: [`export_with_gyro`]) |
 //! | [`Format::Imucal`] | imucal Ferraris JSON: `a = R_a^-1 K_a^-1 (u - b_a)`, `a` in `acc_unit` (m/s^2), `K_a` diagonal, `R_a` unit rows | yes: `K_a R_a = K / g`, `b_a = b` |
 //! | [`Format::ArduPilot`] | `INS_ACCOFFS_*`, `INS_ACCSCAL_*`: `a = scale * (raw - offset)` per axis, m/s^2 | diagonal only: the off-diagonal part of `g K^-1` is reported as lost |
 //! | [`Format::Px4`] | `CAL_ACC0_[XYZ]OFF`, `CAL_ACC0_[XYZ]SCALE`: `a = (raw - off) .* scale`, m/s^2 | diagonal only, as ArduPilot |
@@ -33,6 +34,10 @@ use accel_model::ErrorModel;
 pub enum Format {
     /// imu_tk's `CalibratedTriad` text file.
     ImuTk,
+    /// imu_tk's `CalibratedTriad` text file of the gyroscope (imu_tk keeps one file per
+    /// triad): `w = T K (G - B)` with `w` in rad/s in the accelerometer's frame. Written by
+    /// [`export_with_gyro`] only; read back by [`import_gyro`].
+    ImuTkGyro,
     /// imucal's Ferraris calibration JSON (the accelerometer, and the gyroscope when
     /// exported with one: [`export_with_gyro`]; identity otherwise).
     Imucal,
@@ -48,8 +53,9 @@ pub enum Format {
 
 impl Format {
     /// Every format, in the order of the docs.
-    pub const ALL: [Format; 6] = [
+    pub const ALL: [Format; 7] = [
         Format::ImuTk,
+        Format::ImuTkGyro,
         Format::Imucal,
         Format::ArduPilot,
         Format::Px4,
@@ -57,11 +63,12 @@ impl Format {
         Format::Rust,
     ];
 
-    /// The name on the command line: `imu-tk`, `imucal`, `ardupilot`, `px4`, `c-header`,
-    /// `rust`.
+    /// The name on the command line: `imu-tk`, `imu-tk-gyro`, `imucal`, `ardupilot`,
+    /// `px4`, `c-header`, `rust`.
     pub fn name(self) -> &'static str {
         match self {
             Format::ImuTk => "imu-tk",
+            Format::ImuTkGyro => "imu-tk-gyro",
             Format::Imucal => "imucal",
             Format::ArduPilot => "ardupilot",
             Format::Px4 => "px4",
@@ -93,9 +100,10 @@ impl Format {
         }
     }
 
-    /// Whether [`import`] reads the format (the firmware snippets are write-only).
+    /// Whether [`import`] reads the format (the firmware snippets are write-only; the
+    /// gyroscope file is read by [`import_gyro`]).
     pub fn imports(self) -> bool {
-        !matches!(self, Format::CHeader | Format::Rust)
+        !matches!(self, Format::CHeader | Format::Rust | Format::ImuTkGyro)
     }
 }
 
@@ -163,11 +171,27 @@ pub struct GyroPart {
 
 /// [`export`] with the gyroscope when there is one. imucal's file holds it exactly
 /// (`w = R_g^-1 K_g^-1 (G - b_g)` in deg/s, so `K_g R_g = K_g,ours * pi / 180` with unit
-/// rows in `R_g`, `K_ga` zero); the other formats hold the accelerometer only, and say
-/// that the gyroscope was left out in [`Exported::lost`].
+/// rows in `R_g`, `K_ga` zero), and [`Format::ImuTkGyro`] is the gyroscope alone
+/// (`T K = K_g^-1`, `B = b_g`, rad/s); the other formats hold the accelerometer only, and
+/// say that the gyroscope was left out in [`Exported::lost`].
 ///
 /// # Errors
-/// As [`export`].
+/// As [`export`]; [`Error::NothingToExport`] for [`Format::ImuTkGyro`] without a
+/// gyroscope.
+///
+/// # Example
+/// ```
+/// use twelve_pos::interop::{Format, GyroPart, export_with_gyro, import_gyro};
+/// use accel_model::ErrorModel;
+/// use nalgebra::{Matrix3, Vector3};
+/// let accel = ErrorModel::identity();
+/// let gyro = GyroPart { bias: Vector3::new(0.01, 0.0, -0.02), matrix: Matrix3::identity() * 1.01 };
+/// let out = export_with_gyro(&accel, Some(&gyro), Format::ImuTkGyro, 9.80665, "g")?;
+/// let back = import_gyro(&out.text, "imu_tk_gyro.calib")?;
+/// assert!((back.matrix - gyro.matrix).abs().max() < 1e-14);
+/// assert!(export_with_gyro(&accel, None, Format::ImuTkGyro, 9.80665, "g").is_err());
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
 pub fn export_with_gyro(
     model: &ErrorModel,
     gyro: Option<&GyroPart>,
@@ -175,10 +199,29 @@ pub fn export_with_gyro(
     gravity: f64,
     units: &str,
 ) -> Result<Exported, Error> {
+    if format == Format::ImuTkGyro {
+        let Some(gyro) = gyro else {
+            return Err(Error::NothingToExport {
+                format: format.name().to_string(),
+                reason: "the calibration has no gyroscope (calibrate --log a log with gyroscope columns)".into(),
+            });
+        };
+        let k_inv = gyro
+            .matrix
+            .try_inverse()
+            .ok_or_else(|| Error::NothingToExport {
+                format: format.name().to_string(),
+                reason: "the gyroscope's K_g is singular".into(),
+            })?;
+        return Ok(Exported {
+            text: imu_tk_text(&k_inv, &gyro.bias),
+            lost: None,
+        });
+    }
     let mut out = export_accel(model, gyro, format, gravity, units)?;
     if gyro.is_some() && format != Format::Imucal {
         let what = format!(
-            "the gyroscope calibration ({} files hold the accelerometer only; imucal holds both)",
+            "the gyroscope calibration ({} files hold the accelerometer only; imucal holds both, imu-tk-gyro the gyroscope)",
             format.name()
         );
         match out.lost.as_mut() {
@@ -200,7 +243,8 @@ fn export_accel(
     let b = model.bias();
     let k_inv = model.inverse();
     Ok(match format {
-        Format::ImuTk => Exported {
+        // (The gyroscope's file is written by `export_with_gyro` before this.)
+        Format::ImuTk | Format::ImuTkGyro => Exported {
             text: imu_tk_text(&(k_inv * g), b),
             lost: None,
         },
@@ -244,7 +288,7 @@ pub fn import(text: &str, source: &str, format: Format, gravity: f64) -> Result<
         }
         Format::Imucal => import_imucal(text, source, g),
         Format::ArduPilot | Format::Px4 => import_diagonal(text, source, format, g),
-        Format::CHeader | Format::Rust => Err(Error::InvalidFormat {
+        Format::CHeader | Format::Rust | Format::ImuTkGyro => Err(Error::InvalidFormat {
             name: format.name().to_string(),
             known: Format::ALL
                 .into_iter()
@@ -254,6 +298,24 @@ pub fn import(text: &str, source: &str, format: Format, gravity: f64) -> Result<
                 .join(", "),
         }),
     }
+}
+
+/// Reads imu_tk's gyroscope `CalibratedTriad` file ([`Format::ImuTkGyro`]): `w = T K (G -
+/// B)` with `w` in rad/s, as `G = b_g + K_g w` (`K_g = (T K)^-1`, `b_g = B`).
+///
+/// # Errors
+/// [`Error::Csv`] (line and column) for malformed text; a singular `T K`.
+pub fn import_gyro(text: &str, source: &str) -> Result<GyroPart, Error> {
+    let v = numbers(text.trim_start_matches('\u{feff}'), source, 21)?;
+    let t = Matrix3::from_row_slice(&v[0..9]);
+    let k = Matrix3::from_row_slice(&v[9..18]);
+    let matrix = (t * k)
+        .try_inverse()
+        .ok_or_else(|| singular(source, "T K"))?;
+    Ok(GyroPart {
+        bias: Vector3::new(v[18], v[19], v[20]),
+        matrix,
+    })
 }
 
 fn singular(source: &str, what: &str) -> Error {

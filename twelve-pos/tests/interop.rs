@@ -382,3 +382,47 @@ fn the_gyroscope_goes_into_imucal_exactly_and_is_named_lost_elsewhere() {
         assert!(lost.what.contains("gyroscope"), "{}", lost.what);
     }
 }
+
+/// imu_tk's gyroscope file, checked with imu_tk's own equation (`CalibratedTriad_::
+/// unbiasNormalize`: `w = T K (G - B)`, rad/s, read as its `load` reads: 21 numbers, T
+/// row-major, then K, then B): a raw reading made by our model from a known rate comes
+/// back as that rate; `T` has a unit diagonal and `K` is diagonal, as imu_tk keeps them.
+/// Without a gyroscope the format is refused, naming what to record.
+#[test]
+fn the_gyroscope_goes_into_imu_tk_exactly() {
+    use nalgebra::{Matrix3, Vector3};
+    use twelve_pos::interop::{Format, GyroPart, export, export_with_gyro, import_gyro};
+    let accel = accel_model::ErrorModel::identity();
+    let gyro = GyroPart {
+        bias: Vector3::new(0.02, -0.01, 0.005),
+        matrix: Matrix3::new(1.01, 0.004, -0.006, 0.002, 0.99, 0.003, 0.007, -0.002, 1.02),
+    };
+    let out = export_with_gyro(&accel, Some(&gyro), Format::ImuTkGyro, 9.81, "rad/s").unwrap();
+    assert!(out.lost.is_none());
+    let v: Vec<f64> = out
+        .text
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert_eq!(v.len(), 21);
+    let t = Matrix3::from_row_slice(&v[0..9]);
+    let k = Matrix3::from_row_slice(&v[9..18]);
+    let b = Vector3::new(v[18], v[19], v[20]);
+    for i in 0..3 {
+        assert_eq!(t[(i, i)], 1.0);
+        for j in 0..3 {
+            assert!(i == j || k[(i, j)] == 0.0);
+        }
+    }
+    for w in [Vector3::new(0.3, -1.2, 0.7), Vector3::new(-4.0, 0.1, 2.5)] {
+        let raw = gyro.bias + gyro.matrix * w;
+        assert!((t * k * (raw - b) - w).norm() < 1e-9);
+    }
+    let back = import_gyro(&out.text, "gyro.calib").unwrap();
+    assert!((back.matrix - gyro.matrix).abs().max() < 1e-14);
+    assert_eq!(back.bias, gyro.bias);
+    let e = export(&accel, Format::ImuTkGyro, 9.81, "g")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no gyroscope"), "{e}");
+}
