@@ -99,6 +99,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             g.rms_deg
         );
         println!("       held-out (5-fold over moves) rms {held_rms:.2} deg");
+        let later = later_moves(&log.t, &rates.samples, &found, &lv)?;
+        println!(
+            "       last 40 % of poses held out (accelerometer and gyroscope fitted on the first {} poses): calibrated {:.2} deg, bias only {:.2} deg rms over {} moves",
+            later.trained_poses,
+            later.calibrated_rms_deg,
+            later.bias_only_rms_deg,
+            later.calibrated_deg.len()
+        );
         if let Some(extra) = gyro::accel_contribution(&log.t, &rates.samples, &found, &cal, 1.0)? {
             println!(
                 "       from the accelerometer's uncertainty: diagonal sd +{:.2} +{:.2} +{:.2} per mille (in quadrature with the fit's {:.2} {:.2} {:.2})",
@@ -133,4 +141,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The log cut at a still pose: the accelerometer and the gyroscope calibrated on the
+/// first 60 % of the poses, the later moves predicted.
+fn later_moves(
+    t: &[f64],
+    rates: &[nalgebra::Vector3<f64>],
+    found: &[twelve_pos::detect::StillInterval],
+    lv: &[twelve_pos::Level],
+) -> Result<gyro::LaterMoves, Box<dyn std::error::Error>> {
+    const HELD_OUT: f64 = 0.4;
+    let trained = ((1.0 - HELD_OUT) * found.len() as f64).ceil() as usize;
+    let early = OrientationFree::default().solve(&lv[..trained])?;
+    let correct = |a: &nalgebra::Vector3<f64>| early.model.correct(a);
+    Ok(gyro::hold_out_last(
+        t, rates, found, correct, 1.0, HELD_OUT,
+    )?)
 }

@@ -313,27 +313,115 @@ fn prepare(
         .map(|(m, _)| (m - bias).component_mul(&(m - bias)))
         .sum::<Vector3<f64>>()
         .map(|v| (v / (k - 1.0)).sqrt() / k.sqrt());
-    // Moves: from the last sample of one pose to the first of the next, with the
-    // session's bias. The pose means scatter by about 0.1 deg/s on the real MPU-9150
-    // units, yet a bias drawn linearly between the two poses' means predicted held-out
-    // moves worse on all five (5-fold rms 0.32-0.44 deg against 0.30-0.36), and
-    // integrating from pose middle to pose middle worse still (0.70 deg in the fit).
-    let moves: Vec<Move> = intervals
+    let moves = moves_between(t, gyro, intervals, &correct, &bias, 0);
+    Ok((bias, bias_std, moves))
+}
+
+/// The moves between consecutive poses, from the last sample of one pose to the first of
+/// the next, with the rates less `bias`; `first` numbers the first move. The pose means
+/// scatter by about 0.1 deg/s on the real MPU-9150 units, yet a bias drawn linearly
+/// between the two poses' means predicted held-out moves worse on all five (5-fold rms
+/// 0.32-0.44 deg against 0.30-0.36), and integrating from pose middle to pose middle worse
+/// still (0.70 deg in the fit).
+fn moves_between(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: &impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    bias: &Vector3<f64>,
+    first: usize,
+) -> Vec<Move> {
+    intervals
         .windows(2)
         .enumerate()
         .map(|(i, w)| {
             let (a, b) = (&w[0], &w[1]);
             let range = (a.end - 1)..=b.start;
             Move {
-                from: i,
+                from: first + i,
                 u0: correct(&a.level.mean).normalize(),
                 u1: correct(&b.level.mean).normalize(),
                 t: t[range.clone()].to_vec(),
                 g: gyro[range].iter().map(|g| g - bias).collect(),
             }
         })
-        .collect();
-    Ok((bias, bias_std, moves))
+        .collect()
+}
+
+/// What [`hold_out_last`] measured: the later moves predicted by a calibration of the
+/// earlier part of the log, and by its bias alone.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct LaterMoves {
+    /// The poses the calibration was fitted on (the first ones).
+    pub trained_poses: usize,
+    /// Each held-out move's residual angle with the fitted `K_g`, degrees.
+    pub calibrated_deg: Vec<f64>,
+    /// The same with the bias alone (the nominal scale, no cross-axis terms), degrees.
+    pub bias_only_deg: Vec<f64>,
+    /// Root mean square of `calibrated_deg`, degrees.
+    pub calibrated_rms_deg: f64,
+    /// Root mean square of `bias_only_deg`, degrees.
+    pub bias_only_rms_deg: f64,
+}
+
+/// The honest test of a gyroscope calibration on one log: fit on the log cut at a still
+/// pose (its first poses, all but the last `fraction` of them; bias and `K_g` from those
+/// poses only), then carry each later pose's gravity direction over the moves that follow
+/// and compare with the next pose's, for the fitted `K_g` and for the bias alone. Inputs
+/// as [`calibrate`] (`correct` should itself come from the first poses for a fully
+/// held-out figure).
+///
+/// # Errors
+/// [`Error::InvalidSetting`] for a `fraction` outside (0, 1) or one that leaves no move
+/// to hold out or fewer than [`MIN_MOVES`] to fit; the errors of [`calibrate`].
+pub fn hold_out_last(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+    fraction: f64,
+) -> Result<LaterMoves, Error> {
+    let n = intervals.len();
+    let trained = ((1.0 - fraction) * n as f64).ceil() as usize;
+    if !(fraction > 0.0 && fraction < 1.0) || trained < MIN_MOVES + 1 || trained >= n {
+        return Err(Error::InvalidSetting {
+            name: "fraction",
+            value: fraction,
+            reason: format!(
+                "must leave {} poses to fit and one move to hold out ({n} poses)",
+                MIN_MOVES + 1
+            ),
+        });
+    }
+    let (bias, _, train) = prepare(t, gyro, &intervals[..trained], &correct, units_per_rad_s)?;
+    let start = Matrix3::identity() / units_per_rad_s;
+    let (p, _, _) = fit(&train.iter().collect::<Vec<_>>(), &start)?;
+    let t_inv = from_params(&p);
+    let later = moves_between(
+        t,
+        gyro,
+        &intervals[trained - 1..],
+        &correct,
+        &bias,
+        trained - 1,
+    );
+    let residual = |k: &Matrix3<f64>| -> Vec<f64> {
+        later
+            .iter()
+            .map(|m| angle_deg(&(integrate(k, m).inverse() * m.u0), &m.u1))
+            .collect()
+    };
+    let (calibrated_deg, bias_only_deg) = (residual(&t_inv), residual(&start));
+    let rms = |v: &[f64]| crate::prefilter::rms(v.iter().copied()).unwrap_or(f64::NAN);
+    Ok(LaterMoves {
+        trained_poses: trained,
+        calibrated_rms_deg: rms(&calibrated_deg),
+        bias_only_rms_deg: rms(&bias_only_deg),
+        calibrated_deg,
+        bias_only_deg,
+    })
 }
 
 /// Held-out residuals of [`cross_validate`].

@@ -123,3 +123,47 @@ fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
         );
     }
 }
+
+/// Issue 20: on each real session cut at a still pose (accelerometer and gyroscope fitted
+/// on the first 60 % of the poses), the calibrated gyroscope predicts the later moves' end
+/// attitudes at least as well as the bias alone (measured 0.39-0.45 deg against
+/// 0.48-0.56 deg over 8 moves each).
+#[test]
+fn the_calibrated_gyroscope_predicts_later_moves_better_than_its_bias_alone() {
+    use twelve_pos::{gyro, solver::Solver};
+    for k in 0..5 {
+        let log = session(k);
+        let path = format!(
+            "{}/tests/data/mpu9150-mikoff/imu{k}.log",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let rates = io::read_log(
+            path,
+            &LogFormat::default()
+                .with_rate(100.0)
+                .unwrap()
+                .with_columns(["4", "5", "6"]),
+        )
+        .unwrap();
+        let found = Detector::default().detect(&log).unwrap();
+        let lv = poses(&log);
+        let trained = (0.6 * found.len() as f64).ceil() as usize;
+        let early = OrientationFree::default().solve(&lv[..trained]).unwrap();
+        let later = gyro::hold_out_last(
+            &log.t,
+            &rates.samples,
+            &found,
+            |a| early.model.correct(a),
+            1.0,
+            0.4,
+        )
+        .unwrap();
+        assert_eq!(later.calibrated_deg.len(), found.len() - trained);
+        assert!(
+            later.calibrated_rms_deg <= later.bias_only_rms_deg,
+            "imu{k}: {} vs bias only {} deg",
+            later.calibrated_rms_deg,
+            later.bias_only_rms_deg
+        );
+    }
+}
