@@ -292,13 +292,15 @@ fn prepare(
             advice: "record still poses with turns about every axis between them",
         });
     }
-    // Bias: sample-weighted mean of the still poses; its sd from the scatter of the pose
-    // means (drift between poses included).
-    let means: Vec<(Vector3<f64>, usize)> = intervals
+    // Bias: sample-weighted mean of the still poses over their gyroscope-still samples;
+    // its sd from the scatter of the pose means (drift between poses included).
+    let still = gyro_still(t, gyro, intervals);
+    let means: Vec<(Vector3<f64>, usize)> = still
         .iter()
-        .map(|iv| {
-            let s: Vector3<f64> = gyro[iv.start..iv.end].iter().sum();
-            (s / (iv.end - iv.start) as f64, iv.end - iv.start)
+        .map(|parts| {
+            let n: usize = parts.iter().map(|r| r.len()).sum();
+            let s: Vector3<f64> = parts.iter().flat_map(|r| &gyro[r.clone()]).sum();
+            (s / n as f64, n)
         })
         .collect();
     let total: usize = means.iter().map(|m| m.1).sum();
@@ -315,6 +317,87 @@ fn prepare(
         .map(|v| (v / (k - 1.0)).sqrt() / k.sqrt());
     let moves = moves_between(t, gyro, intervals, &correct, &bias, 0);
     Ok((bias, bias_std, moves))
+}
+
+/// Per still interval, the sample ranges in which the gyroscope is still too.
+///
+/// Why: a turn about the vertical leaves gravity, and so the accelerometer, unchanged, and
+/// a hand holding a pose wobbles about it: the accelerometer's detector reports such an
+/// interval as still while the gyroscope reads the turn. Averaged into the bias it moved
+/// the bias by up to 20x its noise in simulated hand-held sessions, and on the five real
+/// MPU-9150 sessions it was 0.03-0.2 deg/s off the published bias (0.00-0.06 with the
+/// turns left out). An interval's samples count as still where the rate, less a first
+/// bias (the median of the intervals' medians) and averaged over 0.1 s, stays within 5
+/// times that average's noise (from the median absolute deviation within the intervals);
+/// runs shorter than 0.1 s are dropped, and an interval with no still run keeps all its
+/// samples. The moves are unaffected: a turn about gravity does not move the gravity
+/// direction they carry.
+fn gyro_still(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+) -> Vec<Vec<std::ops::Range<usize>>> {
+    let median = |v: &mut Vec<f64>| crate::prefilter::median_in_place(v);
+    let centres: Vec<Vector3<f64>> = intervals
+        .iter()
+        .map(|iv| {
+            Vector3::from_fn(|a, _| {
+                median(&mut gyro[iv.start..iv.end].iter().map(|g| g[a]).collect())
+            })
+        })
+        .collect();
+    let b0 = Vector3::from_fn(|a, _| median(&mut centres.iter().map(|c| c[a]).collect()));
+    let sigma = Vector3::from_fn(|a, _| {
+        let mut dev: Vec<f64> = intervals
+            .iter()
+            .zip(&centres)
+            .flat_map(|(iv, c)| {
+                gyro[iv.start..iv.end]
+                    .iter()
+                    .map(move |g| (g[a] - c[a]).abs())
+            })
+            .collect();
+        1.4826 * median(&mut dev)
+    });
+    let dt = if t.len() > 1 {
+        (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64
+    } else {
+        1.0
+    };
+    let w = ((0.1 / dt).round() as usize).clamp(3, 1000);
+    let limit = 5.0 * sigma.norm() / (w as f64).sqrt();
+    intervals
+        .iter()
+        .map(|iv| {
+            let whole = vec![iv.start..iv.end];
+            let n = iv.end - iv.start;
+            if n < w || !(limit > 0.0) {
+                return whole;
+            }
+            // Centred moving mean of the rate less b0, by prefix sums.
+            let mut prefix = vec![Vector3::zeros(); n + 1];
+            for k in 0..n {
+                prefix[k + 1] = prefix[k] + (gyro[iv.start + k] - b0);
+            }
+            let turning = |k: usize| {
+                let (lo, hi) = (k.saturating_sub(w / 2), (k + w / 2 + 1).min(n));
+                ((prefix[hi] - prefix[lo]) / (hi - lo) as f64).norm() > limit
+            };
+            let mut runs = Vec::new();
+            let mut k = 0;
+            while k < n {
+                let a = k;
+                while k < n && !turning(k) {
+                    k += 1;
+                }
+                if k - a >= w {
+                    runs.push(iv.start + a..iv.start + k);
+                }
+                k += 1;
+            }
+            if runs.is_empty() { whole } else { runs }
+        })
+        .collect()
 }
 
 /// The moves between consecutive poses, from the last sample of one pose to the first of

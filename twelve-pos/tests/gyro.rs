@@ -269,3 +269,42 @@ fn the_accelerometer_uncertainty_is_carried_into_k_g() {
         assert!((9.0..=11.0).contains(&ratio), "axis {i}: {ratio}");
     }
 }
+
+/// A turn about the vertical between two poses leaves gravity where it was, so the
+/// accelerometer's detector joins the two poses into one still interval; the gyroscope
+/// reads the turn inside it. The bias must come from the still parts only: within 4 sd of
+/// the truth, the sd being what the noise gives (0.002 rad/s over the still samples) and
+/// the stated one at most 3x that (averaging the turn in put the bias 0.03 rad/s off, and
+/// the stated sd with it).
+#[test]
+fn a_turn_about_the_vertical_inside_a_pose_does_not_move_the_bias() {
+    let k = Matrix3::new(
+        1.01, 0.004, -0.003, 0.002, 0.995, 0.006, -0.005, 0.003, 1.02,
+    );
+    let bias = Vector3::new(0.01, -0.02, 0.005);
+    let mut rng = StdRng::seed_from_u64(21);
+    let mut rs = random_rotations(20, &mut rng);
+    for at in [4, 12] {
+        let yaw = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.2);
+        rs.insert(at + 1, yaw * rs[at]);
+    }
+    let s = session_of(&rs, &mut rng, &k, &bias);
+    let log = Log {
+        t: s.t.clone(),
+        samples: s.accel.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    assert_eq!(found.len(), 20, "the two yaw turns join their poses");
+    let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).unwrap();
+    let still: usize = found.iter().map(|iv| iv.end - iv.start).sum();
+    let sd = 0.002 / (still as f64).sqrt();
+    for i in 0..3 {
+        assert!(
+            (g.bias[i] - bias[i]).abs() < 4.0 * sd && g.bias_std[i] < 3.0 * sd,
+            "bias {i}: {} vs {} (stated sd {}, noise sd {sd})",
+            g.bias[i],
+            bias[i],
+            g.bias_std[i]
+        );
+    }
+}
