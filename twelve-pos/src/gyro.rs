@@ -369,9 +369,10 @@ fn gyro_still(
     intervals
         .iter()
         .map(|iv| {
-            let whole = vec![iv.start..iv.end];
+            let whole = std::iter::once(iv.start..iv.end).collect::<Vec<_>>();
             let n = iv.end - iv.start;
-            if n < w || !(limit > 0.0) {
+            // (A NaN or zero noise level: nothing to compare with.)
+            if n < w || limit.is_nan() || limit <= 0.0 {
                 return whole;
             }
             // Centred moving mean of the rate less b0, by prefix sums.
