@@ -406,7 +406,7 @@ fn gyro_still(
 /// scatter by about 0.1 deg/s on the real MPU-9150 units, yet a bias drawn linearly
 /// between the two poses' means predicted held-out moves worse on all five (5-fold rms
 /// 0.32-0.44 deg against 0.30-0.36), and integrating from pose middle to pose middle worse
-/// still (0.70 deg in the fit).
+/// still (0.70 deg in the fit); measured with the former all-samples bias.
 fn moves_between(
     t: &[f64],
     gyro: &[Vector3<f64>],
