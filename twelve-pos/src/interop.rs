@@ -9,8 +9,8 @@
 //! | [`Format::Imucal`] | imucal Ferraris JSON: `a = R_a^-1 K_a^-1 (u - b_a)`, `a` in `acc_unit` (m/s^2), `K_a` diagonal, `R_a` unit rows | yes: `K_a R_a = K / g`, `b_a = b` |
 //! | [`Format::ArduPilot`] | `INS_ACCOFFS_*`, `INS_ACCSCAL_*`: `a = scale * (raw - offset)` per axis, m/s^2 | diagonal only: the off-diagonal part of `g K^-1` is reported as lost |
 //! | [`Format::Px4`] | `CAL_ACC0_[XYZ]OFF`, `CAL_ACC0_[XYZ]SCALE`: `a = (raw - off) .* scale`, m/s^2 | diagonal only, as ArduPilot |
-//! | [`Format::CHeader`] | `accel_bias[3]`, `accel_k_inv[3][3]` as `double` and `float`: `f = K^-1 (A - b)` | yes (to `float`'s precision in the `float` arrays) |
-//! | [`Format::Rust`] | `const` [`Correction`](accel_model::Correction)s in `f64` and `f32` | yes |
+//! | [`Format::CHeader`] | `accel_bias[3]`, `accel_k_inv[3][3]` as `double` and `float`: `f = K^-1 (A - b)`; with a gyroscope `gyro_bias`, `gyro_k_inv`: `w = K_g^-1 (G - b_g)` | yes (to `float`'s precision in the `float` arrays) |
+//! | [`Format::Rust`] | `const` [`Correction`](accel_model::Correction)s in `f64` and `f32` (`ACCEL`, and `GYRO` with a gyroscope) | yes |
 //!
 //! `g` is the gravity (m/s^2 per g) of the formats whose output is in m/s^2: the
 //! [`Format::default_gravity`] (imucal's Ferraris assumes 9.81; the others standard
@@ -172,7 +172,9 @@ pub struct GyroPart {
 /// [`export`] with the gyroscope when there is one. imucal's file holds it exactly
 /// (`w = R_g^-1 K_g^-1 (G - b_g)` in deg/s, so `K_g R_g = K_g,ours * pi / 180` with unit
 /// rows in `R_g`, `K_ga` zero), and [`Format::ImuTkGyro`] is the gyroscope alone
-/// (`T K = K_g^-1`, `B = b_g`, rad/s); the other formats hold the accelerometer only, and
+/// (`T K = K_g^-1`, `B = b_g`, rad/s); the C header and the Rust snippet add `gyro_bias`,
+/// `gyro_k_inv` and `gyro_correct()` / `GYRO` (`w = K_g^-1 (G - b_g)`, rad/s); the other
+/// formats hold the accelerometer only, and
 /// say that the gyroscope was left out in [`Exported::lost`].
 ///
 /// # Errors
@@ -219,9 +221,11 @@ pub fn export_with_gyro(
         });
     }
     let mut out = export_accel(model, gyro, format, gravity, units)?;
-    if gyro.is_some() && format != Format::Imucal {
+    let holds_gyro = format == Format::Imucal
+        || (matches!(format, Format::CHeader | Format::Rust) && gyro_inverse(gyro).is_some());
+    if gyro.is_some() && !holds_gyro {
         let what = format!(
-            "the gyroscope calibration ({} files hold the accelerometer only; imucal holds both, imu-tk-gyro the gyroscope)",
+            "the gyroscope calibration ({} files hold the accelerometer only; imucal, c-header and rust hold both, imu-tk-gyro the gyroscope)",
             format.name()
         );
         match out.lost.as_mut() {
@@ -230,6 +234,12 @@ pub fn export_with_gyro(
         }
     }
     Ok(out)
+}
+
+/// The gyroscope as the firmware formats correct it: `b_g` and `K_g^-1` (none for a
+/// singular `K_g`, which `gyro::calibrate` never returns).
+fn gyro_inverse(gyro: Option<&GyroPart>) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+    gyro.and_then(|g| Some((g.bias, g.matrix.try_inverse()?)))
 }
 
 fn export_accel(
@@ -254,11 +264,11 @@ fn export_accel(
         },
         Format::ArduPilot | Format::Px4 => diagonal(model, format, g)?,
         Format::CHeader => Exported {
-            text: c_header(b, k_inv, units),
+            text: c_header(b, k_inv, units, gyro_inverse(gyro)),
             lost: None,
         },
         Format::Rust => Exported {
-            text: rust_snippet(b, k_inv, units),
+            text: rust_snippet(b, k_inv, units, gyro_inverse(gyro)),
             lost: None,
         },
     })
@@ -616,51 +626,78 @@ fn import_diagonal(text: &str, source: &str, format: Format, g: f64) -> Result<E
     )?)
 }
 
-fn c_header(b: &Vector3<f64>, k_inv: &Matrix3<f64>, units: &str) -> String {
-    let vec = |suffix: &str| {
-        format!(
-            "{{{:?}{suffix}, {:?}{suffix}, {:?}{suffix}}}",
-            b.x, b.y, b.z
-        )
+/// A C initialiser of a vector, each number with `suffix` (`""` or `"f"`).
+fn c_vector(v: &Vector3<f64>, suffix: &str) -> String {
+    format!(
+        "{{{:?}{suffix}, {:?}{suffix}, {:?}{suffix}}}",
+        v.x, v.y, v.z
+    )
+}
+
+/// A C initialiser of a 3x3 matrix, row by row.
+fn c_matrix(m: &Matrix3<f64>, suffix: &str) -> String {
+    let rows: Vec<String> = (0..3)
+        .map(|i| format!("    {}", c_vector(&m.row(i).transpose(), suffix)))
+        .collect();
+    format!("{{\n{}\n}}", rows.join(",\n"))
+}
+
+/// `{name}_bias`, `{name}_k_inv` (double and float) and `{name}_correct()`, for a triad
+/// corrected as `out = K^-1 (raw - b)`.
+fn c_triad(name: &str, b: &Vector3<f64>, k_inv: &Matrix3<f64>) -> String {
+    format!(
+        "static const double {name}_bias[3] = {};\n\
+         static const double {name}_k_inv[3][3] = {};\n\n\
+         static const float {name}_bias_f[3] = {};\n\
+         static const float {name}_k_inv_f[3][3] = {};\n\n\
+         static inline void {name}_correct(const double raw[3], double out[3]) {{\n    \
+         for (int i = 0; i < 3; ++i) {{\n        \
+         out[i] = 0.0;\n        \
+         for (int j = 0; j < 3; ++j) out[i] += {name}_k_inv[i][j] * (raw[j] - {name}_bias[j]);\n    \
+         }}\n}}\n\n",
+        c_vector(b, ""),
+        c_matrix(k_inv, ""),
+        c_vector(b, "f"),
+        c_matrix(k_inv, "f"),
+    )
+}
+
+fn c_header(
+    b: &Vector3<f64>,
+    k_inv: &Matrix3<f64>,
+    units: &str,
+    gyro: Option<(Vector3<f64>, Matrix3<f64>)>,
+) -> String {
+    let gyro_note = if gyro.is_some() {
+        "\n * The gyroscope: G = b_g + K_g w, G raw output, w the angular rate in rad/s in the\n \
+         * calibrated accelerometer's frame; correct with\n \
+         *     w[i] = sum_j gyro_k_inv[i][j] * (G[j] - gyro_bias[j])   (rad/s)"
+    } else {
+        ""
     };
-    let mat = |suffix: &str| {
-        let rows: Vec<String> = (0..3)
-            .map(|i| {
-                format!(
-                    "    {{{:?}{suffix}, {:?}{suffix}, {:?}{suffix}}}",
-                    k_inv[(i, 0)],
-                    k_inv[(i, 1)],
-                    k_inv[(i, 2)]
-                )
-            })
-            .collect();
-        format!("{{\n{}\n}}", rows.join(",\n"))
-    };
+    let gyro_part = gyro.map_or(String::new(), |(b_g, k_g_inv)| {
+        c_triad("gyro", &b_g, &k_g_inv)
+    });
     format!(
         "/* Accelerometer calibration from mems-accel-cal.\n \
          * Model A = b + K f: A raw output ({units}), b bias ({units}), f specific force in g\n \
          * in the sensor frame (an upward axis reads +1 g). Correct with\n \
          *     f[i] = sum_j accel_k_inv[i][j] * (A[j] - accel_bias[j])   (g)\n \
-         * accel_k_inv in g per {units}. The float arrays are the double ones rounded. */\n\
+         * accel_k_inv in g per {units}.{gyro_note}\n \
+         * The float arrays are the double ones rounded. */\n\
          #ifndef ACCEL_CALIBRATION_H\n#define ACCEL_CALIBRATION_H\n\n\
-         static const double accel_bias[3] = {};\n\
-         static const double accel_k_inv[3][3] = {};\n\n\
-         static const float accel_bias_f[3] = {};\n\
-         static const float accel_k_inv_f[3][3] = {};\n\n\
-         static inline void accel_correct(const double a[3], double f[3]) {{\n    \
-         for (int i = 0; i < 3; ++i) {{\n        \
-         f[i] = 0.0;\n        \
-         for (int j = 0; j < 3; ++j) f[i] += accel_k_inv[i][j] * (a[j] - accel_bias[j]);\n    \
-         }}\n}}\n\n#endif /* ACCEL_CALIBRATION_H */\n",
-        vec(""),
-        mat(""),
-        vec("f"),
-        mat("f"),
+         {}{gyro_part}#endif /* ACCEL_CALIBRATION_H */\n",
+        c_triad("accel", b, k_inv),
     )
 }
 
-fn rust_snippet(b: &Vector3<f64>, k_inv: &Matrix3<f64>, units: &str) -> String {
-    let arrays = |ty: &str| {
+fn rust_snippet(
+    b: &Vector3<f64>,
+    k_inv: &Matrix3<f64>,
+    units: &str,
+    gyro: Option<(Vector3<f64>, Matrix3<f64>)>,
+) -> String {
+    let arrays = |b: &Vector3<f64>, k_inv: &Matrix3<f64>, ty: &str| {
         let cast = |v: f64| {
             if ty == "f32" {
                 format!("{:?}", v as f32)
@@ -686,14 +723,26 @@ fn rust_snippet(b: &Vector3<f64>, k_inv: &Matrix3<f64>, units: &str) -> String {
             rows.join(", ")
         )
     };
+    let consts = |name: &str, b: &Vector3<f64>, k_inv: &Matrix3<f64>| {
+        format!(
+            "pub const {name}: accel_model::Correction<f64> = accel_model::Correction::new(\n    {}\n);\n\
+             pub const {name}_F32: accel_model::Correction<f32> = accel_model::Correction::new(\n    {}\n);\n",
+            arrays(b, k_inv, "f64"),
+            arrays(b, k_inv, "f32"),
+        )
+    };
+    let gyro_part = gyro.map_or(String::new(), |(b_g, k_g_inv)| {
+        format!(
+            "// The gyroscope: G = b_g + K_g w, w in rad/s in the calibrated accelerometer's\n\
+             // frame; `GYRO.correct(G)` returns w = K_g^-1 (G - b_g).\n{}",
+            consts("GYRO", &b_g, &k_g_inv)
+        )
+    });
     format!(
         "// Accelerometer calibration from mems-accel-cal. Model A = b + K f: A raw output\n\
          // ({units}), f specific force in g (an upward axis reads +1 g); `correct` returns\n\
-         // f = K^-1 (A - b). Needs `accel-model` (works with `default-features = false`, no_std).\n\
-         pub const ACCEL: accel_model::Correction<f64> = accel_model::Correction::new(\n    {}\n);\n\
-         pub const ACCEL_F32: accel_model::Correction<f32> = accel_model::Correction::new(\n    {}\n);\n",
-        arrays("f64"),
-        arrays("f32"),
+         // f = K^-1 (A - b). Needs `accel-model` (works with `default-features = false`, no_std).\n{}{gyro_part}",
+        consts("ACCEL", b, k_inv),
     )
 }
 

@@ -156,7 +156,10 @@ fn autopilot_parameters_applied_with_their_equations() {
 
 /// Compiles `main` against the exported header with the system C compiler and runs it.
 fn run_c(header: &str, main: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("interop-c-{}", std::process::id()));
+    // One directory per call: tests run in parallel and each builds its own program.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("interop-c-{}-{call}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("accel_calibration.h"), header).unwrap();
     std::fs::write(dir.join("main.c"), main).unwrap();
@@ -376,7 +379,7 @@ fn the_gyroscope_goes_into_imucal_exactly_and_is_named_lost_elsewhere() {
         (w_deg - w_rad.map(f64::to_degrees)).norm() < 1e-9,
         "{w_deg:?}"
     );
-    for f in [Format::ImuTk, Format::CHeader, Format::ArduPilot] {
+    for f in [Format::ImuTk, Format::ArduPilot, Format::Px4] {
         let out = export_with_gyro(&accel, Some(&gyro), f, 9.81, "m/s^2").unwrap();
         let lost = out.lost.expect("the gyroscope is named lost");
         assert!(lost.what.contains("gyroscope"), "{}", lost.what);
@@ -425,4 +428,68 @@ fn the_gyroscope_goes_into_imu_tk_exactly() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("no gyroscope"), "{e}");
+}
+
+/// The gyroscope in the firmware formats: the C header's `gyro_correct()`, compiled and
+/// run, and the Rust snippet's `GYRO` numbers give `w = K_g^-1 (G - b_g)` in rad/s; the
+/// accelerometer's part is unchanged by it.
+#[test]
+fn the_gyroscope_goes_into_the_firmware_formats() {
+    use nalgebra::{Matrix3, Vector3};
+    use twelve_pos::interop::{GyroPart, export_with_gyro};
+    let model = counts_model();
+    let gyro = GyroPart {
+        bias: Vector3::new(12.0, -7.5, 3.25),
+        matrix: Matrix3::new(939.0, 3.8, -5.6, 1.9, 930.0, 2.8, 6.6, -1.9, 958.0),
+    };
+    let with = export_with_gyro(&model, Some(&gyro), Format::CHeader, G, "counts").unwrap();
+    assert!(with.lost.is_none(), "{:?}", with.lost);
+    let without = export(&model, Format::CHeader, G, "counts").unwrap();
+    let accel_part = |t: &str| {
+        t[t.find("static const double accel_bias").unwrap()
+            ..t.find("static inline void accel_correct").unwrap()]
+            .to_string()
+    };
+    assert_eq!(accel_part(&with.text), accel_part(&without.text));
+    let rates = [Vector3::new(0.3, -1.2, 0.7), Vector3::new(-4.0, 0.1, 2.5)];
+    let mut main = String::from(
+        "#include <stdio.h>\n#include \"accel_calibration.h\"\nint main(void) {\n    double w[3];\n",
+    );
+    for w in &rates {
+        let raw = gyro.bias + gyro.matrix * w;
+        main.push_str(&format!(
+            "    {{ const double g[3] = {{{:?}, {:?}, {:?}}}; gyro_correct(g, w); printf(\"%.17g %.17g %.17g\\n\", w[0], w[1], w[2]); }}\n",
+            raw.x, raw.y, raw.z
+        ));
+    }
+    main.push_str("    return 0;\n}\n");
+    let printed = run_c(&with.text, &main);
+    for (line, w) in printed.lines().zip(&rates) {
+        let got: Vec<f64> = line
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        for i in 0..3 {
+            assert!((got[i] - w[i]).abs() < 1e-9, "{i}: {} vs {}", got[i], w[i]);
+        }
+    }
+    assert_eq!(printed.lines().count(), rates.len());
+    let rust = export_with_gyro(&model, Some(&gyro), Format::Rust, G, "counts").unwrap();
+    assert!(rust.lost.is_none());
+    let block = rust.text.split_once("pub const GYRO:").unwrap().1;
+    let block = block.split_once("Correction::new(").unwrap().1;
+    let block = block.split_once(");").unwrap().0;
+    let numbers: Vec<f64> = block
+        .split(|c: char| !(c.is_ascii_digit() || "-.e".contains(c)))
+        .filter(|s| s.chars().any(|c| c.is_ascii_digit()))
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let inv = gyro.matrix.try_inverse().unwrap();
+    let want: Vec<f64> = gyro
+        .bias
+        .iter()
+        .copied()
+        .chain((0..3).flat_map(|i| (0..3).map(move |j| inv[(i, j)])))
+        .collect();
+    assert_eq!(numbers, want);
 }
