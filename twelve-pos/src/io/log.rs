@@ -469,6 +469,26 @@ fn header_or_data(
     line: u64,
     header_like: &Option<(u64, String)>,
 ) -> Result<Found, Error> {
+    distinct_columns(format, source, line)?;
+    let sep = Separator::detect(text);
+    let cells: Vec<String> = sep
+        .split(text)
+        .iter()
+        .map(|c| c.trim_matches('"').trim().to_ascii_lowercase())
+        .collect();
+    let find = |name: &str| cells.iter().position(|c| c == name);
+    if let [Some(x), Some(y), Some(z)] = format.columns.clone().map(|n| find(&n)) {
+        return header_layout(text, format, source, line, sep, [x, y, z], &find);
+    }
+    let numeric = !cells.is_empty() && cells.iter().all(|c| number(c, sep).is_some());
+    if !numeric {
+        return Ok(Found::Neither);
+    }
+    headerless_layout(format, source, line, header_like, sep, cells.len())
+}
+
+/// The three accelerometer columns and the time column must be four different ones.
+fn distinct_columns(format: &LogFormat, source: &str, line: u64) -> Result<(), Error> {
     let [x, y, z] = &format.columns;
     let time = format.time_column.as_ref();
     if x == y || y == z || x == z || time.is_some_and(|t| t == x || t == y || t == z) {
@@ -482,49 +502,58 @@ fn header_or_data(
             ),
         ));
     }
-    let sep = Separator::detect(text);
-    let cells: Vec<String> = sep
-        .split(text)
-        .iter()
-        .map(|c| c.trim_matches('"').trim().to_ascii_lowercase())
-        .collect();
-    let find = |name: &str| cells.iter().position(|c| c == name);
-    if let [Some(x), Some(y), Some(z)] = format.columns.clone().map(|n| find(&n)) {
-        let time = match &format.time_column {
-            Some(name) => Some(find(name).ok_or_else(|| {
-                csv_error(
-                    source,
-                    line,
-                    0,
-                    format!("no time column '{name}' in the header '{text}'"),
-                )
-            })?),
-            None => TIME_NAMES.iter().find_map(|n| find(n)),
-        };
-        let clock = match (time, format.rate_hz) {
-            (Some(i), _) => Clock::Column(i, format.time_unit.unwrap_or_default()),
-            (None, Some(hz)) => Clock::Rate(hz),
-            (None, None) => {
-                return Err(csv_error(
-                    source,
-                    line,
-                    0,
-                    format!(
-                        "the header '{text}' has no time column (t, time or timestamp); give the sample rate with --rate HZ or name the column with --time-column"
-                    ),
-                ));
-            }
-        };
-        return Ok(Found::Header(Layout {
-            sep,
-            accel: [x, y, z],
-            clock,
-        }));
-    }
-    let numeric = !cells.is_empty() && cells.iter().all(|c| number(c, sep).is_some());
-    if !numeric {
-        return Ok(Found::Neither);
-    }
+    Ok(())
+}
+
+/// The layout of a header line that names the accelerometer columns (at `accel`): its
+/// time column by name, or the rate when it has none.
+fn header_layout(
+    text: &str,
+    format: &LogFormat,
+    source: &str,
+    line: u64,
+    sep: Separator,
+    accel: [usize; 3],
+    find: &dyn Fn(&str) -> Option<usize>,
+) -> Result<Found, Error> {
+    let time = match &format.time_column {
+        Some(name) => Some(find(name).ok_or_else(|| {
+            csv_error(
+                source,
+                line,
+                0,
+                format!("no time column '{name}' in the header '{text}'"),
+            )
+        })?),
+        None => TIME_NAMES.iter().find_map(|n| find(n)),
+    };
+    let clock = match (time, format.rate_hz) {
+        (Some(i), _) => Clock::Column(i, format.time_unit.unwrap_or_default()),
+        (None, Some(hz)) => Clock::Rate(hz),
+        (None, None) => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                format!(
+                    "the header '{text}' has no time column (t, time or timestamp); give the sample rate with --rate HZ or name the column with --time-column"
+                ),
+            ));
+        }
+    };
+    Ok(Found::Header(Layout { sep, accel, clock }))
+}
+
+/// The layout of a first data line without a header (`width` numbers): columns by
+/// position, time first unless a rate says there is none.
+fn headerless_layout(
+    format: &LogFormat,
+    source: &str,
+    line: u64,
+    header_like: &Option<(u64, String)>,
+    sep: Separator,
+    width: usize,
+) -> Result<Found, Error> {
     let positional = format.positions();
     if positional.is_none() && format.columns != LogFormat::default().columns {
         return Err(csv_error(
@@ -571,14 +600,13 @@ fn header_or_data(
         _ => [0, 1, 2],
     });
     let lay = Layout { sep, accel, clock };
-    if cells.len() < lay.width() {
-        let n = cells.len();
+    if width < lay.width() {
         return Err(csv_error(
             source,
             line,
             0,
             format!(
-                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' with --rate (other columns after them), or the columns by 1-based position with --columns (and --time-column); found {n} numbers, the layout needs {}",
+                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' with --rate (other columns after them), or the columns by 1-based position with --columns (and --time-column); found {width} numbers, the layout needs {}",
                 lay.width()
             ),
         ));
