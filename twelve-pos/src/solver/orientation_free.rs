@@ -830,7 +830,7 @@ impl OrientationFree {
         };
         let chi2 = weighted_cost(&fit.r, wv);
         let (noise_source, s2) = noise_scale(w.is_some(), chi2, dof, n_par)?;
-        let mut cov = match prior {
+        let cov = match prior {
             None => inv * s2,
             Some(_) => information_with(&fit.jac, wv, model.free(), &known, s2)
                 .1
@@ -860,7 +860,41 @@ impl OrientationFree {
                 reason: not_converged(&fit, w.as_deref()),
             });
         }
-        let mut theta = theta;
+        self.calibration(
+            levels,
+            &a,
+            Solved {
+                theta,
+                cov,
+                model,
+                dof,
+                chi2,
+                noise_source,
+                s2,
+                cond,
+                prior,
+                extra,
+                residuals: fit.r,
+                iterations: fit.iterations,
+            },
+        )
+    }
+
+    /// The calibration of a solved fit: signs fixed, `K` from the lower-triangular
+    /// `K^-1` (aligned to the references when asked and all poses have one), its sds and
+    /// the fit quality.
+    fn calibration(
+        &self,
+        levels: &[Level],
+        a: &[Vector3<f64>],
+        solved: Solved,
+    ) -> Result<Calibration, Error> {
+        let Solved {
+            mut theta,
+            mut cov,
+            model,
+            ..
+        } = solved;
         fix_signs(&mut theta, &mut cov);
         let table = quality::parameter_table(&theta, &cov, model);
         let l = lower(&theta);
@@ -883,23 +917,23 @@ impl OrientationFree {
         let mut cal = Calibration::bare(model_fit, self.name());
         cal.bias_std = Some(Vector3::from_fn(|i, _| cov[(i, i)].max(0.0).sqrt()));
         cal.matrix_std = Some(k_std);
-        cal.norm_residuals = fit.r.clone();
-        cal.condition = Some(cond);
-        cal.iterations = Some(fit.iterations);
+        cal.norm_residuals = solved.residuals;
+        cal.condition = Some(solved.cond);
+        cal.iterations = Some(solved.iterations);
         cal.quality = Some(FitQuality {
             model,
-            poses: p,
-            dof,
-            chi2,
-            noise_source,
-            noise_scale: s2.sqrt(),
-            jacobian_condition: cond,
+            poses: levels.len(),
+            dof: solved.dof,
+            chi2: solved.chi2,
+            noise_source: solved.noise_source,
+            noise_scale: solved.s2.sqrt(),
+            jacobian_condition: solved.cond,
             weak: quality::weak_parameters(&table),
             parameters: table,
             predicted_norm_error: quality::predict_norm_error(&theta, &cov),
             model_choice: None,
-            cross_axis_prior_sd: prior,
-            extra_pose_sd_mg: extra.sqrt() * 1e3,
+            cross_axis_prior_sd: solved.prior,
+            extra_pose_sd_mg: solved.extra.sqrt() * 1e3,
             theta: theta.into(),
             covariance: quality::cov_rows(&cov),
             rotation: crate::calibration::rows(&rotation),
@@ -1206,6 +1240,25 @@ fn shared_extra_variance(fits: &[Result<Calibration, Error>]) -> f64 {
         .filter_map(|k| fits.get(k)?.as_ref().ok()?.quality.as_ref())
         .find(|q| q.dof > 0)
         .map_or(0.0, |q| (q.extra_pose_sd_mg * 1e-3).powi(2))
+}
+
+/// A converged, determined fit on its way to a [`Calibration`].
+struct Solved {
+    theta: Theta,
+    cov: Cov,
+    model: NormModel,
+    dof: usize,
+    chi2: f64,
+    noise_source: quality::NoiseSource,
+    /// The noise variance scale.
+    s2: f64,
+    cond: f64,
+    prior: Option<f64>,
+    /// The extra per-pose variance, g^2.
+    extra: f64,
+    /// Unweighted norm residuals, g.
+    residuals: Vec<f64>,
+    iterations: usize,
 }
 
 /// One candidate of [`ModelSelection::Auto`]: a norm model and, for the full model, an
