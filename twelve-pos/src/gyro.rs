@@ -568,6 +568,65 @@ pub fn cross_validate(
     })
 }
 
+/// The sd of each entry of `K = T^-1` from the covariance of `T`'s nine entries
+/// (row-major): `dK = -K dT K`, to first order.
+fn inverse_std(matrix: &Matrix3<f64>, cov: &DMatrix<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|a, b| {
+        let grad = DVector::from_fn(9, |c, _| {
+            let mut e = Matrix3::zeros();
+            e[(c / 3, c % 3)] = 1.0;
+            -(matrix * e * matrix)[(a, b)]
+        });
+        (grad.transpose() * cov * &grad)[(0, 0)].max(0.0).sqrt()
+    })
+}
+
+/// A gyroscope whose fitted scale is far from its nominal one (`scale_start` converts to
+/// nominal units), or whose moves stay unexplained, does not measure these moves (wrong
+/// columns or unit, a placeholder column): refused rather than returned.
+fn check_measures_moves(
+    matrix: &Matrix3<f64>,
+    scale_start: f64,
+    rms_deg: f64,
+) -> Result<(), Error> {
+    let scales: [f64; 3] = core::array::from_fn(|a| matrix[(a, a)] * scale_start);
+    let off = scales.iter().map(|s| (s - 1.0).abs()).fold(0.0, f64::max);
+    if off > MAX_SCALE_OFF || rms_deg > MAX_RMS_DEG || !off.is_finite() {
+        return Err(Error::Implausible {
+            reason: format!(
+                "the gyroscope does not measure the moves: scale {:.3} {:.3} {:.3} times the nominal, residual {rms_deg:.2} deg rms (at most {:.0} % off the nominal and {MAX_RMS_DEG} deg rms); {}",
+                scales[0],
+                scales[1],
+                scales[2],
+                MAX_SCALE_OFF * 100.0,
+                implausible_advice(&scales)
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The scale factors whose relative sd exceeds [`WEAK_SCALE_STD`], each with the turns
+/// that would fix it (`turned`: total turn about each axis, rad).
+fn weak_scales(
+    matrix: &Matrix3<f64>,
+    matrix_std: &Matrix3<f64>,
+    turned: &Vector3<f64>,
+) -> Vec<String> {
+    ["x", "y", "z"]
+        .iter()
+        .enumerate()
+        .filter(|&(a, _)| matrix_std[(a, a)] > WEAK_SCALE_STD * matrix[(a, a)].abs())
+        .map(|(a, axis)| {
+            format!(
+                "scale {axis}: +-{:.1} %, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses",
+                100.0 * matrix_std[(a, a)] / matrix[(a, a)].abs(),
+                turned[a].to_degrees()
+            )
+        })
+        .collect()
+}
+
 /// Calibrates the gyroscope from a hand-held log.
 ///
 /// - `t`: sample times, s; `gyro`: raw gyroscope samples (sensor units), one per time;
@@ -611,15 +670,7 @@ pub fn calibrate(
         solver: "gyroscope",
         reason: "the fitted K_g^-1 is singular".into(),
     })?;
-    // dK = -K dT K: each entry's variance from the covariance of T's entries.
-    let matrix_std = Matrix3::from_fn(|a, b| {
-        let grad = DVector::from_fn(9, |c, _| {
-            let mut e = Matrix3::zeros();
-            e[(c / 3, c % 3)] = 1.0;
-            -(matrix * e * matrix)[(a, b)]
-        });
-        (grad.transpose() * &cov * &grad)[(0, 0)].max(0.0).sqrt()
-    });
+    let matrix_std = inverse_std(&matrix, &cov);
     let after = residuals(&t_inv, &all);
     let mut turned = Vector3::zeros();
     let moves_out: Vec<MoveResidual> = moves
@@ -644,37 +695,8 @@ pub fn calibrate(
         crate::prefilter::rms(moves_out.iter().map(v)).unwrap_or(f64::NAN)
     };
     let (rms_deg, nominal_rms_deg) = (rms(&|m| m.after_deg), rms(&|m| m.before_deg));
-    // A gyroscope whose fitted scale is far from its nominal one, or whose moves stay
-    // unexplained, does not measure these moves (wrong columns or unit, a placeholder
-    // column): refused rather than returned.
-    let off = (0..3)
-        .map(|a| (matrix[(a, a)] * scale_start - 1.0).abs())
-        .fold(0.0, f64::max);
-    if off > MAX_SCALE_OFF || rms_deg > MAX_RMS_DEG || !off.is_finite() {
-        let scales: [f64; 3] = core::array::from_fn(|a| matrix[(a, a)] * scale_start);
-        return Err(Error::Implausible {
-            reason: format!(
-                "the gyroscope does not measure the moves: scale {:.3} {:.3} {:.3} times the nominal, residual {rms_deg:.2} deg rms (at most {:.0} % off the nominal and {MAX_RMS_DEG} deg rms); {}",
-                scales[0],
-                scales[1],
-                scales[2],
-                MAX_SCALE_OFF * 100.0,
-                implausible_advice(&scales)
-            ),
-        });
-    }
-    let weak = ["x", "y", "z"]
-        .iter()
-        .enumerate()
-        .filter(|&(a, _)| matrix_std[(a, a)] > WEAK_SCALE_STD * matrix[(a, a)].abs())
-        .map(|(a, axis)| {
-            format!(
-                "scale {axis}: +-{:.1} %, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses",
-                100.0 * matrix_std[(a, a)] / matrix[(a, a)].abs(),
-                turned[a].to_degrees()
-            )
-        })
-        .collect();
+    check_measures_moves(&matrix, scale_start, rms_deg)?;
+    let weak = weak_scales(&matrix, &matrix_std, &turned);
     Ok(GyroCalibration {
         weak,
         bias,
