@@ -129,6 +129,39 @@ pub fn calibrate(
     if let Some(a) = &from_accel {
         g.matrix_std = g.matrix_std.zip_map(a, |f, a| f.hypot(a));
     }
+    print(&g, held, unit, streams);
+    let d = g.decompose();
+    Ok(Some(json!({
+        "weak": g.weak,
+        "decomposition": {
+            "convention": "K_g = S T R: S scale (units per rad/s), T unit lower-triangular non-orthogonality, R rotation from the accelerometer frame (rotation vector, deg)",
+            "scale": v3(&d.scale),
+            "non_orthogonality": v3(&d.non_orthogonality),
+            "rotation_deg": v3(&d.rotation_deg),
+        },
+        "model": "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)",
+        "units": unit.name(),
+        "bias": v3(&g.bias),
+        "bias_std": v3(&g.bias_std),
+        "matrix": rows(&g.matrix),
+        "matrix_std": rows(&g.matrix_std),
+        "matrix_std_from_accel": from_accel.as_ref().map(rows),
+        "rms_deg": g.rms_deg,
+        "nominal_rms_deg": g.nominal_rms_deg,
+        "held_out_rms_deg": held,
+        "turned_deg": v3(&g.turned_deg),
+        "moves": g.moves.iter().map(|m| json!({
+            "from_pose": m.from + 1,
+            "angle_deg": m.angle_deg,
+            "nominal_deg": m.before_deg,
+            "fitted_deg": m.after_deg,
+        })).collect::<Vec<_>>(),
+    })))
+}
+
+/// The gyroscope's part of the printed result: bias, `K_g`, the moves' residuals, the
+/// decomposition, and a warning per weak scale factor.
+fn print(g: &gyro::GyroCalibration, held: Option<f64>, unit: GyroUnit, streams: &Streams) {
     let before = g.nominal_rms_deg;
     streams.say(&format!(
         "gyroscope ({} moves; G = b_g + K_g w, G in {}, w in rad/s in the calibrated accelerometer frame):",
@@ -183,30 +216,4 @@ pub fn calibrate(
     for w in &g.weak {
         streams.warn(&format!("warning: gyroscope {w}"));
     }
-    Ok(Some(json!({
-        "weak": g.weak,
-        "decomposition": {
-            "convention": "K_g = S T R: S scale (units per rad/s), T unit lower-triangular non-orthogonality, R rotation from the accelerometer frame (rotation vector, deg)",
-            "scale": v3(&d.scale),
-            "non_orthogonality": v3(&d.non_orthogonality),
-            "rotation_deg": v3(&d.rotation_deg),
-        },
-        "model": "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)",
-        "units": unit.name(),
-        "bias": v3(&g.bias),
-        "bias_std": v3(&g.bias_std),
-        "matrix": rows(&g.matrix),
-        "matrix_std": rows(&g.matrix_std),
-        "matrix_std_from_accel": from_accel.as_ref().map(rows),
-        "rms_deg": g.rms_deg,
-        "nominal_rms_deg": before,
-        "held_out_rms_deg": held,
-        "turned_deg": v3(&g.turned_deg),
-        "moves": g.moves.iter().map(|m| json!({
-            "from_pose": m.from + 1,
-            "angle_deg": m.angle_deg,
-            "nominal_deg": m.before_deg,
-            "fitted_deg": m.after_deg,
-        })).collect::<Vec<_>>(),
-    })))
 }
