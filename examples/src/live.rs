@@ -151,12 +151,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             "--live uses the mean prefilter (the others need each pose's samples at once)".into(),
         );
     }
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        // A second session in the same process (tests) keeps the first handler.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    let interrupted = interrupt_flag();
     let target = args.target_mg.unwrap_or(DEFAULT_TARGET_MG);
     let stall = Duration::from_secs_f64(args.stall_timeout.unwrap_or(5.0).max(0.05));
     let rx = spawn_reader(src)?;
@@ -218,19 +213,47 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         }
         if terminal && last_draw.elapsed() > Duration::from_millis(200) {
             last_draw = Instant::now();
-            let holding = session
-                .holding()
-                .map_or("moving".to_string(), |s| format!("holding still {s:.1} s"));
-            eprint!(
-                "\r\x1b[K  {} samples, {} poses, {holding}",
-                lines.samples(),
-                session.poses().len()
-            );
+            draw_progress(&lines, &session);
         }
     };
     if terminal {
         eprint!("\r\x1b[K");
     }
+    end_session(args, src, &mut session, &lines, stop, garbage, streams)
+}
+
+/// Set by Ctrl-C: the session then ends and keeps its poses.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    // A second session in the same process (tests) keeps the first handler.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    interrupted
+}
+
+/// The progress line on a terminal: samples, poses, and whether a pose is being held.
+fn draw_progress(lines: &LogLines, session: &LiveSession) {
+    let holding = session
+        .holding()
+        .map_or("moving".to_string(), |s| format!("holding still {s:.1} s"));
+    eprint!(
+        "\r\x1b[K  {} samples, {} poses, {holding}",
+        lines.samples(),
+        session.poses().len()
+    );
+}
+
+/// However the session stopped: the pose being held counts (as in --log), what was
+/// captured is solved and written, and a failure is reported after that.
+fn end_session(
+    args: &Args,
+    src: &str,
+    session: &mut LiveSession,
+    lines: &LogLines,
+    stop: Stop,
+    garbage: usize,
+    streams: &Streams,
+) -> Result<(), Box<dyn std::error::Error>> {
     // The end of the stream: a pose still being held counts, as in --log.
     if stop != Stop::Target {
         match session.finish() {
@@ -253,7 +276,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         Stop::Failed(why) => Some(why.clone()),
         _ => None,
     };
-    finish(args, src, &session, stop, streams)?;
+    finish(args, src, session, stop, streams)?;
     match failed {
         Some(why) => Err(format!(
             "{}: {why}; the {} poses captured before were solved and written",
