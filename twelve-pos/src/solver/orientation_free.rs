@@ -1057,6 +1057,35 @@ impl OrientationFree {
     /// largest evidence wins among the priors and the scale model, or, without
     /// within-pose scatter, the smallest max(leave-one-out rms, predicted rms over the
     /// sphere) among all (see [`ModelSelection::Auto`]).
+    /// Every candidate's evidence under one noise model: the extra per-pose error of the
+    /// most flexible fit. Each candidate's own estimate would let a model that misfits
+    /// hide its misfit in a larger extra error (on 10-13 real MPU-9150 poses the scale
+    /// model won that way against cross-axis terms of 0.6 % that every fold measured).
+    /// Only candidates with an evidence, and only when their own extra error differs from
+    /// the shared one, are refitted.
+    fn share_extra_error(
+        &self,
+        levels: &[Level],
+        fits: &[Result<Calibration, Error>],
+        scores: &mut [ModelScore],
+    ) {
+        let shared = shared_extra_variance(fits);
+        for (k, c) in CANDIDATES.iter().enumerate() {
+            let Some(q) = fits[k].as_ref().ok().and_then(|cal| cal.quality.as_ref()) else {
+                continue;
+            };
+            let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
+            if scores[k].log_evidence.is_none() || (own - shared).abs() <= 1e-3 * shared.max(own) {
+                continue;
+            }
+            scores[k].log_evidence = self
+                .solve_with_extra(levels, c.model, c.prior, Some(shared))
+                .ok()
+                .and_then(|cal| cal.quality)
+                .and_then(|q| candidate_evidence(*c, &q, levels));
+        }
+    }
+
     fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
         let p = levels.len();
         let min_needed = NormModel::Scale.parameters() + 1;
@@ -1084,27 +1113,7 @@ impl OrientationFree {
             .zip(&fits)
             .map(|(c, f)| self.score(levels, *c, f))
             .collect();
-        // One noise model for every candidate's evidence: the extra per-pose error of the
-        // most flexible fit. Each candidate's own estimate would let a model that misfits
-        // hide its misfit in a larger extra error (on 10-13 real MPU-9150 poses the scale
-        // model won that way against cross-axis terms of 0.6 % that every fold measured).
-        let shared = shared_extra_variance(&fits);
-        for (k, c) in CANDIDATES.iter().enumerate() {
-            // Only candidates with an evidence, and only when their own extra error
-            // differs from the shared one, are refitted.
-            let Some(q) = fits[k].as_ref().ok().and_then(|cal| cal.quality.as_ref()) else {
-                continue;
-            };
-            let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
-            if scores[k].log_evidence.is_none() || (own - shared).abs() <= 1e-3 * shared.max(own) {
-                continue;
-            }
-            scores[k].log_evidence = self
-                .solve_with_extra(levels, c.model, c.prior, Some(shared))
-                .ok()
-                .and_then(|cal| cal.quality)
-                .and_then(|q| candidate_evidence(*c, &q, levels));
-        }
+        self.share_extra_error(levels, &fits, &mut scores);
         // The evidence chooses the prior's width (the scale model as width 0); without it
         // (no within-pose weights), the leave-one-out score chooses among all.
         let by_evidence = (1..CANDIDATES.len())
@@ -1130,22 +1139,7 @@ impl OrientationFree {
                 _ => Err(too_few(NormModel::Scale, min_needed, p)),
             };
         };
-        // The plain full model's weak parameters tell what to record even when it lost;
-        // when it could not be fitted, its cross-axis terms are assessed at the scale
-        // solution.
-        let full_weak: Vec<WeakParameter> = match (&fits[0], &fits[scale_at]) {
-            (Ok(full), _) => full
-                .quality
-                .as_ref()
-                .map(|q| q.weak.clone())
-                .unwrap_or_default(),
-            (Err(_), Ok(scale)) => scale
-                .quality
-                .as_ref()
-                .map(|q| undetermined_cross_terms(&Theta::from_column_slice(&q.theta), levels))
-                .unwrap_or_default(),
-            (Err(_), Err(_)) => Vec::new(),
-        };
+        let full_weak = full_model_weak(&fits[0], &fits[scale_at], levels);
         let chosen = CANDIDATES[best];
         let mut cal = fits.swap_remove(best)?;
         let q = cal.quality.as_mut().expect("set by solve_model");
@@ -1162,6 +1156,28 @@ impl OrientationFree {
             candidates: scores,
         });
         Ok(cal)
+    }
+}
+
+/// The plain full model's weak parameters, which tell what to record even when it lost;
+/// when it could not be fitted, its cross-axis terms are assessed at the scale solution.
+fn full_model_weak(
+    full: &Result<Calibration, Error>,
+    scale: &Result<Calibration, Error>,
+    levels: &[Level],
+) -> Vec<WeakParameter> {
+    match (full, scale) {
+        (Ok(full), _) => full
+            .quality
+            .as_ref()
+            .map(|q| q.weak.clone())
+            .unwrap_or_default(),
+        (Err(_), Ok(scale)) => scale
+            .quality
+            .as_ref()
+            .map(|q| undetermined_cross_terms(&Theta::from_column_slice(&q.theta), levels))
+            .unwrap_or_default(),
+        (Err(_), Err(_)) => Vec::new(),
     }
 }
 
