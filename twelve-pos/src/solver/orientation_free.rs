@@ -397,6 +397,60 @@ struct Fit {
 /// when the cost changes by less than 1e-14 relative or `abs_gain` absolute (for a
 /// weighted cost, in chi-square units: a change of 1e-9 is statistically nothing, and an
 /// exactly determined fit stalls at rounding level), or the step is below 1e-12 relative.
+/// One Levenberg-Marquardt step for the free parameters at `theta` (weights `w`, the
+/// prior's pseudo-observations when given, damping `lambda`).
+fn lm_step(
+    theta: &Theta,
+    jac: &Mat<f64>,
+    r: &[f64],
+    w: &[f64],
+    free: &[usize],
+    prior: Option<f64>,
+    lambda: f64,
+) -> Theta {
+    let (p, m) = (r.len(), free.len());
+    // The prior adds three pseudo-observations of the cross-axis terms.
+    let q = if prior.is_some() { 3 } else { 0 };
+    // Augmented least squares [W J; sqrt(lambda) D] delta = [-W r; 0], D = column norms
+    // (Marquardt scaling), solved by QR rather than the normal equations.
+    let rows = prior.map(|sd| prior_rows(theta, sd));
+    let prior_at = |i: usize| rows.as_ref().map(|r| &r[i - p]);
+    let scale: Vec<f64> = free
+        .iter()
+        .map(|&k| {
+            let data: f64 = (0..p).map(|i| (w[i] * jac[(i, k)]).powi(2)).sum();
+            let known: f64 = rows.iter().flatten().map(|(_, g)| g[k] * g[k]).sum();
+            (data + known).sqrt().max(1e-300)
+        })
+        .collect();
+    let aug = Mat::<f64>::from_fn(p + q + m, m, |i, k| {
+        if i < p {
+            w[i] * jac[(i, free[k])]
+        } else if i < p + q {
+            prior_at(i).map_or(0.0, |(_, g)| g[free[k]])
+        } else if i - p - q == k {
+            lambda.sqrt() * scale[k]
+        } else {
+            0.0
+        }
+    });
+    let rhs = Mat::<f64>::from_fn(p + q + m, 1, |i, _| {
+        if i < p {
+            -w[i] * r[i]
+        } else if i < p + q {
+            prior_at(i).map_or(0.0, |(c, _)| -c)
+        } else {
+            0.0
+        }
+    });
+    let delta = aug.qr().solve_lstsq(&rhs);
+    let mut step = Theta::zeros();
+    for (k, &idx) in free.iter().enumerate() {
+        step[idx] = delta[(k, 0)];
+    }
+    step
+}
+
 fn lm(
     theta0: Theta,
     a: &[Vector3<f64>],
@@ -407,9 +461,6 @@ fn lm(
     prior: Option<f64>,
 ) -> Result<Fit, String> {
     let p = a.len();
-    let m = free.len();
-    // The prior adds three pseudo-observations of the cross-axis terms.
-    let q = if prior.is_some() { 3 } else { 0 };
     let mut theta = theta0;
     let mut jac = Mat::<f64>::zeros(p, 9);
     let mut r = residuals(&theta, a, Some(&mut jac));
@@ -421,43 +472,7 @@ fn lm(
     let mut iterations = 0;
     while iterations < max_iterations {
         iterations += 1;
-        // Augmented least squares [W J; sqrt(lambda) D] delta = [-W r; 0], D = column norms
-        // (Marquardt scaling), solved by QR rather than the normal equations.
-        let rows = prior.map(|sd| prior_rows(&theta, sd));
-        let prior_at = |i: usize| rows.as_ref().map(|r| &r[i - p]);
-        let scale: Vec<f64> = free
-            .iter()
-            .map(|&k| {
-                let data: f64 = (0..p).map(|i| (w[i] * jac[(i, k)]).powi(2)).sum();
-                let known: f64 = rows.iter().flatten().map(|(_, g)| g[k] * g[k]).sum();
-                (data + known).sqrt().max(1e-300)
-            })
-            .collect();
-        let aug = Mat::<f64>::from_fn(p + q + m, m, |i, k| {
-            if i < p {
-                w[i] * jac[(i, free[k])]
-            } else if i < p + q {
-                prior_at(i).map_or(0.0, |(_, g)| g[free[k]])
-            } else if i - p - q == k {
-                lambda.sqrt() * scale[k]
-            } else {
-                0.0
-            }
-        });
-        let rhs = Mat::<f64>::from_fn(p + q + m, 1, |i, _| {
-            if i < p {
-                -w[i] * r[i]
-            } else if i < p + q {
-                prior_at(i).map_or(0.0, |(c, _)| -c)
-            } else {
-                0.0
-            }
-        });
-        let delta = aug.qr().solve_lstsq(&rhs);
-        let mut step = Theta::zeros();
-        for (k, &idx) in free.iter().enumerate() {
-            step[idx] = delta[(k, 0)];
-        }
+        let step = lm_step(&theta, &jac, &r, w, free, prior, lambda);
         if !step.iter().all(|v| v.is_finite()) {
             break;
         }
