@@ -71,7 +71,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let held = gyro::cross_validate(&log.t, &rates.samples, &found, correct, 1.0, 5)?;
         let held_rms = held.rms_deg;
         let deg = g.bias.map(f64::to_degrees);
-        let deg_sd = g.bias_std.map(f64::to_degrees);
         let scale = g.matrix.diagonal().map(|v| (v - 1.0) * 1e3);
         let scale_sd = g.matrix_std.diagonal().map(|v| v * 1e3);
         let before = g.nominal_rms_deg;
@@ -107,38 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             later.bias_only_rms_deg,
             later.calibrated_deg.len()
         );
-        if let Some(extra) = gyro::accel_contribution(&log.t, &rates.samples, &found, &cal, 1.0)? {
-            println!(
-                "       from the accelerometer's uncertainty: diagonal sd +{:.2} +{:.2} +{:.2} per mille (in quadrature with the fit's {:.2} {:.2} {:.2})",
-                extra[(0, 0)] * 1e3,
-                extra[(1, 1)] * 1e3,
-                extra[(2, 2)] * 1e3,
-                g.matrix_std[(0, 0)] * 1e3,
-                g.matrix_std[(1, 1)] * 1e3,
-                g.matrix_std[(2, 2)] * 1e3
-            );
-        }
-        let d = g.decompose();
-        let e = PUBLISHED_EPS[k];
-        println!(
-            "       triad rotation {:+.3} {:+.3} {:+.3} deg (published acc-gyro eps {:+.3} {:+.3} {:+.3})",
-            d.rotation_deg.x, d.rotation_deg.y, d.rotation_deg.z, e[0], e[1], e[2]
-        );
-        println!(
-            "       bias sd {:.4} {:.4} {:.4} deg/s; turned {:.0} {:.0} {:.0} deg about x y z; K_g:",
-            deg_sd.x, deg_sd.y, deg_sd.z, g.turned_deg.x, g.turned_deg.y, g.turned_deg.z
-        );
-        for r in 0..3 {
-            println!(
-                "         [{:+.5} {:+.5} {:+.5}] +- [{:.5} {:.5} {:.5}]",
-                g.matrix[(r, 0)],
-                g.matrix[(r, 1)],
-                g.matrix[(r, 2)],
-                g.matrix_std[(r, 0)],
-                g.matrix_std[(r, 1)],
-                g.matrix_std[(r, 2)]
-            );
-        }
+        print_details(k, &g, &log.t, &rates.samples, &found, &cal)?;
     }
     Ok(())
 }
@@ -158,4 +126,50 @@ fn later_moves(
     Ok(gyro::hold_out_last(
         t, rates, found, correct, 1.0, HELD_OUT,
     )?)
+}
+
+/// The accelerometer's contribution to `K_g`'s sd, the triad rotation beside the
+/// published misalignment, the bias sd, the turns and `K_g` with its sds.
+fn print_details(
+    k: usize,
+    g: &gyro::GyroCalibration,
+    t: &[f64],
+    rates: &[nalgebra::Vector3<f64>],
+    found: &[twelve_pos::detect::StillInterval],
+    cal: &twelve_pos::Calibration,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let deg_sd = g.bias_std.map(f64::to_degrees);
+    if let Some(extra) = gyro::accel_contribution(t, rates, found, cal, 1.0)? {
+        println!(
+            "       from the accelerometer's uncertainty: diagonal sd +{:.2} +{:.2} +{:.2} per mille (in quadrature with the fit's {:.2} {:.2} {:.2})",
+            extra[(0, 0)] * 1e3,
+            extra[(1, 1)] * 1e3,
+            extra[(2, 2)] * 1e3,
+            g.matrix_std[(0, 0)] * 1e3,
+            g.matrix_std[(1, 1)] * 1e3,
+            g.matrix_std[(2, 2)] * 1e3
+        );
+    }
+    let d = g.decompose();
+    let e = PUBLISHED_EPS[k];
+    println!(
+        "       triad rotation {:+.3} {:+.3} {:+.3} deg (published acc-gyro eps {:+.3} {:+.3} {:+.3})",
+        d.rotation_deg.x, d.rotation_deg.y, d.rotation_deg.z, e[0], e[1], e[2]
+    );
+    println!(
+        "       bias sd {:.4} {:.4} {:.4} deg/s; turned {:.0} {:.0} {:.0} deg about x y z; K_g:",
+        deg_sd.x, deg_sd.y, deg_sd.z, g.turned_deg.x, g.turned_deg.y, g.turned_deg.z
+    );
+    for r in 0..3 {
+        println!(
+            "         [{:+.5} {:+.5} {:+.5}] +- [{:.5} {:.5} {:.5}]",
+            g.matrix[(r, 0)],
+            g.matrix[(r, 1)],
+            g.matrix[(r, 2)],
+            g.matrix_std[(r, 0)],
+            g.matrix_std[(r, 1)],
+            g.matrix_std[(r, 2)]
+        );
+    }
+    Ok(())
 }
