@@ -852,23 +852,12 @@ impl OrientationFree {
                 .unwrap_or(inv * s2),
         };
         // An undetermined parameter first: it is also the usual reason for non-convergence.
-        let table = quality::parameter_table(&theta, &cov, model);
-        if let Some(bad) = table
-            .iter()
-            .filter(|q| q.fitted)
-            .filter(|q| q.std_g.is_nan() || q.std_g > MAX_PARAMETER_STD)
-            .max_by(|x, y| x.std_g.total_cmp(&y.std_g))
-        {
-            return Err(degenerate(
-                p,
-                &dirs0,
-                cond,
-                &format!(
-                    "the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})",
-                    bad.name, bad.std_g
-                ),
-            ));
-        }
+        reject_undetermined(
+            &quality::parameter_table(&theta, &cov, model),
+            p,
+            &dirs0,
+            cond,
+        )?;
         if !fit.converged {
             return Err(Error::SolverFailed {
                 solver: "orientation-free",
@@ -1271,6 +1260,33 @@ fn shared_extra_variance(fits: &[Result<Calibration, Error>]) -> f64 {
         .filter_map(|k| fits.get(k)?.as_ref().ok()?.quality.as_ref())
         .find(|q| q.dof > 0)
         .map_or(0.0, |q| (q.extra_pose_sd_mg * 1e-3).powi(2))
+}
+
+/// The least determined fitted parameter whose g-equivalent sd exceeds
+/// [`MAX_PARAMETER_STD`] (or is NaN), as a degenerate-design error naming it.
+fn reject_undetermined(
+    table: &[quality::ParameterStd],
+    poses: usize,
+    dirs: &[Vector3<f64>],
+    cond: f64,
+) -> Result<(), Error> {
+    match table
+        .iter()
+        .filter(|q| q.fitted)
+        .filter(|q| q.std_g.is_nan() || q.std_g > MAX_PARAMETER_STD)
+        .max_by(|x, y| x.std_g.total_cmp(&y.std_g))
+    {
+        Some(bad) => Err(degenerate(
+            poses,
+            dirs,
+            cond,
+            &format!(
+                "the {} term (standard deviation {:.2e}, limit {MAX_PARAMETER_STD})",
+                bad.name, bad.std_g
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// A converged, determined fit on its way to a [`Calibration`].
