@@ -229,6 +229,40 @@ where
         })
     }
 
+    /// The error of a step whose weights sum to zero, NaN or infinity (`m`: the largest
+    /// log-likelihood seen); the weights are reset to equal.
+    fn weight_failure(&mut self, m: f64) -> Error {
+        let n = self.x.len();
+        let particle = (0..n).find(|&i| !self.w[i].is_finite());
+        self.reset_weights();
+        match particle {
+            Some(particle) => Error::NanLikelihood { particle },
+            None if m == f64::INFINITY => Error::NanLikelihood { particle: 0 },
+            None => Error::AllZeroLikelihood { particles: n },
+        }
+    }
+
+    /// The error of a step whose model propagated a particle to NaN or infinity; the
+    /// weights are reset to equal.
+    fn particle_failure(&mut self) -> Error {
+        let particle = (0..self.x.len())
+            .find(|&i| !self.x[i].iter().all(|v| v.is_finite()))
+            .unwrap_or(0);
+        self.reset_weights();
+        Error::NonFiniteParticle { particle }
+    }
+
+    /// Brings the weights written under an earlier running maximum to the final one `m`:
+    /// the stretch before segment `(end, m_old)` was written under `m_old`.
+    fn rescale_segments(&mut self, m: f64) {
+        let mut start = 0;
+        for &(end, m_old) in &self.segments {
+            let factor = (m_old - m).exp();
+            self.w[start..end].iter_mut().for_each(|w| *w *= factor);
+            start = end;
+        }
+    }
+
     /// One filter step with observation `z` (paper Table 1, steps 1-6).
     ///
     /// # Errors
@@ -283,31 +317,13 @@ where
             m2 += wd * d.transpose();
         }
         if !(s > 0.0 && s < f64::INFINITY) {
-            let particle = (0..n).find(|&i| !self.w[i].is_finite());
-            self.reset_weights();
-            return Err(match particle {
-                Some(particle) => Error::NanLikelihood { particle },
-                None if m == f64::INFINITY => Error::NanLikelihood { particle: 0 },
-                None => Error::AllZeroLikelihood { particles: n },
-            });
+            return Err(self.weight_failure(m));
         }
-        // Bring the weights written under an earlier maximum to the final one: the
-        // stretch before segment (end, m_old) was written under m_old.
-        let mut start = 0;
-        for &(end, m_old) in &self.segments {
-            let factor = (m_old - m).exp();
-            self.w[start..end].iter_mut().for_each(|w| *w *= factor);
-            start = end;
-        }
+        self.rescale_segments(m);
         let d1 = m1 / s;
         let mean = c + d1;
         if !mean.iter().chain(m2.iter()).all(|v| v.is_finite()) {
-            // The model propagated a particle to NaN or infinity.
-            let particle = (0..n)
-                .find(|&i| !self.x[i].iter().all(|v| v.is_finite()))
-                .unwrap_or(0);
-            self.reset_weights();
-            return Err(Error::NonFiniteParticle { particle });
+            return Err(self.particle_failure());
         }
         let mut covariance = m2 / s - d1 * d1.transpose();
         covariance = (covariance + covariance.transpose()) * 0.5;
