@@ -472,6 +472,63 @@ pub(crate) fn cov_rows(c: &Cov) -> [[f64; 9]; 9] {
     std::array::from_fn(|i| std::array::from_fn(|j| c[(i, j)]))
 }
 
+impl FitQuality {
+    /// The parameter table, one line per parameter with its unit and effect at 1 g.
+    fn write_parameters(&self, o: &mut String) {
+        w!(o, "parameters (lower-triangular frame):");
+        for p in &self.parameters {
+            if p.fitted {
+                w!(
+                    o,
+                    "  {:15} {:+.6e} +- {:.2e} {:20} ({:.3} mg at 1 g)",
+                    p.name,
+                    p.value,
+                    p.std,
+                    p.unit,
+                    p.std_g * 1e3
+                );
+            } else {
+                w!(
+                    o,
+                    "  {:15} not fitted (model {})",
+                    p.name,
+                    self.model.name()
+                );
+            }
+        }
+    }
+}
+
+/// The automatic model choice: the chosen candidate, then every candidate's scores.
+fn write_model_choice(choice: &ModelChoice, o: &mut String) {
+    w!(
+        o,
+        "model choice (auto, by the evidence): {}",
+        choice.label()
+    );
+    for c in &choice.candidates {
+        let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
+        let e = c
+            .log_evidence
+            .map_or(String::new(), |e| format!(", log-evidence {e:.1}"));
+        w!(
+            o,
+            "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{e}{}",
+            c.label(),
+            f(c.loo_rms_mg),
+            f(c.predicted_rms_mg),
+            f(c.score_mg),
+            c.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
+        );
+    }
+    if choice.chosen == NormModel::Scale {
+        w!(
+            o,
+            "  note: the scale model's predicted figure leaves out the cross-axis terms it does not fit; its leave-one-out figure includes them at the recorded poses"
+        );
+    }
+}
+
 impl std::fmt::Display for FitQuality {
     /// Report lines: model, noise scale and its source, extra per-pose error, the
     /// parameter table with units, the predicted norm error and the model choice.
@@ -501,27 +558,7 @@ impl std::fmt::Display for FitQuality {
                 self.extra_pose_sd_mg
             );
         }
-        w!(o, "parameters (lower-triangular frame):");
-        for p in &self.parameters {
-            if p.fitted {
-                w!(
-                    o,
-                    "  {:15} {:+.6e} +- {:.2e} {:20} ({:.3} mg at 1 g)",
-                    p.name,
-                    p.value,
-                    p.std,
-                    p.unit,
-                    p.std_g * 1e3
-                );
-            } else {
-                w!(
-                    o,
-                    "  {:15} not fitted (model {})",
-                    p.name,
-                    self.model.name()
-                );
-            }
-        }
+        self.write_parameters(&mut o);
         let e = &self.predicted_norm_error;
         w!(
             o,
@@ -533,32 +570,7 @@ impl std::fmt::Display for FitQuality {
             e.worst_direction[2]
         );
         if let Some(choice) = &self.model_choice {
-            w!(
-                o,
-                "model choice (auto, by the evidence): {}",
-                choice.label()
-            );
-            for c in &choice.candidates {
-                let f = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} mg"));
-                let e = c
-                    .log_evidence
-                    .map_or(String::new(), |e| format!(", log-evidence {e:.1}"));
-                w!(
-                    o,
-                    "  {:5}: leave-one-pose-out rms {}, predicted rms {}, score {}{e}{}",
-                    c.label(),
-                    f(c.loo_rms_mg),
-                    f(c.predicted_rms_mg),
-                    f(c.score_mg),
-                    c.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
-                );
-            }
-            if choice.chosen == NormModel::Scale {
-                w!(
-                    o,
-                    "  note: the scale model's predicted figure leaves out the cross-axis terms it does not fit; its leave-one-out figure includes them at the recorded poses"
-                );
-            }
+            write_model_choice(choice, &mut o);
         }
         f.write_str(&o)
     }
