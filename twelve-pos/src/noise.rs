@@ -508,8 +508,15 @@ struct AxisNoise {
 
 /// The three-term fit of one axis: EDF first for white noise everywhere, then for the
 /// term that dominates the first fit at each cluster time.
-fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) -> AxisNoise {
-    let mut alphas = vec![0; points.len()];
+/// The weighted fit of `N^2 / tau + B' + c tau` to the Allan variances, iterated four
+/// times: returns the coefficients, their covariance and each point's dominant noise
+/// (the `alpha` of its degrees of freedom: 0 white, -1 flicker, -2 random walk).
+fn iterate_fit(
+    points: &[(f64, f64, usize)],
+    clusters: &[usize],
+    phase_len: usize,
+) -> ([f64; 3], Matrix3<f64>, Vec<i32>) {
+    let mut alphas: Vec<i32> = vec![0; points.len()];
     let mut coef = [0.0; 3];
     let mut cov = Matrix3::zeros();
     // Weights from the observed variances first, then from the fitted model: weighting by
@@ -543,26 +550,13 @@ fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) 
             })
             .collect();
     }
-    let fits: Vec<PointFit> = points
-        .iter()
-        .zip(clusters)
-        .zip(&alphas)
-        .map(|((&(tau, dev, terms), &m), &a)| {
-            let e = edf(phase_len, m, a);
-            let (low, high) = interval(dev, e);
-            PointFit {
-                tau,
-                dev,
-                low,
-                high,
-                edf: e,
-                terms,
-            }
-        })
-        .collect();
-    // The flat minimum among points with at least MIN_EDF degrees of freedom: the last
-    // cluster times have two or three, and their scatter would otherwise pick a low
-    // outlier as the "minimum".
+    (coef, cov, alphas)
+}
+
+/// The flat minimum among points with at least MIN_EDF degrees of freedom: the last
+/// cluster times have two or three, and their scatter would otherwise pick a low
+/// outlier as the "minimum".
+fn flat_minimum(fits: &[PointFit]) -> PointFit {
     let trusted: Vec<&PointFit> = fits.iter().filter(|p| p.edf >= MIN_EDF).collect();
     let pool: Vec<&PointFit> = if trusted.is_empty() {
         fits.iter().collect()
@@ -581,6 +575,29 @@ fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) 
             edf: 1.0,
             terms: 0,
         });
+    min
+}
+
+fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) -> AxisNoise {
+    let (coef, cov, alphas) = iterate_fit(points, clusters, phase_len);
+    let fits: Vec<PointFit> = points
+        .iter()
+        .zip(clusters)
+        .zip(&alphas)
+        .map(|((&(tau, dev, terms), &m), &a)| {
+            let e = edf(phase_len, m, a);
+            let (low, high) = interval(dev, e);
+            PointFit {
+                tau,
+                dev,
+                low,
+                high,
+                edf: e,
+                terms,
+            }
+        })
+        .collect();
+    let min = flat_minimum(&fits);
     // sigma(a) for a = N^2 gives sigma(N) = sigma(a) / (2 N); K^2 = 3 c likewise.
     let n = coef[0].max(0.0).sqrt();
     let k = (3.0 * coef[2]).max(0.0).sqrt();
