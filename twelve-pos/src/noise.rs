@@ -563,8 +563,7 @@ fn flat_minimum(fits: &[PointFit]) -> PointFit {
     } else {
         trusted
     };
-    let min = pool
-        .into_iter()
+    pool.into_iter()
         .min_by(|p, q| p.dev.total_cmp(&q.dev))
         .cloned()
         .unwrap_or(PointFit {
@@ -574,8 +573,7 @@ fn flat_minimum(fits: &[PointFit]) -> PointFit {
             high: 0.0,
             edf: 1.0,
             terms: 0,
-        });
-    min
+        })
 }
 
 fn fit_axis(points: &[(f64, f64, usize)], clusters: &[usize], phase_len: usize) -> AxisNoise {
