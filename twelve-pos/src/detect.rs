@@ -646,7 +646,7 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
 
 /// The median sample period of increasing times, s, after checking for gaps and
 /// irregular sampling (more than 50 % off the median).
-fn sample_period(t: &[f64]) -> Result<f64, Error> {
+pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
     let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = crate::prefilter::median_in_place(&mut dts.clone());
     if !(dt > 0.0 && dt.is_finite()) {

@@ -332,6 +332,8 @@ fn prepare(
 /// runs shorter than 0.1 s are dropped, and an interval with no still run keeps all its
 /// samples. The moves are unaffected: a turn about gravity does not move the gravity
 /// direction they carry.
+// A list of one range is meant: the whole interval, not its indices.
+#[allow(clippy::single_range_in_vec_init)]
 fn gyro_still(
     t: &[f64],
     gyro: &[Vector3<f64>],
@@ -359,17 +361,17 @@ fn gyro_still(
             .collect();
         1.4826 * median(&mut dev)
     });
-    let dt = if t.len() > 1 {
-        (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64
-    } else {
-        1.0
+    // A log the accelerometer's detector read has a regular period; without one (a
+    // caller's own times) the intervals are kept whole.
+    let Ok(dt) = crate::detect::sample_period(t) else {
+        return intervals.iter().map(|iv| vec![iv.start..iv.end]).collect();
     };
     let w = ((0.1 / dt).round() as usize).clamp(3, 1000);
     let limit = 5.0 * sigma.norm() / (w as f64).sqrt();
     intervals
         .iter()
         .map(|iv| {
-            let whole = std::iter::once(iv.start..iv.end).collect::<Vec<_>>();
+            let whole = vec![iv.start..iv.end];
             let n = iv.end - iv.start;
             // (A NaN or zero noise level: nothing to compare with.)
             if n < w || limit.is_nan() || limit <= 0.0 {

@@ -201,27 +201,8 @@ pub fn export_with_gyro(
     gravity: f64,
     units: &str,
 ) -> Result<Exported, Error> {
-    if format == Format::ImuTkGyro {
-        let Some(gyro) = gyro else {
-            return Err(Error::NothingToExport {
-                format: format.name().to_string(),
-                reason: "the calibration has no gyroscope (calibrate --log a log with gyroscope columns)".into(),
-            });
-        };
-        let k_inv = gyro
-            .matrix
-            .try_inverse()
-            .ok_or_else(|| Error::NothingToExport {
-                format: format.name().to_string(),
-                reason: "the gyroscope's K_g is singular".into(),
-            })?;
-        return Ok(Exported {
-            text: imu_tk_text(&k_inv, &gyro.bias),
-            lost: None,
-        });
-    }
-    let mut out = export_accel(model, gyro, format, gravity, units)?;
-    let holds_gyro = format == Format::Imucal
+    let mut out = export_text(model, gyro, format, gravity, units)?;
+    let holds_gyro = matches!(format, Format::Imucal | Format::ImuTkGyro)
         || (matches!(format, Format::CHeader | Format::Rust) && gyro_inverse(gyro).is_some());
     if gyro.is_some() && !holds_gyro {
         let what = format!(
@@ -242,7 +223,9 @@ fn gyro_inverse(gyro: Option<&GyroPart>) -> Option<(Vector3<f64>, Matrix3<f64>)>
     gyro.and_then(|g| Some((g.bias, g.matrix.try_inverse()?)))
 }
 
-fn export_accel(
+/// The file of `format`: the accelerometer, with the gyroscope where the format has a
+/// place for it (imucal, C header, Rust), or the gyroscope alone (imu-tk-gyro).
+fn export_text(
     model: &ErrorModel,
     gyro: Option<&GyroPart>,
     format: Format,
@@ -253,11 +236,25 @@ fn export_accel(
     let b = model.bias();
     let k_inv = model.inverse();
     Ok(match format {
-        // (The gyroscope's file is written by `export_with_gyro` before this.)
-        Format::ImuTk | Format::ImuTkGyro => Exported {
+        Format::ImuTk => Exported {
             text: imu_tk_text(&(k_inv * g), b),
             lost: None,
         },
+        Format::ImuTkGyro => {
+            let (b_g, k_g_inv) = gyro_inverse(gyro).ok_or_else(|| Error::NothingToExport {
+                format: format.name().to_string(),
+                reason: if gyro.is_none() {
+                    "the calibration has no gyroscope (calibrate --log a log with gyroscope columns)"
+                } else {
+                    "the gyroscope's K_g is singular"
+                }
+                .into(),
+            })?;
+            Exported {
+                text: imu_tk_text(&k_g_inv, &b_g),
+                lost: None,
+            }
+        }
         Format::Imucal => Exported {
             text: imucal_json(model.matrix(), b, g, units, gyro),
             lost: None,

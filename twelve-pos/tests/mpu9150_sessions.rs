@@ -97,8 +97,8 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
 /// Short sessions, where a 6-or-9 choice is hardest: the first 12, 14 and 16 poses of
 /// each log (5-fold training sets of 9-13 poses). Against the better of the plain fits,
 /// chosen after the fact for each session, the automatic choice is on average (geometric
-/// mean) no worse, and never more than twice as bad. Measured: geometric mean 0.96, worst
-/// 1.62 (imu1, 14 poses); before prior candidates were allowed on 7-8 poses and the
+/// mean) no worse, and never more than twice as bad. Measured: geometric mean 0.95, worst
+/// 1.64 (imu1, 14 poses); before prior candidates were allowed on 7-8 poses and the
 /// candidates' evidence shared one noise model, 1.12 and 6.09 (imu2, 12 poses).
 #[test]
 fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
