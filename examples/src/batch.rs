@@ -158,7 +158,7 @@ fn calibrate_unit(
     let (cal, file, _) = crate::calibrate::calibrate_file(args, &p, is_static(path), table, &quiet)
         .map_err(|e| e.to_string())?;
     let mut file = file;
-    file.extra.insert("unit".into(), name.into());
+    file.provenance.unit = Some(name.into());
     let json = format!("{out_dir}/{name}.json");
     twelve_pos::io::write_calibration_json(&json, &file).map_err(|e| e.to_string())?;
     Ok(cal)

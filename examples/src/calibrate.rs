@@ -3,6 +3,7 @@
 
 use std::{
     cell::RefCell,
+    collections::BTreeMap,
     io::{IsTerminal, Write},
     time::{Duration, Instant},
 };
@@ -14,7 +15,7 @@ use clap::{Parser, ValueEnum};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
-    Calibration, Level, PositionTable,
+    Calibration, CrossValidated, IntervalRecord, Level, PositionTable,
     detect::Detector,
     io, levels_with_progress,
     prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
@@ -492,12 +493,8 @@ pub(crate) fn calibrate_file(
             prefilter.name(),
             Recording::Intervals(intervals),
         );
-        if let Some(cv) = cv {
-            file.extra.insert("cross_validation".into(), cv);
-        }
-        if let Some(gyro) = gyro {
-            file.extra.insert("gyro".into(), gyro);
-        }
+        file.provenance.cross_validation = cv;
+        file.provenance.gyro = gyro;
         return Ok((cal, file, report));
     }
     // Orientation-free without --positions: every position number present is one
@@ -749,10 +746,10 @@ fn human(d: Duration) -> String {
 /// the report SVG when asked for, and the gyroscope's calibration (JSON) when the log has one.
 type LogResult = (
     Calibration,
-    Vec<serde_json::Value>,
-    Option<serde_json::Value>,
+    Vec<IntervalRecord>,
+    Option<BTreeMap<String, CrossValidated>>,
     Option<String>,
-    Option<serde_json::Value>,
+    Option<twelve_pos::gyro::GyroRecord>,
 );
 
 /// Calibrates from a continuous log: detects the still intervals, reduces and solves
@@ -819,7 +816,7 @@ fn from_log(
     let intervals = found
         .iter()
         .zip(&lv)
-        .map(|(iv, l)| interval_json(iv, l))
+        .map(|(iv, l)| IntervalRecord::new(iv, l))
         .collect();
     let cv = match args.cross_validate {
         Some(k) => Some(cross_validation(solver, &lv, k, report)?),
@@ -836,7 +833,7 @@ fn cross_validation(
     lv: &[Level],
     folds: usize,
     report: &Streams,
-) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
+) -> Result<BTreeMap<String, CrossValidated>, Box<dyn std::error::Error>> {
     let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
     let scale = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Scale));
     let candidates: [(&str, &dyn Solver); 3] =
@@ -856,7 +853,7 @@ fn cross_validation(
     report.say(&format!(
         "cross-validation, {folds} folds{lowered} (poses i mod {folds} held out, pose 1 kept): held-out norm error, mg"
     ));
-    let mut json = serde_json::Map::new();
+    let mut scores = BTreeMap::new();
     for (name, s) in candidates {
         match twelve_pos::validate::cross_validate(s, lv, folds) {
             Ok(cv) => {
@@ -864,26 +861,16 @@ fn cross_validation(
                     .z_rms
                     .map_or(String::new(), |z| format!(", rms of error / stated {z:.2}"));
                 report.say(&format!("  {name:6}: rms {:.3} mg{z}", cv.rms_mg));
-                json.insert(name.into(), serde_json::to_value(&cv)?);
+                scores.insert(name.into(), CrossValidated::Scored(cv));
             }
             Err(e) => {
                 report.say(&format!("  {name:6}: not scored: {e}"));
-                json.insert(name.into(), serde_json::json!({ "error": e.to_string() }));
+                let error = e.to_string();
+                scores.insert(name.into(), CrossValidated::Failed { error });
             }
         }
     }
-    Ok(serde_json::Value::Object(json))
-}
-
-/// One detected interval in the JSON: times (s), sample count and the level it gave.
-pub(crate) fn interval_json(
-    iv: &twelve_pos::detect::StillInterval,
-    level: &Level,
-) -> serde_json::Value {
-    serde_json::json!({
-        "t_start": iv.t_start, "t_end": iv.t_end, "samples": iv.end - iv.start,
-        "mean": [level.mean.x, level.mean.y, level.mean.z],
-    })
+    Ok(scores)
 }
 
 /// The noise model of `--noise`, if given.
@@ -925,11 +912,12 @@ pub(crate) fn json_file(
     recording: Recording,
 ) -> twelve_pos::CalibrationFile {
     let mut file = cal.to_file();
-    file.extra.insert("prefilter".into(), prefilter.into());
+    let p = &mut file.provenance;
+    p.prefilter = Some(prefilter.into());
     // Only a forced result gets here implausible: the file says so.
-    if let Err(e) = twelve_pos::solver::check_plausible(cal) {
-        file.extra.insert("forced".into(), e.to_string().into());
-    }
+    p.forced = twelve_pos::solver::check_plausible(cal)
+        .err()
+        .map(|e| e.to_string());
     let simulated =
         args.input.is_none() && args.log.is_none() && args.live.is_none() && args.batch.is_none();
     let units = match (&args.units, simulated) {
@@ -937,15 +925,10 @@ pub(crate) fn json_file(
         (None, true) => "m/s^2 (simulated)".into(),
         (None, false) => "sensor units".into(),
     };
-    file.extra.insert("units".into(), units.into());
+    p.units = Some(units);
     match recording {
-        Recording::Positions(name) => {
-            file.extra.insert("positions".into(), name.into());
-        }
-        Recording::Intervals(iv) => {
-            file.extra
-                .insert("intervals".into(), serde_json::Value::Array(iv));
-        }
+        Recording::Positions(name) => p.positions = Some(name.into()),
+        Recording::Intervals(iv) => p.intervals = Some(iv),
     }
     file
 }
@@ -955,8 +938,8 @@ pub(crate) fn json_file(
 pub(crate) enum Recording<'a> {
     /// The name of the position table, or [`NO_TABLE`].
     Positions(&'a str),
-    /// Each still interval as JSON ([`interval_json`]).
-    Intervals(Vec<serde_json::Value>),
+    /// Each still interval.
+    Intervals(Vec<IntervalRecord>),
 }
 
 /// The log format configured from the command line.

@@ -59,34 +59,13 @@ pub fn write_target(
         return Ok(None);
     };
     let model = file.model()?;
-    let units = file
-        .extra
-        .get("units")
-        .and_then(|u| u.as_str())
-        .unwrap_or("sensor units");
+    let units = file.provenance.units.as_deref().unwrap_or("sensor units");
     let g = gravity.unwrap_or(format.default_gravity());
     // The gyroscope of `calibrate --log` with gyroscope columns, when the file has one.
-    let gyro = file.extra.get("gyro").and_then(|v| {
-        let num = |x: &serde_json::Value| x.as_f64();
-        let bias: Vec<f64> = v["bias"]
-            .as_array()?
-            .iter()
-            .map(num)
-            .collect::<Option<_>>()?;
-        let rows: Vec<Vec<f64>> = v["matrix"]
-            .as_array()?
-            .iter()
-            .map(|r| r.as_array()?.iter().map(num).collect::<Option<Vec<f64>>>())
-            .collect::<Option<_>>()?;
-        let (b, m) = (bias.as_slice(), rows.as_slice());
-        if b.len() != 3 || m.len() != 3 || m.iter().any(|r| r.len() != 3) {
-            return None;
-        }
-        Some(interop::GyroPart {
-            bias: nalgebra::Vector3::new(b[0], b[1], b[2]),
-            matrix: nalgebra::Matrix3::from_fn(|i, j| m[i][j]),
-        })
-    });
+    let gyro = match &file.provenance.gyro {
+        Some(r) => Some(r.part().map_err(|e| format!("gyro: {e}"))?),
+        None => None,
+    };
     let out = interop::export_with_gyro(&model, gyro.as_ref(), format, g, units)
         .map_err(|e| format!("{}={}: {e}", format.name(), target.path))?;
     if target.path == "-" {
@@ -121,10 +100,7 @@ pub fn read_target(
     let model = interop::import(&text, &source.path, format, g)?;
     let mut file = twelve_pos::Calibration::bare(model, "imported").to_file();
     file.model().map_err(|e| format!("{}: {e}", source.path))?;
-    file.extra.insert(
-        "imported_from".into(),
-        format!("{} {}", format.name(), source.path).into(),
-    );
+    file.provenance.imported_from = Some(format!("{} {}", format.name(), source.path));
     Ok(file)
 }
 

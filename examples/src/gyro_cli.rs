@@ -1,8 +1,7 @@
 //! `calibrate --log` with gyroscope columns: the gyroscope calibrated from the same log
 //! after the accelerometer ([`twelve_pos::gyro`]), printed and put in the JSON as `gyro`.
 
-use nalgebra::{Matrix3, Vector3};
-use serde_json::json;
+use nalgebra::Vector3;
 use twelve_pos::{Calibration, detect::StillInterval, gyro, io};
 
 use crate::calibrate::{Args, Streams};
@@ -36,14 +35,6 @@ impl GyroUnit {
             GyroUnit::DegS => "deg/s",
         }
     }
-}
-
-fn rows(m: &Matrix3<f64>) -> Vec<[f64; 3]> {
-    (0..3).map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]]).collect()
-}
-
-fn v3(v: &Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
 }
 
 /// The gyroscope columns' samples, when named (`--gyro-columns`) or found by their usual
@@ -86,7 +77,7 @@ fn read_rates(args: &Args, path: &str, n: usize) -> Result<Option<Vec<Vector3<f6
 }
 
 /// Calibrates the gyroscope of the log at `path` when it has gyroscope columns; prints
-/// the result and returns the JSON `gyro` object.
+/// the result and returns the file's `gyro` record.
 ///
 /// # Errors
 /// Named gyroscope columns that cannot be read, or a sample count that differs from the
@@ -99,7 +90,7 @@ pub fn calibrate(
     intervals: &[StillInterval],
     cal: &Calibration,
     streams: &Streams,
-) -> Result<Option<serde_json::Value>, Box<dyn std::error::Error>> {
+) -> Result<Option<gyro::GyroRecord>, Box<dyn std::error::Error>> {
     let Some(rates) = read_rates(args, path, t.len())? else {
         return Ok(None);
     };
@@ -130,33 +121,12 @@ pub fn calibrate(
         g.matrix_std = g.matrix_std.zip_map(a, |f, a| f.hypot(a));
     }
     print(&g, held, unit, streams);
-    let d = g.decompose();
-    Ok(Some(json!({
-        "weak": g.weak,
-        "decomposition": {
-            "convention": "K_g = S T R: S scale (units per rad/s), T unit lower-triangular non-orthogonality, R rotation from the accelerometer frame (rotation vector, deg)",
-            "scale": v3(&d.scale),
-            "non_orthogonality": v3(&d.non_orthogonality),
-            "rotation_deg": v3(&d.rotation_deg),
-        },
-        "model": "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)",
-        "units": unit.name(),
-        "bias": v3(&g.bias),
-        "bias_std": v3(&g.bias_std),
-        "matrix": rows(&g.matrix),
-        "matrix_std": rows(&g.matrix_std),
-        "matrix_std_from_accel": from_accel.as_ref().map(rows),
-        "rms_deg": g.rms_deg,
-        "nominal_rms_deg": g.nominal_rms_deg,
-        "held_out_rms_deg": held,
-        "turned_deg": v3(&g.turned_deg),
-        "moves": g.moves.iter().map(|m| json!({
-            "from_pose": m.from + 1,
-            "angle_deg": m.angle_deg,
-            "nominal_deg": m.before_deg,
-            "fitted_deg": m.after_deg,
-        })).collect::<Vec<_>>(),
-    })))
+    Ok(Some(gyro::GyroRecord::new(
+        &g,
+        unit.name(),
+        held,
+        from_accel.as_ref(),
+    )))
 }
 
 /// The gyroscope's part of the printed result: bias, `K_g`, the moves' residuals, the

@@ -345,11 +345,11 @@ fn finish(
     let intervals = session
         .poses()
         .iter()
-        .map(|iv| crate::calibrate::interval_json(iv, &iv.level))
+        .map(|iv| twelve_pos::IntervalRecord::new(iv, &iv.level))
         .collect();
     let recording = crate::calibrate::Recording::Intervals(intervals);
     let mut file = crate::calibrate::json_file(args, &cal, "mean", recording);
-    file.extra.insert("stop".into(), stop.to_string().into());
+    file.provenance.stop = Some(stop.to_string());
     if let Some(out) = &args.output {
         if out == "-" {
             streams.write_json(&file)?;

@@ -172,7 +172,7 @@ fn plausible(path: &Path) -> Result<(), String> {
     if (0..3).any(|i| k[(i, i)].is_nan() || k[(i, i)] <= 0.0) {
         return Err(format!("written K has a diagonal <= 0: {k}"));
     }
-    if file.extra.get("forced").is_some() {
+    if file.provenance.forced.is_some() {
         return Err("forced without --force".into());
     }
     Ok(())

@@ -114,7 +114,7 @@ fn continuous_log_through_the_program() {
     run_with(&["--log", &log, "--output", &out]).unwrap();
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
     assert_eq!(file.method, "orientation-free");
-    assert_eq!(file.extra["intervals"].as_array().unwrap().len(), 20);
+    assert_eq!(file.provenance.intervals.as_ref().unwrap().len(), 20);
     let b = file.model().unwrap();
     assert!(
         (b.bias() - truth.bias()).abs().max() < 2e-4,
@@ -465,7 +465,7 @@ fn a_batch_of_200_units_names_each_failure() {
     }
     // A good unit's JSON is a calibration file with its name.
     let good = twelve_pos::io::read_calibration_json(out.join("unit-000.json")).unwrap();
-    assert_eq!(good.extra["unit"], "unit-000");
+    assert_eq!(good.provenance.unit.as_deref(), Some("unit-000"));
     // A batch without --output-dir, or of an empty directory, is refused up front.
     let err = run_with(&["--batch", input.to_str().unwrap()]).unwrap_err();
     assert!(err.contains("--output-dir"), "{err}");
@@ -614,7 +614,7 @@ fn allan_then_calibrate_with_the_noise_model() {
     ])
     .unwrap();
     let own = twelve_pos::io::read_calibration_json(p("moving_own.json")).unwrap();
-    assert!(own.extra["intervals"].as_array().unwrap().len() >= 8);
+    assert!(own.provenance.intervals.as_ref().unwrap().len() >= 8);
     run_with(&[
         "--log",
         &p("moving.csv"),
@@ -628,7 +628,7 @@ fn allan_then_calibrate_with_the_noise_model() {
     ])
     .unwrap();
     let file = twelve_pos::io::read_calibration_json(p("moving.json")).unwrap();
-    assert!(file.extra["intervals"].as_array().unwrap().len() >= 8);
+    assert!(file.provenance.intervals.as_ref().unwrap().len() >= 8);
     // A noise model of another sensor or unit (counts against a log in g) is refused.
     examples::write_log_csv(&p("in_g.csv"), 10, 2).unwrap();
     let err = run_with(&[
@@ -723,8 +723,9 @@ fn implausible_results_and_bad_outputs_are_refused_before_anything_is_written() 
     run_with(&[&args[..], &["--output", &forced, "--force"]].concat()).unwrap();
     let file = twelve_pos::io::read_calibration_json(&forced).unwrap();
     assert!(
-        file.extra["forced"]
-            .as_str()
+        file.provenance
+            .forced
+            .as_deref()
             .unwrap()
             .contains("implausible")
     );
@@ -845,11 +846,11 @@ fn the_library_call_is_the_program() {
     let file = lib.calibration.to_file();
     assert_eq!(file.bias, cli.bias);
     assert_eq!(file.matrix, cli.matrix);
-    let intervals = cli.extra["intervals"].as_array().unwrap();
+    let intervals = cli.provenance.intervals.as_ref().unwrap();
     assert_eq!(intervals.len(), lib.intervals.len());
     for (j, iv) in intervals.iter().zip(&lib.intervals) {
-        assert_eq!(j["t_start"].as_f64().unwrap(), iv.t_start);
-        assert_eq!(j["samples"].as_u64().unwrap() as usize, iv.end - iv.start);
+        assert_eq!(j.t_start, iv.t_start);
+        assert_eq!(j.samples, iv.end - iv.start);
     }
     // The intervals and levels serialise and read back unchanged.
     let text = serde_json::to_string(&lib.intervals).unwrap();

@@ -61,7 +61,7 @@ fn spawn_live(out: &str, extra: &[&str]) -> std::process::Child {
 fn same(a: &twelve_pos::CalibrationFile, b: &twelve_pos::CalibrationFile) {
     assert_eq!(a.bias, b.bias, "bias to the last digit");
     assert_eq!(a.matrix, b.matrix, "matrix to the last digit");
-    assert_eq!(a.extra["intervals"], b.extra["intervals"]);
+    assert_eq!(a.provenance.intervals, b.provenance.intervals);
 }
 
 #[test]
@@ -93,7 +93,7 @@ fn a_paced_pipe_gives_the_log_result_to_the_last_digit() {
     assert!(err.contains("pose 12:"), "{err}");
     let live = twelve_pos::io::read_calibration_json(&out).unwrap();
     same(&reference, &live);
-    assert_eq!(live.extra["stop"], "end of input");
+    assert_eq!(live.provenance.stop.as_deref(), Some("end of input"));
 }
 
 #[test]
@@ -157,8 +157,11 @@ fn ctrl_c_ends_the_session_with_what_was_captured() {
     drop(feeder);
     assert!(status.success(), "{seen:?}");
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
-    assert_eq!(file.extra["stop"], "interrupted (Ctrl-C)");
-    assert!(file.extra["intervals"].as_array().unwrap().len() >= 8);
+    assert_eq!(
+        file.provenance.stop.as_deref(),
+        Some("interrupted (Ctrl-C)")
+    );
+    assert!(file.provenance.intervals.as_ref().unwrap().len() >= 8);
     assert!(!std::path::Path::new(&format!("{out}.partial")).exists());
 }
 
@@ -224,12 +227,13 @@ fn a_gap_in_the_stream_ends_the_session_keeping_the_captured_poses() {
     assert!(err.contains("a gap at t ="), "{err}");
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
     assert!(
-        file.extra["stop"]
-            .as_str()
+        file.provenance
+            .stop
+            .as_deref()
             .unwrap()
             .starts_with("stopped: unusable log: a gap")
     );
-    let poses = file.extra["intervals"].as_array().unwrap().len();
+    let poses = file.provenance.intervals.as_ref().unwrap().len();
     assert!((10..20).contains(&poses), "{poses} poses kept");
 }
 
@@ -271,9 +275,9 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
     let (file, err) = live(&dirty, "bytes.json");
     assert!(err.contains("2 lost samples filled"), "{err}");
     // A live session's units are the sensor's (they read "m/s^2 (simulated)" before).
-    assert_eq!(file.extra["units"], "sensor units");
-    assert_eq!(file.extra["stop"], clean.extra["stop"]);
-    let poses = |f: &twelve_pos::CalibrationFile| f.extra["intervals"].as_array().unwrap().len();
+    assert_eq!(file.provenance.units.as_deref(), Some("sensor units"));
+    assert_eq!(file.provenance.stop, clean.provenance.stop);
+    let poses = |f: &twelve_pos::CalibrationFile| f.provenance.intervals.as_ref().unwrap().len();
     assert!(poses(&clean) >= 10, "{}", poses(&clean));
     assert_eq!(poses(&file), poses(&clean), "every pose kept");
 }

@@ -90,7 +90,9 @@ mod setting;
 pub mod solver;
 pub mod validate;
 
-pub use calibration::{Calibration, CalibrationFile, GroupEstimate};
+pub use calibration::{
+    Calibration, CalibrationFile, CrossValidated, GroupEstimate, IntervalRecord, Provenance,
+};
 pub use error::Error;
 pub use level::{Level, levels, levels_with_progress};
 pub use position::PositionTable;
