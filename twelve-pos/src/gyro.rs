@@ -993,7 +993,7 @@ impl GyroRecord {
             });
         }
         let peak = matrix.abs().max();
-        if !(matrix.determinant().abs() > (peak * 1e-9).powi(3)) {
+        if matrix.determinant().abs() <= (peak * 1e-9).powi(3) {
             return Err(Error::Implausible {
                 reason: "the gyroscope's matrix K_g is singular: it cannot correct rates".into(),
             });
