@@ -18,7 +18,10 @@ pub enum Unit {
 
 /// Correct raw accelerometer samples with a calibration JSON from `calibrate`: the output
 /// is the specific force f = K^-1 (A - b) in g (an upward axis reads +1 g) or m/s^2,
-/// with roll and pitch in degrees.
+/// with roll and pitch in degrees. When the calibration has a gyroscope (`calibrate --log`
+/// with gyroscope columns) and the log has gyroscope columns, their angular rate
+/// w = K_g^-1 (G - b_g) is added as wx,wy,wz in rad/s, in the calibrated accelerometer's
+/// frame.
 #[derive(Debug, Parser)]
 #[command(name = "apply", version, allow_negative_numbers = true)]
 pub struct Args {
@@ -45,6 +48,9 @@ pub struct Args {
     /// How a log input is laid out.
     #[command(flatten)]
     pub layout: crate::log_args::LogArgs,
+    /// The log's gyroscope columns, corrected with the calibration's gyroscope.
+    #[command(flatten)]
+    pub gyro: crate::log_args::GyroArgs,
 }
 
 /// Corrects the input described by `a`; the CSV goes to `--output` or to `stdout`.
@@ -55,7 +61,8 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
     if let Some(out) = &a.output {
         crate::outputs::check(&[("--output", out)], &[&a.input, &a.calibration], &[])?;
     }
-    let model = io::read_calibration_json(&a.calibration)?
+    let file = io::read_calibration_json(&a.calibration)?;
+    let model = file
         .model()
         .map_err(|e| format!("{}: {e}", a.calibration))?;
     let g = match a.latitude_deg {
@@ -72,12 +79,14 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
         Unit::Mps2 => g,
     };
     let (first, keys, samples) = read_samples(&a.input, &a.layout)?;
-    let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg\n");
-    for (k, a_raw) in keys.iter().zip(&samples) {
+    let rates = rates(a, &file, first == "t", samples.len())?;
+    let gyro_header = if rates.is_some() { ",wx,wy,wz" } else { "" };
+    let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg{gyro_header}\n");
+    for (i, (k, a_raw)) in keys.iter().zip(&samples).enumerate() {
         let f = model.correct(a_raw);
         let att = Attitude::from_specific_force(&f);
         let v = f * scale;
-        writeln!(
+        write!(
             out,
             "{k},{:.6},{:.6},{:.6},{:.4},{:.4}",
             v.x,
@@ -86,6 +95,11 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
             att.roll.to_degrees(),
             att.pitch.to_degrees()
         )?;
+        if let Some((inverse, bias, g)) = &rates {
+            let w = inverse * (g[i] - bias);
+            write!(out, ",{:.7},{:.7},{:.7}", w.x, w.y, w.z)?;
+        }
+        out.push('\n');
     }
     match &a.output {
         Some(path) => twelve_pos::io::write_file(path, out)?,
@@ -100,6 +114,66 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
     }
     Ok(())
 }
+
+/// The log's angular rates to correct: `K_g^-1`, `b_g` and the raw gyroscope samples, when
+/// the calibration has a gyroscope and the log gyroscope columns; `None` otherwise.
+///
+/// # Errors
+/// `--gyro-columns` named for static samples or for a calibration without a gyroscope, a
+/// `--gyro-unit` other than the calibration's, a gyroscope record that cannot correct, and
+/// the column errors of [`GyroArgs::read_rates`](crate::log_args::GyroArgs::read_rates).
+fn rates(
+    a: &Args,
+    file: &twelve_pos::CalibrationFile,
+    is_log: bool,
+    n: usize,
+) -> Result<Option<Rates>, Box<dyn std::error::Error>> {
+    let named = a.gyro.gyro_columns.is_some();
+    let Some(record) = &file.provenance.gyro else {
+        if named {
+            return Err(format!("--gyro-columns: {} has no gyroscope calibration (calibrate --log with gyroscope columns makes one)", a.calibration).into());
+        }
+        return Ok(None);
+    };
+    if !is_log {
+        if named {
+            return Err(format!(
+                "--gyro-columns: {} holds static samples, not a log with gyroscope columns",
+                a.input
+            )
+            .into());
+        }
+        return Ok(None);
+    }
+    if let Some(u) = a.gyro.gyro_unit
+        && u.name() != record.units
+    {
+        return Err(format!(
+            "--gyro-unit {}: the gyroscope of {} was calibrated in {}; its matrix converts that unit",
+            u.name(),
+            a.calibration,
+            record.units
+        )
+        .into());
+    }
+    let part = record
+        .part()
+        .map_err(|e| format!("{}: gyro: {e}", a.calibration))?;
+    let Some(inverse) = part.matrix.try_inverse() else {
+        return Err(format!("{}: gyro: K_g is singular", a.calibration).into());
+    };
+    let Some(g) = a.gyro.read_rates(&a.layout, &a.input, n)? else {
+        return Ok(None);
+    };
+    Ok(Some((inverse, part.bias, g)))
+}
+
+/// `K_g^-1`, `b_g` and the raw gyroscope samples.
+type Rates = (
+    nalgebra::Matrix3<f64>,
+    nalgebra::Vector3<f64>,
+    Vec<nalgebra::Vector3<f64>>,
+);
 
 /// The input's first column name, the key per sample and the samples: static files keep
 /// their position numbers, logs their times (s).

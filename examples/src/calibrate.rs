@@ -113,17 +113,8 @@ pub struct Args {
     /// (`cross_validation`). K (>= 2) defaults to 5; more folds than poses is leave-one-out.
     #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K", value_parser = crate::numbers::folds)]
     pub cross_validate: Option<usize>,
-    /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
-    /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, whichever
-    /// the file has]. The gyroscope is then calibrated from the same log (JSON `gyro`).
-    #[arg(long, value_delimiter = ',')]
-    pub gyro_columns: Option<Vec<String>>,
-    /// Log: the gyroscope's unit [default: rad/s].
-    #[arg(long, value_enum)]
-    pub gyro_unit: Option<crate::gyro_cli::GyroUnit>,
-    /// Log: do not calibrate the gyroscope even when the log has gyroscope columns.
-    #[arg(long, conflicts_with = "gyro_columns")]
-    pub no_gyro: bool,
+    #[command(flatten)]
+    pub gyro: crate::log_args::GyroArgs,
     /// Orientation-free model [default: auto].
     #[arg(long, value_enum)]
     pub model: Option<ModelArg>,
@@ -356,7 +347,7 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
     if exports
         .iter()
         .any(|t| t.format == Some(twelve_pos::interop::Format::ImuTkGyro))
-        && (args.log.is_none() || args.no_gyro)
+        && (args.log.is_none() || args.gyro.no_gyro)
     {
         return Err(
             "--export imu-tk-gyro writes the gyroscope: only --log with gyroscope columns (and without --no-gyro) calibrates one"

@@ -2,12 +2,9 @@
 //! after the accelerometer ([`twelve_pos::gyro`]), printed and put in the JSON as `gyro`.
 
 use nalgebra::Vector3;
-use twelve_pos::{Calibration, detect::StillInterval, gyro, io};
+use twelve_pos::{Calibration, detect::StillInterval, gyro};
 
 use crate::calibrate::{Args, Streams};
-
-/// Gyroscope columns tried when none are named: the first set the file has.
-const DEFAULT_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
 
 /// The gyroscope's unit: its nominal scale, sensor units per rad/s (the fit's start).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
@@ -29,51 +26,13 @@ impl GyroUnit {
         }
     }
 
-    fn name(self) -> &'static str {
+    /// The unit's name, as the JSON records it (`"rad/s"`, `"deg/s"`).
+    pub fn name(self) -> &'static str {
         match self {
             GyroUnit::RadS => "rad/s",
             GyroUnit::DegS => "deg/s",
         }
     }
-}
-
-/// The gyroscope columns' samples, when named (`--gyro-columns`) or found by their usual
-/// names; `None` without gyroscope columns or with `--no-gyro`.
-///
-/// # Errors
-/// Named columns that cannot be read, or a sample count that differs from the
-/// accelerometer's.
-fn read_rates(args: &Args, path: &str, n: usize) -> Result<Option<Vec<Vector3<f64>>>, String> {
-    if args.no_gyro {
-        return Ok(None);
-    }
-    let fmt = crate::calibrate::log_format(args).map_err(|e| e.to_string())?;
-    let rates = match &args.gyro_columns {
-        Some(cols) => {
-            let [a, b, c] = cols.as_slice() else {
-                return Err(format!(
-                    "--gyro-columns: give three columns, got {}",
-                    cols.len()
-                ));
-            };
-            let names = [a.as_str(), b.as_str(), c.as_str()];
-            Some(
-                io::read_log(path, &fmt.with_columns(names))
-                    .map_err(|e| format!("--gyro-columns: {e}"))?,
-            )
-        }
-        None => DEFAULT_COLUMNS
-            .iter()
-            .find_map(|names| io::read_log(path, &fmt.clone().with_columns(*names)).ok()),
-    };
-    let Some(rates) = rates else { return Ok(None) };
-    if rates.samples.len() != n {
-        return Err(format!(
-            "{path}: {} gyroscope samples for {n} accelerometer samples",
-            rates.samples.len()
-        ));
-    }
-    Ok(Some(rates.samples))
 }
 
 /// Calibrates the gyroscope of the log at `path` when it has gyroscope columns; prints
@@ -91,10 +50,10 @@ pub fn calibrate(
     cal: &Calibration,
     streams: &Streams,
 ) -> Result<Option<gyro::GyroRecord>, Box<dyn std::error::Error>> {
-    let Some(rates) = read_rates(args, path, t.len())? else {
+    let Some(rates) = args.gyro.read_rates(&args.layout, path, t.len())? else {
         return Ok(None);
     };
-    let unit = args.gyro_unit.unwrap_or_default();
+    let unit = args.gyro.gyro_unit.unwrap_or_default();
     let correct = |a: &Vector3<f64>| cal.model.correct(a);
     let fitted = gyro::calibrate(t, &rates, intervals, correct, unit.per_rad_s()).map(|g| {
         let held = gyro::cross_validate(t, &rates, intervals, correct, unit.per_rad_s(), 5)

@@ -78,3 +78,69 @@ impl LogArgs {
         Ok(f)
     }
 }
+
+/// The gyroscope columns of a log: which they are, their unit, or none.
+#[derive(Debug, Clone, Default, Args)]
+pub struct GyroArgs {
+    /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
+    /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, whichever
+    /// the file has]. The gyroscope is then calibrated from the same log (JSON `gyro`).
+    #[arg(long, value_delimiter = ',')]
+    pub gyro_columns: Option<Vec<String>>,
+    /// Log: the gyroscope's unit [default: rad/s].
+    #[arg(long, value_enum)]
+    pub gyro_unit: Option<crate::gyro_cli::GyroUnit>,
+    /// Log: do not calibrate the gyroscope even when the log has gyroscope columns.
+    #[arg(long, conflicts_with = "gyro_columns")]
+    pub no_gyro: bool,
+}
+
+/// Gyroscope columns tried when none are named: the first set the file has.
+const DEFAULT_GYRO_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
+
+impl GyroArgs {
+    /// The gyroscope columns' samples of the log at `path` (laid out as `layout` says),
+    /// when named (`--gyro-columns`) or found by their usual names; `None` without
+    /// gyroscope columns or with `--no-gyro`.
+    ///
+    /// # Errors
+    /// Named columns that cannot be read, or a sample count other than `n` (the
+    /// accelerometer's).
+    pub fn read_rates(
+        &self,
+        layout: &LogArgs,
+        path: &str,
+        n: usize,
+    ) -> Result<Option<Vec<nalgebra::Vector3<f64>>>, String> {
+        if self.no_gyro {
+            return Ok(None);
+        }
+        let fmt = layout.format().map_err(|e| e.to_string())?;
+        let rates = match &self.gyro_columns {
+            Some(cols) => {
+                let [a, b, c] = cols.as_slice() else {
+                    return Err(format!(
+                        "--gyro-columns: give three columns, got {}",
+                        cols.len()
+                    ));
+                };
+                let names = [a.as_str(), b.as_str(), c.as_str()];
+                Some(
+                    io::read_log(path, &fmt.with_columns(names))
+                        .map_err(|e| format!("--gyro-columns: {e}"))?,
+                )
+            }
+            None => DEFAULT_GYRO_COLUMNS
+                .iter()
+                .find_map(|names| io::read_log(path, &fmt.clone().with_columns(*names)).ok()),
+        };
+        let Some(rates) = rates else { return Ok(None) };
+        if rates.samples.len() != n {
+            return Err(format!(
+                "{path}: {} gyroscope samples for {n} accelerometer samples",
+                rates.samples.len()
+            ));
+        }
+        Ok(Some(rates.samples))
+    }
+}

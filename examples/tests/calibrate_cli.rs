@@ -966,3 +966,100 @@ fn mpu9150(name: &str) -> String {
         env!("CARGO_MANIFEST_DIR")
     )
 }
+
+/// `apply` with the calibration of the same real log corrects the gyroscope columns too:
+/// integrated over each move, its rates (rad/s) carry the first pose's gravity direction
+/// onto the next pose's within 1.1x the fit's own residual (measured: 0.1774 against
+/// 0.1772 deg), where the raw rates miss by 3.0 deg; asking for a gyroscope the calibration or the input does
+/// not have is an error, not a silent accelerometer-only file.
+#[test]
+fn apply_corrects_the_gyroscope_of_the_same_log() {
+    let log = &mpu9150("imu0");
+    let json = write("apply_gyro.json", "");
+    let gyro = ["--rate", "100", "--gyro-columns", "4,5,6"];
+    let (r, _, err) = run_captured(&[&["--log", log, "--output", &json], &gyro[..]].concat());
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    let file = twelve_pos::io::read_calibration_json(&json).unwrap();
+    let csv = apply(&[&["--calibration", &json, "--input", log], &gyro[..]].concat()).unwrap();
+    assert!(csv.starts_with("t,fx,fy,fz,roll_deg,pitch_deg,wx,wy,wz\n"));
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let raw: Vec<Vec<f64>> = std::fs::read_to_string(log)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let v3 = |r: &[f64], at: usize| nalgebra::Vector3::new(r[at], r[at + 1], r[at + 2]);
+    // Each pose's gravity direction from the corrected specific force (columns 1-3).
+    let intervals = file.provenance.intervals.as_ref().unwrap();
+    let row = |t: f64| (t * 100.0).round() as usize;
+    let up: Vec<_> = intervals
+        .iter()
+        .map(|iv| {
+            let s: nalgebra::Vector3<f64> = (row(iv.t_start)..row(iv.t_end))
+                .map(|i| v3(&rows[i], 1))
+                .sum();
+            s.normalize()
+        })
+        .collect();
+    // The rotation over each move (body rates, trapezoidal steps), u_next = Q^T u.
+    let miss_deg = |rate: &dyn Fn(usize) -> nalgebra::Vector3<f64>| {
+        let mut sq = 0.0;
+        for k in 0..intervals.len() - 1 {
+            let mut q = nalgebra::UnitQuaternion::identity();
+            for i in row(intervals[k].t_end)..row(intervals[k + 1].t_start) {
+                let w = (rate(i) + rate(i + 1)) * 0.5;
+                q *= nalgebra::UnitQuaternion::from_scaled_axis(w * 0.01);
+            }
+            let carried = q.inverse() * up[k];
+            sq += carried.angle(&up[k + 1]).to_degrees().powi(2);
+        }
+        (sq / (intervals.len() - 1) as f64).sqrt()
+    };
+    let corrected = miss_deg(&|i| v3(&rows[i], 6));
+    let uncorrected = miss_deg(&|i| v3(&raw[i], 3));
+    let fitted = file.provenance.gyro.as_ref().unwrap().rms_deg;
+    assert!(
+        corrected < 1.1 * fitted && corrected < 0.2 * uncorrected,
+        "corrected {corrected} deg, fit {fitted} deg, raw {uncorrected} deg"
+    );
+    // What cannot be corrected is said.
+    let plain = write("apply_plain.json", "");
+    run_with(&["--log", log, "--rate", "100", "--output", &plain, "--quiet"]).unwrap();
+    let e = apply(&[&["--calibration", &plain, "--input", log], &gyro[..]].concat()).unwrap_err();
+    assert!(e.contains("has no gyroscope calibration"), "{e}");
+    let e = apply(
+        &[
+            &[
+                "--calibration",
+                &json,
+                "--input",
+                log,
+                "--gyro-unit",
+                "deg/s",
+            ],
+            &gyro[..],
+        ]
+        .concat(),
+    )
+    .unwrap_err();
+    assert!(e.contains("was calibrated in rad/s"), "{e}");
+    let stat = write("apply_static.csv", "position,ax,ay,az\n1,0,0,9.8\n");
+    let e = apply(&[
+        "--calibration",
+        &json,
+        "--input",
+        &stat,
+        "--gyro-columns",
+        "4,5,6",
+    ])
+    .unwrap_err();
+    assert!(e.contains("static samples"), "{e}");
+    // Without gyroscope columns named, a headerless log has none: the accelerometer only.
+    let accel_only = apply(&["--calibration", &json, "--input", log, "--rate", "100"]).unwrap();
+    assert!(accel_only.starts_with("t,fx,fy,fz,roll_deg,pitch_deg\n"));
+}
