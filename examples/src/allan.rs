@@ -32,6 +32,14 @@ pub struct Args {
     /// the ug/sqrt(Hz) of a --calibration whose corrected mean is not 1 g.
     #[arg(long)]
     pub force: bool,
+    /// The log's gyroscope columns, characterised too (in the unit of --gyro-unit; angle
+    /// random walk in deg/sqrt(h), bias instability in deg/h, rate random walk in
+    /// deg/h/sqrt(h)).
+    #[command(flatten)]
+    pub gyro: crate::log_args::GyroArgs,
+    /// Write the gyroscope's noise model JSON here (in its raw unit).
+    #[arg(long)]
+    pub gyro_output: Option<String>,
 }
 
 /// Still samples (sensor units) and their rate (Hz).
@@ -117,10 +125,14 @@ pub fn table(noise: &NoiseModel) -> String {
 /// # Errors
 /// Reader and analysis errors, naming the file.
 pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
-    let outs: Vec<(&str, &str)> = [("--output", &a.output), ("--plot", &a.plot)]
-        .into_iter()
-        .filter_map(|(o, p)| p.as_deref().map(|p| (o, p)))
-        .collect();
+    let outs: Vec<(&str, &str)> = [
+        ("--output", &a.output),
+        ("--plot", &a.plot),
+        ("--gyro-output", &a.gyro_output),
+    ]
+    .into_iter()
+    .filter_map(|(o, p)| p.as_deref().map(|p| (o, p)))
+    .collect();
     let ins: Vec<&str> = std::iter::once(a.input.as_str())
         .chain(a.calibration.as_deref())
         .collect();
@@ -178,7 +190,88 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
         plot(path, &noise, &a.input)?;
         writeln!(out, "wrote {path}")?;
     }
+    gyro(a, samples.len(), rate, out)
+}
+
+/// The gyroscope columns' noise, when the log has them: the same table in the raw unit,
+/// then per axis the angle random walk, bias instability and rate random walk in the
+/// units gyroscope datasheets state.
+///
+/// # Errors
+/// `--gyro-output` without gyroscope columns; column and analysis errors.
+fn gyro(
+    a: &Args,
+    n: usize,
+    rate: f64,
+    out: &mut dyn std::io::Write,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let text = io::read_text(&a.input)?;
+    let rates = if io::is_static_samples(&text) {
+        None
+    } else {
+        a.gyro.read_rates(&a.layout, &a.input, n)?
+    };
+    let Some(rates) = rates else {
+        if let Some(p) = &a.gyro_output {
+            return Err(format!(
+                "--gyro-output {p}: {} has no gyroscope columns (name them with --gyro-columns)",
+                a.input
+            )
+            .into());
+        }
+        return Ok(());
+    };
+    let unit = a.gyro.gyro_unit.unwrap_or_default();
+    let noise = twelve_pos::noise::characterise_with(&rates, rate, None, !a.force).map_err(
+        |e| match e {
+            e @ twelve_pos::Error::NotStill { .. } => {
+                format!("{}: gyroscope: {e} (or --force)", a.input)
+            }
+            e => format!("{}: gyroscope: {e}", a.input),
+        },
+    )?;
+    writeln!(out, "gyroscope ({}, units below):", unit.name())?;
+    write!(out, "{}", table(&noise))?;
+    write!(out, "{}", gyro_terms(&noise, unit.per_rad_s()))?;
+    if let Some(path) = &a.gyro_output {
+        let text = serde_json::to_string_pretty(&noise)?;
+        twelve_pos::io::write_file(path, text + "\n")?;
+        writeln!(out, "wrote {path}")?;
+    }
     Ok(())
+}
+
+/// A gyroscope's noise terms in datasheet units: angle random walk (deg/sqrt(h), from
+/// N), bias instability (deg/h, from B) and rate random walk (deg/h/sqrt(h), from K);
+/// `per_rad_s` the raw unit's nominal scale (raw units per rad/s).
+pub fn gyro_terms(noise: &NoiseModel, per_rad_s: f64) -> String {
+    use twelve_pos::numbers::significant as sig;
+    let deg_s = |v: f64| (v / per_rad_s).to_degrees();
+    let mut o = String::new();
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        // N in deg/s/sqrt(Hz) = deg/sqrt(s); times sqrt(3600 s/h) = 60.
+        let arw = deg_s(noise.white_noise_density[k]) * 60.0;
+        let arw_se = deg_s(noise.white_noise_density_se[k]) * 60.0;
+        let bi = deg_s(noise.bias_instability[k]) * 3600.0;
+        // K in deg/s/sqrt(s); deg/h/sqrt(h) is 3600 * 60 times that.
+        let rrw = match noise.random_walk[k] {
+            Some(v) => format!("{} deg/h/sqrt(h)", sig(deg_s(v) * 216_000.0, 4)),
+            None => format!(
+                "not resolved, below {} deg/h/sqrt(h)",
+                sig(
+                    deg_s(noise.random_walk_bound[k].unwrap_or(f64::NAN)) * 216_000.0,
+                    3
+                )
+            ),
+        };
+        o.push_str(&format!(
+            "{axis}: angle random walk {} +- {} deg/sqrt(h), bias instability {} deg/h, rate random walk {rrw}\n",
+            sig(arw, 4),
+            sig(arw_se, 2),
+            sig(bi, 4),
+        ));
+    }
+    o
 }
 
 /// The log-log plot: points with their intervals per axis, and every axis's fitted terms

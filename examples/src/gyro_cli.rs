@@ -19,7 +19,8 @@ pub enum GyroUnit {
 }
 
 impl GyroUnit {
-    fn per_rad_s(self) -> f64 {
+    /// Raw units per rad/s (1 for rad/s, 180/pi for deg/s).
+    pub fn per_rad_s(self) -> f64 {
         match self {
             GyroUnit::RadS => 1.0,
             GyroUnit::DegS => 180.0 / std::f64::consts::PI,

@@ -84,13 +84,14 @@ impl LogArgs {
 pub struct GyroArgs {
     /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
     /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, whichever
-    /// the file has]. The gyroscope is then calibrated from the same log (JSON `gyro`).
+    /// the file has]. calibrate calibrates the gyroscope from the same log (JSON `gyro`),
+    /// apply corrects it, allan characterises its noise.
     #[arg(long, value_delimiter = ',')]
     pub gyro_columns: Option<Vec<String>>,
     /// Log: the gyroscope's unit [default: rad/s].
     #[arg(long, value_enum)]
     pub gyro_unit: Option<crate::gyro_cli::GyroUnit>,
-    /// Log: do not calibrate the gyroscope even when the log has gyroscope columns.
+    /// Log: leave the gyroscope out even when the log has gyroscope columns.
     #[arg(long, conflicts_with = "gyro_columns")]
     pub no_gyro: bool,
 }

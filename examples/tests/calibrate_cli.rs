@@ -1063,3 +1063,86 @@ fn apply_corrects_the_gyroscope_of_the_same_log() {
     let accel_only = apply(&["--calibration", &json, "--input", log, "--rate", "100"]).unwrap();
     assert!(accel_only.starts_with("t,fx,fy,fz,roll_deg,pitch_deg\n"));
 }
+
+/// `allan` on a still log with gyroscope columns characterises the gyroscope too: white
+/// noise of a known density (0.005 deg/s/sqrt(Hz), an MPU-9150's) comes back within 4 of
+/// its stated standard errors, and is printed as the angle random walk datasheets state
+/// (0.3 deg/sqrt(h)).
+#[test]
+fn allan_characterises_the_gyroscope_columns() {
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, Normal};
+    let (rate, seconds, sd) = (100.0, 600.0, 0.05);
+    let mut rng = StdRng::seed_from_u64(11);
+    let normal = Normal::new(0.0, sd).unwrap();
+    let accel = Normal::new(0.0, 0.002).unwrap();
+    let mut text = String::from("t,ax,ay,az,gx,gy,gz\n");
+    for k in 0..(rate * seconds) as usize {
+        let g: Vec<f64> = (0..3)
+            .map(|i| 0.3 * i as f64 + normal.sample(&mut rng))
+            .collect();
+        let (ax, ay) = (accel.sample(&mut rng), accel.sample(&mut rng));
+        let az = 1.0 + accel.sample(&mut rng);
+        text.push_str(&format!(
+            "{:.2},{ax},{ay},{az},{},{},{}\n",
+            k as f64 / rate,
+            g[0],
+            g[1],
+            g[2]
+        ));
+    }
+    let log = write("allan_gyro.csv", &text);
+    let json = write("allan_gyro.json", "");
+    let a = examples::allan::Args::try_parse_from([
+        "allan",
+        "--input",
+        &log,
+        "--gyro-unit",
+        "deg/s",
+        "--gyro-output",
+        &json,
+    ])
+    .unwrap();
+    let mut out = Vec::new();
+    examples::allan::run(&a, &mut out).unwrap();
+    let printed = String::from_utf8(out).unwrap();
+    let noise: twelve_pos::noise::NoiseModel =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let n_true = sd / rate.sqrt();
+    for k in 0..3 {
+        let (n, se) = (
+            noise.white_noise_density[k],
+            noise.white_noise_density_se[k],
+        );
+        assert!(
+            (n - n_true).abs() < 4.0 * se,
+            "axis {k}: N {n} +- {se}, true {n_true}"
+        );
+    }
+    assert!(printed.contains("gyroscope (deg/s"), "{printed}");
+    let arw: Vec<f64> = printed
+        .lines()
+        .filter_map(|l| l.split("angle random walk ").nth(1))
+        .map(|r| r.split(' ').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(arw.len(), 3, "{printed}");
+    for v in arw {
+        assert!(
+            (v / (n_true * 60.0) - 1.0).abs() < 0.03,
+            "ARW {v} deg/sqrt(h)"
+        );
+    }
+    // Asking for the gyroscope's model of a log without one is an error.
+    let accel_only: String = text
+        .lines()
+        .map(|l| l.split(',').take(4).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    let still = write("allan_no_gyro.csv", &accel_only);
+    let a =
+        examples::allan::Args::try_parse_from(["allan", "--input", &still, "--gyro-output", &json])
+            .unwrap();
+    let e = examples::allan::run(&a, &mut Vec::new())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("has no gyroscope columns"), "{e}");
+}
