@@ -796,14 +796,6 @@ fn from_log(
     for w in crate::weak_warnings(&cal) {
         report.warn(&w);
     }
-    let svg = match &args.report {
-        Some(_) => Some(twelve_pos::report::render_svg(
-            &cal,
-            &lv,
-            crate::title_name(path),
-        )?),
-        None => None,
-    };
     let intervals = found
         .iter()
         .zip(&lv)
@@ -814,6 +806,14 @@ fn from_log(
         None => None,
     };
     let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &found, &cal, report)?;
+    let title = crate::title_name(path);
+    let svg = match (&args.report, &gyro) {
+        (None, _) => None,
+        (Some(_), None) => Some(twelve_pos::report::render_svg(&cal, &lv, title)?),
+        (Some(_), Some(g)) => Some(twelve_pos::report::render_svg_with_gyro(
+            &cal, &lv, title, g,
+        )?),
+    };
     Ok((cal, intervals, cv, svg, gyro))
 }
 

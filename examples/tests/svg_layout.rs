@@ -207,12 +207,26 @@ fn reports_read_without_overlaps_and_inside_the_canvas() {
             "MPU-9150 imu2 report",
             calibrate_report(real, &["--rate", "100"], "imu2"),
         ),
+        (
+            "MPU-9150 imu2 report with the gyroscope",
+            calibrate_report(real, &["--rate", "100", "--gyro-columns", "4,5,6"], "imu2g"),
+        ),
     ] {
         problems.extend(check(name, &svg));
         // The per-pose bars: a log axis from about 0.01 to 10 mg.
         decades_labelled(name, &svg, 0.05, 5.0);
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+    // The gyroscope's panels (checked above for overlaps): the moves' bars and its table.
+    let with_gyro = calibrate_report(real, &["--rate", "100", "--gyro-columns", "4,5,6"], "imu2g");
+    for label in [
+        "per-move residual angle, deg",
+        "after the fit",
+        "K_g zz",
+        "triad rotation",
+    ] {
+        assert!(with_gyro.contains(label), "{label}");
+    }
 }
 
 #[test]

@@ -12,6 +12,11 @@
 //!    after calibration, mg, log scale.
 //! 4. the parameter table with standard deviations, the predicted norm error, the model
 //!    choice and the weak parameters.
+//! 5. and 6. with a gyroscope calibrated from the same log ([`render_svg_with_gyro`]):
+//!    each move's residual angle between the carried and the measured gravity direction,
+//!    degrees, with the nominal scale and after the fit, log scale; and the gyroscope's
+//!    parameter table (bias, `K_g` with standard deviations, scale factors, the rotation
+//!    between the triads, the weak scale factors).
 
 use nalgebra::Vector3;
 use plotters::prelude::*;
@@ -171,7 +176,7 @@ pub fn write_svg(
 ) -> Result<(), Error> {
     let q = checked_quality(cal, levels)?;
     // Drawn in memory, then written whole (a failure keeps the previous report).
-    let svg = render(cal, q, levels, title).map_err(plot_err(path))?;
+    let svg = render(cal, q, levels, title, None).map_err(plot_err(path))?;
     crate::io::write_file(path, svg)
 }
 
@@ -206,7 +211,24 @@ fn checked_quality<'a>(
 /// As [`write_svg`], with `"report"` in place of the path.
 pub fn render_svg(cal: &Calibration, levels: &[Level], title: &str) -> Result<String, Error> {
     let q = checked_quality(cal, levels)?;
-    render(cal, q, levels, title).map_err(plot_err("report"))
+    render(cal, q, levels, title, None).map_err(plot_err("report"))
+}
+
+/// [`render_svg`] with the gyroscope calibrated from the same log
+/// ([`crate::gyro::calibrate`], as its file record [`GyroRecord`](crate::gyro::GyroRecord)):
+/// two more panels below, the moves' residuals before and after the fit and the
+/// gyroscope's parameter table.
+///
+/// # Errors
+/// As [`render_svg`].
+pub fn render_svg_with_gyro(
+    cal: &Calibration,
+    levels: &[Level],
+    title: &str,
+    gyro: &crate::gyro::GyroRecord,
+) -> Result<String, Error> {
+    let q = checked_quality(cal, levels)?;
+    render(cal, q, levels, title, Some(gyro)).map_err(plot_err("report"))
 }
 
 fn render(
@@ -214,9 +236,10 @@ fn render(
     q: &crate::quality::FitQuality,
     levels: &[Level],
     title: &str,
+    gyro: Option<&crate::gyro::GyroRecord>,
 ) -> Result<String, String> {
     let mut svg = String::new();
-    draw(&mut svg, cal, q, levels, title)?;
+    draw(&mut svg, cal, q, levels, title, gyro)?;
     Ok(svg)
 }
 
@@ -349,12 +372,18 @@ fn draw(
     q: &crate::quality::FitQuality,
     levels: &[Level],
     title: &str,
+    gyro: Option<&crate::gyro::GyroRecord>,
 ) -> Result<(), String> {
     let lines = table_lines(q);
-    // The canvas grows with the text panel, so that nothing is cut at the bottom.
+    let gyro_lines = gyro.map(gyro_table_lines).unwrap_or_default();
+    // The canvas grows with the text panels, so that nothing is cut at the bottom.
     let (title_px, top_px, strip_px) = (40u32, 490u32, 80u32);
     let bottom_px = (480).max(30 + LINE_PX * lines.len() as i32) as u32;
-    let height = title_px + top_px + strip_px + bottom_px;
+    let gyro_px = match gyro {
+        Some(_) => (420).max(30 + LINE_PX * gyro_lines.len() as i32) as u32,
+        None => 0,
+    };
+    let height = title_px + top_px + strip_px + bottom_px + gyro_px;
     let root = SVGBackend::with_string(svg, (1200, height)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root
@@ -368,7 +397,9 @@ fn draw(
         )
         .map_err(err)?;
     let (top, rest) = root.split_vertically(top_px);
-    let (strip, bottom) = rest.split_vertically(strip_px);
+    let (strip, rest) = rest.split_vertically(strip_px);
+    // The gyroscope's row takes its height from the bottom; without one, none.
+    let (bottom, gyro_row) = rest.split_vertically(rest.dim_in_pixel().1 - gyro_px);
     let (north, south) = top.split_horizontally(600);
     let (bars, table) = bottom.split_horizontally(600);
 
@@ -394,8 +425,102 @@ fn draw(
     draw_colour_keys(&strip, top_mg, low_mg, poses.res_scale)?;
     draw_pose_bars(&bars, levels, &res_mg, q)?;
     draw_table(&table, &lines)?;
+    if let Some(g) = gyro {
+        let (moves, gyro_table) = gyro_row.split_horizontally(600);
+        draw_move_bars(&moves, g)?;
+        draw_table(&gyro_table, &gyro_lines)?;
+    }
     root.present().map_err(err)?;
     Ok(())
+}
+
+/// The gyroscope's text panel; `|` separates table columns.
+fn gyro_table_lines(g: &crate::gyro::GyroRecord) -> Vec<String> {
+    let u = &g.units;
+    let held = g
+        .held_out_rms_deg
+        .map_or(String::new(), |h| format!(", held out {h:.3} deg"));
+    let mut lines = vec![
+        format!(
+            "gyroscope: G = b_g + K_g w, w in rad/s ({})",
+            count(g.moves.len(), "move", "moves")
+        ),
+        format!(
+            "moves rms: nominal {:.3} deg, fitted {:.3} deg{held}",
+            g.nominal_rms_deg, g.rms_deg
+        ),
+        String::new(),
+        "parameter|value|unit|std".into(),
+    ];
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        lines.push(format!(
+            "bias {axis}|{}|{u}|{}",
+            significant(g.bias[k], 6),
+            significant(g.bias_std[k], 3)
+        ));
+    }
+    for (i, row) in ["x", "y", "z"].iter().enumerate() {
+        for (j, col) in ["x", "y", "z"].iter().enumerate() {
+            lines.push(format!(
+                "K_g {row}{col}|{}|{u} per rad/s|{}",
+                significant(g.matrix[i][j], 6),
+                significant(g.matrix_std[i][j], 3)
+            ));
+        }
+    }
+    if let Some(d) = &g.decomposition {
+        lines.push(String::new());
+        lines.push(format!(
+            "scale factors: {} {} {} {u} per rad/s",
+            significant(d.scale[0], 6),
+            significant(d.scale[1], 6),
+            significant(d.scale[2], 6)
+        ));
+        lines.push(format!(
+            "triad rotation: {:+.3} {:+.3} {:+.3} deg (rotation vector)",
+            d.rotation_deg[0], d.rotation_deg[1], d.rotation_deg[2]
+        ));
+    }
+    if !g.weak.is_empty() {
+        lines.push(String::new());
+        lines.push("weak (add turns to fix):".into());
+        for w in &g.weak {
+            for line in wrap(w, TABLE_WRAP) {
+                lines.push(format!("  {line}"));
+            }
+        }
+    }
+    lines
+}
+
+/// Each move's residual angle, degrees, with the nominal scale and after the fit, as
+/// grouped bars on a log axis with their legend above.
+fn draw_move_bars(area: &Area, g: &crate::gyro::GyroRecord) -> Result<(), String> {
+    let nominal: Vec<f64> = g.moves.iter().map(|m| m.nominal_deg).collect();
+    let fitted: Vec<f64> = g.moves.iter().map(|m| m.fitted_deg).collect();
+    let groups: [BarGroup; 2] = [
+        (
+            &nominal,
+            -0.36,
+            -0.02,
+            RGBColor(170, 170, 170),
+            "nominal scale, bias removed",
+        ),
+        (
+            &fitted,
+            0.02,
+            0.36,
+            RGBColor(148, 103, 189),
+            "after the fit",
+        ),
+    ];
+    let labels = Labels {
+        title: "gyroscope: per-move residual angle, deg (log scale)",
+        x: "move (from pose)",
+        y: "residual, deg",
+    };
+    let first: Vec<usize> = g.moves.iter().map(|m| m.from_pose).collect();
+    draw_bars(area, &groups, &labels, &first)
 }
 
 /// One hemisphere (`sz` +1 upper, -1 lower): the predicted norm error as a grey map, the
@@ -675,14 +800,6 @@ fn draw_pose_bars(
     q: &crate::quality::FitQuality,
 ) -> Result<(), String> {
     let [before, after, left_out] = pose_errors(levels, res_mg, q);
-    let all = || before.iter().chain(&after).chain(&left_out).copied();
-    let lo = all()
-        .filter(|v| *v > 0.0)
-        .fold(f64::INFINITY, f64::min)
-        .min(1e3)
-        * 0.5;
-    // The axis ends just above the tallest bar (the legend sits above the chart).
-    let hi = all().fold(1e-3, f64::max) * 1.6;
     let groups: [BarGroup; 3] = [
         (
             &before,
@@ -700,21 +817,60 @@ fn draw_pose_bars(
             "pose left out of the fit",
         ),
     ];
-    let (legend, plot) = bars.split_vertically(56);
-    draw_bar_legend(&legend, &groups)?;
-    let p = levels.len();
+    let labels = Labels {
+        title: "per-pose norm error, mg (log scale)",
+        x: "pose",
+        y: "| |f| - 1 g |, mg",
+    };
+    let numbers: Vec<usize> = (1..=levels.len()).collect();
+    draw_bars(bars, &groups, &labels, &numbers)
+}
+
+/// The texts of a bar chart: its title (above the legend) and axis descriptions.
+struct Labels<'a> {
+    title: &'a str,
+    x: &'a str,
+    y: &'a str,
+}
+
+/// Grouped bars on a log axis, one group per entry of `groups`, bar `k` of each at x
+/// `k + 1` labelled `numbers[k]`; the legend above.
+fn draw_bars(
+    area: &Area,
+    groups: &[BarGroup],
+    labels: &Labels,
+    numbers: &[usize],
+) -> Result<(), String> {
+    let all = || groups.iter().flat_map(|g| g.0.iter()).copied();
+    let lo = all()
+        .filter(|v| *v > 0.0)
+        .fold(f64::INFINITY, f64::min)
+        .min(1e3)
+        * 0.5;
+    // The axis ends just above the tallest bar (the legend sits above the chart).
+    let hi = all().fold(1e-3, f64::max) * 1.6;
+    let (legend, plot) = area.split_vertically(56);
+    draw_bar_legend(&legend, labels.title, groups)?;
+    let p = numbers.len();
     let mut chart = ChartBuilder::on(&plot)
         .margin(12)
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(0.5f64..(p as f64 + 0.5), (lo.max(1e-4)..hi).log_scale())
         .map_err(err)?;
+    let label = |x: &f64| {
+        let k = x.round() as usize;
+        match k.checked_sub(1).and_then(|k| numbers.get(k)) {
+            Some(n) if (x - x.round()).abs() < 1e-6 => n.to_string(),
+            _ => String::new(),
+        }
+    };
     chart
         .configure_mesh()
-        .x_desc("pose")
-        .y_desc("| |f| - 1 g |, mg")
+        .x_desc(labels.x)
+        .y_desc(labels.y)
         .x_labels(p.min(20))
-        .x_label_formatter(&|x| format!("{x:.0}"))
+        .x_label_formatter(&label)
         .y_label_formatter(&|v| tick_label(*v))
         .draw()
         .map_err(err)?;
@@ -738,13 +894,9 @@ fn draw_pose_bars(
 type BarGroup<'a> = (&'a [f64], f64, f64, RGBColor, &'a str);
 
 /// The bar chart's title and a colour swatch with its label per non-empty group.
-fn draw_bar_legend(legend: &Area, groups: &[BarGroup]) -> Result<(), String> {
+fn draw_bar_legend(legend: &Area, title: &str, groups: &[BarGroup]) -> Result<(), String> {
     legend
-        .draw(&Text::new(
-            "per-pose norm error, mg (log scale)",
-            (300, 12),
-            centred(15),
-        ))
+        .draw(&Text::new(title.to_string(), (300, 12), centred(15)))
         .map_err(err)?;
     let mut x = 40;
     for (values, _, _, colour, label) in groups {
