@@ -207,7 +207,7 @@ impl<E: std::fmt::Display> Batch<E> {
     /// adds the option that set the limit); numbers are written to round-trip.
     ///
     /// # Errors
-    /// [`Error::Io`](crate::Error::Io) if the CSV writer fails (it writes to memory).
+    /// [`FileError::Io`](crate::FileError::Io) if the CSV writer fails (it writes to memory).
     pub fn summary_csv_with(
         &self,
         describe: impl Fn(&Violation) -> String,

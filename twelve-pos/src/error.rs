@@ -1,43 +1,18 @@
+use std::path::PathBuf;
+
 /// Errors of the `twelve-pos` crate. Positions are reported **1-based**, as in the files.
+///
+/// What callers do decides the split: a file that cannot be read or written (malformed
+/// text, a missing file, an implausible time column) is one variant,
+/// [`File`](Error::File), holding a [`FileError`] with the path, line and column; the
+/// other variants are about the data and the settings, and they are all a solver, a
+/// prefilter or the detector returns.
 #[derive(Debug, Clone, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// Malformed CSV input.
-    #[error("{path}:{line}:{column}: {message}")]
-    Csv {
-        /// File (or source) name.
-        path: String,
-        /// 1-based line number.
-        line: u64,
-        /// 1-based column number (0 when the whole line is at fault).
-        column: usize,
-        /// What was wrong and what was expected.
-        message: String,
-    },
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// File name.
-        path: String,
-        /// The operating system's error; its [`kind`](std::io::Error::kind) is reachable.
-        #[source]
-        source: std::sync::Arc<std::io::Error>,
-    },
-    /// Malformed JSON file (calibration, noise model, imported imucal file).
-    #[error("{path}:{line}:{column}: {}{}", if field.is_empty() || field == "." { String::new() } else { format!("field {field}: ") }, json_message(source))]
-    Json {
-        /// File name.
-        path: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// Where in the document, as `white_noise_density[2]` (`.` or empty at the top).
-        field: String,
-        /// The JSON parser's error.
-        #[source]
-        source: std::sync::Arc<serde_json::Error>,
-    },
+    /// A file (or named stream) that cannot be read or written as asked.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// A sample is NaN or infinite.
     #[error("position {position}, sample {sample}, axis {axis}: value is not finite")]
     NonFinite {
@@ -72,18 +47,6 @@ pub enum Error {
     ExtraPositions {
         /// Number of series given.
         given: usize,
-        /// Number of positions the table has.
-        expected: usize,
-    },
-    /// A file's rows do not cover every position of the table.
-    #[error(
-        "{path}: position {position} of {expected} has no rows (the table in use has {expected} positions)"
-    )]
-    MissingPositionInFile {
-        /// File name.
-        path: String,
-        /// 1-based position that is missing.
-        position: usize,
         /// Number of positions the table has.
         expected: usize,
     },
@@ -155,36 +118,6 @@ pub enum Error {
         /// What is wrong and what to record instead.
         reason: String,
     },
-    /// A log's sampling interval is implausible for its time unit (e.g. milliseconds
-    /// read as seconds).
-    #[error(
-        "{path}: the median sampling interval is {} s with the time column in {unit}, outside 1 Hz to 50 kHz; {advice}",
-        crate::error::short(*interval_s)
-    )]
-    TimeScale {
-        /// File name.
-        path: String,
-        /// Median interval between samples, seconds (as read).
-        interval_s: f64,
-        /// The time unit used (`"s"`, `"ms"`, `"us"`).
-        unit: &'static str,
-        /// Which unit or option would make it plausible.
-        advice: String,
-    },
-    /// A log read with a sample rate also has a time column, and the two disagree by more
-    /// than 1 %: one of them is wrong, and which cannot be told from the file.
-    #[error(
-        "{path}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, or name the right time column",
-        (column_hz * 1e4).round() / 1e4
-    )]
-    RateConflict {
-        /// File name.
-        path: String,
-        /// The rate of the time column, Hz (from its median interval).
-        column_hz: f64,
-        /// The rate given, Hz.
-        given_hz: f64,
-    },
     /// A recording given for noise characterisation cannot be analysed as one: too short
     /// for three terms, or an axis that never changes.
     #[error("not a usable noise recording: {reason}")]
@@ -226,12 +159,121 @@ pub enum Error {
         /// What the format needs.
         expected: String,
     },
+    /// The calibration report cannot be drawn for this calibration (not an
+    /// orientation-free fit, or levels that are not the fit's).
+    #[error("report: {reason}")]
+    Report {
+        /// What does not fit.
+        reason: String,
+    },
     /// An error of the underlying error model (e.g. a singular estimated `K`).
     #[error(transparent)]
     Model(#[from] accel_model::Error),
     /// An error of the particle filter.
     #[error(transparent)]
     Filter(#[from] rpf::Error),
+}
+
+/// A file (or named stream, such as standard input) that cannot be read or written as
+/// asked: every variant names it, and a malformed one the 1-based line and column.
+#[derive(Debug, Clone, thiserror::Error)]
+#[non_exhaustive]
+pub enum FileError {
+    /// Malformed CSV input.
+    #[error("{}:{line}:{column}: {message}", path.display())]
+    Csv {
+        /// File (or source) name.
+        path: PathBuf,
+        /// 1-based line number.
+        line: u64,
+        /// 1-based column number (0 when the whole line is at fault).
+        column: usize,
+        /// What was wrong and what was expected.
+        message: String,
+    },
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// File name.
+        path: PathBuf,
+        /// The operating system's error; its [`kind`](std::io::Error::kind) is reachable.
+        #[source]
+        source: std::sync::Arc<std::io::Error>,
+    },
+    /// Malformed JSON file (calibration, noise model, imported imucal file).
+    #[error("{}:{line}:{column}: {}{}", path.display(), if field.is_empty() || field == "." { String::new() } else { format!("field {field}: ") }, json_message(source))]
+    Json {
+        /// File name.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Where in the document, as `white_noise_density[2]` (`.` or empty at the top).
+        field: String,
+        /// The JSON parser's error.
+        #[source]
+        source: std::sync::Arc<serde_json::Error>,
+    },
+    /// A file's rows do not cover every position of the table.
+    #[error(
+        "{}: position {position} of {expected} has no rows (the table in use has {expected} positions)",
+        path.display()
+    )]
+    MissingPosition {
+        /// File name.
+        path: PathBuf,
+        /// 1-based position that is missing.
+        position: usize,
+        /// Number of positions the table has.
+        expected: usize,
+    },
+    /// A log's sampling interval is implausible for its time unit (e.g. milliseconds
+    /// read as seconds).
+    #[error(
+        "{}: the median sampling interval is {} s with the time column in {unit}, outside 1 Hz to 50 kHz; {advice}",
+        path.display(),
+        crate::error::short(*interval_s)
+    )]
+    TimeScale {
+        /// File name.
+        path: PathBuf,
+        /// Median interval between samples, seconds (as read).
+        interval_s: f64,
+        /// The time unit used (`"s"`, `"ms"`, `"us"`).
+        unit: &'static str,
+        /// Which unit or option would make it plausible.
+        advice: String,
+    },
+    /// A log read with a sample rate also has a time column, and the two disagree by more
+    /// than 1 %: one of them is wrong, and which cannot be told from the file.
+    #[error(
+        "{}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, or name the right time column",
+        path.display(),
+        (column_hz * 1e4).round() / 1e4
+    )]
+    RateConflict {
+        /// File name.
+        path: PathBuf,
+        /// The rate of the time column, Hz (from its median interval).
+        column_hz: f64,
+        /// The rate given, Hz.
+        given_hz: f64,
+    },
+}
+
+impl FileError {
+    /// The file (or stream) at fault.
+    pub fn path(&self) -> &std::path::Path {
+        match self {
+            FileError::Csv { path, .. }
+            | FileError::Io { path, .. }
+            | FileError::Json { path, .. }
+            | FileError::MissingPosition { path, .. }
+            | FileError::TimeScale { path, .. }
+            | FileError::RateConflict { path, .. } => path,
+        }
+    }
 }
 
 /// A number for a message: as written when it is short (`0.01`, `250`), in scientific

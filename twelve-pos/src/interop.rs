@@ -25,8 +25,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::Error;
+use crate::{Error, FileError};
 use accel_model::ErrorModel;
+use std::path::PathBuf;
 
 /// A foreign calibration format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -275,7 +276,7 @@ fn export_text(
 /// `source` names it in errors, `gravity` as for [`export`].
 ///
 /// # Errors
-/// [`Error::Csv`] (line and column) for malformed text, [`Error::Json`] for malformed
+/// [`FileError::Csv`] (line and column) for malformed text, [`FileError::Json`] for malformed
 /// imucal JSON, [`Error::InvalidFormat`] for the write-only formats, and the model's
 /// errors (singular matrix).
 pub fn import(text: &str, source: &str, format: Format, gravity: f64) -> Result<ErrorModel, Error> {
@@ -311,7 +312,7 @@ pub fn import(text: &str, source: &str, format: Format, gravity: f64) -> Result<
 /// B)` with `w` in rad/s, as `G = b_g + K_g w` (`K_g = (T K)^-1`, `b_g = B`).
 ///
 /// # Errors
-/// [`Error::Csv`] (line and column) for malformed text; a singular `T K`.
+/// [`FileError::Csv`] (line and column) for malformed text; a singular `T K`.
 pub fn import_gyro(text: &str, source: &str) -> Result<GyroPart, Error> {
     let v = numbers(text.trim_start_matches('\u{feff}'), source, 21)?;
     let t = Matrix3::from_row_slice(&v[0..9]);
@@ -360,15 +361,17 @@ fn numbers(text: &str, source: &str, n: usize) -> Result<Vec<f64>, Error> {
     let mut out = Vec::with_capacity(n);
     for (k, line) in text.lines().enumerate() {
         for (c, cell) in line.split_whitespace().enumerate() {
-            let v: f64 = cell.parse().map_err(|_| Error::Csv {
-                path: source.to_string(),
-                line: k as u64 + 1,
-                column: c + 1,
-                message: format!("expected a number, found '{cell}'"),
+            let v: f64 = cell.parse().map_err(|_| {
+                Error::from(FileError::Csv {
+                    path: PathBuf::from(source),
+                    line: k as u64 + 1,
+                    column: c + 1,
+                    message: format!("expected a number, found '{cell}'"),
+                })
             })?;
             if !v.is_finite() || out.len() == n {
-                return Err(Error::Csv {
-                    path: source.to_string(),
+                return Err(Error::from(FileError::Csv {
+                    path: PathBuf::from(source),
                     line: k as u64 + 1,
                     column: c + 1,
                     message: if v.is_finite() {
@@ -376,18 +379,18 @@ fn numbers(text: &str, source: &str, n: usize) -> Result<Vec<f64>, Error> {
                     } else {
                         format!("'{cell}' is not finite")
                     },
-                });
+                }));
             }
             out.push(v);
         }
     }
     if out.len() < n {
-        return Err(Error::Csv {
-            path: source.to_string(),
+        return Err(Error::from(FileError::Csv {
+            path: PathBuf::from(source),
             line: text.lines().count() as u64,
             column: 0,
             message: format!("{} numbers, the format has {n}", out.len()),
-        });
+        }));
     }
     Ok(out)
 }
@@ -587,11 +590,13 @@ fn import_diagonal(text: &str, source: &str, format: Format, g: f64) -> Result<E
         let Some(pos) = cells.iter().position(|c| names.contains(c)) else {
             continue;
         };
-        let at = |column: usize, message: String| Error::Csv {
-            path: source.to_string(),
-            line: k as u64 + 1,
-            column,
-            message,
+        let at = |column: usize, message: String| {
+            Error::from(FileError::Csv {
+                path: PathBuf::from(source),
+                line: k as u64 + 1,
+                column,
+                message,
+            })
         };
         let cell = cells
             .get(pos + 1)
@@ -606,11 +611,13 @@ fn import_diagonal(text: &str, source: &str, format: Format, g: f64) -> Result<E
     }
     let mut v = [0.0; 6];
     for (i, slot) in values.iter().enumerate() {
-        v[i] = slot.ok_or_else(|| Error::Csv {
-            path: source.to_string(),
-            line: text.lines().count() as u64,
-            column: 0,
-            message: format!("no {} parameter", names[i]),
+        v[i] = slot.ok_or_else(|| {
+            Error::from(FileError::Csv {
+                path: PathBuf::from(source),
+                line: text.lines().count() as u64,
+                column: 0,
+                message: format!("no {} parameter", names[i]),
+            })
         })?;
     }
     if let Some(i) = (3..6).find(|&i| v[i] == 0.0) {

@@ -93,7 +93,7 @@ pub mod validate;
 pub use calibration::{
     Calibration, CalibrationFile, CrossValidated, GroupEstimate, IntervalRecord, Provenance,
 };
-pub use error::Error;
+pub use error::{Error, FileError};
 pub use level::{Level, levels, levels_with_progress};
 pub use position::PositionTable;
 

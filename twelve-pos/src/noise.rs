@@ -450,7 +450,7 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
 /// Reads a noise model JSON (as the `allan` program writes it, from [`characterise`]).
 ///
 /// # Errors
-/// [`Error::Io`]; [`Error::Json`] naming the line, column and field; [`Error::InvalidSetting`]
+/// [`FileError::Io`](crate::FileError::Io); [`FileError::Json`](crate::FileError::Json) naming the line, column and field; [`Error::InvalidSetting`]
 /// for a rate or white-noise density that is not finite and > 0.
 pub fn read_noise_model(path: impl AsRef<std::path::Path>) -> Result<NoiseModel, Error> {
     let path = path.as_ref();

@@ -160,7 +160,7 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
 /// # Errors
 /// A calibration without [`FitQuality`](crate::quality::FitQuality) (a known-position
 /// solver) or with a different number of poses than `levels` gives
-/// [`Error::SolverFailed`]; a file that cannot be written gives [`Error::Io`].
+/// [`Error::Report`]; a file that cannot be written gives [`FileError::Io`](crate::FileError::Io).
 ///
 /// # Example
 /// ```no_run
@@ -186,14 +186,12 @@ fn checked_quality<'a>(
     levels: &[Level],
 ) -> Result<&'a crate::quality::FitQuality, Error> {
     let Some(q) = &cal.quality else {
-        return Err(Error::SolverFailed {
-            solver: "report",
+        return Err(Error::Report {
             reason: "the report needs an orientation-free fit (its fit quality)".into(),
         });
     };
     if cal.norm_residuals.len() != levels.len() {
-        return Err(Error::SolverFailed {
-            solver: "report",
+        return Err(Error::Report {
             reason: format!(
                 "{} levels for a fit of {} poses",
                 levels.len(),
@@ -1005,6 +1003,27 @@ mod tests {
         assert_eq!(wrap("a bb ccc dddd", 6), ["a bb", "ccc", "dddd"]);
         assert_eq!(significant(819.90123, 6), "819.901");
         assert_eq!(significant(5.97e-4, 3), "5.97e-4");
+    }
+
+    /// A calibration the report cannot draw is the report's own error, not a solver's.
+    #[test]
+    fn a_known_position_fit_is_a_report_error() {
+        let levels: Vec<Level> = random_rotations(12, &mut StdRng::seed_from_u64(4))
+            .iter()
+            .map(|r| Level::from_mean(None, r.inverse() * Vector3::z(), Vector3::repeat(1e-4), 300))
+            .collect();
+        let mut cal = OrientationFree::default().solve(&levels).unwrap();
+        let e = render_svg(&cal, &levels[..11], "s.csv").unwrap_err();
+        assert!(
+            matches!(&e, Error::Report { reason } if reason.contains("11 levels")),
+            "{e}"
+        );
+        cal.quality = None;
+        let e = render_svg(&cal, &levels, "s.csv").unwrap_err();
+        assert!(
+            matches!(&e, Error::Report { reason } if reason.contains("orientation-free")),
+            "{e}"
+        );
     }
 
     /// Every text of a report with long advice lies inside the canvas: the canvas grows

@@ -142,7 +142,7 @@ impl<'a> LogCalibration<'a> {
     /// [`run`](Self::run) on a file in `format`.
     ///
     /// # Errors
-    /// The reader's ([`Error::Io`], [`Error::Csv`] at file, line and column), then as
+    /// The reader's ([`FileError::Io`](crate::FileError::Io), [`FileError::Csv`](crate::FileError::Csv) at file, line and column), then as
     /// [`run`](Self::run).
     pub fn run_file(
         &self,

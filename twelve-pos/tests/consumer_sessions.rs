@@ -16,7 +16,7 @@ use rand::{SeedableRng, rngs::StdRng};
 mod support;
 
 use twelve_pos::{
-    Calibration, Error, Level,
+    Calibration, Error, FileError, Level,
     io::{Log, LogFormat, TimeUnit, parse_log},
     quality::NormModel,
     solver::{ModelSelection, OrientationFree, Solver},
@@ -266,7 +266,8 @@ fn consumer_logs_as_recorded_are_read() {
         )
         .unwrap_err();
         assert!(
-            matches!(&e, Error::TimeScale { .. }) && e.to_string().contains("--time-unit ms"),
+            matches!(&e, Error::File(FileError::TimeScale { .. }))
+                && e.to_string().contains("--time-unit ms"),
             "{e}"
         );
     }

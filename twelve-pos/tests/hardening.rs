@@ -5,7 +5,7 @@ use accel_model::{ErrorModel, sim::SensorSim};
 use nalgebra::{Matrix3, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
-    Error, PositionTable,
+    Error, FileError, PositionTable,
     detect::Detector,
     io::{self, Log},
     levels,
@@ -16,7 +16,7 @@ use twelve_pos::{
 /// Line and column of a CSV error.
 fn at(e: &Error) -> (u64, usize) {
     match e {
-        Error::Csv { line, column, .. } => (*line, *column),
+        Error::File(FileError::Csv { line, column, .. }) => (*line, *column),
         other => panic!("expected a CSV error, got {other:?}"),
     }
 }
@@ -49,9 +49,9 @@ fn position_tables_off_one_g_are_rejected_naming_line_and_unit() {
     ];
     for (rows, line, unit) in cases {
         let e = io::parse_positions_csv(format!("{head}{rows}").as_bytes(), "t.csv").unwrap_err();
-        let Error::Csv {
+        let Error::File(FileError::Csv {
             line: l, message, ..
-        } = &e
+        }) = &e
         else {
             panic!("{e:?}")
         };
@@ -102,7 +102,7 @@ fn a_directory_is_named_as_such() {
         io::read_log_csv(&dir).unwrap_err(),
         io::read_calibration_json(&dir).unwrap_err(),
     ] {
-        let Error::Io { source, .. } = &e else {
+        let Error::File(FileError::Io { source, .. }) = &e else {
             panic!("{e:?}")
         };
         assert_eq!(source.kind(), std::io::ErrorKind::IsADirectory);
@@ -110,7 +110,7 @@ fn a_directory_is_named_as_such() {
         assert!(!e.to_string().contains(":0:0"), "{e}");
     }
     let missing = io::read_log_csv("/nonexistent/log.csv").unwrap_err();
-    let Error::Io { source, .. } = &missing else {
+    let Error::File(FileError::Io { source, .. }) = &missing else {
         panic!()
     };
     assert_eq!(source.kind(), std::io::ErrorKind::NotFound);

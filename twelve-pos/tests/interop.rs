@@ -7,7 +7,7 @@ use accel_model::ErrorModel;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 use twelve_pos::{
-    Error,
+    Error, FileError,
     interop::{Format, export, import},
 };
 
@@ -286,7 +286,7 @@ fn malformed_files_name_line_and_column() {
     let e = import("INS_ACCOFFS_X,0.1\n", "a.param", Format::ArduPilot, G).unwrap_err();
     assert!(e.to_string().contains("no INS_ACCOFFS_Y"), "{e}");
     let e = import("{\"acc_unit\": \"m/s^2\"", "c.json", Format::Imucal, G).unwrap_err();
-    assert!(matches!(e, Error::Json { .. }), "{e}");
+    assert!(matches!(e, Error::File(FileError::Json { .. })), "{e}");
     assert!(
         Format::from_name("mavlink")
             .unwrap_err()

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use twelve_pos::{
-    Calibration, Error, Level, PositionTable, io,
+    Calibration, Error, FileError, Level, PositionTable, io,
     solver::{Ferraris, LeastSquares, Solver},
 };
 
@@ -41,7 +41,7 @@ fn static_csv_errors_name_line_and_column() {
     assert_eq!(csv_at(&static_err("", 1)), (1, 0));
     let e = static_err(&format!("{head}1,0,0,1\n3,0,0,1\n"), 3);
     assert!(
-        matches!(&e, Error::MissingPositionInFile { path, position: 2, expected: 3 } if path == "s.csv"),
+        matches!(&e, Error::File(FileError::MissingPosition { path, position: 2, expected: 3 }) if path.as_os_str() == "s.csv"),
         "{e:?}"
     );
     assert!(e.to_string().contains("position 2 of 3"));
@@ -69,7 +69,7 @@ fn position_and_log_csv_errors() {
         assert!(
             matches!(
                 io::parse_positions_csv(bad.as_bytes(), "p.csv"),
-                Err(Error::Csv { .. })
+                Err(Error::File(FileError::Csv { .. }))
             ),
             "{bad}"
         );
@@ -81,11 +81,11 @@ fn position_and_log_csv_errors() {
     assert!(
         matches!(
             e,
-            Error::Csv {
+            Error::File(FileError::Csv {
                 line: 3,
                 column: 1,
                 ..
-            }
+            })
         ),
         "{e}"
     );
@@ -95,7 +95,7 @@ fn position_and_log_csv_errors() {
 fn missing_file_is_an_io_error() {
     assert!(matches!(
         io::read_static_csv("/nonexistent/x.csv", 12),
-        Err(Error::Io { .. })
+        Err(Error::File(FileError::Io { .. }))
     ));
 }
 
@@ -129,7 +129,10 @@ fn calibration_json_round_trip() {
     let text = serde_json::to_string(&ls).unwrap();
     assert_eq!(io::parse_calibration_json(&text, "ls.json").unwrap(), ls);
     let err = io::parse_calibration_json("{\"bias\": [1, 2]}", "c.json").unwrap_err();
-    assert!(matches!(err, Error::Json { line: 1, .. }), "{err}");
+    assert!(
+        matches!(err, Error::File(FileError::Json { line: 1, .. })),
+        "{err}"
+    );
     let singular = r#"{"bias":[0,0,0],"matrix":[[1,0,0],[0,1,0],[0,0,0]]}"#;
     assert!(
         io::parse_calibration_json(singular, "c.json")
@@ -277,12 +280,12 @@ fn latin1_bytes_are_read_past_or_named() {
 /// The line and column of a CSV error from `path`.
 fn csv_at_named(e: &Error, path: &str) -> (u64, usize) {
     match e {
-        Error::Csv {
+        Error::File(FileError::Csv {
             line,
             column,
             path: p,
             ..
-        } => {
+        }) => {
             assert_eq!(p, path);
             (*line, *column)
         }

@@ -25,7 +25,7 @@ use crate::Error;
 /// symbolic link is followed (see the module documentation).
 ///
 /// # Errors
-/// [`Error::Io`] naming `path` when the directory does not exist or is not writable, when
+/// [`FileError::Io`](crate::FileError::Io) naming `path` when the directory does not exist or is not writable, when
 /// `write` fails, or when the rename fails; `path` is then unchanged.
 ///
 /// # Example

@@ -19,13 +19,13 @@
 
 use std::{
     io::{BufRead, BufReader, Read},
-    path::Path,
+    path::{Path, PathBuf},
 };
 
 use nalgebra::Vector3;
 
 use super::{MAX_ABS_READING, csv_error, io_error, open, out_of_range, parse_number};
-use crate::Error;
+use crate::{Error, FileError};
 
 /// A continuous log: sample times (s) and raw samples (sensor units).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -219,9 +219,9 @@ impl Layout {
 /// Reads a continuous log in `format`.
 ///
 /// # Errors
-/// [`Error::Io`]; [`Error::Csv`] (file, line, column) for a missing header or column, a
+/// [`FileError::Io`]; [`FileError::Csv`] (file, line, column) for a missing header or column, a
 /// short row, a cell that is not a finite number, or a time that does not increase;
-/// [`Error::TimeScale`] when the sampling interval is implausible for the time unit.
+/// [`FileError::TimeScale`] when the sampling interval is implausible for the time unit.
 pub fn read_log(path: impl AsRef<Path>, format: &LogFormat) -> Result<Log, Error> {
     let path = path.as_ref();
     parse_log(open(path)?, &path.display().to_string(), format)
@@ -284,11 +284,11 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
         if let (Some(dt), Some(hz)) = (dt, format.rate_hz)
             && ((1.0 / dt) / hz - 1.0).abs() > 0.01
         {
-            return Err(Error::RateConflict {
-                path: source.to_string(),
+            return Err(Error::from(FileError::RateConflict {
+                path: PathBuf::from(source),
                 column_hz: 1.0 / dt,
                 given_hz: hz,
-            });
+            }));
         }
     }
     Ok(log)
@@ -356,7 +356,7 @@ impl LogLines {
     /// for a comment, metadata or header line.
     ///
     /// # Errors
-    /// [`Error::Csv`] naming the line and column, as [`parse_log`]. The reader stays
+    /// [`FileError::Csv`] naming the line and column, as [`parse_log`]. The reader stays
     /// usable: a stream may report the line and go on.
     pub fn push(&mut self, line: &str) -> Result<Option<(f64, Vector3<f64>)>, Error> {
         self.line += 1;
@@ -408,7 +408,7 @@ impl LogLines {
     /// The end of the input: the errors for no header or no samples.
     ///
     /// # Errors
-    /// [`Error::Csv`].
+    /// [`FileError::Csv`].
     pub fn finish(&self) -> Result<(), Error> {
         if self.layout.is_none() {
             if self.skipped == 0 {
@@ -732,10 +732,10 @@ fn check_interval(log: &Log, source: &str, unit: TimeUnit) -> Result<Option<f64>
             better.join(" or ")
         )
     };
-    Err(Error::TimeScale {
-        path: source.to_string(),
+    Err(Error::from(FileError::TimeScale {
+        path: PathBuf::from(source),
         interval_s: dt,
         unit: unit.name(),
         advice,
-    })
+    }))
 }

@@ -14,12 +14,12 @@ use std::{
     collections::BTreeMap,
     fs::File,
     io::{Read, Write},
-    path::Path,
+    path::{Path, PathBuf},
 };
 
 use nalgebra::Vector3;
 
-use crate::{CalibrationFile, Error, PositionTable};
+use crate::{CalibrationFile, Error, FileError, PositionTable};
 
 mod atomic;
 mod log;
@@ -44,15 +44,15 @@ pub const MAX_ABS_READING: f64 = 1e10;
 pub const REFERENCE_NORM_TOLERANCE: f64 = 0.05;
 
 /// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the
-/// [`Error::Csv`] at its line and column.
+/// [`FileError::Csv`] at its line and column.
 pub(crate) fn io_error(path: &str, e: std::io::Error) -> Error {
     if let Some(f) = text::fault_of(&e) {
         return csv_error(path, f.line, f.column, f.message.clone());
     }
-    Error::Io {
-        path: path.to_string(),
+    Error::from(FileError::Io {
+        path: PathBuf::from(path),
         source: std::sync::Arc::new(e),
-    }
+    })
 }
 
 /// Opens a file for reading; a directory is refused here with its own message rather
@@ -75,9 +75,9 @@ pub(crate) fn open(path: &Path) -> Result<File, Error> {
 /// position p. `positions` is the size of the table in use.
 ///
 /// # Errors
-/// [`Error::Io`], [`Error::Csv`] (bad header, wrong number of cells, text or NaN/inf in a
+/// [`FileError::Io`], [`FileError::Csv`] (bad header, wrong number of cells, text or NaN/inf in a
 /// number cell, a value beyond [`MAX_ABS_READING`], position outside 1..=positions),
-/// [`Error::MissingPositionInFile`].
+/// [`FileError::MissingPosition`].
 pub fn read_static_csv(
     path: impl AsRef<Path>,
     positions: usize,
@@ -107,13 +107,13 @@ pub fn parse_static_csv<R: Read>(
     let mut by_number = parse_static_rows(reader, source, positions)?;
     (1..=positions)
         .map(|p| {
-            by_number
-                .remove(&p)
-                .ok_or_else(|| Error::MissingPositionInFile {
-                    path: source.to_string(),
+            by_number.remove(&p).ok_or_else(|| {
+                Error::from(FileError::MissingPosition {
+                    path: PathBuf::from(source),
                     position: p,
                     expected: positions,
                 })
+            })
         })
         .collect()
 }
@@ -204,7 +204,7 @@ pub(crate) fn out_of_range(name: &str, cell: &str) -> String {
 /// Reads a position table `position,fx,fy,fz` (g). The table's name is the file name.
 ///
 /// # Errors
-/// [`Error::Io`], [`Error::Csv`] for malformed rows, a repeated position, or positions
+/// [`FileError::Io`], [`FileError::Csv`] for malformed rows, a repeated position, or positions
 /// that are not 1..=N.
 pub fn read_positions_csv(path: impl AsRef<Path>) -> Result<PositionTable, Error> {
     let path = path.as_ref();
@@ -292,7 +292,7 @@ pub(crate) fn reference_norm_problem(norm: f64) -> Option<String> {
 /// Writes a calibration as pretty JSON (with a final newline) to any writer.
 ///
 /// # Errors
-/// [`Error::Io`] (`source` names the destination in the message).
+/// [`FileError::Io`] (`source` names the destination in the message).
 ///
 /// # Example
 /// ```
@@ -321,7 +321,7 @@ pub fn write_calibration<W: Write>(
 /// temporary file and a rename: a failure keeps the previous file).
 ///
 /// # Errors
-/// [`Error::Io`].
+/// [`FileError::Io`].
 pub fn write_calibration_json(path: impl AsRef<Path>, file: &CalibrationFile) -> Result<(), Error> {
     // Whole or absent: a failure keeps the previous file (see [`write_atomically`]).
     write_atomically(path, |w| {
@@ -333,7 +333,7 @@ pub fn write_calibration_json(path: impl AsRef<Path>, file: &CalibrationFile) ->
 /// Reads a calibration JSON file (at least `bias` and `matrix`).
 ///
 /// # Errors
-/// [`Error::Io`], [`Error::Json`] with line and column.
+/// [`FileError::Io`], [`FileError::Json`] with line and column.
 pub fn read_calibration_json(path: impl AsRef<Path>) -> Result<CalibrationFile, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
@@ -349,14 +349,16 @@ pub fn parse_calibration_json(text: &str, source: &str) -> Result<CalibrationFil
 /// the field (`matrix[1]`), not only the line and column.
 ///
 /// # Errors
-/// [`Error::Json`].
+/// [`FileError::Json`].
 pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source: &str) -> Result<T, Error> {
-    let json = |field: String, e: serde_json::Error| Error::Json {
-        path: source.to_string(),
-        line: e.line(),
-        column: e.column(),
-        field,
-        source: std::sync::Arc::new(e),
+    let json = |field: String, e: serde_json::Error| {
+        Error::from(FileError::Json {
+            path: PathBuf::from(source),
+            line: e.line(),
+            column: e.column(),
+            field,
+            source: std::sync::Arc::new(e),
+        })
     };
     let mut de = serde_json::Deserializer::from_str(text.trim_start_matches('\u{feff}'));
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -369,12 +371,12 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source: &str) -> R
 }
 
 fn csv_error(source: &str, line: u64, column: usize, message: String) -> Error {
-    Error::Csv {
-        path: source.to_string(),
+    Error::from(FileError::Csv {
+        path: PathBuf::from(source),
         line,
         column,
         message,
-    }
+    })
 }
 
 /// Drives a four-column CSV: checks the header, then calls `row(line, cells)` per record.

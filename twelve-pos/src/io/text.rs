@@ -11,7 +11,7 @@ use std::io::Read;
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// Why a [`TextReader`] stopped: carried inside the [`std::io::Error`] it returns, and
-/// turned by the crate's readers into [`crate::Error::Csv`] at `line`, `column`.
+/// turned by the crate's readers into [`crate::FileError::Csv`] at `line`, `column`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TextFault {
     /// 1-based line.
@@ -128,8 +128,8 @@ pub(crate) fn fault_of(e: &std::io::Error) -> Option<&TextFault> {
 /// number cell it is then named by the parser).
 ///
 /// # Errors
-/// [`crate::Error::Io`] (missing, unreadable, a directory);
-/// [`crate::Error::Csv`] at the line and column of a NUL byte or an overlong line.
+/// [`crate::FileError::Io`] (missing, unreadable, a directory);
+/// [`crate::FileError::Csv`] at the line and column of a NUL byte or an overlong line.
 pub fn read_text(path: impl AsRef<std::path::Path>) -> Result<String, crate::Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
