@@ -345,6 +345,7 @@ impl SensorSim {
         rng: &mut R,
     ) -> Result<ContinuousRecording, Error> {
         self.validate()?;
+        session.validate()?;
         let HandSession {
             poses,
             holds_s,
@@ -353,26 +354,6 @@ impl SensorSim {
             smooth_moves,
             tremor_g,
         } = session;
-        if holds_s.len() != poses.len() {
-            return Err(Error::InvalidParameter {
-                name: "holds_s",
-                value: holds_s.len() as f64,
-                reason: "needs one hold duration per pose",
-            });
-        }
-        for (name, v) in holds_s.iter().map(|h| ("hold_s", *h)).chain([
-            ("move_s", *move_s),
-            ("shake_g", *shake_g),
-            ("tremor_g", *tremor_g),
-        ]) {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value: v,
-                    reason: "durations and shake must be finite and >= 0",
-                });
-            }
-        }
         let dt = 1.0 / self.rate_hz;
         let up = Vector3::z();
         let mut rec = ContinuousRecording {
@@ -484,6 +465,31 @@ impl Tremor {
 }
 
 impl HandSession {
+    /// One hold per pose; every duration, the shake and the tremor finite and >= 0.
+    fn validate(&self) -> Result<(), Error> {
+        if self.holds_s.len() != self.poses.len() {
+            return Err(Error::InvalidParameter {
+                name: "holds_s",
+                value: self.holds_s.len() as f64,
+                reason: "needs one hold duration per pose",
+            });
+        }
+        for (name, v) in self.holds_s.iter().map(|h| ("hold_s", *h)).chain([
+            ("move_s", self.move_s),
+            ("shake_g", self.shake_g),
+            ("tremor_g", self.tremor_g),
+        ]) {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "durations and shake must be finite and >= 0",
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The first pose held `first_s` seconds, the others `hold_s`; moves of 1.5 s shaken at
     /// 0.3 g, constant speed (change with [`with_moves`](Self::with_moves)).
     pub fn new(poses: Vec<Rotation3<f64>>, first_s: f64, hold_s: f64) -> Self {

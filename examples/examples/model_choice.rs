@@ -35,38 +35,50 @@ fn main() -> std::process::ExitCode {
     examples::exit_code(run(&Args::parse()))
 }
 
-fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let sim = consumer_counts_sensor();
-    let truth = sim.model().clone();
+/// The mean square norm error (mg^2) of a calibration of `truth` over 2000 directions.
+fn mean_square_mg2(truth: ErrorModel) -> impl Fn(&ErrorModel) -> f64 {
     let dirs: Vec<Vector3<f64>> = random_rotations(2000, &mut StdRng::seed_from_u64(5))
         .iter()
         .map(|r| r.inverse() * Vector3::z())
         .collect();
-    // Mean square norm error over the directions, mg^2.
-    let ms = |m: &ErrorModel| {
+    move |m: &ErrorModel| {
         dirs.iter()
             .map(|f| (m.correct(&truth.measure(f)).norm() - 1.0).powi(2))
             .sum::<f64>()
             / dirs.len() as f64
             * 1e6
+    }
+}
+
+/// The detected poses' levels of simulated consumer session `seed`.
+fn session_levels(
+    sim: &accel_model::sim::SensorSim,
+    seed: u64,
+) -> Result<Vec<twelve_pos::Level>, Box<dyn std::error::Error>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let plan = consumer_hand_session(&mut rng);
+    let rec = sim.hand_session(&plan, &mut rng)?;
+    let log = Log {
+        t: rec.t,
+        samples: rec.samples,
     };
+    Ok(Detector::default()
+        .detect(&log)?
+        .into_iter()
+        .map(|i| i.level)
+        .collect())
+}
+
+fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    let sim = consumer_counts_sensor();
+    let truth = sim.model().clone();
+    let ms = mean_square_mg2(truth);
     let nominal = ErrorModel::new(Vector3::zeros(), Matrix3::identity() * 16384.0)?;
     let n = args.sessions;
     let (mut loo_picks_full, mut auto_picks_full) = (0, 0);
     let (mut e_loo, mut e_auto, mut e_scale, mut e_full, mut n_full) = (0.0, 0.0, 0.0, 0.0, 0);
     for seed in 0..n {
-        let mut rng = StdRng::seed_from_u64(seed);
-        let plan = consumer_hand_session(&mut rng);
-        let rec = sim.hand_session(&plan, &mut rng)?;
-        let log = Log {
-            t: rec.t,
-            samples: rec.samples,
-        };
-        let lv: Vec<_> = Detector::default()
-            .detect(&log)?
-            .into_iter()
-            .map(|i| i.level)
-            .collect();
+        let lv = session_levels(&sim, seed)?;
         let auto = OrientationFree::default().solve(&lv)?;
         let fixed = |m| {
             OrientationFree::default()

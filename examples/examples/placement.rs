@@ -115,51 +115,66 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     c.n += 1;
                 }
             }
-            for (s, c) in solvers.iter().zip(&acc) {
-                if c.n == 0 {
-                    let why = s
-                        .solve(&levels(
-                            &Mean,
-                            &sim.static_session(table.forces(), 10, &mut rng)?.samples,
-                            Some(table),
-                        )?)
-                        .err()
-                        .map_or(String::new(), |e| e.to_string());
-                    let short = if why.contains("degenerate") {
-                        "degenerate: axis-aligned poses cannot show cross-axis terms to a norm-only fit"
-                    } else {
-                        why.as_str()
-                    };
-                    println!(
-                        "| {} | {sigma} | {} | n/a ({short}) | | | | |",
-                        table.name(),
-                        s.name()
-                    );
-                    continue;
-                }
-                let m = |v: f64| (v / c.n as f64).sqrt();
-                let name = if c.n < a.sessions {
-                    format!(
-                        "{} ({} of {} sessions solvable, rest degenerate)",
-                        s.name(),
-                        c.n,
-                        a.sessions
-                    )
-                } else {
-                    s.name().to_string()
-                };
-                println!(
-                    "| {} | {sigma} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} |",
-                    table.name(),
-                    name,
-                    m(c.bias),
-                    m(c.k),
-                    m(c.norm),
-                    m(c.roll),
-                    m(c.pitch)
-                );
-            }
+            print_rows(table, sigma, &solvers, &acc, &sim, a.sessions, &mut rng)?;
         }
+    }
+    Ok(())
+}
+
+/// One table row per solver: its RMS errors over the sessions it solved, or why it
+/// solved none (`rng` draws the short session that shows the reason).
+fn print_rows(
+    table: &PositionTable,
+    sigma: f64,
+    solvers: &[&dyn Solver],
+    acc: &[Acc],
+    sim: &SensorSim,
+    sessions: usize,
+    rng: &mut StdRng,
+) -> Result<(), Box<dyn std::error::Error>> {
+    for (s, c) in solvers.iter().zip(acc) {
+        if c.n == 0 {
+            let why = s
+                .solve(&levels(
+                    &Mean,
+                    &sim.static_session(table.forces(), 10, rng)?.samples,
+                    Some(table),
+                )?)
+                .err()
+                .map_or(String::new(), |e| e.to_string());
+            let short = if why.contains("degenerate") {
+                "degenerate: axis-aligned poses cannot show cross-axis terms to a norm-only fit"
+            } else {
+                why.as_str()
+            };
+            println!(
+                "| {} | {sigma} | {} | n/a ({short}) | | | | |",
+                table.name(),
+                s.name()
+            );
+            continue;
+        }
+        let m = |v: f64| (v / c.n as f64).sqrt();
+        let name = if c.n < sessions {
+            format!(
+                "{} ({} of {} sessions solvable, rest degenerate)",
+                s.name(),
+                c.n,
+                sessions
+            )
+        } else {
+            s.name().to_string()
+        };
+        println!(
+            "| {} | {sigma} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} |",
+            table.name(),
+            name,
+            m(c.bias),
+            m(c.k),
+            m(c.norm),
+            m(c.roll),
+            m(c.pitch)
+        );
     }
     Ok(())
 }

@@ -337,23 +337,7 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         )
         .into());
     }
-    let exports: Vec<crate::convert::Target> = args
-        .export
-        .iter()
-        .map(|t| crate::convert::parse_target(t))
-        .collect::<Result<_, _>>()?;
-    check_outputs(args, &exports)?;
-    // A gyroscope file needs a log with gyroscope columns: said before the work.
-    if exports
-        .iter()
-        .any(|t| t.format == Some(twelve_pos::interop::Format::ImuTkGyro))
-        && (args.log.is_none() || args.gyro.no_gyro)
-    {
-        return Err(
-            "--export imu-tk-gyro writes the gyroscope: only --log with gyroscope columns (and without --no-gyro) calibrates one"
-                .into(),
-        );
-    }
+    let exports = export_targets(args)?;
     if let Some(dir) = &args.batch {
         return crate::batch::run(args, dir, streams);
     }
@@ -384,11 +368,45 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
             )
         }
     };
+    write_outputs(args, &file, report, &exports, streams)
+}
+
+/// The `--export` targets, parsed, with every output checked before any work; a gyroscope
+/// file asked of a mode that calibrates no gyroscope is refused here.
+fn export_targets(args: &Args) -> Result<Vec<crate::convert::Target>, Box<dyn std::error::Error>> {
+    let exports: Vec<crate::convert::Target> = args
+        .export
+        .iter()
+        .map(|t| crate::convert::parse_target(t))
+        .collect::<Result<_, _>>()?;
+    check_outputs(args, &exports)?;
+    // A gyroscope file needs a log with gyroscope columns: said before the work.
+    if exports
+        .iter()
+        .any(|t| t.format == Some(twelve_pos::interop::Format::ImuTkGyro))
+        && (args.log.is_none() || args.gyro.no_gyro)
+    {
+        return Err(
+            "--export imu-tk-gyro writes the gyroscope: only --log with gyroscope columns (and without --no-gyro) calibrates one"
+                .into(),
+        );
+    }
+    Ok(exports)
+}
+
+/// Writes the calibration (`--output`), then the report and the exports.
+fn write_outputs(
+    args: &Args,
+    file: &twelve_pos::CalibrationFile,
+    report: Option<String>,
+    exports: &[crate::convert::Target],
+    streams: &Streams,
+) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(out) = &args.output {
         if out == "-" {
-            io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", &file)?;
+            io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", file)?;
         } else {
-            io::write_calibration_json(out, &file)?;
+            io::write_calibration_json(out, file)?;
             streams.say(&format!("wrote {out}"));
         }
     }
@@ -398,8 +416,8 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         io::write_file(path, svg)?;
         streams.say(&format!("wrote {path}"));
     }
-    for t in &exports {
-        if let Some(w) = crate::convert::write_target(&file, t, args.gravity)? {
+    for t in exports {
+        if let Some(w) = crate::convert::write_target(file, t, args.gravity)? {
             streams.warn(&w);
         }
         streams.say(&format!("wrote {}", t.path));

@@ -304,36 +304,8 @@ pub fn characterise_with(
     require_still: bool,
 ) -> Result<NoiseModel, Error> {
     let rate = crate::setting::positive("rate", rate)?;
-    if let Some((k, axis)) = samples
-        .iter()
-        .enumerate()
-        .find_map(|(k, a)| (0..3).find(|&i| !a[i].is_finite()).map(|i| (k, i)))
-    {
-        return Err(Error::NonFinite {
-            position: 1,
-            sample: k + 1,
-            axis: ['x', 'y', 'z'][axis],
-        });
-    }
     let clusters = clusters.map_or_else(|| octave_clusters(samples.len()), <[usize]>::to_vec);
-    if clusters.len() < MIN_CLUSTER_TIMES {
-        return Err(Error::NotANoiseRecording {
-            reason: format!(
-                "{} samples give {} cluster times; fitting white noise, bias instability and random walk needs {MIN_CLUSTER_TIMES} (three per term), at least 513 samples; record the sensor still for longer (a useful bias instability needs hours)",
-                samples.len(),
-                clusters.len()
-            ),
-        });
-    }
-    if let Some(axis) = (0..3).find(|&k| samples.iter().all(|a| a[k] == samples[0][k])) {
-        return Err(Error::NotANoiseRecording {
-            reason: format!(
-                "axis {} reads {} in every sample: a stuck or saturated axis, or a quantisation step coarser than the noise; there is no noise to analyse",
-                ['x', 'y', 'z'][axis],
-                samples[0][axis]
-            ),
-        });
-    }
+    check_recording(samples, &clusters)?;
     if require_still {
         check_still(samples, rate)?;
     }
@@ -377,6 +349,40 @@ pub fn characterise_with(
         random_walk_tangent: per(&|a| a.tangent(|p| p.dev, |t| (3.0 / t).sqrt())),
         points,
     })
+}
+
+/// Every sample finite, enough cluster times for three terms, and no constant axis.
+fn check_recording(samples: &[Vector3<f64>], clusters: &[usize]) -> Result<(), Error> {
+    if let Some((k, axis)) = samples
+        .iter()
+        .enumerate()
+        .find_map(|(k, a)| (0..3).find(|&i| !a[i].is_finite()).map(|i| (k, i)))
+    {
+        return Err(Error::NonFinite {
+            position: 1,
+            sample: k + 1,
+            axis: ['x', 'y', 'z'][axis],
+        });
+    }
+    if clusters.len() < MIN_CLUSTER_TIMES {
+        return Err(Error::NotANoiseRecording {
+            reason: format!(
+                "{} samples give {} cluster times; fitting white noise, bias instability and random walk needs {MIN_CLUSTER_TIMES} (three per term), at least 513 samples; record the sensor still for longer (a useful bias instability needs hours)",
+                samples.len(),
+                clusters.len()
+            ),
+        });
+    }
+    if let Some(axis) = (0..3).find(|&k| samples.iter().all(|a| a[k] == samples[0][k])) {
+        return Err(Error::NotANoiseRecording {
+            reason: format!(
+                "axis {} reads {} in every sample: a stuck or saturated axis, or a quantisation step coarser than the noise; there is no noise to analyse",
+                ['x', 'y', 'z'][axis],
+                samples[0][axis]
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Checks that a recording is still: every one-second mean (or an eighth of the

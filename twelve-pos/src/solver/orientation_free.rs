@@ -810,7 +810,6 @@ impl OrientationFree {
     ) -> Result<Calibration, Error> {
         let prior = prior.filter(|_| model == NormModel::Full);
         let p = levels.len();
-        let n_par = model.parameters();
         let needed = needed_poses(model, prior);
         if p < needed {
             return Err(too_few(model, needed, p));
@@ -834,23 +833,15 @@ impl OrientationFree {
         // Without within-pose weights the prior was not applied (its scale is chi-square).
         let prior = prior.filter(|_| w.is_some());
         let dof = p.saturating_sub(needed_poses(model, prior));
-        let known = prior_information(&fit.theta, prior);
-        let (cond, inv) = information_with(&fit.jac, wv, model.free(), &known, 1.0);
         // Directions for messages (the spread of the poses under the fitted parameters).
         let dirs0 = directions(&theta, &a);
-        let undetermined = |c| degenerate(p, &dirs0, c, "bias, scale and cross-axis terms");
-        let inv = match inv {
-            Some(inv) if cond <= MAX_JACOBIAN_CONDITION => inv,
-            _ => return Err(undetermined(cond)),
-        };
-        let chi2 = weighted_cost(&fit.r, wv);
-        let (noise_source, s2) = noise_scale(w.is_some(), chi2, dof, n_par)?;
-        let cov = match prior {
-            None => inv * s2,
-            Some(_) => information_with(&fit.jac, wv, model.free(), &known, s2)
-                .1
-                .unwrap_or(inv * s2),
-        };
+        let Covariance {
+            cond,
+            cov,
+            chi2,
+            noise_source,
+            s2,
+        } = covariance(&fit, wv, w.is_some(), model, prior, dof, &dirs0)?;
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         reject_undetermined(
             &quality::parameter_table(&theta, &cov, model),
@@ -1435,6 +1426,57 @@ fn procrustes(f: &[Vector3<f64>], levels: &[Level]) -> Matrix3<f64> {
     let v = v_t.transpose();
     let d = (v * u.transpose()).determinant().signum();
     v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose()
+}
+
+/// The parameter covariance of a fit and what it rests on.
+struct Covariance {
+    /// Condition number of the information matrix.
+    cond: f64,
+    /// Covariance of the parameters (noise-scaled, with the prior).
+    cov: Cov,
+    /// Weighted cost `sum (w_i r_i)^2`.
+    chi2: f64,
+    noise_source: NoiseSource,
+    /// The noise scale.
+    s2: f64,
+}
+
+/// The covariance of `fit` (weights `wv`; `weighted` when they are within-pose weights),
+/// refused as degenerate when the information is singular or too ill-conditioned
+/// (`dirs` the poses' directions, for the message).
+fn covariance(
+    fit: &Fit,
+    wv: &[f64],
+    weighted: bool,
+    model: NormModel,
+    prior: Option<f64>,
+    dof: usize,
+    dirs: &[Vector3<f64>],
+) -> Result<Covariance, Error> {
+    let known = prior_information(&fit.theta, prior);
+    let (cond, inv) = information_with(&fit.jac, wv, model.free(), &known, 1.0);
+    let inv = match inv {
+        Some(inv) if cond <= MAX_JACOBIAN_CONDITION => inv,
+        _ => {
+            let what = "bias, scale and cross-axis terms";
+            return Err(degenerate(dirs.len(), dirs, cond, what));
+        }
+    };
+    let chi2 = weighted_cost(&fit.r, wv);
+    let (noise_source, s2) = noise_scale(weighted, chi2, dof, model.parameters())?;
+    let cov = match prior {
+        None => inv * s2,
+        Some(_) => information_with(&fit.jac, wv, model.free(), &known, s2)
+            .1
+            .unwrap_or(inv * s2),
+    };
+    Ok(Covariance {
+        cond,
+        cov,
+        chi2,
+        noise_source,
+        s2,
+    })
 }
 
 #[cfg(test)]
