@@ -132,6 +132,9 @@ const COS_SERIES_SHORT: [f64; 7] = [
 
 /// How a polynomial step `a b + c` is computed: fused or separately rounded.
 pub(crate) trait Arith {
+    /// Whether this is a vector level (AVX2, AVX-512), where branch-free polynomials
+    /// vectorise; the portable level takes the scalar-friendly algorithms.
+    const VECTOR: bool;
     fn madd(a: f64, b: f64, c: f64) -> f64;
 }
 
@@ -140,6 +143,7 @@ pub(crate) trait Arith {
 pub(crate) struct Fused;
 
 impl Arith for Fused {
+    const VECTOR: bool = true;
     #[inline(always)]
     fn madd(a: f64, b: f64, c: f64) -> f64 {
         a.mul_add(b, c)
@@ -151,6 +155,7 @@ impl Arith for Fused {
 pub(crate) struct Separate;
 
 impl Arith for Separate {
+    const VECTOR: bool = false;
     #[inline(always)]
     fn madd(a: f64, b: f64, c: f64) -> f64 {
         a * b + c

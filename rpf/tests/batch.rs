@@ -364,23 +364,34 @@ fn uniforms_are_uniform_and_streams_differ() {
     );
 }
 
-/// Tail frequencies over 1e8 draws: P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7
-/// (6334 and 57.3 expected), within 4 Poisson standard deviations. Written as a long
-/// ignored test, but 1e8 block normals take 0.2 s in release and 2 s in the test
-/// profile, so it runs in CI.
+/// Tail frequencies over 1e8 draws at the detected level (Box-Muller) and the portable
+/// one (the ziggurat, whose tail beyond 3.654 is its own algorithm): P(|z| > 3.654) =
+/// 2.58e-4 (the ziggurat's tail), P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7 (25800,
+/// 6334 and 57.3 expected), within 4 Poisson standard deviations. 1e8 block normals take
+/// 0.2 s in release and 2-3 s in the test profile, so it runs in CI.
 #[test]
 fn normal_tails_over_1e8_draws() {
-    let mut noise = Noise::from_seed_and_stream(6, 0);
+    for simd in [Simd::Auto, Simd::Portable] {
+        tails(Noise::from_seed_and_stream(6, 0).with_simd(simd));
+    }
+}
+
+fn tails(mut noise: Noise) {
     let mut buf = vec![0.0; 1 << 16];
-    let (mut over4, mut over5, mut drawn) = (0u64, 0u64, 0u64);
+    let (mut over_r, mut over4, mut over5, mut drawn) = (0u64, 0u64, 0u64, 0u64);
     while drawn < 100_000_000 {
         noise.fill_normals(&mut buf);
+        over_r += buf
+            .iter()
+            .filter(|z| z.abs() > 3.654_152_885_361_009)
+            .count() as u64;
         over4 += buf.iter().filter(|z| z.abs() > 4.0).count() as u64;
         over5 += buf.iter().filter(|z| z.abs() > 5.0).count() as u64;
         drawn += buf.len() as u64;
     }
     let n = drawn as f64;
-    for (count, p) in [(over4, 6.334_248e-5), (over5, 5.733_031e-7)] {
+    let p_r = 2.0 * Normal::new(0.0, 1.0).unwrap().sf(3.654_152_885_361_009);
+    for (count, p) in [(over_r, p_r), (over4, 6.334_248e-5), (over5, 5.733_031e-7)] {
         let e = n * p;
         assert!(
             (count as f64 - e).abs() < 4.0 * e.sqrt(),

@@ -68,6 +68,7 @@
 
 mod engine;
 mod noise;
+mod ziggurat;
 
 use nalgebra::SVector;
 

@@ -5,28 +5,34 @@ use std::convert::Infallible;
 use rand::TryRng;
 use wide::u64x4;
 
+use super::ziggurat::{self, SlowRng, one_to_two};
 use crate::fastmath::{self, Arith};
 use crate::simd::{self, Level, Simd, Task};
 
 /// Lanes of the generator: eight 64-bit states per word fill two AVX2 registers.
 const LANES: usize = 8;
-/// Box-Muller turns two uniforms into two normals, so one refill gives 16 normals.
+/// Normals made at a time: two steps of the eight lanes.
 const NORMALS_PER_REFILL: usize = 2 * LANES;
 /// Normals made per pass of [`Noise::block_normals`] (2 KiB of raw draws and of output).
 const BLOCK: usize = 256;
 
 /// A block random number generator: eight independent xoshiro256++ streams advanced
-/// together, standard normals by a branch-free Box-Muller on them (the polynomial
-/// [`fastmath`] `ln`, `sqrt` and `sin_cos_turns`), and bulk uniforms.
+/// together, standard normals from them (at the vector levels by a branch-free
+/// Box-Muller, the polynomial [`fastmath`] `ln`, `sqrt` and `sin_cos_turns`; at the
+/// portable level by the ziggurat, which scalar code runs faster), and bulk uniforms.
 ///
 /// Each chunk of the batch engine owns one, seeded from the caller's seed and the chunk
 /// number, so that a chunk draws the same numbers whichever thread runs it. It also
 /// implements [`rand::Rng`] (one lane's output at a time, in lane order), so a
 /// per-particle [`Model`](crate::Model) can draw from it through the adapter.
 ///
-/// Normals: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)` with `u1` in (0, 1] and `u2` in
-/// [0, 1) at 52-bit resolution, so the largest normal is 8.49 (beyond it the tail mass is
-/// 2e-17). KS and tail-frequency tests are in `tests/batch.rs`.
+/// Normals at the vector levels: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)` with `u1` in
+/// (0, 1] and `u2` in [0, 1) at 52-bit resolution, so the largest normal is 8.49 (beyond
+/// it the tail mass is 2e-17); AVX2 and AVX-512 give the same. At the portable level: the
+/// ziggurat of Marsaglia and Tsang (256 layers, one draw per normal for the 98.8 % that
+/// take its fast path, the rest finished with a SplitMix64 generator of their own; the
+/// tail beyond 3.65 unbounded), a different stream. KS and tail-frequency tests of both
+/// are in `tests/batch.rs`.
 ///
 /// # Example
 /// ```
@@ -46,7 +52,9 @@ pub struct Noise {
     /// Raw outputs for the `Rng` interface, used from `bits_pos` on.
     bits: [u64; LANES],
     bits_pos: usize,
-    /// Instruction set of Box-Muller. Each block of normals is made inside a function
+    /// The ziggurat's slow path's generator.
+    slow: SlowRng,
+    /// Instruction set of the normals. Each block of normals is made inside a function
     /// compiled for it (`simd::run`), so the normals are fast even when the caller (a
     /// user's model not inlined into the engine) is compiled for the baseline target.
     level: Level,
@@ -62,13 +70,6 @@ fn splitmix(state: &mut u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
-}
-
-/// A uniform in [1, 2) from the top 52 bits, built from bits: AVX2 has no conversion
-/// from 64-bit integers to floats, so `(bits >> 11) as f64` would not vectorise.
-#[inline(always)]
-fn one_to_two(bits: u64) -> f64 {
-    f64::from_bits(0x3ff0_0000_0000_0000 | (bits >> 12))
 }
 
 impl Noise {
@@ -106,13 +107,14 @@ impl Noise {
             spare_len: 0,
             bits: [0; LANES],
             bits_pos: LANES,
+            slow: SlowRng(splitmix(&mut sm)),
             level,
         }
     }
 
-    /// Instruction set of Box-Muller (default [`Simd::Auto`], the best the CPU has). The
-    /// AVX2 and AVX-512 levels give the same normals; the portable level differs from
-    /// them in the last bits (it rounds the polynomials' multiplies and adds separately).
+    /// Instruction set of the normals (default [`Simd::Auto`], the best the CPU has). The
+    /// AVX2 and AVX-512 levels give the same normals (Box-Muller); the portable level
+    /// draws them by the ziggurat, a different stream of the same distribution.
     pub fn with_simd(mut self, simd: Simd) -> Self {
         self.level = Level::detect(simd);
         self
@@ -178,6 +180,7 @@ impl Noise {
             self.level,
             BlockNormals {
                 s: &mut self.s,
+                slow: &mut self.slow,
                 block,
                 count,
             },
@@ -186,9 +189,10 @@ impl Noise {
 }
 
 /// One block of normals in two passes: the generator alone (its 32 state words stay in
-/// registers), then Box-Muller on the raw draws (its constants do).
+/// registers), then the normals from the raw draws (Box-Muller or the ziggurat).
 struct BlockNormals<'a> {
     s: &'a mut State,
+    slow: &'a mut SlowRng,
     block: &'a mut [f64; BLOCK],
     count: usize,
 }
@@ -197,25 +201,63 @@ impl Task for BlockNormals<'_> {
     type Output = ();
     #[inline(always)]
     fn call<A: Arith>(self) {
-        let Self { s, block, count } = self;
+        let Self {
+            s,
+            slow,
+            block,
+            count,
+        } = self;
         let mut raw = [0u64; BLOCK];
         let mut st = *s;
         for c in raw[..count].chunks_exact_mut(LANES) {
             c.copy_from_slice(&step_lanes(&mut st));
         }
         *s = st;
-        for (z, r) in block[..count]
-            .chunks_exact_mut(NORMALS_PER_REFILL)
-            .zip(raw[..count].chunks_exact(NORMALS_PER_REFILL))
-        {
-            for l in 0..LANES {
-                // u1 in (0, 1] so that ln u1 is finite; u2 in [0, 1).
-                let u1 = 2.0 - one_to_two(r[l]);
-                let u2 = one_to_two(r[l + LANES]) - 1.0;
-                let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
-                let (s, c) = fastmath::sin_cos_turns_short::<A>(u2);
-                z[l] = rad * c;
-                z[l + LANES] = rad * s;
+        let (block, raw) = (&mut block[..count], &raw[..count]);
+        if A::VECTOR {
+            box_muller::<A>(block, raw);
+        } else {
+            ziggurat_normals(block, raw, slow);
+        }
+    }
+}
+
+/// Box-Muller on pairs of raw draws, branch-free (the polynomial [`fastmath`] `ln` and
+/// `sin_cos_turns`): the vector levels' normals, where it vectorises fully (1.6 ns per
+/// normal at AVX-512 against 2.0 ns for the ziggurat, whose table lookups are gathers).
+#[inline(always)]
+fn box_muller<A: Arith>(block: &mut [f64], raw: &[u64]) {
+    for (z, r) in block
+        .chunks_exact_mut(NORMALS_PER_REFILL)
+        .zip(raw.chunks_exact(NORMALS_PER_REFILL))
+    {
+        for l in 0..LANES {
+            // u1 in (0, 1] so that ln u1 is finite; u2 in [0, 1).
+            let u1 = 2.0 - one_to_two(r[l]);
+            let u2 = one_to_two(r[l + LANES]) - 1.0;
+            let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
+            let (s, c) = fastmath::sin_cos_turns_short::<A>(u2);
+            z[l] = rad * c;
+            z[l + LANES] = rad * s;
+        }
+    }
+}
+
+/// The ziggurat on the raw draws: the portable level's normals (2.5 ns per normal against
+/// 4.6 ns for Box-Muller's polynomials in scalar code). The fast path over the whole
+/// block in one loop, the rejected draws marked; then the slow path for those.
+#[inline(always)]
+fn ziggurat_normals(block: &mut [f64], raw: &[u64], slow: &mut SlowRng) {
+    let mut rejected = [0u8; BLOCK];
+    for ((z, &r), bad) in block.iter_mut().zip(raw).zip(&mut rejected) {
+        let (x, ok) = ziggurat::fast(r);
+        *z = x;
+        *bad = u8::from(!ok);
+    }
+    if rejected.iter().any(|&b| b != 0) {
+        for (k, &bad) in rejected.iter().enumerate().take(raw.len()) {
+            if bad != 0 {
+                block[k] = ziggurat::slow(raw[k], slow);
             }
         }
     }
