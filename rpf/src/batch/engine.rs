@@ -284,9 +284,10 @@ where
     }
 
     /// Instruction set of the hot loops (default [`Simd::Auto`]). The AVX2 and AVX-512
-    /// paths give bit-identical results; they round the polynomials with fused
-    /// multiply-adds, so the portable level differs from them in the last bits. The
-    /// initial particles (drawn at construction) use the detected level.
+    /// paths give bit-identical results; the portable level draws its normals by the
+    /// ziggurat (see [`Noise`](super::Noise)) and rounds without fused multiply-adds, so
+    /// its run is another draw of the same filter. The initial particles (drawn at
+    /// construction) use the detected level.
     pub fn with_simd(mut self, simd: Simd) -> Self {
         self.level = Level::detect(simd);
         let level = self.level;

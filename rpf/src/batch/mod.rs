@@ -7,7 +7,8 @@
 //!   chunks of [`CHUNK`] particles (one coordinate column of a chunk is 8 KiB, so a chunk
 //!   stays in L1 through a step);
 //! - **block random numbers**: each chunk owns a [`Noise`], eight xoshiro256++ streams with
-//!   a branch-free Box-Muller;
+//!   a branch-free Box-Muller (a ziggurat at the portable level, where scalar code runs it
+//!   faster);
 //! - **branch-free arithmetic**: the polynomial [`fastmath`](crate::fastmath) `exp`; one
 //!   maximum log-likelihood per chunk instead of a running-maximum branch per particle;
 //!   weight sums and first and second moments in lane accumulators;
