@@ -54,10 +54,24 @@ pub fn calibrate(
     let Some(rates) = args.gyro.read_rates(&args.layout, path, t.len())? else {
         return Ok(None);
     };
+    Ok(from_rates(args, path, t, &rates, intervals, cal, streams))
+}
+
+/// [`calibrate`] on rates already read (`rates[k]` at time `t[k]`; `intervals` index
+/// both): `None`, with a warning, when the gyroscope fit fails.
+pub fn from_rates(
+    args: &Args,
+    path: &str,
+    t: &[f64],
+    rates: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    cal: &Calibration,
+    streams: &Streams,
+) -> Option<gyro::GyroRecord> {
     let unit = args.gyro.gyro_unit.unwrap_or_default();
     let correct = |a: &Vector3<f64>| cal.model.correct(a);
-    let fitted = gyro::calibrate(t, &rates, intervals, correct, unit.per_rad_s()).map(|g| {
-        let held = gyro::cross_validate(t, &rates, intervals, correct, unit.per_rad_s(), 5)
+    let fitted = gyro::calibrate(t, rates, intervals, correct, unit.per_rad_s()).map(|g| {
+        let held = gyro::cross_validate(t, rates, intervals, correct, unit.per_rad_s(), 5)
             .ok()
             .map(|h| h.rms_deg);
         (g, held)
@@ -68,12 +82,12 @@ pub fn calibrate(
             streams.warn(&format!(
                 "warning: {path}: gyroscope not calibrated: {e} (--no-gyro skips the gyroscope columns)"
             ));
-            return Ok(None);
+            return None;
         }
     };
     // The accelerometer's own uncertainty, added in quadrature (on the real MPU-9150
     // sessions 0.04-0.09 per mille against the fit's 1.6-2.3: small, but carried).
-    let from_accel = gyro::accel_contribution(t, &rates, intervals, cal, unit.per_rad_s())
+    let from_accel = gyro::accel_contribution(t, rates, intervals, cal, unit.per_rad_s())
         .ok()
         .flatten();
     let mut g = g;
@@ -81,12 +95,12 @@ pub fn calibrate(
         g.matrix_std = g.matrix_std.zip_map(a, |f, a| f.hypot(a));
     }
     print(&g, held, unit, streams);
-    Ok(Some(gyro::GyroRecord::new(
+    Some(gyro::GyroRecord::new(
         &g,
         unit.name(),
         held,
         from_accel.as_ref(),
-    )))
+    ))
 }
 
 /// The gyroscope's part of the printed result: bias, `K_g`, the moves' residuals, the

@@ -15,7 +15,9 @@ use std::{
     time::{Duration, Instant},
 };
 
+use nalgebra::Vector3;
 use twelve_pos::{
+    detect::StillInterval,
     io::LogLines,
     live::{Event, LiveSession},
 };
@@ -169,6 +171,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
     let mut garbage = 0usize;
     let mut last_data = Instant::now();
     let mut last_draw = Instant::now();
+    let mut gyro = GyroTracks::new(args)?;
     let stop = loop {
         if interrupted.load(Ordering::SeqCst) {
             break Stop::Interrupted;
@@ -193,7 +196,13 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
             Err(mpsc::RecvTimeoutError::Disconnected) => break Stop::EndOfInput,
         };
         last_data = Instant::now();
-        let sample = match lines.push(line.trim_end_matches(['\n', '\r'])) {
+        let line = line.trim_end_matches(['\n', '\r']);
+        let sample = lines.push(line);
+        gyro.push(
+            line,
+            sample.as_ref().ok().copied().flatten().map(|(t, _)| t),
+        );
+        let sample = match sample {
             Ok(s) => s,
             Err(e) => {
                 garbage += 1;
@@ -219,7 +228,105 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
     if terminal {
         eprint!("\r\x1b[K");
     }
-    end_session(args, src, &mut session, &lines, stop, garbage, streams)
+    let run = Run {
+        lines: &lines,
+        stop,
+        garbage,
+        gyro,
+    };
+    end_session(args, src, &mut session, run, streams)
+}
+
+/// How the reading loop ended, and what it read.
+struct Run<'a> {
+    lines: &'a LogLines,
+    stop: Stop,
+    garbage: usize,
+    gyro: GyroTracks,
+}
+
+/// The gyroscope columns of a live stream, read from the same lines as the accelerometer
+/// (`--gyro-columns`, or each default set of names): per candidate its samples at the
+/// accelerometer's times. A candidate whose columns fail on a line the accelerometer read
+/// is dropped (with `--gyro-columns`, said at the end).
+struct GyroTracks {
+    tracks: Vec<GyroTrack>,
+    named: bool,
+}
+
+struct GyroTrack {
+    lines: LogLines,
+    t: Vec<f64>,
+    rates: Vec<Vector3<f64>>,
+    failed: Option<String>,
+}
+
+impl GyroTracks {
+    fn new(args: &Args) -> Result<Self, Box<dyn std::error::Error>> {
+        let named = args.gyro.gyro_columns.is_some();
+        if args.gyro.no_gyro {
+            return Ok(Self {
+                tracks: Vec::new(),
+                named,
+            });
+        }
+        let fmt = crate::calibrate::log_format(args)?;
+        let sets: Vec<[String; 3]> = match &args.gyro.gyro_columns {
+            Some(c) => match c.as_slice() {
+                [a, b, c] => vec![[a.clone(), b.clone(), c.clone()]],
+                _ => {
+                    return Err(
+                        format!("--gyro-columns: give three columns, got {}", c.len()).into(),
+                    );
+                }
+            },
+            None => crate::log_args::DEFAULT_GYRO_COLUMNS
+                .iter()
+                .map(|s| s.map(String::from))
+                .collect(),
+        };
+        let tracks = sets
+            .iter()
+            .map(|[a, b, c]| GyroTrack {
+                lines: LogLines::new(
+                    fmt.clone()
+                        .with_columns([a.as_str(), b.as_str(), c.as_str()]),
+                    "gyroscope columns",
+                ),
+                t: Vec::new(),
+                rates: Vec::new(),
+                failed: None,
+            })
+            .collect();
+        Ok(Self { tracks, named })
+    }
+
+    /// One line of the stream; `t` the accelerometer's time when it read a sample from it.
+    fn push(&mut self, line: &str, t: Option<f64>) {
+        for track in self.tracks.iter_mut().filter(|k| k.failed.is_none()) {
+            match (track.lines.push(line), t) {
+                (Ok(Some((_, g))), Some(t)) => {
+                    track.t.push(t);
+                    track.rates.push(g);
+                }
+                // A line the accelerometer skipped (garbage, a header) is skipped here too.
+                (Ok(_), None) | (Err(_), None) => {}
+                (Ok(None), Some(_)) => track.failed = Some("no sample on a line with one".into()),
+                (Err(e), Some(_)) => track.failed = Some(e.to_string()),
+            }
+        }
+    }
+
+    /// The first candidate that read every sample: times and rates.
+    fn take(self, streams: &Streams) -> Option<(Vec<f64>, Vec<Vector3<f64>>)> {
+        let named = self.named;
+        let mut tracks = self.tracks.into_iter();
+        let found = tracks.find(|k| k.failed.is_none() && !k.t.is_empty());
+        if found.is_none() && named {
+            streams.warn("warning: --gyro-columns: the gyroscope columns could not be read from the stream; gyroscope not calibrated");
+        }
+        found.map(|k| (k.t, k.rates))
+    }
 }
 
 /// Set by Ctrl-C: the session then ends and keeps its poses.
@@ -249,11 +356,15 @@ fn end_session(
     args: &Args,
     src: &str,
     session: &mut LiveSession,
-    lines: &LogLines,
-    stop: Stop,
-    garbage: usize,
+    run: Run,
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    let Run {
+        lines,
+        stop,
+        garbage,
+        gyro,
+    } = run;
     // The end of the stream: a pose still being held counts, as in --log.
     if stop != Stop::Target {
         match session.finish() {
@@ -276,7 +387,7 @@ fn end_session(
         Stop::Failed(why) => Some(why.clone()),
         _ => None,
     };
-    finish(args, src, session, stop, streams)?;
+    finish(args, src, session, stop, gyro.take(streams), streams)?;
     match failed {
         Some(why) => Err(format!(
             "{}: {why}; the {} poses captured before were solved and written",
@@ -286,6 +397,20 @@ fn end_session(
         .into()),
         None => Ok(()),
     }
+}
+
+/// The poses with their sample indices into `t` (the gyroscope's record of the stream),
+/// by time: the session counts filled samples, the record does not.
+fn on_times(poses: &[StillInterval], t: &[f64]) -> Vec<StillInterval> {
+    poses
+        .iter()
+        .map(|p| {
+            let mut q = p.clone();
+            q.start = t.partition_point(|&x| x < p.t_start);
+            q.end = t.partition_point(|&x| x <= p.t_end);
+            q
+        })
+        .collect()
 }
 
 fn src_name(src: &str) -> &str {
@@ -325,6 +450,7 @@ fn finish(
     src: &str,
     session: &LiveSession,
     stop: Stop,
+    gyro: Option<(Vec<f64>, Vec<Vector3<f64>>)>,
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let levels = session.levels();
@@ -350,6 +476,10 @@ fn finish(
     let recording = crate::calibrate::Recording::Intervals(intervals);
     let mut file = crate::calibrate::json_file(args, &cal, "mean", recording);
     file.provenance.stop = Some(stop.to_string());
+    file.provenance.gyro = gyro.and_then(|(t, rates)| {
+        let poses = on_times(session.poses(), &t);
+        crate::gyro_cli::from_rates(args, src_name(src), &t, &rates, &poses, &cal, streams)
+    });
     if let Some(out) = &args.output {
         if out == "-" {
             streams.write_json(&file)?;

@@ -97,7 +97,7 @@ pub struct GyroArgs {
 }
 
 /// Gyroscope columns tried when none are named: the first set the file has.
-const DEFAULT_GYRO_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
+pub(crate) const DEFAULT_GYRO_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
 
 impl GyroArgs {
     /// The gyroscope columns' samples of the log at `path` (laid out as `layout` says),

@@ -281,3 +281,66 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
     assert!(poses(&clean) >= 10, "{}", poses(&clean));
     assert_eq!(poses(&file), poses(&clean), "every pose kept");
 }
+
+/// A live session on a real log with gyroscope columns calibrates the gyroscope too, as
+/// `--log` does from the same stream: the live session's poses differ a little (23
+/// against 22: it ends its first pose after 4.3 s and starts a second of the same
+/// orientation, which `--log` merges), so the two fits share most moves, and every entry of the
+/// live `K_g` is within 3 of the log's stated standard deviations of it (measured: at
+/// most 2.2), its bias within 3 (measured: 0.02), its moves fit to at most 1.5x the log's
+/// rms (0.275 against 0.223 deg).
+#[test]
+fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
+    let log = format!(
+        "{}/../twelve-pos/tests/data/mpu9150-mikoff/imu1.log",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let gyro = ["--rate", "100", "--gyro-columns", "4,5,6"];
+    let out = tmp("live_gyro.json");
+    let status = Command::new(binary())
+        .args(["--live", &log, "--target-mg", "0", "--stall-timeout", "0.5"])
+        .args(["--output", &out, "--quiet"])
+        .args(gyro)
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let live = twelve_pos::io::read_calibration_json(&out).unwrap();
+    let reference = tmp("log_gyro.json");
+    let args = examples::calibrate::Args::try_parse_from(
+        [
+            &[
+                "calibrate",
+                "--log",
+                &log,
+                "--output",
+                &reference,
+                "--quiet",
+            ],
+            &gyro[..],
+        ]
+        .concat(),
+    )
+    .unwrap();
+    examples::calibrate::run(&args).unwrap();
+    let logged = twelve_pos::io::read_calibration_json(&reference).unwrap();
+    let (g, r) = (
+        live.provenance.gyro.expect("live gyroscope"),
+        logged.provenance.gyro.expect("log gyroscope"),
+    );
+    for i in 0..3 {
+        let z = (g.bias[i] - r.bias[i]) / r.bias_std[i];
+        assert!(z.abs() < 3.0, "bias {i}: {z} sd");
+        for j in 0..3 {
+            let z = (g.matrix[i][j] - r.matrix[i][j]) / r.matrix_std[i][j];
+            assert!(z.abs() < 3.0, "K_g {i}{j}: {z} sd");
+        }
+    }
+    assert!(
+        g.rms_deg < 1.5 * r.rms_deg,
+        "{} vs {} deg",
+        g.rms_deg,
+        r.rms_deg
+    );
+    assert!(g.moves.len() + 1 == live.provenance.intervals.map_or(0, |v| v.len()));
+}
