@@ -139,6 +139,11 @@ fn print(g: &gyro::GyroCalibration, held: Option<f64>, unit: GyroUnit, streams: 
         ));
     }
     streams.say(&format!(
+        "  ridge toward the nominal K_g: {} (chosen by 5-fold cross-validation over the moves from {:?}; 0 is the plain fit)",
+        g.ridge,
+        gyro::RIDGES
+    ));
+    streams.say(&format!(
         "  gravity carried over each move: rms {before:.3} deg with the nominal scale, {:.3} deg fitted{}",
         g.rms_deg,
         held.map_or(String::new(), |h| format!(", {h:.3} deg held out (5 folds of moves)"))

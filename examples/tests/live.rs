@@ -287,8 +287,8 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
 /// against 22: it ends its first pose after 4.3 s and starts a second of the same
 /// orientation, which `--log` merges), so the two fits share most moves, and every entry of the
 /// live `K_g` is within 3 of the log's stated standard deviations of it (measured: at
-/// most 2.2), its bias within 3 (measured: 0.02), its moves fit to at most 1.5x the log's
-/// rms (0.275 against 0.223 deg).
+/// most 2.07), its bias within 3 (measured: 0.03), its moves fit to at most 1.5x the log's
+/// rms (0.283 against 0.225 deg; the two chose ridges 1 and 0.3).
 #[test]
 fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     let log = format!(

@@ -78,6 +78,9 @@ pub struct GyroCalibration {
     /// with the rotations that would determine it (`"scale z: turn about z, with z not
     /// vertical"`).
     pub weak: Vec<String>,
+    /// The ridge toward the nominal `K_g` chosen by cross-validation over the moves (one
+    /// of [`RIDGES`]; 0 the plain fit).
+    pub ridge: f64,
 }
 
 /// Relative standard deviation above which a gyroscope scale factor is named weak (1 %:
@@ -142,11 +145,34 @@ fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
 
 /// Levenberg-Marquardt on the nine entries of `K_g^-1` (row-major) from `start`, with a
 /// central-difference Jacobian. Returns the parameters, the cost and the Jacobian there.
-fn fit(moves: &[&Move], start: &Matrix3<f64>) -> Result<(DVector<f64>, f64, DMatrix<f64>), Error> {
+///
+/// With a ridge toward `start`: `ridge * sum ((p - start) / start_xx)^2` added to
+/// the cost (the relative departures of `K_g^-1` from the nominal, weighted in the units of
+/// the squared direction residuals).
+fn fit_ridge(
+    moves: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+) -> Result<(DVector<f64>, f64, DMatrix<f64>), Error> {
     let mut p = DVector::from_row_slice(start.transpose().as_slice());
+    let p0 = p.clone();
+    let unit = start[(0, 0)].abs().max(1e-300);
+    let w = ridge.max(0.0).sqrt();
+    let m3 = 3 * moves.len();
+    let residuals = |t: &Matrix3<f64>, moves: &[&Move]| -> DVector<f64> {
+        let r = residuals(t, moves);
+        if w == 0.0 {
+            return r;
+        }
+        let q = DVector::from_row_slice(t.transpose().as_slice());
+        let mut out = DVector::zeros(m3 + 9);
+        out.rows_mut(0, m3).copy_from(&r);
+        out.rows_mut(m3, 9).copy_from(&((q - &p0) * (w / unit)));
+        out
+    };
     // Levenberg-Marquardt with a central-difference Jacobian (9 parameters).
     let jacobian = |p: &DVector<f64>| -> DMatrix<f64> {
-        let mut j = DMatrix::zeros(3 * moves.len(), 9);
+        let mut j = DMatrix::zeros(if w == 0.0 { m3 } else { m3 + 9 }, 9);
         for c in 0..9 {
             let h = 1e-6 * p.amax().max(1e-12);
             let (mut hi, mut lo) = (p.clone(), p.clone());
@@ -483,7 +509,9 @@ pub fn hold_out_last(
     }
     let (bias, _, train) = prepare(t, gyro, &intervals[..trained], &correct, units_per_rad_s)?;
     let start = Matrix3::identity() / units_per_rad_s;
-    let (p, _, _) = fit(&train.iter().collect::<Vec<_>>(), &start)?;
+    // The ridge too is chosen on the first poses only.
+    let ridge = choose_ridge(&train, &start);
+    let (p, _, _) = fit_ridge(&train.iter().collect::<Vec<_>>(), &start, ridge)?;
     let t_inv = from_params(&p);
     let later = moves_between(
         t,
@@ -548,6 +576,9 @@ pub fn cross_validate(
         });
     }
     let start = Matrix3::identity() / units_per_rad_s;
+    // The ridge of the whole session's fit (choosing it again inside each fold would cost
+    // 5x; the figure is slightly optimistic for it).
+    let ridge = choose_ridge(&moves, &start);
     let mut out = vec![f64::NAN; moves.len()];
     for fold in 0..folds {
         let train: Vec<&Move> = moves
@@ -556,7 +587,7 @@ pub fn cross_validate(
             .filter(|(i, _)| i % folds != fold)
             .map(|(_, m)| m)
             .collect();
-        let (p, _, _) = fit(&train, &start)?;
+        let (p, _, _) = fit_ridge(&train, &start, ridge)?;
         let t_inv = from_params(&p);
         for (i, m) in moves.iter().enumerate().filter(|(i, _)| i % folds == fold) {
             let carried = integrate(&t_inv, m).inverse() * m.u0;
@@ -568,6 +599,49 @@ pub fn cross_validate(
         per_move_deg: out,
         rms_deg,
     })
+}
+
+/// Ridge weights tried by [`choose_ridge`]: 0 (the plain fit) and a prior on the relative
+/// departures of `K_g^-1` from the nominal whose sd is about `s / sqrt(ridge)`, `s` the
+/// residual per direction component (0.2 deg moves: 0.0025 rad, so ridge 1 is a 2.5 per
+/// mille prior, ridge 10 0.8 per mille).
+pub const RIDGES: [f64; 6] = [0.0, 0.1, 0.3, 1.0, 3.0, 10.0];
+
+/// The ridge of [`RIDGES`] with the smallest 5-fold cross-validated residual over the
+/// moves (moves `i % 5` held out); 0 when there are too few moves to hold any out. Ties
+/// go to the weaker ridge.
+fn choose_ridge(moves: &[Move], start: &Matrix3<f64>) -> f64 {
+    const FOLDS: usize = 5;
+    if moves.len() < MIN_MOVES + moves.len().div_ceil(FOLDS) {
+        return 0.0;
+    }
+    let score = |ridge: f64| -> Option<f64> {
+        let mut sq = 0.0;
+        for fold in 0..FOLDS {
+            let train: Vec<&Move> = moves
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % FOLDS != fold)
+                .map(|(_, m)| m)
+                .collect();
+            let (p, _, _) = fit_ridge(&train, start, ridge).ok()?;
+            let t_inv = from_params(&p);
+            for m in moves.iter().skip(fold).step_by(FOLDS) {
+                let carried = integrate(&t_inv, m).inverse() * m.u0;
+                sq += angle_deg(&carried, &m.u1).powi(2);
+            }
+        }
+        Some(sq)
+    };
+    let mut best = (0.0, f64::INFINITY);
+    for ridge in RIDGES {
+        if let Some(sq) = score(ridge)
+            && sq < best.1
+        {
+            best = (ridge, sq);
+        }
+    }
+    best.0
 }
 
 /// The sd of each entry of `K = T^-1` from the covariance of `T`'s nine entries
@@ -652,15 +726,30 @@ pub fn calibrate(
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
 ) -> Result<GyroCalibration, Error> {
+    calibrate_at(t, gyro, intervals, correct, units_per_rad_s, None)
+}
+
+/// [`calibrate`] with the ridge given (`Some`) or chosen by cross-validation (`None`).
+fn calibrate_at(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+    ridge: Option<f64>,
+) -> Result<GyroCalibration, Error> {
     let (bias, bias_std, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
     let scale_start = 1.0 / units_per_rad_s;
     let start = Matrix3::identity() / units_per_rad_s;
     let all: Vec<&Move> = moves.iter().collect();
     let before = residuals(&start, &all);
-    let (p, cost, j) = fit(&all, &start)?;
+    let ridge = ridge.unwrap_or_else(|| choose_ridge(&moves, &start));
+    let (p, _, j) = fit_ridge(&all, &start, ridge)?;
     let t_inv = from_params(&p);
     let dof = (2 * moves.len()).saturating_sub(9).max(1);
-    let s2 = cost / dof as f64;
+    // The noise scale from the moves' residuals alone; with a ridge the Jacobian carries
+    // the prior's rows, so the covariance is the posterior's.
+    let s2 = residuals(&t_inv, &all).norm_squared() / dof as f64;
     let cov = (j.transpose() * &j)
         .try_inverse()
         .ok_or_else(|| Error::SolverFailed {
@@ -701,6 +790,7 @@ pub fn calibrate(
     let weak = weak_scales(&matrix, &matrix_std, &turned);
     Ok(GyroCalibration {
         weak,
+        ridge,
         bias,
         bias_std,
         matrix,
@@ -785,11 +875,15 @@ pub fn accel_contribution(
     let cov = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| q.covariance[i][j]);
     let rotation = Matrix3::from_fn(|i, j| q.rotation[i][j]);
     let eigen = cov.symmetric_eigen();
+    // The refits keep the ridge of the fit itself: the accelerometer's errors move K_g,
+    // they do not change how strongly the moves pull it from the nominal.
+    let correct = |a: &Vector3<f64>| accel.model.correct(a);
+    let ridge = calibrate(t, gyro, intervals, correct, units_per_rad_s)?.ridge;
     let fit_at = |th: &nalgebra::SVector<f64, 9>| {
         let l = crate::quality::lower(th);
         let b = Vector3::new(th[0], th[1], th[2]);
         let correct = |a: &Vector3<f64>| rotation * l * (a - b);
-        calibrate(t, gyro, intervals, correct, units_per_rad_s).map(|g| g.matrix)
+        calibrate_at(t, gyro, intervals, correct, units_per_rad_s, Some(ridge)).map(|g| g.matrix)
     };
     let mut var = Matrix3::zeros();
     for (k, &lambda) in eigen.eigenvalues.iter().enumerate() {
@@ -826,6 +920,7 @@ mod tests {
             nominal_rms_deg: 0.0,
             turned_deg: Vector3::zeros(),
             weak: Vec::new(),
+            ridge: 0.0,
         };
         let d = cal.decompose();
         assert!((d.scale - s).norm() < 1e-12, "{:?}", d.scale);
@@ -894,6 +989,9 @@ pub struct GyroRecord {
     /// [`GyroCalibration::nominal_rms_deg`], degrees.
     #[serde(default)]
     pub nominal_rms_deg: f64,
+    /// [`GyroCalibration::ridge`].
+    #[serde(default)]
+    pub ridge: f64,
     /// [`GyroCalibration::rms_deg`], degrees.
     #[serde(default)]
     pub rms_deg: f64,
@@ -972,6 +1070,7 @@ impl GyroRecord {
                 })
                 .collect(),
             nominal_rms_deg: g.nominal_rms_deg,
+            ridge: g.ridge,
             rms_deg: g.rms_deg,
             turned_deg: g.turned_deg.into(),
             units: units.into(),
