@@ -125,11 +125,12 @@ fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
 }
 
 /// Issue 20: on each real session cut at a still pose (accelerometer and gyroscope fitted
-/// on the first 60 % of the poses), the calibrated gyroscope predicts the later moves' end
-/// attitudes better than the bias alone over all 40 held-out moves (measured 0.20 deg
-/// against 0.30 deg rms). Per session it wins on four of five (0.17-0.21 against
-/// 0.27-0.38 deg); on imu3, whose published scale errors are below 0.6 per mille, the bias
-/// alone leaves 0.13 deg and 13 moves fit nine terms to 0.18 deg: within 1.5x, asserted.
+/// on the first 60 % of the poses, the gyroscope's ridge toward the nominal chosen on
+/// those poses too), the calibrated gyroscope predicts the later moves' end attitudes at
+/// least as well as the bias alone on every session (measured 0.21 / 0.16 / 0.15 / 0.11 /
+/// 0.17 deg against 0.27 / 0.30 / 0.38 / 0.13 / 0.34; imu3, whose published scale errors
+/// are below 0.6 per mille, is the close one), and better over all 40 held-out moves
+/// (0.16 against 0.30 deg). Before the ridge imu3 left 0.18 deg against 0.13.
 #[test]
 fn the_calibrated_gyroscope_predicts_later_moves_better_than_its_bias_alone() {
     use twelve_pos::{gyro, solver::Solver};
@@ -163,7 +164,7 @@ fn the_calibrated_gyroscope_predicts_later_moves_better_than_its_bias_alone() {
         .unwrap();
         assert_eq!(later.calibrated_deg.len(), found.len() - trained);
         assert!(
-            later.calibrated_rms_deg <= 1.5 * later.bias_only_rms_deg,
+            later.calibrated_rms_deg <= later.bias_only_rms_deg,
             "imu{k}: {} vs bias only {} deg",
             later.calibrated_rms_deg,
             later.bias_only_rms_deg
