@@ -579,6 +579,22 @@ pub fn cross_validate(
     // The ridge of the whole session's fit (choosing it again inside each fold would cost
     // 5x; the figure is slightly optimistic for it).
     let ridge = choose_ridge(&moves, &start);
+    let out = held_out_deg(&moves, &start, ridge, folds)?;
+    let rms_deg = crate::prefilter::rms(out.iter().copied()).unwrap_or(f64::NAN);
+    Ok(HeldOut {
+        per_move_deg: out,
+        rms_deg,
+    })
+}
+
+/// Each move's residual angle (degrees) under a fit without it: `folds` fits, each
+/// leaving out the moves `i` with `i % folds == fold`.
+fn held_out_deg(
+    moves: &[Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    folds: usize,
+) -> Result<Vec<f64>, Error> {
     let mut out = vec![f64::NAN; moves.len()];
     for fold in 0..folds {
         let train: Vec<&Move> = moves
@@ -587,21 +603,18 @@ pub fn cross_validate(
             .filter(|(i, _)| i % folds != fold)
             .map(|(_, m)| m)
             .collect();
-        let (p, _, _) = fit_ridge(&train, &start, ridge)?;
+        let (p, _, _) = fit_ridge(&train, start, ridge)?;
         let t_inv = from_params(&p);
-        for (i, m) in moves.iter().enumerate().filter(|(i, _)| i % folds == fold) {
+        for (i, m) in moves.iter().enumerate().skip(fold).step_by(folds) {
             let carried = integrate(&t_inv, m).inverse() * m.u0;
             out[i] = angle_deg(&carried, &m.u1);
         }
     }
-    let rms_deg = crate::prefilter::rms(out.iter().copied()).unwrap_or(f64::NAN);
-    Ok(HeldOut {
-        per_move_deg: out,
-        rms_deg,
-    })
+    Ok(out)
 }
 
-/// Ridge weights tried by [`choose_ridge`]: 0 (the plain fit) and a prior on the relative
+/// Ridge weights [`calibrate`] chooses from by 5-fold cross-validation over the moves
+/// (ties to the weaker): 0 (the plain fit) and a prior on the relative
 /// departures of `K_g^-1` from the nominal whose sd is about `s / sqrt(ridge)`, `s` the
 /// residual per direction component (0.2 deg moves: 0.0025 rad, so ridge 1 is a 2.5 per
 /// mille prior, ridge 10 0.8 per mille).
@@ -616,22 +629,8 @@ fn choose_ridge(moves: &[Move], start: &Matrix3<f64>) -> f64 {
         return 0.0;
     }
     let score = |ridge: f64| -> Option<f64> {
-        let mut sq = 0.0;
-        for fold in 0..FOLDS {
-            let train: Vec<&Move> = moves
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| i % FOLDS != fold)
-                .map(|(_, m)| m)
-                .collect();
-            let (p, _, _) = fit_ridge(&train, start, ridge).ok()?;
-            let t_inv = from_params(&p);
-            for m in moves.iter().skip(fold).step_by(FOLDS) {
-                let carried = integrate(&t_inv, m).inverse() * m.u0;
-                sq += angle_deg(&carried, &m.u1).powi(2);
-            }
-        }
-        Some(sq)
+        let held = held_out_deg(moves, start, ridge, FOLDS).ok()?;
+        Some(held.iter().map(|a| a * a).sum())
     };
     let mut best = (0.0, f64::INFINITY);
     for ridge in RIDGES {
