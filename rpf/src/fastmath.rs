@@ -10,6 +10,10 @@
 //! for FMA, as the batch engine's AVX2 path is; a slow library call elsewhere). The two
 //! forms round differently in the last bit.
 //!
+//! **Stability.** This module is public API under semver: the six functions, their domains
+//! and the accuracy bounds below are kept; their last bits may change in a minor version
+//! (before 1.0), which `tests/value_stability.rs` would show.
+//!
 //! Accuracy (tested in `tests/fastmath.rs` against `f64::exp` and `f64::ln`):
 //! - [`exp`]: relative error below 1e-15 for every `x` in [-708, 709.7] (normal results);
 //!   `exp(x)` is 0 for `x < -745.2` and for `-inf`, `+inf` above 709.79, NaN for NaN.
