@@ -148,19 +148,19 @@ fn print(g: &gyro::GyroCalibration, held: Option<f64>, unit: GyroUnit, streams: 
         g.rms_deg,
         held.map_or(String::new(), |h| format!(", {h:.3} deg held out (5 folds of moves)"))
     ));
-    let d = g.decompose();
+    let (d, e) = (g.decompose(), &g.decomposition_std);
+    let terms = |v: &Vector3<f64>, s: &Vector3<f64>, digits: usize| -> String {
+        format!(
+            "{:+.digits$} {:+.digits$} {:+.digits$} (sd {:.1e} {:.1e} {:.1e})",
+            v.x, v.y, v.z, s.x, s.y, s.z
+        )
+    };
     streams.say(&format!(
-        "  K_g = S T R: scale {:.6} {:.6} {:.6} {} per rad/s, non-orthogonality {:+.5} {:+.5} {:+.5}, rotation from the accelerometer frame {:+.3} {:+.3} {:+.3} deg",
-        d.scale.x,
-        d.scale.y,
-        d.scale.z,
+        "  K_g = S T R: scale {} {} per rad/s, non-orthogonality {}, rotation from the accelerometer frame {} deg",
+        terms(&d.scale, &e.scale, 6),
         unit.name(),
-        d.non_orthogonality.x,
-        d.non_orthogonality.y,
-        d.non_orthogonality.z,
-        d.rotation_deg.x,
-        d.rotation_deg.y,
-        d.rotation_deg.z
+        terms(&d.non_orthogonality, &e.non_orthogonality, 5),
+        terms(&d.rotation_deg, &e.rotation_deg, 3)
     ));
     for w in &g.weak {
         streams.warn(&format!("warning: gyroscope {w}"));

@@ -81,6 +81,10 @@ pub struct GyroCalibration {
     /// The ridge toward the nominal `K_g` chosen by cross-validation over the moves (one
     /// of [`RIDGES`]; 0 the plain fit).
     pub ridge: f64,
+    /// Standard deviation of each term of [`decompose`](Self::decompose) (same units), from
+    /// the fit's covariance of `K_g^-1` (first order, central differences); the
+    /// accelerometer's share ([`accel_contribution`]) is not in it.
+    pub decomposition_std: GyroDecomposition,
 }
 
 /// Relative standard deviation above which a gyroscope scale factor is named weak (1 %:
@@ -787,9 +791,11 @@ fn calibrate_at(
     let (rms_deg, nominal_rms_deg) = (rms(&|m| m.after_deg), rms(&|m| m.before_deg));
     check_measures_moves(&matrix, scale_start, rms_deg)?;
     let weak = weak_scales(&matrix, &matrix_std, &turned);
+    let decomposition_std = decomposition_std(&p, &cov);
     Ok(GyroCalibration {
         weak,
         ridge,
+        decomposition_std,
         bias,
         bias_std,
         matrix,
@@ -822,29 +828,81 @@ impl GyroCalibration {
     /// The decomposition `K_g = S T R` (see [`GyroDecomposition`]), from the QR
     /// decomposition of `K_g^T`.
     pub fn decompose(&self) -> GyroDecomposition {
-        let qr = self.matrix.transpose().qr();
-        let (mut q, r) = (qr.q(), qr.r());
-        // K_g = r^T q^T: l = r^T lower-triangular; make its diagonal positive.
-        let mut l = r.transpose();
-        for c in 0..3 {
-            if l[(c, c)] < 0.0 {
-                for row in 0..3 {
-                    l[(row, c)] = -l[(row, c)];
-                }
-                for row in 0..3 {
-                    q[(row, c)] = -q[(row, c)];
-                }
+        decompose_k(&self.matrix)
+    }
+}
+
+impl GyroDecomposition {
+    /// The decomposition `K_g = S T R` of any `K_g` (sensor units per rad/s), as
+    /// [`GyroCalibration::decompose`] does it.
+    pub fn of(matrix: &Matrix3<f64>) -> Self {
+        decompose_k(matrix)
+    }
+}
+
+/// The decomposition `K_g = S T R` of `matrix` (see [`GyroDecomposition`]).
+fn decompose_k(matrix: &Matrix3<f64>) -> GyroDecomposition {
+    let qr = matrix.transpose().qr();
+    let (mut q, r) = (qr.q(), qr.r());
+    // K_g = r^T q^T: l = r^T lower-triangular; make its diagonal positive.
+    let mut l = r.transpose();
+    for c in 0..3 {
+        if l[(c, c)] < 0.0 {
+            for row in 0..3 {
+                l[(row, c)] = -l[(row, c)];
+            }
+            for row in 0..3 {
+                q[(row, c)] = -q[(row, c)];
             }
         }
-        let scale = l.diagonal();
-        let t = Matrix3::from_diagonal(&scale.map(|s| 1.0 / s)) * l;
-        // A reflection left in q (det -1) is not a rotation: the triads differ in handedness.
-        let rot = nalgebra::Rotation3::from_matrix_unchecked(q.transpose());
-        GyroDecomposition {
-            scale,
-            non_orthogonality: Vector3::new(t[(1, 0)], t[(2, 0)], t[(2, 1)]),
-            rotation_deg: rot.scaled_axis().map(f64::to_degrees),
-        }
+    }
+    let scale = l.diagonal();
+    let t = Matrix3::from_diagonal(&scale.map(|s| 1.0 / s)) * l;
+    // A reflection left in q (det -1) is not a rotation: the triads differ in handedness.
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(q.transpose());
+    GyroDecomposition {
+        scale,
+        non_orthogonality: Vector3::new(t[(1, 0)], t[(2, 0)], t[(2, 1)]),
+        rotation_deg: rot.scaled_axis().map(f64::to_degrees),
+    }
+}
+
+/// The standard deviation of each term of [`decompose_k`] for `K_g = T^-1`, `T`'s nine
+/// entries (row-major, `p`) with covariance `cov`: `J cov J^T` with a central-difference
+/// Jacobian.
+fn decomposition_std(p: &DVector<f64>, cov: &DMatrix<f64>) -> GyroDecomposition {
+    let terms = |p: &DVector<f64>| -> DVector<f64> {
+        let d = from_params(p)
+            .try_inverse()
+            .map(|k| decompose_k(&k))
+            .unwrap_or(GyroDecomposition {
+                scale: Vector3::repeat(f64::NAN),
+                non_orthogonality: Vector3::repeat(f64::NAN),
+                rotation_deg: Vector3::repeat(f64::NAN),
+            });
+        DVector::from_iterator(
+            9,
+            d.scale
+                .iter()
+                .chain(d.non_orthogonality.iter())
+                .chain(d.rotation_deg.iter())
+                .copied(),
+        )
+    };
+    let mut j = DMatrix::zeros(9, 9);
+    for c in 0..9 {
+        let h = 1e-6 * p.amax().max(1e-12);
+        let (mut hi, mut lo) = (p.clone(), p.clone());
+        hi[c] += h;
+        lo[c] -= h;
+        j.set_column(c, &((terms(&hi) - terms(&lo)) / (2.0 * h)));
+    }
+    let var = (&j * cov * j.transpose()).diagonal();
+    let sd = |k: usize| Vector3::from_fn(|i, _| var[3 * k + i].max(0.0).sqrt());
+    GyroDecomposition {
+        scale: sd(0),
+        non_orthogonality: sd(1),
+        rotation_deg: sd(2),
     }
 }
 
@@ -920,6 +978,7 @@ mod tests {
             turned_deg: Vector3::zeros(),
             weak: Vec::new(),
             ridge: 0.0,
+            decomposition_std: decompose_k(&Matrix3::identity()),
         };
         let d = cal.decompose();
         assert!((d.scale - s).norm() < 1e-12, "{:?}", d.scale);
@@ -1005,7 +1064,8 @@ pub struct GyroRecord {
     pub weak: Vec<String>,
 }
 
-/// [`GyroDecomposition`] in a file.
+/// [`GyroDecomposition`] in a file, with the standard deviation of each term
+/// ([`GyroCalibration::decomposition_std`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct DecompositionRecord {
@@ -1013,10 +1073,19 @@ pub struct DecompositionRecord {
     pub convention: String,
     /// [`GyroDecomposition::non_orthogonality`].
     pub non_orthogonality: [f64; 3],
+    /// Its standard deviation.
+    #[serde(default)]
+    pub non_orthogonality_std: [f64; 3],
     /// [`GyroDecomposition::rotation_deg`], degrees.
     pub rotation_deg: [f64; 3],
+    /// Its standard deviation, degrees.
+    #[serde(default)]
+    pub rotation_deg_std: [f64; 3],
     /// [`GyroDecomposition::scale`], raw units per rad/s.
     pub scale: [f64; 3],
+    /// Its standard deviation.
+    #[serde(default)]
+    pub scale_std: [f64; 3],
 }
 
 /// One [`MoveResidual`] in a file (poses 1-based).
@@ -1043,15 +1112,18 @@ impl GyroRecord {
         held_out_rms_deg: Option<f64>,
         from_accel: Option<&Matrix3<f64>>,
     ) -> Self {
-        let d = g.decompose();
+        let (d, e) = (g.decompose(), &g.decomposition_std);
         Self {
             bias: g.bias.into(),
             bias_std: g.bias_std.into(),
             decomposition: Some(DecompositionRecord {
                 convention: RECORD_DECOMPOSITION.into(),
                 non_orthogonality: d.non_orthogonality.into(),
+                non_orthogonality_std: e.non_orthogonality.into(),
                 rotation_deg: d.rotation_deg.into(),
+                rotation_deg_std: e.rotation_deg.into(),
                 scale: d.scale.into(),
+                scale_std: e.scale.into(),
             }),
             held_out_rms_deg,
             matrix: crate::calibration::rows(&g.matrix),

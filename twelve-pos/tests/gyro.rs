@@ -72,6 +72,8 @@ fn a_simulated_gyroscope_is_recovered_within_its_stated_errors() {
     );
     let bias = Vector3::new(0.01, -0.02, 0.005);
     let (mut z2, mut n) = (0.0, 0.0);
+    let truth = gyro::GyroDecomposition::of(&k);
+    let (mut zd2, mut nd) = (0.0, 0.0);
     for seed in 0..8 {
         let s = session(seed, 20, &k, &bias);
         let log = Log {
@@ -101,6 +103,37 @@ fn a_simulated_gyroscope_is_recovered_within_its_stated_errors() {
                 bias[i]
             );
         }
+        // The decomposition's terms within their stated sds of the truth's.
+        let (d, sd) = (g.decompose(), &g.decomposition_std);
+        let terms = [
+            (d.scale, truth.scale, sd.scale, "scale"),
+            (
+                d.non_orthogonality,
+                truth.non_orthogonality,
+                sd.non_orthogonality,
+                "non-orthogonality",
+            ),
+            (
+                d.rotation_deg,
+                truth.rotation_deg,
+                sd.rotation_deg,
+                "rotation",
+            ),
+        ];
+        for (fit, t, s, name) in terms {
+            for i in 0..3 {
+                let z = (fit[i] - t[i]) / s[i];
+                assert!(
+                    z.abs() < 5.0,
+                    "seed {seed}: {name} {i}: {} vs {} +- {}",
+                    fit[i],
+                    t[i],
+                    s[i]
+                );
+                zd2 += z * z;
+                nd += 1.0;
+            }
+        }
         // The fit explains the moves; uncalibrated (identity) they miss by the scale and
         // cross-axis errors.
         let (before, after) = (g.nominal_rms_deg, g.rms_deg);
@@ -121,6 +154,14 @@ fn a_simulated_gyroscope_is_recovered_within_its_stated_errors() {
     let z_rms = (z2 / n).sqrt();
     println!("rms z of K_g over {n} entries: {z_rms:.2}");
     assert!((0.7..=1.3).contains(&z_rms), "rms z of K_g: {z_rms}");
+    // The same band for the 72 terms of the decomposition (scale, non-orthogonality,
+    // rotation: their sds propagated from the same covariance).
+    let zd_rms = (zd2 / nd).sqrt();
+    println!("rms z of the decomposition over {nd} terms: {zd_rms:.2}");
+    assert!(
+        (0.7..=1.3).contains(&zd_rms),
+        "rms z of the decomposition: {zd_rms}"
+    );
 }
 
 #[test]
