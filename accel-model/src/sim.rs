@@ -67,12 +67,14 @@ impl SensorSim {
     }
 
     /// White Gaussian noise, standard deviation per axis in sensor units (default 0).
+    #[must_use]
     pub fn with_noise(mut self, std: Vector3<f64>) -> Self {
         self.noise_std = std;
         self
     }
 
     /// Random-walk bias drift, sensor units per sqrt(second), same on each axis (default 0).
+    #[must_use]
     pub fn with_bias_drift(mut self, per_sqrt_s: f64) -> Self {
         self.bias_drift = per_sqrt_s;
         self
@@ -80,6 +82,7 @@ impl SensorSim {
 
     /// Shocks: each sample is hit with probability `p`; a hit adds a spike of
     /// `U(lo, hi)` noise sigmas, random sign, on one random axis (default: off, 20-60).
+    #[must_use]
     pub fn with_shocks(mut self, p: f64, lo_sigmas: f64, hi_sigmas: f64) -> Self {
         self.shock_probability = p;
         self.shock_sigmas = (lo_sigmas, hi_sigmas);
@@ -87,6 +90,7 @@ impl SensorSim {
     }
 
     /// Quantisation step in sensor units: outputs are rounded to multiples (default 0: off).
+    #[must_use]
     pub fn with_quantization(mut self, step: f64) -> Self {
         self.quantization = step;
         self
@@ -94,12 +98,14 @@ impl SensorSim {
 
     /// Placement error: each position's orientation is off by a rotation whose rotation
     /// vector has independent N(0, sigma^2) components, sigma in **degrees** (default 0).
+    #[must_use]
     pub fn with_placement_error_deg(mut self, sigma_deg: f64) -> Self {
         self.placement_deg = sigma_deg;
         self
     }
 
     /// Sample rate in Hz (default 50, as in the paper); sets the drift per sample.
+    #[must_use]
     pub fn with_rate(mut self, hz: f64) -> Self {
         self.rate_hz = hz;
         self
@@ -507,12 +513,14 @@ impl HandSession {
     }
 
     /// The hand's tremor during holds, g RMS per axis (see [`tremor_g`](Self::tremor_g)).
+    #[must_use]
     pub fn with_tremor(mut self, rms_g: f64) -> Self {
         self.tremor_g = rms_g;
         self
     }
 
     /// Move duration (s), shake (g RMS) and whether moves accelerate and brake.
+    #[must_use]
     pub fn with_moves(mut self, move_s: f64, shake_g: f64, smooth: bool) -> Self {
         self.move_s = move_s;
         self.shake_g = shake_g;

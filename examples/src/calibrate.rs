@@ -260,6 +260,7 @@ impl<'a> Streams<'a> {
     }
 
     /// The same streams with the report and progress off (a batch unit).
+    #[must_use]
     pub fn silenced(self) -> Self {
         Self {
             quiet: true,

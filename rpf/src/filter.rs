@@ -78,6 +78,7 @@ impl Config {
     /// Liu-West shrinkage (default off): resampled particles are pulled toward the mean,
     /// `x* = m + a (x - m) + h D eps` with `a = sqrt(1 - h^2 var_K)`, so that the jitter
     /// does not inflate the covariance (plain jitter multiplies it by `1 + h^2 var_K`).
+    #[must_use]
     pub fn with_shrinkage(mut self, on: bool) -> Self {
         self.shrinkage = on;
         self

@@ -71,6 +71,7 @@ impl<const D: usize> RandomWalk<D> {
     }
 
     /// Sets the prior `N(m0, p0^2 I)`.
+    #[must_use]
     pub fn with_prior(mut self, m0: SVector<f64, D>, p0: f64) -> Self {
         self.m0 = m0;
         self.p0 = p0;

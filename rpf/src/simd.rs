@@ -18,6 +18,7 @@ use crate::fastmath::{Arith, Fused, Separate};
 
 /// Which instruction set the batch engine's hot loops run with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum Simd {
     /// The best the CPU offers (on x86-64: AVX-512 F/VL/DQ/BW, else AVX2 + FMA, when
     /// detected; else portable).

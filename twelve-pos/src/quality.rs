@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 /// The norm models of an orientation-free fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum NormModel {
     /// Bias + lower-triangular `K^-1` (9 parameters: 3 bias, 3 scale, 3 cross-axis).
     Full,
@@ -62,6 +63,7 @@ impl NormModel {
 /// Where the noise scale of the parameter covariance comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum NoiseSource {
     /// The within-pose scatter of the levels (their standard errors), propagated to each
     /// pose's norm, plus the extra per-pose error when the residuals call for one

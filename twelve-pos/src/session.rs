@@ -97,12 +97,14 @@ impl Default for LogCalibration<'_> {
 
 impl<'a> LogCalibration<'a> {
     /// The still detector (window, threshold, minimum duration, a noise model).
+    #[must_use]
     pub fn with_detector(mut self, detector: Detector) -> Self {
         self.detector = detector;
         self
     }
 
     /// The prefilter that reduces each interval to a level (default [`Mean`]).
+    #[must_use]
     pub fn with_prefilter(mut self, prefilter: impl Prefilter + 'a) -> Self {
         self.prefilter = Box::new(prefilter);
         self
@@ -110,6 +112,7 @@ impl<'a> LogCalibration<'a> {
 
     /// The solver (default [`OrientationFree::default`]; a log's poses have no known
     /// orientation, so the solvers of known positions refuse them).
+    #[must_use]
     pub fn with_solver(mut self, solver: impl Solver + 'a) -> Self {
         self.solver = Box::new(solver);
         self
@@ -117,12 +120,14 @@ impl<'a> LogCalibration<'a> {
 
     /// Whether a result that cannot be right ([`check_plausible`]) is an error (default
     /// `true`); `false` returns it, for a caller who knows better (`--force`).
+    #[must_use]
     pub fn with_plausibility_check(mut self, required: bool) -> Self {
         self.require_plausible = required;
         self
     }
 
     /// Called from the worker threads as intervals are reduced: `(done, total)`.
+    #[must_use]
     pub fn with_progress(mut self, progress: &'a (dyn Fn(usize, usize) + Sync)) -> Self {
         self.progress = Some(progress);
         self

@@ -33,6 +33,7 @@ const LANES: usize = 8;
 /// When the filter uses rayon's threads (the current pool: use
 /// `rayon::ThreadPool::install` to pick their number).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum Parallel {
     /// Threads from [`PARALLEL_MIN`] particles on (default).
     #[default]
@@ -278,6 +279,7 @@ where
     }
 
     /// Thread policy (default [`Parallel::Auto`]). Results do not depend on it.
+    #[must_use]
     pub fn with_parallel(mut self, parallel: Parallel) -> Self {
         self.parallel = parallel;
         self
@@ -288,6 +290,7 @@ where
     /// ziggurat (see [`Noise`](super::Noise)) and rounds without fused multiply-adds, so
     /// its run is another draw of the same filter. The initial particles (drawn at
     /// construction) use the detected level.
+    #[must_use]
     pub fn with_simd(mut self, simd: Simd) -> Self {
         self.level = Level::detect(simd);
         let level = self.level;

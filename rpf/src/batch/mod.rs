@@ -80,6 +80,7 @@ pub use crate::simd::Simd;
 
 /// What [`BatchModel::weigh`] writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Weights {
     /// `ln p(z | x)` up to a constant (`-inf` for impossible), the general form.
     Log,

@@ -115,6 +115,7 @@ impl Noise {
     /// Instruction set of the normals (default [`Simd::Auto`], the best the CPU has). The
     /// AVX2 and AVX-512 levels give the same normals (Box-Muller); the portable level
     /// draws them by the ziggurat, a different stream of the same distribution.
+    #[must_use]
     pub fn with_simd(mut self, simd: Simd) -> Self {
         self.level = Level::detect(simd);
         self

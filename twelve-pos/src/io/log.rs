@@ -38,6 +38,7 @@ pub struct Log {
 
 /// Unit of a log's time column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum TimeUnit {
     /// Seconds (default).
     #[default]
@@ -115,6 +116,7 @@ impl LogFormat {
     /// Names of the x, y, z accelerometer columns (case-insensitive; default `ax, ay, az`).
     /// In a file without a header, 1-based positions written as numbers (`["2", "3",
     /// "4"]`) name the columns instead.
+    #[must_use]
     pub fn with_columns(mut self, names: [&str; 3]) -> Self {
         self.columns = names.map(|n| n.trim().to_ascii_lowercase());
         self
@@ -124,12 +126,14 @@ impl LogFormat {
     /// A named column must exist. In a file without a header, its 1-based position
     /// (`"1"`); without a header and with a rate, the file has no time column unless this
     /// names one.
+    #[must_use]
     pub fn with_time_column(mut self, name: &str) -> Self {
         self.time_column = Some(name.trim().to_ascii_lowercase());
         self
     }
 
     /// Unit of the time column (default seconds).
+    #[must_use]
     pub fn with_time_unit(mut self, unit: TimeUnit) -> Self {
         self.time_unit = Some(unit);
         self

@@ -31,6 +31,7 @@ use crate::{Error, Level};
 
 /// Observation density of the static-level model.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub enum Likelihood {
     /// Gaussian noise: the filter's level converges to the sample mean.
     Gaussian,
@@ -44,6 +45,7 @@ pub enum Likelihood {
 
 /// Which regularisation kernel (see [`rpf::kernel`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum KernelKind {
     /// [`rpf::Gaussian`].
     #[default]
@@ -54,6 +56,7 @@ pub enum KernelKind {
 
 /// Which resampling scheme (see [`rpf::resample`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum ResamplerKind {
     /// [`rpf::Systematic`].
     #[default]
@@ -223,12 +226,14 @@ impl RpfPrefilter {
     }
 
     /// Regularisation kernel (default Gaussian).
+    #[must_use]
     pub fn with_kernel(mut self, kernel: KernelKind) -> Self {
         self.kernel = kernel;
         self
     }
 
     /// Resampling scheme (default systematic).
+    #[must_use]
     pub fn with_resampler(mut self, resampler: ResamplerKind) -> Self {
         self.resampler = resampler;
         self
@@ -286,6 +291,7 @@ impl RpfPrefilter {
     }
 
     /// Master seed (default 0).
+    #[must_use]
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self

@@ -50,6 +50,7 @@ pub struct LeastSquares {
 
 impl LeastSquares {
     /// Least squares with the given weighting (default [`Weighting::Count`]).
+    #[must_use]
     pub fn with_weighting(mut self, weighting: Weighting) -> Self {
         self.weighting = weighting;
         self

@@ -29,6 +29,7 @@ pub const MAX_PARAMETER_STD: f64 = 0.05;
 
 /// Which norm model(s) an [`OrientationFree`] fit uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum ModelSelection {
     /// The full model with a Gaussian prior on its three cross-axis terms, the prior's
     /// width chosen by the evidence (the marginal likelihood, Laplace approximation) among
@@ -140,18 +141,21 @@ impl Default for OrientationFree {
 impl OrientationFree {
     /// Whether to rotate the frame onto known references when every level has one
     /// (default true).
+    #[must_use]
     pub fn with_alignment(mut self, align: bool) -> Self {
         self.align = align;
         self
     }
 
     /// Iteration limit (default 200).
+    #[must_use]
     pub fn with_max_iterations(mut self, n: usize) -> Self {
         self.max_iterations = n.max(1);
         self
     }
 
     /// Model selection (default [`ModelSelection::Auto`]).
+    #[must_use]
     pub fn with_model(mut self, selection: ModelSelection) -> Self {
         self.selection = selection;
         self

@@ -62,6 +62,7 @@ impl Paper {
     }
 
     /// Uses other groups: 0-based level indices, each group holding +-x, +-y, +-z.
+    #[must_use]
     pub fn with_groups(mut self, group1: Vec<usize>, group2: Vec<usize>) -> Self {
         self.groups = [group1, group2];
         self
