@@ -89,6 +89,10 @@ struct Args {
     /// Also time the minimal bootstrap baseline (single thread).
     #[arg(long)]
     baseline: bool,
+    /// Time only the batch engine's normals (`Noise::fill_normals`, 4096 at a time) at
+    /// each level, ns per normal.
+    #[arg(long)]
+    normals: bool,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -215,8 +219,38 @@ fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// ns per normal of `Noise::fill_normals` at each level (best of 5 runs of 2e7 normals).
+fn normals() {
+    for (name, simd) in [
+        ("best level", Simd::Auto),
+        ("AVX2", Simd::Avx2),
+        ("portable", Simd::Portable),
+    ] {
+        let mut noise = rpf::batch::Noise::from_seed_and_stream(1, 0).with_simd(simd);
+        let mut z = vec![0.0; 4096];
+        let reps = 5000;
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                noise.fill_normals(&mut z);
+                std::hint::black_box(&z);
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        println!(
+            "normals, {name}: {:.2} ns per normal",
+            best * 1e9 / (reps * z.len()) as f64
+        );
+    }
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
+    if a.normals {
+        normals();
+        return Ok(());
+    }
     if a.threads == 0 {
         return Err("--threads must be at least 1".into());
     }

@@ -63,8 +63,9 @@ pub struct Noise {
 /// Two halves of four lanes, each the four xoshiro256++ state words.
 type State = [[u64x4; 4]; 2];
 
-/// SplitMix64, the seeding generator recommended for xoshiro.
-fn splitmix(state: &mut u64) -> u64 {
+/// SplitMix64, the seeding generator recommended for xoshiro (and the ziggurat's slow
+/// path's generator).
+pub(super) fn splitmix(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
     let mut z = *state;
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -255,12 +256,9 @@ fn ziggurat_normals(block: &mut [f64], raw: &[u64], slow: &mut SlowRng) {
         *z = x;
         *bad = u8::from(!ok);
     }
-    if rejected.iter().any(|&b| b != 0) {
-        for (k, &bad) in rejected.iter().enumerate().take(raw.len()) {
-            if bad != 0 {
-                block[k] = ziggurat::slow(raw[k], slow);
-            }
-        }
+    // One pass over the marks finds the few rejected draws (about 3 in a block of 256).
+    for (k, _) in rejected[..raw.len()].iter().enumerate().filter(|(_, b)| **b != 0) {
+        block[k] = ziggurat::slow(raw[k], slow);
     }
 }
 

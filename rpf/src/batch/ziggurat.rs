@@ -28,25 +28,17 @@ pub(crate) fn fast(bits: u64) -> (f64, bool) {
     (x, x.abs() < X[i + 1])
 }
 
-/// SplitMix64: the slow path's own generator (a draw per retry; about 1.2 % of normals
-/// use one), so that the fast path's draws stay one per normal.
+/// SplitMix64 (the engine's seeding generator, [`splitmix`](super::noise::splitmix)):
+/// the slow path's own generator (a draw per retry; about 1.2 % of normals use one), so
+/// that the fast path's draws stay one per normal.
 #[derive(Debug, Clone)]
 pub(crate) struct SlowRng(pub(crate) u64);
 
 impl SlowRng {
-    #[inline]
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
     /// A uniform in (0, 1] (so that its logarithm is finite).
     #[inline]
     fn open_unit(&mut self) -> f64 {
-        2.0 - one_to_two(self.next())
+        2.0 - one_to_two(super::noise::splitmix(&mut self.0))
     }
 }
 
@@ -57,19 +49,19 @@ impl SlowRng {
 #[inline(never)]
 pub(crate) fn slow(mut bits: u64, rng: &mut SlowRng) -> f64 {
     loop {
-        let i = (bits & 0xff) as usize;
-        let u = 2.0 * one_to_two(bits) - 3.0;
-        let x = u * X[i];
-        if x.abs() < X[i + 1] {
+        let (x, accepted) = fast(bits);
+        if accepted {
             return x;
         }
+        let i = (bits & 0xff) as usize;
         if i == 0 {
-            // The tail |x| > R: x = R - ln(u1) / R, accepted when -2 ln u2 >= (ln(u1) / R)^2.
+            // The tail |x| > R: x = R - ln(u1) / R, accepted when -2 ln u2 >= (ln(u1) / R)^2;
+            // the sign is the candidate's (X[0] > 0).
             loop {
                 let t = rng.open_unit().ln() / R;
                 let y = rng.open_unit().ln();
                 if -2.0 * y >= t * t {
-                    return if u < 0.0 { t - R } else { R - t };
+                    return if x < 0.0 { t - R } else { R - t };
                 }
             }
         }
@@ -77,7 +69,7 @@ pub(crate) fn slow(mut bits: u64, rng: &mut SlowRng) -> f64 {
         if level < (-0.5 * x * x).exp() {
             return x;
         }
-        bits = rng.next();
+        bits = super::noise::splitmix(&mut rng.0);
     }
 }
 
