@@ -43,7 +43,9 @@ pub struct Args {
 }
 
 /// Still samples (sensor units) and their rate (Hz).
-type Still = (Vec<Vector3<f64>>, f64);
+/// Still samples (sensor units), their rate (Hz), and whether the input is a log (which
+/// may have gyroscope columns) rather than static samples.
+type Still = (Vec<Vector3<f64>>, f64, bool);
 
 /// Reads the still samples and their rate.
 fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
@@ -65,6 +67,7 @@ fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
         return Ok((
             by.into_iter().next().map(|(_, s)| s).unwrap_or_default(),
             rate,
+            false,
         ));
     }
     let log = io::parse_log(text.as_bytes(), &a.input, &a.layout.format()?)?;
@@ -74,7 +77,7 @@ fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
     // The mean rate over the whole log: written times are rounded, their span is not.
     // (A --rate that disagrees with a time column is refused by the reader.)
     let rate = (log.t.len() - 1) as f64 / (log.t[log.t.len() - 1] - log.t[0]);
-    Ok((log.samples, rate))
+    Ok((log.samples, rate, true))
 }
 
 /// The table: one line per cluster time.
@@ -137,7 +140,7 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
         .chain(a.calibration.as_deref())
         .collect();
     crate::outputs::check(&outs, &ins, &[])?;
-    let (samples, rate) = read(a)?;
+    let (samples, rate, is_log) = read(a)?;
     // Before the analysis: a calibration that does not fit fails fast.
     let calibration = match &a.calibration {
         Some(c) => {
@@ -190,7 +193,7 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
         plot(path, &noise, &a.input)?;
         writeln!(out, "wrote {path}")?;
     }
-    gyro(a, samples.len(), rate, out)
+    gyro(a, samples.len(), rate, is_log, out)
 }
 
 /// The gyroscope columns' noise, when the log has them: the same table in the raw unit,
@@ -203,13 +206,13 @@ fn gyro(
     a: &Args,
     n: usize,
     rate: f64,
+    is_log: bool,
     out: &mut dyn std::io::Write,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let text = io::read_text(&a.input)?;
-    let rates = if io::is_static_samples(&text) {
-        None
-    } else {
+    let rates = if is_log {
         a.gyro.read_rates(&a.layout, &a.input, n)?
+    } else {
+        None
     };
     let Some(rates) = rates else {
         if let Some(p) = &a.gyro_output {

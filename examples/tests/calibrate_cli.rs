@@ -1067,7 +1067,7 @@ fn apply_corrects_the_gyroscope_of_the_same_log() {
 /// `allan` on a still log with gyroscope columns characterises the gyroscope too: white
 /// noise of a known density (0.005 deg/s/sqrt(Hz), an MPU-9150's) comes back within 4 of
 /// its stated standard errors, and is printed as the angle random walk datasheets state
-/// (0.3 deg/sqrt(h)).
+/// (N times 60, to the printed digits: about 0.3 deg/sqrt(h)).
 #[test]
 fn allan_characterises_the_gyroscope_columns() {
     use rand::{SeedableRng, rngs::StdRng};
@@ -1126,10 +1126,13 @@ fn allan_characterises_the_gyroscope_columns() {
         .map(|r| r.split(' ').next().unwrap().parse().unwrap())
         .collect();
     assert_eq!(arw.len(), 3, "{printed}");
-    for v in arw {
+    // The printed angle random walk is the fitted N in deg/sqrt(h) (N in deg/s/sqrt(Hz)
+    // times 60), to its 4 printed digits.
+    for (k, v) in arw.iter().enumerate() {
+        let want = noise.white_noise_density[k] * 60.0;
         assert!(
-            (v / (n_true * 60.0) - 1.0).abs() < 0.03,
-            "ARW {v} deg/sqrt(h)"
+            (v / want - 1.0).abs() < 1e-3,
+            "ARW {v} deg/sqrt(h), N gives {want}"
         );
     }
     // Asking for the gyroscope's model of a log without one is an error.

@@ -257,7 +257,11 @@ fn ziggurat_normals(block: &mut [f64], raw: &[u64], slow: &mut SlowRng) {
         *bad = u8::from(!ok);
     }
     // One pass over the marks finds the few rejected draws (about 3 in a block of 256).
-    for (k, _) in rejected[..raw.len()].iter().enumerate().filter(|(_, b)| **b != 0) {
+    for (k, _) in rejected[..raw.len()]
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b != 0)
+    {
         block[k] = ziggurat::slow(raw[k], slow);
     }
 }
