@@ -40,9 +40,9 @@ impl GyroUnit {
 /// the result and returns the file's `gyro` record.
 ///
 /// # Errors
-/// Named gyroscope columns that cannot be read, or a sample count that differs from the
-/// accelerometer's; a gyroscope fit that fails is reported as a warning and leaves the
-/// accelerometer's calibration standing (`None`).
+/// None of its own: gyroscope columns that cannot be read (or whose sample count differs
+/// from the accelerometer's) and a gyroscope fit that fails are reported as warnings and
+/// leave the accelerometer's calibration standing (`None`).
 pub fn calibrate(
     args: &Args,
     path: &str,
@@ -51,8 +51,17 @@ pub fn calibrate(
     cal: &Calibration,
     streams: &Streams,
 ) -> Result<Option<gyro::GyroRecord>, Box<dyn std::error::Error>> {
-    let Some(rates) = args.gyro.read_rates(&args.layout, path, t.len())? else {
-        return Ok(None);
+    // Gyroscope columns that cannot be read (a bad cell, a wrong column) do not cost the
+    // accelerometer's calibration: said, and the gyroscope left out.
+    let rates = match args.gyro.read_rates(&args.layout, path, t.len()) {
+        Ok(Some(rates)) => rates,
+        Ok(None) => return Ok(None),
+        Err(e) => {
+            streams.warn(&format!(
+                "warning: {e}; gyroscope not calibrated, the accelerometer's calibration stands"
+            ));
+            return Ok(None);
+        }
     };
     Ok(from_rates(args, path, t, &rates, intervals, cal, streams))
 }

@@ -258,6 +258,8 @@ struct GyroTrack {
     lines: LogLines,
     t: Vec<f64>,
     rates: Vec<Vector3<f64>>,
+    /// Samples whose gyroscope cells could not be read, held from the one before.
+    held: usize,
     failed: Option<String>,
 }
 
@@ -295,6 +297,7 @@ impl GyroTracks {
                 ),
                 t: Vec::new(),
                 rates: Vec::new(),
+                held: 0,
                 failed: None,
             })
             .collect();
@@ -312,7 +315,17 @@ impl GyroTracks {
                 // A line the accelerometer skipped (garbage, a header) is skipped here too.
                 (Ok(_), None) | (Err(_), None) => {}
                 (Ok(None), Some(_)) => track.failed = Some("no sample on a line with one".into()),
-                (Err(e), Some(_)) => track.failed = Some(e.to_string()),
+                // One bad cell in the gyroscope columns of a good line (a corrupted byte)
+                // does not cost the session's gyroscope: the sample before is held (10 ms
+                // of a move at 100 Hz), and more than 1 % of them fails the track.
+                (Err(e), Some(t)) => match track.rates.last().copied() {
+                    Some(g) if track.held < track.rates.len() / 100 + 1 => {
+                        track.t.push(t);
+                        track.rates.push(g);
+                        track.held += 1;
+                    }
+                    _ => track.failed = Some(e.to_string()),
+                },
             }
         }
     }
@@ -322,8 +335,13 @@ impl GyroTracks {
         let named = self.named;
         let mut tracks = self.tracks.into_iter();
         let found = tracks.find(|k| k.failed.is_none() && !k.t.is_empty());
-        if found.is_none() && named {
-            streams.warn("warning: --gyro-columns: the gyroscope columns could not be read from the stream; gyroscope not calibrated");
+        match &found {
+            None if named => streams.warn("warning: --gyro-columns: the gyroscope columns could not be read from the stream; gyroscope not calibrated"),
+            Some(k) if k.held > 0 => streams.warn(&format!(
+                "warning: {} gyroscope samples could not be read (bad cells); each was held from the sample before",
+                k.held
+            )),
+            _ => {}
         }
         found.map(|k| (k.t, k.rates))
     }

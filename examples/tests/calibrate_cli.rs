@@ -1149,3 +1149,35 @@ fn allan_characterises_the_gyroscope_columns() {
         .to_string();
     assert!(e.contains("has no gyroscope columns"), "{e}");
 }
+
+/// A corrupted byte in one gyroscope cell of a real log does not cost the calibration: the
+/// accelerometer's is written (exit 0), the gyroscope is left out with a warning naming
+/// the line and column.
+#[test]
+fn a_bad_gyroscope_cell_keeps_the_accelerometer() {
+    let text = std::fs::read_to_string(mpu9150("imu0")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<String> = lines[2999].split_whitespace().map(String::from).collect();
+    cells[3] = format!("{}\u{fffd}1", cells[3]);
+    lines[2999] = cells.join(" ");
+    let log = write("bad_gyro_cell.log", &(lines.join("\n") + "\n"));
+    let json = write("bad_gyro_cell.json", "");
+    let (r, _, err) = run_captured(&[
+        "--log",
+        &log,
+        "--rate",
+        "100",
+        "--gyro-columns",
+        "4,5,6",
+        "--output",
+        &json,
+    ]);
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(
+        err.contains(":3000:4:") && err.contains("gyroscope not calibrated"),
+        "{err}"
+    );
+    let file = twelve_pos::io::read_calibration_json(&json).unwrap();
+    assert!(file.provenance.gyro.is_none());
+    assert_eq!(file.provenance.intervals.map_or(0, |v| v.len()), 22);
+}

@@ -344,3 +344,46 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     );
     assert!(g.moves.len() + 1 == live.provenance.intervals.map_or(0, |v| v.len()));
 }
+
+/// The same corruption in a live stream: the gyroscope sample is held from the one before
+/// (said), and the session's gyroscope is calibrated as without it (every K_g entry within
+/// 0.1 of its sd of the clean stream's).
+#[test]
+fn a_bad_gyroscope_cell_in_a_live_stream_is_held() {
+    let log = format!(
+        "{}/../twelve-pos/tests/data/mpu9150-mikoff/imu1.log",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<String> = lines[2999].split_whitespace().map(String::from).collect();
+    cells[3] = format!("{}\u{fffd}1", cells[3]);
+    lines[2999] = cells.join(" ");
+    let bad = tmp("bad_gyro_cell.log");
+    std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+    let run = |src: &str, out: &str| {
+        let o = Command::new(binary())
+            .args(["--live", src, "--target-mg", "0", "--stall-timeout", "0.5"])
+            .args(["--output", out, "--rate", "100", "--gyro-columns", "4,5,6"])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let file = twelve_pos::io::read_calibration_json(out).unwrap();
+        (
+            file.provenance.gyro.expect("gyroscope"),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (clean, _) = run(&log, &tmp("clean_gyro.json"));
+    let (held, err) = run(&bad, &tmp("held_gyro.json"));
+    assert!(
+        err.contains("1 gyroscope samples could not be read"),
+        "{err}"
+    );
+    for i in 0..3 {
+        for j in 0..3 {
+            let z = (held.matrix[i][j] - clean.matrix[i][j]) / clean.matrix_std[i][j];
+            assert!(z.abs() < 0.1, "K_g {i}{j}: {z} sd");
+        }
+    }
+}
