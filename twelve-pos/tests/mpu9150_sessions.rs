@@ -97,9 +97,11 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
 /// Short sessions, where a 6-or-9 choice is hardest: the first 12, 14 and 16 poses of
 /// each log (5-fold training sets of 9-13 poses). Against the better of the plain fits,
 /// chosen after the fact for each session, the automatic choice is on average (geometric
-/// mean) no worse, and never more than twice as bad. Measured: geometric mean 0.95, worst
-/// 1.64 (imu1, 14 poses); before prior candidates were allowed on 7-8 poses and the
-/// candidates' evidence shared one noise model, 1.12 and 6.09 (imu2, 12 poses).
+/// mean) no worse, and never more than 1.5x as bad. Measured: geometric mean 0.92, worst
+/// 1.30 (imu3, 12 poses); before a tied evidence could defer to a much smaller
+/// leave-one-out error (`LOO_SWITCH`), 0.95 and 1.64 (imu1, 14 poses); before prior
+/// candidates were allowed on 7-8 poses and the candidates' evidence shared one noise
+/// model, 1.12 and 6.09 (imu2, 12 poses).
 #[test]
 fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
     let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
@@ -118,7 +120,7 @@ fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
     assert!(geo <= 1.0, "geometric mean {geo:.3}: {ratios:.2?}");
     for (k, n, r) in &ratios {
         assert!(
-            *r <= 2.0,
+            *r <= 1.5,
             "imu{k}, first {n} poses: {r:.2}x the better plain fit"
         );
     }

@@ -20,7 +20,8 @@ mod plausible;
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
 pub use orientation_free::{
-    MAX_JACOBIAN_CONDITION, MAX_PARAMETER_STD, ModelSelection, OrientationFree, geometry_condition,
+    EVIDENCE_TIE, LOO_SWITCH, MAX_JACOBIAN_CONDITION, MAX_PARAMETER_STD, ModelSelection,
+    OrientationFree, geometry_condition,
 };
 pub use paper::Paper;
 pub use plausible::{MAX_RESIDUAL_FRACTION, MIN_SCALE_SIGMAS, check_plausible};

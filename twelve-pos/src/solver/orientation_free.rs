@@ -33,7 +33,9 @@ pub const MAX_PARAMETER_STD: f64 = 0.05;
 pub enum ModelSelection {
     /// The full model with a Gaussian prior on its three cross-axis terms, the prior's
     /// width chosen by the evidence (the marginal likelihood, Laplace approximation) among
-    /// 0.2, 0.5, 1, 2 and 5 %, with the scale model as width 0 (default). The posterior
+    /// 0.2, 0.5, 1, 2 and 5 %, with the scale model as width 0 (default; a candidate whose
+    /// evidence is within [`EVIDENCE_TIE`] of the best and whose leave-one-pose-out error
+    /// is a third smaller, [`LOO_SWITCH`], takes its place). The posterior
     /// covariance carries the prior, so a term no pose determines is uncertain by the
     /// prior's width. Every candidate, the prior-free full model too, is also scored by
     /// its leave-one-pose-out and predicted rms norm errors (reported in
@@ -46,8 +48,8 @@ pub enum ModelSelection {
     /// Measured: on the simulated consumer sessions (no pose between x and y) 0.96 mg over
     /// the sphere, against 1.60 mg for the former larger-of-the-two-scores rule and 3.56 mg
     /// for the plain full model; on the five real 22-pose MPU-9150 sessions within 1 % of
-    /// the plain full model, and on their first 12-16 poses 0.95x the better plain fit in
-    /// geometric mean, 1.64x at worst (README, section 4b). Needs one pose more than the
+    /// the plain full model, and on their first 12-16 poses 0.92x the better plain fit in
+    /// geometric mean, 1.30x at worst (README, section 4b). Needs one pose more than the
     /// scale model has parameters.
     #[default]
     Auto,
@@ -1113,15 +1115,10 @@ impl OrientationFree {
             .map(|(c, f)| self.score(levels, *c, f))
             .collect();
         self.share_extra_error(levels, &fits, &mut scores);
-        // The evidence chooses the prior's width (the scale model as width 0); without it
-        // (no within-pose weights), the leave-one-out score chooses among all.
-        let by_evidence = (1..CANDIDATES.len())
-            .filter(|&k| scores[k].log_evidence.is_some() && scores[k].score_mg.is_some())
-            .max_by(|&x, &y| {
-                let e = |k: usize| scores[k].log_evidence.unwrap_or(f64::NEG_INFINITY);
-                e(x).total_cmp(&e(y))
-            });
-        let best = by_evidence.or_else(|| {
+        // The evidence chooses the prior's width (the scale model as width 0), the
+        // leave-one-out error breaking near-ties; without it (no within-pose weights), the
+        // leave-one-out score chooses among all.
+        let best = by_evidence(&scores).or_else(|| {
             (0..CANDIDATES.len())
                 .filter(|&k| scores[k].score_mg.is_some())
                 .min_by(|&x, &y| {
@@ -1156,6 +1153,50 @@ impl OrientationFree {
         });
         Ok(cal)
     }
+}
+
+/// How far (natural log units) below the best log-evidence a candidate still counts as
+/// tied with it: a Bayes factor under e, "not worth more than a bare mention" (Kass and
+/// Raftery 1995). See [`LOO_SWITCH`] for what a tie allows.
+pub const EVIDENCE_TIE: f64 = 1.0;
+
+/// A candidate tied with the best evidence ([`EVIDENCE_TIE`]) replaces it only when its
+/// leave-one-pose-out rms is below this fraction of the best's: a third smaller, about
+/// 1.5 relative standard errors of an rms over 10 poses (`1 / sqrt(2 P)`).
+///
+/// Why: with 9-13 poses the evidence often cannot tell the widths apart. On a real fold
+/// of imu1 (first 14 poses) the largest evidence picked a 0.2 % prior where the
+/// cross-axis terms are 0.6 % (log-evidence -56.8 against -57.3 for 0.5 %; leave-one-out
+/// 0.34 against 0.15 mg; held out 2.5 against 1.1 mg). Measured on the first 12, 14 and 16
+/// poses of the five MPU-9150 sessions against the better plain fit
+/// (`examples/model_choice.rs` has the consumer figure): geometric mean 0.95x -> 0.92x,
+/// worst 1.64x -> 1.30x; the whole sessions and the simulated consumer sessions (0.957
+/// mg) unchanged. The fraction was set on these data: 0.6-0.7 give the same figures;
+/// 0.5 misses the imu1 fold; 0.8 lets leave-one-out noise widen the undetermined x-y
+/// term of the consumer sessions (1.03 mg), and 1 (the smallest leave-one-out among the
+/// tied) 1.24 mg.
+pub const LOO_SWITCH: f64 = 2.0 / 3.0;
+
+/// The candidate the evidence chooses among the prior models and the scale model (the
+/// plain full model has no prior and is not a width): the largest log-evidence, unless a
+/// tied candidate ([`EVIDENCE_TIE`]) has a leave-one-out rms below [`LOO_SWITCH`] of its
+/// own; then the tied candidate with the smallest leave-one-out rms.
+fn by_evidence(scores: &[ModelScore]) -> Option<usize> {
+    let usable = |k: &usize| scores[*k].log_evidence.is_some() && scores[*k].score_mg.is_some();
+    let ev = |k: usize| scores[k].log_evidence.unwrap_or(f64::NEG_INFINITY);
+    let loo = |k: usize| scores[k].loo_rms_mg.unwrap_or(f64::INFINITY);
+    let best = (1..scores.len())
+        .filter(usable)
+        .max_by(|&x, &y| ev(x).total_cmp(&ev(y)))?;
+    let tied = (1..scores.len())
+        .filter(usable)
+        .filter(|&k| ev(k) >= ev(best) - EVIDENCE_TIE)
+        .min_by(|&x, &y| loo(x).total_cmp(&loo(y)))?;
+    Some(if loo(tied) < LOO_SWITCH * loo(best) {
+        tied
+    } else {
+        best
+    })
 }
 
 /// The plain full model's weak parameters, which tell what to record even when it lost;
@@ -1488,6 +1529,40 @@ mod tests {
     use super::*;
     use rand::{SeedableRng, rngs::StdRng};
     use rand_distr::{Distribution, StandardNormal};
+
+    /// Scores of the candidates (plain full model first, which has no evidence) with
+    /// the given log-evidences and leave-one-out rms values (mg).
+    fn scores(ev_loo: &[(f64, f64)]) -> Vec<ModelScore> {
+        let one = |ev: Option<f64>, loo: f64| ModelScore {
+            model: NormModel::Full,
+            cross_axis_prior_sd: None,
+            log_evidence: ev,
+            loo_rms_mg: Some(loo),
+            predicted_rms_mg: Some(0.1),
+            score_mg: Some(loo.max(0.1)),
+            loo_per_pose_mg: Vec::new(),
+            note: None,
+        };
+        std::iter::once(one(None, 0.01))
+            .chain(ev_loo.iter().map(|&(e, l)| one(Some(e), l)))
+            .collect()
+    }
+
+    #[test]
+    fn a_tied_evidence_defers_only_to_a_much_smaller_leave_one_out_error() {
+        // The imu1 fold of the constant's docs: the best evidence (index 1) has 2.2x the
+        // leave-one-out error of a candidate 0.5 nats below it.
+        assert_eq!(by_evidence(&scores(&[(-56.8, 0.342), (-57.3, 0.153)])), Some(2));
+        // Smaller, but not by a third: the evidence keeps its choice.
+        assert_eq!(by_evidence(&scores(&[(-56.8, 0.342), (-57.3, 0.25)])), Some(1));
+        // Much smaller, but outside the tie: the evidence keeps its choice.
+        assert_eq!(by_evidence(&scores(&[(-56.8, 0.342), (-57.9, 0.05)])), Some(1));
+        // Among several tied ones the smallest leave-one-out wins; the plain full model
+        // (index 0, no evidence) is never chosen by the evidence.
+        let s = scores(&[(-56.8, 0.3), (-57.0, 0.12), (-57.5, 0.1), (-60.0, 0.01)]);
+        assert_eq!(by_evidence(&s), Some(3));
+        assert_eq!(by_evidence(&scores(&[])), None);
+    }
 
     /// `p` hand-held poses of a sensor with 1 % cross-axis terms, 0.3 mg standard error
     /// per axis and 1 mg placement scatter on the norm (so the extra error is active).
