@@ -26,6 +26,7 @@
 //! assert!((model.correct(&a) - f).norm() < 1e-12);
 //! # Ok::<(), accel_model::Error>(())
 //! ```
+#![cfg_attr(docsrs, feature(doc_cfg))]
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]

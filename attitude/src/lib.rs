@@ -25,6 +25,7 @@
 //! let back = Attitude::from_specific_force(&a.specific_force());
 //! assert!((back.roll - 0.3).abs() < 1e-12 && (back.pitch + 0.5).abs() < 1e-12);
 //! ```
+#![cfg_attr(docsrs, feature(doc_cfg))]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]

@@ -74,6 +74,7 @@
 //!   filtering", same volume, pp. 197-223 (variance-preserving shrinkage).
 // `unsafe` is denied everywhere but in `simd` (calls into functions compiled for the
 // AVX2 / AVX-512 features detected at run time); every other module forbids it.
+#![cfg_attr(docsrs, feature(doc_cfg))]
 #![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]

@@ -208,6 +208,7 @@ impl<E: std::fmt::Display> Batch<E> {
     ///
     /// # Errors
     /// [`FileError::Io`](crate::FileError::Io) if the CSV writer fails (it writes to memory).
+    #[cfg(feature = "io")]
     pub fn summary_csv_with(
         &self,
         describe: impl Fn(&Violation) -> String,
@@ -383,17 +384,20 @@ mod batch_tests {
             let expect_pass = k % 10 != 3 && off.abs() <= 0.0105;
             assert_eq!(u.passed(), expect_pass, "unit {k}: {:?}", u.violations);
         }
-        let csv = batch.summary_csv_with(|v| v.to_string()).unwrap();
-        assert_eq!(csv.lines().count(), 41);
-        assert!(
-            csv.lines()
-                .nth(4)
-                .unwrap()
-                .starts_with("unit-03,error,unit 3: empty file")
-        );
-        assert_eq!(
-            batch.failed(),
-            batch.units.iter().filter(|u| !u.passed()).count()
-        );
+        #[cfg(feature = "io")]
+        {
+            let csv = batch.summary_csv_with(|v| v.to_string()).unwrap();
+            assert_eq!(csv.lines().count(), 41);
+            assert!(
+                csv.lines()
+                    .nth(4)
+                    .unwrap()
+                    .starts_with("unit-03,error,unit 3: empty file")
+            );
+            assert_eq!(
+                batch.failed(),
+                batch.units.iter().filter(|u| !u.passed()).count()
+            );
+        }
     }
 }

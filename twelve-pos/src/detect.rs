@@ -55,7 +55,7 @@
 
 use nalgebra::Vector3;
 
-use crate::{Error, Level, io::Log, prefilter::Mean, prefilter::Prefilter};
+use crate::{Error, Level, Log, prefilter::Mean, prefilter::Prefilter};
 
 /// Detector settings; see the module docs for the rule.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -201,7 +201,7 @@ impl Detector {
     /// use accel_model::{ErrorModel, sim::{SensorSim, random_rotations}};
     /// use nalgebra::Vector3;
     /// use rand::{SeedableRng, rngs::StdRng};
-    /// use twelve_pos::{detect::Detector, io::Log};
+    /// use twelve_pos::{Log, detect::Detector};
     /// let mut rng = StdRng::seed_from_u64(1);
     /// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002)).with_rate(100.0);
     /// let rec = sim.continuous_log(&random_rotations(4, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)?;

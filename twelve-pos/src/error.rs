@@ -201,6 +201,7 @@ pub enum FileError {
         source: std::sync::Arc<std::io::Error>,
     },
     /// Malformed JSON file (calibration, noise model, imported imucal file).
+    #[cfg(feature = "io")]
     #[error("{}:{line}:{column}: {}{}", path.display(), if field.is_empty() || field == "." { String::new() } else { format!("field {field}: ") }, json_message(source))]
     Json {
         /// File name.
@@ -268,10 +269,11 @@ impl FileError {
         match self {
             FileError::Csv { path, .. }
             | FileError::Io { path, .. }
-            | FileError::Json { path, .. }
             | FileError::MissingPosition { path, .. }
             | FileError::TimeScale { path, .. }
             | FileError::RateConflict { path, .. } => path,
+            #[cfg(feature = "io")]
+            FileError::Json { path, .. } => path,
         }
     }
 }
@@ -287,6 +289,7 @@ pub(crate) fn short(v: f64) -> String {
     }
 }
 
+#[cfg(feature = "io")]
 /// serde_json's message without its trailing " at line L column C" (the error names them
 /// first already).
 fn json_message(e: &serde_json::Error) -> String {

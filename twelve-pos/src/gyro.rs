@@ -1154,6 +1154,7 @@ impl GyroRecord {
     ///
     /// # Errors
     /// [`Error::Implausible`] for a non-finite entry or a singular `K_g`.
+    #[cfg(feature = "io")]
     pub fn part(&self) -> Result<crate::interop::GyroPart, Error> {
         let bias = Vector3::from(self.bias);
         let matrix = Matrix3::from_fn(|i, j| self.matrix[i][j]);

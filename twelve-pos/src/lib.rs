@@ -19,10 +19,11 @@
 //!   behind one [`Solver`](solver::Solver) trait.
 //! - [`quality`]: fit quality of orientation-free fits (parameter standard deviations,
 //!   predicted norm error over the sphere, weak parameters, model choice).
-//! - [`io`]: CSV readers (errors name file, line and column), continuous logs in other
-//!   tools' layouts, and JSON calibration files (to a path or any `io::Write`).
-//! - [`interop`]: export and import in imu_tk, imucal, ArduPilot and PX4 formats, and a C
-//!   header and Rust `const` for firmware.
+//! - `io` (default feature `io`): CSV readers (errors name file, line and column),
+//!   continuous logs in other tools' layouts, and JSON calibration files (to a path or
+//!   any `io::Write`).
+//! - `interop` (feature `io`): export and import in imu_tk, imucal, ArduPilot and PX4
+//!   formats, and a C header and Rust `const` for firmware.
 //! - [`live`]: the still detector sample by sample, for a live session (same result as
 //!   [`detect`] on the whole log, constant memory).
 //! - [`noise`]: overlapping Allan deviation and the fitted noise terms of a still
@@ -31,7 +32,15 @@
 //!   violations of a unit's calibration.
 //! - [`session`]: the main job in one call, a continuous log in and a checked calibration
 //!   out ([`LogCalibration`](session::LogCalibration): detect, reduce, solve, check).
-//! - `report` (feature `report`): the calibration report as SVG.
+//! - `report` (feature `report`, which implies `io`): the calibration report as SVG.
+//!
+//! **Features.** `io` (default) holds every file: the readers, the calibration JSON
+//! ([`CalibrationFile`] and its provenance), noise-model files,
+//! atomic writes and `interop`; it brings csv, serde_json and tempfile. Without it
+//! (`default-features = false`) the crate is the calibration itself: a [`Log`] or levels
+//! in, a [`Calibration`] out, with detection, prefilters, solvers, fit quality, the live
+//! session, the gyroscope fit and acceptance limits (CI builds, lints and unit-tests it,
+//! and checks that none of those crates is in its tree).
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
 //!
@@ -56,6 +65,7 @@
 //! assert!((cal.model.bias() - truth.bias()).norm() < 1e-4);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+#![cfg_attr(docsrs, feature(doc_cfg))]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 #![warn(missing_debug_implementations)]
@@ -74,10 +84,13 @@ mod calibration;
 pub mod detect;
 mod error;
 pub mod gyro;
+#[cfg(feature = "io")]
 pub mod interop;
+#[cfg(feature = "io")]
 pub mod io;
 mod level;
 pub mod live;
+mod log;
 pub mod noise;
 pub mod numbers;
 pub mod position;
@@ -90,11 +103,12 @@ mod setting;
 pub mod solver;
 pub mod validate;
 
-pub use calibration::{
-    Calibration, CalibrationFile, CrossValidated, GroupEstimate, IntervalRecord, Provenance,
-};
+pub use calibration::{Calibration, GroupEstimate};
 pub use error::{Error, FileError};
+#[cfg(feature = "io")]
+pub use io::{CalibrationFile, CrossValidated, IntervalRecord, Provenance};
 pub use level::{Level, levels, levels_with_progress};
+pub use log::{Log, MAX_ABS_READING};
 pub use position::PositionTable;
 
 // The crates whose types appear in this crate's signatures, so that a user depends on

@@ -458,6 +458,7 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
 /// # Errors
 /// [`FileError::Io`](crate::FileError::Io); [`FileError::Json`](crate::FileError::Json) naming the line, column and field; [`Error::InvalidSetting`]
 /// for a rate or white-noise density that is not finite and > 0.
+#[cfg(feature = "io")]
 pub fn read_noise_model(path: impl AsRef<std::path::Path>) -> Result<NoiseModel, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();

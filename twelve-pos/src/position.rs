@@ -51,7 +51,7 @@ impl PositionTable {
     /// fit needs four non-coplanar ones; the closed forms need +-x, +-y, +-z).
     ///
     /// Each force must have norm 1 g within
-    /// [`REFERENCE_NORM_TOLERANCE`](crate::io::REFERENCE_NORM_TOLERANCE): a static
+    /// [`REFERENCE_NORM_TOLERANCE`]: a static
     /// position feels gravity alone, and a table in m/s^2 or mg would scale `K` by that
     /// factor unnoticed.
     ///
@@ -69,7 +69,7 @@ impl PositionTable {
         }
         for (p, f) in forces.iter().enumerate() {
             let n = f.norm();
-            if let Some(problem) = crate::io::reference_norm_problem(n) {
+            if let Some(problem) = reference_norm_problem(n) {
                 return Err(Error::InvalidSetting {
                     name: "reference force norm",
                     value: n,
@@ -177,6 +177,39 @@ impl PositionTable {
     pub fn is_empty(&self) -> bool {
         self.forces.is_empty()
     }
+}
+
+/// How far a position table's reference norm may be from 1 g: 5 %. Reference forces of a
+/// static calibration are gravity alone, 1 g; a table off by more was almost surely
+/// written in another unit (9.81 for m/s^2, 1000 for mg) and would scale K by that factor
+/// with a normal-looking chi-square.
+pub const REFERENCE_NORM_TOLERANCE: f64 = 0.05;
+
+/// Why a reference norm (g) cannot be a static position's, naming the likely unit; `None`
+/// when it is within [`REFERENCE_NORM_TOLERANCE`] of 1 g.
+pub(crate) fn reference_norm_problem(norm: f64) -> Option<String> {
+    if !norm.is_finite() || norm == 0.0 {
+        return Some(format!(
+            "a reference specific force of norm {norm} is not a position; each row needs gravity's direction with norm 1 g"
+        ));
+    }
+    if (norm - 1.0).abs() <= REFERENCE_NORM_TOLERANCE {
+        return None;
+    }
+    let unit = [
+        (accel_model::STANDARD_GRAVITY, "m/s^2"),
+        (1000.0, "mg"),
+        (accel_model::STANDARD_GRAVITY / 0.3048, "ft/s^2"),
+    ]
+    .into_iter()
+    .find(|(g, _)| (norm / g - 1.0).abs() <= REFERENCE_NORM_TOLERANCE)
+    .map_or(String::new(), |(_, u)| {
+        format!(" (it looks like {u}: divide the row by its norm)")
+    });
+    Some(format!(
+        "the reference force has norm {norm:.4} g; a static position's is 1 g within {:.0} %{unit}",
+        REFERENCE_NORM_TOLERANCE * 100.0
+    ))
 }
 
 #[cfg(test)]

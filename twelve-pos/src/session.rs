@@ -8,12 +8,9 @@
 //! in seconds, the model `A = b + K f` with `f` the specific force in g (an upward axis
 //! reads +1 g).
 
-use std::path::Path;
-
 use crate::{
-    Calibration, Error, Level,
+    Calibration, Error, Level, Log,
     detect::{Detector, StillInterval},
-    io::{Log, LogFormat},
     levels_with_progress,
     prefilter::{Mean, Prefilter},
     solver::{OrientationFree, Solver, check_plausible},
@@ -42,7 +39,7 @@ pub struct LogCalibrated {
 /// use accel_model::sim::{HandSession, SensorSim, handheld_sensor, random_rotations};
 /// use nalgebra::Vector3;
 /// use rand::{SeedableRng, rngs::StdRng};
-/// use twelve_pos::{io::Log, session::LogCalibration};
+/// use twelve_pos::{Log, session::LogCalibration};
 ///
 /// // A hand-held session of 16 poses held 3 s, 2 mg noise, at 100 Hz (sensor in g).
 /// let mut rng = StdRng::seed_from_u64(7);
@@ -149,10 +146,11 @@ impl<'a> LogCalibration<'a> {
     /// # Errors
     /// The reader's ([`FileError::Io`](crate::FileError::Io), [`FileError::Csv`](crate::FileError::Csv) at file, line and column), then as
     /// [`run`](Self::run).
+    #[cfg(feature = "io")]
     pub fn run_file(
         &self,
-        path: impl AsRef<Path>,
-        format: &LogFormat,
+        path: impl AsRef<std::path::Path>,
+        format: &crate::io::LogFormat,
     ) -> Result<LogCalibrated, Error> {
         self.run(&crate::io::read_log(path, format)?)
     }

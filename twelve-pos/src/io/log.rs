@@ -24,17 +24,8 @@ use std::{
 
 use nalgebra::Vector3;
 
-use super::{MAX_ABS_READING, csv_error, io_error, open, out_of_range, parse_number};
-use crate::{Error, FileError};
-
-/// A continuous log: sample times (s) and raw samples (sensor units).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Log {
-    /// Time of each sample, seconds, strictly increasing.
-    pub t: Vec<f64>,
-    /// Raw output per sample, sensor units.
-    pub samples: Vec<Vector3<f64>>,
-}
+use super::{csv_error, io_error, open, out_of_range, parse_number};
+use crate::{Error, FileError, Log, MAX_ABS_READING};
 
 /// Unit of a log's time column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

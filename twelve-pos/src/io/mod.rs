@@ -19,29 +19,20 @@ use std::{
 
 use nalgebra::Vector3;
 
-use crate::{CalibrationFile, Error, FileError, PositionTable};
+use crate::{Error, FileError, PositionTable, position::reference_norm_problem};
 
 mod atomic;
+mod file;
 mod log;
 mod text;
+pub use crate::{Log, MAX_ABS_READING, position::REFERENCE_NORM_TOLERANCE};
 pub use atomic::{write_atomically, write_file};
+pub use file::{CalibrationFile, CrossValidated, IntervalRecord, Provenance};
 pub use log::{
-    Log, LogFormat, LogLines, PLAUSIBLE_INTERVAL_S, TimeUnit, parse_log, parse_log_csv, read_log,
+    LogFormat, LogLines, PLAUSIBLE_INTERVAL_S, TimeUnit, parse_log, parse_log_csv, read_log,
     read_log_csv,
 };
 pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text};
-
-/// Largest magnitude accepted in a sample cell, sensor units. No accelerometer output
-/// reaches it (a 32-bit ADC tops out at 2.1e9 counts), while a value beyond it (1e308,
-/// a corrupted cell) would overflow the solvers' sums into "singular K" far from its
-/// cause; the readers reject it at its line and column instead.
-pub const MAX_ABS_READING: f64 = 1e10;
-
-/// How far a position table's reference norm may be from 1 g: 5 %. Reference forces of a
-/// static calibration are gravity alone, 1 g; a table off by more was almost surely
-/// written in another unit (9.81 for m/s^2, 1000 for mg) and would scale K by that factor
-/// with a normal-looking chi-square.
-pub const REFERENCE_NORM_TOLERANCE: f64 = 0.05;
 
 /// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the
 /// [`FileError::Csv`] at its line and column.
@@ -260,33 +251,6 @@ pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionT
         ));
     }
     PositionTable::new(source, rows.into_iter().map(|r| r.2).collect())
-}
-
-/// Why a reference norm (g) cannot be a static position's, naming the likely unit; `None`
-/// when it is within [`REFERENCE_NORM_TOLERANCE`] of 1 g.
-pub(crate) fn reference_norm_problem(norm: f64) -> Option<String> {
-    if !norm.is_finite() || norm == 0.0 {
-        return Some(format!(
-            "a reference specific force of norm {norm} is not a position; each row needs gravity's direction with norm 1 g"
-        ));
-    }
-    if (norm - 1.0).abs() <= REFERENCE_NORM_TOLERANCE {
-        return None;
-    }
-    let unit = [
-        (accel_model::STANDARD_GRAVITY, "m/s^2"),
-        (1000.0, "mg"),
-        (accel_model::STANDARD_GRAVITY / 0.3048, "ft/s^2"),
-    ]
-    .into_iter()
-    .find(|(g, _)| (norm / g - 1.0).abs() <= REFERENCE_NORM_TOLERANCE)
-    .map_or(String::new(), |(_, u)| {
-        format!(" (it looks like {u}: divide the row by its norm)")
-    });
-    Some(format!(
-        "the reference force has norm {norm:.4} g; a static position's is 1 g within {:.0} %{unit}",
-        REFERENCE_NORM_TOLERANCE * 100.0
-    ))
 }
 
 /// Writes a calibration as pretty JSON (with a final newline) to any writer.

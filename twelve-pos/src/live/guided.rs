@@ -118,7 +118,7 @@ pub enum Event {
 /// use accel_model::{ErrorModel, sim::{SensorSim, random_rotations}};
 /// use nalgebra::Vector3;
 /// use rand::{SeedableRng, rngs::StdRng};
-/// use twelve_pos::{detect::Detector, io::Log, live::{Event, LiveSession}};
+/// use twelve_pos::{Log, detect::Detector, live::{Event, LiveSession}};
 /// let mut rng = StdRng::seed_from_u64(2);
 /// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002)).with_rate(100.0);
 /// let rec = sim.continuous_log(&random_rotations(14, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)?;

@@ -38,7 +38,7 @@ pub type Pose = StillInterval;
 /// use accel_model::{ErrorModel, sim::{SensorSim, random_rotations}};
 /// use nalgebra::Vector3;
 /// use rand::{SeedableRng, rngs::StdRng};
-/// use twelve_pos::{detect::Detector, io::Log, live::OnlineDetector};
+/// use twelve_pos::{Log, detect::Detector, live::OnlineDetector};
 /// let mut rng = StdRng::seed_from_u64(1);
 /// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002)).with_rate(100.0);
 /// let rec = sim.continuous_log(&random_rotations(4, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)?;

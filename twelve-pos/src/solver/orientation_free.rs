@@ -1552,11 +1552,20 @@ mod tests {
     fn a_tied_evidence_defers_only_to_a_much_smaller_leave_one_out_error() {
         // The imu1 fold of the constant's docs: the best evidence (index 1) has 2.2x the
         // leave-one-out error of a candidate 0.5 nats below it.
-        assert_eq!(by_evidence(&scores(&[(-56.8, 0.342), (-57.3, 0.153)])), Some(2));
+        assert_eq!(
+            by_evidence(&scores(&[(-56.8, 0.342), (-57.3, 0.153)])),
+            Some(2)
+        );
         // Smaller, but not by a third: the evidence keeps its choice.
-        assert_eq!(by_evidence(&scores(&[(-56.8, 0.342), (-57.3, 0.25)])), Some(1));
+        assert_eq!(
+            by_evidence(&scores(&[(-56.8, 0.342), (-57.3, 0.25)])),
+            Some(1)
+        );
         // Much smaller, but outside the tie: the evidence keeps its choice.
-        assert_eq!(by_evidence(&scores(&[(-56.8, 0.342), (-57.9, 0.05)])), Some(1));
+        assert_eq!(
+            by_evidence(&scores(&[(-56.8, 0.342), (-57.9, 0.05)])),
+            Some(1)
+        );
         // Among several tied ones the smallest leave-one-out wins; the plain full model
         // (index 0, no evidence) is never chosen by the evidence.
         let s = scores(&[(-56.8, 0.3), (-57.0, 0.12), (-57.5, 0.1), (-60.0, 0.01)]);
