@@ -74,9 +74,11 @@ pub struct GyroCalibration {
     /// Total rotation angle about each body axis over all moves, degrees (how well each
     /// scale factor is determined: a scale factor needs turns about its axis).
     pub turned_deg: Vector3<f64>,
-    /// Scale factors whose relative standard deviation exceeds [`WEAK_SCALE_STD`], each
-    /// with the rotations that would determine it (`"scale z: turn about z, with z not
-    /// vertical"`).
+    /// Terms of `K_g` that the moves alone determine poorly, judged without the ridge's
+    /// prior (which bounds every stated sd): scale factors whose relative sd exceeds
+    /// [`WEAK_SCALE_STD`] and cross-axis terms beyond [`WEAK_CROSS_STD`], each with the
+    /// rotations that would determine it (`"scale z: ... turn about z, with z not
+    /// vertical, between poses"`, `"cross-axis x from y: ... turn about y ..."`).
     pub weak: Vec<String>,
     /// The ridge toward the nominal `K_g` chosen by cross-validation over the moves (one
     /// of [`RIDGES`]; 0 the plain fit).
@@ -90,6 +92,18 @@ pub struct GyroCalibration {
 /// Relative standard deviation above which a gyroscope scale factor is named weak (1 %:
 /// MEMS datasheets state 1-3 % scale tolerance, so a poorer estimate adds nothing).
 pub const WEAK_SCALE_STD: f64 = 0.01;
+
+/// The narrowest prior the stated covariance of a ridge fit assumes, per relative term of
+/// `K_g^-1` (2 %: MEMS datasheets state 1-3 % scale tolerance and 1-2 % cross-axis
+/// sensitivity). A term the moves determine better than that keeps its sd from the moves;
+/// one they barely determine is stated about this uncertain, not at the ridge's width.
+pub const RIDGE_SD_FLOOR: f64 = 0.02;
+
+/// Standard deviation, relative to its column's scale, above which a cross-axis term of
+/// `K_g` (output of one axis per rate about another) is named weak: 1 %, 0.57 deg of
+/// misalignment (MEMS datasheets state 1-2 % cross-axis sensitivity, and a triad rotation
+/// of a degree is typical).
+pub const WEAK_CROSS_STD: f64 = 0.01;
 
 impl GyroCalibration {
     /// The angular rate (rad/s) of a raw reading `g`: `K_g^-1 (g - b_g)`.
@@ -685,25 +699,57 @@ fn check_measures_moves(
     Ok(())
 }
 
-/// The scale factors whose relative sd exceeds [`WEAK_SCALE_STD`], each with the turns
-/// that would fix it (`turned`: total turn about each axis, rad).
-fn weak_scales(
+/// The terms of `K_g` the moves alone determine poorly, each with the turns that would
+/// fix it: scale factors whose relative sd exceeds [`WEAK_SCALE_STD`] and cross-axis terms
+/// whose sd, relative to their column's scale, exceeds [`WEAK_CROSS_STD`]. `data_std` is
+/// the sd from the moves alone (`None`: the moves alone do not determine `K_g`, so every
+/// term is weak), `posterior_std` the one stated (with the ridge's prior), `turned` the
+/// total turn about each axis (rad).
+fn weak_terms(
     matrix: &Matrix3<f64>,
-    matrix_std: &Matrix3<f64>,
+    data_std: Option<&Matrix3<f64>>,
+    posterior_std: &Matrix3<f64>,
     turned: &Vector3<f64>,
 ) -> Vec<String> {
-    ["x", "y", "z"]
-        .iter()
-        .enumerate()
-        .filter(|&(a, _)| matrix_std[(a, a)] > WEAK_SCALE_STD * matrix[(a, a)].abs())
-        .map(|(a, axis)| {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    // Relative sd of entry (a, b): against the scale of column b (rate about b).
+    let rel = |sd: &Matrix3<f64>, a: usize, b: usize| sd[(a, b)] / matrix[(b, b)].abs();
+    let from_moves = |a: usize, b: usize| match data_std {
+        Some(sd) => format!("+-{:.1} %", 100.0 * rel(sd, a, b)),
+        None => "undetermined".to_string(),
+    };
+    let prior_note = |a: usize, b: usize| match data_std {
+        Some(sd) if sd[(a, b)] <= posterior_std[(a, b)] * 1.0001 => String::new(),
+        _ => format!(
+            " (+-{:.1} % stated, held by the ridge's prior)",
+            100.0 * rel(posterior_std, a, b)
+        ),
+    };
+    let is_weak = |a: usize, b: usize, limit: f64| data_std.is_none_or(|sd| rel(sd, a, b) > limit);
+    let scales = (0..3).filter(|&a| is_weak(a, a, WEAK_SCALE_STD)).map(|a| {
+        format!(
+            "scale {axis}: {} from the moves{}, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses",
+            from_moves(a, a),
+            prior_note(a, a),
+            turned[a].to_degrees(),
+            axis = AXES[a],
+        )
+    });
+    let cross = (0..3)
+        .flat_map(|a| (0..3).filter(move |&b| b != a).map(move |b| (a, b)))
+        .filter(|&(a, b)| is_weak(a, b, WEAK_CROSS_STD))
+        .map(|(a, b)| {
             format!(
-                "scale {axis}: +-{:.1} %, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses",
-                100.0 * matrix_std[(a, a)] / matrix[(a, a)].abs(),
-                turned[a].to_degrees()
+                "cross-axis {} from {}: {} from the moves{}; turn about {}, with {} not vertical, between poses",
+                AXES[a],
+                AXES[b],
+                from_moves(a, b),
+                prior_note(a, b),
+                AXES[b],
+                AXES[b],
             )
-        })
-        .collect()
+        });
+    scales.chain(cross).collect()
 }
 
 /// Calibrates the gyroscope from a hand-held log.
@@ -750,10 +796,19 @@ fn calibrate_at(
     let (p, _, j) = fit_ridge(&all, &start, ridge)?;
     let t_inv = from_params(&p);
     let dof = (2 * moves.len()).saturating_sub(9).max(1);
-    // The noise scale from the moves' residuals alone; with a ridge the Jacobian carries
-    // the prior's rows, so the covariance is the posterior's.
+    // The noise scale from the moves' residuals alone.
     let s2 = residuals(&t_inv, &all).norm_squared() / dof as f64;
-    let cov = (j.transpose() * &j)
+    let jd = j.rows(0, 3 * moves.len());
+    let data_info = jd.transpose() * jd;
+    // The stated covariance is the posterior's under the ridge's prior, that prior no
+    // narrower than RIDGE_SD_FLOOR per relative term. The ridge's own width is s /
+    // sqrt(ridge), `s` the residual per direction component: chosen for predicting these
+    // moves, it can be far tighter than anything known about the sensor (0.1 % in a
+    // low-noise simulation whose moves barely turn about x, where the x scale is 1 %
+    // off: stated +-0.13 %, 7.5 sd from the truth). The estimate keeps the ridge.
+    let unit2 = start[(0, 0)].powi(2).max(1e-300);
+    let prior_info = ridge.min(s2 / RIDGE_SD_FLOOR.powi(2)) / unit2;
+    let cov = (&data_info + DMatrix::<f64>::identity(9, 9) * prior_info)
         .try_inverse()
         .ok_or_else(|| Error::SolverFailed {
             solver: "gyroscope",
@@ -765,6 +820,15 @@ fn calibrate_at(
         reason: "the fitted K_g^-1 is singular".into(),
     })?;
     let matrix_std = inverse_std(&matrix, &cov);
+    // Weakness is judged on the moves alone: a ridge bounds every sd by its prior's, so
+    // under it a term that no move determines would look determined.
+    let data_std = if ridge > 0.0 {
+        data_info
+            .try_inverse()
+            .map(|c| inverse_std(&matrix, &(c * s2)))
+    } else {
+        Some(matrix_std)
+    };
     let after = residuals(&t_inv, &all);
     let mut turned = Vector3::zeros();
     let moves_out: Vec<MoveResidual> = moves
@@ -790,7 +854,7 @@ fn calibrate_at(
     };
     let (rms_deg, nominal_rms_deg) = (rms(&|m| m.after_deg), rms(&|m| m.before_deg));
     check_measures_moves(&matrix, scale_start, rms_deg)?;
-    let weak = weak_scales(&matrix, &matrix_std, &turned);
+    let weak = weak_terms(&matrix, data_std.as_ref(), &matrix_std, &turned);
     let decomposition_std = decomposition_std(&p, &cov);
     Ok(GyroCalibration {
         weak,

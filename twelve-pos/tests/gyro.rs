@@ -268,6 +268,82 @@ fn a_scale_factor_without_turns_about_its_axis_is_named_weak() {
     }
 }
 
+/// Moves mostly about y, with turns of about 0.3 deg about x and z: the fit is determined,
+/// but the x and z scale factors only weakly. They are named weak from the moves alone
+/// whatever ridge the cross-validation chose (a ridge bounds the stated sd by its prior's,
+/// so judged by that they looked determined), and every term is within 3 stated sd of
+/// the truth (the stated prior is no narrower than `gyro::RIDGE_SD_FLOOR`); a session
+/// turned about every axis names nothing.
+#[test]
+fn terms_the_moves_barely_determine_are_named_weak_under_the_ridge() {
+    let mut named = 0;
+    for seed in 0..5 {
+        let mut rng = StdRng::seed_from_u64(20 + seed);
+        let base = Rotation3::from_euler_angles(0.4, 0.3, 0.2);
+        let small = Normal::new(0.0, 0.005).unwrap();
+        let rs: Vec<Rotation3<f64>> = (0..20)
+            .map(|i| {
+                let y = 0.9 * ((i * 7) % 5) as f64 - 1.8;
+                base * Rotation3::from_euler_angles(
+                    small.sample(&mut rng),
+                    y,
+                    small.sample(&mut rng),
+                )
+            })
+            .collect();
+        let k = Matrix3::new(1.01, 0.004, -0.003, 0.002, 0.99, 0.005, -0.004, 0.003, 1.02);
+        let s = session_of(&rs, &mut rng, &k, &Vector3::zeros());
+        let log = Log {
+            t: s.t.clone(),
+            samples: s.accel.clone(),
+        };
+        let found = Detector::default().detect(&log).unwrap();
+        let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).unwrap();
+        println!(
+            "seed {seed}: ridge {}, x {:.4} z {:.4} sd x {:.4} y {:.4} z {:.4}, weak {:?}",
+            g.ridge,
+            g.matrix[(0, 0)],
+            g.matrix[(2, 2)],
+            g.matrix_std[(0, 0)],
+            g.matrix_std[(1, 1)],
+            g.matrix_std[(2, 2)],
+            g.weak
+        );
+        assert!(
+            g.weak.iter().any(|w| w.starts_with("scale x")),
+            "seed {seed}: {:?}",
+            g.weak
+        );
+        assert!(
+            !g.weak.iter().any(|w| w.starts_with("scale y")),
+            "seed {seed}: {:?}",
+            g.weak
+        );
+        // Stated honestly: a term shrunk to the nominal by the ridge is not stated at the
+        // ridge's width (it was +-0.13 % for a scale 1 % off, 7.5 sd).
+        for (a, b) in (0..3).flat_map(|a| (0..3).map(move |b| (a, b))) {
+            let z = (g.matrix[(a, b)] - k[(a, b)]) / g.matrix_std[(a, b)];
+            assert!(z.abs() <= 3.0, "seed {seed}: K_g[{a}][{b}] {z:.1} sd off");
+        }
+        named += usize::from(g.ridge > 0.0);
+    }
+    assert!(
+        named >= 1,
+        "no session under a ridge: the test does not test it"
+    );
+    // Turned about every axis: nothing is weak.
+    for seed in 0..3 {
+        let s = session(seed, 25, &Matrix3::identity(), &Vector3::zeros());
+        let log = Log {
+            t: s.t.clone(),
+            samples: s.accel.clone(),
+        };
+        let found = Detector::default().detect(&log).unwrap();
+        let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).unwrap();
+        assert!(g.weak.is_empty(), "seed {seed}: {:?}", g.weak);
+    }
+}
+
 /// The accelerometer's uncertainty carried into `K_g`: finite, small beside the fit's own
 /// on a well-measured session, and growing as the square root of the accelerometer's
 /// covariance (scaled by 100: the contribution by 10), so the propagation follows it.
