@@ -16,7 +16,7 @@
 //!    each move's residual angle between the carried and the measured gravity direction,
 //!    degrees, with the nominal scale and after the fit, log scale; and the gyroscope's
 //!    parameter table (bias, `K_g` with standard deviations, scale factors, the rotation
-//!    between the triads, the weak scale factors).
+//!    between the triads with their sds, the weak terms).
 
 use nalgebra::Vector3;
 use plotters::prelude::*;
@@ -467,17 +467,32 @@ fn gyro_table_lines(g: &crate::gyro::GyroRecord) -> Vec<String> {
         }
     }
     if let Some(d) = &g.decomposition {
+        // Each term, its sd on the line below (none in a file written before the sds).
+        let three = |v: &[f64; 3], digits: usize| v.map(|x| significant(x, digits)).join(" ");
         lines.push(String::new());
-        lines.push(format!(
-            "scale factors: {} {} {} {u} per rad/s",
-            significant(d.scale[0], 6),
-            significant(d.scale[1], 6),
-            significant(d.scale[2], 6)
-        ));
-        lines.push(format!(
-            "triad rotation: {:+.3} {:+.3} {:+.3} deg (rotation vector)",
-            d.rotation_deg[0], d.rotation_deg[1], d.rotation_deg[2]
-        ));
+        let terms = [
+            (
+                format!("scale factors, {u} per rad/s: {}", three(&d.scale, 6)),
+                &d.scale_std,
+            ),
+            (
+                format!("non-orthogonality, rad: {}", three(&d.non_orthogonality, 3)),
+                &d.non_orthogonality_std,
+            ),
+            (
+                format!(
+                    "triad rotation (rotation vector), deg: {}",
+                    d.rotation_deg.map(|x| format!("{x:+.3}")).join(" ")
+                ),
+                &d.rotation_deg_std,
+            ),
+        ];
+        for (term, sd) in terms {
+            lines.extend(wrap(&term, TABLE_WRAP));
+            if sd.iter().any(|&x| x != 0.0) {
+                lines.push(format!("    sd {}", three(sd, 2)));
+            }
+        }
     }
     if !g.weak.is_empty() {
         lines.push(String::new());
@@ -1028,6 +1043,36 @@ mod tests {
 
     /// Every text of a report with long advice lies inside the canvas: the canvas grows
     /// with the text panel.
+    /// The gyroscope panel gives each decomposition term its sd on the line below, and
+    /// none for a file written before the sds were (all zero).
+    #[test]
+    fn the_gyroscope_panel_states_the_decomposition_sds() {
+        let record = |sds: &str| -> crate::gyro::GyroRecord {
+            serde_json::from_str(&format!(
+                r#"{{"bias": [0.01, -0.02, 0.0], "matrix": [[1.01,0,0],[0,0.99,0],[0,0,1]],
+                    "units": "rad/s", "moves": [], "decomposition": {{"convention": "K_g = S T R",
+                    "scale": [1.01, 0.99, 1.0], "non_orthogonality": [0.001, 0.002, 0.003],
+                    "rotation_deg": [0.1, -0.2, 0.05]{sds}}}}}"#
+            ))
+            .expect("record")
+        };
+        let with = gyro_table_lines(&record(
+            r#", "scale_std": [0.0019, 0.0016, 0.0019], "non_orthogonality_std": [0.0026, 0.0027, 0.0031], "rotation_deg_std": [0.14, 0.11, 0.097]"#,
+        ));
+        let after = |head: &str| {
+            let k = with.iter().position(|l| l.starts_with(head)).expect(head);
+            with[k + 1].trim().to_string()
+        };
+        assert_eq!(after("scale factors"), "sd 0.0019 0.0016 0.0019");
+        assert_eq!(after("non-orthogonality"), "sd 0.0026 0.0027 0.0031");
+        assert_eq!(after("triad rotation"), "sd 0.14 0.11 0.097");
+        let without = gyro_table_lines(&record(""));
+        assert!(
+            !without.iter().any(|l| l.trim().starts_with("sd ")),
+            "{without:?}"
+        );
+    }
+
     #[test]
     fn all_text_inside_the_canvas() {
         let levels: Vec<Level> = random_rotations(14, &mut StdRng::seed_from_u64(3))
