@@ -2,13 +2,15 @@
 //! MIT) calibrated from the same hand-held logs as the accelerometer
 //! ([`twelve_pos::gyro::calibrate`]), beside the values the data set's paper publishes
 //! (ICINS 2020, its table copied in the data's README). Bias in deg/s, scale as
-//! `K_g,ii - 1` per mille, residual angles of the gravity direction carried over each
-//! move, degrees.
+//! `K_g,ii - 1` per mille (the published, given in percent, times 10), residual angles of
+//! the gravity direction carried over each move, degrees; then every published term beside
+//! ours mapped into the paper's convention ([`examples::published`]).
 //!
 //! ```text
 //! cargo run --release --example gyro_sessions
 //! ```
 
+use examples::published;
 use twelve_pos::{
     detect::Detector,
     gyro,
@@ -17,30 +19,6 @@ use twelve_pos::{
     prefilter::Mean,
     solver::{OrientationFree, Solver},
 };
-
-/// The published gyroscope bias (deg/s) and scale (per mille) of units #1..#5.
-const PUBLISHED_BIAS: [[f64; 3]; 5] = [
-    [1.146, -0.401, 1.261],
-    [-0.573, 1.089, 0.286],
-    [0.573, -0.344, 1.261],
-    [-1.261, 1.031, 4.813],
-    [-1.031, 0.401, 1.432],
-];
-/// The published accelerometer-gyroscope misalignment (deg) of units #1..#5.
-const PUBLISHED_EPS: [[f64; 3]; 5] = [
-    [0.03, -0.364, -0.074],
-    [-0.565, 0.013, 0.069],
-    [0.142, -0.482, -0.079],
-    [-0.102, -0.129, 0.015],
-    [0.077, -0.223, 0.075],
-];
-const PUBLISHED_SCALE: [[f64; 3]; 5] = [
-    [0.041, 0.457, 0.826],
-    [0.007, 0.26, -0.179],
-    [-0.058, 0.277, 0.242],
-    [0.227, 0.599, 0.308],
-    [0.226, 0.57, 0.853],
-];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = "twelve-pos/tests/data/mpu9150-mikoff";
@@ -51,9 +29,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "bias deg/s",
         "published",
         "K_g,ii - 1 (per mille)",
-        "published",
+        "published x10",
         "rms deg b/a"
     );
+    let (mut scale_diff, mut z2) = (Vec::new(), Vec::new());
     for k in 0..5 {
         let path = format!("{dir}/imu{k}.log");
         let fmt = LogFormat::default().with_rate(100.0)?;
@@ -74,8 +53,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let scale = g.matrix.diagonal().map(|v| (v - 1.0) * 1e3);
         let scale_sd = g.matrix_std.diagonal().map(|v| v * 1e3);
         let before = g.nominal_rms_deg;
-        let p = PUBLISHED_BIAS[k];
-        let s = PUBLISHED_SCALE[k];
+        let p = published::PUBLISHED_GYRO_BIAS[k];
+        // Published in percent: per mille for this table.
+        let s = published::PUBLISHED[k].gyro_scale_pct.map(|v| v * 10.0);
         println!(
             "imu{k}  {:>5}  {:+.3} {:+.3} {:+.3}  {:+.3} {:+.3} {:+.3}  {:+5.1} {:+5.1} {:+5.1} (sd {:.1} {:.1} {:.1})  {:+.2} {:+.2} {:+.2}  {:.2} / {:.2}",
             g.moves.len(),
@@ -106,9 +86,59 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             later.bias_only_rms_deg,
             later.calibrated_deg.len()
         );
-        print_details(k, &g, &log.t, &rates.samples, &found, &cal)?;
+        print_details(&g, &log.t, &rates.samples, &found, &cal)?;
+        let ours = published::terms(cal.model.matrix(), &g.matrix);
+        print_published(&ours, &published::PUBLISHED[k]);
+        for (i, ((o, sd), t)) in published::gyro_terms_with_sd(&ours, &g.matrix_std)
+            .into_iter()
+            .zip(gyro_published(&published::PUBLISHED[k]))
+            .enumerate()
+        {
+            if i < 3 {
+                scale_diff.push(o - t);
+            }
+            z2.push(((o - t) / sd).powi(2));
+        }
     }
+    let mean = scale_diff.iter().sum::<f64>() / scale_diff.len() as f64;
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    println!(
+        "gyroscope against the published, {} terms: rms of (ours - published) / our sd {:.2}; scales ours - published: mean {mean:+.3} %, rms {:.3} %",
+        z2.len(),
+        (z2.iter().sum::<f64>() / z2.len() as f64).sqrt(),
+        rms(&scale_diff)
+    );
     Ok(())
+}
+
+/// The gyroscope's published terms in the order of [`published::gyro_terms_with_sd`].
+fn gyro_published(t: &published::Terms) -> [f64; 9] {
+    std::array::from_fn(|i| match i {
+        0..3 => t.gyro_scale_pct[i],
+        3..6 => t.gyro_m_deg[i - 3],
+        _ => t.eps_deg[i - 6],
+    })
+}
+
+/// Each term of ours in the paper's convention beside the published one.
+fn print_published(ours: &published::Terms, theirs: &published::Terms) {
+    let rows = [
+        ("acc scale, %", ours.acc_scale_pct, theirs.acc_scale_pct),
+        ("acc m_yz m_xy m_xz, deg", ours.acc_m_deg, theirs.acc_m_deg),
+        ("gyro scale, %", ours.gyro_scale_pct, theirs.gyro_scale_pct),
+        (
+            "gyro m_yz m_xy m_xz, deg",
+            ours.gyro_m_deg,
+            theirs.gyro_m_deg,
+        ),
+        ("acc-gyro eps, deg", ours.eps_deg, theirs.eps_deg),
+    ];
+    for (name, o, t) in rows {
+        let text: Vec<String> = (0..3)
+            .map(|i| format!("{:+.3} ({:+.3})", o[i], t[i]))
+            .collect();
+        println!("       {name:<25} ours (published): {}", text.join("  "));
+    }
 }
 
 /// The log cut at a still pose: the accelerometer and the gyroscope calibrated on the
@@ -128,10 +158,8 @@ fn later_moves(
     )?)
 }
 
-/// The accelerometer's contribution to `K_g`'s sd, the triad rotation beside the
-/// published misalignment, the bias sd, the turns and `K_g` with its sds.
+/// The accelerometer's contribution to `K_g`'s sd, the triad rotation, the bias sd, the turns and `K_g` with its sds.
 fn print_details(
-    k: usize,
     g: &gyro::GyroCalibration,
     t: &[f64],
     rates: &[nalgebra::Vector3<f64>],
@@ -151,10 +179,9 @@ fn print_details(
         );
     }
     let d = g.decompose();
-    let e = PUBLISHED_EPS[k];
     println!(
-        "       triad rotation {:+.3} {:+.3} {:+.3} deg (published acc-gyro eps {:+.3} {:+.3} {:+.3})",
-        d.rotation_deg.x, d.rotation_deg.y, d.rotation_deg.z, e[0], e[1], e[2]
+        "       triad rotation {:+.3} {:+.3} {:+.3} deg (our K_g = S T R)",
+        d.rotation_deg.x, d.rotation_deg.y, d.rotation_deg.z
     );
     println!(
         "       bias sd {:.4} {:.4} {:.4} deg/s; turned {:.0} {:.0} {:.0} deg about x y z; K_g:",

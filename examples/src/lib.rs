@@ -13,6 +13,7 @@ pub mod live;
 pub mod log_args;
 pub mod numbers;
 pub mod outputs;
+pub mod published;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};

@@ -130,8 +130,8 @@ fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
 /// on the first 60 % of the poses, the gyroscope's ridge toward the nominal chosen on
 /// those poses too), the calibrated gyroscope predicts the later moves' end attitudes at
 /// least as well as the bias alone on every session (measured 0.21 / 0.16 / 0.15 / 0.11 /
-/// 0.17 deg against 0.27 / 0.30 / 0.38 / 0.13 / 0.34; imu3, whose published scale errors
-/// are below 0.6 per mille, is the close one), and better over all 40 held-out moves
+/// 0.17 deg against 0.27 / 0.30 / 0.38 / 0.13 / 0.34; imu3, whose moves the nominal
+/// scale already fits best, is the close one), and better over all 40 held-out moves
 /// (0.16 against 0.30 deg). Before the ridge imu3 left 0.18 deg against 0.13.
 #[test]
 fn the_calibrated_gyroscope_predicts_later_moves_better_than_its_bias_alone() {
