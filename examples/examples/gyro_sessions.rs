@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "published x10",
         "rms deg b/a"
     );
-    let (mut scale_diff, mut z2) = (Vec::new(), Vec::new());
+    let (mut scale_diff, mut angle_diff, mut z2) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..5 {
         let path = format!("{dir}/imu{k}.log");
         let fmt = LogFormat::default().with_rate(100.0)?;
@@ -77,10 +77,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             before,
             g.rms_deg
         );
-        println!("       held-out (5-fold over moves) rms {held_rms:.2} deg");
+        println!("       held-out (5-fold over moves) rms {held_rms:.3} deg");
         let later = later_moves(&log.t, &rates.samples, &found, &lv)?;
         println!(
-            "       last 40 % of poses held out (accelerometer and gyroscope fitted on the first {} poses): calibrated {:.2} deg, bias only {:.2} deg rms over {} moves",
+            "       last 40 % of poses held out (accelerometer and gyroscope fitted on the first {} poses): calibrated {:.3} deg, bias only {:.3} deg rms over {} moves",
             later.trained_poses,
             later.calibrated_rms_deg,
             later.bias_only_rms_deg,
@@ -96,6 +96,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         {
             if i < 3 {
                 scale_diff.push(o - t);
+            } else {
+                angle_diff.push(o - t);
             }
             z2.push(((o - t) / sd).powi(2));
         }
@@ -103,10 +105,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mean = scale_diff.iter().sum::<f64>() / scale_diff.len() as f64;
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     println!(
-        "gyroscope against the published, {} terms: rms of (ours - published) / our sd {:.2}; scales ours - published: mean {mean:+.3} %, rms {:.3} %",
+        "gyroscope against the published, {} terms: rms of (ours - published) / our sd {:.2}; scales ours - published: mean {mean:+.3} %, rms {:.3} %; angles rms {:.3} deg",
         z2.len(),
         (z2.iter().sum::<f64>() / z2.len() as f64).sqrt(),
-        rms(&scale_diff)
+        rms(&scale_diff),
+        rms(&angle_diff)
     );
     Ok(())
 }

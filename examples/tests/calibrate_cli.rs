@@ -968,10 +968,14 @@ fn mpu9150(name: &str) -> String {
 }
 
 /// `apply` with the calibration of the same real log corrects the gyroscope columns too:
-/// integrated over each move, its rates (rad/s) carry the first pose's gravity direction
-/// onto the next pose's within 1.1x the fit's own residual (measured: 0.1774 against
-/// 0.1772 deg), where the raw rates miss by 3.0 deg; asking for a gyroscope the calibration or the input does
-/// not have is an error, not a silent accelerometer-only file.
+/// each row's rates are `K_g^-1 (G - b_g)` of the file's gyroscope to the six digits it
+/// prints, and integrated
+/// over each move (here between the accelerometer's interval ends, which the fit no longer
+/// uses: they lose a hand's slow start and stop) they carry the first pose's gravity
+/// direction onto the next pose's within 0.25 deg rms (measured 0.184; the fit's own
+/// residual between the gyroscope's still ends 0.085), where the raw rates miss by 3.0
+/// deg; asking for a gyroscope the calibration or the input does not have is an error, not
+/// a silent accelerometer-only file.
 #[test]
 fn apply_corrects_the_gyroscope_of_the_same_log() {
     let log = &mpu9150("imu0");
@@ -1022,10 +1026,19 @@ fn apply_corrects_the_gyroscope_of_the_same_log() {
     };
     let corrected = miss_deg(&|i| v3(&rows[i], 6));
     let uncorrected = miss_deg(&|i| v3(&raw[i], 3));
-    let fitted = file.provenance.gyro.as_ref().unwrap().rms_deg;
+    let part = file.provenance.gyro.as_ref().unwrap().part().unwrap();
+    let k_inv = part.matrix.try_inverse().unwrap();
+    for (r, g) in rows.iter().zip(&raw) {
+        let want = k_inv * (v3(g, 3) - part.bias);
+        // As printed: six significant digits.
+        assert!(
+            (v3(r, 6) - want).norm() <= 1e-5 * want.norm() + 1e-7,
+            "{r:?}"
+        );
+    }
     assert!(
-        corrected < 1.1 * fitted && corrected < 0.2 * uncorrected,
-        "corrected {corrected} deg, fit {fitted} deg, raw {uncorrected} deg"
+        corrected < 0.25 && corrected < 0.1 * uncorrected,
+        "corrected {corrected} deg, raw {uncorrected} deg"
     );
     // What cannot be corrected is said.
     let plain = write("apply_plain.json", "");

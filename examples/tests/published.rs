@@ -2,7 +2,7 @@
 //! into the convention of the data set's paper ([`examples::published`]) against the
 //! parameters that paper publishes, computed by an independent implementation.
 
-use examples::published::{PUBLISHED, gyro_terms_with_sd, terms};
+use examples::published::{PUBLISHED, terms};
 use twelve_pos::{
     detect::Detector,
     gyro,
@@ -16,17 +16,19 @@ use twelve_pos::{
 /// 0.025 % (measured at most 0.012 %; our stated sd is about 0.012 %) and non-orthogonality
 /// within 0.025 deg (measured at most 0.011 deg; sd about 0.012 deg), once the scales are
 /// read as percent of 9.81 m/s^2 and our lower-triangular frame is rotated into their
-/// upper-triangular one. The gyroscope agrees within its larger errors: the rms of (ours -
-/// published) over our stated sd is 1.72 over the 45 terms (two fits of the same moves by
-/// different methods; the published sds are not given). Before the mapping the
-/// scales looked 3-10x apart (the published read as per mille).
+/// upper-triangular one. The gyroscope, fitted by a different method on the same moves:
+/// scale factors within 0.2 % rms (measured 0.146 %, 15 terms) and its angles
+/// (non-orthogonality and the triad rotation) within 0.2 deg rms (measured 0.142 deg,
+/// 30 terms). Before the mapping the scales looked 3-10x apart (the published read as
+/// per mille); before the moves were integrated between the gyroscope's still ends,
+/// 0.197 % rms, ours 0.116 % lower on average.
 #[test]
 fn the_calibration_matches_the_published_one_in_its_convention() {
     let dir = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../twelve-pos/tests/data/mpu9150-mikoff"
     );
-    let mut z2 = Vec::new();
+    let (mut scale2, mut angle2) = (Vec::new(), Vec::new());
     for (k, theirs) in PUBLISHED.iter().enumerate() {
         let path = format!("{dir}/imu{k}.log");
         let fmt = LogFormat::default().with_rate(100.0).unwrap();
@@ -55,22 +57,20 @@ fn the_calibration_matches_the_published_one_in_its_convention() {
             assert!(ds.abs() <= 0.025, "imu{k} acc scale {i}: {ds:+.4} %");
             assert!(dm.abs() <= 0.025, "imu{k} acc m {i}: {dm:+.4} deg");
         }
-        let published_gyro = theirs
-            .gyro_scale_pct
-            .iter()
-            .chain(&theirs.gyro_m_deg)
-            .chain(&theirs.eps_deg);
-        for ((o, sd), t) in gyro_terms_with_sd(&ours, &g.matrix_std)
-            .into_iter()
-            .zip(published_gyro)
-        {
-            z2.push(((o - t) / sd).powi(2));
+        for i in 0..3 {
+            scale2.push((ours.gyro_scale_pct[i] - theirs.gyro_scale_pct[i]).powi(2));
+            angle2.push((ours.gyro_m_deg[i] - theirs.gyro_m_deg[i]).powi(2));
+            angle2.push((ours.eps_deg[i] - theirs.eps_deg[i]).powi(2));
         }
     }
-    let rms_z = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
+    let rms = |v: &[f64]| (v.iter().sum::<f64>() / v.len() as f64).sqrt();
+    let (scale, angle) = (rms(&scale2), rms(&angle2));
     assert!(
-        rms_z <= 2.5,
-        "gyroscope: rms z {rms_z:.2} over {} terms",
-        z2.len()
+        scale <= 0.2,
+        "gyroscope scales: {scale:.3} % rms from the published"
+    );
+    assert!(
+        angle <= 0.2,
+        "gyroscope angles: {angle:.3} deg rms from the published"
     );
 }

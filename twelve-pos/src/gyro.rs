@@ -47,7 +47,7 @@ pub const MIN_MOVES: usize = 6;
 pub const MAX_SCALE_OFF: f64 = 0.2;
 
 /// Largest accepted rms residual of the moves after the fit, degrees (5; the real
-/// MPU-9150 sessions fit to 0.23-0.27 deg).
+/// MPU-9150 sessions fit to 0.085-0.096 deg).
 pub const MAX_RMS_DEG: f64 = 5.0;
 
 /// A calibrated gyroscope: `G = bias + matrix w` (`w` in rad/s, in the calibrated
@@ -359,7 +359,7 @@ fn prepare(
         .map(|(m, _)| (m - bias).component_mul(&(m - bias)))
         .sum::<Vector3<f64>>()
         .map(|v| (v / (k - 1.0)).sqrt() / k.sqrt());
-    let moves = moves_between(t, gyro, intervals, &correct, &bias, 0);
+    let moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
     Ok((bias, bias_std, moves))
 }
 
@@ -447,8 +447,19 @@ fn gyro_still(
         .collect()
 }
 
-/// The moves between consecutive poses, from the last sample of one pose to the first of
-/// the next, with the rates less `bias`; `first` numbers the first move. The pose means
+/// The moves between consecutive poses, from the last gyroscope-still sample of one pose
+/// to the first of the next (`still`, from [`gyro_still`]), with the rates less `bias`;
+/// `first` numbers the first move.
+///
+/// Why the gyroscope-still samples and not the interval's ends: a hand starts and ends a
+/// move slowly, and the accelerometer's detector (a 0.25 s variance window against 4x the
+/// noise) cannot see a turn below about 5 deg/s at 4 mg of noise, so the accelerometer's
+/// interval reaches into the move; the gyroscope's test (0.1 s means within 5 sd) sees
+/// about 0.3 deg/s. Integrated from the interval's end, the turn inside the interval was
+/// lost: in simulated hand-held sessions (raised-cosine moves) the per-move residual was
+/// 1.69x what the noise predicts (median; up to 21x), 1.03x with constant-rate moves; with
+/// the gyroscope's ends 1.11x (0.67-2.36). On the five real MPU-9150 sessions the 5-fold
+/// held-out move error fell from 0.18-0.30 to 0.11-0.13 deg. The pose means
 /// scatter by about 0.1 deg/s on the real MPU-9150 units, yet a bias drawn linearly
 /// between the two poses' means predicted held-out moves worse on all five (5-fold rms
 /// 0.32-0.44 deg against 0.30-0.36), and integrating from pose middle to pose middle worse
@@ -457,6 +468,7 @@ fn moves_between(
     t: &[f64],
     gyro: &[Vector3<f64>],
     intervals: &[StillInterval],
+    still: &[Vec<std::ops::Range<usize>>],
     correct: &impl Fn(&Vector3<f64>) -> Vector3<f64>,
     bias: &Vector3<f64>,
     first: usize,
@@ -466,7 +478,11 @@ fn moves_between(
         .enumerate()
         .map(|(i, w)| {
             let (a, b) = (&w[0], &w[1]);
-            let range = (a.end - 1)..=b.start;
+            let (end_a, start_b) = match (still[i].last(), still[i + 1].first()) {
+                (Some(ra), Some(rb)) => (ra.end, rb.start),
+                _ => (a.end, b.start),
+            };
+            let range = (end_a - 1)..=start_b;
             Move {
                 from: first + i,
                 u0: correct(&a.level.mean).normalize(),
@@ -531,10 +547,12 @@ pub fn hold_out_last(
     let ridge = choose_ridge(&train, &start);
     let (p, _, _) = fit_ridge(&train.iter().collect::<Vec<_>>(), &start, ridge)?;
     let t_inv = from_params(&p);
+    let later_poses = &intervals[trained - 1..];
     let later = moves_between(
         t,
         gyro,
-        &intervals[trained - 1..],
+        later_poses,
+        &gyro_still(t, gyro, later_poses),
         &correct,
         &bias,
         trained - 1,
@@ -634,8 +652,8 @@ fn held_out_deg(
 /// Ridge weights [`calibrate`] chooses from by 5-fold cross-validation over the moves
 /// (ties to the weaker): 0 (the plain fit) and a prior on the relative
 /// departures of `K_g^-1` from the nominal whose sd is about `s / sqrt(ridge)`, `s` the
-/// residual per direction component (0.2 deg moves: 0.0025 rad, so ridge 1 is a 2.5 per
-/// mille prior, ridge 10 0.8 per mille).
+/// residual per direction component (0.085 deg moves: 0.0010 rad, so ridge 1 is a 1.0 per
+/// mille prior, ridge 10 0.3 per mille).
 pub const RIDGES: [f64; 6] = [0.0, 0.1, 0.3, 1.0, 3.0, 10.0];
 
 /// The ridge of [`RIDGES`] with the smallest 5-fold cross-validated residual over the

@@ -129,10 +129,11 @@ fn short_sessions_are_calibrated_about_as_well_as_the_better_plain_fit() {
 /// Issue 20: on each real session cut at a still pose (accelerometer and gyroscope fitted
 /// on the first 60 % of the poses, the gyroscope's ridge toward the nominal chosen on
 /// those poses too), the calibrated gyroscope predicts the later moves' end attitudes at
-/// least as well as the bias alone on every session (measured 0.21 / 0.16 / 0.15 / 0.11 /
-/// 0.17 deg against 0.27 / 0.30 / 0.38 / 0.13 / 0.34; imu3, whose moves the nominal
-/// scale already fits best, is the close one), and better over all 40 held-out moves
-/// (0.16 against 0.30 deg). Before the ridge imu3 left 0.18 deg against 0.13.
+/// least as well as the bias alone on every session (measured 0.086 / 0.087 / 0.069 /
+/// 0.075 / 0.096 deg against 0.29 / 0.30 / 0.39 / 0.19 / 0.34), and better over all 40
+/// held-out moves (0.083 against 0.31 deg). Before the moves ran between the gyroscope's
+/// still ends, 0.21 / 0.16 / 0.15 / 0.11 / 0.17 deg; before the ridge imu3 left 0.18 deg
+/// against 0.13.
 #[test]
 fn the_calibrated_gyroscope_predicts_later_moves_better_than_its_bias_alone() {
     use twelve_pos::{gyro, solver::Solver};
