@@ -12,7 +12,7 @@ use twelve_pos::{
 };
 
 /// Over 12 seeds (5-fold cross-validation over poses of each session, 14 held-out poses
-/// each) the rms of held-out error over stated error is within 0.8-1.25 (measured 0.99;
+/// each) the rms of held-out error over stated error is within 0.8-1.25 (measured 0.984;
 /// per session 0.49-1.64). The band: an honest statement gives the rms of 168 unit normals,
 /// sd about 1 / sqrt(2 * 168) = 0.055, widened for the heavier tails of errors whose
 /// extra per-pose term each fold estimates from 3 spare degrees of freedom. One session's
