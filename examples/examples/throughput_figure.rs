@@ -1,5 +1,5 @@
 //! The README's figure of the particle filter's speed: ns per particle-step against the
-//! number of particles N for each engine, D = 1, one thread, in one run (the minimal
+//! number of particles N for each engine, D = 1 or 3 (`--dim`), one thread, in one run (the minimal
 //! bootstrap baseline of the `benches` package, the scalar `Rpf`, and the batch engine
 //! at the portable, AVX2 and best detected level). Each point is the best of 5 runs of
 //! T = max(20, 2e7 / N) steps (the engines in turn within each repeat) on the same simulated track (random walk, systematic
@@ -7,6 +7,7 @@
 //!
 //! ```text
 //! cargo run --release --example throughput_figure -- [--out figures/throughput.svg]
+//! cargo run --release --example throughput_figure -- --dim 3 --out figures/throughput_d3.svg
 //! ```
 
 use std::time::Instant;
@@ -25,6 +26,18 @@ struct Args {
     /// Write the figure (SVG) here.
     #[arg(long, default_value = "figures/throughput.svg")]
     out: String,
+    /// State dimension D: 1 or 3.
+    #[arg(long, default_value_t = 1, value_parser = parse_dim)]
+    dim: usize,
+}
+
+/// `--dim`: the dimensions the figure is built for.
+fn parse_dim(s: &str) -> Result<usize, String> {
+    match s {
+        "1" => Ok(1),
+        "3" => Ok(3),
+        _ => Err(format!("{s}: expected 1 or 3")),
+    }
 }
 
 /// Runs per point; the best is kept.
@@ -39,13 +52,13 @@ const ENGINES: [&str; 5] = [
 ];
 
 /// Seconds per run of `engine` on `zs` with `n` particles.
-fn time(
+fn time<const D: usize>(
     engine: usize,
     n: usize,
-    zs: &[SVector<f64, 1>],
+    zs: &[SVector<f64, D>],
 ) -> Result<f64, Box<dyn std::error::Error>> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-    let model = RandomWalk::<1>::new(1.0, 1.0)?;
+    let model = RandomWalk::<D>::new(1.0, 1.0)?;
     let batch = |simd| -> Result<f64, Box<dyn std::error::Error>> {
         let mut f = BatchRpf::new(model, Gaussian, Systematic, Config::new(n)?, 1)?
             .with_parallel(Parallel::Never)
@@ -58,7 +71,7 @@ fn time(
     };
     Ok(match engine {
         0 => {
-            let mut b = Bootstrap::<1>::new(n, &mut rng);
+            let mut b = Bootstrap::<D>::new(n, &mut rng);
             let t0 = Instant::now();
             for z in zs {
                 b.step(z, &mut rng);
@@ -81,12 +94,23 @@ fn time(
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
+    let ns = match a.dim {
+        3 => measure::<3>()?,
+        _ => measure::<1>()?,
+    };
+    plot(&a.out, &ns, a.dim)?;
+    println!("wrote {}", a.out);
+    Ok(())
+}
+
+/// ns per particle-step of every engine at every size (printed as a table too).
+fn measure<const D: usize>() -> Result<Vec<Vec<f64>>, Box<dyn std::error::Error>> {
     let mut ns = vec![vec![0.0; SIZES.len()]; ENGINES.len()];
     println!("| N | {} |", ENGINES.join(" | "));
     println!("|---:|{}", "---:|".repeat(ENGINES.len()));
     for (k, &n) in SIZES.iter().enumerate() {
         let steps = (20_000_000 / n).max(20);
-        let zs = track::<1, _>(steps, &mut Xoshiro256PlusPlus::seed_from_u64(7));
+        let zs = track::<D, _>(steps, &mut Xoshiro256PlusPlus::seed_from_u64(7));
         // The engines take turns within each repeat, so that a burst of load on the
         // machine does not fall on one engine's runs only.
         let mut best = [f64::INFINITY; ENGINES.len()];
@@ -102,13 +126,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         println!("{row}");
     }
-    plot(&a.out, &ns)?;
-    println!("wrote {}", a.out);
-    Ok(())
+    Ok(ns)
 }
 
 /// ns per particle-step against N (log axis), one line with markers per engine.
-fn plot(path: &str, ns: &[Vec<f64>]) -> Result<(), Box<dyn std::error::Error>> {
+fn plot(path: &str, ns: &[Vec<f64>], dim: usize) -> Result<(), Box<dyn std::error::Error>> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
@@ -116,7 +138,7 @@ fn plot(path: &str, ns: &[Vec<f64>]) -> Result<(), Box<dyn std::error::Error>> {
         let top = ns.iter().flatten().fold(0.0f64, |m, v| m.max(*v)) * 1.15;
         let mut chart = ChartBuilder::on(&root)
             .caption(
-                "Particle filter speed, D = 1, one thread (lower is faster)",
+                format!("Particle filter speed, D = {dim}, one thread (lower is faster)"),
                 ("sans-serif", 22),
             )
             .margin(15)
