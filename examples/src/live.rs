@@ -454,6 +454,11 @@ fn report(events: &[Event], streams: &Streams) -> bool {
                     p.next
                 ));
             }
+            Event::Merged(p) => streams.warn(&format!(
+                "pose {:2}: continued after a twitch, held {:.1} s in all",
+                p.number,
+                p.pose.t_end - p.pose.t_start
+            )),
             Event::TargetReached { .. } => reached = true,
             _ => {}
         }

@@ -283,12 +283,12 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
 }
 
 /// A live session on a real log with gyroscope columns calibrates the gyroscope too, as
-/// `--log` does from the same stream: the live session's poses differ a little (23
-/// against 22: it ends its first pose after 4.3 s and starts a second of the same
-/// orientation, which `--log` merges), so the two fits share most moves, and every entry of the
-/// live `K_g` is within 3 of the log's stated standard deviations of it (measured: at
-/// most 2.07), its bias within 3 (measured: 0.03), its moves fit to at most 1.5x the log's
-/// rms (0.283 against 0.225 deg; the two chose ridges 1 and 0.3).
+/// `--log` does from the same stream: the same 22 poses (the stream ends its first pose
+/// after 4.3 s and starts a second piece of the same orientation, which it joins, as
+/// `--log` merges them; before the live session joined pieces it had 23), every entry of
+/// the live `K_g` within 3 of the log's stated standard deviations of it (measured: at
+/// most 0.18; 2.07 with 23 poses), its bias within 3, its moves fit to at most 1.5x the
+/// log's rms (0.086 against 0.085 deg).
 #[test]
 fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     let log = format!(
@@ -324,6 +324,9 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     .unwrap();
     examples::calibrate::run(&args).unwrap();
     let logged = twelve_pos::io::read_calibration_json(&reference).unwrap();
+    let poses =
+        |f: &twelve_pos::CalibrationFile| f.provenance.intervals.as_ref().map_or(0, Vec::len);
+    let (live_poses, log_poses) = (poses(&live), poses(&logged));
     let (g, r) = (
         live.provenance.gyro.expect("live gyroscope"),
         logged.provenance.gyro.expect("log gyroscope"),
@@ -342,7 +345,8 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
         g.rms_deg,
         r.rms_deg
     );
-    assert!(g.moves.len() + 1 == live.provenance.intervals.map_or(0, |v| v.len()));
+    assert_eq!(g.moves.len() + 1, live_poses);
+    assert_eq!(live_poses, log_poses, "the same poses as --log");
 }
 
 /// The same corruption in a live stream: the gyroscope sample is held from the one before

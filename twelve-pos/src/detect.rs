@@ -51,7 +51,11 @@
 //! **The initial-still rule** ([`Detector::with_initial_still`], and always in the live
 //! session, which cannot see the future): `v_0` is the median of `v_k` over the first
 //! seconds, during which the user must hold the sensor still; no interval checks or
-//! merging, so a stream and the whole log give the same intervals to the last digit.
+//! merging, so a stream and the whole log give the same intervals to the last digit. The
+//! live session then joins a piece that [`continues`] the pose before it
+//! ([`merge_continued`]: levels within the pieces' scatter, less than [`MERGE_GAP_S`]
+//! apart; the samples between, already passed, are not checked), so a twitch does not
+//! cut a pose in two there either.
 
 use nalgebra::Vector3;
 
@@ -466,6 +470,47 @@ fn g_unit(samples: &[Vector3<f64>], runs: &[(usize, usize)]) -> Option<f64> {
 /// tremor burst lasts up to about a second (a simulated 1e-3 g tremor on a 1e-4 g sensor
 /// cut one 5 s pose with a 1.04 s gap); the levels, not the gap, tell two poses apart.
 pub const MERGE_GAP_S: f64 = 3.0;
+
+/// Whether still interval `b` (after `a`) continues `a`: it starts less than
+/// [`MERGE_GAP_S`] after `a` ends, and the two levels agree within the pieces' own
+/// per-sample scatter (`|m_a - m_b|^2 <= s_a^2 + s_b^2`, summed over the axes), the test
+/// of the whole-log rule without its check of the samples between (a stream has passed
+/// them). Two poses differ by degrees (tens of mg); pieces of one by a fraction of its
+/// noise.
+pub fn continues(a: &StillInterval, b: &StillInterval) -> bool {
+    b.t_start - a.t_end < MERGE_GAP_S
+        && (a.level.mean - b.level.mean).norm_squared()
+            <= a.level.spread.norm_squared() + b.level.spread.norm_squared()
+}
+
+/// `a` and the interval `b` that [`continues`] it, as one: from `a`'s first sample to
+/// `b`'s last (the gap between inside), with the pieces' [pooled](Level::pooled) level
+/// (the gap's samples, a twitch, are not in it).
+pub fn joined(a: &StillInterval, b: &StillInterval) -> StillInterval {
+    StillInterval {
+        start: a.start,
+        end: b.end,
+        t_start: a.t_start,
+        t_end: b.t_end,
+        level: a.level.pooled(&b.level),
+    }
+}
+
+/// Intervals of the initial-still rule (or any in time order) with each one that
+/// [`continues`] the one before [`joined`] to it: what the live session reports, so that
+/// a pose cut in two by a twitch is one pose, as under the whole-log rule. On the real
+/// imu1 session the stream's first pose, cut after 4.3 s, becomes one pose again (22
+/// poses, as `--log` finds).
+pub fn merge_continued(intervals: &[StillInterval]) -> Vec<StillInterval> {
+    let mut out: Vec<StillInterval> = Vec::with_capacity(intervals.len());
+    for iv in intervals {
+        match out.last_mut() {
+            Some(last) if continues(last, iv) => *last = joined(last, iv),
+            _ => out.push(iv.clone()),
+        }
+    }
+    out
+}
 
 /// The runs `[a, b)` of `v < limit`, trimmed by half a window at each end unless they
 /// touch the log's edge; empty runs left out.

@@ -24,6 +24,36 @@ pub struct Level {
 }
 
 impl Level {
+    /// The level of two pieces of one pose (`self` then `other`, same sensor units): the
+    /// count-weighted mean, its standard error from the pieces' own (each piece's serial
+    /// correlation kept), and the per-sample spread pooled with the pieces' difference.
+    /// The reference is `self`'s.
+    #[must_use]
+    pub fn pooled(&self, other: &Level) -> Level {
+        let (na, nb) = (self.count as f64, other.count as f64);
+        let n = na + nb;
+        if n == 0.0 {
+            return self.clone();
+        }
+        let mean = (self.mean * na + other.mean * nb) / n;
+        let std_error = (self.std_error.component_mul(&self.std_error) * (na * na)
+            + other.std_error.component_mul(&other.std_error) * (nb * nb))
+            .map(|v| v.sqrt() / n);
+        let d = self.mean - other.mean;
+        let spread = ((self.spread.component_mul(&self.spread) * (na - 1.0).max(0.0)
+            + other.spread.component_mul(&other.spread) * (nb - 1.0).max(0.0)
+            + d.component_mul(&d) * (na * nb / n))
+            / (n - 1.0).max(1.0))
+        .map(f64::sqrt);
+        Level {
+            reference: self.reference,
+            mean,
+            std_error,
+            spread,
+            count: self.count + other.count,
+        }
+    }
+
     /// A level with a known reference, from a mean and its standard error, for callers
     /// who have their own averages. `spread` is set to `std_error * sqrt(count)`.
     pub fn from_mean(

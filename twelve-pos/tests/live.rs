@@ -235,3 +235,64 @@ fn the_guided_session_reports_every_pose_once_and_the_target_when_reached() {
     }
     assert!(reached_somewhere > 0, "the target was never reached");
 }
+
+/// A pose cut in two by a twitch (0.3 s of a 50 mg shake in the middle of a 6 s hold) is
+/// one pose in the live session: reported as captured, then as continued (the same
+/// number), its level the two pieces' pooled level; the batch initial-still rule finds the
+/// two pieces, and `merge_continued` of them is what the session holds. A different pose
+/// less than 3 s later is not joined (every other pose stays its own).
+#[test]
+fn a_pose_cut_by_a_twitch_is_one_pose_in_the_live_session() {
+    use rand_distr::{Distribution, Normal};
+    use twelve_pos::{
+        detect::merge_continued,
+        live::{Event, LiveSession},
+    };
+    let mut rng = StdRng::seed_from_u64(5);
+    let sim = SensorSim::new(ErrorModel::identity())
+        .with_noise(Vector3::repeat(0.002))
+        .with_rate(100.0);
+    let rec = sim
+        .continuous_log(&random_rotations(6, &mut rng), 3.0, 6.0, 1.5, 0.3, &mut rng)
+        .unwrap();
+    let mut log = Log {
+        t: rec.t,
+        samples: rec.samples,
+    };
+    // The third pose's hold, found by the batch rule itself: shake its middle.
+    let start = Detector::default().with_initial_still(2.0).unwrap();
+    let whole = start.detect(&log).unwrap();
+    assert_eq!(whole.len(), 6);
+    let mid = (whole[2].start + whole[2].end) / 2;
+    let shake = Normal::new(0.0, 0.05).unwrap();
+    for a in &mut log.samples[mid - 15..mid + 15] {
+        *a += Vector3::from_fn(|_, _| shake.sample(&mut rng));
+    }
+    let pieces = start.detect(&log).unwrap();
+    assert_eq!(pieces.len(), 7, "the twitch cuts the pose in two");
+    let mut session = LiveSession::new(Detector::default(), Some(100.0)).unwrap();
+    let mut events = Vec::new();
+    for (t, a) in log.t.iter().zip(&log.samples) {
+        events.extend(session.push(*t, *a).unwrap());
+    }
+    events.extend(session.finish().unwrap());
+    let merged: Vec<usize> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Merged(p) => Some(p.number),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(merged, vec![3]);
+    assert_eq!(session.poses().len(), 6);
+    assert_eq!(session.poses(), merge_continued(&pieces).as_slice());
+    let pooled = pieces[2].level.pooled(&pieces[3].level);
+    assert_eq!(session.poses()[2].level, pooled);
+    // The pooled level is the mean of every sample of both pieces.
+    let both: Vec<_> = log.samples[pieces[2].start..pieces[2].end]
+        .iter()
+        .chain(&log.samples[pieces[3].start..pieces[3].end])
+        .collect();
+    let mean = both.iter().copied().sum::<Vector3<f64>>() / both.len() as f64;
+    assert!((pooled.mean - mean).norm() < 1e-12);
+}

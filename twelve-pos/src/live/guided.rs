@@ -98,6 +98,11 @@ pub struct Captured {
 pub enum Event {
     /// A still pose ended and was captured (boxed: the pose carries its level).
     Pose(Box<Captured>),
+    /// A still piece ended that continues the last pose (the same orientation within the
+    /// pieces' scatter, less than [`MERGE_GAP_S`](crate::detect::MERGE_GAP_S) after it: a
+    /// twitch cut the pose): the last pose, its number unchanged, is now the two joined
+    /// ([`detect::merge_continued`](crate::detect::merge_continued)).
+    Merged(Box<Captured>),
     /// The predicted norm error reached the target with at least the minimum number of
     /// poses: the session can stop and solve.
     TargetReached {
@@ -111,14 +116,16 @@ pub enum Event {
 /// A guided live session: push samples (time in s, specific force in sensor units) as
 /// they arrive; each call returns what happened. The still detection is
 /// [`OnlineDetector`]'s (the batch rule with the initial-still start, in constant memory),
-/// so the poses are those `calibrate --log` finds in the same samples under that rule.
+/// with a piece that continues the last pose joined to it
+/// ([`merge_continued`](crate::detect::merge_continued): a twitch does not cut a pose in
+/// two), so the poses are those of that rule's intervals, merged.
 ///
 /// # Example
 /// ```
 /// use accel_model::{ErrorModel, sim::{SensorSim, random_rotations}};
 /// use nalgebra::Vector3;
 /// use rand::{SeedableRng, rngs::StdRng};
-/// use twelve_pos::{Log, detect::Detector, live::{Event, LiveSession}};
+/// use twelve_pos::{Log, detect::{Detector, merge_continued}, live::{Event, LiveSession}};
 /// let mut rng = StdRng::seed_from_u64(2);
 /// let sim = SensorSim::new(ErrorModel::identity()).with_noise(Vector3::repeat(0.002)).with_rate(100.0);
 /// let rec = sim.continuous_log(&random_rotations(14, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)?;
@@ -135,9 +142,11 @@ pub enum Event {
 /// for event in session.finish()? {
 ///     captured += matches!(event, Event::Pose(_)) as usize;
 /// }
-/// // The poses of the whole log under the same rule, every one reported once.
+/// // The poses of the whole log under the same rule (pieces of one pose joined), every
+/// // one reported once.
 /// let log = Log { t: rec.t, samples: rec.samples };
-/// assert_eq!(session.poses(), Detector::default().with_initial_still(2.0)?.detect(&log)?);
+/// let batch = Detector::default().with_initial_still(2.0)?.detect(&log)?;
+/// assert_eq!(session.poses(), merge_continued(&batch));
 /// assert_eq!(captured, session.poses().len());
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
@@ -265,7 +274,17 @@ impl LiveSession {
     fn capture(&mut self, found: Vec<Pose>) -> Vec<Event> {
         let mut events = Vec::new();
         for pose in found {
-            self.poses.push(pose);
+            // A piece that continues the last pose (a twitch cut it) joins it.
+            let merged = match self.poses.last_mut() {
+                Some(last) if crate::detect::continues(last, &pose) => {
+                    *last = crate::detect::joined(last, &pose);
+                    true
+                }
+                _ => {
+                    self.poses.push(pose);
+                    false
+                }
+            };
             let levels = self.levels();
             let fit = status_fit(&levels);
             self.directions = levels
@@ -281,7 +300,7 @@ impl LiveSession {
                 .and_then(|c| c.quality.as_ref())
                 .map(|q| q.predicted_norm_error.rms_mg);
             let direction = self.directions[self.directions.len() - 1];
-            events.push(Event::Pose(Box::new(Captured {
+            let captured = Box::new(Captured {
                 number: self.poses.len(),
                 pose: self.poses[self.poses.len() - 1].clone(),
                 direction,
@@ -289,7 +308,12 @@ impl LiveSession {
                 covered: self.covered(),
                 predicted_mg,
                 next: self.next(),
-            })));
+            });
+            events.push(if merged {
+                Event::Merged(captured)
+            } else {
+                Event::Pose(captured)
+            });
             if let Some(mg) = predicted_mg
                 && self.poses.len() >= self.min_poses
                 && mg <= self.target_mg
