@@ -458,8 +458,8 @@ fn gyro_still(
 /// about 0.3 deg/s. Integrated from the interval's end, the turn inside the interval was
 /// lost: in simulated hand-held sessions (raised-cosine moves) the per-move residual was
 /// 1.69x what the noise predicts (median; up to 21x), 1.03x with constant-rate moves; with
-/// the gyroscope's ends 1.08x (200 seeds; 0.67-2.36). On the five real MPU-9150 sessions the 5-fold
-/// held-out move error fell from 0.18-0.30 to 0.11-0.13 deg. The pose means
+/// the gyroscope's ends 1.08x (200 seeds; 0.67-2.36). On the five real MPU-9150 sessions
+/// the 5-fold held-out move error fell from 0.18-0.30 to 0.11-0.13 deg. The pose means
 /// scatter by about 0.1 deg/s on the real MPU-9150 units, yet a bias drawn linearly
 /// between the two poses' means predicted held-out moves worse on all five (5-fold rms
 /// 0.32-0.44 deg against 0.30-0.36), and integrating from pose middle to pose middle worse
