@@ -286,7 +286,7 @@ fn csv_at_named(e: &Error, path: &str) -> (u64, usize) {
             path: p,
             ..
         }) => {
-            assert_eq!(p, path);
+            assert_eq!(p, std::path::Path::new(path));
             (*line, *column)
         }
         other => panic!("expected a CSV error, got {other:?}"),
