@@ -161,6 +161,21 @@ fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
     r
 }
 
+/// The Jacobian of `f` at `p` by central differences, one step of `1e-6` times the largest
+/// `|p|` for every column (the parameters are entries of one matrix, of one scale).
+fn central_jacobian(p: &DVector<f64>, f: impl Fn(&DVector<f64>) -> DVector<f64>) -> DMatrix<f64> {
+    let h = 1e-6 * p.amax().max(1e-12);
+    let columns: Vec<DVector<f64>> = (0..p.len())
+        .map(|c| {
+            let (mut hi, mut lo) = (p.clone(), p.clone());
+            hi[c] += h;
+            lo[c] -= h;
+            (f(&hi) - f(&lo)) / (2.0 * h)
+        })
+        .collect();
+    DMatrix::from_columns(&columns)
+}
+
 /// Levenberg-Marquardt on the nine entries of `K_g^-1` (row-major) from `start`, with a
 /// central-difference Jacobian. Returns the parameters, the cost and the Jacobian there.
 ///
@@ -189,19 +204,7 @@ fn fit_ridge(
         out
     };
     // Levenberg-Marquardt with a central-difference Jacobian (9 parameters).
-    let jacobian = |p: &DVector<f64>| -> DMatrix<f64> {
-        let mut j = DMatrix::zeros(if w == 0.0 { m3 } else { m3 + 9 }, 9);
-        for c in 0..9 {
-            let h = 1e-6 * p.amax().max(1e-12);
-            let (mut hi, mut lo) = (p.clone(), p.clone());
-            hi[c] += h;
-            lo[c] -= h;
-            let d = (residuals(&from_params(&hi), moves) - residuals(&from_params(&lo), moves))
-                / (2.0 * h);
-            j.set_column(c, &d);
-        }
-        j
-    };
+    let jacobian = |p: &DVector<f64>| central_jacobian(p, |q| residuals(&from_params(q), moves));
     let mut r = residuals(&from_params(&p), moves);
     let mut cost = r.norm_squared();
     let mut lambda = 1e-3;
@@ -793,29 +796,18 @@ pub fn calibrate(
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
 ) -> Result<GyroCalibration, Error> {
-    calibrate_at(t, gyro, intervals, correct, units_per_rad_s, None)
-}
-
-/// [`calibrate`] with the ridge given (`Some`) or chosen by cross-validation (`None`).
-fn calibrate_at(
-    t: &[f64],
-    gyro: &[Vector3<f64>],
-    intervals: &[StillInterval],
-    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
-    units_per_rad_s: f64,
-    ridge: Option<f64>,
-) -> Result<GyroCalibration, Error> {
     let (bias, bias_std, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
     let scale_start = 1.0 / units_per_rad_s;
     let start = Matrix3::identity() / units_per_rad_s;
     let all: Vec<&Move> = moves.iter().collect();
     let before = residuals(&start, &all);
-    let ridge = ridge.unwrap_or_else(|| choose_ridge(&moves, &start));
+    let ridge = choose_ridge(&moves, &start);
     let (p, _, j) = fit_ridge(&all, &start, ridge)?;
     let t_inv = from_params(&p);
     let dof = (2 * moves.len()).saturating_sub(9).max(1);
     // The noise scale from the moves' residuals alone.
-    let s2 = residuals(&t_inv, &all).norm_squared() / dof as f64;
+    let after = residuals(&t_inv, &all);
+    let s2 = after.norm_squared() / dof as f64;
     let jd = j.rows(0, 3 * moves.len());
     let data_info = jd.transpose() * jd;
     // The stated covariance is the posterior's under the ridge's prior, that prior no
@@ -847,7 +839,6 @@ fn calibrate_at(
     } else {
         Some(matrix_std)
     };
-    let after = residuals(&t_inv, &all);
     let mut turned = Vector3::zeros();
     let moves_out: Vec<MoveResidual> = moves
         .iter()
@@ -971,14 +962,7 @@ fn decomposition_std(p: &DVector<f64>, cov: &DMatrix<f64>) -> GyroDecomposition 
                 .copied(),
         )
     };
-    let mut j = DMatrix::zeros(9, 9);
-    for c in 0..9 {
-        let h = 1e-6 * p.amax().max(1e-12);
-        let (mut hi, mut lo) = (p.clone(), p.clone());
-        hi[c] += h;
-        lo[c] -= h;
-        j.set_column(c, &((terms(&hi) - terms(&lo)) / (2.0 * h)));
-    }
+    let j = central_jacobian(p, terms);
     let var = (&j * cov * j.transpose()).diagonal();
     let sd = |k: usize| Vector3::from_fn(|i, _| var[3 * k + i].max(0.0).sqrt());
     GyroDecomposition {
@@ -996,7 +980,9 @@ fn decomposition_std(p: &DVector<f64>, cov: &DMatrix<f64>) -> GyroDecomposition 
 /// their covariance (central differences, linear in the errors; two fits per fitted
 /// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`]. Needs an
 /// orientation-free accelerometer fit (its [`FitQuality`](crate::quality::FitQuality));
-/// `None` otherwise. Inputs as [`calibrate`].
+/// `None` otherwise. Inputs as [`calibrate`]; `ridge` the fit's own
+/// ([`GyroCalibration::ridge`]), which the refits keep: the accelerometer's errors move
+/// `K_g`, they do not change how strongly the moves pull it from the nominal.
 ///
 /// # Errors
 /// As [`calibrate`], for a refit that fails.
@@ -1006,6 +992,7 @@ pub fn accel_contribution(
     intervals: &[StillInterval],
     accel: &crate::Calibration,
     units_per_rad_s: f64,
+    ridge: f64,
 ) -> Result<Option<Matrix3<f64>>, Error> {
     let Some(q) = accel.quality.as_ref() else {
         return Ok(None);
@@ -1014,15 +1001,21 @@ pub fn accel_contribution(
     let cov = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| q.covariance[i][j]);
     let rotation = Matrix3::from_fn(|i, j| q.rotation[i][j]);
     let eigen = cov.symmetric_eigen();
-    // The refits keep the ridge of the fit itself: the accelerometer's errors move K_g,
-    // they do not change how strongly the moves pull it from the nominal.
-    let correct = |a: &Vector3<f64>| accel.model.correct(a);
-    let ridge = calibrate(t, gyro, intervals, correct, units_per_rad_s)?.ridge;
-    let fit_at = |th: &nalgebra::SVector<f64, 9>| {
+    let start = Matrix3::identity() / units_per_rad_s;
+    // Each refit is the fit alone (moves and their gravity directions, then K_g^-1): the
+    // covariance, the decomposition and the checks of `calibrate` are not needed here.
+    let fit_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Matrix3<f64>, Error> {
         let l = crate::quality::lower(th);
         let b = Vector3::new(th[0], th[1], th[2]);
         let correct = |a: &Vector3<f64>| rotation * l * (a - b);
-        calibrate_at(t, gyro, intervals, correct, units_per_rad_s, Some(ridge)).map(|g| g.matrix)
+        let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
+        let (p, _, _) = fit_ridge(&moves.iter().collect::<Vec<_>>(), &start, ridge)?;
+        from_params(&p)
+            .try_inverse()
+            .ok_or_else(|| Error::SolverFailed {
+                solver: "gyroscope",
+                reason: "a refit's K_g^-1 is singular".into(),
+            })
     };
     let mut var = Matrix3::zeros();
     for (k, &lambda) in eigen.eigenvalues.iter().enumerate() {
