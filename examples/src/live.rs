@@ -266,27 +266,8 @@ struct GyroTrack {
 impl GyroTracks {
     fn new(args: &Args) -> Result<Self, Box<dyn std::error::Error>> {
         let named = args.gyro.gyro_columns.is_some();
-        if args.gyro.no_gyro {
-            return Ok(Self {
-                tracks: Vec::new(),
-                named,
-            });
-        }
+        let sets = args.gyro.column_sets()?;
         let fmt = crate::calibrate::log_format(args)?;
-        let sets: Vec<[String; 3]> = match &args.gyro.gyro_columns {
-            Some(c) => match c.as_slice() {
-                [a, b, c] => vec![[a.clone(), b.clone(), c.clone()]],
-                _ => {
-                    return Err(
-                        format!("--gyro-columns: give three columns, got {}", c.len()).into(),
-                    );
-                }
-            },
-            None => crate::log_args::DEFAULT_GYRO_COLUMNS
-                .iter()
-                .map(|s| s.map(String::from))
-                .collect(),
-        };
         let tracks = sets
             .iter()
             .map(|[a, b, c]| GyroTrack {

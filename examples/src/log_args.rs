@@ -100,6 +100,30 @@ pub struct GyroArgs {
 pub(crate) const DEFAULT_GYRO_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
 
 impl GyroArgs {
+    /// The gyroscope column sets to try: the one named by `--gyro-columns`, else each of
+    /// [`DEFAULT_GYRO_COLUMNS`]; none with `--no-gyro`.
+    ///
+    /// # Errors
+    /// `--gyro-columns` naming other than three columns.
+    pub(crate) fn column_sets(&self) -> Result<Vec<[String; 3]>, String> {
+        if self.no_gyro {
+            return Ok(Vec::new());
+        }
+        match &self.gyro_columns {
+            Some(cols) => match cols.as_slice() {
+                [a, b, c] => Ok(vec![[a.clone(), b.clone(), c.clone()]]),
+                _ => Err(format!(
+                    "--gyro-columns: give three columns, got {}",
+                    cols.len()
+                )),
+            },
+            None => Ok(DEFAULT_GYRO_COLUMNS
+                .iter()
+                .map(|s| s.map(String::from))
+                .collect()),
+        }
+    }
+
     /// The gyroscope columns' samples of the log at `path` (laid out as `layout` says),
     /// when named (`--gyro-columns`) or found by their usual names; `None` without
     /// gyroscope columns or with `--no-gyro`.
@@ -113,27 +137,21 @@ impl GyroArgs {
         path: &str,
         n: usize,
     ) -> Result<Option<Vec<nalgebra::Vector3<f64>>>, String> {
-        if self.no_gyro {
+        let sets = self.column_sets()?;
+        if sets.is_empty() {
             return Ok(None);
         }
         let fmt = layout.format().map_err(|e| e.to_string())?;
-        let rates = match &self.gyro_columns {
-            Some(cols) => {
-                let [a, b, c] = cols.as_slice() else {
-                    return Err(format!(
-                        "--gyro-columns: give three columns, got {}",
-                        cols.len()
-                    ));
-                };
-                let names = [a.as_str(), b.as_str(), c.as_str()];
-                Some(
-                    io::read_log(path, &fmt.with_columns(names))
-                        .map_err(|e| format!("--gyro-columns: {e}"))?,
-                )
-            }
-            None => DEFAULT_GYRO_COLUMNS
-                .iter()
-                .find_map(|names| io::read_log(path, &fmt.clone().with_columns(*names)).ok()),
+        let read = |[a, b, c]: &[String; 3]| {
+            io::read_log(
+                path,
+                &fmt.clone().with_columns([a, b, c].map(String::as_str)),
+            )
+        };
+        let rates = if self.gyro_columns.is_some() {
+            Some(read(&sets[0]).map_err(|e| format!("--gyro-columns: {e}"))?)
+        } else {
+            sets.iter().find_map(|set| read(set).ok())
         };
         let Some(rates) = rates else { return Ok(None) };
         if rates.samples.len() != n {

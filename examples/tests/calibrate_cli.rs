@@ -883,7 +883,7 @@ fn the_gyroscope_from_the_same_real_log() {
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let g = &file["gyro"];
-    let published_deg = [1.146, -0.401, 1.261];
+    let published_deg = examples::published::PUBLISHED_GYRO_BIAS[0];
     for (k, p) in published_deg.iter().enumerate() {
         let b = g["bias"][k].as_f64().unwrap().to_degrees();
         assert!((b - p).abs() < 0.3, "bias {k}: {b} deg/s vs published {p}");

@@ -478,9 +478,20 @@ pub const MERGE_GAP_S: f64 = 3.0;
 /// them). Two poses differ by degrees (tens of mg); pieces of one by a fraction of its
 /// noise.
 pub fn continues(a: &StillInterval, b: &StillInterval) -> bool {
+    let (la, lb) = (&a.level, &b.level);
     b.t_start - a.t_end < MERGE_GAP_S
-        && (a.level.mean - b.level.mean).norm_squared()
-            <= a.level.spread.norm_squared() + b.level.spread.norm_squared()
+        && one_level(
+            &la.mean,
+            la.spread.norm_squared(),
+            &lb.mean,
+            lb.spread.norm_squared(),
+        )
+}
+
+/// Whether two pieces (means, per-sample variances summed over the axes) sit at one level:
+/// `|m_a - m_b|^2 <= s_a^2 + s_b^2`, the test of [`continues`] and of the whole-log rule.
+fn one_level(ma: &Vector3<f64>, sa: f64, mb: &Vector3<f64>, sb: f64) -> bool {
+    (ma - mb).norm_squared() <= sa + sb
 }
 
 /// `a` and the interval `b` that [`continues`] it, as one: from `a`'s first sample to
@@ -578,17 +589,18 @@ fn same_pose(s: &[Vector3<f64>], a: (usize, usize), b: (usize, usize), dt: f64) 
     }
     let (ma, sa) = mean_and_scatter(&s[a.0..a.1]);
     let (mb, sb) = mean_and_scatter(&s[b.0..b.1]);
-    let bound = sa + sb;
+    if !one_level(&ma, sa, &mb, sb) {
+        return false;
+    }
     let gap = &s[a.1..b.0];
-    let gap_ok = gap.is_empty() || {
+    gap.is_empty() || {
         // The gap's own mean wanders with its burst: allow 10x its naive squared standard
         // error (the burst's samples are correlated over a few samples). A move away and
         // back (1 g of level change) stays far outside.
         let (mg, sg) = mean_and_scatter(gap);
-        let bound = bound + 10.0 * sg / gap.len() as f64;
+        let bound = sa + sb + 10.0 * sg / gap.len() as f64;
         (mg - ma).norm_squared() <= bound && (mg - mb).norm_squared() <= bound
-    };
-    (ma - mb).norm_squared() <= bound && gap_ok
+    }
 }
 
 /// The interval `[a, b)` of `log` with its mean level.
