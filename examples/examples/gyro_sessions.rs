@@ -91,7 +91,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         print_published(&ours, &published::PUBLISHED[k]);
         for (i, ((o, sd), t)) in published::gyro_terms_with_sd(&ours, &g.matrix_std)
             .into_iter()
-            .zip(gyro_published(&published::PUBLISHED[k]))
+            .zip(published::PUBLISHED[k].gyro())
             .enumerate()
         {
             if i < 3 {
@@ -112,15 +112,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rms(&angle_diff)
     );
     Ok(())
-}
-
-/// The gyroscope's published terms in the order of [`published::gyro_terms_with_sd`].
-fn gyro_published(t: &published::Terms) -> [f64; 9] {
-    std::array::from_fn(|i| match i {
-        0..3 => t.gyro_scale_pct[i],
-        3..6 => t.gyro_m_deg[i - 3],
-        _ => t.eps_deg[i - 6],
-    })
 }
 
 /// Each term of ours in the paper's convention beside the published one.

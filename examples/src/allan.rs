@@ -42,7 +42,6 @@ pub struct Args {
     pub gyro_output: Option<String>,
 }
 
-/// Still samples (sensor units) and their rate (Hz).
 /// Still samples (sensor units), their rate (Hz), and whether the input is a log (which
 /// may have gyroscope columns) rather than static samples.
 type Still = (Vec<Vector3<f64>>, f64, bool);

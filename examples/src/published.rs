@@ -124,10 +124,21 @@ pub fn terms(k: &Matrix3<f64>, k_g: &Matrix3<f64>) -> Terms {
     }
 }
 
-/// The gyroscope's 9 terms of `t` in order (scales, then `m`, then `eps`), and our sd of
-/// each, approximately: a scale's from the diagonal of `matrix_std` (percent), an angle's
-/// the rms of its off-diagonal entries (degrees; the fit keeps no full covariance of
-/// `K_g`'s entries beside the one of `K_g^-1`).
+impl Terms {
+    /// The gyroscope's 9 terms in order: scales (percent), then `m`, then `eps` (degrees).
+    pub fn gyro(&self) -> [f64; 9] {
+        std::array::from_fn(|i| match i {
+            0..3 => self.gyro_scale_pct[i],
+            3..6 => self.gyro_m_deg[i - 3],
+            _ => self.eps_deg[i - 6],
+        })
+    }
+}
+
+/// The gyroscope's 9 terms of `t` ([`Terms::gyro`]) and our sd of each, approximately: a
+/// scale's from the diagonal of `matrix_std` (percent), an angle's the rms of its
+/// off-diagonal entries (degrees; the fit keeps no full covariance of `K_g`'s entries
+/// beside the one of `K_g^-1`).
 pub fn gyro_terms_with_sd(t: &Terms, matrix_std: &Matrix3<f64>) -> [(f64, f64); 9] {
     let off = (0..3)
         .flat_map(|a| (0..3).filter(move |&b| b != a).map(move |b| (a, b)))
@@ -135,9 +146,13 @@ pub fn gyro_terms_with_sd(t: &Terms, matrix_std: &Matrix3<f64>) -> [(f64, f64); 
         .sum::<f64>()
         / 6.0;
     let angle_sd = off.sqrt().to_degrees();
-    std::array::from_fn(|i| match i {
-        0..3 => (t.gyro_scale_pct[i], matrix_std[(i, i)] * 100.0),
-        3..6 => (t.gyro_m_deg[i - 3], angle_sd),
-        _ => (t.eps_deg[i - 6], angle_sd),
+    let terms = t.gyro();
+    std::array::from_fn(|i| {
+        let sd = if i < 3 {
+            matrix_std[(i, i)] * 100.0
+        } else {
+            angle_sd
+        };
+        (terms[i], sd)
     })
 }

@@ -19,7 +19,8 @@ use twelve_pos::{
 /// upper-triangular one. The gyroscope, fitted by a different method on the same moves:
 /// scale factors within 0.2 % rms (measured 0.146 %, 15 terms) and its angles
 /// (non-orthogonality and the triad rotation) within 0.2 deg rms (measured 0.142 deg,
-/// 30 terms). Before the mapping the scales looked 3-10x apart (the published read as
+/// 30 terms): an rms of 15 terms scatters by about 1 / sqrt(2 * 15) = 18 % of itself, so
+/// 0.2 is the measured figure plus two of those (and about three for the 30 angles). Before the mapping the scales looked 3-10x apart (the published read as
 /// per mille); before the moves were integrated between the gyroscope's still ends,
 /// 0.197 % rms, ours 0.116 % lower on average.
 #[test]
@@ -57,10 +58,13 @@ fn the_calibration_matches_the_published_one_in_its_convention() {
             assert!(ds.abs() <= 0.025, "imu{k} acc scale {i}: {ds:+.4} %");
             assert!(dm.abs() <= 0.025, "imu{k} acc m {i}: {dm:+.4} deg");
         }
-        for i in 0..3 {
-            scale2.push((ours.gyro_scale_pct[i] - theirs.gyro_scale_pct[i]).powi(2));
-            angle2.push((ours.gyro_m_deg[i] - theirs.gyro_m_deg[i]).powi(2));
-            angle2.push((ours.eps_deg[i] - theirs.eps_deg[i]).powi(2));
+        for (i, (o, t)) in ours.gyro().into_iter().zip(theirs.gyro()).enumerate() {
+            let d2 = (o - t).powi(2);
+            if i < 3 {
+                scale2.push(d2)
+            } else {
+                angle2.push(d2)
+            }
         }
     }
     let rms = |v: &[f64]| (v.iter().sum::<f64>() / v.len() as f64).sqrt();
