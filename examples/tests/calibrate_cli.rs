@@ -11,7 +11,7 @@ fn run_with(args: &[&str]) -> Result<(), String> {
 }
 
 fn write(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("calibrate-cli-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("calibrate-cli");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
@@ -410,7 +410,9 @@ fn apply_reads_what_calibrate_reads_and_names_its_errors() {
 #[test]
 fn a_batch_of_200_units_names_each_failure() {
     use examples::{BATCH_LIMITS, UnitKind, write_batch};
-    let dir = std::env::temp_dir().join(format!("batch-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("batch");
+    // A fresh folder per run: the test reads back what it wrote.
+    let _ = std::fs::remove_dir_all(&dir);
     let (input, out) = (dir.join("in"), dir.join("out"));
     let units = write_batch(input.to_str().unwrap(), 200, 7).unwrap();
     let mut args = vec![
@@ -483,7 +485,9 @@ fn a_batch_of_200_units_names_each_failure() {
 
 #[test]
 fn export_writes_every_format_and_states_what_is_lost() {
-    let dir = std::env::temp_dir().join(format!("export-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("export");
+    // A fresh folder per run: the test reads back what it wrote.
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let p = |name: &str| dir.join(name).display().to_string();
     let specs: Vec<String> = [
@@ -561,7 +565,9 @@ fn export_writes_every_format_and_states_what_is_lost() {
 
 #[test]
 fn allan_then_calibrate_with_the_noise_model() {
-    let dir = std::env::temp_dir().join(format!("allan-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("allan");
+    // A fresh folder per run: the test reads back what it wrote.
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
     let (white, walk) = examples::write_still_log(&p("still.csv"), 1800.0, 5).unwrap();

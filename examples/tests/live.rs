@@ -24,7 +24,7 @@ fn binary() -> PathBuf {
 }
 
 fn tmp(name: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("live-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("live");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name).display().to_string()
 }

@@ -152,7 +152,7 @@ fn decades_labelled(name: &str, svg: &str, lo: f64, hi: f64) {
 }
 
 fn scratch(name: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("svg-layout-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("svg-layout");
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name).display().to_string()
 }

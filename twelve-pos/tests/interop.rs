@@ -159,7 +159,7 @@ fn run_c(header: &str, main: &str) -> String {
     // One directory per call: tests run in parallel and each builds its own program.
     static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("interop-c-{}-{call}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("interop-c-{call}"));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("accel_calibration.h"), header).unwrap();
     std::fs::write(dir.join("main.c"), main).unwrap();
