@@ -8,6 +8,7 @@
 //! ```text
 //! cargo run --release --example throughput_figure -- [--out figures/throughput.svg]
 //! cargo run --release --example throughput_figure -- --dim 3 --out figures/throughput_d3.svg
+//! cargo run --release --example throughput_figure -- --sizes 100000 --repeats 9   # table only
 //! ```
 
 use std::time::Instant;
@@ -29,6 +30,13 @@ struct Args {
     /// State dimension D: 1 or 3.
     #[arg(long, default_value_t = 1, value_parser = parse_dim)]
     dim: usize,
+    /// Numbers of particles to measure, comma-separated (the table only when it is not
+    /// the default set: the figure needs at least two).
+    #[arg(long, value_delimiter = ',', default_values_t = SIZES)]
+    sizes: Vec<usize>,
+    /// Runs per point; the best is kept.
+    #[arg(long, default_value_t = REPEATS, value_parser = clap::value_parser!(u32).range(1..=100))]
+    repeats: u32,
 }
 
 /// `--dim`: the dimensions the figure is built for.
@@ -40,8 +48,8 @@ fn parse_dim(s: &str) -> Result<usize, String> {
     }
 }
 
-/// Runs per point; the best is kept.
-const REPEATS: usize = 5;
+/// Runs per point by default; the best is kept.
+const REPEATS: u32 = 5;
 const SIZES: [usize; 7] = [1_000, 3_000, 10_000, 30_000, 100_000, 300_000, 1_000_000];
 const ENGINES: [&str; 5] = [
     "bootstrap baseline",
@@ -95,26 +103,31 @@ fn time<const D: usize>(
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a = Args::parse();
     let ns = match a.dim {
-        3 => measure::<3>()?,
-        _ => measure::<1>()?,
+        3 => measure::<3>(&a)?,
+        _ => measure::<1>(&a)?,
     };
-    plot(&a.out, &ns, a.dim)?;
-    println!("wrote {}", a.out);
+    if a.sizes[..] == SIZES[..] {
+        plot(&a.out, &ns, a.dim)?;
+        println!("wrote {}", a.out);
+    }
     Ok(())
 }
 
 /// ns per particle-step of every engine at every size (printed as a table too).
-fn measure<const D: usize>() -> Result<Vec<Vec<f64>>, Box<dyn std::error::Error>> {
-    let mut ns = vec![vec![0.0; SIZES.len()]; ENGINES.len()];
+fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error::Error>> {
+    let mut ns = vec![vec![0.0; a.sizes.len()]; ENGINES.len()];
     println!("| N | {} |", ENGINES.join(" | "));
     println!("|---:|{}", "---:|".repeat(ENGINES.len()));
-    for (k, &n) in SIZES.iter().enumerate() {
+    for (k, &n) in a.sizes.iter().enumerate() {
+        if n == 0 {
+            return Err("--sizes: a filter needs at least one particle".into());
+        }
         let steps = (20_000_000 / n).max(20);
         let zs = track::<D, _>(steps, &mut Xoshiro256PlusPlus::seed_from_u64(7));
         // The engines take turns within each repeat, so that a burst of load on the
         // machine does not fall on one engine's runs only.
         let mut best = [f64::INFINITY; ENGINES.len()];
-        for _ in 0..REPEATS {
+        for _ in 0..a.repeats {
             for (e, b) in best.iter_mut().enumerate() {
                 *b = b.min(time(e, n, &zs)?);
             }

@@ -51,6 +51,19 @@ fn horner<A: Arith, const K: usize>(x: f64, c: &[f64; K]) -> f64 {
     p
 }
 
+/// `c[0] x^11 + c[1] x^10 + ... + c[11]` by Estrin's scheme: pairs in `x`, then in `x^2`,
+/// then Horner in `x^4`: a dependency chain of 5 operations instead of Horner's 11, for
+/// two more multiplies (the weights' `exp` runs once per particle and step; with it and
+/// the one-draw Box-Muller a D = 1 batch step took 3-7 % less time, README).
+#[inline(always)]
+fn estrin12<A: Arith>(x: f64, c: &[f64; 12]) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let p: [f64; 6] = std::array::from_fn(|k| A::madd(c[2 * k], x, c[2 * k + 1]));
+    let q: [f64; 3] = std::array::from_fn(|j| A::madd(p[2 * j], x2, p[2 * j + 1]));
+    A::madd(A::madd(q[0], x4, q[1]), x4, q[2])
+}
+
 /// exp: Taylor to degree 13 (`p` of `1 + r + r^2 p(r)`), remainder below 4e-18 relative
 /// on |r| <= ln(2)/2.
 const EXP_SERIES: [f64; 12] = [
@@ -224,7 +237,7 @@ pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
     let k = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
     // r = x - k ln 2 in [-0.347, 0.347]; k * LN2_HI is exact for |k| < 2^21.
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    let p = horner::<A, 12>(r, &EXP_SERIES);
+    let p = estrin12::<A>(r, &EXP_SERIES);
     let p = p * r * r + r + 1.0;
     // 2^k in two factors so that every k of the clamped range is representable; the
     // product rounds to 0 below the subnormals and to inf above f64::MAX. (The halving

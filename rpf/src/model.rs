@@ -113,12 +113,12 @@ impl<const D: usize> crate::batch::BatchModel<D> for RandomWalk<D> {
     #[inline(always)]
     fn weigh(&self, x: [&[f64]; D], z: &SVector<f64, D>, out: &mut [f64]) {
         let c = -0.5 * self.inv_r2;
-        out.iter_mut().for_each(|o| *o = 0.0);
+        // The first coordinate writes, the others add (no zeroing pass).
         for (r, col) in x.iter().enumerate() {
             let zr = z[r];
             for (o, &v) in out.iter_mut().zip(col.iter()) {
                 let d = zr - v;
-                *o += c * d * d;
+                *o = if r == 0 { c * d * d } else { *o + c * d * d };
             }
         }
     }

@@ -325,6 +325,24 @@ fn vectorised_normals_are_standard_normal() {
         assert!(mean.abs() < 5.0 / n.sqrt(), "mean {mean}");
         assert!((var - 1.0).abs() < 5.0 * (2.0 / n).sqrt(), "variance {var}");
         assert!(lag1.abs() < 5.0 / n.sqrt(), "lag-1 correlation {lag1}");
+        // Box-Muller's pairs are 8 apart in a block (lanes l and l + 8), radius and angle
+        // from two bit fields of one draw: the two normals of a pair, and their squares
+        // (which share the radius), are uncorrelated if those fields are independent.
+        let pairs = xs
+            .chunks_exact(16)
+            .flat_map(|g| (0..8).map(move |l| (g[l], g[l + 8])));
+        let (mut c1, mut c2, mut m) = (0.0, 0.0, 0.0);
+        for (a, b) in pairs {
+            c1 += a * b;
+            c2 += (a * a - 1.0) * (b * b - 1.0) / 2.0;
+            m += 1.0;
+        }
+        let (c1, c2) = (c1 / m, c2 / m);
+        assert!(c1.abs() < 5.0 / m.sqrt(), "{simd:?}: pair correlation {c1}");
+        assert!(
+            c2.abs() < 5.0 / m.sqrt(),
+            "{simd:?}: pair correlation of squares {c2}"
+        );
         let d = ks(xs, |x| normal.cdf(x));
         assert!(d < 1.949 / n.sqrt(), "KS {d}");
     }

@@ -4,7 +4,11 @@
 //! re-pin them and say so (users who store seeds to reproduce runs see it). The AVX2 and
 //! AVX-512 levels are bit-identical by design (Box-Muller); the portable level draws its
 //! normals by the ziggurat and is pinned separately (re-pinned when it moved to the
-//! ziggurat, 2026-12-16).
+//! ziggurat, 2026-12-16). Re-pinned 2026-12-17: Box-Muller takes one 64-bit draw per
+//! pair of normals (40 bits for the radius, 24 for the angle; two draws before), so the
+//! vector levels' normals and the uniforms after them moved, and the weights' `exp`
+//! evaluates its polynomial by Estrin's scheme, which moves every level's estimate in the
+//! last bits.
 
 use nalgebra::SVector;
 use regularized_pf::batch::{BatchRpf, Noise, Simd};
@@ -13,29 +17,28 @@ use regularized_pf::{Config, Gaussian, Systematic, model::RandomWalk};
 /// The pins of one level: normals, uniforms, and a filter's estimate and log-evidence.
 struct Pins {
     normals: [u64; 6],
+    uniforms: [u64; 3],
     estimate: u64,
     log_evidence: u64,
 }
 
 const VECTOR: Pins = Pins {
-    normals: NORMALS,
-    estimate: 4606057322054781815,
-    log_evidence: 13836624948445385918,
+    normals: [
+        13821105014083422088,
+        4602274925100064497,
+        4600890937165485788,
+        13831490487496407915,
+        4597858420494961767,
+        13829873460297910720,
+    ],
+    uniforms: [
+        4602417216221946924,
+        4598094134842664072,
+        4594677252702542968,
+    ],
+    estimate: 4606015465712319284,
+    log_evidence: 13836729449490850706,
 };
-
-const NORMALS: [u64; 6] = [
-    13822797492906476170,
-    4578793567999989346,
-    4607501375699533476,
-    4599055210527398622,
-    4598845436562195742,
-    13827808499651392853,
-];
-const UNIFORMS: [u64; 3] = [
-    4605035396430819266,
-    4604869052159642422,
-    4560868206074128384,
-];
 const PORTABLE: Pins = Pins {
     normals: [
         13831209827553343313,
@@ -45,8 +48,13 @@ const PORTABLE: Pins = Pins {
         13833506687471692750,
         13821779681985703897,
     ],
-    estimate: 4605823849070583971,
-    log_evidence: 13836838592982994450,
+    uniforms: [
+        4605035396430819266,
+        4604869052159642422,
+        4560868206074128384,
+    ],
+    estimate: 4605858963209673059,
+    log_evidence: 13836540106292973156,
 };
 
 fn check(simd: Simd, pins: &Pins) {
@@ -60,7 +68,11 @@ fn check(simd: Simd, pins: &Pins) {
         pins.normals,
         "{simd:?} normals {out:?}"
     );
-    assert_eq!(u.map(f64::to_bits), UNIFORMS, "{simd:?} uniforms {u:?}");
+    assert_eq!(
+        u.map(f64::to_bits),
+        pins.uniforms,
+        "{simd:?} uniforms {u:?}"
+    );
     let model = RandomWalk::<1>::new(1.0, 1.0).unwrap();
     let mut f = BatchRpf::new(model, Gaussian, Systematic, Config::new(3000).unwrap(), 9)
         .unwrap()

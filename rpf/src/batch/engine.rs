@@ -81,8 +81,9 @@ struct Chunk<const D: usize> {
     sums: Sums<D>,
     /// `exp(log_scale - max log_scale)`, set by the combination of the sums.
     factor: f64,
-    /// Ancestors of this chunk's output particles (gather pass).
-    ancestors: Vec<u32>,
+    /// The end of each of the chunk's particles' children (pass 1 of systematic and
+    /// stratified resampling), CHUNK long; kept so that it is not zeroed per step.
+    ends: Vec<u32>,
     /// Kernel draws, D columns of CHUNK.
     eps: Vec<f64>,
 }
@@ -212,7 +213,7 @@ where
                 log_scale: 0.0,
                 sums: Sums::ZERO,
                 factor: 1.0,
-                ancestors: Vec::with_capacity(CHUNK),
+                ends: vec![0; CHUNK],
                 eps: vec![0.0; D * CHUNK],
             })
             .collect();
@@ -531,17 +532,17 @@ where
         }
         self.child_start[0] = 0;
         let starts = &self.child_start;
-        let (w, chunks) = (&self.w, &self.chunks);
-        let n_chunks = chunks.len();
+        let n_chunks = self.chunks.len();
         let mut cum0 = Vec::with_capacity(n_chunks);
         let mut p = 0.0;
-        for ch in chunks {
+        for ch in &self.chunks {
             cum0.push(p);
             p += ch.factor * ch.sums.s;
         }
+        let (w, chunks) = (&self.w, &mut self.chunks);
         let level = self.level;
-        for_each_chunk(threads, self.children.iter_mut().enumerate(), |(c, out)| {
-            let ch = &chunks[c];
+        let items = self.children.iter_mut().zip(chunks.iter_mut()).enumerate();
+        for_each_chunk(threads, items, |(c, (out, ch))| {
             let task = Children {
                 w: &w[c * CHUNK..c * CHUNK + ch.len],
                 factor: ch.factor,
@@ -551,6 +552,7 @@ where
                 hi: if c + 1 < n_chunks { starts[c + 1] } else { n },
                 points,
                 out,
+                ends: &mut ch.ends,
             };
             simd::run(level, task);
         });
@@ -860,6 +862,7 @@ struct Children<'a, P> {
     hi: usize,
     points: &'a P,
     out: &'a mut Vec<u32>,
+    ends: &'a mut [u32],
 }
 
 /// A sorted set of N resampling points on [0, total): how many lie below a cumulative
@@ -943,8 +946,9 @@ impl<P: Points> Task for Children<'_, P> {
             hi,
             points,
             out,
+            ends,
         } = self;
-        children_of_chunk(w, factor, cum0, first, lo, hi, points, out);
+        children_of_chunk(w, factor, cum0, first, lo, hi, points, out, ends);
     }
 }
 
@@ -959,14 +963,15 @@ fn children_of_chunk<P: Points>(
     hi: usize,
     points: &P,
     out: &mut Vec<u32>,
+    ends: &mut [u32],
 ) {
     let count = hi - lo;
     let m = w.len();
+    let ends = &mut ends[..m];
     // Pass 1, vectorised: the end of each particle's children, the number of points
     // below its cumulative weight. The prefix sums are a log-step scan within 8 lanes
     // plus one carried add per 8 particles (a plain running sum carries an add's latency
     // per particle). Sums of non-negative terms are monotone, so the ends are too.
-    let mut ends = [0u32; CHUNK];
     let (lo_f, hi_f) = (lo as f64, hi as f64);
     let mut carry = cum0;
     let mut it = w.chunks_exact(LANES);
@@ -995,10 +1000,13 @@ fn children_of_chunk<P: Points>(
     // Pass 2: every particle writes its index into four slots from its first child on (a
     // later particle with children overwrites those it did not own); only a particle
     // with more than four children takes the loop.
-    out.clear();
-    out.resize(count + 4, 0);
+    // Every slot below `count` is written below, so `out` is only grown, never cleared
+    // (clearing and refilling it with zeros was a memset per chunk and step).
+    if out.len() < count + 4 {
+        out.resize(count + 4, 0);
+    }
     let mut j = lo;
-    for (k, &end) in ends[..m].iter().enumerate() {
+    for (k, &end) in ends.iter().enumerate() {
         let end = end as usize;
         let idx = first + k as u32;
         let o = j - lo;
@@ -1063,32 +1071,29 @@ fn gather_chunk<K: Kernel, const D: usize>(
     jitter: &Jitter<D>,
 ) {
     let n = ch.len;
-    // Ancestors of outputs first..first + n, from the entries that cover them.
-    ch.ancestors.clear();
+    // The ancestors of outputs first..first + n are runs of the entries that cover them
+    // (a few per chunk): gathered from there directly, without copying them first.
+    let mut cols = columns_mut::<D>(out, n);
     let mut e = starts.partition_point(|&s| s <= first).saturating_sub(1);
-    let mut j = first;
-    while ch.ancestors.len() < n && e < children.len() {
-        let src = &children[e];
-        let off = j - starts[e];
-        if off < src.len() {
-            let take = (src.len() - off).min(n - ch.ancestors.len());
-            ch.ancestors.extend_from_slice(&src[off..off + take]);
-            j += take;
+    let mut pos = 0;
+    while pos < n && e < children.len() {
+        let off = first + pos - starts[e];
+        let len = children[e].len();
+        if off < len {
+            let take = (len - off).min(n - pos);
+            let src = &children[e][off..off + take];
+            for (r, col) in cols.iter_mut().enumerate() {
+                for (o, &i) in col[pos..pos + take].iter_mut().zip(src) {
+                    *o = x[slot::<D>(i as usize) + r * CHUNK];
+                }
+            }
+            pos += take;
         }
         e += 1;
     }
     // The children lists cover every output of a valid resampling; a short list is a
-    // bug of the engine (padding it with particle 0 would hide it as data). Release
-    // builds still pad, so that no index goes out of bounds.
-    debug_assert_eq!(ch.ancestors.len(), n, "ancestors for {n} outputs");
-    ch.ancestors.resize(n, 0);
-    let mut cols = columns_mut::<D>(out, n);
-    for r in 0..D {
-        let col = &mut cols[r];
-        for (o, &i) in col.iter_mut().zip(&ch.ancestors) {
-            *o = x[slot::<D>(i as usize) + r * CHUNK];
-        }
-    }
+    // bug of the engine (release builds leave the uncovered outputs as they were).
+    debug_assert_eq!(pos, n, "ancestors for {n} outputs");
     if !jitter.on {
         return;
     }

@@ -26,9 +26,11 @@ const BLOCK: usize = 256;
 /// implements [`rand::Rng`] (one lane's output at a time, in lane order), so a
 /// per-particle [`Model`](crate::Model) can draw from it through the adapter.
 ///
-/// Normals at the vector levels: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)` with `u1` in
-/// (0, 1] and `u2` in [0, 1) at 52-bit resolution, so the largest normal is 8.49 (beyond
-/// it the tail mass is 2e-17); AVX2 and AVX-512 give the same. At the portable level: the
+/// Normals at the vector levels: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)`, both from
+/// one 64-bit draw: `u1` in (0, 1] from its top 40 bits, so the largest normal is 7.44
+/// (beyond it the tail mass is 1e-13, one normal in 10^13), and the angle `u2` in [0, 1)
+/// from its low 24 bits (a 2^-24 turn grid, far below what any sample shows); AVX2 and
+/// AVX-512 give the same. (52 bits each from two draws took 12-15 % longer per normal.) At the portable level: the
 /// ziggurat of Marsaglia and Tsang (256 layers, one draw per normal for the 98.8 % that
 /// take its fast path, the rest finished with a SplitMix64 generator of their own; the
 /// tail beyond 3.65 unbounded), a different stream. KS and tail-frequency tests of both
@@ -58,6 +60,20 @@ pub struct Noise {
     /// compiled for it (`simd::run`), so the normals are fast even when the caller (a
     /// user's model not inlined into the engine) is compiled for the baseline target.
     level: Level,
+    /// One block of normals. Kept here rather than on the stack, where a fresh array is
+    /// zeroed on every call (those memsets, with the raw draws' array the normals are now
+    /// made in place of, were 15 % of a D = 1 step's instructions).
+    scratch: Box<Scratch>,
+}
+
+/// [`Noise`]'s block of normals (its contents between calls mean nothing).
+#[derive(Clone)]
+struct Scratch([f64; BLOCK]);
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Scratch")
+    }
 }
 
 /// Two halves of four lanes, each the four xoshiro256++ state words.
@@ -110,6 +126,7 @@ impl Noise {
             bits_pos: LANES,
             slow: SlowRng(splitmix(&mut sm)),
             level,
+            scratch: Box::new(Scratch([0.0; BLOCK])),
         }
     }
 
@@ -155,18 +172,18 @@ impl Noise {
             f(head, &self.spare[from..self.spare_len]);
             self.spare_len = from;
         }
-        let mut block = [0.0; BLOCK];
         let mut parts = rest.chunks_exact_mut(BLOCK);
         for part in &mut parts {
-            self.block_normals(&mut block, BLOCK);
-            f(part, &block);
+            self.block_normals(BLOCK);
+            f(part, &self.scratch.0);
         }
         let tail = parts.into_remainder();
         if !tail.is_empty() {
             // Whole refills of 16 for the tail; the unused ones become the spare.
             let used = tail.len();
             let made = used.div_ceil(NORMALS_PER_REFILL) * NORMALS_PER_REFILL;
-            self.block_normals(&mut block, made);
+            self.block_normals(made);
+            let block = &self.scratch.0;
             f(tail, &block[..used]);
             let rest = made - used;
             self.spare[..rest].copy_from_slice(&block[used..made]);
@@ -174,16 +191,16 @@ impl Noise {
         }
     }
 
-    /// The first `count` (a multiple of 16, at most BLOCK) entries of `block` with
+    /// The first `count` (a multiple of 16, at most BLOCK) entries of the scratch's
     /// normals, compiled for the generator's level.
     #[inline(always)]
-    fn block_normals(&mut self, block: &mut [f64; BLOCK], count: usize) {
+    fn block_normals(&mut self, count: usize) {
         simd::run(
             self.level,
             BlockNormals {
                 s: &mut self.s,
                 slow: &mut self.slow,
-                block,
+                block: &mut self.scratch.0,
                 count,
             },
         );
@@ -209,34 +226,45 @@ impl Task for BlockNormals<'_> {
             block,
             count,
         } = self;
-        let mut raw = [0u64; BLOCK];
+        // The raw draws go into the block itself (as bits), and the normals replace them
+        // in place: a second array would be zeroed on every call (or alias the first).
+        // Box-Muller takes one draw per pair of normals, kept in the block's upper half.
+        let block = &mut block[..count];
+        let first_raw = if A::VECTOR { count / 2 } else { 0 };
         let mut st = *s;
-        for c in raw[..count].chunks_exact_mut(LANES) {
-            c.copy_from_slice(&step_lanes(&mut st));
+        for c in block[first_raw..].chunks_exact_mut(LANES) {
+            let raw = step_lanes(&mut st);
+            for l in 0..LANES {
+                c[l] = f64::from_bits(raw[l]);
+            }
         }
         *s = st;
-        let (block, raw) = (&mut block[..count], &raw[..count]);
         if A::VECTOR {
-            box_muller::<A>(block, raw);
+            box_muller::<A>(block);
         } else {
-            ziggurat_normals(block, raw, slow);
+            ziggurat_normals(block, slow);
         }
     }
 }
 
-/// Box-Muller on pairs of raw draws, branch-free (the polynomial [`fastmath`] `ln` and
-/// `sin_cos_turns`): the vector levels' normals, where it vectorises fully (1.6 ns per
-/// normal at AVX-512 against 2.0 ns for the ziggurat, whose table lookups are gathers).
+/// Box-Muller, one raw draw per pair of normals, branch-free (the polynomial [`fastmath`]
+/// `ln` and `sin_cos_turns`): the vector levels' normals, where it vectorises fully (1.46
+/// ns per normal at AVX-512; 1.65 with two draws per pair, and 2.0 ns for the ziggurat,
+/// whose table lookups are gathers).
 #[inline(always)]
-fn box_muller<A: Arith>(block: &mut [f64], raw: &[u64]) {
-    for (z, r) in block
-        .chunks_exact_mut(NORMALS_PER_REFILL)
-        .zip(raw.chunks_exact(NORMALS_PER_REFILL))
-    {
+fn box_muller<A: Arith>(block: &mut [f64]) {
+    let half = block.len() / 2;
+    for g in 0..half / LANES {
+        // Group g's eight draws (bits) are at half + 8 g, above every slot written so far
+        // (16 g + 16 <= half + 8 g + 8 for every group), so they are read before any
+        // normal lands on them.
+        let raw: [u64; LANES] = std::array::from_fn(|l| block[half + g * LANES + l].to_bits());
+        let z = &mut block[g * NORMALS_PER_REFILL..(g + 1) * NORMALS_PER_REFILL];
         for l in 0..LANES {
-            // u1 in (0, 1] so that ln u1 is finite; u2 in [0, 1).
-            let u1 = 2.0 - one_to_two(r[l]);
-            let u2 = one_to_two(r[l + LANES]) - 1.0;
+            // One draw per pair: its top 40 bits give u1 in (0, 1] (ln u1 finite; the
+            // largest radius sqrt(80 ln 2) = 7.44), its low 24 bits the angle u2 in [0, 1).
+            let u1 = 2.0 - f64::from_bits(0x3ff0_0000_0000_0000 | ((raw[l] >> 24) << 12));
+            let u2 = f64::from_bits(0x3ff0_0000_0000_0000 | ((raw[l] & 0xff_ffff) << 28)) - 1.0;
             let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
             let (s, c) = fastmath::sin_cos_turns_short::<A>(u2);
             z[l] = rad * c;
@@ -249,20 +277,22 @@ fn box_muller<A: Arith>(block: &mut [f64], raw: &[u64]) {
 /// 4.6 ns for Box-Muller's polynomials in scalar code). The fast path over the whole
 /// block in one loop, the rejected draws marked; then the slow path for those.
 #[inline(always)]
-fn ziggurat_normals(block: &mut [f64], raw: &[u64], slow: &mut SlowRng) {
+fn ziggurat_normals(block: &mut [f64], slow: &mut SlowRng) {
     let mut rejected = [0u8; BLOCK];
-    for ((z, &r), bad) in block.iter_mut().zip(raw).zip(&mut rejected) {
+    for (z, bad) in block.iter_mut().zip(&mut rejected) {
+        // The raw draw as bits; a rejected one keeps them for the slow path.
+        let r = z.to_bits();
         let (x, ok) = ziggurat::fast(r);
-        *z = x;
+        *z = if ok { x } else { *z };
         *bad = u8::from(!ok);
     }
     // One pass over the marks finds the few rejected draws (about 3 in a block of 256).
-    for (k, _) in rejected[..raw.len()]
+    for (k, _) in rejected[..block.len()]
         .iter()
         .enumerate()
         .filter(|(_, b)| **b != 0)
     {
-        block[k] = ziggurat::slow(raw[k], slow);
+        block[k] = ziggurat::slow(block[k].to_bits(), slow);
     }
 }
 
