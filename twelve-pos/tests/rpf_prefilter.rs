@@ -32,7 +32,7 @@ fn rms_error(pf: &dyn Prefilter, data: &[Vec<Vector3<f64>>]) -> f64 {
 }
 
 /// White noise: the RPF's level error is at the noise limit (the mean's), its stated
-/// standard error is sigma / sqrt(N) to within 15 %. 12 series x 3 axes = 36 draws: the
+/// standard error is sigma / sqrt(N) (bounds below). 12 series x 3 axes = 36 draws: the
 /// RMS of 36 unit normals is sqrt(chi2_36 / 36), so the band is that distribution's
 /// central 99.9 % (about [0.63, 1.40]; the former [0.7, 1.3] was left 1.03 % of the
 /// time), the RPF's allowed 5 % more for its Monte-Carlo noise.
@@ -54,12 +54,32 @@ fn white_noise_at_the_noise_limit() {
         "mean {e_mean} outside [{lo}, {hi}]"
     );
     assert!((lo..1.05 * hi).contains(&e_rpf), "rpf {e_rpf}");
+    // The stated standard error is the cloud's spread, a Monte-Carlo estimate: over 16
+    // sessions like this one (seeds 1-8, before and after the engine's normals changed)
+    // its ratio to sigma / sqrt(N) has mean 0.993-0.998 and sd 0.060-0.065 per axis, so
+    // the mean of these 36 is within 0.95-1.05 (4.5 of its sd), their rms deviation
+    // from 1 below 0.11 (measured 0.045-0.085 per session) and each within 0.6-1.4 (the
+    // former 0.85-1.15 for every one of the 36 failed on most of those sessions).
     let lv = levels(&rpf, &data, None).unwrap();
+    let ratios: Vec<f64> = lv
+        .iter()
+        .flat_map(|l| (0..3).map(move |i| l.std_error[i] / (SIGMA / (N as f64).sqrt())))
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / 36.0;
+    let rms = (ratios.iter().map(|r| (r - 1.0).powi(2)).sum::<f64>() / 36.0).sqrt();
+    assert!(
+        (0.95..1.05).contains(&mean),
+        "stated std error ratio {mean} on average"
+    );
+    assert!(
+        rms < 0.11,
+        "stated std error ratios scatter {rms}: {ratios:?}"
+    );
     for l in &lv {
         for i in 0..3 {
             let ratio = l.std_error[i] / (SIGMA / (N as f64).sqrt());
             assert!(
-                (0.85..1.15).contains(&ratio),
+                (0.6..1.4).contains(&ratio),
                 "stated std error ratio {ratio}"
             );
             // The robust noise scale (MAD of first differences, 37 % efficient: relative
