@@ -96,6 +96,19 @@ struct Args {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// N_eff threshold of the filters, a fraction of N in (0, 1]: 1 resamples every step,
+    /// 1e-9 almost never (the step without its resampling). The default is the crate's.
+    #[arg(long)]
+    threshold: Option<f64>,
+}
+
+/// The filters' settings: `N` particles and `--threshold` if given.
+fn config(a: &Args) -> Result<Config, rpf::Error> {
+    let c = Config::new(a.particles)?;
+    match a.threshold {
+        Some(t) => c.with_threshold(t),
+        None => Ok(c),
+    }
 }
 
 type Track<const D: usize> = Vec<SVector<f64, D>>;
@@ -120,13 +133,7 @@ fn scalar<const D: usize, K: Kernel, S: Resampler>(
 ) -> Result<f64, Box<dyn std::error::Error>> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(a.seed);
     let model = RandomWalk::<D>::new(1.0, 1.0)?;
-    let mut f = Rpf::new(
-        model,
-        kernel,
-        resampler,
-        Config::new(a.particles)?,
-        &mut rng,
-    )?;
+    let mut f = Rpf::new(model, kernel, resampler, config(a)?, &mut rng)?;
     let t0 = Instant::now();
     let mut resamples = 0;
     for z in zs {
@@ -159,7 +166,7 @@ where
     } else {
         Parallel::Never
     };
-    let mut f = BatchRpf::new(model, kernel, resampler, Config::new(a.particles)?, a.seed)?
+    let mut f = BatchRpf::new(model, kernel, resampler, config(a)?, a.seed)?
         .with_parallel(parallel)
         .with_simd(simd);
     let t0 = Instant::now();

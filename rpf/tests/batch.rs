@@ -605,3 +605,46 @@ fn both_engines_run_through_one_filter_trait() {
         );
     }
 }
+
+/// A model that drives a chunk's total weight subnormal: step 1 leaves particle 0 with
+/// weight 1 and the others e^-710 (subnormal), step 2 takes particle 0 to 0 and keeps
+/// particle 1. The chunk's total is then 4.5e-309, whose reciprocal overflows.
+#[derive(Clone, Copy)]
+struct Subnormal;
+impl BatchModel<1> for Subnormal {
+    type Observation = u32;
+    fn initial(&self, [x]: [&mut [f64]; 1], _noise: &mut Noise) {
+        x.iter_mut().enumerate().for_each(|(k, v)| *v = k as f64);
+    }
+    fn propagate(&self, _x: [&mut [f64]; 1], _noise: &mut Noise) {}
+    fn weigh(&self, [x]: [&[f64]; 1], step: &u32, out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = match (step, v as u32) {
+                (1, 0) | (2, 1) => 0.0,
+                (1, _) => -710.0,
+                _ => -1000.0,
+            };
+        }
+    }
+}
+
+/// Weights that underflow to a subnormal chunk total are rescaled, not turned into NaN
+/// (before: "log-likelihood is NaN" on step 2, the 0 * inf of a reciprocal that
+/// overflowed).
+#[test]
+fn a_subnormal_chunk_total_is_rescaled_not_nan() {
+    let cfg = Config::new(3000).unwrap().with_threshold(1e-9).unwrap();
+    for simd in [Simd::Auto, Simd::Portable] {
+        let mut f = BatchRpf::new(Subnormal, Gaussian, Systematic, cfg, 1)
+            .unwrap()
+            .with_simd(simd);
+        f.step(&1).unwrap();
+        let r = f.step(&2).unwrap();
+        // Particle 1 of each of the three chunks carries the weight.
+        assert!((r.ess - 3.0).abs() < 1e-9, "{simd:?}: ESS {}", r.ess);
+        assert!(f.log_evidence().is_finite());
+        let w = f.weights();
+        assert!(w.iter().all(|v| v.is_finite()));
+        assert!((w[1] + w[1025] + w[2049] - 1.0).abs() < 1e-12);
+    }
+}

@@ -61,13 +61,6 @@ impl<const D: usize> Sums<D> {
         m1: [0.0; D],
         m2: [[0.0; D]; D],
     };
-
-    fn scale(&mut self, f: f64) {
-        self.s *= f;
-        self.s2 *= f * f;
-        self.m1.iter_mut().for_each(|v| *v *= f);
-        self.m2.iter_mut().flatten().for_each(|v| *v *= f);
-    }
 }
 
 /// What a chunk owns: its random stream, its weight scale and its scratch.
@@ -770,10 +763,22 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     let mut sums = moments(w, x, shift);
     // Keep the stored weights well inside f64's range (a chunk's scale absorbs the rest).
     if sums.s > 0.0 && (sums.s < 1e-100 || sums.s > 1e100) && sums.s.is_finite() {
+        let mut log_s = sums.s.ln();
+        // Below about 5.6e-309 (a subnormal total) 1 / s overflows, and 0 * inf would
+        // turn the chunk's zero weights into NaN: lift the weights by 2^1000 first
+        // (exact, and every weight is at most s) and sum them again.
+        if !(1.0 / sums.s).is_finite() {
+            const LIFT: f64 = f64::from_bits((1023 + 1000) << 52);
+            w.iter_mut().for_each(|v| *v *= LIFT);
+            sums = moments(w, x, shift);
+            log_s = sums.s.ln() - 1000.0 * std::f64::consts::LN_2;
+        }
+        ch.log_scale += log_s;
         let inv = 1.0 / sums.s;
         w.iter_mut().for_each(|v| *v *= inv);
-        ch.log_scale += sums.s.ln();
-        sums.scale(inv);
+        // Summed again rather than scaled: the sum of squares would be scaled by 1 / s^2,
+        // which overflows below s = 1e-154 (and 0 * inf is NaN).
+        sums = moments(w, x, shift);
     }
     ch.sums = sums;
 }
