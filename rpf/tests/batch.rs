@@ -648,3 +648,43 @@ fn a_subnormal_chunk_total_is_rescaled_not_nan() {
         assert!((w[1] + w[1025] + w[2049] - 1.0).abs() < 1e-12);
     }
 }
+
+/// A model under which the short last chunk (10 particles of 1034) has zero weight and
+/// the full chunk log-likelihood -400: the zero chunk's scale (0) lies 400 above the
+/// other's.
+#[derive(Clone, Copy)]
+struct DeadChunk;
+impl BatchModel<1> for DeadChunk {
+    type Observation = ();
+    fn initial(&self, [x]: [&mut [f64]; 1], _noise: &mut Noise) {
+        let len = x.len() as f64;
+        x.iter_mut().for_each(|v| *v = len);
+    }
+    fn propagate(&self, _x: [&mut [f64]; 1], _noise: &mut Noise) {}
+    fn weigh(&self, [x]: [&[f64]; 1], _z: &(), out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = if v == 10.0 { f64::NEG_INFINITY } else { -400.0 };
+        }
+    }
+}
+
+/// A chunk whose weights are all zero adds nothing to the sums (before: its factor
+/// exp(400), squared, was inf, and inf x 0 made the ESS NaN; after ~1100 totally
+/// degenerate steps a random walk failed with a wrong "particle 0 is not finite").
+#[test]
+fn a_chunk_with_no_weight_adds_nothing() {
+    for simd in [Simd::Auto, Simd::Portable] {
+        let mut f = BatchRpf::new(
+            DeadChunk,
+            Gaussian,
+            Systematic,
+            Config::new(1034).unwrap(),
+            1,
+        )
+        .unwrap()
+        .with_simd(simd);
+        let r = f.step(&()).unwrap();
+        assert!((r.ess - 1024.0).abs() < 1e-9, "{simd:?}: ESS {}", r.ess);
+        assert!((r.log_evidence - (-400.0 + (1024.0f64 / 1034.0).ln())).abs() < 1e-9);
+    }
+}

@@ -399,7 +399,14 @@ where
         }
         let mut total = Sums::<D>::ZERO;
         for ch in &mut self.chunks {
-            ch.factor = (ch.log_scale - lmax).exp();
+            // A chunk whose weights are all zero carries nothing, whatever its scale: its
+            // scale may lie far above `lmax` (which only chunks with weight set), and a
+            // factor of exp(500) squared is inf, times its zero sums NaN.
+            ch.factor = if ch.sums.s > 0.0 {
+                (ch.log_scale - lmax).exp()
+            } else {
+                0.0
+            };
             let f = ch.factor;
             let p = &ch.sums;
             total.s += f * p.s;
