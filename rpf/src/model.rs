@@ -114,11 +114,18 @@ impl<const D: usize> crate::batch::BatchModel<D> for RandomWalk<D> {
     fn weigh(&self, x: [&[f64]; D], z: &SVector<f64, D>, out: &mut [f64]) {
         let c = -0.5 * self.inv_r2;
         // The first coordinate writes, the others add (no zeroing pass).
-        for (r, col) in x.iter().enumerate() {
-            let zr = z[r];
+        let Some((first, rest)) = x.split_first() else {
+            return;
+        };
+        for (o, &v) in out.iter_mut().zip(first.iter()) {
+            let d = z[0] - v;
+            *o = c * d * d;
+        }
+        for (r, col) in rest.iter().enumerate() {
+            let zr = z[r + 1];
             for (o, &v) in out.iter_mut().zip(col.iter()) {
                 let d = zr - v;
-                *o = if r == 0 { c * d * d } else { *o + c * d * d };
+                *o += c * d * d;
             }
         }
     }

@@ -770,21 +770,13 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     let mut sums = moments(w, x, shift);
     // Keep the stored weights well inside f64's range (a chunk's scale absorbs the rest).
     if sums.s > 0.0 && (sums.s < 1e-100 || sums.s > 1e100) && sums.s.is_finite() {
-        let mut log_s = sums.s.ln();
-        // Below about 5.6e-309 (a subnormal total) 1 / s overflows, and 0 * inf would
-        // turn the chunk's zero weights into NaN: lift the weights by 2^1000 first
-        // (exact, and every weight is at most s) and sum them again.
-        if !(1.0 / sums.s).is_finite() {
-            const LIFT: f64 = f64::from_bits((1023 + 1000) << 52);
-            w.iter_mut().for_each(|v| *v *= LIFT);
-            sums = moments(w, x, shift);
-            log_s = sums.s.ln() - 1000.0 * std::f64::consts::LN_2;
-        }
-        ch.log_scale += log_s;
-        let inv = 1.0 / sums.s;
-        w.iter_mut().for_each(|v| *v *= inv);
-        // Summed again rather than scaled: the sum of squares would be scaled by 1 / s^2,
-        // which overflows below s = 1e-154 (and 0 * inf is NaN).
+        // Divided by s, not multiplied by 1 / s: below about 5.6e-309 (a subnormal total)
+        // the reciprocal overflows, and 0 * inf is NaN; every w / s is at most 1. Then
+        // summed again rather than scaled: the squares' scale 1 / s^2 overflows below
+        // s = 1e-154. Rare (a chunk this far out of range), so the extra pass is free.
+        let s = sums.s;
+        w.iter_mut().for_each(|v| *v /= s);
+        ch.log_scale += s.ln();
         sums = moments(w, x, shift);
     }
     ch.sums = sums;

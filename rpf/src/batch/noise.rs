@@ -30,7 +30,7 @@ const BLOCK: usize = 256;
 /// one 64-bit draw: `u1` in (0, 1] from its top 40 bits, so the largest normal is 7.44
 /// (beyond it the tail mass is 1e-13, one normal in 10^13), and the angle `u2` in [0, 1)
 /// from its low 24 bits (a 2^-24 turn grid, far below what any sample shows); AVX2 and
-/// AVX-512 give the same. (52 bits each from two draws took 12-15 % longer per normal.) At the portable level: the
+/// AVX-512 give the same. (52 bits each from two draws took 10-18 % longer per normal.) At the portable level: the
 /// ziggurat of Marsaglia and Tsang (256 layers, one draw per normal for the 98.8 % that
 /// take its fast path, the rest finished with a SplitMix64 generator of their own; the
 /// tail beyond 3.65 unbounded), a different stream. KS and tail-frequency tests of both
@@ -60,20 +60,6 @@ pub struct Noise {
     /// compiled for it (`simd::run`), so the normals are fast even when the caller (a
     /// user's model not inlined into the engine) is compiled for the baseline target.
     level: Level,
-    /// One block of normals. Kept here rather than on the stack, where a fresh array is
-    /// zeroed on every call (those memsets, with the raw draws' array the normals are now
-    /// made in place of, were 15 % of a D = 1 step's instructions).
-    scratch: Box<Scratch>,
-}
-
-/// [`Noise`]'s block of normals (its contents between calls mean nothing).
-#[derive(Clone)]
-struct Scratch([f64; BLOCK]);
-
-impl std::fmt::Debug for Scratch {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("Scratch")
-    }
 }
 
 /// Two halves of four lanes, each the four xoshiro256++ state words.
@@ -126,7 +112,6 @@ impl Noise {
             bits_pos: LANES,
             slow: SlowRng(splitmix(&mut sm)),
             level,
-            scratch: Box::new(Scratch([0.0; BLOCK])),
         }
     }
 
@@ -172,18 +157,18 @@ impl Noise {
             f(head, &self.spare[from..self.spare_len]);
             self.spare_len = from;
         }
+        let mut block = [0.0; BLOCK];
         let mut parts = rest.chunks_exact_mut(BLOCK);
         for part in &mut parts {
-            self.block_normals(BLOCK);
-            f(part, &self.scratch.0);
+            self.block_normals(&mut block, BLOCK);
+            f(part, &block);
         }
         let tail = parts.into_remainder();
         if !tail.is_empty() {
             // Whole refills of 16 for the tail; the unused ones become the spare.
             let used = tail.len();
             let made = used.div_ceil(NORMALS_PER_REFILL) * NORMALS_PER_REFILL;
-            self.block_normals(made);
-            let block = &self.scratch.0;
+            self.block_normals(&mut block, made);
             f(tail, &block[..used]);
             let rest = made - used;
             self.spare[..rest].copy_from_slice(&block[used..made]);
@@ -191,16 +176,16 @@ impl Noise {
         }
     }
 
-    /// The first `count` (a multiple of 16, at most BLOCK) entries of the scratch's
+    /// The first `count` (a multiple of 16, at most BLOCK) entries of `block` with
     /// normals, compiled for the generator's level.
     #[inline(always)]
-    fn block_normals(&mut self, count: usize) {
+    fn block_normals(&mut self, block: &mut [f64; BLOCK], count: usize) {
         simd::run(
             self.level,
             BlockNormals {
                 s: &mut self.s,
                 slow: &mut self.slow,
-                block: &mut self.scratch.0,
+                block,
                 count,
             },
         );
@@ -263,8 +248,8 @@ fn box_muller<A: Arith>(block: &mut [f64]) {
         for l in 0..LANES {
             // One draw per pair: its top 40 bits give u1 in (0, 1] (ln u1 finite; the
             // largest radius sqrt(80 ln 2) = 7.44), its low 24 bits the angle u2 in [0, 1).
-            let u1 = 2.0 - f64::from_bits(0x3ff0_0000_0000_0000 | ((raw[l] >> 24) << 12));
-            let u2 = f64::from_bits(0x3ff0_0000_0000_0000 | ((raw[l] & 0xff_ffff) << 28)) - 1.0;
+            let u1 = 2.0 - one_to_two(raw[l] & !0xff_ffff);
+            let u2 = one_to_two(raw[l] << 40) - 1.0;
             let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
             let (s, c) = fastmath::sin_cos_turns_short::<A>(u2);
             z[l] = rad * c;
