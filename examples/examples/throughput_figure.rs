@@ -30,8 +30,8 @@ struct Args {
     /// State dimension D: 1 or 3.
     #[arg(long, default_value_t = 1, value_parser = parse_dim)]
     dim: usize,
-    /// Numbers of particles to measure, comma-separated (the table only when it is not
-    /// the default set: the figure needs at least two).
+    /// Numbers of particles to measure, comma-separated (one size: the table only, a
+    /// figure needs two).
     #[arg(long, value_delimiter = ',', default_values_t = SIZES)]
     sizes: Vec<usize>,
     /// Runs per point; the best is kept.
@@ -101,14 +101,27 @@ fn time<const D: usize>(
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let a = Args::parse();
+    let mut a = Args::parse();
+    // In increasing order, once each (the figure's lines join them in that order).
+    a.sizes.sort_unstable();
+    a.sizes.dedup();
+    if a.sizes.contains(&0) {
+        return Err("--sizes: a filter needs at least one particle".into());
+    }
+    let plotted = a.sizes.len() >= 2;
+    // Checked before minutes of measuring, so that a bad path loses nothing.
+    if plotted {
+        examples::outputs::check(&[("--out", &a.out)], &[], &[])?;
+    }
     let ns = match a.dim {
         3 => measure::<3>(&a)?,
         _ => measure::<1>(&a)?,
     };
-    if a.sizes[..] == SIZES[..] {
-        plot(&a.out, &ns, a.dim)?;
+    if plotted {
+        plot(&a.out, &a.sizes, &ns, a.dim)?;
         println!("wrote {}", a.out);
+    } else {
+        println!("one size: the table only, no figure");
     }
     Ok(())
 }
@@ -119,9 +132,6 @@ fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error
     println!("| N | {} |", ENGINES.join(" | "));
     println!("|---:|{}", "---:|".repeat(ENGINES.len()));
     for (k, &n) in a.sizes.iter().enumerate() {
-        if n == 0 {
-            return Err("--sizes: a filter needs at least one particle".into());
-        }
         let steps = (20_000_000 / n).max(20);
         let zs = track::<D, _>(steps, &mut Xoshiro256PlusPlus::seed_from_u64(7));
         // The engines take turns within each repeat, so that a burst of load on the
@@ -143,12 +153,20 @@ fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error
 }
 
 /// ns per particle-step against N (log axis), one line with markers per engine.
-fn plot(path: &str, ns: &[Vec<f64>], dim: usize) -> Result<(), Box<dyn std::error::Error>> {
+fn plot(
+    path: &str,
+    sizes: &[usize],
+    ns: &[Vec<f64>],
+    dim: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
         root.fill(&WHITE)?;
         let top = ns.iter().flatten().fold(0.0f64, |m, v| m.max(*v)) * 1.15;
+        let (lo, hi) = sizes.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &n| {
+            (l.min(n as f64), h.max(n as f64))
+        });
         let mut chart = ChartBuilder::on(&root)
             .caption(
                 format!("Particle filter speed, D = {dim}, one thread (lower is faster)"),
@@ -157,7 +175,7 @@ fn plot(path: &str, ns: &[Vec<f64>], dim: usize) -> Result<(), Box<dyn std::erro
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d((800f64..1.25e6).log_scale(), 0f64..top)?;
+            .build_cartesian_2d((0.8 * lo..1.25 * hi).log_scale(), 0f64..top)?;
         chart
             .configure_mesh()
             .x_desc("particles N")
@@ -174,7 +192,7 @@ fn plot(path: &str, ns: &[Vec<f64>], dim: usize) -> Result<(), Box<dyn std::erro
         ];
         for (e, per) in ns.iter().enumerate() {
             let c = colours[e];
-            let pts: Vec<(f64, f64)> = SIZES
+            let pts: Vec<(f64, f64)> = sizes
                 .iter()
                 .map(|&n| n as f64)
                 .zip(per.iter().copied())

@@ -19,7 +19,7 @@ use twelve_pos::{
 /// z alone scatters too much to test (seed 3 alone: 1.64).
 #[test]
 fn the_stated_error_is_honest_over_tremor_sessions() {
-    let dir = std::env::temp_dir().join(format!("tremor-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("tremor");
     std::fs::create_dir_all(&dir).unwrap();
     let format = LogFormat::default()
         .with_time_column("time_ms")
@@ -39,7 +39,6 @@ fn the_stated_error_is_honest_over_tremor_sessions() {
         let cv = cross_validate(&OrientationFree::default(), &lv, 5).unwrap();
         z2.push(cv.z_rms.unwrap().powi(2));
     }
-    std::fs::remove_dir_all(&dir).ok();
     let pooled = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
     println!("pooled z {pooled:.3}");
     assert!(

@@ -515,12 +515,25 @@ pub fn joined(a: &StillInterval, b: &StillInterval) -> StillInterval {
 pub fn merge_continued(intervals: &[StillInterval]) -> Vec<StillInterval> {
     let mut out: Vec<StillInterval> = Vec::with_capacity(intervals.len());
     for iv in intervals {
-        match out.last_mut() {
-            Some(last) if continues(last, iv) => *last = joined(last, iv),
-            _ => out.push(iv.clone()),
-        }
+        push_or_join(&mut out, iv.clone());
     }
     out
+}
+
+/// Appends `iv` to `out`, or, when it [`continues`] the last interval, [`joined`] that one
+/// to it; `true` when joined. One step of [`merge_continued`], for a stream (the live
+/// session) that gets its intervals one at a time.
+pub fn push_or_join(out: &mut Vec<StillInterval>, iv: StillInterval) -> bool {
+    match out.last_mut() {
+        Some(last) if continues(last, &iv) => {
+            *last = joined(last, &iv);
+            true
+        }
+        _ => {
+            out.push(iv);
+            false
+        }
+    }
 }
 
 /// The runs `[a, b)` of `v < limit`, trimmed by half a window at each end unless they

@@ -8,14 +8,14 @@ use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{detect::Detector, io::Log, live::OnlineDetector};
 
-/// `poses` random poses of an ideal sensor (2 mg noise, 100 Hz): 3 s still first, 2 s
-/// holds, 1.5 s moves shaken at 0.3 g.
-fn random_session(poses: usize, rng: &mut StdRng) -> Log {
+/// `poses` random poses of an ideal sensor (2 mg noise, 100 Hz): 3 s still first, holds of
+/// `hold_s`, 1.5 s moves shaken at 0.3 g.
+fn random_session(poses: usize, hold_s: f64, rng: &mut StdRng) -> Log {
     let sim = SensorSim::new(ErrorModel::identity())
         .with_noise(Vector3::repeat(0.002))
         .with_rate(100.0);
     let rec = sim
-        .continuous_log(&random_rotations(poses, rng), 3.0, 2.0, 1.5, 0.3, rng)
+        .continuous_log(&random_rotations(poses, rng), 3.0, hold_s, 1.5, 0.3, rng)
         .unwrap();
     Log {
         t: rec.t,
@@ -52,7 +52,7 @@ fn streamed_poses_equal_the_batch_ones() {
                 samples: rec.samples,
             }
         } else {
-            random_session(12, &mut rng)
+            random_session(12, 2.0, &mut rng)
         };
         // The stream learns its noise from the first 2 s; so does the batch rule compared.
         let start = Detector::default().with_initial_still(2.0).unwrap();
@@ -120,17 +120,7 @@ fn impossible_windows_end_the_stream_with_an_error_not_a_panic() {
 /// gives the poses of the complete one; one more is a gap.
 #[test]
 fn a_few_lost_samples_are_filled_more_are_a_gap() {
-    let mut rng = StdRng::seed_from_u64(7);
-    let sim = SensorSim::new(ErrorModel::identity())
-        .with_noise(Vector3::repeat(0.002))
-        .with_rate(100.0);
-    let rec = sim
-        .continuous_log(&random_rotations(6, &mut rng), 3.0, 2.0, 1.5, 0.3, &mut rng)
-        .unwrap();
-    let full = Log {
-        t: rec.t,
-        samples: rec.samples,
-    };
+    let full = random_session(6, 2.0, &mut StdRng::seed_from_u64(7));
     let det = Detector::default().with_initial_still(2.0).unwrap();
     let complete = online(det, &full, 0.01).unwrap();
     let without = |from: usize, count: usize| Log {
@@ -171,7 +161,7 @@ fn the_guided_session_reports_every_pose_once_and_the_target_when_reached() {
     let mut reached_somewhere = 0;
     for seed in 0..6u64 {
         let mut rng = StdRng::seed_from_u64(100 + seed);
-        let log = random_session(16, &mut rng);
+        let log = random_session(16, 2.0, &mut rng);
         let batch = Detector::default()
             .with_initial_still(2.0)
             .unwrap()
@@ -249,16 +239,7 @@ fn a_pose_cut_by_a_twitch_is_one_pose_in_the_live_session() {
         live::{Event, LiveSession},
     };
     let mut rng = StdRng::seed_from_u64(5);
-    let sim = SensorSim::new(ErrorModel::identity())
-        .with_noise(Vector3::repeat(0.002))
-        .with_rate(100.0);
-    let rec = sim
-        .continuous_log(&random_rotations(6, &mut rng), 3.0, 6.0, 1.5, 0.3, &mut rng)
-        .unwrap();
-    let mut log = Log {
-        t: rec.t,
-        samples: rec.samples,
-    };
+    let mut log = random_session(6, 6.0, &mut rng);
     // The third pose's hold, found by the batch rule itself: shake its middle.
     let start = Detector::default().with_initial_still(2.0).unwrap();
     let whole = start.detect(&log).unwrap();

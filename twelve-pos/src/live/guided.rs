@@ -275,16 +275,7 @@ impl LiveSession {
         let mut events = Vec::new();
         for pose in found {
             // A piece that continues the last pose (a twitch cut it) joins it.
-            let merged = match self.poses.last_mut() {
-                Some(last) if crate::detect::continues(last, &pose) => {
-                    *last = crate::detect::joined(last, &pose);
-                    true
-                }
-                _ => {
-                    self.poses.push(pose);
-                    false
-                }
-            };
+            let merged = crate::detect::push_or_join(&mut self.poses, pose);
             let levels = self.levels();
             let fit = status_fit(&levels);
             self.directions = levels
