@@ -688,3 +688,38 @@ fn a_chunk_with_no_weight_adds_nothing() {
         assert!((r.log_evidence - (-400.0 + (1024.0f64 / 1034.0).ln())).abs() < 1e-9);
     }
 }
+
+/// Equal weights are kept as a flag per chunk, not written (a resampling used to write N
+/// ones): `weights()` must read them as equal at construction and right after a
+/// resampling, and the next step must start from them (its weights proportional to its
+/// likelihoods alone, here the Gaussian log-likelihood of `RandomWalk`).
+#[test]
+fn weights_are_equal_after_construction_and_resampling_and_the_next_step_starts_from_them() {
+    let n = 3000;
+    let model = RandomWalk::<1>::new(0.5, 1.0).unwrap();
+    let cfg = Config::new(n).unwrap().with_threshold(1.0).unwrap();
+    let mut f = BatchRpf::new(model, Gaussian, Systematic, cfg, 5).unwrap();
+    let equal = |w: &[f64]| w.iter().all(|&w| (w * n as f64 - 1.0).abs() < 1e-12);
+    assert!(equal(&f.weights()));
+    let r = f.step(&V1::new(0.4)).unwrap();
+    assert!(r.resampled && equal(&f.weights()));
+    // A step that does not resample: the weights are exp(-(z - x)^2 / 2r), normalised.
+    let cfg = Config::new(n).unwrap().with_threshold(1e-9).unwrap();
+    let mut g = BatchRpf::new(model, Gaussian, Systematic, cfg, 5).unwrap();
+    g.step(&V1::new(0.4)).unwrap();
+    // Force a resampling through the reset that an error makes (NaN observation).
+    assert!(g.step(&V1::new(f64::NAN)).is_err());
+    assert!(equal(&g.weights()));
+    let z = 0.7;
+    let r = g.step(&V1::new(z)).unwrap();
+    assert!(!r.resampled);
+    let lik: Vec<f64> = g
+        .particles()
+        .iter()
+        .map(|p| (-(z - p[0]).powi(2) / 2.0).exp())
+        .collect();
+    let total: f64 = lik.iter().sum();
+    for (w, l) in g.weights().iter().zip(&lik) {
+        assert!((w - l / total).abs() < 1e-12 * (1.0 + l / total));
+    }
+}

@@ -74,11 +74,10 @@ struct Chunk<const D: usize> {
     sums: Sums<D>,
     /// `exp(log_scale - max log_scale)`, set by the combination of the sums.
     factor: f64,
-    /// The end of each of the chunk's particles' children (pass 1 of systematic and
-    /// stratified resampling), CHUNK long; kept so that it is not zeroed per step.
-    ends: Vec<u32>,
-    /// Kernel draws, D columns of CHUNK.
-    eps: Vec<f64>,
+    /// The weights are all equal (1 relative to `log_scale = 0`) whatever `w` holds: set
+    /// by a resampling instead of writing N ones, which cost a pass over the weights per
+    /// resampling (2.4 % of a D = 1 run's time, perf); the next weighing writes them.
+    uniform: bool,
 }
 
 /// The batched regularized particle filter (see the [module docs](super)).
@@ -103,8 +102,6 @@ pub struct BatchRpf<M, K, S, const D: usize> {
     x_next: Vec<f64>,
     /// Linear weights relative to the chunk's scale; 0 in the padding of the last chunk.
     w: Vec<f64>,
-    /// Log-likelihoods (or likelihoods) of the last step.
-    ll: Vec<f64>,
     chunks: Vec<Chunk<D>>,
     /// Children of each input chunk (systematic resampling), or all ancestors (the
     /// sequential schemes) in `children[0]`.
@@ -181,8 +178,8 @@ where
         }
         let n_chunks = n.div_ceil(CHUNK);
         let padded = n_chunks * CHUNK;
-        // Two particle arrays, weights, log-likelihoods, ancestors.
-        let bytes = padded.saturating_mul(8 * (2 * D + 2) + 4);
+        // Two particle arrays, weights, ancestors.
+        let bytes = padded.saturating_mul(8 * (2 * D + 1) + 4);
         let alloc = |len: usize| -> Result<Vec<f64>, Error> {
             let mut v = Vec::new();
             v.try_reserve_exact(len).map_err(|_| Error::Allocation {
@@ -194,9 +191,7 @@ where
         };
         let mut x = alloc(padded * D)?;
         let x_next = alloc(padded * D)?;
-        let mut w = alloc(padded)?;
-        w[..n].iter_mut().for_each(|v| *v = 1.0);
-        let ll = alloc(padded)?;
+        let w = alloc(padded)?;
         // The CPU's level, detected once for the engine and handed to every chunk.
         let level = Level::detect(Simd::Auto);
         let chunks: Vec<Chunk<D>> = (0..n_chunks)
@@ -206,8 +201,7 @@ where
                 log_scale: 0.0,
                 sums: Sums::ZERO,
                 factor: 1.0,
-                ends: vec![0; CHUNK],
-                eps: vec![0.0; D * CHUNK],
+                uniform: true,
             })
             .collect();
         let mut f = Self {
@@ -222,7 +216,6 @@ where
             x: Vec::new(),
             x_next,
             w,
-            ll,
             chunks,
             children: vec![Vec::new(); n_chunks],
             child_start: vec![0; n_chunks],
@@ -319,9 +312,8 @@ where
             self.x
                 .chunks_mut(CHUNK * D)
                 .zip(self.w.chunks_mut(CHUNK))
-                .zip(self.ll.chunks_mut(CHUNK))
                 .zip(self.chunks.iter_mut()),
-            |(((xs, w), ll), ch)| {
+            |((xs, w), ch)| {
                 simd::run(
                     level,
                     Weigh {
@@ -329,7 +321,6 @@ where
                         z,
                         xs,
                         w,
-                        ll,
                         ch,
                         shift: &shift,
                     },
@@ -422,10 +413,10 @@ where
     }
 
     fn reset_weights(&mut self) {
-        self.w[..self.n].iter_mut().for_each(|w| *w = 1.0);
         for ch in &mut self.chunks {
             ch.log_scale = 0.0;
             ch.factor = 1.0;
+            ch.uniform = true;
         }
         self.log_total = (self.n as f64).ln();
     }
@@ -552,7 +543,6 @@ where
                 hi: if c + 1 < n_chunks { starts[c + 1] } else { n },
                 points,
                 out,
-                ends: &mut ch.ends,
             };
             simd::run(level, task);
         });
@@ -620,7 +610,12 @@ where
         let mut out = Vec::with_capacity(self.n);
         for (c, ch) in self.chunks.iter().enumerate() {
             let f = (ch.log_scale - lmax).exp();
-            out.extend(self.w[c * CHUNK..c * CHUNK + ch.len].iter().map(|w| w * f));
+            let w = &self.w[c * CHUNK..c * CHUNK + ch.len];
+            if ch.uniform {
+                out.extend(w.iter().map(|_| f));
+            } else {
+                out.extend(w.iter().map(|w| w * f));
+            }
         }
         let total: f64 = out.iter().sum();
         out.iter_mut().for_each(|w| *w /= total);
@@ -699,7 +694,6 @@ struct Weigh<'a, M: BatchModel<D>, const D: usize> {
     z: &'a M::Observation,
     xs: &'a mut [f64],
     w: &'a mut [f64],
-    ll: &'a mut [f64],
     ch: &'a mut Chunk<D>,
     shift: &'a [f64; D],
 }
@@ -713,11 +707,10 @@ impl<M: BatchModel<D>, const D: usize> Task for Weigh<'_, M, D> {
             z,
             xs,
             w,
-            ll,
             ch,
             shift,
         } = self;
-        weigh_chunk::<A, M, D>(model, z, xs, w, ll, ch, shift);
+        weigh_chunk::<A, M, D>(model, z, xs, w, ch, shift);
     }
 }
 
@@ -727,15 +720,18 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     z: &M::Observation,
     xs: &mut [f64],
     w: &mut [f64],
-    ll: &mut [f64],
     ch: &mut Chunk<D>,
     shift: &[f64; D],
 ) {
     let n = ch.len;
+    // The log-likelihoods are scratch of this call: on the stack, so they stay in L1
+    // instead of streaming an N-long array through the caches every step.
+    let mut ll = [0.0; CHUNK];
     let (w, ll) = (&mut w[..n], &mut ll[..n]);
     model.propagate(columns_mut::<D>(xs, n), &mut ch.noise);
     let x = columns::<D>(xs, n);
     model.weigh(x, z, ll);
+    let uniform = std::mem::replace(&mut ch.uniform, false);
     match M::WEIGHTS {
         Weights::Log => {
             let mut m = [f64::NEG_INFINITY; LANES];
@@ -755,15 +751,21 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
             if mc == f64::NEG_INFINITY {
                 mc = 0.0;
             }
-            for (wi, &l) in w.iter_mut().zip(ll.iter()) {
-                *wi *= fastmath::exp_a::<A>(l - mc);
-            }
             ch.log_scale += mc;
+            let f = |l: f64| fastmath::exp_a::<A>(l - mc);
+            if uniform {
+                reweigh::<true>(w, ll, f)
+            } else {
+                reweigh::<false>(w, ll, f)
+            }
         }
         Weights::Linear => {
-            for (wi, &l) in w.iter_mut().zip(ll.iter()) {
-                // A negative likelihood is out of contract: NaN, reported by the step.
-                *wi *= if l >= 0.0 { l } else { f64::NAN };
+            // A negative likelihood is out of contract: NaN, reported by the step.
+            let f = |l: f64| if l >= 0.0 { l } else { f64::NAN };
+            if uniform {
+                reweigh::<true>(w, ll, f)
+            } else {
+                reweigh::<false>(w, ll, f)
             }
         }
     }
@@ -782,6 +784,17 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     ch.sums = sums;
 }
 
+/// `w_i = f(l_i)` (`FRESH`: the weights were uniform) or `w_i *= f(l_i)`: a plain loop
+/// that LLVM vectorises. (The weights' sums inside the same loop, in LANES accumulators,
+/// stopped it vectorising `exp`: 137.6 instead of 86.6 instructions per D = 1
+/// particle-step; the chunk is L1-resident, so the second pass costs little.)
+#[inline(always)]
+fn reweigh<const FRESH: bool>(w: &mut [f64], ll: &[f64], f: impl Fn(f64) -> f64) {
+    for (wi, &li) in w.iter_mut().zip(ll) {
+        *wi = if FRESH { f(li) } else { *wi * f(li) };
+    }
+}
+
 /// Weight sums and moments of `x - shift`: one pass per sum, each a plain loop with
 /// LANES independent accumulators over the L1-resident columns. (One fused pass over all
 /// the sums kept 2 + D + D (D + 1) / 2 lane arrays alive, which LLVM spilled: the separate
@@ -789,6 +802,21 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
 #[inline(always)]
 fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<D> {
     let mut out = Sums::<D>::ZERO;
+    let (s, s2) = sum_and_squares(w);
+    out.s = s;
+    out.s2 = s2;
+    for r in 0..D {
+        out.m1[r] = weighted_sum(w, x[r], shift[r], None);
+        for c in r..D {
+            out.m2[r][c] = weighted_sum(w, x[r], shift[r], Some((x[c], shift[c])));
+        }
+    }
+    out
+}
+
+/// `sum w` and `sum w^2`, LANES accumulators each.
+#[inline(always)]
+fn sum_and_squares(w: &[f64]) -> (f64, f64) {
     let mut s = [0.0; LANES];
     let mut s2 = [0.0; LANES];
     let mut wc = w.chunks_exact(LANES);
@@ -802,15 +830,7 @@ fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<
         s[0] += v;
         s2[0] += v * v;
     }
-    out.s = s.iter().sum();
-    out.s2 = s2.iter().sum();
-    for r in 0..D {
-        out.m1[r] = weighted_sum(w, x[r], shift[r], None);
-        for c in r..D {
-            out.m2[r][c] = weighted_sum(w, x[r], shift[r], Some((x[c], shift[c])));
-        }
-    }
-    out
+    (s.iter().sum(), s2.iter().sum())
 }
 
 /// `sum_i w_i (a_i - sa)` or, with `b`, `sum_i w_i (a_i - sa) (b_i - sb)`, in LANES
@@ -866,7 +886,6 @@ struct Children<'a, P> {
     hi: usize,
     points: &'a P,
     out: &'a mut Vec<u32>,
-    ends: &'a mut [u32],
 }
 
 /// A sorted set of N resampling points on [0, total): how many lie below a cumulative
@@ -950,9 +969,8 @@ impl<P: Points> Task for Children<'_, P> {
             hi,
             points,
             out,
-            ends,
         } = self;
-        children_of_chunk(w, factor, cum0, first, lo, hi, points, out, ends);
+        children_of_chunk(w, factor, cum0, first, lo, hi, points, out);
     }
 }
 
@@ -967,10 +985,11 @@ fn children_of_chunk<P: Points>(
     hi: usize,
     points: &P,
     out: &mut Vec<u32>,
-    ends: &mut [u32],
 ) {
     let count = hi - lo;
     let m = w.len();
+    // The end of each particle's children: scratch of this call, on the stack.
+    let mut ends = [0u32; CHUNK];
     let ends = &mut ends[..m];
     // Pass 1, vectorised: the end of each particle's children, the number of points
     // below its cumulative weight. The prefix sums are a log-step scan within 8 lanes
@@ -1101,8 +1120,10 @@ fn gather_chunk<K: Kernel, const D: usize>(
     if !jitter.on {
         return;
     }
-    kernel.fill_batch(columns_mut::<D>(&mut ch.eps, n), &mut ch.noise);
-    let eps = columns::<D>(&ch.eps, n);
+    // The kernel draws: scratch of this call, on the stack (D x 8 KiB).
+    let mut eps = [[0.0; CHUNK]; D];
+    kernel.fill_batch(eps.each_mut().map(|c| &mut c[..n]), &mut ch.noise);
+    let eps = eps.each_ref().map(|c| &c[..n]);
     for r in 0..D {
         let (m, a) = (jitter.mean[r], jitter.a);
         let col = &mut cols[r];
