@@ -229,7 +229,7 @@ where
         for_each_chunk(
             f.use_threads(),
             x.chunks_mut(CHUNK * D).zip(f.chunks.iter_mut()),
-            |(xs, ch)| simd::run(level, Initial { model, xs, ch }),
+            |_, (xs, ch)| simd::run(level, Initial { model, xs, ch }),
         );
         f.x = x;
         if let Some(particle) = f.first_non_finite_particle() {
@@ -313,7 +313,7 @@ where
                 .chunks_mut(CHUNK * D)
                 .zip(self.w.chunks_mut(CHUNK))
                 .zip(self.chunks.iter_mut()),
-            |((xs, w), ch)| {
+            |scratch, ((xs, w), ch)| {
                 simd::run(
                     level,
                     Weigh {
@@ -321,6 +321,7 @@ where
                         z,
                         xs,
                         w,
+                        ll: scratch.f64s(CHUNK),
                         ch,
                         shift: &shift,
                     },
@@ -490,10 +491,11 @@ where
                 .chunks_mut(CHUNK * D)
                 .zip(chunks.iter_mut())
                 .enumerate(),
-            |(c, (out, ch))| {
+            |scratch, (c, (out, ch))| {
                 simd::run(
                     level,
                     Gather {
+                        eps: scratch.f64s(D * CHUNK),
                         first: c * CHUNK,
                         out,
                         ch,
@@ -533,8 +535,9 @@ where
         let (w, chunks) = (&self.w, &mut self.chunks);
         let level = self.level;
         let items = self.children.iter_mut().zip(chunks.iter_mut()).enumerate();
-        for_each_chunk(threads, items, |(c, (out, ch))| {
+        for_each_chunk(threads, items, |scratch, (c, (out, ch))| {
             let task = Children {
+                ends: scratch.u32s(CHUNK),
                 w: &w[c * CHUNK..c * CHUNK + ch.len],
                 factor: ch.factor,
                 cum0: cum0[c],
@@ -643,24 +646,52 @@ where
     }
 }
 
-/// Runs `f` on every item, on rayon's threads when `threads`. Items are independent
-/// chunks, so the result is the same either way.
+/// Scratch of the chunk tasks (log-likelihoods, kernel draws, children ends), one per
+/// thread and reused from chunk to chunk, so that it stays in L1. (N-long arrays of them
+/// streamed through L2 and L3 every step; an array on the stack per call was zeroed per
+/// call, 15 % of the instructions of a D = 1 run.) Its contents are never read before
+/// a task writes them.
+#[derive(Default)]
+struct Scratch {
+    f64s: Vec<f64>,
+    u32s: Vec<u32>,
+}
+
+impl Scratch {
+    fn f64s(&mut self, len: usize) -> &mut [f64] {
+        if self.f64s.len() < len {
+            self.f64s.resize(len, 0.0);
+        }
+        &mut self.f64s[..len]
+    }
+
+    fn u32s(&mut self, len: usize) -> &mut [u32] {
+        if self.u32s.len() < len {
+            self.u32s.resize(len, 0);
+        }
+        &mut self.u32s[..len]
+    }
+}
+
+/// Runs `f` on every item with its thread's [`Scratch`], on rayon's threads when
+/// `threads`. Items are independent chunks, so the result is the same either way.
 fn for_each_chunk<I, F>(threads: bool, items: I, f: F)
 where
     I: Iterator + Send,
     I::Item: Send,
-    F: Fn(I::Item) + Sync + Send,
+    F: Fn(&mut Scratch, I::Item) + Sync + Send,
 {
     #[cfg(feature = "parallel")]
     if threads {
         // A few pointers per chunk, collected so that rayon can split them evenly.
         let items: Vec<I::Item> = items.collect();
-        items.into_par_iter().for_each(f);
+        items.into_par_iter().for_each_init(Scratch::default, f);
         return;
     }
     #[cfg(not(feature = "parallel"))]
     let _ = threads;
-    items.for_each(f);
+    let mut scratch = Scratch::default();
+    items.for_each(|item| f(&mut scratch, item));
 }
 
 /// Whether more than one thread can run chunks (always false without `parallel`).
@@ -694,6 +725,7 @@ struct Weigh<'a, M: BatchModel<D>, const D: usize> {
     z: &'a M::Observation,
     xs: &'a mut [f64],
     w: &'a mut [f64],
+    ll: &'a mut [f64],
     ch: &'a mut Chunk<D>,
     shift: &'a [f64; D],
 }
@@ -707,10 +739,11 @@ impl<M: BatchModel<D>, const D: usize> Task for Weigh<'_, M, D> {
             z,
             xs,
             w,
+            ll,
             ch,
             shift,
         } = self;
-        weigh_chunk::<A, M, D>(model, z, xs, w, ch, shift);
+        weigh_chunk::<A, M, D>(model, z, xs, w, ll, ch, shift);
     }
 }
 
@@ -720,13 +753,11 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     z: &M::Observation,
     xs: &mut [f64],
     w: &mut [f64],
+    ll: &mut [f64],
     ch: &mut Chunk<D>,
     shift: &[f64; D],
 ) {
     let n = ch.len;
-    // The log-likelihoods are scratch of this call: on the stack, so they stay in L1
-    // instead of streaming an N-long array through the caches every step.
-    let mut ll = [0.0; CHUNK];
     let (w, ll) = (&mut w[..n], &mut ll[..n]);
     model.propagate(columns_mut::<D>(xs, n), &mut ch.noise);
     let x = columns::<D>(xs, n);
@@ -886,6 +917,8 @@ struct Children<'a, P> {
     hi: usize,
     points: &'a P,
     out: &'a mut Vec<u32>,
+    /// Scratch for the end of each particle's children, at least as long as `w`.
+    ends: &'a mut [u32],
 }
 
 /// A sorted set of N resampling points on [0, total): how many lie below a cumulative
@@ -969,8 +1002,9 @@ impl<P: Points> Task for Children<'_, P> {
             hi,
             points,
             out,
+            ends,
         } = self;
-        children_of_chunk(w, factor, cum0, first, lo, hi, points, out);
+        children_of_chunk(w, factor, cum0, first, lo, hi, points, out, ends);
     }
 }
 
@@ -985,11 +1019,10 @@ fn children_of_chunk<P: Points>(
     hi: usize,
     points: &P,
     out: &mut Vec<u32>,
+    ends: &mut [u32],
 ) {
     let count = hi - lo;
     let m = w.len();
-    // The end of each particle's children: scratch of this call, on the stack.
-    let mut ends = [0u32; CHUNK];
     let ends = &mut ends[..m];
     // Pass 1, vectorised: the end of each particle's children, the number of points
     // below its cumulative weight. The prefix sums are a log-step scan within 8 lanes
@@ -1061,6 +1094,8 @@ struct Gather<'a, K, const D: usize> {
     starts: &'a [usize],
     kernel: &'a K,
     jitter: &'a Jitter<D>,
+    /// Scratch for the kernel draws, D columns of CHUNK.
+    eps: &'a mut [f64],
 }
 
 impl<K: Kernel, const D: usize> Task for Gather<'_, K, D> {
@@ -1076,8 +1111,9 @@ impl<K: Kernel, const D: usize> Task for Gather<'_, K, D> {
             starts,
             kernel,
             jitter,
+            eps,
         } = self;
-        gather_chunk(first, out, ch, x, children, starts, kernel, jitter);
+        gather_chunk(first, out, ch, x, children, starts, kernel, jitter, eps);
     }
 }
 
@@ -1092,6 +1128,7 @@ fn gather_chunk<K: Kernel, const D: usize>(
     starts: &[usize],
     kernel: &K,
     jitter: &Jitter<D>,
+    eps: &mut [f64],
 ) {
     let n = ch.len;
     // The ancestors of outputs first..first + n are runs of the entries that cover them
@@ -1120,10 +1157,8 @@ fn gather_chunk<K: Kernel, const D: usize>(
     if !jitter.on {
         return;
     }
-    // The kernel draws: scratch of this call, on the stack (D x 8 KiB).
-    let mut eps = [[0.0; CHUNK]; D];
-    kernel.fill_batch(eps.each_mut().map(|c| &mut c[..n]), &mut ch.noise);
-    let eps = eps.each_ref().map(|c| &c[..n]);
+    kernel.fill_batch(columns_mut::<D>(eps, n), &mut ch.noise);
+    let eps = columns::<D>(eps, n);
     for r in 0..D {
         let (m, a) = (jitter.mean[r], jitter.a);
         let col = &mut cols[r];
