@@ -845,19 +845,27 @@ fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<
     out
 }
 
-/// `sum w` and `sum w^2`, LANES accumulators each.
+/// `sum w` and `sum w^2`, LANES accumulators each, in two loops: in one loop LLVM's SLP
+/// vectoriser paired `s[l]` with `s2[l]` in 2-wide registers (perf: 17 % of a D = 1 run
+/// in those two lines at AVX-512); apart, each is a plain vector sum (87.4 -> 83.2
+/// instructions per D = 1 particle-step).
 #[inline(always)]
 fn sum_and_squares(w: &[f64]) -> (f64, f64) {
     let mut s = [0.0; LANES];
     let mut s2 = [0.0; LANES];
-    let mut wc = w.chunks_exact(LANES);
-    for c in &mut wc {
+    let full = w.len() - w.len() % LANES;
+    let (wh, wt) = w.split_at(full);
+    for c in wh.chunks_exact(LANES) {
         for l in 0..LANES {
             s[l] += c[l];
+        }
+    }
+    for c in wh.chunks_exact(LANES) {
+        for l in 0..LANES {
             s2[l] += c[l] * c[l];
         }
     }
-    for &v in wc.remainder() {
+    for &v in wt {
         s[0] += v;
         s2[0] += v * v;
     }
@@ -1030,9 +1038,11 @@ fn children_of_chunk<P: Points>(
     // per particle). Sums of non-negative terms are monotone, so the ends are too.
     let (lo_f, hi_f) = (lo as f64, hi as f64);
     let mut carry = cum0;
-    let mut it = w.chunks_exact(LANES);
-    let mut k = 0;
-    for c in &mut it {
+    // Zipped chunks, not `ends[k + l]`: the index's bounds check kept the loop scalar.
+    let full = m - m % LANES;
+    let (wh, wt) = w.split_at(full);
+    let (eh, et) = ends.split_at_mut(full);
+    for (c, e) in wh.chunks_exact(LANES).zip(eh.chunks_exact_mut(LANES)) {
         let mut a: [f64; LANES] = std::array::from_fn(|l| c[l] * factor);
         for shift in [1, 2, 4] {
             let b: [f64; LANES] =
@@ -1040,15 +1050,13 @@ fn children_of_chunk<P: Points>(
             a = std::array::from_fn(|l| a[l] + b[l]);
         }
         for l in 0..LANES {
-            ends[k + l] = points.below_clamped(carry + a[l], lo_f, hi_f);
+            e[l] = points.below_clamped(carry + a[l], lo_f, hi_f);
         }
         carry += a[LANES - 1];
-        k += LANES;
     }
-    for &wk in it.remainder() {
+    for (&wk, e) in wt.iter().zip(et) {
         carry += wk * factor;
-        ends[k] = points.below_clamped(carry, lo_f, hi_f);
-        k += 1;
+        *e = points.below_clamped(carry, lo_f, hi_f);
     }
     if m > 0 {
         ends[m - 1] = hi as u32; // the chunk's points all belong to it
