@@ -11,6 +11,7 @@ use crate::resample::Scheme;
 use crate::simd::{self, Level, Simd, Task};
 use crate::{Config, Error, Kernel, Resampler};
 use rand::RngExt;
+use std::sync::Mutex;
 
 /// Particles per chunk: the unit of work, of random streams and of thread scheduling.
 /// Fixed (not derived from the thread count) so that results do not depend on threads.
@@ -113,6 +114,8 @@ pub struct BatchRpf<M, K, S, const D: usize> {
     /// Stratified resampling's uniforms, one per stratum (kept to reuse the allocation).
     strata: Vec<f64>,
     master: Noise,
+    /// The chunk tasks' scratch, one per thread, kept from step to step.
+    scratch: Scratches,
     /// ln of the total weight (state of the log-evidence).
     log_total: f64,
     log_norm: f64,
@@ -222,12 +225,14 @@ where
             flat: Vec::new(),
             strata: Vec::new(),
             master: Noise::seeded_at(seed, u64::MAX, level),
+            scratch: Scratches::default(),
             log_total: (n as f64).ln(),
             log_norm: 0.0,
         };
         let model = &f.model;
         for_each_chunk(
             f.use_threads(),
+            &mut f.scratch,
             x.chunks_mut(CHUNK * D).zip(f.chunks.iter_mut()),
             |_, (xs, ch)| simd::run(level, Initial { model, xs, ch }),
         );
@@ -309,6 +314,7 @@ where
         let model = &self.model;
         for_each_chunk(
             threads,
+            &mut self.scratch,
             self.x
                 .chunks_mut(CHUNK * D)
                 .zip(self.w.chunks_mut(CHUNK))
@@ -481,12 +487,14 @@ where
             child_start,
             kernel,
             level,
+            scratch,
             ..
         } = self;
         let (x, children, child_start, kernel, level) =
             (&*x, &*children, &*child_start, &*kernel, *level);
         for_each_chunk(
             threads,
+            scratch,
             x_next
                 .chunks_mut(CHUNK * D)
                 .zip(chunks.iter_mut())
@@ -535,20 +543,25 @@ where
         let (w, chunks) = (&self.w, &mut self.chunks);
         let level = self.level;
         let items = self.children.iter_mut().zip(chunks.iter_mut()).enumerate();
-        for_each_chunk(threads, items, |scratch, (c, (out, ch))| {
-            let task = Children {
-                ends: scratch.u32s(CHUNK),
-                w: &w[c * CHUNK..c * CHUNK + ch.len],
-                factor: ch.factor,
-                cum0: cum0[c],
-                first: (c * CHUNK) as u32,
-                lo: starts[c],
-                hi: if c + 1 < n_chunks { starts[c + 1] } else { n },
-                points,
-                out,
-            };
-            simd::run(level, task);
-        });
+        for_each_chunk(
+            threads,
+            &mut self.scratch,
+            items,
+            |scratch, (c, (out, ch))| {
+                let task = Children {
+                    ends: scratch.u32s(CHUNK),
+                    w: &w[c * CHUNK..c * CHUNK + ch.len],
+                    factor: ch.factor,
+                    cum0: cum0[c],
+                    first: (c * CHUNK) as u32,
+                    lo: starts[c],
+                    hi: if c + 1 < n_chunks { starts[c + 1] } else { n },
+                    points,
+                    out,
+                };
+                simd::run(level, task);
+            },
+        );
     }
 
     /// Any other resampler: the flattened weights, its ancestors in `children[0]`.
@@ -673,9 +686,49 @@ impl Scratch {
     }
 }
 
+/// One [`Scratch`] per thread of the pool (slot `rayon::current_thread_index()`), kept
+/// by the engine from step to step: a fresh one per step (rayon's `for_each_init`) was
+/// allocated and zeroed per step, about 0.5 ns per particle-step at N = 1e3. A thread
+/// takes its slot's lock once per chunk, uncontended.
+#[derive(Default)]
+struct Scratches(Vec<Mutex<Scratch>>);
+
+impl Clone for Scratches {
+    /// Scratch holds nothing between tasks: a clone starts empty.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl std::fmt::Debug for Scratches {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Scratches({})", self.0.len())
+    }
+}
+
+impl Scratches {
+    /// At least `n` slots.
+    fn ensure(&mut self, n: usize) {
+        if self.0.len() < n {
+            self.0.resize_with(n, Default::default);
+        }
+    }
+
+    /// Runs `f` with the calling thread's slot (a fresh scratch for a thread outside the
+    /// pool the slots were made for).
+    #[cfg(feature = "parallel")]
+    fn with<R>(&self, f: impl FnOnce(&mut Scratch) -> R) -> R {
+        match rayon::current_thread_index().and_then(|i| self.0.get(i)) {
+            // A task that panicked holding the lock left only scratch behind.
+            Some(slot) => f(&mut slot.lock().unwrap_or_else(|e| e.into_inner())),
+            None => f(&mut Scratch::default()),
+        }
+    }
+}
+
 /// Runs `f` on every item with its thread's [`Scratch`], on rayon's threads when
 /// `threads`. Items are independent chunks, so the result is the same either way.
-fn for_each_chunk<I, F>(threads: bool, items: I, f: F)
+fn for_each_chunk<I, F>(threads: bool, scratch: &mut Scratches, items: I, f: F)
 where
     I: Iterator + Send,
     I::Item: Send,
@@ -683,15 +736,20 @@ where
 {
     #[cfg(feature = "parallel")]
     if threads {
+        scratch.ensure(rayon::current_num_threads());
+        let scratch = &*scratch;
         // A few pointers per chunk, collected so that rayon can split them evenly.
         let items: Vec<I::Item> = items.collect();
-        items.into_par_iter().for_each_init(Scratch::default, f);
+        items
+            .into_par_iter()
+            .for_each(|item| scratch.with(|s| f(s, item)));
         return;
     }
     #[cfg(not(feature = "parallel"))]
     let _ = threads;
-    let mut scratch = Scratch::default();
-    items.for_each(|item| f(&mut scratch, item));
+    scratch.ensure(1);
+    let own = scratch.0[0].get_mut().unwrap_or_else(|e| e.into_inner());
+    items.for_each(|item| f(own, item));
 }
 
 /// Whether more than one thread can run chunks (always false without `parallel`).
@@ -1032,17 +1090,19 @@ fn children_of_chunk<P: Points>(
     let count = hi - lo;
     let m = w.len();
     let ends = &mut ends[..m];
-    // Pass 1, vectorised: the end of each particle's children, the number of points
-    // below its cumulative weight. The prefix sums are a log-step scan within 8 lanes
-    // plus one carried add per 8 particles (a plain running sum carries an add's latency
-    // per particle). Sums of non-negative terms are monotone, so the ends are too.
+    // Pass 1: the end of each particle's children, the number of points below its
+    // cumulative weight. The prefix sums are a log-step scan within 8 lanes plus one
+    // carried add per 8 particles (a plain running sum carries an add's latency per
+    // particle). Sums of non-negative terms are monotone, so the ends are too. LLVM
+    // compiles this loop to scalar code (perf), because of the bounds checks of
+    // `ends[k + l]`; written through zipped chunks it vectorised at AVX-512 but ran
+    // slower (6.10 -> 6.89 ns per D = 1 particle-step at N = 1e4, best of five: the scan
+    // became 2-wide shuffles) and no faster at AVX2, so it stays as it is.
     let (lo_f, hi_f) = (lo as f64, hi as f64);
     let mut carry = cum0;
-    // Zipped chunks, not `ends[k + l]`: the index's bounds check kept the loop scalar.
-    let full = m - m % LANES;
-    let (wh, wt) = w.split_at(full);
-    let (eh, et) = ends.split_at_mut(full);
-    for (c, e) in wh.chunks_exact(LANES).zip(eh.chunks_exact_mut(LANES)) {
+    let mut it = w.chunks_exact(LANES);
+    let mut k = 0;
+    for c in &mut it {
         let mut a: [f64; LANES] = std::array::from_fn(|l| c[l] * factor);
         for shift in [1, 2, 4] {
             let b: [f64; LANES] =
@@ -1050,13 +1110,15 @@ fn children_of_chunk<P: Points>(
             a = std::array::from_fn(|l| a[l] + b[l]);
         }
         for l in 0..LANES {
-            e[l] = points.below_clamped(carry + a[l], lo_f, hi_f);
+            ends[k + l] = points.below_clamped(carry + a[l], lo_f, hi_f);
         }
         carry += a[LANES - 1];
+        k += LANES;
     }
-    for (&wk, e) in wt.iter().zip(et) {
+    for &wk in it.remainder() {
         carry += wk * factor;
-        *e = points.below_clamped(carry, lo_f, hi_f);
+        ends[k] = points.below_clamped(carry, lo_f, hi_f);
+        k += 1;
     }
     if m > 0 {
         ends[m - 1] = hi as u32; // the chunk's points all belong to it
