@@ -5,7 +5,9 @@
 //! out for the machine:
 //! - **structure of arrays**: particles are stored coordinate by coordinate in fixed
 //!   chunks of [`CHUNK`] particles (one coordinate column of a chunk is 8 KiB, so a chunk
-//!   stays in L1 through a step);
+//!   stays in L1 through a step); only the particles (twice), the weights and the
+//!   ancestors are N long: log-likelihoods, kernel draws and the children's ends live in
+//!   one scratch buffer per thread, reused chunk after chunk;
 //! - **block random numbers**: each chunk owns a [`Noise`], eight xoshiro256++ streams with
 //!   a branch-free Box-Muller (a ziggurat at the portable level, where scalar code runs it
 //!   faster);
