@@ -177,6 +177,54 @@ fn systematic_children_are_floor_or_ceil_of_n_w_across_chunks() {
     }
 }
 
+/// Uniform prior on (0, 1), weights x^k: for large k a few particles hold almost all the
+/// weight and the rest span hundreds of orders of magnitude.
+#[derive(Clone, Copy)]
+struct Power(f64);
+impl BatchModel<1> for Power {
+    type Observation = ();
+    fn initial(&self, x: [&mut [f64]; 1], noise: &mut Noise) {
+        Cubed.initial(x, noise);
+    }
+    fn propagate(&self, _x: [&mut [f64]; 1], _noise: &mut Noise) {}
+    fn weigh(&self, [x]: [&[f64]; 1], _z: &(), out: &mut [f64]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = self.0 * v.ln();
+        }
+    }
+}
+
+/// The chunked systematic scheme (its first pass sums each chunk's weights in 8 rows of
+/// 128, each row offset by the rows before it) on extreme weights and sizes that end
+/// mid-row and mid-chunk: every particle still has floor(N w) or ceil(N w) children and
+/// the counts add up to N, on 1 and 2 threads.
+#[test]
+fn systematic_children_are_floor_or_ceil_under_extreme_weights() {
+    for (n, k, seed) in [
+        (2500, 30.0, 7),
+        (2500, 300.0, 8),
+        (1037, 3000.0, 9),
+        (130, 1.0, 10),
+    ] {
+        for threads in [1, 2] {
+            let kids = offspring(Power(k), Systematic, n, seed, threads);
+            assert_eq!(kids.iter().map(|k| k.1).sum::<usize>(), n);
+            let lmax = kids
+                .iter()
+                .map(|(v, _)| k * v.ln())
+                .fold(f64::MIN, f64::max);
+            let total: f64 = kids.iter().map(|(v, _)| (k * v.ln() - lmax).exp()).sum();
+            for (v, c) in kids {
+                let e = n as f64 * (k * v.ln() - lmax).exp() / total;
+                assert!(
+                    (c as f64 - e).abs() < 1.0 + 1e-9,
+                    "n {n}, k {k}: value {v}: {c} children, expected {e}"
+                );
+            }
+        }
+    }
+}
+
 /// Stratified resampling, also run chunk by chunk: one point per stratum of width
 /// W / N, so a particle's interval of N w strata holds within 2 of N w points (and the
 /// counts add up to N), on 1 and 2 threads.

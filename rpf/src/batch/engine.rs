@@ -548,9 +548,14 @@ where
             &mut self.scratch,
             items,
             |scratch, (c, (out, ch))| {
+                let (local, ends) = scratch.both(CHUNK, CHUNK);
                 let task = Children {
-                    ends: scratch.u32s(CHUNK),
-                    w: &w[c * CHUNK..c * CHUNK + ch.len],
+                    local,
+                    ends,
+                    // Whole chunks (the last one's padding weighs 0): a fixed length lets
+                    // the first pass index its rows without bounds checks.
+                    w: &w.as_chunks::<CHUNK>().0[c],
+                    m: ch.len,
                     factor: ch.factor,
                     cum0: cum0[c],
                     first: (c * CHUNK) as u32,
@@ -683,6 +688,13 @@ impl Scratch {
             self.u32s.resize(len, 0);
         }
         &mut self.u32s[..len]
+    }
+
+    /// [`f64s`](Self::f64s) and [`u32s`](Self::u32s) at once.
+    fn both(&mut self, nf: usize, nu: usize) -> (&mut [f64], &mut [u32]) {
+        self.f64s(nf);
+        self.u32s(nu);
+        (&mut self.f64s[..nf], &mut self.u32s[..nu])
     }
 }
 
@@ -975,7 +987,10 @@ fn weighted_sum(w: &[f64], a: &[f64], sa: f64, b: Option<(&[f64], f64)>) -> f64 
 /// children overwrites those it did not own), and only a particle with more than four
 /// children takes the loop.
 struct Children<'a, P> {
-    w: &'a [f64],
+    /// The chunk's weights, padding included.
+    w: &'a [f64; CHUNK],
+    /// The chunk's real particles.
+    m: usize,
     factor: f64,
     cum0: f64,
     first: u32,
@@ -983,7 +998,9 @@ struct Children<'a, P> {
     hi: usize,
     points: &'a P,
     out: &'a mut Vec<u32>,
-    /// Scratch for the end of each particle's children, at least as long as `w`.
+    /// Scratch for the rows' running sums, CHUNK long.
+    local: &'a mut [f64],
+    /// Scratch for the end of each particle's children, CHUNK long.
     ends: &'a mut [u32],
 }
 
@@ -1061,6 +1078,7 @@ impl<P: Points> Task for Children<'_, P> {
     fn call<A: Arith>(self) {
         let Self {
             w,
+            m,
             factor,
             cum0,
             first,
@@ -1068,16 +1086,29 @@ impl<P: Points> Task for Children<'_, P> {
             hi,
             points,
             out,
+            local,
             ends,
         } = self;
-        children_of_chunk(w, factor, cum0, first, lo, hi, points, out, ends);
+        children_of_chunk(w, m, factor, cum0, first, lo, hi, points, out, local, ends);
     }
+}
+
+/// Rows of the children's first pass: row `l` is the chunk's particles
+/// `l COLS..(l + 1) COLS`, and the vector lanes run over the rows.
+const ROWS: usize = LANES;
+const COLS: usize = CHUNK / ROWS;
+
+/// Where particle `k` of a chunk sits in the first pass's row-interleaved scratch.
+#[inline(always)]
+fn interleaved(k: usize) -> usize {
+    (k % COLS) * ROWS + k / COLS
 }
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn children_of_chunk<P: Points>(
-    w: &[f64],
+    w: &[f64; CHUNK],
+    m: usize,
     factor: f64,
     cum0: f64,
     first: u32,
@@ -1085,43 +1116,39 @@ fn children_of_chunk<P: Points>(
     hi: usize,
     points: &P,
     out: &mut Vec<u32>,
+    local: &mut [f64],
     ends: &mut [u32],
 ) {
     let count = hi - lo;
-    let m = w.len();
-    let ends = &mut ends[..m];
-    // Pass 1: the end of each particle's children, the number of points below its
-    // cumulative weight. The prefix sums are a log-step scan within 8 lanes plus one
-    // carried add per 8 particles (a plain running sum carries an add's latency per
-    // particle). Sums of non-negative terms are monotone, so the ends are too. LLVM
-    // compiles this loop to scalar code (perf), because of the bounds checks of
-    // `ends[k + l]`; written through zipped chunks it vectorised at AVX-512 but ran
-    // slower (6.10 -> 6.89 ns per D = 1 particle-step at N = 1e4, best of five: the scan
-    // became 2-wide shuffles) and no faster at AVX2, so it stays as it is.
-    let (lo_f, hi_f) = (lo as f64, hi as f64);
-    let mut carry = cum0;
-    let mut it = w.chunks_exact(LANES);
-    let mut k = 0;
-    for c in &mut it {
-        let mut a: [f64; LANES] = std::array::from_fn(|l| c[l] * factor);
-        for shift in [1, 2, 4] {
-            let b: [f64; LANES] =
-                std::array::from_fn(|l| if l >= shift { a[l - shift] } else { 0.0 });
-            a = std::array::from_fn(|l| a[l] + b[l]);
+    let (local, ends) = (&mut local[..CHUNK], &mut ends[..CHUNK]);
+    // Pass 1, vectorised over rows: the end of each particle's children, the number of
+    // points below its cumulative weight. Each lane keeps its row's running sum (one add
+    // per ROWS particles on the carried path, no shuffles), then the cumulative weight
+    // is the row's offset plus it. The offset of row l + 1 is exactly that of row l plus
+    // its last running sum, and fl(o + x) grows with x, so the ends are monotone within
+    // and across rows. (A log-step scan within 8 lanes compiled to scalar code or to
+    // 2-wide shuffles.) Stored row-interleaved, as the lanes produce them.
+    let mut run = [0.0; ROWS];
+    for i in 0..COLS {
+        for l in 0..ROWS {
+            run[l] += w[l * COLS + i] * factor;
+            local[i * ROWS + l] = run[l];
         }
-        for l in 0..LANES {
-            ends[k + l] = points.below_clamped(carry + a[l], lo_f, hi_f);
-        }
-        carry += a[LANES - 1];
-        k += LANES;
     }
-    for &wk in it.remainder() {
-        carry += wk * factor;
-        ends[k] = points.below_clamped(carry, lo_f, hi_f);
-        k += 1;
+    let mut off = [0.0; ROWS];
+    let mut acc = cum0;
+    for l in 0..ROWS {
+        off[l] = acc;
+        acc += run[l];
+    }
+    let (lo_f, hi_f) = (lo as f64, hi as f64);
+    for (lc, ec) in local.chunks_exact(ROWS).zip(ends.chunks_exact_mut(ROWS)) {
+        for l in 0..ROWS {
+            ec[l] = points.below_clamped(off[l] + lc[l], lo_f, hi_f);
+        }
     }
     if m > 0 {
-        ends[m - 1] = hi as u32; // the chunk's points all belong to it
+        ends[interleaved(m - 1)] = hi as u32; // the chunk's points all belong to it
     }
     // Pass 2: every particle writes its index into four slots from its first child on (a
     // later particle with children overwrites those it did not own); only a particle
@@ -1132,8 +1159,8 @@ fn children_of_chunk<P: Points>(
         out.resize(count + 4, 0);
     }
     let mut j = lo;
-    for (k, &end) in ends.iter().enumerate() {
-        let end = end as usize;
+    for k in 0..m {
+        let end = ends[interleaved(k)] as usize;
         let idx = first + k as u32;
         let o = j - lo;
         out[o..o + 4].copy_from_slice(&[idx; 4]);
