@@ -700,8 +700,10 @@ impl Scratch {
 
 /// One [`Scratch`] per thread of the pool (slot `rayon::current_thread_index()`), kept
 /// by the engine from step to step: a fresh one per step (rayon's `for_each_init`) was
-/// allocated and zeroed per step, about 0.5 ns per particle-step at N = 1e3. A thread
-/// takes its slot's lock once per chunk, uncontended.
+/// allocated and zeroed every step, which cost most at small N (about 20 bytes zeroed
+/// per particle-step at N = 1e3, an estimate; the figure's N = 1e3 point went from 7.32
+/// to 6.16 ns with this and the next change together). A thread takes its slot's lock
+/// once per chunk, uncontended.
 #[derive(Default)]
 struct Scratches(Vec<Mutex<Scratch>>);
 
