@@ -58,8 +58,9 @@ fn white_noise_at_the_noise_limit() {
     // sessions like this one (seeds 1-8, before and after the engine's normals changed)
     // its ratio to sigma / sqrt(N) has mean 0.993-0.998 and sd 0.060-0.065 per axis, so
     // the mean of these 36 is within 0.95-1.05 (4.5 of its sd), their rms deviation
-    // from 1 below 0.11 (measured 0.045-0.085 per session) and each within 0.6-1.4 (the
-    // former 0.85-1.15 for every one of the 36 failed on most of those sessions).
+    // from 1 below 0.11 (measured 0.045-0.085 per session) and each within 0.7-1.3 (4.6
+    // sd: any of 36 outside it about once in 7000 sessions; the former 0.85-1.15, 2.3
+    // sd, failed on most of those sessions).
     let lv = levels(&rpf, &data, None).unwrap();
     let ratios: Vec<f64> = lv
         .iter()
@@ -75,13 +76,12 @@ fn white_noise_at_the_noise_limit() {
         rms < 0.11,
         "stated std error ratios scatter {rms}: {ratios:?}"
     );
+    assert!(
+        ratios.iter().all(|r| (0.7..1.3).contains(r)),
+        "stated std error ratios {ratios:?}"
+    );
     for l in &lv {
         for i in 0..3 {
-            let ratio = l.std_error[i] / (SIGMA / (N as f64).sqrt());
-            assert!(
-                (0.6..1.4).contains(&ratio),
-                "stated std error ratio {ratio}"
-            );
             // The robust noise scale (MAD of first differences, 37 % efficient: relative
             // sd about 1.2 / sqrt(N) = 3.8 % here) is within 4 sd of sigma.
             assert!(

@@ -64,7 +64,8 @@ impl<const D: usize> Sums<D> {
     };
 }
 
-/// What a chunk owns: its random stream, its weight scale and its scratch.
+/// What a chunk owns: its random stream, its weight scale and sums, whether its weights
+/// are equal. (Its scratch is the thread's: [`Scratch`].)
 #[derive(Debug, Clone)]
 struct Chunk<const D: usize> {
     /// Number of real particles (CHUNK except in the last chunk).
@@ -631,11 +632,10 @@ where
         let mut out = Vec::with_capacity(self.n);
         for (c, ch) in self.chunks.iter().enumerate() {
             let f = (ch.log_scale - lmax).exp();
-            let w = &self.w[c * CHUNK..c * CHUNK + ch.len];
             if ch.uniform {
-                out.extend(w.iter().map(|_| f));
+                out.extend(std::iter::repeat_n(f, ch.len));
             } else {
-                out.extend(w.iter().map(|w| w * f));
+                out.extend(self.w[c * CHUNK..c * CHUNK + ch.len].iter().map(|w| w * f));
             }
         }
         let total: f64 = out.iter().sum();
@@ -855,22 +855,10 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
                 mc = 0.0;
             }
             ch.log_scale += mc;
-            let f = |l: f64| fastmath::exp_a::<A>(l - mc);
-            if uniform {
-                reweigh::<true>(w, ll, f)
-            } else {
-                reweigh::<false>(w, ll, f)
-            }
+            reweigh(uniform, w, ll, |l| fastmath::exp_a::<A>(l - mc));
         }
-        Weights::Linear => {
-            // A negative likelihood is out of contract: NaN, reported by the step.
-            let f = |l: f64| if l >= 0.0 { l } else { f64::NAN };
-            if uniform {
-                reweigh::<true>(w, ll, f)
-            } else {
-                reweigh::<false>(w, ll, f)
-            }
-        }
+        // A negative likelihood is out of contract: NaN, reported by the step.
+        Weights::Linear => reweigh(uniform, w, ll, |l| if l >= 0.0 { l } else { f64::NAN }),
     }
     let mut sums = moments(w, x, shift);
     // Keep the stored weights well inside f64's range (a chunk's scale absorbs the rest).
@@ -887,14 +875,17 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
     ch.sums = sums;
 }
 
-/// `w_i = f(l_i)` (`FRESH`: the weights were uniform) or `w_i *= f(l_i)`: a plain loop
-/// that LLVM vectorises. (The weights' sums inside the same loop, in LANES accumulators,
-/// stopped it vectorising `exp`: 137.6 instead of 86.6 instructions per D = 1
-/// particle-step; the chunk is L1-resident, so the second pass costs little.)
+/// `w_i = f(l_i)` when the weights were `uniform`, else `w_i *= f(l_i)`: two plain loops
+/// (the choice outside them) that LLVM vectorises. (The weights' sums inside the same
+/// loop, in LANES accumulators, stopped it vectorising `exp`: 137.6 instead of 86.6
+/// instructions per D = 1 particle-step; the chunk is L1-resident, so the second pass
+/// costs little.)
 #[inline(always)]
-fn reweigh<const FRESH: bool>(w: &mut [f64], ll: &[f64], f: impl Fn(f64) -> f64) {
-    for (wi, &li) in w.iter_mut().zip(ll) {
-        *wi = if FRESH { f(li) } else { *wi * f(li) };
+fn reweigh(uniform: bool, w: &mut [f64], ll: &[f64], f: impl Fn(f64) -> f64) {
+    if uniform {
+        w.iter_mut().zip(ll).for_each(|(wi, &li)| *wi = f(li));
+    } else {
+        w.iter_mut().zip(ll).for_each(|(wi, &li)| *wi *= f(li));
     }
 }
 
