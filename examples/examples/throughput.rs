@@ -114,7 +114,7 @@ fn config(a: &Args) -> Result<Config, rpf::Error> {
 type Track<const D: usize> = Vec<SVector<f64, D>>;
 
 fn report(name: &str, a: &Args, dt: f64, resamples: usize) {
-    let work = (a.particles * a.steps) as f64;
+    let work = a.particles as f64 * a.steps as f64;
     println!(
         "{name}: N = {}, D = {}, T = {}, {dt:.3} s, {:.2} ns per particle-step, resampled {resamples}/{} steps",
         a.particles,
@@ -207,11 +207,28 @@ fn with_kernel<const D: usize, K: Kernel + Sync>(
     }
 }
 
+/// An error instead of an abort when `count` items of `each` bytes cannot be allocated
+/// (the observations and the baseline's arrays are plain `Vec`s, which abort).
+fn fits(what: &str, count: usize, each: usize) -> Result<(), String> {
+    let bytes = count.checked_mul(each).ok_or(usize::MAX);
+    let ok = bytes.is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what}: {count} x {each} bytes do not fit in memory"
+        ))
+    }
+}
+
 fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(a.seed);
+    fits("--steps", a.steps, 8 * D)?;
     let zs = track::<D, _>(a.steps, &mut rng);
-    let work = (a.particles * a.steps) as f64;
+    let work = a.particles as f64 * a.steps as f64;
     if a.baseline {
+        // Its two particle arrays and weights.
+        fits("--particles (baseline)", a.particles, 8 * (2 * D + 1))?;
         let mut b = Bootstrap::<D>::new(a.particles, &mut rng);
         let t0 = Instant::now();
         let resamples = zs.iter().filter(|z| b.step(z, &mut rng)).count();
@@ -260,6 +277,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if a.threads == 0 {
         return Err("--threads must be at least 1".into());
+    }
+    if a.steps == 0 {
+        return Err("--steps must be at least 1 (a rate over no steps is not a number)".into());
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads)
