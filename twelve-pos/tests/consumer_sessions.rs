@@ -171,6 +171,15 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         "predicted / measured rms norm error {ratio}"
     );
     assert_eq!(xy_named, SEEDS as usize, "the x-y term is named weak");
+    // The automatic choice's stated error: measured 1.22x the true one. The x-y term no
+    // pose sees is stated at the chosen prior's width (0.2-0.5 %), and the truth's is
+    // 0.15 % (the symmetric part of its 1.2 % and -0.9 % couplings), so the statement errs
+    // on the safe side; it must not claim less than the error.
+    let auto_ratio = (pred_auto / meas_auto).sqrt();
+    assert!(
+        (0.9..=1.4).contains(&auto_ratio),
+        "auto: predicted / measured rms norm error {auto_ratio}"
+    );
     // No pose supports the x-y term: the automatic choice drops or shrinks the cross-axis
     // terms in most sessions (scale model or a cross-axis prior), and its error over the
     // sphere is then smaller than the full model's.

@@ -98,7 +98,7 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
 /// each log (5-fold training sets of 9-13 poses). Against the better of the plain fits,
 /// chosen after the fact for each session, the automatic choice is on average (geometric
 /// mean) no worse, and never more than 1.5x as bad. Measured: geometric mean 0.92, worst
-/// 1.30 (imu3, 12 poses); before a tied evidence could defer to a much smaller
+/// 1.29 (imu3, 12 poses); before a tied evidence could defer to a much smaller
 /// leave-one-out error (`LOO_SWITCH`), 0.95 and 1.64 (imu1, 14 poses); before prior
 /// candidates were allowed on 7-8 poses and the candidates' evidence shared one noise
 /// model, 1.12 and 6.09 (imu2, 12 poses).

@@ -87,3 +87,72 @@ fn the_stated_error_holds_when_poses_scatter_beyond_their_noise() {
         "extra per-pose error {mean:.2} mg ({extra:.2?})"
     );
 }
+
+/// Poses tilted in two planes only (12 in the y-z plane, 10 more in the x-z plane, 30 deg
+/// apart; 4 mg noise, 200 samples a pose): the x-y cross-axis term is undetermined, and
+/// the truth has one of 0.9 %. The automatic choice must not fall back on the scale model,
+/// which claims that term is exactly zero: it misfits the determined x-z and y-z terms
+/// too (5.0 mg true norm error over the sphere against 2.7 mg stated, before the fix),
+/// and it won only because every prior's leave-one-out refit wandered along the
+/// undetermined term and did not converge. A prior carries the undetermined term in the
+/// stated error: the true error must be within 0.5-1.5 of the stated one (measured 0.86-
+/// 0.92 with the 1 % prior the evidence picks).
+#[test]
+fn poses_in_two_planes_keep_the_undetermined_cross_axis_term_in_the_stated_error() {
+    use accel_model::sim::gaussian3;
+    use nalgebra::Matrix3;
+    use twelve_pos::{quality::NormModel, solver::OrientationFree};
+    let truth = ErrorModel::new(
+        Vector3::new(0.021, -0.013, 0.034),
+        Matrix3::new(
+            1.012, 0.003, -0.005, 0.006, 0.991, 0.007, -0.008, 0.004, 1.018,
+        ),
+    )
+    .unwrap();
+    let steps: Vec<f64> = (0..12).map(|k| (30.0 * k as f64).to_radians()).collect();
+    let dirs: Vec<Vector3<f64>> = steps
+        .iter()
+        .map(|t| Vector3::new(0.0, t.sin(), t.cos()))
+        .chain(
+            steps
+                .iter()
+                .filter(|t| t.sin().abs() > 1e-9)
+                .map(|t| Vector3::new(t.sin(), 0.0, t.cos())),
+        )
+        .collect();
+    let sphere: Vec<Vector3<f64>> = random_rotations(500, &mut StdRng::seed_from_u64(7))
+        .iter()
+        .map(|r| r.inverse() * Vector3::z())
+        .collect();
+    let se = 4e-3 / 200f64.sqrt();
+    for seed in 0..4 {
+        let mut rng = StdRng::seed_from_u64(300 + seed);
+        let levels: Vec<Level> = dirs
+            .iter()
+            .map(|f| {
+                let a = truth.measure(f) + gaussian3(&mut rng) * se;
+                Level::from_mean(None, a, Vector3::repeat(se), 200)
+            })
+            .collect();
+        let cal = twelve_pos::solver::Solver::solve(&OrientationFree::default(), &levels).unwrap();
+        let q = cal.quality.as_ref().unwrap();
+        let choice = q.model_choice.as_ref().unwrap();
+        assert!(
+            choice.chosen == NormModel::Full && choice.chosen_prior_sd.is_some(),
+            "seed {seed}: chose {:?} (prior {:?})",
+            choice.chosen,
+            choice.chosen_prior_sd
+        );
+        let ss: f64 = sphere
+            .iter()
+            .map(|f| (cal.model.correct(&truth.measure(f)).norm() - 1.0).powi(2))
+            .sum();
+        let true_mg = (ss / sphere.len() as f64).sqrt() * 1e3;
+        let stated = q.predicted_norm_error.rms_mg;
+        println!("seed {seed}: true {true_mg:.2} mg, stated {stated:.2} mg");
+        assert!(
+            (0.5..=1.5).contains(&(true_mg / stated)),
+            "seed {seed}: true norm error {true_mg:.2} mg, stated {stated:.2} mg"
+        );
+    }
+}

@@ -586,10 +586,13 @@ fn fit_model(
 ) -> Result<(Fit, Option<Vec<f64>>, f64), String> {
     let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
     let ones = vec![1.0; a.len()];
-    // The unweighted start has no prior; with fewer poses than the full model has
-    // parameters (a prior makes 7 or 8 enough) it would be undetermined, so it fits the
-    // scale model and the prior brings in the cross-axis terms below.
-    let start_model = if a.len() < model.parameters() {
+    // The unweighted start has no prior, so with a prior it fits the scale model (the
+    // cross-axis terms stay where `start` has them) and the prior brings them in below.
+    // A prior-free full start would wander along any cross-axis term the poses do not
+    // determine (two-plane sessions: x-y; measured: leave-one-out refits that did not
+    // converge in 200 iterations, which took every prior out of the automatic choice),
+    // and with fewer poses than the full model has parameters it is undetermined.
+    let start_model = if a.len() < model.parameters() || prior.is_some() {
         NormModel::Scale
     } else {
         model
@@ -1181,8 +1184,13 @@ pub const LOO_SWITCH: f64 = 2.0 / 3.0;
 /// plain full model has no prior and is not a width): the largest log-evidence, unless a
 /// tied candidate ([`EVIDENCE_TIE`]) has a leave-one-out rms below [`LOO_SWITCH`] of its
 /// own; then the tied candidate with the smallest leave-one-out rms.
+///
+/// A candidate whose leave-one-out errors cannot be computed (a refit that fails) still
+/// competes by its evidence, which is a property of the fit to all poses; it only cannot
+/// break a tie, nor be displaced by one. Requiring them once handed a two-plane session
+/// to the scale model at a log-evidence of -2265 against -73 for the 1 % prior.
 fn by_evidence(scores: &[ModelScore]) -> Option<usize> {
-    let usable = |k: &usize| scores[*k].log_evidence.is_some() && scores[*k].score_mg.is_some();
+    let usable = |k: &usize| scores[*k].log_evidence.is_some();
     let ev = |k: usize| scores[k].log_evidence.unwrap_or(f64::NEG_INFINITY);
     let loo = |k: usize| scores[k].loo_rms_mg.unwrap_or(f64::INFINITY);
     let best = (1..scores.len())
@@ -1192,11 +1200,13 @@ fn by_evidence(scores: &[ModelScore]) -> Option<usize> {
         .filter(usable)
         .filter(|&k| ev(k) >= ev(best) - EVIDENCE_TIE)
         .min_by(|&x, &y| loo(x).total_cmp(&loo(y)))?;
-    Some(if loo(tied) < LOO_SWITCH * loo(best) {
-        tied
-    } else {
-        best
-    })
+    Some(
+        if loo(best).is_finite() && loo(tied) < LOO_SWITCH * loo(best) {
+            tied
+        } else {
+            best
+        },
+    )
 }
 
 /// The plain full model's weak parameters, which tell what to record even when it lost;
@@ -1571,6 +1581,24 @@ mod tests {
         let s = scores(&[(-56.8, 0.3), (-57.0, 0.12), (-57.5, 0.1), (-60.0, 0.01)]);
         assert_eq!(by_evidence(&s), Some(3));
         assert_eq!(by_evidence(&scores(&[])), None);
+    }
+
+    #[test]
+    fn a_candidate_without_leave_one_out_errors_still_competes_by_its_evidence() {
+        let without = |mut s: Vec<ModelScore>, k: usize| {
+            s[k].loo_rms_mg = None;
+            s[k].score_mg = None;
+            s
+        };
+        // The two-plane session: the priors' refits failed, the scale model's did not.
+        let s = without(scores(&[(-73.2, 0.5), (-2265.1, 5.9)]), 1);
+        assert_eq!(by_evidence(&s), Some(1));
+        // Nor does a tied candidate displace it on leave-one-out errors it cannot have.
+        let s = without(scores(&[(-56.8, 0.342), (-57.3, 0.153)]), 1);
+        assert_eq!(by_evidence(&s), Some(1));
+        // A tied candidate without them cannot take the best's place.
+        let s = without(scores(&[(-56.8, 0.342), (-57.3, 0.153)]), 2);
+        assert_eq!(by_evidence(&s), Some(1));
     }
 
     /// `p` hand-held poses of a sensor with 1 % cross-axis terms, 0.3 mg standard error
