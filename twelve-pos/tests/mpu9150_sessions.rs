@@ -71,7 +71,7 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
             // The stated error holds on held-out poses: if it is honest, m z^2 is
             // chi-square with m degrees of freedom (m held-out poses), so z lies in the
             // band of its 0.5 % and 99.5 % quantiles (0.62-1.40 for 21-22 poses; the issue
-            // asks 0.7-1.5, measured 0.70-1.26).
+            // asks 0.7-1.5, measured 0.70-1.18).
             let z = chosen.z_rms.unwrap();
             let chi2 = ChiSquared::new(m).unwrap();
             let band = (chi2.inverse_cdf(0.005) / m).sqrt()..=(chi2.inverse_cdf(0.995) / m).sqrt();
@@ -97,8 +97,9 @@ fn held_out_error_matches_the_nine_parameter_fit_and_is_stated_honestly() {
 /// Short sessions, where a 6-or-9 choice is hardest: the first 12, 14 and 16 poses of
 /// each log (5-fold training sets of 9-13 poses). Against the better of the plain fits,
 /// chosen after the fact for each session, the automatic choice is on average (geometric
-/// mean) no worse, and never more than 1.5x as bad. Measured: geometric mean 0.92, worst
-/// 1.29 (imu3, 12 poses); before a tied evidence could defer to a much smaller
+/// mean) no worse, and never more than 1.5x as bad. Measured: geometric mean 0.93, worst
+/// 1.29 (imu0 and imu3, 12 poses); before the extra error counted a prior's degrees of
+/// freedom (`effective_dof`), 0.92 and 1.30 (imu3); before a tied evidence could defer to a much smaller
 /// leave-one-out error (`LOO_SWITCH`), 0.95 and 1.64 (imu1, 14 poses); before prior
 /// candidates were allowed on 7-8 poses and the candidates' evidence shared one noise
 /// model, 1.12 and 6.09 (imu2, 12 poses).

@@ -156,3 +156,46 @@ fn poses_in_two_planes_keep_the_undetermined_cross_axis_term_in_the_stated_error
         );
     }
 }
+
+/// The extra per-pose error of a fit with a wide cross-axis prior (5 %), on 12 poses that
+/// scatter 1 mg per axis beyond their 0.1 mg standard error: unbiased in the variance. A
+/// wide prior leaves the cross-axis terms to the poses, so its residuals have about
+/// `P - 9` degrees of freedom, not `P - 6`; counting `P - 6` (before `effective_dof`)
+/// made the variance about `3 / 6` of the truth here, and the stated errors of short
+/// sessions too small.
+#[test]
+fn the_extra_pose_error_counts_the_degrees_of_freedom_a_prior_leaves() {
+    use accel_model::sim::gaussian3;
+    use twelve_pos::{
+        quality::NormModel,
+        solver::{ModelSelection, OrientationFree, Solver},
+    };
+    let truth = handheld_sensor();
+    let solver = OrientationFree::default()
+        .with_model(ModelSelection::Fixed(NormModel::Full))
+        .with_cross_axis_prior(0.05)
+        .unwrap();
+    let sessions = 100;
+    let mut sum = 0.0;
+    for seed in 0..sessions {
+        let mut rng = StdRng::seed_from_u64(500 + seed);
+        let levels: Vec<Level> = random_rotations(12, &mut rng)
+            .iter()
+            .map(|r| {
+                let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
+                Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
+            })
+            .collect();
+        let q = solver.solve(&levels).unwrap().quality.unwrap();
+        // The truth: 1 mg per axis, so 1 mg on the norm of any pose.
+        sum += q.extra_pose_sd_mg.powi(2);
+    }
+    // Each estimate has about 3 degrees of freedom (relative sd of tau^2 about
+    // sqrt(2 / 3) = 0.8), so the mean of 100 is within 3 * 0.8 / 10 = 0.25 of 1.
+    let mean = sum / sessions as f64;
+    println!("mean extra variance / truth {mean:.3}");
+    assert!(
+        (0.75..=1.25).contains(&mean),
+        "extra variance / truth {mean:.3} over {sessions} sessions"
+    );
+}

@@ -636,10 +636,49 @@ fn fit_model(
     if fixed_extra.is_some() {
         return Ok((fit, Some(w), tau2));
     }
-    let dof = a.len().saturating_sub(needed_poses(model, prior));
+    let dof = |fit: &Fit, w: &[f64]| effective_dof(fit, w, model, prior);
     with_extra_error(fit, w, dof, |theta, w| {
         lm(theta, &a, w, model.free(), max_iterations, 1e-9, prior)
     })
+}
+
+/// The residuals' degrees of freedom: the poses less the parameters they determine.
+/// Without a prior, `poses - parameters`. With one, the poses less the trace of the hat
+/// matrix (the sum of the poses' leverages, `w_i^2 J_i H^-1 J_i^T` with `H` the posterior
+/// information): a wide prior leaves the cross-axis terms to the poses, which then spend
+/// three degrees of freedom on them; a narrow one spends almost none.
+///
+/// Why not `poses - 6` for every width: the extra per-pose error solves
+/// `sum r^2 / (s^2 + tau^2) = dof` (see [`extra_variance`]), and a 2 or 5 % prior's
+/// residuals have about `poses - 9` degrees of freedom, so `poses - 6` made `tau^2` too
+/// small by a factor `(P - 9) / (P - 6)`: 0.4 for an 11-pose training fold (measured:
+/// 0.46 of the truth with a 5 % prior on 12 poses, 0.92 now; `sensors_unlike_ours.rs`).
+/// On simulated 14-16-pose sessions whose poses scatter 0.3-0.5 mg per axis beyond their
+/// noise, the held-out error over the stated error went from 1.23-2.41 to 0.93-1.83
+/// (1e-4 g sensor noise, 1 mg tremor) and from 1.35-4.35 to 0.91-2.85 (1 mg noise,
+/// quantised), five sessions each; with 2-3 spare poses per training fold the extra
+/// error stays hard to estimate (README, section 4b).
+fn effective_dof(fit: &Fit, w: &[f64], model: NormModel, prior: Option<f64>) -> f64 {
+    let p = fit.r.len();
+    let plain = p.saturating_sub(needed_poses(model, prior)) as f64;
+    let Some(sd) = prior else {
+        return plain;
+    };
+    let info = prior_information(&fit.theta, Some(sd));
+    let (_, Some(cov)) = information_with(&fit.jac, w, model.free(), &info, 1.0) else {
+        return plain;
+    };
+    let leverage: f64 = (0..p)
+        .map(|i| {
+            let j = Theta::from_fn(|k, _| fit.jac[(i, k)]);
+            w[i] * w[i] * (j.transpose() * cov * j)[(0, 0)]
+        })
+        .sum();
+    if leverage.is_finite() {
+        (p as f64 - leverage).max(0.0)
+    } else {
+        plain
+    }
 }
 
 /// A weighted fit re-weighted with the extra per-pose variance (see [`extra_variance`])
@@ -652,19 +691,20 @@ fn fit_model(
 fn with_extra_error(
     mut fit: Fit,
     w: Vec<f64>,
-    dof: usize,
+    dof: impl Fn(&Fit, &[f64]) -> f64,
     refit: impl Fn(Theta, &[f64]) -> Result<Fit, String>,
 ) -> Result<(Fit, Option<Vec<f64>>, f64), String> {
-    let q90 = ChiSquared::new(dof.max(1) as f64)
+    let nu = dof(&fit, &w);
+    let q90 = ChiSquared::new(nu)
         .map(|d| d.inverse_cdf(0.9))
         .unwrap_or(f64::INFINITY);
-    if dof == 0 || !fit.converged || weighted_cost(&fit.r, &w) <= q90 {
+    if nu <= 0.0 || !fit.converged || weighted_cost(&fit.r, &w) <= q90 {
         return Ok((fit, Some(w), 0.0));
     }
     let within: Vec<f64> = w.iter().map(|w| 1.0 / w).collect();
     let (mut weights, mut extra) = (w, 0.0);
     for _ in 0..3 {
-        let tau2 = extra_variance(&fit.r, &within, dof);
+        let tau2 = extra_variance(&fit.r, &within, dof(&fit, &weights));
         if !fit.converged || tau2 <= 0.0 {
             break;
         }
@@ -685,8 +725,8 @@ fn with_extra_error(
 /// # References
 /// R. C. Paule, J. Mandel, "Consensus values and weighting factors", J. Res. NBS 87
 /// (1982).
-fn extra_variance(r: &[f64], sigmas: &[f64], dof: usize) -> f64 {
-    if dof == 0 {
+fn extra_variance(r: &[f64], sigmas: &[f64], dof: f64) -> f64 {
+    if !(dof > 0.0) {
         return 0.0;
     }
     let excess = |t2: f64| -> f64 {
@@ -694,14 +734,14 @@ fn extra_variance(r: &[f64], sigmas: &[f64], dof: usize) -> f64 {
             .zip(sigmas)
             .map(|(r, s)| r * r / (s * s + t2))
             .sum::<f64>()
-            - dof as f64
+            - dof
     };
     let at_zero = excess(0.0);
     if at_zero.is_nan() || at_zero <= 0.0 {
         return 0.0;
     }
     // At t2 = sum r^2 / dof the sum is below dof: the root lies in between.
-    let (mut lo, mut hi) = (0.0, r.iter().map(|r| r * r).sum::<f64>() / dof as f64);
+    let (mut lo, mut hi) = (0.0, r.iter().map(|r| r * r).sum::<f64>() / dof);
     for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
         if excess(mid) > 0.0 {
