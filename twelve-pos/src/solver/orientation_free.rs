@@ -726,7 +726,8 @@ fn with_extra_error(
 /// R. C. Paule, J. Mandel, "Consensus values and weighting factors", J. Res. NBS 87
 /// (1982).
 fn extra_variance(r: &[f64], sigmas: &[f64], dof: f64) -> f64 {
-    if !(dof > 0.0) {
+    // NaN counts as none.
+    if dof.is_nan() || dof <= 0.0 {
         return 0.0;
     }
     let excess = |t2: f64| -> f64 {
