@@ -40,7 +40,10 @@ fn the_stated_error_is_honest_over_tremor_sessions() {
         z2.push(cv.z_rms.unwrap().powi(2));
     }
     let pooled = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
-    println!("pooled z {pooled:.3}");
+    println!(
+        "pooled z {pooled:.3} (per seed {:.2?})",
+        z2.iter().map(|v| v.sqrt()).collect::<Vec<_>>()
+    );
     assert!(
         (0.8..=1.25).contains(&pooled),
         "pooled z {pooled:.3}: {:?}",

@@ -235,10 +235,18 @@ pub struct FitQuality {
     /// The error each pose carries beyond its within-pose scatter, mg (standard deviation
     /// of the norm): placement, settling, temperature, model misfit, estimated from the
     /// residuals (`sum r_i^2 / (s_i^2 + e^2) = dof`, Paule-Mandel) and included in the
-    /// weights, the covariance and every stated error; 0 when the residuals are within
-    /// the within-pose scatter.
+    /// covariance and every stated error; 0 when the residuals are within the within-pose
+    /// scatter. With few spare poses the stated figure is wider than the fitted one (see
+    /// [`Self::extra_pose_sd_fitted_mg`]).
     #[serde(default)]
     pub extra_pose_sd_mg: f64,
+    /// The extra per-pose error the fit estimated and weighted the poses with, mg, when the
+    /// stated one ([`Self::extra_pose_sd_mg`]) is wider: the estimate from `dof` spare
+    /// poses is stated as the root of `sum r_i^2 / (s_i^2 + e^2) = max(dof - 2, 1)`, so
+    /// that a new pose's error, which then has a Student-t spread, is within the stated
+    /// one on average (orientation-free solver).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extra_pose_sd_fitted_mg: Option<f64>,
     /// Fitted parameters `[b_x, b_y, b_z, L00, L10, L11, L20, L21, L22]` in the
     /// lower-triangular frame (bias in sensor units, `L` in g per sensor unit).
     pub theta: [f64; 9],
@@ -553,12 +561,19 @@ impl std::fmt::Display for FitQuality {
             self.chi2,
             self.noise_scale
         );
-        if self.extra_pose_sd_mg > 0.0 {
-            w!(
+        match self.extra_pose_sd_fitted_mg {
+            Some(fitted) if self.extra_pose_sd_mg > 0.0 => w!(
+                o,
+                "extra error per pose {:.3} mg beyond its within-pose scatter (settling, temperature, the hand, model misfit), in every stated error; fitted {fitted:.3} mg (in the weights), widened for a fit with {} spare poses",
+                self.extra_pose_sd_mg,
+                self.dof
+            ),
+            _ if self.extra_pose_sd_mg > 0.0 => w!(
                 o,
                 "extra error per pose {:.3} mg beyond its within-pose scatter (settling, temperature, the hand, model misfit), in the weights and every stated error",
                 self.extra_pose_sd_mg
-            );
+            ),
+            _ => {}
         }
         self.write_parameters(&mut o);
         let e = &self.predicted_norm_error;

@@ -171,7 +171,7 @@ fn consumer_sessions_are_solved_with_honest_uncertainty() {
         "predicted / measured rms norm error {ratio}"
     );
     assert_eq!(xy_named, SEEDS as usize, "the x-y term is named weak");
-    // The automatic choice's stated error: measured 1.22x the true one. The x-y term no
+    // The automatic choice's stated error: measured 1.24x the true one. The x-y term no
     // pose sees is stated at the chosen prior's width (0.2-0.5 %), and the truth's is
     // 0.15 % (the symmetric part of its 1.2 % and -0.9 % couplings), so the statement errs
     // on the safe side; it must not claim less than the error.

@@ -187,8 +187,12 @@ fn the_extra_pose_error_counts_the_degrees_of_freedom_a_prior_leaves() {
             })
             .collect();
         let q = solver.solve(&levels).unwrap().quality.unwrap();
-        // The truth: 1 mg per axis, so 1 mg on the norm of any pose.
-        sum += q.extra_pose_sd_mg.powi(2);
+        // The truth: 1 mg per axis, so 1 mg on the norm of any pose. The fitted figure
+        // (the stated one is wider with 3 spare degrees of freedom).
+        sum += q
+            .extra_pose_sd_fitted_mg
+            .unwrap_or(q.extra_pose_sd_mg)
+            .powi(2);
     }
     // Each estimate has about 3 degrees of freedom (relative sd of tau^2 about
     // sqrt(2 / 3) = 0.8), so the mean of 100 is within 3 * 0.8 / 10 = 0.25 of 1.
@@ -198,4 +202,34 @@ fn the_extra_pose_error_counts_the_degrees_of_freedom_a_prior_leaves() {
         (0.75..=1.25).contains(&mean),
         "extra variance / truth {mean:.3} over {sessions} sessions"
     );
+}
+
+/// Short sessions whose poses scatter beyond their noise (14 poses, 0.1 mg standard
+/// error, 1 mg per axis unseen): the training folds of 5-fold cross-validation keep 11-12
+/// poses, 2-6 spare degrees of freedom, and an extra error fitted from so few is often
+/// far below the truth. Stated as the root of `sum r^2 / (s^2 + e^2) = dof - 2`, the
+/// held-out errors' rms ratio to the stated ones must be within 0.7-1.5 pooled over 20
+/// sessions (measured 1.35, single sessions 0.72-2.96; 1.87 with the fitted figure
+/// stated, single sessions 0.92-4.20).
+#[test]
+fn short_sessions_state_the_extra_error_a_new_pose_should_expect() {
+    use accel_model::sim::gaussian3;
+    use twelve_pos::{solver::OrientationFree, validate::cross_validate};
+    let truth = handheld_sensor();
+    let mut zs = Vec::new();
+    for seed in 0..20 {
+        let mut rng = StdRng::seed_from_u64(700 + seed);
+        let levels: Vec<Level> = random_rotations(14, &mut rng)
+            .iter()
+            .map(|r| {
+                let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
+                Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
+            })
+            .collect();
+        let cv = cross_validate(&OrientationFree::default(), &levels, 5).unwrap();
+        zs.push(cv.z_rms.unwrap());
+    }
+    let z = (zs.iter().map(|z| z * z).sum::<f64>() / zs.len() as f64).sqrt();
+    println!("rms z {z:.2} ({zs:.2?})");
+    assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
 }

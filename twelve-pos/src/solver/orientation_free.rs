@@ -754,6 +754,62 @@ fn extra_variance(r: &[f64], sigmas: &[f64], dof: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// The extra per-pose variance (g^2) a fit states for a new pose: the root of
+/// `sum r_i^2 / (s_i^2 + tau^2) = max(dof - 2, 1)` (the fit's own estimate solves it for
+/// `dof`, see [`extra_variance`]). With few spare poses the fit's own estimate is often
+/// far below the truth by chance, and a new pose's error over the stated one then has a
+/// Student-t spread: for residuals that the extra error dominates, `E[tau^2 / tau_hat^2]
+/// = dof / (dof - 2)`, so stating `sum r^2 / (dof - 2)` (the posterior mean of `tau^2`
+/// under a scale-invariant prior) makes the held-out errors' rms ratio to the stated
+/// ones 1.
+///
+/// Measured (`scripts/score_unlike.sh`, five sessions each): 16 poses of a 1e-4 g sensor
+/// with 1 mg tremor and 0.5 mg offsets per pose, held-out z 0.93-1.83 -> 0.67-1.30; 14
+/// poses of a 1 mg sensor quantised at 0.24 mg with 0.3 mg offsets, 0.91-2.85 ->
+/// 0.60-2.50 (a fold whose chi-square came out at its degrees of freedom by chance finds
+/// no extra error, and states none). The estimates, and so the held-out errors, are
+/// unchanged: only the statement widens.
+fn stated_extra_variance(
+    q: &FitQuality,
+    levels: &[Level],
+    model: NormModel,
+    prior: Option<f64>,
+) -> f64 {
+    // Only where the fit found an extra error: where its residuals are within chance of
+    // the within-pose scatter, a bound from them would widen sessions whose scatter
+    // explains them (measured: held-out z 0.53-0.67 on three of the 15 short MPU-9150
+    // sessions, against 0.67-0.83 with the fit's own estimate).
+    if q.extra_pose_sd_mg <= 0.0 {
+        return 0.0;
+    }
+    let theta = Theta::from_column_slice(&q.theta);
+    let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
+    let mut jac = Mat::<f64>::zeros(a.len(), 9);
+    let r = residuals(&theta, &a, Some(&mut jac));
+    let within = pose_sigmas(&theta, levels);
+    let Some(w0) = weights(&within) else {
+        return 0.0;
+    };
+    let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
+    let sig: Vec<f64> = w0.iter().map(|w| 1.0 / w).collect();
+    let w: Vec<f64> = sig.iter().map(|s| 1.0 / (s * s + own).sqrt()).collect();
+    let fit = Fit {
+        theta,
+        r,
+        jac,
+        iterations: 0,
+        converged: true,
+    };
+    let nu = effective_dof(&fit, &w, model, prior.filter(|_| model == NormModel::Full));
+    if nu.is_nan() || nu <= 0.0 {
+        return 0.0;
+    }
+    // At 3 or fewer degrees of freedom `dof / (dof - 2)` grows without bound; one degree
+    // of freedom is the least the statement solves for (at most `dof` times the fit's
+    // own variance).
+    extra_variance(&fit.r, &sig, (nu - 2.0).max(nu.min(1.0)))
+}
+
 /// The poses a fit needs: its parameters, less the three cross-axis terms when a prior
 /// determines them (the prior's pseudo-observations stand in for three poses; the
 /// degrees of freedom are `poses - needed_poses`).
@@ -846,17 +902,20 @@ impl OrientationFree {
         model: NormModel,
         prior: Option<f64>,
     ) -> Result<Calibration, Error> {
-        self.solve_with_extra(levels, model, prior, None)
+        self.solve_with_extra(levels, model, prior, None, None)
     }
 
     /// [`Self::solve_with_prior`] with the extra per-pose variance (g^2) fixed instead of
-    /// estimated (`None`: estimated).
+    /// estimated (`fixed_extra`, `None`: estimated), and optionally a larger one stated
+    /// (`stated_extra`: in the covariance and the error stated for a new pose, not in the
+    /// fit, whose weights and chi-square keep the fitted one).
     fn solve_with_extra(
         &self,
         levels: &[Level],
         model: NormModel,
         prior: Option<f64>,
         fixed_extra: Option<f64>,
+        stated_extra: Option<f64>,
     ) -> Result<Calibration, Error> {
         let prior = prior.filter(|_| model == NormModel::Full);
         let p = levels.len();
@@ -885,13 +944,38 @@ impl OrientationFree {
         let dof = p.saturating_sub(needed_poses(model, prior));
         // Directions for messages (the spread of the poses under the fitted parameters).
         let dirs0 = directions(&theta, &a);
+        // The stated extra variance replaces the fitted one in the weights the covariance
+        // is computed with: w = 1 / sqrt(s^2 + extra) becomes 1 / sqrt(s^2 + stated).
+        let fitted_extra = extra;
+        let (extra, stated_w) = match stated_extra {
+            Some(t) if w.is_some() && t > extra => {
+                let sw: Vec<f64> = wv
+                    .iter()
+                    .map(|w| 1.0 / (1.0 / (w * w) - extra + t).sqrt())
+                    .collect();
+                (t, Some(sw))
+            }
+            _ => (extra, None),
+        };
+        let fitted_extra = stated_w.is_some().then_some(fitted_extra);
         let Covariance {
             cond,
             cov,
-            chi2,
+            mut chi2,
             noise_source,
             s2,
-        } = covariance(&fit, wv, w.is_some(), model, prior, dof, &dirs0)?;
+        } = covariance(
+            &fit,
+            stated_w.as_deref().unwrap_or(wv),
+            w.is_some(),
+            model,
+            prior,
+            dof,
+            &dirs0,
+        )?;
+        if stated_w.is_some() {
+            chi2 = weighted_cost(&fit.r, wv);
+        }
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         reject_undetermined(
             &quality::parameter_table(&theta, &cov, model),
@@ -919,6 +1003,7 @@ impl OrientationFree {
                 cond,
                 prior,
                 extra,
+                fitted_extra,
                 residuals: fit.r,
                 iterations: fit.iterations,
             },
@@ -979,6 +1064,7 @@ impl OrientationFree {
             model_choice: None,
             cross_axis_prior_sd: solved.prior,
             extra_pose_sd_mg: solved.extra.sqrt() * 1e3,
+            extra_pose_sd_fitted_mg: solved.fitted_extra.map(|v| v.sqrt() * 1e3),
             theta: theta.into(),
             covariance: quality::cov_rows(&cov),
             rotation: crate::calibration::rows(&rotation),
@@ -1124,11 +1210,32 @@ impl OrientationFree {
                 continue;
             }
             scores[k].log_evidence = self
-                .solve_with_extra(levels, c.model, c.prior, Some(shared))
+                .solve_with_extra(levels, c.model, c.prior, Some(shared), None)
                 .ok()
                 .and_then(|cal| cal.quality)
                 .and_then(|q| candidate_evidence(*c, &q, levels));
         }
+    }
+
+    /// The calibration as stated: refitted with the extra per-pose variance a new pose
+    /// should expect ([`stated_extra_variance`]) when it exceeds the fit's own estimate.
+    fn stated(
+        &self,
+        levels: &[Level],
+        cal: Calibration,
+        model: NormModel,
+        prior: Option<f64>,
+    ) -> Calibration {
+        let Some(q) = cal.quality.as_ref() else {
+            return cal;
+        };
+        let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
+        let stated = stated_extra_variance(q, levels, model, prior);
+        if stated <= own * (1.0 + 1e-3) {
+            return cal;
+        }
+        self.solve_with_extra(levels, model, prior, None, Some(stated))
+            .unwrap_or(cal)
     }
 
     fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
@@ -1181,7 +1288,7 @@ impl OrientationFree {
         };
         let full_weak = full_model_weak(&fits[0], &fits[scale_at], levels);
         let chosen = CANDIDATES[best];
-        let mut cal = fits.swap_remove(best)?;
+        let mut cal = self.stated(levels, fits.swap_remove(best)?, chosen.model, chosen.prior);
         let q = cal.quality.as_mut().expect("set by solve_model");
         if chosen != CANDIDATES[0] {
             for wk in full_weak {
@@ -1388,8 +1495,10 @@ struct Solved {
     s2: f64,
     cond: f64,
     prior: Option<f64>,
-    /// The extra per-pose variance, g^2.
+    /// The extra per-pose variance stated, g^2.
     extra: f64,
+    /// The fitted one (in the weights), g^2, when the stated one is wider.
+    fitted_extra: Option<f64>,
     /// Unweighted norm residuals, g.
     residuals: Vec<f64>,
     iterations: usize,
@@ -1502,7 +1611,9 @@ impl Solver for OrientationFree {
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
         match self.selection {
             ModelSelection::Auto => self.solve_auto(levels),
-            ModelSelection::Fixed(model) => self.solve_with_prior(levels, model, self.prior),
+            ModelSelection::Fixed(model) => self
+                .solve_with_prior(levels, model, self.prior)
+                .map(|cal| self.stated(levels, cal, model, self.prior)),
         }
     }
 }
