@@ -164,9 +164,11 @@ fn identical_samples_do_not_become_a_zero_standard_error() {
         .count();
     assert!(constant >= 4, "{constant} positions constant in x");
     let lv = levels(&Mean, &rec.samples, Some(&table)).unwrap();
+    // The floor under the session's noise (0.08 q: a mean's rounding error 0.21 q rms,
+    // against q / sqrt(12) = 0.29 q without any noise): far from zero.
     for l in &lv {
         for k in 0..3 {
-            assert!(l.std_error[k] >= q / 12f64.sqrt() - 1e-12, "{l:?}");
+            assert!(l.std_error[k] >= 0.5 * q / 12f64.sqrt(), "{l:?}");
         }
     }
     let cal = LeastSquares::default().solve(&lv).unwrap();
@@ -185,6 +187,46 @@ fn identical_samples_do_not_become_a_zero_standard_error() {
             bias_std[k]
         );
     }
+}
+
+/// A sensor whose noise (1/4 of a step) half dithers its quantiser, as a 3.9 mg-per-count
+/// accelerometer with 1 mg of noise: most positions flicker between two values, and a
+/// mean's rounding error is 0.06 of a step rms, not the 0.29 of an undithered reading.
+/// The floored standard errors must match the errors the means make: measured 1.03
+/// (before: 0.30, the flickering positions floored at q / sqrt(12) and the three-valued
+/// ones not at all; simulated 20-pose logs of such a sensor gave held-out z 0.35-0.47).
+#[test]
+fn flickering_positions_are_floored_at_the_rounding_error_under_their_noise() {
+    use rand_distr::{Distribution, StandardNormal};
+    let (q, sigma) = (1.0, 0.26);
+    let mut rng = StdRng::seed_from_u64(9);
+    let mut uniform = || -> f64 { rand::RngExt::random::<f64>(&mut rng) };
+    let truths: Vec<f64> = (0..200).map(|_| 5.0 + uniform()).collect();
+    let mut rng = StdRng::seed_from_u64(10);
+    let series: Vec<Vec<Vector3<f64>>> = truths
+        .iter()
+        .map(|&x| {
+            (0..250)
+                .map(|_| {
+                    let n: f64 = StandardNormal.sample(&mut rng);
+                    Vector3::new(((x + sigma * n) / q).round() * q, 0.0, 1.0)
+                })
+                .collect()
+        })
+        .collect();
+    let lv = levels(&Mean, &series, None).unwrap();
+    let (mut err2, mut stated2, mut floored) = (0.0, 0.0, 0);
+    for (l, &x) in lv.iter().zip(&truths) {
+        err2 += (l.mean.x - x).powi(2);
+        stated2 += l.std_error.x.powi(2);
+        if l.std_error.x > 0.02 {
+            floored += 1;
+        }
+    }
+    let ratio = (err2 / stated2).sqrt();
+    println!("{floored} floored; rms error over rms stated {ratio:.2}");
+    assert!(floored > 50, "only {floored} positions floored");
+    assert!((0.7..=1.4).contains(&ratio), "error / stated {ratio:.2}");
 }
 
 #[test]
