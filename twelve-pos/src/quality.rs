@@ -206,8 +206,15 @@ pub struct FitQuality {
     pub model: NormModel,
     /// Number of poses.
     pub poses: usize,
-    /// Degrees of freedom of the residuals (poses - fitted parameters).
+    /// Degrees of freedom of the residuals (poses - fitted parameters; with a cross-axis
+    /// prior, poses - 6, the prior standing in for three poses).
     pub dof: usize,
+    /// With a cross-axis prior, the degrees of freedom the residuals actually have: the
+    /// poses less the trace of the hat matrix (a wide prior leaves the cross-axis terms to
+    /// the poses, so about `poses - 9`; a narrow one about `poses - 6`). The chi-square
+    /// is about this, not [`Self::dof`], when the poses scatter as stated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dof_effective: Option<f64>,
     /// Weighted residual sum of squares, with the fit's weights (the extra per-pose
     /// error included: about `dof` whenever there is one).
     pub chi2: f64,
@@ -552,21 +559,24 @@ impl std::fmt::Display for FitQuality {
             NoiseSource::WithinPose => "within-pose scatter (residuals consistent with it)",
             NoiseSource::Residuals => "residuals (larger than the within-pose scatter allows)",
         };
+        let dof = match self.dof_effective {
+            Some(e) => format!("{} dof, {e:.1} effective with the prior", self.dof),
+            None => format!("{} dof", self.dof),
+        };
         w!(
             o,
-            "model {} ({} poses, {} dof, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
+            "model {} ({} poses, {dof}, chi-square {:.2}); noise scale from the {source}, factor {:.2}",
             self.model_label(),
             self.poses,
-            self.dof,
             self.chi2,
             self.noise_scale
         );
         match self.extra_pose_sd_fitted_mg {
             Some(fitted) if self.extra_pose_sd_mg > 0.0 => w!(
                 o,
-                "extra error per pose {:.3} mg beyond its within-pose scatter (settling, temperature, the hand, model misfit), in every stated error; fitted {fitted:.3} mg (in the weights), widened for a fit with {} spare poses",
+                "extra error per pose {:.3} mg beyond its within-pose scatter (settling, temperature, the hand, model misfit), in every stated error; fitted {fitted:.3} mg (in the weights), widened for a fit with {:.1} degrees of freedom",
                 self.extra_pose_sd_mg,
-                self.dof
+                self.dof_effective.unwrap_or(self.dof as f64)
             ),
             _ if self.extra_pose_sd_mg > 0.0 => w!(
                 o,

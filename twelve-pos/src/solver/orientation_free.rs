@@ -976,6 +976,7 @@ impl OrientationFree {
         if stated_w.is_some() {
             chi2 = weighted_cost(&fit.r, wv);
         }
+        let dof_effective = prior.map(|_| effective_dof(&fit, wv, model, prior));
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         reject_undetermined(
             &quality::parameter_table(&theta, &cov, model),
@@ -997,6 +998,7 @@ impl OrientationFree {
                 cov,
                 model,
                 dof,
+                dof_effective,
                 chi2,
                 noise_source,
                 s2,
@@ -1054,6 +1056,7 @@ impl OrientationFree {
             model,
             poses: levels.len(),
             dof: solved.dof,
+            dof_effective: solved.dof_effective,
             chi2: solved.chi2,
             noise_source: solved.noise_source,
             noise_scale: solved.s2.sqrt(),
@@ -1489,6 +1492,8 @@ struct Solved {
     cov: Cov,
     model: NormModel,
     dof: usize,
+    /// With a prior, the residuals' degrees of freedom (see [`effective_dof`]).
+    dof_effective: Option<f64>,
     chi2: f64,
     noise_source: quality::NoiseSource,
     /// The noise variance scale.
