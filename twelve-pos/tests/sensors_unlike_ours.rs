@@ -49,6 +49,26 @@ fn a_low_noise_sensor_in_a_trembling_hand_gives_every_pose_whole() {
     }
 }
 
+/// `poses` random poses of the hand-held sensor whose levels are off by 1 mg per axis
+/// (settling, temperature, the hand) while their within-pose scatter says 0.1 mg.
+fn scattering_poses(poses: usize, seed: u64) -> Vec<Level> {
+    use accel_model::sim::gaussian3;
+    let truth = handheld_sensor();
+    let mut rng = StdRng::seed_from_u64(seed);
+    random_rotations(poses, &mut rng)
+        .iter()
+        .map(|r| {
+            let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
+            Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
+        })
+        .collect()
+}
+
+/// The root mean square.
+fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
+}
+
 /// Each pose's level off by 1 mg per axis that its within-pose scatter (0.1 mg standard
 /// error) does not show (settling, temperature, the hand): the stated error must hold on
 /// held-out poses anyway (issue 17: the AHRS sessions' prediction was 2-4x too
@@ -57,25 +77,16 @@ fn a_low_noise_sensor_in_a_trembling_hand_gives_every_pose_whole() {
 /// extra error).
 #[test]
 fn the_stated_error_holds_when_poses_scatter_beyond_their_noise() {
-    use accel_model::sim::gaussian3;
     use twelve_pos::{solver::OrientationFree, validate::cross_validate};
-    let truth = handheld_sensor();
     let (mut zs, mut extra) = (Vec::new(), Vec::new());
     for seed in 0..10 {
-        let mut rng = StdRng::seed_from_u64(100 + seed);
-        let levels: Vec<Level> = random_rotations(22, &mut rng)
-            .iter()
-            .map(|r| {
-                let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
-                Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
-            })
-            .collect();
+        let levels = scattering_poses(22, 100 + seed);
         let cv = cross_validate(&OrientationFree::default(), &levels, 5).unwrap();
         zs.push(cv.z_rms.unwrap());
         let cal = twelve_pos::solver::Solver::solve(&OrientationFree::default(), &levels).unwrap();
         extra.push(cal.quality.unwrap().extra_pose_sd_mg);
     }
-    let z = (zs.iter().map(|z| z * z).sum::<f64>() / zs.len() as f64).sqrt();
+    let z = rms(&zs);
     println!("rms z {z:.2}, extra per-pose error {extra:.2?} mg");
     assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
     // The extra error found is the norm's share of 1 mg per axis: 1 mg. Each estimate has
@@ -165,12 +176,10 @@ fn poses_in_two_planes_keep_the_undetermined_cross_axis_term_in_the_stated_error
 /// sessions too small.
 #[test]
 fn the_extra_pose_error_counts_the_degrees_of_freedom_a_prior_leaves() {
-    use accel_model::sim::gaussian3;
     use twelve_pos::{
         quality::NormModel,
         solver::{ModelSelection, OrientationFree, Solver},
     };
-    let truth = handheld_sensor();
     let solver = OrientationFree::default()
         .with_model(ModelSelection::Fixed(NormModel::Full))
         .with_cross_axis_prior(0.05)
@@ -178,15 +187,11 @@ fn the_extra_pose_error_counts_the_degrees_of_freedom_a_prior_leaves() {
     let sessions = 100;
     let mut sum = 0.0;
     for seed in 0..sessions {
-        let mut rng = StdRng::seed_from_u64(500 + seed);
-        let levels: Vec<Level> = random_rotations(12, &mut rng)
-            .iter()
-            .map(|r| {
-                let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
-                Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
-            })
-            .collect();
-        let q = solver.solve(&levels).unwrap().quality.unwrap();
+        let q = solver
+            .solve(&scattering_poses(12, 500 + seed))
+            .unwrap()
+            .quality
+            .unwrap();
         // The truth: 1 mg per axis, so 1 mg on the norm of any pose. The fitted figure
         // (the stated one is wider with 3 spare degrees of freedom).
         sum += q
@@ -213,23 +218,15 @@ fn the_extra_pose_error_counts_the_degrees_of_freedom_a_prior_leaves() {
 /// stated, single sessions 0.92-4.20).
 #[test]
 fn short_sessions_state_the_extra_error_a_new_pose_should_expect() {
-    use accel_model::sim::gaussian3;
     use twelve_pos::{solver::OrientationFree, validate::cross_validate};
-    let truth = handheld_sensor();
-    let mut zs = Vec::new();
-    for seed in 0..20 {
-        let mut rng = StdRng::seed_from_u64(700 + seed);
-        let levels: Vec<Level> = random_rotations(14, &mut rng)
-            .iter()
-            .map(|r| {
-                let a = truth.measure(&(r.inverse() * Vector3::z())) + gaussian3(&mut rng) * 1e-3;
-                Level::from_mean(None, a, Vector3::repeat(1e-4), 400)
-            })
-            .collect();
-        let cv = cross_validate(&OrientationFree::default(), &levels, 5).unwrap();
-        zs.push(cv.z_rms.unwrap());
-    }
-    let z = (zs.iter().map(|z| z * z).sum::<f64>() / zs.len() as f64).sqrt();
+    let zs: Vec<f64> = (0..20)
+        .map(|seed| {
+            let levels = scattering_poses(14, 700 + seed);
+            let cv = cross_validate(&OrientationFree::default(), &levels, 5).unwrap();
+            cv.z_rms.unwrap()
+        })
+        .collect();
+    let z = rms(&zs);
     println!("rms z {z:.2} ({zs:.2?})");
     assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
 }
