@@ -106,8 +106,8 @@ fn the_stated_error_holds_when_poses_scatter_beyond_their_noise() {
 /// too (5.0 mg true norm error over the sphere against 2.7 mg stated, before the fix),
 /// and it won only because every prior's leave-one-out refit wandered along the
 /// undetermined term and did not converge. A prior carries the undetermined term in the
-/// stated error: the true error must be within 0.5-1.5 of the stated one (measured 0.86-
-/// 0.92 with the 1 % prior the evidence picks).
+/// stated error: the true error must be within 0.5-1.5 of the stated one (measured 0.89-
+/// 0.97 with the 1 % prior the evidence picks).
 #[test]
 fn poses_in_two_planes_keep_the_undetermined_cross_axis_term_in_the_stated_error() {
     use accel_model::sim::gaussian3;
