@@ -204,6 +204,9 @@ fn floor_quantised<S: AsRef<[Vector3<f64>]>>(samples: &[S], levels: &mut [Level]
         }
         let step = session_step(samples, axis);
         let sigma = dither_sd(samples, axis, step);
+        // Up to 2000 terms each: computed once for the session's step, which most
+        // positions share.
+        let at_step = rounding_error_rms(step, sigma);
         for (few, level) in few.iter().zip(levels.iter_mut()) {
             // Every position of the axis: one that reads three values under this noise
             // has the same rounding error in its mean (its scatter does not show it).
@@ -214,7 +217,11 @@ fn floor_quantised<S: AsRef<[Vector3<f64>]>>(samples: &[S], levels: &mut [Level]
             // The error does not average down: the standard error is the floor itself, and
             // the spread the per-sample figure that gives it (as in `Level::from_mean`),
             // so that count-weighted solvers see the same uncertainty.
-            let floor = rounding_error_rms(q, sigma);
+            let floor = if q == step {
+                at_step
+            } else {
+                rounding_error_rms(q, sigma)
+            };
             if level.std_error[axis] < floor {
                 level.std_error[axis] = floor;
                 level.spread[axis] = floor * (level.count as f64).sqrt();
