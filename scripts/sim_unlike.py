@@ -1,5 +1,6 @@
 # Simulated hand-held session of a sensor unlike the MPU-9150 (README, section 4b):
-# random poses, white noise, optional AR(1) tremor, quantisation, and a per-axis offset
+# random poses, white noise, optional AR(1) tremor, slow orientation wander of a hand,
+# quantisation, and a per-axis offset
 # per pose that the within-pose scatter does not show. Writes OUT (t,ax,ay,az) and
 # OUT.truth.json (bias and matrix in the output unit). Needs numpy.
 import numpy as np, sys, json, argparse
@@ -16,6 +17,7 @@ p.add_argument('--cross', type=float, default=0.01)   # cross-axis scale
 p.add_argument('--unit', default='g')                 # g, ms2, counts
 p.add_argument('--lsb', type=float, default=16384)
 p.add_argument('--start_moving', type=int, default=0)
+p.add_argument('--wander', type=float, default=0.0)  # deg rms, hand-held orientation wander (1 s time constant)
 p.add_argument('--two_planes', type=int, default=0)   # 22 poses in the y-z and x-z planes, 0.9 % x-y coupling
 a = p.parse_args()
 rng = np.random.default_rng(a.seed)
@@ -44,7 +46,16 @@ for i,d in enumerate(D):
             emit(w + rng.normal(size=3)*0.3*np.sin(np.pi*s))
     off = rng.normal(size=3)*a.offset
     hold = a.hold if not (i == 0 and a.start_moving) else 0.3
-    for k in range(int(hold*a.rate)): emit(d)
+    wv = np.zeros(3); rw = np.exp(-dt/1.0)
+    for k in range(int(hold*a.rate)):
+        if a.wander > 0:
+            wv = rw*wv + np.sqrt(1-rw*rw)*rng.normal(size=3)*np.deg2rad(a.wander)
+            th = np.linalg.norm(wv)
+            if th > 0:
+                ax_ = wv/th; dd = d*np.cos(th) + np.cross(ax_, d)*np.sin(th) + ax_*np.dot(ax_, d)*(1-np.cos(th))
+            else: dd = d
+            emit(dd)
+        else: emit(d)
     prev = d
 scale = {'g':1.0, 'ms2':9.80665, 'counts':a.lsb}[a.unit]
 with open(a.out,'w') as fh:
