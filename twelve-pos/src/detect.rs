@@ -588,7 +588,57 @@ fn drifts(samples: &[Vector3<f64>]) -> bool {
     // keeps a short pose (25 samples at 25 Hz) from failing by chance (chi2_3 > 30:
     // p < 1e-5). Written so that a NaN drifts.
     let limit = scatter * (1.0 + 36.0 / n as f64);
-    worst.is_nan() || limit.is_nan() || worst > limit
+    if worst.is_nan() || limit.is_nan() {
+        return true;
+    }
+    worst > limit && !wanders(samples, &m, n)
+}
+
+/// The largest angle between the mean directions of an interval's thirds that is a hand's
+/// wander rather than a slow turn, degrees. A hand holding a sensor still turns it by
+/// tenths of a degree over a second; that leaves the norm of the specific force alone
+/// (it shortens the mean vector by half the mean square angle: 0.014 mg at 0.3 deg rms),
+/// so the pose is good for an orientation-free fit. Thirds within 1.5 deg of each other
+/// span at most about 2.3 deg, a linear ramp of which shortens the mean vector by
+/// `(2.3 deg / sqrt(12))^2 / 2`, 0.06 mg; a turn between poses spans tens of degrees.
+/// Measured on simulated 16-pose sessions of a 1e-4 g sensor with 1 mg of tremor held
+/// with 0.3 deg rms of wander (1 s time constant): 1-5 of the 16 poses kept before, 16 of
+/// 16 in each of four sessions now; at 1 deg, one pose of 64 was lost (the thirds of an
+/// OU wander differ by 0.5 deg rms). Also tried: a bound on the shortening from the
+/// spread across the direction, against half the level's own error; it lost 3 poses of
+/// 16 (the shortening, 0.025 mg, is about half the error of such a pose).
+pub const MAX_WANDER_DEG: f64 = 1.5;
+
+/// Whether an interval whose thirds' means differ by more than its scatter (`m`, see
+/// [`drifts`]) only wanders: the thirds within [`MAX_WANDER_DEG`] of each other in
+/// direction, and along the mean direction (the norm, which the wander leaves alone)
+/// within the white-noise allowance of the scatter along it (plus what of the turn
+/// leaks into the direction through the bias).
+fn wanders(samples: &[Vector3<f64>], m: &[Vector3<f64>; 3], n: usize) -> bool {
+    const LEAK_SIN: f64 = 0.087;
+    let (mean, _) = mean_and_scatter(samples);
+    let size = mean.norm();
+    if !(size.is_finite() && size > 0.0) {
+        return false;
+    }
+    let u = mean / size;
+    let along = samples
+        .iter()
+        .map(|a| (a - mean).dot(&u).powi(2))
+        .sum::<f64>()
+        / (n - 1) as f64;
+    let limit = along * (1.0 + 36.0 / n as f64);
+    let tan_max = MAX_WANDER_DEG.to_radians().tan();
+    [(0, 1), (0, 2), (1, 2)].iter().all(|&(i, j)| {
+        let d = m[i] - m[j];
+        let d_along = d.dot(&u);
+        let d_across = (d - u * d_along).norm();
+        // `u` includes the bias, which tilts it from the specific force by up to a few
+        // degrees (5 deg: a bias of 0.09 g), so a turn across the force leaks into it by
+        // up to sin(5 deg) of the turn.
+        let leak = LEAK_SIN * d_across;
+        d_along.abs() <= limit.sqrt() + leak && d_across <= tan_max * size
+    })
 }
 
 /// Whether run `b` (after run `a`) is the same pose as `a`: less than [`MERGE_GAP_S`]

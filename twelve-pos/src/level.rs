@@ -21,6 +21,15 @@ pub struct Level {
     pub spread: Vector3<f64>,
     /// Number of raw samples behind the level.
     pub count: usize,
+    /// Standard error of the level along its own direction (`mean / |mean|`), sensor
+    /// units, widened for the serial correlation of the samples projected on it: what the
+    /// level's size is uncertain by. Where the samples scatter across that direction more
+    /// than along it (a hand whose grip turns the sensor by tenths of a degree leaves the
+    /// norm alone), it is smaller than the per-axis errors propagated onto the norm, which
+    /// treat the axes as independent. `None` when the prefilter does not give it (the
+    /// per-axis errors then stand in); [`Mean`](crate::prefilter::Mean) does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub along_std_error: Option<f64>,
 }
 
 impl Level {
@@ -45,12 +54,19 @@ impl Level {
             + d.component_mul(&d) * (na * nb / n))
             / (n - 1.0).max(1.0))
         .map(f64::sqrt);
+        // Both pieces lie along one direction (they are one pose), so their errors along it
+        // pool as the per-axis ones do.
+        let along_std_error = match (self.along_std_error, other.along_std_error) {
+            (Some(a), Some(b)) => Some(((a * na).powi(2) + (b * nb).powi(2)).sqrt() / n),
+            _ => None,
+        };
         Level {
             reference: self.reference,
             mean,
             std_error,
             spread,
             count: self.count + other.count,
+            along_std_error,
         }
     }
 
@@ -68,6 +84,7 @@ impl Level {
             std_error,
             spread: std_error * (count as f64).sqrt(),
             count,
+            along_std_error: None,
         }
     }
 }

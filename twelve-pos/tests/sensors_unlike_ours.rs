@@ -230,3 +230,55 @@ fn short_sessions_state_the_extra_error_a_new_pose_should_expect() {
     println!("rms z {z:.2} ({zs:.2?})");
     assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
 }
+
+/// Poses held in the hand, whose orientation wanders by 0.3 deg rms (1 s time constant)
+/// on a 1e-4 g sensor with 1 mg of tremor: the norm does not see the wander, so every
+/// pose must be found whole (before: 1-5 of 16, the drift check reading the wander as a
+/// slow turn, and the calibration refused), and the stated error must not carry the
+/// wander either (held-out z 0.11-0.20 with the per-axis errors propagated onto the
+/// norm; measured 0.57-1.12, pooled 0.85, along the levels' own directions).
+#[test]
+fn poses_held_in_a_wandering_hand_are_found_and_weighed_by_their_norm() {
+    use accel_model::sim::gaussian3;
+    use nalgebra::Rotation3;
+    use twelve_pos::{solver::OrientationFree, validate::cross_validate};
+    let truth: ErrorModel = handheld_sensor();
+    let mut zs = Vec::new();
+    for seed in 0..4 {
+        let mut rng = StdRng::seed_from_u64(900 + seed);
+        let sim = SensorSim::new(truth.clone())
+            .with_noise(Vector3::repeat(1e-4))
+            .with_rate(100.0);
+        let plan = HandSession::new(random_rotations(16, &mut rng), 5.0, 5.0)
+            .with_moves(1.5, 0.2, true)
+            .with_tremor(1e-3);
+        let rec = sim.hand_session(&plan, &mut rng).unwrap();
+        // The wander: each still period's readings turned by a slowly varying small
+        // rotation of the specific force (an Ornstein-Uhlenbeck rotation vector).
+        let (sigma, rho) = (0.3f64.to_radians(), (-0.01f64).exp());
+        let mut samples = rec.samples.clone();
+        let (k, b) = (truth.matrix(), truth.bias());
+        for &(t0, t1) in &rec.still {
+            let mut w = Vector3::zeros();
+            for (t, a) in rec.t.iter().zip(samples.iter_mut()) {
+                if *t < t0 || *t > t1 {
+                    continue;
+                }
+                w = w * rho + gaussian3(&mut rng) * (sigma * (1.0 - rho * rho).sqrt());
+                let f = truth.correct(a);
+                *a = b + k * (Rotation3::new(w) * f);
+            }
+        }
+        let log = Log {
+            t: rec.t.clone(),
+            samples,
+        };
+        let levels =
+            support::detected_in_still(&log, &rec.still, &format!("wandering hand, seed {seed}"));
+        let cv = cross_validate(&OrientationFree::default(), &levels, 5).unwrap();
+        zs.push(cv.z_rms.unwrap());
+    }
+    let z = rms(&zs);
+    println!("rms z {z:.2} ({zs:.2?})");
+    assert!((0.4..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
+}

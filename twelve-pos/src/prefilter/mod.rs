@@ -7,7 +7,7 @@ mod rpf;
 
 pub use self::rpf::{AxisFit, DEFAULT_NU, KernelKind, Likelihood, ResamplerKind, RpfPrefilter};
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::{Error, Level};
 
@@ -149,6 +149,10 @@ pub struct LevelAccumulator {
     sum: Vector3<f64>,
     sum_sq: Vector3<f64>,
     sum_lag: Vector3<f64>,
+    /// `sum (a - c)(a - c)^T` and `sum (a_t - c)(a_(t-1) - c)^T`: the scatter and lag-1
+    /// covariance in every direction, for the error along the level's own.
+    sum_outer: Matrix3<f64>,
+    sum_lag_outer: Matrix3<f64>,
     count: usize,
 }
 
@@ -159,11 +163,44 @@ impl LevelAccumulator {
         let d = a - c;
         if self.count > 0 {
             self.sum_lag += d.component_mul(&self.prev);
+            self.sum_lag_outer += d * self.prev.transpose();
         }
         self.prev = d;
         self.sum += d;
         self.sum_sq += d.component_mul(&d);
+        self.sum_outer += d * d.transpose();
         self.count += 1;
+    }
+
+    /// The standard error along the mean's direction `u`: the samples projected on `u`
+    /// have variance `u^T C0 u` and lag-1 autocovariance `u^T C1 u` (from the outer-product
+    /// sums), widened by [`serial_factor`]'s rule. `None` below 3 samples or at a zero mean.
+    fn along_std_error(&self, mean: &Vector3<f64>) -> Option<f64> {
+        if self.count < 3 {
+            return None;
+        }
+        let size = mean.norm();
+        if !(size.is_finite() && size > 0.0) {
+            return None;
+        }
+        let u = mean / size;
+        let n = self.count as f64;
+        let m = self.sum / n;
+        let mm = m * m.transpose();
+        let quad = |c: &Matrix3<f64>| (u.transpose() * c * u)[(0, 0)];
+        // As `lag1` and `mean_and_std` do per axis.
+        let var = (quad(&self.sum_outer) - n * quad(&mm)).max(0.0) / (n - 1.0);
+        let c0 = (quad(&self.sum_outer) / n - quad(&mm)).max(0.0);
+        let c1 = quad(&self.sum_lag_outer) / (n - 1.0) - quad(&mm);
+        let r = if c0 > 0.0 {
+            (c1 / c0).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        let cut = SERIAL_CUT_SIGMA / n.sqrt();
+        let r = if r > cut { r.min(MAX_LAG1) } else { 0.0 };
+        let se = (var / n).sqrt() * ((1.0 + r) / (1.0 - r)).sqrt();
+        se.is_finite().then_some(se)
     }
 
     /// Number of samples.
@@ -223,6 +260,7 @@ impl LevelAccumulator {
                 .component_mul(&self.serial_factor()),
             spread,
             count: self.count,
+            along_std_error: self.along_std_error(&mean),
         }
     }
 }
@@ -259,6 +297,7 @@ impl Prefilter for Median {
                 .component_mul(&serial_factor(samples)),
             spread,
             count: n,
+            along_std_error: None,
         })
     }
 }

@@ -488,6 +488,7 @@ impl Prefilter for RpfPrefilter {
             std_error: Vector3::from_fn(|i, _| fits[i].std_error * serial[i]),
             spread: Vector3::from_fn(|i, _| fits[i].spread),
             count: samples.len(),
+            along_std_error: None,
         })
     }
 }

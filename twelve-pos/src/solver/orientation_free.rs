@@ -534,16 +534,24 @@ fn not_converged(fit: &Fit, w: Option<&[f64]>) -> String {
     )
 }
 
-/// Standard deviation (g) of each pose's norm from its level's standard errors.
+/// Standard deviation (g) of each pose's norm from its level's standard errors: the
+/// error along the level's own direction where the prefilter gives it (the norm's
+/// gradient points along it, up to the bias and the cross-axis terms), else the per-axis
+/// errors propagated as independent. The two agree where the scatter is the same in
+/// every direction; a hand's wander scatters the samples across the direction, which
+/// the norm does not see and the per-axis errors do (measured: 16 simulated poses held
+/// with 0.3 deg rms of wander, held-out z 0.11-0.20 with the per-axis errors).
 fn pose_sigmas(theta: &Theta, levels: &[Level]) -> Vec<f64> {
     levels
         .iter()
         .map(|lv| {
             let (_, g) = quality::norm_gradient(theta, &lv.mean);
-            (0..3)
+            let per_axis = (0..3)
                 .map(|k| (g[k] * lv.std_error[k]).powi(2))
                 .sum::<f64>()
-                .sqrt()
+                .sqrt();
+            lv.along_std_error
+                .map_or(per_axis, |along| (g.norm() * along).min(per_axis))
         })
         .collect()
 }
