@@ -774,7 +774,7 @@ fn extra_variance(r: &[f64], sigmas: &[f64], dof: f64) -> f64 {
 /// Measured (`scripts/score_unlike.sh`, five sessions each): 16 poses of a 1e-4 g sensor
 /// with 1 mg tremor and 0.5 mg offsets per pose, held-out z 0.93-1.83 -> 0.67-1.30; 14
 /// poses of a 1 mg sensor quantised at 0.24 mg with 0.3 mg offsets, 0.91-2.85 ->
-/// 0.60-2.50 (a fold whose chi-square came out at its degrees of freedom by chance finds
+/// 0.60-2.52 (a fold whose chi-square came out at its degrees of freedom by chance finds
 /// no extra error, and states none). The estimates, and so the held-out errors, are
 /// unchanged: only the statement widens.
 fn stated_extra_variance(
