@@ -32,8 +32,13 @@
 //! [`MERGE_GAP_S`] apart whose levels agree within the pieces' own scatter (and whose gap
 //! sits at that level too) are one pose cut by a twitch or a tremor burst, and are merged
 //! before the minimum duration applies. An interval is then dropped when it drifts (the
-//! means of its thirds differ by more than its scatter: a slow turn) or scatters by more
-//! than [`MAX_STILL_SD_G`] (0.05 g per axis: a log shaken throughout). A log where no
+//! means of its thirds differ by more than its scatter: a slow turn), unless the thirds'
+//! directions are within [`MAX_WANDER_DEG`] of each other and agree along the direction
+//! (a hand's wander, which leaves the norm alone), or scatters by more than
+//! [`MAX_STILL_SD_G`] (0.05 g per axis: a log shaken throughout). With more wander than
+//! about 0.5 deg rms a pose can come out in two pieces (their levels differ across the
+//! direction by more than their scatter, so they are not merged): measured at 0.6 deg,
+//! 17-18 intervals for 16 poses, held-out error 0.94-1.00x the better plain fit. A log where no
 //! interval survives is refused ("no still period"). Measured on simulated 16-pose
 //! sessions of a 1e-4 g sensor with 0-3 mg of tremor whose amplitude wanders over a
 //! second (`tests/sensors_unlike_ours.rs`, 80 sessions): every pose found whole, none
