@@ -38,7 +38,7 @@
 //! [`MAX_STILL_SD_G`] (0.05 g per axis: a log shaken throughout). With more wander than
 //! about 0.5 deg rms a pose's pieces differ across the direction by more than their
 //! scatter; they are merged when their directions are within [`MAX_WANDER_DEG`] and
-//! their sizes agree ([`one_direction`]). A log where no
+//! their sizes agree. A log where no
 //! interval survives is refused ("no still period"). Measured on simulated 16-pose
 //! sessions of a 1e-4 g sensor with 0-3 mg of tremor whose amplitude wanders over a
 //! second (`tests/sensors_unlike_ours.rs`, 80 sessions): every pose found whole, none
