@@ -582,7 +582,7 @@ fn drifts(samples: &[Vector3<f64>]) -> bool {
     if n < 6 {
         return false;
     }
-    let (_, scatter) = mean_and_scatter(samples);
+    let (mean, scatter) = mean_and_scatter(samples);
     let third = |k: usize| mean_and_scatter(&samples[k * n / 3..(k + 1) * n / 3]).0;
     let m = [third(0), third(1), third(2)];
     let worst = [(0, 1), (0, 2), (1, 2)]
@@ -596,7 +596,7 @@ fn drifts(samples: &[Vector3<f64>]) -> bool {
     if worst.is_nan() || limit.is_nan() {
         return true;
     }
-    worst > limit && !wanders(samples, &m, n)
+    worst > limit && !wanders(samples, &mean, &m)
 }
 
 /// The largest angle between the mean directions of an interval's thirds that is a hand's
@@ -619,9 +619,9 @@ pub const MAX_WANDER_DEG: f64 = 1.5;
 /// direction, and along the mean direction (the norm, which the wander leaves alone)
 /// within the white-noise allowance of the scatter along it (plus what of the turn
 /// leaks into the direction through the bias).
-fn wanders(samples: &[Vector3<f64>], m: &[Vector3<f64>; 3], n: usize) -> bool {
+fn wanders(samples: &[Vector3<f64>], mean: &Vector3<f64>, m: &[Vector3<f64>; 3]) -> bool {
     const LEAK_SIN: f64 = 0.087;
-    let (mean, _) = mean_and_scatter(samples);
+    let n = samples.len();
     let size = mean.norm();
     if !(size.is_finite() && size > 0.0) {
         return false;

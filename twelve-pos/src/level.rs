@@ -285,14 +285,8 @@ fn rounding_error_rms(q: f64, sigma: f64) -> f64 {
 /// Measured on 12 simulated positions: sigma within 0.03-0.04 q at 0.1-0.26 q.
 fn dither_sd<S: AsRef<[Vector3<f64>]>>(samples: &[S], axis: usize, q: f64) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
-    for series in samples {
-        let s = series.as_ref();
-        if s.len() < 2 {
-            continue;
-        }
-        let mean = s.iter().map(|a| a[axis]).sum::<f64>() / s.len() as f64;
-        let var = s.iter().map(|a| (a[axis] - mean).powi(2)).sum::<f64>() / (s.len() - 1) as f64;
-        sum += var;
+    for series in samples.iter().map(AsRef::as_ref).filter(|s| s.len() >= 2) {
+        sum += crate::prefilter::mean_and_std(series).1[axis].powi(2);
         n += 1;
     }
     if n == 0 || !(q.is_finite() && q > 0.0) {

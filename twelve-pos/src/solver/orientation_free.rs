@@ -777,45 +777,23 @@ fn extra_variance(r: &[f64], sigmas: &[f64], dof: f64) -> f64 {
 /// 0.60-2.52 (a fold whose chi-square came out at its degrees of freedom by chance finds
 /// no extra error, and states none). The estimates, and so the held-out errors, are
 /// unchanged: only the statement widens.
-fn stated_extra_variance(
-    q: &FitQuality,
-    levels: &[Level],
-    model: NormModel,
-    prior: Option<f64>,
-) -> f64 {
+fn stated_extra_variance(fit: &Fit, weights: &[f64], extra: f64, nu: f64) -> f64 {
     // Only where the fit found an extra error: where its residuals are within chance of
     // the within-pose scatter, a bound from them would widen sessions whose scatter
     // explains them (measured: held-out z 0.53-0.67 on three of the 15 short MPU-9150
     // sessions, against 0.67-0.83 with the fit's own estimate).
-    if q.extra_pose_sd_mg <= 0.0 {
-        return 0.0;
+    if extra <= 0.0 || nu.is_nan() || nu <= 0.0 {
+        return extra;
     }
-    let theta = Theta::from_column_slice(&q.theta);
-    let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-    let mut jac = Mat::<f64>::zeros(a.len(), 9);
-    let r = residuals(&theta, &a, Some(&mut jac));
-    let within = pose_sigmas(&theta, levels);
-    let Some(w0) = weights(&within) else {
-        return 0.0;
-    };
-    let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
-    let sig: Vec<f64> = w0.iter().map(|w| 1.0 / w).collect();
-    let w: Vec<f64> = sig.iter().map(|s| 1.0 / (s * s + own).sqrt()).collect();
-    let fit = Fit {
-        theta,
-        r,
-        jac,
-        iterations: 0,
-        converged: true,
-    };
-    let nu = effective_dof(&fit, &w, model, prior.filter(|_| model == NormModel::Full));
-    if nu.is_nan() || nu <= 0.0 {
-        return 0.0;
-    }
+    // The within-pose errors behind the weights `1 / sqrt(s^2 + extra)`.
+    let within: Vec<f64> = weights
+        .iter()
+        .map(|w| (1.0 / (w * w) - extra).max(0.0).sqrt())
+        .collect();
     // At 3 or fewer degrees of freedom `dof / (dof - 2)` grows without bound; one degree
     // of freedom is the least the statement solves for (at most `dof` times the fit's
     // own variance).
-    extra_variance(&fit.r, &sig, (nu - 2.0).max(nu.min(1.0)))
+    extra_variance(&fit.r, &within, (nu - 2.0).max(nu.min(1.0))).max(extra)
 }
 
 /// The poses a fit needs: its parameters, less the three cross-axis terms when a prior
@@ -910,20 +888,22 @@ impl OrientationFree {
         model: NormModel,
         prior: Option<f64>,
     ) -> Result<Calibration, Error> {
-        self.solve_with_extra(levels, model, prior, None, None)
+        self.solve_with_extra(levels, model, prior, None, false)
     }
 
     /// [`Self::solve_with_prior`] with the extra per-pose variance (g^2) fixed instead of
-    /// estimated (`fixed_extra`, `None`: estimated), and optionally a larger one stated
-    /// (`stated_extra`: in the covariance and the error stated for a new pose, not in the
-    /// fit, whose weights and chi-square keep the fitted one).
+    /// estimated (`fixed_extra`, `None`: estimated); with `state`, the extra error is
+    /// stated for the spare poses it was fitted from ([`stated_extra_variance`]) in the
+    /// covariance and the error stated for a new pose, not in the fit, whose weights and
+    /// chi-square keep the fitted one. The automatic choice scores its candidates
+    /// unstated (their evidence is the fit's) and states the one it chose.
     fn solve_with_extra(
         &self,
         levels: &[Level],
         model: NormModel,
         prior: Option<f64>,
         fixed_extra: Option<f64>,
-        stated_extra: Option<f64>,
+        state: bool,
     ) -> Result<Calibration, Error> {
         let prior = prior.filter(|_| model == NormModel::Full);
         let p = levels.len();
@@ -954,9 +934,12 @@ impl OrientationFree {
         let dirs0 = directions(&theta, &a);
         // The stated extra variance replaces the fitted one in the weights the covariance
         // is computed with: w = 1 / sqrt(s^2 + extra) becomes 1 / sqrt(s^2 + stated).
+        let nu = effective_dof(&fit, wv, model, prior);
         let fitted_extra = extra;
+        let stated_extra =
+            (state && w.is_some()).then(|| stated_extra_variance(&fit, wv, extra, nu));
         let (extra, stated_w) = match stated_extra {
-            Some(t) if w.is_some() && t > extra => {
+            Some(t) if t > extra * (1.0 + 1e-3) => {
                 let sw: Vec<f64> = wv
                     .iter()
                     .map(|w| 1.0 / (1.0 / (w * w) - extra + t).sqrt())
@@ -984,7 +967,7 @@ impl OrientationFree {
         if stated_w.is_some() {
             chi2 = weighted_cost(&fit.r, wv);
         }
-        let dof_effective = prior.map(|_| effective_dof(&fit, wv, model, prior));
+        let dof_effective = prior.map(|_| nu);
         // An undetermined parameter first: it is also the usual reason for non-convergence.
         reject_undetermined(
             &quality::parameter_table(&theta, &cov, model),
@@ -1221,15 +1204,15 @@ impl OrientationFree {
                 continue;
             }
             scores[k].log_evidence = self
-                .solve_with_extra(levels, c.model, c.prior, Some(shared), None)
+                .solve_with_extra(levels, c.model, c.prior, Some(shared), false)
                 .ok()
                 .and_then(|cal| cal.quality)
                 .and_then(|q| candidate_evidence(*c, &q, levels));
         }
     }
 
-    /// The calibration as stated: refitted with the extra per-pose variance a new pose
-    /// should expect ([`stated_extra_variance`]) when it exceeds the fit's own estimate.
+    /// The chosen candidate's calibration as stated (see [`Self::solve_with_extra`]):
+    /// refitted only when it found an extra error, the one case the statement widens.
     fn stated(
         &self,
         levels: &[Level],
@@ -1237,16 +1220,12 @@ impl OrientationFree {
         model: NormModel,
         prior: Option<f64>,
     ) -> Calibration {
-        let Some(q) = cal.quality.as_ref() else {
-            return cal;
-        };
-        let own = (q.extra_pose_sd_mg * 1e-3).powi(2);
-        let stated = stated_extra_variance(q, levels, model, prior);
-        if stated <= own * (1.0 + 1e-3) {
-            return cal;
+        match &cal.quality {
+            Some(q) if q.extra_pose_sd_mg > 0.0 => self
+                .solve_with_extra(levels, model, prior, None, true)
+                .unwrap_or(cal),
+            _ => cal,
         }
-        self.solve_with_extra(levels, model, prior, None, Some(stated))
-            .unwrap_or(cal)
     }
 
     fn solve_auto(&self, levels: &[Level]) -> Result<Calibration, Error> {
@@ -1624,9 +1603,9 @@ impl Solver for OrientationFree {
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
         match self.selection {
             ModelSelection::Auto => self.solve_auto(levels),
-            ModelSelection::Fixed(model) => self
-                .solve_with_prior(levels, model, self.prior)
-                .map(|cal| self.stated(levels, cal, model, self.prior)),
+            ModelSelection::Fixed(model) => {
+                self.solve_with_extra(levels, model, self.prior, None, true)
+            }
         }
     }
 }
