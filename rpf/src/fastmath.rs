@@ -95,16 +95,6 @@ const LN_SERIES: [f64; 11] = [
     1.0 / 5.0,
     1.0 / 3.0,
 ];
-/// Box-Muller's ln: the series to f^15 (remainder below 1.2e-14 absolute).
-const LN_SERIES_SHORT: [f64; 7] = [
-    1.0 / 15.0,
-    1.0 / 13.0,
-    1.0 / 11.0,
-    1.0 / 9.0,
-    1.0 / 7.0,
-    1.0 / 5.0,
-    1.0 / 3.0,
-];
 /// sin r = r - r^3 p(r^2): Taylor to degree 17, remainder below 5e-17 on |r| <= pi/4.
 const SIN_SERIES: [f64; 8] = [
     -1.0 / 355_687_428_096_000.0,
@@ -128,31 +118,14 @@ const COS_SERIES: [f64; 9] = [
     -1.0 / 24.0,
     0.5,
 ];
-/// Box-Muller's sin to degree 13 and cos to degree 14 (errors below 2.5e-14).
-const SIN_SERIES_SHORT: [f64; 6] = [
-    -1.0 / 6_227_020_800.0,
-    1.0 / 39_916_800.0,
-    -1.0 / 362_880.0,
-    1.0 / 5_040.0,
-    -1.0 / 120.0,
-    1.0 / 6.0,
-];
-const COS_SERIES_SHORT: [f64; 7] = [
-    1.0 / 87_178_291_200.0,
-    -1.0 / 479_001_600.0,
-    1.0 / 3_628_800.0,
-    -1.0 / 40_320.0,
-    1.0 / 720.0,
-    -1.0 / 24.0,
-    0.5,
-];
-
 /// How a polynomial step `a b + c` is computed: fused or separately rounded.
 pub(crate) trait Arith {
     /// Whether this is a vector level (AVX2, AVX-512), where branch-free polynomials
     /// vectorise; the portable level takes the scalar-friendly algorithms.
     const VECTOR: bool;
     fn madd(a: f64, b: f64, c: f64) -> f64;
+    /// `a b + c` in single precision (Box-Muller's polynomials).
+    fn madd32(a: f32, b: f32, c: f32) -> f32;
 }
 
 /// `a.mul_add(b, c)`: one instruction with FMA.
@@ -165,6 +138,10 @@ impl Arith for Fused {
     fn madd(a: f64, b: f64, c: f64) -> f64 {
         a.mul_add(b, c)
     }
+    #[inline(always)]
+    fn madd32(a: f32, b: f32, c: f32) -> f32 {
+        a.mul_add(b, c)
+    }
 }
 
 /// `a * b + c`, two roundings (LLVM does not contract them).
@@ -175,6 +152,10 @@ impl Arith for Separate {
     const VECTOR: bool = false;
     #[inline(always)]
     fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+    #[inline(always)]
+    fn madd32(a: f32, b: f32, c: f32) -> f32 {
         a * b + c
     }
 }
@@ -297,23 +278,6 @@ fn ln_normal<A: Arith, const K: usize>(x: f64, shift: f64, c: &[f64; K]) -> f64 
     e * LN2_HI + (two_f + (two_f * s * p + e * LN2_LO))
 }
 
-/// `ln u` for `u` in (0, 1], a normal float (Box-Muller's radius): [`ln`] without the
-/// special cases and with a shorter series (to f^15, 4 terms fewer): the remainder is
-/// below 1.2e-14 absolute, 3e-14 relative, far below anything a sample of normals can
-/// show (tested in this module).
-#[inline(always)]
-pub(crate) fn ln_unit<A: Arith>(u: f64) -> f64 {
-    ln_normal::<A, 7>(u, 0.0, &LN_SERIES_SHORT)
-}
-
-/// `(sin 2 pi t, cos 2 pi t)` for Box-Muller's angle, `t` in [0, 1): [`sin_cos_turns`]
-/// with shorter series (sin to r^13, cos to r^14, 4 terms fewer): errors below 2.5e-14
-/// absolute (tested in this module).
-#[inline(always)]
-pub(crate) fn sin_cos_turns_short<A: Arith>(t: f64) -> (f64, f64) {
-    sin_cos_series::<A, 6, 7>(t, &SIN_SERIES_SHORT, &COS_SERIES_SHORT)
-}
-
 /// `(sin 2 pi t, cos 2 pi t)` for `t` in [0, 1] turns, branch-free.
 ///
 /// # Example
@@ -353,32 +317,96 @@ fn sin_cos_series<A: Arith, const KS: usize, const KC: usize>(
     (s, c)
 }
 
+/// `c[0] x^(K-1) + ... + c[K-1]` by Horner's rule in single precision.
+#[inline(always)]
+fn horner32<A: Arith, const K: usize>(x: f32, c: &[f32; K]) -> f32 {
+    let mut p = c[0];
+    for &ci in &c[1..] {
+        p = A::madd32(p, x, ci);
+    }
+    p
+}
+
+/// ln m = 2 f (1 + f^2 p(f^2)) in single precision: the series to f^9 (remainder below
+/// 2e-9 relative, far below f32's 6e-8).
+const LN_SERIES_32: [f32; 4] = [1.0 / 9.0, 1.0 / 7.0, 1.0 / 5.0, 1.0 / 3.0];
+/// sin r = r - r^3 p(r^2) to degree 9 (remainder below 2e-9 on |r| <= pi/4).
+const SIN_SERIES_32: [f32; 4] = [-1.0 / 362_880.0, 1.0 / 5_040.0, -1.0 / 120.0, 1.0 / 6.0];
+/// cos r = 1 - r^2 p(r^2) to degree 8 (remainder below 2.5e-8 on |r| <= pi/4, under
+/// half an f32 ulp of 1).
+const COS_SERIES_32: [f32; 4] = [-1.0 / 40_320.0, 1.0 / 720.0, -1.0 / 24.0, 0.5];
+
+/// `ln u` in single precision for `u` in (0, 1], a normal f32 (Box-Muller's radius at the
+/// vector levels): relative error below 2e-7 (1.46e-7 measured over the radius' input
+/// grid, tested in this module); the same division-and-series form as [`ln`].
+#[inline(always)]
+pub(crate) fn ln_unit_f32<A: Arith>(u: f32) -> f32 {
+    let bits = u.to_bits();
+    let e = ((bits >> 23) & 0xff) as i32 - 127;
+    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let big = m > std::f32::consts::SQRT_2;
+    let m = if big { m * 0.5 } else { m };
+    let e = (if big { e + 1 } else { e }) as f32;
+    let f = (m - 1.0) / (m + 1.0);
+    let s = f * f;
+    let p = horner32::<A, 4>(s, &LN_SERIES_32);
+    let two_f = f + f;
+    e * std::f32::consts::LN_2 + (two_f + two_f * s * p)
+}
+
+/// `(sin 2 pi t, cos 2 pi t)` in single precision for `t` in [0, 1) (Box-Muller's angle
+/// at the vector levels): absolute errors below 1.2e-7 (9.1e-8 measured over the angle's
+/// 2^-24 grid, tested in this module). Quarter turns as in [`sin_cos_turns`].
+#[inline(always)]
+pub(crate) fn sin_cos_turns_f32<A: Arith>(t: f32) -> (f32, f32) {
+    const SHIFT32: f32 = 12_582_912.0; // 1.5 * 2^23
+    let u = 4.0 * t + SHIFT32;
+    let q = u.to_bits().wrapping_sub(SHIFT32.to_bits());
+    let r = (4.0 * t - (u - SHIFT32)) * std::f32::consts::FRAC_PI_2;
+    let r2 = r * r;
+    let sin = r - r * r2 * horner32::<A, 4>(r2, &SIN_SERIES_32);
+    let cos = 1.0 - r2 * horner32::<A, 4>(r2, &COS_SERIES_32);
+    let odd = q & 1 == 1;
+    let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
+    let s = if q & 2 == 2 { -s } else { s };
+    let c = if (q + 1) & 2 == 2 { -c } else { c };
+    (s, c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Box-Muller's short forms against std on a dense grid of their input ranges, both
-    /// arithmetic forms.
+    /// Box-Muller's single-precision forms against f64 std on their input grids (the
+    /// radius' `u` = (k + 1/2) 2^-31, the angle's t = k 2^-24), both arithmetic forms.
     #[test]
-    fn short_forms_are_accurate_to_their_stated_bounds() {
-        fn check<A: Arith>() {
-            let n = 1_000_000;
-            for i in 0..=n {
-                // (0, 1]: from 2^-52 up, denser near 0 through the square.
-                let v = (i as f64 / n as f64).powi(2).max(f64::EPSILON);
-                let (l, want) = (ln_unit::<A>(v), v.ln());
-                assert!(
-                    (l - want).abs() <= 1.2e-14 + 3e-14 * want.abs(),
-                    "ln {v}: {l} vs {want}"
-                );
-                let t = i as f64 / (n as f64 + 1.0);
-                let (s, c) = sin_cos_turns_short::<A>(t);
-                let a = std::f64::consts::TAU * t;
-                assert!((s - a.sin()).abs() < 2.5e-14, "sin {t}");
-                assert!((c - a.cos()).abs() < 2.5e-14, "cos {t}");
+    fn single_precision_forms_are_accurate_to_their_stated_bounds() {
+        fn check<A: Arith>() -> (f64, f64) {
+            let (mut worst_ln, mut worst_sc) = (0.0f64, 0.0f64);
+            // Every power of two of k, and a dense walk near u = 1 and in between.
+            let mut ks: Vec<u32> = (0..31).map(|b| 1u32 << b).collect();
+            ks.extend((0..2_000_000u32).map(|i| i.wrapping_mul(1_073_741_789) >> 1));
+            ks.extend((0..100_000u32).map(|i| (1u32 << 31) - 1 - i));
+            ks.push(0);
+            for k in ks {
+                let u = (k as f32 + 0.5) * (1.0 / 2_147_483_648.0);
+                let (l, want) = (ln_unit_f32::<A>(u), f64::from(u).ln());
+                let err = (f64::from(l) - want).abs() / want.abs().max(1e-30);
+                worst_ln = worst_ln.max(if want == 0.0 { f64::from(l).abs() } else { err });
             }
+            for k in (0..1u32 << 24).step_by(7) {
+                let t = k as f32 * (1.0 / 16_777_216.0);
+                let (s, c) = sin_cos_turns_f32::<A>(t);
+                let a = std::f64::consts::TAU * f64::from(t);
+                worst_sc = worst_sc
+                    .max((f64::from(s) - a.sin()).abs())
+                    .max((f64::from(c) - a.cos()).abs());
+            }
+            (worst_ln, worst_sc)
         }
-        check::<Separate>();
-        check::<Fused>();
+        for (ln, sc) in [check::<Separate>(), check::<Fused>()] {
+            assert!(ln < 2e-7, "ln: relative error {ln:e}");
+            assert!(sc < 1.2e-7, "sin/cos: absolute error {sc:e}");
+        }
     }
 }

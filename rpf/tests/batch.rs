@@ -430,10 +430,11 @@ fn uniforms_are_uniform_and_streams_differ() {
     );
 }
 
-/// Tail frequencies over 1e8 draws at the detected level (Box-Muller) and the portable
-/// one (the ziggurat, whose tail beyond 3.654 is its own algorithm): P(|z| > 3.654) =
-/// 2.58e-4 (the ziggurat's tail), P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7 (25800,
-/// 6334 and 57.3 expected), within 4 Poisson standard deviations. 1e8 block normals take
+/// Tail frequencies over 1e8 draws at the detected and the portable level:
+/// P(|z| > 3.654) = 2.58e-4, P(|z| > 4) = 6.334e-5 and P(|z| > 5) = 5.733e-7 (25800,
+/// 6334 and 57.3 expected), within 4 Poisson standard deviations. (Box-Muller's
+/// radius comes from 31 bits, u1 = (k + 1/2) 2^-31: |z| > 5 is u1 < 3.7e-6, about 8000
+/// values of k, so the tail is not coarse there.) 1e8 block normals take
 /// 0.2 s in release and 2-3 s in the test profile, so it runs in CI.
 #[test]
 fn normal_tails_over_1e8_draws() {

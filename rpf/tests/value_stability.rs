@@ -1,14 +1,14 @@
 //! Value stability: the batch engine's random streams and a short filter run, pinned to
-//! the bit for one seed. A change to the generator, Box-Muller, the ziggurat, the
-//! resampling comb or the step's arithmetic changes these numbers; if the change is meant,
-//! re-pin them and say so (users who store seeds to reproduce runs see it). The AVX2 and
-//! AVX-512 levels are bit-identical by design (Box-Muller); the portable level draws its
-//! normals by the ziggurat and is pinned separately (re-pinned when it moved to the
-//! ziggurat, 2026-12-16). Re-pinned 2026-12-17: Box-Muller takes one 64-bit draw per
-//! pair of normals (40 bits for the radius, 24 for the angle; two draws before), so the
-//! vector levels' normals and the uniforms after them moved, and the weights' `exp`
-//! evaluates its polynomial by Estrin's scheme, which moves every level's estimate in the
-//! last bits.
+//! the bit for one seed. A change to the generator, Box-Muller, the resampling comb or the
+//! step's arithmetic changes these numbers; if the change is meant, re-pin them and say
+//! so (users who store seeds to reproduce runs see it). The AVX2 and AVX-512 levels are
+//! bit-identical by design; the portable level is pinned separately.
+//!
+//! History of the pins (all 2026-12-16/17): the portable level moved to a ziggurat, then
+//! back to the vector levels' Box-Muller; Box-Muller went from two draws per pair of
+//! normals to one (moving the uniforms after the normals), then to single precision (31
+//! bits for the radius, 24 for the angle); the weights' `exp` took Estrin's scheme, which
+//! moved every level's estimate in the last bits.
 
 use nalgebra::SVector;
 use regularized_pf::batch::{BatchRpf, Noise, Simd};
@@ -24,37 +24,27 @@ struct Pins {
 
 const VECTOR: Pins = Pins {
     normals: [
-        13821105014083422088,
-        4602274925100064497,
-        4600890937165485788,
-        13831490487496407915,
-        4597858420494961767,
-        13829873460297910720,
+        13815032042267607040,
+        4608079077511790592,
+        13826198906234470400,
+        13808812631659642880,
+        13834581092721491968,
+        4608428722209423360,
     ],
     uniforms: [
         4602417216221946924,
         4598094134842664072,
         4594677252702542968,
     ],
-    estimate: 4606015465712319284,
-    log_evidence: 13836729449490850706,
+    estimate: 4605726989984293105,
+    log_evidence: 13836608431770968862,
 };
+/// The portable level's normals are the vector levels' where no fused multiply-add
+/// changes a rounding (all six here); its filter differs in the last bits.
 const PORTABLE: Pins = Pins {
-    normals: [
-        13831209827553343313,
-        13823955394990693777,
-        4604247861949810308,
-        4602720768580558753,
-        13833506687471692750,
-        13821779681985703897,
-    ],
-    uniforms: [
-        4605035396430819266,
-        4604869052159642422,
-        4560868206074128384,
-    ],
-    estimate: 4605858963209673059,
-    log_evidence: 13836540106292973156,
+    estimate: 4605726989983898558,
+    log_evidence: 13836608431770838510,
+    ..VECTOR
 };
 
 fn check(simd: Simd, pins: &Pins) {
@@ -97,6 +87,14 @@ fn check(simd: Simd, pins: &Pins) {
 
 #[test]
 fn the_portable_level_is_pinned() {
+    // The filter's initial particles are drawn at the detected level, so this pin holds
+    // where that is a vector level.
+    #[cfg(target_arch = "x86_64")]
+    if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"))
+    {
+        eprintln!("no AVX2 + FMA here: the initial particles are portable; skipped");
+        return;
+    }
     check(Simd::Portable, &PORTABLE);
 }
 

@@ -279,8 +279,8 @@ where
     }
 
     /// Instruction set of the hot loops (default [`Simd::Auto`]). The AVX2 and AVX-512
-    /// paths give bit-identical results; the portable level draws its normals by the
-    /// ziggurat (see [`Noise`](super::Noise)) and rounds without fused multiply-adds, so
+    /// paths give bit-identical results; the portable level rounds without fused
+    /// multiply-adds (see [`Noise`](super::Noise)), so
     /// its run is another draw of the same filter. The initial particles (drawn at
     /// construction) use the detected level.
     #[must_use]

@@ -9,8 +9,7 @@
 //!   ancestors are N long: log-likelihoods, kernel draws and the children's ends live in
 //!   one scratch buffer per thread, reused chunk after chunk;
 //! - **block random numbers**: each chunk owns a [`Noise`], eight xoshiro256++ streams with
-//!   a branch-free Box-Muller (a ziggurat at the portable level, where scalar code runs it
-//!   faster);
+//!   a branch-free single-precision Box-Muller;
 //! - **branch-free arithmetic**: the polynomial [`fastmath`](crate::fastmath) `exp`; one
 //!   maximum log-likelihood per chunk instead of a running-maximum branch per particle;
 //!   weight sums and first and second moments in lane accumulators;
@@ -71,7 +70,6 @@
 
 mod engine;
 mod noise;
-mod ziggurat;
 
 use nalgebra::SVector;
 

@@ -5,7 +5,6 @@ use std::convert::Infallible;
 use rand::TryRng;
 use wide::u64x4;
 
-use super::ziggurat::{self, SlowRng, one_to_two};
 use crate::fastmath::{self, Arith};
 use crate::simd::{self, Level, Simd, Task};
 
@@ -17,24 +16,27 @@ const NORMALS_PER_REFILL: usize = 2 * LANES;
 const BLOCK: usize = 256;
 
 /// A block random number generator: eight independent xoshiro256++ streams advanced
-/// together, standard normals from them (at the vector levels by a branch-free
-/// Box-Muller, the polynomial [`fastmath`] `ln`, `sqrt` and `sin_cos_turns`; at the
-/// portable level by the ziggurat, which scalar code runs faster), and bulk uniforms.
+/// together, standard normals from them by a branch-free Box-Muller in single precision,
+/// and bulk uniforms.
 ///
 /// Each chunk of the batch engine owns one, seeded from the caller's seed and the chunk
 /// number, so that a chunk draws the same numbers whichever thread runs it. It also
 /// implements [`rand::Rng`] (one lane's output at a time, in lane order), so a
 /// per-particle [`Model`](crate::Model) can draw from it through the adapter.
 ///
-/// Normals at the vector levels: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)`, both from
-/// one 64-bit draw: `u1` in (0, 1] from its top 40 bits, so the largest normal is 7.44
-/// (beyond it the tail mass is 1e-13, one normal in 10^13), and the angle `u2` in [0, 1)
-/// from its low 24 bits (a 2^-24 turn grid, far below what any sample shows); AVX2 and
-/// AVX-512 give the same. (52 bits each from two draws took 10-18 % longer per normal.) At the portable level: the
-/// ziggurat of Marsaglia and Tsang (256 layers, one draw per normal for the 98.8 % that
-/// take its fast path, the rest finished with a SplitMix64 generator of their own; the
-/// tail beyond 3.65 unbounded), a different stream. KS and tail-frequency tests of both
-/// are in `tests/batch.rs`.
+/// Normals: `sqrt(-2 ln u1) (cos 2 pi u2, sin 2 pi u2)`, both from one 64-bit draw:
+/// `u1 = (k + 1/2) 2^-31` from its top 31 bits, so the largest normal is 6.66 (beyond it
+/// the tail mass is 2.7e-11, one normal in 4e10), and the angle `u2` in [0, 1) from bits
+/// 8-31 (a 2^-24 turn grid, far below what any sample shows). The transform runs in
+/// single precision (16 pairs per AVX-512 instruction): each normal is the f64 widening
+/// of an f32 within 4e-7 (1 + |z|) of the exact transform of its draw (tested), a
+/// relative precision far below anything a particle filter's noise can show, for 0.9 ns
+/// per normal instead of 1.5 for the same transform in double precision. AVX2 and
+/// AVX-512 give the same bits; the portable level (no fused multiply-adds) rounds
+/// differently. KS, moment, pair-correlation and tail-frequency tests are in
+/// `tests/batch.rs`. (Until 2026-12-17 the portable level drew by a 256-layer ziggurat:
+/// 2.8 ns per normal here, against 2.3 for this Box-Muller compiled for SSE2, and 19 %
+/// more instructions per D = 3 particle-step.)
 ///
 /// # Example
 /// ```
@@ -54,8 +56,6 @@ pub struct Noise {
     /// Raw outputs for the `Rng` interface, used from `bits_pos` on.
     bits: [u64; LANES],
     bits_pos: usize,
-    /// The ziggurat's slow path's generator.
-    slow: SlowRng,
     /// Instruction set of the normals. Each block of normals is made inside a function
     /// compiled for it (`simd::run`), so the normals are fast even when the caller (a
     /// user's model not inlined into the engine) is compiled for the baseline target.
@@ -65,8 +65,13 @@ pub struct Noise {
 /// Two halves of four lanes, each the four xoshiro256++ state words.
 type State = [[u64x4; 4]; 2];
 
-/// SplitMix64, the seeding generator recommended for xoshiro (and the ziggurat's slow
-/// path's generator).
+/// A uniform in [1, 2) from the top 52 bits of `bits`.
+#[inline(always)]
+fn one_to_two(bits: u64) -> f64 {
+    f64::from_bits(0x3ff0_0000_0000_0000 | (bits >> 12))
+}
+
+/// SplitMix64, the seeding generator recommended for xoshiro.
 pub(super) fn splitmix(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
     let mut z = *state;
@@ -110,14 +115,14 @@ impl Noise {
             spare_len: 0,
             bits: [0; LANES],
             bits_pos: LANES,
-            slow: SlowRng(splitmix(&mut sm)),
             level,
         }
     }
 
     /// Instruction set of the normals (default [`Simd::Auto`], the best the CPU has). The
-    /// AVX2 and AVX-512 levels give the same normals (Box-Muller); the portable level
-    /// draws them by the ziggurat, a different stream of the same distribution.
+    /// AVX2 and AVX-512 levels give the same normals; the portable level runs the same
+    /// Box-Muller without fused multiply-adds, so its normals differ in the last bits of
+    /// single precision (the same draws, rounded differently).
     #[must_use]
     pub fn with_simd(mut self, simd: Simd) -> Self {
         self.level = Level::detect(simd);
@@ -184,7 +189,6 @@ impl Noise {
             self.level,
             BlockNormals {
                 s: &mut self.s,
-                slow: &mut self.slow,
                 block,
                 count,
             },
@@ -193,10 +197,9 @@ impl Noise {
 }
 
 /// One block of normals in two passes: the generator alone (its 32 state words stay in
-/// registers), then the normals from the raw draws (Box-Muller or the ziggurat).
+/// registers), then the normals from the raw draws (Box-Muller).
 struct BlockNormals<'a> {
     s: &'a mut State,
-    slow: &'a mut SlowRng,
     block: &'a mut [f64; BLOCK],
     count: usize,
 }
@@ -205,79 +208,91 @@ impl Task for BlockNormals<'_> {
     type Output = ();
     #[inline(always)]
     fn call<A: Arith>(self) {
-        let Self {
-            s,
-            slow,
-            block,
-            count,
-        } = self;
+        let Self { s, block, count } = self;
         // The raw draws go into the block itself (as bits), and the normals replace them
         // in place: a second array would be zeroed on every call (or alias the first).
         // Box-Muller takes one draw per pair of normals, kept in the block's upper half.
         let block = &mut block[..count];
-        let first_raw = if A::VECTOR { count / 2 } else { 0 };
         let mut st = *s;
-        for c in block[first_raw..].chunks_exact_mut(LANES) {
+        for c in block[count / 2..].chunks_exact_mut(LANES) {
             let raw = step_lanes(&mut st);
             for l in 0..LANES {
                 c[l] = f64::from_bits(raw[l]);
             }
         }
         *s = st;
-        if A::VECTOR {
-            box_muller::<A>(block);
-        } else {
-            ziggurat_normals(block, slow);
-        }
+        box_muller::<A>(block);
     }
 }
 
-/// Box-Muller, one raw draw per pair of normals, branch-free (the polynomial [`fastmath`]
-/// `ln` and `sin_cos_turns`): the vector levels' normals, where it vectorises fully (1.46
-/// ns per normal at AVX-512; 1.65 with two draws per pair, and 2.0 ns for the ziggurat,
-/// whose table lookups are gathers).
+/// Box-Muller, one raw draw per pair of normals, branch-free and in single precision
+/// (the polynomial [`fastmath`] `ln_unit_f32` and `sin_cos_turns_f32`): every level's
+/// normals. At the vector levels in groups of 16 draws, so that at AVX-512 every
+/// operation fills a 16-lane register (0.9 ns per normal against 1.5 for the same
+/// transform in double precision; 1.1 against 2.0 at AVX2), and one group of 8 for a
+/// block whose half is an odd multiple of 8; at the portable level in groups of 8 (four
+/// SSE2 registers per value; 16 spilled). The groups' output layout is the same.
 #[inline(always)]
 fn box_muller<A: Arith>(block: &mut [f64]) {
     let half = block.len() / 2;
-    for g in 0..half / LANES {
-        // Group g's eight draws (bits) are at half + 8 g, above every slot written so far
-        // (16 g + 16 <= half + 8 g + 8 for every group), so they are read before any
-        // normal lands on them.
-        let raw: [u64; LANES] = std::array::from_fn(|l| block[half + g * LANES + l].to_bits());
-        let z = &mut block[g * NORMALS_PER_REFILL..(g + 1) * NORMALS_PER_REFILL];
-        for l in 0..LANES {
-            // One draw per pair: its top 40 bits give u1 in (0, 1] (ln u1 finite; the
-            // largest radius sqrt(80 ln 2) = 7.44), its low 24 bits the angle u2 in [0, 1).
-            let u1 = 2.0 - one_to_two(raw[l] & !0xff_ffff);
-            let u2 = one_to_two(raw[l] << 40) - 1.0;
-            let rad = (-2.0 * fastmath::ln_unit::<A>(u1)).sqrt();
-            let (s, c) = fastmath::sin_cos_turns_short::<A>(u2);
-            z[l] = rad * c;
-            z[l + LANES] = rad * s;
-        }
+    // Group g's draws (bits) are at half + 16 g, above every slot written before it
+    // (32 g + 32 <= half + 16 g + 16 for every group), and each group reads its draws
+    // before it writes, so no normal lands on a draw not yet read.
+    let wide = if A::VECTOR { half / 16 } else { 0 };
+    for g in 0..wide {
+        let raw = raw_draws::<16>(&block[half + 16 * g..]);
+        bm_group::<A, 16>(raw, &mut block[32 * g..32 * g + 32]);
+    }
+    for g in 2 * wide..half / 8 {
+        let raw = raw_draws::<8>(&block[half + 8 * g..]);
+        bm_group::<A, 8>(raw, &mut block[16 * g..16 * g + 16]);
     }
 }
 
-/// The ziggurat on the raw draws: the portable level's normals (2.5 ns per normal against
-/// 4.6 ns for Box-Muller's polynomials in scalar code). The fast path over the whole
-/// block in one loop, the rejected draws marked; then the slow path for those.
+/// The `W` raw draws (stored as bits) at the start of `from`. A loop, not
+/// `std::array::from_fn`, which at 16 lanes was a call outside the vector code (and a
+/// store-forwarding stall): 1.75 ns per normal instead of 0.86.
 #[inline(always)]
-fn ziggurat_normals(block: &mut [f64], slow: &mut SlowRng) {
-    let mut rejected = [0u8; BLOCK];
-    for (z, bad) in block.iter_mut().zip(&mut rejected) {
-        // The raw draw as bits; a rejected one keeps them for the slow path.
-        let r = z.to_bits();
-        let (x, ok) = ziggurat::fast(r);
-        *z = if ok { x } else { *z };
-        *bad = u8::from(!ok);
+fn raw_draws<const W: usize>(from: &[f64]) -> [u64; W] {
+    let mut raw = [0u64; W];
+    for (r, v) in raw.iter_mut().zip(&from[..W]) {
+        *r = v.to_bits();
     }
-    // One pass over the marks finds the few rejected draws (about 3 in a block of 256).
-    for (k, _) in rejected[..block.len()]
-        .iter()
-        .enumerate()
-        .filter(|(_, b)| **b != 0)
-    {
-        block[k] = ziggurat::slow(block[k].to_bits(), slow);
+    raw
+}
+
+/// `2 W` normals from `W` draws into `z`. The draws are split into 32-bit fields first,
+/// so that the transform's loop has no 64-bit type and LLVM vectorises it 16 lanes wide
+/// at AVX-512 (with the split inside, it chose 8 lanes: u64 set the width).
+#[inline(always)]
+fn bm_group<A: Arith, const W: usize>(raw: [u64; W], z: &mut [f64]) {
+    let mut c = [0f32; W];
+    let mut s = [0f32; W];
+    let mut his = [0i32; W];
+    let mut los = [0i32; W];
+    for l in 0..W {
+        his[l] = (raw[l] >> 33) as i32;
+        los[l] = (raw[l] as u32 >> 8) as i32;
+    }
+    for l in 0..W {
+        let hi = his[l];
+        let lo = los[l];
+        // u1 = (k + 1/2) 2^-31 in (0, 1]: exact below 2^23, rounded to nearest above
+        // (the top 64 k round to 1: a zero pair once in 2^25); u2 = k 2^-24, exact.
+        let u1 = (hi as f32 + 0.5) * (1.0 / 2_147_483_648.0);
+        let u2 = lo as f32 * (1.0 / 16_777_216.0);
+        let rad = (-2.0 * fastmath::ln_unit_f32::<A>(u1)).sqrt();
+        let (sn, cs) = fastmath::sin_cos_turns_f32::<A>(u2);
+        c[l] = rad * cs;
+        s[l] = rad * sn;
+    }
+    // Each eight pairs as before the single-precision form: cosines then sines, so a
+    // pair's two normals are lanes l and l + 8 of 16 at every group width.
+    for h in 0..W / LANES {
+        for l in 0..LANES {
+            z[16 * h + l] = f64::from(c[LANES * h + l]);
+            z[16 * h + LANES + l] = f64::from(s[LANES * h + l]);
+        }
     }
 }
 
@@ -359,5 +374,49 @@ impl TryRng for Noise {
             chunk.copy_from_slice(&v[..chunk.len()]);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fastmath::{Fused, Separate};
+
+    /// Each single-precision normal against the double-precision transform of the same
+    /// u1 and u2, over 2^20 draws from SplitMix64 and the draws at the ends of u1's range
+    /// (u1 = 2^-32 and u1 near 1): within 4e-7 (1 + |z|).
+    #[test]
+    fn single_precision_normals_are_within_their_stated_bound_of_the_exact_transform() {
+        fn check<A: Arith>() {
+            let mut sm = 11u64;
+            let mut draws: Vec<u64> = (0..1 << 20).map(|_| splitmix(&mut sm)).collect();
+            draws.extend([0, 1 << 33, u64::MAX, u64::MAX - (1 << 40), 0xffff_ffff]);
+            while !draws.len().is_multiple_of(16) {
+                draws.push(splitmix(&mut sm));
+            }
+            for group in draws.chunks_exact(16) {
+                let raw: [u64; 16] = group.try_into().unwrap();
+                let mut z = [0.0; 32];
+                bm_group::<A, 16>(raw, &mut z);
+                for (l, &r) in raw.iter().enumerate() {
+                    let u1 = f64::from(((r >> 33) as i32) as f32 + 0.5) / 2_147_483_648.0;
+                    let u2 = f64::from((r as u32 >> 8) as f32) / 16_777_216.0;
+                    let rad = (-2.0 * u1.ln()).sqrt();
+                    let a = std::f64::consts::TAU * u2;
+                    let (h, k) = (l / LANES, l % LANES);
+                    for (got, want) in [
+                        (z[16 * h + k], rad * a.cos()),
+                        (z[16 * h + LANES + k], rad * a.sin()),
+                    ] {
+                        assert!(
+                            (got - want).abs() <= 4e-7 * (1.0 + want.abs()),
+                            "draw {r:#x}: {got} against {want}"
+                        );
+                    }
+                }
+            }
+        }
+        check::<Fused>();
+        check::<Separate>();
     }
 }
