@@ -18,10 +18,11 @@ p.add_argument('--unit', default='g')                 # g, ms2, counts
 p.add_argument('--lsb', type=float, default=16384)
 p.add_argument('--start_moving', type=int, default=0)
 p.add_argument('--wander', type=float, default=0.0)  # deg rms, hand-held orientation wander (1 s time constant)
+p.add_argument('--bias_scale', type=float, default=1.0)  # times the default bias (21, -13, 34 mg)
 p.add_argument('--two_planes', type=int, default=0)   # 22 poses in the y-z and x-z planes, 0.9 % x-y coupling
 a = p.parse_args()
 rng = np.random.default_rng(a.seed)
-b = np.array([0.021, -0.013, 0.034])
+b = np.array([0.021, -0.013, 0.034]) * a.bias_scale
 C = rng.normal(size=(3,3))*a.cross; np.fill_diagonal(C, 0)
 K = np.diag([1.012, 0.991, 1.018]) @ (np.eye(3)+C)
 v = rng.normal(size=(a.poses,3)); D = list(v/np.linalg.norm(v,axis=1)[:,None])

@@ -175,7 +175,13 @@ where
         resamples += usize::from(f.step(z)?.resampled);
     }
     let dt = t0.elapsed().as_secs_f64();
-    let name = format!("{:?} engine, {} thread(s)", a.engine, a.threads).to_lowercase();
+    let name = format!(
+        "{:?} engine, {} thread(s), {}",
+        a.engine,
+        a.threads,
+        simd.resolved()
+    )
+    .to_lowercase();
     report(&name, a, dt, resamples);
     Ok(dt)
 }
@@ -263,7 +269,8 @@ fn normals() {
             best = best.min(t0.elapsed().as_secs_f64());
         }
         println!(
-            "normals, {name}: {:.2} ns per normal",
+            "normals, {name} ({}): {:.2} ns per normal",
+            simd.resolved(),
             best * 1e9 / (reps * z.len()) as f64
         );
     }

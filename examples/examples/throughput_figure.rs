@@ -163,7 +163,7 @@ fn plot(
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
         root.fill(&WHITE)?;
-        let top = ns.iter().flatten().fold(0.0f64, |m, v| m.max(*v)) * 1.15;
+        let top = ns.iter().flatten().fold(0.0f64, |m, v| m.max(*v)) * 1.6; // room above the lines for the legend
         let (lo, hi) = sizes.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &n| {
             (l.min(n as f64), h.max(n as f64))
         });
@@ -207,7 +207,7 @@ fn plot(
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .label_font(("sans-serif", 15))

@@ -7,8 +7,8 @@
 //! and at the AVX-512 level into one compiled for AVX-512 F/VL/DQ/BW, where LLVM uses
 //! 8-wide vectors, 32 registers (the polynomials' constants stay in registers) and the
 //! 64-bit rotate. Measured on this project's Ice Lake server (README, section 3):
-//! Box-Muller 3.0 ns per normal on AVX2 and 1.8 ns on AVX-512, a D = 1 step 10.8 and
-//! 7.8 ns per particle.
+//! Box-Muller 1.1 ns per normal on AVX2 and 0.9 ns on AVX-512 (single precision, 16
+//! lanes), a D = 1 step 5.6 and 4.7 ns per particle.
 //!
 //! Both vector levels evaluate the polynomials with fused multiply-adds and the same
 //! operation order, so they give bit-identical results (`tests/batch.rs`); the portable
@@ -30,6 +30,30 @@ pub enum Simd {
     /// Portable code for the build's baseline target (SSE2 on x86-64): the fallback for
     /// CPUs without AVX2, selectable to test it on any machine.
     Portable,
+}
+
+impl Simd {
+    /// The instruction set this choice runs with on this CPU: `"avx512"`, `"avx2"` or
+    /// `"portable"` (an [`Auto`](Simd::Auto) on a CPU without AVX2 + FMA is portable, an
+    /// [`Avx2`](Simd::Avx2) on a CPU with AVX-512 is AVX2). For logs and for tests that
+    /// must say which levels they compared.
+    ///
+    /// # Example
+    /// ```
+    /// use regularized_pf::batch::Simd;
+    /// assert_eq!(Simd::Portable.resolved(), "portable");
+    /// assert!(["avx512", "avx2", "portable"].contains(&Simd::Auto.resolved()));
+    /// ```
+    #[must_use]
+    pub fn resolved(self) -> &'static str {
+        match Level::detect(self).0 {
+            Kind::Portable => "portable",
+            #[cfg(target_arch = "x86_64")]
+            Kind::Avx2 => "avx2",
+            #[cfg(target_arch = "x86_64")]
+            Kind::Avx512 => "avx512",
+        }
+    }
 }
 
 /// A [`Simd`] choice resolved against the CPU: an unforgeable token. Its field is private

@@ -321,9 +321,17 @@ fn run_2d<S: Resampler + Send, K: Kernel + Sync + Send>(
 
 /// Same seed, one thread or two (5 chunks), the parallel and the sequential resamplers:
 /// bit-identical states, weights and reports; and the same between the AVX-512 and AVX2
-/// levels (on a CPU with both; elsewhere both resolve to the same level).
+/// levels (on a CPU with both; elsewhere both resolve to the same level, and the test
+/// says so).
 #[test]
 fn results_are_bit_identical_across_thread_counts() {
+    let (auto, avx2) = (Simd::Auto.resolved(), Simd::Avx2.resolved());
+    if auto == avx2 {
+        eprintln!("levels compared: {auto} with itself (this CPU has no second vector level)");
+    } else {
+        assert_eq!((auto, avx2), ("avx512", "avx2"), "unexpected resolution");
+        eprintln!("levels compared: {auto} with {avx2}");
+    }
     fn check<S: Resampler + Copy + Send, K: Kernel + Sync + Copy + Send>(s: S, k: K) {
         let one = run_2d(s, k, 1, Parallel::Never, Simd::Auto);
         let two = run_2d(s, k, 2, Parallel::Always, Simd::Auto);

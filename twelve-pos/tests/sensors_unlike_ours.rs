@@ -236,7 +236,9 @@ fn short_sessions_state_the_extra_error_a_new_pose_should_expect() {
 /// pose must be found whole (before: 1-5 of 16, the drift check reading the wander as a
 /// slow turn, and the calibration refused), and the stated error must not carry the
 /// wander either (held-out z 0.11-0.20 with the per-axis errors propagated onto the
-/// norm; measured 0.57-1.12, pooled 0.85, along the levels' own directions).
+/// norm; measured 0.70-1.19, pooled 0.98, along the levels' own directions; pooled 0.85
+/// before the fit's along-direction errors went through the reading's gradient, not the
+/// nine parameters', and the band was 0.4-1.5 then).
 #[test]
 fn poses_held_in_a_wandering_hand_are_found_and_weighed_by_their_norm() {
     use accel_model::sim::gaussian3;
@@ -280,5 +282,5 @@ fn poses_held_in_a_wandering_hand_are_found_and_weighed_by_their_norm() {
     }
     let z = rms(&zs);
     println!("rms z {z:.2} ({zs:.2?})");
-    assert!((0.4..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
+    assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
 }

@@ -545,13 +545,14 @@ fn pose_sigmas(theta: &Theta, levels: &[Level]) -> Vec<f64> {
     levels
         .iter()
         .map(|lv| {
+            // The gradient with respect to theta: its first three entries, d|f|/db, are
+            // minus the gradient with respect to the reading (the rest are the matrix
+            // entries', which no reading error moves).
             let (_, g) = quality::norm_gradient(theta, &lv.mean);
-            let per_axis = (0..3)
-                .map(|k| (g[k] * lv.std_error[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let grad = Vector3::new(g[0], g[1], g[2]);
+            let per_axis = grad.component_mul(&lv.std_error).norm();
             lv.along_std_error
-                .map_or(per_axis, |along| (g.norm() * along).min(per_axis))
+                .map_or(per_axis, |along| (grad.norm() * along).min(per_axis))
         })
         .collect()
 }
@@ -1683,6 +1684,25 @@ mod tests {
     use super::*;
     use rand::{SeedableRng, rngs::StdRng};
     use rand_distr::{Distribution, StandardNormal};
+
+    /// A pose's error through the norm is its reading's error times the gradient with
+    /// respect to the reading, not the 9-parameter gradient (whose matrix entries made
+    /// the along-direction error sqrt 2 too large at the identity: wandering poses got
+    /// 1.35x their error, held-out z 0.72 instead of 0.89 on simulated sessions).
+    #[test]
+    fn a_pose_error_along_its_direction_goes_through_the_reading_gradient() {
+        let mut theta = Theta::zeros();
+        (theta[3], theta[5], theta[8]) = (1.0, 1.0, 1.0);
+        let s = 1e-4;
+        let mut lv = Level::from_mean(None, Vector3::new(1.0, 0.0, 0.0), Vector3::repeat(s), 500);
+        lv.along_std_error = Some(0.5 * s);
+        let sigma = pose_sigmas(&theta, &[lv.clone()])[0];
+        assert!((sigma / (0.5 * s) - 1.0).abs() < 1e-12, "{sigma:e}");
+        // Without the along-direction error, the per-axis errors propagate: |g| s = s.
+        lv.along_std_error = None;
+        let sigma = pose_sigmas(&theta, &[lv])[0];
+        assert!((sigma / s - 1.0).abs() < 1e-12, "{sigma:e}");
+    }
 
     /// Scores of the candidates (plain full model first, which has no evidence) with
     /// the given log-evidences and leave-one-out rms values (mg).
