@@ -115,14 +115,14 @@ type Track<const D: usize> = Vec<SVector<f64, D>>;
 
 fn report(name: &str, a: &Args, dt: f64, resamples: usize) {
     let work = a.particles as f64 * a.steps as f64;
-    println!(
+    examples::say(format_args!(
         "{name}: N = {}, D = {}, T = {}, {dt:.3} s, {:.2} ns per particle-step, resampled {resamples}/{} steps",
         a.particles,
         a.dim,
         a.steps,
         dt * 1e9 / work,
         a.steps
-    );
+    ));
 }
 
 fn scalar<const D: usize, K: Kernel, S: Resampler>(
@@ -245,7 +245,7 @@ fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         KernelArg::Gaussian => with_kernel(a, &zs, Gaussian)?,
         KernelArg::Epanechnikov => with_kernel(a, &zs, Epanechnikov)?,
     };
-    println!("{:.3e} particle-steps/s", work / dt);
+    examples::say(format_args!("{:.3e} particle-steps/s", work / dt));
     Ok(())
 }
 
@@ -268,11 +268,11 @@ fn normals() {
             }
             best = best.min(t0.elapsed().as_secs_f64());
         }
-        println!(
+        examples::say(format_args!(
             "normals, {name} ({}): {:.2} ns per normal",
             simd.resolved(),
             best * 1e9 / (reps * z.len()) as f64
-        );
+        ));
     }
 }
 

@@ -119,9 +119,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     if plotted {
         plot(&a.out, &a.sizes, &ns, a.dim)?;
-        println!("wrote {}", a.out);
+        examples::say(format_args!("wrote {}", a.out));
     } else {
-        println!("one size: the table only, no figure");
+        examples::say(format_args!("one size: the table only, no figure"));
     }
     Ok(())
 }
@@ -129,8 +129,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// ns per particle-step of every engine at every size (printed as a table too).
 fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error::Error>> {
     let mut ns = vec![vec![0.0; a.sizes.len()]; ENGINES.len()];
-    println!("| N | {} |", ENGINES.join(" | "));
-    println!("|---:|{}", "---:|".repeat(ENGINES.len()));
+    examples::say(format_args!("| N | {} |", ENGINES.join(" | ")));
+    examples::say(format_args!("|---:|{}", "---:|".repeat(ENGINES.len())));
     for (k, &n) in a.sizes.iter().enumerate() {
         let steps = (20_000_000 / n).max(20);
         let zs = track::<D, _>(steps, &mut Xoshiro256PlusPlus::seed_from_u64(7));
@@ -147,7 +147,7 @@ fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error
             per[k] = b * 1e9 / (n * steps) as f64;
             row.push_str(&format!(" {:.2} |", per[k]));
         }
-        println!("{row}");
+        examples::say(format_args!("{row}"));
     }
     Ok(ns)
 }

@@ -36,6 +36,20 @@ pub fn calibration_text(cal: &Calibration, truth: Option<&ErrorModel>, units: &s
 
 /// A path's last component, for titles: a plot headed with the whole path of a file deep
 /// in a tree reads worse and leaks the directory layout into shared pictures.
+/// Prints `line` and a newline to standard output, like `println!`, but a reader that
+/// closed the pipe (`throughput | head -3`) ends the program quietly with status 0
+/// instead of a panic; any other write error ends it with a message and status 1.
+pub fn say(line: impl std::fmt::Display) {
+    use std::io::Write;
+    if let Err(e) = writeln!(std::io::stdout(), "{line}") {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
 pub fn title_name(path: &str) -> &str {
     std::path::Path::new(path)
         .file_name()
