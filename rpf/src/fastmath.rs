@@ -309,11 +309,18 @@ fn sin_cos_series<A: Arith, const KS: usize, const KC: usize>(
     let r2 = r * r;
     let sin = r - r * r2 * horner::<A, KS>(r2, sc);
     let cos = 1.0 - r2 * horner::<A, KC>(r2, cc);
-    // Rotate by q quarter turns: (s, c) -> (c, -s) -> (-s, -c) -> (-c, s).
-    let odd = q & 1 == 1;
-    let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
+    rotate_quarters(q as u32, sin, cos)
+}
+
+/// `(sin, cos)` of `r` turned by `q` quarter turns (only `q`'s two low bits count; 32
+/// bits, so that the single-precision loop keeps no 64-bit type, which would halve its
+/// vector width):
+/// `(s, c) -> (c, -s) -> (-s, -c) -> (-c, s)`, as selects.
+#[inline(always)]
+fn rotate_quarters<T: Copy + std::ops::Neg<Output = T>>(q: u32, sin: T, cos: T) -> (T, T) {
+    let (s, c) = if q & 1 == 1 { (cos, sin) } else { (sin, cos) };
     let s = if q & 2 == 2 { -s } else { s };
-    let c = if (q + 1) & 2 == 2 { -c } else { c };
+    let c = if q.wrapping_add(1) & 2 == 2 { -c } else { c };
     (s, c)
 }
 
@@ -366,11 +373,7 @@ pub(crate) fn sin_cos_turns_f32<A: Arith>(t: f32) -> (f32, f32) {
     let r2 = r * r;
     let sin = r - r * r2 * horner32::<A, 4>(r2, &SIN_SERIES_32);
     let cos = 1.0 - r2 * horner32::<A, 4>(r2, &COS_SERIES_32);
-    let odd = q & 1 == 1;
-    let (s, c) = if odd { (cos, sin) } else { (sin, cos) };
-    let s = if q & 2 == 2 { -s } else { s };
-    let c = if (q + 1) & 2 == 2 { -c } else { c };
-    (s, c)
+    rotate_quarters(q, sin, cos)
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ const BLOCK: usize = 256;
 /// the tail mass is 2.7e-11, one normal in 4e10), and the angle `u2` in [0, 1) from bits
 /// 8-31 (a 2^-24 turn grid, far below what any sample shows). The transform runs in
 /// single precision (16 pairs per AVX-512 instruction): each normal is the f64 widening
-/// of an f32 within 4e-7 (1 + |z|) of the exact transform of its draw (tested), a
+/// of an f32 within 2.5e-7 (1 + |z|) of the exact transform of its draw (tested), a
 /// relative precision far below anything a particle filter's noise can show, for 0.9 ns
 /// per normal instead of 1.5 for the same transform in double precision. AVX2 and
 /// AVX-512 give the same bits; the portable level (no fused multiply-adds) rounds
@@ -383,14 +383,19 @@ mod tests {
     use crate::fastmath::{Fused, Separate};
 
     /// Each single-precision normal against the double-precision transform of the same
-    /// u1 and u2, over 2^20 draws from SplitMix64 and the draws at the ends of u1's range
-    /// (u1 = 2^-32 and u1 near 1): within 4e-7 (1 + |z|).
+    /// u1 and u2, over 2^20 draws from SplitMix64, the ends of u1's range (u1 = 2^-32 and
+    /// u1 near 1) and the 64 largest radii at 4096 angles: within 2.5e-7 (1 + |z|)
+    /// (measured over 2^24 draws and these: 1.74e-7).
     #[test]
     fn single_precision_normals_are_within_their_stated_bound_of_the_exact_transform() {
         fn check<A: Arith>() {
             let mut sm = 11u64;
             let mut draws: Vec<u64> = (0..1 << 20).map(|_| splitmix(&mut sm)).collect();
             draws.extend([0, 1 << 33, u64::MAX, u64::MAX - (1 << 40), 0xffff_ffff]);
+            // The largest radii (the 64 smallest k) at 4096 angles across a turn.
+            for k in 0..64u64 {
+                draws.extend((0..1u64 << 24).step_by(4099).map(|a| (k << 33) | (a << 8)));
+            }
             while !draws.len().is_multiple_of(16) {
                 draws.push(splitmix(&mut sm));
             }
@@ -409,7 +414,7 @@ mod tests {
                         (z[16 * h + LANES + k], rad * a.sin()),
                     ] {
                         assert!(
-                            (got - want).abs() <= 4e-7 * (1.0 + want.abs()),
+                            (got - want).abs() <= 2.5e-7 * (1.0 + want.abs()),
                             "draw {r:#x}: {got} against {want}"
                         );
                     }
