@@ -70,6 +70,20 @@ impl Level {
         }
     }
 
+    /// Standard deviation of the level's calibrated norm, for the norm's gradient `grad`
+    /// with respect to the reading (per sensor unit): the error along the level's own
+    /// direction where the prefilter gives it, else the per-axis errors propagated as
+    /// independent, whichever is smaller. The two agree where the samples scatter alike
+    /// in every direction; a hand's wander scatters them across the direction, which the
+    /// norm does not see and the per-axis errors do (16 simulated poses held with 0.3 deg
+    /// rms of wander: held-out z 0.11-0.20 with the per-axis errors). The one rule for the
+    /// orientation-free fit's weights and cross-validation's held-out poses.
+    pub(crate) fn norm_std_error(&self, grad: &Vector3<f64>) -> f64 {
+        let per_axis = grad.component_mul(&self.std_error).norm();
+        self.along_std_error
+            .map_or(per_axis, |along| (grad.norm() * along).min(per_axis))
+    }
+
     /// A level with a known reference, from a mean and its standard error, for callers
     /// who have their own averages. `spread` is set to `std_error * sqrt(count)`.
     pub fn from_mean(
@@ -209,6 +223,11 @@ fn few_values(series: &[Vector3<f64>], axis: usize) -> Option<(f64, Option<f64>)
 
 /// Applies the quantisation floor described on [`levels`].
 fn floor_quantised<S: AsRef<[Vector3<f64>]>>(samples: &[S], levels: &mut [Level]) {
+    // Each position's sample variances, for the noise estimate: computed once, for the
+    // first axis that needs them.
+    let variances = std::cell::OnceCell::new();
+    // The floor of each level on each axis, for its error along its direction below.
+    let mut floors = vec![Vector3::<f64>::zeros(); levels.len()];
     for axis in 0..3 {
         let few: Vec<Option<(f64, Option<f64>)>> = samples
             .iter()
@@ -220,11 +239,19 @@ fn floor_quantised<S: AsRef<[Vector3<f64>]>>(samples: &[S], levels: &mut [Level]
             continue;
         }
         let step = session_step(samples, axis);
-        let sigma = dither_sd(samples, axis, step);
+        let variances = variances.get_or_init(|| {
+            samples
+                .iter()
+                .map(AsRef::as_ref)
+                .filter(|s| s.len() >= 2)
+                .map(|s| crate::prefilter::mean_and_std(s).1.map(|sd| sd * sd))
+                .collect::<Vec<_>>()
+        });
+        let sigma = dither_sd(variances, axis, step);
         // Up to 2000 terms each: computed once for the session's step, which most
         // positions share.
         let at_step = rounding_error_rms(step, sigma);
-        for (few, level) in few.iter().zip(levels.iter_mut()) {
+        for ((few, level), floors) in few.iter().zip(levels.iter_mut()).zip(&mut floors) {
             // Every position of the axis: one that reads three values under this noise
             // has the same rounding error in its mean (its scatter does not show it).
             let q = match few {
@@ -239,10 +266,23 @@ fn floor_quantised<S: AsRef<[Vector3<f64>]>>(samples: &[S], levels: &mut [Level]
             } else {
                 rounding_error_rms(q, sigma)
             };
+            floors[axis] = floor;
             if level.std_error[axis] < floor {
                 level.std_error[axis] = floor;
                 level.spread[axis] = floor * (level.count as f64).sqrt();
             }
+        }
+    }
+    // The error along the level's direction (from the scatter, which does not show the
+    // rounding either) is floored alike: at the axes' floors projected on the direction,
+    // the axes rounding independently. Without it the fit, which takes the smaller of
+    // that error and the per-axis ones, stepped round the floor (simulated 3.9 mg steps
+    // with 1 mg noise, 20 poses, five seeds: held-out z 0.77-1.12, and 0.88-1.15 with it).
+    for (level, f) in levels.iter_mut().zip(&floors) {
+        let size = level.mean.norm();
+        if *f != Vector3::zeros() && size > 0.0 && size.is_finite() {
+            let along_floor = (level.mean / size).component_mul(f).norm();
+            level.along_std_error = level.along_std_error.map(|a| a.max(along_floor));
         }
     }
 }
@@ -276,23 +316,18 @@ fn rounding_error_rms(q: f64, sigma: f64) -> f64 {
 
 /// The noise standard deviation before rounding to step `q` on one axis of a session:
 /// the root of `sigma^2 + q^2 / 12 - rounding_error_rms(q, sigma)^2 = mean s_p^2`, with
-/// `s_p^2` each position's sample variance. Over positions whose true values fall
+/// `s_p^2` each position's sample variance (`variances`, positions of 2 samples or more). Over positions whose true values fall
 /// anywhere within a step, the rounding error is uniform and independent of the noise
 /// (so the readings' variance about the truth is `sigma^2 + q^2 / 12`, Sheppard), and a
 /// position's variance about its own mean lacks its mean's bias. All positions count,
 /// not only those with two values: those are the ones whose truth lies near a step's
 /// edge, and on them alone sigma came out 1.4x too large at `sigma = q / 4` (simulated).
 /// Measured on 12 simulated positions: sigma within 0.03-0.04 q at 0.1-0.26 q.
-fn dither_sd<S: AsRef<[Vector3<f64>]>>(samples: &[S], axis: usize, q: f64) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for series in samples.iter().map(AsRef::as_ref).filter(|s| s.len() >= 2) {
-        sum += crate::prefilter::mean_and_std(series).1[axis].powi(2);
-        n += 1;
-    }
-    if n == 0 || !(q.is_finite() && q > 0.0) {
+fn dither_sd(variances: &[Vector3<f64>], axis: usize, q: f64) -> f64 {
+    if variances.is_empty() || !(q.is_finite() && q > 0.0) {
         return 0.0;
     }
-    let target = sum / n as f64;
+    let target = variances.iter().map(|v| v[axis]).sum::<f64>() / variances.len() as f64;
     if !(target.is_finite() && target > 0.0) {
         return 0.0;
     }
@@ -360,4 +395,26 @@ pub(crate) fn validate_samples(p: usize, samples: &[Vector3<f64>]) -> Result<(),
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prefilter::Mean;
+
+    /// A pose read as one value per axis (noise-free, quantised at 1 count) has a zero
+    /// scatter in every direction; its error along its direction is floored like the
+    /// per-axis ones, at the axes' floors (q / sqrt(12) each, no noise to dither them)
+    /// projected on the direction, so that the fit's smaller-of-the-two rule does not
+    /// step round the floor.
+    #[test]
+    fn a_quantised_level_is_floored_along_its_direction_too() {
+        let pose = vec![Vector3::new(3.0, 4.0, 0.0); 200];
+        let lv = levels(&Mean, &[pose], None).unwrap().remove(0);
+        let floor = 1.0 / 12f64.sqrt();
+        assert!((lv.std_error.x - floor).abs() < 1e-12, "{:?}", lv.std_error);
+        let along = lv.along_std_error.expect("the mean gives it");
+        // u = (0.6, 0.8, 0): |u o floors| = floor.
+        assert!((along - floor).abs() < 1e-12, "along {along}");
+    }
 }

@@ -73,13 +73,8 @@ fn score(cal: &crate::Calibration, lv: &Level) -> (f64, Option<f64>) {
     let norm = f.norm();
     // d|f|/dA = f^T K^-1 / |f|: the pose's own standard error through the norm.
     let grad = cal.model.inverse().transpose() * (f / norm);
-    // Along the level's own direction where the prefilter gives it, as the fit weighs
-    // its poses (`solver::orientation_free`'s pose errors): the per-axis errors treat
-    // the axes as independent, which a hand's wander across the direction is not.
-    let per_axis = grad.component_mul(&lv.std_error).norm();
-    let own = lv
-        .along_std_error
-        .map_or(per_axis, |along| (grad.norm() * along).min(per_axis));
+    // As the fit weighs its poses (`Level::norm_std_error`).
+    let own = lv.norm_std_error(&grad);
     // A new pose carries the fit's extra per-pose error too (what its own scatter does
     // not show: settling, temperature, the hand), not only its own standard error.
     let stated = cal.quality.as_ref().map(|q: &FitQuality| {

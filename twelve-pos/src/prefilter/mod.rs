@@ -118,6 +118,25 @@ pub fn serial_factor(samples: &[Vector3<f64>]) -> Vector3<f64> {
     acc.serial_factor()
 }
 
+/// The lag-1 autocorrelation from the variance `c0` and lag-1 autocovariance `c1` (0 for
+/// a constant series).
+fn lag1_ratio(c0: f64, c1: f64) -> f64 {
+    if c0 > 0.0 {
+        (c1 / c0).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// [`serial_factor`]'s rule for one series of `count` samples with lag-1
+/// autocorrelation `r`: `sqrt((1 + r) / (1 - r))`, with `r` at or below
+/// `SERIAL_CUT_SIGMA / sqrt(count)` taken as 0 and capped at [`MAX_LAG1`].
+fn widening(r: f64, count: usize) -> f64 {
+    let cut = SERIAL_CUT_SIGMA / (count.max(1) as f64).sqrt();
+    let r = if r > cut { r.min(MAX_LAG1) } else { 0.0 };
+    ((1.0 + r) / (1.0 - r)).sqrt()
+}
+
 /// Per-axis mean and sample standard deviation in one pass of sums about the first
 /// sample (so that a large raw offset such as 32768 counts loses no precision), exactly
 /// what [`LevelAccumulator`] computes sample by sample: the same level whether the samples
@@ -186,20 +205,12 @@ impl LevelAccumulator {
         let u = mean / size;
         let n = self.count as f64;
         let m = self.sum / n;
-        let mm = m * m.transpose();
         let quad = |c: &Matrix3<f64>| (u.transpose() * c * u)[(0, 0)];
-        // As `lag1` and `mean_and_std` do per axis.
-        let var = (quad(&self.sum_outer) - n * quad(&mm)).max(0.0) / (n - 1.0);
-        let c0 = (quad(&self.sum_outer) / n - quad(&mm)).max(0.0);
-        let c1 = quad(&self.sum_lag_outer) / (n - 1.0) - quad(&mm);
-        let r = if c0 > 0.0 {
-            (c1 / c0).clamp(-1.0, 1.0)
-        } else {
-            0.0
-        };
-        let cut = SERIAL_CUT_SIGMA / n.sqrt();
-        let r = if r > cut { r.min(MAX_LAG1) } else { 0.0 };
-        let se = (var / n).sqrt() * ((1.0 + r) / (1.0 - r)).sqrt();
+        let mu = m.dot(&u);
+        // As `lag1` and `mean_and_std` do per axis, on the samples projected on `u`.
+        let c0 = (quad(&self.sum_outer) / n - mu * mu).max(0.0);
+        let c1 = quad(&self.sum_lag_outer) / (n - 1.0) - mu * mu;
+        let se = (c0 / (n - 1.0)).sqrt() * widening(lag1_ratio(c0, c1), self.count);
         se.is_finite().then_some(se)
     }
 
@@ -231,23 +242,13 @@ impl LevelAccumulator {
         let m = self.sum / n;
         let c0 = (self.sum_sq / n - m.component_mul(&m)).map(|v| v.max(0.0));
         let c1 = self.sum_lag / (n - 1.0) - m.component_mul(&m);
-        Vector3::from_fn(|i, _| {
-            if c0[i] > 0.0 {
-                (c1[i] / c0[i]).clamp(-1.0, 1.0)
-            } else {
-                0.0
-            }
-        })
+        Vector3::from_fn(|i, _| lag1_ratio(c0[i], c1[i]))
     }
 
     /// Per axis, the factor by which serial correlation widens the standard error of the
     /// mean (see [`serial_factor`]).
     pub fn serial_factor(&self) -> Vector3<f64> {
-        let cut = SERIAL_CUT_SIGMA / (self.count.max(1) as f64).sqrt();
-        self.lag1().map(|r| {
-            let r = if r > cut { r.min(MAX_LAG1) } else { 0.0 };
-            ((1.0 + r) / (1.0 - r)).sqrt()
-        })
+        self.lag1().map(|r| widening(r, self.count))
     }
 
     /// The level as [`Mean`] gives it (no reference).

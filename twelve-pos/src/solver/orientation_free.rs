@@ -534,13 +534,8 @@ fn not_converged(fit: &Fit, w: Option<&[f64]>) -> String {
     )
 }
 
-/// Standard deviation (g) of each pose's norm from its level's standard errors: the
-/// error along the level's own direction where the prefilter gives it (the norm's
-/// gradient points along it, up to the bias and the cross-axis terms), else the per-axis
-/// errors propagated as independent. The two agree where the scatter is the same in
-/// every direction; a hand's wander scatters the samples across the direction, which
-/// the norm does not see and the per-axis errors do (measured: 16 simulated poses held
-/// with 0.3 deg rms of wander, held-out z 0.11-0.20 with the per-axis errors).
+/// Standard deviation (g) of each pose's norm from its level's standard errors
+/// ([`Level::norm_std_error`]).
 fn pose_sigmas(theta: &Theta, levels: &[Level]) -> Vec<f64> {
     levels
         .iter()
@@ -549,10 +544,7 @@ fn pose_sigmas(theta: &Theta, levels: &[Level]) -> Vec<f64> {
             // minus the gradient with respect to the reading (the rest are the matrix
             // entries', which no reading error moves).
             let (_, g) = quality::norm_gradient(theta, &lv.mean);
-            let grad = Vector3::new(g[0], g[1], g[2]);
-            let per_axis = grad.component_mul(&lv.std_error).norm();
-            lv.along_std_error
-                .map_or(per_axis, |along| (grad.norm() * along).min(per_axis))
+            lv.norm_std_error(&Vector3::new(g[0], g[1], g[2]))
         })
         .collect()
 }
