@@ -59,6 +59,15 @@ const ENGINES: [&str; 5] = [
     "batch, best level",
 ];
 
+/// The name of engine `e` in the table and the legend; the best level says which it is
+/// on this machine ("batch, best level (avx512)"), so the figure reads without the text.
+fn engine_label(e: usize) -> String {
+    match e {
+        4 => format!("{} ({})", ENGINES[4], Simd::Auto.resolved()),
+        _ => ENGINES[e].to_string(),
+    }
+}
+
 /// Seconds per run of `engine` on `zs` with `n` particles.
 fn time<const D: usize>(
     engine: usize,
@@ -129,7 +138,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// ns per particle-step of every engine at every size (printed as a table too).
 fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error::Error>> {
     let mut ns = vec![vec![0.0; a.sizes.len()]; ENGINES.len()];
-    examples::say(format_args!("| N | {} |", ENGINES.join(" | ")));
+    let labels: Vec<String> = (0..ENGINES.len()).map(engine_label).collect();
+    examples::say(format_args!("| N | {} |", labels.join(" | ")));
     examples::say(format_args!("|---:|{}", "---:|".repeat(ENGINES.len())));
     for (k, &n) in a.sizes.iter().enumerate() {
         let steps = (20_000_000 / n).max(20);
@@ -199,7 +209,7 @@ fn plot(
                 .collect();
             chart
                 .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
-                .label(ENGINES[e])
+                .label(engine_label(e))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });
