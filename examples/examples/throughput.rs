@@ -276,8 +276,11 @@ fn normals() {
     }
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let a = Args::parse();
+fn main() -> std::process::ExitCode {
+    examples::exit_code(throughput(&Args::parse()))
+}
+
+fn throughput(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
     if a.normals {
         normals();
         return Ok(());
@@ -294,12 +297,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Errors cross the pool's boundary as text (a boxed error is not Send).
     let result = pool.install(|| {
         match a.dim {
-            1 => run::<1>(&a),
-            2 => run::<2>(&a),
-            3 => run::<3>(&a),
-            4 => run::<4>(&a),
-            5 => run::<5>(&a),
-            6 => run::<6>(&a),
+            1 => run::<1>(a),
+            2 => run::<2>(a),
+            3 => run::<3>(a),
+            4 => run::<4>(a),
+            5 => run::<5>(a),
+            6 => run::<6>(a),
             d => Err(format!("--dim {d}: supported dimensions are 1 to 6").into()),
         }
         .map_err(|e| e.to_string())

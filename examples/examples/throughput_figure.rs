@@ -109,8 +109,11 @@ fn time<const D: usize>(
     })
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut a = Args::parse();
+fn main() -> std::process::ExitCode {
+    examples::exit_code(run(Args::parse()))
+}
+
+fn run(mut a: Args) -> Result<(), Box<dyn std::error::Error>> {
     // In increasing order, once each (the figure's lines join them in that order).
     a.sizes.sort_unstable();
     a.sizes.dedup();
