@@ -101,7 +101,7 @@ pub struct Args {
     #[arg(long)]
     pub positions: Option<String>,
     /// Continuous log of a hand-held session (`t,ax,ay,az` by default; metadata lines,
-    /// other columns, no time column, ms/us time, `;` or whitespace separators are read
+    /// other columns, no time column, ms/us/ns time, `;` or whitespace separators are read
     /// too): still intervals are detected, then solved orientation-free.
     #[arg(long, conflicts_with = "input")]
     pub log: Option<String>,

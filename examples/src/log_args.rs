@@ -14,6 +14,8 @@ pub enum TimeUnitArg {
     Ms,
     /// Microseconds.
     Us,
+    /// Nanoseconds (Android sensor timestamps).
+    Ns,
 }
 
 /// How a continuous log is laid out.
@@ -58,6 +60,7 @@ impl LogArgs {
             None | Some(TimeUnitArg::S) => io::TimeUnit::Seconds,
             Some(TimeUnitArg::Ms) => io::TimeUnit::Milliseconds,
             Some(TimeUnitArg::Us) => io::TimeUnit::Microseconds,
+            Some(TimeUnitArg::Ns) => io::TimeUnit::Nanoseconds,
         });
         if let Some(c) = &self.columns {
             let [x, y, z] = c.as_slice() else {

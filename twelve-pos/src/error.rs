@@ -241,7 +241,7 @@ pub enum FileError {
         path: PathBuf,
         /// Median interval between samples, seconds (as read).
         interval_s: f64,
-        /// The time unit used (`"s"`, `"ms"`, `"us"`).
+        /// The time unit used (`"s"`, `"ms"`, `"us"`, `"ns"`).
         unit: &'static str,
         /// Which unit or option would make it plausible.
         advice: String,

@@ -165,7 +165,7 @@ proptest! {
         preamble in prop::collection::vec("[A-Za-z0-9 :=.-]{0,30}", 0..3),
         sep in prop::sample::select(vec![",", ";", "\t", " "]),
         extra in 0usize..3,
-        unit in prop::sample::select(vec![TimeUnit::Seconds, TimeUnit::Milliseconds, TimeUnit::Microseconds]),
+        unit in prop::sample::select(vec![TimeUnit::Seconds, TimeUnit::Milliseconds, TimeUnit::Microseconds, TimeUnit::Nanoseconds]),
         dt in prop_oneof![Just(0.01f64), Just(10.0), Just(1e-3), 1e-6f64..100.0],
         values in prop_oneof![
             prop::collection::vec(prop::collection::vec(good_value(), 3), 1..40),

@@ -213,6 +213,17 @@ fn log_reader_errors_name_line_and_column() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("--time-unit us"), "{e}");
+    // Nanoseconds (an Android log's boot-time stamps) read as seconds, then as ns.
+    let ns = "t,ax,ay,az\n81234567890123,1,2,3\n81234577890123,1,2,3\n81234587890123,1,2,3\n";
+    let e = parse_log(ns.as_bytes(), "l.csv", &f).unwrap_err();
+    assert!(e.to_string().contains("--time-unit ns"), "{e}");
+    let ok = parse_log(
+        ns.as_bytes(),
+        "l.csv",
+        &f.clone().with_time_unit(io::TimeUnit::Nanoseconds),
+    )
+    .unwrap();
+    assert!((ok.t[2] - ok.t[0] - 0.02).abs() < 1e-9, "{:?}", ok.t);
     // A UTF-8 byte-order mark and a decimal comma with semicolons are accepted.
     let ok = parse_log(
         "\u{feff}t;ax;ay;az\n0;0,5;0;1\n0,01;0,5;0;1\n".as_bytes(),

@@ -6,7 +6,7 @@
 //! - the accelerometer columns by name (`ax,ay,az` by default, case-insensitive), anywhere
 //!   among other columns (gyro, temperature, counters), which are ignored;
 //! - a time column by name (`t`, `time` or `timestamp` unless named), in seconds,
-//!   milliseconds or microseconds ([`TimeUnit`]), or none and a sample rate;
+//!   milliseconds, microseconds or nanoseconds ([`TimeUnit`]), or none and a sample rate;
 //! - comma, semicolon, tab or whitespace separators, detected from the header line (a
 //!   semicolon file may use decimal commas);
 //! - no header at all when every line is numbers: `t ax ay az [gx gy gz ...]` (the imu_tk
@@ -38,6 +38,8 @@ pub enum TimeUnit {
     Milliseconds,
     /// Microseconds.
     Microseconds,
+    /// Nanoseconds (Android's `SensorEvent.timestamp`, ROS stamps written as integers).
+    Nanoseconds,
 }
 
 impl TimeUnit {
@@ -47,6 +49,7 @@ impl TimeUnit {
             TimeUnit::Seconds => 1.0,
             TimeUnit::Milliseconds => 1e-3,
             TimeUnit::Microseconds => 1e-6,
+            TimeUnit::Nanoseconds => 1e-9,
         }
     }
 
@@ -55,6 +58,7 @@ impl TimeUnit {
             TimeUnit::Seconds => "s",
             TimeUnit::Milliseconds => "ms",
             TimeUnit::Microseconds => "us",
+            TimeUnit::Nanoseconds => "ns",
         }
     }
 }
@@ -713,6 +717,7 @@ fn check_interval(log: &Log, source: &str, unit: TimeUnit) -> Result<Option<f64>
         TimeUnit::Seconds,
         TimeUnit::Milliseconds,
         TimeUnit::Microseconds,
+        TimeUnit::Nanoseconds,
     ]
     .into_iter()
     .filter(|u| (lo..=hi).contains(&(raw * u.seconds())))

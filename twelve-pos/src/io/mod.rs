@@ -6,7 +6,7 @@
 //! - position table `position,fx,fy,fz`: ideal specific force in g, positions 1..=N each once;
 //! - continuous log: `t,ax,ay,az` by default (seconds, raw sensor units), and logs as
 //!   other tools record them (metadata lines, other column names, extra columns, no time
-//!   column, ms/us time, semicolon, tab or whitespace separators): see [`LogFormat`].
+//!   column, ms/us/ns time, semicolon, tab or whitespace separators): see [`LogFormat`].
 //!
 //! Every error names the source, the 1-based line and column, and what was expected.
 
