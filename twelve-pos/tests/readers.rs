@@ -224,6 +224,30 @@ fn log_reader_errors_name_line_and_column() {
     )
     .unwrap();
     assert!((ok.t[2] - ok.t[0] - 0.02).abs() < 1e-9, "{:?}", ok.t);
+    // A time column found by a name that carries its unit, which then sets the unit
+    // (phyphox: "Time (s)"), unless a unit is given.
+    let acc = LogFormat::default().with_columns(["acc x", "acc y", "acc z"]);
+    let ms = acc.clone().with_time_unit(io::TimeUnit::Milliseconds);
+    for (header, step, fmt) in [
+        ("\"Time (s)\"", 0.01, &acc),
+        ("time_ms", 10.0, &acc),
+        ("Timestamp [us]", 1e4, &acc),
+        ("t-ns", 1e7, &acc),
+        ("\"Time (s)\"", 10.0, &ms),
+    ] {
+        let text = format!(
+            "{header},Acc X,Acc Y,Acc Z\n0,1,2,3\n{step},1,2,3\n{},1,2,3\n",
+            2.0 * step
+        );
+        let r = parse_log(text.as_bytes(), "l.csv", fmt);
+        assert!(
+            (r.as_ref().unwrap().t[1] - 0.01).abs() < 1e-12,
+            "{header}: {r:?}"
+        );
+    }
+    // A unit the reader does not know is not a time column.
+    let e = parse_log("time (h),ax,ay,az\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
+    assert!(e.to_string().contains("no time column"), "{e}");
     // A UTF-8 byte-order mark and a decimal comma with semicolons are accepted.
     let ok = parse_log(
         "\u{feff}t;ax;ay;az\n0;0,5;0;1\n0,01;0,5;0;1\n".as_bytes(),

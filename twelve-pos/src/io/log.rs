@@ -5,7 +5,8 @@
 //!   the header is the first line that names the three accelerometer columns;
 //! - the accelerometer columns by name (`ax,ay,az` by default, case-insensitive), anywhere
 //!   among other columns (gyro, temperature, counters), which are ignored;
-//! - a time column by name (`t`, `time` or `timestamp` unless named), in seconds,
+//! - a time column by name (`t`, `time` or `timestamp` unless named, bare or with a unit
+//!   in the name that then sets the unit unless one is given: `Time (s)`, `time_ms`), in seconds,
 //!   milliseconds, microseconds or nanoseconds ([`TimeUnit`]), or none and a sample rate;
 //! - comma, semicolon, tab or whitespace separators, detected from the header line (a
 //!   semicolon file may use decimal commas);
@@ -477,7 +478,7 @@ fn header_or_data(
         .collect();
     let find = |name: &str| cells.iter().position(|c| c == name);
     if let [Some(x), Some(y), Some(z)] = format.columns.clone().map(|n| find(&n)) {
-        return header_layout(text, format, source, line, sep, [x, y, z], &find);
+        return header_layout(text, format, source, line, sep, [x, y, z], &cells);
     }
     let numeric = !cells.is_empty() && cells.iter().all(|c| number(c, sep).is_some());
     if !numeric {
@@ -513,8 +514,9 @@ fn header_layout(
     line: u64,
     sep: Separator,
     accel: [usize; 3],
-    find: &dyn Fn(&str) -> Option<usize>,
+    cells: &[String],
 ) -> Result<Found, Error> {
+    let find = |name: &str| cells.iter().position(|c| c == name);
     let time = match &format.time_column {
         Some(name) => Some(find(name).ok_or_else(|| {
             csv_error(
@@ -524,10 +526,21 @@ fn header_layout(
                 format!("no time column '{name}' in the header '{text}'"),
             )
         })?),
-        None => TIME_NAMES.iter().find_map(|n| find(n)),
+        None => TIME_NAMES.iter().find_map(|n| find(n)).or_else(|| {
+            cells
+                .iter()
+                .position(|c| unit_in_name(c).is_some_and(|(base, _)| TIME_NAMES.contains(&base)))
+        }),
     };
     let clock = match (time, format.rate_hz) {
-        (Some(i), _) => Clock::Column(i, format.time_unit.unwrap_or_default()),
+        // A unit given wins over the one the column's name carries; seconds without either.
+        (Some(i), _) => Clock::Column(
+            i,
+            format
+                .time_unit
+                .or_else(|| unit_in_name(&cells[i]).map(|(_, u)| u))
+                .unwrap_or_default(),
+        ),
         (None, Some(hz)) => Clock::Rate(hz),
         (None, None) => {
             return Err(csv_error(
@@ -541,6 +554,25 @@ fn header_layout(
         }
     };
     Ok(Found::Header(Layout { sep, accel, clock }))
+}
+
+/// A column name that carries a time unit, split into its base and the unit: `time (s)`,
+/// `time[ms]`, `timestamp_us`, `t ns` (lower case, as the header's cells are compared).
+/// Loggers write their units into the header this way (phyphox: `"Time (s)"`).
+fn unit_in_name(cell: &str) -> Option<(&str, TimeUnit)> {
+    let (base, unit) = match cell.find(['(', '[']) {
+        Some(k) if cell.ends_with([')', ']']) => (&cell[..k], &cell[k + 1..cell.len() - 1]),
+        Some(_) => return None,
+        None => cell.rsplit_once(['_', ' ', '-'])?,
+    };
+    let unit = match unit.trim() {
+        "s" | "sec" => TimeUnit::Seconds,
+        "ms" => TimeUnit::Milliseconds,
+        "us" | "\u{b5}s" => TimeUnit::Microseconds,
+        "ns" => TimeUnit::Nanoseconds,
+        _ => return None,
+    };
+    Some((base.trim_end_matches(['_', ' ', '-']), unit))
 }
 
 /// The layout of a first data line without a header (`width` numbers): columns by
