@@ -801,6 +801,19 @@ fn from_log(
         found.len(),
         prefilter.name()
     ));
+    let holes = twelve_pos::detect::gaps(&log.t);
+    if let Some(longest) = holes
+        .iter()
+        .max_by(|a, b| a.length_s.total_cmp(&b.length_s))
+    {
+        report.say(&format!(
+            "  {} gap{} in the time column (samples lost; the longest {:.3} s at t = {:.2} s): no still interval (nor gyroscope move) runs across one",
+            holes.len(),
+            if holes.len() == 1 { "" } else { "s" },
+            longest.length_s,
+            longest.t
+        ));
+    }
     for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
         report.say(&format!(
             "  pose {:2}: {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.3} mg",

@@ -45,6 +45,10 @@
 //! reaching into a move; on the five MPU-9150 sessions 22 poses each, 21 with the first
 //! pose cut out.
 //!
+//! **Lost samples.** A log may have gaps ([`gaps`]: steps over 1.5 periods); no run
+//! crosses one (the sensor may have turned while nothing was recorded), and pieces of one
+//! pose on both sides are merged as above, by their levels and the time between them.
+//!
 //! **Defaults and how they adapt.** Window 0.25 s, factor 4, minimum 0.5 s. The window is
 //! converted to samples with the log's own median sampling interval (25 samples at
 //! 100 Hz), and never fewer than 7 samples (at 10 Hz it spans 0.7 s), so that the moving
@@ -244,7 +248,12 @@ impl Detector {
                 ),
             });
         }
-        let v = moving_variance(&log.samples, half);
+        let mut v = moving_variance(&log.samples, half);
+        // No run across a hole: the samples on both sides of it are not still.
+        for g in gaps(&log.t) {
+            v[g.before] = f64::INFINITY;
+            v[g.before + 1] = f64::INFINITY;
+        }
         if let Some(v0) = self.known_variance {
             let out = self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?;
             // A noise model of another sensor or unit (counts for a log in g) makes the
@@ -398,7 +407,7 @@ impl Detector {
         let window = 2 * half + 1;
         for (a, b) in candidates.into_iter().filter(|&(a, b)| b - a >= window) {
             match merged.last_mut() {
-                Some(prev) if same_pose(&log.samples, *prev, (a, b), dt) => prev.1 = b,
+                Some(prev) if same_pose(log, *prev, (a, b)) => prev.1 = b,
                 _ => merged.push((a, b)),
             }
         }
@@ -651,8 +660,10 @@ fn wanders(samples: &[Vector3<f64>], mean: &Vector3<f64>, m: &[Vector3<f64>; 3])
 /// m_b|^2 <= s_a^2 + s_b^2`, summed over axes), and the mean of the samples between them
 /// as well (within that plus its own wander). Two poses differ by degrees (tens of mg and
 /// more); pieces of one pose by a fraction of its noise.
-fn same_pose(s: &[Vector3<f64>], a: (usize, usize), b: (usize, usize), dt: f64) -> bool {
-    if (b.0 - a.1) as f64 * dt >= MERGE_GAP_S {
+fn same_pose(log: &Log, a: (usize, usize), b: (usize, usize)) -> bool {
+    // By the clock, not by samples: a hole in the log (a [`Gap`]) is time too.
+    let s = &log.samples;
+    if log.t[b.0] - log.t[a.1] >= MERGE_GAP_S {
         return false;
     }
     let (ma, sa) = mean_and_scatter(&s[a.0..a.1]);
@@ -788,8 +799,16 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
     Ok(out)
 }
 
-/// The median sample period of increasing times, s, after checking for gaps and
-/// irregular sampling (more than 50 % off the median).
+/// Most steps between samples, as a fraction of a log's, that may be more than 50 %
+/// shorter than its median period: 0.25. A phone's or a radio link's timestamps jitter
+/// (Android's sensor events by 10-30 %, now and then two in one millisecond), which the
+/// detector, whose windows count samples, does not mind; a time column where a quarter
+/// of the steps are that irregular is not a sampling clock.
+pub const MAX_IRREGULAR_FRACTION: f64 = 0.25;
+
+/// The median sample period of increasing times, s. Gaps (steps over 1.5 periods: lost
+/// samples) are allowed, and [`gaps`] finds them; a median that is not positive, or
+/// more than [`MAX_IRREGULAR_FRACTION`] of the steps under half the period, is an error.
 pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
     let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = crate::prefilter::median_in_place(&mut dts.clone());
@@ -798,21 +817,63 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
             reason: format!("the median time step is {dt} s; times must increase"),
         });
     }
-    if let Some(k) = dts.iter().position(|d| (d - dt).abs() > 0.5 * dt) {
-        let what = if dts[k] > dt {
-            "a gap"
-        } else {
-            "irregular sampling"
-        };
+    let short: Vec<usize> = (0..dts.len()).filter(|&k| dts[k] < 0.5 * dt).collect();
+    if short.len() as f64 > MAX_IRREGULAR_FRACTION * dts.len() as f64 {
+        let k = short[0];
         return Err(Error::BadLog {
             reason: format!(
-                "{what} at t = {} s: {} s between samples where the log's period is {dt} s; \
-                 record at a constant rate without dropouts",
-                t[k], dts[k]
+                "irregular sampling: {} of {} steps are under half the log's period of {dt} s \
+                 (the first at t = {} s: {} s); is the time column the sampling time? \
+                 Drop it and give --rate HZ, or resample the log",
+                short.len(),
+                dts.len(),
+                t[k],
+                dts[k]
             ),
         });
     }
     Ok(dt)
+}
+
+/// A hole in a log's time column: more than 1.5 sample periods between two samples
+/// (samples lost by the logger or its link).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Gap {
+    /// Index of the last sample before the hole.
+    pub before: usize,
+    /// Time of that sample, s.
+    pub t: f64,
+    /// Length of the hole, s (the step between the two samples).
+    pub length_s: f64,
+}
+
+/// The gaps of a log's times `t` (s): every step over 1.5 times the median period.
+/// [`Detector::detect`] allows them but lets no still interval run across one, since
+/// the sensor may have moved while nothing was recorded (a pose is found on both sides
+/// and merged only when its levels agree).
+///
+/// # Example
+/// ```
+/// use twelve_pos::detect::gaps;
+/// let t = [0.0, 0.01, 0.02, 0.10, 0.11];
+/// let g = gaps(&t);
+/// assert_eq!((g.len(), g[0].before), (1, 2));
+/// assert!((g[0].length_s - 0.08).abs() < 1e-12);
+/// ```
+pub fn gaps(t: &[f64]) -> Vec<Gap> {
+    let Ok(dt) = sample_period(t) else {
+        return Vec::new();
+    };
+    t.windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[1] - w[0] > 1.5 * dt)
+        .map(|(k, w)| Gap {
+            before: k,
+            t: w[0],
+            length_s: w[1] - w[0],
+        })
+        .collect()
 }
 
 /// Per-sample sum over axes of the variance in the window `[k - half, k + half]`

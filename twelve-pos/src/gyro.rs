@@ -476,23 +476,32 @@ fn moves_between(
     bias: &Vector3<f64>,
     first: usize,
 ) -> Vec<Move> {
+    // A move with a hole in the log (a `detect::Gap`) cannot be integrated: the turn made
+    // while nothing was recorded is unknown. It is left out of the fit.
+    let holes = crate::detect::gaps(t);
     intervals
         .windows(2)
         .enumerate()
-        .map(|(i, w)| {
+        .filter_map(|(i, w)| {
             let (a, b) = (&w[0], &w[1]);
             let (end_a, start_b) = match (still[i].last(), still[i + 1].first()) {
                 (Some(ra), Some(rb)) => (ra.end, rb.start),
                 _ => (a.end, b.start),
             };
             let range = (end_a - 1)..=start_b;
-            Move {
+            if holes
+                .iter()
+                .any(|h| (*range.start()..*range.end()).contains(&h.before))
+            {
+                return None;
+            }
+            Some(Move {
                 from: first + i,
                 u0: correct(&a.level.mean).normalize(),
                 u1: correct(&b.level.mean).normalize(),
                 t: t[range.clone()].to_vec(),
                 g: gyro[range].iter().map(|g| g - bias).collect(),
-            }
+            })
         })
         .collect()
 }

@@ -266,12 +266,22 @@ fn consumer_logs_as_recorded_are_read() {
             let db = (cal.model.bias() * scale - direct.model.bias()).abs().max();
             assert!(db < 0.05, "{name}: bias differs by {db} counts");
         }
-        // Milliseconds are not silently read as seconds.
+        // A column named `timestamp_ms` is read in milliseconds by its name; told it is in
+        // seconds, it is not silently read so.
         let (_, ms, _) = layouts(&log).swap_remove(1);
-        let e = parse_log(
+        let by_name = parse_log(
             ms.as_bytes(),
             "ms.csv",
             &LogFormat::default().with_time_column("timestamp_ms"),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert!((by_name.t[1] - by_name.t[0] - 0.01).abs() < 1e-9);
+        let e = parse_log(
+            ms.as_bytes(),
+            "ms.csv",
+            &LogFormat::default()
+                .with_time_column("timestamp_ms")
+                .with_time_unit(TimeUnit::Seconds),
         )
         .unwrap_err();
         assert!(

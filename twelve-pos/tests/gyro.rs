@@ -425,3 +425,58 @@ fn a_turn_about_the_vertical_inside_a_pose_does_not_move_the_bias() {
         );
     }
 }
+
+/// Samples lost in the middle of a move (a logger's dropout): the turn made while nothing
+/// was recorded cannot be integrated, so that move is left out of the fit, and the others
+/// give the same calibration within its errors. Integrated over the hole, the move's
+/// residual is the part of the turn that the hole hid.
+#[test]
+fn a_move_with_lost_samples_is_left_out() {
+    let k = Matrix3::new(
+        1.01, 0.004, -0.003, 0.002, 0.995, 0.006, -0.005, 0.003, 1.02,
+    );
+    let bias = Vector3::new(0.01, -0.02, 0.005);
+    let s = session(3, 20, &k, &bias);
+    let log = Log {
+        t: s.t.clone(),
+        samples: s.accel.clone(),
+    };
+    let found = Detector::default().detect(&log).unwrap();
+    let whole = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).unwrap();
+    // 0.3 s lost in the middle of the move after pose 7 (index 6).
+    let mid = (found[6].end + found[7].start) / 2;
+    let keep = |k: usize| !(mid..mid + 30).contains(&k);
+    let t: Vec<f64> = (0..s.t.len())
+        .filter(|&k| keep(k))
+        .map(|k| s.t[k])
+        .collect();
+    let accel: Vec<_> = (0..s.t.len())
+        .filter(|&k| keep(k))
+        .map(|k| s.accel[k])
+        .collect();
+    let rates: Vec<_> = (0..s.t.len())
+        .filter(|&k| keep(k))
+        .map(|k| s.gyro[k])
+        .collect();
+    let holed = Detector::default()
+        .detect(&Log {
+            t: t.clone(),
+            samples: accel,
+        })
+        .unwrap();
+    assert_eq!(holed.len(), 20);
+    let g = gyro::calibrate(&t, &rates, &holed, |a| *a, 1.0).unwrap();
+    assert_eq!(g.moves.len(), whole.moves.len() - 1);
+    assert!(g.moves.iter().all(|m| m.from != 6), "{:?}", g.moves);
+    for i in 0..3 {
+        for j in 0..3 {
+            let d = (g.matrix[(i, j)] - k[(i, j)]) / g.matrix_std[(i, j)];
+            assert!(
+                d.abs() < 5.0,
+                "K[{i}][{j}] {} vs {}",
+                g.matrix[(i, j)],
+                k[(i, j)]
+            );
+        }
+    }
+}

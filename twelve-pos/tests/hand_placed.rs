@@ -253,16 +253,63 @@ fn failure_cases_say_what_to_record() {
         matches!(&e, Error::BadLog { reason } if reason.contains("no still period")),
         "{e}"
     );
-    // Gaps and irregular timestamps.
-    let t: Vec<f64> = (0..1000)
-        .map(|k| k as f64 * 0.01 + if k > 500 { 0.5 } else { 0.0 })
+    // Gaps (samples lost by the logger) are allowed, but no interval runs across one.
+    let plan = accel_model::sim::HandSession::new(random_rotations(8, &mut rng), 3.0, 1.5);
+    let rec = sim
+        .with_noise(Vector3::repeat(NOISE))
+        .hand_session(&plan, &mut rng)
+        .unwrap();
+    let whole = Detector::default()
+        .detect(&Log {
+            t: rec.t.clone(),
+            samples: rec.samples.clone(),
+        })
+        .unwrap();
+    assert_eq!(whole.len(), 8);
+    // 0.5 s lost in the middle of the third pose: one pose still, found on both sides of
+    // the hole and merged, since its levels agree.
+    let mid = (whole[2].start + whole[2].end) / 2;
+    let mut t = rec.t.clone();
+    t[mid..].iter_mut().for_each(|t| *t += 0.5);
+    let holed = Detector::default()
+        .detect(&Log {
+            t: t.clone(),
+            samples: rec.samples.clone(),
+        })
+        .unwrap();
+    assert_eq!(holed.len(), 8, "{holed:?}");
+    assert_eq!(twelve_pos::detect::gaps(&t).len(), 1);
+    // The move after the fifth pose lost whole (the sensor turned while nothing was
+    // recorded): still eight poses, neither neighbour reaching across the hole.
+    let (a, b) = (whole[4].end + 10, whole[5].start - 10);
+    let t: Vec<f64> = rec.t[..a].iter().chain(&rec.t[b..]).copied().collect();
+    let samples: Vec<_> = rec.samples[..a]
+        .iter()
+        .chain(&rec.samples[b..])
+        .copied()
         .collect();
-    let log = Log {
-        t,
-        samples: vec![Vector3::z(); 1000],
-    };
+    let cut = Detector::default().detect(&Log { t, samples }).unwrap();
+    assert_eq!(cut.len(), 8, "{cut:?}");
+    assert!(cut[4].end <= a && cut[5].start >= a, "{cut:?}");
+    // Timestamps where most steps are far shorter than the median are no sampling clock.
+    // (Arrival times of a queue: exponential steps, 29 % of them under half the median.)
+    let mut now = 0.0;
+    let t: Vec<f64> = (0..1000)
+        .map(|_| {
+            use rand::RngExt;
+            now += -0.01 * (1.0 - rng.random::<f64>()).ln();
+            now
+        })
+        .collect();
+    let e = Detector::default()
+        .detect(&Log {
+            t,
+            samples: vec![Vector3::z(); 1000],
+        })
+        .unwrap_err();
     assert!(
-        matches!(Detector::default().detect(&log), Err(Error::BadLog { reason }) if reason.contains("a gap"))
+        matches!(&e, Error::BadLog { reason } if reason.contains("irregular sampling")),
+        "{e}"
     );
 }
 
