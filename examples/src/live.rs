@@ -377,10 +377,11 @@ fn end_session(
         }
     }
     streams.warn(&format!(
-        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {} lost samples filled)",
+        "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {} lost samples filled, {} longer gaps bridged)",
         session.poses().len(),
         lines.samples(),
-        session.filled()
+        session.filled(),
+        session.gaps()
     ));
     let failed = match &stop {
         Stop::Failed(why) => Some(why.clone()),

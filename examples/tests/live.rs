@@ -200,7 +200,7 @@ fn garbage_and_a_cut_last_line_lose_no_pose() {
 }
 
 #[test]
-fn a_gap_in_the_stream_ends_the_session_keeping_the_captured_poses() {
+fn a_gap_in_the_stream_is_bridged_and_loses_no_pose() {
     let log = tmp("gap.csv");
     examples::write_log_csv(&log, 20, 15).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
@@ -222,19 +222,12 @@ fn a_gap_in_the_stream_ends_the_session_keeping_the_captured_poses() {
         .unwrap();
     let output = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&output.stderr);
-    // A typed error and exit code 1, after the JSON of what was captured.
-    assert!(!output.status.success(), "{err}");
-    assert!(err.contains("a gap at t ="), "{err}");
+    // The session goes on over the hole (until 2026-12-23 it ended there) and says so.
+    assert!(output.status.success(), "{err}");
+    assert!(err.contains("1 longer gaps bridged"), "{err}");
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
-    assert!(
-        file.provenance
-            .stop
-            .as_deref()
-            .unwrap()
-            .starts_with("stopped: unusable log: a gap")
-    );
     let poses = file.provenance.intervals.as_ref().unwrap().len();
-    assert!((10..20).contains(&poses), "{poses} poses kept");
+    assert_eq!(poses, 20, "{err}");
 }
 
 /// Issue 18: one non-UTF-8 byte, a few corrupted sample lines and a time that goes

@@ -90,11 +90,14 @@ fn a_stream_in_motion_is_refused_like_the_log() {
     assert!(Detector::default().detect(&log).is_err());
     let e = online(Detector::default(), &log, 0.01).unwrap_err();
     assert!(e.to_string().contains("not still"), "{e}");
-    // A gap in the stream is named.
+    // A gap in the stream is bridged and counted; a step under half the period is not
+    // a sampling clock.
     let mut d = OnlineDetector::new(Detector::default(), 0.01).unwrap();
     d.push(0.0, Vector3::z()).unwrap();
-    let e = d.push(0.5, Vector3::z()).unwrap_err();
-    assert!(e.to_string().contains("a gap"), "{e}");
+    d.push(0.5, Vector3::z()).unwrap();
+    assert_eq!(d.gaps(), 1);
+    let e = d.push(0.501, Vector3::z()).unwrap_err();
+    assert!(e.to_string().contains("irregular sampling"), "{e}");
 }
 
 #[test]
@@ -117,7 +120,8 @@ fn impossible_windows_end_the_stream_with_an_error_not_a_panic() {
 }
 
 /// Lost lines: up to `MAX_FILLED` missing samples are filled (counted), and the stream
-/// gives the poses of the complete one; one more is a gap.
+/// gives the poses of the complete one; one more is a gap, which no pose runs across:
+/// the pose comes in two pieces, which `continues` joins.
 #[test]
 fn a_few_lost_samples_are_filled_more_are_a_gap() {
     let full = random_session(6, 2.0, &mut StdRng::seed_from_u64(7));
@@ -146,9 +150,17 @@ fn a_few_lost_samples_are_filled_more_are_a_gap() {
     for (p, c) in poses.iter().zip(&complete) {
         assert!((p.t_start - c.t_start).abs() < 0.05 && (p.t_end - c.t_end).abs() < 0.05);
     }
-    // One sample more is a gap.
-    let err = online(det, &without(mid, twelve_pos::live::MAX_FILLED + 1), 0.01).unwrap_err();
-    assert!(err.to_string().contains("a gap"), "{err}");
+    // One sample more is a gap: the third pose in two pieces, one on each side.
+    let holed = without(mid, twelve_pos::live::MAX_FILLED + 1);
+    let pieces = online(det, &holed, 0.01).unwrap();
+    assert_eq!(pieces.len(), complete.len() + 1, "{pieces:?}");
+    assert!(pieces[2].end <= mid && pieces[3].start >= mid, "{pieces:?}");
+    assert!(twelve_pos::detect::continues(&pieces[2], &pieces[3]));
+    // The batch detector merges them, as it does a pose cut by a twitch.
+    assert_eq!(
+        Detector::default().detect(&holed).unwrap().len(),
+        complete.len()
+    );
 }
 
 /// The guided session, driven as a GUI would: its poses are the batch detector's (with

@@ -163,6 +163,7 @@ pub struct LiveSession {
     directions: Vec<Vector3<f64>>,
     samples: usize,
     filled: usize,
+    gaps: usize,
     finished: bool,
 }
 
@@ -188,6 +189,7 @@ impl LiveSession {
             directions: Vec::new(),
             samples: 0,
             filled: 0,
+            gaps: 0,
             finished: false,
         })
     }
@@ -252,6 +254,7 @@ impl LiveSession {
             }
         };
         self.filled = self.online.as_ref().map_or(0, OnlineDetector::filled);
+        self.gaps = self.online.as_ref().map_or(0, OnlineDetector::gaps);
         Ok(self.capture(found?))
     }
 
@@ -267,6 +270,7 @@ impl LiveSession {
             return Ok(Vec::new());
         };
         self.filled = d.filled();
+        self.gaps = d.gaps();
         let rest = d.finish()?;
         Ok(self.capture(rest))
     }
@@ -342,6 +346,11 @@ impl LiveSession {
     /// Lost samples the detector filled in (see [`super::MAX_FILLED`]).
     pub fn filled(&self) -> usize {
         self.filled
+    }
+
+    /// Gaps in the stream too long to fill, bridged (see [`OnlineDetector::push`]).
+    pub fn gaps(&self) -> usize {
+        self.gaps
     }
 
     /// How many box directions are covered by a pose.

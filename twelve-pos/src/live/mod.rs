@@ -80,6 +80,10 @@ pub struct OnlineDetector {
     poses: usize,
     /// Samples filled in for lost lines (see [`push`](Self::push)).
     filled: usize,
+    /// Indices of the last sample before each gap not yet behind the centers, and the
+    /// number of gaps bridged.
+    gap_before: VecDeque<usize>,
+    gaps: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -133,6 +137,8 @@ impl OnlineDetector {
             run: None,
             poses: 0,
             filled: 0,
+            gap_before: VecDeque::new(),
+            gaps: 0,
         })
     }
 
@@ -158,13 +164,18 @@ impl OnlineDetector {
     /// of the previous reading at the missing times, counted in
     /// [`filled`](Self::filled): one bad byte must not end a session as a gap does. A
     /// held pose gains a few copies of its own level, a move a few samples of smear. A
-    /// finished log has every line to read, so [`Detector::detect`] reports such a hole
-    /// at its place instead.
+    /// finished log has every line to read, so [`Detector::detect`] treats such a hole as
+    /// a gap instead.
+    ///
+    /// **Gaps.** A larger hole (samples lost on a radio link, a logger's dropout) is
+    /// bridged as [`Detector::detect`] bridges one ([`crate::detect::gaps`]): no pose runs
+    /// across it, a pose held on both sides is reported in two pieces that the session
+    /// joins by their levels ([`crate::detect::continues`]), and [`gaps`](Self::gaps)
+    /// counts them. Until 2026-12-23 a gap ended the session.
     ///
     /// # Errors
-    /// [`Error::BadLog`] for a larger gap or irregular sampling (more than 50 % off `dt`),
-    /// or an initial period that is not still; [`Error::NonFinite`] for a non-finite
-    /// sample.
+    /// [`Error::BadLog`] for irregular sampling (a step under half of `dt`) or an
+    /// initial period that is not still; [`Error::NonFinite`] for a non-finite sample.
     pub fn push(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
         let mut found = Vec::new();
         if let Some(&(_, prev, last)) = self.ring.back() {
@@ -186,6 +197,11 @@ impl OnlineDetector {
         self.filled
     }
 
+    /// Gaps bridged so far (holes too long to fill, see [`push`](Self::push)).
+    pub fn gaps(&self) -> usize {
+        self.gaps
+    }
+
     /// [`push`](Self::push) of one sample, without filling.
     fn push_one(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
         if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
@@ -197,15 +213,15 @@ impl OnlineDetector {
         }
         if let Some(&(_, prev, _)) = self.ring.back() {
             let d = t - prev;
-            if (d - self.dt).abs() > 0.5 * self.dt {
-                let what = if d > self.dt {
-                    "a gap"
-                } else {
-                    "irregular sampling"
-                };
+            if d > 1.5 * self.dt {
+                // A gap: the centers on both sides of it are not still (as in the batch
+                // detector), so no pose runs across it.
+                self.gap_before.push_back(self.n - 1);
+                self.gaps += 1;
+            } else if d < 0.5 * self.dt {
                 return Err(Error::BadLog {
                     reason: format!(
-                        "{what} at t = {prev} s: {d} s between samples where the stream's period is {} s",
+                        "irregular sampling at t = {prev} s: {d} s between samples where the stream's period is {} s",
                         self.dt
                     ),
                 });
@@ -304,7 +320,13 @@ impl OnlineDetector {
         let (p_hi, q_hi) = self.prefix_at(hi);
         let mean = (p_hi - p_lo) / m;
         let var = (q_hi - q_lo) / m - mean.component_mul(&mean);
-        let v = var.iter().map(|v| v.max(0.0)).sum::<f64>() * m / (m - 1.0).max(1.0);
+        let mut v = var.iter().map(|v| v.max(0.0)).sum::<f64>() * m / (m - 1.0).max(1.0);
+        while self.gap_before.front().is_some_and(|&g| g + 1 < k) {
+            self.gap_before.pop_front();
+        }
+        if self.gap_before.iter().any(|&g| k == g || k == g + 1) {
+            v = f64::INFINITY;
+        }
         let Some(limit) = self.v0 else {
             self.pending.push(v);
             if k + 1 == self.n_init.max(self.half + 1) {
