@@ -254,6 +254,15 @@ pub struct FitQuality {
     /// one on average (orientation-free solver).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extra_pose_sd_fitted_mg: Option<f64>,
+    /// How much larger than stated the error per pose may be, at 95 % confidence
+    /// (dimensionless, at least 1): the largest extra per-pose error the residuals allow
+    /// (their chi-square at its 5 % quantile) over the stated one, as the rms over the
+    /// poses of the ratio of the per-pose errors. The stated error rests on the fit's
+    /// spare poses: about 1.3 with 13-16 of them, 1.6-3 with 2-5, where a session's
+    /// stated error can be several times too small by chance. `None` without within-pose
+    /// scatter or spare poses (orientation-free solver).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stated_error_upper_factor_95: Option<f64>,
     /// Fitted parameters `[b_x, b_y, b_z, L00, L10, L11, L20, L21, L22]` in the
     /// lower-triangular frame (bias in sensor units, `L` in g per sensor unit).
     pub theta: [f64; 9],
@@ -596,6 +605,18 @@ impl std::fmt::Display for FitQuality {
             e.worst_direction[1],
             e.worst_direction[2]
         );
+        if let Some(k) = self.stated_error_upper_factor_95 {
+            w!(
+                o,
+                "the stated errors rest on {:.1} spare poses: at 95 % confidence the error per pose is at most {k:.2}x the stated{}",
+                self.dof_effective.unwrap_or(self.dof as f64),
+                if k > 1.5 {
+                    " (record more poses for a firmer figure)"
+                } else {
+                    ""
+                }
+            );
+        }
         if let Some(choice) = &self.model_choice {
             write_model_choice(choice, &mut o);
         }

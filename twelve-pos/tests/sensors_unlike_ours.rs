@@ -284,3 +284,46 @@ fn poses_held_in_a_wandering_hand_are_found_and_weighed_by_their_norm() {
     println!("rms z {z:.2} ({zs:.2?})");
     assert!((0.7..=1.5).contains(&z), "rms z {z:.2} ({zs:.2?})");
 }
+
+/// The stated error's own 95 % bound (`stated_error_upper_factor_95`) covers the truth in
+/// about 95 % of sessions: poses 1 mg per axis off, unseen by their 0.1 mg scatter, so
+/// each pose's true norm error is sqrt(0.1^2 + 1^2) mg, against the stated per-pose error
+/// times the factor. 12 poses with a 5 % prior (about 3 spare degrees of freedom) and 14
+/// with the plain full model (5): out of 100 sessions each, between 1 and 12 may be
+/// missed (binomial, p = 0.05: 0 misses has probability 0.006, more than 12 under 0.002).
+#[test]
+fn the_stated_errors_own_bound_covers_the_truth_in_95_percent_of_sessions() {
+    use twelve_pos::{
+        quality::NormModel,
+        solver::{ModelSelection, OrientationFree, Solver},
+    };
+    let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
+    let cases = [
+        (full.clone().with_cross_axis_prior(0.05).unwrap(), 12, 900),
+        (full, 14, 1100),
+    ];
+    let truth = (1e-4f64).hypot(1e-3);
+    for (solver, poses, seeds) in cases {
+        let (mut missed, mut factors) = (0, Vec::new());
+        for seed in 0..100 {
+            let q = solver
+                .solve(&scattering_poses(poses, seeds + seed))
+                .unwrap()
+                .quality
+                .unwrap();
+            let k = q.stated_error_upper_factor_95.unwrap();
+            let stated = (1e-4f64).hypot(q.extra_pose_sd_mg * 1e-3);
+            missed += usize::from(truth > k * stated);
+            factors.push(k);
+        }
+        factors.sort_by(f64::total_cmp);
+        println!(
+            "{poses} poses: {missed} of 100 missed; factor median {:.2}",
+            factors[50]
+        );
+        assert!(
+            (1..=12).contains(&missed),
+            "{poses} poses: {missed} of 100 missed"
+        );
+    }
+}

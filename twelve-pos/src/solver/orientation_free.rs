@@ -789,6 +789,31 @@ fn stated_extra_variance(fit: &Fit, weights: &[f64], extra: f64, nu: f64) -> f64
     extra_variance(&fit.r, &within, (nu - 2.0).max(nu.min(1.0))).max(extra)
 }
 
+/// How much larger than stated the error per pose may be, at 95 %: the largest extra
+/// per-pose variance the residuals allow, `t95`, the root of `sum r_i^2 / (s_i^2 + t^2)
+/// = chi2_nu(5 %)` (0 when the residuals are below that quantile with none), over the
+/// stated one, as the rms over the poses of `sqrt((s_i^2 + t95) / (s_i^2 + stated))`
+/// (at least 1). With `nu` spare poses the residuals are all a fit knows of what its
+/// poses' scatter misses, so the stated error is itself uncertain: 1.6-3x with 2-5
+/// spare poses where the extra error dominates, about 1.3x with 13-16 (the MPU-9150
+/// sessions). `None` without weights or spare poses.
+fn upper_factor_95(fit: &Fit, weights: &[f64], fitted: f64, stated: f64, nu: f64) -> Option<f64> {
+    let q05 = ChiSquared::new(nu).ok()?.inverse_cdf(0.05);
+    if !(q05 > 0.0 && q05.is_finite()) {
+        return None;
+    }
+    let within: Vec<f64> = weights
+        .iter()
+        .map(|w| (1.0 / (w * w) - fitted).max(0.0).sqrt())
+        .collect();
+    let t95 = extra_variance(&fit.r, &within, q05);
+    let ratios = within.iter().map(|s| {
+        let s2 = s * s;
+        ((s2 + t95) / (s2 + stated)).sqrt()
+    });
+    crate::prefilter::rms(ratios).map(|f| f.max(1.0))
+}
+
 /// The poses a fit needs: its parameters, less the three cross-axis terms when a prior
 /// determines them (the prior's pseudo-observations stand in for three poses; the
 /// degrees of freedom are `poses - needed_poses`).
@@ -941,6 +966,10 @@ impl OrientationFree {
             }
             _ => (extra, None),
         };
+        let upper_95 = w
+            .is_some()
+            .then(|| upper_factor_95(&fit, wv, fitted_extra, extra, nu))
+            .flatten();
         let fitted_extra = stated_w.is_some().then_some(fitted_extra);
         let Covariance {
             cond,
@@ -990,6 +1019,7 @@ impl OrientationFree {
                 prior,
                 extra,
                 fitted_extra,
+                upper_95,
                 residuals: fit.r,
                 iterations: fit.iterations,
             },
@@ -1052,6 +1082,7 @@ impl OrientationFree {
             cross_axis_prior_sd: solved.prior,
             extra_pose_sd_mg: solved.extra.sqrt() * 1e3,
             extra_pose_sd_fitted_mg: solved.fitted_extra.map(|v| v.sqrt() * 1e3),
+            stated_error_upper_factor_95: solved.upper_95,
             theta: theta.into(),
             covariance: quality::cov_rows(&cov),
             rotation: crate::calibration::rows(&rotation),
@@ -1484,6 +1515,8 @@ struct Solved {
     extra: f64,
     /// The fitted one (in the weights), g^2, when the stated one is wider.
     fitted_extra: Option<f64>,
+    /// How much larger the error per pose may be than stated, at 95 % ([`upper_factor_95`]).
+    upper_95: Option<f64>,
     /// Unweighted norm residuals, g.
     residuals: Vec<f64>,
     iterations: usize,
