@@ -74,8 +74,20 @@ fn read(a: &Args) -> Result<Still, Box<dyn std::error::Error>> {
         return Err(format!("{}: one sample", a.input).into());
     }
     // The mean rate over the whole log: written times are rounded, their span is not.
-    // (A --rate that disagrees with a time column is refused by the reader.)
-    let rate = (log.t.len() - 1) as f64 / (log.t[log.t.len() - 1] - log.t[0]);
+    // (A --rate that disagrees with a time column is refused by the reader.) Lost samples
+    // (gaps) are not in the span: the samples are taken as contiguous, which the Allan
+    // deviation assumes, and the user is told.
+    let holes = twelve_pos::detect::gaps(&log.t);
+    let lost: f64 = holes.iter().map(|g| g.length_s).sum();
+    let span = log.t[log.t.len() - 1] - log.t[0];
+    let rate = (log.t.len() - 1 - holes.len()) as f64 / (span - lost);
+    if !holes.is_empty() {
+        eprintln!(
+            "warning: {}: {} gaps in the time column ({lost:.3} s of {span:.1} s): the samples are analysed as contiguous at {rate:.4} Hz; a long-tau figure assumes nothing happened in the gaps",
+            a.input,
+            holes.len()
+        );
+    }
     Ok((log.samples, rate, true))
 }
 

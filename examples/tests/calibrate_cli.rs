@@ -646,6 +646,25 @@ fn allan_then_calibrate_with_the_noise_model() {
     ])
     .unwrap_err();
     assert!(err.contains("is the noise model from this sensor"), "{err}");
+    // Samples lost mid-recording (0.5 s): analysed as contiguous at the sampling rate, not
+    // at the rate over a span that holds the hole.
+    let text = std::fs::read_to_string(p("still.csv")).unwrap();
+    let lines: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(k, l)| match l.split_once(',') {
+            Some((t, rest)) if k > 90_000 && t.parse::<f64>().is_ok() => {
+                format!("{:.4},{rest}", t.parse::<f64>().unwrap() + 0.5)
+            }
+            _ => l.to_string(),
+        })
+        .collect();
+    std::fs::write(p("holed.csv"), lines.join("\n") + "\n").unwrap();
+    let a = examples::allan::Args::try_parse_from(["allan", "--input", &p("holed.csv")]).unwrap();
+    let mut out = Vec::new();
+    examples::allan::run(&a, &mut out).unwrap();
+    let table = String::from_utf8(out).unwrap();
+    assert!(table.contains(" samples at 100 Hz"), "{table}");
     // Bad input to allan: a rate of zero, too few samples.
     std::fs::write(
         p("short.csv"),

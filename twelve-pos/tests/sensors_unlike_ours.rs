@@ -299,7 +299,7 @@ fn the_stated_errors_own_bound_covers_the_truth_in_95_percent_of_sessions() {
     };
     let full = OrientationFree::default().with_model(ModelSelection::Fixed(NormModel::Full));
     let cases = [
-        (full.clone().with_cross_axis_prior(0.05).unwrap(), 12, 900),
+        (full.with_cross_axis_prior(0.05).unwrap(), 12, 900),
         (full, 14, 1100),
     ];
     let truth = (1e-4f64).hypot(1e-3);
