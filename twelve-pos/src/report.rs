@@ -276,8 +276,13 @@ fn table_lines(q: &crate::quality::FitQuality) -> Vec<String> {
             q.chi2
         ),
         format!(
-            "predicted norm error: rms {:.3} mg, largest {:.3} mg",
-            q.predicted_norm_error.rms_mg, q.predicted_norm_error.max_mg
+            "predicted norm error: rms {:.3} mg, largest {:.3} mg{}",
+            q.predicted_norm_error.rms_mg,
+            q.predicted_norm_error.max_mg,
+            // How firm that figure is: it rests on the spare poses.
+            q.stated_error_upper_factor_95
+                .map(|k| format!(" (at most {k:.2}x that at 95 %)"))
+                .unwrap_or_default()
         ),
         String::new(),
         "parameter|value|unit|std|mg at 1 g".into(),
