@@ -807,9 +807,16 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
 pub const MAX_IRREGULAR_FRACTION: f64 = 0.25;
 
 /// The median sample period of increasing times, s. Gaps (steps over 1.5 periods: lost
-/// samples) are allowed, and [`gaps`] finds them; a median that is not positive, or
-/// more than [`MAX_IRREGULAR_FRACTION`] of the steps under half the period, is an error.
+/// samples) are allowed, and [`gaps`] finds them; a median that is not positive, more
+/// than [`MAX_IRREGULAR_FRACTION`] of the steps under half the period, or gaps that hold
+/// more than half of the log's time (samples stamped on arrival, in bursts: a USB or
+/// radio link's packets) are an error.
 pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
+    if t.len() < 2 {
+        return Err(Error::BadLog {
+            reason: format!("{} sample times: no sample period", t.len()),
+        });
+    }
     let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = crate::prefilter::median_in_place(&mut dts.clone());
     if !(dt > 0.0 && dt.is_finite()) {
@@ -829,6 +836,18 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
                 dts.len(),
                 t[k],
                 dts[k]
+            ),
+        });
+    }
+    let span = t[t.len() - 1] - t[0];
+    let in_gaps: f64 = dts.iter().filter(|&&d| d > 1.5 * dt).sum();
+    if in_gaps > 0.5 * span {
+        return Err(Error::BadLog {
+            reason: format!(
+                "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
+                 1.5 times its median period of {dt} s, so the times are arrival times, not \
+                 sampling times; drop the time column and give --rate HZ",
+                100.0 * in_gaps / span
             ),
         });
     }
@@ -856,10 +875,12 @@ pub struct Gap {
 /// # Example
 /// ```
 /// use twelve_pos::detect::gaps;
-/// let t = [0.0, 0.01, 0.02, 0.10, 0.11];
+/// // 100 Hz with 50 ms lost after the tenth sample.
+/// let t: Vec<f64> = (0..40).map(|k| k as f64 * 0.01 + if k >= 10 { 0.05 } else { 0.0 }).collect();
 /// let g = gaps(&t);
-/// assert_eq!((g.len(), g[0].before), (1, 2));
-/// assert!((g[0].length_s - 0.08).abs() < 1e-12);
+/// assert_eq!((g.len(), g[0].before), (1, 9));
+/// assert!((g[0].length_s - 0.06).abs() < 1e-9);
+/// assert!(gaps(&[]).is_empty() && gaps(&[0.0]).is_empty());
 /// ```
 pub fn gaps(t: &[f64]) -> Vec<Gap> {
     let Ok(dt) = sample_period(t) else {

@@ -311,6 +311,21 @@ fn failure_cases_say_what_to_record() {
         matches!(&e, Error::BadLog { reason } if reason.contains("irregular sampling")),
         "{e}"
     );
+    // Samples stamped on arrival, ten at a time every 0.1 s (a USB link's packets): the
+    // median step is the short one, and the gaps hold nearly all the time.
+    let t: Vec<f64> = (0..1000)
+        .map(|k| (k / 10) as f64 * 0.1 + (k % 10) as f64 * 1e-4)
+        .collect();
+    let e = Detector::default()
+        .detect(&Log {
+            t,
+            samples: vec![Vector3::z(); 1000],
+        })
+        .unwrap_err();
+    assert!(
+        matches!(&e, Error::BadLog { reason } if reason.contains("bursts")),
+        "{e}"
+    );
 }
 
 /// Uniform angle in [0, 10] degrees (so any two poses are within 20 degrees).
