@@ -25,9 +25,10 @@ pub struct LogArgs {
     /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az].
     #[arg(long, value_delimiter = ',')]
     pub columns: Option<Vec<String>>,
-    /// Log: name of the time column, or its 1-based position in a file without a header
-    /// [default: t, time or timestamp, whichever is present; none in a headerless file
-    /// read with --rate].
+    /// Log: name of the time column, or its 1-based position in a file without a header,
+    /// or `none` to leave a time column unused (times from --rate: timestamps of arrival
+    /// in bursts) [default: t, time or timestamp, whichever is present; none in a
+    /// headerless file read with --rate].
     #[arg(long)]
     pub time_column: Option<String>,
     /// Log: unit of the time column [default: s].
@@ -72,8 +73,10 @@ impl LogArgs {
             };
             f = f.with_columns([x.as_str(), y.as_str(), z.as_str()]);
         }
-        if let Some(t) = &self.time_column {
-            f = f.with_time_column(t);
+        match self.time_column.as_deref() {
+            Some(t) if t.trim().eq_ignore_ascii_case("none") => f = f.without_time_column(),
+            Some(t) => f = f.with_time_column(t),
+            None => {}
         }
         if let Some(hz) = self.rate {
             f = f.with_rate(hz)?;

@@ -829,13 +829,14 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
         let k = short[0];
         return Err(Error::BadLog {
             reason: format!(
-                "irregular sampling: {} of {} steps are under half the log's period of {dt} s \
+                "irregular sampling: {} of {} steps are under half the log's period of {} s \
                  (the first at t = {} s: {} s); is the time column the sampling time? \
-                 Drop it and give --rate HZ, or resample the log",
+                 Give --rate HZ with --time-column none, or resample the log",
                 short.len(),
                 dts.len(),
-                t[k],
-                dts[k]
+                crate::error::short(dt),
+                crate::error::short(t[k]),
+                crate::error::short(dts[k])
             ),
         });
     }
@@ -845,9 +846,10 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
         return Err(Error::BadLog {
             reason: format!(
                 "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
-                 1.5 times its median period of {dt} s, so the times are arrival times, not \
-                 sampling times; drop the time column and give --rate HZ",
-                100.0 * in_gaps / span
+                 1.5 times its median period of {} s, so the times are arrival times, not \
+                 sampling times; give --rate HZ with --time-column none",
+                100.0 * in_gaps / span,
+                crate::error::short(dt)
             ),
         });
     }

@@ -249,7 +249,7 @@ pub enum FileError {
     /// A log read with a sample rate also has a time column, and the two disagree by more
     /// than 1 %: one of them is wrong, and which cannot be told from the file.
     #[error(
-        "{}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, or name the right time column",
+        "{}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, name the right time column, or pass --time-column none to use the rate",
         path.display(),
         (column_hz * 1e4).round() / 1e4
     )]

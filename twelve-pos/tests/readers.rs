@@ -245,6 +245,20 @@ fn log_reader_errors_name_line_and_column() {
             "{header}: {r:?}"
         );
     }
+    // A time column left unused (arrival times): times from the rate, which is then needed.
+    let text = "t,ax,ay,az\n0.5,1,2,3\n0.5001,1,2,3\n0.6,1,2,3\n";
+    let none = f.clone().without_time_column();
+    let ok = parse_log(
+        text.as_bytes(),
+        "l.csv",
+        &none.clone().with_rate(100.0).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(ok.t, vec![0.0, 0.01, 0.02]);
+    let e = parse_log(text.as_bytes(), "l.csv", &none).unwrap_err();
+    assert!(e.to_string().contains("--rate"), "{e}");
+    let e = parse_log("1 2 3\n1 2 3\n".as_bytes(), "l.csv", &none).unwrap_err();
+    assert!(e.to_string().contains("--rate"), "{e}");
     // A unit the reader does not know is not a time column.
     let e = parse_log("time (h),ax,ay,az\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("no time column"), "{e}");

@@ -90,6 +90,8 @@ pub const PLAUSIBLE_INTERVAL_S: (f64, f64) = (2e-5, 1.0);
 pub struct LogFormat {
     columns: [String; 3],
     time_column: Option<String>,
+    /// The file's time column (if any) is not used: times come from the rate.
+    no_time: bool,
     time_unit: Option<TimeUnit>,
     rate_hz: Option<f64>,
 }
@@ -99,6 +101,7 @@ impl Default for LogFormat {
         Self {
             columns: ["ax".into(), "ay".into(), "az".into()],
             time_column: None,
+            no_time: false,
             time_unit: None,
             rate_hz: None,
         }
@@ -125,6 +128,18 @@ impl LogFormat {
     #[must_use]
     pub fn with_time_column(mut self, name: &str) -> Self {
         self.time_column = Some(name.trim().to_ascii_lowercase());
+        self.no_time = false;
+        self
+    }
+
+    /// Leaves the file's time column unused, even one named `t`: times come from the
+    /// rate ([`with_rate`](Self::with_rate), then required), as in a log whose
+    /// timestamps are arrival times (a USB or radio link's bursts) rather than sampling
+    /// times. `calibrate --time-column none`.
+    #[must_use]
+    pub fn without_time_column(mut self) -> Self {
+        self.time_column = None;
+        self.no_time = true;
         self
     }
 
@@ -526,6 +541,7 @@ fn header_layout(
                 format!("no time column '{name}' in the header '{text}'"),
             )
         })?),
+        None if format.no_time => None,
         None => TIME_NAMES.iter().find_map(|n| find(n)).or_else(|| {
             cells
                 .iter()
@@ -542,6 +558,14 @@ fn header_layout(
                 .unwrap_or_default(),
         ),
         (None, Some(hz)) => Clock::Rate(hz),
+        (None, None) if format.no_time => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                "without a time column (--time-column none) the sample rate is needed: give --rate HZ".to_string(),
+            ));
+        }
         (None, None) => {
             return Err(csv_error(
                 source,
@@ -624,6 +648,14 @@ fn headerless_layout(
         },
         // A rate says there is no time column (the MPU-9150 logs: `ax ay az wx wy wz`).
         (None, Some(hz)) => Clock::Rate(hz),
+        (None, None) if format.no_time => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                "without a time column (--time-column none) the sample rate is needed: give --rate HZ".to_string(),
+            ));
+        }
         (None, None) => Clock::Column(0, unit),
     };
     let accel = positional.unwrap_or(match clock {
