@@ -250,7 +250,7 @@ impl Detector {
         }
         let mut v = moving_variance(&log.samples, half);
         // No run across a hole: the samples on both sides of it are not still.
-        for g in gaps(&log.t) {
+        for g in gaps_at(&log.t, dt) {
             v[g.before] = f64::INFINITY;
             v[g.before + 1] = f64::INFINITY;
         }
@@ -806,6 +806,13 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
 /// of the steps are that irregular is not a sampling clock.
 pub const MAX_IRREGULAR_FRACTION: f64 = 0.25;
 
+/// A step between samples over this many sample periods is a gap ([`gaps`]); one under
+/// [`SHORT_STEP`] periods is irregular. The batch and the live detector share both.
+pub const GAP_STEP: f64 = 1.5;
+
+/// See [`GAP_STEP`].
+pub const SHORT_STEP: f64 = 0.5;
+
 /// The median sample period of increasing times, s. Gaps (steps over 1.5 periods: lost
 /// samples) are allowed, and [`gaps`] finds them; a median that is not positive, more
 /// than [`MAX_IRREGULAR_FRACTION`] of the steps under half the period, or gaps that hold
@@ -824,15 +831,16 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
             reason: format!("the median time step is {dt} s; times must increase"),
         });
     }
-    let short: Vec<usize> = (0..dts.len()).filter(|&k| dts[k] < 0.5 * dt).collect();
-    if short.len() as f64 > MAX_IRREGULAR_FRACTION * dts.len() as f64 {
-        let k = short[0];
+    let is_short = |d: &f64| *d < SHORT_STEP * dt;
+    let short = dts.iter().filter(|d| is_short(d)).count();
+    if short as f64 > MAX_IRREGULAR_FRACTION * dts.len() as f64 {
+        let k = dts.iter().position(is_short).unwrap_or(0);
         return Err(Error::BadLog {
             reason: format!(
                 "irregular sampling: {} of {} steps are under half the log's period of {} s \
                  (the first at t = {} s: {} s); is the time column the sampling time? \
                  Give --rate HZ with --time-column none, or resample the log",
-                short.len(),
+                short,
                 dts.len(),
                 crate::error::short(dt),
                 crate::error::short(t[k]),
@@ -841,13 +849,13 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
         });
     }
     let span = t[t.len() - 1] - t[0];
-    let in_gaps: f64 = dts.iter().filter(|&&d| d > 1.5 * dt).sum();
+    let in_gaps: f64 = dts.iter().filter(|&&d| d > GAP_STEP * dt).sum();
     if in_gaps > 0.5 * span {
         return Err(Error::BadLog {
             reason: format!(
                 "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
-                 1.5 times its median period of {} s, so the times are arrival times, not \
-                 sampling times; give --rate HZ with --time-column none",
+                 {GAP_STEP} times its median period of {} s, so the times are arrival times, \
+                 not sampling times; give --rate HZ with --time-column none",
                 100.0 * in_gaps / span,
                 crate::error::short(dt)
             ),
@@ -856,8 +864,8 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
     Ok(dt)
 }
 
-/// A hole in a log's time column: more than 1.5 sample periods between two samples
-/// (samples lost by the logger or its link).
+/// A hole in a log's time column: more than [`GAP_STEP`] sample periods between two
+/// samples (samples lost by the logger or its link).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct Gap {
@@ -869,7 +877,8 @@ pub struct Gap {
     pub length_s: f64,
 }
 
-/// The gaps of a log's times `t` (s): every step over 1.5 times the median period.
+/// The gaps of a log's times `t` (s): every step over [`GAP_STEP`] times the median
+/// period (none when the times have no period: see [`Detector::detect`]'s errors).
 /// [`Detector::detect`] allows them but lets no still interval run across one, since
 /// the sensor may have moved while nothing was recorded (a pose is found on both sides
 /// and merged only when its levels agree).
@@ -885,12 +894,14 @@ pub struct Gap {
 /// assert!(gaps(&[]).is_empty() && gaps(&[0.0]).is_empty());
 /// ```
 pub fn gaps(t: &[f64]) -> Vec<Gap> {
-    let Ok(dt) = sample_period(t) else {
-        return Vec::new();
-    };
+    sample_period(t).map_or_else(|_| Vec::new(), |dt| gaps_at(t, dt))
+}
+
+/// [`gaps`] for a known sample period `dt` (s).
+fn gaps_at(t: &[f64], dt: f64) -> Vec<Gap> {
     t.windows(2)
         .enumerate()
-        .filter(|(_, w)| w[1] - w[0] > 1.5 * dt)
+        .filter(|(_, w)| w[1] - w[0] > GAP_STEP * dt)
         .map(|(k, w)| Gap {
             before: k,
             t: w[0],

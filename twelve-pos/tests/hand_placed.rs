@@ -291,8 +291,15 @@ fn failure_cases_say_what_to_record() {
     let cut = Detector::default().detect(&Log { t, samples }).unwrap();
     assert_eq!(cut.len(), 8, "{cut:?}");
     assert!(cut[4].end <= a && cut[5].start >= a, "{cut:?}");
-    // Timestamps where most steps are far shorter than the median are no sampling clock.
-    // (Arrival times of a queue: exponential steps, 29 % of them under half the median.)
+    // Times that are no sampling clock are refused, saying why.
+    let refusal = |t: Vec<f64>| match Detector::default().detect(&Log {
+        samples: vec![Vector3::z(); t.len()],
+        t,
+    }) {
+        Err(Error::BadLog { reason }) => reason,
+        other => panic!("{other:?}"),
+    };
+    // Arrival times of a queue: exponential steps, 29 % of them under half the median.
     let mut now = 0.0;
     let t: Vec<f64> = (0..1000)
         .map(|_| {
@@ -301,31 +308,15 @@ fn failure_cases_say_what_to_record() {
             now
         })
         .collect();
-    let e = Detector::default()
-        .detect(&Log {
-            t,
-            samples: vec![Vector3::z(); 1000],
-        })
-        .unwrap_err();
-    assert!(
-        matches!(&e, Error::BadLog { reason } if reason.contains("irregular sampling")),
-        "{e}"
-    );
+    let why = refusal(t);
+    assert!(why.contains("irregular sampling"), "{why}");
     // Samples stamped on arrival, ten at a time every 0.1 s (a USB link's packets): the
     // median step is the short one, and the gaps hold nearly all the time.
     let t: Vec<f64> = (0..1000)
         .map(|k| (k / 10) as f64 * 0.1 + (k % 10) as f64 * 1e-4)
         .collect();
-    let e = Detector::default()
-        .detect(&Log {
-            t,
-            samples: vec![Vector3::z(); 1000],
-        })
-        .unwrap_err();
-    assert!(
-        matches!(&e, Error::BadLog { reason } if reason.contains("bursts")),
-        "{e}"
-    );
+    let why = refusal(t);
+    assert!(why.contains("bursts"), "{why}");
 }
 
 /// Uniform angle in [0, 10] degrees (so any two poses are within 20 degrees).

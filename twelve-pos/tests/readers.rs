@@ -232,6 +232,7 @@ fn log_reader_errors_name_line_and_column() {
         ("\"Time (s)\"", 0.01, &acc),
         ("time_ms", 10.0, &acc),
         ("Timestamp [us]", 1e4, &acc),
+        ("time (\u{3bc}s)", 1e4, &acc),
         ("t-ns", 1e7, &acc),
         ("\"Time (s)\"", 10.0, &ms),
     ] {

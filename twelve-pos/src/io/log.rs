@@ -89,19 +89,37 @@ pub const PLAUSIBLE_INTERVAL_S: (f64, f64) = (2e-5, 1.0);
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogFormat {
     columns: [String; 3],
-    time_column: Option<String>,
-    /// The file's time column (if any) is not used: times come from the rate.
-    no_time: bool,
+    time_column: TimeColumn,
     time_unit: Option<TimeUnit>,
     rate_hz: Option<f64>,
+}
+
+/// Which column of a log holds the time.
+#[derive(Debug, Clone, PartialEq)]
+enum TimeColumn {
+    /// `t`, `time` or `timestamp`, bare or with a unit in the name, the first present; in
+    /// a file without a header the first column, unless a rate says there is none.
+    Default,
+    /// This one (lower case; in a file without a header, a 1-based position).
+    Named(String),
+    /// None, even if the file has one: times come from the rate.
+    Unused,
+}
+
+impl TimeColumn {
+    fn name(&self) -> Option<&str> {
+        match self {
+            TimeColumn::Named(n) => Some(n),
+            _ => None,
+        }
+    }
 }
 
 impl Default for LogFormat {
     fn default() -> Self {
         Self {
             columns: ["ax".into(), "ay".into(), "az".into()],
-            time_column: None,
-            no_time: false,
+            time_column: TimeColumn::Default,
             time_unit: None,
             rate_hz: None,
         }
@@ -127,8 +145,7 @@ impl LogFormat {
     /// names one.
     #[must_use]
     pub fn with_time_column(mut self, name: &str) -> Self {
-        self.time_column = Some(name.trim().to_ascii_lowercase());
-        self.no_time = false;
+        self.time_column = TimeColumn::Named(name.trim().to_ascii_lowercase());
         self
     }
 
@@ -138,8 +155,7 @@ impl LogFormat {
     /// times. `calibrate --time-column none`.
     #[must_use]
     pub fn without_time_column(mut self) -> Self {
-        self.time_column = None;
-        self.no_time = true;
+        self.time_column = TimeColumn::Unused;
         self
     }
 
@@ -505,7 +521,7 @@ fn header_or_data(
 /// The three accelerometer columns and the time column must be four different ones.
 fn distinct_columns(format: &LogFormat, source: &str, line: u64) -> Result<(), Error> {
     let [x, y, z] = &format.columns;
-    let time = format.time_column.as_ref();
+    let time = format.time_column.name();
     if x == y || y == z || x == z || time.is_some_and(|t| t == x || t == y || t == z) {
         return Err(csv_error(
             source,
@@ -533,7 +549,7 @@ fn header_layout(
 ) -> Result<Found, Error> {
     let find = |name: &str| cells.iter().position(|c| c == name);
     let time = match &format.time_column {
-        Some(name) => Some(find(name).ok_or_else(|| {
+        TimeColumn::Named(name) => Some(find(name).ok_or_else(|| {
             csv_error(
                 source,
                 line,
@@ -541,8 +557,8 @@ fn header_layout(
                 format!("no time column '{name}' in the header '{text}'"),
             )
         })?),
-        None if format.no_time => None,
-        None => TIME_NAMES.iter().find_map(|n| find(n)).or_else(|| {
+        TimeColumn::Unused => None,
+        TimeColumn::Default => TIME_NAMES.iter().find_map(|n| find(n)).or_else(|| {
             cells
                 .iter()
                 .position(|c| unit_in_name(c).is_some_and(|(base, _)| TIME_NAMES.contains(&base)))
@@ -558,13 +574,8 @@ fn header_layout(
                 .unwrap_or_default(),
         ),
         (None, Some(hz)) => Clock::Rate(hz),
-        (None, None) if format.no_time => {
-            return Err(csv_error(
-                source,
-                line,
-                0,
-                "without a time column (--time-column none) the sample rate is needed: give --rate HZ".to_string(),
-            ));
+        (None, None) if format.time_column == TimeColumn::Unused => {
+            return Err(rate_needed(source, line));
         }
         (None, None) => {
             return Err(csv_error(
@@ -580,6 +591,17 @@ fn header_layout(
     Ok(Found::Header(Layout { sep, accel, clock }))
 }
 
+/// A log read without its time column ([`LogFormat::without_time_column`]) and no rate.
+fn rate_needed(source: &str, line: u64) -> Error {
+    csv_error(
+        source,
+        line,
+        0,
+        "without a time column (--time-column none) the sample rate is needed: give --rate HZ"
+            .to_string(),
+    )
+}
+
 /// A column name that carries a time unit, split into its base and the unit: `time (s)`,
 /// `time[ms]`, `timestamp_us`, `t ns` (lower case, as the header's cells are compared).
 /// Loggers write their units into the header this way (phyphox: `"Time (s)"`).
@@ -592,7 +614,8 @@ fn unit_in_name(cell: &str) -> Option<(&str, TimeUnit)> {
     let unit = match unit.trim() {
         "s" | "sec" => TimeUnit::Seconds,
         "ms" => TimeUnit::Milliseconds,
-        "us" | "\u{b5}s" => TimeUnit::Microseconds,
+        // Micro as the micro sign or the Greek mu, both used in headers.
+        "us" | "\u{b5}s" | "\u{3bc}s" => TimeUnit::Microseconds,
         "ns" => TimeUnit::Nanoseconds,
         _ => return None,
     };
@@ -633,7 +656,7 @@ fn headerless_layout(
     }
     let unit = format.time_unit.unwrap_or_default();
     let clock = match (&format.time_column, format.rate_hz) {
-        (Some(name), _) => match position_of(name) {
+        (TimeColumn::Named(name), _) => match position_of(name) {
             Some(i) => Clock::Column(i, unit),
             None => {
                 return Err(csv_error(
@@ -647,16 +670,9 @@ fn headerless_layout(
             }
         },
         // A rate says there is no time column (the MPU-9150 logs: `ax ay az wx wy wz`).
-        (None, Some(hz)) => Clock::Rate(hz),
-        (None, None) if format.no_time => {
-            return Err(csv_error(
-                source,
-                line,
-                0,
-                "without a time column (--time-column none) the sample rate is needed: give --rate HZ".to_string(),
-            ));
-        }
-        (None, None) => Clock::Column(0, unit),
+        (_, Some(hz)) => Clock::Rate(hz),
+        (TimeColumn::Unused, None) => return Err(rate_needed(source, line)),
+        (TimeColumn::Default, None) => Clock::Column(0, unit),
     };
     let accel = positional.unwrap_or(match clock {
         Clock::Column(0, _) => [1, 2, 3],

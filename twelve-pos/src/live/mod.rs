@@ -213,12 +213,12 @@ impl OnlineDetector {
         }
         if let Some(&(_, prev, _)) = self.ring.back() {
             let d = t - prev;
-            if d > 1.5 * self.dt {
+            if d > crate::detect::GAP_STEP * self.dt {
                 // A gap: the centers on both sides of it are not still (as in the batch
                 // detector), so no pose runs across it.
                 self.gap_before.push_back(self.n - 1);
                 self.gaps += 1;
-            } else if d < 0.5 * self.dt {
+            } else if d < crate::detect::SHORT_STEP * self.dt {
                 return Err(Error::BadLog {
                     reason: format!(
                         "irregular sampling at t = {prev} s: {d} s between samples where the stream's period is {} s",

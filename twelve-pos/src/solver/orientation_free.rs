@@ -778,15 +778,19 @@ fn stated_extra_variance(fit: &Fit, weights: &[f64], extra: f64, nu: f64) -> f64
     if extra <= 0.0 || nu.is_nan() || nu <= 0.0 {
         return extra;
     }
-    // The within-pose errors behind the weights `1 / sqrt(s^2 + extra)`.
-    let within: Vec<f64> = weights
-        .iter()
-        .map(|w| (1.0 / (w * w) - extra).max(0.0).sqrt())
-        .collect();
+    let within = within_pose(weights, extra);
     // At 3 or fewer degrees of freedom `dof / (dof - 2)` grows without bound; one degree
     // of freedom is the least the statement solves for (at most `dof` times the fit's
     // own variance).
     extra_variance(&fit.r, &within, (nu - 2.0).max(nu.min(1.0))).max(extra)
+}
+
+/// The within-pose errors `s_i` (g) behind a fit's weights `1 / sqrt(s_i^2 + extra)`.
+fn within_pose(weights: &[f64], extra: f64) -> Vec<f64> {
+    weights
+        .iter()
+        .map(|w| (1.0 / (w * w) - extra).max(0.0).sqrt())
+        .collect()
 }
 
 /// How much larger than stated the error per pose may be, at 95 %: the largest extra
@@ -794,18 +798,16 @@ fn stated_extra_variance(fit: &Fit, weights: &[f64], extra: f64, nu: f64) -> f64
 /// = chi2_nu(5 %)` (0 when the residuals are below that quantile with none), over the
 /// stated one, as the rms over the poses of `sqrt((s_i^2 + t95) / (s_i^2 + stated))`
 /// (at least 1). With `nu` spare poses the residuals are all a fit knows of what its
-/// poses' scatter misses, so the stated error is itself uncertain: 1.6-3x with 2-5
-/// spare poses where the extra error dominates, about 1.3x with 13-16 (the MPU-9150
-/// sessions). `None` without weights or spare poses.
+/// poses' scatter misses, so the stated error is itself uncertain. Measured: 1.03-1.42x
+/// on the MPU-9150 sessions (13 spare), 1.62-1.90x on simulated 14-pose sessions (5),
+/// median 1.69x with about 3 (`sensors_unlike_ours.rs`); `sqrt(1 / chi2_2(5 %))` = 3.1x
+/// where the extra error dominates with 2. `None` without weights or spare poses.
 fn upper_factor_95(fit: &Fit, weights: &[f64], fitted: f64, stated: f64, nu: f64) -> Option<f64> {
     let q05 = ChiSquared::new(nu).ok()?.inverse_cdf(0.05);
     if !(q05 > 0.0 && q05.is_finite()) {
         return None;
     }
-    let within: Vec<f64> = weights
-        .iter()
-        .map(|w| (1.0 / (w * w) - fitted).max(0.0).sqrt())
-        .collect();
+    let within = within_pose(weights, fitted);
     let t95 = extra_variance(&fit.r, &within, q05);
     let ratios = within.iter().map(|s| {
         let s2 = s * s;
