@@ -31,7 +31,8 @@ pub struct LogArgs {
     /// headerless file read with --rate].
     #[arg(long)]
     pub time_column: Option<String>,
-    /// Log: unit of the time column [default: s].
+    /// Log: unit of the time column [default: the unit its name carries (`time_ms`,
+    /// `Time (s)`), else s].
     #[arg(long, value_enum)]
     pub time_unit: Option<TimeUnitArg>,
     /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
@@ -57,12 +58,17 @@ impl LogArgs {
     /// # Errors
     /// `--columns` without three names; an invalid rate.
     pub fn format(&self) -> Result<io::LogFormat, Box<dyn std::error::Error>> {
-        let mut f = io::LogFormat::default().with_time_unit(match self.time_unit {
-            None | Some(TimeUnitArg::S) => io::TimeUnit::Seconds,
-            Some(TimeUnitArg::Ms) => io::TimeUnit::Milliseconds,
-            Some(TimeUnitArg::Us) => io::TimeUnit::Microseconds,
-            Some(TimeUnitArg::Ns) => io::TimeUnit::Nanoseconds,
-        });
+        let mut f = io::LogFormat::default();
+        // Only a unit given is set: without one the reader takes the unit a column's name
+        // carries (`time_ms`), else seconds.
+        if let Some(unit) = self.time_unit {
+            f = f.with_time_unit(match unit {
+                TimeUnitArg::S => io::TimeUnit::Seconds,
+                TimeUnitArg::Ms => io::TimeUnit::Milliseconds,
+                TimeUnitArg::Us => io::TimeUnit::Microseconds,
+                TimeUnitArg::Ns => io::TimeUnit::Nanoseconds,
+            });
+        }
         if let Some(c) = &self.columns {
             let [x, y, z] = c.as_slice() else {
                 return Err(format!(

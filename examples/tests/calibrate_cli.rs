@@ -188,8 +188,9 @@ fn consumer_log_as_recorded() {
 }
 
 /// A log with time in milliseconds, semicolons, custom column names and extra columns:
-/// refused without `--time-unit ms` (with that advice), solved with it; `--columns`
-/// needs three names.
+/// its column `timestamp_ms` is read in ms by its name (the program once set seconds
+/// whenever `--time-unit` was not given, which hid the name's unit); told `--time-unit
+/// s`, refused with the advice `--time-unit ms`; `--columns` needs three names.
 #[test]
 fn millisecond_log_with_named_columns() {
     let path = write("consumer_ms_source.csv", "");
@@ -217,11 +218,14 @@ fn millisecond_log_with_named_columns() {
         "--time-column",
         "timestamp_ms",
     ];
-    let err = run_with(&base).unwrap_err();
+    run_with(&base).unwrap();
+    let mut seconds = base.to_vec();
+    seconds.extend(["--time-unit", "s"]);
+    let err = run_with(&seconds).unwrap_err();
     assert!(err.contains("--time-unit ms"), "{err}");
-    let mut ok = base.to_vec();
-    ok.extend(["--time-unit", "ms"]);
-    run_with(&ok).unwrap();
+    let mut ms_given = base.to_vec();
+    ms_given.extend(["--time-unit", "ms"]);
+    run_with(&ms_given).unwrap();
     let err = run_with(&["--log", &ms, "--columns", "acc_x,acc_y"]).unwrap_err();
     assert!(err.contains("three names"), "{err}");
 }

@@ -258,7 +258,7 @@ pub struct FitQuality {
     /// (dimensionless, at least 1): the largest extra per-pose error the residuals allow
     /// (their chi-square at its 5 % quantile) over the stated one, as the rms over the
     /// poses of the ratio of the per-pose errors. The stated error rests on the fit's
-    /// spare poses: 1.03-1.42 on the MPU-9150 sessions (13 of them), 1.6-1.9 with 3-5,
+    /// spare poses: 1.03-1.45 on the MPU-9150 sessions (13 of them), 1.6-1.9 with 3-5,
     /// where a session's stated error can be several times too small by chance (in
     /// `sensors_unlike_ours.rs` the truth is beyond the bound in 6 and 7 of 100
     /// sessions, as a 95 % bound should be). `None` without within-pose

@@ -798,7 +798,7 @@ fn within_pose(weights: &[f64], extra: f64) -> Vec<f64> {
 /// = chi2_nu(5 %)` (0 when the residuals are below that quantile with none), over the
 /// stated one, as the rms over the poses of `sqrt((s_i^2 + t95) / (s_i^2 + stated))`
 /// (at least 1). With `nu` spare poses the residuals are all a fit knows of what its
-/// poses' scatter misses, so the stated error is itself uncertain. Measured: 1.03-1.42x
+/// poses' scatter misses, so the stated error is itself uncertain. Measured: 1.03-1.45x
 /// on the MPU-9150 sessions (13 spare), 1.62-1.90x on simulated 14-pose sessions (5),
 /// median 1.69x with about 3 (`sensors_unlike_ours.rs`); `sqrt(1 / chi2_2(5 %))` = 3.1x
 /// where the extra error dominates with 2. `None` without weights or spare poses.
