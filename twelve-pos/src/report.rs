@@ -276,17 +276,19 @@ fn table_lines(q: &crate::quality::FitQuality) -> Vec<String> {
             q.chi2
         ),
         format!(
-            "predicted norm error: rms {:.3} mg, largest {:.3} mg{}",
-            q.predicted_norm_error.rms_mg,
-            q.predicted_norm_error.max_mg,
-            // How firm that figure is: it rests on the spare poses.
-            q.stated_error_upper_factor_95
-                .map(|k| format!(" (at most {k:.2}x that at 95 %)"))
-                .unwrap_or_default()
+            "predicted norm error: rms {:.3} mg, largest {:.3} mg",
+            q.predicted_norm_error.rms_mg, q.predicted_norm_error.max_mg
         ),
-        String::new(),
-        "parameter|value|unit|std|mg at 1 g".into(),
     ];
+    // How firm the per-pose error behind it is: it rests on the spare poses (a prior's
+    // share of the predicted error does not scale with it, so it gets its own line).
+    if let Some(k) = q.stated_error_upper_factor_95 {
+        lines.push(format!(
+            "error per pose: at most {k:.2}x the stated at 95 % ({:.1} spare poses)",
+            q.dof_effective.unwrap_or(q.dof as f64)
+        ));
+    }
+    lines.extend([String::new(), "parameter|value|unit|std|mg at 1 g".into()]);
     for par in &q.parameters {
         lines.push(if par.fitted {
             format!(
