@@ -771,7 +771,7 @@ fn from_log(
     solver: &dyn Solver,
     report: &Streams,
 ) -> Result<LogResult, Box<dyn std::error::Error>> {
-    let log = io::read_log(path, &log_format(args)?)?;
+    let (log, layout) = io::read_log_with_layout(path, &log_format(args)?)?;
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;
@@ -801,6 +801,7 @@ fn from_log(
         found.len(),
         prefilter.name()
     ));
+    report.say(&format!("  read: {layout}"));
     let holes = twelve_pos::detect::gaps(&log.t);
     if let Some(longest) = holes
         .iter()

@@ -246,7 +246,7 @@ struct Run<'a> {
 }
 
 /// The gyroscope columns of a live stream, read from the same lines as the accelerometer
-/// (`--gyro-columns`, or each default set of names): per candidate its samples at the
+/// (`--gyro-columns`, or found by their usual names): per candidate its samples at the
 /// accelerometer's times. A candidate whose columns fail on a line the accelerometer read
 /// is dropped (with `--gyro-columns`, said at the end).
 struct GyroTracks {
@@ -266,16 +266,13 @@ struct GyroTrack {
 impl GyroTracks {
     fn new(args: &Args) -> Result<Self, Box<dyn std::error::Error>> {
         let named = args.gyro.gyro_columns.is_some();
-        let sets = args.gyro.column_sets()?;
         let fmt = crate::calibrate::log_format(args)?;
-        let tracks = sets
-            .iter()
-            .map(|[a, b, c]| GyroTrack {
-                lines: LogLines::new(
-                    fmt.clone()
-                        .with_columns([a.as_str(), b.as_str(), c.as_str()]),
-                    "gyroscope columns",
-                ),
+        let tracks = args
+            .gyro
+            .formats(&fmt)?
+            .into_iter()
+            .map(|f| GyroTrack {
+                lines: LogLines::new(f, "gyroscope columns"),
                 t: Vec::new(),
                 rates: Vec::new(),
                 held: 0,

@@ -22,7 +22,8 @@ pub enum TimeUnitArg {
 #[derive(Debug, Clone, Default, Args)]
 pub struct LogArgs {
     /// Log: the three accelerometer column names, comma-separated, or their 1-based
-    /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az].
+    /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az, else one set
+    /// of their usual names: acc_x, Acc_X, accel_x_mg, 'Acceleration x (m/s^2)', ...].
     #[arg(long, value_delimiter = ',')]
     pub columns: Option<Vec<String>>,
     /// Log: name of the time column, or its 1-based position in a file without a header,
@@ -95,8 +96,8 @@ impl LogArgs {
 #[derive(Debug, Clone, Default, Args)]
 pub struct GyroArgs {
     /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
-    /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, whichever
-    /// the file has]. calibrate calibrates the gyroscope from the same log (JSON `gyro`),
+    /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, else one
+    /// set of their usual names: gyro_x, Gyr_X, 'Gyroscope x (rad/s)', ...]. calibrate calibrates the gyroscope from the same log (JSON `gyro`),
     /// apply corrects it, allan characterises its noise.
     #[arg(long, value_delimiter = ',')]
     pub gyro_columns: Option<Vec<String>>,
@@ -108,31 +109,29 @@ pub struct GyroArgs {
     pub no_gyro: bool,
 }
 
-/// Gyroscope columns tried when none are named: the first set the file has.
-pub(crate) const DEFAULT_GYRO_COLUMNS: [[&str; 3]; 2] = [["gx", "gy", "gz"], ["wx", "wy", "wz"]];
-
 impl GyroArgs {
-    /// The gyroscope column sets to try: the one named by `--gyro-columns`, else each of
-    /// [`DEFAULT_GYRO_COLUMNS`]; none with `--no-gyro`.
+    /// The formats that read the gyroscope columns of a log laid out as `fmt`: the one
+    /// named by `--gyro-columns`, else the columns found by their usual names
+    /// (`gx, gy, gz`, `wx, wy, wz`, `gyro_x`, `Gyr_X`, ...: `twelve_pos::io::Sensor`);
+    /// none with `--no-gyro`.
     ///
     /// # Errors
     /// `--gyro-columns` naming other than three columns.
-    pub(crate) fn column_sets(&self) -> Result<Vec<[String; 3]>, String> {
+    pub(crate) fn formats(&self, fmt: &io::LogFormat) -> Result<Vec<io::LogFormat>, String> {
         if self.no_gyro {
             return Ok(Vec::new());
         }
         match &self.gyro_columns {
             Some(cols) => match cols.as_slice() {
-                [a, b, c] => Ok(vec![[a.clone(), b.clone(), c.clone()]]),
+                [a, b, c] => Ok(vec![
+                    fmt.clone().with_columns([a, b, c].map(String::as_str)),
+                ]),
                 _ => Err(format!(
                     "--gyro-columns: give three columns, got {}",
                     cols.len()
                 )),
             },
-            None => Ok(DEFAULT_GYRO_COLUMNS
-                .iter()
-                .map(|s| s.map(String::from))
-                .collect()),
+            None => Ok(vec![fmt.clone().with_usual_columns(io::Sensor::Gyroscope)]),
         }
     }
 
@@ -149,21 +148,16 @@ impl GyroArgs {
         path: &str,
         n: usize,
     ) -> Result<Option<Vec<nalgebra::Vector3<f64>>>, String> {
-        let sets = self.column_sets()?;
-        if sets.is_empty() {
+        let fmt = layout.format().map_err(|e| e.to_string())?;
+        let formats = self.formats(&fmt)?;
+        if formats.is_empty() {
             return Ok(None);
         }
-        let fmt = layout.format().map_err(|e| e.to_string())?;
-        let read = |[a, b, c]: &[String; 3]| {
-            io::read_log(
-                path,
-                &fmt.clone().with_columns([a, b, c].map(String::as_str)),
-            )
-        };
+        let read = |f: &io::LogFormat| io::read_log(path, f);
         let rates = if self.gyro_columns.is_some() {
-            Some(read(&sets[0]).map_err(|e| format!("--gyro-columns: {e}"))?)
+            Some(read(&formats[0]).map_err(|e| format!("--gyro-columns: {e}"))?)
         } else {
-            sets.iter().find_map(|set| read(set).ok())
+            formats.iter().find_map(|f| read(f).ok())
         };
         let Some(rates) = rates else { return Ok(None) };
         if rates.samples.len() != n {

@@ -191,12 +191,13 @@ fn log_reader_errors_name_line_and_column() {
         e.to_string(),
         "l.csv:2:3: expected a number for ay, found 'x'"
     );
-    // No header with the named columns, but a header-like line: say which.
-    let e = parse_log("time,acc_x,acc_y,acc_z\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
+    // No header with the named columns, but a header-like line: say which. Bare x, y, z
+    // (any sensor's file may use them) are not taken for the accelerometer.
+    let e = parse_log("time,x,y,z\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(
         e.to_string().contains("--columns")
             && e.to_string()
-                .starts_with("l.csv:1:0: the header 'time,acc_x"),
+                .starts_with("l.csv:1:0: the header 'time,x,y,z'"),
         "{e}"
     );
     // No time column and no rate.
@@ -365,4 +366,94 @@ fn binary_and_endless_input_is_refused_at_its_line() {
     let line = "1".repeat(io::MAX_LINE_BYTES) + "\n";
     std::io::Read::read_to_string(&mut io::TextReader::new(line.as_bytes()), &mut text).unwrap();
     assert_eq!(text.len(), io::MAX_LINE_BYTES + 1);
+}
+
+/// Logs as other tools write them: the accelerometer (and gyroscope) columns found by
+/// their usual names, gravity-free channels never taken for the accelerometer, two
+/// candidate sets refused, `//` and `%` preambles skipped; the layout says what was read.
+#[test]
+fn usual_column_names_of_other_tools() {
+    use twelve_pos::io::{LogFormat, Sensor, parse_log_with_layout};
+    let f = LogFormat::default();
+    let read = |text: &str| parse_log_with_layout(text.as_bytes(), "l.csv", &f);
+    let cases = [
+        // phyphox "Acceleration with g".
+        (
+            "\"Time (s)\",\"Acceleration x (m/s^2)\",\"Acceleration y (m/s^2)\",\"Acceleration z (m/s^2)\"\n0,1,2,3\n0.01,1,2,3\n",
+            [
+                "Acceleration x (m/s^2)",
+                "Acceleration y (m/s^2)",
+                "Acceleration z (m/s^2)",
+            ],
+        ),
+        // Xsens MT Manager: `//` preamble, tabs; the gravity-free FreeAcc_X is not taken.
+        (
+            "// General information:\n//  MT Manager version: 2022.0.0\nt\tFreeAcc_X\tFreeAcc_Y\tFreeAcc_Z\tAcc_X\tAcc_Y\tAcc_Z\n0\t0\t0\t0\t1\t2\t3\n0.01\t0\t0\t0\t1\t2\t3\n",
+            ["Acc_X", "Acc_Y", "Acc_Z"],
+        ),
+        // Units after the axis, a MATLAB comment, linear acceleration beside.
+        (
+            "% logger\ntimestamp,lin_acc_x,lin_acc_y,lin_acc_z,accel_x_mg,accel_y_mg,accel_z_mg\n0,0,0,0,1,2,3\n0.01,0,0,0,1,2,3\n",
+            ["accel_x_mg", "accel_y_mg", "accel_z_mg"],
+        ),
+        // SensorLog (iOS); its user acceleration is not taken.
+        (
+            "loggingTime,motionUserAccelerationX(G),motionUserAccelerationY(G),motionUserAccelerationZ(G),accelerometerAccelerationX(G),accelerometerAccelerationY(G),accelerometerAccelerationZ(G)\n0,0,0,0,1,2,3\n",
+            [
+                "accelerometerAccelerationX(G)",
+                "accelerometerAccelerationY(G)",
+                "accelerometerAccelerationZ(G)",
+            ],
+        ),
+    ];
+    for (text, want) in cases {
+        let (log, layout) = match read(text) {
+            Ok(r) => r,
+            // SensorLog's time column is not `t`: the columns are right when the error
+            // is only about the time.
+            Err(e) => {
+                assert!(e.to_string().contains("no time column"), "{e}");
+                let rate = f.clone().with_rate(100.0).unwrap();
+                parse_log_with_layout(text.as_bytes(), "l.csv", &rate).unwrap()
+            }
+        };
+        assert_eq!(layout.columns, want, "{text}");
+        assert!(layout.by_usual_name);
+        assert_eq!(
+            log.samples[0],
+            nalgebra::Vector3::new(1.0, 2.0, 3.0),
+            "{text}"
+        );
+    }
+    // ax, ay, az win over other usual names.
+    let (_, layout) = read("t,acc_x,acc_y,acc_z,ax,ay,az\n0,0,0,0,1,2,3\n").unwrap();
+    assert_eq!(layout.columns, ["ax", "ay", "az"]);
+    // Two sets: refused, naming both.
+    let e = read("t,acc_x,acc_y,acc_z,accel_x,accel_y,accel_z\n0,1,2,3,1,2,3\n").unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("acc_x,acc_y,acc_z and accel_x,accel_y,accel_z")
+            && e.to_string().contains("--columns"),
+        "{e}"
+    );
+    // Named columns are read as named, not by usual names.
+    let named = f.clone().with_columns(["accel_x", "accel_y", "accel_z"]);
+    let text = "t,acc_x,acc_y,acc_z,accel_x,accel_y,accel_z\n0,1,2,3,4,5,6\n";
+    let (log, layout) = parse_log_with_layout(text.as_bytes(), "l.csv", &named).unwrap();
+    assert_eq!((log.samples[0].x, layout.by_usual_name), (4.0, false));
+    // The gyroscope by its usual names, with the accelerometer's time settings.
+    let gyro = f.clone().with_usual_columns(Sensor::Gyroscope);
+    let text = "t,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n0,1,2,3,0.1,0.2,0.3\n";
+    let (log, layout) = parse_log_with_layout(text.as_bytes(), "l.csv", &gyro).unwrap();
+    assert_eq!(layout.columns, ["Gyr_X", "Gyr_Y", "Gyr_Z"]);
+    assert_eq!(log.samples[0].z, 0.3);
+    // Without a header the gyroscope cannot be found by name.
+    let e = parse_log_with_layout("0 1 2 3 4 5 6\n".as_bytes(), "l.csv", &gyro).unwrap_err();
+    assert!(e.to_string().contains("--gyro-columns 4,5,6"), "{e}");
+    // The layout says what was read, also without a header.
+    let (_, layout) = parse_log_with_layout("0 1 2 3\n".as_bytes(), "l.csv", &f).unwrap();
+    assert_eq!(
+        layout.to_string(),
+        "columns: column 2, column 3, column 4; time: column 1 in s"
+    );
 }

@@ -1,10 +1,13 @@
 //! The continuous-log reader: one reader for logs as people record them.
 //!
 //! What it accepts (see [`LogFormat`] for the settings):
-//! - free-form metadata lines before the header (device names, dates, `key: value` lines);
-//!   the header is the first line that names the three accelerometer columns;
-//! - the accelerometer columns by name (`ax,ay,az` by default, case-insensitive), anywhere
-//!   among other columns (gyro, temperature, counters), which are ignored;
+//! - free-form metadata lines before the header (device names, dates, `key: value` lines)
+//!   and comment lines anywhere (`#`, `//`, `%`); the header is the first line that names
+//!   the three accelerometer columns;
+//! - the accelerometer columns by name, anywhere among other columns (gyro, temperature,
+//!   counters), which are ignored: named ones, or by default `ax,ay,az` or one set of
+//!   their usual names (`acc_x`, `Acc_X`, `Acceleration x (m/s^2)`, ...; [`Sensor`]),
+//!   case-insensitive;
 //! - a time column by name (`t`, `time` or `timestamp` unless named, bare or with a unit
 //!   in the name that then sets the unit unless one is given: `Time (s)`, `time_ms`), in seconds,
 //!   milliseconds, microseconds or nanoseconds ([`TimeUnit`]), or none and a sample rate;
@@ -88,7 +91,7 @@ pub const PLAUSIBLE_INTERVAL_S: (f64, f64) = (2e-5, 1.0);
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogFormat {
-    columns: [String; 3],
+    columns: Columns,
     time_column: TimeColumn,
     time_unit: Option<TimeUnit>,
     rate_hz: Option<f64>,
@@ -118,7 +121,7 @@ impl TimeColumn {
 impl Default for LogFormat {
     fn default() -> Self {
         Self {
-            columns: ["ax".into(), "ay".into(), "az".into()],
+            columns: Columns::Usual(Sensor::Accelerometer),
             time_column: TimeColumn::Default,
             time_unit: None,
             rate_hz: None,
@@ -130,12 +133,21 @@ impl Default for LogFormat {
 const TIME_NAMES: [&str; 3] = ["t", "time", "timestamp"];
 
 impl LogFormat {
-    /// Names of the x, y, z accelerometer columns (case-insensitive; default `ax, ay, az`).
-    /// In a file without a header, 1-based positions written as numbers (`["2", "3",
-    /// "4"]`) name the columns instead.
+    /// Names of the x, y, z columns to read (case-insensitive; default: the
+    /// accelerometer's by their usual names, see [`Sensor`]). In a file without a header,
+    /// 1-based positions written as numbers (`["2", "3", "4"]`) name the columns instead.
     #[must_use]
     pub fn with_columns(mut self, names: [&str; 3]) -> Self {
-        self.columns = names.map(|n| n.trim().to_ascii_lowercase());
+        self.columns = Columns::Named(names.map(|n| n.trim().to_ascii_lowercase()));
+        self
+    }
+
+    /// Reads `sensor`'s columns, found by their usual names ([`Sensor`]), instead of named
+    /// ones: `LogFormat::default().with_usual_columns(Sensor::Gyroscope)` reads a log's
+    /// gyroscope (`gx`, `gyro_x`, `Gyr_X`, ...) with the accelerometer's time settings.
+    #[must_use]
+    pub fn with_usual_columns(mut self, sensor: Sensor) -> Self {
+        self.columns = Columns::Usual(sensor);
         self
     }
 
@@ -182,9 +194,186 @@ impl LogFormat {
     /// The accelerometer columns as 0-based positions, when all three are given as 1-based
     /// numbers.
     fn positions(&self) -> Option<[usize; 3]> {
-        let [x, y, z] = &self.columns;
+        let Columns::Named([x, y, z]) = &self.columns else {
+            return None;
+        };
         Some([position_of(x)?, position_of(y)?, position_of(z)?])
     }
+}
+
+/// The sensor whose columns a log format reads when none are named
+/// ([`LogFormat::with_usual_columns`]). A header is searched for the exact names first
+/// (`ax, ay, az`; `gx, gy, gz`, then `wx, wy, wz`), then for one set of three columns
+/// named a usual prefix, the axis letter and optionally a unit, compared in lower case
+/// with the unit in brackets and every character but letters and digits dropped:
+/// `acc_x`, `AccX`, `Acc_X` (Xsens), `accel_x_mg`, `Acceleration x (m/s^2)` (phyphox),
+/// `accelerometerAccelerationX(G)` (SensorLog), `ACCEL_XOUT`; `gyro_x`, `Gyr_X`,
+/// `Gyroscope x (rad/s)`, `rotationRateX`, `gyro_x_dps` (prefixes [`ACCEL_PREFIXES`],
+/// [`GYRO_PREFIXES`]). Gravity-free channels (`linear_acc_x`, Xsens `FreeAcc_X`, `user
+/// acceleration`) match no prefix, so they are never taken for the accelerometer, and
+/// neither are bare `x, y, z`, which a file of any sensor may use. Two such sets in one
+/// header are refused as ambiguous, naming both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Sensor {
+    /// Specific force (default).
+    #[default]
+    Accelerometer,
+    /// Angular rate.
+    Gyroscope,
+}
+
+/// Accelerometer column prefixes recognised before the axis letter ([`Sensor`]).
+pub const ACCEL_PREFIXES: [&str; 8] = [
+    "a",
+    "ac",
+    "acc",
+    "accel",
+    "accelerometer",
+    "acceleration",
+    "accelerometeracceleration",
+    "rawacc",
+];
+
+/// Gyroscope column prefixes recognised before the axis letter ([`Sensor`]).
+pub const GYRO_PREFIXES: [&str; 9] = [
+    "g",
+    "w",
+    "gyr",
+    "gyro",
+    "gyroscope",
+    "gyrorotation",
+    "rotationrate",
+    "angularvelocity",
+    "rawgyro",
+];
+
+/// What may follow the axis letter in a usual column name: nothing, `raw`, `out` (the
+/// register names `ACCEL_XOUT`), or a unit.
+const USUAL_SUFFIXES: [&str; 13] = [
+    "", "raw", "out", "g", "mg", "ms2", "mss", "mps2", "dps", "degs", "rads", "lsb", "counts",
+];
+
+impl Sensor {
+    /// The exact names tried first, in order.
+    fn exact(self) -> &'static [[&'static str; 3]] {
+        match self {
+            Sensor::Accelerometer => &[["ax", "ay", "az"]],
+            Sensor::Gyroscope => &[["gx", "gy", "gz"], ["wx", "wy", "wz"]],
+        }
+    }
+
+    fn prefixes(self) -> &'static [&'static str] {
+        match self {
+            Sensor::Accelerometer => &ACCEL_PREFIXES,
+            Sensor::Gyroscope => &GYRO_PREFIXES,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Sensor::Accelerometer => "accelerometer",
+            Sensor::Gyroscope => "gyroscope",
+        }
+    }
+}
+
+/// Which columns a format reads.
+#[derive(Debug, Clone, PartialEq)]
+enum Columns {
+    /// The sensor's, by their usual names.
+    Usual(Sensor),
+    /// These (lower case), or 1-based positions in a file without a header.
+    Named([String; 3]),
+}
+
+impl Columns {
+    /// The columns as an error message names them.
+    fn describe(&self) -> String {
+        match self {
+            Columns::Named([x, y, z]) => format!("{x}, {y}, {z}"),
+            Columns::Usual(Sensor::Accelerometer) => {
+                "ax, ay, az (or acc_x, accel_x, Acc_X, 'Acceleration x', ...)".into()
+            }
+            Columns::Usual(Sensor::Gyroscope) => {
+                "gx, gy, gz (or wx, gyro_x, Gyr_X, 'Gyroscope x', ...)".into()
+            }
+        }
+    }
+
+    /// The positions of the three columns among a header's `cells` (lower case, quotes
+    /// trimmed): `Ok(None)` when the header does not have them.
+    ///
+    /// # Errors
+    /// Two sets of usual names (a message naming both).
+    fn find(&self, cells: &[String]) -> Result<Option<[usize; 3]>, String> {
+        let find = |name: &str| cells.iter().position(|c| c == name);
+        let sensor = match self {
+            Columns::Named(names) => {
+                let [x, y, z] = names.each_ref().map(|n| find(n));
+                return Ok(x.zip(y).zip(z).map(|((x, y), z)| [x, y, z]));
+            }
+            Columns::Usual(sensor) => *sensor,
+        };
+        for set in sensor.exact() {
+            if let [Some(x), Some(y), Some(z)] = set.map(find) {
+                return Ok(Some([x, y, z]));
+            }
+        }
+        // Each cell's (prefix, axis, suffix) reading, then the sets complete in x, y, z.
+        let parsed: Vec<Option<(&str, usize, &str)>> = cells
+            .iter()
+            .map(|c| usual_name(c, sensor.prefixes()))
+            .collect();
+        let mut sets: Vec<((&str, &str), [usize; 3])> = Vec::new();
+        for (i, p) in parsed.iter().enumerate() {
+            let Some((prefix, 0, suffix)) = *p else {
+                continue;
+            };
+            let at = |axis: usize| {
+                parsed
+                    .iter()
+                    .position(|q| *q == Some((prefix, axis, suffix)))
+            };
+            if let (Some(y), Some(z)) = (at(1), at(2))
+                && !sets.iter().any(|(key, _)| *key == (prefix, suffix))
+            {
+                sets.push(((prefix, suffix), [i, y, z]));
+            }
+        }
+        match sets.as_slice() {
+            [] => Ok(None),
+            [(_, found)] => Ok(Some(*found)),
+            [(_, a), (_, b), ..] => {
+                let names = |s: &[usize; 3]| s.map(|i| cells[i].as_str()).join(",");
+                Err(format!(
+                    "the header names {} {} column sets ({} and {}); choose one with --columns",
+                    sets.len(),
+                    sensor.name(),
+                    names(a),
+                    names(b)
+                ))
+            }
+        }
+    }
+}
+
+/// A header cell (lower case) read as a usual column name: its prefix (one of
+/// `prefixes`), axis (0, 1, 2 for x, y, z) and unit suffix ([`Sensor`]).
+fn usual_name<'p>(cell: &str, prefixes: &[&'p str]) -> Option<(&'p str, usize, &'static str)> {
+    let bare = cell.split(['(', '[']).next().unwrap_or(cell);
+    let key: String = bare.chars().filter(char::is_ascii_alphanumeric).collect();
+    prefixes.iter().find_map(|&p| {
+        let rest = key.strip_prefix(p)?;
+        let axis = match rest.chars().next()? {
+            'x' => 0,
+            'y' => 1,
+            'z' => 2,
+            _ => return None,
+        };
+        let suffix = USUAL_SUFFIXES.iter().find(|&&s| &rest[1..] == s)?;
+        Some((p, axis, *suffix))
+    })
 }
 
 /// How cells are separated on a line.
@@ -247,6 +436,18 @@ impl Layout {
     }
 }
 
+/// [`read_log`], with the columns it read (see [`parse_log_with_layout`]).
+///
+/// # Errors
+/// As [`read_log`].
+pub fn read_log_with_layout(
+    path: impl AsRef<Path>,
+    format: &LogFormat,
+) -> Result<(Log, LogLayout), Error> {
+    let path = path.as_ref();
+    parse_log_with_layout(open(path)?, &path.display().to_string(), format)
+}
+
 /// Reads a continuous log in `format`.
 ///
 /// # Errors
@@ -279,6 +480,32 @@ pub fn parse_log_csv<R: Read>(reader: R, source: &str) -> Result<Log, Error> {
 /// # Errors
 /// As [`read_log`].
 pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result<Log, Error> {
+    parse_log_with_layout(reader, source, format).map(|(log, _)| log)
+}
+
+/// [`read_log`], with the columns it read ([`LogLayout`]: as the header names them,
+/// whether found by their usual names, the time column and its unit), so that a program
+/// can say what it read.
+///
+/// # Errors
+/// As [`read_log`].
+///
+/// # Example
+/// ```
+/// use twelve_pos::io::{LogFormat, parse_log_with_layout};
+/// // An Xsens MT Manager export: `//` preamble, tabs, `Acc_X` columns, time in ms.
+/// let text = "// MT Manager\ntime_ms\tAcc_X\tAcc_Y\tAcc_Z\n0\t0\t0\t9.81\n10\t0\t0\t9.81\n";
+/// let (log, layout) = parse_log_with_layout(text.as_bytes(), "x.txt", &LogFormat::default())?;
+/// assert_eq!(layout.columns, ["Acc_X", "Acc_Y", "Acc_Z"]);
+/// assert!(layout.by_usual_name);
+/// assert_eq!(log.t[1], 0.01);
+/// # Ok::<(), twelve_pos::Error>(())
+/// ```
+pub fn parse_log_with_layout<R: Read>(
+    reader: R,
+    source: &str,
+    format: &LogFormat,
+) -> Result<(Log, LogLayout), Error> {
     let mut log = Log::default();
     let mut lines = LogLines::new(format.clone(), source);
     let mut reader = BufReader::new(super::TextReader::new(reader));
@@ -322,7 +549,10 @@ pub fn parse_log<R: Read>(reader: R, source: &str, format: &LogFormat) -> Result
             }));
         }
     }
-    Ok(log)
+    let layout = lines
+        .described
+        .expect("finish refuses a log without a layout");
+    Ok((log, layout))
 }
 
 /// A log read line by line: what [`parse_log`] does, for a stream (the live session).
@@ -343,6 +573,7 @@ pub struct LogLines {
     format: LogFormat,
     source: String,
     layout: Option<Layout>,
+    described: Option<LogLayout>,
     line: u64,
     skipped: usize,
     first_header_like: Option<(u64, String)>,
@@ -357,6 +588,7 @@ impl LogLines {
             format,
             source: source.to_string(),
             layout: None,
+            described: None,
             line: 0,
             skipped: 0,
             first_header_like: None,
@@ -373,6 +605,12 @@ impl LogLines {
     /// Samples read so far.
     pub fn samples(&self) -> usize {
         self.count
+    }
+
+    /// The columns read, once the header (or the first line of a file without one) has
+    /// been seen.
+    pub fn layout(&self) -> Option<&LogLayout> {
+        self.described.as_ref()
     }
 
     /// The time column's unit, when the layout has one.
@@ -393,7 +631,7 @@ impl LogLines {
         self.line += 1;
         let number = self.line;
         let text = line.trim_start_matches('\u{feff}').trim();
-        if text.is_empty() || text.starts_with('#') {
+        if text.is_empty() || COMMENT_PREFIXES.iter().any(|c| text.starts_with(c)) {
             return Ok(None);
         }
         let lay = match self.layout {
@@ -405,12 +643,14 @@ impl LogLines {
                 number,
                 &self.first_header_like,
             )? {
-                Found::Header(l) => {
+                Found::Header(l, d) => {
                     self.layout = Some(l);
+                    self.described = Some(d);
                     return Ok(None);
                 }
-                Found::Headerless(l) => {
+                Found::Headerless(l, d) => {
                     self.layout = Some(l);
+                    self.described = Some(d);
                     l
                 }
                 Found::Neither => {
@@ -422,10 +662,11 @@ impl LogLines {
                 }
             },
         };
+        let names = self.described.as_ref().map(|d| &d.columns);
         let (t, a) = parse_row(
             text,
             &lay,
-            &self.format,
+            names.expect("set with the layout"),
             &self.source,
             number,
             self.count,
@@ -451,7 +692,7 @@ impl LogLines {
                         .into(),
                 ));
             }
-            let [x, y, z] = &self.format.columns;
+            let wanted = self.format.columns.describe();
             let seen = self
                 .first_header_like
                 .as_ref()
@@ -467,7 +708,7 @@ impl LogLines {
                 1,
                 0,
                 format!(
-                    "no header naming the columns {x}, {y}, {z} found in {} non-comment lines{seen}; \
+                    "no header naming the columns {wanted} found in {} non-comment lines{seen}; \
                      name the accelerometer columns with --columns",
                     self.skipped
                 ),
@@ -486,9 +727,42 @@ impl LogLines {
 }
 
 enum Found {
-    Header(Layout),
-    Headerless(Layout),
+    Header(Layout, LogLayout),
+    Headerless(Layout, LogLayout),
     Neither,
+}
+
+/// Line starts that mark a comment anywhere in a log: `#`, and `//` and `%` (the
+/// preambles of Xsens MT Manager and MATLAB exports).
+const COMMENT_PREFIXES: [&str; 3] = ["#", "//", "%"];
+
+/// The columns a log is read from, as its header names them (see [`LogLines::layout`],
+/// [`read_log_with_layout`]), so that a program can say what it read.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct LogLayout {
+    /// The x, y, z columns as the header writes them (quotes trimmed), or `column N`
+    /// (1-based) in a file without a header.
+    pub columns: [String; 3],
+    /// Whether they were found by their usual names ([`Sensor`]) rather than named.
+    pub by_usual_name: bool,
+    /// The time column as the header writes it (or `column N`) and its unit; `None` when
+    /// times come from the rate.
+    pub time: Option<(String, TimeUnit)>,
+}
+
+impl std::fmt::Display for LogLayout {
+    /// `columns: acc_x, acc_y, acc_z (found by their usual names); time: timestamp in s`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "columns: {}", self.columns.join(", "))?;
+        if self.by_usual_name {
+            write!(f, " (found by their usual names)")?;
+        }
+        match &self.time {
+            Some((name, unit)) => write!(f, "; time: {name} in {}", unit.name()),
+            None => write!(f, "; time: from the rate"),
+        }
+    }
 }
 
 /// Decides what a line before the header is: the header, the first row of a headerless
@@ -502,14 +776,27 @@ fn header_or_data(
 ) -> Result<Found, Error> {
     distinct_columns(format, source, line)?;
     let sep = Separator::detect(text);
-    let cells: Vec<String> = sep
+    let raw: Vec<&str> = sep
         .split(text)
-        .iter()
-        .map(|c| c.trim_matches('"').trim().to_ascii_lowercase())
+        .into_iter()
+        .map(|c| c.trim_matches('"').trim())
         .collect();
-    let find = |name: &str| cells.iter().position(|c| c == name);
-    if let [Some(x), Some(y), Some(z)] = format.columns.clone().map(|n| find(&n)) {
-        return header_layout(text, format, source, line, sep, [x, y, z], &cells);
+    let cells: Vec<String> = raw.iter().map(|c| c.to_ascii_lowercase()).collect();
+    if let Some(accel) = format
+        .columns
+        .find(&cells)
+        .map_err(|e| csv_error(source, line, 0, e))?
+    {
+        let lay = header_layout(text, format, source, line, sep, accel, &cells)?;
+        let described = LogLayout {
+            columns: accel.map(|i| raw[i].to_string()),
+            by_usual_name: matches!(format.columns, Columns::Usual(_)),
+            time: match lay.clock {
+                Clock::Column(i, unit) => Some((raw[i].to_string(), unit)),
+                Clock::Rate(_) => None,
+            },
+        };
+        return Ok(Found::Header(lay, described));
     }
     let numeric = !cells.is_empty() && cells.iter().all(|c| number(c, sep).is_some());
     if !numeric {
@@ -520,7 +807,9 @@ fn header_or_data(
 
 /// The three accelerometer columns and the time column must be four different ones.
 fn distinct_columns(format: &LogFormat, source: &str, line: u64) -> Result<(), Error> {
-    let [x, y, z] = &format.columns;
+    let Columns::Named([x, y, z]) = &format.columns else {
+        return Ok(());
+    };
     let time = format.time_column.name();
     if x == y || y == z || x == z || time.is_some_and(|t| t == x || t == y || t == z) {
         return Err(csv_error(
@@ -546,7 +835,7 @@ fn header_layout(
     sep: Separator,
     accel: [usize; 3],
     cells: &[String],
-) -> Result<Found, Error> {
+) -> Result<Layout, Error> {
     let find = |name: &str| cells.iter().position(|c| c == name);
     let time = match &format.time_column {
         TimeColumn::Named(name) => Some(find(name).ok_or_else(|| {
@@ -588,7 +877,7 @@ fn header_layout(
             ));
         }
     };
-    Ok(Found::Header(Layout { sep, accel, clock }))
+    Ok(Layout { sep, accel, clock })
 }
 
 /// A log read without its time column ([`LogFormat::without_time_column`]) and no rate.
@@ -633,24 +922,35 @@ fn headerless_layout(
     width: usize,
 ) -> Result<Found, Error> {
     let positional = format.positions();
-    if positional.is_none() && format.columns != LogFormat::default().columns {
-        return Err(csv_error(
-            source,
-            line,
-            0,
-            "data before any header naming the columns given with --columns; a file without a header takes --columns by 1-based position (e.g. --columns 2,3,4)".into(),
-        ));
+    match (&format.columns, positional) {
+        (Columns::Usual(Sensor::Gyroscope), _) => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                "data before any header naming the gyroscope columns; in a file without a header give them by 1-based position (e.g. --gyro-columns 4,5,6)".into(),
+            ));
+        }
+        (Columns::Named(_), None) => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                "data before any header naming the columns given with --columns; a file without a header takes --columns by 1-based position (e.g. --columns 2,3,4)".into(),
+            ));
+        }
+        _ => {}
     }
     if let (Some((n, h)), None) = (header_like, positional) {
         // Numbers after a line with words: that line was meant as the header (with
         // columns by position, a header that names other things is just skipped).
-        let [x, y, z] = &format.columns;
         return Err(csv_error(
             source,
             *n,
             0,
             format!(
-                "the header '{h}' does not name the columns {x}, {y}, {z}; name the accelerometer columns with --columns"
+                "the header '{h}' does not name the columns {}; name the accelerometer columns with --columns",
+                format.columns.describe()
             ),
         ));
     }
@@ -690,7 +990,16 @@ fn headerless_layout(
             ),
         ));
     }
-    Ok(Found::Headerless(lay))
+    let column = |i: usize| format!("column {}", i + 1);
+    let described = LogLayout {
+        columns: accel.map(column),
+        by_usual_name: false,
+        time: match clock {
+            Clock::Column(i, unit) => Some((column(i), unit)),
+            Clock::Rate(_) => None,
+        },
+    };
+    Ok(Found::Headerless(lay, described))
 }
 
 /// A 1-based column position written as a name (`"2"`), 0-based.
@@ -715,7 +1024,7 @@ fn number(cell: &str, sep: Separator) -> Option<f64> {
 fn parse_row(
     text: &str,
     lay: &Layout,
-    format: &LogFormat,
+    names: &[String; 3],
     source: &str,
     line: u64,
     count: usize,
@@ -742,7 +1051,6 @@ fn parse_row(
             _ => parse_number(source, line, idx + 1, name, raw),
         }
     };
-    let names = &format.columns;
     let a = Vector3::new(
         cell(lay.accel[0], &names[0])?,
         cell(lay.accel[1], &names[1])?,
