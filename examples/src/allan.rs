@@ -225,7 +225,7 @@ fn gyro(
     } else {
         None
     };
-    let Some(rates) = rates else {
+    let Some((rates, unit)) = rates else {
         if let Some(p) = &a.gyro_output {
             return Err(format!(
                 "--gyro-output {p}: {} has no gyroscope columns (name them with --gyro-columns)",
@@ -235,7 +235,7 @@ fn gyro(
         }
         return Ok(());
     };
-    let unit = a.gyro.gyro_unit.unwrap_or_default();
+    let unit = unit.unwrap_or_default();
     let noise = twelve_pos::noise::characterise_with(&rates, rate, None, !a.force).map_err(
         |e| match e {
             e @ twelve_pos::Error::NotStill { .. } => {

@@ -145,6 +145,12 @@ fn rates(
         }
         return Ok(None);
     }
+    let part = record
+        .part()
+        .map_err(|e| format!("{}: gyro: {e}", a.calibration))?;
+    let Some(inverse) = part.matrix.try_inverse() else {
+        return Err(format!("{}: gyro: K_g is singular", a.calibration).into());
+    };
     if let Some(u) = a.gyro.gyro_unit
         && u.name() != record.units
     {
@@ -156,15 +162,23 @@ fn rates(
         )
         .into());
     }
-    let part = record
-        .part()
-        .map_err(|e| format!("{}: gyro: {e}", a.calibration))?;
-    let Some(inverse) = part.matrix.try_inverse() else {
-        return Err(format!("{}: gyro: K_g is singular", a.calibration).into());
-    };
-    let Some(g) = a.gyro.read_rates(&a.layout, &a.input, n)? else {
+    let Some((g, unit)) = a.gyro.read_rates(&a.layout, &a.input, n)? else {
         return Ok(None);
     };
+    // A unit the columns' names carry must be the calibration's too.
+    if let Some(u) = unit
+        && u.name() != record.units
+    {
+        return Err(format!(
+            "{}: the gyroscope columns are named in {}, but the gyroscope of {} was calibrated in {} (--gyro-unit {} if the names are wrong)",
+            a.input,
+            u.name(),
+            a.calibration,
+            record.units,
+            record.units
+        )
+        .into());
+    }
     Ok(Some((inverse, part.bias, g)))
 }
 

@@ -53,8 +53,8 @@ pub fn calibrate(
 ) -> Result<Option<gyro::GyroRecord>, Box<dyn std::error::Error>> {
     // Gyroscope columns that cannot be read (a bad cell, a wrong column) do not cost the
     // accelerometer's calibration: said, and the gyroscope left out.
-    let rates = match args.gyro.read_rates(&args.layout, path, t.len()) {
-        Ok(Some(rates)) => rates,
+    let (rates, unit) = match args.gyro.read_rates(&args.layout, path, t.len()) {
+        Ok(Some(read)) => read,
         Ok(None) => return Ok(None),
         Err(e) => {
             streams.warn(&format!(
@@ -63,21 +63,26 @@ pub fn calibrate(
             return Ok(None);
         }
     };
-    Ok(from_rates(args, path, t, &rates, intervals, cal, streams))
+    Ok(from_rates(
+        path,
+        t,
+        (&rates, unit.unwrap_or_default()),
+        intervals,
+        cal,
+        streams,
+    ))
 }
 
-/// [`calibrate`] on rates already read (`rates[k]` at time `t[k]`; `intervals` index
-/// both): `None`, with a warning, when the gyroscope fit fails.
+/// [`calibrate`] on rates already read in `unit` (`rates[k]` at time `t[k]`;
+/// `intervals` index both): `None`, with a warning, when the gyroscope fit fails.
 pub fn from_rates(
-    args: &Args,
     path: &str,
     t: &[f64],
-    rates: &[Vector3<f64>],
+    (rates, unit): (&[Vector3<f64>], GyroUnit),
     intervals: &[StillInterval],
     cal: &Calibration,
     streams: &Streams,
 ) -> Option<gyro::GyroRecord> {
-    let unit = args.gyro.gyro_unit.unwrap_or_default();
     let correct = |a: &Vector3<f64>| cal.model.correct(a);
     let fitted = gyro::calibrate(t, rates, intervals, correct, unit.per_rad_s()).map(|g| {
         let held = gyro::cross_validate(t, rates, intervals, correct, unit.per_rad_s(), 5)

@@ -23,6 +23,7 @@ use twelve_pos::{
 };
 
 use crate::calibrate::{Args, Streams};
+use crate::gyro_cli::GyroUnit;
 
 use twelve_pos::live::{DEFAULT_TARGET_MG, MIN_POSES};
 
@@ -252,6 +253,7 @@ struct Run<'a> {
 struct GyroTracks {
     tracks: Vec<GyroTrack>,
     named: bool,
+    gyro: crate::log_args::GyroArgs,
 }
 
 struct GyroTrack {
@@ -269,7 +271,7 @@ impl GyroTracks {
         let fmt = crate::calibrate::log_format(args)?;
         let tracks = args
             .gyro
-            .formats(&fmt)?
+            .format(&fmt)?
             .into_iter()
             .map(|f| GyroTrack {
                 lines: LogLines::new(f, "gyroscope columns"),
@@ -279,7 +281,11 @@ impl GyroTracks {
                 failed: None,
             })
             .collect();
-        Ok(Self { tracks, named })
+        Ok(Self {
+            tracks,
+            named,
+            gyro: args.gyro.clone(),
+        })
     }
 
     /// One line of the stream; `t` the accelerometer's time when it read a sample from it.
@@ -308,9 +314,11 @@ impl GyroTracks {
         }
     }
 
-    /// The first candidate that read every sample: times and rates.
-    fn take(self, streams: &Streams) -> Option<(Vec<f64>, Vec<Vector3<f64>>)> {
+    /// The first candidate that read every sample: times, rates and their unit
+    /// (`--gyro-unit`, else the columns' names', else rad/s).
+    fn take(self, streams: &Streams) -> Option<(Vec<f64>, Vec<Vector3<f64>>, GyroUnit)> {
         let named = self.named;
+        let unit = |k: &GyroTrack| self.gyro.unit(k.lines.layout()).unwrap_or_default();
         let mut tracks = self.tracks.into_iter();
         let found = tracks.find(|k| k.failed.is_none() && !k.t.is_empty());
         match &found {
@@ -321,7 +329,10 @@ impl GyroTracks {
             )),
             _ => {}
         }
-        found.map(|k| (k.t, k.rates))
+        found.map(|k| {
+            let unit = unit(&k);
+            (k.t, k.rates, unit)
+        })
     }
 }
 
@@ -452,7 +463,7 @@ fn finish(
     src: &str,
     session: &LiveSession,
     stop: Stop,
-    gyro: Option<(Vec<f64>, Vec<Vector3<f64>>)>,
+    gyro: Option<(Vec<f64>, Vec<Vector3<f64>>, GyroUnit)>,
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let levels = session.levels();
@@ -478,9 +489,9 @@ fn finish(
     let recording = crate::calibrate::Recording::Intervals(intervals);
     let mut file = crate::calibrate::json_file(args, &cal, "mean", recording);
     file.provenance.stop = Some(stop.to_string());
-    file.provenance.gyro = gyro.and_then(|(t, rates)| {
+    file.provenance.gyro = gyro.and_then(|(t, rates, unit)| {
         let poses = on_times(session.poses(), &t);
-        crate::gyro_cli::from_rates(args, src_name(src), &t, &rates, &poses, &cal, streams)
+        crate::gyro_cli::from_rates(src_name(src), &t, (&rates, unit), &poses, &cal, streams)
     });
     if let Some(out) = &args.output {
         if out == "-" {

@@ -5,6 +5,8 @@
 use clap::{Args, ValueEnum};
 use twelve_pos::io;
 
+use crate::gyro_cli::GyroUnit;
+
 /// Unit of a log's time column.
 #[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
 pub enum TimeUnitArg {
@@ -92,6 +94,9 @@ impl LogArgs {
     }
 }
 
+/// A log's raw gyroscope samples and their unit when known (see [`GyroArgs::unit`]).
+pub type GyroRates = (Vec<nalgebra::Vector3<f64>>, Option<GyroUnit>);
+
 /// The gyroscope columns of a log: which they are, their unit, or none.
 #[derive(Debug, Clone, Default, Args)]
 pub struct GyroArgs {
@@ -101,43 +106,55 @@ pub struct GyroArgs {
     /// apply corrects it, allan characterises its noise.
     #[arg(long, value_delimiter = ',')]
     pub gyro_columns: Option<Vec<String>>,
-    /// Log: the gyroscope's unit [default: rad/s].
+    /// Log: the gyroscope's unit [default: the unit the column names carry,
+    /// `Gyroscope x (rad/s)`, `gyro_x_dps`, else rad/s].
     #[arg(long, value_enum)]
-    pub gyro_unit: Option<crate::gyro_cli::GyroUnit>,
+    pub gyro_unit: Option<GyroUnit>,
     /// Log: leave the gyroscope out even when the log has gyroscope columns.
     #[arg(long, conflicts_with = "gyro_columns")]
     pub no_gyro: bool,
 }
 
 impl GyroArgs {
-    /// The formats that read the gyroscope columns of a log laid out as `fmt`: the one
+    /// The format that reads the gyroscope columns of a log laid out as `fmt`: the one
     /// named by `--gyro-columns`, else the columns found by their usual names
     /// (`gx, gy, gz`, `wx, wy, wz`, `gyro_x`, `Gyr_X`, ...: `twelve_pos::io::Sensor`);
     /// none with `--no-gyro`.
     ///
     /// # Errors
     /// `--gyro-columns` naming other than three columns.
-    pub(crate) fn formats(&self, fmt: &io::LogFormat) -> Result<Vec<io::LogFormat>, String> {
+    pub(crate) fn format(&self, fmt: &io::LogFormat) -> Result<Option<io::LogFormat>, String> {
         if self.no_gyro {
-            return Ok(Vec::new());
+            return Ok(None);
         }
         match &self.gyro_columns {
             Some(cols) => match cols.as_slice() {
-                [a, b, c] => Ok(vec![
+                [a, b, c] => Ok(Some(
                     fmt.clone().with_columns([a, b, c].map(String::as_str)),
-                ]),
+                )),
                 _ => Err(format!(
                     "--gyro-columns: give three columns, got {}",
                     cols.len()
                 )),
             },
-            None => Ok(vec![fmt.clone().with_usual_columns(io::Sensor::Gyroscope)]),
+            None => Ok(Some(fmt.clone().with_usual_columns(io::Sensor::Gyroscope))),
         }
     }
 
+    /// The gyroscope's unit when known: `--gyro-unit`, else the one all three column
+    /// names carry (`Gyroscope x (rad/s)`, `gyro_x_dps`, `Gyr_X [deg/s]`; see
+    /// [`unit_in_name`]); `None`: rad/s is assumed.
+    pub fn unit(&self, layout: Option<&io::LogLayout>) -> Option<GyroUnit> {
+        self.gyro_unit.or_else(|| {
+            let [x, y, z] = layout?.columns.each_ref().map(|c| unit_in_name(c));
+            (x == y && y == z).then_some(x).flatten()
+        })
+    }
+
     /// The gyroscope columns' samples of the log at `path` (laid out as `layout` says),
-    /// when named (`--gyro-columns`) or found by their usual names; `None` without
-    /// gyroscope columns or with `--no-gyro`.
+    /// when named (`--gyro-columns`) or found by their usual names, with their unit when
+    /// given or named ([`Self::unit`]); `None` without gyroscope columns or with
+    /// `--no-gyro`.
     ///
     /// # Errors
     /// Named columns that cannot be read, or a sample count other than `n` (the
@@ -147,25 +164,41 @@ impl GyroArgs {
         layout: &LogArgs,
         path: &str,
         n: usize,
-    ) -> Result<Option<Vec<nalgebra::Vector3<f64>>>, String> {
+    ) -> Result<Option<GyroRates>, String> {
         let fmt = layout.format().map_err(|e| e.to_string())?;
-        let formats = self.formats(&fmt)?;
-        if formats.is_empty() {
+        let Some(format) = self.format(&fmt)? else {
             return Ok(None);
-        }
-        let read = |f: &io::LogFormat| io::read_log(path, f);
-        let rates = if self.gyro_columns.is_some() {
-            Some(read(&formats[0]).map_err(|e| format!("--gyro-columns: {e}"))?)
-        } else {
-            formats.iter().find_map(|f| read(f).ok())
         };
-        let Some(rates) = rates else { return Ok(None) };
+        let read = io::read_log_with_layout(path, &format);
+        let (rates, columns) = match read {
+            Ok(r) => r,
+            Err(e) if self.gyro_columns.is_some() => return Err(format!("--gyro-columns: {e}")),
+            Err(_) => return Ok(None),
+        };
         if rates.samples.len() != n {
             return Err(format!(
                 "{path}: {} gyroscope samples for {n} accelerometer samples",
                 rates.samples.len()
             ));
         }
-        Ok(Some(rates.samples))
+        Ok(Some((rates.samples, self.unit(Some(&columns)))))
+    }
+}
+
+/// The gyroscope unit a column's name carries: deg/s for `(deg/s)`, `[°/s]`, `_dps`,
+/// `_deg_s`; rad/s for `(rad/s)`, `_rad_s`, `_rads` (compared without case and without
+/// characters other than letters, digits and the degree sign).
+pub fn unit_in_name(name: &str) -> Option<GyroUnit> {
+    let key: String = name
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || *c == '\u{b0}')
+        .collect();
+    if key.ends_with("dps") || key.ends_with("degs") || key.ends_with("\u{b0}s") {
+        Some(GyroUnit::DegS)
+    } else if key.ends_with("rads") {
+        Some(GyroUnit::RadS)
+    } else {
+        None
     }
 }

@@ -989,6 +989,72 @@ fn the_gyroscope_exports_to_imu_tk() {
 }
 
 /// The path of a real MPU-9150 session in `twelve-pos/tests/data/mpu9150-mikoff/`.
+/// The same real log as another logger writes it: a header of usual names
+/// (`acc_x`, `gyro_x_dps`), time in ms, the gyroscope in deg/s. Read without any option,
+/// it gives the verbatim log's calibration (bias to 1e-9 g), and the gyroscope its
+/// rad/s fit in deg/s (the unit taken from the columns' names): bias and `K_g` 180/pi
+/// times the rad/s ones to 1e-6.
+#[test]
+fn a_log_of_usual_column_names_needs_no_options() {
+    let log = mpu9150("imu0");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut named = String::from("time_ms,acc_x,acc_y,acc_z,gyro_x_dps,gyro_y_dps,gyro_z_dps\n");
+    for (i, line) in text.lines().filter(|l| !l.trim().is_empty()).enumerate() {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|c| c.parse().unwrap())
+            .collect();
+        let w: Vec<String> = v[3..6]
+            .iter()
+            .map(|r| format!("{:.9}", r.to_degrees()))
+            .collect();
+        named += &format!("{},{},{},{},{}\n", i * 10, v[0], v[1], v[2], w.join(","));
+    }
+    let path = write("usual_names.csv", &named);
+    let json = |args: &[&str], name: &str| -> serde_json::Value {
+        let out = write(name, "");
+        let (r, _, err) = run_captured(&[args, &["--output", &out]].concat());
+        r.unwrap_or_else(|e| panic!("{e}: {err}"));
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+    };
+    let (r, printed, _) = run_captured(&["--log", &path]);
+    r.unwrap();
+    assert!(
+        printed.contains(
+            "read: columns: acc_x, acc_y, acc_z (found by their usual names); time: time_ms in ms"
+        ),
+        "{printed}"
+    );
+    let by_name = json(&["--log", &path], "usual_names.json");
+    let verbatim = json(
+        &["--log", &log, "--rate", "100", "--gyro-columns", "4,5,6"],
+        "usual_verbatim.json",
+    );
+    for k in 0..3 {
+        let (a, b) = (
+            by_name["bias"][k].as_f64().unwrap(),
+            verbatim["bias"][k].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-9 * 9.81, "bias {k}: {a} vs {b}");
+    }
+    let (g, v) = (&by_name["gyro"], &verbatim["gyro"]);
+    assert_eq!(
+        (g["units"].as_str(), v["units"].as_str()),
+        (Some("deg/s"), Some("rad/s"))
+    );
+    let deg = 180.0 / std::f64::consts::PI;
+    let close = |a: &serde_json::Value, b: &serde_json::Value| {
+        let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap() * deg);
+        assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
+    };
+    for k in 0..3 {
+        close(&g["bias"][k], &v["bias"][k]);
+        for j in 0..3 {
+            close(&g["matrix"][k][j], &v["matrix"][k][j]);
+        }
+    }
+}
+
 fn mpu9150(name: &str) -> String {
     format!(
         "{}/../twelve-pos/tests/data/mpu9150-mikoff/{name}.log",
