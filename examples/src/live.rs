@@ -198,7 +198,12 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         };
         last_data = Instant::now();
         let line = line.trim_end_matches(['\n', '\r']);
+        let before = lines.layout().is_some();
         let sample = lines.push(line);
+        // Once, when the header (or a headerless file's first line) says what is read.
+        if let (false, Some(layout)) = (before, lines.layout()) {
+            streams.warn(&format!("read: {layout}"));
+        }
         gyro.push(
             line,
             sample.as_ref().ok().copied().flatten().map(|(t, _)| t),
