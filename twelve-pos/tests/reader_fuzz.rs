@@ -251,6 +251,87 @@ proptest! {
         prop_assert_eq!(log.unwrap().samples.len(), values.len());
     }
 
+    /// A log whose accelerometer columns carry any of their usual names (in any case,
+    /// among a gravity-free decoy set and other columns) reads every row from them.
+    #[test]
+    fn usual_column_names_are_found(
+        values in prop::collection::vec(prop::collection::vec(good_value(), 3), 1..30),
+        style in 0usize..8,
+        upper in any::<bool>(),
+        decoy_first in any::<bool>(),
+        sep in prop::sample::select(vec![",", ";", "\t"]),
+    ) {
+        let styles = [
+            "acc_{}", "Acc_{}", "accel_{}_mg", "Acceleration {} (m/s^2)", "ACCEL_{}OUT",
+            "accelerometerAcceleration{}(G)", "Ac{}", "a{}",
+        ];
+        let names: Vec<String> = ["x", "y", "z"]
+            .iter()
+            .map(|a| {
+                let n = styles[style].replace("{}", a);
+                if upper { n.to_uppercase() } else { n }
+            })
+            .collect();
+        let decoy = ["lin_acc_x", "lin_acc_y", "lin_acc_z"];
+        let mut header = vec!["t".to_string()];
+        let (first, second): (Vec<String>, Vec<String>) = if decoy_first {
+            (decoy.iter().map(|d| d.to_string()).collect(), names.clone())
+        } else {
+            (names.clone(), decoy.iter().map(|d| d.to_string()).collect())
+        };
+        header.extend(first);
+        header.push("temp".into());
+        header.extend(second);
+        let mut l = header.join(sep);
+        l.push('\n');
+        for (k, v) in values.iter().enumerate() {
+            let mut cells = vec![format!("{}", k as f64 * 0.01)];
+            let (a, d) = (v.clone(), vec!["0".to_string(); 3]);
+            let (p, q) = if decoy_first { (d, a) } else { (a, d) };
+            cells.extend(p);
+            cells.push("25".into());
+            cells.extend(q);
+            l.push_str(&cells.join(sep));
+            l.push('\n');
+        }
+        let read = io::parse_log_with_layout(l.as_bytes(), "fuzz", &LogFormat::default());
+        prop_assert!(read.is_ok(), "{:?}\n{}", read.as_ref().err(), l);
+        let (log, layout) = read.unwrap();
+        prop_assert_eq!(layout.columns.to_vec(), names);
+        prop_assert_eq!(log.samples.len(), values.len());
+        for (a, v) in log.samples.iter().zip(&values) {
+            for k in 0..3 {
+                prop_assert_eq!(a[k], v[k].replace(',', ".").parse::<f64>().unwrap());
+            }
+        }
+    }
+
+    /// Headers of any names (brackets, units, non-ASCII) never panic the reader, and
+    /// what it reads comes from three columns of that header.
+    #[test]
+    fn any_header_names_never_panic(
+        names in prop::collection::vec("[A-Za-z_ ()\\[\\]/^0-9\u{b0}\u{b5}\u{e9}-]{0,14}", 1..9),
+    ) {
+        let mut l = names.join(",");
+        l.push('\n');
+        for k in 0..3 {
+            l.push_str(&vec![format!("{k}"); names.len()].join(","));
+            l.push('\n');
+        }
+        let rate = LogFormat::default().with_rate(100.0).unwrap();
+        for format in [LogFormat::default(), rate] {
+            if let Ok((_, layout)) = io::parse_log_with_layout(l.as_bytes(), "fuzz", &format) {
+                // A header's names, or positions in a file read as headerless.
+                for c in &layout.columns {
+                    prop_assert!(
+                        names.iter().any(|n| n.trim() == c) || c.starts_with("column "),
+                        "{} not in {:?}", c, names
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn readers_never_panic_on_bytes(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
         let _ = io::parse_static_csv(bytes.as_slice(), "fuzz", 12);

@@ -425,6 +425,11 @@ fn usual_column_names_of_other_tools() {
             "{text}"
         );
     }
+    // phyphox's tab export with decimal commas: names with spaces, split at tabs only.
+    let tab = "\"Time (s)\"\t\"Acceleration x (m/s^2)\"\t\"Acceleration y (m/s^2)\"\t\"Acceleration z (m/s^2)\"\n0,00\t1,5\t2\t3\n0,01\t1,5\t2\t3\n";
+    let (log, layout) = read(tab).unwrap();
+    assert_eq!(layout.columns[0], "Acceleration x (m/s^2)");
+    assert_eq!((log.t[1], log.samples[0].x), (0.01, 1.5));
     // ax, ay, az win over other usual names.
     let (_, layout) = read("t,acc_x,acc_y,acc_z,ax,ay,az\n0,0,0,0,1,2,3\n").unwrap();
     assert_eq!(layout.columns, ["ax", "ay", "az"]);

@@ -11,8 +11,9 @@
 //! - a time column by name (`t`, `time` or `timestamp` unless named, bare or with a unit
 //!   in the name that then sets the unit unless one is given: `Time (s)`, `time_ms`), in seconds,
 //!   milliseconds, microseconds or nanoseconds ([`TimeUnit`]), or none and a sample rate;
-//! - comma, semicolon, tab or whitespace separators, detected from the header line (a
-//!   semicolon file may use decimal commas);
+//! - comma, semicolon, tab or whitespace separators, detected from the header line (tab
+//!   when its tab-separated names hold spaces, as phyphox's `Acceleration x (m/s^2)`; a
+//!   semicolon or such a tab file may use decimal commas);
 //! - no header at all when every line is numbers: `t ax ay az [gx gy gz ...]` (the imu_tk
 //!   layout), or with a rate `ax ay az [wx wy wz ...]` (no time column unless one is named
 //!   by its 1-based position); columns may be named by 1-based position (`"2"`).
@@ -384,9 +385,13 @@ enum Separator {
 }
 
 impl Separator {
-    /// The separator of a header (or first data) line: comma, semicolon, else whitespace
-    /// (tabs included: files mix tabs and spaces).
+    /// The separator of a header (or first data) line: tab when the tab-separated cells
+    /// hold spaces (phyphox's tab export: `"Time (s)"\t"Acceleration x (m/s^2)"`), else
+    /// comma, semicolon, else whitespace (tabs included: files mix tabs and spaces).
     fn detect(line: &str) -> Self {
+        if line.contains('\t') && line.split('\t').any(|c| c.trim().contains(' ')) {
+            return Separator::Char('\t');
+        }
         [',', ';']
             .into_iter()
             .find(|c| line.contains(*c))
@@ -1011,10 +1016,10 @@ fn position_of(name: &str) -> Option<usize> {
         .map(|p| p - 1)
 }
 
-/// A number cell; with a semicolon separator a decimal comma is accepted too.
+/// A number cell; with a semicolon or tab separator a decimal comma is accepted too.
 fn number(cell: &str, sep: Separator) -> Option<f64> {
     cell.parse::<f64>().ok().or_else(|| {
-        (sep == Separator::Char(';'))
+        matches!(sep, Separator::Char(';' | '\t'))
             .then(|| cell.replace(',', ".").parse::<f64>().ok())
             .flatten()
     })
