@@ -71,7 +71,11 @@ fn is_static(path: &Path) -> bool {
     use std::io::Read;
     let mut head = Vec::with_capacity(8192);
     std::fs::File::open(path)
-        .and_then(|f| f.take(8192).read_to_end(&mut head))
+        .and_then(|f| {
+            twelve_pos::io::utf8_reader(f)
+                .take(8192)
+                .read_to_end(&mut head)
+        })
         .is_ok_and(|_| twelve_pos::io::is_static_samples(&String::from_utf8_lossy(&head)))
 }
 

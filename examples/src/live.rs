@@ -82,7 +82,9 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
     let follow = src != "-";
     let max = twelve_pos::io::MAX_LINE_BYTES;
     std::thread::spawn(move || {
-        let mut r = BufReader::new(reader);
+        // A UTF-16 stream with its byte-order mark (a file Windows PowerShell wrote) is
+        // read as UTF-8, as --log reads it.
+        let mut r = BufReader::new(twelve_pos::io::utf8_reader(reader));
         // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The line is
         // decoded lossily and, when it is a sample, fails to parse and is reported and
         // skipped.

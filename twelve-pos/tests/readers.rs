@@ -462,3 +462,39 @@ fn usual_column_names_of_other_tools() {
         "columns: column 2, column 3, column 4; time: column 1 in s"
     );
 }
+
+/// A UTF-16 file with its byte-order mark (Windows PowerShell's `>` writes UTF-16LE) reads
+/// as the same text in UTF-8, little- or big-endian, for logs and static samples; without
+/// the mark it is refused at its first NUL byte with advice.
+#[test]
+fn utf16_with_a_byte_order_mark_reads_as_utf8() {
+    use twelve_pos::io::{LogFormat, parse_log};
+    let log = "# logger\r\nt,acc_x,acc_y,acc_z\r\n0,1,2,3\r\n0.01,1.5,2,3\r\n";
+    let want = parse_log(log.as_bytes(), "l.csv", &LogFormat::default()).unwrap();
+    let le: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(log.encode_utf16().flat_map(u16::to_le_bytes))
+        .collect();
+    let be: Vec<u8> = [0xFE, 0xFF]
+        .into_iter()
+        .chain(log.encode_utf16().flat_map(u16::to_be_bytes))
+        .collect();
+    for bytes in [&le, &be] {
+        let got = parse_log(bytes.as_slice(), "l.csv", &LogFormat::default()).unwrap();
+        assert_eq!(got, want);
+    }
+    let stat = "position,ax,ay,az\n1,0,0,1\n2,0,0,-1\n";
+    let le: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(stat.encode_utf16().flat_map(u16::to_le_bytes))
+        .collect();
+    let got = io::parse_static_by_number(le.as_slice(), "s.csv").unwrap();
+    assert_eq!(
+        got,
+        io::parse_static_by_number(stat.as_bytes(), "s.csv").unwrap()
+    );
+    // No mark: the NUL byte of the first character, with advice.
+    let bare: Vec<u8> = log.encode_utf16().flat_map(u16::to_le_bytes).collect();
+    let e = parse_log(bare.as_slice(), "l.csv", &LogFormat::default()).unwrap_err();
+    assert!(e.to_string().contains("UTF-16"), "{e}");
+}

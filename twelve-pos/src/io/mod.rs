@@ -33,7 +33,7 @@ pub use log::{
     TimeUnit, parse_log, parse_log_csv, parse_log_with_layout, read_log, read_log_csv,
     read_log_with_layout,
 };
-pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text};
+pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text, utf8_reader};
 
 /// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the
 /// [`FileError::Csv`] at its line and column.

@@ -1,9 +1,11 @@
 //! Text input with bounded lines: every reader of this crate reads through
-//! [`TextReader`], so a file that is not text (`/dev/zero`, a binary dump, a UTF-16
-//! export) is refused at its line and column instead of growing one "line" until memory
-//! runs out.
+//! [`TextReader`], so a file that is not text (`/dev/zero`, a binary dump) is refused at
+//! its line and column instead of growing one "line" until memory runs out, and a UTF-16
+//! file with its byte-order mark (Windows PowerShell's `>` writes one) is read as text.
 
 use std::io::Read;
+
+use encoding_rs_io::{DecodeReaderBytes, DecodeReaderBytesBuilder};
 
 /// Longest line accepted, bytes (1 MiB). A log line of a hundred 20-digit columns is
 /// 2 KiB and a calibration JSON written on one line a few KiB; a longer line is not a
@@ -35,8 +37,11 @@ impl std::fmt::Display for TextFault {
 impl std::error::Error for TextFault {}
 
 /// A [`Read`] adapter that passes text through and fails, with a [`TextFault`], at the
-/// first NUL byte (binary data or UTF-16, which no CSV log contains) or at a line longer
-/// than [`MAX_LINE_BYTES`]. Memory is constant: it counts, it does not buffer.
+/// first NUL byte (binary data, or UTF-16 without a byte-order mark, which no CSV log
+/// contains) or at a line longer than [`MAX_LINE_BYTES`]. Input that starts with a UTF-16
+/// byte-order mark is transcoded to UTF-8 first (`encoding_rs_io`); other bytes pass
+/// through unchanged (a Latin-1 byte is the caller's to decode lossily). Lines and columns
+/// count the UTF-8 bytes. Memory is constant: it counts, it does not buffer lines.
 ///
 /// # Example
 /// ```
@@ -49,10 +54,16 @@ impl std::error::Error for TextFault {}
 ///     .read_to_string(&mut text)
 ///     .unwrap_err();
 /// assert!(err.to_string().starts_with("line 2, column 3: a NUL byte"));
+/// // UTF-16 with its byte-order mark, as Windows PowerShell writes files.
+/// let utf16: Vec<u8> = [0xFF, 0xFE].into_iter()
+///     .chain("t,ax\n".encode_utf16().flat_map(u16::to_le_bytes)).collect();
+/// let mut text = String::new();
+/// TextReader::new(utf16.as_slice()).read_to_string(&mut text).unwrap();
+/// assert_eq!(text.trim_start_matches('\u{feff}'), "t,ax\n");
 /// ```
 #[derive(Debug)]
 pub struct TextReader<R> {
-    inner: R,
+    inner: DecodeReaderBytes<R, Vec<u8>>,
     line: u64,
     column: usize,
     max_line: usize,
@@ -67,7 +78,7 @@ impl<R: Read> TextReader<R> {
     /// Wraps `inner` with a line limit of `max_line` bytes (at least 1).
     pub fn with_max_line(inner: R, max_line: usize) -> Self {
         Self {
-            inner,
+            inner: utf8_passthru(inner),
             line: 1,
             column: 0,
             max_line: max_line.max(1),
@@ -115,6 +126,31 @@ impl<R: Read> Read for TextReader<R> {
         }
         Ok(n)
     }
+}
+
+/// `inner` as UTF-8 bytes: transcoded when it starts with a UTF-16 byte-order mark,
+/// passed through unchanged otherwise (as [`TextReader`] reads). For a caller that splits
+/// lines itself, such as a live stream.
+///
+/// # Example
+/// ```
+/// use std::io::Read;
+/// let utf16: Vec<u8> = [0xFE, 0xFF].into_iter()
+///     .chain("0,1\n".encode_utf16().flat_map(u16::to_be_bytes)).collect();
+/// let mut bytes = Vec::new();
+/// twelve_pos::io::utf8_reader(utf16.as_slice()).read_to_end(&mut bytes).unwrap();
+/// assert!(bytes.ends_with(b"0,1\n"));
+/// ```
+pub fn utf8_reader<R: Read>(inner: R) -> impl Read {
+    utf8_passthru(inner)
+}
+
+fn utf8_passthru<R: Read>(inner: R) -> DecodeReaderBytes<R, Vec<u8>> {
+    // UTF-8 passes through as bytes even after a UTF-8 byte-order mark: the readers
+    // decode lossily and name a bad byte at its line and column.
+    DecodeReaderBytesBuilder::new()
+        .utf8_passthru(true)
+        .build(inner)
 }
 
 /// The [`TextFault`] inside an I/O error, if a [`TextReader`] raised it.
