@@ -389,7 +389,13 @@ impl Separator {
     /// hold spaces (phyphox's tab export: `"Time (s)"\t"Acceleration x (m/s^2)"`), else
     /// comma, semicolon, else whitespace (tabs included: files mix tabs and spaces).
     fn detect(line: &str) -> Self {
-        if line.contains('\t') && line.split('\t').any(|c| c.trim().contains(' ')) {
+        // A name with spaces, not numbers run together by spaces (a data line that mixes
+        // tabs and spaces stays whitespace-separated).
+        let spaced_name = |c: &str| {
+            let c = c.trim();
+            c.contains(' ') && c.split_whitespace().any(|w| w.parse::<f64>().is_err())
+        };
+        if line.contains('\t') && line.split('\t').any(spaced_name) {
             return Separator::Char('\t');
         }
         [',', ';']
