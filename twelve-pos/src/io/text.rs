@@ -59,7 +59,7 @@ impl std::error::Error for TextFault {}
 ///     .chain("t,ax\n".encode_utf16().flat_map(u16::to_le_bytes)).collect();
 /// let mut text = String::new();
 /// TextReader::new(utf16.as_slice()).read_to_string(&mut text).unwrap();
-/// assert_eq!(text.trim_start_matches('\u{feff}'), "t,ax\n");
+/// assert_eq!(text, "t,ax\n");
 /// ```
 #[derive(Debug)]
 pub struct TextReader<R> {
@@ -147,9 +147,12 @@ pub fn utf8_reader<R: Read>(inner: R) -> impl Read {
 
 fn utf8_passthru<R: Read>(inner: R) -> DecodeReaderBytes<R, Vec<u8>> {
     // UTF-8 passes through as bytes even after a UTF-8 byte-order mark: the readers
-    // decode lossily and name a bad byte at its line and column.
+    // decode lossily and name a bad byte at its line and column. The mark itself is
+    // dropped: passed on through this decoder, the csv crate's reader read a static file
+    // that starts with it as empty (hardening.rs).
     DecodeReaderBytesBuilder::new()
         .utf8_passthru(true)
+        .strip_bom(true)
         .build(inner)
 }
 
