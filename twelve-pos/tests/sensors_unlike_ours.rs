@@ -327,3 +327,28 @@ fn the_stated_errors_own_bound_covers_the_truth_in_95_percent_of_sessions() {
         );
     }
 }
+
+/// A norm cannot see the sign (README, Conventions): a log whose readings are the
+/// negative of specific force (iOS Core Motion reads -1 g on an upward axis) calibrates
+/// to the same positive scale factors and cross-axis terms with the bias negated, so its
+/// corrected output keeps the log's own sign.
+#[test]
+fn a_negated_log_keeps_its_sign() {
+    use twelve_pos::solver::{OrientationFree, Solver};
+    let levels = scattering_poses(22, 7);
+    let negated: Vec<Level> = levels
+        .iter()
+        .map(|l| Level::from_mean(None, -l.mean, l.std_error, l.count))
+        .collect();
+    let cal = OrientationFree::default().solve(&levels).unwrap();
+    let neg = OrientationFree::default().solve(&negated).unwrap();
+    let (b, bn) = (cal.model.bias(), neg.model.bias());
+    assert!((b + bn).norm() < 1e-6, "bias {b:?} vs negated {bn:?}");
+    let (k, kn) = (cal.model.matrix(), neg.model.matrix());
+    assert!((k - kn).norm() < 1e-6 * k.norm(), "K {k} vs negated {kn}");
+    assert!((0..3).all(|i| kn[(i, i)] > 0.0), "{kn}");
+    // Corrected, a negated reading is the negated specific force.
+    let a = levels[0].mean;
+    let (f, fn_) = (cal.model.correct(&a), neg.model.correct(&-a));
+    assert!((f + fn_).norm() < 1e-6, "{f:?} vs {fn_:?}");
+}
