@@ -200,6 +200,29 @@ fn log_reader_errors_name_line_and_column() {
                 .starts_with("l.csv:1:0: the header 'time,x,y,z'"),
         "{e}"
     );
+    // A repeated stamp (whole milliseconds at 1 kHz) names the way out; a time that goes
+    // back says what may have happened.
+    let e = parse_log(
+        "time_ms,ax,ay,az\n0,1,2,3\n1,1,2,3\n1,1,2,3\n".as_bytes(),
+        "l.csv",
+        &f,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().starts_with("l.csv:4:1: time 0.001 s repeats")
+            && e.to_string().contains("--rate HZ --time-column none"),
+        "{e}"
+    );
+    let e = parse_log(
+        "t,ax,ay,az\n0,1,2,3\n1,1,2,3\n0.5,1,2,3\n".as_bytes(),
+        "l.csv",
+        &f,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("does not increase") && e.to_string().contains("joined"),
+        "{e}"
+    );
     // No time column and no rate.
     let e = parse_log("ax,ay,az\n1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("--rate"), "{e}");

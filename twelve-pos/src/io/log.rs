@@ -1088,11 +1088,20 @@ fn parse_row(
             source,
             line,
             lay.time_column().map_or(0, |i| i + 1),
-            format!(
-                "time {} s does not increase (previous row: {} s)",
-                crate::error::short(t),
-                crate::error::short(prev)
-            ),
+            if t == prev {
+                // Arduino's millis() at 1 kHz, a phone's batched events: the clock's
+                // step is not the sampling's, so these times cannot place the samples.
+                format!(
+                    "time {} s repeats the previous row's: the time column's clock is coarser than the sampling (whole milliseconds at 1 kHz?); without lost samples, times from the rate are exact: give --rate HZ --time-column none",
+                    crate::error::short(t)
+                )
+            } else {
+                format!(
+                    "time {} s does not increase (previous row: {} s): two logs joined, or a clock reset? Calibrate each part, or give --rate HZ --time-column none if the rows are evenly sampled",
+                    crate::error::short(t),
+                    crate::error::short(prev)
+                )
+            },
         ));
     }
     Ok((t, a))
