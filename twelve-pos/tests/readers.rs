@@ -223,6 +223,19 @@ fn log_reader_errors_name_line_and_column() {
         e.to_string().contains("does not increase") && e.to_string().contains("joined"),
         "{e}"
     );
+    // A clock time in the time column: what to do.
+    let e = parse_log(
+        "time,ax,ay,az\n2024-01-01 12:00:00.000,0,0,1\n".as_bytes(),
+        "l.csv",
+        &f,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("l.csv:2:1: the time column holds a clock time")
+            && e.to_string().contains("--time-column none"),
+        "{e}"
+    );
     // No time column and no rate.
     let e = parse_log("ax,ay,az\n1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("--rate"), "{e}");
