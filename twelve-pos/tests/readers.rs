@@ -466,6 +466,15 @@ fn usual_column_names_of_other_tools() {
     let (log, layout) = read(tab).unwrap();
     assert_eq!(layout.columns[0], "Acceleration x (m/s^2)");
     assert_eq!((log.t[1], log.samples[0].x), (0.01, 1.5));
+    // An Xsens MT Manager export as written: its time column is SampleTimeFine, in
+    // ticks of a 10 kHz clock.
+    let xsens = "// General information:\n//  MT Manager version: 2022.0.0\nPacketCounter\tSampleTimeFine\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\n1\t1000000\t0\t0\t9.81\t0\t0\t0\n2\t1000100\t0\t0\t9.81\t0\t0\t0\n";
+    let (log, layout) = read(xsens).unwrap();
+    assert!((log.t[1] - log.t[0] - 0.01).abs() < 1e-12, "{:?}", log.t);
+    assert_eq!(
+        layout.to_string(),
+        "columns: Acc_X, Acc_Y, Acc_Z (found by their usual names); time: SampleTimeFine in 100 us ticks"
+    );
     // ax, ay, az win over other usual names.
     let (_, layout) = read("t,acc_x,acc_y,acc_z,ax,ay,az\n0,0,0,0,1,2,3\n").unwrap();
     assert_eq!(layout.columns, ["ax", "ay", "az"]);

@@ -45,6 +45,9 @@ pub enum TimeUnit {
     Microseconds,
     /// Nanoseconds (Android's `SensorEvent.timestamp`, ROS stamps written as integers).
     Nanoseconds,
+    /// Ticks of a 10 kHz clock, 100 us each: Xsens' `SampleTimeFine`, which the reader
+    /// takes as the time column of an MT Manager export.
+    Ticks100us,
 }
 
 impl TimeUnit {
@@ -55,6 +58,7 @@ impl TimeUnit {
             TimeUnit::Milliseconds => 1e-3,
             TimeUnit::Microseconds => 1e-6,
             TimeUnit::Nanoseconds => 1e-9,
+            TimeUnit::Ticks100us => 1e-4,
         }
     }
 
@@ -64,6 +68,7 @@ impl TimeUnit {
             TimeUnit::Milliseconds => "ms",
             TimeUnit::Microseconds => "us",
             TimeUnit::Nanoseconds => "ns",
+            TimeUnit::Ticks100us => "100 us ticks",
         }
     }
 }
@@ -132,6 +137,10 @@ impl Default for LogFormat {
 
 /// Time column names looked for when none is given, in order.
 const TIME_NAMES: [&str; 3] = ["t", "time", "timestamp"];
+
+/// Time columns of particular loggers, with their unit, looked for after [`TIME_NAMES`]
+/// (bare or with a unit in the name): Xsens MT Manager's `SampleTimeFine`, 10 kHz ticks.
+const LOGGER_TIME_COLUMNS: [(&str, TimeUnit); 1] = [("sampletimefine", TimeUnit::Ticks100us)];
 
 impl LogFormat {
     /// Names of the x, y, z columns to read (case-insensitive; default: the
@@ -858,11 +867,15 @@ fn header_layout(
             )
         })?),
         TimeColumn::Unused => None,
-        TimeColumn::Default => TIME_NAMES.iter().find_map(|n| find(n)).or_else(|| {
-            cells
-                .iter()
-                .position(|c| unit_in_name(c).is_some_and(|(base, _)| TIME_NAMES.contains(&base)))
-        }),
+        TimeColumn::Default => TIME_NAMES
+            .iter()
+            .find_map(|n| find(n))
+            .or_else(|| {
+                cells.iter().position(|c| {
+                    unit_in_name(c).is_some_and(|(base, _)| TIME_NAMES.contains(&base))
+                })
+            })
+            .or_else(|| LOGGER_TIME_COLUMNS.iter().find_map(|(n, _)| find(n))),
     };
     let clock = match (time, format.rate_hz) {
         // A unit given wins over the one the column's name carries; seconds without either.
@@ -871,6 +884,11 @@ fn header_layout(
             format
                 .time_unit
                 .or_else(|| unit_in_name(&cells[i]).map(|(_, u)| u))
+                .or_else(|| {
+                    LOGGER_TIME_COLUMNS
+                        .iter()
+                        .find_map(|(n, u)| (cells[i] == *n).then_some(*u))
+                })
                 .unwrap_or_default(),
         ),
         (None, Some(hz)) => Clock::Rate(hz),
