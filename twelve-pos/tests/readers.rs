@@ -200,42 +200,31 @@ fn log_reader_errors_name_line_and_column() {
                 .starts_with("l.csv:1:0: the header 'time,x,y,z'"),
         "{e}"
     );
-    // A repeated stamp (whole milliseconds at 1 kHz) names the way out; a time that goes
-    // back says what may have happened.
-    let e = parse_log(
-        "time_ms,ax,ay,az\n0,1,2,3\n1,1,2,3\n1,1,2,3\n".as_bytes(),
-        "l.csv",
-        &f,
-    )
-    .unwrap_err();
-    assert!(
-        e.to_string().starts_with("l.csv:4:1: time 0.001 s repeats")
-            && e.to_string().contains("--rate HZ --time-column none"),
-        "{e}"
-    );
-    let e = parse_log(
-        "t,ax,ay,az\n0,1,2,3\n1,1,2,3\n0.5,1,2,3\n".as_bytes(),
-        "l.csv",
-        &f,
-    )
-    .unwrap_err();
-    assert!(
-        e.to_string().contains("does not increase") && e.to_string().contains("joined"),
-        "{e}"
-    );
-    // A clock time in the time column: what to do.
-    let e = parse_log(
-        "time,ax,ay,az\n2024-01-01 12:00:00.000,0,0,1\n".as_bytes(),
-        "l.csv",
-        &f,
-    )
-    .unwrap_err();
-    assert!(
-        e.to_string()
-            .starts_with("l.csv:2:1: the time column holds a clock time")
-            && e.to_string().contains("--time-column none"),
-        "{e}"
-    );
+    // Times that cannot place the samples name the way out: a repeated stamp (whole
+    // milliseconds at 1 kHz), a time that goes back, a clock time instead of seconds.
+    let times = [
+        (
+            "time_ms,ax,ay,az\n0,1,2,3\n1,1,2,3\n1,1,2,3\n",
+            "l.csv:4:1: time 0.001 s repeats",
+            "--rate HZ --time-column none",
+        ),
+        (
+            "t,ax,ay,az\n0,1,2,3\n1,1,2,3\n0.5,1,2,3\n",
+            "l.csv:4:1: time 0.5 s does not increase",
+            "joined",
+        ),
+        (
+            "time,ax,ay,az\n2024-01-01 12:00:00.000,0,0,1\n",
+            "l.csv:2:1: the time column holds a clock time",
+            "--time-column none",
+        ),
+    ];
+    for (text, start, advice) in times {
+        let e = parse_log(text.as_bytes(), "l.csv", &f)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(start) && e.contains(advice), "{e}");
+    }
     // No time column and no rate.
     let e = parse_log("ax,ay,az\n1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("--rate"), "{e}");
