@@ -30,12 +30,13 @@ pub struct LogArgs {
     pub columns: Option<Vec<String>>,
     /// Log: name of the time column, or its 1-based position in a file without a header,
     /// or `none` to leave a time column unused (times from --rate: timestamps of arrival
-    /// in bursts) [default: t, time or timestamp, whichever is present; none in a
+    /// in bursts) [default: t, time or timestamp, whichever is present, else Xsens'
+    /// SampleTimeFine; none in a
     /// headerless file read with --rate].
     #[arg(long)]
     pub time_column: Option<String>,
     /// Log: unit of the time column [default: the unit its name carries (`time_ms`,
-    /// `Time (s)`), else s].
+    /// `Time (s)`), 100 us ticks for Xsens' SampleTimeFine, else s].
     #[arg(long, value_enum)]
     pub time_unit: Option<TimeUnitArg>,
     /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
