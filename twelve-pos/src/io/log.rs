@@ -139,8 +139,27 @@ impl Default for LogFormat {
 const TIME_NAMES: [&str; 3] = ["t", "time", "timestamp"];
 
 /// Time columns of particular loggers, with their unit, looked for after [`TIME_NAMES`]
-/// (bare or with a unit in the name): Xsens MT Manager's `SampleTimeFine`, 10 kHz ticks.
+/// and the names that carry a unit ([`time_column_rank`]): Xsens MT Manager's
+/// `SampleTimeFine`, 10 kHz ticks.
 const LOGGER_TIME_COLUMNS: [(&str, TimeUnit); 1] = [("sampletimefine", TimeUnit::Ticks100us)];
+
+/// A header cell (lower case) as a default time column: its place in the search order
+/// (a bare [`TIME_NAMES`] entry first, in that list's order; then one with a unit in its
+/// name, `Time (s)`; then [`LOGGER_TIME_COLUMNS`]) and the unit its name implies.
+fn time_column_rank(cell: &str) -> Option<(usize, Option<TimeUnit>)> {
+    if let Some(k) = TIME_NAMES.iter().position(|n| *n == cell) {
+        return Some((k, None));
+    }
+    if let Some((base, unit)) = unit_in_name(cell)
+        && TIME_NAMES.contains(&base)
+    {
+        return Some((TIME_NAMES.len(), Some(unit)));
+    }
+    LOGGER_TIME_COLUMNS
+        .iter()
+        .find(|(n, _)| *n == cell)
+        .map(|(_, unit)| (TIME_NAMES.len() + 1, Some(*unit)))
+}
 
 impl LogFormat {
     /// Names of the x, y, z columns to read (case-insensitive; default: the
@@ -554,7 +573,7 @@ pub fn parse_log_with_layout<R: Read>(
             log.samples.push(a);
         }
     }
-    lines.finish()?;
+    let layout = lines.finished()?.clone();
     if let Some(unit) = lines.time_unit() {
         let dt = check_interval(&log, source, unit)?;
         // A rate given for a log whose time column was used: they must agree, or the
@@ -569,9 +588,6 @@ pub fn parse_log_with_layout<R: Read>(
             }));
         }
     }
-    let layout = lines
-        .described
-        .expect("finish refuses a log without a layout");
     Ok((log, layout))
 }
 
@@ -592,8 +608,8 @@ pub fn parse_log_with_layout<R: Read>(
 pub struct LogLines {
     format: LogFormat,
     source: String,
-    layout: Option<Layout>,
-    described: Option<LogLayout>,
+    /// How rows are split and what they are called, once known.
+    layout: Option<(Layout, LogLayout)>,
     line: u64,
     skipped: usize,
     first_header_like: Option<(u64, String)>,
@@ -608,7 +624,6 @@ impl LogLines {
             format,
             source: source.to_string(),
             layout: None,
-            described: None,
             line: 0,
             skipped: 0,
             first_header_like: None,
@@ -630,15 +645,12 @@ impl LogLines {
     /// The columns read, once the header (or the first line of a file without one) has
     /// been seen.
     pub fn layout(&self) -> Option<&LogLayout> {
-        self.described.as_ref()
+        self.layout.as_ref().map(|(_, described)| described)
     }
 
     /// The time column's unit, when the layout has one.
     fn time_unit(&self) -> Option<TimeUnit> {
-        match self.layout?.clock {
-            Clock::Column(_, unit) => Some(unit),
-            Clock::Rate(_) => None,
-        }
+        self.layout()?.time.as_ref().map(|(_, unit)| *unit)
     }
 
     /// Reads the next line: `Some((t, a))` for a sample (time in s, raw reading), `None`
@@ -654,9 +666,8 @@ impl LogLines {
         if text.is_empty() || COMMENT_PREFIXES.iter().any(|c| text.starts_with(c)) {
             return Ok(None);
         }
-        let lay = match self.layout {
-            Some(l) => l,
-            None => match header_or_data(
+        if self.layout.is_none() {
+            match header_or_data(
                 text,
                 &self.format,
                 &self.source,
@@ -664,15 +675,10 @@ impl LogLines {
                 &self.first_header_like,
             )? {
                 Found::Header(l, d) => {
-                    self.layout = Some(l);
-                    self.described = Some(d);
+                    self.layout = Some((l, d));
                     return Ok(None);
                 }
-                Found::Headerless(l, d) => {
-                    self.layout = Some(l);
-                    self.described = Some(d);
-                    l
-                }
+                Found::Headerless(l, d) => self.layout = Some((l, d)),
                 Found::Neither => {
                     self.skipped += 1;
                     if self.first_header_like.is_none() && text.chars().any(|c| c.is_alphabetic()) {
@@ -680,13 +686,15 @@ impl LogLines {
                     }
                     return Ok(None);
                 }
-            },
+            }
+        }
+        let Some((lay, described)) = &self.layout else {
+            return Ok(None);
         };
-        let names = self.described.as_ref().map(|d| &d.columns);
         let (t, a) = parse_row(
             text,
-            &lay,
-            names.expect("set with the layout"),
+            lay,
+            &described.columns,
             &self.source,
             number,
             self.count,
@@ -702,7 +710,12 @@ impl LogLines {
     /// # Errors
     /// [`FileError::Csv`].
     pub fn finish(&self) -> Result<(), Error> {
-        if self.layout.is_none() {
+        self.finished().map(|_| ())
+    }
+
+    /// [`finish`](Self::finish), returning the columns read.
+    fn finished(&self) -> Result<&LogLayout, Error> {
+        let Some(layout) = self.layout() else {
             if self.skipped == 0 {
                 return Err(csv_error(
                     &self.source,
@@ -733,7 +746,7 @@ impl LogLines {
                     self.skipped
                 ),
             ));
-        }
+        };
         if self.count == 0 {
             return Err(csv_error(
                 &self.source,
@@ -742,7 +755,7 @@ impl LogLines {
                 "no samples after the header".into(),
             ));
         }
-        Ok(())
+        Ok(layout)
     }
 }
 
@@ -867,28 +880,20 @@ fn header_layout(
             )
         })?),
         TimeColumn::Unused => None,
-        TimeColumn::Default => TIME_NAMES
-            .iter()
-            .find_map(|n| find(n))
-            .or_else(|| {
-                cells.iter().position(|c| {
-                    unit_in_name(c).is_some_and(|(base, _)| TIME_NAMES.contains(&base))
-                })
-            })
-            .or_else(|| LOGGER_TIME_COLUMNS.iter().find_map(|(n, _)| find(n))),
+        // The best-ranked name, the leftmost among equals.
+        TimeColumn::Default => (0..cells.len())
+            .filter_map(|i| time_column_rank(&cells[i]).map(|(rank, _)| (rank, i)))
+            .min()
+            .map(|(_, i)| i),
     };
     let clock = match (time, format.rate_hz) {
-        // A unit given wins over the one the column's name carries; seconds without either.
+        // A unit given wins over the one the column's name implies (a named column's
+        // too); seconds without either.
         (Some(i), _) => Clock::Column(
             i,
             format
                 .time_unit
-                .or_else(|| unit_in_name(&cells[i]).map(|(_, u)| u))
-                .or_else(|| {
-                    LOGGER_TIME_COLUMNS
-                        .iter()
-                        .find_map(|(n, u)| (cells[i] == *n).then_some(*u))
-                })
+                .or_else(|| time_column_rank(&cells[i]).and_then(|(_, unit)| unit))
                 .unwrap_or_default(),
         ),
         (None, Some(hz)) => Clock::Rate(hz),
