@@ -151,31 +151,27 @@ fn rates(
     let Some(inverse) = part.matrix.try_inverse() else {
         return Err(format!("{}: gyro: K_g is singular", a.calibration).into());
     };
-    if let Some(u) = a.gyro.gyro_unit
-        && u.name() != record.units
-    {
-        return Err(format!(
-            "--gyro-unit {}: the gyroscope of {} was calibrated in {}; its matrix converts that unit",
-            u.name(),
-            a.calibration,
-            record.units
-        )
-        .into());
-    }
     let Some((g, unit)) = a.gyro.read_rates(&a.layout, &a.input, n)? else {
         return Ok(None);
     };
-    // A unit the columns' names carry must be the calibration's too.
+    // The unit given, or the one the columns' names carry, must be the calibration's.
     if let Some(u) = unit
         && u.name() != record.units
     {
+        let (source, hint) = match a.gyro.gyro_unit {
+            Some(_) => (format!("--gyro-unit {}", u.name()), String::new()),
+            None => (
+                format!(
+                    "{}: the gyroscope columns are named in {}",
+                    a.input,
+                    u.name()
+                ),
+                format!(" (--gyro-unit {} if the names are wrong)", record.units),
+            ),
+        };
         return Err(format!(
-            "{}: the gyroscope columns are named in {}, but the gyroscope of {} was calibrated in {} (--gyro-unit {} if the names are wrong)",
-            a.input,
-            u.name(),
-            a.calibration,
-            record.units,
-            record.units
+            "{source}, but the gyroscope of {} was calibrated in {}; its matrix converts that unit{hint}",
+            a.calibration, record.units
         )
         .into());
     }

@@ -174,7 +174,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
     let mut garbage = 0usize;
     let mut last_data = Instant::now();
     let mut last_draw = Instant::now();
-    let mut gyro = GyroTracks::new(args)?;
+    let mut gyro = GyroColumns::new(args)?;
     let stop = loop {
         if interrupted.load(Ordering::SeqCst) {
             break Stop::Interrupted;
@@ -250,17 +250,19 @@ struct Run<'a> {
     lines: &'a LogLines,
     stop: Stop,
     garbage: usize,
-    gyro: GyroTracks,
+    gyro: GyroColumns,
 }
 
 /// The gyroscope columns of a live stream, read from the same lines as the accelerometer
-/// (`--gyro-columns`, or found by their usual names): per candidate its samples at the
-/// accelerometer's times. A candidate whose columns fail on a line the accelerometer read
-/// is dropped (with `--gyro-columns`, said at the end).
-struct GyroTracks {
-    tracks: Vec<GyroTrack>,
+/// (`--gyro-columns`, or found by their usual names): their samples at the
+/// accelerometer's times. Columns that fail on a line the accelerometer read are dropped
+/// (with `--gyro-columns`, said at the end).
+struct GyroColumns {
+    /// `None` with `--no-gyro`.
+    track: Option<GyroTrack>,
     named: bool,
-    gyro: crate::log_args::GyroArgs,
+    /// `--gyro-unit`.
+    given_unit: Option<GyroUnit>,
 }
 
 struct GyroTrack {
@@ -272,72 +274,65 @@ struct GyroTrack {
     failed: Option<String>,
 }
 
-impl GyroTracks {
+impl GyroColumns {
     fn new(args: &Args) -> Result<Self, Box<dyn std::error::Error>> {
-        let named = args.gyro.gyro_columns.is_some();
         let fmt = crate::calibrate::log_format(args)?;
-        let tracks = args
-            .gyro
-            .format(&fmt)?
-            .into_iter()
-            .map(|f| GyroTrack {
-                lines: LogLines::new(f, "gyroscope columns"),
-                t: Vec::new(),
-                rates: Vec::new(),
-                held: 0,
-                failed: None,
-            })
-            .collect();
+        let track = args.gyro.format(&fmt)?.map(|f| GyroTrack {
+            lines: LogLines::new(f, "gyroscope columns"),
+            t: Vec::new(),
+            rates: Vec::new(),
+            held: 0,
+            failed: None,
+        });
         Ok(Self {
-            tracks,
-            named,
-            gyro: args.gyro.clone(),
+            track,
+            named: args.gyro.gyro_columns.is_some(),
+            given_unit: args.gyro.gyro_unit,
         })
     }
 
     /// One line of the stream; `t` the accelerometer's time when it read a sample from it.
     fn push(&mut self, line: &str, t: Option<f64>) {
-        for track in self.tracks.iter_mut().filter(|k| k.failed.is_none()) {
-            match (track.lines.push(line), t) {
-                (Ok(Some((_, g))), Some(t)) => {
+        let Some(track) = self.track.as_mut().filter(|k| k.failed.is_none()) else {
+            return;
+        };
+        match (track.lines.push(line), t) {
+            (Ok(Some((_, g))), Some(t)) => {
+                track.t.push(t);
+                track.rates.push(g);
+            }
+            // A line the accelerometer skipped (garbage, a header) is skipped here too.
+            (Ok(_), None) | (Err(_), None) => {}
+            (Ok(None), Some(_)) => track.failed = Some("no sample on a line with one".into()),
+            // One bad cell in the gyroscope columns of a good line (a corrupted byte) does
+            // not cost the session's gyroscope: the sample before is held (10 ms of a move
+            // at 100 Hz), and more than 1 % of them fails the columns.
+            (Err(e), Some(t)) => match track.rates.last().copied() {
+                Some(g) if track.held < track.rates.len() / 100 + 1 => {
                     track.t.push(t);
                     track.rates.push(g);
+                    track.held += 1;
                 }
-                // A line the accelerometer skipped (garbage, a header) is skipped here too.
-                (Ok(_), None) | (Err(_), None) => {}
-                (Ok(None), Some(_)) => track.failed = Some("no sample on a line with one".into()),
-                // One bad cell in the gyroscope columns of a good line (a corrupted byte)
-                // does not cost the session's gyroscope: the sample before is held (10 ms
-                // of a move at 100 Hz), and more than 1 % of them fails the track.
-                (Err(e), Some(t)) => match track.rates.last().copied() {
-                    Some(g) if track.held < track.rates.len() / 100 + 1 => {
-                        track.t.push(t);
-                        track.rates.push(g);
-                        track.held += 1;
-                    }
-                    _ => track.failed = Some(e.to_string()),
-                },
-            }
+                _ => track.failed = Some(e.to_string()),
+            },
         }
     }
 
-    /// The first candidate that read every sample: times, rates and their unit
-    /// (`--gyro-unit`, else the columns' names', else rad/s).
+    /// Times, rates and their unit (`--gyro-unit`, else the one the columns' names carry,
+    /// else rad/s), when the columns read every sample.
     fn take(self, streams: &Streams) -> Option<(Vec<f64>, Vec<Vector3<f64>>, GyroUnit)> {
-        let named = self.named;
-        let unit = |k: &GyroTrack| self.gyro.unit(k.lines.layout()).unwrap_or_default();
-        let mut tracks = self.tracks.into_iter();
-        let found = tracks.find(|k| k.failed.is_none() && !k.t.is_empty());
+        let found = self.track.filter(|k| k.failed.is_none() && !k.t.is_empty());
         match &found {
-            None if named => streams.warn("warning: --gyro-columns: the gyroscope columns could not be read from the stream; gyroscope not calibrated"),
+            None if self.named => streams.warn("warning: --gyro-columns: the gyroscope columns could not be read from the stream; gyroscope not calibrated"),
             Some(k) if k.held > 0 => streams.warn(&format!(
                 "warning: {} gyroscope samples could not be read (bad cells); each was held from the sample before",
                 k.held
             )),
             _ => {}
         }
+        let given = self.given_unit;
         found.map(|k| {
-            let unit = unit(&k);
+            let unit = crate::log_args::gyro_unit(given, k.lines.layout()).unwrap_or_default();
             (k.t, k.rates, unit)
         })
     }

@@ -31,8 +31,7 @@ pub struct LogArgs {
     /// Log: name of the time column, or its 1-based position in a file without a header,
     /// or `none` to leave a time column unused (times from --rate: timestamps of arrival
     /// in bursts) [default: t, time or timestamp, whichever is present, else Xsens'
-    /// SampleTimeFine; none in a
-    /// headerless file read with --rate].
+    /// SampleTimeFine; none in a headerless file read with --rate].
     #[arg(long)]
     pub time_column: Option<String>,
     /// Log: unit of the time column [default: the unit its name carries (`time_ms`,
@@ -95,7 +94,7 @@ impl LogArgs {
     }
 }
 
-/// A log's raw gyroscope samples and their unit when known (see [`GyroArgs::unit`]).
+/// A log's raw gyroscope samples and their unit when known (see [`gyro_unit`]).
 pub type GyroRates = (Vec<nalgebra::Vector3<f64>>, Option<GyroUnit>);
 
 /// The gyroscope columns of a log: which they are, their unit, or none.
@@ -103,8 +102,9 @@ pub type GyroRates = (Vec<nalgebra::Vector3<f64>>, Option<GyroUnit>);
 pub struct GyroArgs {
     /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
     /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, else one
-    /// set of their usual names: gyro_x, Gyr_X, 'Gyroscope x (rad/s)', ...]. calibrate calibrates the gyroscope from the same log (JSON `gyro`),
-    /// apply corrects it, allan characterises its noise.
+    /// set of their usual names: gyro_x, Gyr_X, 'Gyroscope x (rad/s)', ...]. calibrate
+    /// calibrates the gyroscope from the same log (JSON `gyro`), apply corrects it, allan
+    /// characterises its noise.
     #[arg(long, value_delimiter = ',')]
     pub gyro_columns: Option<Vec<String>>,
     /// Log: the gyroscope's unit [default: the unit the column names carry,
@@ -142,19 +142,9 @@ impl GyroArgs {
         }
     }
 
-    /// The gyroscope's unit when known: `--gyro-unit`, else the one all three column
-    /// names carry (`Gyroscope x (rad/s)`, `gyro_x_dps`, `Gyr_X [deg/s]`; see
-    /// [`unit_in_name`]); `None`: rad/s is assumed.
-    pub fn unit(&self, layout: Option<&io::LogLayout>) -> Option<GyroUnit> {
-        self.gyro_unit.or_else(|| {
-            let [x, y, z] = layout?.columns.each_ref().map(|c| unit_in_name(c));
-            (x == y && y == z).then_some(x).flatten()
-        })
-    }
-
     /// The gyroscope columns' samples of the log at `path` (laid out as `layout` says),
     /// when named (`--gyro-columns`) or found by their usual names, with their unit when
-    /// given or named ([`Self::unit`]); `None` without gyroscope columns or with
+    /// given or named ([`gyro_unit`]); `None` without gyroscope columns or with
     /// `--no-gyro`.
     ///
     /// # Errors
@@ -182,14 +172,27 @@ impl GyroArgs {
                 rates.samples.len()
             ));
         }
-        Ok(Some((rates.samples, self.unit(Some(&columns)))))
+        Ok(Some((
+            rates.samples,
+            gyro_unit(self.gyro_unit, Some(&columns)),
+        )))
     }
+}
+
+/// The gyroscope's unit when known: `given` (`--gyro-unit`), else the one all three
+/// column names of `layout` carry (`Gyroscope x (rad/s)`, `gyro_x_dps`, `Gyr_X [deg/s]`;
+/// see [`unit_in_name`]); `None`: rad/s is assumed.
+pub fn gyro_unit(given: Option<GyroUnit>, layout: Option<&io::LogLayout>) -> Option<GyroUnit> {
+    given.or_else(|| {
+        let [x, y, z] = layout?.columns.each_ref().map(|c| unit_in_name(c));
+        (x == y && y == z).then_some(x).flatten()
+    })
 }
 
 /// The gyroscope unit a column's name carries: deg/s for `(deg/s)`, `[°/s]`, `_dps`,
 /// `_deg_s`; rad/s for `(rad/s)`, `_rad_s`, `_rads` (compared without case and without
 /// characters other than letters, digits and the degree sign).
-pub fn unit_in_name(name: &str) -> Option<GyroUnit> {
+fn unit_in_name(name: &str) -> Option<GyroUnit> {
     let key: String = name
         .to_lowercase()
         .chars()

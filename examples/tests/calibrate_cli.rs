@@ -1053,6 +1053,24 @@ fn a_log_of_usual_column_names_needs_no_options() {
             close(&g["matrix"][k][j], &v["matrix"][k][j]);
         }
     }
+    // The rad/s calibration applied to columns named in deg/s: refused, naming both.
+    let rad = write("usual_rad.json", "");
+    let (r, _, _) = run_captured(&[
+        "--log",
+        &log,
+        "--rate",
+        "100",
+        "--gyro-columns",
+        "4,5,6",
+        "--output",
+        &rad,
+    ]);
+    r.unwrap();
+    let e = apply(&["--calibration", &rad, "--input", &path]).unwrap_err();
+    assert!(
+        e.contains("named in deg/s") && e.contains("was calibrated in rad/s"),
+        "{e}"
+    );
 }
 
 fn mpu9150(name: &str) -> String {
