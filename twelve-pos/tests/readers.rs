@@ -410,16 +410,19 @@ fn usual_column_names_of_other_tools() {
                 "Acceleration y (m/s^2)",
                 "Acceleration z (m/s^2)",
             ],
+            Some("Time (s)"),
         ),
         // Xsens MT Manager: `//` preamble, tabs; the gravity-free FreeAcc_X is not taken.
         (
             "// General information:\n//  MT Manager version: 2022.0.0\nt\tFreeAcc_X\tFreeAcc_Y\tFreeAcc_Z\tAcc_X\tAcc_Y\tAcc_Z\n0\t0\t0\t0\t1\t2\t3\n0.01\t0\t0\t0\t1\t2\t3\n",
             ["Acc_X", "Acc_Y", "Acc_Z"],
+            Some("t"),
         ),
         // Units after the axis, a MATLAB comment, linear acceleration beside.
         (
             "% logger\ntimestamp,lin_acc_x,lin_acc_y,lin_acc_z,accel_x_mg,accel_y_mg,accel_z_mg\n0,0,0,0,1,2,3\n0.01,0,0,0,1,2,3\n",
             ["accel_x_mg", "accel_y_mg", "accel_z_mg"],
+            Some("timestamp"),
         ),
         // SensorLog (iOS); its user acceleration is not taken.
         (
@@ -429,20 +432,26 @@ fn usual_column_names_of_other_tools() {
                 "accelerometerAccelerationY(G)",
                 "accelerometerAccelerationZ(G)",
             ],
+            // Its `loggingTime` is a clock time: read with a rate.
+            None,
         ),
     ];
-    for (text, want) in cases {
-        let (log, layout) = match read(text) {
-            Ok(r) => r,
-            // SensorLog's time column is not `t`: the columns are right when the error
-            // is only about the time.
-            Err(e) => {
+    let rate = f.clone().with_rate(100.0).unwrap();
+    for (text, want, time) in cases {
+        let (log, layout) = match time {
+            Some(_) => read(text).unwrap(),
+            None => {
+                let e = read(text).unwrap_err();
                 assert!(e.to_string().contains("no time column"), "{e}");
-                let rate = f.clone().with_rate(100.0).unwrap();
                 parse_log_with_layout(text.as_bytes(), "l.csv", &rate).unwrap()
             }
         };
         assert_eq!(layout.columns, want, "{text}");
+        assert_eq!(
+            layout.time.as_ref().map(|(n, _)| n.as_str()),
+            time,
+            "{text}"
+        );
         assert!(layout.by_usual_name);
         assert_eq!(
             log.samples[0],
