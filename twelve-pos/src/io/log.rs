@@ -1102,20 +1102,21 @@ fn parse_row(
     }
     let t = match lay.clock {
         Clock::Column(idx, unit) => {
-            let raw = cells[idx];
             // A clock time or date ("12:00:00.010", "2024-01-01 12:00:00") is not a
-            // number of seconds: say what to do rather than only what was found.
-            if raw.contains(':') && number(raw, lay.sep).is_none() {
-                return Err(csv_error(
+            // number of seconds: say what to do rather than only what was found (looked
+            // at only for a cell that is not a number).
+            let clock_time = |e: Error| match cells[idx] {
+                raw if raw.contains(':') => csv_error(
                     source,
                     line,
                     idx + 1,
                     format!(
                         "the time column holds a clock time ('{raw}'), not a number of seconds: give --rate HZ --time-column none, or name a column of seconds with --time-column"
                     ),
-                ));
-            }
-            cell(idx, "t")? * unit.seconds()
+                ),
+                _ => e,
+            };
+            cell(idx, "t").map_err(clock_time)? * unit.seconds()
         }
         Clock::Rate(hz) => count as f64 / hz,
     };
