@@ -181,7 +181,7 @@ impl GyroArgs {
 
 /// The gyroscope's unit when known: `given` (`--gyro-unit`), else the one all three
 /// column names of `layout` carry (`Gyroscope x (rad/s)`, `gyro_x_dps`, `Gyr_X [deg/s]`;
-/// see [`unit_in_name`]); `None`: rad/s is assumed.
+/// compared as `unit_in_name` says); `None`: rad/s is assumed.
 pub fn gyro_unit(given: Option<GyroUnit>, layout: Option<&io::LogLayout>) -> Option<GyroUnit> {
     given.or_else(|| {
         let [x, y, z] = layout?.columns.each_ref().map(|c| unit_in_name(c));

@@ -1011,11 +1011,13 @@ fn a_log_of_usual_column_names_needs_no_options() {
         named += &format!("{},{},{},{},{}\n", i * 10, v[0], v[1], v[2], w.join(","));
     }
     let path = write("usual_names.csv", &named);
-    let json = |args: &[&str], name: &str| -> serde_json::Value {
+    // The calibration file written and its JSON.
+    let json = |args: &[&str], name: &str| -> (String, serde_json::Value) {
         let out = write(name, "");
         let (r, _, err) = run_captured(&[args, &["--output", &out]].concat());
         r.unwrap_or_else(|e| panic!("{e}: {err}"));
-        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+        let value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        (out, value)
     };
     let (r, printed, _) = run_captured(&["--log", &path]);
     r.unwrap();
@@ -1025,8 +1027,8 @@ fn a_log_of_usual_column_names_needs_no_options() {
         ),
         "{printed}"
     );
-    let by_name = json(&["--log", &path], "usual_names.json");
-    let verbatim = json(
+    let (_, by_name) = json(&["--log", &path], "usual_names.json");
+    let (rad, verbatim) = json(
         &["--log", &log, "--rate", "100", "--gyro-columns", "4,5,6"],
         "usual_verbatim.json",
     );
@@ -1054,18 +1056,6 @@ fn a_log_of_usual_column_names_needs_no_options() {
         }
     }
     // The rad/s calibration applied to columns named in deg/s: refused, naming both.
-    let rad = write("usual_rad.json", "");
-    let (r, _, _) = run_captured(&[
-        "--log",
-        &log,
-        "--rate",
-        "100",
-        "--gyro-columns",
-        "4,5,6",
-        "--output",
-        &rad,
-    ]);
-    r.unwrap();
     let e = apply(&["--calibration", &rad, "--input", &path]).unwrap_err();
     assert!(
         e.contains("named in deg/s") && e.contains("was calibrated in rad/s"),
