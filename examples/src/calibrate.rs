@@ -21,7 +21,7 @@ use twelve_pos::{
     prefilter::{KernelKind, Likelihood, Mean, Median, Prefilter, ResamplerKind, RpfPrefilter},
     quality::NormModel,
     session::{LogCalibrated, LogCalibration},
-    solver::{Ferraris, LeastSquares, ModelSelection, OrientationFree, Paper, Solver},
+    solver::{Auto, Faces, Ferraris, LeastSquares, ModelSelection, OrientationFree, Paper, Solver},
 };
 
 /// `--method` choice.
@@ -35,6 +35,19 @@ pub enum Method {
     Ferraris,
     /// Gravity-norm fit, no orientations needed (hand-placed poses, --log).
     OrientationFree,
+    /// Poses near the faces of a box as known positions (six-face protocols: imucal,
+    /// ArduPilot, PX4), tilted poses by their gravity norm; refused without faces on all
+    /// three axes.
+    Faces,
+    /// Faces where the poses lie on faces of all three axes, else orientation-free.
+    Auto,
+}
+
+impl Method {
+    /// Whether the method needs no orientations (logs, live sessions, hand-placed poses).
+    pub fn orientation_unknown(self) -> bool {
+        matches!(self, Method::OrientationFree | Method::Faces | Method::Auto)
+    }
 }
 
 /// `--model` choice for orientation-free fits.
@@ -123,7 +136,15 @@ pub struct Args {
     /// before and after, the parameter table and the model choice.
     #[arg(long)]
     pub report: Option<String>,
-    /// Solver [default: least-squares, or orientation-free with --log].
+    /// A pose within this angle of a box face counts as that face (--method auto or faces),
+    /// degrees [default: 5].
+    #[arg(long, value_name = "DEG")]
+    pub face_tolerance_deg: Option<f64>,
+    /// Placement tilt of each face, 1 sd per axis, carried into the stated uncertainty,
+    /// degrees [default: 1].
+    #[arg(long, value_name = "DEG")]
+    pub face_tilt_deg: Option<f64>,
+    /// Solver [default: least-squares, or auto (faces, else orientation-free) with --log].
     #[arg(long, value_enum)]
     pub method: Option<Method>,
     /// Static detection: moving-variance window, seconds (at least 7 samples) [default: 0.25].
@@ -319,15 +340,15 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
     let method = args
         .method
         .unwrap_or(if args.log.is_some() || args.live.is_some() {
-            Method::OrientationFree
+            Method::Auto
         } else {
             Method::LeastSquares
         });
     for w in ignored_options(args, method) {
         streams.warn(&format!("warning: {w}"));
     }
-    if (args.log.is_some() || args.live.is_some()) && method != Method::OrientationFree {
-        return Err("--log records unknown orientations: use --method orientation-free (the default for logs)".into());
+    if (args.log.is_some() || args.live.is_some()) && !method.orientation_unknown() {
+        return Err("--log records unknown orientations: use --method auto (the default for logs), faces or orientation-free".into());
     }
     let table = position_table(args)?;
     if method == Method::Paper && args.log.is_none() && table.len() != 12 {
@@ -469,12 +490,12 @@ fn check_outputs(args: &Args, exports: &[crate::convert::Target]) -> Result<(), 
 /// The calibration of one recording, its JSON file, and the report SVG when asked for.
 pub(crate) type FileResult = (Calibration, twelve_pos::CalibrationFile, Option<String>);
 
-/// The method `args` ask for (least squares for static files, orientation-free for logs).
+/// The method `args` ask for (least squares for static files, auto for logs).
 fn method_of(args: &Args, is_static: bool) -> Method {
     args.method.unwrap_or(if is_static {
         Method::LeastSquares
     } else {
-        Method::OrientationFree
+        Method::Auto
     })
 }
 
@@ -489,8 +510,8 @@ pub(crate) fn calibrate_file(
     streams: &Streams,
 ) -> Result<FileResult, Box<dyn std::error::Error>> {
     let method = method_of(args, is_static);
-    if !is_static && method != Method::OrientationFree {
-        return Err(format!("{path}: a log records unknown orientations: use --method orientation-free (the default for logs)").into());
+    if !is_static && !method.orientation_unknown() {
+        return Err(format!("{path}: a log records unknown orientations: use --method auto (the default for logs), faces or orientation-free").into());
     }
     let solver = solver(args, method)?;
     let prefilter = prefilter(args)?;
@@ -510,7 +531,7 @@ pub(crate) fn calibrate_file(
     // Orientation-free without --positions: every position number present is one
     // hand-placed pose (any count, numbers need not be contiguous), as a log's still
     // intervals are.
-    let no_table = method == Method::OrientationFree && args.positions.is_none();
+    let no_table = method.orientation_unknown() && args.positions.is_none();
     let (samples, table_used, positions) = if no_table {
         let poses = io::read_static_by_number(path)?.into_iter().map(|(_, s)| s);
         (poses.collect(), None, NO_TABLE)
@@ -575,9 +596,9 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
     // A batch may hold logs and static files: its log options are not ignored.
     let batch = args.batch.is_some();
     check(
-        args.model.is_some() && method != Method::OrientationFree && !batch,
+        args.model.is_some() && !matches!(method, Method::OrientationFree | Method::Auto) && !batch,
         "--model",
-        "--method orientation-free",
+        "--method orientation-free or auto",
     );
     let log = args.log.is_some() || batch || args.live.is_some();
     for (given, name) in args.layout.given().into_iter().chain([
@@ -650,14 +671,33 @@ pub(crate) fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twe
         )?),
         Method::LeastSquares => Box::new(LeastSquares::default()),
         Method::Ferraris => Box::new(Ferraris),
-        Method::OrientationFree => Box::new(OrientationFree::default().with_model(
-            match args.model.unwrap_or(ModelArg::Auto) {
-                ModelArg::Auto => ModelSelection::Auto,
-                ModelArg::Full => ModelSelection::Fixed(NormModel::Full),
-                ModelArg::Scale => ModelSelection::Fixed(NormModel::Scale),
-            },
-        )),
+        Method::OrientationFree => Box::new(orientation_free(args)),
+        Method::Faces => Box::new(faces(args)?),
+        Method::Auto => Box::new(
+            Auto::default()
+                .with_faces(faces(args)?)
+                .with_orientation_free(orientation_free(args)),
+        ),
     })
+}
+
+fn orientation_free(args: &Args) -> OrientationFree {
+    OrientationFree::default().with_model(match args.model.unwrap_or(ModelArg::Auto) {
+        ModelArg::Auto => ModelSelection::Auto,
+        ModelArg::Full => ModelSelection::Fixed(NormModel::Full),
+        ModelArg::Scale => ModelSelection::Fixed(NormModel::Scale),
+    })
+}
+
+fn faces(args: &Args) -> Result<Faces, twelve_pos::Error> {
+    let mut f = Faces::default();
+    if let Some(deg) = args.face_tolerance_deg {
+        f = f.with_tolerance_deg(deg)?;
+    }
+    if let Some(deg) = args.face_tilt_deg {
+        f = f.with_tilt_sd_deg(deg)?;
+    }
+    Ok(f)
 }
 
 fn prefilter(args: &Args) -> Result<Box<dyn Prefilter>, Box<dyn std::error::Error>> {

@@ -469,7 +469,7 @@ fn finish(
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let levels = session.levels();
-    let method = crate::calibrate::Method::OrientationFree;
+    let method = args.method.unwrap_or(crate::calibrate::Method::Auto);
     let solver = crate::calibrate::solver(args, method)?;
     let cal = solver.solve(&levels).map_err(|e| {
         format!(

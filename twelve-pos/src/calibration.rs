@@ -36,6 +36,9 @@ pub struct Calibration {
     /// Fit quality of an orientation-free fit: parameter table, predicted norm error
     /// over the sphere, weak parameters, model choice.
     pub quality: Option<FitQuality>,
+    /// The faces of a [`Faces`](crate::solver::Faces) fit: which poses were solved as
+    /// known faces and which by their gravity norm, and what the faces cannot tell.
+    pub faces: Option<crate::faces::FaceSummary>,
 }
 
 impl Calibration {
@@ -53,6 +56,7 @@ impl Calibration {
             condition: None,
             iterations: None,
             quality: None,
+            faces: None,
         }
     }
 }
@@ -132,6 +136,9 @@ impl Calibration {
         if let Some(q) = &self.quality {
             o.push_str(&q.to_string());
         }
+        if let Some(f) = &self.faces {
+            o.push_str(&f.to_string());
+        }
         if !self.norm_residuals.is_empty() {
             let worst = self
                 .norm_residuals
@@ -143,7 +150,11 @@ impl Calibration {
                 "largest norm residual: {:.3} mg ({} poses, {} degrees of freedom: with few poses this says little; see the leave-one-out figures)",
                 worst * 1e3,
                 self.norm_residuals.len(),
-                self.quality.as_ref().map_or(0, |q| q.dof)
+                self.quality
+                    .as_ref()
+                    .map(|q| q.dof)
+                    .or(self.faces.as_ref().map(|f| f.dof))
+                    .unwrap_or(0)
             );
         }
         if !self.residuals.is_empty() {

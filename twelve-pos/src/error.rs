@@ -261,6 +261,23 @@ pub enum FileError {
         /// The rate given, Hz.
         given_hz: f64,
     },
+    /// A log timed by a sample-index column has the same index twice.
+    #[error(
+        "{}: the sample index {column} is {value} on both data rows {first} and {second}: two recordings joined, or a column that is not an index? Calibrate each recording alone, or name the time column with --time-column",
+        path.display()
+    )]
+    RepeatedIndex {
+        /// File name.
+        path: PathBuf,
+        /// The index column, as the header writes it.
+        column: String,
+        /// The repeated index.
+        value: u64,
+        /// 1-based data rows (samples in the file's order) that share it.
+        first: usize,
+        /// The later of the two.
+        second: usize,
+    },
 }
 
 impl FileError {
@@ -271,7 +288,8 @@ impl FileError {
             | FileError::Io { path, .. }
             | FileError::MissingPosition { path, .. }
             | FileError::TimeScale { path, .. }
-            | FileError::RateConflict { path, .. } => path,
+            | FileError::RateConflict { path, .. }
+            | FileError::RepeatedIndex { path, .. } => path,
             #[cfg(feature = "io")]
             FileError::Json { path, .. } => path,
         }

@@ -83,6 +83,7 @@ pub mod acceptance;
 mod calibration;
 pub mod detect;
 mod error;
+pub mod faces;
 pub mod gyro;
 #[cfg(feature = "io")]
 pub mod interop;

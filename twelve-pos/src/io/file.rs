@@ -24,6 +24,7 @@ impl Calibration {
             condition: self.condition,
             iterations: self.iterations,
             quality: self.quality.clone(),
+            faces: self.faces.clone(),
             provenance: Provenance::default(),
             extra: serde_json::Map::new(),
         }
@@ -86,6 +87,11 @@ pub struct CalibrationFile {
     /// Fit quality of an orientation-free fit (see [`FitQuality`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quality: Option<FitQuality>,
+    /// The faces of a faces fit (see [`Calibration::faces`]): per pose its face or
+    /// `null` (solved by its gravity norm), the angle off the nearest face, the
+    /// tolerance and tilt assumed, and what the faces cannot tell.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faces: Option<crate::faces::FaceSummary>,
     /// How the calibration was made: what the programs of this workspace record
     /// (units, prefilter, still intervals, the gyroscope ...), each key at the top level
     /// of the file.

@@ -447,7 +447,23 @@ enum Clock {
     Column(usize, TimeUnit),
     /// Row index over a rate (Hz).
     Rate(f64),
+    /// A sample-index column (0-based) over a rate (Hz): the rows may come in any order
+    /// (imucal's annotated sessions are grouped by part) and are sorted by it.
+    Index(usize, f64),
 }
+
+/// Sample-index columns (lower case) looked for in a header without a time column when a
+/// rate is given: imucal's `samples` and `n_samples`, and their usual relatives. Their
+/// value over the rate is the time, so lost samples leave gaps rather than shifting the
+/// times, and rows out of order are put back in order.
+const INDEX_NAMES: [&str; 6] = [
+    "samples",
+    "n_samples",
+    "sample",
+    "sample_index",
+    "sample_number",
+    "sample_nr",
+];
 
 /// Column positions (0-based) once the layout is known.
 #[derive(Debug, Clone, Copy)]
@@ -460,7 +476,7 @@ struct Layout {
 impl Layout {
     fn time_column(&self) -> Option<usize> {
         match self.clock {
-            Clock::Column(i, _) => Some(i),
+            Clock::Column(i, _) | Clock::Index(i, _) => Some(i),
             Clock::Rate(_) => None,
         }
     }
@@ -547,6 +563,7 @@ pub fn parse_log_with_layout<R: Read>(
 ) -> Result<(Log, LogLayout), Error> {
     let mut log = Log::default();
     let mut lines = LogLines::new(format.clone(), source);
+    lines.reorder = true;
     let mut reader = BufReader::new(super::TextReader::new(reader));
     let mut bytes = Vec::new();
     loop {
@@ -574,6 +591,9 @@ pub fn parse_log_with_layout<R: Read>(
         }
     }
     let layout = lines.finished()?.clone();
+    if let (Some(index), Some(hz)) = (&layout.index, format.rate_hz) {
+        in_index_order(&mut log, source, index, hz)?;
+    }
     if let Some(unit) = lines.time_unit() {
         let dt = check_interval(&log, source, unit)?;
         // A rate given for a log whose time column was used: they must agree, or the
@@ -589,6 +609,28 @@ pub fn parse_log_with_layout<R: Read>(
         }
     }
     Ok((log, layout))
+}
+
+/// Sorts a log timed by a sample index into the index's order; refuses an index that
+/// repeats (two recordings joined, or a column that is not an index).
+fn in_index_order(log: &mut Log, source: &str, index: &str, hz: f64) -> Result<(), Error> {
+    if log.t.windows(2).all(|w| w[0] < w[1]) {
+        return Ok(());
+    }
+    let mut order: Vec<usize> = (0..log.t.len()).collect();
+    order.sort_by(|&i, &j| log.t[i].total_cmp(&log.t[j]).then(i.cmp(&j)));
+    if let Some(w) = order.windows(2).find(|w| log.t[w[0]] == log.t[w[1]]) {
+        return Err(Error::from(FileError::RepeatedIndex {
+            path: PathBuf::from(source),
+            column: index.to_string(),
+            value: (log.t[w[0]] * hz).round() as u64,
+            first: w[0] + 1,
+            second: w[1] + 1,
+        }));
+    }
+    log.t = order.iter().map(|&i| log.t[i]).collect();
+    log.samples = order.iter().map(|&i| log.samples[i]).collect();
+    Ok(())
 }
 
 /// A log read line by line: what [`parse_log`] does, for a stream (the live session).
@@ -615,6 +657,9 @@ pub struct LogLines {
     first_header_like: Option<(u64, String)>,
     count: usize,
     last_t: Option<f64>,
+    /// Rows by a sample index may come in any order: the whole-file reader sorts them
+    /// afterwards (a stream cannot, and keeps the check).
+    reorder: bool,
 }
 
 impl LogLines {
@@ -629,6 +674,7 @@ impl LogLines {
             first_header_like: None,
             count: 0,
             last_t: None,
+            reorder: false,
         }
     }
 
@@ -691,6 +737,7 @@ impl LogLines {
         let Some((lay, described)) = &self.layout else {
             return Ok(None);
         };
+        let by_index = matches!(lay.clock, Clock::Index(..));
         let (t, a) = parse_row(
             text,
             lay,
@@ -698,7 +745,7 @@ impl LogLines {
             &self.source,
             number,
             self.count,
-            self.last_t,
+            self.last_t.filter(|_| !(by_index && self.reorder)),
         )?;
         self.count += 1;
         self.last_t = Some(t);
@@ -782,6 +829,9 @@ pub struct LogLayout {
     /// The time column as the header writes it (or `column N`) and its unit; `None` when
     /// times come from the rate.
     pub time: Option<(String, TimeUnit)>,
+    /// The sample-index column the times come from (index over the rate), as the header
+    /// writes it; the samples are in its order, whatever the rows' order was.
+    pub index: Option<String>,
 }
 
 impl std::fmt::Display for LogLayout {
@@ -791,9 +841,10 @@ impl std::fmt::Display for LogLayout {
         if self.by_usual_name {
             write!(f, " (found by their usual names)")?;
         }
-        match &self.time {
-            Some((name, unit)) => write!(f, "; time: {name} in {}", unit.name()),
-            None => write!(f, "; time: from the rate"),
+        match (&self.time, &self.index) {
+            (Some((name, unit)), _) => write!(f, "; time: {name} in {}", unit.name()),
+            (None, Some(index)) => write!(f, "; time: sample index {index} over the rate"),
+            (None, None) => write!(f, "; time: from the rate"),
         }
     }
 }
@@ -826,7 +877,11 @@ fn header_or_data(
             by_usual_name: matches!(format.columns, Columns::Usual(_)),
             time: match lay.clock {
                 Clock::Column(i, unit) => Some((raw[i].to_string(), unit)),
-                Clock::Rate(_) => None,
+                Clock::Rate(_) | Clock::Index(..) => None,
+            },
+            index: match lay.clock {
+                Clock::Index(i, _) => Some(raw[i].to_string()),
+                _ => None,
             },
         };
         return Ok(Found::Header(lay, described));
@@ -896,7 +951,14 @@ fn header_layout(
                 .or_else(|| time_column_rank(&cells[i]).and_then(|(_, unit)| unit))
                 .unwrap_or_default(),
         ),
-        (None, Some(hz)) => Clock::Rate(hz),
+        (None, Some(hz)) => match INDEX_NAMES
+            .iter()
+            .find_map(|n| find(n))
+            .filter(|_| format.time_column == TimeColumn::Default)
+        {
+            Some(i) => Clock::Index(i, hz),
+            None => Clock::Rate(hz),
+        },
         (None, None) if format.time_column == TimeColumn::Unused => {
             return Err(rate_needed(source, line));
         }
@@ -1030,8 +1092,9 @@ fn headerless_layout(
         by_usual_name: false,
         time: match clock {
             Clock::Column(i, unit) => Some((column(i), unit)),
-            Clock::Rate(_) => None,
+            Clock::Rate(_) | Clock::Index(..) => None,
         },
+        index: None,
     };
     Ok(Found::Headerless(lay, described))
 }
@@ -1119,6 +1182,21 @@ fn parse_row(
             cell(idx, "t").map_err(clock_time)? * unit.seconds()
         }
         Clock::Rate(hz) => count as f64 / hz,
+        Clock::Index(idx, hz) => {
+            let k = cell(idx, "sample index")?;
+            if k < 0.0 || k.fract() != 0.0 {
+                return Err(csv_error(
+                    source,
+                    line,
+                    idx + 1,
+                    format!(
+                        "sample index '{}' is not a whole number >= 0: name the time column with --time-column, or give --time-column none to take times from the rate",
+                        cells[idx]
+                    ),
+                ));
+            }
+            k / hz
+        }
     };
     if let Some(prev) = prev
         && t <= prev

@@ -11,12 +11,14 @@
 //! into `K` (about 1.7 % of 1 g per degree). [`OrientationFree`] uses only `|f| = 1 g`.
 
 mod axis_pairs;
+mod faces;
 mod ferraris;
 mod least_squares;
 mod orientation_free;
 mod paper;
 mod plausible;
 
+pub use faces::{Auto, FACE_TILT_SD_DEG, FACE_TOLERANCE_DEG, Faces};
 pub use ferraris::Ferraris;
 pub use least_squares::{LeastSquares, Weighting};
 pub use orientation_free::{
