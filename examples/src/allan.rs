@@ -246,7 +246,16 @@ fn gyro(
     )?;
     writeln!(out, "gyroscope ({}, units below):", unit.name())?;
     write!(out, "{}", table(&noise))?;
-    write!(out, "{}", gyro_terms(&noise, unit.per_rad_s()))?;
+    match unit
+        .per_rad_s()
+        .or(a.gyro.gyro_counts_per_dps.map(f64::to_degrees))
+    {
+        Some(per_rad_s) => write!(out, "{}", gyro_terms(&noise, per_rad_s))?,
+        None => writeln!(
+            out,
+            "  (datasheet terms in deg/h need the sensitivity of counts: give --gyro-counts-per-dps X)"
+        )?,
+    }
     if let Some(path) = &a.gyro_output {
         let text = serde_json::to_string_pretty(&noise)?;
         twelve_pos::io::write_file(path, text + "\n")?;

@@ -16,25 +16,34 @@ pub enum GyroUnit {
     /// deg/s.
     #[value(name = "deg/s")]
     DegS,
+    /// Raw counts: the sensitivity from --gyro-counts-per-dps, else from the moves
+    /// (snapped to the usual full-scale steps, 131 / 65.5 / 32.8 / 16.4 per deg/s ...).
+    Counts,
 }
 
 impl GyroUnit {
-    /// Raw units per rad/s (1 for rad/s, 180/pi for deg/s).
-    pub fn per_rad_s(self) -> f64 {
+    /// Raw units per rad/s (1 for rad/s, 180/pi for deg/s); `None` for counts, whose
+    /// sensitivity is the sensor's.
+    pub fn per_rad_s(self) -> Option<f64> {
         match self {
-            GyroUnit::RadS => 1.0,
-            GyroUnit::DegS => 180.0 / std::f64::consts::PI,
+            GyroUnit::RadS => Some(1.0),
+            GyroUnit::DegS => Some(180.0 / std::f64::consts::PI),
+            GyroUnit::Counts => None,
         }
     }
 
-    /// The unit's name, as the JSON records it (`"rad/s"`, `"deg/s"`).
+    /// The unit's name, as the JSON records it (`"rad/s"`, `"deg/s"`, `"counts"`).
     pub fn name(self) -> &'static str {
         match self {
             GyroUnit::RadS => "rad/s",
             GyroUnit::DegS => "deg/s",
+            GyroUnit::Counts => "counts",
         }
     }
 }
+
+/// Counts per deg/s to rad/s.
+const PER_DPS: f64 = 180.0 / std::f64::consts::PI;
 
 /// Calibrates the gyroscope of the log at `path` when it has gyroscope columns; prints
 /// the result and returns the file's `gyro` record.
@@ -66,11 +75,86 @@ pub fn calibrate(
     Ok(from_rates(
         path,
         t,
-        (&rates, unit.unwrap_or_default()),
+        (
+            &rates,
+            unit.unwrap_or_default(),
+            args.gyro.gyro_counts_per_dps,
+        ),
         intervals,
         cal,
         streams,
     ))
+}
+
+/// The raw units per rad/s to calibrate with: the unit's, the sensitivity given for
+/// counts, or the one the moves show (printed); `None`, with a warning, when the moves
+/// cannot give one.
+fn nominal_scale(
+    path: &str,
+    t: &[f64],
+    (rates, unit, given): (&[Vector3<f64>], GyroUnit, Option<f64>),
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    streams: &Streams,
+) -> Option<f64> {
+    if let Some(s) = unit.per_rad_s() {
+        return Some(s);
+    }
+    if let Some(c) = given {
+        return Some(c * PER_DPS);
+    }
+    match gyro::sensitivity(t, rates, intervals, correct) {
+        Ok(s) => {
+            streams.say(&format!(
+                "gyroscope sensitivity: {:.3} counts per deg/s from the moves{}",
+                s.fitted_counts_per_dps,
+                match (s.step_counts_per_dps, s.full_scale_dps()) {
+                    (Some(step), Some(fs)) => format!(
+                        "; calibrated from the +-{fs:.0} deg/s range's {step} (--gyro-counts-per-dps to give another)"
+                    ),
+                    _ => format!(
+                        "; no usual full-scale step within {:.0} %, so that value is the start (--gyro-counts-per-dps to give the datasheet's)",
+                        gyro::SNAP_TOLERANCE * 100.0
+                    ),
+                }
+            ));
+            Some(s.counts_per_rad_s())
+        }
+        Err(e) => {
+            streams.warn(&format!(
+                "warning: {path}: gyroscope not calibrated: its sensitivity in counts: {e} (--gyro-counts-per-dps X gives it)"
+            ));
+            None
+        }
+    }
+}
+
+/// When a gyroscope declared in rad/s or deg/s fails, whether its moves fit counts: the
+/// advice to add to the failure.
+fn unit_hint(
+    t: &[f64],
+    (rates, unit): (&[Vector3<f64>], GyroUnit),
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+) -> String {
+    let Some(declared) = unit.per_rad_s() else {
+        return String::new();
+    };
+    match gyro::sensitivity(t, rates, intervals, correct) {
+        Ok(s) if (s.counts_per_rad_s() / declared - 1.0).abs() > gyro::MAX_SCALE_OFF => format!(
+            "; the moves fit {:.2} raw units per deg/s ({:.3}x the declared {}): {}",
+            s.fitted_counts_per_dps,
+            s.fitted_counts_per_dps * PER_DPS / declared / PER_DPS,
+            unit.name(),
+            match (s.step_counts_per_dps, s.full_scale_dps()) {
+                (Some(step), Some(fs)) => format!(
+                    "raw counts of a +-{fs:.0} deg/s range ({step} per deg/s)? Give --gyro-unit counts"
+                ),
+                _ => "check the unit (--gyro-unit) and the time base".into(),
+            }
+        ),
+        _ => String::new(),
+    }
 }
 
 /// [`calibrate`] on rates already read in `unit` (`rates[k]` at time `t[k]`;
@@ -78,14 +162,15 @@ pub fn calibrate(
 pub fn from_rates(
     path: &str,
     t: &[f64],
-    (rates, unit): (&[Vector3<f64>], GyroUnit),
+    (rates, unit, given): (&[Vector3<f64>], GyroUnit, Option<f64>),
     intervals: &[StillInterval],
     cal: &Calibration,
     streams: &Streams,
 ) -> Option<gyro::GyroRecord> {
     let correct = |a: &Vector3<f64>| cal.model.correct(a);
-    let fitted = gyro::calibrate(t, rates, intervals, correct, unit.per_rad_s()).map(|g| {
-        let held = gyro::cross_validate(t, rates, intervals, correct, unit.per_rad_s(), 5)
+    let scale = nominal_scale(path, t, (rates, unit, given), intervals, correct, streams)?;
+    let fitted = gyro::calibrate(t, rates, intervals, correct, scale).map(|g| {
+        let held = gyro::cross_validate(t, rates, intervals, correct, scale, 5)
             .ok()
             .map(|h| h.rms_deg);
         (g, held)
@@ -93,15 +178,21 @@ pub fn from_rates(
     let (g, held) = match fitted {
         Ok(x) => x,
         Err(e) => {
+            let hint = match e {
+                twelve_pos::Error::Implausible { .. } | twelve_pos::Error::SolverFailed { .. } => {
+                    unit_hint(t, (rates, unit), intervals, correct)
+                }
+                _ => String::new(),
+            };
             streams.warn(&format!(
-                "warning: {path}: gyroscope not calibrated: {e} (--no-gyro skips the gyroscope columns)"
+                "warning: {path}: gyroscope not calibrated: {e}{hint} (--no-gyro skips the gyroscope columns)"
             ));
             return None;
         }
     };
     // The accelerometer's own uncertainty, added in quadrature (on the real MPU-9150
     // sessions 0.04-0.09 per mille against the fit's 0.55-0.80: small, but carried).
-    let from_accel = gyro::accel_contribution(t, rates, intervals, cal, unit.per_rad_s(), g.ridge)
+    let from_accel = gyro::accel_contribution(t, rates, intervals, cal, scale, g.ridge)
         .ok()
         .flatten();
     let mut g = g;
@@ -162,6 +253,17 @@ fn print(g: &gyro::GyroCalibration, held: Option<f64>, unit: GyroUnit, streams: 
         g.rms_deg,
         held.map_or(String::new(), |h| format!(", {h:.3} deg held out (5 folds of moves)"))
     ));
+    for t in &g.turns {
+        streams.say(&format!(
+            "  full turn about {} from pose {}: {:+.2} deg with the nominal scale, {:+.2} deg fitted, taken as {:+.0} +- {:.1} deg",
+            ["x", "y", "z"][t.axis.min(2)],
+            t.from + 1,
+            t.nominal_deg,
+            t.fitted_deg,
+            t.known_deg,
+            t.sd_deg
+        ));
+    }
     let (d, e) = (g.decompose(), &g.decomposition_std);
     let terms = |v: &Vector3<f64>, s: &Vector3<f64>, digits: usize| -> String {
         format!(

@@ -493,7 +493,14 @@ fn finish(
     file.provenance.stop = Some(stop.to_string());
     file.provenance.gyro = gyro.and_then(|(t, rates, unit)| {
         let poses = on_times(session.poses(), &t);
-        crate::gyro_cli::from_rates(src_name(src), &t, (&rates, unit), &poses, &cal, streams)
+        crate::gyro_cli::from_rates(
+            src_name(src),
+            &t,
+            (&rates, unit, args.gyro.gyro_counts_per_dps),
+            &poses,
+            &cal,
+            streams,
+        )
     });
     if let Some(out) = &args.output {
         if out == "-" {

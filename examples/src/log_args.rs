@@ -111,6 +111,10 @@ pub struct GyroArgs {
     /// `Gyroscope x (rad/s)`, `gyro_x_dps`, else rad/s].
     #[arg(long, value_enum)]
     pub gyro_unit: Option<GyroUnit>,
+    /// Log: the sensitivity of a gyroscope in counts (--gyro-unit counts), counts per
+    /// deg/s (the datasheet's: 131, 65.5, 32.8, 16.4 ...) [default: from the moves].
+    #[arg(long, value_name = "X", value_parser = crate::numbers::positive)]
+    pub gyro_counts_per_dps: Option<f64>,
     /// Log: leave the gyroscope out even when the log has gyroscope columns.
     #[arg(long, conflicts_with = "gyro_columns")]
     pub no_gyro: bool,

@@ -24,6 +24,13 @@
 //!   Rotations about gravity leave no trace in the direction, so each scale factor needs
 //!   moves that turn about its axis while that axis is not vertical.
 //!
+//! # Full turns
+//! A move that turns a whole number of revolutions about the vertical and comes back to
+//! the same pose (imucal's Ferraris turns) adds one residual, its integrated angle about
+//! the vertical less the whole revolutions, which holds the vertical axis' scale that the
+//! direction cannot see. Found without labels, weighted by how well a hand restores a
+//! heading ([`TURN_SD_DEG`]); see [`TurnResidual`] and the `turns` module's notes.
+//!
 //! **Not yet included**: the accelerometer calibration's own uncertainty (taken as exact),
 //! and a time offset between the two triads.
 //!
@@ -34,6 +41,16 @@
 use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
 
 use crate::{Error, detect::StillInterval};
+
+mod record;
+mod sensitivity;
+mod turns;
+pub use record::{
+    DecompositionRecord, GyroRecord, MoveRecord, RECORD_DECOMPOSITION, RECORD_MODEL, TurnRecord,
+};
+pub use sensitivity::{COUNTS_PER_DPS_STEPS, SNAP_TOLERANCE, Sensitivity, sensitivity};
+pub use turns::{TURN_SD_DEG, TurnResidual};
+use turns::{Turn, find_turns, turn_about_vertical, turn_residuals};
 
 /// The Earth's rotation rate, rad/s (15.04 deg/h): the floor below which a gyroscope bias
 /// cannot be told from the Earth's rate without the latitude and heading.
@@ -83,6 +100,9 @@ pub struct GyroCalibration {
     /// The ridge toward the nominal `K_g` chosen by cross-validation over the moves (one
     /// of [`RIDGES`]; 0 the plain fit).
     pub ridge: f64,
+    /// The moves taken as full turns about the vertical ([full turns](self#full-turns)),
+    /// whose known angle holds the vertical axis' scale.
+    pub turns: Vec<TurnResidual>,
     /// Standard deviation of each term of [`decompose`](Self::decompose) (same units), from
     /// the fit's covariance of `K_g^-1` (first order, central differences); the
     /// accelerometer's share ([`accel_contribution`]) is not in it.
@@ -134,6 +154,8 @@ struct Move {
     u1: Vector3<f64>,
     t: Vec<f64>,
     g: Vec<Vector3<f64>>,
+    /// A full turn about the vertical, back to the same pose: the known angle it adds.
+    turn: Option<Turn>,
 }
 
 /// The rotation from the body frame at `t[0]` to the body frame at the last time, for
@@ -149,16 +171,42 @@ fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
     q
 }
 
-/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`.
+/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`; then one per full
+/// turn, its integrated angle about the vertical less the known one, weighted
+/// ([`turns`]).
 fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
-    let mut r = DVector::zeros(3 * moves.len());
+    let turns = moves.iter().filter(|m| m.turn.is_some()).count();
+    let mut r = DVector::zeros(3 * moves.len() + turns);
+    let mut row = 3 * moves.len();
     for (k, m) in moves.iter().enumerate() {
         let q = integrate(t_inv, m);
         let carried = q.inverse() * m.u0;
         let d = carried - m.u1;
         r.fixed_rows_mut::<3>(3 * k).copy_from(&d);
+        if let Some(turn) = &m.turn {
+            r[row] = turn.weight * (turn_about_vertical(t_inv, m) - turn.angle);
+            row += 1;
+        }
     }
     r
+}
+
+/// Which entries of `K_g^-1` (row-major) the ridge pulls toward the nominal: all but the
+/// scale of an axis a full turn holds. A turn measures that scale directly, and a prior
+/// chosen for predicting the moves (0.3 % wide at ridge 10 on the Ferraris session,
+/// against datasheets' 1-3 %) would pull it off the turn's angle.
+fn ridge_mask(moves: &[&Move]) -> DVector<f64> {
+    let mut mask = DVector::from_element(9, 1.0);
+    for m in moves.iter().filter(|m| m.turn.is_some()) {
+        let a = m.u0.iamax();
+        mask[4 * a] = 0.0;
+    }
+    mask
+}
+
+/// Direction and turn rows of the residuals of `moves` (without a ridge's).
+fn data_rows(moves: &[&Move]) -> usize {
+    3 * moves.len() + moves.iter().filter(|m| m.turn.is_some()).count()
 }
 
 /// The Jacobian of `f` at `p` by central differences, one step of `1e-6` times the largest
@@ -189,9 +237,10 @@ fn fit_ridge(
 ) -> Result<(DVector<f64>, f64, DMatrix<f64>), Error> {
     let mut p = DVector::from_row_slice(start.transpose().as_slice());
     let p0 = p.clone();
+    let mask = ridge_mask(moves);
     let unit = start[(0, 0)].abs().max(1e-300);
     let w = ridge.max(0.0).sqrt();
-    let m3 = 3 * moves.len();
+    let m3 = data_rows(moves);
     let residuals = |t: &Matrix3<f64>, moves: &[&Move]| -> DVector<f64> {
         let r = residuals(t, moves);
         if w == 0.0 {
@@ -200,7 +249,8 @@ fn fit_ridge(
         let q = DVector::from_row_slice(t.transpose().as_slice());
         let mut out = DVector::zeros(m3 + 9);
         out.rows_mut(0, m3).copy_from(&r);
-        out.rows_mut(m3, 9).copy_from(&((q - &p0) * (w / unit)));
+        out.rows_mut(m3, 9)
+            .copy_from(&((q - &p0).component_mul(&mask) * (w / unit)));
         out
     };
     // Levenberg-Marquardt with a central-difference Jacobian (9 parameters).
@@ -290,13 +340,26 @@ fn from_params(p: &DVector<f64>) -> Matrix3<f64> {
 /// The bias, its standard deviation and the moves.
 type Prepared = (Vector3<f64>, Vector3<f64>, Vec<Move>);
 
-/// Checks the input; returns the bias, its sd and the moves.
+/// Checks the input; returns the bias, its sd and the moves, the full turns among them
+/// marked ([`find_turns`]).
 fn prepare(
     t: &[f64],
     gyro: &[Vector3<f64>],
     intervals: &[StillInterval],
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
+) -> Result<Prepared, Error> {
+    prepare_moves(t, gyro, intervals, correct, units_per_rad_s, true)
+}
+
+/// [`prepare`], the turns marked when `find`.
+fn prepare_moves(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+    find: bool,
 ) -> Result<Prepared, Error> {
     crate::setting::positive("units_per_rad_s", units_per_rad_s)?;
     if t.len() != gyro.len() {
@@ -362,7 +425,10 @@ fn prepare(
         .map(|(m, _)| (m - bias).component_mul(&(m - bias)))
         .sum::<Vector3<f64>>()
         .map(|v| (v / (k - 1.0)).sqrt() / k.sqrt());
-    let moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
+    let mut moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
+    if find {
+        find_turns(&mut moves, units_per_rad_s);
+    }
     Ok((bias, bias_std, moves))
 }
 
@@ -501,6 +567,7 @@ fn moves_between(
                 u1: correct(&b.level.mean).normalize(),
                 t: t[range.clone()].to_vec(),
                 g: gyro[range].iter().map(|g| g - bias).collect(),
+                turn: None,
             })
         })
         .collect()
@@ -643,7 +710,19 @@ fn held_out_deg(
     ridge: f64,
     folds: usize,
 ) -> Result<Vec<f64>, Error> {
+    held_out(moves, start, ridge, folds).map(|(angles, _)| angles)
+}
+
+/// [`held_out_deg`], with each held-out full turn's weighted residual (in the units of
+/// a direction component, degrees) as the second list.
+fn held_out(
+    moves: &[Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    folds: usize,
+) -> Result<(Vec<f64>, Vec<f64>), Error> {
     let mut out = vec![f64::NAN; moves.len()];
+    let mut turns = Vec::new();
     for fold in 0..folds {
         let train: Vec<&Move> = moves
             .iter()
@@ -656,9 +735,13 @@ fn held_out_deg(
         for (i, m) in moves.iter().enumerate().skip(fold).step_by(folds) {
             let carried = integrate(&t_inv, m).inverse() * m.u0;
             out[i] = angle_deg(&carried, &m.u1);
+            if let Some(turn) = &m.turn {
+                let e = turn_about_vertical(&t_inv, m) - turn.angle;
+                turns.push((turn.weight * e).to_degrees());
+            }
         }
     }
-    Ok(out)
+    Ok((out, turns))
 }
 
 /// Ridge weights [`calibrate`] chooses from by 5-fold cross-validation over the moves
@@ -676,9 +759,12 @@ fn choose_ridge(moves: &[Move], start: &Matrix3<f64>) -> f64 {
     if moves.len() < MIN_MOVES + moves.len().div_ceil(FOLDS) {
         return 0.0;
     }
+    // Held-out full turns count too: the ridge pulls toward the nominal scale that a turn
+    // measures directly (on imucal's Ferraris session the moves alone chose a ridge that
+    // left the turns 1.6-2.4 deg from 360).
     let score = |ridge: f64| -> Option<f64> {
-        let held = held_out_deg(moves, start, ridge, FOLDS).ok()?;
-        Some(held.iter().map(|a| a * a).sum())
+        let (held, turns) = held_out(moves, start, ridge, FOLDS).ok()?;
+        Some(held.iter().chain(&turns).map(|a| a * a).sum())
     };
     let mut best = (0.0, f64::INFINITY);
     for ridge in RIDGES {
@@ -758,7 +844,7 @@ fn weak_terms(
     let is_weak = |a: usize, b: usize, limit: f64| data_std.is_none_or(|sd| rel(sd, a, b) > limit);
     let scales = (0..3).filter(|&a| is_weak(a, a, WEAK_SCALE_STD)).map(|a| {
         format!(
-            "scale {axis}: {} from the moves{}, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses",
+            "scale {axis}: {} from the moves{}, turned {:.0} deg about {axis} in all; turn about {axis}, with {axis} not vertical, between poses, or make a full turn about {axis} with {axis} vertical, back to the same pose",
             from_moves(a, a),
             prior_note(a, a),
             turned[a].to_degrees(),
@@ -813,11 +899,15 @@ pub fn calibrate(
     let ridge = choose_ridge(&moves, &start);
     let (p, _, j) = fit_ridge(&all, &start, ridge)?;
     let t_inv = from_params(&p);
-    let dof = (2 * moves.len()).saturating_sub(9).max(1);
+    let rows = data_rows(&all);
+    // Two components per direction, one per full turn.
+    let dof = (2 * moves.len() + rows - 3 * moves.len())
+        .saturating_sub(9)
+        .max(1);
     // The noise scale from the moves' residuals alone.
     let after = residuals(&t_inv, &all);
     let s2 = after.norm_squared() / dof as f64;
-    let jd = j.rows(0, 3 * moves.len());
+    let jd = j.rows(0, rows);
     let data_info = jd.transpose() * jd;
     // The stated covariance is the posterior's under the ridge's prior, that prior no
     // narrower than RIDGE_SD_FLOOR per relative term. The ridge's own width is s /
@@ -827,7 +917,7 @@ pub fn calibrate(
     // off: stated +-0.13 %, 7.5 sd from the truth). The estimate keeps the ridge.
     let unit2 = start[(0, 0)].powi(2).max(1e-300);
     let prior_info = ridge.min(s2 / RIDGE_SD_FLOOR.powi(2)) / unit2;
-    let cov = (&data_info + DMatrix::<f64>::identity(9, 9) * prior_info)
+    let cov = (&data_info + DMatrix::from_diagonal(&(ridge_mask(&all) * prior_info)))
         .try_inverse()
         .ok_or_else(|| Error::SolverFailed {
             solver: "gyroscope",
@@ -875,6 +965,7 @@ pub fn calibrate(
     let weak = weak_terms(&matrix, data_std.as_ref(), &matrix_std, &turned);
     let decomposition_std = decomposition_std(&p, &cov);
     Ok(GyroCalibration {
+        turns: turn_residuals(&moves, &start, &t_inv),
         weak,
         ridge,
         decomposition_std,
@@ -1062,6 +1153,7 @@ mod tests {
             turned_deg: Vector3::zeros(),
             weak: Vec::new(),
             ridge: 0.0,
+            turns: Vec::new(),
             decomposition_std: decompose_k(&Matrix3::identity()),
         };
         let d = cal.decompose();
@@ -1072,187 +1164,5 @@ mod tests {
             "{:?}",
             d.rotation_deg
         );
-    }
-}
-
-/// Convention text of [`GyroRecord::model`].
-pub const RECORD_MODEL: &str = "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)";
-
-/// Convention text of [`DecompositionRecord::convention`].
-pub const RECORD_DECOMPOSITION: &str = "K_g = S T R: S scale (units per rad/s), T unit lower-triangular non-orthogonality, R rotation from the accelerometer frame (rotation vector, deg)";
-
-/// The gyroscope as a calibration file holds it: the `gyro` object of
-/// [`Provenance`](crate::Provenance), written by `calibrate --log` and read back by
-/// `apply` and `convert`. `G = bias + matrix w` ([`RECORD_MODEL`]): `bias` in the
-/// gyroscope's raw units (`units`), `matrix` row-major in raw units per rad/s, `w` in
-/// rad/s in the calibrated accelerometer's frame. Only `bias` and `matrix` are required
-/// when reading.
-///
-/// # Example
-/// ```
-/// use twelve_pos::gyro::GyroRecord;
-/// let rec: GyroRecord = serde_json::from_str(
-///     r#"{"bias": [0.01, 0, 0], "matrix": [[1,0,0],[0,1,0],[0,0,1]], "units": "rad/s"}"#)?;
-/// let part = rec.part()?;
-/// let w = part.matrix.try_inverse().unwrap() * (nalgebra::Vector3::new(0.51, 0.0, 0.0) - part.bias);
-/// assert!((w.x - 0.5).abs() < 1e-12);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
-/// ```
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
-pub struct GyroRecord {
-    /// `b_g`, raw units.
-    pub bias: [f64; 3],
-    /// Standard deviation of `bias`.
-    #[serde(default)]
-    pub bias_std: [f64; 3],
-    /// `K_g = S T R` ([`GyroDecomposition`]).
-    #[serde(default)]
-    pub decomposition: Option<DecompositionRecord>,
-    /// Root mean square of the moves' residuals under 5-fold cross-validation over the
-    /// moves, degrees, when scored.
-    #[serde(default)]
-    pub held_out_rms_deg: Option<f64>,
-    /// `K_g`, row-major, raw units per rad/s.
-    pub matrix: [[f64; 3]; 3],
-    /// Standard deviation of `matrix` (the fit's and the accelerometer's, in quadrature).
-    #[serde(default)]
-    pub matrix_std: [[f64; 3]; 3],
-    /// The part of `matrix_std` that the accelerometer calibration's uncertainty adds
-    /// ([`accel_contribution`]), when computed.
-    #[serde(default)]
-    pub matrix_std_from_accel: Option<[[f64; 3]; 3]>,
-    /// The model in words ([`RECORD_MODEL`]).
-    #[serde(default)]
-    pub model: String,
-    /// Each move's residual before and after the fit.
-    #[serde(default)]
-    pub moves: Vec<MoveRecord>,
-    /// [`GyroCalibration::nominal_rms_deg`], degrees.
-    #[serde(default)]
-    pub nominal_rms_deg: f64,
-    /// [`GyroCalibration::ridge`].
-    #[serde(default)]
-    pub ridge: f64,
-    /// [`GyroCalibration::rms_deg`], degrees.
-    #[serde(default)]
-    pub rms_deg: f64,
-    /// [`GyroCalibration::turned_deg`], degrees.
-    #[serde(default)]
-    pub turned_deg: [f64; 3],
-    /// The gyroscope's raw unit (`"rad/s"`, `"deg/s"`).
-    #[serde(default)]
-    pub units: String,
-    /// [`GyroCalibration::weak`].
-    #[serde(default)]
-    pub weak: Vec<String>,
-}
-
-/// [`GyroDecomposition`] in a file, with the standard deviation of each term
-/// ([`GyroCalibration::decomposition_std`]).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
-pub struct DecompositionRecord {
-    /// The decomposition in words ([`RECORD_DECOMPOSITION`]).
-    pub convention: String,
-    /// [`GyroDecomposition::non_orthogonality`].
-    pub non_orthogonality: [f64; 3],
-    /// Its standard deviation.
-    #[serde(default)]
-    pub non_orthogonality_std: [f64; 3],
-    /// [`GyroDecomposition::rotation_deg`], degrees.
-    pub rotation_deg: [f64; 3],
-    /// Its standard deviation, degrees.
-    #[serde(default)]
-    pub rotation_deg_std: [f64; 3],
-    /// [`GyroDecomposition::scale`], raw units per rad/s.
-    pub scale: [f64; 3],
-    /// Its standard deviation.
-    #[serde(default)]
-    pub scale_std: [f64; 3],
-}
-
-/// One [`MoveResidual`] in a file (poses 1-based).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
-pub struct MoveRecord {
-    /// Rotation angle of the move, degrees.
-    pub angle_deg: f64,
-    /// Residual after the fit, degrees.
-    pub fitted_deg: f64,
-    /// The pose the move starts from, 1-based.
-    pub from_pose: usize,
-    /// Residual before the fit (nominal scale), degrees.
-    pub nominal_deg: f64,
-}
-
-impl GyroRecord {
-    /// The record of `g`: `units` the gyroscope's raw unit, `held_out_rms_deg` from
-    /// [`cross_validate`], `from_accel` from [`accel_contribution`] (already in
-    /// `g.matrix_std` when the caller added it).
-    pub fn new(
-        g: &GyroCalibration,
-        units: &str,
-        held_out_rms_deg: Option<f64>,
-        from_accel: Option<&Matrix3<f64>>,
-    ) -> Self {
-        let (d, e) = (g.decompose(), &g.decomposition_std);
-        Self {
-            bias: g.bias.into(),
-            bias_std: g.bias_std.into(),
-            decomposition: Some(DecompositionRecord {
-                convention: RECORD_DECOMPOSITION.into(),
-                non_orthogonality: d.non_orthogonality.into(),
-                non_orthogonality_std: e.non_orthogonality.into(),
-                rotation_deg: d.rotation_deg.into(),
-                rotation_deg_std: e.rotation_deg.into(),
-                scale: d.scale.into(),
-                scale_std: e.scale.into(),
-            }),
-            held_out_rms_deg,
-            matrix: crate::calibration::rows(&g.matrix),
-            matrix_std: crate::calibration::rows(&g.matrix_std),
-            matrix_std_from_accel: from_accel.map(crate::calibration::rows),
-            model: RECORD_MODEL.into(),
-            moves: g
-                .moves
-                .iter()
-                .map(|m| MoveRecord {
-                    angle_deg: m.angle_deg,
-                    fitted_deg: m.after_deg,
-                    from_pose: m.from + 1,
-                    nominal_deg: m.before_deg,
-                })
-                .collect(),
-            nominal_rms_deg: g.nominal_rms_deg,
-            ridge: g.ridge,
-            rms_deg: g.rms_deg,
-            turned_deg: g.turned_deg.into(),
-            units: units.into(),
-            weak: g.weak.clone(),
-        }
-    }
-
-    /// The bias and `K_g` of the record, checked: every entry finite and `K_g`
-    /// invertible, so `w = K_g^-1 (G - b_g)` can correct samples.
-    ///
-    /// # Errors
-    /// [`Error::Implausible`] for a non-finite entry or a singular `K_g`.
-    #[cfg(feature = "io")]
-    pub fn part(&self) -> Result<crate::interop::GyroPart, Error> {
-        let bias = Vector3::from(self.bias);
-        let matrix = Matrix3::from_fn(|i, j| self.matrix[i][j]);
-        if !(bias.iter().chain(matrix.iter()).all(|v| v.is_finite())) {
-            return Err(Error::Implausible {
-                reason: "the gyroscope's bias or matrix has an entry that is not finite".into(),
-            });
-        }
-        let peak = matrix.abs().max();
-        if matrix.determinant().abs() <= (peak * 1e-9).powi(3) {
-            return Err(Error::Implausible {
-                reason: "the gyroscope's matrix K_g is singular: it cannot correct rates".into(),
-            });
-        }
-        Ok(crate::interop::GyroPart { bias, matrix })
     }
 }

@@ -1,0 +1,104 @@
+//! The sensitivity of a gyroscope logged in raw counts, from the moves themselves.
+//!
+//! A log in counts (16.4 per deg/s on a +-2000 deg/s MPU-6050 or BMI160) needs a nominal
+//! scale for the fit to start from and for its checks. The moves carry it: the gravity
+//! directions before and after each move say how far the sensor turned. The fit of
+//! `K_g^-1` is started from each usual full-scale step ([`COUNTS_PER_DPS_STEPS`]); the
+//! one that explains the moves best gives the mean scale, snapped to the step when within
+//! [`SNAP_TOLERANCE`] of it (a datasheet's sensitivity tolerance is 1-3 %).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Move, fit_ridge, from_params, prepare_moves};
+use crate::{Error, detect::StillInterval};
+
+/// Counts per deg/s of the usual full-scale ranges of 16-bit MEMS gyroscopes: +-125,
+/// +-250, +-500, +-1000, +-2000 and +-4000 deg/s (MPU-6050/9250, ICM-20948, ICM-42688,
+/// BMI160/270, LSM6DS).
+pub const COUNTS_PER_DPS_STEPS: [f64; 6] = [262.4, 131.0, 65.5, 32.8, 16.4, 8.2];
+
+/// Largest relative distance of the fitted sensitivity from a step for it to be taken as
+/// that step (0.06).
+pub const SNAP_TOLERANCE: f64 = 0.06;
+
+/// A raw-count gyroscope's sensitivity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Sensitivity {
+    /// The mean of the three fitted scale factors, counts per deg/s.
+    pub fitted_counts_per_dps: f64,
+    /// The full-scale step it was snapped to, counts per deg/s (`None`: none within
+    /// [`SNAP_TOLERANCE`]).
+    pub step_counts_per_dps: Option<f64>,
+}
+
+impl Sensitivity {
+    /// The nominal scale to calibrate with: the step, else the fitted value, counts per
+    /// deg/s.
+    pub fn counts_per_dps(&self) -> f64 {
+        self.step_counts_per_dps
+            .unwrap_or(self.fitted_counts_per_dps)
+    }
+
+    /// The same per rad/s (what [`calibrate`](super::calibrate) takes).
+    pub fn counts_per_rad_s(&self) -> f64 {
+        self.counts_per_dps() * 180.0 / std::f64::consts::PI
+    }
+
+    /// The usual full scale of the step, deg/s (32768 counts over the step's sensitivity,
+    /// rounded to the range's name).
+    pub fn full_scale_dps(&self) -> Option<f64> {
+        let step = self.step_counts_per_dps?;
+        Some((32768.0 / step / 125.0).round() * 125.0)
+    }
+}
+
+/// The sensitivity of the gyroscope samples `gyro` (any unit; counts expected) from the
+/// moves between the still poses `intervals`; inputs as [`calibrate`](super::calibrate).
+///
+/// # Errors
+/// As [`calibrate`](super::calibrate), and [`Error::SolverFailed`] when no start
+/// explains the moves.
+///
+/// # Example
+/// ```no_run
+/// # fn f(t: &[f64], g: &[nalgebra::Vector3<f64>], iv: &[twelve_pos::detect::StillInterval]) -> Result<(), twelve_pos::Error> {
+/// let s = twelve_pos::gyro::sensitivity(t, g, iv, |a| *a)?;
+/// println!("{:.1} counts per deg/s", s.counts_per_dps());
+/// # Ok(()) }
+/// ```
+pub fn sensitivity(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+) -> Result<Sensitivity, Error> {
+    let per_rad = 180.0 / std::f64::consts::PI;
+    // Turns cannot be told before the scale is known: the moves alone.
+    let (_, _, moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false)?;
+    let all: Vec<&Move> = moves.iter().collect();
+    let best = COUNTS_PER_DPS_STEPS
+        .iter()
+        .filter_map(|step| {
+            let start = Matrix3::identity() / (step * per_rad);
+            let (p, cost, _) = fit_ridge(&all, &start, 0.0).ok()?;
+            let k = from_params(&p).try_inverse()?;
+            let scale = (0..3).map(|a| k[(a, a)].abs()).sum::<f64>() / 3.0 / per_rad;
+            (cost.is_finite() && scale.is_finite() && scale > 0.0).then_some((cost, scale))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((_, fitted)) = best else {
+        return Err(Error::SolverFailed {
+            solver: "gyroscope",
+            reason: "no full-scale step explains the moves: check the gyroscope columns, or give the sensitivity".into(),
+        });
+    };
+    let step = COUNTS_PER_DPS_STEPS
+        .iter()
+        .copied()
+        .find(|s| (fitted / s - 1.0).abs() <= SNAP_TOLERANCE);
+    Ok(Sensitivity {
+        fitted_counts_per_dps: fitted,
+        step_counts_per_dps: step,
+    })
+}
