@@ -811,7 +811,8 @@ fn from_log(
     solver: &dyn Solver,
     report: &Streams,
 ) -> Result<LogResult, Box<dyn std::error::Error>> {
-    let (log, layout) = io::read_log_with_layout(path, &log_format(args)?)?;
+    let (mut log, layout) = io::read_log_with_layout(path, &log_format(args)?)?;
+    cut_at_parts(&mut log, &layout.parts);
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;
@@ -842,7 +843,21 @@ fn from_log(
         prefilter.name()
     ));
     report.say(&format!("  read: {layout}"));
-    let holes = twelve_pos::detect::gaps(&log.t);
+    if layout.parts.len() > 1 {
+        let parts: Vec<String> = layout
+            .parts
+            .iter()
+            .map(|p| format!("{} ({} samples)", p.label, p.end - p.start))
+            .collect();
+        report.say(&format!(
+            "  parts: {}; each part its own recording (a session cut into parts and joined): no still interval or gyroscope move runs across a part boundary, whose times are held {PART_HOLE_S} s apart",
+            parts.join(", ")
+        ));
+    }
+    let holes: Vec<_> = twelve_pos::detect::gaps(&log.t)
+        .into_iter()
+        .filter(|g| !layout.parts.iter().any(|p| p.start == g.before + 1))
+        .collect();
     if let Some(longest) = holes
         .iter()
         .max_by(|a, b| a.length_s.total_cmp(&b.length_s))
@@ -856,8 +871,19 @@ fn from_log(
         ));
     }
     for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
+        let mid = (iv.start + iv.end) / 2;
+        let label = layout
+            .parts
+            .iter()
+            .find(|p| (p.start..p.end).contains(&mid))
+            .map_or(String::new(), |p| format!("  part {}", p.label));
+        let face = cal
+            .faces
+            .as_ref()
+            .and_then(|f| f.per_pose.get(k).copied().flatten())
+            .map_or(String::new(), |f| format!("  face {f}"));
         report.say(&format!(
-            "  pose {:2}: {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.3} mg",
+            "  pose {:2}: {:8.2} - {:8.2} s  ({} samples)  norm residual {:+.3} mg{face}{label}",
             k + 1,
             iv.t_start,
             iv.t_end,
@@ -878,7 +904,8 @@ fn from_log(
         Some(k) => Some(cross_validation(solver, &lv, k, report)?),
         None => None,
     };
-    let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &found, &cal, report)?;
+    let held = with_turn_holds(&log, &found, &layout.parts, report);
+    let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &held, &cal, report)?;
     let title = crate::title_name(path);
     let svg = match (&args.report, &gyro) {
         (None, _) => None,
@@ -888,6 +915,81 @@ fn from_log(
         )?),
     };
     Ok((cal, intervals, cv, svg, gyro))
+}
+
+/// Parts whose label ends in `rot` (imucal's `x_rot`, `y_rot`, `z_rot`) are turns: the
+/// hand holds the box briefly before and after, and the part's first and last
+/// [`TURN_HOLD_SEARCH_S`] hold its quietest [`TURN_HOLD_S`]. Those holds join the
+/// detected poses for the gyroscope (not for the accelerometer), so each turn is a move
+/// from its start to its end; a hold that overlaps a detected pose is that pose.
+fn with_turn_holds(
+    log: &twelve_pos::Log,
+    found: &[twelve_pos::detect::StillInterval],
+    parts: &[io::Part],
+    report: &Streams,
+) -> Vec<twelve_pos::detect::StillInterval> {
+    let mut out = found.to_vec();
+    // The median step (parts are held apart by holes, which the median ignores).
+    let mut steps: Vec<f64> = log.t.windows(2).map(|w| w[1] - w[0]).collect();
+    if steps.is_empty() {
+        return out;
+    }
+    steps.sort_by(f64::total_cmp);
+    let dt = steps[steps.len() / 2];
+    let samples = |s: f64| (s / dt).round() as usize;
+    let (hold, search) = (samples(TURN_HOLD_S).max(3), samples(TURN_HOLD_SEARCH_S));
+    let mut added = Vec::new();
+    for p in parts
+        .iter()
+        .filter(|p| p.label.to_ascii_lowercase().ends_with("rot"))
+    {
+        let ends = [
+            p.start..(p.start + search).min(p.end),
+            p.end.saturating_sub(search).max(p.start)..p.end,
+        ];
+        for range in ends {
+            let Some(iv) = twelve_pos::detect::quietest(log, range, hold) else {
+                continue;
+            };
+            if !out.iter().any(|f| f.start < iv.end && iv.start < f.end) {
+                out.push(iv);
+                added.push(p.label.as_str());
+            }
+        }
+    }
+    if !added.is_empty() {
+        added.dedup();
+        report.say(&format!(
+            "  turn parts {}: the quietest {TURN_HOLD_S} s of each one's first and last {TURN_HOLD_SEARCH_S} s taken as its holds for the gyroscope",
+            added.join(", ")
+        ));
+    }
+    out.sort_by_key(|iv| iv.start);
+    out
+}
+
+/// The length of a labelled turn's hold, s.
+const TURN_HOLD_S: f64 = 0.25;
+/// Where a labelled turn's holds are looked for: its first and last this many s.
+const TURN_HOLD_SEARCH_S: f64 = 1.5;
+
+/// The hole left between two parts of a log with a label column, s.
+const PART_HOLE_S: f64 = 1.0;
+
+/// A log whose label column cuts it into parts (imucal's annotated session: the parts of
+/// a longer recording, joined, their sample index renumbered) is not continuous at a part
+/// boundary: the sensor turned from one face to the next between the two samples, unseen.
+/// Each boundary gets a hole of [`PART_HOLE_S`] in the times, which the library reads as
+/// lost samples: no still interval, and no gyroscope move, runs across it.
+fn cut_at_parts(log: &mut twelve_pos::Log, parts: &[io::Part]) {
+    if parts.len() < 2 {
+        return;
+    }
+    for (k, p) in parts.iter().enumerate().skip(1) {
+        for t in &mut log.t[p.start..p.end] {
+            *t += PART_HOLE_S * k as f64;
+        }
+    }
 }
 
 /// `--cross-validate K`: the chosen solver and the fixed full and scale models scored on

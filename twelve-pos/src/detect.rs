@@ -897,6 +897,61 @@ pub fn gaps(t: &[f64]) -> Vec<Gap> {
     sample_period(t).map_or_else(|_| Vec::new(), |dt| gaps_at(t, dt))
 }
 
+/// The quietest stretch of `len` samples within `range` of `log` (the least summed
+/// variance over the axes), as a still interval: the holds at the two ends of a labelled
+/// turn (imucal's `x_rot`: a hand holds the box briefly before and after the turn, too
+/// briefly or too unsteadily for the detector's threshold). `None` for a range shorter
+/// than `len`, out of the log, or `len < 2`.
+///
+/// # Example
+/// ```
+/// use twelve_pos::{Log, detect::quietest, nalgebra::Vector3};
+/// let samples: Vec<Vector3<f64>> = (0..100)
+///     .map(|k| Vector3::new(0.0, 0.0, 1.0 + if k < 60 { 0.01 * (k % 2) as f64 } else { 0.0 }))
+///     .collect();
+/// let log = Log { t: (0..100).map(|k| k as f64 * 0.01).collect(), samples };
+/// let iv = quietest(&log, 0..100, 20).unwrap();
+/// assert!(iv.start >= 60 && iv.end == iv.start + 20);
+/// ```
+pub fn quietest(log: &Log, range: std::ops::Range<usize>, len: usize) -> Option<StillInterval> {
+    if len < 2 || range.end > log.samples.len() || range.end < range.start + len {
+        return None;
+    }
+    let part = &log.samples[range.clone()];
+    let c = part[0];
+    let (mut s1, mut s2) = (
+        vec![Vector3::zeros(); part.len() + 1],
+        vec![Vector3::zeros(); part.len() + 1],
+    );
+    for (i, a) in part.iter().enumerate() {
+        let d = a - c;
+        s1[i + 1] = s1[i] + d;
+        s2[i + 1] = s2[i] + d.component_mul(&d);
+    }
+    let n = len as f64;
+    let var = |k: usize| {
+        let m = (s1[k + len] - s1[k]) / n;
+        ((s2[k + len] - s2[k]) / n - m.component_mul(&m)).sum()
+    };
+    let best = (0..=part.len() - len).min_by(|&a, &b| var(a).total_cmp(&var(b)))?;
+    let (start, end) = (range.start + best, range.start + best + len);
+    let slice = &log.samples[start..end];
+    let mean = slice.iter().sum::<Vector3<f64>>() / n;
+    let sd = (slice
+        .iter()
+        .map(|a| (a - mean).component_mul(&(a - mean)))
+        .sum::<Vector3<f64>>()
+        / (n - 1.0))
+        .map(f64::sqrt);
+    Some(StillInterval {
+        start,
+        end,
+        t_start: log.t[start],
+        t_end: log.t[end - 1],
+        level: Level::from_mean(None, mean, sd / n.sqrt(), len),
+    })
+}
+
 /// [`gaps`] for a known sample period `dt` (s).
 fn gaps_at(t: &[f64], dt: f64) -> Vec<Gap> {
     t.windows(2)

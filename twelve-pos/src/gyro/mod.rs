@@ -48,9 +48,9 @@ mod turns;
 pub use record::{
     DecompositionRecord, GyroRecord, MoveRecord, RECORD_DECOMPOSITION, RECORD_MODEL, TurnRecord,
 };
-pub use sensitivity::{COUNTS_PER_DPS_STEPS, SNAP_TOLERANCE, Sensitivity, sensitivity};
+pub use sensitivity::{COUNTS_PER_DPS_STEPS, SNAP_TOLERANCE, Sensitivity, TURN_SHARE, sensitivity};
 pub use turns::{TURN_SD_DEG, TurnResidual};
-use turns::{Turn, find_turns, turn_about_vertical, turn_residuals};
+use turns::{Turn, find_turns, turn_residual, turn_residuals};
 
 /// The Earth's rotation rate, rad/s (15.04 deg/h): the floor below which a gyroscope bias
 /// cannot be told from the Earth's rate without the latitude and heading.
@@ -175,8 +175,7 @@ fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
 /// turn, its integrated angle about the vertical less the known one, weighted
 /// ([`turns`]).
 fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
-    let turns = moves.iter().filter(|m| m.turn.is_some()).count();
-    let mut r = DVector::zeros(3 * moves.len() + turns);
+    let mut r = DVector::zeros(data_rows(moves));
     let mut row = 3 * moves.len();
     for (k, m) in moves.iter().enumerate() {
         let q = integrate(t_inv, m);
@@ -184,8 +183,9 @@ fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
         let d = carried - m.u1;
         r.fixed_rows_mut::<3>(3 * k).copy_from(&d);
         if let Some(turn) = &m.turn {
-            r[row] = turn.weight * (turn_about_vertical(t_inv, m) - turn.angle);
-            row += 1;
+            r.fixed_rows_mut::<3>(row)
+                .copy_from(&turn_residual(t_inv, m, turn));
+            row += 3;
         }
     }
     r
@@ -206,7 +206,7 @@ fn ridge_mask(moves: &[&Move]) -> DVector<f64> {
 
 /// Direction and turn rows of the residuals of `moves` (without a ridge's).
 fn data_rows(moves: &[&Move]) -> usize {
-    3 * moves.len() + moves.iter().filter(|m| m.turn.is_some()).count()
+    3 * (moves.len() + moves.iter().filter(|m| m.turn.is_some()).count())
 }
 
 /// The Jacobian of `f` at `p` by central differences, one step of `1e-6` times the largest
@@ -352,7 +352,8 @@ fn prepare(
     prepare_moves(t, gyro, intervals, correct, units_per_rad_s, true)
 }
 
-/// [`prepare`], the turns marked when `find`.
+/// [`prepare`], the turns marked when `find` (and then the count of moves and turns
+/// checked; without, the caller checks).
 fn prepare_moves(
     t: &[f64],
     gyro: &[Vector3<f64>],
@@ -393,14 +394,14 @@ fn prepare_moves(
             ),
         });
     }
-    let moves_n = intervals.len().saturating_sub(1);
-    if moves_n < MIN_MOVES {
-        return Err(Error::TooFewPositions {
-            solver: "gyroscope",
-            needed: MIN_MOVES + 1,
-            got: intervals.len(),
-            advice: "record still poses with turns about every axis between them",
-        });
+    let too_few = || Error::TooFewPositions {
+        solver: "gyroscope",
+        needed: MIN_MOVES + 1,
+        got: intervals.len(),
+        advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
+    };
+    if intervals.len() < 2 {
+        return Err(too_few());
     }
     // Bias: sample-weighted mean of the still poses over their gyroscope-still samples;
     // its sd from the scatter of the pose means (drift between poses included).
@@ -428,6 +429,12 @@ fn prepare_moves(
     let mut moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
     if find {
         find_turns(&mut moves, units_per_rad_s);
+    }
+    // Enough for nine parameters with spares: MIN_MOVES moves (two components each), or
+    // fewer with full turns (three each: imucal's annotated session is three turns).
+    let turns = moves.iter().filter(|m| m.turn.is_some()).count();
+    if find && 2 * moves.len() + 3 * turns < 2 * MIN_MOVES {
+        return Err(too_few());
     }
     Ok((bias, bias_std, moves))
 }
@@ -736,8 +743,7 @@ fn held_out(
             let carried = integrate(&t_inv, m).inverse() * m.u0;
             out[i] = angle_deg(&carried, &m.u1);
             if let Some(turn) = &m.turn {
-                let e = turn_about_vertical(&t_inv, m) - turn.angle;
-                turns.push((turn.weight * e).to_degrees());
+                turns.push(turn_residual(&t_inv, m, turn).norm().to_degrees());
             }
         }
     }
@@ -900,7 +906,7 @@ pub fn calibrate(
     let (p, _, j) = fit_ridge(&all, &start, ridge)?;
     let t_inv = from_params(&p);
     let rows = data_rows(&all);
-    // Two components per direction, one per full turn.
+    // Two components per direction, three per full turn.
     let dof = (2 * moves.len() + rows - 3 * moves.len())
         .saturating_sub(9)
         .max(1);

@@ -111,6 +111,9 @@ pub struct DecompositionRecord {
 pub struct TurnRecord {
     /// The vertical body axis (`"x"`, `"y"`, `"z"`): the scale the turn holds.
     pub axis: String,
+    /// [`TurnResidual::across_deg`](super::TurnResidual::across_deg), degrees.
+    #[serde(default)]
+    pub across_deg: f64,
     /// The turn's angle with the fitted `K_g`, degrees.
     pub fitted_deg: f64,
     /// The pose the turn starts from, 1-based.
@@ -184,6 +187,7 @@ impl GyroRecord {
                 .iter()
                 .map(|t| TurnRecord {
                     axis: ["x", "y", "z"][t.axis.min(2)].into(),
+                    across_deg: t.across_deg,
                     fitted_deg: t.fitted_deg,
                     from_pose: t.from + 1,
                     known_deg: t.known_deg,

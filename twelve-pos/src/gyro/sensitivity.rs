@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Move, fit_ridge, from_params, prepare_moves};
+use super::{MIN_MOVES, Move, fit_ridge, from_params, prepare_moves};
 use crate::{Error, detect::StillInterval};
 
 /// Counts per deg/s of the usual full-scale ranges of 16-bit MEMS gyroscopes: +-125,
@@ -73,24 +73,26 @@ pub fn sensitivity(
     intervals: &[StillInterval],
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
 ) -> Result<Sensitivity, Error> {
-    let per_rad = 180.0 / std::f64::consts::PI;
-    // Turns cannot be told before the scale is known: the moves alone.
+    // Turns cannot be weighed before the scale is known: the moves alone, or with too
+    // few for the fit, the turns taken as one revolution each.
     let (_, _, moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false)?;
-    let all: Vec<&Move> = moves.iter().collect();
-    let best = COUNTS_PER_DPS_STEPS
-        .iter()
-        .filter_map(|step| {
-            let start = Matrix3::identity() / (step * per_rad);
-            let (p, cost, _) = fit_ridge(&all, &start, 0.0).ok()?;
-            let k = from_params(&p).try_inverse()?;
-            let scale = (0..3).map(|a| k[(a, a)].abs()).sum::<f64>() / 3.0 / per_rad;
-            (cost.is_finite() && scale.is_finite() && scale > 0.0).then_some((cost, scale))
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0));
-    let Some((_, fitted)) = best else {
+    let fitted = if moves.len() >= MIN_MOVES {
+        from_fits(&moves)
+    } else {
+        from_turns(&moves)
+    };
+    let Some(fitted) = fitted else {
         return Err(Error::SolverFailed {
             solver: "gyroscope",
-            reason: "no full-scale step explains the moves: check the gyroscope columns, or give the sensitivity".into(),
+            reason: format!(
+                "no full-scale step explains the moves ({} moves{}): check the gyroscope columns, or give the sensitivity",
+                moves.len(),
+                if moves.len() < MIN_MOVES {
+                    ", none of them a full turn about the vertical"
+                } else {
+                    ""
+                }
+            ),
         });
     };
     let step = COUNTS_PER_DPS_STEPS
@@ -102,3 +104,46 @@ pub fn sensitivity(
         step_counts_per_dps: step,
     })
 }
+
+/// The mean fitted scale, counts per deg/s, of the best of the fits started from each
+/// step.
+fn from_fits(moves: &[Move]) -> Option<f64> {
+    let per_rad = 180.0 / std::f64::consts::PI;
+    let all: Vec<&Move> = moves.iter().collect();
+    COUNTS_PER_DPS_STEPS
+        .iter()
+        .filter_map(|step| {
+            let start = Matrix3::identity() / (step * per_rad);
+            let (p, cost, _) = fit_ridge(&all, &start, 0.0).ok()?;
+            let k = from_params(&p).try_inverse()?;
+            let scale = (0..3).map(|a| k[(a, a)].abs()).sum::<f64>() / 3.0 / per_rad;
+            (cost.is_finite() && scale.is_finite() && scale > 0.0).then_some((cost, scale))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, scale)| scale)
+}
+
+/// The median over the moves that turn about the vertical and come back to the same pose
+/// (most of the rates' path along it, [`TURN_SHARE`]) of the raw angle over one
+/// revolution, counts per deg/s.
+fn from_turns(moves: &[Move]) -> Option<f64> {
+    let mut per_turn: Vec<f64> = moves
+        .iter()
+        .filter(|m| super::angle_deg(&m.u0, &m.u1) <= super::turns::SAME_POSE_DEG)
+        .filter_map(|m| {
+            let (mut total, mut path) = (Vector3::zeros(), 0.0);
+            for k in 1..m.t.len() {
+                let step = (m.g[k - 1] + m.g[k]) * 0.5 * (m.t[k] - m.t[k - 1]);
+                total += step;
+                path += step.norm();
+            }
+            let along = total.dot(&m.u0).abs();
+            (path > 0.0 && along / path >= TURN_SHARE).then_some(along / 360.0)
+        })
+        .collect();
+    (!per_turn.is_empty()).then(|| crate::prefilter::median_in_place(&mut per_turn))
+}
+
+/// Share of a move's integrated rate path that must lie along the vertical for it to be
+/// taken as a turn about it when the scale is not known (0.8).
+pub const TURN_SHARE: f64 = 0.8;

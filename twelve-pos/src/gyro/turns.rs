@@ -14,14 +14,20 @@
 //! the body frame at each step: the heading change, exact for a turn about a fixed
 //! vertical and insensitive to the hand's wobble to first order.
 //!
-//! **Weight.** A turn adds one residual, `(angle - 2 pi k) / sd`, with
+//! **Residual.** A turn adds three: along the vertical `u0`, its angle less `2 pi k`
+//! (the scale about that axis); across it, the rates integrated over the turn, which for a
+//! box turned about an axis fixed in it are zero (the cross-axis terms of that column of
+//! `K_g`, which the direction residual cannot see either: a whole revolution about any
+//! axis leaves gravity in place).
+//!
+//! **Weight.** Each of a turn's residuals is `/ sd`, with
 //! `sd = sqrt(TURN_SD^2 + s^2)`: [`TURN_SD_DEG`] for how well a hand returns the box to
 //! its heading, `s` the moves' own residual per direction component (the integration's
 //! noise), in the units of the direction residuals (so its weight is `s / sd`). A turn
 //! whose fitted angle is still more than [`TURN_REJECT_SD`] sds (and 5 deg) from a whole
 //! revolution was not one (a heading not restored) and is dropped.
 
-use nalgebra::{Matrix3, UnitQuaternion};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use super::{Move, angle_deg, fit_ridge, from_params};
 
@@ -70,6 +76,9 @@ pub struct TurnResidual {
     pub nominal_deg: f64,
     /// The same with the fitted `K_g`, degrees.
     pub fitted_deg: f64,
+    /// The fitted rates integrated across the vertical, degrees (0 for a turn about an
+    /// axis fixed in the body; what is left shows the cross-axis terms' error or wobble).
+    pub across_deg: f64,
     /// The sd its known angle was given, degrees.
     pub sd_deg: f64,
 }
@@ -77,8 +86,17 @@ pub struct TurnResidual {
 /// The angle turned about the vertical over `m` with body rates `t_inv * g` (rad): the
 /// sum of each step's rate along the first pose's up direction carried into the body.
 pub(super) fn turn_about_vertical(t_inv: &Matrix3<f64>, m: &Move) -> f64 {
+    turn_vector(t_inv, m).0
+}
+
+/// [`turn_about_vertical`], and the integrated body rate across the vertical (rad): for a
+/// turn about an axis fixed in the body (a box turned on a table) the rates integrate to
+/// `angle * u0`, so what is left across `u0` is the cross-axis terms' error (a hand's
+/// wobble returns and integrates to about zero).
+pub(super) fn turn_vector(t_inv: &Matrix3<f64>, m: &Move) -> (f64, Vector3<f64>) {
     let mut q = UnitQuaternion::identity();
     let mut angle = 0.0;
+    let mut total = Vector3::zeros();
     for k in 1..m.t.len() {
         let dt = m.t[k] - m.t[k - 1];
         let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
@@ -86,9 +104,18 @@ pub(super) fn turn_about_vertical(t_inv: &Matrix3<f64>, m: &Move) -> f64 {
         // The vertical at the step's middle, in the body frame.
         let up = (q * step.powf(0.5)).inverse() * m.u0;
         angle += w.dot(&up) * dt;
+        total += w * dt;
         q *= step;
     }
-    angle
+    (angle, total - m.u0 * total.dot(&m.u0))
+}
+
+/// A turn's weighted residual, 3 components (in the units of a direction component):
+/// the angle about the vertical less the whole revolutions, along `u0`, and the
+/// integrated rate across it.
+pub(super) fn turn_residual(t_inv: &Matrix3<f64>, m: &Move, turn: &Turn) -> Vector3<f64> {
+    let (angle, across) = turn_vector(t_inv, m);
+    (m.u0 * (angle - turn.angle) + across) * turn.weight
 }
 
 /// Marks the full turns among `moves` (see the module doc) and weighs them: the moves'
@@ -141,7 +168,7 @@ pub(super) fn find_turns(moves: &mut [Move], units_per_rad_s: f64) {
         .iter()
         .map(|m| {
             m.turn.is_some_and(|turn| {
-                let e = (turn_about_vertical(&t_inv, m) - turn.angle).abs();
+                let e = turn_residual(&t_inv, m, &turn).norm() / turn.weight.max(1e-300);
                 e > (TURN_REJECT_SD * turn.sd).max(5f64.to_radians())
             })
         })
@@ -169,6 +196,7 @@ pub(super) fn turn_residuals(
                 known_deg: turn.angle.to_degrees(),
                 nominal_deg: turn_about_vertical(start, m).to_degrees(),
                 fitted_deg: turn_about_vertical(t_inv, m).to_degrees(),
+                across_deg: turn_vector(t_inv, m).1.norm().to_degrees(),
                 sd_deg: turn.sd.to_degrees(),
             })
         })
@@ -178,7 +206,6 @@ pub(super) fn turn_residuals(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector3;
 
     /// A constant rate about a fixed vertical for one revolution integrates to 2 pi
     /// whatever the vertical's direction in the body.

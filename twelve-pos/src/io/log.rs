@@ -471,7 +471,13 @@ struct Layout {
     sep: Separator,
     accel: [usize; 3],
     clock: Clock,
+    /// A column of part labels ([`LABEL_NAMES`]), 0-based.
+    label: Option<usize>,
 }
+
+/// Columns (lower case) of part labels, looked for in a header: imucal's annotated
+/// sessions name each part (`x_p`, `x_a`, ..., `z_rot`) in `part`.
+const LABEL_NAMES: [&str; 2] = ["part", "label"];
 
 impl Layout {
     fn time_column(&self) -> Option<usize> {
@@ -564,6 +570,7 @@ pub fn parse_log_with_layout<R: Read>(
     let mut log = Log::default();
     let mut lines = LogLines::new(format.clone(), source);
     lines.reorder = true;
+    let mut labels: Vec<String> = Vec::new();
     let mut reader = BufReader::new(super::TextReader::new(reader));
     let mut bytes = Vec::new();
     loop {
@@ -588,11 +595,17 @@ pub fn parse_log_with_layout<R: Read>(
         if let Some((t, a)) = lines.push(text.trim_end_matches(['\n', '\r']))? {
             log.t.push(t);
             log.samples.push(a);
+            if let Some(l) = lines.label.take() {
+                labels.push(l);
+            }
         }
     }
-    let layout = lines.finished()?.clone();
+    let mut layout = lines.finished()?.clone();
     if let (Some(index), Some(hz)) = (&layout.index, format.rate_hz) {
-        in_index_order(&mut log, source, index, hz)?;
+        in_index_order(&mut log, &mut labels, source, index, hz)?;
+    }
+    if labels.len() == log.t.len() {
+        layout.parts = runs(&labels);
     }
     if let Some(unit) = lines.time_unit() {
         let dt = check_interval(&log, source, unit)?;
@@ -613,7 +626,13 @@ pub fn parse_log_with_layout<R: Read>(
 
 /// Sorts a log timed by a sample index into the index's order; refuses an index that
 /// repeats (two recordings joined, or a column that is not an index).
-fn in_index_order(log: &mut Log, source: &str, index: &str, hz: f64) -> Result<(), Error> {
+fn in_index_order(
+    log: &mut Log,
+    labels: &mut Vec<String>,
+    source: &str,
+    index: &str,
+    hz: f64,
+) -> Result<(), Error> {
     if log.t.windows(2).all(|w| w[0] < w[1]) {
         return Ok(());
     }
@@ -630,7 +649,29 @@ fn in_index_order(log: &mut Log, source: &str, index: &str, hz: f64) -> Result<(
     }
     log.t = order.iter().map(|&i| log.t[i]).collect();
     log.samples = order.iter().map(|&i| log.samples[i]).collect();
+    if labels.len() == order.len() {
+        *labels = order
+            .iter()
+            .map(|&i| std::mem::take(&mut labels[i]))
+            .collect();
+    }
     Ok(())
+}
+
+/// The runs of equal labels, in order.
+fn runs(labels: &[String]) -> Vec<Part> {
+    let mut out: Vec<Part> = Vec::new();
+    for (k, l) in labels.iter().enumerate() {
+        match out.last_mut() {
+            Some(p) if p.label == *l => p.end = k + 1,
+            _ => out.push(Part {
+                label: l.clone(),
+                start: k,
+                end: k + 1,
+            }),
+        }
+    }
+    out
 }
 
 /// A log read line by line: what [`parse_log`] does, for a stream (the live session).
@@ -660,6 +701,8 @@ pub struct LogLines {
     /// Rows by a sample index may come in any order: the whole-file reader sorts them
     /// afterwards (a stream cannot, and keeps the check).
     reorder: bool,
+    /// The last sample's label, when the layout has a label column.
+    label: Option<String>,
 }
 
 impl LogLines {
@@ -675,6 +718,7 @@ impl LogLines {
             count: 0,
             last_t: None,
             reorder: false,
+            label: None,
         }
     }
 
@@ -747,6 +791,10 @@ impl LogLines {
             self.count,
             self.last_t.filter(|_| !(by_index && self.reorder)),
         )?;
+        if let Some(i) = lay.label {
+            let cells = lay.sep.split(text);
+            self.label = cells.get(i).map(|c| c.trim_matches('"').trim().to_string());
+        }
         self.count += 1;
         self.last_t = Some(t);
         Ok(Some((t, a)))
@@ -832,6 +880,22 @@ pub struct LogLayout {
     /// The sample-index column the times come from (index over the rate), as the header
     /// writes it; the samples are in its order, whatever the rows' order was.
     pub index: Option<String>,
+    /// The log's labelled parts in sample order, when it has a label column (imucal's
+    /// `part`): each run of one label, `start..end` in samples. Filled by the whole-file
+    /// readers ([`read_log_with_layout`]), empty from a stream.
+    pub parts: Vec<Part>,
+}
+
+/// A run of samples with one label (see [`LogLayout::parts`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct Part {
+    /// The label as the file writes it.
+    pub label: String,
+    /// First sample (0-based, in the log's order).
+    pub start: usize,
+    /// One past the last sample.
+    pub end: usize,
 }
 
 impl std::fmt::Display for LogLayout {
@@ -883,6 +947,7 @@ fn header_or_data(
                 Clock::Index(i, _) => Some(raw[i].to_string()),
                 _ => None,
             },
+            parts: Vec::new(),
         };
         return Ok(Found::Header(lay, described));
     }
@@ -973,7 +1038,13 @@ fn header_layout(
             ));
         }
     };
-    Ok(Layout { sep, accel, clock })
+    let label = LABEL_NAMES.iter().find_map(|n| find(n));
+    Ok(Layout {
+        sep,
+        accel,
+        clock,
+        label,
+    })
 }
 
 /// A log read without its time column ([`LogFormat::without_time_column`]) and no rate.
@@ -1074,7 +1145,12 @@ fn headerless_layout(
         Clock::Column(0, _) => [1, 2, 3],
         _ => [0, 1, 2],
     });
-    let lay = Layout { sep, accel, clock };
+    let lay = Layout {
+        sep,
+        accel,
+        clock,
+        label: None,
+    };
     if width < lay.width() {
         return Err(csv_error(
             source,
@@ -1095,6 +1171,7 @@ fn headerless_layout(
             Clock::Rate(_) | Clock::Index(..) => None,
         },
         index: None,
+        parts: Vec::new(),
     };
     Ok(Found::Headerless(lay, described))
 }

@@ -29,8 +29,8 @@ pub use crate::{Log, MAX_ABS_READING, position::REFERENCE_NORM_TOLERANCE};
 pub use atomic::{write_atomically, write_file};
 pub use file::{CalibrationFile, CrossValidated, IntervalRecord, Provenance};
 pub use log::{
-    ACCEL_PREFIXES, GYRO_PREFIXES, LogFormat, LogLayout, LogLines, PLAUSIBLE_INTERVAL_S, Sensor,
-    TimeUnit, parse_log, parse_log_csv, parse_log_with_layout, read_log, read_log_csv,
+    ACCEL_PREFIXES, GYRO_PREFIXES, LogFormat, LogLayout, LogLines, PLAUSIBLE_INTERVAL_S, Part,
+    Sensor, TimeUnit, parse_log, parse_log_csv, parse_log_with_layout, read_log, read_log_csv,
     read_log_with_layout,
 };
 pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text, utf8_reader};
