@@ -154,9 +154,13 @@ pub fn nearest(direction: &Vector3<f64>) -> Option<(Face, f64)> {
     Some((face, u[axis].abs().clamp(-1.0, 1.0).acos().to_degrees()))
 }
 
-/// The poses' directions before any calibration: each level mean less the midpoint of
-/// every axis' extreme means, over that axis' half-range (see the module doc). `None`
-/// when an axis does not change across the poses (a half-range of zero).
+/// The poses' directions before any calibration: each level mean less a centre per
+/// axis, over that axis' half-range (see the module doc). The centre is the midpoint of
+/// the axis' extreme means when both extremes are faces (its range at least
+/// [`ONE_SIDED_RATIO`] of the widest axis'); otherwise (one face of that axis missing) the
+/// median of the means, which sits at the level of the poses across the axis, and the
+/// half-range is the larger distance from it. `None` when an axis does not change across
+/// the poses (a half-range of zero).
 pub fn initial_directions(means: &[Vector3<f64>]) -> Option<Vec<Vector3<f64>>> {
     let (lo, hi) = means.iter().fold(
         (
@@ -165,8 +169,19 @@ pub fn initial_directions(means: &[Vector3<f64>]) -> Option<Vec<Vector3<f64>>> {
         ),
         |(lo, hi), m| (lo.inf(m), hi.sup(m)),
     );
-    let centre = (lo + hi) / 2.0;
-    let half = (hi - lo) / 2.0;
+    let range = hi - lo;
+    let widest = range.max();
+    let mut centre = (lo + hi) / 2.0;
+    let mut half = range / 2.0;
+    for i in 0..3 {
+        if range[i] < ONE_SIDED_RATIO * widest {
+            let mut v: Vec<f64> = means.iter().map(|m| m[i]).collect();
+            v.sort_by(f64::total_cmp);
+            let median = v[v.len() / 2];
+            centre[i] = median;
+            half[i] = (hi[i] - median).max(median - lo[i]);
+        }
+    }
     if !half.iter().all(|h| h.is_finite() && *h > 0.0) {
         return None;
     }
@@ -177,6 +192,10 @@ pub fn initial_directions(means: &[Vector3<f64>]) -> Option<Vec<Vector3<f64>>> {
             .collect(),
     )
 }
+
+/// An axis whose range of means is below this share of the widest axis' (0.75) has a
+/// face on one side only: a full axis spans 2 g, a one-sided one about 1 g.
+pub const ONE_SIDED_RATIO: f64 = 0.75;
 
 /// What the faces of a session were taken as, per pose, and what they cannot tell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

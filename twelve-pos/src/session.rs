@@ -1,6 +1,6 @@
 //! The main job as one library call: a continuous hand-held log in, a calibration out.
 //! Detect the still intervals ([`Detector`]), reduce each to a [`Level`] ([`Prefilter`]),
-//! solve ([`Solver`], by default [`OrientationFree`] with the automatic model choice) and
+//! solve ([`Solver`], by default [`Auto`](crate::solver::Auto): faces where the poses lie on them, else [`OrientationFree`](crate::solver::OrientationFree) with the automatic model choice) and
 //! check that the result can be right ([`check_plausible`]): what `calibrate --log` does,
 //! for a firmware tool, a factory line or a GUI that depends on this crate.
 //!
@@ -13,7 +13,7 @@ use crate::{
     detect::{Detector, StillInterval},
     levels_with_progress,
     prefilter::{Mean, Prefilter},
-    solver::{OrientationFree, Solver, check_plausible},
+    solver::{Auto, Solver, check_plausible},
 };
 
 /// A log's calibration: the result, the still intervals it came from (in log order) and
@@ -79,13 +79,15 @@ impl std::fmt::Debug for LogCalibration<'_> {
 }
 
 impl Default for LogCalibration<'_> {
-    /// [`Detector::default`], the [`Mean`] prefilter, [`OrientationFree::default`] (the
-    /// automatic model choice), plausibility required.
+    /// [`Detector::default`], the [`Mean`] prefilter, [`Auto::default`] (poses on the faces
+    /// of a box as known positions when they include all three axes, else
+    /// [`OrientationFree::default`] with its automatic model choice), plausibility
+    /// required.
     fn default() -> Self {
         Self {
             detector: Detector::default(),
             prefilter: Box::new(Mean),
-            solver: Box::new(OrientationFree::default()),
+            solver: Box::new(Auto::default()),
             require_plausible: true,
             progress: None,
         }
@@ -107,8 +109,8 @@ impl<'a> LogCalibration<'a> {
         self
     }
 
-    /// The solver (default [`OrientationFree::default`]; a log's poses have no known
-    /// orientation, so the solvers of known positions refuse them).
+    /// The solver (default [`Auto::default`]; a log's poses have no known orientation, so
+    /// the solvers of known positions refuse them).
     #[must_use]
     pub fn with_solver(mut self, solver: impl Solver + 'a) -> Self {
         self.solver = Box::new(solver);

@@ -324,3 +324,183 @@ fn rng_angle(rng: &mut StdRng) -> f64 {
     use rand::RngExt;
     rng.random::<f64>() * 10f64.to_radians()
 }
+
+/// The six-face protocols (imucal's Ferraris, ArduPilot's and PX4's accelerometer
+/// calibration), in two stop orders, each face placed with 1 deg sd of tilt per axis: the
+/// faces are found without labels and solved as known positions, bias and every entry of
+/// K within their stated sds (z-scores over 40 sessions: rms near 1, none beyond 4.5).
+#[test]
+fn six_faces_in_any_order_are_known_positions_within_their_stated_errors() {
+    use twelve_pos::{faces::Face, solver::Faces};
+    let truth = sensor();
+    let sim = SensorSim::new(truth.clone())
+        .with_noise(Vector3::repeat(NOISE))
+        .with_placement_error_deg(1.0);
+    // imucal's order, and ArduPilot's (level, left side, right side, nose down, nose up,
+    // on its back) for a sensor in the vehicle's forward-right-down frame.
+    let ardupilot = [
+        Face::ZDown,
+        Face::YUp,
+        Face::YDown,
+        Face::XDown,
+        Face::XUp,
+        Face::ZUp,
+    ];
+    assert_eq!(ardupilot.map(Face::ardupilot)[0], "level");
+    let mut z = Vec::new();
+    for seed in 0..40u64 {
+        let order: Vec<Face> = if seed % 2 == 0 {
+            Face::ALL.to_vec()
+        } else {
+            ardupilot.to_vec()
+        };
+        let forces: Vec<Vector3<f64>> = order.iter().map(|f| f.force()).collect();
+        let mut rng = StdRng::seed_from_u64(600 + seed);
+        let rec = sim.static_session(&forces, 400, &mut rng).unwrap();
+        let lv = levels(&Mean, &rec.samples, None).unwrap();
+        let cal = Faces::default().solve(&lv).unwrap();
+        let summary = cal.faces.as_ref().unwrap();
+        assert_eq!(
+            summary.per_pose,
+            order.iter().map(|f| Some(*f)).collect::<Vec<_>>()
+        );
+        assert_eq!(cal.method, "faces");
+        let (bs, ks) = (cal.bias_std.unwrap(), cal.matrix_std.unwrap());
+        for i in 0..3 {
+            z.push((cal.model.bias()[i] - truth.bias()[i]) / bs[i]);
+            for j in 0..3 {
+                z.push((cal.model.matrix()[(i, j)] - truth.matrix()[(i, j)]) / ks[(i, j)]);
+            }
+        }
+    }
+    let rms = (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
+    let worst = z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+
+    // The stated sds are not too narrow (rms <= 1.3) nor far too wide (>= 0.5).
+    assert!((0.5..=1.3).contains(&rms), "z rms {rms}");
+    assert!(worst < 4.5, "largest |z| {worst}");
+}
+
+/// Faces up to 4.5 deg off are still faces; poses tilted 10 deg or more from every face
+/// are solved by their gravity norm beside them ("faces+orientation-free"). With faces
+/// that far off the placement tilt is given as 3 deg (their rms is 2.7).
+#[test]
+fn faces_up_to_five_degrees_off_and_tilted_poses_are_solved_together() {
+    use twelve_pos::{faces::Face, faces::nearest, solver::Faces};
+    let truth = sensor();
+    let sim = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(NOISE));
+    let mut rng = StdRng::seed_from_u64(71);
+    // Each face tilted by 0, 0.9, ... 4.5 deg about an axis across it.
+    let mut forces: Vec<Vector3<f64>> = Face::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let across = Vector3::from_fn(|i, _| if i == (f.axis() + 1) % 3 { 1.0 } else { 0.0 });
+            Rotation3::from_scaled_axis(across * (0.9 * k as f64).to_radians()) * f.force()
+        })
+        .collect();
+    let faces_only = {
+        let rec = sim.static_session(&forces, 400, &mut rng).unwrap();
+        Faces::default()
+            .with_tilt_sd_deg(3.0)
+            .unwrap()
+            .solve(&levels(&Mean, &rec.samples, None).unwrap())
+            .unwrap()
+    };
+    assert_eq!(faces_only.faces.as_ref().unwrap().face_count(), 6);
+    let tilted: Vec<Vector3<f64>> = random_rotations(40, &mut rng)
+        .iter()
+        .map(|r| r.inverse() * Vector3::z())
+        .filter(|f| nearest(f).unwrap().1 >= 10.0)
+        .take(12)
+        .collect();
+    assert_eq!(tilted.len(), 12);
+    forces.extend(&tilted);
+    let rec = sim.static_session(&forces, 400, &mut rng).unwrap();
+    let cal = Faces::default()
+        .with_tilt_sd_deg(3.0)
+        .unwrap()
+        .solve(&levels(&Mean, &rec.samples, None).unwrap())
+        .unwrap();
+    let summary = cal.faces.as_ref().unwrap();
+    assert_eq!(cal.method, "faces+orientation-free");
+    assert_eq!(summary.face_count(), 6);
+    assert!(summary.per_pose[6..].iter().all(Option::is_none));
+    let bs = cal.bias_std.unwrap();
+    for i in 0..3 {
+        let e = (cal.model.bias()[i] - truth.bias()[i]).abs();
+        assert!(e < 4.5 * bs[i], "bias {i}: {e} g, sd {}", bs[i]);
+    }
+    // The tilted poses check the cross-axis terms the faces' tilt blurs.
+    let ks = cal.matrix_std.unwrap();
+    assert!(ks[(0, 1)] < faces_only.matrix_std.unwrap()[(0, 1)]);
+    let e = held_out_norm_error(&cal.model, &truth, 72);
+    let lv = levels(&Mean, &rec.samples, None).unwrap();
+    // Auto leaves a session the norm determines to the orientation-free fit.
+    let free = twelve_pos::solver::Auto::default().solve(&lv).unwrap();
+    assert_eq!(free.method, "orientation-free");
+    // Faces this far off cost the faces-only fit 44 mg of norm error; the tilted poses
+    // bring it to 0.38 mg (orientation-free: 0.21 mg).
+    let faces_err = held_out_norm_error(&faces_only.model, &truth, 72);
+    assert!(
+        e < 1e-3 && e < faces_err / 10.0,
+        "held-out norm error {e} g, faces only {faces_err}"
+    );
+}
+
+/// Six faces are never a refusal: they say what they cannot determine; five faces say
+/// which is missing; poses with no face on an axis leave `Faces` refusing (typed) and
+/// `Auto` solving orientation-free.
+#[test]
+fn faces_say_what_they_cannot_determine() {
+    use twelve_pos::{
+        faces::Face,
+        solver::{Auto, Faces},
+    };
+    let truth = sensor();
+    let sim = SensorSim::new(truth).with_noise(Vector3::repeat(NOISE));
+    let mut rng = StdRng::seed_from_u64(73);
+    let six: Vec<Vector3<f64>> = Face::ALL.iter().map(|f| f.force()).collect();
+    let rec = sim.static_session(&six, 300, &mut rng).unwrap();
+    let cal = Faces::default()
+        .solve(&levels(&Mean, &rec.samples, None).unwrap())
+        .unwrap();
+    let s = cal.faces.as_ref().unwrap();
+    assert_eq!(s.dof, 6);
+    assert!(
+        s.limits
+            .iter()
+            .any(|l| l.contains("misalignment from a face's tilt")),
+        "{:?}",
+        s.limits
+    );
+    assert!(cal.text("g", None).contains("faces: 6 of 6 poses"));
+    let rec = sim.static_session(&six[..5], 300, &mut rng).unwrap();
+    let cal = Faces::default()
+        .solve(&levels(&Mean, &rec.samples, None).unwrap())
+        .unwrap();
+    let s = cal.faces.as_ref().unwrap();
+    assert!(
+        s.limits
+            .iter()
+            .any(|l| l.contains("no pose on the face -z")),
+        "{:?}",
+        s.limits
+    );
+    // Tilted poses only: no face on any axis.
+    let tilted: Vec<Vector3<f64>> = random_rotations(14, &mut rng)
+        .iter()
+        .map(|r| r.inverse() * Vector3::new(1.0, 1.0, 1.0).normalize())
+        .filter(|f| twelve_pos::faces::nearest(f).unwrap().1 > 10.0)
+        .collect();
+    let rec = sim.static_session(&tilted, 300, &mut rng).unwrap();
+    let lv = levels(&Mean, &rec.samples, None).unwrap();
+    assert!(matches!(
+        Faces::default().solve(&lv),
+        Err(Error::DegenerateDesign { .. })
+    ));
+    assert_eq!(
+        Auto::default().solve(&lv).unwrap().method,
+        "orientation-free"
+    );
+}

@@ -6,11 +6,12 @@
 //! **Model.** `A = b + K f` as everywhere (sensor units; `f` in g, an upward axis reads
 //! +1 g). The fit is over `M = K^-1` and `c = M b`, in which a face's residual
 //! `M A - c - f_face` is linear:
-//! - a pose on a face gives three residuals: along the face's axis (what the level's
-//!   noise allows) and the two across it, which also carry the face's placement tilt, a
-//!   zero-mean error of [`Faces::with_tilt_sd_deg`] per axis (1 deg by default);
-//! - a pose off the faces gives its norm residual `|M A - c| - 1`, as in
-//!   [`OrientationFree`](super::OrientationFree).
+//! - every pose gives its norm residual `|M A - c| - 1`, as in
+//!   [`OrientationFree`](super::OrientationFree), weighted by the level's noise: no tilt
+//!   changes it (the component along a tilted face's axis would be short by `1 - cos`);
+//! - a pose on a face gives two more, its components across the face's axis against
+//!   zero, which carry the level's noise and the face's placement tilt, a zero-mean error
+//!   of [`Faces::with_tilt_sd_deg`] per axis (1 deg by default).
 //!
 //! So the tilt is carried into the stated uncertainty, the faces fix the frame (the
 //! faces' frame: `K`'s off-diagonal terms are the sensor's misalignment against the
@@ -344,34 +345,35 @@ fn residuals(
         let a = l.mean;
         let v = m * a - c;
         let s_along = along_sd(l, &m, &c);
-        match f {
-            Some(face) => {
-                let e = v - face.force();
-                for i in 0..3 {
-                    let w = if i == face.axis() {
-                        1.0 / s_along
-                    } else {
-                        1.0 / (s_along * s_along + tilt * tilt).sqrt()
-                    };
-                    r[row] = w * e[i];
-                    for col in 0..3 {
-                        j[(row, 3 * i + col)] = w * a[col];
-                    }
-                    j[(row, 9 + i)] = -w;
-                    row += 1;
-                }
+        // Every pose: its norm residual, which no tilt changes. On a face it is coupled
+        // to the cross-axis terms the tilt blurs (`u . dv`, tilt times their error, both
+        // of the tilt's order): in simulated six-face sessions at 1 deg, weighting it by
+        // the noise alone left the scale factors 6.5 stated sds off; the coupling's size,
+        // `sqrt(2) tilt^2` (3e-4 g at 1 deg), is added to a face's.
+        let n = v.norm();
+        let u = v / n;
+        let w = if f.is_some() {
+            1.0 / (s_along * s_along + 2.0 * tilt.powi(4)).sqrt()
+        } else {
+            1.0 / s_along
+        };
+        r[row] = w * (n - 1.0);
+        for i in 0..3 {
+            for col in 0..3 {
+                j[(row, 3 * i + col)] = w * u[i] * a[col];
             }
-            None => {
-                let n = v.norm();
-                let u = v / n;
-                let w = 1.0 / s_along;
-                r[row] = w * (n - 1.0);
-                for i in 0..3 {
-                    for col in 0..3 {
-                        j[(row, 3 * i + col)] = w * u[i] * a[col];
-                    }
-                    j[(row, 9 + i)] = -w * u[i];
+            j[(row, 9 + i)] = -w * u[i];
+        }
+        row += 1;
+        // A face's two components across its axis, against zero, with the tilt.
+        if let Some(face) = f {
+            let w = 1.0 / (s_along * s_along + tilt * tilt).sqrt();
+            for i in (0..3).filter(|&i| i != face.axis()) {
+                r[row] = w * v[i];
+                for col in 0..3 {
+                    j[(row, 3 * i + col)] = w * a[col];
                 }
+                j[(row, 9 + i)] = -w;
                 row += 1;
             }
         }
@@ -484,11 +486,16 @@ fn limits(faces: &[Option<Face>], dof: usize) -> Vec<String> {
     out
 }
 
-/// The solver of a session whose orientations are unknown: [`Faces`] where the poses lie
-/// on faces of all three axes (the six-face protocols, and sessions mixing faces with
-/// tilted poses), [`OrientationFree`] otherwise. What `calibrate --log` uses by default;
-/// the choice is the calibration's `method` (`"faces"`, `"faces+orientation-free"` or
-/// `"orientation-free"`).
+/// The solver of a session whose orientations are unknown, what `calibrate --log` uses by
+/// default; the choice is the calibration's `method`:
+/// - every pose on a face, the faces covering all three axes (the six-face protocols):
+///   [`Faces`] (`"faces"`);
+/// - faces and tilted poses: [`OrientationFree`] (`"orientation-free"`) where the gravity
+///   norm determines the model, so that the hand-held sessions keep its fit quality and
+///   predicted norm error and take no placement prior; [`Faces`] with the tilted poses by
+///   their norm (`"faces+orientation-free"`) where it does not (too few poses, or a
+///   degenerate set); [`Faces`] itself always uses both;
+/// - otherwise [`OrientationFree`].
 ///
 /// # Example
 /// ```
@@ -533,7 +540,11 @@ impl Solver for Auto {
 
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
         match self.faces.try_solve(levels)? {
-            Some(cal) => Ok(cal),
+            Some(cal) if cal.method == "faces" => Ok(cal),
+            // Faces and tilted poses: the gravity norm alone where it determines the
+            // model (its fit quality, predicted norm error and model choice, which the
+            // faces' fit has not, and no tilt prior), both where it does not.
+            Some(cal) => self.free.solve(levels).or(Ok(cal)),
             None => self.free.solve(levels),
         }
     }
