@@ -144,7 +144,7 @@ fn unit_hint(
         Ok(s) if (s.counts_per_rad_s() / declared - 1.0).abs() > gyro::MAX_SCALE_OFF => format!(
             "; the moves fit {:.2} raw units per deg/s ({:.3}x the declared {}): {}",
             s.fitted_counts_per_dps,
-            s.fitted_counts_per_dps * PER_DPS / declared / PER_DPS,
+            s.counts_per_rad_s() / declared,
             unit.name(),
             match (s.step_counts_per_dps, s.full_scale_dps()) {
                 (Some(step), Some(fs)) => format!(

@@ -1297,3 +1297,122 @@ fn a_bad_gyroscope_cell_keeps_the_accelerometer() {
     assert!(file.provenance.gyro.is_none());
     assert_eq!(file.provenance.intervals.map_or(0, |v| v.len()), 22);
 }
+
+fn imucal(name: &str) -> String {
+    format!(
+        "{}/../twelve-pos/tests/data/imucal/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+/// imucal's Ferraris session of a NilsPod (Bosch BMI160) as recorded (m/s^2 and deg/s, a
+/// sample index, no time column): calibrated verbatim with no `--model` as six faces,
+/// and its three hand turns (the repository's own annotation, `_session_list.json`), one
+/// revolution each about x, y and z, read 360 +- 0.5 deg through `apply` (measured
+/// 360.29, 359.69, 360.38; the moves alone had left them at 360.97, 355.64, 360.86).
+#[test]
+fn the_ferraris_session_calibrates_verbatim_and_its_turns_read_360() {
+    let log = imucal("example_ferraris_session.csv");
+    let json = write("ferraris.json", "");
+    let opts = ["--rate", "102.4", "--gyro-unit", "deg/s"];
+    let (r, out, err) = run_captured(&[&["--log", &log, "--output", &json], &opts[..]].concat());
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(
+        out.contains("method: faces") && out.contains("full turn about y"),
+        "{out}"
+    );
+    let file = twelve_pos::io::read_calibration_json(&json).unwrap();
+    assert_eq!(file.method, "faces");
+    let faces = file.faces.as_ref().unwrap();
+    assert_eq!(faces.face_count(), 12);
+    let gyro = file.provenance.gyro.as_ref().unwrap();
+    let axes: Vec<&str> = gyro.turns.iter().map(|t| t.axis.as_str()).collect();
+    assert_eq!(axes, ["x", "y", "z"]);
+    // What the turns added: the y scale, which the moves alone held to +-0.42 deg/s per
+    // rad/s (0.7 %), is held to +-0.10 (measured).
+    let d = gyro.decomposition.as_ref().unwrap();
+    assert!(d.scale_std[1] < 0.2, "{:?}", d.scale_std);
+    let csv = apply(&[&["--calibration", &json, "--input", &log], &opts[..]].concat()).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let list: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(imucal("example_ferraris_session_list.json")).unwrap(),
+    )
+    .unwrap();
+    for (part, col) in [("x_rot", 6), ("y_rot", 7), ("z_rot", 8)] {
+        let at = |k: &str| list[part][k].as_u64().unwrap() as usize;
+        let turned: f64 = rows[at("start")..at("end")]
+            .iter()
+            .map(|r| r[col])
+            .sum::<f64>()
+            / 102.4;
+        let deg = turned.to_degrees().abs();
+        assert!((deg - 360.0).abs() < 0.5, "{part}: {deg} deg");
+    }
+}
+
+/// imucal's annotated session as recorded (rows grouped by part, a `samples` index, raw
+/// counts): the parts as labels, each its own recording; the six faces give imucal's
+/// Ferraris result (bias within 1.5 counts, each axis' sensitivity within 0.1 %), and
+/// the gyroscope in counts takes its sensitivity from the three turn parts (16.4 per
+/// deg/s, the +-2000 deg/s step), its scale within 0.3 % of imucal's and its turns
+/// reading 360 deg.
+#[test]
+fn the_annotated_session_calibrates_as_recorded_within_imucal() {
+    let log = imucal("annotated_session.csv");
+    let json = write("annotated.json", "");
+    let (r, out, err) = run_captured(&[
+        "--log",
+        &log,
+        "--rate",
+        "204.8",
+        "--gyro-unit",
+        "counts",
+        "--output",
+        &json,
+    ]);
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(out.contains("parts: x_p (1028 samples)"), "{out}");
+    assert!(out.contains("part z_a"), "{out}");
+    assert!(out.contains("+-2000 deg/s range's 16.4"), "{out}");
+    let file = twelve_pos::io::read_calibration_json(&json).unwrap();
+    assert_eq!(file.method, "faces");
+    let reference: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(imucal("ferraris_reference_calibration.json")).unwrap(),
+    )
+    .unwrap();
+    let m = |key: &str| nalgebra::Matrix3::from_fn(|i, j| reference[key][i][j].as_f64().unwrap());
+    let b_ref = nalgebra::Vector3::from_fn(|i, _| reference["b_a"][i].as_f64().unwrap());
+    let k_ref = m("K_a") * m("R_a") * 9.81;
+    let ours = accel_model::ErrorModel::new(
+        file.bias.into(),
+        nalgebra::Matrix3::from_fn(|i, j| file.matrix[i][j]),
+    )
+    .unwrap();
+    let theirs = accel_model::ErrorModel::new(b_ref, k_ref).unwrap();
+    for i in 0..3 {
+        let db = (ours.bias()[i] - b_ref[i]).abs();
+        assert!(db < 1.5, "bias {i}: {} vs {}", ours.bias()[i], b_ref[i]);
+        let rel = ours.decompose().scale[i] / theirs.decompose().scale[i] - 1.0;
+        assert!(rel.abs() < 1e-3, "sensitivity {i}: {rel:+e}");
+    }
+    let gyro = file.provenance.gyro.as_ref().unwrap();
+    assert_eq!(gyro.units, "counts");
+    let k_g = m("K_g") * 180.0 / std::f64::consts::PI;
+    for i in 0..3 {
+        let rel = gyro.matrix[i][i].abs() / k_g[(i, i)] - 1.0;
+        assert!(rel.abs() < 3e-3, "gyro scale {i}: {rel:+e}");
+        let sheet = gyro.matrix[i][i].abs() / (16.4 * 180.0 / std::f64::consts::PI) - 1.0;
+        assert!(
+            sheet.abs() < 0.03,
+            "gyro scale {i} against the datasheet: {sheet:+e}"
+        );
+    }
+    assert_eq!(gyro.turns.len(), 3);
+    for t in &gyro.turns {
+        assert!((t.fitted_deg.abs() - 360.0).abs() < 0.5, "{t:?}");
+    }
+}

@@ -480,3 +480,151 @@ fn a_move_with_lost_samples_is_left_out() {
         }
     }
 }
+
+/// Poses `rs` as in [`session_of`], then after pose `at`, for each `(at, axis)` of
+/// `turns`, a hold with that body axis up and a full revolution about it (2 s at a
+/// constant body rate), back to the same pose, before the move to pose `at + 1`.
+fn session_with_turns(
+    rs: &[Rotation3<f64>],
+    turns: &[(usize, usize)],
+    seed: u64,
+    k: &Matrix3<f64>,
+    bias: &Vector3<f64>,
+) -> Session {
+    let mut poses = Vec::new();
+    let mut revolve = Vec::new();
+    for (i, r) in rs.iter().enumerate() {
+        poses.push(*r);
+        revolve.push(None);
+        for &(_, axis) in turns.iter().filter(|(at, _)| *at == i) {
+            // Body axis `axis` up: R^T e_z = e_axis.
+            let mut e = Vector3::zeros();
+            e[axis] = 1.0;
+            let up =
+                Rotation3::rotation_between(&e, &Vector3::z()).unwrap_or_else(Rotation3::identity);
+            poses.push(up);
+            revolve.push(Some(e));
+        }
+    }
+    let mut rng = StdRng::seed_from_u64(seed);
+    let (dt, move_s, turn_s) = (0.01, 1.5, 2.0);
+    let noise = Normal::new(0.0, 0.002).unwrap();
+    let mut s = Session {
+        t: Vec::new(),
+        accel: Vec::new(),
+        gyro: Vec::new(),
+    };
+    let mut push = |s: &mut Session, r: &Rotation3<f64>, w: Vector3<f64>| {
+        let mut n3 = || Vector3::from_fn(|_, _| noise.sample(&mut rng));
+        s.t.push(s.t.len() as f64 * dt);
+        s.accel.push(r.inverse() * Vector3::z() + n3());
+        s.gyro.push(bias + k * w + n3());
+    };
+    for (i, r) in poses.iter().enumerate() {
+        let hold = if i == 0 { 3.0 } else { 2.0 };
+        for _ in 0..(hold / dt) as usize {
+            push(&mut s, r, Vector3::zeros());
+        }
+        if let Some(axis) = revolve[i] {
+            let w = axis * std::f64::consts::TAU / turn_s;
+            for j in 0..(turn_s / dt) as usize {
+                push(
+                    &mut s,
+                    &(*r * Rotation3::from_scaled_axis(w * (j as f64 + 0.5) * dt)),
+                    w,
+                );
+            }
+            for _ in 0..(2.0 / dt) as usize {
+                push(&mut s, r, Vector3::zeros());
+            }
+        }
+        if let Some(next) = poses.get(i + 1) {
+            let w = (r.inverse() * next).scaled_axis() / move_s;
+            for j in 0..(move_s / dt) as usize {
+                push(
+                    &mut s,
+                    &(*r * Rotation3::from_scaled_axis(w * (j as f64 + 0.5) * dt)),
+                    w,
+                );
+            }
+        }
+    }
+    s
+}
+
+/// Full turns about x, y and z (each axis vertical, the box turned on a table and back to
+/// the same pose, which the accelerometer does not see) are found without labels inside
+/// the still intervals and hold the scales beside the moves of 8 random poses: K_g lies
+/// within its stated sds and the turns read 360 deg within theirs.
+#[test]
+fn full_turns_are_found_and_hold_the_scales() {
+    let k = Matrix3::new(
+        1.015, 0.004, -0.003, 0.002, 0.985, 0.006, -0.005, 0.003, 1.02,
+    );
+    let bias = Vector3::new(0.01, -0.02, 0.005);
+    let mut z2 = Vec::new();
+    for seed in 0..6u64 {
+        let rs = random_rotations(8, &mut StdRng::seed_from_u64(900 + seed));
+        let s = session_with_turns(&rs, &[(2, 0), (4, 1), (6, 2)], seed, &k, &bias);
+        let log = Log {
+            t: s.t.clone(),
+            samples: s.accel.clone(),
+        };
+        let found = Detector::default().detect(&log).unwrap();
+        // A turn about the vertical leaves gravity in place: each turn's pose is one
+        // still interval to the accelerometer, the turn inside it.
+        assert_eq!(found.len(), 8 + 3, "seed {seed}");
+        let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0).unwrap();
+        let axes: Vec<usize> = g.turns.iter().map(|t| t.axis).collect();
+        assert_eq!(axes, [0, 1, 2], "seed {seed}");
+        for t in &g.turns {
+            assert!((t.known_deg - 360.0).abs() < 1e-9);
+            // The true turn is exactly one revolution: within 4 of its sd (the known
+            // angle's, which includes the integration's noise).
+            assert!(
+                (t.fitted_deg - 360.0).abs() < 4.0 * t.sd_deg,
+                "seed {seed}: {t:?}"
+            );
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                let z = (g.matrix[(i, j)] - k[(i, j)]) / g.matrix_std[(i, j)];
+                assert!(z.abs() < 5.0, "seed {seed}: K[{i}][{j}] z {z}");
+                z2.push(z);
+            }
+        }
+    }
+    let rms = (z2.iter().map(|z| z * z).sum::<f64>() / z2.len() as f64).sqrt();
+    assert!((0.4..=1.3).contains(&rms), "rms z {rms}");
+}
+
+/// A gyroscope logged in raw counts at each usual full-scale step (131, 65.5, 32.8 and
+/// 16.4 counts per deg/s), 1-2 % off its datasheet: the moves give the step, and the
+/// calibration from it finds each scale within 3 % of the datasheet and within its stated
+/// sds of the truth.
+#[test]
+fn a_raw_count_gyroscope_is_calibrated_at_each_full_scale_step() {
+    let rel = Matrix3::new(
+        1.012, 0.004, -0.003, 0.002, 0.985, 0.006, -0.005, 0.003, 1.018,
+    );
+    for (n, step) in [131.0, 65.5, 32.8, 16.4].into_iter().enumerate() {
+        let per_rad = step * 180.0 / std::f64::consts::PI;
+        let k = rel * per_rad;
+        let bias = Vector3::new(12.0, -30.0, 4.0);
+        let s = session(40 + n as u64, 20, &k, &bias);
+        let log = Log {
+            t: s.t.clone(),
+            samples: s.accel.clone(),
+        };
+        let found = Detector::default().detect(&log).unwrap();
+        let sens = gyro::sensitivity(&s.t, &s.gyro, &found, |a| *a).unwrap();
+        assert_eq!(sens.step_counts_per_dps, Some(step), "{sens:?}");
+        let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, sens.counts_per_rad_s()).unwrap();
+        for i in 0..3 {
+            let sheet = g.matrix[(i, i)] / per_rad - 1.0;
+            assert!(sheet.abs() < 0.03, "step {step}: axis {i} {sheet:+e}");
+            let z = (g.matrix[(i, i)] - k[(i, i)]) / g.matrix_std[(i, i)];
+            assert!(z.abs() < 5.0, "step {step}: axis {i} z {z}");
+        }
+    }
+}

@@ -156,6 +156,9 @@ struct Move {
     g: Vec<Vector3<f64>>,
     /// A full turn about the vertical, back to the same pose: the known angle it adds.
     turn: Option<Turn>,
+    /// Between two gyroscope-still runs of one still interval (a turn on a table, which
+    /// the accelerometer does not see): kept only as a full turn.
+    intra: bool,
 }
 
 /// The rotation from the body frame at `t[0]` to the body frame at the last time, for
@@ -429,6 +432,9 @@ fn prepare_moves(
     let mut moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
     if find {
         find_turns(&mut moves, units_per_rad_s);
+        // A turn within an interval counts only as a full turn: a hand's wobble about
+        // the vertical is not a move between poses.
+        moves.retain(|m| !m.intra || m.turn.is_some());
     }
     // Enough for nine parameters with spares: MIN_MOVES moves (two components each), or
     // fewer with full turns (three each: imucal's annotated session is three turns).
@@ -552,7 +558,7 @@ fn moves_between(
     // A move with a hole in the log (a `detect::Gap`) cannot be integrated: the turn made
     // while nothing was recorded is unknown. It is left out of the fit.
     let holes = crate::detect::gaps(t);
-    intervals
+    let between: Vec<Move> = intervals
         .windows(2)
         .enumerate()
         .filter_map(|(i, w)| {
@@ -575,9 +581,39 @@ fn moves_between(
                 t: t[range.clone()].to_vec(),
                 g: gyro[range].iter().map(|g| g - bias).collect(),
                 turn: None,
+                intra: false,
             })
         })
-        .collect()
+        .collect();
+    // Within one interval, between its gyroscope-still runs: a turn about the vertical
+    // that left gravity in place, a candidate full turn.
+    let mut all: Vec<Move> = Vec::with_capacity(between.len());
+    let mut between = between.into_iter().peekable();
+    for (i, iv) in intervals.iter().enumerate() {
+        for w in still[i].windows(2) {
+            let range = (w[0].end - 1)..=w[1].start;
+            if holes
+                .iter()
+                .any(|h| (*range.start()..*range.end()).contains(&h.before))
+            {
+                continue;
+            }
+            let u = correct(&iv.level.mean).normalize();
+            all.push(Move {
+                from: first + i,
+                u0: u,
+                u1: u,
+                t: t[range.clone()].to_vec(),
+                g: gyro[range].iter().map(|g| g - bias).collect(),
+                turn: None,
+                intra: true,
+            });
+        }
+        while between.peek().is_some_and(|m| m.from == first + i) {
+            all.extend(between.next());
+        }
+    }
+    all
 }
 
 /// What [`hold_out_last`] measured: the later moves predicted by a calibration of the
@@ -642,7 +678,10 @@ pub fn hold_out_last(
         &correct,
         &bias,
         trained - 1,
-    );
+    )
+    .into_iter()
+    .filter(|m| !m.intra)
+    .collect::<Vec<_>>();
     let residual = |k: &Matrix3<f64>| -> Vec<f64> {
         later
             .iter()

@@ -75,8 +75,10 @@ pub fn sensitivity(
 ) -> Result<Sensitivity, Error> {
     // Turns cannot be weighed before the scale is known: the moves alone, or with too
     // few for the fit, the turns taken as one revolution each.
-    let (_, _, moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false)?;
-    let fitted = if moves.len() >= MIN_MOVES {
+    let (_, _, mut moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false)?;
+    let fitted = if moves.iter().filter(|m| !m.intra).count() >= MIN_MOVES {
+        // A turn within a pose is not a move between poses.
+        moves.retain(|m| !m.intra);
         from_fits(&moves)
     } else {
         from_turns(&moves)

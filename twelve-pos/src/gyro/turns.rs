@@ -222,6 +222,7 @@ mod tests {
             t,
             g: vec![up * rate; n],
             turn: None,
+            intra: false,
         };
         let a = turn_about_vertical(&Matrix3::identity(), &m);
         assert!((a - std::f64::consts::TAU).abs() < 1e-9, "{a}");
