@@ -136,6 +136,11 @@ pub struct Args {
     /// before and after, the parameter table and the model choice.
     #[arg(long)]
     pub report: Option<String>,
+    /// Log: the gyroscope on a turntable (a rate table, a record player) at these speeds,
+    /// rpm, comma-separated (e.g. 33.333,45): its scale and non-orthogonality from
+    /// |K_g^-1 (G - b_g)| = speed over the constant-rate segments; gyroscope columns only.
+    #[arg(long, value_delimiter = ',', value_name = "RPM", value_parser = crate::numbers::positive)]
+    pub turntable_rpm: Option<Vec<f64>>,
     /// A pose within this angle of a box face counts as that face (--method auto or faces),
     /// degrees [default: 5].
     #[arg(long, value_name = "DEG")]
@@ -360,6 +365,13 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         .into());
     }
     let exports = export_targets(args)?;
+    if let Some(rpm) = &args.turntable_rpm {
+        let Some(path) = &args.log else {
+            return Err("--turntable-rpm needs the turntable session's log: --log FILE".into());
+        };
+        check_outputs(args, &exports)?;
+        return crate::turntable_cli::run(args, path, rpm, streams);
+    }
     if let Some(dir) = &args.batch {
         return crate::batch::run(args, dir, streams);
     }

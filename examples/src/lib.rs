@@ -14,6 +14,7 @@ pub mod log_args;
 pub mod numbers;
 pub mod outputs;
 pub mod published;
+pub mod turntable_cli;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
 use nalgebra::{Matrix3, Vector3};
@@ -138,6 +139,59 @@ pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn s
     }
     twelve_pos::io::write_file(path, text)?;
     Ok(sim.model().clone())
+}
+
+/// A simulated record-player session of a gyroscope in rad/s (1-2 % scale errors,
+/// cross-axis terms, 0.002 rad/s noise, 100 Hz): 2 s at rest, then 15 random orientations
+/// at 33 1/3 rpm and 15 at 45 rpm, 3 s each, picked up and turned between them in 1 s,
+/// written as `t,gx,gy,gz`. Read it with `calibrate --log F --turntable-rpm 33.333,45`.
+/// Returns the true `K_g`.
+pub fn write_turntable_log(
+    path: &str,
+    seed: u64,
+) -> Result<nalgebra::Matrix3<f64>, Box<dyn std::error::Error>> {
+    use accel_model::sim::random_rotations;
+    use nalgebra::Rotation3;
+    use rand::{SeedableRng, rngs::StdRng};
+    use rand_distr::{Distribution, Normal};
+    use std::fmt::Write;
+    let k = Matrix3::new(
+        1.015, 0.004, -0.003, 0.002, 0.985, 0.006, -0.005, 0.003, 1.02,
+    );
+    let bias = Vector3::new(0.01, -0.02, 0.005);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let noise = Normal::new(0.0, 0.002)?;
+    let mut text = String::from("t,gx,gy,gz\n");
+    let mut n = 0usize;
+    let mut push = |w: Vector3<f64>, rng: &mut StdRng, text: &mut String| -> std::fmt::Result {
+        let g = bias + k * w + Vector3::from_fn(|_, _| noise.sample(rng));
+        n += 1;
+        writeln!(text, "{:.2},{},{},{}", (n - 1) as f64 * 0.01, g.x, g.y, g.z)
+    };
+    for _ in 0..200 {
+        push(Vector3::zeros(), &mut rng, &mut text)?;
+    }
+    let mut last = Rotation3::identity();
+    for rpm in [100.0 / 3.0, 45.0] {
+        let speed = rpm * std::f64::consts::TAU / 60.0;
+        for r in random_rotations(15, &mut rng) {
+            let step = (last.inverse() * r).scaled_axis();
+            for j in 0..100 {
+                let at = last * Rotation3::from_scaled_axis(step * (j as f64 + 0.5) / 100.0);
+                push(
+                    at.inverse() * Vector3::z() * speed + step,
+                    &mut rng,
+                    &mut text,
+                )?;
+            }
+            for _ in 0..300 {
+                push(r.inverse() * Vector3::z() * speed, &mut rng, &mut text)?;
+            }
+            last = r;
+        }
+    }
+    twelve_pos::io::write_file(path, text)?;
+    Ok(k)
 }
 
 /// A sensor unlike the default: a low-noise part (1e-4 g per axis, output in g) held by a

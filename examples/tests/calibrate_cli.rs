@@ -1416,3 +1416,47 @@ fn the_annotated_session_calibrates_as_recorded_within_imucal() {
         assert!((t.fitted_deg.abs() - 360.0).abs() < 0.5, "{t:?}");
     }
 }
+
+/// A turntable session (simulated record player, 33 1/3 and 45 rpm, gyroscope columns
+/// only): each speed held out is predicted by the other within 0.1 % rms, and the output
+/// says what a turntable cannot give.
+#[test]
+fn a_turntable_log_calibrates_the_gyroscope_alone() {
+    let log = write("turntable.csv", "");
+    let k = examples::write_turntable_log(&log, 5).unwrap();
+    let json = write("turntable.json", "");
+    let (r, out, err) = run_captured(&[
+        "--log",
+        &log,
+        "--turntable-rpm",
+        "33.333333,45",
+        "--output",
+        &json,
+    ]);
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(out.contains("30 spinning segments, 1 at rest"), "{out}");
+    assert!(out.contains("not its frame"), "{out}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let held = v["held_out"].as_array().unwrap();
+    assert_eq!(held.len(), 2);
+    for h in held {
+        assert!(h["rms_rel"].as_f64().unwrap() < 1e-3, "{h}");
+    }
+    let m = nalgebra::Matrix3::from_fn(|i, j| v["matrix"][i][j].as_f64().unwrap());
+    let kk = |m: &nalgebra::Matrix3<f64>| m * m.transpose();
+    assert!((kk(&m) - kk(&k)).norm() / kk(&k).norm() < 1e-3);
+    // Without --log, and in counts without the sensitivity: said, not guessed.
+    let e = run_with(&["--turntable-rpm", "45"]).unwrap_err();
+    assert!(e.contains("--log"), "{e}");
+    let e = run_with(&[
+        "--log",
+        &log,
+        "--turntable-rpm",
+        "45",
+        "--gyro-unit",
+        "counts",
+    ])
+    .unwrap_err();
+    assert!(e.contains("--gyro-counts-per-dps"), "{e}");
+}

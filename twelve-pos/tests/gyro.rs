@@ -628,3 +628,73 @@ fn a_raw_count_gyroscope_is_calibrated_at_each_full_scale_step() {
         }
     }
 }
+
+/// A record player at 33 1/3 and 45 rpm, the gyroscope (1-2 % scale errors, cross-axis
+/// terms) placed on it in 15 random orientations at each speed, picked up and turned
+/// between them (1 s moves while the table turns), 2 s at rest first: the fit at both
+/// speeds leaves the magnitudes within 0.1 % rms, each speed held out is predicted by the
+/// other to 0.1 % rms (raw: about 1-2 %), and `K_g K_g^T` (frame-free) matches the
+/// truth's within 0.1 %.
+#[test]
+fn a_turntable_session_calibrates_and_predicts_the_other_speed() {
+    let k = Matrix3::new(
+        1.015, 0.004, -0.003, 0.002, 0.985, 0.006, -0.005, 0.003, 1.02,
+    );
+    let bias = Vector3::new(0.01, -0.02, 0.005);
+    let speeds = [
+        33.333_333 * std::f64::consts::TAU / 60.0,
+        45.0 * std::f64::consts::TAU / 60.0,
+    ];
+    let mut rng = StdRng::seed_from_u64(77);
+    let noise = Normal::new(0.0, 0.002).unwrap();
+    let dt = 0.01;
+    let (mut t, mut g) = (Vec::new(), Vec::new());
+    let mut push = |w: Vector3<f64>, rng: &mut StdRng| {
+        t.push(t.len() as f64 * dt);
+        g.push(bias + k * w + Vector3::from_fn(|_, _| noise.sample(rng)));
+    };
+    for _ in 0..200 {
+        push(Vector3::zeros(), &mut rng);
+    }
+    let mut last = Rotation3::identity();
+    for &speed in &speeds {
+        for r in random_rotations(15, &mut rng) {
+            // The move: a geodesic from the last orientation over 1 s, on the table.
+            let step = (last.inverse() * r).scaled_axis();
+            for j in 0..100 {
+                let at = last * Rotation3::from_scaled_axis(step * (j as f64 + 0.5) / 100.0);
+                push(at.inverse() * Vector3::z() * speed + step, &mut rng);
+            }
+            for _ in 0..300 {
+                push(r.inverse() * Vector3::z() * speed, &mut rng);
+            }
+            last = r;
+        }
+    }
+    let cal = gyro::calibrate_turntable(&t, &g, &speeds, 1.0).unwrap();
+    let spins = cal.segments.iter().filter(|s| s.table_rad_s > 0.0).count();
+    assert_eq!(spins, 30, "{} unassigned", cal.unassigned);
+    assert!(cal.rms_rel < 1e-3, "fit rms {:e}", cal.rms_rel);
+    assert!(cal.raw_rms_rel > 5e-3, "raw rms {:e}", cal.raw_rms_rel);
+    assert_eq!(cal.held_out.len(), 2);
+    println!(
+        "turntable: fit {:.4} % rms (raw {:.3} %), held out {:?}",
+        cal.rms_rel * 100.0,
+        cal.raw_rms_rel * 100.0,
+        cal.held_out
+    );
+    for h in &cal.held_out {
+        assert!(h.rms_rel < 1e-3, "{h:?}");
+        assert!(h.raw_rms_rel > 5.0 * h.rms_rel, "{h:?}");
+    }
+    let kk = |m: &Matrix3<f64>| m * m.transpose();
+    let rel = (kk(&cal.matrix) - kk(&k)).norm() / kk(&k).norm();
+    assert!(rel < 1e-3, "K K^T relative error {rel:e}");
+    let db = (cal.bias - bias).abs().max();
+    assert!(
+        db < 5.0 * cal.bias_std.max() + 1e-12,
+        "bias {db:e} sd {:e}",
+        cal.bias_std.max()
+    );
+    assert!(cal.limits.iter().any(|l| l.contains("not its frame")));
+}

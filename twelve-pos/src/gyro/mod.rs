@@ -45,12 +45,14 @@ use crate::{Error, detect::StillInterval};
 mod record;
 mod sensitivity;
 mod turns;
+pub mod turntable;
 pub use record::{
     DecompositionRecord, GyroRecord, MoveRecord, RECORD_DECOMPOSITION, RECORD_MODEL, TurnRecord,
 };
 pub use sensitivity::{COUNTS_PER_DPS_STEPS, SNAP_TOLERANCE, Sensitivity, TURN_SHARE, sensitivity};
 pub use turns::{TURN_SD_DEG, TurnResidual};
 use turns::{Turn, find_turns, turn_residual, turn_residuals};
+pub use turntable::{TurntableCalibration, calibrate_turntable};
 
 /// The Earth's rotation rate, rad/s (15.04 deg/h): the floor below which a gyroscope bias
 /// cannot be told from the Earth's rate without the latitude and heading.
