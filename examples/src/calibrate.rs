@@ -612,6 +612,23 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         "--model",
         "--method orientation-free or auto",
     );
+    let faces = matches!(method, Method::Faces | Method::Auto);
+    check(
+        args.face_tolerance_deg.is_some() && !faces,
+        "--face-tolerance-deg",
+        "--method faces or auto",
+    );
+    check(
+        args.face_tilt_deg.is_some() && !faces,
+        "--face-tilt-deg",
+        "--method faces or auto",
+    );
+    check(
+        args.gyro.gyro_counts_per_dps.is_some()
+            && args.gyro.gyro_unit != Some(crate::gyro_cli::GyroUnit::Counts),
+        "--gyro-counts-per-dps",
+        "--gyro-unit counts",
+    );
     let log = args.log.is_some() || batch || args.live.is_some();
     for (given, name) in args.layout.given().into_iter().chain([
         (args.window.is_some(), "--window"),

@@ -1309,7 +1309,7 @@ fn imucal(name: &str) -> String {
 /// sample index, no time column): calibrated verbatim with no `--model` as six faces,
 /// and its three hand turns (the repository's own annotation, `_session_list.json`), one
 /// revolution each about x, y and z, read 360 +- 0.5 deg through `apply` (measured
-/// 360.29, 359.69, 360.38; the moves alone had left them at 360.97, 355.64, 360.86).
+/// 360.29, 359.72, 360.39; the moves alone had left them at 360.97, 355.64, 360.86).
 #[test]
 fn the_ferraris_session_calibrates_verbatim_and_its_turns_read_360() {
     let log = imucal("example_ferraris_session.csv");
