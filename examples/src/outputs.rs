@@ -4,10 +4,15 @@
 
 use std::path::{Path, PathBuf};
 
-/// A path as compared: its directory canonicalised (so `./x.json` and `x.json` are one
-/// file) joined with its file name; the path itself when its directory does not exist.
+/// A path as compared: the file itself canonicalised when it exists (so a symbolic link
+/// to the input is the input: `--output` through a link must not replace the recording),
+/// else its directory canonicalised (so `./x.json` and `x.json` are one file) joined with
+/// its file name; the path itself when its directory does not exist.
 fn key(path: &str) -> PathBuf {
     let p = Path::new(path);
+    if let Ok(real) = std::fs::canonicalize(p) {
+        return real;
+    }
     let dir = match p.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

@@ -1460,3 +1460,24 @@ fn a_turntable_log_calibrates_the_gyroscope_alone() {
     .unwrap_err();
     assert!(e.contains("--gyro-counts-per-dps"), "{e}");
 }
+
+/// An output that is the input through a symbolic link (either way round) is refused
+/// before any work, and the recording is left as it was.
+#[cfg(unix)]
+#[test]
+fn an_output_linked_to_the_input_is_refused() {
+    let data = write("linked_data.csv", "");
+    examples::write_consumer_log(&data, 3).unwrap();
+    let before = std::fs::read(&data).unwrap();
+    let link = data.replace("linked_data.csv", "linked_in.csv");
+    let out_link = data.replace("linked_data.csv", "linked_out.json");
+    for l in [&link, &out_link] {
+        let _ = std::fs::remove_file(l);
+        std::os::unix::fs::symlink(&data, l).unwrap();
+    }
+    let e = run_with(&["--log", &link, "--rate", "100", "--output", &data]).unwrap_err();
+    assert!(e.contains("is also an input"), "{e}");
+    let e = run_with(&["--log", &data, "--rate", "100", "--output", &out_link]).unwrap_err();
+    assert!(e.contains("is also an input"), "{e}");
+    assert_eq!(std::fs::read(&data).unwrap(), before);
+}

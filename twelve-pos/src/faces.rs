@@ -67,7 +67,7 @@ impl Face {
 
     /// Whether the axis points up (+1 g) on this face.
     pub fn is_up(self) -> bool {
-        (self as usize) % 2 == 0
+        (self as usize).is_multiple_of(2)
     }
 
     /// The ideal specific force on this face, g: `+1` on the axis that points up.
