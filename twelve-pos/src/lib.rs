@@ -102,6 +102,7 @@ pub mod report;
 pub mod session;
 mod setting;
 pub mod solver;
+pub mod thermal;
 pub mod validate;
 
 pub use calibration::{Calibration, GroupEstimate};

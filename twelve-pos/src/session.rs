@@ -1,6 +1,8 @@
 //! The main job as one library call: a continuous hand-held log in, a calibration out.
 //! Detect the still intervals ([`Detector`]), reduce each to a [`Level`] ([`Prefilter`]),
-//! solve ([`Solver`], by default [`Auto`](crate::solver::Auto): faces where the poses lie on them, else [`OrientationFree`](crate::solver::OrientationFree) with the automatic model choice) and
+//! solve ([`Solver`], by default [`Auto`]: faces where the poses lie
+//! on them, else [`OrientationFree`](crate::solver::OrientationFree) with the automatic model
+//! choice) and
 //! check that the result can be right ([`check_plausible`]): what `calibrate --log` does,
 //! for a firmware tool, a factory line or a GUI that depends on this crate.
 //!
@@ -81,7 +83,8 @@ impl std::fmt::Debug for LogCalibration<'_> {
 impl Default for LogCalibration<'_> {
     /// [`Detector::default`], the [`Mean`] prefilter, [`Auto::default`] (poses on the faces
     /// of a box as known positions when they include all three axes, else
-    /// [`OrientationFree::default`] with its automatic model choice), plausibility
+    /// [`OrientationFree::default`](crate::solver::OrientationFree::default) with its
+    /// automatic model choice), plausibility
     /// required.
     fn default() -> Self {
         Self {

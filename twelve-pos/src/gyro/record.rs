@@ -1,8 +1,11 @@
 //! The gyroscope as a calibration file holds it ([`GyroRecord`]).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
+#[cfg(feature = "io")]
+use nalgebra::Vector3;
 
 use super::GyroCalibration;
+#[cfg(feature = "io")]
 use crate::Error;
 
 /// Convention text of [`GyroRecord::model`].
@@ -36,7 +39,7 @@ pub struct GyroRecord {
     /// Standard deviation of `bias`.
     #[serde(default)]
     pub bias_std: [f64; 3],
-    /// `K_g = S T R` ([`GyroDecomposition`]).
+    /// `K_g = S T R` ([`GyroDecomposition`](super::GyroDecomposition)).
     #[serde(default)]
     pub decomposition: Option<DecompositionRecord>,
     /// Root mean square of the moves' residuals under 5-fold cross-validation over the
@@ -49,7 +52,7 @@ pub struct GyroRecord {
     #[serde(default)]
     pub matrix_std: [[f64; 3]; 3],
     /// The part of `matrix_std` that the accelerometer calibration's uncertainty adds
-    /// ([`accel_contribution`]), when computed.
+    /// ([`accel_contribution`](super::accel_contribution)), when computed.
     #[serde(default)]
     pub matrix_std_from_accel: Option<[[f64; 3]; 3]>,
     /// The model in words ([`RECORD_MODEL`]).
@@ -81,24 +84,24 @@ pub struct GyroRecord {
     pub weak: Vec<String>,
 }
 
-/// [`GyroDecomposition`] in a file, with the standard deviation of each term
+/// [`GyroDecomposition`](super::GyroDecomposition) in a file, with the standard deviation of each term
 /// ([`GyroCalibration::decomposition_std`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct DecompositionRecord {
     /// The decomposition in words ([`RECORD_DECOMPOSITION`]).
     pub convention: String,
-    /// [`GyroDecomposition::non_orthogonality`].
+    /// [`GyroDecomposition::non_orthogonality`](super::GyroDecomposition::non_orthogonality).
     pub non_orthogonality: [f64; 3],
     /// Its standard deviation.
     #[serde(default)]
     pub non_orthogonality_std: [f64; 3],
-    /// [`GyroDecomposition::rotation_deg`], degrees.
+    /// [`GyroDecomposition::rotation_deg`](super::GyroDecomposition::rotation_deg), degrees.
     pub rotation_deg: [f64; 3],
     /// Its standard deviation, degrees.
     #[serde(default)]
     pub rotation_deg_std: [f64; 3],
-    /// [`GyroDecomposition::scale`], raw units per rad/s.
+    /// [`GyroDecomposition::scale`](super::GyroDecomposition::scale), raw units per rad/s.
     pub scale: [f64; 3],
     /// Its standard deviation.
     #[serde(default)]
@@ -126,7 +129,7 @@ pub struct TurnRecord {
     pub sd_deg: f64,
 }
 
-/// One [`MoveResidual`] in a file (poses 1-based).
+/// One [`MoveResidual`](super::MoveResidual) in a file (poses 1-based).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub struct MoveRecord {
@@ -142,7 +145,7 @@ pub struct MoveRecord {
 
 impl GyroRecord {
     /// The record of `g`: `units` the gyroscope's raw unit, `held_out_rms_deg` from
-    /// [`cross_validate`], `from_accel` from [`accel_contribution`] (already in
+    /// [`cross_validate`](super::cross_validate), `from_accel` from [`accel_contribution`](super::accel_contribution) (already in
     /// `g.matrix_std` when the caller added it).
     pub fn new(
         g: &GyroCalibration,
