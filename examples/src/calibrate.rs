@@ -136,6 +136,11 @@ pub struct Args {
     /// before and after, the parameter table and the model choice.
     #[arg(long)]
     pub report: Option<String>,
+    /// Log: imucal's session list, labelled sample regions of the log
+    /// (`{"x_p": {"start": 540, "end": 1271}, ...}`): labels of its poses and turns (a
+    /// `*_rot` region is a turn), as a `part` column gives them.
+    #[arg(long, value_name = "JSON")]
+    pub regions: Option<String>,
     /// Log: the gyroscope on a turntable (a rate table, a record player) at these speeds,
     /// rpm, comma-separated (e.g. 33.333,45): its scale and non-orthogonality from
     /// |K_g^-1 (G - b_g)| = speed over the constant-rate segments; gyroscope columns only.
@@ -491,6 +496,7 @@ fn check_outputs(args: &Args, exports: &[crate::convert::Target]) -> Result<(), 
         &args.live,
         &args.noise,
         &args.positions,
+        &args.regions,
     ]
     .into_iter()
     .flatten()
@@ -638,6 +644,11 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
     ]) {
         check(given && !log, name, "--log");
     }
+    check(
+        args.regions.is_some() && args.log.is_none(),
+        "--regions",
+        "--log",
+    );
     check(
         args.positions.is_some() && args.log.is_some(),
         "--positions",
@@ -841,7 +852,25 @@ fn from_log(
     report: &Streams,
 ) -> Result<LogResult, Box<dyn std::error::Error>> {
     let (mut log, layout) = io::read_log_with_layout(path, &log_format(args)?)?;
+    // A part column marks a session cut into parts and joined; a session list labels
+    // regions of one continuous recording, which is not cut.
     cut_at_parts(&mut log, &layout.parts);
+    let parts = match &args.regions {
+        Some(list) => {
+            let parts = io::read_regions_json(list)?;
+            if let Some(p) = parts.iter().find(|p| p.end > log.t.len()) {
+                return Err(format!(
+                    "--regions {list}: region {} ends at sample {}, after the log's {} samples",
+                    p.label,
+                    p.end,
+                    log.t.len()
+                )
+                .into());
+            }
+            parts
+        }
+        None => layout.parts.clone(),
+    };
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;
@@ -872,6 +901,10 @@ fn from_log(
         prefilter.name()
     ));
     report.say(&format!("  read: {layout}"));
+    if args.regions.is_some() {
+        let names: Vec<&str> = parts.iter().map(|p| p.label.as_str()).collect();
+        report.say(&format!("  regions: {}", names.join(", ")));
+    }
     if layout.parts.len() > 1 {
         let parts: Vec<String> = layout
             .parts
@@ -901,8 +934,7 @@ fn from_log(
     }
     for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
         let mid = (iv.start + iv.end) / 2;
-        let label = layout
-            .parts
+        let label = parts
             .iter()
             .find(|p| (p.start..p.end).contains(&mid))
             .map_or(String::new(), |p| format!("  part {}", p.label));
@@ -933,6 +965,8 @@ fn from_log(
         Some(k) => Some(cross_validation(solver, &lv, k, report)?),
         None => None,
     };
+    // A session list's turn regions are the turns themselves, between detected poses;
+    // a part column's turn parts hold their holds too, cut off from the poses.
     let held = with_turn_holds(&log, &found, &layout.parts, report);
     let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &held, &cal, report)?;
     let title = crate::title_name(path);

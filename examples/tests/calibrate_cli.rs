@@ -1342,6 +1342,22 @@ fn the_ferraris_session_calibrates_verbatim_and_its_turns_read_360() {
         &std::fs::read_to_string(imucal("example_ferraris_session_list.json")).unwrap(),
     )
     .unwrap();
+    // The session list as labels: each pose named by its region, the turns unchanged.
+    let list_path = imucal("example_ferraris_session_list.json");
+    let (r, out, err) =
+        run_captured(&[&["--log", &log, "--regions", &list_path], &opts[..]].concat());
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(
+        out.contains("face +x  part x_p") && out.contains("face -z  part z_a"),
+        "{out}"
+    );
+    assert_eq!(out.matches("full turn about").count(), 3, "{out}");
+    let e = twelve_pos::io::parse_regions_json(
+        r#"{"a": {"start": 0, "end": 10}, "b": {"start": 5, "end": 20}}"#,
+        "l.json",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("regions a and b overlap"), "{e}");
     for (part, col) in [("x_rot", 6), ("y_rot", 7), ("z_rot", 8)] {
         let at = |k: &str| list[part][k].as_u64().unwrap() as usize;
         let turned: f64 = rows[at("start")..at("end")]

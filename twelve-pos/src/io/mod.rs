@@ -24,6 +24,7 @@ use crate::{Error, FileError, PositionTable, position::reference_norm_problem};
 mod atomic;
 mod file;
 mod log;
+mod regions;
 mod text;
 pub use crate::{Log, MAX_ABS_READING, position::REFERENCE_NORM_TOLERANCE};
 pub use atomic::{write_atomically, write_file};
@@ -33,6 +34,7 @@ pub use log::{
     Sensor, TimeUnit, parse_log, parse_log_csv, parse_log_with_layout, read_log, read_log_csv,
     read_log_with_layout,
 };
+pub use regions::{parse_regions_json, read_regions_json};
 pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text, utf8_reader};
 
 /// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the
