@@ -136,6 +136,7 @@ pub fn run(args: &Args, dir: &str, streams: &Streams) -> Result<(), Box<dyn std:
     );
     // Built in memory, then written whole: a failure keeps the previous summary.
     let summary = format!("{out_dir}/summary.csv");
+    not_a_link(&summary)?;
     twelve_pos::io::write_file(&summary, batch.summary_csv_with(describe)?)?;
     let failed = batch.failed();
     streams.say(&format!(
@@ -164,6 +165,22 @@ fn calibrate_unit(
     let mut file = file;
     file.provenance.unit = Some(name.into());
     let json = format!("{out_dir}/{name}.json");
+    not_a_link(&json)?;
     twelve_pos::io::write_calibration_json(&json, &file).map_err(|e| e.to_string())?;
     Ok(cal)
+}
+
+/// A batch writes its own files: one of its outputs that is already a symbolic link
+/// (perhaps to a recording, this unit's or another's) is refused rather than written
+/// through, which would replace what it points to.
+fn not_a_link(path: &str) -> Result<(), String> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => Err(format!(
+            "{path} is a symbolic link{}: a batch writes its own files there; remove the link (nothing was written)",
+            std::fs::read_link(path)
+                .map(|t| format!(" to {}", t.display()))
+                .unwrap_or_default()
+        )),
+        _ => Ok(()),
+    }
 }

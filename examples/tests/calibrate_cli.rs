@@ -1497,3 +1497,38 @@ fn an_output_linked_to_the_input_is_refused() {
     assert!(e.contains("is also an input"), "{e}");
     assert_eq!(std::fs::read(&data).unwrap(), before);
 }
+
+/// A batch's output that is already a symbolic link (to a unit's recording) is refused for
+/// that unit, and the recording is left as it was; the other units are written.
+#[cfg(unix)]
+#[test]
+fn a_batch_output_linked_to_a_recording_is_refused() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("batch-link");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (input, out) = (dir.join("in"), dir.join("out"));
+    std::fs::create_dir_all(&input).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    for (k, name) in ["a", "b"].iter().enumerate() {
+        examples::write_consumer_log(
+            input.join(format!("{name}.csv")).to_str().unwrap(),
+            k as u64 + 3,
+        )
+        .unwrap();
+    }
+    let rec = input.join("a.csv");
+    let before = std::fs::read(&rec).unwrap();
+    std::os::unix::fs::symlink(&rec, out.join("a.json")).unwrap();
+    let (r, _, _) = run_captured(&[
+        "--batch",
+        input.to_str().unwrap(),
+        "--output-dir",
+        out.to_str().unwrap(),
+        "--rate",
+        "100",
+    ]);
+    assert!(r.unwrap_err().contains("1 of 2 units failed"));
+    assert_eq!(std::fs::read(&rec).unwrap(), before);
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert!(summary.contains("is a symbolic link"), "{summary}");
+    assert!(out.join("b.json").is_file());
+}
