@@ -16,7 +16,11 @@
 //! - [`solver`]: [`Paper`](solver::Paper) (Eqs. 5-10), [`LeastSquares`](solver::LeastSquares),
 //!   [`Ferraris`](solver::Ferraris) for known positions, and
 //!   [`OrientationFree`](solver::OrientationFree) (gravity-norm fit) for hand-placed poses,
-//!   behind one [`Solver`](solver::Solver) trait.
+//!   [`Faces`](solver::Faces) and [`Auto`](solver::Auto) for six-face sessions
+//!   ([`faces`]), behind one [`Solver`](solver::Solver) trait.
+//! - [`gyro`]: the gyroscope from the same log (moves between poses, full turns, raw
+//!   counts) or from a turntable ([`gyro::turntable`]).
+//! - [`thermal`]: each axis's offset change against temperature from a still sweep.
 //! - [`quality`]: fit quality of orientation-free fits (parameter standard deviations,
 //!   predicted norm error over the sphere, weak parameters, model choice).
 //! - `io` (default feature `io`): CSV readers (errors name file, line and column),

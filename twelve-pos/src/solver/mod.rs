@@ -6,6 +6,8 @@
 //! | [`Ferraris`] | +-x, +-y, +-z (more are averaged) | propagated |
 //! | [`LeastSquares`] | >= 4 non-coplanar known positions | full covariance, Cramer-Rao efficient for white noise |
 //! | [`OrientationFree`] | >= 7 (scale model) or 10 (full) still poses, orientations unknown; better 12+ well spread | from the Jacobian and the within-pose scatter; [`FitQuality`](crate::quality::FitQuality) |
+//! | [`Faces`] | poses of unknown orientation, those within 5 deg of a box's faces (all three axes) as known positions, the others by their norm | from the Jacobian, each face's tilt included; [`FaceSummary`](crate::faces::FaceSummary) |
+//! | [`Auto`] | what a log gives: [`Faces`] for a six-face session, else [`OrientationFree`] | the chosen solver's |
 //!
 //! The first three assume the positions are exactly known; placement error goes straight
 //! into `K` (about 1.7 % of 1 g per degree). [`OrientationFree`] uses only `|f| = 1 g`.
