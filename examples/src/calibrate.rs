@@ -874,6 +874,7 @@ fn from_log(
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;
+    let short = short_holds(args, &log, &found)?;
     let series: Vec<&[Vector3<f64>]> = found
         .iter()
         .map(|iv| &log.samples[iv.start..iv.end])
@@ -950,6 +951,25 @@ fn from_log(
             iv.t_end,
             iv.end - iv.start,
             r * 1e3
+        ));
+    }
+    if !short.is_empty() {
+        let list: Vec<String> = short
+            .iter()
+            .map(|iv| format!("{:.2} s at {:.2} s", iv.t_end - iv.t_start, iv.t_start))
+            .collect();
+        report.warn(&format!(
+            "note: {path}: {} hold{} too short to use (under --min-duration {} s): {}; hold each pose for a second or more, or give --min-duration {:.2} to use them (their levels are noisier)",
+            short.len(),
+            if short.len() == 1 { " was" } else { "s were" },
+            detector(args)?.min_duration_s(),
+            list.join(", "),
+            short
+                .iter()
+                .map(|iv| iv.t_end - iv.t_start)
+                .fold(f64::INFINITY, f64::min)
+                .max(0.05)
+                * 0.95
         ));
     }
     report.say(&calibration_text(&cal, None, "sensor units"));
@@ -1029,6 +1049,29 @@ fn with_turn_holds(
     }
     out.sort_by_key(|iv| iv.start);
     out
+}
+
+/// Holds still long enough for a level (half the minimum duration, at least one detection
+/// window) that the minimum duration left out and that overlap no pose used: what a
+/// session of short holds (cheap boards, 0.7-2 s) should be told it lost.
+fn short_holds(
+    args: &Args,
+    log: &twelve_pos::Log,
+    found: &[twelve_pos::detect::StillInterval],
+) -> Result<Vec<twelve_pos::detect::StillInterval>, Box<dyn std::error::Error>> {
+    let d = detector(args)?;
+    let shortest = (d.min_duration_s() / 2.0).max(d.window_s());
+    if shortest >= d.min_duration_s() {
+        return Ok(Vec::new());
+    }
+    // A log the relaxed rule cannot read is not this note's to report.
+    let Ok(relaxed) = d.with_min_duration(shortest)?.detect(log) else {
+        return Ok(Vec::new());
+    };
+    Ok(relaxed
+        .into_iter()
+        .filter(|iv| !found.iter().any(|f| f.start < iv.end && iv.start < f.end))
+        .collect())
 }
 
 /// The length of a labelled turn's hold, s.

@@ -1394,6 +1394,11 @@ fn the_annotated_session_calibrates_as_recorded_within_imucal() {
     assert!(out.contains("parts: x_p (1028 samples)"), "{out}");
     assert!(out.contains("part z_a"), "{out}");
     assert!(out.contains("+-2000 deg/s range's 16.4"), "{out}");
+    // The z_rot part's end hold, 0.38 s, is still but under the minimum duration: said.
+    assert!(
+        err.contains("1 hold was too short to use") && err.contains("0.38 s at"),
+        "{err}"
+    );
     let file = twelve_pos::io::read_calibration_json(&json).unwrap();
     assert_eq!(file.method, "faces");
     let reference: serde_json::Value = serde_json::from_str(
