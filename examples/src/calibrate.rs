@@ -374,6 +374,10 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         let Some(path) = &args.log else {
             return Err("--turntable-rpm needs the turntable session's log: --log FILE".into());
         };
+        // Its JSON is the result: no accelerometer calibration to export or draw.
+        if !exports.is_empty() || args.report.is_some() {
+            return Err("--export and --report take an accelerometer calibration; --turntable-rpm writes the gyroscope's own JSON with --output".into());
+        }
         check_outputs(args, &exports)?;
         return crate::turntable_cli::run(args, path, rpm, streams);
     }
@@ -683,6 +687,20 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         "--gravity",
         "--export",
     );
+    let table = args.turntable_rpm.is_some();
+    for (given, name) in [
+        (args.model.is_some(), "--model"),
+        (args.method.is_some(), "--method"),
+        (args.units.is_some(), "--units"),
+        (args.cross_validate.is_some(), "--cross-validate"),
+        (args.regions.is_some(), "--regions"),
+    ] {
+        if given && table {
+            out.push(format!(
+                "{name} is ignored with --turntable-rpm (the gyroscope alone)"
+            ));
+        }
+    }
     out
 }
 

@@ -5,7 +5,6 @@
 use twelve_pos::{gyro, io};
 
 use crate::calibrate::{Args, Streams};
-use crate::gyro_cli::GyroUnit;
 
 /// Calibrates the gyroscope of the turntable log at `path`, prints the result and writes
 /// `--output` (JSON: the fit, its segments and the speeds held out).
@@ -24,14 +23,12 @@ pub fn run(
         .gyro
         .format(&base)?
         .ok_or("--turntable-rpm calibrates the gyroscope: drop --no-gyro")?;
-    let (log, layout) = io::read_log_with_layout(path, &format).map_err(|e| {
-        format!("{e} (a turntable log needs gyroscope columns: name them with --gyro-columns)")
-    })?;
+    let (log, layout) = io::read_log_with_layout(path, &format)?;
     let unit = crate::log_args::gyro_unit(args.gyro.gyro_unit, Some(&layout)).unwrap_or_default();
-    let per_rad_s = match (unit, unit.per_rad_s(), args.gyro.gyro_counts_per_dps) {
-        (_, Some(s), _) => s,
-        (_, None, Some(c)) => c.to_degrees(),
-        (GyroUnit::Counts, None, None) | (_, None, None) => {
+    let per_rad_s = match (unit.per_rad_s(), args.gyro.gyro_counts_per_dps) {
+        (Some(s), _) => s,
+        (None, Some(c)) => c.to_degrees(),
+        (None, None) => {
             return Err("--gyro-unit counts on a turntable needs the sensitivity: give --gyro-counts-per-dps X (the datasheet's, e.g. 16.4 at +-2000 deg/s)".into());
         }
     };

@@ -1480,6 +1480,17 @@ fn a_turntable_log_calibrates_the_gyroscope_alone() {
     ])
     .unwrap_err();
     assert!(e.contains("--gyro-counts-per-dps"), "{e}");
+    // Exports of an accelerometer calibration there is none of: refused, not skipped.
+    let params = write("turntable.params", "");
+    let px4 = format!("px4={params}");
+    let e = run_with(&["--log", &log, "--turntable-rpm", "45", "--export", &px4]).unwrap_err();
+    assert!(e.contains("--export and --report"), "{e}");
+    // Speeds the table never turned at: said, with the count.
+    let e = run_with(&["--log", &log, "--turntable-rpm", "100"]).unwrap_err();
+    assert!(
+        e.contains("30 constant-rate segments turn at none of the speeds"),
+        "{e}"
+    );
 }
 
 /// An output that is the input through a symbolic link (either way round) is refused

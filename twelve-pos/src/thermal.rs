@@ -581,6 +581,27 @@ mod tests {
         assert!(z.coefficients.len() >= 2, "{z:?}");
     }
 
+    /// Two legs, cooling then heating: each is predicted by a fit to the other alone (fit
+    /// heating, predict cooling, and the reverse), the chosen model against the plain
+    /// cubic in the same folds.
+    #[test]
+    fn one_leg_predicts_the_other() {
+        for lag in [0.5, 0.0] {
+            let (t, temp, acc) = sweep(&[40.0, -10.0, 60.0], lag, None);
+            let cal = fit_sweep(&t, &temp, &acc, None, SweepSettings::default()).unwrap();
+            assert_eq!(cal.legs.len(), 2, "{:?}", cal.legs);
+            let z = &cal.accel[2];
+            println!(
+                "lag {lag}: held-out rms {:.3e} g (lag term {:?}), cubic {:.3e} g, none {:.3e} g",
+                z.held_out_rms, z.lag, z.held_out_rms_cubic, z.held_out_rms_none
+            );
+            assert!(z.held_out_rms <= z.held_out_rms_cubic, "{z:?}");
+            if lag > 0.0 {
+                assert!(z.held_out_rms < 0.7 * z.held_out_rms_cubic, "{z:?}");
+            }
+        }
+    }
+
     /// Refusals say what to record; no extrapolation.
     #[test]
     fn short_or_moving_sweeps_are_refused_and_nothing_is_extrapolated() {

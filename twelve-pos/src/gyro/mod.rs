@@ -26,9 +26,10 @@
 //!
 //! # Full turns
 //! A move that turns a whole number of revolutions about the vertical and comes back to
-//! the same pose (imucal's Ferraris turns) adds one residual, its integrated angle about
+//! the same pose (imucal's Ferraris turns) adds three residuals: its integrated angle about
 //! the vertical less the whole revolutions, which holds the vertical axis' scale that the
-//! direction cannot see. Found without labels, weighted by how well a hand restores a
+//! direction cannot see, and the rates integrated across the vertical (the cross-axis
+//! terms of that column). Found without labels, weighted by how well a hand restores a
 //! heading ([`TURN_SD_DEG`]); see [`TurnResidual`] and the `turns` module's notes.
 //!
 //! **Not yet included**: the accelerometer calibration's own uncertainty (taken as exact),
@@ -176,9 +177,8 @@ fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
     q
 }
 
-/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`; then one per full
-/// turn, its integrated angle about the vertical less the known one, weighted
-/// ([`turns`]).
+/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`; then three per full
+/// turn, weighted ([`turns`]).
 fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
     let mut r = DVector::zeros(data_rows(moves));
     let mut row = 3 * moves.len();

@@ -100,12 +100,13 @@ pub(super) fn turn_vector(t_inv: &Matrix3<f64>, m: &Move) -> (f64, Vector3<f64>)
     for k in 1..m.t.len() {
         let dt = m.t[k] - m.t[k - 1];
         let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
-        let step = UnitQuaternion::from_scaled_axis(w * dt);
-        // The vertical at the step's middle, in the body frame.
-        let up = (q * step.powf(0.5)).inverse() * m.u0;
-        angle += w.dot(&up) * dt;
+        // The vertical at the step's middle, in the body frame: half a step on, then
+        // the other half (two exponentials, not a power of the whole step).
+        let half = UnitQuaternion::from_scaled_axis(w * (0.5 * dt));
+        let mid = q * half;
+        angle += w.dot(&(mid.inverse() * m.u0)) * dt;
         total += w * dt;
-        q *= step;
+        q = mid * half;
     }
     (angle, total - m.u0 * total.dot(&m.u0))
 }

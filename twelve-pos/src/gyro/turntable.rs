@@ -138,6 +138,14 @@ pub fn calibrate_turntable(
         }
     }
     let spins = segments.iter().filter(|(_, w)| *w > 0.0).count();
+    if spins < 9 && unassigned > 0 {
+        return Err(Error::Implausible {
+            reason: format!(
+                "{unassigned} constant-rate segments turn at none of the speeds given (within {:.0} %), {spins} at one: check the speeds (rpm) and the gyroscope's unit",
+                SPEED_TOLERANCE * 100.0
+            ),
+        });
+    }
     if spins < 9 {
         return Err(Error::TooFewPositions {
             solver: "turntable",
