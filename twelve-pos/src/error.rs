@@ -172,6 +172,9 @@ pub enum Error {
     /// An error of the particle filter.
     #[error(transparent)]
     Filter(#[from] rpf::Error),
+    /// A temperature sweep or its correction ([`thermal`](crate::thermal)).
+    #[error(transparent)]
+    Thermal(#[from] crate::thermal::ThermalError),
 }
 
 /// A file (or named stream, such as standard input) that cannot be read or written as
