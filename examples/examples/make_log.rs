@@ -39,7 +39,7 @@ struct Args {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Session style: random, consumer, tremor, still or batch.
+    /// Session style: random, consumer, tremor, still, chamber or batch.
     #[arg(long, default_value = "random")]
     style: String,
     /// Still style: duration, s, up to 100000 (1e7 rows at 100 Hz, 300 MB).
@@ -86,6 +86,19 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         );
         return Ok(());
     }
+    if a.style == "chamber" {
+        let c = examples::write_chamber_log(&a.out, a.seed, None)?;
+        say!(
+            "wrote {} (chamber cycle {:?} degC at {} degC/min, {:.1} h at {} Hz, the element lagging {} s); t,ax,ay,az (g),gx,gy,gz (rad/s),temp_c",
+            a.out,
+            c.set_points_c,
+            c.ramp_c_per_min,
+            c.duration_s() / 3600.0,
+            c.rate_hz,
+            c.element_lag_s
+        );
+        return Ok(());
+    }
     if a.style == "batch" {
         let units = examples::write_batch(&a.out, a.units as usize, a.seed)?;
         say!("wrote {} unit logs to {}", units.len(), a.out);
@@ -97,7 +110,7 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         "tremor" => examples::write_tremor_log(&a.out, a.seed)?,
         other => {
             return Err(format!(
-                "--style {other}: expected random, consumer, tremor, still or batch"
+                "--style {other}: expected random, consumer, tremor, still, chamber or batch"
             )
             .into());
         }

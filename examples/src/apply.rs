@@ -8,6 +8,15 @@ use attitude::Attitude;
 use clap::{Parser, ValueEnum};
 use twelve_pos::io;
 
+/// What `--outside-range` does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OutsideArg {
+    /// Correct at the nearest end of the swept range.
+    Hold,
+    /// Refuse the input.
+    Refuse,
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Unit {
     /// Specific force in g.
@@ -25,9 +34,23 @@ pub enum Unit {
 #[derive(Debug, Parser)]
 #[command(name = "apply", version, allow_negative_numbers = true)]
 pub struct Args {
-    /// Calibration JSON (at least "bias" and "matrix").
-    #[arg(long)]
-    pub calibration: String,
+    /// Calibration JSON (at least "bias" and "matrix"). Without it, --thermal alone.
+    #[arg(long, required_unless_present = "thermal")]
+    pub calibration: Option<String>,
+    /// Thermal calibration JSON (`calibrate --thermal`): the offset change at each
+    /// sample's temperature is removed first (accelerometer, and the gyroscope when both
+    /// have one). Without --calibration the output is the input's own columns, in its
+    /// order and names, with the corrected readings in place.
+    #[arg(long, value_name = "JSON")]
+    pub thermal: Option<String>,
+    /// The input's temperature column (degC) [default: the one the thermal calibration
+    /// was fitted with].
+    #[arg(long, value_name = "NAME", requires = "thermal")]
+    pub temperature_column: Option<String>,
+    /// A temperature outside the sweep's range: hold the correction at the range's end
+    /// (PX4 and ArduPilot do; counted on stderr) or refuse.
+    #[arg(long, value_enum, default_value = "hold", requires = "thermal")]
+    pub outside_range: OutsideArg,
     /// Samples: static `position,ax,ay,az`, or a log in any layout `calibrate --log` reads
     /// (`t,ax,ay,az`, metadata lines, extra columns, `;` or whitespace separators).
     #[arg(long)]
@@ -58,13 +81,29 @@ pub struct Args {
 /// # Errors
 /// Every failure, as one error naming the file (and line and column where there is one).
 pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std::error::Error>> {
+    let inputs: Vec<&str> = [
+        Some(a.input.as_str()),
+        a.calibration.as_deref(),
+        a.thermal.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     if let Some(out) = &a.output {
-        crate::outputs::check(&[("--output", out)], &[&a.input, &a.calibration], &[])?;
+        crate::outputs::check(&[("--output", out)], &inputs, &[])?;
     }
-    let file = io::read_calibration_json(&a.calibration)?;
-    let model = file
-        .model()
-        .map_err(|e| format!("{}: {e}", a.calibration))?;
+    let thermal = match &a.thermal {
+        Some(path) => Some(thermal_corrected(a, path)?),
+        None => None,
+    };
+    let Some(calibration) = &a.calibration else {
+        let Some(t) = thermal else {
+            return Err("give --calibration, --thermal or both".into());
+        };
+        return emit(a, stdout, rewritten(a, &t)?);
+    };
+    let file = io::read_calibration_json(calibration)?;
+    let model = file.model().map_err(|e| format!("{calibration}: {e}"))?;
     let g = match a.latitude_deg {
         Some(lat) if !(-90.0..=90.0).contains(&lat) => {
             return Err(
@@ -78,8 +117,18 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
         Unit::G => 1.0,
         Unit::Mps2 => g,
     };
-    let (first, keys, samples) = read_samples(&a.input, &a.layout)?;
-    let rates = rates(a, &file, first == "t", samples.len())?;
+    let (first, keys, samples, rates) = match thermal {
+        Some(t) => {
+            let keys = t.sweep.t.iter().map(|v| v.to_string()).collect();
+            let rates = thermal_rates(a, &file, calibration, t.gyro)?;
+            ("t", keys, t.accel, rates)
+        }
+        None => {
+            let (first, keys, samples) = read_samples(&a.input, &a.layout)?;
+            let rates = rates(a, &file, calibration, first == "t", samples.len())?;
+            (first, keys, samples, rates)
+        }
+    };
     let gyro_header = if rates.is_some() { ",wx,wy,wz" } else { "" };
     let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg{gyro_header}\n");
     for (i, (k, a_raw)) in keys.iter().zip(&samples).enumerate() {
@@ -101,6 +150,15 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
         }
         out.push('\n');
     }
+    emit(a, stdout, out)
+}
+
+/// Writes the output to `--output` or `stdout`.
+fn emit(
+    a: &Args,
+    stdout: &mut dyn std::io::Write,
+    out: String,
+) -> Result<(), Box<dyn std::error::Error>> {
     match &a.output {
         Some(path) => twelve_pos::io::write_file(path, out)?,
         None => {
@@ -115,6 +173,131 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
     Ok(())
 }
 
+/// The input log with the thermal correction applied.
+struct Thermal {
+    sweep: crate::thermal_cli::Sweep,
+    accel: Vec<nalgebra::Vector3<f64>>,
+    /// The corrected gyroscope, when both the calibration and the log have one.
+    gyro: Option<Vec<nalgebra::Vector3<f64>>>,
+}
+
+/// Reads the input with its temperature column and removes the offset change the
+/// thermal calibration at `path` gives.
+fn thermal_corrected(a: &Args, path: &str) -> Result<Thermal, Box<dyn std::error::Error>> {
+    use twelve_pos::thermal::{OutsideRange, Sensor};
+    let tf = crate::thermal_cli::read_file(path)?;
+    let column = a
+        .temperature_column
+        .as_deref()
+        .unwrap_or(tf.temperature_column.as_str());
+    let sweep = crate::thermal_cli::read_sweep(&a.input, &a.layout, &a.gyro, Some(column))?;
+    // Units: the input's gravity against the sweep's (a log in counts corrected with a
+    // calibration in g would be silently wrong).
+    let norm = (sweep.accel.iter().sum::<nalgebra::Vector3<f64>>()
+        / sweep.accel.len().max(1) as f64)
+        .norm();
+    let ratio = norm / tf.accel_norm;
+    if !(0.8..=1.25).contains(&ratio) {
+        return Err(format!(
+            "{}: the accelerometer reads |a| = {norm:.4} on average, the sweep of {path} {:.4} ({}): not the same units or sensor",
+            a.input, tf.accel_norm, tf.accel_units
+        )
+        .into());
+    }
+    let outside = match a.outside_range {
+        OutsideArg::Hold => OutsideRange::Clamp,
+        OutsideArg::Refuse => OutsideRange::Refuse,
+    };
+    let cal = &tf.calibration;
+    let mut accel = sweep.accel.clone();
+    let seen = cal
+        .correct_series(
+            Sensor::Accelerometer,
+            &sweep.t,
+            &sweep.temp_c,
+            &mut accel,
+            outside,
+        )
+        .map_err(|e| {
+            format!(
+                "{}: {e} (--outside-range hold corrects it at the range's end)",
+                a.input
+            )
+        })?;
+    if seen.count > 0 {
+        eprintln!(
+            "warning: {}: {} samples ({:.1} %) at {:.2}..{:.2} degC are outside the sweep's {:.2}..{:.2} degC: corrected at the range's end, not extrapolated",
+            a.input,
+            seen.count,
+            100.0 * seen.count as f64 / sweep.t.len() as f64,
+            seen.lowest_c,
+            seen.highest_c,
+            cal.t_min_c,
+            cal.t_max_c
+        );
+    }
+    let gyro = match (&sweep.gyro, &cal.gyro) {
+        (Some((g, unit)), Some(_)) => {
+            let unit = unit.unwrap_or_default().name();
+            if tf.gyro_units.as_deref().is_some_and(|u| u != unit) {
+                return Err(format!(
+                    "{}: the gyroscope is in {unit}, the thermal calibration's in {} (give --gyro-unit)",
+                    a.input,
+                    tf.gyro_units.as_deref().unwrap_or("?")
+                )
+                .into());
+            }
+            let mut g = g.clone();
+            cal.correct_series(
+                Sensor::Gyroscope,
+                &sweep.t,
+                &sweep.temp_c,
+                &mut g,
+                OutsideRange::Clamp,
+            )?;
+            Some(g)
+        }
+        _ => None,
+    };
+    Ok(Thermal { sweep, accel, gyro })
+}
+
+/// The input's own text with the corrected readings in place.
+fn rewritten(a: &Args, t: &Thermal) -> Result<String, Box<dyn std::error::Error>> {
+    let fmt = a.layout.format()?;
+    let text = io::read_text(&a.input)?;
+    let mut out = io::rewrite_log(&text, &a.input, &fmt, &t.accel)?;
+    if let (Some(g), Some(gf)) = (&t.gyro, a.gyro.format(&fmt)?) {
+        out = io::rewrite_log(&out, &a.input, &gf, g)?;
+    }
+    Ok(out)
+}
+
+/// The corrected gyroscope with the calibration's `K_g`, when both have one.
+fn thermal_rates(
+    a: &Args,
+    file: &twelve_pos::CalibrationFile,
+    calibration: &str,
+    gyro: Option<Vec<nalgebra::Vector3<f64>>>,
+) -> Result<Option<Rates>, Box<dyn std::error::Error>> {
+    let (Some(record), Some(g)) = (&file.provenance.gyro, gyro) else {
+        if a.gyro.gyro_columns.is_some() && file.provenance.gyro.is_none() {
+            return Err(
+                format!("--gyro-columns: {calibration} has no gyroscope calibration").into(),
+            );
+        }
+        return Ok(None);
+    };
+    let part = record
+        .part()
+        .map_err(|e| format!("{calibration}: gyro: {e}"))?;
+    let inverse = part
+        .matrix
+        .try_inverse()
+        .ok_or_else(|| format!("{calibration}: gyro: K_g is singular"))?;
+    Ok(Some((inverse, part.bias, g)))
+}
+
 /// The log's angular rates to correct: `K_g^-1`, `b_g` and the raw gyroscope samples, when
 /// the calibration has a gyroscope and the log gyroscope columns; `None` otherwise.
 ///
@@ -125,13 +308,14 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
 fn rates(
     a: &Args,
     file: &twelve_pos::CalibrationFile,
+    calibration: &str,
     is_log: bool,
     n: usize,
 ) -> Result<Option<Rates>, Box<dyn std::error::Error>> {
     let named = a.gyro.gyro_columns.is_some();
     let Some(record) = &file.provenance.gyro else {
         if named {
-            return Err(format!("--gyro-columns: {} has no gyroscope calibration (calibrate --log with gyroscope columns makes one)", a.calibration).into());
+            return Err(format!("--gyro-columns: {calibration} has no gyroscope calibration (calibrate --log with gyroscope columns makes one)").into());
         }
         return Ok(None);
     };
@@ -147,9 +331,9 @@ fn rates(
     }
     let part = record
         .part()
-        .map_err(|e| format!("{}: gyro: {e}", a.calibration))?;
+        .map_err(|e| format!("{calibration}: gyro: {e}"))?;
     let Some(inverse) = part.matrix.try_inverse() else {
-        return Err(format!("{}: gyro: K_g is singular", a.calibration).into());
+        return Err(format!("{calibration}: gyro: K_g is singular").into());
     };
     let Some((g, unit)) = a.gyro.read_rates(&a.layout, &a.input, n)? else {
         return Ok(None);
@@ -170,8 +354,8 @@ fn rates(
             ),
         };
         return Err(format!(
-            "{source}, but the gyroscope of {} was calibrated in {}; its matrix converts that unit{hint}",
-            a.calibration, record.units
+            "{source}, but the gyroscope of {calibration} was calibrated in {}; its matrix converts that unit{hint}",
+            record.units
         )
         .into());
     }

@@ -146,6 +146,23 @@ pub struct Args {
     /// |K_g^-1 (G - b_g)| = speed over the constant-rate segments; gyroscope columns only.
     #[arg(long, value_delimiter = ',', value_name = "RPM", value_parser = crate::numbers::positive)]
     pub turntable_rpm: Option<Vec<f64>>,
+    /// A still recording through a temperature sweep (a climate chamber, a warming
+    /// board; any orientation, held still): each axis's offset change against the
+    /// sensed temperature, accelerometer and gyroscope, with a lag term where it predicts
+    /// held-out data better. Takes the log options (--columns, --gyro-columns,
+    /// --rate / --time-column); --output writes the thermal JSON, --export px4=F,
+    /// ardupilot=F or c-header=F the firmware parameters, --report the curves.
+    #[arg(long, value_name = "SWEEP", conflicts_with_all = ["input", "log", "live", "batch"])]
+    pub thermal: Option<String>,
+    /// The temperature column (degC) of a --thermal sweep (or of `apply --thermal`'s
+    /// input), by name or 1-based position [default: the first named temp,
+    /// temperature, temp_c, imu_temp, ...].
+    #[arg(long, value_name = "NAME")]
+    pub temperature_column: Option<String>,
+    /// --thermal: the reference temperature, degC, where the change is zero (the
+    /// static calibration's temperature) [default: the sweep's median].
+    #[arg(long, value_name = "C", value_parser = crate::numbers::finite, allow_hyphen_values = true)]
+    pub reference_temp_c: Option<f64>,
     /// A pose within this angle of a box face counts as that face (--method auto or faces),
     /// degrees [default: 5].
     #[arg(long, value_name = "DEG")]
@@ -320,6 +337,11 @@ impl<'a> Streams<'a> {
         let _ = writeln!(w, "{text}");
     }
 
+    /// Text on the output stream (`--output -`).
+    pub(crate) fn write_text(&self, text: &str) -> std::io::Result<()> {
+        self.out.borrow_mut().write_all(text.as_bytes())
+    }
+
     /// The JSON on the output stream (`--output -`).
     pub(crate) fn write_json(
         &self,
@@ -368,6 +390,9 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
             table.len()
         )
         .into());
+    }
+    if let Some(path) = &args.thermal {
+        return crate::thermal_cli::fit(args, path, streams);
     }
     let exports = export_targets(args)?;
     if let Some(rpm) = &args.turntable_rpm {
@@ -588,7 +613,17 @@ const NO_TABLE: &str = "none: hand-placed poses by position number";
 
 /// Options given that the chosen mode does not use, each as a warning line.
 pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
-    let mut out = Vec::new();
+    if args.thermal.is_some() {
+        return ignored_by_thermal(args);
+    }
+    let mut out: Vec<String> = [
+        (args.temperature_column.is_some(), "--temperature-column"),
+        (args.reference_temp_c.is_some(), "--reference-temp-c"),
+    ]
+    .into_iter()
+    .filter(|(given, _)| *given)
+    .map(|(_, name)| format!("{name} is ignored without --thermal"))
+    .collect();
     let mut check = |given: bool, what: &str, needs: &str| {
         if given {
             out.push(format!("{what} is ignored without {needs}"));
@@ -702,6 +737,44 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         }
     }
     out
+}
+
+/// The options a --thermal fit does not use, when given.
+fn ignored_by_thermal(args: &Args) -> Vec<String> {
+    [
+        (args.positions.is_some(), "--positions"),
+        (args.cross_validate.is_some(), "--cross-validate"),
+        (args.model.is_some(), "--model"),
+        (args.regions.is_some(), "--regions"),
+        (args.turntable_rpm.is_some(), "--turntable-rpm"),
+        (args.face_tolerance_deg.is_some(), "--face-tolerance-deg"),
+        (args.face_tilt_deg.is_some(), "--face-tilt-deg"),
+        (args.method.is_some(), "--method"),
+        (args.window.is_some(), "--window"),
+        (args.threshold_factor.is_some(), "--threshold-factor"),
+        (args.min_duration.is_some(), "--min-duration"),
+        (args.prefilter != PrefilterKind::Mean, "--prefilter"),
+        (args.alpha.is_some(), "--alpha"),
+        (args.beta.is_some(), "--beta"),
+        (args.particles.is_some(), "--particles"),
+        (args.kernel.is_some(), "--kernel"),
+        (args.resampler.is_some(), "--resampler"),
+        (args.likelihood.is_some(), "--likelihood"),
+        (args.nu.is_some(), "--nu"),
+        (args.target_mg.is_some(), "--target-mg"),
+        (args.stall_timeout.is_some(), "--stall-timeout"),
+        (args.noise.is_some(), "--noise"),
+        (args.force, "--force"),
+        (args.output_dir.is_some(), "--output-dir"),
+        (args.max_bias.is_some(), "--max-bias"),
+        (args.max_scale_error.is_some(), "--max-scale-error"),
+        (args.max_norm_error_mg.is_some(), "--max-norm-error-mg"),
+        (args.nominal_scale.is_some(), "--nominal-scale"),
+    ]
+    .into_iter()
+    .filter(|(given, _)| *given)
+    .map(|(_, name)| format!("{name} is ignored with --thermal (a temperature sweep)"))
+    .collect()
 }
 
 pub(crate) fn position_table(args: &Args) -> Result<PositionTable, Box<dyn std::error::Error>> {

@@ -14,6 +14,7 @@ pub mod log_args;
 pub mod numbers;
 pub mod outputs;
 pub mod published;
+pub mod thermal_cli;
 pub mod turntable_cli;
 
 use accel_model::{ErrorModel, STANDARD_GRAVITY};
@@ -192,6 +193,38 @@ pub fn write_turntable_log(
     }
     twelve_pos::io::write_file(path, text)?;
     Ok(k)
+}
+
+/// A simulated climate-chamber sweep of a still IMU ([`twelve_pos::thermal::sim::ChamberCycle`]'s
+/// default: g and rad/s, 10 Hz, about 5 h), written as `t,ax,ay,az,gx,gy,gz,temp_c`;
+/// with `until_s` only the samples before that time (the first cooling and the heating
+/// end at 10,800 s). Returns the cycle (its true polynomials).
+pub fn write_chamber_log(
+    path: &str,
+    seed: u64,
+    until_s: Option<f64>,
+) -> Result<twelve_pos::thermal::sim::ChamberCycle, Box<dyn std::error::Error>> {
+    use std::fmt::Write;
+    let cycle = twelve_pos::thermal::sim::ChamberCycle::default();
+    let rec = cycle.record(seed);
+    let g = rec
+        .gyro
+        .as_ref()
+        .ok_or("the chamber cycle has a gyroscope")?;
+    let mut text = String::from("t,ax,ay,az,gx,gy,gz,temp_c\n");
+    for k in 0..rec.t.len() {
+        if until_s.is_some_and(|u| rec.t[k] >= u) {
+            break;
+        }
+        let (a, w) = (rec.accel[k], g[k]);
+        writeln!(
+            text,
+            "{:.1},{:.7},{:.7},{:.7},{:.8},{:.8},{:.8},{:.4}",
+            rec.t[k], a.x, a.y, a.z, w.x, w.y, w.z, rec.temp_c[k]
+        )?;
+    }
+    twelve_pos::io::write_file(path, text)?;
+    Ok(cycle)
 }
 
 /// A sensor unlike the default: a low-noise part (1e-4 g per axis, output in g) held by a

@@ -407,7 +407,7 @@ fn usual_name<'p>(cell: &str, prefixes: &[&'p str]) -> Option<(&'p str, usize, &
 
 /// How cells are separated on a line.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Separator {
+pub(super) enum Separator {
     Char(char),
     Whitespace,
 }
@@ -432,7 +432,7 @@ impl Separator {
             .map_or(Separator::Whitespace, Separator::Char)
     }
 
-    fn split(self, line: &str) -> Vec<&str> {
+    pub(super) fn split(self, line: &str) -> Vec<&str> {
         match self {
             Separator::Char(c) => line.split(c).map(str::trim).collect(),
             Separator::Whitespace => line.split_whitespace().collect(),
@@ -736,6 +736,12 @@ impl LogLines {
     /// been seen.
     pub fn layout(&self) -> Option<&LogLayout> {
         self.layout.as_ref().map(|(_, described)| described)
+    }
+
+    /// How a sample row is split and which cells hold the three columns read, once the
+    /// header (or the first row) has been seen.
+    pub(super) fn row_cells(&self) -> Option<(Separator, [usize; 3])> {
+        self.layout.as_ref().map(|(l, _)| (l.sep, l.accel))
     }
 
     /// The time column's unit, when the layout has one.
@@ -1186,7 +1192,7 @@ fn position_of(name: &str) -> Option<usize> {
 }
 
 /// A number cell; with a semicolon or tab separator a decimal comma is accepted too.
-fn number(cell: &str, sep: Separator) -> Option<f64> {
+pub(super) fn number(cell: &str, sep: Separator) -> Option<f64> {
     cell.parse::<f64>().ok().or_else(|| {
         matches!(sep, Separator::Char(';' | '\t'))
             .then(|| cell.replace(',', ".").parse::<f64>().ok())

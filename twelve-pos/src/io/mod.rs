@@ -25,6 +25,7 @@ mod atomic;
 mod file;
 mod log;
 mod regions;
+mod rewrite;
 mod text;
 pub use crate::{Log, MAX_ABS_READING, position::REFERENCE_NORM_TOLERANCE};
 pub use atomic::{write_atomically, write_file};
@@ -35,6 +36,7 @@ pub use log::{
     read_log_with_layout,
 };
 pub use regions::{parse_regions_json, read_regions_json};
+pub use rewrite::{read_log_column, rewrite_log};
 pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text, utf8_reader};
 
 /// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the

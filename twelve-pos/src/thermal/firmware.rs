@@ -28,6 +28,15 @@ pub struct Units {
     pub gyro_to_rad_s: Option<f64>,
 }
 
+/// A coefficient as the files write it: `0.0`, else every digit in exponent form.
+fn num(v: f64) -> String {
+    if v == 0.0 {
+        "0.0".into()
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// The three axes' polynomial `c_1..c_3` of `fits` in the target units.
 fn scaled(fits: &[AxisFit], to: f64) -> [[f64; 3]; 3] {
     let mut out = [[0.0; 3]; 3];
@@ -69,7 +78,7 @@ pub fn px4(cal: &ThermalCalibration, units: &Units) -> String {
         for axis in 0..3 {
             text.push_str(&format!("1\t1\t{p}_X0_{axis}\t0.0\t9\n"));
             for (k, row) in c[axis].iter().enumerate() {
-                text.push_str(&format!("1\t1\t{p}_X{}_{axis}\t{row:e}\t9\n", k + 1));
+                text.push_str(&format!("1\t1\t{p}_X{}_{axis}\t{}\t9\n", k + 1, num(*row)));
             }
         }
         for (name, v) in [
@@ -123,9 +132,9 @@ pub fn ardupilot(cal: &ThermalCalibration, units: &Units) -> Result<String, Ther
         for k in 0..3 {
             for (axis, letter) in ["X", "Y", "Z"].iter().enumerate() {
                 text.push_str(&format!(
-                    "INS_TCAL1_{name}{}_{letter},{:e}\n",
+                    "INS_TCAL1_{name}{}_{letter},{}\n",
                     k + 1,
-                    per_axis[axis][k] * ARDUPILOT_SCALE
+                    num(per_axis[axis][k] * ARDUPILOT_SCALE)
                 ));
             }
         }
@@ -157,8 +166,10 @@ pub fn c_header(cal: &ThermalCalibration, accel_units: &str, gyro_units: &str) -
         ));
         for row in c {
             text.push_str(&format!(
-                "    {{{:e}f, {:e}f, {:e}f}},\n",
-                row[0], row[1], row[2]
+                "    {{{}f, {}f, {}f}},\n",
+                num(row[0]),
+                num(row[1]),
+                num(row[2])
             ));
         }
         text.push_str(&format!(

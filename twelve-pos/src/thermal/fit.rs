@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::lag::{LAG_TAUS_S, Lagger};
 use super::{
-    AxisFit, BLOCK_S, Lag, MAX_RATE_RAD_S, MAX_TILT_DEG, MIN_LEG_C, MIN_SPAN_C, Sensor,
+    AxisFit, BLOCK_S, Lag, Leg, MAX_RATE_RAD_S, MAX_TILT_DEG, MIN_LEG_C, MIN_SPAN_C, Sensor,
     SweepSettings, ThermalCalibration, ThermalError, check_series,
 };
 
@@ -74,9 +74,10 @@ pub fn fit_sweep(
             min_c: MIN_SPAN_C,
         });
     }
+    // The median to 0.01 degC: a round figure in the firmware files, no loss.
     let reference_c = settings.reference_c.unwrap_or_else(|| {
         let mut v = blocks.temp.clone();
-        crate::prefilter::median_in_place(&mut v)
+        (crate::prefilter::median_in_place(&mut v) * 100.0).round() / 100.0
     });
     let legs = legs(&blocks.temp);
     let design = Design::new(&blocks, reference_c, settings.max_order, taus.len());
@@ -94,7 +95,22 @@ pub fn fit_sweep(
     if let (Some(fits), Some((_, per))) = (&gyro_fits, gyro) {
         check_turned(&blocks, fits, per)?;
     }
+    // The range to 0.01 degC, outwards.
     let (t_lo, t_hi) = range(temp_c);
+    let (t_lo, t_hi) = (
+        (t_lo * 100.0).floor() / 100.0,
+        (t_hi * 100.0).ceil() / 100.0,
+    );
+    let legs = legs
+        .iter()
+        .map(|&(a, b, heating)| Leg {
+            start_s: blocks.first[a],
+            end_s: blocks.last[b - 1],
+            heating,
+            from_c: blocks.temp[a],
+            to_c: blocks.temp[b - 1],
+        })
+        .collect();
     let strip = |v: Vec<(AxisFit, Vec<f64>)>| v.into_iter().map(|(f, _)| f).collect();
     Ok(ThermalCalibration {
         reference_c,
@@ -117,6 +133,9 @@ fn range(v: &[f64]) -> (f64, f64) {
 /// Block means: times (s), sensed and lagged temperatures (degC), readings.
 struct Blocks {
     times: Vec<f64>,
+    /// Each block's first and last sample time, s.
+    first: Vec<f64>,
+    last: Vec<f64>,
     temp: Vec<f64>,
     /// Per time constant of [`LAG_TAUS_S`] tried, the lagged temperature's block means.
     lagged: Vec<Vec<f64>>,
@@ -138,6 +157,8 @@ fn blocks(
         .collect();
     let mut out = Blocks {
         times: Vec::new(),
+        first: Vec::new(),
+        last: Vec::new(),
         temp: Vec::new(),
         lagged: vec![Vec::new(); lags.len()],
         accel: Vec::new(),
@@ -156,6 +177,8 @@ fn blocks(
         }
         let m = (end - start) as f64;
         out.times.push(t[start..end].iter().sum::<f64>() / m);
+        out.first.push(t[start]);
+        out.last.push(t[end - 1]);
         out.temp.push(temp[start..end].iter().sum::<f64>() / m);
         for (dst, s) in out.lagged.iter_mut().zip(&sums) {
             dst.push(s / m);
@@ -256,6 +279,16 @@ struct Design {
 struct Solution {
     columns: Vec<usize>,
     coefficients: DVector<f64>,
+}
+
+impl Solution {
+    /// The constant (column 0), sensor units.
+    fn constant(&self) -> f64 {
+        self.columns
+            .iter()
+            .position(|&c| c == 0)
+            .map_or(0.0, |q| self.coefficients[q])
+    }
 }
 
 impl Design {
@@ -424,6 +457,7 @@ impl Design {
         let fit = AxisFit {
             coefficients: self.polynomial(&chosen),
             lag,
+            at_reference: mean + chosen.constant(),
             firmware: fw,
             held_out_rms: held,
             held_out_rms_firmware: plain[firmware_order],

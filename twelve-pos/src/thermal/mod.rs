@@ -64,6 +64,8 @@ mod error;
 pub mod firmware;
 mod fit;
 mod lag;
+#[cfg(feature = "report")]
+pub mod plot;
 pub mod sim;
 #[cfg(test)]
 mod tests;
@@ -124,6 +126,9 @@ pub struct AxisFit {
     pub coefficients: Vec<f64>,
     /// The lag, when kept.
     pub lag: Option<Lag>,
+    /// The reading at the reference temperature, steady (sensor units): the offset the
+    /// change is relative to.
+    pub at_reference: f64,
     /// `c_1, c_2, c_3` of the best polynomial without lag (order by the same held-out
     /// blocks, unused orders 0): what PX4 and ArduPilot apply.
     pub firmware: [f64; 3],
@@ -169,6 +174,22 @@ fn polynomial(c: &[f64], x: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, ck| (acc + ck) * x)
 }
 
+/// A run of the sweep where the temperature rose (heating) or fell (cooling).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub struct Leg {
+    /// Its first sample's time, s (the recording's clock).
+    pub start_s: f64,
+    /// Its last sample's time, s.
+    pub end_s: f64,
+    /// Heating (`true`) or cooling.
+    pub heating: bool,
+    /// Temperature at its start (1 s block mean), degC.
+    pub from_c: f64,
+    /// At its end, degC.
+    pub to_c: f64,
+}
+
 /// A temperature calibration from one sweep.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
@@ -179,8 +200,8 @@ pub struct ThermalCalibration {
     pub t_min_c: f64,
     /// Highest, degC.
     pub t_max_c: f64,
-    /// Legs found, in 1 s blocks: (first block, last block + 1, heating).
-    pub legs: Vec<(usize, usize, bool)>,
+    /// The legs found: where the temperature rose or fell.
+    pub legs: Vec<Leg>,
     /// Per accelerometer axis.
     pub accel: Vec<AxisFit>,
     /// Per gyroscope axis, when given.
