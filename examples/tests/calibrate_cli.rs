@@ -1548,3 +1548,180 @@ fn a_batch_output_linked_to_a_recording_is_refused() {
     assert!(summary.contains("is a symbolic link"), "{summary}");
     assert!(out.join("b.json").is_file());
 }
+
+/// A chamber sweep through the programs, as the issue's check runs it: fit on the first
+/// cooling and the heating, correct the second cooling (no time column, `--rate`) with
+/// `apply --thermal`; the autopilots' files hold their parameters; bad sweeps and other
+/// units are refused.
+#[test]
+fn a_chamber_sweep_through_calibrate_and_apply() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("thermal-cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n).display().to_string();
+    examples::write_chamber_log(&p("full.csv"), 21, None).unwrap();
+    examples::write_chamber_log(&p("train.csv"), 21, Some(10_800.0)).unwrap();
+    // The second cooling without its time column.
+    let full = std::fs::read_to_string(p("full.csv")).unwrap();
+    let mut test = String::from("ax,ay,az,gx,gy,gz,temp_c\n");
+    for line in full.lines().skip(1) {
+        let (t, rest) = line.split_once(',').unwrap();
+        if t.parse::<f64>().unwrap() >= 10_800.0 {
+            test.push_str(rest);
+            test.push('\n');
+        }
+    }
+    std::fs::write(p("test.csv"), &test).unwrap();
+    let (r, out, _) = run_captured(&[
+        "--thermal",
+        &p("train.csv"),
+        "--temperature-column",
+        "temp_c",
+        "--output",
+        &p("th.json"),
+        "--export",
+        &format!("px4={}", p("tc.params")),
+        "--export",
+        &format!("ardupilot={}", p("tc.parm")),
+        "--export",
+        &format!("c-header={}", p("tc.h")),
+        "--report",
+        &p("th.svg"),
+    ]);
+    r.unwrap();
+    assert!(
+        out.contains("2 legs: cooling") && out.contains("held-out rms"),
+        "{out}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("th.json")).unwrap()).unwrap();
+    assert_eq!(json["kind"], "thermal");
+    assert_eq!(json["accel_units"], "g");
+    let px4 = std::fs::read_to_string(p("tc.params")).unwrap();
+    for s in ["A", "G"] {
+        for k in 0..4 {
+            for axis in 0..3 {
+                assert!(px4.contains(&format!("\tTC_{s}0_X{k}_{axis}\t")), "{px4}");
+            }
+        }
+        for n in ["TREF", "TMIN", "TMAX"] {
+            assert!(px4.contains(&format!("\tTC_{s}0_{n}\t")), "{px4}");
+        }
+    }
+    let ap = std::fs::read_to_string(p("tc.parm")).unwrap();
+    for n in ["ENABLE", "TMIN", "TMAX"] {
+        assert!(ap.contains(&format!("INS_TCAL1_{n},")), "{ap}");
+    }
+    for s in ["ACC", "GYR"] {
+        for k in 1..=3 {
+            for a in ["X", "Y", "Z"] {
+                assert!(ap.contains(&format!("INS_TCAL1_{s}{k}_{a},")), "{ap}");
+            }
+        }
+    }
+    let svg = std::fs::read_to_string(p("th.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("sensed temperature (degC)"));
+    // The second cooling, corrected: the input's own columns, the z offset's minute means
+    // flattened to a fraction of their raw spread.
+    let corrected = apply(&[
+        "--thermal",
+        &p("th.json"),
+        "--input",
+        &p("test.csv"),
+        "--rate",
+        "10",
+    ])
+    .unwrap();
+    let rows = |text: &str| -> Vec<Vec<f64>> {
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+            .collect()
+    };
+    assert_eq!(corrected.lines().next(), test.lines().next());
+    let (raw, fixed) = (rows(&test), rows(&corrected));
+    assert_eq!(raw.len(), fixed.len());
+    assert!(
+        raw.iter().zip(&fixed).all(|(a, b)| a[6] == b[6]),
+        "temperatures kept"
+    );
+    let minute_spread = |rows: &[Vec<f64>], c: usize| {
+        let m: Vec<f64> = rows
+            .chunks_exact(600)
+            .map(|ch| ch.iter().map(|r| r[c]).sum::<f64>() / 600.0)
+            .collect();
+        let mean = m.iter().sum::<f64>() / m.len() as f64;
+        (m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m.len() as f64).sqrt()
+    };
+    for c in [2, 4] {
+        let (before, after) = (minute_spread(&raw, c), minute_spread(&fixed, c));
+        assert!(
+            after < 0.05 * before,
+            "column {c}: {after:.2e} vs raw {before:.2e}"
+        );
+    }
+    // With a calibration: the thermal correction first, then K^-1 (A - b).
+    let cal = write(
+        "identity.json",
+        r#"{"bias":[0,0,0],"matrix":[[1,0,0],[0,1,0],[0,0,1]]}"#,
+    );
+    let both = apply(&[
+        "--thermal",
+        &p("th.json"),
+        "--calibration",
+        &cal,
+        "--input",
+        &p("test.csv"),
+        "--rate",
+        "10",
+    ])
+    .unwrap();
+    assert!(
+        both.starts_with("t,fx,fy,fz,roll_deg,pitch_deg\n"),
+        "{}",
+        &both[..80]
+    );
+    let fz: f64 = both
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((fz - fixed[0][2]).abs() < 1e-5, "{fz} vs {}", fixed[0][2]);
+    // The same sensor in m/s^2 is another unit: refused.
+    let mps2: String = std::iter::once(test.lines().next().unwrap().to_string() + "\n")
+        .chain(raw.iter().map(|r| {
+            let mut v = r.clone();
+            v[..3].iter_mut().for_each(|x| *x *= 9.80665);
+            v.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+                + "\n"
+        }))
+        .collect();
+    std::fs::write(p("mps2.csv"), mps2).unwrap();
+    let e = apply(&[
+        "--thermal",
+        &p("th.json"),
+        "--input",
+        &p("mps2.csv"),
+        "--rate",
+        "10",
+    ])
+    .unwrap_err();
+    assert!(e.contains("not the same units"), "{e}");
+    // Too small a sweep, an export it cannot write.
+    let short: String = full
+        .lines()
+        .take(3000)
+        .map(|l| l.to_string() + "\n")
+        .collect();
+    std::fs::write(p("short.csv"), short).unwrap();
+    let e = run_with(&["--thermal", &p("short.csv")]).unwrap_err();
+    assert!(e.contains("at least 10 degC"), "{e}");
+    let e = run_with(&["--thermal", &p("train.csv"), "--export", "imu-tk=x.calib"]).unwrap_err();
+    assert!(e.contains("px4, ardupilot or c-header"), "{e}");
+}

@@ -541,3 +541,20 @@ fn utf16_with_a_byte_order_mark_reads_as_utf8() {
     let e = parse_log(bare.as_slice(), "l.csv", &LogFormat::default()).unwrap_err();
     assert!(e.to_string().contains("UTF-16"), "{e}");
 }
+
+/// A default time column of clock times is left unused when a rate is given (the rate
+/// times the log); named, it is still refused, with what to do.
+#[test]
+fn a_rate_times_a_log_whose_time_column_is_a_clock() {
+    use twelve_pos::io::{LogFormat, parse_log_with_layout};
+    let text = "timestamp,ax,ay,az\n2024-01-01 12:00:00.00,0,0,1\n2024-01-01 12:00:00.01,0,0,1\n";
+    let rate = LogFormat::default().with_rate(100.0).unwrap();
+    let (log, layout) = parse_log_with_layout(text.as_bytes(), "l.csv", &rate).unwrap();
+    assert_eq!(log.t, vec![0.0, 0.01]);
+    assert_eq!(layout.time, None);
+    let e = parse_log_with_layout(text.as_bytes(), "l.csv", &LogFormat::default()).unwrap_err();
+    assert!(e.to_string().contains("holds a clock time"), "{e}");
+    let named = rate.with_time_column("timestamp");
+    let e = parse_log_with_layout(text.as_bytes(), "l.csv", &named).unwrap_err();
+    assert!(e.to_string().contains("holds a clock time"), "{e}");
+}

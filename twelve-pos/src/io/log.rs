@@ -738,6 +738,31 @@ impl LogLines {
         self.layout.as_ref().map(|(_, described)| described)
     }
 
+    /// A time column found by its name (not given) whose first sample is not a number (a
+    /// clock time, `2024-01-01 12:00:00`) is left unused when a rate is given: the rate
+    /// times the log, as `--time-column none` would.
+    fn rate_over_clock_time(&mut self, text: &str) {
+        let (Some(hz), TimeColumn::Default, 0) =
+            (self.format.rate_hz, &self.format.time_column, self.count)
+        else {
+            return;
+        };
+        let Some((lay, described)) = self.layout.as_mut() else {
+            return;
+        };
+        if let Clock::Column(idx, _) = lay.clock {
+            let cell = lay
+                .sep
+                .split(text)
+                .get(idx)
+                .map(|c| c.trim_matches('"').trim().to_string());
+            if cell.is_some_and(|c| number(&c, lay.sep).is_none()) {
+                lay.clock = Clock::Rate(hz);
+                described.time = None;
+            }
+        }
+    }
+
     /// How a sample row is split and which cells hold the three columns read, once the
     /// header (or the first row) has been seen.
     pub(super) fn row_cells(&self) -> Option<(Separator, [usize; 3])> {
@@ -784,6 +809,7 @@ impl LogLines {
                 }
             }
         }
+        self.rate_over_clock_time(text);
         let Some((lay, described)) = &self.layout else {
             return Ok(None);
         };
