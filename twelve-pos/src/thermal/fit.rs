@@ -18,8 +18,13 @@ const CHUNK_S: f64 = 600.0;
 /// Folds of the cross-validation.
 const FOLDS: usize = 5;
 /// The relative improvement of the held-out rms a lag term must bring over the best
-/// model without one (1 %).
-pub(super) const LAG_MARGIN: f64 = 0.01;
+/// model without one (20 %). With one heating and one cooling leg, a drift of the offset
+/// between them reads as a lag, and held-out chunks (interpolations in time) cannot tell
+/// them apart; so a lag is kept only where it is large. On eight simulated cycles (the
+/// `thermal_check` example, seeds 1-8) a 1 % bar kept lags that made a weak axis up to
+/// 2.2x worse than the cubic on the held-out cooling; 20 % kept every axis within 1.01x
+/// of it and the strong axes at 0.15-0.38x.
+pub const LAG_MARGIN: f64 = 0.2;
 
 /// Fits a still sweep: sample times `t` (s, increasing), sensed temperatures `temp_c`
 /// (degC), accelerometer readings (sensor units) and optionally the gyroscope's with
@@ -368,7 +373,8 @@ impl Design {
         let mean = y.iter().sum::<f64>() / y.len() as f64;
         let y: Vec<f64> = y.iter().map(|v| v - mean).collect();
         let m = self.max_order + 2;
-        let mut best: Option<(f64, usize, usize)> = None;
+        let mut best_plain: Option<(f64, usize, usize)> = None;
+        let mut best_lag: Option<(f64, usize, usize)> = None;
         let mut plain: Vec<f64> = Vec::new();
         for (vi, &v) in self.variants.iter().enumerate() {
             // Sums per fold for this variant.
@@ -413,18 +419,22 @@ impl Design {
                 if v == Variant::Plain {
                     plain.push(rms);
                 }
-                // A lag must beat the best model without one by LAG_MARGIN: a term that
-                // only follows the drift or the noise is not kept.
-                let bar = if v == Variant::Plain {
-                    1.0
+                let slot = if v == Variant::Plain {
+                    &mut best_plain
                 } else {
-                    1.0 - LAG_MARGIN
+                    &mut best_lag
                 };
-                if best.is_none_or(|(r, _, _)| rms < r * bar) {
-                    best = Some((rms, vi, p));
+                if slot.is_none_or(|(r, _, _)| rms < r) {
+                    *slot = Some((rms, vi, p));
                 }
             }
         }
+        // A lag must beat the best model without one by LAG_MARGIN (see there).
+        let best = match (best_plain, best_lag) {
+            (Some(p), Some(l)) if l.0 < p.0 * (1.0 - LAG_MARGIN) => Some(l),
+            (Some(p), _) => Some(p),
+            (None, l) => l,
+        };
         let (held, vi, p) = best.unwrap_or((f64::INFINITY, 0, 0));
         let firmware_order = (0..=self.max_order.min(3))
             .min_by(|&a, &b| plain[a].total_cmp(&plain[b]))

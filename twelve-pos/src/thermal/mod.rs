@@ -18,17 +18,17 @@
 //! lasts hours, and neighbouring samples are not independent anyway. The lagged
 //! temperatures are computed on every sample first, as the correction does.
 //!
-//! **Choice, by held-out blocks of legs.** The sweep is cut into legs where the
-//! temperature rises or falls (heating and cooling), and each leg into halves; every
-//! order `p` = 0..=`max_order`, without a lag term, with a rate term or a delay (each
-//! `tau` of [`LAG_TAUS_S`]), is scored by predicting each half-leg from all the rest
-//! (never random samples: neighbouring samples share their error). Halves, not whole
-//! legs: a fit to one direction alone cannot tell a lag from an offset, so every
-//! training set keeps heating and cooling. A sweep with one leg is cut into four blocks
-//! of time. The lowest held-out rms wins; a lag is kept only where it predicts held-out
-//! blocks better by 1 % or more (a term that follows only drift or noise is not kept).
-//! The best polynomial without lag is kept beside it
-//! ([`AxisFit::firmware`]): it is what PX4 and ArduPilot can apply ([`firmware`]).
+//! **Choice, by held-out chunks.** Every order `p` = 0..=`max_order`, without a lag
+//! term, with a rate term or a delay (each `tau` of [`LAG_TAUS_S`]), is scored by
+//! predicting ten-minute chunks of the sweep, dealt to five folds in turn, from the rest
+//! (never random samples: neighbouring samples share their error). Chunks, not whole
+//! legs: a held-out leg is an extrapolation in temperature, and a fit to one direction
+//! alone cannot tell a lag from an offset. The lowest held-out rms wins, but a lag only
+//! where it beats the best polynomial by [`LAG_MARGIN`] (20 %): a drift between a
+//! heating and a cooling leg reads as a lag, and only a large lag is told from it. The
+//! legs (where the temperature rises or falls) are found for the hysteresis and the
+//! report. The best polynomial without lag is kept beside it ([`AxisFit::firmware`]):
+//! it is what PX4 and ArduPilot can apply ([`firmware`]).
 //!
 //! **Uncertainty.** The coefficients' covariance from the residuals, inflated by their
 //! serial correlation (the long-run variance over the variance, by batch means of 1 to
@@ -73,7 +73,7 @@ mod tests;
 use nalgebra::Vector3;
 
 pub use error::ThermalError;
-pub use fit::fit_sweep;
+pub use fit::{LAG_MARGIN, fit_sweep};
 pub use lag::{LAG_TAUS_S, lagged};
 
 /// Block length the recording is averaged over before fitting, s (1).

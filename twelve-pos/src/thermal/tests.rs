@@ -104,11 +104,65 @@ fn a_lag_is_kept_where_there_is_one() {
 /// with a strong effect (accelerometer z, gyroscope y).
 #[test]
 fn a_held_out_cooling_is_corrected_better_than_by_the_cubic() {
-    let c = cycle(200.0);
-    let rec = c.record(14);
+    // At 10 Hz: a 1 s block's noise must stay below the lag's effect for the 20 % bar.
+    let c = ChamberCycle {
+        rate_hz: 10.0,
+        ..cycle(200.0)
+    };
     // Soak 900 s, cool 2700 s, soak 900 s, heat 5400 s, soak 900 s: 10,800 s.
-    let train = part(&rec, |t| t < 10_800.0);
-    let test = part(&rec, |t| t >= 10_800.0);
+    held_out_cooling(
+        &c,
+        14,
+        10_800.0,
+        25.0,
+        [[false, false, true], [false, true, false]],
+    );
+    // A sensor unlike ours, as the chamber: m/s^2 and deg/s, -18..74 degC at
+    // 2 degC/min, the element 10 min behind, 60 mg and 0.05 deg/s of change, 1 Hz.
+    let g = 9.80665;
+    let d = std::f64::consts::PI / 180.0;
+    let unlike = ChamberCycle {
+        set_points_c: vec![25.0, -18.0, 74.0, -18.0],
+        ramp_c_per_min: 2.0,
+        soak_s: 1200.0,
+        element_lag_s: 600.0,
+        rate_hz: 1.0,
+        accel_at_25: Vector3::new(0.0, 0.0, g),
+        accel_poly: [
+            [2e-4 * g, 0.0, 0.0],
+            [-3e-5 * g, 1e-6 * g, 0.0],
+            [1.2e-3 * g, -5e-6 * g, 4e-8 * g],
+        ],
+        gyro_poly: Some([[0.0; 3], [-1e-3 * d, 2e-6 * d, 0.0], [1e-4 * d, 0.0, 0.0]]),
+        noise: (0.004 * g, 0.003 * d, 0.05),
+        steps: (0.0, 0.0, 0.01),
+        drift_per_sqrt_s: (1e-5, 1e-7),
+        ..ChamberCycle::default()
+    };
+    // Soak 1200, cool 1290 s, soak 1200, heat 2760 s, soak 1200: 7,650 s.
+    held_out_cooling(
+        &unlike,
+        15,
+        7_650.0,
+        60.0,
+        [[false, false, true], [false, true, false]],
+    );
+}
+
+/// Fits `c`'s recording before `split_s`, corrects the rest and compares means over
+/// `mean_s` with PX4's cubic: at most 1.02x on every axis, at most 0.7x on `strong`
+/// (accelerometer, gyroscope).
+fn held_out_cooling(
+    c: &ChamberCycle,
+    seed: u64,
+    split_s: f64,
+    mean_s: f64,
+    strong: [[bool; 3]; 2],
+) {
+    let rec = c.record(seed);
+    let train = part(&rec, |t| t < split_s);
+    let test = part(&rec, |t| t >= split_s);
+    let per = (mean_s * c.rate_hz) as usize;
     let cal = fit(&train);
     let mut a = test.accel.clone();
     let mut g = test.gyro.clone().unwrap();
@@ -147,13 +201,13 @@ fn a_held_out_cooling_is_corrected_better_than_by_the_cubic() {
             .collect()
     };
     let sensors = [
-        ("accel", &train.accel, &test.accel, &a, [false, false, true]),
+        ("accel", &train.accel, &test.accel, &a, strong[0]),
         (
             "gyro",
             train.gyro.as_ref().unwrap(),
             test.gyro.as_ref().unwrap(),
             &g,
-            [false, true, false],
+            strong[1],
         ),
     ];
     for (name, tr, te, ours, strong) in sensors {
