@@ -215,8 +215,8 @@ fn held_out_cooling(
             let col = |v: &[Vector3<f64>]| -> Vec<f64> { v.iter().map(|s| s[axis]).collect() };
             // Minute means: the white noise is no model's to remove.
             let tens = |v: Vec<f64>| -> Vec<f64> {
-                v.chunks_exact(120)
-                    .map(|c| c.iter().sum::<f64>() / 120.0)
+                v.chunks_exact(per)
+                    .map(|c| c.iter().sum::<f64>() / per as f64)
                     .collect()
             };
             let px4 = spread(&tens(cubic(&col(tr), &col(te))));
