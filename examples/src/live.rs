@@ -36,7 +36,7 @@ pub enum Stop {
     EndOfInput,
     /// No data for the stall timeout.
     Stalled(f64),
-    /// Ctrl-C.
+    /// Ctrl-C, SIGTERM, SIGHUP or SIGQUIT.
     Interrupted,
     /// The stream broke the detector's rules (a gap, a start that is not still): the
     /// poses captured before are still solved and written, then the program fails.
@@ -49,7 +49,7 @@ impl std::fmt::Display for Stop {
             Stop::Target => write!(f, "target reached"),
             Stop::EndOfInput => write!(f, "end of input"),
             Stop::Stalled(s) => write!(f, "the stream stalled for {s} s"),
-            Stop::Interrupted => write!(f, "interrupted (Ctrl-C)"),
+            Stop::Interrupted => write!(f, "interrupted (Ctrl-C or a termination signal)"),
             Stop::Failed(why) => write!(f, "stopped: {why}"),
         }
     }
@@ -338,12 +338,24 @@ impl GyroColumns {
     }
 }
 
-/// Set by Ctrl-C: the session then ends and keeps its poses.
+/// Set by Ctrl-C and, on Unix, by SIGTERM, SIGHUP and SIGQUIT (a service stopped, a
+/// terminal closed, Ctrl-\\): the session then ends, solves and writes its poses.
 fn interrupt_flag() -> Arc<AtomicBool> {
     let interrupted = Arc::new(AtomicBool::new(false));
-    let flag = interrupted.clone();
-    // A second session in the same process (tests) keeps the first handler.
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+        for signal in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
+            // Each session registers its own flag (tests run several in one process).
+            let _ = signal_hook::flag::register(signal, interrupted.clone());
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let flag = interrupted.clone();
+        // A second session in the same process keeps the first handler.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
     interrupted
 }
 

@@ -1,5 +1,5 @@
 //! `calibrate --live` as a user runs it: the example binary on a paced pipe, in a
-//! pseudo-terminal, interrupted with SIGINT, and fed garbage. (The binary is built by
+//! pseudo-terminal, interrupted by a signal, and fed garbage. (The binary is built by
 //! `cargo test` with the package's examples.)
 
 use std::{
@@ -120,11 +120,19 @@ fn in_a_terminal_the_status_shows_poses_and_the_next_direction() {
     assert!(std::fs::metadata(&out).is_ok());
 }
 
+/// Ctrl-C (SIGINT), SIGTERM (a service stopped), SIGHUP (the terminal closed) and
+/// SIGQUIT (Ctrl-\\) after 8 poses: each ends the session, which solves and writes them.
 #[test]
-fn ctrl_c_ends_the_session_with_what_was_captured() {
-    let log = tmp("sigint.csv");
+fn a_signal_ends_the_session_with_what_was_captured() {
+    for signal in ["INT", "TERM", "HUP", "QUIT"] {
+        interrupted_by(signal);
+    }
+}
+
+fn interrupted_by(signal: &str) {
+    let log = tmp(&format!("sig{signal}.csv"));
     examples::write_log_csv(&log, 30, 13).unwrap();
-    let out = tmp("sigint.json");
+    let out = tmp(&format!("sig{signal}.json"));
     let mut child = spawn_live(&out, &["--stall-timeout", "30"]);
     let mut stdin = child.stdin.take().unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
@@ -150,16 +158,16 @@ fn ctrl_c_ends_the_session_with_what_was_captured() {
         }
     }
     Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     let status = child.wait().unwrap();
     drop(feeder);
-    assert!(status.success(), "{seen:?}");
+    assert!(status.success(), "SIG{signal}: {seen:?}");
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
     assert_eq!(
         file.provenance.stop.as_deref(),
-        Some("interrupted (Ctrl-C)")
+        Some("interrupted (Ctrl-C or a termination signal)")
     );
     assert!(file.provenance.intervals.as_ref().unwrap().len() >= 8);
     assert!(!std::path::Path::new(&format!("{out}.partial")).exists());
