@@ -75,6 +75,17 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
+    // A simulated log must not be written through a link into a real recording.
+    if std::fs::symlink_metadata(&a.out).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(format!(
+            "--out {} is a symbolic link{}: make_log writes a new simulated file; give another path (nothing was written)",
+            a.out,
+            std::fs::read_link(&a.out)
+                .map(|t| format!(" to {}", t.display()))
+                .unwrap_or_default()
+        )
+        .into());
+    }
     if a.style == "still" {
         let truth = examples::write_still_log(&a.out, a.seconds, a.seed)?;
         say!(

@@ -47,6 +47,10 @@ pub struct Args {
     /// was fitted with].
     #[arg(long, value_name = "NAME", requires = "thermal")]
     pub temperature_column: Option<String>,
+    /// Correct even when the input's corrected readings are far from 1 g (a centrifuge, a
+    /// free fall): without it a median |f| outside 0.5..2 g is refused as a unit mismatch.
+    #[arg(long)]
+    pub skip_scale_check: bool,
     /// A temperature outside the sweep's range: hold the correction at the range's end
     /// (PX4 and ArduPilot do; counted on stderr) or refuse.
     #[arg(long, value_enum, default_value = "hold", requires = "thermal")]
@@ -129,6 +133,9 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
             (first, keys, samples, rates)
         }
     };
+    if !a.skip_scale_check {
+        check_scale(&model, &samples, &a.input, calibration, &file)?;
+    }
     let gyro_header = if rates.is_some() { ",wx,wy,wz" } else { "" };
     let mut out = format!("{first},fx,fy,fz,roll_deg,pitch_deg{gyro_header}\n");
     for (i, (k, a_raw)) in keys.iter().zip(&samples).enumerate() {
@@ -151,6 +158,43 @@ pub fn run(a: &Args, stdout: &mut dyn std::io::Write) -> Result<(), Box<dyn std:
         out.push('\n');
     }
     emit(a, stdout, out)
+}
+
+/// Refuses a log whose corrected readings are not near 1 g: the calibration was made in
+/// other units (counts against g: |f| = 16,384 g) or for another sensor. The median |f|
+/// of up to 20,000 samples spread over the input must be within 0.5..2 g (a hand-held
+/// or a vehicle's log reads about 1 g most of the time).
+fn check_scale(
+    model: &accel_model::ErrorModel,
+    samples: &[nalgebra::Vector3<f64>],
+    input: &str,
+    calibration: &str,
+    file: &twelve_pos::CalibrationFile,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let step = samples.len().div_ceil(20_000).max(1);
+    let mut norms: Vec<f64> = samples
+        .iter()
+        .step_by(step)
+        .map(|s| model.correct(s).norm())
+        .filter(|v| v.is_finite())
+        .collect();
+    if norms.is_empty() {
+        return Ok(());
+    }
+    norms.sort_by(f64::total_cmp);
+    let median = norms[norms.len() / 2];
+    if !(0.5..=2.0).contains(&median) {
+        let units = file
+            .provenance
+            .units
+            .as_deref()
+            .map_or(String::new(), |u| format!(" (its raw unit: {u})"));
+        return Err(format!(
+            "{input}: corrected with {calibration}{units}, the samples read {median:.4} g in the median, where a sensor at rest reads 1 g: the log and the calibration are in different units or from different sensors (--skip-scale-check to correct anyway)"
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// Writes the output to `--output` or `stdout`.

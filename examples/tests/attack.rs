@@ -1323,3 +1323,285 @@ fn walk(dir: &Path) -> Vec<PathBuf> {
     }
     out
 }
+
+// ---- Issue 40's families, each a named test (run one alone by its name) ----
+
+/// A scratch directory per family test.
+fn family_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("attack40-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs `program` with `args` in `dir` as a case, checks the suite's properties and the
+/// expectation; returns standard error.
+fn expect(dir: &Path, program: &'static str, args: &[&str], expect: Expect) -> String {
+    let case = Case {
+        name: format!("{program} {}", args.join(" ")),
+        program,
+        args: args.iter().map(|s| s.to_string()).collect(),
+        stdin: None,
+        expect,
+        output: None,
+    };
+    let out = run(&case, dir);
+    if let Err(why) = check(&case, &out) {
+        panic!("{}: {why}\n  stderr: {}", case.name, out.stderr);
+    }
+    out.stderr
+}
+
+/// Outputs never write through a link into an input: `--output` a link to the log, a
+/// `make_log --out` link to a recording, `apply --output` a link to the calibration.
+#[test]
+fn family_outputs_through_a_link_to_an_input() {
+    let dir = family_dir("links");
+    let log = dir.join("data.csv");
+    examples::write_log_csv(&log.display().to_string(), 12, 40).unwrap();
+    let before = std::fs::read(&log).unwrap();
+    std::os::unix::fs::symlink(&log, dir.join("in.csv")).unwrap();
+    std::os::unix::fs::symlink(&log, dir.join("link.json")).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &["--log", "in.csv", "--output", "data.csv", "--quiet"],
+        refused("input"),
+    );
+    expect(
+        &dir,
+        "calibrate",
+        &["--log", "data.csv", "--output", "link.json", "--quiet"],
+        refused("input"),
+    );
+    expect(
+        &dir,
+        "make_log",
+        &["--out", "link.json"],
+        refused("symbolic link"),
+    );
+    expect(
+        &dir,
+        "calibrate",
+        &["--log", "data.csv", "--output", "cal.json", "--quiet"],
+        Expect::Ok,
+    );
+    std::os::unix::fs::symlink(dir.join("cal.json"), dir.join("cal-link.csv")).unwrap();
+    expect(
+        &dir,
+        "apply",
+        &[
+            "--calibration",
+            "cal.json",
+            "--input",
+            "data.csv",
+            "--output",
+            "cal-link.csv",
+        ],
+        refused("input"),
+    );
+    assert_eq!(
+        std::fs::read(&log).unwrap(),
+        before,
+        "the recording is kept"
+    );
+    assert!(twelve_pos::io::read_calibration_json(dir.join("cal.json")).is_ok());
+}
+
+/// A calibration made in counts applied to a log in g (|f| = 1/16384 g) is refused.
+#[test]
+fn family_units_mismatched_in_apply() {
+    let dir = family_dir("units");
+    examples::write_consumer_log(&dir.join("counts.csv").display().to_string(), 41).unwrap();
+    examples::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 41).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &[
+            "--log",
+            "counts.csv",
+            "--rate",
+            "100",
+            "--no-gyro",
+            "--output",
+            "counts.json",
+            "--quiet",
+        ],
+        Expect::Ok,
+    );
+    let e = expect(
+        &dir,
+        "apply",
+        &["--calibration", "counts.json", "--input", "g.csv"],
+        refused("different units"),
+    );
+    assert!(e.contains("--skip-scale-check"), "{e}");
+    expect(
+        &dir,
+        "apply",
+        &[
+            "--calibration",
+            "counts.json",
+            "--input",
+            "g.csv",
+            "--skip-scale-check",
+            "--output",
+            "x.csv",
+        ],
+        Expect::Ok,
+    );
+    expect(
+        &dir,
+        "apply",
+        &[
+            "--calibration",
+            "counts.json",
+            "--input",
+            "counts.csv",
+            "--rate",
+            "100",
+            "--output",
+            "y.csv",
+        ],
+        Expect::Ok,
+    );
+}
+
+/// Impossible calibrations are refused as they enter, naming the field: a negative
+/// scale, a K that swaps axes, a newer format, a negative scale from imu_tk, an
+/// impossible gravity, a noise model with a negative random walk.
+#[test]
+fn family_impossible_calibrations() {
+    let dir = family_dir("impossible");
+    examples::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 42).unwrap();
+    let json = |name: &str, text: &str| std::fs::write(dir.join(name), text).unwrap();
+    json(
+        "negative.json",
+        r#"{"bias":[0,0,0],"matrix":[[-1,0,0],[0,1,0],[0,0,1]]}"#,
+    );
+    json(
+        "swapped.json",
+        r#"{"bias":[0,0,0],"matrix":[[0,1,0],[1,0,0],[0,0,1]]}"#,
+    );
+    json(
+        "future.json",
+        r#"{"format_version":99,"bias":[0,0,0],"matrix":[[1,0,0],[0,1,0],[0,0,1]]}"#,
+    );
+    for (file, word) in [
+        ("negative.json", "K[0][0]"),
+        ("swapped.json", "swaps"),
+        ("future.json", "format_version 99"),
+    ] {
+        expect(
+            &dir,
+            "apply",
+            &["--calibration", file, "--input", "g.csv"],
+            refused(word),
+        );
+        expect(
+            &dir,
+            "convert",
+            &["--from", &format!("json={file}"), "--to", "imu-tk=x.calib"],
+            refused(word),
+        );
+    }
+    std::fs::write(
+        dir.join("neg.calib"),
+        "1 0 0\n0 1 0\n0 0 1\n\n-9.8 0 0\n0 9.8 0\n0 0 9.8\n\n0\n0\n0\n",
+    )
+    .unwrap();
+    expect(
+        &dir,
+        "convert",
+        &["--from", "imu-tk=neg.calib", "--to", "json=x.json"],
+        refused("K[0][0]"),
+    );
+    json(
+        "ok.json",
+        r#"{"bias":[0,0,0],"matrix":[[1,0,0],[0,1,0],[0,0,1]]}"#,
+    );
+    for g in ["1e-300", "1e300"] {
+        expect(
+            &dir,
+            "convert",
+            &[
+                "--from",
+                "json=ok.json",
+                "--to",
+                "imu-tk=x.calib",
+                "--gravity",
+                g,
+            ],
+            refused("gravity"),
+        );
+    }
+    examples::write_still_log(&dir.join("still.csv").display().to_string(), 600.0, 42).unwrap();
+    expect(
+        &dir,
+        "allan",
+        &["--input", "still.csv", "--output", "noise.json"],
+        Expect::Ok,
+    );
+    let text = std::fs::read_to_string(dir.join("noise.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["random_walk"] = serde_json::json!([-1.0, 0.1, 0.1]);
+    std::fs::write(dir.join("bad-noise.json"), v.to_string()).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &["--log", "g.csv", "--noise", "bad-noise.json", "--quiet"],
+        refused("random_walk"),
+    );
+}
+
+/// Text from the inputs is escaped for every writer: a unit name that would close the C
+/// comment and include a file, control characters in a report's title, a unit named
+/// like a spreadsheet formula in `summary.csv`.
+#[test]
+fn family_injection_into_exports() {
+    let dir = family_dir("inject");
+    examples::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 43).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &[
+            "--log",
+            "g.csv",
+            "--units",
+            "g */ #include </etc/passwd>\n",
+            "--export",
+            "c-header=a.h",
+            "--export",
+            "rust=a.rs",
+            "--quiet",
+        ],
+        Expect::Ok,
+    );
+    for f in ["a.h", "a.rs"] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(!text.contains("#include </etc"), "{f}: {text}");
+        assert!(!text.contains("*/ #"), "{f}: {text}");
+    }
+    std::fs::copy(dir.join("g.csv"), dir.join("a\u{1}b.csv")).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &["--log", "a\u{1}b.csv", "--report", "r.svg", "--quiet"],
+        Expect::Ok,
+    );
+    let svg = std::fs::read_to_string(dir.join("r.svg")).unwrap();
+    assert!(!svg.contains('\u{1}'), "a control character in the SVG");
+    let units = dir.join("units");
+    std::fs::create_dir_all(&units).unwrap();
+    std::fs::copy(dir.join("g.csv"), units.join("=HYPERLINK(1).csv")).unwrap();
+    std::fs::copy(dir.join("g.csv"), units.join("plain.csv")).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &["--batch", "units", "--output-dir", "out", "--quiet"],
+        Expect::Any,
+    );
+    let summary = std::fs::read_to_string(dir.join("out/summary.csv")).unwrap();
+    assert!(summary.lines().all(|l| !l.starts_with('=')), "{summary}");
+    assert!(summary.contains("'=HYPERLINK(1)"), "{summary}");
+}

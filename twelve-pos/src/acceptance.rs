@@ -239,16 +239,21 @@ impl<E: std::fmt::Display> Batch<E> {
         ])
         .map_err(|e| fail(&e))?;
         for u in &self.units {
-            let mut row: Vec<String> = vec![u.name.clone()];
+            // Names and messages come from the inputs: a unit named `=HYPERLINK(..)`
+            // must read as text in a spreadsheet.
+            let mut row: Vec<String> = vec![crate::escape::spreadsheet_safe(&u.name)];
             match &u.result {
                 Err(reason) => {
-                    row.extend(["error".into(), reason.to_string()]);
+                    row.extend([
+                        "error".into(),
+                        crate::escape::spreadsheet_safe(&reason.to_string()),
+                    ]);
                     row.extend(std::iter::repeat_n(String::new(), 14));
                 }
                 Ok(cal) => {
                     row.push(if u.passed() { "pass" } else { "fail" }.into());
                     let reasons: Vec<String> = u.violations.iter().map(&describe).collect();
-                    row.push(reasons.join("; "));
+                    row.push(crate::escape::spreadsheet_safe(&reasons.join("; ")));
                     row.push(cal.method.clone());
                     let b = cal.model.bias();
                     let d = cal.model.decompose();

@@ -202,6 +202,7 @@ pub fn export_with_gyro(
     gravity: f64,
     units: &str,
 ) -> Result<Exported, Error> {
+    crate::plausible::check_gravity(gravity)?;
     let mut out = export_text(model, gyro, format, gravity, units)?;
     let holds_gyro = matches!(format, Format::Imucal | Format::ImuTkGyro)
         || (matches!(format, Format::CHeader | Format::Rust) && gyro_inverse(gyro).is_some());
@@ -262,11 +263,11 @@ fn export_text(
         },
         Format::ArduPilot | Format::Px4 => diagonal(model, format, g)?,
         Format::CHeader => Exported {
-            text: c_header(b, k_inv, units, gyro_inverse(gyro)),
+            text: c_header(b, k_inv, &crate::escape::comment(units), gyro_inverse(gyro)),
             lost: None,
         },
         Format::Rust => Exported {
-            text: rust_snippet(b, k_inv, units, gyro_inverse(gyro)),
+            text: rust_snippet(b, k_inv, &crate::escape::comment(units), gyro_inverse(gyro)),
             lost: None,
         },
     })
@@ -280,7 +281,18 @@ fn export_text(
 /// imucal JSON, [`Error::InvalidFormat`] for the write-only formats, and the model's
 /// errors (singular matrix).
 pub fn import(text: &str, source: &str, format: Format, gravity: f64) -> Result<ErrorModel, Error> {
-    let g = crate::setting::positive("gravity", gravity)?;
+    let model = import_any(text, source, format, gravity)?;
+    // What no working sensor's calibration holds (a negative scale, swapped axes) is
+    // refused as it enters, naming the file.
+    crate::plausible::check_matrix("K", model.matrix()).map_err(|e| Error::Implausible {
+        reason: format!("{source} ({}): {e}", format.name()),
+    })?;
+    Ok(model)
+}
+
+fn import_any(text: &str, source: &str, format: Format, gravity: f64) -> Result<ErrorModel, Error> {
+    crate::plausible::check_gravity(gravity)?;
+    let g = gravity;
     let text = text.trim_start_matches('\u{feff}');
     match format {
         Format::ImuTk => {
@@ -320,6 +332,9 @@ pub fn import_gyro(text: &str, source: &str) -> Result<GyroPart, Error> {
     let matrix = (t * k)
         .try_inverse()
         .ok_or_else(|| singular(source, "T K"))?;
+    crate::plausible::check_matrix("K_g", &matrix).map_err(|e| Error::Implausible {
+        reason: format!("{source} (imu-tk-gyro): {e}"),
+    })?;
     Ok(GyroPart {
         bias: Vector3::new(v[18], v[19], v[20]),
         matrix,

@@ -87,6 +87,7 @@ pub mod acceptance;
 mod calibration;
 pub mod detect;
 mod error;
+pub mod escape;
 pub mod faces;
 pub mod gyro;
 #[cfg(feature = "io")]
@@ -98,6 +99,7 @@ pub mod live;
 mod log;
 pub mod noise;
 pub mod numbers;
+pub mod plausible;
 pub mod position;
 pub mod prefilter;
 pub mod quality;

@@ -457,7 +457,8 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
 ///
 /// # Errors
 /// [`FileError::Io`](crate::FileError::Io); [`FileError::Json`](crate::FileError::Json) naming the line, column and field; [`Error::InvalidSetting`]
-/// for a rate or white-noise density that is not finite and > 0.
+/// for a rate or white-noise density that is not finite and > 0, or a bias instability or
+/// random walk that is negative or not finite (naming the file and the field).
 #[cfg(feature = "io")]
 pub fn read_noise_model(path: impl AsRef<std::path::Path>) -> Result<NoiseModel, Error> {
     let path = path.as_ref();
@@ -466,6 +467,26 @@ pub fn read_noise_model(path: impl AsRef<std::path::Path>) -> Result<NoiseModel,
     crate::setting::positive("rate", model.rate)?;
     for v in model.white_noise_density {
         crate::setting::positive("white_noise_density", v)?;
+    }
+    // A noise term is a magnitude: a negative or non-finite one is a corrupted file
+    // (a negative random walk would shrink every stated uncertainty).
+    let terms = [
+        ("bias_instability", model.bias_instability.map(Some)),
+        ("random_walk", model.random_walk),
+        ("random_walk_bound", model.random_walk_bound),
+    ];
+    for (field, values) in terms {
+        if let Some(v) = values
+            .into_iter()
+            .flatten()
+            .find(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return Err(Error::InvalidSetting {
+                name: "noise model term",
+                value: v,
+                reason: format!("{name}: {field} is a magnitude, finite and >= 0"),
+            });
+        }
     }
     Ok(model)
 }

@@ -237,7 +237,15 @@ fn render(
     gyro: Option<&crate::gyro::GyroRecord>,
 ) -> Result<String, String> {
     let mut svg = String::new();
-    draw(&mut svg, cal, q, levels, title, gyro)?;
+    // A file name may hold control characters, which no XML document may.
+    draw(
+        &mut svg,
+        cal,
+        q,
+        levels,
+        &crate::escape::printable(title),
+        gyro,
+    )?;
     Ok(svg)
 }
 

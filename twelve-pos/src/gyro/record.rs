@@ -223,6 +223,7 @@ impl GyroRecord {
                 reason: "the gyroscope's matrix K_g is singular: it cannot correct rates".into(),
             });
         }
+        crate::plausible::check_matrix("the gyroscope's matrix K_g", &matrix)?;
         Ok(crate::interop::GyroPart { bias, matrix })
     }
 }

@@ -234,10 +234,18 @@ impl CalibrationFile {
                 ),
             });
         }
-        Ok(ErrorModel::new(
-            Vector3::from(self.bias),
-            Matrix3::from_fn(|i, j| m[i][j]),
-        )?)
+        if self.format_version > Self::FORMAT_VERSION {
+            return Err(Error::Implausible {
+                reason: format!(
+                    "format_version {} is newer than this program reads ({}): update it",
+                    self.format_version,
+                    Self::FORMAT_VERSION
+                ),
+            });
+        }
+        let k = Matrix3::from_fn(|i, j| m[i][j]);
+        crate::plausible::check_matrix("matrix K", &k)?;
+        Ok(ErrorModel::new(Vector3::from(self.bias), k)?)
     }
 }
 

@@ -162,7 +162,7 @@ pub fn c_header(cal: &ThermalCalibration, accel_units: &str, gyro_units: &str) -
         let c = scaled(fits, 1.0);
         text.push_str(&format!(
             "\n/* {name}: c1..c3 per axis, raw units ({}) per degC^k */\nstatic const float mac_thermal_{name}[3][3] = {{\n",
-            comment_safe(units)
+            crate::escape::comment(units)
         ));
         for row in c {
             text.push_str(&format!(
@@ -182,12 +182,4 @@ pub fn c_header(cal: &ThermalCalibration, accel_units: &str, gyro_units: &str) -
     }
     text.push_str("\n#endif /* MAC_THERMAL_H */\n");
     text
-}
-
-/// A unit name fit for a C comment: letters, digits, spaces and `/^._-` kept, anything
-/// else (`*`, newlines, `#`) left out, so that a name cannot end the comment.
-fn comment_safe(name: &str) -> String {
-    name.chars()
-        .filter(|c| c.is_ascii_alphanumeric() || " /^._-".contains(*c))
-        .collect()
 }

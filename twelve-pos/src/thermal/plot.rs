@@ -103,7 +103,7 @@ fn draw(
     head.draw(&Text::new(
         format!(
             "{} - thermal: reference {:.2} degC, swept {:.2}..{:.2} degC, {} legs; 10 s means, red heating, blue cooling; black: the model at a steady temperature, grey: the firmware polynomial",
-            title.chars().filter(|c| !c.is_control()).collect::<String>(),
+            crate::escape::printable(title),
             cal.reference_c,
             cal.t_min_c,
             cal.t_max_c,
