@@ -470,27 +470,36 @@ fn write_outputs(
     exports: &[crate::convert::Target],
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    if let Some(out) = &args.output {
-        if out == "-" {
-            io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", file)?;
-        } else {
-            io::write_calibration_json(out, file)?;
-            streams.say(&format!("wrote {out}"));
-        }
+    use crate::convert::{Rendered, render_target};
+    // Every output made in memory first: an export the calibration cannot be written in
+    // (counts for ArduPilot) leaves nothing written, not the JSON alone.
+    let mut all: Vec<Rendered> = Vec::new();
+    if let Some(out) = args.output.as_deref().filter(|o| *o != "-") {
+        let target = crate::convert::Target {
+            format: None,
+            path: out.to_string(),
+        };
+        all.push(render_target(file, &target, None)?);
     }
-    // The calibration first, then the report: a report that cannot be written does
-    // not cost the result.
     if let (Some(path), Some(svg)) = (&args.report, report) {
-        io::write_file(path, svg)?;
-        streams.say(&format!("wrote {path}"));
+        all.push(Rendered {
+            path: path.clone(),
+            text: svg,
+            warning: None,
+        });
     }
     for t in exports {
-        if let Some(w) = crate::convert::write_target(file, t, args.gravity)? {
-            streams.warn(&w);
-        }
-        streams.say(&format!("wrote {}", t.path));
+        all.push(render_target(file, t, args.gravity)?);
     }
-    Ok(())
+    if args.output.as_deref() == Some("-") {
+        io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", file)?;
+    }
+    crate::convert::write_rendered(&all, |r| {
+        if let Some(w) = &r.warning {
+            streams.warn(w);
+        }
+        streams.say(&format!("wrote {}", r.path));
+    })
 }
 
 /// A result refused unless it is plausible ([`twelve_pos::solver::check_plausible`]) or

@@ -40,23 +40,36 @@ pub fn parse_target(spec: &str) -> Result<Target, String> {
     })
 }
 
-/// Writes `file`'s model in `target`'s format; returns the warning for what the format
-/// could not hold, if anything. `gravity` overrides the format's default (m/s^2 per g).
+/// One output made in memory: where it goes, its text, and the warning for what its
+/// format could not hold.
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    /// The path (`-` for standard output).
+    pub path: String,
+    /// The file's text.
+    pub text: String,
+    /// What the format lost, as a warning line.
+    pub warning: Option<String>,
+}
+
+/// `file`'s model in `target`'s format, in memory. `gravity` overrides the format's
+/// default (m/s^2 per g).
 ///
 /// # Errors
-/// Conversion and file errors, naming the path.
-pub fn write_target(
+/// Conversion errors, naming the path.
+pub fn render_target(
     file: &CalibrationFile,
     target: &Target,
     gravity: Option<f64>,
-) -> Result<Option<String>, Box<dyn std::error::Error>> {
+) -> Result<Rendered, Box<dyn std::error::Error>> {
     let Some(format) = target.format else {
-        if target.path == "-" {
-            io::write_calibration(&mut std::io::stdout(), "standard output", file)?;
-        } else {
-            io::write_calibration_json(&target.path, file)?;
-        }
-        return Ok(None);
+        let mut text = Vec::new();
+        io::write_calibration(&mut text, &target.path, file)?;
+        return Ok(Rendered {
+            path: target.path.clone(),
+            text: String::from_utf8(text)?,
+            warning: None,
+        });
     };
     let model = file.model()?;
     let units = file.provenance.units.as_deref().unwrap_or("sensor units");
@@ -68,17 +81,56 @@ pub fn write_target(
     };
     let out = interop::export_with_gyro(&model, gyro.as_ref(), format, g, units)
         .map_err(|e| format!("{}={}: {e}", format.name(), target.path))?;
-    if target.path == "-" {
-        use std::io::Write as _;
-        std::io::stdout()
-            .write_all(out.text.as_bytes())
-            .map_err(|e| format!("standard output: {e}"))?;
-    } else {
-        twelve_pos::io::write_file(&target.path, &out.text)?;
+    Ok(Rendered {
+        path: target.path.clone(),
+        text: out.text,
+        warning: out
+            .lost
+            .map(|l| format!("warning: {} ({}): {}", target.path, format.name(), l.what)),
+    })
+}
+
+/// Writes outputs made in memory, in order (`-` to standard output), calling `wrote`
+/// after each. All of them were made before the first is written, so a format that
+/// cannot hold the calibration leaves nothing written; a write that fails anyway says
+/// which files were written and which were not.
+///
+/// # Errors
+/// The failing write, with the files written before it and those left unwritten.
+pub fn write_rendered(
+    all: &[Rendered],
+    mut wrote: impl FnMut(&Rendered),
+) -> Result<(), Box<dyn std::error::Error>> {
+    for (k, r) in all.iter().enumerate() {
+        let result: Result<(), Box<dyn std::error::Error>> = if r.path == "-" {
+            use std::io::Write as _;
+            std::io::stdout()
+                .write_all(r.text.as_bytes())
+                .map_err(|e| format!("standard output: {e}").into())
+        } else {
+            twelve_pos::io::write_file(&r.path, &r.text).map_err(Into::into)
+        };
+        if let Err(e) = result {
+            let done: Vec<&str> = all[..k].iter().map(|r| r.path.as_str()).collect();
+            let left: Vec<&str> = all[k + 1..].iter().map(|r| r.path.as_str()).collect();
+            return Err(format!(
+                "{e} (written: {}; not written: {})",
+                if done.is_empty() {
+                    "none".into()
+                } else {
+                    done.join(", ")
+                },
+                if left.is_empty() {
+                    "none".into()
+                } else {
+                    left.join(", ")
+                }
+            )
+            .into());
+        }
+        wrote(r);
     }
-    Ok(out
-        .lost
-        .map(|l| format!("warning: {} ({}): {}", target.path, format.name(), l.what)))
+    Ok(())
 }
 
 /// Reads a calibration from `source` in its format.
@@ -143,10 +195,15 @@ pub fn run(a: &Args, warn: &mut dyn std::io::Write) -> Result<(), Box<dyn std::e
     }
     crate::outputs::check(&outs, &[from.path.as_str()], &["--to"])?;
     let file = read_target(&from, a.gravity)?;
-    for t in &targets {
-        if let Some(w) = write_target(&file, t, a.gravity)? {
-            writeln!(warn, "{w}")?;
-        }
+    // Every target made before any is written: one that cannot be leaves none.
+    let all: Vec<Rendered> = targets
+        .iter()
+        .map(|t| render_target(&file, t, a.gravity))
+        .collect::<Result<_, _>>()?;
+    let mut warnings = Vec::new();
+    write_rendered(&all, |r| warnings.extend(r.warning.clone()))?;
+    for w in warnings {
+        writeln!(warn, "{w}")?;
     }
     Ok(())
 }

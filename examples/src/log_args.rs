@@ -168,7 +168,15 @@ impl GyroArgs {
         let (rates, columns) = match read {
             Ok(r) => r,
             Err(e) if self.gyro_columns.is_some() => return Err(format!("--gyro-columns: {e}")),
-            Err(_) => return Ok(None),
+            // No gyroscope columns: an accelerometer-only log.
+            Err(e) if no_such_columns(&e) => return Ok(None),
+            // Found by their names, but unreadable (a `nan`, a cut row): said, not
+            // dropped in silence.
+            Err(e) => {
+                return Err(format!(
+                    "the gyroscope columns (found by their usual names): {e}; --no-gyro leaves the gyroscope out"
+                ));
+            }
         };
         if rates.samples.len() != n {
             return Err(format!(
@@ -181,6 +189,13 @@ impl GyroArgs {
             gyro_unit(self.gyro_unit, Some(&columns)),
         )))
     }
+}
+
+/// Whether a reader's error says the columns are not in the file at all (no header
+/// names them, or the file has no header), rather than that a cell cannot be read.
+fn no_such_columns(e: &twelve_pos::Error) -> bool {
+    let text = e.to_string();
+    text.contains("no header naming") || text.contains("data before any header naming")
 }
 
 /// The gyroscope's unit when known: `given` (`--gyro-unit`), else the one all three

@@ -1605,3 +1605,118 @@ fn family_injection_into_exports() {
     assert!(summary.lines().all(|l| !l.starts_with('=')), "{summary}");
     assert!(summary.contains("'=HYPERLINK(1)"), "{summary}");
 }
+
+/// All outputs or none: an export the calibration cannot be written in (counts for
+/// ArduPilot) refuses the run before the JSON or any other file is written, in
+/// `calibrate` and in `convert`.
+#[test]
+fn family_partial_outputs() {
+    let dir = family_dir("partial");
+    examples::write_consumer_log(&dir.join("counts.csv").display().to_string(), 44).unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &[
+            "--log",
+            "counts.csv",
+            "--rate",
+            "100",
+            "--no-gyro",
+            "--output",
+            "out.json",
+            "--export",
+            "imu-tk=a.calib",
+            "--export",
+            "ardupilot=a.param",
+            "--quiet",
+        ],
+        refused("m/s^2"),
+    );
+    for f in ["out.json", "a.calib", "a.param"] {
+        assert!(!dir.join(f).exists(), "{f} was written by a refused run");
+    }
+    expect(
+        &dir,
+        "calibrate",
+        &[
+            "--log",
+            "counts.csv",
+            "--rate",
+            "100",
+            "--no-gyro",
+            "--output",
+            "ok.json",
+            "--quiet",
+        ],
+        Expect::Ok,
+    );
+    expect(
+        &dir,
+        "convert",
+        &[
+            "--from",
+            "json=ok.json",
+            "--to",
+            "imu-tk=b.calib",
+            "--to",
+            "px4=b.params",
+        ],
+        refused("m/s^2"),
+    );
+    assert!(
+        !dir.join("b.calib").exists(),
+        "convert wrote its first target, then refused the second"
+    );
+}
+
+/// No silent choices: two accelerometer column sets, or a name written twice, are
+/// refused naming both; a bad cell in gyroscope columns found by their names is said
+/// (file, line, column), not dropped in silence.
+#[test]
+fn family_silent_choices() {
+    let dir = family_dir("silent");
+    std::fs::write(
+        dir.join("two.csv"),
+        "t,ax,ay,az,acc_x,acc_y,acc_z\n0,0,0,1,0,0,1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("twice.csv"),
+        "t,acc_x,acc_y,acc_z,Acc_X\n0,0,0,1,0\n",
+    )
+    .unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &["--log", "two.csv"],
+        refused("ax,ay,az and acc_x,acc_y,acc_z"),
+    );
+    expect(&dir, "calibrate", &["--log", "twice.csv"], refused("twice"));
+    let log = dir.join("consumer.csv");
+    examples::write_consumer_log(&log.display().to_string(), 45).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(k, l)| {
+            if k == 1999 {
+                let mut c: Vec<&str> = l.split(',').collect();
+                c[5] = "nan";
+                c.join(",")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(dir.join("nan.csv"), lines.join("\n") + "\n").unwrap();
+    let err = expect(
+        &dir,
+        "calibrate",
+        &["--log", "nan.csv", "--rate", "100", "--quiet"],
+        Expect::Ok,
+    );
+    assert!(
+        err.contains("nan.csv:2000:6") && err.contains("--no-gyro"),
+        "{err}"
+    );
+}

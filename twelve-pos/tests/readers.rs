@@ -473,9 +473,19 @@ fn usual_column_names_of_other_tools() {
         layout.to_string(),
         "columns: Acc_X, Acc_Y, Acc_Z (found by their usual names); time: SampleTimeFine in 100 us ticks"
     );
-    // ax, ay, az win over other usual names.
-    let (_, layout) = read("t,acc_x,acc_y,acc_z,ax,ay,az\n0,0,0,0,1,2,3\n").unwrap();
-    assert_eq!(layout.columns, ["ax", "ay", "az"]);
+    // ax, ay, az beside other usual names: two sets, refused naming both (issue 40:
+    // one taken silently was a wrong result).
+    let e = read("t,acc_x,acc_y,acc_z,ax,ay,az\n0,0,0,0,1,2,3\n").unwrap_err();
+    assert!(
+        e.to_string().contains("ax,ay,az and acc_x,acc_y,acc_z"),
+        "{e}"
+    );
+    // A name written twice (compared without case): refused, naming the columns.
+    let e = read("t,acc_x,acc_y,acc_z,Acc_X\n0,0,0,1,0\n").unwrap_err();
+    assert!(
+        e.to_string().contains("'acc_x' twice (columns 2 and 5"),
+        "{e}"
+    );
     // Two sets: refused, naming both.
     let e = read("t,acc_x,acc_y,acc_z,accel_x,accel_y,accel_z\n0,1,2,3,1,2,3\n").unwrap_err();
     assert!(

@@ -344,9 +344,12 @@ impl Columns {
             }
             Columns::Usual(sensor) => *sensor,
         };
+        // Every set the header holds, exact names and usual ones: more than one is
+        // refused naming two, never one taken silently.
+        let mut found: Vec<[usize; 3]> = Vec::new();
         for set in sensor.exact() {
             if let [Some(x), Some(y), Some(z)] = set.map(find) {
-                return Ok(Some([x, y, z]));
+                found.push([x, y, z]);
             }
         }
         // Each cell's (prefix, axis, suffix) reading, then the sets complete in x, y, z.
@@ -370,14 +373,35 @@ impl Columns {
                 sets.push(((prefix, suffix), [i, y, z]));
             }
         }
-        match sets.as_slice() {
+        for (_, set) in sets {
+            if !found.contains(&set) {
+                found.push(set);
+            }
+        }
+        match found.as_slice() {
             [] => Ok(None),
-            [(_, found)] => Ok(Some(*found)),
-            [(_, a), (_, b), ..] => {
+            [one] => {
+                // A name written twice (`acc_x` and `Acc_X`, or `ax` repeated): which
+                // column holds the axis cannot be told.
+                if let Some((i, j)) = one.iter().find_map(|&i| {
+                    (0..cells.len())
+                        .find(|&j| j != i && cells[j] == cells[i])
+                        .map(|j| (i, j))
+                }) {
+                    return Err(format!(
+                        "the header names '{}' twice (columns {} and {}; names are compared without case): rename one of them",
+                        cells[i],
+                        i.min(j) + 1,
+                        i.max(j) + 1
+                    ));
+                }
+                Ok(Some(*one))
+            }
+            [a, b, ..] => {
                 let names = |s: &[usize; 3]| s.map(|i| cells[i].as_str()).join(",");
                 Err(format!(
                     "the header names {} {} column sets ({} and {}); choose one with --columns",
-                    sets.len(),
+                    found.len(),
                     sensor.name(),
                     names(a),
                     names(b)
