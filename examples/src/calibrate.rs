@@ -974,7 +974,10 @@ fn from_log(
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;
+    // Short holds against every still interval found: a clipped one left out next is
+    // not a hold "too short to use".
     let short = short_holds(args, &log, &found)?;
+    let found = without_clipped(found, &log, path, report);
     let series: Vec<&[Vector3<f64>]> = found
         .iter()
         .map(|iv| &log.samples[iv.start..iv.end])
@@ -1105,6 +1108,45 @@ fn from_log(
 /// [`TURN_HOLD_SEARCH_S`] hold its quietest [`TURN_HOLD_S`]. Those holds join the
 /// detected poses for the gyroscope (not for the accelerometer), so each turn is a move
 /// from its start to its end; a hold that overlaps a detected pose is that pose.
+/// The still intervals less those with an axis at the sensor's limit
+/// ([`twelve_pos::clipping`]), each left out named on stderr.
+fn without_clipped(
+    found: Vec<twelve_pos::detect::StillInterval>,
+    log: &twelve_pos::Log,
+    path: &str,
+    report: &Streams,
+) -> Vec<twelve_pos::detect::StillInterval> {
+    let ranges: Vec<_> = found.iter().map(|iv| iv.start..iv.end).collect();
+    let clipped = twelve_pos::clipping::clipped_poses(&log.samples, &ranges);
+    if clipped.is_empty() {
+        return found;
+    }
+    let what: Vec<String> = clipped
+        .iter()
+        .map(|c| {
+            format!(
+                "t = {:.1} s: {} at {} ({:.0} % of its samples)",
+                found[c.interval].t_start,
+                ["x", "y", "z"][c.axis],
+                c.value,
+                100.0 * c.share
+            )
+        })
+        .collect();
+    report.warn(&format!(
+        "warning: {path}: {} still interval{} clipped (an axis at the sensor's limit, its reading not gravity's): {}; left out (a wider range records them)",
+        what.len(),
+        if what.len() == 1 { "" } else { "s" },
+        what.join("; ")
+    ));
+    found
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| !clipped.iter().any(|c| c.interval == *k))
+        .map(|(_, iv)| iv)
+        .collect()
+}
+
 fn with_turn_holds(
     log: &twelve_pos::Log,
     found: &[twelve_pos::detect::StillInterval],

@@ -1720,3 +1720,54 @@ fn family_silent_choices() {
         "{err}"
     );
 }
+
+/// A signal that cannot be right is named: a z axis clipped at 15,000 counts (1 g is
+/// about 16,600) makes the z-up pose read its limit; it is left out with a warning and
+/// the scale comes out right, not 10 % low.
+#[test]
+fn family_clipped_axis() {
+    let dir = family_dir("clipped");
+    let log = dir.join("consumer.csv");
+    let truth = examples::write_consumer_log(&log.display().to_string(), 3).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let clipped: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let mut c: Vec<String> = l.split(',').map(str::to_string).collect();
+            if let Some(z) = c.get(2).and_then(|v| v.parse::<f64>().ok())
+                && c.len() >= 6
+            {
+                c[2] = z.min(15_000.0).to_string();
+            }
+            c.join(",")
+        })
+        .collect();
+    std::fs::write(dir.join("clipped.csv"), clipped.join("\n") + "\n").unwrap();
+    let err = expect(
+        &dir,
+        "calibrate",
+        &[
+            "--log",
+            "clipped.csv",
+            "--rate",
+            "100",
+            "--no-gyro",
+            "--output",
+            "c.json",
+            "--quiet",
+        ],
+        Expect::Ok,
+    );
+    assert!(
+        err.contains("clipped") && err.contains("z at 15000"),
+        "{err}"
+    );
+    assert!(!err.contains("too short"), "{err}");
+    let file = twelve_pos::io::read_calibration_json(dir.join("c.json")).unwrap();
+    let kz = file.model().unwrap().decompose().scale[2];
+    let true_kz = truth.decompose().scale[2];
+    assert!(
+        (kz / true_kz - 1.0).abs() < 0.01,
+        "scale z {kz} vs true {true_kz}"
+    );
+}

@@ -85,6 +85,7 @@ macro_rules! w {
 
 pub mod acceptance;
 mod calibration;
+pub mod clipping;
 pub mod detect;
 mod error;
 pub mod escape;
