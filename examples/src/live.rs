@@ -71,17 +71,30 @@ enum Incoming {
 /// line longer than [`twelve_pos::io::MAX_LINE_BYTES`] is dropped as it arrives.
 fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
     let (tx, rx) = mpsc::sync_channel(4096);
-    let reader: Box<dyn Read + Send> = if src == "-" {
-        Box::new(std::io::stdin())
-    } else {
-        if std::path::Path::new(src).is_dir() {
+    if src != "-" {
+        // Checked here (a missing file fails at once); opened on the reader's thread,
+        // since opening a FIFO blocks until a writer comes, and the stall timeout must
+        // run meanwhile.
+        let meta = std::fs::metadata(src).map_err(|e| format!("--live {src}: {e}"))?;
+        if meta.is_dir() {
             return Err(format!("--live {src}: is a directory"));
         }
-        Box::new(std::fs::File::open(src).map_err(|e| format!("--live {src}: {e}"))?)
-    };
+    }
     let follow = src != "-";
     let max = twelve_pos::io::MAX_LINE_BYTES;
+    let path = src.to_string();
     std::thread::spawn(move || {
+        let reader: Box<dyn Read + Send> = if path == "-" {
+            Box::new(std::io::stdin())
+        } else {
+            match std::fs::File::open(&path) {
+                Ok(f) => Box::new(f),
+                Err(e) => {
+                    let _ = tx.send(Incoming::Failed(e));
+                    return;
+                }
+            }
+        };
         // A UTF-16 stream with its byte-order mark (a file Windows PowerShell wrote) is
         // read as UTF-8, as --log reads it.
         let mut r = BufReader::new(twelve_pos::io::utf8_reader(reader));

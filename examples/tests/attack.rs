@@ -1771,3 +1771,37 @@ fn family_clipped_axis() {
         "scale z {kz} vs true {true_kz}"
     );
 }
+
+/// Bounded time (the suite's 60 s guard catches a hang): `--live` on a FIFO nobody
+/// writes to ends at its stall timeout (opening it blocked before); a position table of
+/// 300,000 rows is read in one pass (a search per row was quadratic: minutes).
+#[test]
+fn family_hangs() {
+    let dir = family_dir("hangs");
+    let fifo = dir.join("fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    expect(
+        &dir,
+        "calibrate",
+        &["--live", "fifo", "--stall-timeout", "1"],
+        refused("stalled"),
+    );
+    let mut table = String::from("position,fx,fy,fz\n");
+    for k in 1..=300_000 {
+        let a = k as f64 * 0.001;
+        table.push_str(&format!("{k},{},{},0\n", a.cos(), a.sin()));
+    }
+    std::fs::write(dir.join("table.csv"), table).unwrap();
+    std::fs::write(
+        dir.join("six.csv"),
+        "position,ax,ay,az\n1,1,0,0\n2,-1,0,0\n",
+    )
+    .unwrap();
+    expect(
+        &dir,
+        "calibrate",
+        &["--input", "six.csv", "--positions", "table.csv"],
+        refused("position"),
+    );
+}

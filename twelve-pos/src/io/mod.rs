@@ -210,13 +210,16 @@ pub fn read_positions_csv(path: impl AsRef<Path>) -> Result<PositionTable, Error
 /// [`read_positions_csv`] from any reader.
 pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionTable, Error> {
     let mut rows: Vec<(usize, u64, Vector3<f64>)> = Vec::new();
+    // The line each position was defined on: a repeat is found in constant time (a
+    // search of the rows made 80,000 positions take seconds).
+    let mut defined: std::collections::HashMap<usize, u64> = std::collections::HashMap::new();
     parse_rows(
         reader,
         source,
         ["position", "fx", "fy", "fz"],
         |line, cells| {
             let p = parse_index(source, line, cells[0], usize::MAX)?;
-            if let Some((_, first, _)) = rows.iter().find(|(q, _, _)| *q == p) {
+            if let Some(first) = defined.get(&p) {
                 return Err(csv_error(
                     source,
                     line,
@@ -224,6 +227,7 @@ pub fn parse_positions_csv<R: Read>(reader: R, source: &str) -> Result<PositionT
                     format!("position {p} already defined on line {first}"),
                 ));
             }
+            defined.insert(p, line);
             let f = parse_vector(source, line, &cells, ["fx", "fy", "fz"])?;
             if let Some(message) = reference_norm_problem(f.norm()) {
                 return Err(csv_error(source, line, 2, message));
