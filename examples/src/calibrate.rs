@@ -350,6 +350,14 @@ impl<'a> Streams<'a> {
         io::write_calibration(&mut *self.out.borrow_mut(), "standard output", file)
     }
 
+    /// A line of guidance on the error stream (a live session's poses), left out with
+    /// --quiet.
+    pub(crate) fn note(&self, text: &str) {
+        if !self.quiet {
+            let _ = writeln!(self.err.borrow_mut(), "{text}");
+        }
+    }
+
     /// A line on the error stream (warnings, estimates), also with --quiet.
     pub(crate) fn warn(&self, text: &str) {
         let _ = writeln!(self.err.borrow_mut(), "{text}");

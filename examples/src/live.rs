@@ -176,7 +176,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
     let mut lines = LogLines::new(crate::calibrate::log_format(args)?, src_name(src));
     let detector = crate::calibrate::detector(args)?;
     let terminal = std::io::stderr().is_terminal() && !args.quiet;
-    streams.warn(&format!(
+    streams.note(&format!(
         "live session on {}: hold the sensor still for {} s, then hold each direction named below for 2 s; stops at {target} mg predicted norm error (at least {MIN_POSES} poses), at the end of input, after {} s without data, or on Ctrl-C",
         src_name(src),
         detector.initial_still_s(),
@@ -217,7 +217,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         let sample = lines.push(line);
         // Once, when the header (or a headerless file's first line) says what is read.
         if let (false, Some(layout)) = (before, lines.layout()) {
-            streams.warn(&format!("read: {layout}"));
+            streams.note(&format!("read: {layout}"));
         }
         gyro.push(
             line,
@@ -411,6 +411,7 @@ fn end_session(
             Err(e) => streams.warn(&format!("warning: {e}")),
         }
     }
+    // The session's outcome (with what was lost) is said also with --quiet.
     streams.warn(&format!(
         "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {} lost samples filled, {} longer gaps bridged)",
         session.poses().len(),
@@ -462,7 +463,7 @@ fn report(events: &[Event], streams: &Streams) -> bool {
                     || "n/a until 7 poses".to_string(),
                     |mg| format!("{mg:.2} mg"),
                 );
-                streams.warn(&format!(
+                streams.note(&format!(
                     "pose {:2}: held {:.1} s, {} | covered {}/26 | predicted norm error {err} | next: hold {}",
                     p.number,
                     p.pose.t_end - p.pose.t_start,
@@ -471,7 +472,7 @@ fn report(events: &[Event], streams: &Streams) -> bool {
                     p.next
                 ));
             }
-            Event::Merged(p) => streams.warn(&format!(
+            Event::Merged(p) => streams.note(&format!(
                 "pose {:2}: continued after a twitch, held {:.1} s in all",
                 p.number,
                 p.pose.t_end - p.pose.t_start

@@ -52,6 +52,12 @@ pub fn check(outputs: &[(&str, &str)], inputs: &[&str], stdout_ok: &[&str]) -> R
         if p.is_dir() {
             return Err(format!("{option} {path}: is a directory; give a file name"));
         }
+        // `newdir/`: a directory meant, none there; the run would fail only at the end.
+        if path.ends_with('/') || path.ends_with(std::path::MAIN_SEPARATOR) {
+            return Err(format!(
+                "{option} {path}: ends with a separator, so it names a directory (which does not exist); give a file name, e.g. {path}result.json (nothing was run)"
+            ));
+        }
         // A device, FIFO or terminal (`/dev/null`, `/dev/stdout`) is written in place by
         // `write_atomically`: no temporary is made beside it, and two outputs may share it.
         if std::fs::metadata(p).is_ok_and(|m| !m.is_file()) {

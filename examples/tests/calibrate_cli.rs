@@ -59,7 +59,7 @@ fn bad_inputs_name_file_line_and_column() {
             "position,ax,ay,az\n7,0,0,1\n".to_string(),
             ":2:1: position 7 is outside",
         ),
-        ("empty.csv", String::new(), ":1:0: empty file"),
+        ("empty.csv", String::new(), ":1: empty file"),
     ];
     for (name, text, want) in cases {
         let path = write(name, &text);

@@ -70,7 +70,7 @@ fn a_paced_pipe_gives_the_log_result_to_the_last_digit() {
     examples::write_log_csv(&log, 12, 11).unwrap();
     let reference = log_result(&log);
     let out = tmp("paced.json");
-    let mut child = spawn_live(&out, &["--quiet"]);
+    let mut child = spawn_live(&out, &[]);
     let mut stdin = child.stdin.take().unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     // 10x real time: the log is 100 Hz, so 1000 lines per second, in bursts of 20.
@@ -275,6 +275,8 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
     let (clean, _) = live(text.as_bytes(), "bytes-clean.json");
     let (file, err) = live(&dirty, "bytes.json");
     assert!(err.contains("2 lost samples filled"), "{err}");
+    // --quiet: the outcome and the warnings, not the guidance (issue 40).
+    assert!(!err.contains("pose  1:") && !err.contains("live session on"), "{err}");
     // A live session's units are the sensor's (they read "m/s^2 (simulated)" before).
     assert_eq!(file.provenance.units.as_deref(), Some("sensor units"));
     assert_eq!(file.provenance.stop, clean.provenance.stop);

@@ -182,8 +182,9 @@ pub enum Error {
 #[derive(Debug, Clone, thiserror::Error)]
 #[non_exhaustive]
 pub enum FileError {
-    /// Malformed CSV input.
-    #[error("{}:{line}:{column}: {message}", path.display())]
+    /// Malformed CSV input: `file:line:column: message`, or `file:line: message` when
+    /// the whole line is at fault (column 0 is no column).
+    #[error("{}:{line}{}: {message}", path.display(), if *column > 0 { format!(":{column}") } else { String::new() })]
     Csv {
         /// File (or source) name.
         path: PathBuf,

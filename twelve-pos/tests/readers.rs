@@ -197,7 +197,7 @@ fn log_reader_errors_name_line_and_column() {
     assert!(
         e.to_string().contains("--columns")
             && e.to_string()
-                .starts_with("l.csv:1:0: the header 'time,x,y,z'"),
+                .starts_with("l.csv:1: the header 'time,x,y,z'"),
         "{e}"
     );
     // Times that cannot place the samples name the way out: a repeated stamp (whole

@@ -64,6 +64,18 @@ pub(crate) fn open(path: &Path) -> Result<File, Error> {
             ),
         ));
     }
+    // `-` is standard input in the stream readers (`--live -`); the file readers read a
+    // file several times over (accelerometer, gyroscope, temperature columns), so a
+    // missing file named `-` is said to be that, not "no such file".
+    if path.as_os_str() == "-" && !path.exists() {
+        return Err(io_error(
+            &name,
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "standard input is not read as a file: give the file's path (a stream from standard input is `calibrate --live -`)",
+            ),
+        ));
+    }
     File::open(path).map_err(|e| io_error(&name, e))
 }
 
