@@ -276,7 +276,10 @@ fn bad_bytes_and_lost_lines_do_not_end_the_session() {
     let (file, err) = live(&dirty, "bytes.json");
     assert!(err.contains("2 lost samples filled"), "{err}");
     // --quiet: the outcome and the warnings, not the guidance (issue 40).
-    assert!(!err.contains("pose  1:") && !err.contains("live session on"), "{err}");
+    assert!(
+        !err.contains("pose  1:") && !err.contains("live session on"),
+        "{err}"
+    );
     // A live session's units are the sensor's (they read "m/s^2 (simulated)" before).
     assert_eq!(file.provenance.units.as_deref(), Some("sensor units"));
     assert_eq!(file.provenance.stop, clean.provenance.stop);
