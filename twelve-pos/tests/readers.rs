@@ -568,3 +568,35 @@ fn a_rate_times_a_log_whose_time_column_is_a_clock() {
     let e = parse_log_with_layout(text.as_bytes(), "l.csv", &named).unwrap_err();
     assert!(e.to_string().contains("holds a clock time"), "{e}");
 }
+
+/// Line ends: `\r` alone (classic Mac) reads as lines, as `\n` and `\r\n` do, also when
+/// a `\r\n` is split between two reads (a reader that gives one byte at a time); a bad
+/// cell is named at its line.
+#[test]
+fn carriage_returns_alone_end_lines() {
+    use std::io::Read;
+    use twelve_pos::io::{LogFormat, parse_log};
+    struct OneByte<'a>(&'a [u8]);
+    impl Read for OneByte<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let Some((&b, rest)) = self.0.split_first() else {
+                return Ok(0);
+            };
+            buf[0] = b;
+            self.0 = rest;
+            Ok(1)
+        }
+    }
+    let unix = "t,ax,ay,az\n0,0,0,1\n0.01,0,0,1\n0.02,0,0,1\n";
+    let want = parse_log(unix.as_bytes(), "u.csv", &LogFormat::default()).unwrap();
+    for ending in ["\r", "\r\n"] {
+        let text = unix.replace('\n', ending);
+        let log = parse_log(text.as_bytes(), "l.csv", &LogFormat::default()).unwrap();
+        assert_eq!(log.t, want.t, "{ending:?}");
+        let log = parse_log(OneByte(text.as_bytes()), "l.csv", &LogFormat::default()).unwrap();
+        assert_eq!(log.t, want.t, "{ending:?} one byte at a time");
+    }
+    let bad = "t,ax,ay,az\r0,0,0,1\r0.01,0,x,1\r";
+    let e = parse_log(bad.as_bytes(), "l.csv", &LogFormat::default()).unwrap_err();
+    assert!(e.to_string().starts_with("l.csv:3:3:"), "{e}");
+}

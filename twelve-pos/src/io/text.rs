@@ -67,6 +67,9 @@ pub struct TextReader<R> {
     line: u64,
     column: usize,
     max_line: usize,
+    /// The last buffer ended in a `\r`, passed on as `\n`: a `\n` that starts the next
+    /// is the rest of that `\r\n` and is dropped.
+    after_cr: bool,
 }
 
 impl<R: Read> TextReader<R> {
@@ -82,6 +85,7 @@ impl<R: Read> TextReader<R> {
             line: 1,
             column: 0,
             max_line: max_line.max(1),
+            after_cr: false,
         }
     }
 
@@ -99,7 +103,31 @@ impl<R: Read> TextReader<R> {
 
 impl<R: Read> Read for TextReader<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
+        let mut n = self.inner.read(buf)?;
+        // A `\n` left of a `\r\n` split between two reads.
+        while self.after_cr && n > 0 && buf[0] == b'\n' {
+            buf.copy_within(1..n, 0);
+            n -= 1;
+            self.after_cr = false;
+            if n == 0 {
+                n = self.inner.read(buf)?;
+            }
+        }
+        self.after_cr = false;
+        // Classic Mac line ends (`\r` alone) become `\n`, so such a file reads as lines
+        // (it read as one line: "no samples after the header"); `\r\n` stays.
+        for k in 0..n {
+            if buf[k] == b'\r' {
+                match buf.get(k + 1).filter(|_| k + 1 < n) {
+                    Some(b'\n') => {}
+                    Some(_) => buf[k] = b'\n',
+                    None => {
+                        buf[k] = b'\n';
+                        self.after_cr = true;
+                    }
+                }
+            }
+        }
         for &b in &buf[..n] {
             if b == b'\n' {
                 self.line += 1;
