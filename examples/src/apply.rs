@@ -332,14 +332,8 @@ fn thermal_rates(
         }
         return Ok(None);
     };
-    let part = record
-        .part()
-        .map_err(|e| format!("{calibration}: gyro: {e}"))?;
-    let inverse = part
-        .matrix
-        .try_inverse()
-        .ok_or_else(|| format!("{calibration}: gyro: K_g is singular"))?;
-    Ok(Some((inverse, part.bias, g)))
+    let (inverse, bias) = gyro_correction(record, calibration)?;
+    Ok(Some((inverse, bias, g)))
 }
 
 /// The log's angular rates to correct: `K_g^-1`, `b_g` and the raw gyroscope samples, when
@@ -373,12 +367,7 @@ fn rates(
         }
         return Ok(None);
     }
-    let part = record
-        .part()
-        .map_err(|e| format!("{calibration}: gyro: {e}"))?;
-    let Some(inverse) = part.matrix.try_inverse() else {
-        return Err(format!("{calibration}: gyro: K_g is singular").into());
-    };
+    let (inverse, bias) = gyro_correction(record, calibration)?;
     let Some((g, unit)) = a.gyro.read_rates(&a.layout, &a.input, n)? else {
         return Ok(None);
     };
@@ -403,7 +392,22 @@ fn rates(
         )
         .into());
     }
-    Ok(Some((inverse, part.bias, g)))
+    Ok(Some((inverse, bias, g)))
+}
+
+/// `K_g^-1` and `b_g` of the calibration's gyroscope record.
+fn gyro_correction(
+    record: &twelve_pos::gyro::GyroRecord,
+    calibration: &str,
+) -> Result<(nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>), String> {
+    let part = record
+        .part()
+        .map_err(|e| format!("{calibration}: gyro: {e}"))?;
+    let inverse = part
+        .matrix
+        .try_inverse()
+        .ok_or_else(|| format!("{calibration}: gyro: K_g is singular"))?;
+    Ok((inverse, part.bias))
 }
 
 /// `K_g^-1`, `b_g` and the raw gyroscope samples.

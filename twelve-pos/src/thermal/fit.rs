@@ -269,6 +269,9 @@ struct Design {
     variants: Vec<Variant>,
     /// Per variant, per block: `[1, x, .., x^P, r]` (`r` 0 but for a rate).
     rows: Vec<Vec<DVector<f64>>>,
+    /// Per variant: the regressors' Gram matrix per fold, their sum, and the blocks per
+    /// fold (the same for every axis).
+    grams: Vec<Grams>,
     fold: Vec<usize>,
     folds: usize,
     max_order: usize,
@@ -279,6 +282,9 @@ struct Design {
     reference_c: f64,
     taus: Vec<f64>,
 }
+
+/// A variant's Gram matrices per fold, their sum and each fold's block count.
+type Grams = (Vec<DMatrix<f64>>, DMatrix<f64>, Vec<usize>);
 
 /// A candidate's solution: the coefficients (scaled) and the columns they are of.
 struct Solution {
@@ -317,7 +323,7 @@ impl Design {
             .map(|&v| (0..k).map(|i| rate(v, i).abs()).fold(0.0, f64::max))
             .map(|s| if s > 0.0 { s } else { 1.0 })
             .collect();
-        let rows = variants
+        let rows: Vec<Vec<DVector<f64>>> = variants
             .iter()
             .zip(&rate_scale)
             .map(|(&v, &rs)| {
@@ -340,9 +346,24 @@ impl Design {
             })
             .collect();
         let (fold, folds) = folds(&blocks.times);
+        let m = max_order + 2;
+        let grams = rows
+            .iter()
+            .map(|rs: &Vec<DVector<f64>>| {
+                let mut gram = vec![DMatrix::<f64>::zeros(m, m); folds];
+                let mut count = vec![0usize; folds];
+                for (i, z) in rs.iter().enumerate() {
+                    gram[fold[i]].ger(1.0, z, z, 1.0);
+                    count[fold[i]] += 1;
+                }
+                let all: DMatrix<f64> = gram.iter().sum();
+                (gram, all, count)
+            })
+            .collect();
         Self {
             variants,
             rows,
+            grams,
             fold,
             folds,
             max_order,
@@ -377,19 +398,16 @@ impl Design {
         let mut best_lag: Option<(f64, usize, usize)> = None;
         let mut plain: Vec<f64> = Vec::new();
         for (vi, &v) in self.variants.iter().enumerate() {
-            // Sums per fold for this variant.
-            let mut gram = vec![DMatrix::<f64>::zeros(m, m); self.folds];
+            // The regressors' sums per fold are this variant's (computed once); the
+            // readings' are this axis's.
+            let (gram, g_all, count) = &self.grams[vi];
             let mut cross = vec![DVector::<f64>::zeros(m); self.folds];
             let mut yy = vec![0.0; self.folds];
-            let mut count = vec![0usize; self.folds];
             for (i, z) in self.rows[vi].iter().enumerate() {
                 let f = self.fold[i];
-                gram[f].ger(1.0, z, z, 1.0);
                 cross[f].axpy(y[i], z, 1.0);
                 yy[f] += y[i] * y[i];
-                count[f] += 1;
             }
-            let g_all: DMatrix<f64> = gram.iter().sum();
             let c_all: DVector<f64> = cross.iter().sum();
             for p in 0..=self.max_order {
                 let cols = self.columns(v, p);
@@ -400,7 +418,7 @@ impl Design {
                     if count[f] == 0 {
                         continue;
                     }
-                    let g = (&g_all - &gram[f]).select_rows(&cols).select_columns(&cols);
+                    let g = (g_all - &gram[f]).select_rows(&cols).select_columns(&cols);
                     let b = (&c_all - &cross[f]).select_rows(&cols);
                     let Some(c) = solve(&g, &b) else {
                         ok = false;
@@ -610,19 +628,30 @@ fn windows(blocks: &Blocks, residuals: &[&[f64]]) -> Vec<(f64, Vector3<f64>)> {
         .collect()
 }
 
+/// The largest of `size` over the 10 s windows of the fits' residuals, and when (s).
+fn worst_window(
+    blocks: &Blocks,
+    fits: &[(AxisFit, Vec<f64>)],
+    size: impl Fn(&Vector3<f64>) -> f64,
+) -> (f64, f64) {
+    let res: Vec<&[f64]> = fits.iter().map(|(_, r)| r.as_slice()).collect();
+    windows(blocks, &res)
+        .into_iter()
+        .map(|(at, v)| (size(&v), at))
+        .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a })
+}
+
 /// Refuses a sweep whose accelerometer residual from the temperature model turns gravity
 /// by more than [`MAX_TILT_DEG`] over 10 s.
 fn check_moved(blocks: &Blocks, fits: &[(AxisFit, Vec<f64>)]) -> Result<(), ThermalError> {
     let g = (blocks.accel.iter().sum::<Vector3<f64>>() / blocks.accel.len() as f64).norm();
-    let res: Vec<&[f64]> = fits.iter().map(|(_, r)| r.as_slice()).collect();
-    let worst = windows(blocks, &res)
-        .into_iter()
-        .map(|(at, v)| ((v.norm() / g.max(1e-300)).min(1.0).asin().to_degrees(), at))
-        .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
-    if worst.0 > MAX_TILT_DEG {
+    let (tilt_deg, at_s) = worst_window(blocks, fits, |v| {
+        (v.norm() / g.max(1e-300)).min(1.0).asin().to_degrees()
+    });
+    if tilt_deg > MAX_TILT_DEG {
         return Err(ThermalError::Moved {
-            tilt_deg: worst.0,
-            at_s: worst.1,
+            tilt_deg,
+            at_s,
             max_deg: MAX_TILT_DEG,
         });
     }
@@ -635,15 +664,11 @@ fn check_turned(
     fits: &[(AxisFit, Vec<f64>)],
     per_rad_s: f64,
 ) -> Result<(), ThermalError> {
-    let res: Vec<&[f64]> = fits.iter().map(|(_, r)| r.as_slice()).collect();
-    let worst = windows(blocks, &res)
-        .into_iter()
-        .map(|(at, v)| (v.norm() / per_rad_s, at))
-        .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
-    if worst.0 > MAX_RATE_RAD_S {
+    let (rate_rad_s, at_s) = worst_window(blocks, fits, |v| v.norm() / per_rad_s);
+    if rate_rad_s > MAX_RATE_RAD_S {
         return Err(ThermalError::Turned {
-            rate_rad_s: worst.0,
-            at_s: worst.1,
+            rate_rad_s,
+            at_s,
             max_rad_s: MAX_RATE_RAD_S,
         });
     }

@@ -338,12 +338,19 @@ fn refusals_and_the_range() {
         ),
         "{e}"
     );
-    assert!(
-        matches!(
-            cal.correct_series(Sensor::Gyroscope, &t, &temp, &mut nan, OutsideRange::Clamp),
-            Err(ThermalError::NoGyroscope)
-        ) || cal.gyro.is_some()
-    );
+    // A calibration fitted without the gyroscope refuses to correct one.
+    let accel_only = fit_sweep(
+        &rec.t,
+        &rec.temp_c,
+        &rec.accel,
+        None,
+        SweepSettings::default(),
+    )
+    .unwrap();
+    assert!(matches!(
+        accel_only.correct_series(Sensor::Gyroscope, &t, &temp, &mut nan, OutsideRange::Clamp),
+        Err(ThermalError::NoGyroscope)
+    ));
 }
 
 /// The parameters in a file: `name -> value` from PX4's tab-separated or ArduPilot's
