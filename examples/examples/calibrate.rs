@@ -1,31 +1,19 @@
-//! The main job: calibrate an accelerometer from static samples.
+//! The main job on its embedded default: `cargo run --release --example calibrate`
+//! simulates a paper-like session (12 positions, 50 Hz x 40 s), calibrates it and compares
+//! the result with the truth and with a pitch sweep (the paper's Table 4).
 //!
-//! ```text
-//! cargo run --release --example calibrate -- [--input static.csv] [--positions table.csv]
-//!     [--method paper|least-squares|ferraris] [--prefilter mean|median|rpf]
-//!     [--particles N] [--kernel gaussian|epanechnikov] [--resampler systematic|...]
-//!     [--likelihood student-t|gaussian] [--seed S]
-//!     [--alpha A --beta B] [--output result.json|-] [--quiet] [--force]
-//! cargo run --release --example calibrate -- --log handheld.csv [--rate HZ]
-//!     [--columns ax,ay,az] [--time-column t] [--time-unit s|ms|us]
-//!     [--model auto|full|scale] [--report report.svg] [--output result.json]
-//!     [--noise noise.json] [--export FORMAT=PATH ...]
-//! cat /dev/ttyACM0 | cargo run --release --example calibrate -- --live - [--rate HZ]
-//!     [--target-mg 1.5] [--stall-timeout 5] [--output result.json]
-//! cargo run --release --example calibrate -- --batch DIR --output-dir OUT
-//!     [--max-bias G] [--max-scale-error E] [--max-norm-error-mg MG] [--nominal-scale S]
-//! ```
-//! Without `--input` it simulates a paper-like session (12 positions, 50 Hz x 40 s) and
-//! compares the result with the truth and with a pitch sweep (Table 4 style).
-//! On bad input it prints one line `error: FILE:LINE:COLUMN: what was expected` and exits 1;
-//! a malformed command line exits 2. With `--output -` the JSON goes to stdout and the
-//! report to stderr.
+//! This is the former `calibrate` program's command line, kept so that scripts written
+//! for it run: its mode flags become `accel-cal` subcommands (`--log F` is `accel-cal log
+//! F`, no mode flag is `accel-cal demo`; see [`accel_cal::cli::from_mode_flags`]). New
+//! scripts call `accel-cal` (`cargo install --path examples`).
 
 use std::process::ExitCode;
 
-use clap::Parser;
-use examples::calibrate::{Args, run};
-
 fn main() -> ExitCode {
-    examples::exit_code(run(&Args::parse()))
+    let argv = accel_cal::cli::from_mode_flags(std::env::args().collect());
+    let job = match accel_cal::cli::parse(argv) {
+        Ok(job) => job,
+        Err(e) => e.exit(),
+    };
+    accel_cal::exit_code(accel_cal::cli::run(&job))
 }

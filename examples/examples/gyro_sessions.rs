@@ -4,13 +4,13 @@
 //! (ICINS 2020, its table copied in the data's README). Bias in deg/s, scale as
 //! `K_g,ii - 1` per mille (the published, given in percent, times 10), residual angles of
 //! the gravity direction carried over each move, degrees; then every published term beside
-//! ours mapped into the paper's convention ([`examples::published`]).
+//! ours mapped into the paper's convention ([`accel_cal::published`]).
 //!
 //! ```text
 //! cargo run --release --example gyro_sessions
 //! ```
 
-use examples::published;
+use accel_cal::published;
 use twelve_pos::{
     detect::Detector,
     gyro,

@@ -23,7 +23,7 @@
 //!   --max-norm-error-mg 10 --nominal-scale 16384`.
 
 use clap::Parser;
-use examples::write_log_csv;
+use accel_cal::write_log_csv;
 
 /// Write a simulated session: a hand-held log (random or consumer style), a still
 /// recording for `allan`, or a directory of unit logs for `calibrate --batch`.
@@ -52,7 +52,7 @@ struct Args {
 
 /// A still recording's length: finite, > 0 and at most 100000 s.
 fn still_seconds(s: &str) -> Result<f64, String> {
-    let v = examples::numbers::positive(s)?;
+    let v = accel_cal::numbers::positive(s)?;
     if v > 100_000.0 {
         return Err(format!(
             "{v} s is out of range; give at most 100000 s (27.8 h)"
@@ -71,7 +71,7 @@ macro_rules! say {
 }
 
 fn main() -> std::process::ExitCode {
-    examples::exit_code(run(&Args::parse()))
+    accel_cal::exit_code(run(&Args::parse()))
 }
 
 fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
@@ -87,7 +87,7 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         .into());
     }
     if a.style == "still" {
-        let truth = examples::write_still_log(&a.out, a.seconds, a.seed)?;
+        let truth = accel_cal::write_still_log(&a.out, a.seconds, a.seed)?;
         say!(
             "wrote {} ({} s still, z up); white noise {:.1} counts per sample, bias walk {:.3} counts/sqrt(s)",
             a.out,
@@ -98,7 +98,7 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         return Ok(());
     }
     if a.style == "chamber" {
-        let c = examples::write_chamber_log(&a.out, a.seed, None)?;
+        let c = accel_cal::write_chamber_log(&a.out, a.seed, None)?;
         say!(
             "wrote {} (chamber cycle {:?} degC at {} degC/min, {:.1} h at {} Hz, the element lagging {} s); t,ax,ay,az (g),gx,gy,gz (rad/s),temp_c",
             a.out,
@@ -111,14 +111,14 @@ fn run(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         return Ok(());
     }
     if a.style == "batch" {
-        let units = examples::write_batch(&a.out, a.units as usize, a.seed)?;
+        let units = accel_cal::write_batch(&a.out, a.units as usize, a.seed)?;
         say!("wrote {} unit logs to {}", units.len(), a.out);
         return Ok(());
     }
     let truth = match a.style.as_str() {
         "random" => write_log_csv(&a.out, a.poses as usize, a.seed)?,
-        "consumer" => examples::write_consumer_log(&a.out, a.seed)?,
-        "tremor" => examples::write_tremor_log(&a.out, a.seed)?,
+        "consumer" => accel_cal::write_consumer_log(&a.out, a.seed)?,
+        "tremor" => accel_cal::write_tremor_log(&a.out, a.seed)?,
         other => {
             return Err(format!(
                 "--style {other}: expected random, consumer, tremor, still, chamber or batch"

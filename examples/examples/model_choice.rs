@@ -32,7 +32,7 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
-    examples::exit_code(run(&Args::parse()))
+    accel_cal::exit_code(run(&Args::parse()))
 }
 
 /// The mean square norm error (mg^2) of a calibration of `truth` over 2000 directions.

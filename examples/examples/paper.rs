@@ -16,7 +16,7 @@ use std::time::Instant;
 use accel_model::{STANDARD_GRAVITY, sim::SensorSim};
 use attitude::sweep::{self, Axis, RmseTable, SweepTable};
 use clap::Parser;
-use examples::{
+use accel_cal::{
     PAPER_NOISE_MPS2, PAPER_TABLE3_BEFORE,
     figures::{Panel, Series, write_svg},
     nominal_mps2, paper_like_sensor,

@@ -15,7 +15,7 @@ use accel_model::{
 };
 use attitude::sweep::{self, Axis, SweepTable};
 use clap::Parser;
-use examples::handheld_sensor;
+use accel_cal::handheld_sensor;
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{

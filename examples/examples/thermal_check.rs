@@ -14,8 +14,8 @@
 //! ours and PX4's, and their ratio.
 
 use clap::Parser;
-use examples::log_args::{GyroArgs, LogArgs};
-use examples::thermal_cli::{Sweep, read_sweep};
+use accel_cal::log_args::{GyroArgs, LogArgs};
+use accel_cal::thermal_cli::{Sweep, read_sweep};
 use twelve_pos::nalgebra::{DMatrix, DVector, Vector3};
 use twelve_pos::thermal::{self, OutsideRange, Sensor, SweepSettings};
 
@@ -42,7 +42,7 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
-    examples::exit_code(run(&Args::parse()))
+    accel_cal::exit_code(run(&Args::parse()))
 }
 
 /// The sweeps to fit and to correct.
@@ -58,8 +58,8 @@ fn sweeps(a: &Args) -> Result<(Sweep, Sweep), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&dir)?;
     let (full, train) = (dir.join("full.csv"), dir.join("train.csv"));
     let (full, train) = (full.display().to_string(), train.display().to_string());
-    examples::write_chamber_log(&full, a.seed, None)?;
-    examples::write_chamber_log(&train, a.seed, Some(10_800.0))?;
+    accel_cal::write_chamber_log(&full, a.seed, None)?;
+    accel_cal::write_chamber_log(&train, a.seed, Some(10_800.0))?;
     let whole = read_sweep(&full, &a.layout, &a.gyro, col)?;
     let first = read_sweep(&train, &a.layout, &a.gyro, col)?;
     let _ = std::fs::remove_dir_all(&dir);

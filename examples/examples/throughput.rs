@@ -115,7 +115,7 @@ type Track<const D: usize> = Vec<SVector<f64, D>>;
 
 fn report(name: &str, a: &Args, dt: f64, resamples: usize) {
     let work = a.particles as f64 * a.steps as f64;
-    examples::say(format_args!(
+    accel_cal::say(format_args!(
         "{name}: N = {}, D = {}, T = {}, {dt:.3} s, {:.2} ns per particle-step, resampled {resamples}/{} steps",
         a.particles,
         a.dim,
@@ -245,7 +245,7 @@ fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         KernelArg::Gaussian => with_kernel(a, &zs, Gaussian)?,
         KernelArg::Epanechnikov => with_kernel(a, &zs, Epanechnikov)?,
     };
-    examples::say(format_args!("{:.3e} particle-steps/s", work / dt));
+    accel_cal::say(format_args!("{:.3e} particle-steps/s", work / dt));
     Ok(())
 }
 
@@ -268,7 +268,7 @@ fn normals() {
             }
             best = best.min(t0.elapsed().as_secs_f64());
         }
-        examples::say(format_args!(
+        accel_cal::say(format_args!(
             "normals, {name} ({}): {:.2} ns per normal",
             simd.resolved(),
             best * 1e9 / (reps * z.len()) as f64
@@ -277,7 +277,7 @@ fn normals() {
 }
 
 fn main() -> std::process::ExitCode {
-    examples::exit_code(throughput(&Args::parse()))
+    accel_cal::exit_code(throughput(&Args::parse()))
 }
 
 fn throughput(a: &Args) -> Result<(), Box<dyn std::error::Error>> {

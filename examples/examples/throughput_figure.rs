@@ -110,7 +110,7 @@ fn time<const D: usize>(
 }
 
 fn main() -> std::process::ExitCode {
-    examples::exit_code(run(Args::parse()))
+    accel_cal::exit_code(run(Args::parse()))
 }
 
 fn run(mut a: Args) -> Result<(), Box<dyn std::error::Error>> {
@@ -123,7 +123,7 @@ fn run(mut a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let plotted = a.sizes.len() >= 2;
     // Checked before minutes of measuring, so that a bad path loses nothing.
     if plotted {
-        examples::outputs::check(&[("--out", &a.out)], &[], &[])?;
+        accel_cal::outputs::check(&[("--out", &a.out)], &[], &[])?;
     }
     let ns = match a.dim {
         3 => measure::<3>(&a)?,
@@ -131,9 +131,9 @@ fn run(mut a: Args) -> Result<(), Box<dyn std::error::Error>> {
     };
     if plotted {
         plot(&a.out, &a.sizes, &ns, a.dim)?;
-        examples::say(format_args!("wrote {}", a.out));
+        accel_cal::say(format_args!("wrote {}", a.out));
     } else {
-        examples::say(format_args!("one size: the table only, no figure"));
+        accel_cal::say(format_args!("one size: the table only, no figure"));
     }
     Ok(())
 }
@@ -142,8 +142,8 @@ fn run(mut a: Args) -> Result<(), Box<dyn std::error::Error>> {
 fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error::Error>> {
     let mut ns = vec![vec![0.0; a.sizes.len()]; ENGINES.len()];
     let labels: Vec<String> = (0..ENGINES.len()).map(engine_label).collect();
-    examples::say(format_args!("| N | {} |", labels.join(" | ")));
-    examples::say(format_args!("|---:|{}", "---:|".repeat(ENGINES.len())));
+    accel_cal::say(format_args!("| N | {} |", labels.join(" | ")));
+    accel_cal::say(format_args!("|---:|{}", "---:|".repeat(ENGINES.len())));
     for (k, &n) in a.sizes.iter().enumerate() {
         let steps = (20_000_000 / n).max(20);
         let zs = track::<D, _>(steps, &mut Xoshiro256PlusPlus::seed_from_u64(7));
@@ -160,7 +160,7 @@ fn measure<const D: usize>(a: &Args) -> Result<Vec<Vec<f64>>, Box<dyn std::error
             per[k] = b * 1e9 / (n * steps) as f64;
             row.push_str(&format!(" {:.2} |", per[k]));
         }
-        examples::say(format_args!("{row}"));
+        accel_cal::say(format_args!("{row}"));
     }
     Ok(ns)
 }

@@ -12,7 +12,9 @@ use twelve_pos::{io, noise::NoiseModel};
 #[derive(Debug, Parser)]
 #[command(name = "allan", version, allow_negative_numbers = true)]
 pub struct Args {
-    /// A still recording: a log in any layout `calibrate --log` reads, or static samples
+    /// A still recording: a log, or static samples of one position.
+    ///
+    /// A still recording: a log in any layout `accel-cal log` reads, or static samples
     /// `position,ax,ay,az` of one position (then --rate is required).
     #[arg(long)]
     pub input: String,
@@ -22,12 +24,14 @@ pub struct Args {
     /// A calibration JSON: also print the white noise in ug/sqrt(Hz).
     #[arg(long)]
     pub calibration: Option<String>,
-    /// Write the noise model JSON here (for `calibrate --noise`).
+    /// Write the noise model JSON here (for `accel-cal log --noise`).
     #[arg(long)]
     pub output: Option<String>,
     /// Write the log-log plot (SVG) here.
     #[arg(long)]
     pub plot: Option<String>,
+    /// Analyse a recording that is not still.
+    ///
     /// Analyse a recording whose mean moves (refused otherwise as not still), and print
     /// the ug/sqrt(Hz) of a --calibration whose corrected mean is not 1 g.
     #[arg(long)]

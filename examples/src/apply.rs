@@ -27,41 +27,55 @@ pub enum Unit {
 
 /// Correct raw accelerometer samples with a calibration JSON from `calibrate`: the output
 /// is the specific force f = K^-1 (A - b) in g (an upward axis reads +1 g) or m/s^2,
-/// with roll and pitch in degrees. When the calibration has a gyroscope (`calibrate --log`
+/// with roll and pitch in degrees. When the calibration has a gyroscope (`accel-cal log`
 /// with gyroscope columns) and the log has gyroscope columns, their angular rate
 /// w = K_g^-1 (G - b_g) is added as wx,wy,wz in rad/s, in the calibrated accelerometer's
 /// frame.
 #[derive(Debug, Parser)]
 #[command(name = "apply", version, allow_negative_numbers = true)]
 pub struct Args {
+    /// Calibration JSON (without it, --thermal alone).
+    ///
     /// Calibration JSON (at least "bias" and "matrix"). Without it, --thermal alone.
     #[arg(long, required_unless_present = "thermal")]
     pub calibration: Option<String>,
-    /// Thermal calibration JSON (`calibrate --thermal`): the offset change at each
+    /// Thermal calibration JSON from `accel-cal thermal`.
+    ///
+    /// Thermal calibration JSON (`accel-cal thermal`): the offset change at each
     /// sample's temperature is removed first (accelerometer, and the gyroscope when both
     /// have one). Without --calibration the output is the input's own columns, in its
     /// order and names, with the corrected readings in place.
     #[arg(long, value_name = "JSON")]
     pub thermal: Option<String>,
+    /// The input's temperature column [default: the sweep's].
+    ///
     /// The input's temperature column (degC) [default: the one the thermal calibration
     /// was fitted with].
     #[arg(long, value_name = "NAME", requires = "thermal")]
     pub temperature_column: Option<String>,
+    /// Correct even when the result is far from 1 g.
+    ///
     /// Correct even when the input's corrected readings are far from 1 g (a centrifuge, a
     /// free fall): without it a median |f| outside 0.5..2 g is refused as a unit mismatch.
     #[arg(long)]
     pub skip_scale_check: bool,
+    /// Outside the sweep's temperatures: hold the end's correction, or refuse.
+    ///
     /// A temperature outside the sweep's range: hold the correction at the range's end
     /// (PX4 and ArduPilot do; counted on stderr) or refuse.
     #[arg(long, value_enum, default_value = "hold", requires = "thermal")]
     pub outside_range: OutsideArg,
-    /// Samples: static `position,ax,ay,az`, or a log in any layout `calibrate --log` reads
+    /// Samples: static `position,ax,ay,az`, or a log.
+    ///
+    /// Samples: static `position,ax,ay,az`, or a log in any layout `accel-cal log` reads
     /// (`t,ax,ay,az`, metadata lines, extra columns, `;` or whitespace separators).
     #[arg(long)]
     pub input: String,
     /// Output unit.
     #[arg(long, value_enum, default_value = "g")]
     pub unit: Unit,
+    /// Latitude for local gravity, deg [default: standard gravity].
+    ///
     /// Latitude for local gravity, degrees in -90..=90 (north positive); default standard
     /// gravity 9.80665 m/s^2.
     #[arg(long, value_parser = crate::numbers::finite, allow_hyphen_values = true)]
@@ -353,7 +367,7 @@ fn rates(
     let named = a.gyro.gyro_columns.is_some();
     let Some(record) = &file.provenance.gyro else {
         if named {
-            return Err(format!("--gyro-columns: {calibration} has no gyroscope calibration (calibrate --log with gyroscope columns makes one)").into());
+            return Err(format!("--gyro-columns: {calibration} has no gyroscope calibration (accel-cal log with gyroscope columns makes one)").into());
         }
         return Ok(None);
     };

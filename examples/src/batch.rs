@@ -1,4 +1,4 @@
-//! `calibrate --batch DIR --output-dir OUT`: one recording per unit, solved in parallel
+//! `accel-cal batch DIR --output-dir OUT`: one recording per unit, solved in parallel
 //! (rayon, one unit per task), a JSON per unit and `summary.csv` with acceptance limits.
 //! A bad file fails its unit with the reason, never the batch.
 
@@ -30,7 +30,7 @@ pub fn describe(v: &Violation) -> String {
 /// # Errors
 /// When `dir` cannot be listed or holds no CSV file.
 pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
-    let entries = std::fs::read_dir(dir).map_err(|e| format!("--batch {dir}: {e}"))?;
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("{dir}: {e}"))?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(Result::ok)
         .map(|e| e.path())
@@ -38,7 +38,7 @@ pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(format!("--batch {dir}: no *.csv recordings"));
+        return Err(format!("{dir}: no *.csv recordings"));
     }
     Ok(files)
 }
@@ -54,7 +54,7 @@ fn unique_names(files: &[PathBuf]) -> Result<(), String> {
             .map_or(String::new(), |s| s.to_string_lossy().to_lowercase());
         if let Some((_, other)) = seen.iter().find(|(s, _)| *s == stem) {
             return Err(format!(
-                "--batch: {} and {} give the same unit name (their results would overwrite each other); rename one",
+                "batch: {} and {} give the same unit name (their results would overwrite each other); rename one",
                 other.display(),
                 f.display()
             ));
@@ -88,29 +88,30 @@ fn is_static(path: &Path) -> bool {
 /// written.
 pub fn run(args: &Args, dir: &str, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
     let out_dir = args
+        .limits
         .output_dir
         .as_deref()
-        .ok_or("--batch needs --output-dir OUT for the per-unit JSON and summary.csv")?;
+        .ok_or("batch needs --output-dir OUT for the per-unit JSON and summary.csv")?;
     std::fs::create_dir_all(out_dir).map_err(|e| format!("--output-dir {out_dir}: {e}"))?;
     if std::fs::canonicalize(out_dir).ok() == std::fs::canonicalize(dir).ok() {
         return Err(format!(
-            "--output-dir {out_dir} is the --batch directory: its summary.csv would be read as a unit by the next batch; write the results to another directory"
+            "--output-dir {out_dir} is the batch's own directory: its summary.csv would be read as a unit by the next batch; write the results to another directory"
         )
         .into());
     }
     let files = recordings(dir)?;
     unique_names(&files)?;
     let limits = Limits {
-        max_bias_g: args.max_bias,
-        max_scale_error: args.max_scale_error,
-        max_norm_error_mg: args.max_norm_error_mg,
+        max_bias_g: args.limits.max_bias,
+        max_scale_error: args.limits.max_scale_error,
+        max_norm_error_mg: args.limits.max_norm_error_mg,
     };
     let table = crate::calibrate::position_table(args)?;
     // Per unit: no single-recording outputs (they would overwrite each other).
     let mut unit_args = args.clone();
     unit_args.report = None;
-    unit_args.output = None;
-    unit_args.export.clear();
+    unit_args.out.output = None;
+    unit_args.out.export.clear();
     let args = &unit_args;
     let done = AtomicUsize::new(0);
     let progress = streams.wants_progress();
@@ -132,7 +133,7 @@ pub fn run(args: &Args, dir: &str, streams: &Streams) -> Result<(), Box<dyn std:
             result
         },
         &limits,
-        args.nominal_scale.map(|s| [s; 3]),
+        args.limits.nominal_scale.map(|s| [s; 3]),
     );
     // Built in memory, then written whole: a failure keeps the previous summary.
     let summary = format!("{out_dir}/summary.csv");

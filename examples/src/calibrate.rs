@@ -11,7 +11,7 @@ use std::{
 use crate::{PAPER_NOISE_MPS2, calibration_text, nominal_mps2, paper_like_sensor};
 use accel_model::sim::SensorSim;
 use attitude::sweep::{self, Axis, RmseTable, SweepTable};
-use clap::{Parser, ValueEnum};
+use clap::ValueEnum;
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{
@@ -33,7 +33,7 @@ pub enum Method {
     LeastSquares,
     /// Six-position closed form, per-axis bias from the axis' own pair (imucal's Ferraris).
     Ferraris,
-    /// Gravity-norm fit, no orientations needed (hand-placed poses, --log).
+    /// Gravity-norm fit, no orientations needed (hand-placed poses, logs).
     OrientationFree,
     /// Poses near the faces of a box as known positions (six-face protocols: imucal,
     /// ArduPilot, PX4), tilted poses by their gravity norm; refused without faces on all
@@ -96,114 +96,125 @@ pub enum LikelihoodArg {
     StudentT,
 }
 
-/// Calibrate a 3-axis accelerometer (A = b + K f: bias b and matrix K in raw sensor
-/// units, specific force f in g, an upward axis reads +1 g) from static positions
-/// (--input), a hand-held log (--log), a live stream (--live) or a directory of units
-/// (--batch). Without any of them it simulates a paper-like session.
+/// A calibration run: which recording (set by the `accel-cal` subcommand) and the
+/// settings of its groups. Built by [`crate::cli`] from a subcommand, which offers only
+/// the groups its job uses; a group left out keeps its defaults.
 ///
-/// Options that only apply to one mode (--alpha with --method paper, --particles with
-/// --prefilter rpf, the log options with --log) are warned about when given elsewhere.
-#[derive(Debug, Clone, Parser)]
-#[command(name = "calibrate", version, allow_negative_numbers = true)]
+/// The model is `A = b + K f`: bias `b` and matrix `K` in raw sensor units, specific
+/// force `f` in g (an upward axis reads +1 g).
+#[derive(Debug, Clone, Default)]
 pub struct Args {
-    /// Static samples CSV `position,ax,ay,az` (raw sensor units). Omit to simulate.
-    #[arg(long)]
+    /// `static`: static samples CSV `position,ax,ay,az` (raw sensor units).
     pub input: Option<String>,
+    /// `log` (and `turntable`): a continuous log of a hand-held session.
+    pub log: Option<String>,
+    /// `live`: a stream, `-` for standard input.
+    pub live: Option<String>,
+    /// `batch`: a directory of units.
+    pub batch: Option<String>,
+    /// `thermal`: a still recording through a temperature sweep.
+    pub thermal: Option<String>,
+    /// Position table (`static`, `demo`, `batch`).
+    pub positions: Option<String>,
+    /// How a log is laid out.
+    pub layout: crate::log_args::LogArgs,
+    /// A log's gyroscope columns.
+    pub gyro: crate::log_args::GyroArgs,
+    /// The still detector.
+    pub detect: DetectArgs,
+    /// The solver.
+    pub solve: SolveArgs,
+    /// The paper method's blend.
+    pub paper: PaperArgs,
+    /// The prefilter and the run's seed.
+    pub filter: PrefilterArgs,
+    /// The calibration JSON and its exports.
+    pub out: OutputArgs,
+    /// A calibration report (SVG).
+    pub report: Option<String>,
+    /// Log: K-fold cross-validation of the poses.
+    pub cross_validate: Option<usize>,
+    /// Log: imucal's session list (labelled regions).
+    pub regions: Option<String>,
+    /// Log: turntable speeds, rpm (the `turntable` subcommand).
+    pub turntable_rpm: Option<Vec<f64>>,
+    /// A noise model JSON from `allan`.
+    pub noise: Option<String>,
+    /// A live session's stopping rules.
+    pub session: LiveArgs,
+    /// A batch's outputs and acceptance limits.
+    pub limits: BatchArgs,
+    /// A temperature sweep's columns and reference.
+    pub sweep: ThermalArgs,
+    /// Run a slow RPF prefilter, or keep an implausible result (marked as forced).
+    pub force: bool,
+    /// No report and no progress.
+    pub quiet: bool,
+}
+
+/// The position table of static samples.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Positions")]
+pub struct TableArgs {
+    /// Position table: a CSV file, or paper-twelve, classic-six, cube-26.
+    ///
     /// Position table: a CSV `position,fx,fy,fz` (g), or a built-in name: paper-twelve
     /// (default), classic-six (+x, -x, +y, -y, +z, -z), cube-26 (faces, edges, corners).
+    /// Without it, `static` with an orientation-free method reads each position number
+    /// as one hand-placed pose.
     #[arg(long)]
     pub positions: Option<String>,
-    /// Continuous log of a hand-held session (`t,ax,ay,az` by default; metadata lines,
-    /// other columns, no time column, ms/us/ns time, `;` or whitespace separators are read
-    /// too): still intervals are detected, then solved orientation-free.
-    #[arg(long, conflicts_with = "input")]
-    pub log: Option<String>,
-    #[command(flatten)]
-    pub layout: crate::log_args::LogArgs,
-    /// Log: also score the poses by K-fold cross-validation (poses i mod K held out, the
-    /// first pose always kept): held-out norm error per pose and pooled rms (mg) for the
-    /// chosen model and the fixed full and scale models, on stdout and in the JSON
-    /// (`cross_validation`). K (>= 2) defaults to 5; more folds than poses is leave-one-out.
-    #[arg(long, num_args = 0..=1, default_missing_value = "5", value_name = "K", value_parser = crate::numbers::folds)]
-    pub cross_validate: Option<usize>,
-    #[command(flatten)]
-    pub gyro: crate::log_args::GyroArgs,
+}
+
+/// The solver and its model.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Solver")]
+pub struct SolveArgs {
+    /// Solver [default: least-squares, or auto for logs].
+    ///
+    /// Solver [default: least-squares for known positions, auto (faces, else
+    /// orientation-free) for logs and live sessions].
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
     /// Orientation-free model [default: auto].
     #[arg(long, value_enum)]
     pub model: Option<ModelArg>,
-    /// Write a calibration report (SVG, --log only): pose directions on the sphere
-    /// coloured by their norm residual over the predicted norm error, per-pose norm error
-    /// before and after, the parameter table and the model choice.
-    #[arg(long)]
-    pub report: Option<String>,
-    /// Log: imucal's session list, labelled sample regions of the log
-    /// (`{"x_p": {"start": 540, "end": 1271}, ...}`): labels of its poses and turns (a
-    /// `*_rot` region is a turn), as a `part` column gives them.
-    #[arg(long, value_name = "JSON")]
-    pub regions: Option<String>,
-    /// Log: the gyroscope on a turntable (a rate table, a record player) at these speeds,
-    /// rpm, comma-separated (e.g. 33.333,45): its scale and non-orthogonality from
-    /// |K_g^-1 (G - b_g)| = speed over the constant-rate segments; gyroscope columns only.
-    #[arg(long, value_delimiter = ',', value_name = "RPM", value_parser = crate::numbers::positive)]
-    pub turntable_rpm: Option<Vec<f64>>,
-    /// A still recording through a temperature sweep (a climate chamber, a warming
-    /// board; any orientation, held still): each axis's offset change against the
-    /// sensed temperature, accelerometer and gyroscope, with a lag term where it predicts
-    /// held-out data better. Takes the log options (--columns, --gyro-columns,
-    /// --rate / --time-column); --output writes the thermal JSON, --export px4=F,
-    /// ardupilot=F or c-header=F the firmware parameters, --report the curves.
-    #[arg(long, value_name = "SWEEP", conflicts_with_all = ["input", "log", "live", "batch"])]
-    pub thermal: Option<String>,
-    /// The temperature column (degC) of a --thermal sweep (or of `apply --thermal`'s
-    /// input), by name or 1-based position [default: the first named temp,
-    /// temperature, temp_c, imu_temp, ...].
-    #[arg(long, value_name = "NAME")]
-    pub temperature_column: Option<String>,
-    /// --thermal: the reference temperature, degC, where the change is zero (the
-    /// static calibration's temperature) [default: the sweep's median].
-    #[arg(long, value_name = "C", value_parser = crate::numbers::finite, allow_hyphen_values = true)]
-    pub reference_temp_c: Option<f64>,
+    /// Angle within which a pose counts as a box face, deg [default: 5].
+    ///
     /// A pose within this angle of a box face counts as that face (--method auto or faces),
     /// degrees [default: 5].
     #[arg(long, value_name = "DEG")]
     pub face_tolerance_deg: Option<f64>,
+    /// Placement tilt of a face, 1 sd, deg [default: 1].
+    ///
     /// Placement tilt of each face, 1 sd per axis, carried into the stated uncertainty,
     /// degrees [default: 1].
     #[arg(long, value_name = "DEG")]
     pub face_tilt_deg: Option<f64>,
-    /// Solver [default: least-squares, or auto (faces, else orientation-free) with --log].
-    #[arg(long, value_enum)]
-    pub method: Option<Method>,
-    /// Static detection: moving-variance window, seconds (at least 7 samples) [default: 0.25].
-    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
-    pub window: Option<f64>,
-    /// Static detection: threshold as a multiple of the still noise variance (learnt from
-    /// the whole log; from the first 2 s in a live session) [default: 4].
-    #[arg(long, value_parser = crate::numbers::above_one, allow_hyphen_values = true)]
-    pub threshold_factor: Option<f64>,
-    /// Static detection: minimum still duration, seconds [default: 0.5].
-    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
-    pub min_duration: Option<f64>,
-    /// Prefilter turning each position's samples into one level.
-    #[arg(long, value_enum, default_value = "mean")]
-    pub prefilter: PrefilterKind,
+    /// Name of the raw output unit, recorded in the JSON (e.g. counts, V, m/s^2).
+    #[arg(long)]
+    pub units: Option<String>,
+}
+
+/// The paper method's blend of its two groups of six (Zhu et al. Eq. 10).
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Paper method")]
+pub struct PaperArgs {
     /// Paper method: weight of group 1 (positions 1, 3, ..., 11) [default: 0.5].
     #[arg(long, value_parser = crate::numbers::finite, allow_hyphen_values = true)]
     pub alpha: Option<f64>,
     /// Paper method: weight of group 2 (positions 2, 4, ..., 12) [default: 0.5].
     #[arg(long, value_parser = crate::numbers::finite, allow_hyphen_values = true)]
     pub beta: Option<f64>,
-    /// Name of the raw output unit, recorded in the JSON (e.g. counts, V, m/s^2).
-    #[arg(long)]
-    pub units: Option<String>,
-    /// Write the calibration JSON here (`-` for standard output; the report then goes to
-    /// standard error).
-    #[arg(long)]
-    pub output: Option<String>,
-    /// Seed of the simulated session and of the RPF prefilter's generator (which derives
-    /// one stream per position and axis from it).
-    #[arg(long, default_value_t = 2017)]
-    pub seed: u64,
+}
+
+/// The prefilter that turns each position's samples into one level.
+#[derive(Debug, Clone, clap::Args)]
+#[command(next_help_heading = "Prefilter")]
+pub struct PrefilterArgs {
+    /// Prefilter turning each position's samples into one level.
+    #[arg(long, value_enum, default_value = "mean")]
+    pub prefilter: PrefilterKind,
     /// RPF prefilter: number of particles [default: 1000].
     #[arg(long, value_parser = crate::numbers::count, allow_hyphen_values = true)]
     pub particles: Option<usize>,
@@ -213,65 +224,139 @@ pub struct Args {
     /// RPF prefilter: resampling scheme [default: systematic].
     #[arg(long, value_enum)]
     pub resampler: Option<ResamplerArg>,
+    /// RPF prefilter: observation density [default: student-t].
+    ///
     /// RPF prefilter: observation density, student-t rejects shocks [default: student-t].
     #[arg(long, value_enum)]
     pub likelihood: Option<LikelihoodArg>,
     /// RPF prefilter: Student-t degrees of freedom [default: 30].
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub nu: Option<f64>,
-    /// A live session on a stream: `-` for standard input (`cat /dev/ttyACM0 | ...`), or
-    /// a device or growing file; the same formats as --log (with --rate when there is no
-    /// time column). Prints each captured pose and the direction to hold next on stderr,
-    /// stops at --target-mg, at the end of input, after --stall-timeout or on Ctrl-C, then
-    /// writes what --log writes.
-    #[arg(long, conflicts_with_all = ["input", "log", "batch"])]
-    pub live: Option<String>,
-    /// Live: stop when the predicted rms norm error over the sphere is below this (mg),
-    /// with at least 12 poses [default: 1.5; 0 runs to the end of input].
-    #[arg(long, value_parser = crate::numbers::non_negative, allow_hyphen_values = true)]
-    pub target_mg: Option<f64>,
-    /// Live: end the session after this many seconds without data [default: 5].
-    #[arg(long, value_parser = crate::numbers::timeout_s, allow_hyphen_values = true)]
-    pub stall_timeout: Option<f64>,
-    /// A noise model JSON from the `allan` example (a still recording of the same sensor):
-    /// the still detector's threshold and the RPF prefilter's likelihood scale and level
-    /// random walk come from it instead of being guessed from each recording.
+    /// Seed of the simulation and of the RPF prefilter.
+    ///
+    /// Seed of the simulated session and of the RPF prefilter's generator (which derives
+    /// one stream per position and axis from it).
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    pub seed: u64,
+}
+
+/// The seed of a run that names none.
+pub const DEFAULT_SEED: u64 = 2017;
+
+impl Default for PrefilterArgs {
+    fn default() -> Self {
+        Self {
+            prefilter: PrefilterKind::Mean,
+            particles: None,
+            kernel: None,
+            resampler: None,
+            likelihood: None,
+            nu: None,
+            seed: DEFAULT_SEED,
+        }
+    }
+}
+
+/// The still detector of logs, live sessions and batches.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Still detection")]
+pub struct DetectArgs {
+    /// Still detection: moving-variance window, s [default: 0.25].
+    ///
+    /// Static detection: moving-variance window, seconds (at least 7 samples) [default: 0.25].
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
+    pub window: Option<f64>,
+    /// Still detection: threshold over the still noise variance [default: 4].
+    ///
+    /// Static detection: threshold as a multiple of the still noise variance (learnt from
+    /// the whole log; from the first 2 s in a live session) [default: 4].
+    #[arg(long, value_parser = crate::numbers::above_one, allow_hyphen_values = true)]
+    pub threshold_factor: Option<f64>,
+    /// Still detection: minimum still duration, s [default: 0.5].
+    #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
+    pub min_duration: Option<f64>,
+}
+
+/// The calibration JSON and the other formats it is exported to.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Outputs")]
+pub struct OutputArgs {
+    /// Write the calibration JSON here (`-` for standard output).
+    ///
+    /// Write the calibration JSON here (`-` for standard output; the report then goes to
+    /// standard error).
     #[arg(long)]
-    pub noise: Option<String>,
-    /// Run an RPF prefilter even when its estimated time is above an hour.
-    #[arg(long)]
-    pub force: bool,
-    /// No report and no progress; errors and warnings still go to standard error.
-    #[arg(long)]
-    pub quiet: bool,
+    pub output: Option<String>,
+    /// Also write FORMAT=PATH: imu-tk, imucal, ardupilot, px4, c-header, rust, json.
+    ///
     /// Also write the result as FORMAT=PATH: imu-tk, imucal, ardupilot, px4, c-header,
     /// rust or json (repeatable). What a format cannot hold is a warning on stderr.
     #[arg(long)]
     pub export: Vec<String>,
+    /// Gravity of the exports, m/s^2 per g [default: 9.80665; imucal 9.81].
+    ///
     /// Gravity for --export formats in m/s^2, m/s^2 per g [default: 9.81 for imucal
     /// (its default), 9.80665 otherwise].
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub gravity: Option<f64>,
-    /// Many units: every *.csv in DIR is one unit's recording (a log, or static samples
-    /// `position,...` with --positions), solved in parallel; needs --output-dir. Exit code
-    /// 1 when any unit fails.
-    #[arg(long, conflicts_with_all = ["input", "log"])]
-    pub batch: Option<String>,
-    /// Batch: where UNIT.json and summary.csv go.
+}
+
+/// When a live session stops.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Live session")]
+pub struct LiveArgs {
+    /// Stop at this predicted rms norm error, mg [default: 1.5; 0: never].
+    ///
+    /// Stop when the predicted rms norm error over the sphere is below this (mg), with at
+    /// least 12 poses [default: 1.5; 0 runs to the end of input].
+    #[arg(long, value_parser = crate::numbers::non_negative, allow_hyphen_values = true)]
+    pub target_mg: Option<f64>,
+    /// End the session after this many seconds without data [default: 5].
+    #[arg(long, value_parser = crate::numbers::timeout_s, allow_hyphen_values = true)]
+    pub stall_timeout: Option<f64>,
+}
+
+/// A batch's output directory and acceptance limits.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Batch")]
+pub struct BatchArgs {
+    /// Where UNIT.json and summary.csv go.
     #[arg(long)]
     pub output_dir: Option<String>,
-    /// Batch: largest bias |b_i| / K_ii, g.
+    /// Largest bias |b_i| / K_ii, g.
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub max_bias: Option<f64>,
-    /// Batch: largest scale error |K_ii / nominal - 1| (e.g. 0.05 for 5 %).
+    /// Largest scale error |K_ii / nominal - 1| (e.g. 0.05 for 5 %).
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub max_scale_error: Option<f64>,
-    /// Batch: largest predicted rms norm error over the sphere, mg (logs, orientation-free).
+    /// Largest predicted rms norm error over the sphere, mg.
+    ///
+    /// Largest predicted rms norm error over the sphere, mg (logs, orientation-free).
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub max_norm_error_mg: Option<f64>,
-    /// Batch: nominal scale factor, sensor units per g [default: the batch's median per axis].
+    /// Nominal scale, sensor units per g [default: the batch median].
+    ///
+    /// Nominal scale factor, sensor units per g [default: the batch's median per axis].
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]
     pub nominal_scale: Option<f64>,
+}
+
+/// A temperature sweep's temperature column and reference.
+#[derive(Debug, Clone, Default, clap::Args)]
+#[command(next_help_heading = "Temperature")]
+pub struct ThermalArgs {
+    /// Temperature column (degC): a name or 1-based position.
+    ///
+    /// The temperature column (degC), by name or 1-based position [default: the first
+    /// named temp, temperature, temp_c, imu_temp, ...].
+    #[arg(long, value_name = "NAME")]
+    pub temperature_column: Option<String>,
+    /// Reference temperature, degC [default: the sweep's median].
+    ///
+    /// The reference temperature, degC, where the change is zero (the static
+    /// calibration's temperature) [default: the sweep's median].
+    #[arg(long, value_name = "C", value_parser = crate::numbers::finite, allow_hyphen_values = true)]
+    pub reference_temp_c: Option<f64>,
 }
 
 /// An RPF prefilter estimated to take longer than this is refused without `--force`.
@@ -301,7 +386,7 @@ impl<'a> Streams<'a> {
         Self {
             out: RefCell::new(out),
             err: RefCell::new(err),
-            report_to_err: args.output.as_deref() == Some("-"),
+            report_to_err: args.out.output.as_deref() == Some("-"),
             quiet: args.quiet,
             progress: progress && !args.quiet,
         }
@@ -378,6 +463,7 @@ pub fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
 /// back as one error.
 pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
     let method = args
+        .solve
         .method
         .unwrap_or(if args.log.is_some() || args.live.is_some() {
             Method::Auto
@@ -388,7 +474,7 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
         streams.warn(&format!("warning: {w}"));
     }
     if (args.log.is_some() || args.live.is_some()) && !method.orientation_unknown() {
-        return Err("--log records unknown orientations: use --method auto (the default for logs), faces or orientation-free".into());
+        return Err("a log records unknown orientations: use --method auto (the default for logs), faces or orientation-free".into());
     }
     let table = position_table(args)?;
     if method == Method::Paper && args.log.is_none() && table.len() != 12 {
@@ -405,11 +491,11 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
     let exports = export_targets(args)?;
     if let Some(rpm) = &args.turntable_rpm {
         let Some(path) = &args.log else {
-            return Err("--turntable-rpm needs the turntable session's log: --log FILE".into());
+            return Err("a turntable calibration needs the turntable session's log".into());
         };
         // Its JSON is the result: no accelerometer calibration to export or draw.
         if !exports.is_empty() || args.report.is_some() {
-            return Err("--export and --report take an accelerometer calibration; --turntable-rpm writes the gyroscope's own JSON with --output".into());
+            return Err("--export and --report take an accelerometer calibration; turntable writes the gyroscope's own JSON with --output".into());
         }
         check_outputs(args, &exports)?;
         return crate::turntable_cli::run(args, path, rpm, streams);
@@ -451,6 +537,7 @@ pub fn run_with(args: &Args, streams: &Streams) -> Result<(), Box<dyn std::error
 /// file asked of a mode that calibrates no gyroscope is refused here.
 fn export_targets(args: &Args) -> Result<Vec<crate::convert::Target>, Box<dyn std::error::Error>> {
     let exports: Vec<crate::convert::Target> = args
+        .out
         .export
         .iter()
         .map(|t| crate::convert::parse_target(t))
@@ -463,7 +550,7 @@ fn export_targets(args: &Args) -> Result<Vec<crate::convert::Target>, Box<dyn st
         && (args.log.is_none() || args.gyro.no_gyro)
     {
         return Err(
-            "--export imu-tk-gyro writes the gyroscope: only --log with gyroscope columns (and without --no-gyro) calibrates one"
+            "--export imu-tk-gyro writes the gyroscope: only `log` with gyroscope columns (and without --no-gyro) calibrates one"
                 .into(),
         );
     }
@@ -482,7 +569,7 @@ fn write_outputs(
     // Every output made in memory first: an export the calibration cannot be written in
     // (counts for ArduPilot) leaves nothing written, not the JSON alone.
     let mut all: Vec<Rendered> = Vec::new();
-    if let Some(out) = args.output.as_deref().filter(|o| *o != "-") {
+    if let Some(out) = args.out.output.as_deref().filter(|o| *o != "-") {
         let target = crate::convert::Target {
             format: None,
             path: out.to_string(),
@@ -497,9 +584,9 @@ fn write_outputs(
         });
     }
     for t in exports {
-        all.push(render_target(file, t, args.gravity)?);
+        all.push(render_target(file, t, args.out.gravity)?);
     }
-    if args.output.as_deref() == Some("-") {
+    if args.out.output.as_deref() == Some("-") {
         io::write_calibration(&mut *streams.out.borrow_mut(), "standard output", file)?;
     }
     crate::convert::write_rendered(&all, |r| {
@@ -533,7 +620,7 @@ pub(crate) fn accept(
 /// Every output of `args` checked before the work starts (see [`crate::outputs::check`]).
 fn check_outputs(args: &Args, exports: &[crate::convert::Target]) -> Result<(), String> {
     let mut outs: Vec<(&str, &str)> = Vec::new();
-    outs.extend(args.output.as_deref().map(|p| ("--output", p)));
+    outs.extend(args.out.output.as_deref().map(|p| ("--output", p)));
     outs.extend(args.report.as_deref().map(|p| ("--report", p)));
     outs.extend(exports.iter().map(|t| ("--export", t.path.as_str())));
     let ins: Vec<&str> = [
@@ -556,7 +643,7 @@ pub(crate) type FileResult = (Calibration, twelve_pos::CalibrationFile, Option<S
 
 /// The method `args` ask for (least squares for static files, auto for logs).
 fn method_of(args: &Args, is_static: bool) -> Method {
-    args.method.unwrap_or(if is_static {
+    args.solve.method.unwrap_or(if is_static {
         Method::LeastSquares
     } else {
         Method::Auto
@@ -628,170 +715,57 @@ pub(crate) fn calibrate_file(
 /// The `positions` of a static file solved without a table.
 const NO_TABLE: &str = "none: hand-placed poses by position number";
 
-/// Options given that the chosen mode does not use, each as a warning line.
+/// Options given whose use depends on another option's value, each as a warning line
+/// (the options a job does not take at all are not offered by its subcommand).
 pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
-    if args.thermal.is_some() {
-        return ignored_by_thermal(args);
-    }
-    let mut out: Vec<String> = [
-        (args.temperature_column.is_some(), "--temperature-column"),
-        (args.reference_temp_c.is_some(), "--reference-temp-c"),
-    ]
-    .into_iter()
-    .filter(|(given, _)| *given)
-    .map(|(_, name)| format!("{name} is ignored without --thermal"))
-    .collect();
+    let mut out = Vec::new();
     let mut check = |given: bool, what: &str, needs: &str| {
         if given {
             out.push(format!("{what} is ignored without {needs}"));
         }
     };
-    let rpf = args.prefilter == PrefilterKind::Rpf;
-    check(
-        args.particles.is_some() && !rpf,
-        "--particles",
-        "--prefilter rpf",
-    );
-    check(args.kernel.is_some() && !rpf, "--kernel", "--prefilter rpf");
-    check(
-        args.resampler.is_some() && !rpf,
-        "--resampler",
-        "--prefilter rpf",
-    );
-    check(
-        args.likelihood.is_some() && !rpf,
-        "--likelihood",
-        "--prefilter rpf",
-    );
-    check(args.nu.is_some() && !rpf, "--nu", "--prefilter rpf");
+    let f = &args.filter;
+    let rpf = f.prefilter == PrefilterKind::Rpf;
+    for (given, name) in [
+        (f.particles.is_some(), "--particles"),
+        (f.kernel.is_some(), "--kernel"),
+        (f.resampler.is_some(), "--resampler"),
+        (f.likelihood.is_some(), "--likelihood"),
+        (f.nu.is_some(), "--nu"),
+    ] {
+        check(given && !rpf, name, "--prefilter rpf");
+    }
     let paper = method == Method::Paper;
-    check(args.alpha.is_some() && !paper, "--alpha", "--method paper");
-    check(args.beta.is_some() && !paper, "--beta", "--method paper");
-    // A batch may hold logs and static files: its log options are not ignored.
-    let batch = args.batch.is_some();
+    check(args.paper.alpha.is_some() && !paper, "--alpha", "--method paper");
+    check(args.paper.beta.is_some() && !paper, "--beta", "--method paper");
+    // A batch may hold logs and static files: its --model is not ignored.
+    let s = &args.solve;
     check(
-        args.model.is_some() && !matches!(method, Method::OrientationFree | Method::Auto) && !batch,
+        s.model.is_some()
+            && !matches!(method, Method::OrientationFree | Method::Auto)
+            && args.batch.is_none(),
         "--model",
         "--method orientation-free or auto",
     );
     let faces = matches!(method, Method::Faces | Method::Auto);
-    check(
-        args.face_tolerance_deg.is_some() && !faces,
-        "--face-tolerance-deg",
-        "--method faces or auto",
-    );
-    check(
-        args.face_tilt_deg.is_some() && !faces,
-        "--face-tilt-deg",
-        "--method faces or auto",
-    );
+    for (given, name) in [
+        (s.face_tolerance_deg.is_some(), "--face-tolerance-deg"),
+        (s.face_tilt_deg.is_some(), "--face-tilt-deg"),
+    ] {
+        check(given && !faces, name, "--method faces or auto");
+    }
     check(
         args.gyro.gyro_counts_per_dps.is_some()
             && args.gyro.gyro_unit != Some(crate::gyro_cli::GyroUnit::Counts),
         "--gyro-counts-per-dps",
         "--gyro-unit counts",
     );
-    let log = args.log.is_some() || batch || args.live.is_some();
-    for (given, name) in args.layout.given().into_iter().chain([
-        (args.window.is_some(), "--window"),
-        (args.threshold_factor.is_some(), "--threshold-factor"),
-        (args.min_duration.is_some(), "--min-duration"),
-        (args.report.is_some(), "--report"),
-    ]) {
-        check(given && !log, name, "--log");
-    }
     check(
-        args.regions.is_some() && args.log.is_none(),
-        "--regions",
-        "--log",
-    );
-    check(
-        args.positions.is_some() && args.log.is_some(),
-        "--positions",
-        "--input (a log's poses are detected, not numbered)",
-    );
-    for (given, name) in [
-        (args.output_dir.is_some(), "--output-dir"),
-        (args.max_bias.is_some(), "--max-bias"),
-        (args.max_scale_error.is_some(), "--max-scale-error"),
-        (args.max_norm_error_mg.is_some(), "--max-norm-error-mg"),
-        (args.nominal_scale.is_some(), "--nominal-scale"),
-    ] {
-        check(given && !batch, name, "--batch");
-    }
-    check(
-        batch && args.output.is_some(),
-        "--output",
-        "a single recording (a batch writes --output-dir)",
-    );
-    check(
-        batch && !args.export.is_empty(),
-        "--export",
-        "a single recording",
-    );
-    check(
-        batch && args.report.is_some(),
-        "--report",
-        "a single recording",
-    );
-    check(
-        args.gravity.is_some() && args.export.is_empty(),
+        args.out.gravity.is_some() && args.out.export.is_empty(),
         "--gravity",
         "--export",
     );
-    let table = args.turntable_rpm.is_some();
-    for (given, name) in [
-        (args.model.is_some(), "--model"),
-        (args.method.is_some(), "--method"),
-        (args.units.is_some(), "--units"),
-        (args.cross_validate.is_some(), "--cross-validate"),
-        (args.regions.is_some(), "--regions"),
-    ] {
-        if given && table {
-            out.push(format!(
-                "{name} is ignored with --turntable-rpm (the gyroscope alone)"
-            ));
-        }
-    }
     out
-}
-
-/// The options a --thermal fit does not use, when given.
-fn ignored_by_thermal(args: &Args) -> Vec<String> {
-    [
-        (args.positions.is_some(), "--positions"),
-        (args.cross_validate.is_some(), "--cross-validate"),
-        (args.model.is_some(), "--model"),
-        (args.regions.is_some(), "--regions"),
-        (args.turntable_rpm.is_some(), "--turntable-rpm"),
-        (args.face_tolerance_deg.is_some(), "--face-tolerance-deg"),
-        (args.face_tilt_deg.is_some(), "--face-tilt-deg"),
-        (args.method.is_some(), "--method"),
-        (args.window.is_some(), "--window"),
-        (args.threshold_factor.is_some(), "--threshold-factor"),
-        (args.min_duration.is_some(), "--min-duration"),
-        (args.prefilter != PrefilterKind::Mean, "--prefilter"),
-        (args.alpha.is_some(), "--alpha"),
-        (args.beta.is_some(), "--beta"),
-        (args.particles.is_some(), "--particles"),
-        (args.kernel.is_some(), "--kernel"),
-        (args.resampler.is_some(), "--resampler"),
-        (args.likelihood.is_some(), "--likelihood"),
-        (args.nu.is_some(), "--nu"),
-        (args.target_mg.is_some(), "--target-mg"),
-        (args.stall_timeout.is_some(), "--stall-timeout"),
-        (args.noise.is_some(), "--noise"),
-        (args.force, "--force"),
-        (args.output_dir.is_some(), "--output-dir"),
-        (args.max_bias.is_some(), "--max-bias"),
-        (args.max_scale_error.is_some(), "--max-scale-error"),
-        (args.max_norm_error_mg.is_some(), "--max-norm-error-mg"),
-        (args.nominal_scale.is_some(), "--nominal-scale"),
-    ]
-    .into_iter()
-    .filter(|(given, _)| *given)
-    .map(|(_, name)| format!("{name} is ignored with --thermal (a temperature sweep)"))
-    .collect()
 }
 
 pub(crate) fn position_table(args: &Args) -> Result<PositionTable, Box<dyn std::error::Error>> {
@@ -814,8 +788,8 @@ pub(crate) fn position_table(args: &Args) -> Result<PositionTable, Box<dyn std::
 pub(crate) fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twelve_pos::Error> {
     Ok(match method {
         Method::Paper => Box::new(Paper::new(
-            args.alpha.unwrap_or(0.5),
-            args.beta.unwrap_or(0.5),
+            args.paper.alpha.unwrap_or(0.5),
+            args.paper.beta.unwrap_or(0.5),
         )?),
         Method::LeastSquares => Box::new(LeastSquares::default()),
         Method::Ferraris => Box::new(Ferraris),
@@ -830,7 +804,7 @@ pub(crate) fn solver(args: &Args, method: Method) -> Result<Box<dyn Solver>, twe
 }
 
 fn orientation_free(args: &Args) -> OrientationFree {
-    OrientationFree::default().with_model(match args.model.unwrap_or(ModelArg::Auto) {
+    OrientationFree::default().with_model(match args.solve.model.unwrap_or(ModelArg::Auto) {
         ModelArg::Auto => ModelSelection::Auto,
         ModelArg::Full => ModelSelection::Fixed(NormModel::Full),
         ModelArg::Scale => ModelSelection::Fixed(NormModel::Scale),
@@ -839,17 +813,17 @@ fn orientation_free(args: &Args) -> OrientationFree {
 
 fn faces(args: &Args) -> Result<Faces, twelve_pos::Error> {
     let mut f = Faces::default();
-    if let Some(deg) = args.face_tolerance_deg {
+    if let Some(deg) = args.solve.face_tolerance_deg {
         f = f.with_tolerance_deg(deg)?;
     }
-    if let Some(deg) = args.face_tilt_deg {
+    if let Some(deg) = args.solve.face_tilt_deg {
         f = f.with_tilt_sd_deg(deg)?;
     }
     Ok(f)
 }
 
 fn prefilter(args: &Args) -> Result<Box<dyn Prefilter>, Box<dyn std::error::Error>> {
-    Ok(match args.prefilter {
+    Ok(match args.filter.prefilter {
         PrefilterKind::Mean => Box::new(Mean),
         PrefilterKind::Median => Box::new(Median),
         PrefilterKind::Rpf => Box::new(rpf_prefilter(args)?),
@@ -877,14 +851,14 @@ fn rpf_gate<S: AsRef<[Vector3<f64>]>>(
     samples: &[S],
     streams: &Streams,
 ) -> Result<bool, Box<dyn std::error::Error>> {
-    if args.prefilter != PrefilterKind::Rpf {
+    if args.filter.prefilter != PrefilterKind::Rpf {
         return Ok(false);
     }
     let estimate = estimate_rpf_time(args, samples)?;
     if estimate > MAX_PREFILTER_TIME && !args.force {
         return Err(format!(
             "the RPF prefilter with {} particles would take about {} on this machine; use fewer particles (the default 1000 reaches the noise limit at these lengths, see the README) or --force",
-            args.particles.unwrap_or(1000),
+            args.filter.particles.unwrap_or(1000),
             human(estimate)
         )
         .into());
@@ -924,7 +898,7 @@ fn estimate_rpf_time<S: AsRef<[Vector3<f64>]>>(
     args: &Args,
     samples: &[S],
 ) -> Result<Duration, Box<dyn std::error::Error>> {
-    let particles = args.particles.unwrap_or(1000);
+    let particles = args.filter.particles.unwrap_or(1000);
     Ok(rpf_prefilter_with(args, particles)?.estimate_duration(samples)?)
 }
 
@@ -1314,13 +1288,13 @@ pub(crate) fn detector(args: &Args) -> Result<Detector, Box<dyn std::error::Erro
     if let Some(n) = noise_model(args)? {
         d = d.with_noise_model(&n)?;
     }
-    if let Some(w) = args.window {
+    if let Some(w) = args.detect.window {
         d = d.with_window(w)?;
     }
-    if let Some(f) = args.threshold_factor {
+    if let Some(f) = args.detect.threshold_factor {
         d = d.with_threshold_factor(f)?;
     }
-    if let Some(m) = args.min_duration {
+    if let Some(m) = args.detect.min_duration {
         d = d.with_min_duration(m)?;
     }
     Ok(d)
@@ -1342,7 +1316,7 @@ pub(crate) fn json_file(
         .map(|e| e.to_string());
     let simulated =
         args.input.is_none() && args.log.is_none() && args.live.is_none() && args.batch.is_none();
-    let units = match (&args.units, simulated) {
+    let units = match (&args.solve.units, simulated) {
         (Some(u), _) => u.clone(),
         (None, true) => "m/s^2 (simulated)".into(),
         (None, false) => "sensor units".into(),
@@ -1371,7 +1345,7 @@ pub fn log_format(args: &Args) -> Result<io::LogFormat, Box<dyn std::error::Erro
 
 /// The RPF prefilter configured from the command line.
 pub fn rpf_prefilter(args: &Args) -> Result<RpfPrefilter, Box<dyn std::error::Error>> {
-    let particles = args.particles.unwrap_or(1000);
+    let particles = args.filter.particles.unwrap_or(1000);
     if particles < MIN_PARTICLES && !args.force {
         return Err(format!(
             "--particles {particles}: below {MIN_PARTICLES} particles the filter's posterior is a handful of points and its stated standard error does not hold (with 2-10, levels 10-41 stated standard deviations off were seen); use the default 1000, or --force"
@@ -1388,10 +1362,10 @@ fn rpf_prefilter_with(
     args: &Args,
     particles: usize,
 ) -> Result<RpfPrefilter, Box<dyn std::error::Error>> {
-    let likelihood = match args.likelihood.unwrap_or(LikelihoodArg::StudentT) {
+    let likelihood = match args.filter.likelihood.unwrap_or(LikelihoodArg::StudentT) {
         LikelihoodArg::Gaussian => Likelihood::Gaussian,
         LikelihoodArg::StudentT => Likelihood::StudentT {
-            nu: args.nu.unwrap_or(twelve_pos::prefilter::DEFAULT_NU),
+            nu: args.filter.nu.unwrap_or(twelve_pos::prefilter::DEFAULT_NU),
         },
     };
     let mut pf = RpfPrefilter::default();
@@ -1401,17 +1375,17 @@ fn rpf_prefilter_with(
     Ok(pf
         .with_particles(particles)?
         .with_likelihood(likelihood)?
-        .with_kernel(match args.kernel.unwrap_or(KernelArg::Gaussian) {
+        .with_kernel(match args.filter.kernel.unwrap_or(KernelArg::Gaussian) {
             KernelArg::Gaussian => KernelKind::Gaussian,
             KernelArg::Epanechnikov => KernelKind::Epanechnikov,
         })
-        .with_resampler(match args.resampler.unwrap_or(ResamplerArg::Systematic) {
+        .with_resampler(match args.filter.resampler.unwrap_or(ResamplerArg::Systematic) {
             ResamplerArg::Systematic => ResamplerKind::Systematic,
             ResamplerArg::Stratified => ResamplerKind::Stratified,
             ResamplerArg::Multinomial => ResamplerKind::Multinomial,
             ResamplerArg::Residual => ResamplerKind::Residual,
         })
-        .with_seed(args.seed))
+        .with_seed(args.filter.seed))
 }
 
 fn simulate(
@@ -1423,7 +1397,7 @@ fn simulate(
 ) -> Result<Calibration, Box<dyn std::error::Error>> {
     let truth = paper_like_sensor();
     let sim = SensorSim::new(truth.clone()).with_noise(Vector3::repeat(PAPER_NOISE_MPS2));
-    let mut rng = StdRng::seed_from_u64(args.seed);
+    let mut rng = StdRng::seed_from_u64(args.filter.seed);
     let rec = sim.static_session(table.forces(), 2000, &mut rng)?;
     let lv = solve_levels(args, prefilter, &rec.samples, Some(table), report)?;
     let cal = solver.solve(&lv)?;
@@ -1434,7 +1408,7 @@ fn simulate(
         "simulated session: {} positions ({}), 50 Hz x 40 s each, noise {PAPER_NOISE_MPS2} m/s^2, seed {}, prefilter {}",
         table.len(),
         table.name(),
-        args.seed,
+        args.filter.seed,
         prefilter.name()
     ));
     report.say(&calibration_text(&cal, Some(&truth), "m/s^2"));

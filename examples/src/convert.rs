@@ -74,7 +74,7 @@ pub fn render_target(
     let model = file.model()?;
     let units = file.provenance.units.as_deref().unwrap_or("sensor units");
     let g = gravity.unwrap_or(format.default_gravity());
-    // The gyroscope of `calibrate --log` with gyroscope columns, when the file has one.
+    // The gyroscope of `accel-cal log` with gyroscope columns, when the file has one.
     let gyro = match &file.provenance.gyro {
         Some(r) => Some(r.part().map_err(|e| format!("gyro: {e}"))?),
         None => None,
@@ -167,10 +167,14 @@ pub struct Args {
     /// Input as FORMAT=PATH (json, imu-tk, imucal, ardupilot, px4).
     #[arg(long)]
     pub from: String,
+    /// Output as FORMAT=PATH (repeatable; PATH `-` is standard output).
+    ///
     /// Output as FORMAT=PATH (json, imu-tk, imucal, ardupilot, px4, c-header, rust);
     /// repeatable; PATH `-` is standard output.
     #[arg(long, required = true)]
     pub to: Vec<String>,
+    /// Gravity of the formats, m/s^2 per g [default: 9.80665; imucal 9.81].
+    ///
     /// Gravity of the formats in m/s^2 (m/s^2 per g) [default: 9.81 for imucal, 9.80665
     /// otherwise].
     #[arg(long, value_parser = crate::numbers::positive, allow_hyphen_values = true)]

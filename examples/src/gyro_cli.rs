@@ -1,4 +1,4 @@
-//! `calibrate --log` with gyroscope columns: the gyroscope calibrated from the same log
+//! `accel-cal log` with gyroscope columns: the gyroscope calibrated from the same log
 //! after the accelerometer ([`twelve_pos::gyro`]), printed and put in the JSON as `gyro`.
 
 use nalgebra::Vector3;

@@ -6,6 +6,7 @@ pub mod allan;
 pub mod apply;
 pub mod batch;
 pub mod calibrate;
+pub mod cli;
 pub mod convert;
 pub mod figures;
 pub mod gyro_cli;
@@ -145,7 +146,7 @@ pub fn write_consumer_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn s
 /// A simulated record-player session of a gyroscope in rad/s (1-2 % scale errors,
 /// cross-axis terms, 0.002 rad/s noise, 100 Hz): 2 s at rest, then 15 random orientations
 /// at 33 1/3 rpm and 15 at 45 rpm, 3 s each, picked up and turned between them in 1 s,
-/// written as `t,gx,gy,gz`. Read it with `calibrate --log F --turntable-rpm 33.333,45`.
+/// written as `t,gx,gy,gz`. Read it with `accel-cal turntable F --rpm 33.333,45`.
 /// Returns the true `K_g`.
 pub fn write_turntable_log(
     path: &str,
@@ -231,7 +232,7 @@ pub fn write_chamber_log(
 /// hand with 2 mg of tremor whose amplitude wanders over a second, 16 random poses held
 /// 5 s with 1.5 s moves, the log starting in a move (the first pose cut to its last
 /// 0.5 s), written as `time_ms,ax,ay,az` with the time in milliseconds. Read it with
-/// `calibrate --log F --time-column time_ms --time-unit ms`. Returns the true model.
+/// `accel-cal log F --time-column time_ms --time-unit ms`. Returns the true model.
 pub fn write_tremor_log(path: &str, seed: u64) -> Result<ErrorModel, Box<dyn std::error::Error>> {
     use accel_model::sim::{HandSession, SensorSim, random_rotations};
     use rand::{SeedableRng, rngs::StdRng};

@@ -1,9 +1,9 @@
-//! `calibrate --live SRC`: a guided session on a stream (standard input, a device or a
+//! `accel-cal live SRC`: a guided session on a stream (standard input, a device or a
 //! growing file). Still poses are detected as the samples arrive
 //! ([`twelve_pos::live::OnlineDetector`], the batch detector's rule and arithmetic in
 //! constant memory); after each pose one line says what was captured and what to hold
 //! next; the session stops at the target, at the end of input, after a stall or on
-//! Ctrl-C, and then solves and writes exactly what `--log` writes for the same samples.
+//! Ctrl-C, and then solves and writes exactly what `log` writes for the same samples.
 
 use std::{
     io::{BufRead, BufReader, IsTerminal, Read},
@@ -75,9 +75,9 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
         // Checked here (a missing file fails at once); opened on the reader's thread,
         // since opening a FIFO blocks until a writer comes, and the stall timeout must
         // run meanwhile.
-        let meta = std::fs::metadata(src).map_err(|e| format!("--live {src}: {e}"))?;
+        let meta = std::fs::metadata(src).map_err(|e| format!("{src}: {e}"))?;
         if meta.is_dir() {
-            return Err(format!("--live {src}: is a directory"));
+            return Err(format!("{src}: is a directory"));
         }
     }
     let follow = src != "-";
@@ -96,7 +96,7 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
             }
         };
         // A UTF-16 stream with its byte-order mark (a file Windows PowerShell wrote) is
-        // read as UTF-8, as --log reads it.
+        // read as UTF-8, as `log` reads it.
         let mut r = BufReader::new(twelve_pos::io::utf8_reader(reader));
         // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The line is
         // decoded lossily and, when it is a sample, fails to parse and is reported and
@@ -164,14 +164,14 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
 /// Unusable settings or source; the detector's errors that end a session (a gap, a
 /// start that is not still) after reporting what was captured; the final solve's.
 pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
-    if args.prefilter != crate::calibrate::PrefilterKind::Mean {
+    if args.filter.prefilter != crate::calibrate::PrefilterKind::Mean {
         return Err(
-            "--live uses the mean prefilter (the others need each pose's samples at once)".into(),
+            "a live session uses the mean prefilter (the others need each pose's samples at once)".into(),
         );
     }
     let interrupted = interrupt_flag();
-    let target = args.target_mg.unwrap_or(DEFAULT_TARGET_MG);
-    let stall = Duration::from_secs_f64(args.stall_timeout.unwrap_or(5.0).max(0.05));
+    let target = args.session.target_mg.unwrap_or(DEFAULT_TARGET_MG);
+    let stall = Duration::from_secs_f64(args.session.stall_timeout.unwrap_or(5.0).max(0.05));
     let rx = spawn_reader(src)?;
     let mut lines = LogLines::new(crate::calibrate::log_format(args)?, src_name(src));
     let detector = crate::calibrate::detector(args)?;
@@ -384,7 +384,7 @@ fn draw_progress(lines: &LogLines, session: &LiveSession) {
     );
 }
 
-/// However the session stopped: the pose being held counts (as in --log), what was
+/// However the session stopped: the pose being held counts (as in `log`), what was
 /// captured is solved and written, and a failure is reported after that.
 fn end_session(
     args: &Args,
@@ -399,7 +399,7 @@ fn end_session(
         garbage,
         gyro,
     } = run;
-    // The end of the stream: a pose still being held counts, as in --log.
+    // The end of the stream: a pose still being held counts, as in `log`.
     if stop != Stop::Target {
         match session.finish() {
             Ok(events) => {
@@ -484,7 +484,7 @@ fn report(events: &[Event], streams: &Streams) -> bool {
     reached
 }
 
-/// The final solve and outputs, as `--log` does them; the JSON is written to a temporary
+/// The final solve and outputs, as `log` does them; the JSON is written to a temporary
 /// file and renamed, so an interrupted session never leaves half a file.
 fn finish(
     args: &Args,
@@ -495,7 +495,7 @@ fn finish(
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let levels = session.levels();
-    let method = args.method.unwrap_or(crate::calibrate::Method::Auto);
+    let method = args.solve.method.unwrap_or(crate::calibrate::Method::Auto);
     let solver = crate::calibrate::solver(args, method)?;
     let cal = solver.solve(&levels).map_err(|e| {
         format!(
@@ -528,7 +528,7 @@ fn finish(
             streams,
         )
     });
-    if let Some(out) = &args.output {
+    if let Some(out) = &args.out.output {
         if out == "-" {
             streams.write_json(&file)?;
         } else {

@@ -22,22 +22,31 @@ pub enum TimeUnitArg {
 
 /// How a continuous log is laid out.
 #[derive(Debug, Clone, Default, Args)]
+#[command(next_help_heading = "Log layout")]
 pub struct LogArgs {
+    /// Accelerometer columns x,y,z: names, or 1-based positions.
+    ///
     /// Log: the three accelerometer column names, comma-separated, or their 1-based
     /// positions in a file without a header (e.g. 1,2,3) [default: ax,ay,az, else one set
     /// of their usual names: acc_x, Acc_X, accel_x_mg, 'Acceleration x (m/s^2)', ...].
     #[arg(long, value_delimiter = ',')]
     pub columns: Option<Vec<String>>,
+    /// Time column: a name, a 1-based position, or none.
+    ///
     /// Log: name of the time column, or its 1-based position in a file without a header,
     /// or `none` to leave a time column unused (times from --rate: timestamps of arrival
     /// in bursts) [default: t, time or timestamp, whichever is present, else Xsens'
     /// SampleTimeFine; none in a headerless file read with --rate].
     #[arg(long)]
     pub time_column: Option<String>,
+    /// Unit of the time column [default: from its name, else s].
+    ///
     /// Log: unit of the time column [default: the unit its name carries (`time_ms`,
     /// `Time (s)`), 100 us ticks for Xsens' SampleTimeFine, else s].
     #[arg(long, value_enum)]
     pub time_unit: Option<TimeUnitArg>,
+    /// Sample rate, Hz (needed without a time column).
+    ///
     /// Log: sample rate in Hz, for logs without a time column (time = row / rate); a
     /// headerless file read with --rate has no time column unless --time-column names
     /// one. With a time column, it must agree with the column's rate within 1 %.
@@ -99,7 +108,10 @@ pub type GyroRates = (Vec<nalgebra::Vector3<f64>>, Option<GyroUnit>);
 
 /// The gyroscope columns of a log: which they are, their unit, or none.
 #[derive(Debug, Clone, Default, Args)]
+#[command(next_help_heading = "Gyroscope")]
 pub struct GyroArgs {
+    /// Gyroscope columns x,y,z: names, or 1-based positions.
+    ///
     /// Log: the three gyroscope column names, comma-separated, or their 1-based positions
     /// in a file without a header (e.g. 4,5,6) [default: gx,gy,gz or wx,wy,wz, else one
     /// set of their usual names: gyro_x, Gyr_X, 'Gyroscope x (rad/s)', ...]. calibrate
@@ -107,15 +119,19 @@ pub struct GyroArgs {
     /// characterises its noise.
     #[arg(long, value_delimiter = ',')]
     pub gyro_columns: Option<Vec<String>>,
+    /// Gyroscope unit [default: from the column names, else rad/s].
+    ///
     /// Log: the gyroscope's unit [default: the unit the column names carry,
     /// `Gyroscope x (rad/s)`, `gyro_x_dps`, else rad/s].
     #[arg(long, value_enum)]
     pub gyro_unit: Option<GyroUnit>,
+    /// Counts per deg/s of a gyroscope in counts [default: from the moves].
+    ///
     /// Log: the sensitivity of a gyroscope in counts (--gyro-unit counts), counts per
     /// deg/s (the datasheet's: 131, 65.5, 32.8, 16.4 ...) [default: from the moves].
     #[arg(long, value_name = "X", value_parser = crate::numbers::positive)]
     pub gyro_counts_per_dps: Option<f64>,
-    /// Log: leave the gyroscope out even when the log has gyroscope columns.
+    /// Leave the gyroscope out even when the log has gyroscope columns.
     #[arg(long, conflicts_with = "gyro_columns")]
     pub no_gyro: bool,
 }

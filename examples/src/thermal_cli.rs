@@ -1,4 +1,4 @@
-//! `calibrate --thermal SWEEP`: each axis's offset change against temperature from a still
+//! `accel-cal thermal SWEEP`: each axis's offset change against temperature from a still
 //! recording through a temperature sweep ([`twelve_pos::thermal`]), its JSON, the
 //! autopilots' parameters and the report; and the correction `apply --thermal` makes.
 
@@ -9,7 +9,7 @@ use twelve_pos::thermal::{self, AxisFit, Lag, SweepSettings, ThermalCalibration}
 use crate::calibrate::{Args, Streams};
 use crate::log_args::{GyroArgs, LogArgs};
 
-/// The thermal calibration file (`calibrate --thermal ... --output F`).
+/// The thermal calibration file (`accel-cal thermal ... --output F`).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ThermalFile {
     /// Always `thermal`.
@@ -177,7 +177,7 @@ pub fn fit(args: &Args, path: &str, streams: &Streams) -> Result<(), Box<dyn std
         path,
         &args.layout,
         &args.gyro,
-        args.temperature_column.as_deref(),
+        args.sweep.temperature_column.as_deref(),
     )?;
     let unit = sweep.gyro.as_ref().map(|(_, u)| u.unwrap_or_default());
     let per_rad_s = match unit {
@@ -194,7 +194,7 @@ pub fn fit(args: &Args, path: &str, streams: &Streams) -> Result<(), Box<dyn std
         .as_ref()
         .map(|(g, _)| (g.as_slice(), per_rad_s.unwrap_or(f64::INFINITY)));
     let mut settings = SweepSettings::default();
-    if let Some(c) = args.reference_temp_c {
+    if let Some(c) = args.sweep.reference_temp_c {
         settings = settings.with_reference_c(c)?;
     }
     let cal = thermal::fit_sweep(&sweep.t, &sweep.temp_c, &sweep.accel, gyro, settings)
@@ -206,7 +206,7 @@ pub fn fit(args: &Args, path: &str, streams: &Streams) -> Result<(), Box<dyn std
         source: path.to_string(),
         temperature_column: sweep.temperature_column.clone(),
         accel_columns: sweep.layout.columns.clone(),
-        accel_units: accel_units(args.units.as_deref(), norm),
+        accel_units: accel_units(args.solve.units.as_deref(), norm),
         accel_norm: norm,
         gyro_columns: sweep.gyro_columns.clone(),
         gyro_units: unit.map(|u| u.name().to_string()),
@@ -220,7 +220,7 @@ pub fn fit(args: &Args, path: &str, streams: &Streams) -> Result<(), Box<dyn std
 /// The `--export` targets of a thermal fit, and every output checked before any work.
 fn targets(args: &Args, path: &str) -> Result<Vec<(String, String)>, Box<dyn std::error::Error>> {
     let mut out = Vec::new();
-    for spec in &args.export {
+    for spec in &args.out.export {
         let (name, file) = spec
             .split_once('=')
             .filter(|(_, f)| !f.is_empty())
@@ -237,7 +237,7 @@ fn targets(args: &Args, path: &str) -> Result<Vec<(String, String)>, Box<dyn std
         out.push((name, file.to_string()));
     }
     let mut outs: Vec<(&str, &str)> = out.iter().map(|(_, f)| ("--export", f.as_str())).collect();
-    if let Some(o) = &args.output {
+    if let Some(o) = &args.out.output {
         outs.push(("--output", o));
     }
     if let Some(r) = &args.report {
@@ -314,7 +314,7 @@ fn write(
     streams: &Streams,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let cal = &file.calibration;
-    let gravity = args.gravity.unwrap_or(accel_model::STANDARD_GRAVITY);
+    let gravity = args.out.gravity.unwrap_or(accel_model::STANDARD_GRAVITY);
     // Build every output first: one that cannot be made leaves none written.
     let mut texts: Vec<(String, String)> = Vec::new();
     for (name, path) in targets {
@@ -339,7 +339,7 @@ fn write(
         texts.push((r.clone(), report_svg(file, sweep)?));
     }
     let json = serde_json::to_string_pretty(file)? + "\n";
-    match args.output.as_deref() {
+    match args.out.output.as_deref() {
         Some("-") => streams.write_text(&json)?,
         Some(path) => io::write_file(path, &json)?,
         None => {}
@@ -413,7 +413,7 @@ fn report_svg(file: &ThermalFile, sweep: &Sweep) -> Result<String, Box<dyn std::
 pub fn read_file(path: &str) -> Result<ThermalFile, Box<dyn std::error::Error>> {
     let text = io::read_text(path)?;
     let file: ThermalFile = serde_json::from_str(&text).map_err(|e| {
-        format!("{path}: not a thermal calibration (calibrate --thermal writes one): {e}")
+        format!("{path}: not a thermal calibration (accel-cal thermal writes one): {e}")
     })?;
     if file.kind != "thermal" {
         return Err(format!("{path}: kind '{}', expected 'thermal'", file.kind).into());

@@ -1,4 +1,4 @@
-//! `calibrate --log FILE --turntable-rpm RPM[,RPM...]`: the gyroscope of a log recorded on
+//! `accel-cal turntable FILE --rpm RPM[,RPM...]`: the gyroscope of a log recorded on
 //! a turntable ([`twelve_pos::gyro::turntable`]); the accelerometer columns are not
 //! needed.
 
@@ -22,7 +22,7 @@ pub fn run(
     let format = args
         .gyro
         .format(&base)?
-        .ok_or("--turntable-rpm calibrates the gyroscope: drop --no-gyro")?;
+        .ok_or("turntable calibrates the gyroscope: drop --no-gyro")?;
     let (log, layout) = io::read_log_with_layout(path, &format)?;
     let unit = crate::log_args::gyro_unit(args.gyro.gyro_unit, Some(&layout)).unwrap_or_default();
     let per_rad_s = match (unit.per_rad_s(), args.gyro.gyro_counts_per_dps) {
@@ -94,7 +94,7 @@ pub fn run(
     for l in &cal.limits {
         streams.say(&format!("  note: {l}"));
     }
-    if let Some(out) = &args.output {
+    if let Some(out) = &args.out.output {
         let json = serde_json::json!({
             "kind": "turntable",
             "model": "G = bias + matrix w; w in rad/s in the gyroscope's own frame (lower-triangular matrix^-1); correction w = matrix^-1 (G - bias)",

@@ -26,7 +26,7 @@ fn binary(name: &str) -> PathBuf {
     let bin = dir.join("examples").join(name);
     assert!(
         bin.exists(),
-        "{} not built: run `cargo test -p examples` (it builds the examples)",
+        "{} not built: run `cargo test -p accel-cal` (it builds the examples)",
         bin.display()
     );
     bin
@@ -215,16 +215,16 @@ fn fixtures(dir: &Path) -> Files {
     let mut add = |n: &'static str, p: PathBuf| names.push((n, p));
     // Good inputs.
     let log = dir.join("log30.csv");
-    examples::write_log_csv(log.to_str().unwrap(), 30, 1).unwrap();
+    accel_cal::write_log_csv(log.to_str().unwrap(), 30, 1).unwrap();
     add("log30", log.clone());
     let consumer = dir.join("consumer.csv");
-    examples::write_consumer_log(consumer.to_str().unwrap(), 2).unwrap();
+    accel_cal::write_consumer_log(consumer.to_str().unwrap(), 2).unwrap();
     add("consumer", consumer);
     let tremor = dir.join("tremor.csv");
-    examples::write_tremor_log(tremor.to_str().unwrap(), 3).unwrap();
+    accel_cal::write_tremor_log(tremor.to_str().unwrap(), 3).unwrap();
     add("tremor", tremor);
     let still = dir.join("still.csv");
-    examples::write_still_log(still.to_str().unwrap(), 300.0, 4).unwrap();
+    accel_cal::write_still_log(still.to_str().unwrap(), 300.0, 4).unwrap();
     add("still", still.clone());
     add("six", PathBuf::from(format!("{data}/classic_six.csv")));
     add("imucal", PathBuf::from(format!("{data}/imucal_static.csv")));
@@ -468,7 +468,7 @@ fn fixtures(dir: &Path) -> Files {
     });
     // A batch directory of five unit logs, and one with a name clash by case.
     let batch = dir.join("batch");
-    examples::write_batch(batch.to_str().unwrap(), 5, 7).unwrap();
+    accel_cal::write_batch(batch.to_str().unwrap(), 5, 7).unwrap();
     add("batch", batch.clone());
     let clash = dir.join("clash");
     std::fs::create_dir_all(&clash).unwrap();
@@ -1358,7 +1358,7 @@ fn expect(dir: &Path, program: &'static str, args: &[&str], expect: Expect) -> S
 fn family_outputs_through_a_link_to_an_input() {
     let dir = family_dir("links");
     let log = dir.join("data.csv");
-    examples::write_log_csv(&log.display().to_string(), 12, 40).unwrap();
+    accel_cal::write_log_csv(&log.display().to_string(), 12, 40).unwrap();
     let before = std::fs::read(&log).unwrap();
     std::os::unix::fs::symlink(&log, dir.join("in.csv")).unwrap();
     std::os::unix::fs::symlink(&log, dir.join("link.json")).unwrap();
@@ -1412,8 +1412,8 @@ fn family_outputs_through_a_link_to_an_input() {
 #[test]
 fn family_units_mismatched_in_apply() {
     let dir = family_dir("units");
-    examples::write_consumer_log(&dir.join("counts.csv").display().to_string(), 41).unwrap();
-    examples::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 41).unwrap();
+    accel_cal::write_consumer_log(&dir.join("counts.csv").display().to_string(), 41).unwrap();
+    accel_cal::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 41).unwrap();
     expect(
         &dir,
         "calibrate",
@@ -1473,7 +1473,7 @@ fn family_units_mismatched_in_apply() {
 #[test]
 fn family_impossible_calibrations() {
     let dir = family_dir("impossible");
-    examples::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 42).unwrap();
+    accel_cal::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 42).unwrap();
     let json = |name: &str, text: &str| std::fs::write(dir.join(name), text).unwrap();
     json(
         "negative.json",
@@ -1535,7 +1535,7 @@ fn family_impossible_calibrations() {
             refused("gravity"),
         );
     }
-    examples::write_still_log(&dir.join("still.csv").display().to_string(), 600.0, 42).unwrap();
+    accel_cal::write_still_log(&dir.join("still.csv").display().to_string(), 600.0, 42).unwrap();
     expect(
         &dir,
         "allan",
@@ -1560,7 +1560,7 @@ fn family_impossible_calibrations() {
 #[test]
 fn family_injection_into_exports() {
     let dir = family_dir("inject");
-    examples::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 43).unwrap();
+    accel_cal::write_log_csv(&dir.join("g.csv").display().to_string(), 12, 43).unwrap();
     expect(
         &dir,
         "calibrate",
@@ -1612,7 +1612,7 @@ fn family_injection_into_exports() {
 #[test]
 fn family_partial_outputs() {
     let dir = family_dir("partial");
-    examples::write_consumer_log(&dir.join("counts.csv").display().to_string(), 44).unwrap();
+    accel_cal::write_consumer_log(&dir.join("counts.csv").display().to_string(), 44).unwrap();
     expect(
         &dir,
         "calibrate",
@@ -1693,7 +1693,7 @@ fn family_silent_choices() {
     );
     expect(&dir, "calibrate", &["--log", "twice.csv"], refused("twice"));
     let log = dir.join("consumer.csv");
-    examples::write_consumer_log(&log.display().to_string(), 45).unwrap();
+    accel_cal::write_consumer_log(&log.display().to_string(), 45).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     let lines: Vec<String> = text
         .lines()
@@ -1728,7 +1728,7 @@ fn family_silent_choices() {
 fn family_clipped_axis() {
     let dir = family_dir("clipped");
     let log = dir.join("consumer.csv");
-    let truth = examples::write_consumer_log(&log.display().to_string(), 3).unwrap();
+    let truth = accel_cal::write_consumer_log(&log.display().to_string(), 3).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     let clipped: Vec<String> = text
         .lines()

@@ -2,7 +2,7 @@
 //! the real imucal recording.
 
 use clap::Parser;
-use examples::calibrate::{Args, run};
+use accel_cal::calibrate::{Args, run};
 
 fn run_with(args: &[&str]) -> Result<(), String> {
     let mut all = vec!["calibrate"];
@@ -109,7 +109,7 @@ fn imucal_recording_through_the_program() {
 #[test]
 fn continuous_log_through_the_program() {
     let log = write("log.csv", "");
-    let truth = examples::write_log_csv(&log, 20, 3).unwrap();
+    let truth = accel_cal::write_log_csv(&log, 20, 3).unwrap();
     let out = write("log.json", "");
     run_with(&["--log", &log, "--output", &out]).unwrap();
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
@@ -135,7 +135,7 @@ fn continuous_log_through_the_program() {
 
 #[test]
 fn figures_are_valid_svg_with_labels() {
-    use examples::figures::{Panel, Series, write_svg};
+    use accel_cal::figures::{Panel, Series, write_svg};
     let path = write("fig.svg", "");
     let panel = Panel {
         title: "panel title".into(),
@@ -168,7 +168,7 @@ fn figures_are_valid_svg_with_labels() {
 #[test]
 fn consumer_log_as_recorded() {
     let path = write("consumer.csv", "");
-    examples::write_consumer_log(&path, 3).unwrap();
+    accel_cal::write_consumer_log(&path, 3).unwrap();
     let err = run_with(&["--log", &path]).unwrap_err();
     assert!(err.contains("--rate"), "{err}");
     let json = path.replace("consumer.csv", "consumer.json");
@@ -194,7 +194,7 @@ fn consumer_log_as_recorded() {
 #[test]
 fn millisecond_log_with_named_columns() {
     let path = write("consumer_ms_source.csv", "");
-    examples::write_consumer_log(&path, 4).unwrap();
+    accel_cal::write_consumer_log(&path, 4).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let mut out = String::from("# export\ntimestamp_ms;temp_c;acc_x;acc_y;acc_z;gyro_x\n");
     let rows = text.lines().skip_while(|l| !l.starts_with("ax,")).skip(1);
@@ -232,7 +232,7 @@ fn millisecond_log_with_named_columns() {
 
 /// Runs `calibrate` with captured streams: (result, stdout, stderr).
 fn run_captured(args: &[&str]) -> (Result<(), String>, String, String) {
-    use examples::calibrate::{Streams, run_with as run_streams};
+    use accel_cal::calibrate::{Streams, run_with as run_streams};
     let mut all = vec!["calibrate"];
     all.extend_from_slice(args);
     let parsed = match Args::try_parse_from(all) {
@@ -321,7 +321,7 @@ fn an_rpf_that_cannot_finish_is_refused_with_its_estimate() {
 #[test]
 fn a_window_longer_than_the_log_is_named() {
     let log = write("short_window.csv", "");
-    examples::write_log_csv(&log, 4, 1).unwrap();
+    accel_cal::write_log_csv(&log, 4, 1).unwrap();
     let err = run_with(&["--log", &log, "--window", "1e9"]).unwrap_err();
     assert!(err.contains("is longer than the log"), "{err}");
 }
@@ -330,9 +330,9 @@ fn a_window_longer_than_the_log_is_named() {
 fn apply(args: &[&str]) -> Result<String, String> {
     let mut all = vec!["apply"];
     all.extend_from_slice(args);
-    let a = examples::apply::Args::try_parse_from(all).map_err(|e| e.to_string())?;
+    let a = accel_cal::apply::Args::try_parse_from(all).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
-    examples::apply::run(&a, &mut out).map_err(|e| e.to_string())?;
+    accel_cal::apply::run(&a, &mut out).map_err(|e| e.to_string())?;
     Ok(String::from_utf8(out).unwrap())
 }
 
@@ -413,7 +413,7 @@ fn apply_reads_what_calibrate_reads_and_names_its_errors() {
 
 #[test]
 fn a_batch_of_200_units_names_each_failure() {
-    use examples::{BATCH_LIMITS, UnitKind, write_batch};
+    use accel_cal::{BATCH_LIMITS, UnitKind, write_batch};
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("batch");
     // A fresh folder per run: the test reads back what it wrote.
     let _ = std::fs::remove_dir_all(&dir);
@@ -537,7 +537,7 @@ fn export_writes_every_format_and_states_what_is_lost() {
             "imucal.json"
         };
         let back = p(&format!("back-{from}.json"));
-        let a = examples::convert::Args::try_parse_from([
+        let a = accel_cal::convert::Args::try_parse_from([
             "convert",
             "--from",
             &format!("{from}={}", p(name)),
@@ -548,7 +548,7 @@ fn export_writes_every_format_and_states_what_is_lost() {
         ])
         .unwrap();
         let mut warn = Vec::new();
-        examples::convert::run(&a, &mut warn).unwrap();
+        accel_cal::convert::run(&a, &mut warn).unwrap();
         assert!(warn.is_empty());
         let m = twelve_pos::io::read_calibration_json(&back)
             .unwrap()
@@ -574,8 +574,8 @@ fn allan_then_calibrate_with_the_noise_model() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
-    let (white, walk) = examples::write_still_log(&p("still.csv"), 1800.0, 5).unwrap();
-    let a = examples::allan::Args::try_parse_from([
+    let (white, walk) = accel_cal::write_still_log(&p("still.csv"), 1800.0, 5).unwrap();
+    let a = accel_cal::allan::Args::try_parse_from([
         "allan",
         "--input",
         &p("still.csv"),
@@ -586,7 +586,7 @@ fn allan_then_calibrate_with_the_noise_model() {
     ])
     .unwrap();
     let mut out = Vec::new();
-    examples::allan::run(&a, &mut out).unwrap();
+    accel_cal::allan::run(&a, &mut out).unwrap();
     let table = String::from_utf8(out).unwrap();
     assert!(table.contains("N ") && table.contains("K "), "{table}");
     let noise: twelve_pos::noise::NoiseModel =
@@ -608,7 +608,7 @@ fn allan_then_calibrate_with_the_noise_model() {
     );
     // A log that starts moving: calibrated with the noise learnt from the whole log, and
     // with a noise model; the initial-still rule of the live session is not used by --log.
-    examples::write_consumer_log(&p("consumer.csv"), 3).unwrap();
+    accel_cal::write_consumer_log(&p("consumer.csv"), 3).unwrap();
     let text = std::fs::read_to_string(p("consumer.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let cut: Vec<&str> = lines[..4].iter().chain(&lines[3604..]).copied().collect();
@@ -640,7 +640,7 @@ fn allan_then_calibrate_with_the_noise_model() {
     let file = twelve_pos::io::read_calibration_json(p("moving.json")).unwrap();
     assert!(file.provenance.intervals.as_ref().unwrap().len() >= 8);
     // A noise model of another sensor or unit (counts against a log in g) is refused.
-    examples::write_log_csv(&p("in_g.csv"), 10, 2).unwrap();
+    accel_cal::write_log_csv(&p("in_g.csv"), 10, 2).unwrap();
     let err = run_with(&[
         "--log",
         &p("in_g.csv"),
@@ -664,9 +664,9 @@ fn allan_then_calibrate_with_the_noise_model() {
         })
         .collect();
     std::fs::write(p("holed.csv"), lines.join("\n") + "\n").unwrap();
-    let a = examples::allan::Args::try_parse_from(["allan", "--input", &p("holed.csv")]).unwrap();
+    let a = accel_cal::allan::Args::try_parse_from(["allan", "--input", &p("holed.csv")]).unwrap();
     let mut out = Vec::new();
-    examples::allan::run(&a, &mut out).unwrap();
+    accel_cal::allan::run(&a, &mut out).unwrap();
     let table = String::from_utf8(out).unwrap();
     assert!(table.contains(" samples at 100 Hz"), "{table}");
     // Bad input to allan: a rate of zero, too few samples.
@@ -675,14 +675,14 @@ fn allan_then_calibrate_with_the_noise_model() {
         "t,ax,ay,az\n0,1,1,1\n0.01,1,1,1\n0.02,1,1,1\n",
     )
     .unwrap();
-    let a = examples::allan::Args::try_parse_from(["allan", "--input", &p("short.csv")]).unwrap();
-    let e = examples::allan::run(&a, &mut Vec::new())
+    let a = accel_cal::allan::Args::try_parse_from(["allan", "--input", &p("short.csv")]).unwrap();
+    let e = accel_cal::allan::run(&a, &mut Vec::new())
         .unwrap_err()
         .to_string();
     assert!(e.contains("short.csv") && e.contains("longer"), "{e}");
     // A rate of zero (or NaN) is refused by the argument layer, with the range.
     for rate in ["0", "nan"] {
-        let e = examples::allan::Args::try_parse_from([
+        let e = accel_cal::allan::Args::try_parse_from([
             "allan",
             "--input",
             &p("still.csv"),
@@ -912,7 +912,7 @@ fn the_gyroscope_from_the_same_real_log() {
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let g = &file["gyro"];
-    let published_deg = examples::published::PUBLISHED_GYRO_BIAS[0];
+    let published_deg = accel_cal::published::PUBLISHED_GYRO_BIAS[0];
     for (k, p) in published_deg.iter().enumerate() {
         let b = g["bias"][k].as_f64().unwrap().to_degrees();
         assert!((b - p).abs() < 0.3, "bias {k}: {b} deg/s vs published {p}");
@@ -1209,7 +1209,7 @@ fn allan_characterises_the_gyroscope_columns() {
     }
     let log = write("allan_gyro.csv", &text);
     let json = write("allan_gyro.json", "");
-    let a = examples::allan::Args::try_parse_from([
+    let a = accel_cal::allan::Args::try_parse_from([
         "allan",
         "--input",
         &log,
@@ -1220,7 +1220,7 @@ fn allan_characterises_the_gyroscope_columns() {
     ])
     .unwrap();
     let mut out = Vec::new();
-    examples::allan::run(&a, &mut out).unwrap();
+    accel_cal::allan::run(&a, &mut out).unwrap();
     let printed = String::from_utf8(out).unwrap();
     let noise: twelve_pos::noise::NoiseModel =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -1258,9 +1258,9 @@ fn allan_characterises_the_gyroscope_columns() {
         .collect();
     let still = write("allan_no_gyro.csv", &accel_only);
     let a =
-        examples::allan::Args::try_parse_from(["allan", "--input", &still, "--gyro-output", &json])
+        accel_cal::allan::Args::try_parse_from(["allan", "--input", &still, "--gyro-output", &json])
             .unwrap();
-    let e = examples::allan::run(&a, &mut Vec::new())
+    let e = accel_cal::allan::run(&a, &mut Vec::new())
         .unwrap_err()
         .to_string();
     assert!(e.contains("has no gyroscope columns"), "{e}");
@@ -1444,7 +1444,7 @@ fn the_annotated_session_calibrates_as_recorded_within_imucal() {
 #[test]
 fn a_turntable_log_calibrates_the_gyroscope_alone() {
     let log = write("turntable.csv", "");
-    let k = examples::write_turntable_log(&log, 5).unwrap();
+    let k = accel_cal::write_turntable_log(&log, 5).unwrap();
     let json = write("turntable.json", "");
     let (r, out, err) = run_captured(&[
         "--log",
@@ -1499,7 +1499,7 @@ fn a_turntable_log_calibrates_the_gyroscope_alone() {
 #[test]
 fn an_output_linked_to_the_input_is_refused() {
     let data = write("linked_data.csv", "");
-    examples::write_consumer_log(&data, 3).unwrap();
+    accel_cal::write_consumer_log(&data, 3).unwrap();
     let before = std::fs::read(&data).unwrap();
     let link = data.replace("linked_data.csv", "linked_in.csv");
     let out_link = data.replace("linked_data.csv", "linked_out.json");
@@ -1525,7 +1525,7 @@ fn a_batch_output_linked_to_a_recording_is_refused() {
     std::fs::create_dir_all(&input).unwrap();
     std::fs::create_dir_all(&out).unwrap();
     for (k, name) in ["a", "b"].iter().enumerate() {
-        examples::write_consumer_log(
+        accel_cal::write_consumer_log(
             input.join(format!("{name}.csv")).to_str().unwrap(),
             k as u64 + 3,
         )
@@ -1558,8 +1558,8 @@ fn a_chamber_sweep_through_calibrate_and_apply() {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("thermal-cli");
     std::fs::create_dir_all(&dir).unwrap();
     let p = |n: &str| dir.join(n).display().to_string();
-    examples::write_chamber_log(&p("full.csv"), 21, None).unwrap();
-    examples::write_chamber_log(&p("train.csv"), 21, Some(10_800.0)).unwrap();
+    accel_cal::write_chamber_log(&p("full.csv"), 21, None).unwrap();
+    accel_cal::write_chamber_log(&p("train.csv"), 21, Some(10_800.0)).unwrap();
     // The second cooling without its time column.
     let full = std::fs::read_to_string(p("full.csv")).unwrap();
     let mut test = String::from("ax,ay,az,gx,gy,gz,temp_c\n");

@@ -17,7 +17,7 @@ fn binary() -> PathBuf {
     let bin = dir.join("examples").join("calibrate");
     assert!(
         bin.exists(),
-        "{} not built: run `cargo test -p examples` (it builds the examples)",
+        "{} not built: run `cargo test -p accel-cal` (it builds the examples)",
         bin.display()
     );
     bin
@@ -32,7 +32,7 @@ fn tmp(name: &str) -> String {
 /// `calibrate --log` in-process on the same file: the reference result.
 fn log_result(log: &str) -> twelve_pos::CalibrationFile {
     let out = tmp(&format!("{}.log.json", log.len()));
-    let args = examples::calibrate::Args::try_parse_from([
+    let args = accel_cal::calibrate::Args::try_parse_from([
         "calibrate",
         "--log",
         log,
@@ -41,7 +41,7 @@ fn log_result(log: &str) -> twelve_pos::CalibrationFile {
         "--quiet",
     ])
     .unwrap();
-    examples::calibrate::run(&args).unwrap();
+    accel_cal::calibrate::run(&args).unwrap();
     twelve_pos::io::read_calibration_json(&out).unwrap()
 }
 
@@ -67,7 +67,7 @@ fn same(a: &twelve_pos::CalibrationFile, b: &twelve_pos::CalibrationFile) {
 #[test]
 fn a_paced_pipe_gives_the_log_result_to_the_last_digit() {
     let log = tmp("paced.csv");
-    examples::write_log_csv(&log, 12, 11).unwrap();
+    accel_cal::write_log_csv(&log, 12, 11).unwrap();
     let reference = log_result(&log);
     let out = tmp("paced.json");
     let mut child = spawn_live(&out, &[]);
@@ -99,7 +99,7 @@ fn a_paced_pipe_gives_the_log_result_to_the_last_digit() {
 #[test]
 fn in_a_terminal_the_status_shows_poses_and_the_next_direction() {
     let log = tmp("tty.csv");
-    examples::write_log_csv(&log, 8, 12).unwrap();
+    accel_cal::write_log_csv(&log, 8, 12).unwrap();
     let out = tmp("tty.json");
     // script(1) runs the program on a pseudo-terminal; the file is followed like a
     // growing file and the session ends on the 0.5 s stall after its end.
@@ -131,7 +131,7 @@ fn a_signal_ends_the_session_with_what_was_captured() {
 
 fn interrupted_by(signal: &str) {
     let log = tmp(&format!("sig{signal}.csv"));
-    examples::write_log_csv(&log, 30, 13).unwrap();
+    accel_cal::write_log_csv(&log, 30, 13).unwrap();
     let out = tmp(&format!("sig{signal}.json"));
     let mut child = spawn_live(&out, &["--stall-timeout", "30"]);
     let mut stdin = child.stdin.take().unwrap();
@@ -176,7 +176,7 @@ fn interrupted_by(signal: &str) {
 #[test]
 fn garbage_and_a_cut_last_line_lose_no_pose() {
     let log = tmp("clean.csv");
-    examples::write_log_csv(&log, 10, 14).unwrap();
+    accel_cal::write_log_csv(&log, 10, 14).unwrap();
     let reference = log_result(&log);
     let text = std::fs::read_to_string(&log).unwrap();
     let mut dirty = String::new();
@@ -210,7 +210,7 @@ fn garbage_and_a_cut_last_line_lose_no_pose() {
 #[test]
 fn a_gap_in_the_stream_is_bridged_and_loses_no_pose() {
     let log = tmp("gap.csv");
-    examples::write_log_csv(&log, 20, 15).unwrap();
+    accel_cal::write_log_csv(&log, 20, 15).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     // Drop 50 samples (0.5 s) two thirds of the way in: a serial dropout.
@@ -244,7 +244,7 @@ fn a_gap_in_the_stream_is_bridged_and_loses_no_pose() {
 #[test]
 fn bad_bytes_and_lost_lines_do_not_end_the_session() {
     let log = tmp("bytes.csv");
-    examples::write_log_csv(&log, 12, 21).unwrap();
+    accel_cal::write_log_csv(&log, 12, 21).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     let mut dirty: Vec<u8> = Vec::new();
     for (k, line) in text.lines().enumerate() {
@@ -313,7 +313,7 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     assert!(status.success());
     let live = twelve_pos::io::read_calibration_json(&out).unwrap();
     let reference = tmp("log_gyro.json");
-    let args = examples::calibrate::Args::try_parse_from(
+    let args = accel_cal::calibrate::Args::try_parse_from(
         [
             &[
                 "calibrate",
@@ -328,7 +328,7 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
         .concat(),
     )
     .unwrap();
-    examples::calibrate::run(&args).unwrap();
+    accel_cal::calibrate::run(&args).unwrap();
     let logged = twelve_pos::io::read_calibration_json(&reference).unwrap();
     let poses =
         |f: &twelve_pos::CalibrationFile| f.provenance.intervals.as_ref().map_or(0, Vec::len);

@@ -1,8 +1,8 @@
 //! Golden results from real data: the five MPU-9150 sessions calibrated here and mapped
-//! into the convention of the data set's paper ([`examples::published`]) against the
+//! into the convention of the data set's paper ([`accel_cal::published`]) against the
 //! parameters that paper publishes, computed by an independent implementation.
 
-use examples::published::{PUBLISHED, terms};
+use accel_cal::published::{PUBLISHED, terms};
 use twelve_pos::{
     detect::Detector,
     gyro,

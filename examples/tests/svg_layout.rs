@@ -170,10 +170,10 @@ fn calibrate_report(log: &str, extra: &[&str], name: &str) -> String {
         &svg,
     ];
     args.extend_from_slice(extra);
-    let parsed = examples::calibrate::Args::try_parse_from(args).unwrap();
+    let parsed = accel_cal::calibrate::Args::try_parse_from(args).unwrap();
     let (mut out, mut err) = (Vec::new(), Vec::new());
-    let streams = examples::calibrate::Streams::new(&parsed, &mut out, &mut err, false);
-    examples::calibrate::run_with(&parsed, &streams).unwrap();
+    let streams = accel_cal::calibrate::Streams::new(&parsed, &mut out, &mut err, false);
+    accel_cal::calibrate::run_with(&parsed, &streams).unwrap();
     std::fs::read_to_string(svg).unwrap()
 }
 
@@ -181,8 +181,8 @@ fn allan_plot(input: &str, name: &str) -> String {
     let svg = scratch(&format!("{name}.svg"));
     let args = ["allan", "--input", input, "--plot", &svg];
     let mut out = Vec::new();
-    examples::allan::run(
-        &examples::allan::Args::try_parse_from(args).unwrap(),
+    accel_cal::allan::run(
+        &accel_cal::allan::Args::try_parse_from(args).unwrap(),
         &mut out,
     )
     .unwrap();
@@ -192,7 +192,7 @@ fn allan_plot(input: &str, name: &str) -> String {
 #[test]
 fn reports_read_without_overlaps_and_inside_the_canvas() {
     let consumer = scratch("consumer.csv");
-    examples::write_consumer_log(&consumer, 1).unwrap();
+    accel_cal::write_consumer_log(&consumer, 1).unwrap();
     let real = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../twelve-pos/tests/data/mpu9150-mikoff/imu2.log"
@@ -232,7 +232,7 @@ fn reports_read_without_overlaps_and_inside_the_canvas() {
 #[test]
 fn allan_plots_read_without_overlaps_and_label_every_decade() {
     let still = scratch("still.csv");
-    examples::write_still_log(&still, 600.0, 3).unwrap();
+    accel_cal::write_still_log(&still, 600.0, 3).unwrap();
     let svg = allan_plot(&still, "allan");
     let mut problems = check("Allan plot", &svg);
     // tau from 0.01 s to about 100 s.
@@ -242,8 +242,8 @@ fn allan_plots_read_without_overlaps_and_label_every_decade() {
         let mut out = Vec::new();
         let json = scratch("noise.json");
         let args = ["allan", "--input", &still, "--output", &json];
-        examples::allan::run(
-            &examples::allan::Args::try_parse_from(args).unwrap(),
+        accel_cal::allan::run(
+            &accel_cal::allan::Args::try_parse_from(args).unwrap(),
             &mut out,
         )
         .unwrap();
@@ -257,7 +257,7 @@ fn allan_plots_read_without_overlaps_and_label_every_decade() {
         serde_json::from_value(v).unwrap()
     };
     let flat = scratch("flat.svg");
-    examples::allan::plot(&flat, &noise, "flat.csv").unwrap();
+    accel_cal::allan::plot(&flat, &noise, "flat.csv").unwrap();
     let flat = std::fs::read_to_string(flat).unwrap();
     problems.extend(check("Allan plot, constant y", &flat));
     assert!(flat.contains("y: constant, not drawn"));

@@ -28,7 +28,7 @@ fn the_stated_error_is_honest_over_tremor_sessions() {
     for seed in 1..=12 {
         let path = dir.join(format!("tremor{seed}.csv"));
         let path = path.to_str().unwrap();
-        examples::write_tremor_log(path, seed).unwrap();
+        accel_cal::write_tremor_log(path, seed).unwrap();
         let log = io::read_log(path, &format).unwrap();
         let found = Detector::default().detect(&log).unwrap();
         let series: Vec<&[_]> = found

@@ -246,7 +246,7 @@ fn export_text(
             let (b_g, k_g_inv) = gyro_inverse(gyro).ok_or_else(|| Error::NothingToExport {
                 format: format.name().to_string(),
                 reason: if gyro.is_none() {
-                    "the calibration has no gyroscope (calibrate --log a log with gyroscope columns)"
+                    "the calibration has no gyroscope (a hand-held log with gyroscope columns calibrates one)"
                 } else {
                     "the gyroscope's K_g is singular"
                 }

@@ -191,7 +191,7 @@ pub fn calibrate_turntable(
     let (rms_rel, raw_rms_rel) = (rel(&|s| s.fitted_rad_s), rel(&|s| s.raw_rad_s));
     let held_out = held_out_speeds(&segments, speeds_rad_s, &start, &start_m, b_raw);
     let mut limits = vec![
-        "a turntable gives the gyroscope's scale factors and non-orthogonality, not its frame: the rotation from the accelerometer (or the case) to the gyroscope is not in the data; calibrate it from a hand-held log with both (calibrate --log) if needed".to_string(),
+        "a turntable gives the gyroscope's scale factors and non-orthogonality, not its frame: the rotation from the accelerometer (or the case) to the gyroscope is not in the data; calibrate it from a hand-held log with both if needed".to_string(),
     ];
     if speeds_rad_s.len() < 2 {
         limits.push("one speed: a scale error that grows with rate (nonlinearity) cannot be seen; record a second speed to check the fit held out".into());

@@ -72,7 +72,7 @@ pub(crate) fn open(path: &Path) -> Result<File, Error> {
             &name,
             std::io::Error::new(
                 std::io::ErrorKind::NotFound,
-                "standard input is not read as a file: give the file's path (a stream from standard input is `calibrate --live -`)",
+                "standard input is not read as a file: give the file's path (a stream on standard input is read as a live session)",
             ),
         ));
     }
