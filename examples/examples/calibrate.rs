@@ -10,7 +10,7 @@
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let argv = accel_cal::cli::from_mode_flags(std::env::args().collect());
+    let argv = accel_cal::cli::from_mode_flags(std::env::args());
     let job = match accel_cal::cli::parse(argv) {
         Ok(job) => job,
         Err(e) => e.exit(),

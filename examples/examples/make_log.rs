@@ -22,8 +22,8 @@
 //!   `calibrate --batch DIR --output-dir OUT --max-bias 0.1 --max-scale-error 0.05
 //!   --max-norm-error-mg 10 --nominal-scale 16384`.
 
-use clap::Parser;
 use accel_cal::write_log_csv;
+use clap::Parser;
 
 /// Write a simulated session: a hand-held log (random or consumer style), a still
 /// recording for `allan`, or a directory of unit logs for `calibrate --batch`.

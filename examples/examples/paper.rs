@@ -13,14 +13,14 @@
 
 use std::time::Instant;
 
-use accel_model::{STANDARD_GRAVITY, sim::SensorSim};
-use attitude::sweep::{self, Axis, RmseTable, SweepTable};
-use clap::Parser;
 use accel_cal::{
     PAPER_NOISE_MPS2, PAPER_TABLE3_BEFORE,
     figures::{Panel, Series, write_svg},
     nominal_mps2, paper_like_sensor,
 };
+use accel_model::{STANDARD_GRAVITY, sim::SensorSim};
+use attitude::sweep::{self, Axis, RmseTable, SweepTable};
+use clap::Parser;
 use nalgebra::Vector3;
 use plotters::style::RGBColor;
 use rand::{SeedableRng, rngs::StdRng};

@@ -9,13 +9,13 @@
 //! norm error | |f| - 1 | on 200 held-out orientations, noise-free (mg); roll and pitch RMSE
 //! on an exact turntable sweep of -60..60 degrees (degrees).
 
+use accel_cal::handheld_sensor;
 use accel_model::{
     ErrorModel,
     sim::{SensorSim, random_rotations},
 };
 use attitude::sweep::{self, Axis, SweepTable};
 use clap::Parser;
-use accel_cal::handheld_sensor;
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{

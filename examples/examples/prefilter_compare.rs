@@ -11,9 +11,9 @@
 
 use std::time::Instant;
 
+use accel_cal::{PAPER_NOISE_MPS2, paper_like_sensor};
 use accel_model::sim::SensorSim;
 use clap::Parser;
-use accel_cal::{PAPER_NOISE_MPS2, paper_like_sensor};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{

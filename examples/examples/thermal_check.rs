@@ -13,9 +13,9 @@
 //! its mean per sample and of its one-minute means (the white noise no model removes),
 //! ours and PX4's, and their ratio.
 
-use clap::Parser;
 use accel_cal::log_args::{GyroArgs, LogArgs};
 use accel_cal::thermal_cli::{Sweep, read_sweep};
+use clap::Parser;
 use twelve_pos::nalgebra::{DMatrix, DVector, Vector3};
 use twelve_pos::thermal::{self, OutsideRange, Sensor, SweepSettings};
 

@@ -736,8 +736,16 @@ pub fn ignored_options(args: &Args, method: Method) -> Vec<String> {
         check(given && !rpf, name, "--prefilter rpf");
     }
     let paper = method == Method::Paper;
-    check(args.paper.alpha.is_some() && !paper, "--alpha", "--method paper");
-    check(args.paper.beta.is_some() && !paper, "--beta", "--method paper");
+    check(
+        args.paper.alpha.is_some() && !paper,
+        "--alpha",
+        "--method paper",
+    );
+    check(
+        args.paper.beta.is_some() && !paper,
+        "--beta",
+        "--method paper",
+    );
     // A batch may hold logs and static files: its --model is not ignored.
     let s = &args.solve;
     check(
@@ -1379,12 +1387,14 @@ fn rpf_prefilter_with(
             KernelArg::Gaussian => KernelKind::Gaussian,
             KernelArg::Epanechnikov => KernelKind::Epanechnikov,
         })
-        .with_resampler(match args.filter.resampler.unwrap_or(ResamplerArg::Systematic) {
-            ResamplerArg::Systematic => ResamplerKind::Systematic,
-            ResamplerArg::Stratified => ResamplerKind::Stratified,
-            ResamplerArg::Multinomial => ResamplerKind::Multinomial,
-            ResamplerArg::Residual => ResamplerKind::Residual,
-        })
+        .with_resampler(
+            match args.filter.resampler.unwrap_or(ResamplerArg::Systematic) {
+                ResamplerArg::Systematic => ResamplerKind::Systematic,
+                ResamplerArg::Stratified => ResamplerKind::Stratified,
+                ResamplerArg::Multinomial => ResamplerKind::Multinomial,
+                ResamplerArg::Residual => ResamplerKind::Residual,
+            },
+        )
         .with_seed(args.filter.seed))
 }
 

@@ -19,7 +19,6 @@
 
 use clap::{Parser, Subcommand};
 
-
 use crate::calibrate::{
     Args, BatchArgs, DetectArgs, LiveArgs, OutputArgs, PaperArgs, PrefilterArgs, SolveArgs,
     TableArgs, ThermalArgs,
@@ -29,7 +28,12 @@ use crate::log_args::{GyroArgs, LogArgs};
 /// Calibrate MEMS accelerometers and gyroscopes: static positions, hand-held logs, live
 /// streams, batches of units, turntables and temperature sweeps.
 #[derive(Debug, Parser)]
-#[command(after_help = "Example: accel-cal log imu0.log --rate 100 --gyro-columns 4,5,6 --output imu0.json", name = "accel-cal", version, arg_required_else_help = true)]
+#[command(
+    after_help = "Example: accel-cal log imu0.log --rate 100 --gyro-columns 4,5,6 --output imu0.json",
+    name = "accel-cal",
+    version,
+    arg_required_else_help = true
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -88,7 +92,10 @@ pub struct Noise {
 /// Compares the result with the simulator's truth and with a pitch sweep (the paper's
 /// Table 4).
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: accel-cal demo --prefilter rpf --method paper", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: accel-cal demo --prefilter rpf --method paper",
+    allow_negative_numbers = true
+)]
 pub struct Demo {
     #[command(flatten)]
     pub table: TableArgs,
@@ -106,7 +113,10 @@ pub struct Demo {
 
 /// Calibrate from static samples `position,ax,ay,az` (raw sensor units).
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: accel-cal static samples.csv --positions classic-six --output cal.json", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: accel-cal static samples.csv --positions classic-six --output cal.json",
+    allow_negative_numbers = true
+)]
 pub struct Static {
     /// The log (`t,ax,ay,az` by default; most loggers' layouts are read).
     ///
@@ -132,7 +142,10 @@ pub struct Static {
 /// Still poses are detected, then solved orientation-free (or as box faces); gyroscope
 /// columns calibrate the gyroscope from the moves between them.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: accel-cal log imu0.log --rate 100 --gyro-columns 4,5,6 --output imu0.json", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: accel-cal log imu0.log --rate 100 --gyro-columns 4,5,6 --output imu0.json",
+    allow_negative_numbers = true
+)]
 pub struct Log {
     /// The log: `t,ax,ay,az` by default; metadata lines, other columns, ms/us/ns time,
     /// `;` or whitespace separators are read too.
@@ -177,7 +190,10 @@ pub struct Log {
 /// --target-mg, at the end of input, after --stall-timeout or on Ctrl-C (or SIGTERM),
 /// then writes what `log` writes.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: cat /dev/ttyACM0 | accel-cal live - --rate 100 --output cal.json", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: cat /dev/ttyACM0 | accel-cal live - --rate 100 --output cal.json",
+    allow_negative_numbers = true
+)]
 pub struct Live {
     /// `-` for standard input, or a device, FIFO or growing file.
     ///
@@ -213,7 +229,10 @@ pub struct Live {
 /// Each is a log, or static samples with --positions; writes UNIT.json and summary.csv
 /// to --output-dir and exits 1 when any unit fails.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: accel-cal batch units/ --output-dir out/ --max-scale-error 0.05", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: accel-cal batch units/ --output-dir out/ --max-scale-error 0.05",
+    allow_negative_numbers = true
+)]
 pub struct Batch {
     /// The directory of recordings.
     #[arg(value_name = "DIR")]
@@ -243,7 +262,10 @@ pub struct Batch {
 /// Scale and non-orthogonality from |K_g^-1 (G - b_g)| = speed over the constant-rate
 /// segments; the gyroscope's own JSON with --output.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: accel-cal turntable spin.csv --rpm 33.333,45 --output gyro.json", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: accel-cal turntable spin.csv --rpm 33.333,45 --output gyro.json",
+    allow_negative_numbers = true
+)]
 pub struct Turntable {
     /// The log (gyroscope columns needed).
     #[arg(value_name = "FILE")]
@@ -270,7 +292,10 @@ pub struct Turntable {
 /// Accelerometer and gyroscope, with a lag term where it predicts held-out data better;
 /// --export writes PX4, ArduPilot or C parameters.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Example: accel-cal thermal sweep.csv --rate 10 --output thermal.json", allow_negative_numbers = true)]
+#[command(
+    after_help = "Example: accel-cal thermal sweep.csv --rate 10 --output thermal.json",
+    allow_negative_numbers = true
+)]
 pub struct Thermal {
     /// The sweep: a still log with a temperature column.
     #[arg(value_name = "SWEEP")]
@@ -448,7 +473,28 @@ where
     T: Into<std::ffi::OsString> + Clone,
 {
     let matches = command().try_get_matches_from(argv)?;
-    Ok(<Cli as clap::FromArgMatches>::from_arg_matches(&matches)?.command.job())
+    Ok(<Cli as clap::FromArgMatches>::from_arg_matches(&matches)?
+        .command
+        .job())
+}
+
+/// The settings of a calibrating subcommand's command line (`demo` to `thermal`), for a
+/// program that runs [`crate::calibrate::run_with`] itself.
+///
+/// # Errors
+/// clap's error for a malformed command line or another subcommand.
+pub fn calibration<I, T>(argv: I) -> Result<Args, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    match parse(argv)? {
+        Job::Calibrate(args) => Ok(*args),
+        _ => Err(clap::Error::raw(
+            clap::error::ErrorKind::InvalidSubcommand,
+            "not a calibrating subcommand (demo, static, log, live, batch, turntable, thermal)\n",
+        )),
+    }
 }
 
 /// Runs `job` with the process' standard streams.
@@ -475,7 +521,11 @@ pub fn run(job: &Job) -> Result<(), Box<dyn std::error::Error>> {
 /// let new = accel_cal::cli::from_mode_flags(old.map(String::from).to_vec());
 /// assert_eq!(new, ["calibrate", "log", "imu0.log", "--rate", "100"]);
 /// ```
-pub fn from_mode_flags(argv: Vec<String>) -> Vec<String> {
+pub fn from_mode_flags<I, T>(argv: I) -> Vec<String>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<String>,
+{
     const MODES: [(&str, &str); 5] = [
         ("--input", "static"),
         ("--log", "log"),
@@ -483,7 +533,7 @@ pub fn from_mode_flags(argv: Vec<String>) -> Vec<String> {
         ("--batch", "batch"),
         ("--thermal", "thermal"),
     ];
-    let mut rest: Vec<String> = argv.into_iter().collect();
+    let mut rest: Vec<String> = argv.into_iter().map(Into::into).collect();
     let program = if rest.is_empty() {
         "accel-cal".to_string()
     } else {

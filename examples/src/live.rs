@@ -166,7 +166,8 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
 pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
     if args.filter.prefilter != crate::calibrate::PrefilterKind::Mean {
         return Err(
-            "a live session uses the mean prefilter (the others need each pose's samples at once)".into(),
+            "a live session uses the mean prefilter (the others need each pose's samples at once)"
+                .into(),
         );
     }
     let interrupted = interrupt_flag();

@@ -20,16 +20,35 @@ use rayon::prelude::*;
 const TIME_BOUND: Duration = Duration::from_secs(60);
 const MEMORY_LIMIT_KB: u64 = 4_000_000;
 
-fn binary(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir.join("examples").join(name);
-    assert!(
-        bin.exists(),
-        "{} not built: run `cargo test -p accel-cal` (it builds the examples)",
-        bin.display()
-    );
-    bin
+/// The binary that runs `program` and its arguments: `accel-cal` with the subcommand
+/// (the cases keep the former `calibrate` program's mode flags, `--log F`, which
+/// [`accel_cal::cli::from_mode_flags`] writes as `log F`), or an example program.
+fn command_line(program: &str, args: &[String]) -> (PathBuf, Vec<String>) {
+    let accel_cal = PathBuf::from(env!("CARGO_BIN_EXE_accel-cal"));
+    match program {
+        "calibrate" => {
+            let argv = std::iter::once(program.to_string()).chain(args.iter().cloned());
+            (
+                accel_cal,
+                accel_cal::cli::from_mode_flags(argv)[1..].to_vec(),
+            )
+        }
+        "apply" | "allan" | "convert" => {
+            let argv = std::iter::once(program.to_string()).chain(args.iter().cloned());
+            (accel_cal, argv.collect())
+        }
+        _ => {
+            let exe = std::env::current_exe().unwrap();
+            let dir = exe.parent().unwrap().parent().unwrap();
+            let bin = dir.join("examples").join(program);
+            assert!(
+                bin.exists(),
+                "{} not built: run `cargo test -p accel-cal` (it builds the examples)",
+                bin.display()
+            );
+            (bin, args.to_vec())
+        }
+    }
 }
 
 /// What a case must end with.
@@ -68,11 +87,12 @@ struct Outcome {
 fn run(case: &Case, dir: &Path) -> Outcome {
     let start = Instant::now();
     // The memory limit through the shell, then `exec`: the limit applies to the program.
+    let (bin, args) = command_line(case.program, &case.args);
     let mut cmd = Command::new("sh");
     cmd.arg("-c")
         .arg(format!("ulimit -v {MEMORY_LIMIT_KB}; exec \"$0\" \"$@\""))
-        .arg(binary(case.program))
-        .args(&case.args)
+        .arg(bin)
+        .args(&args)
         .current_dir(dir)
         .stdout(Stdio::null())
         .stderr(Stdio::piped());

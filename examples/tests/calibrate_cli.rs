@@ -1,13 +1,14 @@
 //! The `calibrate` program on bad input: one error naming file, line and column; and on
 //! the real imucal recording.
 
+use accel_cal::calibrate::run;
+use accel_cal::cli::{calibration, from_mode_flags};
 use clap::Parser;
-use accel_cal::calibrate::{Args, run};
 
 fn run_with(args: &[&str]) -> Result<(), String> {
     let mut all = vec!["calibrate"];
     all.extend_from_slice(args);
-    run(&Args::try_parse_from(all).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
+    run(&calibration(from_mode_flags(all)).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
 }
 
 fn write(name: &str, text: &str) -> String {
@@ -235,7 +236,7 @@ fn run_captured(args: &[&str]) -> (Result<(), String>, String, String) {
     use accel_cal::calibrate::{Streams, run_with as run_streams};
     let mut all = vec!["calibrate"];
     all.extend_from_slice(args);
-    let parsed = match Args::try_parse_from(all) {
+    let parsed = match calibration(from_mode_flags(all)) {
         Ok(a) => a,
         Err(e) => return (Err(e.to_string()), String::new(), String::new()),
     };
@@ -270,15 +271,18 @@ fn json_on_stdout_puts_the_report_on_stderr() {
 
 #[test]
 fn ignored_options_are_warned_about() {
-    let (r, _, err) = run_captured(&["--particles", "5000", "--alpha", "0.3", "--window", "1"]);
+    let (r, _, err) = run_captured(&["--particles", "5000", "--alpha", "0.3"]);
     r.unwrap();
     for w in [
         "--particles is ignored without --prefilter rpf",
         "--alpha is ignored without --method paper",
-        "--window is ignored without --log",
     ] {
         assert!(err.contains(w), "{w}: {err}");
     }
+    // An option the job does not take at all is refused by its subcommand's parser.
+    let (r, _, _) = run_captured(&["--window", "1"]);
+    let e = r.unwrap_err();
+    assert!(e.contains("unexpected argument '--window'"), "{e}");
     let (r, _, err) = run_captured(&["--prefilter", "rpf", "--particles", "200", "--quiet"]);
     r.unwrap();
     assert!(!err.contains("--particles"), "{err}");
@@ -807,7 +811,13 @@ fn implausible_results_and_bad_outputs_are_refused_before_anything_is_written() 
         ("--rate", "1e9", "within 1 Hz..50 kHz"),
         ("--threshold-factor", "1", "a number > 1"),
     ] {
-        let err = run_with(&[opt, value]).unwrap_err();
+        // Each option on a subcommand that takes it (a batch, a live session, a log).
+        let mode = match opt {
+            "--stall-timeout" | "--target-mg" => ["--live", "-"],
+            "--max-bias" | "--nominal-scale" => ["--batch", "."],
+            _ => ["--log", "x.csv"],
+        };
+        let err = run_with(&[&mode[..], &[opt, value]].concat()).unwrap_err();
         assert!(err.contains(want), "{opt} {value}: {err}");
     }
     // Too few particles for the RPF's stated error.
@@ -1257,9 +1267,14 @@ fn allan_characterises_the_gyroscope_columns() {
         .map(|l| l.split(',').take(4).collect::<Vec<_>>().join(",") + "\n")
         .collect();
     let still = write("allan_no_gyro.csv", &accel_only);
-    let a =
-        accel_cal::allan::Args::try_parse_from(["allan", "--input", &still, "--gyro-output", &json])
-            .unwrap();
+    let a = accel_cal::allan::Args::try_parse_from([
+        "allan",
+        "--input",
+        &still,
+        "--gyro-output",
+        &json,
+    ])
+    .unwrap();
     let e = accel_cal::allan::run(&a, &mut Vec::new())
         .unwrap_err()
         .to_string();
@@ -1467,9 +1482,10 @@ fn a_turntable_log_calibrates_the_gyroscope_alone() {
     let m = nalgebra::Matrix3::from_fn(|i, j| v["matrix"][i][j].as_f64().unwrap());
     let kk = |m: &nalgebra::Matrix3<f64>| m * m.transpose();
     assert!((kk(&m) - kk(&k)).norm() / kk(&k).norm() < 1e-3);
-    // Without --log, and in counts without the sensitivity: said, not guessed.
+    // Without a log (the demo takes no speeds), and in counts without the sensitivity:
+    // said, not guessed.
     let e = run_with(&["--turntable-rpm", "45"]).unwrap_err();
-    assert!(e.contains("--log"), "{e}");
+    assert!(e.contains("unexpected argument '--turntable-rpm'"), "{e}");
     let e = run_with(&[
         "--log",
         &log,
@@ -1480,11 +1496,11 @@ fn a_turntable_log_calibrates_the_gyroscope_alone() {
     ])
     .unwrap_err();
     assert!(e.contains("--gyro-counts-per-dps"), "{e}");
-    // Exports of an accelerometer calibration there is none of: refused, not skipped.
+    // Exports of an accelerometer calibration there is none of: not offered, so refused.
     let params = write("turntable.params", "");
     let px4 = format!("px4={params}");
     let e = run_with(&["--log", &log, "--turntable-rpm", "45", "--export", &px4]).unwrap_err();
-    assert!(e.contains("--export and --report"), "{e}");
+    assert!(e.contains("unexpected argument '--export'"), "{e}");
     // Speeds the table never turned at: said, with the count.
     let e = run_with(&["--log", &log, "--turntable-rpm", "100"]).unwrap_err();
     assert!(

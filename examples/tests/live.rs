@@ -9,18 +9,8 @@ use std::{
     time::{Duration, Instant},
 };
 
-use clap::Parser;
-
 fn binary() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir.join("examples").join("calibrate");
-    assert!(
-        bin.exists(),
-        "{} not built: run `cargo test -p accel-cal` (it builds the examples)",
-        bin.display()
-    );
-    bin
+    PathBuf::from(env!("CARGO_BIN_EXE_accel-cal"))
 }
 
 fn tmp(name: &str) -> String {
@@ -32,15 +22,8 @@ fn tmp(name: &str) -> String {
 /// `calibrate --log` in-process on the same file: the reference result.
 fn log_result(log: &str) -> twelve_pos::CalibrationFile {
     let out = tmp(&format!("{}.log.json", log.len()));
-    let args = accel_cal::calibrate::Args::try_parse_from([
-        "calibrate",
-        "--log",
-        log,
-        "--output",
-        &out,
-        "--quiet",
-    ])
-    .unwrap();
+    let args = accel_cal::cli::calibration(["accel-cal", "log", log, "--output", &out, "--quiet"])
+        .unwrap();
     accel_cal::calibrate::run(&args).unwrap();
     twelve_pos::io::read_calibration_json(&out).unwrap()
 }
@@ -49,7 +32,7 @@ fn log_result(log: &str) -> twelve_pos::CalibrationFile {
 /// (`--target-mg 0`), writing `out`; `extra` adds options.
 fn spawn_live(out: &str, extra: &[&str]) -> std::process::Child {
     Command::new(binary())
-        .args(["--live", "-", "--target-mg", "0", "--output", out])
+        .args(["live", "-", "--target-mg", "0", "--output", out])
         .args(extra)
         .stdin(Stdio::piped())
         .stdout(Stdio::null())
@@ -104,7 +87,7 @@ fn in_a_terminal_the_status_shows_poses_and_the_next_direction() {
     // script(1) runs the program on a pseudo-terminal; the file is followed like a
     // growing file and the session ends on the 0.5 s stall after its end.
     let cmd = format!(
-        "{} --live {log} --target-mg 0 --stall-timeout 0.5 --output {out}",
+        "{} live {log} --target-mg 0 --stall-timeout 0.5 --output {out}",
         binary().display()
     );
     let output = Command::new("script")
@@ -304,7 +287,7 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     let gyro = ["--rate", "100", "--gyro-columns", "4,5,6"];
     let out = tmp("live_gyro.json");
     let status = Command::new(binary())
-        .args(["--live", &log, "--target-mg", "0", "--stall-timeout", "0.5"])
+        .args(["live", &log, "--target-mg", "0", "--stall-timeout", "0.5"])
         .args(["--output", &out, "--quiet"])
         .args(gyro)
         .stderr(Stdio::null())
@@ -313,16 +296,9 @@ fn a_live_session_calibrates_the_gyroscope_of_the_stream() {
     assert!(status.success());
     let live = twelve_pos::io::read_calibration_json(&out).unwrap();
     let reference = tmp("log_gyro.json");
-    let args = accel_cal::calibrate::Args::try_parse_from(
+    let args = accel_cal::cli::calibration(
         [
-            &[
-                "calibrate",
-                "--log",
-                &log,
-                "--output",
-                &reference,
-                "--quiet",
-            ],
+            &["accel-cal", "log", &log, "--output", &reference, "--quiet"],
             &gyro[..],
         ]
         .concat(),
@@ -376,7 +352,7 @@ fn a_bad_gyroscope_cell_in_a_live_stream_is_held() {
     std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
     let run = |src: &str, out: &str| {
         let o = Command::new(binary())
-            .args(["--live", src, "--target-mg", "0", "--stall-timeout", "0.5"])
+            .args(["live", src, "--target-mg", "0", "--stall-timeout", "0.5"])
             .args(["--output", out, "--rate", "100", "--gyro-columns", "4,5,6"])
             .output()
             .unwrap();

@@ -170,7 +170,7 @@ fn calibrate_report(log: &str, extra: &[&str], name: &str) -> String {
         &svg,
     ];
     args.extend_from_slice(extra);
-    let parsed = accel_cal::calibrate::Args::try_parse_from(args).unwrap();
+    let parsed = accel_cal::cli::calibration(accel_cal::cli::from_mode_flags(args)).unwrap();
     let (mut out, mut err) = (Vec::new(), Vec::new());
     let streams = accel_cal::calibrate::Streams::new(&parsed, &mut out, &mut err, false);
     accel_cal::calibrate::run_with(&parsed, &streams).unwrap();
