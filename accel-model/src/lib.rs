@@ -13,7 +13,7 @@
 //! With `default-features = false` the crate builds without the standard library and
 //! without allocation: [`ErrorModel`] (construction, `measure`, `correct`) and
 //! [`Correction`], the correction as plain `f32` or `f64` arrays that a firmware image
-//! holds as a `const` (the `calibrate --export rust=...` snippet writes one). The
+//! holds as a `const` (the `accel-cal log --export rust=...` snippet writes one). The
 //! simulator and [`local_gravity`] need the default feature `std`.
 //!
 //! # Example

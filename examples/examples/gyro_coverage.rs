@@ -6,7 +6,7 @@
 //! of 0.5-3 %, cross-axis and triad-rotation terms up to 1 deg, a bias up to 2 deg/s and
 //! 0.002 rad/s white noise, 100 Hz. For each of the 12 parameters (`K_g` and the bias),
 //! the share of seeds whose error is within 3 stated sd (the fit's sd with the
-//! accelerometer's contribution in quadrature, as `calibrate --log` writes it), and the
+//! accelerometer's contribution in quadrature, as `accel-cal log` writes it), and the
 //! per-move residual against what the noise predicts.
 //!
 //! ```text

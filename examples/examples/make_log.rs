@@ -1,4 +1,4 @@
-//! Writes a simulated hand-held session as a continuous log, to try `calibrate --log` on.
+//! Writes a simulated hand-held session as a continuous log, to try `accel-cal log` on.
 //!
 //! ```text
 //! cargo run --release --example make_log -- --out log.csv [--poses 30] [--seed 1]
@@ -9,24 +9,24 @@
 //!   sensor in raw counts (4 mg noise, 100 Hz), a 36 s still start, then nine poses held
 //!   2 s (each axis up and down, tilts in the x-z and y-z planes, placed by hand to 2 deg),
 //!   written with metadata lines, `ax,ay,az,gx,gy,gz` columns and no time column: read it
-//!   with `calibrate --log consumer.csv --rate 100`.
+//!   with `accel-cal log consumer.csv --rate 100`.
 //! - `tremor`: a sensor unlike the default: 1e-4 g noise, a trembling hand (2 mg), 16
 //!   random poses held 5 s, a log that starts moving, time in milliseconds (`time_ms`):
-//!   read it with `calibrate --log tremor.csv --time-column time_ms --time-unit ms`.
+//!   read it with `accel-cal log tremor.csv --time-column time_ms --time-unit ms`.
 //! - `still`: the consumer part of `consumer` lying z up for `--seconds` (default 3600),
 //!   4 mg white noise and a 10 ug/sqrt(s) bias random walk, `t,ax,ay,az` (s, counts):
-//!   the input of the `allan` example.
+//!   the input of `accel-cal allan`.
 //! - `batch`: `--out` is a directory that receives `--units` unit logs (consumer parts in
 //!   counts, `t,ax,ay,az`), per 20 units 15 good, one with a 0.15 g bias, one with a
 //!   scale 8 % off, one corrupted cell, one empty file and one log in motion throughout:
-//!   `calibrate --batch DIR --output-dir OUT --max-bias 0.1 --max-scale-error 0.05
+//!   `accel-cal batch DIR --output-dir OUT --max-bias 0.1 --max-scale-error 0.05
 //!   --max-norm-error-mg 10 --nominal-scale 16384`.
 
 use accel_cal::write_log_csv;
 use clap::Parser;
 
 /// Write a simulated session: a hand-held log (random or consumer style), a still
-/// recording for `allan`, or a directory of unit logs for `calibrate --batch`.
+/// recording for `allan`, or a directory of unit logs for `accel-cal batch`.
 #[derive(Debug, Parser)]
 #[command(name = "make_log", version)]
 struct Args {

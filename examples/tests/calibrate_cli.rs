@@ -867,7 +867,7 @@ fn static_poses_without_a_table_solve_orientation_free() {
     assert_eq!(file.norm_residuals_mg.len(), 18);
 }
 
-/// Issue 19: the library's one call (`session::LogCalibration`) is what `calibrate --log`
+/// Issue 19: the library's one call (`session::LogCalibration`) is what `accel-cal log`
 /// computes: on a real MPU-9150 session, the same bias and matrix to the last bit, and
 /// the same intervals.
 #[test]

@@ -19,7 +19,7 @@ fn tmp(name: &str) -> String {
     dir.join(name).display().to_string()
 }
 
-/// `calibrate --log` in-process on the same file: the reference result.
+/// `accel-cal log` in-process on the same file: the reference result.
 fn log_result(log: &str) -> twelve_pos::CalibrationFile {
     let out = tmp(&format!("{}.log.json", log.len()));
     let args = accel_cal::cli::calibration(["accel-cal", "log", log, "--output", &out, "--quiet"])

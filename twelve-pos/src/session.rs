@@ -3,7 +3,7 @@
 //! solve ([`Solver`], by default [`Auto`]: faces where the poses lie
 //! on them, else [`OrientationFree`](crate::solver::OrientationFree) with the automatic model
 //! choice) and
-//! check that the result can be right ([`check_plausible`]): what `calibrate --log` does,
+//! check that the result can be right ([`check_plausible`]): what `accel-cal log` does,
 //! for a firmware tool, a factory line or a GUI that depends on this crate.
 //!
 //! Units and conventions as everywhere in the crate: raw readings in sensor units, times
@@ -33,7 +33,7 @@ pub struct LogCalibrated {
     pub levels: Vec<Level>,
 }
 
-/// Calibrates from a continuous log; the settings of `calibrate --log`, each with the
+/// Calibrates from a continuous log; the settings of `accel-cal log`, each with the
 /// program's default.
 ///
 /// # Example

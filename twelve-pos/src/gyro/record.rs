@@ -15,7 +15,7 @@ pub const RECORD_MODEL: &str = "G = bias + matrix w; w in rad/s in the calibrate
 pub const RECORD_DECOMPOSITION: &str = "K_g = S T R: S scale (units per rad/s), T unit lower-triangular non-orthogonality, R rotation from the accelerometer frame (rotation vector, deg)";
 
 /// The gyroscope as a calibration file holds it: the `gyro` object of
-/// [`Provenance`](crate::Provenance), written by `calibrate --log` and read back by
+/// [`Provenance`](crate::Provenance), written by `accel-cal log` and read back by
 /// `apply` and `convert`. `G = bias + matrix w` ([`RECORD_MODEL`]): `bias` in the
 /// gyroscope's raw units (`units`), `matrix` row-major in raw units per rad/s, `w` in
 /// rad/s in the calibrated accelerometer's frame. Only `bias` and `matrix` are required

@@ -121,7 +121,7 @@ pub struct CalibrationFile {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub struct Provenance {
-    /// `calibrate --cross-validate`: per solver (`"chosen"`, `"full"`, `"scale"`), its
+    /// `accel-cal log --cross-validate`: per solver (`"chosen"`, `"full"`, `"scale"`), its
     /// cross-validation or why it was not scored.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cross_validation: Option<std::collections::BTreeMap<String, CrossValidated>>,

@@ -193,7 +193,7 @@ impl LogFormat {
     /// Leaves the file's time column unused, even one named `t`: times come from the
     /// rate ([`with_rate`](Self::with_rate), then required), as in a log whose
     /// timestamps are arrival times (a USB or radio link's bursts) rather than sampling
-    /// times. `calibrate --time-column none`.
+    /// times. `accel-cal log --time-column none`.
     #[must_use]
     pub fn without_time_column(mut self) -> Self {
         self.time_column = TimeColumn::Unused;

@@ -97,7 +97,7 @@ pub const MAX_LAG1: f64 = 0.95;
 /// not trusted to narrow the error); it is capped at [`MAX_LAG1`].
 ///
 /// Measured: on `make_log --style tremor` (1e-4 g noise, 2 mg tremor, `r` about 0.52) the
-/// factor is 1.7-1.8, and the held-out z of `calibrate --log ... --cross-validate` went from
+/// factor is 1.7-1.8, and the held-out z of `accel-cal log ... --cross-validate` went from
 /// 1.18, 1.96, 2.32 to 0.81, 1.12, 1.64 (seeds 1-3); on the five MPU-9150 sessions (median
 /// `r` 0.03) most axes keep factor 1 and the held-out error is unchanged to 2 %.
 ///

@@ -486,7 +486,7 @@ fn limits(faces: &[Option<Face>], dof: usize) -> Vec<String> {
     out
 }
 
-/// The solver of a session whose orientations are unknown, what `calibrate --log` uses by
+/// The solver of a session whose orientations are unknown, what `accel-cal log` uses by
 /// default; the choice is the calibration's `method`:
 /// - every pose on a face, the faces covering all three axes (the six-face protocols):
 ///   [`Faces`] (`"faces"`);

@@ -1534,7 +1534,7 @@ struct Candidate {
 
 /// Above this many poses the automatic choice's leave-one-out errors are the linearised
 /// ones (one fit per candidate, see `loo_mg_linearised`) instead of one refit per pose
-/// left out: refitting costs time in the square of the pose count (`calibrate --log` took
+/// left out: refitting costs time in the square of the pose count (`accel-cal log` took
 /// 3.1, 11.1 and 42.2 s on 500, 1000 and 2000 poses on this machine; 0.10, 0.19 and
 /// 0.37 s linearised). At 100 poses the two agree to a few per cent
 /// (tested in `solvers.rs`), and the choice is made by the evidence whenever poses have
