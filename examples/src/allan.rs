@@ -6,11 +6,18 @@ use nalgebra::Vector3;
 use plotters::prelude::*;
 use twelve_pos::{io, noise::NoiseModel};
 
+/// Noise of a still recording: Allan deviation and a noise model.
+///
 /// Noise of a still sensor: overlapping Allan deviation per axis with confidence
 /// intervals, and the fitted white noise N (units/sqrt(Hz)), bias instability B (units)
 /// and rate random walk K (units/sqrt(s)).
 #[derive(Debug, Parser)]
-#[command(name = "allan", version, allow_negative_numbers = true)]
+#[command(
+    name = "allan",
+    version,
+    allow_negative_numbers = true,
+    after_help = "Example: accel-cal allan --input still.csv --output noise.json --plot allan.svg"
+)]
 pub struct Args {
     /// A still recording: a log, or static samples of one position.
     ///

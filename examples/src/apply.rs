@@ -25,14 +25,21 @@ pub enum Unit {
     Mps2,
 }
 
-/// Correct raw accelerometer samples with a calibration JSON from `calibrate`: the output
+/// Correct raw samples with a calibration (and a thermal calibration).
+///
+/// Correct raw accelerometer samples with a calibration JSON from `accel-cal`: the output
 /// is the specific force f = K^-1 (A - b) in g (an upward axis reads +1 g) or m/s^2,
 /// with roll and pitch in degrees. When the calibration has a gyroscope (`accel-cal log`
 /// with gyroscope columns) and the log has gyroscope columns, their angular rate
 /// w = K_g^-1 (G - b_g) is added as wx,wy,wz in rad/s, in the calibrated accelerometer's
 /// frame.
 #[derive(Debug, Parser)]
-#[command(name = "apply", version, allow_negative_numbers = true)]
+#[command(
+    name = "apply",
+    version,
+    allow_negative_numbers = true,
+    after_help = "Example: accel-cal apply --calibration imu0.json --input imu0.log --rate 100 --output f.csv"
+)]
 pub struct Args {
     /// Calibration JSON (without it, --thermal alone).
     ///

@@ -573,3 +573,61 @@ where
     out.extend(rest);
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rewrite(argv: &[&str]) -> Vec<String> {
+        from_mode_flags(argv.iter().copied())
+    }
+
+    #[test]
+    fn mode_flags_become_subcommands() {
+        assert_eq!(rewrite(&["c"]), ["c", "demo"]);
+        assert_eq!(rewrite(&["c", "--seed", "3"]), ["c", "demo", "--seed", "3"]);
+        assert_eq!(
+            rewrite(&["c", "--input", "s.csv"]),
+            ["c", "static", "s.csv"]
+        );
+        assert_eq!(rewrite(&["c", "--log=a b.csv"]), ["c", "log", "a b.csv"]);
+        assert_eq!(
+            rewrite(&["c", "--log", "t.csv", "--turntable-rpm", "45"]),
+            ["c", "turntable", "t.csv", "--turntable-rpm", "45"]
+        );
+        assert_eq!(
+            rewrite(&["c", "--quiet", "--live", "-"]),
+            ["c", "live", "-", "--quiet"]
+        );
+        assert_eq!(rewrite(&["c", "--help"]), ["c", "--help"]);
+        // A second mode flag stays, for the subcommand's parser to refuse.
+        let twice = rewrite(&["c", "--log", "a", "--batch", "d"]);
+        assert_eq!(twice, ["c", "log", "a", "--batch", "d"]);
+        assert!(parse(twice).is_err());
+    }
+
+    #[test]
+    fn each_subcommand_gets_its_own_settings() {
+        let Job::Calibrate(a) = parse(["accel-cal", "log", "x.csv", "--rate", "100"]).unwrap()
+        else {
+            panic!("a calibration")
+        };
+        assert_eq!(a.log.as_deref(), Some("x.csv"));
+        assert_eq!(a.layout.rate, Some(100.0));
+        assert!(a.input.is_none() && a.batch.is_none());
+        let Job::Calibrate(a) =
+            parse(["accel-cal", "turntable", "t.csv", "--rpm", "33.3,45"]).unwrap()
+        else {
+            panic!("a calibration")
+        };
+        assert_eq!(a.turntable_rpm, Some(vec![33.3, 45.0]));
+        assert!(parse(["accel-cal", "static", "s.csv", "--window", "1"]).is_err());
+        assert!(parse(["accel-cal", "live", "-", "--export", "px4=x"]).is_err());
+        assert!(matches!(
+            parse(["accel-cal", "convert", "--from", "json=a", "--to", "px4=b"]),
+            Ok(Job::Convert(_))
+        ));
+        // The definition is consistent (clap's own checks).
+        command().debug_assert();
+    }
+}

@@ -156,13 +156,20 @@ pub fn read_target(
     Ok(file)
 }
 
+/// Convert a calibration to or from other tools' formats.
+///
 /// Convert a calibration between this workspace's JSON and other tools' formats:
 /// imu-tk (imu_tk CalibratedTriad text), imu-tk-gyro (the gyroscope's, write only), imucal
 /// (Ferraris JSON), ardupilot (INS_ACC* parameters), px4 (CAL_ACC0_* parameters), c-header
 /// and rust (firmware, write only).
 /// What a diagonal-only format cannot hold is stated on stderr, never dropped silently.
 #[derive(Debug, Parser)]
-#[command(name = "convert", version, allow_negative_numbers = true)]
+#[command(
+    name = "convert",
+    version,
+    allow_negative_numbers = true,
+    after_help = "Example: accel-cal convert --from imucal=cal.json --to px4=cal.params"
+)]
 pub struct Args {
     /// Input as FORMAT=PATH (json, imu-tk, imucal, ardupilot, px4).
     #[arg(long)]
