@@ -39,14 +39,19 @@
 //! D. Tedaldi, A. Pretto, E. Menegatti, "A robust and easy to implement method for IMU
 //! calibration without external equipments", ICRA 2014 (the gravity-direction cost).
 
-use nalgebra::{DMatrix, DVector, Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::{Error, detect::StillInterval};
 
+mod fit;
 mod record;
 mod sensitivity;
 mod turns;
 pub mod turntable;
+use fit::{
+    Fitted, central_jacobian, data_rows, fit_params, fit_ridge, fit_ridge_from, from_params,
+    integrate, residuals, ridge_mask,
+};
 pub use record::{
     DecompositionRecord, GyroRecord, MoveRecord, RECORD_DECOMPOSITION, RECORD_MODEL, TurnRecord,
 };
@@ -164,150 +169,6 @@ struct Move {
     intra: bool,
 }
 
-/// The rotation from the body frame at `t[0]` to the body frame at the last time, for
-/// body rates `t_inv * g_k` (rad/s): the product of quaternion exponentials of the
-/// trapezoidal rate over each step.
-fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
-    let mut q = UnitQuaternion::identity();
-    for k in 1..m.t.len() {
-        let dt = m.t[k] - m.t[k - 1];
-        let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
-        q *= UnitQuaternion::from_scaled_axis(w * dt);
-    }
-    q
-}
-
-/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`; then three per full
-/// turn, weighted ([`turns`]).
-fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
-    let mut r = DVector::zeros(data_rows(moves));
-    let mut row = 3 * moves.len();
-    for (k, m) in moves.iter().enumerate() {
-        let q = integrate(t_inv, m);
-        let carried = q.inverse() * m.u0;
-        let d = carried - m.u1;
-        r.fixed_rows_mut::<3>(3 * k).copy_from(&d);
-        if let Some(turn) = &m.turn {
-            r.fixed_rows_mut::<3>(row)
-                .copy_from(&turn_residual(t_inv, m, turn));
-            row += 3;
-        }
-    }
-    r
-}
-
-/// Which entries of `K_g^-1` (row-major) the ridge pulls toward the nominal: all but the
-/// scale of an axis a full turn holds. A turn measures that scale directly, and a prior
-/// chosen for predicting the moves (0.3 % wide at ridge 10 on the Ferraris session,
-/// against datasheets' 1-3 %) would pull it off the turn's angle.
-fn ridge_mask(moves: &[&Move]) -> DVector<f64> {
-    let mut mask = DVector::from_element(9, 1.0);
-    for m in moves.iter().filter(|m| m.turn.is_some()) {
-        let a = m.u0.iamax();
-        mask[4 * a] = 0.0;
-    }
-    mask
-}
-
-/// Direction and turn rows of the residuals of `moves` (without a ridge's).
-fn data_rows(moves: &[&Move]) -> usize {
-    3 * (moves.len() + moves.iter().filter(|m| m.turn.is_some()).count())
-}
-
-/// The Jacobian of `f` at `p` by central differences, one step of `1e-6` times the largest
-/// `|p|` for every column (the parameters are entries of one matrix, of one scale).
-fn central_jacobian(p: &DVector<f64>, f: impl Fn(&DVector<f64>) -> DVector<f64>) -> DMatrix<f64> {
-    let h = 1e-6 * p.amax().max(1e-12);
-    let columns: Vec<DVector<f64>> = (0..p.len())
-        .map(|c| {
-            let (mut hi, mut lo) = (p.clone(), p.clone());
-            hi[c] += h;
-            lo[c] -= h;
-            (f(&hi) - f(&lo)) / (2.0 * h)
-        })
-        .collect();
-    DMatrix::from_columns(&columns)
-}
-
-/// Levenberg-Marquardt on the nine entries of `K_g^-1` (row-major) from `start`, with a
-/// central-difference Jacobian. Returns the parameters, the cost and the Jacobian there.
-///
-/// With a ridge toward `start`: `ridge * sum ((p - start) / start_xx)^2` added to
-/// the cost (the relative departures of `K_g^-1` from the nominal, weighted in the units of
-/// the squared direction residuals).
-fn fit_ridge(
-    moves: &[&Move],
-    start: &Matrix3<f64>,
-    ridge: f64,
-) -> Result<(DVector<f64>, f64, DMatrix<f64>), Error> {
-    let mut p = DVector::from_row_slice(start.transpose().as_slice());
-    let p0 = p.clone();
-    let mask = ridge_mask(moves);
-    let unit = start[(0, 0)].abs().max(1e-300);
-    let w = ridge.max(0.0).sqrt();
-    let m3 = data_rows(moves);
-    let residuals = |t: &Matrix3<f64>, moves: &[&Move]| -> DVector<f64> {
-        let r = residuals(t, moves);
-        if w == 0.0 {
-            return r;
-        }
-        let q = DVector::from_row_slice(t.transpose().as_slice());
-        let mut out = DVector::zeros(m3 + 9);
-        out.rows_mut(0, m3).copy_from(&r);
-        out.rows_mut(m3, 9)
-            .copy_from(&((q - &p0).component_mul(&mask) * (w / unit)));
-        out
-    };
-    // Levenberg-Marquardt with a central-difference Jacobian (9 parameters).
-    let jacobian = |p: &DVector<f64>| central_jacobian(p, |q| residuals(&from_params(q), moves));
-    let mut r = residuals(&from_params(&p), moves);
-    let mut cost = r.norm_squared();
-    let mut lambda = 1e-3;
-    let mut converged = false;
-    for _ in 0..100 {
-        let j = jacobian(&p);
-        let jtj = j.transpose() * &j;
-        let g = j.transpose() * &r;
-        let mut improved = false;
-        for _ in 0..20 {
-            let mut a = jtj.clone();
-            for d in 0..9 {
-                a[(d, d)] += lambda * jtj[(d, d)].max(1e-30);
-            }
-            let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let trial = &p + &step;
-            let r_trial = residuals(&from_params(&trial), moves);
-            let c_trial = r_trial.norm_squared();
-            if c_trial.is_finite() && c_trial <= cost {
-                let small = step.norm() <= 1e-12 * p.norm() || (cost - c_trial) <= 1e-15 * cost;
-                p = trial;
-                r = r_trial;
-                cost = c_trial;
-                lambda = (lambda / 10.0).max(1e-12);
-                improved = true;
-                converged = small;
-                break;
-            }
-            lambda *= 10.0;
-        }
-        if !improved || converged {
-            converged = true;
-            break;
-        }
-    }
-    if !converged || !cost.is_finite() {
-        return Err(Error::SolverFailed {
-            solver: "gyroscope",
-            reason: format!("the move fit did not converge; {}", implausible_advice(&[])),
-        });
-    }
-    let j = jacobian(&p);
-    Ok((p, cost, j))
-}
-
 /// What to check when the gyroscope does not measure the moves. Three scales that agree
 /// with each other but not with the nominal one point at a common factor: the time base
 /// or the unit, not the columns.
@@ -336,10 +197,6 @@ fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
         .clamp(-1.0, 1.0)
         .acos()
         .to_degrees()
-}
-
-fn from_params(p: &DVector<f64>) -> Matrix3<f64> {
-    Matrix3::from_row_slice(p.as_slice())
 }
 
 /// The bias, its standard deviation and the moves.
@@ -668,8 +525,7 @@ pub fn hold_out_last(
     let (bias, _, train) = prepare(t, gyro, &intervals[..trained], &correct, units_per_rad_s)?;
     let start = Matrix3::identity() / units_per_rad_s;
     // The ridge too is chosen on the first poses only.
-    let ridge = choose_ridge(&train, &start);
-    let (p, _, _) = fit_ridge(&train.iter().collect::<Vec<_>>(), &start, ridge)?;
+    let (_, (p, _, _)) = fit_chosen_ridge(&train, &start)?;
     let t_inv = from_params(&p);
     let later_poses = &intervals[trained - 1..];
     let later = moves_between(
@@ -741,8 +597,9 @@ pub fn cross_validate(
     let start = Matrix3::identity() / units_per_rad_s;
     // The ridge of the whole session's fit (choosing it again inside each fold would cost
     // 5x; the figure is slightly optimistic for it).
-    let ridge = choose_ridge(&moves, &start);
-    let out = held_out_deg(&moves, &start, ridge, folds)?;
+    let init = plain_start(&moves, &start);
+    let ridge = choose_ridge(&moves, &start, &init);
+    let out = held_out_deg(&moves, &start, ridge, folds, &init)?;
     let rms_deg = crate::prefilter::rms(out.iter().copied()).unwrap_or(f64::NAN);
     Ok(HeldOut {
         per_move_deg: out,
@@ -757,8 +614,9 @@ fn held_out_deg(
     start: &Matrix3<f64>,
     ridge: f64,
     folds: usize,
+    init: &Matrix3<f64>,
 ) -> Result<Vec<f64>, Error> {
-    held_out(moves, start, ridge, folds).map(|(angles, _)| angles)
+    held_out(moves, start, ridge, folds, init).map(|(angles, _)| angles)
 }
 
 /// [`held_out_deg`], with each held-out full turn's weighted residual (in the units of
@@ -768,6 +626,7 @@ fn held_out(
     start: &Matrix3<f64>,
     ridge: f64,
     folds: usize,
+    init: &Matrix3<f64>,
 ) -> Result<(Vec<f64>, Vec<f64>), Error> {
     let mut out = vec![f64::NAN; moves.len()];
     let mut turns = Vec::new();
@@ -778,8 +637,7 @@ fn held_out(
             .filter(|(i, _)| i % folds != fold)
             .map(|(_, m)| m)
             .collect();
-        let (p, _, _) = fit_ridge(&train, start, ridge)?;
-        let t_inv = from_params(&p);
+        let t_inv = from_params(&fit_params(&train, start, ridge, init)?.0);
         for (i, m) in moves.iter().enumerate().skip(fold).step_by(folds) {
             let carried = integrate(&t_inv, m).inverse() * m.u0;
             out[i] = angle_deg(&carried, &m.u1);
@@ -789,6 +647,26 @@ fn held_out(
         }
     }
     Ok((out, turns))
+}
+
+/// Where the folds of a cross-validation start: the plain fit of all the moves (each
+/// fold's minimum is near it), else `start` when that fit fails.
+fn plain_start(moves: &[Move], start: &Matrix3<f64>) -> Matrix3<f64> {
+    let all: Vec<&Move> = moves.iter().collect();
+    fit_params(&all, start, 0.0, start).map_or(*start, |(p, _)| from_params(&p))
+}
+
+/// The fit [`calibrate`] makes: the plain fit first, which starts every fold of the
+/// ridge's cross-validation and the ridge's own fit; returns the ridge chosen and its fit.
+fn fit_chosen_ridge(moves: &[Move], start: &Matrix3<f64>) -> Result<(f64, Fitted), Error> {
+    let all: Vec<&Move> = moves.iter().collect();
+    let plain = fit_ridge(&all, start, 0.0);
+    let init = plain.as_ref().map_or(*start, |(p, _, _)| from_params(p));
+    let ridge = choose_ridge(moves, start, &init);
+    if ridge == 0.0 {
+        return plain.map(|f| (0.0, f));
+    }
+    Ok((ridge, fit_ridge_from(&all, start, ridge, &init)?))
 }
 
 /// Ridge weights [`calibrate`] chooses from by 5-fold cross-validation over the moves
@@ -801,7 +679,7 @@ pub const RIDGES: [f64; 6] = [0.0, 0.1, 0.3, 1.0, 3.0, 10.0];
 /// The ridge of [`RIDGES`] with the smallest 5-fold cross-validated residual over the
 /// moves (moves `i % 5` held out); 0 when there are too few moves to hold any out. Ties
 /// go to the weaker ridge.
-fn choose_ridge(moves: &[Move], start: &Matrix3<f64>) -> f64 {
+fn choose_ridge(moves: &[Move], start: &Matrix3<f64>, init: &Matrix3<f64>) -> f64 {
     const FOLDS: usize = 5;
     if moves.len() < MIN_MOVES + moves.len().div_ceil(FOLDS) {
         return 0.0;
@@ -810,12 +688,15 @@ fn choose_ridge(moves: &[Move], start: &Matrix3<f64>) -> f64 {
     // measures directly (on imucal's Ferraris session the moves alone chose a ridge that
     // left the turns 1.6-2.4 deg from 360).
     let score = |ridge: f64| -> Option<f64> {
-        let (held, turns) = held_out(moves, start, ridge, FOLDS).ok()?;
+        let (held, turns) = held_out(moves, start, ridge, FOLDS, init).ok()?;
         Some(held.iter().chain(&turns).map(|a| a * a).sum())
     };
+    // The ridges scored in parallel, then compared in order (the same choice as in turn).
+    use rayon::prelude::*;
+    let scores: Vec<Option<f64>> = RIDGES.par_iter().map(|&r| score(r)).collect();
     let mut best = (0.0, f64::INFINITY);
-    for ridge in RIDGES {
-        if let Some(sq) = score(ridge)
+    for (ridge, sq) in RIDGES.into_iter().zip(scores) {
+        if let Some(sq) = sq
             && sq < best.1
         {
             best = (ridge, sq);
@@ -943,8 +824,7 @@ pub fn calibrate(
     let start = Matrix3::identity() / units_per_rad_s;
     let all: Vec<&Move> = moves.iter().collect();
     let before = residuals(&start, &all);
-    let ridge = choose_ridge(&moves, &start);
-    let (p, _, j) = fit_ridge(&all, &start, ridge)?;
+    let (ridge, (p, _, j)) = fit_chosen_ridge(&moves, &start)?;
     let t_inv = from_params(&p);
     let rows = data_rows(&all);
     // Two components per direction, three per full turn.
@@ -1149,6 +1029,16 @@ pub fn accel_contribution(
     let rotation = Matrix3::from_fn(|i, j| q.rotation[i][j]);
     let eigen = cov.symmetric_eigen();
     let start = Matrix3::identity() / units_per_rad_s;
+    // Every refit starts from the fit at the accelerometer's own estimate: a step of one
+    // sd moves K_g^-1 by a fraction of its own sd.
+    let init = {
+        let l = crate::quality::lower(&theta);
+        let b = Vector3::new(theta[0], theta[1], theta[2]);
+        let correct = |a: &Vector3<f64>| rotation * l * (a - b);
+        let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
+        let all: Vec<&Move> = moves.iter().collect();
+        fit_params(&all, &start, ridge, &start).map_or(start, |(p, _)| from_params(&p))
+    };
     // Each refit is the fit alone (moves and their gravity directions, then K_g^-1): the
     // covariance, the decomposition and the checks of `calibrate` are not needed here.
     let fit_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Matrix3<f64>, Error> {
@@ -1156,22 +1046,26 @@ pub fn accel_contribution(
         let b = Vector3::new(th[0], th[1], th[2]);
         let correct = |a: &Vector3<f64>| rotation * l * (a - b);
         let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
-        let (p, _, _) = fit_ridge(&moves.iter().collect::<Vec<_>>(), &start, ridge)?;
-        from_params(&p)
+        from_params(&fit_params(&moves.iter().collect::<Vec<_>>(), &start, ridge, &init)?.0)
             .try_inverse()
             .ok_or_else(|| Error::SolverFailed {
                 solver: "gyroscope",
                 reason: "a refit's K_g^-1 is singular".into(),
             })
     };
+    // The refits in parallel, summed in order (the same sum for any thread count).
+    use rayon::prelude::*;
+    let diffs: Vec<Result<Matrix3<f64>, Error>> = (0..9)
+        .into_par_iter()
+        .filter(|&k| eigen.eigenvalues[k] > 0.0 && eigen.eigenvalues[k].is_finite())
+        .map(|k| {
+            let step = eigen.eigenvectors.column(k) * eigen.eigenvalues[k].sqrt();
+            Ok((fit_at(&(theta + step))? - fit_at(&(theta - step))?) / 2.0)
+        })
+        .collect();
     let mut var = Matrix3::zeros();
-    for (k, &lambda) in eigen.eigenvalues.iter().enumerate() {
-        if !(lambda > 0.0 && lambda.is_finite()) {
-            continue;
-        }
-        let step = eigen.eigenvectors.column(k) * lambda.sqrt();
-        let (plus, minus) = (fit_at(&(theta + step))?, fit_at(&(theta - step))?);
-        let d = (plus - minus) / 2.0;
+    for d in diffs {
+        let d = d?;
         var += d.component_mul(&d);
     }
     Ok(Some(var.map(f64::sqrt)))

@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{MIN_MOVES, Move, fit_ridge, from_params, prepare_moves};
+use super::{MIN_MOVES, Move, fit_params, from_params, prepare_moves};
 use crate::{Error, detect::StillInterval};
 
 /// Counts per deg/s of the usual full-scale ranges of 16-bit MEMS gyroscopes: +-125,
@@ -112,15 +112,20 @@ pub fn sensitivity(
 fn from_fits(moves: &[Move]) -> Option<f64> {
     let per_rad = 180.0 / std::f64::consts::PI;
     let all: Vec<&Move> = moves.iter().collect();
-    COUNTS_PER_DPS_STEPS
-        .iter()
-        .filter_map(|step| {
+    // The fits in parallel; the best chosen in order (ties to the first, as in turn).
+    use rayon::prelude::*;
+    let fits: Vec<Option<(f64, f64)>> = COUNTS_PER_DPS_STEPS
+        .par_iter()
+        .map(|step| {
             let start = Matrix3::identity() / (step * per_rad);
-            let (p, cost, _) = fit_ridge(&all, &start, 0.0).ok()?;
+            let (p, cost) = fit_params(&all, &start, 0.0, &start).ok()?;
             let k = from_params(&p).try_inverse()?;
             let scale = (0..3).map(|a| k[(a, a)].abs()).sum::<f64>() / 3.0 / per_rad;
             (cost.is_finite() && scale.is_finite() && scale > 0.0).then_some((cost, scale))
         })
+        .collect();
+    fits.into_iter()
+        .flatten()
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, scale)| scale)
 }

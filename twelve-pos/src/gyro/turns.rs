@@ -29,7 +29,7 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use super::{Move, angle_deg, fit_ridge, from_params};
+use super::{Move, angle_deg, fit_params, from_params};
 
 /// How well a hand returns a box to its heading after a full turn, 1 sd, degrees (0.25),
 /// before the integration's own noise is added: the weight of a turn's known angle. On
@@ -102,7 +102,7 @@ pub(super) fn turn_vector(t_inv: &Matrix3<f64>, m: &Move) -> (f64, Vector3<f64>)
         let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
         // The vertical at the step's middle, in the body frame: half a step on, then
         // the other half (two exponentials, not a power of the whole step).
-        let half = UnitQuaternion::from_scaled_axis(w * (0.5 * dt));
+        let half = super::fit::exp(&(w * (0.5 * dt)));
         let mid = q * half;
         angle += w.dot(&(mid.inverse() * m.u0)) * dt;
         total += w * dt;
@@ -148,8 +148,8 @@ pub(super) fn find_turns(moves: &mut [Move], units_per_rad_s: f64) {
     let s = {
         let all: Vec<&Move> = moves.iter().collect();
         let dof = (2 * moves.len()).saturating_sub(9);
-        match fit_ridge(&all, &start, 0.0) {
-            Ok((_, cost, _)) if dof > 0 => (cost / dof as f64).sqrt(),
+        match fit_params(&all, &start, 0.0, &start) {
+            Ok((_, cost)) if dof > 0 => (cost / dof as f64).sqrt(),
             // Too few moves to tell: the integration noise is left out of the turn's sd.
             _ => 0.0,
         }
@@ -161,7 +161,7 @@ pub(super) fn find_turns(moves: &mut [Move], units_per_rad_s: f64) {
         turn.weight = if s > 0.0 { s / turn.sd } else { 1.0 };
     }
     let all: Vec<&Move> = moves.iter().collect();
-    let Ok((p, _, _)) = fit_ridge(&all, &start, 0.0) else {
+    let Ok((p, _)) = fit_params(&all, &start, 0.0, &start) else {
         return;
     };
     let t_inv = from_params(&p);

@@ -1,0 +1,316 @@
+//! The fit of `K_g^-1` to the moves: each move's integrated rotation, the residuals of
+//! the gravity directions it carries, their Jacobian, and Levenberg-Marquardt with an
+//! optional ridge toward the nominal.
+//!
+//! The Jacobian is analytic for the move rows: a change `dphi_k` of one step's rotation
+//! vector moves the whole move's rotation, seen in its end frame, by
+//! `R(Q)^T R(Q_k) J_r(phi_k) dphi_k` (`Q_k` the rotation after step `k`, `J_r` the right
+//! Jacobian of SO(3)), and the carried direction `c = Q^T u0` by `[c]x` times that. One
+//! pass over a move's samples gives all nine columns, where central differences took
+//! eighteen passes; the full-turn rows (a few moves) keep central differences.
+
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
+
+use super::{Move, implausible_advice, turn_residual};
+use crate::Error;
+
+/// A fit's parameters (the nine entries of `K_g^-1`, row-major), its cost (the sum of
+/// squared residuals) and the Jacobian of the residuals there.
+pub(super) type Fitted = (DVector<f64>, f64, DMatrix<f64>);
+
+pub(super) fn from_params(p: &DVector<f64>) -> Matrix3<f64> {
+    Matrix3::from_row_slice(p.as_slice())
+}
+
+/// The right Jacobian of SO(3) at the rotation vector `phi`:
+/// `exp(phi + d) = exp(phi) exp(J_r(phi) d)` to first order,
+/// `J_r = I - (1 - cos t)/t^2 [phi]x + (t - sin t)/t^3 [phi]x^2` (`t = |phi|`), with
+/// their series below 0.1 rad, where the closed forms lose digits to cancellation.
+fn right_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = phi.norm_squared();
+    let (a, b) = if t2 < 1e-2 {
+        // (1 - cos t)/t^2 and (t - sin t)/t^3 to t^8: the next terms are below 3e-15
+        // relative at t = 0.1.
+        (
+            0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))),
+            1.0 / 6.0 - t2 / 120.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0 * (1.0 - t2 / 110.0))),
+        )
+    } else {
+        let t = t2.sqrt();
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    let k = phi.cross_matrix();
+    Matrix3::identity() - k * a + k * k * b
+}
+
+/// [`integrate`] with the Jacobian of the move's rotation, as a rotation vector in its end
+/// frame, against the nine entries of `t_inv` (row-major): step `k` turns by
+/// `phi_k = t_inv h_k`, `h_k` its mean rate times its length, so `dphi_k / dT[i][j]` is
+/// `e_i h_k[j]`.
+fn integrate_with_jacobian(
+    t_inv: &Matrix3<f64>,
+    m: &Move,
+) -> (UnitQuaternion<f64>, SMatrix<f64, 3, 9>) {
+    let mut q = UnitQuaternion::identity();
+    let mut s = SMatrix::<f64, 3, 9>::zeros();
+    for k in 1..m.t.len() {
+        let dt = m.t[k] - m.t[k - 1];
+        // The same rotation as `integrate`'s (its arithmetic in another order).
+        let mid = (m.g[k - 1] + m.g[k]) * 0.5;
+        let phi = t_inv * mid * dt;
+        q *= exp(&phi);
+        let a = q.to_rotation_matrix().into_inner() * right_jacobian(&phi);
+        let h = mid * dt;
+        for i in 0..3 {
+            for j in 0..3 {
+                let mut col = s.column_mut(3 * i + j);
+                col += a.column(i) * h[j];
+            }
+        }
+    }
+    let end = q.to_rotation_matrix().into_inner().transpose();
+    (q, end * s)
+}
+
+/// The Jacobian of [`residuals`] at `t_inv` (rows as there, nine columns): analytic for
+/// the move rows, central differences (step `1e-6 * scale`) for the full-turn rows.
+pub(super) fn jacobian(t_inv: &Matrix3<f64>, moves: &[&Move], scale: f64) -> DMatrix<f64> {
+    let mut j = DMatrix::zeros(data_rows(moves), 9);
+    let mut row = 3 * moves.len();
+    let h = 1e-6 * scale.max(1e-12);
+    for (k, m) in moves.iter().enumerate() {
+        let (q, jt) = integrate_with_jacobian(t_inv, m);
+        let carried = q.inverse() * m.u0;
+        j.fixed_view_mut::<3, 9>(3 * k, 0)
+            .copy_from(&(carried.cross_matrix() * jt));
+        if let Some(turn) = &m.turn {
+            for c in 0..9 {
+                let (mut hi, mut lo) = (*t_inv, *t_inv);
+                hi[(c / 3, c % 3)] += h;
+                lo[(c / 3, c % 3)] -= h;
+                let d = (turn_residual(&hi, m, turn) - turn_residual(&lo, m, turn)) / (2.0 * h);
+                j.fixed_view_mut::<3, 1>(row, c).copy_from(&d);
+            }
+            row += 3;
+        }
+    }
+    j
+}
+
+/// The rotation from the body frame at `t[0]` to the body frame at the last time, for
+/// body rates `t_inv * g_k` (rad/s): the product of quaternion exponentials of the
+/// trapezoidal rate over each step.
+pub(super) fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
+    let mut q = UnitQuaternion::identity();
+    for k in 1..m.t.len() {
+        let dt = m.t[k] - m.t[k - 1];
+        let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
+        q *= exp(&(w * dt));
+    }
+    q
+}
+
+/// The unit quaternion of the rotation vector `phi` (`UnitQuaternion::from_scaled_axis`),
+/// by its series below 0.1 rad, where a sample's step always is (1 rad/s at 100 Hz is
+/// 0.01 rad): `cos(t/2)` and `sin(t/2)/t` to `t^8`, whose next terms are below 1e-19,
+/// without the square root, the division and the library's sine and cosine.
+pub(super) fn exp(phi: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let t2 = phi.norm_squared();
+    if t2 >= 1e-2 {
+        return UnitQuaternion::from_scaled_axis(*phi);
+    }
+    let x2 = t2 / 4.0;
+    let w = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+    let s = 0.5 * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
+        w,
+        phi.x * s,
+        phi.y * s,
+        phi.z * s,
+    ))
+}
+
+/// The residuals of every move (3 per move): `Q^T u_i - u_{i+1}`; then three per full
+/// turn, weighted ([`turns`]).
+pub(super) fn residuals(t_inv: &Matrix3<f64>, moves: &[&Move]) -> DVector<f64> {
+    let mut r = DVector::zeros(data_rows(moves));
+    let mut row = 3 * moves.len();
+    for (k, m) in moves.iter().enumerate() {
+        let q = integrate(t_inv, m);
+        let carried = q.inverse() * m.u0;
+        let d = carried - m.u1;
+        r.fixed_rows_mut::<3>(3 * k).copy_from(&d);
+        if let Some(turn) = &m.turn {
+            r.fixed_rows_mut::<3>(row)
+                .copy_from(&turn_residual(t_inv, m, turn));
+            row += 3;
+        }
+    }
+    r
+}
+
+/// Which entries of `K_g^-1` (row-major) the ridge pulls toward the nominal: all but the
+/// scale of an axis a full turn holds. A turn measures that scale directly, and a prior
+/// chosen for predicting the moves (0.3 % wide at ridge 10 on the Ferraris session,
+/// against datasheets' 1-3 %) would pull it off the turn's angle.
+pub(super) fn ridge_mask(moves: &[&Move]) -> DVector<f64> {
+    let mut mask = DVector::from_element(9, 1.0);
+    for m in moves.iter().filter(|m| m.turn.is_some()) {
+        let a = m.u0.iamax();
+        mask[4 * a] = 0.0;
+    }
+    mask
+}
+
+/// Direction and turn rows of the residuals of `moves` (without a ridge's).
+pub(super) fn data_rows(moves: &[&Move]) -> usize {
+    3 * (moves.len() + moves.iter().filter(|m| m.turn.is_some()).count())
+}
+
+/// The Jacobian of `f` at `p` by central differences, one step of `1e-6` times the largest
+/// `|p|` for every column (the parameters are entries of one matrix, of one scale).
+pub(super) fn central_jacobian(
+    p: &DVector<f64>,
+    f: impl Fn(&DVector<f64>) -> DVector<f64>,
+) -> DMatrix<f64> {
+    let h = 1e-6 * p.amax().max(1e-12);
+    let columns: Vec<DVector<f64>> = (0..p.len())
+        .map(|c| {
+            let (mut hi, mut lo) = (p.clone(), p.clone());
+            hi[c] += h;
+            lo[c] -= h;
+            (f(&hi) - f(&lo)) / (2.0 * h)
+        })
+        .collect();
+    DMatrix::from_columns(&columns)
+}
+
+/// Levenberg-Marquardt on the nine entries of `K_g^-1` (row-major) from `start`, with a
+/// central-difference Jacobian. Returns the parameters, the cost and the Jacobian there.
+///
+/// With a ridge toward `start`: `ridge * sum ((p - start) / start_xx)^2` added to
+/// the cost (the relative departures of `K_g^-1` from the nominal, weighted in the units of
+/// the squared direction residuals).
+pub(super) fn fit_ridge(
+    moves: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+) -> Result<Fitted, Error> {
+    fit_ridge_from(moves, start, ridge, start)
+}
+
+/// [`fit_ridge`] with the iterations started at `init` instead of `start` (a nearby fit's
+/// `K_g^-1`: a fold of the same moves, the same moves under a slightly different
+/// accelerometer calibration), which saves most of them. The ridge still pulls toward
+/// `start`, and the minimum is the same to the stopping tolerance.
+pub(super) fn fit_ridge_from(
+    moves: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    init: &Matrix3<f64>,
+) -> Result<Fitted, Error> {
+    levenberg_marquardt(moves, start, ridge, init, true)
+}
+
+/// The parameters and cost of [`fit_ridge_from`] alone, without the Jacobian at the
+/// minimum that only a covariance needs (a held-out fold's, a refit's): one pass over the
+/// samples less.
+pub(super) fn fit_params(
+    moves: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    init: &Matrix3<f64>,
+) -> Result<(DVector<f64>, f64), Error> {
+    levenberg_marquardt(moves, start, ridge, init, false).map(|(p, cost, _)| (p, cost))
+}
+
+/// The fit of [`fit_ridge_from`]; the returned Jacobian is empty unless `final_jacobian`.
+fn levenberg_marquardt(
+    moves: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    init: &Matrix3<f64>,
+    final_jacobian: bool,
+) -> Result<Fitted, Error> {
+    let p0 = DVector::from_row_slice(start.transpose().as_slice());
+    let mut p = DVector::from_row_slice(init.transpose().as_slice());
+    let mask = ridge_mask(moves);
+    let unit = start[(0, 0)].abs().max(1e-300);
+    let w = ridge.max(0.0).sqrt();
+    let m3 = data_rows(moves);
+    let residuals = |t: &Matrix3<f64>, moves: &[&Move]| -> DVector<f64> {
+        let r = residuals(t, moves);
+        if w == 0.0 {
+            return r;
+        }
+        let q = DVector::from_row_slice(t.transpose().as_slice());
+        let mut out = DVector::zeros(m3 + 9);
+        out.rows_mut(0, m3).copy_from(&r);
+        out.rows_mut(m3, 9)
+            .copy_from(&((q - &p0).component_mul(&mask) * (w / unit)));
+        out
+    };
+    // Levenberg-Marquardt with the moves' analytic Jacobian (9 parameters).
+    let jacobian = |p: &DVector<f64>| {
+        let mut j = jacobian(&from_params(p), moves, p.amax());
+        if w > 0.0 {
+            let mut full = DMatrix::zeros(m3 + 9, 9);
+            full.rows_mut(0, m3).copy_from(&j);
+            for d in 0..9 {
+                full[(m3 + d, d)] = mask[d] * w / unit;
+            }
+            j = full;
+        }
+        j
+    };
+    let mut r = residuals(&from_params(&p), moves);
+    let mut cost = r.norm_squared();
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    for _ in 0..100 {
+        let j = jacobian(&p);
+        let jtj = j.transpose() * &j;
+        let g = j.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..20 {
+            let mut a = jtj.clone();
+            for d in 0..9 {
+                a[(d, d)] += lambda * jtj[(d, d)].max(1e-30);
+            }
+            let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let trial = &p + &step;
+            let r_trial = residuals(&from_params(&trial), moves);
+            let c_trial = r_trial.norm_squared();
+            if c_trial.is_finite() && c_trial <= cost {
+                let small = step.norm() <= 1e-12 * p.norm() || (cost - c_trial) <= 1e-15 * cost;
+                p = trial;
+                r = r_trial;
+                cost = c_trial;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = true;
+                converged = small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved || converged {
+            converged = true;
+            break;
+        }
+    }
+    if !converged || !cost.is_finite() {
+        return Err(Error::SolverFailed {
+            solver: "gyroscope",
+            reason: format!("the move fit did not converge; {}", implausible_advice(&[])),
+        });
+    }
+    let j = if final_jacobian {
+        jacobian(&p)
+    } else {
+        DMatrix::zeros(0, 9)
+    };
+    Ok((p, cost, j))
+}
