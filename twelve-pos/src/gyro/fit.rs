@@ -314,3 +314,67 @@ fn levenberg_marquardt(
     };
     Ok((p, cost, j))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gyro::turns::Turn;
+
+    /// A move of `n` samples at 100 Hz whose rates wander smoothly (rad/s, in a nominal
+    /// unit of 2 per rad/s), from a tilted pose.
+    fn wandering_move(n: usize, turn: Option<Turn>) -> Move {
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let g = t
+            .iter()
+            .map(|&s| {
+                Vector3::new(
+                    (3.0 * s).sin(),
+                    0.5 + (1.7 * s).cos(),
+                    0.8 * (2.3 * s).sin(),
+                ) * 2.0
+            })
+            .collect();
+        Move {
+            from: 0,
+            u0: Vector3::new(0.2, -0.3, 0.93).normalize(),
+            u1: Vector3::new(-0.1, 0.4, 0.91).normalize(),
+            t,
+            g,
+            turn,
+            intra: false,
+        }
+    }
+
+    /// The analytic Jacobian of the move rows, and the full-turn rows', agree with
+    /// central differences of the residuals (whose error at a step of 1e-6 is ~1e-9).
+    #[test]
+    fn the_analytic_jacobian_is_the_derivative_of_the_residuals() {
+        let turn = Turn {
+            angle: std::f64::consts::TAU,
+            weight: 0.7,
+            sd: 0.01,
+        };
+        let moves = [wandering_move(300, None), wandering_move(180, Some(turn))];
+        let refs: Vec<&Move> = moves.iter().collect();
+        let t_inv = Matrix3::new(0.51, 0.01, -0.02, 0.003, 0.49, 0.015, -0.01, 0.02, 0.505);
+        let p = DVector::from_row_slice(t_inv.transpose().as_slice());
+        let analytic = jacobian(&t_inv, &refs, p.amax());
+        let numeric = central_jacobian(&p, |q| residuals(&from_params(q), &refs));
+        assert_eq!(analytic.shape(), numeric.shape());
+        let scale = numeric.amax();
+        let worst = (&analytic - &numeric).amax();
+        assert!(worst <= 1e-7 * scale, "worst {worst:e} of {scale:e}");
+    }
+
+    /// The series quaternion is the library's to rounding below 0.1 rad, and the
+    /// library's above.
+    #[test]
+    fn the_step_quaternion_is_the_exponential() {
+        for k in 0..200 {
+            let a = k as f64 * 0.37;
+            let phi = Vector3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin()) * (k as f64 * 6e-4);
+            let (ours, theirs) = (exp(&phi), UnitQuaternion::from_scaled_axis(phi));
+            assert!((ours.coords - theirs.coords).amax() <= 4e-16, "{phi:?}");
+        }
+    }
+}
