@@ -14,7 +14,7 @@ use std::marker::PhantomData;
 /// Default Student-t degrees of freedom of the prefilter's likelihood: 30. A core that is
 /// Gaussian to within a few per cent (so on clean or merely non-Gaussian real poses the
 /// level is the efficient mean's) with polynomial tails that still reject gross shocks (a
-/// 20-60 sigma spike gets weight 0.07-0.01). Measured (`twelve-pos/tests/rpf_prefilter.rs`
+/// 20-60 sigma spike gets weight 0.07-0.01). Measured (`twelve-pos/tests/it/rpf_prefilter.rs`
 /// and `examples/real_sessions.rs`): clean white noise, error / mean's 1.00-1.01 at 1e2-1e4
 /// samples (nu = 4: 1.06-1.12); 3 % shocks of 20-60 sigma, 4.0-4.5x better than the mean
 /// (nu = 4: 3.9-4.3x); the five real MPU-9150 sessions, held-out error / the mean's

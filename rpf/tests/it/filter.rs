@@ -7,7 +7,7 @@ use regularized_pf::{
     Config, Epanechnikov, Error, Gaussian, Model, Rpf, Stratified, Systematic, model::RandomWalk,
 };
 
-mod common;
+use crate::common;
 use common::{V1, kalman, track};
 
 /// Mean over steps of |mean - m_KF| / sqrt(P_KF) and of |var / P_KF - 1|.

@@ -4,6 +4,7 @@
 //! solved, with honest standard deviations and a predicted norm error that matches the
 //! measured one.
 
+use crate::support;
 use accel_model::{
     ErrorModel,
     sim::{
@@ -13,7 +14,6 @@ use accel_model::{
 };
 use nalgebra::{Matrix3, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
-mod support;
 
 use twelve_pos::{
     Calibration, Error, FileError, Level,

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use twelve_pos::{Level, io::Log};
 
-mod support;
+use crate::support;
 
 /// One session: the log (first pose's hold cut to its last second, so the log starts
 /// with a move) and the true still periods.

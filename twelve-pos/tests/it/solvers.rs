@@ -1,7 +1,7 @@
 //! Solver properties: exact recovery without noise, Cramer-Rao efficiency with noise,
 //! the paper's method against least squares, bad settings.
 
-mod support;
+use crate::support;
 
 use accel_model::{ErrorModel, sim::SensorSim};
 use nalgebra::Vector3;

@@ -5,7 +5,7 @@
 //!
 //! Cases per property: `READER_FUZZ_CASES` (default 1000, five properties). The long
 //! run quoted in the README: `READER_FUZZ_CASES=25000 cargo test --release -p twelve-pos
-//! --test reader_fuzz` (125000 cases).
+//! --test it reader_fuzz::` (125000 cases).
 
 use proptest::prelude::*;
 use twelve_pos::io::{self, LogFormat, MAX_ABS_READING, REFERENCE_NORM_TOLERANCE, TimeUnit};

@@ -11,7 +11,7 @@ use regularized_pf::{
 };
 use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
 
-mod common;
+use crate::common;
 use common::{V1, kalman, ks, track};
 
 /// Mean over steps 10..60 of |mean - m_KF| / sqrt(P_KF) and |var / P_KF - 1|.

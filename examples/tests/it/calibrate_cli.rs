@@ -99,7 +99,7 @@ fn imucal_recording_through_the_program() {
     ])
     .unwrap();
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();
-    // imucal's reference bias (counts), see twelve-pos/tests/imucal_golden.rs.
+    // imucal's reference bias (counts), see twelve-pos/tests/it/imucal_golden.rs.
     let want = [-6.018868019671572, -48.287874016760156, -28.96636637224333];
     for i in 0..3 {
         assert!((file.bias[i] - want[i]).abs() < 1e-6 * want[i].abs());

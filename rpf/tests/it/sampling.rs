@@ -9,7 +9,7 @@ use regularized_pf::{
 };
 use statrs::distribution::{Beta, ChiSquared, ContinuousCDF, Normal};
 
-mod common;
+use crate::common;
 use common::ks;
 
 /// Chi-square of total offspring counts over `reps` resamplings against N w_i per

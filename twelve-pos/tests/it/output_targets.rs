@@ -2,8 +2,6 @@
 //! written in place (renaming over it would replace it, which as root turns `/dev/null`
 //! into a regular file), and a symbolic link stays a link to the file it names.
 
-#![cfg(unix)]
-
 use std::{os::unix::fs::FileTypeExt, path::PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
