@@ -25,7 +25,9 @@ pub fn describe(v: &Violation) -> String {
     format!("{v} ({flag})")
 }
 
-/// The recordings of a batch: every `*.csv` in `dir`, sorted by name.
+/// The recordings of a batch: every entry named `*.csv` in `dir`, sorted by name. One
+/// that cannot be read (a dangling or looping link, a directory so named) is kept: it
+/// fails as its unit, in the summary and the exit code, rather than being left out.
 ///
 /// # Errors
 /// When `dir` cannot be listed or holds no CSV file.
@@ -34,7 +36,7 @@ pub fn recordings(dir: &str) -> Result<Vec<PathBuf>, String> {
     let mut files: Vec<PathBuf> = entries
         .filter_map(Result::ok)
         .map(|e| e.path())
-        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv")))
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv")))
         .collect();
     files.sort();
     if files.is_empty() {

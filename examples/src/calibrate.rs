@@ -922,6 +922,23 @@ fn human(d: Duration) -> String {
     }
 }
 
+/// A `--window` shorter than the detector's least window (7 samples at the log's rate) is
+/// widened to it: said, with the width used, rather than silently.
+fn warn_short_window(args: &Args, log: &twelve_pos::Log, path: &str, report: &Streams) {
+    let (Some(w), [t0, .., t1]) = (args.detect.window, log.t.as_slice()) else {
+        return;
+    };
+    let dt = (t1 - t0) / (log.t.len() - 1) as f64;
+    if dt > 0.0 && w < 7.0 * dt {
+        report.warn(&format!(
+            "warning: {path}: --window {w} s is {:.1} samples at {:.4} Hz; the detector uses its least window, 7 samples ({:.3} s)",
+            w / dt,
+            1.0 / dt,
+            7.0 * dt
+        ));
+    }
+}
+
 /// The log's result: the calibration, its intervals and its cross-validation (JSON), and
 /// the report SVG when asked for, and the gyroscope's calibration (JSON) when the log has one.
 type LogResult = (
@@ -942,6 +959,7 @@ fn from_log(
     report: &Streams,
 ) -> Result<LogResult, Box<dyn std::error::Error>> {
     let (mut log, layout) = io::read_log_with_layout(path, &log_format(args)?)?;
+    warn_short_window(args, &log, path, report);
     // A part column marks a session cut into parts and joined; a session list labels
     // regions of one continuous recording, which is not cut.
     cut_at_parts(&mut log, &layout.parts);
@@ -964,6 +982,7 @@ fn from_log(
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;
+    twelve_pos::detect::check_moved(&log, &found).map_err(|e| format!("{path}: {e}"))?;
     // Short holds against every still interval found: a clipped one left out next is
     // not a hold "too short to use".
     let short = short_holds(args, &log, &found)?;

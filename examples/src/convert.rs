@@ -147,7 +147,8 @@ pub fn read_target(
         file.model().map_err(|e| format!("{}: {e}", source.path))?;
         return Ok(file);
     };
-    let text = io::read_text(&source.path)?;
+    // Another tool's file, a JSON or a short text: read whole, however long its lines.
+    let text = io::read_json_text(&source.path)?;
     let g = gravity.unwrap_or(format.default_gravity());
     let model = interop::import(&text, &source.path, format, g)?;
     let mut file = twelve_pos::Calibration::bare(model, "imported").to_file();

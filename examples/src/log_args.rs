@@ -132,7 +132,7 @@ pub struct GyroArgs {
     #[arg(long, value_name = "X", value_parser = crate::numbers::positive)]
     pub gyro_counts_per_dps: Option<f64>,
     /// Leave the gyroscope out even when the log has gyroscope columns.
-    #[arg(long, conflicts_with = "gyro_columns")]
+    #[arg(long, conflicts_with_all = ["gyro_columns", "gyro_unit", "gyro_counts_per_dps"])]
     pub no_gyro: bool,
 }
 

@@ -411,7 +411,7 @@ fn report_svg(file: &ThermalFile, sweep: &Sweep) -> Result<String, Box<dyn std::
 /// # Errors
 /// An unreadable file, one that is not a thermal calibration, or a newer layout.
 pub fn read_file(path: &str) -> Result<ThermalFile, Box<dyn std::error::Error>> {
-    let text = io::read_text(path)?;
+    let text = io::read_json_text(path)?;
     let file: ThermalFile = serde_json::from_str(&text).map_err(|e| {
         format!("{path}: not a thermal calibration (accel-cal thermal writes one): {e}")
     })?;

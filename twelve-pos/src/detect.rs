@@ -423,6 +423,19 @@ impl Detector {
             })
             .map(|&(a, b)| interval(log, a, b))
             .collect::<Result<_, _>>()?;
+        // One quiet stretch over the whole log that scatters as a still sensor does about
+        // its mean (under MAX_STILL_SD_G of the mean's size: no 1 g is known from one
+        // pose) but fails the drift check (a long rest drifts by more than its noise):
+        // the sensor was never turned. A log in motion throughout scatters by far more.
+        if let ([], [(a, b)]) = (kept.as_slice(), long.as_slice())
+            && spans_log(log, *a, *b)
+            && {
+                let (mean, scatter) = mean_and_scatter(&log.samples[*a..*b]);
+                scatter <= 3.0 * (MAX_STILL_SD_G * mean.norm()).powi(2)
+            }
+        {
+            return Err(never_moved(log));
+        }
         if kept.is_empty() && !long.is_empty() {
             let total = long.len();
             return Err(Error::BadLog {
@@ -776,6 +789,34 @@ fn quantisation_variance(samples: &[Vector3<f64>]) -> f64 {
             }
         })
         .sum()
+}
+
+/// The error for a calibration log whose sensor never moved: one still interval that
+/// holds nine tenths of the samples or more (a sensor left on the bench, a logger started
+/// before the session), said as that rather than as too few poses.
+///
+/// # Errors
+/// [`Error::BadLog`] naming the log's length.
+pub fn check_moved(log: &Log, intervals: &[StillInterval]) -> Result<(), Error> {
+    match intervals {
+        [only] if spans_log(log, only.start, only.end) => Err(never_moved(log)),
+        _ => Ok(()),
+    }
+}
+
+/// Whether samples `a..b` are nine tenths of the log or more.
+fn spans_log(log: &Log, a: usize, b: usize) -> bool {
+    (b - a) as f64 >= 0.9 * log.samples.len() as f64
+}
+
+/// The error of [`check_moved`].
+fn never_moved(log: &Log) -> Error {
+    let span = log.t.last().copied().unwrap_or(0.0) - log.t.first().copied().unwrap_or(0.0);
+    Error::BadLog {
+        reason: format!(
+            "the sensor never moved: the whole log ({span:.1} s) is one still pose; turn it into 12 or more directions spread over the sphere, holding each still for 2 s"
+        ),
+    }
 }
 
 /// Samples in `seconds` at interval `dt`, rounded. A relative nudge of 1e-9 settles the

@@ -463,10 +463,21 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
 pub fn read_noise_model(path: impl AsRef<std::path::Path>) -> Result<NoiseModel, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    let model: NoiseModel = crate::io::parse_json(&crate::io::read_text(path)?, &name)?;
-    crate::setting::positive("rate", model.rate)?;
+    let model: NoiseModel = crate::io::parse_json(&crate::io::read_json_text(path)?, &name)?;
+    // Each refusal names the file and the field, as the JSON reader's do.
+    let positive = |field: &str, v: f64| -> Result<(), Error> {
+        if v.is_finite() && v > 0.0 {
+            return Ok(());
+        }
+        Err(Error::InvalidSetting {
+            name: "noise model term",
+            value: v,
+            reason: format!("{name}: {field} must be finite and > 0"),
+        })
+    };
+    positive("rate", model.rate)?;
     for v in model.white_noise_density {
-        crate::setting::positive("white_noise_density", v)?;
+        positive("white_noise_density", v)?;
     }
     // A noise term is a magnitude: a negative or non-finite one is a corrupted file
     // (a negative random walk would shrink every stated uncertainty).

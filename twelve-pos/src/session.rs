@@ -143,6 +143,7 @@ impl<'a> LogCalibration<'a> {
     /// set, [`Error::DegenerateDesign`]); [`Error::Implausible`] when required.
     pub fn run(&self, log: &Log) -> Result<LogCalibrated, Error> {
         let intervals = self.detector.detect(log)?;
+        crate::detect::check_moved(log, &intervals)?;
         self.solve(log, intervals)
     }
 

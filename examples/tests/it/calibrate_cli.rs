@@ -1565,6 +1565,41 @@ fn a_batch_output_linked_to_a_recording_is_refused() {
     assert!(out.join("b.json").is_file());
 }
 
+/// Batch entries that cannot be read (a link to nothing, a link to itself, a directory
+/// named like a recording) fail as units, listed in the summary and counted in the exit
+/// code, instead of being left out of both.
+#[test]
+fn batch_entries_that_cannot_be_read_fail_as_units() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("batch-unreadable");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (input, out) = (dir.join("in"), dir.join("out"));
+    std::fs::create_dir_all(&input).unwrap();
+    accel_cal::write_consumer_log(input.join("good.csv").to_str().unwrap(), 3).unwrap();
+    std::os::unix::fs::symlink(dir.join("nowhere.csv"), input.join("gone.csv")).unwrap();
+    std::os::unix::fs::symlink(input.join("loop.csv"), input.join("loop.csv")).unwrap();
+    std::fs::create_dir_all(input.join("folder.csv")).unwrap();
+    let (r, _, _) = run_captured(&[
+        "--batch",
+        input.to_str().unwrap(),
+        "--output-dir",
+        out.to_str().unwrap(),
+        "--rate",
+        "100",
+        "--quiet",
+    ]);
+    let e = r.unwrap_err();
+    assert!(e.contains("3 of 4 units failed"), "{e}");
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    for unit in ["gone", "loop", "folder"] {
+        let row = summary
+            .lines()
+            .find(|l| l.starts_with(&format!("{unit},")))
+            .unwrap_or_else(|| panic!("{unit} not in the summary:\n{summary}"));
+        assert!(row.contains(",error,"), "{row}");
+    }
+    assert!(out.join("good.json").is_file());
+}
+
 /// A chamber sweep through the programs, as the check runs it: fit on the first
 /// cooling and the heating, correct the second cooling (no time column, `--rate`) with
 /// `apply --thermal`; the autopilots' files hold their parameters; bad sweeps and other
@@ -1740,4 +1775,26 @@ fn a_chamber_sweep_through_calibrate_and_apply() {
     assert!(e.contains("at least 10 degC"), "{e}");
     let e = run_with(&["--thermal", &p("train.csv"), "--export", "imu-tk=x.calib"]).unwrap_err();
     assert!(e.contains("px4, ardupilot or c-header"), "{e}");
+}
+
+/// A detection window shorter than the detector's least (7 samples) is said, with the
+/// width used, rather than widened silently.
+#[test]
+fn a_window_under_seven_samples_is_said() {
+    let log = write("short-window.csv", "");
+    accel_cal::write_consumer_log(&log, 4).unwrap();
+    let (r, _, err) = run_captured(&[
+        "--log", &log, "--rate", "100", "--window", "0.02", "--quiet",
+    ]);
+    r.unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(
+        err.contains("--window 0.02 s is 2.0 samples at 100.0000 Hz")
+            && err.contains("least window, 7 samples (0.070 s)"),
+        "{err}"
+    );
+    let (r, _, err) = run_captured(&[
+        "--log", &log, "--rate", "100", "--window", "0.25", "--quiet",
+    ]);
+    r.unwrap();
+    assert!(!err.contains("least window"), "{err}");
 }

@@ -727,6 +727,9 @@ pub struct LogLines {
     reorder: bool,
     /// The last sample's label, when the layout has a label column.
     label: Option<String>,
+    /// How the accelerometer cells are written (`;` and tab files: dot thousands
+    /// separators, [`super::grouping`]).
+    grouping: super::grouping::Grouping,
 }
 
 impl LogLines {
@@ -743,6 +746,7 @@ impl LogLines {
             last_t: None,
             reorder: false,
             label: None,
+            grouping: super::grouping::Grouping::default(),
         }
     }
 
@@ -851,6 +855,13 @@ impl LogLines {
             let cells = lay.sep.split(text);
             self.label = cells.get(i).map(|c| c.trim_matches('"').trim().to_string());
         }
+        // Only where a decimal comma is accepted can a dot be a thousands separator.
+        if matches!(lay.sep, Separator::Char(';' | '\t')) {
+            let cells = lay.sep.split(text);
+            for (k, &idx) in lay.accel.iter().enumerate() {
+                self.grouping.see(k, cells[idx], number, idx + 1);
+            }
+        }
         self.count += 1;
         self.last_t = Some(t);
         Ok(Some((t, a)))
@@ -906,6 +917,7 @@ impl LogLines {
                 "no samples after the header".into(),
             ));
         }
+        self.grouping.check(&self.source, &layout.columns)?;
         Ok(layout)
     }
 }

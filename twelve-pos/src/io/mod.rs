@@ -23,6 +23,7 @@ use crate::{Error, FileError, PositionTable, position::reference_norm_problem};
 
 mod atomic;
 mod file;
+mod grouping;
 mod log;
 mod regions;
 mod rewrite;
@@ -37,7 +38,9 @@ pub use log::{
 };
 pub use regions::{parse_regions_json, read_regions_json};
 pub use rewrite::{read_log_column, rewrite_log};
-pub use text::{MAX_LINE_BYTES, TextFault, TextReader, read_text, utf8_reader};
+pub use text::{
+    MAX_JSON_BYTES, MAX_LINE_BYTES, TextFault, TextReader, read_json_text, read_text, utf8_reader,
+};
 
 /// An I/O error of `path`; a [`TextFault`] (a NUL byte, an overlong line) becomes the
 /// [`FileError::Csv`] at its line and column.
@@ -322,7 +325,7 @@ pub fn write_calibration_json(path: impl AsRef<Path>, file: &CalibrationFile) ->
 pub fn read_calibration_json(path: impl AsRef<Path>) -> Result<CalibrationFile, Error> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    parse_calibration_json(&read_text(path)?, &name)
+    parse_calibration_json(&read_json_text(path)?, &name)
 }
 
 /// [`read_calibration_json`] from a string.

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::{FileError, Part, parse_json, read_text};
+use super::{FileError, Part, parse_json, read_json_text};
 use crate::Error;
 
 #[derive(serde::Deserialize)]
@@ -69,5 +69,5 @@ pub fn parse_regions_json(text: &str, source: &str) -> Result<Vec<Part>, Error> 
 /// As [`parse_regions_json`], and [`FileError::Io`].
 pub fn read_regions_json(path: impl AsRef<Path>) -> Result<Vec<Part>, Error> {
     let path = path.as_ref();
-    parse_regions_json(&read_text(path)?, &path.display().to_string())
+    parse_regions_json(&read_json_text(path)?, &path.display().to_string())
 }

@@ -198,10 +198,27 @@ pub(crate) fn fault_of(e: &std::io::Error) -> Option<&TextFault> {
 /// [`crate::FileError::Io`] (missing, unreadable, a directory);
 /// [`crate::FileError::Csv`] at the line and column of a NUL byte or an overlong line.
 pub fn read_text(path: impl AsRef<std::path::Path>) -> Result<String, crate::Error> {
-    let path = path.as_ref();
+    read_text_with(path.as_ref(), MAX_LINE_BYTES)
+}
+
+/// The longest JSON file read (256 MiB): a JSON file may be one line (minified, or
+/// written by `json.dump` without an indent), so the per-line limit of a log does not
+/// apply, only this bound on memory.
+pub const MAX_JSON_BYTES: usize = 1 << 28;
+
+/// [`read_text`] for a JSON file: one line may be as long as [`MAX_JSON_BYTES`] (a
+/// minified calibration of a long session is over 1 MiB on one line).
+///
+/// # Errors
+/// As [`read_text`].
+pub fn read_json_text(path: impl AsRef<std::path::Path>) -> Result<String, crate::Error> {
+    read_text_with(path.as_ref(), MAX_JSON_BYTES)
+}
+
+fn read_text_with(path: &std::path::Path, max_line: usize) -> Result<String, crate::Error> {
     let name = path.display().to_string();
     let mut bytes = Vec::new();
-    TextReader::new(super::open(path)?)
+    TextReader::with_max_line(super::open(path)?, max_line)
         .read_to_end(&mut bytes)
         .map_err(|e| super::io_error(&name, e))?;
     Ok(match String::from_utf8(bytes) {

@@ -332,3 +332,25 @@ fn more_series_than_positions_is_its_own_error() {
         })
     ));
 }
+
+/// A log whose sensor never moved (left on the bench: one still stretch, white noise) is
+/// said to be that, not "too few poses" with advice to hold the sensor still; a log with
+/// poses is not.
+#[test]
+fn a_sensor_that_never_moved_is_named() {
+    use rand_distr::{Distribution, Normal};
+    let mut rng = StdRng::seed_from_u64(5);
+    let noise = Normal::new(0.0, 0.002).unwrap();
+    let t: Vec<f64> = (0..6000).map(|k| k as f64 * 0.01).collect();
+    let samples = t
+        .iter()
+        .map(|_| Vector3::new(0.01, -0.02, 1.0) + Vector3::from_fn(|_, _| noise.sample(&mut rng)))
+        .collect();
+    let log = Log { t, samples };
+    let e = twelve_pos::session::LogCalibration::default()
+        .run(&log)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("never moved") && e.contains("60.0 s"), "{e}");
+    assert!(!e.contains("hold the sensor still for at least"), "{e}");
+}

@@ -358,3 +358,34 @@ fn what_is_not_a_noise_recording_is_refused() {
     // Forced, it is analysed.
     assert!(characterise_with(&moved, 100.0, None, false).is_ok());
 }
+
+/// A noise model whose rate, white noise or walk cannot be right is refused naming the
+/// file and the field.
+#[test]
+fn a_bad_noise_model_names_its_file_and_field() {
+    let truth = Truth::white_only(1e-3, 50.0);
+    let noise = characterise(&truth.simulate(20_000, 9), 50.0, None).unwrap();
+    let good = serde_json::to_value(&noise).unwrap();
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bad-noise");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (field, value) in [
+        ("rate", serde_json::json!(0.0)),
+        (
+            "white_noise_density",
+            serde_json::json!([1e-3, -1e-3, 1e-3]),
+        ),
+        ("bias_instability", serde_json::json!([1e-4, 1e-4, -1.0])),
+    ] {
+        let mut bad = good.clone();
+        bad[field] = value;
+        let path = dir.join(format!("{field}.json"));
+        std::fs::write(&path, bad.to_string()).unwrap();
+        let e = twelve_pos::noise::read_noise_model(&path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&path.display().to_string()) && e.contains(field),
+            "{field}: {e}"
+        );
+    }
+}

@@ -600,3 +600,65 @@ fn carriage_returns_alone_end_lines() {
     let e = parse_log(bad.as_bytes(), "l.csv", &LogFormat::default()).unwrap_err();
     assert!(e.to_string().starts_with("l.csv:3:3:"), "{e}");
 }
+
+/// A JSON file on one line longer than a log's line limit (a minified calibration with
+/// many intervals) is read; a log with such a line is still refused, at its line.
+#[test]
+fn a_one_line_json_over_a_log_lines_limit_is_read() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("one-line-json");
+    std::fs::create_dir_all(&dir).unwrap();
+    let interval = r#"{"mean": [0.01, -0.02, 1.0], "samples": 200, "t_end": 3.0, "t_start": 1.0}"#;
+    let n = io::MAX_LINE_BYTES / interval.len() + 10;
+    let json = format!(
+        r#"{{"bias": [0, 0, 0], "matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "intervals": [{}]}}"#,
+        vec![interval; n].join(",")
+    );
+    assert!(json.len() > io::MAX_LINE_BYTES && !json.contains('\n'));
+    let path = dir.join("minified.json");
+    std::fs::write(&path, &json).unwrap();
+    let file = io::read_calibration_json(&path).unwrap();
+    assert_eq!(file.provenance.intervals.map(|v| v.len()), Some(n));
+    let log = dir.join("long-line.csv");
+    std::fs::write(
+        &log,
+        format!("t,ax,ay,az\n{}\n", "1".repeat(io::MAX_LINE_BYTES + 1)),
+    )
+    .unwrap();
+    let e = io::read_log(&log, &io::LogFormat::default()).unwrap_err();
+    assert!(e.to_string().contains("longer than"), "{e}");
+}
+
+/// Counts exported with dot thousands separators and `;` between cells (`16.384` beside
+/// `512`) are refused naming a grouped cell; the same layout with decimals in g, and a
+/// comma-separated file of decimals, read as before.
+#[test]
+fn dot_thousands_separators_are_refused_not_read_as_decimals() {
+    let rows = |cells: &[[&str; 3]]| {
+        let mut text = String::from("t;ax;ay;az\n");
+        for (k, c) in cells.iter().enumerate() {
+            text.push_str(&format!("{};{};{};{}\n", k, c[0], c[1], c[2]));
+        }
+        text
+    };
+    let grouped = rows(&[
+        ["512", "-23", "16.384"],
+        ["498", "-1.024", "16.402"],
+        ["-7", "3", "15.998"],
+    ]);
+    let e = io::parse_log(grouped.as_bytes(), "eu.csv", &io::LogFormat::default()).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("thousands separators") && text.contains("'-1.024'"),
+        "{text}"
+    );
+    assert_eq!(csv_at_named(&e, "eu.csv"), (3, 3));
+    let decimals = rows(&[
+        ["0.012", "-0.023", "1.002"],
+        ["0.011", "-0.024", "0.998"],
+        ["0.01", "1", "1.001"],
+    ]);
+    let log = io::parse_log(decimals.as_bytes(), "g.csv", &io::LogFormat::default()).unwrap();
+    assert_eq!(log.samples[1].z, 0.998);
+    let comma = "t,ax,ay,az\n0,512,-23,16.384\n1,498,-1.024,16.402\n";
+    assert!(io::parse_log(comma.as_bytes(), "c.csv", &io::LogFormat::default()).is_ok());
+}
