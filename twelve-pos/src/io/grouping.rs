@@ -63,12 +63,10 @@ impl Grouping {
         match form(cell) {
             Some(Form::Integer) => col.integers += 1,
             Some(Form::Decimal) => col.decimals += 1,
-            Some(Form::Grouped) => {
-                if col.grouped.is_none() {
-                    col.grouped = Some((line, column, cell.trim().to_string()));
-                }
+            Some(Form::Grouped) if col.grouped.is_none() => {
+                col.grouped = Some((line, column, cell.trim().to_string()));
             }
-            None => {}
+            Some(Form::Grouped) | None => {}
         }
     }
 
