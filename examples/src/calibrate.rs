@@ -979,6 +979,7 @@ fn from_log(
         }
         None => layout.parts.clone(),
     };
+    twelve_pos::detect::check_axes(&log).map_err(|e| format!("{path}: {e}"))?;
     let found = detector(args)?
         .detect(&log)
         .map_err(|e| format!("{path}: {e}"))?;

@@ -804,6 +804,29 @@ pub fn check_moved(log: &Log, intervals: &[StillInterval]) -> Result<(), Error> 
     }
 }
 
+/// The error for a log with an axis that reads one value in every sample: a stuck or
+/// unconnected axis, or a column that is not the sensor's. No fit can give that axis a
+/// scale, and without this check each pose would be called clipped.
+///
+/// # Errors
+/// [`Error::BadLog`] naming the axis and its value.
+pub fn check_axes(log: &Log) -> Result<(), Error> {
+    let [first, _, ..] = log.samples.as_slice() else {
+        return Ok(());
+    };
+    match (0..3).find(|&a| log.samples.iter().all(|s| s[a] == first[a])) {
+        Some(a) => Err(Error::BadLog {
+            reason: format!(
+                "axis {} reads {} in every one of the {} samples: a stuck or unconnected axis, or a column that is not the accelerometer's",
+                ["x", "y", "z"][a],
+                first[a],
+                log.samples.len()
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Whether samples `a..b` are nine tenths of the log or more.
 fn spans_log(log: &Log, a: usize, b: usize) -> bool {
     (b - a) as f64 >= 0.9 * log.samples.len() as f64

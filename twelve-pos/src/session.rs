@@ -142,6 +142,7 @@ impl<'a> LogCalibration<'a> {
     /// motion, constant); the prefilter's and the solver's (too few poses, a degenerate
     /// set, [`Error::DegenerateDesign`]); [`Error::Implausible`] when required.
     pub fn run(&self, log: &Log) -> Result<LogCalibrated, Error> {
+        crate::detect::check_axes(log)?;
         let intervals = self.detector.detect(log)?;
         crate::detect::check_moved(log, &intervals)?;
         self.solve(log, intervals)

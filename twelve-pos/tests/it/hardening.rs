@@ -354,3 +354,23 @@ fn a_sensor_that_never_moved_is_named() {
     assert!(e.contains("never moved") && e.contains("60.0 s"), "{e}");
     assert!(!e.contains("hold the sensor still for at least"), "{e}");
 }
+
+/// An axis that reads one value throughout (stuck, unconnected, the wrong column) is named,
+/// not reported as every pose clipped and then too few poses.
+#[test]
+fn a_stuck_axis_is_named() {
+    let t: Vec<f64> = (0..3000).map(|k| k as f64 * 0.01).collect();
+    let samples = t
+        .iter()
+        .map(|&s| Vector3::new((0.3 * s).sin(), 0.0, (0.3 * s).cos()))
+        .collect();
+    let log = Log { t, samples };
+    let e = twelve_pos::session::LogCalibration::default()
+        .run(&log)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("axis y reads 0 in every one of the 3000 samples"),
+        "{e}"
+    );
+}
