@@ -1,7 +1,10 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use crate::{Error, PositionTable, prefilter::Prefilter};
+use crate::{
+    Error, PositionTable,
+    prefilter::{Prefilter, validate_samples},
+};
 
 /// One static position reduced to a level: what solvers see.
 ///
@@ -378,23 +381,6 @@ fn decimal_step(values: impl Iterator<Item = f64> + Clone) -> f64 {
             })
         })
         .unwrap_or(f64::EPSILON)
-}
-
-/// Checks one position's samples: non-empty and finite. `p` is 0-based.
-pub(crate) fn validate_samples(p: usize, samples: &[Vector3<f64>]) -> Result<(), Error> {
-    if samples.is_empty() {
-        return Err(Error::EmptyPosition { position: p + 1 });
-    }
-    for (i, a) in samples.iter().enumerate() {
-        if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
-            return Err(Error::NonFinite {
-                position: p + 1,
-                sample: i + 1,
-                axis: ['x', 'y', 'z'][axis],
-            });
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]

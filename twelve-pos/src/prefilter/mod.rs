@@ -66,7 +66,7 @@ impl Prefilter for Mean {
     }
 
     fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
-        crate::level::validate_samples(key as usize, samples)?;
+        validate_samples(key as usize, samples)?;
         let mut acc = LevelAccumulator::default();
         samples.iter().for_each(|a| acc.push(a));
         Ok(acc.level())
@@ -281,7 +281,7 @@ impl Prefilter for Median {
     }
 
     fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
-        crate::level::validate_samples(key as usize, samples)?;
+        validate_samples(key as usize, samples)?;
         let n = samples.len();
         let mut mean = Vector3::zeros();
         let mut spread = Vector3::zeros();
@@ -332,6 +332,25 @@ pub(crate) fn median_in_place(v: &mut [f64]) -> f64 {
         let lo = lower.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         0.5 * (lo + m)
     }
+}
+
+/// Checks one position's samples: non-empty and finite. `p` is 0-based. Here, beside
+/// the prefilters that need it, so that `level` (which uses the prefilters) and the
+/// prefilters do not depend on each other.
+pub(crate) fn validate_samples(p: usize, samples: &[Vector3<f64>]) -> Result<(), Error> {
+    if samples.is_empty() {
+        return Err(Error::EmptyPosition { position: p + 1 });
+    }
+    for (i, a) in samples.iter().enumerate() {
+        if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
+            return Err(Error::NonFinite {
+                position: p + 1,
+                sample: i + 1,
+                axis: ['x', 'y', 'z'][axis],
+            });
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -471,7 +471,7 @@ impl Prefilter for RpfPrefilter {
     }
 
     fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
-        crate::level::validate_samples(key as usize, samples)?;
+        super::validate_samples(key as usize, samples)?;
         let fits: Vec<AxisFit> = (0..3)
             .into_par_iter()
             .map(|axis| {
