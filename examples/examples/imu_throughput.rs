@@ -70,7 +70,6 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 let start = Instant::now();
                 calibrate::run_with(&args, &streams)?;
                 best = best.min(start.elapsed().as_secs_f64());
-                drop(streams);
                 let said = String::from_utf8_lossy(&err);
                 if said.contains("not calibrated") {
                     return Err(format!("{path}: {said}").into());
