@@ -12,9 +12,11 @@ pub mod figures;
 pub mod gyro_cli;
 pub mod live;
 pub mod log_args;
+pub mod log_cli;
 pub mod numbers;
 pub mod outputs;
 pub mod published;
+pub mod settings;
 pub mod thermal_cli;
 pub mod turntable_cli;
 

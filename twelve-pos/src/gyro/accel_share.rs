@@ -1,0 +1,80 @@
+//! The accelerometer's share of the gyroscope's uncertainty: `K_g` refitted with the
+//! accelerometer's parameters moved by their standard deviations.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Move, fit_params, from_params, prepare};
+use crate::{Error, detect::StillInterval};
+
+/// The standard deviation that the accelerometer calibration's own uncertainty adds to
+/// each entry of `K_g` (sensor units per rad/s): the gravity directions the moves are
+/// scored against come from the accelerometer's fit, so its parameter errors move `K_g`.
+/// Propagated deterministically: the gyroscope is refitted with the accelerometer's
+/// parameters moved by plus and minus one standard deviation along each eigenvector of
+/// their covariance (central differences, linear in the errors; two fits per fitted
+/// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`]. Needs an
+/// orientation-free accelerometer fit (its [`FitQuality`](crate::quality::FitQuality));
+/// `None` otherwise. Inputs as [`calibrate`]; `ridge` the fit's own
+/// ([`GyroCalibration::ridge`]), which the refits keep: the accelerometer's errors move
+/// `K_g`, they do not change how strongly the moves pull it from the nominal.
+///
+/// # Errors
+/// As [`calibrate`], for a refit that fails.
+pub fn accel_contribution(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    accel: &crate::Calibration,
+    units_per_rad_s: f64,
+    ridge: f64,
+) -> Result<Option<Matrix3<f64>>, Error> {
+    let Some(q) = accel.quality.as_ref() else {
+        return Ok(None);
+    };
+    let theta = nalgebra::SVector::<f64, 9>::from_column_slice(&q.theta);
+    let cov = nalgebra::SMatrix::<f64, 9, 9>::from_fn(|i, j| q.covariance[i][j]);
+    let rotation = Matrix3::from_fn(|i, j| q.rotation[i][j]);
+    let eigen = cov.symmetric_eigen();
+    let start = Matrix3::identity() / units_per_rad_s;
+    // Every refit starts from the fit at the accelerometer's own estimate: a step of one
+    // sd moves K_g^-1 by a fraction of its own sd.
+    // The moves, their gravity directions from the accelerometer at `th`.
+    let moves_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Vec<Move>, Error> {
+        let l = crate::quality::lower(th);
+        let b = Vector3::new(th[0], th[1], th[2]);
+        let correct = |a: &Vector3<f64>| rotation * l * (a - b);
+        prepare(t, gyro, intervals, correct, units_per_rad_s).map(|(_, _, moves)| moves)
+    };
+    let init = {
+        let moves = moves_at(&theta)?;
+        let all: Vec<&Move> = moves.iter().collect();
+        fit_params(&all, &start, ridge, &start).map_or(start, |(p, _)| from_params(&p))
+    };
+    // Each refit is the fit alone (moves and their gravity directions, then K_g^-1): the
+    // covariance, the decomposition and the checks of `calibrate` are not needed here.
+    let fit_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Matrix3<f64>, Error> {
+        let moves = moves_at(th)?;
+        from_params(&fit_params(&moves.iter().collect::<Vec<_>>(), &start, ridge, &init)?.0)
+            .try_inverse()
+            .ok_or_else(|| Error::SolverFailed {
+                solver: "gyroscope",
+                reason: "a refit's K_g^-1 is singular".into(),
+            })
+    };
+    // The refits in parallel, summed in order (the same sum for any thread count).
+    use rayon::prelude::*;
+    let diffs: Vec<Result<Matrix3<f64>, Error>> = (0..9)
+        .into_par_iter()
+        .filter(|&k| eigen.eigenvalues[k] > 0.0 && eigen.eigenvalues[k].is_finite())
+        .map(|k| {
+            let step = eigen.eigenvectors.column(k) * eigen.eigenvalues[k].sqrt();
+            Ok((fit_at(&(theta + step))? - fit_at(&(theta - step))?) / 2.0)
+        })
+        .collect();
+    let mut var = Matrix3::zeros();
+    for d in diffs {
+        let d = d?;
+        var += d.component_mul(&d);
+    }
+    Ok(Some(var.map(f64::sqrt)))
+}
