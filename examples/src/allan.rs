@@ -25,9 +25,6 @@ pub struct Args {
     /// `position,ax,ay,az` of one position (then --rate is required).
     #[arg(long)]
     pub input: String,
-    /// How the log is laid out (a static file's rate: --rate).
-    #[command(flatten)]
-    pub layout: crate::log_args::LogArgs,
     /// A calibration JSON: also print the white noise in ug/sqrt(Hz).
     #[arg(long)]
     pub calibration: Option<String>,
@@ -43,14 +40,17 @@ pub struct Args {
     /// the ug/sqrt(Hz) of a --calibration whose corrected mean is not 1 g.
     #[arg(long)]
     pub force: bool,
+    /// Write the gyroscope's noise model JSON here (in its raw unit).
+    #[arg(long)]
+    pub gyro_output: Option<String>,
+    /// How the log is laid out (a static file's rate: --rate).
+    #[command(flatten)]
+    pub layout: crate::log_args::LogArgs,
     /// The log's gyroscope columns, characterised too (in the unit of --gyro-unit; angle
     /// random walk in deg/sqrt(h), bias instability in deg/h, rate random walk in
     /// deg/h/sqrt(h)).
     #[command(flatten)]
     pub gyro: crate::log_args::GyroArgs,
-    /// Write the gyroscope's noise model JSON here (in its raw unit).
-    #[arg(long)]
-    pub gyro_output: Option<String>,
 }
 
 /// Still samples (sensor units), their rate (Hz), and whether the input is a log (which

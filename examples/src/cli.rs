@@ -118,9 +118,7 @@ pub struct Demo {
     allow_negative_numbers = true
 )]
 pub struct Static {
-    /// The log (`t,ax,ay,az` by default; most loggers' layouts are read).
-    ///
-    /// Static samples CSV `position,ax,ay,az`.
+    /// Static samples CSV `position,ax,ay,az` (raw sensor units, one sample per row).
     #[arg(value_name = "FILE")]
     pub file: String,
     #[command(flatten)]
@@ -147,6 +145,8 @@ pub struct Static {
     allow_negative_numbers = true
 )]
 pub struct Log {
+    /// The log (`t,ax,ay,az` by default; most loggers' layouts are read).
+    ///
     /// The log: `t,ax,ay,az` by default; metadata lines, other columns, ms/us/ns time,
     /// `;` or whitespace separators are read too.
     #[arg(value_name = "FILE")]
@@ -203,8 +203,6 @@ pub struct Live {
     /// Write the calibration JSON here (`-` for standard output).
     #[arg(long)]
     pub output: Option<String>,
-    /// Write the curves against temperature (SVG).
-    ///
     /// Write a calibration report (SVG) after the JSON.
     #[arg(long, value_name = "SVG")]
     pub report: Option<String>,
@@ -303,6 +301,8 @@ pub struct Thermal {
     /// Name of the raw output unit, recorded in the JSON (e.g. counts, m/s^2).
     #[arg(long)]
     pub units: Option<String>,
+    /// Write the curves against temperature (SVG).
+    ///
     /// Write the curves (SVG): readings, model and firmware curves against temperature.
     #[arg(long, value_name = "SVG")]
     pub report: Option<String>,
