@@ -12,14 +12,14 @@ use crate::{Error, detect::StillInterval};
 /// Propagated deterministically: the gyroscope is refitted with the accelerometer's
 /// parameters moved by plus and minus one standard deviation along each eigenvector of
 /// their covariance (central differences, linear in the errors; two fits per fitted
-/// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`]. Needs an
+/// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`](super::GyroCalibration::matrix_std). Needs an
 /// orientation-free accelerometer fit (its [`FitQuality`](crate::quality::FitQuality));
-/// `None` otherwise. Inputs as [`calibrate`]; `ridge` the fit's own
-/// ([`GyroCalibration::ridge`]), which the refits keep: the accelerometer's errors move
+/// `None` otherwise. Inputs as [`calibrate`](super::calibrate); `ridge` the fit's own
+/// ([`GyroCalibration::ridge`](super::GyroCalibration::ridge)), which the refits keep: the accelerometer's errors move
 /// `K_g`, they do not change how strongly the moves pull it from the nominal.
 ///
 /// # Errors
-/// As [`calibrate`], for a refit that fails.
+/// As [`calibrate`](super::calibrate), for a refit that fails.
 pub fn accel_contribution(
     t: &[f64],
     gyro: &[Vector3<f64>],
