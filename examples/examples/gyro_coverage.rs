@@ -162,7 +162,7 @@ fn score(seed: u64) -> Result<([f64; 12], f64), String> {
         .map_err(|e| e.to_string())?;
     let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| cal.model.correct(a), 1.0)
         .map_err(|e| e.to_string())?;
-    let extra = gyro::accel_contribution(&s.t, &s.gyro, &found, &cal, 1.0, g.ridge)
+    let extra = gyro::accel_contribution(&s.t, &s.gyro, &found, &cal, 1.0, &g)
         .map_err(|e| e.to_string())?
         .unwrap_or_else(Matrix3::zeros);
     let mut z = [0.0; 12];

@@ -192,7 +192,7 @@ pub fn from_rates(
     };
     // The accelerometer's own uncertainty, added in quadrature (on the real MPU-9150
     // sessions 0.04-0.09 per mille against the fit's 0.55-0.80: small, but carried).
-    let from_accel = gyro::accel_contribution(t, rates, intervals, cal, scale, g.ridge)
+    let from_accel = gyro::accel_contribution(t, rates, intervals, cal, scale, &g)
         .ok()
         .flatten();
     let mut g = g;

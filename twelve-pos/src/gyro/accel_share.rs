@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Move, fit_params, from_params, prepare};
+use super::{GyroCalibration, fit_params, from_params, prepare};
 use crate::{Error, detect::StillInterval};
 
 /// The standard deviation that the accelerometer calibration's own uncertainty adds to
@@ -12,11 +12,11 @@ use crate::{Error, detect::StillInterval};
 /// Propagated deterministically: the gyroscope is refitted with the accelerometer's
 /// parameters moved by plus and minus one standard deviation along each eigenvector of
 /// their covariance (central differences, linear in the errors; two fits per fitted
-/// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`](super::GyroCalibration::matrix_std). Needs an
+/// parameter). Add it in quadrature to [`GyroCalibration::matrix_std`]. Needs an
 /// orientation-free accelerometer fit (its [`FitQuality`](crate::quality::FitQuality));
-/// `None` otherwise. Inputs as [`calibrate`](super::calibrate); `ridge` the fit's own
-/// ([`GyroCalibration::ridge`](super::GyroCalibration::ridge)), which the refits keep: the accelerometer's errors move
-/// `K_g`, they do not change how strongly the moves pull it from the nominal.
+/// `None` otherwise. Inputs as [`calibrate`](super::calibrate), and `fitted` its result: the
+/// refits start from its `K_g` and keep its ridge (the accelerometer's errors move `K_g`;
+/// they do not change how strongly the moves pull it from the nominal).
 ///
 /// # Errors
 /// As [`calibrate`](super::calibrate), for a refit that fails.
@@ -26,7 +26,7 @@ pub fn accel_contribution(
     intervals: &[StillInterval],
     accel: &crate::Calibration,
     units_per_rad_s: f64,
-    ridge: f64,
+    fitted: &GyroCalibration,
 ) -> Result<Option<Matrix3<f64>>, Error> {
     let Some(q) = accel.quality.as_ref() else {
         return Ok(None);
@@ -36,24 +36,16 @@ pub fn accel_contribution(
     let rotation = Matrix3::from_fn(|i, j| q.rotation[i][j]);
     let eigen = cov.symmetric_eigen();
     let start = Matrix3::identity() / units_per_rad_s;
-    // Every refit starts from the fit at the accelerometer's own estimate: a step of one
-    // sd moves K_g^-1 by a fraction of its own sd.
-    // The moves, their gravity directions from the accelerometer at `th`.
-    let moves_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Vec<Move>, Error> {
-        let l = crate::quality::lower(th);
-        let b = Vector3::new(th[0], th[1], th[2]);
-        let correct = |a: &Vector3<f64>| rotation * l * (a - b);
-        prepare(t, gyro, intervals, correct, units_per_rad_s).map(|(_, _, moves)| moves)
-    };
-    let init = {
-        let moves = moves_at(&theta)?;
-        let all: Vec<&Move> = moves.iter().collect();
-        fit_params(&all, &start, ridge, &start).map_or(start, |(p, _)| from_params(&p))
-    };
+    // Every refit starts from the fit itself: a step of one sd of the accelerometer moves
+    // K_g^-1 by a fraction of its own sd.
+    let (ridge, init) = (fitted.ridge, fitted.matrix.try_inverse().unwrap_or(start));
     // Each refit is the fit alone (moves and their gravity directions, then K_g^-1): the
     // covariance, the decomposition and the checks of `calibrate` are not needed here.
     let fit_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Matrix3<f64>, Error> {
-        let moves = moves_at(th)?;
+        let l = crate::quality::lower(th);
+        let b = Vector3::new(th[0], th[1], th[2]);
+        let correct = |a: &Vector3<f64>| rotation * l * (a - b);
+        let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
         from_params(&fit_params(&moves.iter().collect::<Vec<_>>(), &start, ridge, &init)?.0)
             .try_inverse()
             .ok_or_else(|| Error::SolverFailed {

@@ -362,7 +362,7 @@ fn the_accelerometer_uncertainty_is_carried_into_k_g() {
     let levels: Vec<_> = found.iter().map(|iv| iv.level.clone()).collect();
     let mut accel = OrientationFree::default().solve(&levels).unwrap();
     let g = gyro::calibrate(&s.t, &s.gyro, &found, |a| accel.model.correct(a), 1.0).unwrap();
-    let c1 = gyro::accel_contribution(&s.t, &s.gyro, &found, &accel, 1.0, g.ridge)
+    let c1 = gyro::accel_contribution(&s.t, &s.gyro, &found, &accel, 1.0, &g)
         .unwrap()
         .unwrap();
     for i in 0..3 {
@@ -378,7 +378,7 @@ fn the_accelerometer_uncertainty_is_carried_into_k_g() {
             *v *= 100.0;
         }
     }
-    let c2 = gyro::accel_contribution(&s.t, &s.gyro, &found, &accel, 1.0, g.ridge)
+    let c2 = gyro::accel_contribution(&s.t, &s.gyro, &found, &accel, 1.0, &g)
         .unwrap()
         .unwrap();
     for i in 0..3 {
