@@ -54,13 +54,10 @@ fn integrate_with_jacobian(
     let mut q = UnitQuaternion::identity();
     let mut s = SMatrix::<f64, 3, 9>::zeros();
     for k in 1..m.t.len() {
-        let dt = m.t[k] - m.t[k - 1];
-        // The same rotation as `integrate`'s (its arithmetic in another order).
-        let mid = (m.g[k - 1] + m.g[k]) * 0.5;
-        let phi = t_inv * mid * dt;
+        let h = step_rate(m, k);
+        let phi = t_inv * h;
         q *= exp(&phi);
         let a = q.to_rotation_matrix().into_inner() * right_jacobian(&phi);
-        let h = mid * dt;
         for i in 0..3 {
             for j in 0..3 {
                 let mut col = s.column_mut(3 * i + j);
@@ -103,11 +100,17 @@ pub(super) fn jacobian(t_inv: &Matrix3<f64>, moves: &[&Move], scale: f64) -> DMa
 pub(super) fn integrate(t_inv: &Matrix3<f64>, m: &Move) -> UnitQuaternion<f64> {
     let mut q = UnitQuaternion::identity();
     for k in 1..m.t.len() {
-        let dt = m.t[k] - m.t[k - 1];
-        let w = t_inv * (m.g[k - 1] + m.g[k]) * 0.5;
-        q *= exp(&(w * dt));
+        q *= exp(&(t_inv * step_rate(m, k)));
     }
     q
+}
+
+/// Step `k` of a move (from sample `k - 1` to `k`): its mean raw rate times its length
+/// (sensor units x s), `h_k`, whose rotation vector under `K_g^-1` is `t_inv h_k`. One
+/// definition for [`integrate`] and [`integrate_with_jacobian`], so that both turn by
+/// the same rotation to the bit.
+fn step_rate(m: &Move, k: usize) -> Vector3<f64> {
+    (m.g[k - 1] + m.g[k]) * (0.5 * (m.t[k] - m.t[k - 1]))
 }
 
 /// The unit quaternion of the rotation vector `phi` (`UnitQuaternion::from_scaled_axis`),
