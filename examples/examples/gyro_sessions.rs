@@ -161,7 +161,7 @@ fn print_details(
     cal: &twelve_pos::Calibration,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let deg_sd = g.bias_std.map(f64::to_degrees);
-    if let Some(extra) = gyro::accel_contribution(t, rates, found, cal, 1.0, &g)? {
+    if let Some(extra) = gyro::accel_contribution(t, rates, found, cal, 1.0, g)? {
         println!(
             "       from the accelerometer's uncertainty: diagonal sd +{:.2} +{:.2} +{:.2} per mille (in quadrature with the fit's {:.2} {:.2} {:.2})",
             extra[(0, 0)] * 1e3,
