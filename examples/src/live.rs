@@ -407,19 +407,32 @@ fn end_session(
                 report(&events, streams);
             }
             Err(e) if session.poses().is_empty() => {
-                return Err(format!("{}: {e}", src_name(src)).into());
+                // The stream's own fault (irregular sampling, a start in motion) is the
+                // cause, not that the stream then ended too soon.
+                let why = match &stop {
+                    Stop::Failed(why) => why.clone(),
+                    _ => e.to_string(),
+                };
+                return Err(format!("{}: {why}", src_name(src)).into());
             }
             Err(e) => streams.warn(&format!("warning: {e}")),
         }
     }
-    // The session's outcome (with what was lost) is said also with --quiet.
-    streams.warn(&format!(
+    // The session's outcome is said also with --quiet when something was lost or the
+    // session did not end as asked (a stall, a signal, a fault in the stream).
+    let outcome = format!(
         "session ended: {stop}; {} poses from {} samples ({garbage} lines ignored, {} lost samples filled, {} longer gaps bridged)",
         session.poses().len(),
         lines.samples(),
         session.filled(),
         session.gaps()
-    ));
+    );
+    let lost = garbage + session.filled() + session.gaps() > 0;
+    if lost || !matches!(stop, Stop::Target | Stop::EndOfInput) {
+        streams.warn(&outcome);
+    } else {
+        streams.note(&outcome);
+    }
     let failed = match &stop {
         Stop::Failed(why) => Some(why.clone()),
         _ => None,

@@ -234,7 +234,7 @@ impl Detector {
                 reason: "fewer than 3 samples".into(),
             });
         }
-        let dt = sample_period(&log.t)?;
+        let Period { dt, gap_s } = sample_period(&log.t)?;
         // Saturating casts and sums: a window of 1e300 s is a clear error, not an overflow.
         let half = samples_in(self.window_s / 2.0, dt).max(3);
         let window = half.saturating_mul(2).saturating_add(1);
@@ -250,7 +250,7 @@ impl Detector {
         }
         let mut v = moving_variance(&log.samples, half);
         // No run across a hole: the samples on both sides of it are not still.
-        for g in gaps_at(&log.t, dt) {
+        for g in gaps_at(&log.t, gap_s) {
             v[g.before] = f64::INFINITY;
             v[g.before + 1] = f64::INFINITY;
         }
@@ -870,19 +870,62 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
 /// of the steps are that irregular is not a sampling clock.
 pub const MAX_IRREGULAR_FRACTION: f64 = 0.25;
 
-/// A step between samples over this many sample periods is a gap ([`gaps`]); one under
-/// [`SHORT_STEP`] periods is irregular. The batch and the live detector share both.
+/// A step between samples over this many sample periods is a gap ([`gaps`]) in a log
+/// whose clock does not jitter; one under [`SHORT_STEP`] periods is irregular. The batch
+/// and the live detector share both. A jittering clock widens the gap limit: see
+/// [`gap_limit`].
 pub const GAP_STEP: f64 = 1.5;
+
+/// Standard deviations of a clock's jitter above its period at which a step is a gap
+/// ([`gap_limit`]): 6, so that a phone's timestamps jittering by 30-40 % (Gaussian)
+/// make a false gap once in about 1e9 steps, while a hole of a few periods in a clean
+/// clock's log stays a gap.
+pub const GAP_JITTER_SIGMAS: f64 = 6.0;
+
+/// The step (s) over which a hole between two samples is a gap, for steps `dts` (s)
+/// with median `dt` (s): [`GAP_STEP`] periods, or the period plus [`GAP_JITTER_SIGMAS`]
+/// robust standard deviations of the steps (1.4826 times their median absolute
+/// deviation from `dt`), whichever is larger. A crystal-clocked logger's steps hardly
+/// vary, so one lost sample is a gap; a phone's sensor events jitter by tens of
+/// percent, and a step of 1.6 periods there is the clock, not a lost sample.
+///
+/// # Example
+/// ```
+/// use twelve_pos::detect::gap_limit;
+/// let clean = [0.01; 8];
+/// assert!((gap_limit(&clean, 0.01) - 0.015).abs() < 1e-12);
+/// // Steps jittering by +-40 %: only a step beyond the jitter is a gap.
+/// let jitter = [0.006, 0.014, 0.01, 0.006, 0.014, 0.01, 0.014, 0.006];
+/// assert!(gap_limit(&jitter, 0.01) > 0.03);
+/// ```
+pub fn gap_limit(dts: &[f64], dt: f64) -> f64 {
+    let mut dev: Vec<f64> = dts.iter().map(|d| (d - dt).abs()).collect();
+    let sigma = if dev.is_empty() {
+        0.0
+    } else {
+        1.4826 * crate::prefilter::median_in_place(&mut dev)
+    };
+    (GAP_STEP * dt).max(dt + GAP_JITTER_SIGMAS * sigma)
+}
+
+/// A log's sampling clock: its median period and the step that makes a gap.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Period {
+    /// Median sample period, s.
+    pub dt: f64,
+    /// Steps over this (s) are gaps ([`gap_limit`]).
+    pub gap_s: f64,
+}
 
 /// See [`GAP_STEP`].
 pub const SHORT_STEP: f64 = 0.5;
 
-/// The median sample period of increasing times, s. Gaps (steps over 1.5 periods: lost
-/// samples) are allowed, and [`gaps`] finds them; a median that is not positive, more
+/// The median sample period of increasing times and the gap limit. Gaps (steps over
+/// [`gap_limit`]: lost samples) are allowed, and [`gaps`] finds them; a median that is not positive, more
 /// than [`MAX_IRREGULAR_FRACTION`] of the steps under half the period, or gaps that hold
 /// more than half of the log's time (samples stamped on arrival, in bursts: a USB or
 /// radio link's packets) are an error.
-pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
+pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
     if t.len() < 2 {
         return Err(Error::BadLog {
             reason: format!("{} sample times: no sample period", t.len()),
@@ -913,19 +956,21 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<f64, Error> {
         });
     }
     let span = t[t.len() - 1] - t[0];
-    let in_gaps: f64 = dts.iter().filter(|&&d| d > GAP_STEP * dt).sum();
+    let gap_s = gap_limit(&dts, dt);
+    let in_gaps: f64 = dts.iter().filter(|&&d| d > gap_s).sum();
     if in_gaps > 0.5 * span {
         return Err(Error::BadLog {
             reason: format!(
                 "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
-                 {GAP_STEP} times its median period of {} s, so the times are arrival times, \
+                 {:.1} times its median period of {} s, so the times are arrival times, \
                  not sampling times; give --rate HZ with --time-column none",
                 100.0 * in_gaps / span,
+                gap_s / dt,
                 crate::error::short(dt)
             ),
         });
     }
-    Ok(dt)
+    Ok(Period { dt, gap_s })
 }
 
 /// A hole in a log's time column: more than [`GAP_STEP`] sample periods between two
@@ -941,8 +986,8 @@ pub struct Gap {
     pub length_s: f64,
 }
 
-/// The gaps of a log's times `t` (s): every step over [`GAP_STEP`] times the median
-/// period (none when the times have no period: see [`Detector::detect`]'s errors).
+/// The gaps of a log's times `t` (s): every step over [`gap_limit`] (1.5 median
+/// periods for a clock that does not jitter; none when the times have no period: see [`Detector::detect`]'s errors).
 /// [`Detector::detect`] allows them but lets no still interval run across one, since
 /// the sensor may have moved while nothing was recorded (a pose is found on both sides
 /// and merged only when its levels agree).
@@ -958,7 +1003,7 @@ pub struct Gap {
 /// assert!(gaps(&[]).is_empty() && gaps(&[0.0]).is_empty());
 /// ```
 pub fn gaps(t: &[f64]) -> Vec<Gap> {
-    sample_period(t).map_or_else(|_| Vec::new(), |dt| gaps_at(t, dt))
+    sample_period(t).map_or_else(|_| Vec::new(), |p| gaps_at(t, p.gap_s))
 }
 
 /// The quietest stretch of `len` samples within `range` of `log` (the least summed
@@ -1016,11 +1061,11 @@ pub fn quietest(log: &Log, range: std::ops::Range<usize>, len: usize) -> Option<
     })
 }
 
-/// [`gaps`] for a known sample period `dt` (s).
-fn gaps_at(t: &[f64], dt: f64) -> Vec<Gap> {
+/// [`gaps`] for a known gap limit `gap_s` (s).
+fn gaps_at(t: &[f64], gap_s: f64) -> Vec<Gap> {
     t.windows(2)
         .enumerate()
-        .filter(|(_, w)| w[1] - w[0] > GAP_STEP * dt)
+        .filter(|(_, w)| w[1] - w[0] > gap_s)
         .map(|(k, w)| Gap {
             before: k,
             t: w[0],

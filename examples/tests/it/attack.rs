@@ -33,6 +33,7 @@ fn command_line(program: &str, args: &[String]) -> (PathBuf, Vec<String>) {
                 accel_cal::cli::from_mode_flags(argv)[1..].to_vec(),
             )
         }
+        "accel-cal" => (accel_cal, args.to_vec()),
         "apply" | "allan" | "convert" => {
             let argv = std::iter::once(program.to_string()).chain(args.iter().cloned());
             (accel_cal, argv.collect())
@@ -1357,11 +1358,22 @@ fn family_dir(name: &str) -> PathBuf {
 /// Runs `program` with `args` in `dir` as a case, checks the suite's properties and the
 /// expectation; returns standard error.
 fn expect(dir: &Path, program: &'static str, args: &[&str], expect: Expect) -> String {
+    expect_fed(dir, program, args, None, expect)
+}
+
+/// [`expect`] with `stdin` fed to standard input.
+fn expect_fed(
+    dir: &Path,
+    program: &'static str,
+    args: &[&str],
+    stdin: Option<PathBuf>,
+    expect: Expect,
+) -> String {
     let case = Case {
         name: format!("{program} {}", args.join(" ")),
         program,
         args: args.iter().map(|s| s.to_string()).collect(),
-        stdin: None,
+        stdin,
         expect,
         output: None,
     };
@@ -1824,4 +1836,164 @@ fn family_hangs() {
         &["--input", "six.csv", "--positions", "table.csv"],
         refused("position"),
     );
+}
+
+/// `text` (a log written by [`accel_cal::write_log_csv`]: `t,ax,ay,az`) with its times
+/// restamped by `step(k)`, s, the k-th step.
+fn restamped(text: &str, mut step: impl FnMut(usize) -> f64) -> String {
+    let mut t = 0.0;
+    let mut out = String::new();
+    for (k, line) in text.lines().enumerate() {
+        match line.split_once(',') {
+            Some((_, rest)) if k > 0 => {
+                out.push_str(&format!("{t:.6},{rest}\n"));
+                t += step(k);
+            }
+            _ => out.push_str(&format!("{line}\n")),
+        }
+    }
+    out
+}
+
+/// `text` (whitespace-separated columns, as imu0.log) with the 0-based columns `negate`
+/// negated.
+fn negated(text: &str, negate: &[usize]) -> String {
+    let mut out = String::new();
+    for line in text.lines() {
+        let cells: Vec<String> = line
+            .split_whitespace()
+            .enumerate()
+            .map(|(k, c)| match c.parse::<f64>() {
+                Ok(v) if negate.contains(&k) => format!("{}", -v),
+                _ => c.to_string(),
+            })
+            .collect();
+        out.push_str(&cells.join(" "));
+        out.push('\n');
+    }
+    out
+}
+
+/// Messages that name the real cause, each with its fix:
+/// - a phone's timestamps jittering by 40 % (Gaussian) are not lost samples: every pose
+///   is found (a step over 1.5 periods was a gap, and no pose was long enough: "hold the
+///   sensor still"), in a log and in a live stream;
+/// - jittered stamps that step back by less than a period are named as jitter, not as
+///   "two logs joined";
+/// - a live stream whose clock is not a sampling clock says so, not "the stream ended
+///   after 6 samples";
+/// - an accelerometer axis mirrored (the norm fit cannot see it) is named when the
+///   gyroscope's fit shows the pattern it leaves (the two other scales negative); a
+///   mirrored gyroscope axis is named as such;
+/// - classic Mac line ends (CR only) are lines; `--output newdir/` is refused before the
+///   run; `-` is not a file name; `--quiet` keeps a live session that lost nothing silent.
+#[test]
+fn family_messages_that_mislead() {
+    let dir = family_dir("mislead");
+    let log = dir.join("g.csv");
+    accel_cal::write_log_csv(&log.display().to_string(), 24, 47).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    // A Box-Muller draw from a fixed LCG: the same jitter on every machine.
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let mut gauss = move || {
+        let (u, v) = (uniform(), uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    let mut draws: Vec<f64> = (0..text.lines().count()).map(|_| gauss()).collect();
+    let jitter = restamped(&text, |k| 0.01 * (1.0 + 0.4 * draws[k]).max(0.05));
+    std::fs::write(dir.join("phone.csv"), jitter).unwrap();
+    let err = expect(
+        &dir,
+        "accel-cal",
+        &["log", "phone.csv", "--output", "phone.json"],
+        Expect::Ok,
+    );
+    assert!(!err.contains("gaps in the time column"), "{err}");
+    let file = twelve_pos::io::read_calibration_json(dir.join("phone.json")).unwrap();
+    assert_eq!(
+        file.provenance.intervals.as_ref().unwrap().len(),
+        24,
+        "{err}"
+    );
+    let err = expect_fed(
+        &dir,
+        "accel-cal",
+        &["live", "-", "--target-mg", "0", "--output", "live.json"],
+        Some(dir.join("phone.csv")),
+        Expect::Ok,
+    );
+    assert!(err.contains("0 longer gaps bridged"), "{err}");
+    // Unclamped, a step now and then is negative.
+    draws.iter_mut().for_each(|d| *d *= 1.5);
+    let back = restamped(&text, |k| 0.01 * (1.0 + 0.4 * draws[k]));
+    std::fs::write(dir.join("back.csv"), back).unwrap();
+    let err = expect(&dir, "accel-cal", &["log", "back.csv"], refused("jitter"));
+    assert!(!err.contains("two logs joined"), "{err}");
+    // Every other step a fifth of a period: not a sampling clock.
+    let pairs = restamped(&text, |k| if k % 2 == 0 { 0.002 } else { 0.018 });
+    std::fs::write(dir.join("pairs.csv"), pairs).unwrap();
+    let err = expect_fed(
+        &dir,
+        "accel-cal",
+        &["live", "-"],
+        Some(dir.join("pairs.csv")),
+        refused("irregular sampling"),
+    );
+    assert!(!err.contains("ended after"), "{err}");
+
+    let imu0 = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../twelve-pos/tests/data/mpu9150-mikoff/imu0.log"),
+    )
+    .unwrap();
+    for (name, columns, says) in [
+        (
+            "accel-y.log",
+            &[1][..],
+            "accelerometer's y axis is likely mirrored",
+        ),
+        ("gyro-y.log", &[4][..], "gyroscope's y axis is mirrored"),
+    ] {
+        std::fs::write(dir.join(name), negated(&imu0, columns)).unwrap();
+        let err = expect(
+            &dir,
+            "accel-cal",
+            &[
+                "log",
+                name,
+                "--rate",
+                "100",
+                "--gyro-columns",
+                "4,5,6",
+                "--quiet",
+            ],
+            Expect::Ok,
+        );
+        assert!(err.contains(says), "{name}: {err}");
+    }
+
+    std::fs::write(dir.join("cr.csv"), text.replace('\n', "\r")).unwrap();
+    expect(&dir, "accel-cal", &["log", "cr.csv", "--quiet"], Expect::Ok);
+    let err = expect(
+        &dir,
+        "accel-cal",
+        &["log", "g.csv", "--output", "newdir/"],
+        refused("names a directory"),
+    );
+    assert!(err.contains("nothing was run"), "{err}");
+    expect(&dir, "accel-cal", &["log", "-"], refused("standard input"));
+    let err = expect_fed(
+        &dir,
+        "accel-cal",
+        &["live", "-", "--quiet", "--output", "quiet.json"],
+        Some(log.clone()),
+        Expect::Ok,
+    );
+    assert!(err.trim().is_empty(), "--quiet printed: {err}");
 }

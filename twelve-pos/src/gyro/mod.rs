@@ -186,6 +186,33 @@ fn implausible_advice(scales: &[f64]) -> String {
             });
         hi / lo < 1.05
     };
+    // Scales near +-1 with a sign pattern: a rate is a pseudovector, so an accelerometer
+    // axis mirrored (a left-handed frame, which its norm fit cannot see) turns the two
+    // other gyroscope scales negative, while a mirrored gyroscope axis turns its own.
+    let unit = scales.len() == 3 && scales.iter().all(|s| (s.abs() - 1.0).abs() < 0.2);
+    let negative: Vec<usize> = (0..scales.len()).filter(|&a| scales[a] < 0.0).collect();
+    let name = |a: usize| ['x', 'y', 'z'][a];
+    if unit && negative.len() == 2 {
+        let kept = (0..3).find(|a| !negative.contains(a)).unwrap_or(0);
+        return format!(
+            "two scales are negative ({} and {}): the accelerometer's {} axis is likely mirrored (check the sign of its column: a left-handed accelerometer frame fits the norm as well, so its calibration is then mirrored too), else the gyroscope's {} and {} columns have the wrong sign",
+            name(negative[0]),
+            name(negative[1]),
+            name(kept),
+            name(negative[0]),
+            name(negative[1])
+        );
+    }
+    if unit && negative.len() == 1 {
+        return format!(
+            "the {} scale is negative: the gyroscope's {} axis is mirrored; check the sign of its column",
+            name(negative[0]),
+            name(negative[0])
+        );
+    }
+    if unit && negative.len() == 3 {
+        return "all three scales are negative: the gyroscope's columns have the opposite sign (a rate about each axis read as its negative); negate them".into();
+    }
     if common {
         let m = scales.iter().sum::<f64>() / 3.0;
         format!(
@@ -353,7 +380,7 @@ fn gyro_still(
     });
     // A log the accelerometer's detector read has a regular period; without one (a
     // caller's own times) the intervals are kept whole.
-    let Ok(dt) = crate::detect::sample_period(t) else {
+    let Ok(crate::detect::Period { dt, .. }) = crate::detect::sample_period(t) else {
         return intervals.iter().map(|iv| vec![iv.start..iv.end]).collect();
     };
     let w = ((0.1 / dt).round() as usize).clamp(3, 1000);

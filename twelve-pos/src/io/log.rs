@@ -722,6 +722,9 @@ pub struct LogLines {
     first_header_like: Option<(u64, String)>,
     count: usize,
     last_t: Option<f64>,
+    /// The step from the sample before the last to the last, s (a clock's jitter is
+    /// judged against it).
+    last_step: Option<f64>,
     /// Rows by a sample index may come in any order: the whole-file reader sorts them
     /// afterwards (a stream cannot, and keeps the check).
     reorder: bool,
@@ -744,6 +747,7 @@ impl LogLines {
             first_header_like: None,
             count: 0,
             last_t: None,
+            last_step: None,
             reorder: false,
             label: None,
             grouping: super::grouping::Grouping::default(),
@@ -849,7 +853,9 @@ impl LogLines {
             &self.source,
             number,
             self.count,
-            self.last_t.filter(|_| !(by_index && self.reorder)),
+            self.last_t
+                .filter(|_| !(by_index && self.reorder))
+                .map(|t| (t, self.last_step)),
         )?;
         if let Some(i) = lay.label {
             let cells = lay.sep.split(text);
@@ -863,6 +869,7 @@ impl LogLines {
             }
         }
         self.count += 1;
+        self.last_step = self.last_t.map(|prev| t - prev);
         self.last_t = Some(t);
         Ok(Some((t, a)))
     }
@@ -1262,7 +1269,8 @@ pub(super) fn number(cell: &str, sep: Separator) -> Option<f64> {
     })
 }
 
-/// One data row: `(t, a)`; `count` samples and the last time `prev` came before it.
+/// One data row: `(t, a)`; `count` samples came before it, the last at `prev.0` (s),
+/// `prev.1` (s) after the one before it.
 fn parse_row(
     text: &str,
     lay: &Layout,
@@ -1270,7 +1278,7 @@ fn parse_row(
     source: &str,
     line: u64,
     count: usize,
-    prev: Option<f64>,
+    prev: Option<(f64, Option<f64>)>,
 ) -> Result<(f64, Vector3<f64>), Error> {
     let cells = lay.sep.split(text);
     if cells.len() < lay.width() {
@@ -1343,7 +1351,7 @@ fn parse_row(
             k / hz
         }
     };
-    if let Some(prev) = prev
+    if let Some((prev, step)) = prev
         && t <= prev
     {
         return Err(csv_error(
@@ -1356,6 +1364,15 @@ fn parse_row(
                 format!(
                     "time {} s repeats the previous row's: the time column's clock is coarser than the sampling (whole milliseconds at 1 kHz?); without lost samples, times from the rate are exact: give --rate HZ --time-column none",
                     crate::error::short(t)
+                )
+            } else if count >= 4 && step.is_some_and(|step| step > 0.0 && prev - t <= 2.0 * step) {
+                // Back by about one step, a few samples in: the stamps jitter (a phone's
+                // sensor events, a radio link's arrival times), the clock did not restart.
+                format!(
+                    "time {} s is {:.3} ms before the previous row's ({} s), less than two sample steps: the times jitter by more than a step (arrival times of a phone or a radio link?), so they cannot order the samples; if the rows are in sampling order at an even rate, give --rate HZ --time-column none",
+                    crate::error::short(t),
+                    (prev - t) * 1e3,
+                    crate::error::short(prev)
                 )
             } else {
                 format!(

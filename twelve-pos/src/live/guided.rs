@@ -229,33 +229,46 @@ impl LiveSession {
             Some(d) => d.push(t, a),
             None => {
                 self.early.push((t, a));
-                if self.early.len() < RATE_SAMPLES && self.rate_hz.is_none() {
+                if self.early.len() < RATE_SAMPLES {
                     return Ok(Vec::new());
                 }
-                let dt = match self.rate_hz {
-                    Some(hz) => 1.0 / hz,
-                    None => {
-                        let mut d: Vec<f64> =
-                            self.early.windows(2).map(|w| w[1].0 - w[0].0).collect();
-                        d.sort_by(f64::total_cmp);
-                        d[d.len() / 2]
-                    }
-                };
-                let mut d = OnlineDetector::new(self.detector, dt)?;
-                let mut found = Ok(Vec::new());
-                for (t, a) in self.early.drain(..) {
-                    found = found.and_then(|mut f: Vec<Pose>| {
-                        f.extend(d.push(t, a)?);
-                        Ok(f)
-                    });
-                }
-                self.online = Some(d);
-                found
+                self.start()
             }
         };
         self.filled = self.online.as_ref().map_or(0, OnlineDetector::filled);
         self.gaps = self.online.as_ref().map_or(0, OnlineDetector::gaps);
         Ok(self.capture(found?))
+    }
+
+    /// Starts the online detector on the samples held back: the sample interval from
+    /// the rate, or else the median of their steps, and the gap limit from their
+    /// jitter ([`crate::detect::gap_limit`]). Returns the poses they complete.
+    fn start(&mut self) -> Result<Vec<Pose>, Error> {
+        let steps: Vec<f64> = self.early.windows(2).map(|w| w[1].0 - w[0].0).collect();
+        let dt = match self.rate_hz {
+            Some(hz) => 1.0 / hz,
+            None => {
+                let mut d = steps.clone();
+                d.sort_by(f64::total_cmp);
+                d[d.len() / 2]
+            }
+        };
+        let mut d = OnlineDetector::new(self.detector, dt)?;
+        if !steps.is_empty() {
+            d = d.with_gap_limit(crate::detect::gap_limit(&steps, dt))?;
+        }
+        let mut found = Vec::new();
+        let mut result = Ok(());
+        for (t, a) in self.early.drain(..) {
+            if result.is_ok() {
+                match d.push(t, a) {
+                    Ok(f) => found.extend(f),
+                    Err(e) => result = Err(e),
+                }
+            }
+        }
+        self.online = Some(d);
+        result.map(|()| found)
     }
 
     /// Ends the session: a pose still being held counts (as in a whole log). Returns its
@@ -266,12 +279,20 @@ impl LiveSession {
     /// samples for its still start).
     pub fn finish(&mut self) -> Result<Vec<Event>, Error> {
         self.finished = true;
+        // A stream shorter than the first steps: its detector starts now, so that it
+        // says why the stream is too short.
+        let early = if self.online.is_none() && (self.rate_hz.is_some() || self.early.len() > 2) {
+            self.start()?
+        } else {
+            Vec::new()
+        };
         let Some(d) = self.online.take() else {
             return Ok(Vec::new());
         };
         self.filled = d.filled();
         self.gaps = d.gaps();
-        let rest = d.finish()?;
+        let mut rest = early;
+        rest.extend(d.finish()?);
         Ok(self.capture(rest))
     }
 

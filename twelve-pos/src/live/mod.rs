@@ -84,6 +84,12 @@ pub struct OnlineDetector {
     /// number of gaps bridged.
     gap_before: VecDeque<usize>,
     gaps: usize,
+    /// A step over this (s) is a gap: [`crate::detect::gap_limit`].
+    gap_s: f64,
+    /// Steps between samples so far, and those under [`crate::detect::SHORT_STEP`]
+    /// periods.
+    steps: usize,
+    short: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -139,7 +145,44 @@ impl OnlineDetector {
             filled: 0,
             gap_before: VecDeque::new(),
             gaps: 0,
+            gap_s: crate::detect::GAP_STEP * dt,
+            steps: 0,
+            short: 0,
         })
+    }
+
+    /// Sets the step (s) over which a hole between two samples is a gap, for a clock
+    /// that jitters: [`crate::detect::gap_limit`] of the stream's first steps (the
+    /// default, [`crate::detect::GAP_STEP`] periods, suits a clock that does not).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a limit that is not finite or under
+    /// [`crate::detect::GAP_STEP`] periods.
+    ///
+    /// # Example
+    /// ```
+    /// use twelve_pos::{detect::{Detector, gap_limit}, live::OnlineDetector};
+    /// let steps = [0.006, 0.014, 0.01, 0.006, 0.014, 0.01, 0.014, 0.006];
+    /// let d = OnlineDetector::new(Detector::default(), 0.01)?
+    ///     .with_gap_limit(gap_limit(&steps, 0.01))?;
+    /// assert!(OnlineDetector::new(Detector::default(), 0.01)?.with_gap_limit(0.001).is_err());
+    /// # Ok::<(), twelve_pos::Error>(())
+    /// ```
+    pub fn with_gap_limit(mut self, gap_s: f64) -> Result<Self, Error> {
+        let least = crate::detect::GAP_STEP * self.dt;
+        if !(gap_s.is_finite() && gap_s >= least) {
+            return Err(Error::InvalidSetting {
+                name: "gap_limit_s",
+                value: gap_s,
+                reason: format!(
+                    "a gap limit is finite and at least {} sample periods ({} s)",
+                    crate::detect::GAP_STEP,
+                    crate::error::short(least)
+                ),
+            });
+        }
+        self.gap_s = gap_s;
+        Ok(self)
     }
 
     /// Samples in one detection window, `2 half + 1` (saturating: a window of 1e300 s is
@@ -171,17 +214,20 @@ impl OnlineDetector {
     /// bridged as [`Detector::detect`] bridges one ([`crate::detect::gaps`]): no pose runs
     /// across it, a pose held on both sides is reported in two pieces that the session
     /// joins by their levels ([`crate::detect::continues`]), and [`gaps`](Self::gaps)
-    /// counts them. Until 2026-12-23 a gap ended the session.
+    /// counts them. A gap is a step over the gap limit: 1.5 periods, or more for a
+    /// clock that jitters ([`with_gap_limit`](Self::with_gap_limit)).
     ///
     /// # Errors
-    /// [`Error::BadLog`] for irregular sampling (a step under half of `dt`) or an
+    /// [`Error::BadLog`] for irregular sampling (more than
+    /// [`crate::detect::MAX_IRREGULAR_FRACTION`] of the steps under half of `dt`) or an
     /// initial period that is not still; [`Error::NonFinite`] for a non-finite sample.
     pub fn push(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
         let mut found = Vec::new();
         if let Some(&(_, prev, last)) = self.ring.back() {
             let steps = ((t - prev) / self.dt).round();
             let on_grid = ((t - prev) - steps * self.dt).abs() <= 0.5 * self.dt;
-            if on_grid && (2.0..=(MAX_FILLED + 1) as f64).contains(&steps) {
+            if on_grid && t - prev > self.gap_s && (2.0..=(MAX_FILLED + 1) as f64).contains(&steps)
+            {
                 for k in 1..steps as usize {
                     found.extend(self.push_one(prev + k as f64 * self.dt, last)?);
                     self.filled += 1;
@@ -213,18 +259,31 @@ impl OnlineDetector {
         }
         if let Some(&(_, prev, _)) = self.ring.back() {
             let d = t - prev;
-            if d > crate::detect::GAP_STEP * self.dt {
+            self.steps += 1;
+            if d > self.gap_s {
                 // A gap: the centers on both sides of it are not still (as in the batch
                 // detector), so no pose runs across it.
                 self.gap_before.push_back(self.n - 1);
                 self.gaps += 1;
             } else if d < crate::detect::SHORT_STEP * self.dt {
-                return Err(Error::BadLog {
-                    reason: format!(
-                        "irregular sampling at t = {prev} s: {d} s between samples where the stream's period is {} s",
-                        self.dt
-                    ),
-                });
+                // A phone's clock jitters, now and then by more than half a period; as
+                // in the batch detector, only a stream where many steps do is refused
+                // (the first RATE_SAMPLES steps count as that many, so that two short
+                // steps at the start do not end a session).
+                self.short += 1;
+                let seen = self.steps.max(crate::live::RATE_SAMPLES);
+                if self.short as f64 > crate::detect::MAX_IRREGULAR_FRACTION * seen as f64 {
+                    return Err(Error::BadLog {
+                        reason: format!(
+                            "irregular sampling: {} of {} steps are under half the stream's period of {} s (the latest at t = {} s: {} s); is the time column the sampling time? Give --rate HZ with --time-column none",
+                            self.short,
+                            self.steps,
+                            crate::error::short(self.dt),
+                            crate::error::short(prev),
+                            crate::error::short(d)
+                        ),
+                    });
+                }
             }
         }
         let c = *self.first.get_or_insert(a);

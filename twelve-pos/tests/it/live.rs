@@ -90,13 +90,26 @@ fn a_stream_in_motion_is_refused_like_the_log() {
     assert!(Detector::default().detect(&log).is_err());
     let e = online(Detector::default(), &log, 0.01).unwrap_err();
     assert!(e.to_string().contains("not still"), "{e}");
-    // A gap in the stream is bridged and counted; a step under half the period is not
-    // a sampling clock.
+    // A gap in the stream is bridged and counted; a step under half the period now and
+    // then is a clock's jitter, but a stream where over a quarter of the steps are is
+    // not a sampling clock (as in the batch detector).
     let mut d = OnlineDetector::new(Detector::default(), 0.01).unwrap();
     d.push(0.0, Vector3::z()).unwrap();
     d.push(0.5, Vector3::z()).unwrap();
     assert_eq!(d.gaps(), 1);
-    let e = d.push(0.501, Vector3::z()).unwrap_err();
+    // Still with white-looking noise, so that the start is still.
+    let a = |k: usize| Vector3::new(0.0, 0.0, 1.0 + 1e-3 * ((k * 7919) % 13) as f64 / 13.0);
+    let mut t = 0.5;
+    for k in 0..300 {
+        t += if k % 10 == 0 { 0.004 } else { 0.01 };
+        d.push(t, a(k)).unwrap();
+    }
+    let e = (0..300)
+        .find_map(|k| {
+            t += if k % 2 == 0 { 0.002 } else { 0.012 };
+            d.push(t, a(k)).err()
+        })
+        .expect("half the steps short");
     assert!(e.to_string().contains("irregular sampling"), "{e}");
 }
 
