@@ -1346,6 +1346,14 @@ fn walk(dir: &Path) -> Vec<PathBuf> {
 }
 
 // ---- Issue 40's families, each a named test (run one alone by its name) ----
+//
+// Here: outputs through a link to an input, units mismatched in `apply`, impossible
+// calibrations, injection into exports, partial outputs, silent choices, a clipped
+// axis, hangs, messages that mislead. Elsewhere, beside the code they exercise:
+// a live session killed by SIGTERM, SIGHUP or SIGQUIT in `live.rs`
+// (`a_signal_ends_the_session_with_what_was_captured`); thousands separators in
+// twelve-pos's `readers.rs` (`dot_thousands_separators_are_refused_not_read_as_decimals`);
+// a sensor that never moved and a stuck axis in twelve-pos's `hardening.rs`.
 
 /// A scratch directory per family test.
 fn family_dir(name: &str) -> PathBuf {
