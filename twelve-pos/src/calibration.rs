@@ -33,6 +33,8 @@ pub struct Calibration {
     pub condition: Option<f64>,
     /// Iterations of an iterative solver.
     pub iterations: Option<usize>,
+    /// Why the iterative solver stopped.
+    pub termination: Option<crate::quality::Termination>,
     /// Fit quality of an orientation-free fit: parameter table, predicted norm error
     /// over the sphere, weak parameters, model choice.
     pub quality: Option<FitQuality>,
@@ -55,6 +57,7 @@ impl Calibration {
             chi2_reduced: None,
             condition: None,
             iterations: None,
+            termination: None,
             quality: None,
             faces: None,
         }

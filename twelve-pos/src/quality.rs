@@ -198,6 +198,66 @@ pub struct ModelChoice {
     pub candidates: Vec<ModelScore>,
 }
 
+/// Why an iterative fit stopped: recorded in the calibration (JSON `termination`).
+///
+/// # Example
+/// ```
+/// use twelve_pos::quality::Termination;
+/// assert!(Termination::SmallCostChange.converged());
+/// assert!(!Termination::IterationLimit.converged());
+/// assert_eq!(serde_json::to_string(&Termination::SmallStep).unwrap(), "\"small-step\"");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum Termination {
+    /// The step fell below the step tolerance, relative to the parameters.
+    SmallStep,
+    /// The cost fell by less than the cost tolerance (relative), or by less than a gain
+    /// that is statistically nothing (1e-9 in chi-square units for a weighted fit).
+    SmallCostChange,
+    /// The residuals are exactly zero.
+    ZeroCost,
+    /// No step lowered the cost (the damping reached its limit) while the last step was
+    /// at rounding level: a minimum to machine precision.
+    AtPrecision,
+    /// No step lowered the cost, away from a minimum: not converged.
+    Stalled,
+    /// A step was not finite: not converged.
+    NonFiniteStep,
+    /// The iteration limit was reached: not converged.
+    IterationLimit,
+}
+
+impl Termination {
+    /// Whether the fit converged (the first four reasons).
+    pub fn converged(self) -> bool {
+        matches!(
+            self,
+            Self::SmallStep | Self::SmallCostChange | Self::ZeroCost | Self::AtPrecision
+        )
+    }
+
+    /// The reason in words, as in the JSON (`small-cost-change`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::SmallStep => "small-step",
+            Self::SmallCostChange => "small-cost-change",
+            Self::ZeroCost => "zero-cost",
+            Self::AtPrecision => "at-precision",
+            Self::Stalled => "stalled",
+            Self::NonFiniteStep => "non-finite-step",
+            Self::IterationLimit => "iteration-limit",
+        }
+    }
+}
+
+impl std::fmt::Display for Termination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// Everything known about how good an orientation-free calibration is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]

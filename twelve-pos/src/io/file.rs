@@ -23,6 +23,7 @@ impl Calibration {
             chi2_reduced: self.chi2_reduced.map(Into::into),
             condition: self.condition,
             iterations: self.iterations,
+            termination: self.termination,
             quality: self.quality.clone(),
             faces: self.faces.clone(),
             provenance: Provenance::default(),
@@ -84,6 +85,9 @@ pub struct CalibrationFile {
     /// Solver iterations.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iterations: Option<usize>,
+    /// Why the iterative solver stopped (see [`Termination`](crate::quality::Termination)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub termination: Option<crate::quality::Termination>,
     /// Fit quality of an orientation-free fit (see [`FitQuality`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quality: Option<FitQuality>,

@@ -124,6 +124,50 @@ fn orientation_free_beats_least_squares_under_placement_error() {
     assert!(dk < 0.025, "aligned K error {dk}");
 }
 
+/// The fit says why it stopped: a converged reason on a placed session, recorded in the
+/// calibration and its file; one iteration is the iteration limit, refused with the
+/// reason; impossible limits are refused as settings.
+#[test]
+fn the_fit_records_why_it_stopped() {
+    let truth = sensor();
+    let table = PositionTable::cube_26();
+    let rec = SensorSim::new(truth)
+        .with_noise(Vector3::repeat(NOISE))
+        .static_session(table.forces(), 300, &mut StdRng::seed_from_u64(5))
+        .unwrap();
+    let lv = levels(&Mean, &rec.samples, None).unwrap();
+    let cal = OrientationFree::default().solve(&lv).unwrap();
+    let why = cal
+        .termination
+        .expect("an orientation-free fit records its termination");
+    assert!(why.converged(), "{why}");
+    assert_eq!(cal.to_file().termination, Some(why));
+    let e = OrientationFree::default()
+        .with_model(ModelSelection::Fixed(NormModel::Full))
+        .with_max_iterations(1)
+        .unwrap()
+        .solve(&lv)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("iteration-limit"), "{e}");
+    // Looser tolerances stop no later than the defaults.
+    let loose = OrientationFree::default()
+        .with_tolerances(1e-6, 1e-8)
+        .unwrap()
+        .solve(&lv)
+        .unwrap();
+    assert!(loose.iterations.unwrap() <= cal.iterations.unwrap());
+    assert!(OrientationFree::default().with_max_iterations(0).is_err());
+    for (step, cost) in [(0.0, 1e-12), (1e-12, f64::NAN), (1.0, 1e-12), (-1e-3, 1e-3)] {
+        assert!(
+            OrientationFree::default()
+                .with_tolerances(step, cost)
+                .is_err(),
+            "{step} {cost}"
+        );
+    }
+}
+
 #[test]
 fn noise_free_poses_are_recovered_exactly() {
     let truth = sensor();
