@@ -164,7 +164,7 @@ fn calibrate_unit(
     let (mut sink_out, mut sink_err) = (std::io::sink(), std::io::sink());
     let quiet = Streams::new(args, &mut sink_out, &mut sink_err, false).silenced();
     let (cal, file, _) = crate::calibrate::calibrate_file(args, &p, is_static(path), table, &quiet)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| crate::hints::with_flags(&e.to_string()))?;
     let mut file = file;
     file.provenance.unit = Some(name.into());
     let json = format!("{out_dir}/{name}.json");

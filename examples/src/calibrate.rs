@@ -107,13 +107,14 @@ impl<'a> Streams<'a> {
     /// --quiet.
     pub(crate) fn note(&self, text: &str) {
         if !self.quiet {
-            let _ = writeln!(self.err.borrow_mut(), "{text}");
+            let _ = writeln!(self.err.borrow_mut(), "{}", crate::hints::with_flags(text));
         }
     }
 
-    /// A line on the error stream (warnings, estimates), also with --quiet.
+    /// A line on the error stream (warnings, estimates), also with --quiet; the
+    /// library's hints named by their options ([`crate::hints`]).
     pub(crate) fn warn(&self, text: &str) {
-        let _ = writeln!(self.err.borrow_mut(), "{text}");
+        let _ = writeln!(self.err.borrow_mut(), "{}", crate::hints::with_flags(text));
     }
 }
 

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod convert;
 pub mod figures;
 pub mod gyro_cli;
+pub mod hints;
 pub mod live;
 pub mod log_args;
 pub mod log_cli;
@@ -437,7 +438,7 @@ pub fn exit_code(result: Result<(), Box<dyn std::error::Error>>) -> std::process
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", crate::hints::with_flags(&e.to_string()));
             std::process::ExitCode::FAILURE
         }
     }

@@ -440,13 +440,14 @@ impl Detector {
             let total = long.len();
             return Err(Error::BadLog {
                 reason: format!(
-                    "no still period: {} of the log drift{} or scatter by more than {MAX_STILL_SD_G} g per axis (still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose (a raised --threshold-factor merges poses and moves into one stretch)",
+                    "no still period: {} of the log drift{} or scatter by more than {MAX_STILL_SD_G} g per axis (still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose ({} merges poses and moves into one stretch)",
                     if total == 1 {
                         "the quietest stretch".to_string()
                     } else {
                         format!("all {total} quietest stretches")
                     },
                     if total == 1 { "s" } else { "" },
+                    crate::hint::Hint::RaisedThreshold,
                 ),
             });
         }
@@ -857,11 +858,15 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
             solver: "static detection",
             needed: 1,
             got: 0,
-            advice: "hold the sensor still for at least the minimum duration in each pose, or lower --min-duration / raise --threshold-factor",
+            advice: HOLD_ADVICE,
         });
     }
     Ok(out)
 }
+
+/// The way out of too few poses; it ends in the words of
+/// [`Hint::LooserDetector`](crate::hint::Hint::LooserDetector) (a test checks them).
+pub(crate) const HOLD_ADVICE: &str = "hold the sensor still for at least the minimum duration in each pose, or accept shorter holds or raise the still threshold";
 
 /// Most steps between samples, as a fraction of a log's, that may be more than 50 %
 /// shorter than its median period: 0.25. A phone's or a radio link's timestamps jitter
@@ -946,12 +951,13 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
             reason: format!(
                 "irregular sampling: {} of {} steps are under half the log's period of {} s \
                  (the first at t = {} s: {} s); is the time column the sampling time? \
-                 Give --rate HZ with --time-column none, or resample the log",
+                 If not, {}, or resample the log",
                 short,
                 dts.len(),
                 crate::error::short(dt),
                 crate::error::short(t[k]),
-                crate::error::short(dts[k])
+                crate::error::short(dts[k]),
+                crate::hint::Hint::TimesFromRate
             ),
         });
     }
@@ -963,10 +969,11 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
             reason: format!(
                 "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
                  {:.1} times its median period of {} s, so the times are arrival times, \
-                 not sampling times; give --rate HZ with --time-column none",
+                 not sampling times; {}",
                 100.0 * in_gaps / span,
                 gap_s / dt,
-                crate::error::short(dt)
+                crate::error::short(dt),
+                crate::hint::Hint::TimesFromRate
             ),
         });
     }

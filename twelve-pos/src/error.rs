@@ -177,6 +177,13 @@ pub enum Error {
     Thermal(#[from] crate::thermal::ThermalError),
 }
 
+impl Error {
+    /// The hints (ways out) this error's message holds: see [`crate::hint`].
+    pub fn hints(&self) -> Vec<crate::hint::Hint> {
+        crate::hint::Hint::in_text(&self.to_string())
+    }
+}
+
 /// A file (or named stream, such as standard input) that cannot be read or written as
 /// asked: every variant names it, and a malformed one the 1-based line and column.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -253,9 +260,11 @@ pub enum FileError {
     /// A log read with a sample rate also has a time column, and the two disagree by more
     /// than 1 %: one of them is wrong, and which cannot be told from the file.
     #[error(
-        "{}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, name the right time column, or pass --time-column none to use the rate",
+        "{}: the time column gives {} Hz (median interval) but the rate given is {given_hz} Hz; drop the rate to use the time column, {}, or {}",
         path.display(),
-        (column_hz * 1e4).round() / 1e4
+        (column_hz * 1e4).round() / 1e4,
+        crate::hint::Hint::NameTimeColumn,
+        crate::hint::Hint::TimesFromRate
     )]
     RateConflict {
         /// File name.
@@ -267,8 +276,9 @@ pub enum FileError {
     },
     /// A log timed by a sample-index column has the same index twice.
     #[error(
-        "{}: the sample index {column} is {value} on both data rows {first} and {second}: two recordings joined, or a column that is not an index? Calibrate each recording alone, or name the time column with --time-column",
-        path.display()
+        "{}: the sample index {column} is {value} on both data rows {first} and {second}: two recordings joined, or a column that is not an index? Calibrate each recording alone, or {}",
+        path.display(),
+        crate::hint::Hint::NameTimeColumn
     )]
     RepeatedIndex {
         /// File name.

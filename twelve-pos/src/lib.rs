@@ -91,6 +91,7 @@ mod error;
 pub mod escape;
 pub mod faces;
 pub mod gyro;
+pub mod hint;
 #[cfg(feature = "io")]
 pub mod interop;
 #[cfg(feature = "io")]

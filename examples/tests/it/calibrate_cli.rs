@@ -5,10 +5,13 @@ use accel_cal::calibrate::run;
 use accel_cal::cli::{calibration, from_mode_flags};
 use clap::Parser;
 
+/// Runs the command line in this process; an error as the program prints it (the
+/// library's hints named by their options).
 fn run_with(args: &[&str]) -> Result<(), String> {
     let mut all = vec!["calibrate"];
     all.extend_from_slice(args);
-    run(&calibration(from_mode_flags(all)).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
+    run(&calibration(from_mode_flags(all)).map_err(|e| e.to_string())?)
+        .map_err(|e| accel_cal::hints::with_flags(&e.to_string()))
 }
 
 fn write(name: &str, text: &str) -> String {

@@ -216,10 +216,15 @@ fn implausible_advice(scales: &[f64]) -> String {
     if common {
         let m = scales.iter().sum::<f64>() / 3.0;
         format!(
-            "all three scales are about {m:.3}x: check the time base (--rate, --time-unit) and the unit (--gyro-unit; deg/s read as rad/s is 57.3x)"
+            "all three scales are about {m:.3}x: {}, and {}",
+            crate::hint::Hint::TimeBase,
+            crate::hint::Hint::GyroUnit
         )
     } else {
-        "check the gyroscope columns (order and sign) and the unit (--gyro-unit; deg/s read as rad/s is 57.3x)".into()
+        format!(
+            "check the gyroscope columns (order and sign), and {}",
+            crate::hint::Hint::GyroUnit
+        )
     }
 }
 

@@ -400,11 +400,12 @@ impl Columns {
             [a, b, ..] => {
                 let names = |s: &[usize; 3]| s.map(|i| cells[i].as_str()).join(",");
                 Err(format!(
-                    "the header names {} {} column sets ({} and {}); choose one with --columns",
+                    "the header names {} {} column sets ({} and {}); {}",
                     found.len(),
                     sensor.name(),
                     names(a),
-                    names(b)
+                    names(b),
+                    crate::hint::Hint::NameColumns
                 ))
             }
         }
@@ -910,9 +911,9 @@ impl LogLines {
                 1,
                 0,
                 format!(
-                    "no header naming the columns {wanted} found in {} non-comment lines{seen}; \
-                     name the accelerometer columns with --columns",
-                    self.skipped
+                    "no header naming the columns {wanted} found in {} non-comment lines{seen}; {}",
+                    self.skipped,
+                    crate::hint::Hint::NameColumns
                 ),
             ));
         };
@@ -1108,7 +1109,9 @@ fn header_layout(
                 line,
                 0,
                 format!(
-                    "the header '{text}' has no time column (t, time or timestamp); give the sample rate with --rate HZ or name the column with --time-column"
+                    "the header '{text}' has no time column (t, time or timestamp); {}, or {}",
+                    crate::hint::Hint::GiveRate,
+                    crate::hint::Hint::NameTimeColumn
                 ),
             ));
         }
@@ -1128,8 +1131,10 @@ fn rate_needed(source: &str, line: u64) -> Error {
         source,
         line,
         0,
-        "without a time column (--time-column none) the sample rate is needed: give --rate HZ"
-            .to_string(),
+        format!(
+            "without a time column the sample times come from the rate: {}",
+            crate::hint::Hint::GiveRate
+        ),
     )
 }
 
@@ -1170,7 +1175,10 @@ fn headerless_layout(
                 source,
                 line,
                 0,
-                "data before any header naming the gyroscope columns; in a file without a header give them by 1-based position (e.g. --gyro-columns 4,5,6)".into(),
+                format!(
+                    "data before any header naming the gyroscope columns; in a file without a header, {}",
+                    crate::hint::Hint::GyroColumnsByPosition
+                ),
             ));
         }
         (Columns::Named(_), None) => {
@@ -1178,7 +1186,10 @@ fn headerless_layout(
                 source,
                 line,
                 0,
-                "data before any header naming the columns given with --columns; a file without a header takes --columns by 1-based position (e.g. --columns 2,3,4)".into(),
+                format!(
+                    "data before any header naming the accelerometer columns given by name; in a file without a header, {}",
+                    crate::hint::Hint::ColumnsByPosition
+                ),
             ));
         }
         _ => {}
@@ -1191,8 +1202,9 @@ fn headerless_layout(
             *n,
             0,
             format!(
-                "the header '{h}' does not name the columns {}; name the accelerometer columns with --columns",
-                format.columns.describe()
+                "the header '{h}' does not name the columns {}; {}",
+                format.columns.describe(),
+                crate::hint::Hint::NameColumns
             ),
         ));
     }
@@ -1206,7 +1218,8 @@ fn headerless_layout(
                     line,
                     0,
                     format!(
-                        "no header line, so the time column '{name}' cannot be found by name; give its 1-based position (e.g. --time-column 1)"
+                        "no header line, so the time column '{name}' cannot be found by name; {}",
+                        crate::hint::Hint::TimeColumnByPosition
                     ),
                 ));
             }
@@ -1232,7 +1245,8 @@ fn headerless_layout(
             line,
             0,
             format!(
-                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' with --rate (other columns after them), or the columns by 1-based position with --columns (and --time-column); found {width} numbers, the layout needs {}",
+                "a headerless log needs 't ax ay az ...' (4 or more numbers per line), or 'ax ay az' and the sampling rate (other columns after them); else {} (and the time column's); found {width} numbers, the layout needs {}",
+                crate::hint::Hint::ColumnsByPosition,
                 lay.width()
             ),
         ));
@@ -1327,7 +1341,9 @@ fn parse_row(
                     line,
                     idx + 1,
                     format!(
-                        "the time column holds a clock time ('{raw}'), not a number of seconds: give --rate HZ --time-column none, or name a column of seconds with --time-column"
+                        "the time column holds a clock time ('{raw}'), not a number of seconds: {}, or {}",
+                        crate::hint::Hint::TimesFromRate,
+                        crate::hint::Hint::NameTimeColumn
                     ),
                 ),
                 _ => e,
@@ -1343,8 +1359,10 @@ fn parse_row(
                     line,
                     idx + 1,
                     format!(
-                        "sample index '{}' is not a whole number >= 0: name the time column with --time-column, or give --time-column none to take times from the rate",
-                        cells[idx]
+                        "sample index '{}' is not a whole number >= 0: {}, or {}",
+                        cells[idx],
+                        crate::hint::Hint::NameTimeColumn,
+                        crate::hint::Hint::TimesFromRate
                     ),
                 ));
             }
@@ -1362,23 +1380,26 @@ fn parse_row(
                 // Arduino's millis() at 1 kHz, a phone's batched events: the clock's
                 // step is not the sampling's, so these times cannot place the samples.
                 format!(
-                    "time {} s repeats the previous row's: the time column's clock is coarser than the sampling (whole milliseconds at 1 kHz?); without lost samples, times from the rate are exact: give --rate HZ --time-column none",
-                    crate::error::short(t)
+                    "time {} s repeats the previous row's: the time column's clock is coarser than the sampling (whole milliseconds at 1 kHz?); without lost samples, times from the rate are exact: {}",
+                    crate::error::short(t),
+                    crate::hint::Hint::TimesFromRate
                 )
             } else if count >= 4 && step.is_some_and(|step| step > 0.0 && prev - t <= 2.0 * step) {
                 // Back by about one step, a few samples in: the stamps jitter (a phone's
                 // sensor events, a radio link's arrival times), the clock did not restart.
                 format!(
-                    "time {} s is {:.3} ms before the previous row's ({} s), less than two sample steps: the times jitter by more than a step (arrival times of a phone or a radio link?), so they cannot order the samples; if the rows are in sampling order at an even rate, give --rate HZ --time-column none",
+                    "time {} s is {:.3} ms before the previous row's ({} s), less than two sample steps: the times jitter by more than a step (arrival times of a phone or a radio link?), so they cannot order the samples; if the rows are in sampling order at an even rate, {}",
                     crate::error::short(t),
                     (prev - t) * 1e3,
-                    crate::error::short(prev)
+                    crate::error::short(prev),
+                    crate::hint::Hint::TimesFromRate
                 )
             } else {
                 format!(
-                    "time {} s does not increase (previous row: {} s): two logs joined, or a clock reset? Calibrate each part, or give --rate HZ --time-column none if the rows are evenly sampled",
+                    "time {} s does not increase (previous row: {} s): two logs joined, or a clock reset? Calibrate each part, or, if the rows are evenly sampled, {}",
                     crate::error::short(t),
-                    crate::error::short(prev)
+                    crate::error::short(prev),
+                    crate::hint::Hint::TimesFromRate
                 )
             },
         ));
@@ -1408,15 +1429,19 @@ fn check_interval(log: &Log, source: &str, unit: TimeUnit) -> Result<Option<f64>
     ]
     .into_iter()
     .filter(|u| (lo..=hi).contains(&(raw * u.seconds())))
-    .map(|u| format!("--time-unit {}", u.name()))
+    .map(|u| crate::hint::Hint::TimeUnit(u.name()).to_string())
     .collect::<Vec<_>>();
     let advice = if better.is_empty() {
-        "check the time column, or drop it and give --rate HZ".to_string()
+        format!(
+            "check the time column, or {}",
+            crate::hint::Hint::TimesFromRate
+        )
     } else {
         format!(
-            "if the time column is not in {}, pass {} (or give --rate HZ)",
+            "if the time column is not in {}, {} (or {})",
             unit.name(),
-            better.join(" or ")
+            better.join(" or "),
+            crate::hint::Hint::TimesFromRate
         )
     };
     Err(Error::from(FileError::TimeScale {

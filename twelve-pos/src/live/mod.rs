@@ -275,12 +275,13 @@ impl OnlineDetector {
                 if self.short as f64 > crate::detect::MAX_IRREGULAR_FRACTION * seen as f64 {
                     return Err(Error::BadLog {
                         reason: format!(
-                            "irregular sampling: {} of {} steps are under half the stream's period of {} s (the latest at t = {} s: {} s); is the time column the sampling time? Give --rate HZ with --time-column none",
+                            "irregular sampling: {} of {} steps are under half the stream's period of {} s (the latest at t = {} s: {} s); is the time column the sampling time? If not, {}",
                             self.short,
                             self.steps,
                             crate::error::short(self.dt),
                             crate::error::short(prev),
-                            crate::error::short(d)
+                            crate::error::short(d),
+                            crate::hint::Hint::TimesFromRate
                         ),
                     });
                 }

@@ -286,7 +286,7 @@ fn consumer_logs_as_recorded_are_read() {
         .unwrap_err();
         assert!(
             matches!(&e, Error::File(FileError::TimeScale { .. }))
-                && e.to_string().contains("--time-unit ms"),
+                && e.hints().contains(&twelve_pos::hint::Hint::TimeUnit("ms")),
             "{e}"
         );
     }

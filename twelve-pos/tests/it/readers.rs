@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 use proptest::prelude::*;
+use twelve_pos::hint::Hint;
 use twelve_pos::{
     Calibration, Error, FileError, Level, PositionTable, io,
     solver::{Ferraris, LeastSquares, Solver},
@@ -195,7 +196,7 @@ fn log_reader_errors_name_line_and_column() {
     // (any sensor's file may use them) are not taken for the accelerometer.
     let e = parse_log("time,x,y,z\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(
-        e.to_string().contains("--columns")
+        e.hints() == [Hint::NameColumns]
             && e.to_string()
                 .starts_with("l.csv:1: the header 'time,x,y,z'"),
         "{e}"
@@ -206,31 +207,36 @@ fn log_reader_errors_name_line_and_column() {
         (
             "time_ms,ax,ay,az\n0,1,2,3\n1,1,2,3\n1,1,2,3\n",
             "l.csv:4:1: time 0.001 s repeats",
-            "--rate HZ --time-column none",
+            Hint::TimesFromRate,
         ),
         (
             "t,ax,ay,az\n0,1,2,3\n1,1,2,3\n0.5,1,2,3\n",
             "l.csv:4:1: time 0.5 s does not increase",
-            "joined",
+            Hint::TimesFromRate,
         ),
         (
             "time,ax,ay,az\n2024-01-01 12:00:00.000,0,0,1\n",
             "l.csv:2:1: the time column holds a clock time",
-            "--time-column none",
+            Hint::TimesFromRate,
         ),
     ];
     for (text, start, advice) in times {
-        let e = parse_log(text.as_bytes(), "l.csv", &f)
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with(start) && e.contains(advice), "{e}");
+        let e = parse_log(text.as_bytes(), "l.csv", &f).unwrap_err();
+        assert!(
+            e.to_string().starts_with(start) && e.hints().contains(&advice),
+            "{e}"
+        );
     }
     // No time column and no rate.
     let e = parse_log("ax,ay,az\n1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
-    assert!(e.to_string().contains("--rate"), "{e}");
+    assert!(e.hints().contains(&Hint::GiveRate), "{e}");
     // Three numbers per line without a rate.
     let e = parse_log("1 2 3\n".as_bytes(), "l.csv", &f).unwrap_err();
-    assert!(e.to_string().contains("'ax ay az' with --rate"), "{e}");
+    assert!(
+        e.to_string().contains("'ax ay az' and the sampling rate")
+            && e.hints() == [Hint::ColumnsByPosition],
+        "{e}"
+    );
     // Microseconds read as seconds.
     let e = parse_log(
         "t,ax,ay,az\n0,1,2,3\n10000,1,2,3\n20000,1,2,3\n".as_bytes(),
@@ -238,11 +244,11 @@ fn log_reader_errors_name_line_and_column() {
         &f,
     )
     .unwrap_err();
-    assert!(e.to_string().contains("--time-unit us"), "{e}");
+    assert!(e.hints().contains(&Hint::TimeUnit("us")), "{e}");
     // Nanoseconds (an Android log's boot-time stamps) read as seconds, then as ns.
     let ns = "t,ax,ay,az\n81234567890123,1,2,3\n81234577890123,1,2,3\n81234587890123,1,2,3\n";
     let e = parse_log(ns.as_bytes(), "l.csv", &f).unwrap_err();
-    assert!(e.to_string().contains("--time-unit ns"), "{e}");
+    assert!(e.hints().contains(&Hint::TimeUnit("ns")), "{e}");
     let ok = parse_log(
         ns.as_bytes(),
         "l.csv",
@@ -283,9 +289,9 @@ fn log_reader_errors_name_line_and_column() {
     .unwrap();
     assert_eq!(ok.t, vec![0.0, 0.01, 0.02]);
     let e = parse_log(text.as_bytes(), "l.csv", &none).unwrap_err();
-    assert!(e.to_string().contains("--rate"), "{e}");
+    assert_eq!(e.hints(), [Hint::GiveRate], "{e}");
     let e = parse_log("1 2 3\n1 2 3\n".as_bytes(), "l.csv", &none).unwrap_err();
-    assert!(e.to_string().contains("--rate"), "{e}");
+    assert_eq!(e.hints(), [Hint::GiveRate], "{e}");
     // A unit the reader does not know is not a time column.
     let e = parse_log("time (h),ax,ay,az\n0,1,2,3\n".as_bytes(), "l.csv", &f).unwrap_err();
     assert!(e.to_string().contains("no time column"), "{e}");
@@ -491,7 +497,7 @@ fn usual_column_names_of_other_tools() {
     assert!(
         e.to_string()
             .contains("acc_x,acc_y,acc_z and accel_x,accel_y,accel_z")
-            && e.to_string().contains("--columns"),
+            && e.hints() == [Hint::NameColumns],
         "{e}"
     );
     // Named columns are read as named, not by usual names.
@@ -507,7 +513,7 @@ fn usual_column_names_of_other_tools() {
     assert_eq!(log.samples[0].z, 0.3);
     // Without a header the gyroscope cannot be found by name.
     let e = parse_log_with_layout("0 1 2 3 4 5 6\n".as_bytes(), "l.csv", &gyro).unwrap_err();
-    assert!(e.to_string().contains("--gyro-columns 4,5,6"), "{e}");
+    assert_eq!(e.hints(), [Hint::GyroColumnsByPosition], "{e}");
     // The layout says what was read, also without a header.
     let (_, layout) = parse_log_with_layout("0 1 2 3\n".as_bytes(), "l.csv", &f).unwrap();
     assert_eq!(
