@@ -70,6 +70,16 @@ use nalgebra::Vector3;
 
 use crate::{Error, Level, Log, prefilter::Mean, prefilter::Prefilter};
 
+mod clock;
+mod joins;
+use clock::*;
+pub use clock::{
+    GAP_JITTER_SIGMAS, GAP_STEP, Gap, MAX_IRREGULAR_FRACTION, SHORT_STEP, gap_limit, gaps,
+};
+pub(crate) use clock::{Period, sample_period};
+use joins::*;
+pub use joins::{MERGE_GAP_S, continues, joined, merge_continued, push_or_join};
+
 /// Detector settings; see the module docs for the rule.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detector {
@@ -494,76 +504,6 @@ fn g_unit(samples: &[Vector3<f64>], runs: &[(usize, usize)]) -> Option<f64> {
     (g.is_finite() && g > 0.0).then_some(g)
 }
 
-/// Longest gap between two pieces of one pose that are merged, s. A hand's twitch or a
-/// tremor burst lasts up to about a second (a simulated 1e-3 g tremor on a 1e-4 g sensor
-/// cut one 5 s pose with a 1.04 s gap); the levels, not the gap, tell two poses apart.
-pub const MERGE_GAP_S: f64 = 3.0;
-
-/// Whether still interval `b` (after `a`) continues `a`: it starts less than
-/// [`MERGE_GAP_S`] after `a` ends, and the two levels agree within the pieces' own
-/// per-sample scatter (`|m_a - m_b|^2 <= s_a^2 + s_b^2`, summed over the axes), the test
-/// of the whole-log rule without its check of the samples between (a stream has passed
-/// them). Two poses differ by degrees (tens of mg); pieces of one by a fraction of its
-/// noise.
-pub fn continues(a: &StillInterval, b: &StillInterval) -> bool {
-    let (la, lb) = (&a.level, &b.level);
-    b.t_start - a.t_end < MERGE_GAP_S
-        && one_level(
-            &la.mean,
-            la.spread.norm_squared(),
-            &lb.mean,
-            lb.spread.norm_squared(),
-        )
-}
-
-/// Whether two pieces (means, per-sample variances summed over the axes) sit at one level:
-/// `|m_a - m_b|^2 <= s_a^2 + s_b^2`, the test of [`continues`] and of the whole-log rule.
-fn one_level(ma: &Vector3<f64>, sa: f64, mb: &Vector3<f64>, sb: f64) -> bool {
-    (ma - mb).norm_squared() <= sa + sb
-}
-
-/// `a` and the interval `b` that [`continues`] it, as one: from `a`'s first sample to
-/// `b`'s last (the gap between inside), with the pieces' [pooled](Level::pooled) level
-/// (the gap's samples, a twitch, are not in it).
-pub fn joined(a: &StillInterval, b: &StillInterval) -> StillInterval {
-    StillInterval {
-        start: a.start,
-        end: b.end,
-        t_start: a.t_start,
-        t_end: b.t_end,
-        level: a.level.pooled(&b.level),
-    }
-}
-
-/// Intervals of the initial-still rule (or any in time order) with each one that
-/// [`continues`] the one before [`joined`] to it: what the live session reports, so that
-/// a pose cut in two by a twitch is one pose, as under the whole-log rule. On the real
-/// imu1 session the stream's first pose, cut after 4.3 s, becomes one pose again (22
-/// poses, as `--log` finds).
-pub fn merge_continued(intervals: &[StillInterval]) -> Vec<StillInterval> {
-    let mut out: Vec<StillInterval> = Vec::with_capacity(intervals.len());
-    for iv in intervals {
-        push_or_join(&mut out, iv.clone());
-    }
-    out
-}
-
-/// Appends `iv` to `out`, or, when it [`continues`] the last interval, [`joined`] that one
-/// to it; `true` when joined. One step of [`merge_continued`], for a stream (the live
-/// session) that gets its intervals one at a time.
-pub fn push_or_join(out: &mut Vec<StillInterval>, iv: StillInterval) -> bool {
-    match out.last_mut() {
-        Some(last) if continues(last, &iv) => {
-            *last = joined(last, &iv);
-            true
-        }
-        _ => {
-            out.push(iv);
-            false
-        }
-    }
-}
-
 /// The runs `[a, b)` of `v < limit`, trimmed by half a window at each end unless they
 /// touch the log's edge; empty runs left out.
 fn runs(v: &[f64], half: usize, limit: f64) -> Vec<(usize, usize)> {
@@ -868,151 +808,6 @@ fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
 /// [`Hint::LooserDetector`](crate::hint::Hint::LooserDetector) (a test checks them).
 pub(crate) const HOLD_ADVICE: &str = "hold the sensor still for at least the minimum duration in each pose, or accept shorter holds or raise the still threshold";
 
-/// Most steps between samples, as a fraction of a log's, that may be more than 50 %
-/// shorter than its median period: 0.25. A phone's or a radio link's timestamps jitter
-/// (Android's sensor events by 10-30 %, now and then two in one millisecond), which the
-/// detector, whose windows count samples, does not mind; a time column where a quarter
-/// of the steps are that irregular is not a sampling clock.
-pub const MAX_IRREGULAR_FRACTION: f64 = 0.25;
-
-/// A step between samples over this many sample periods is a gap ([`gaps`]) in a log
-/// whose clock does not jitter; one under [`SHORT_STEP`] periods is irregular. The batch
-/// and the live detector share both. A jittering clock widens the gap limit: see
-/// [`gap_limit`].
-pub const GAP_STEP: f64 = 1.5;
-
-/// Standard deviations of a clock's jitter above its period at which a step is a gap
-/// ([`gap_limit`]): 6, so that a phone's timestamps jittering by 30-40 % (Gaussian)
-/// make a false gap once in about 1e9 steps, while a hole of a few periods in a clean
-/// clock's log stays a gap.
-pub const GAP_JITTER_SIGMAS: f64 = 6.0;
-
-/// The step (s) over which a hole between two samples is a gap, for steps `dts` (s)
-/// with median `dt` (s): [`GAP_STEP`] periods, or the period plus [`GAP_JITTER_SIGMAS`]
-/// robust standard deviations of the steps (1.4826 times their median absolute
-/// deviation from `dt`), whichever is larger. A crystal-clocked logger's steps hardly
-/// vary, so one lost sample is a gap; a phone's sensor events jitter by tens of
-/// percent, and a step of 1.6 periods there is the clock, not a lost sample.
-///
-/// # Example
-/// ```
-/// use twelve_pos::detect::gap_limit;
-/// let clean = [0.01; 8];
-/// assert!((gap_limit(&clean, 0.01) - 0.015).abs() < 1e-12);
-/// // Steps jittering by +-40 %: only a step beyond the jitter is a gap.
-/// let jitter = [0.006, 0.014, 0.01, 0.006, 0.014, 0.01, 0.014, 0.006];
-/// assert!(gap_limit(&jitter, 0.01) > 0.03);
-/// ```
-pub fn gap_limit(dts: &[f64], dt: f64) -> f64 {
-    let mut dev: Vec<f64> = dts.iter().map(|d| (d - dt).abs()).collect();
-    let sigma = if dev.is_empty() {
-        0.0
-    } else {
-        1.4826 * crate::prefilter::median_in_place(&mut dev)
-    };
-    (GAP_STEP * dt).max(dt + GAP_JITTER_SIGMAS * sigma)
-}
-
-/// A log's sampling clock: its median period and the step that makes a gap.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Period {
-    /// Median sample period, s.
-    pub dt: f64,
-    /// Steps over this (s) are gaps ([`gap_limit`]).
-    pub gap_s: f64,
-}
-
-/// See [`GAP_STEP`].
-pub const SHORT_STEP: f64 = 0.5;
-
-/// The median sample period of increasing times and the gap limit. Gaps (steps over
-/// [`gap_limit`]: lost samples) are allowed, and [`gaps`] finds them; a median that is not positive, more
-/// than [`MAX_IRREGULAR_FRACTION`] of the steps under half the period, or gaps that hold
-/// more than half of the log's time (samples stamped on arrival, in bursts: a USB or
-/// radio link's packets) are an error.
-pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
-    if t.len() < 2 {
-        return Err(Error::BadLog {
-            reason: format!("{} sample times: no sample period", t.len()),
-        });
-    }
-    let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    let dt = crate::prefilter::median_in_place(&mut dts.clone());
-    if !(dt > 0.0 && dt.is_finite()) {
-        return Err(Error::BadLog {
-            reason: format!("the median time step is {dt} s; times must increase"),
-        });
-    }
-    let is_short = |d: &f64| *d < SHORT_STEP * dt;
-    let short = dts.iter().filter(|d| is_short(d)).count();
-    if short as f64 > MAX_IRREGULAR_FRACTION * dts.len() as f64 {
-        let k = dts.iter().position(is_short).unwrap_or(0);
-        return Err(Error::BadLog {
-            reason: format!(
-                "irregular sampling: {} of {} steps are under half the log's period of {} s \
-                 (the first at t = {} s: {} s); is the time column the sampling time? \
-                 If not, {}, or resample the log",
-                short,
-                dts.len(),
-                crate::error::short(dt),
-                crate::error::short(t[k]),
-                crate::error::short(dts[k]),
-                crate::hint::Hint::TimesFromRate
-            ),
-        });
-    }
-    let span = t[t.len() - 1] - t[0];
-    let gap_s = gap_limit(&dts, dt);
-    let in_gaps: f64 = dts.iter().filter(|&&d| d > gap_s).sum();
-    if in_gaps > 0.5 * span {
-        return Err(Error::BadLog {
-            reason: format!(
-                "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
-                 {:.1} times its median period of {} s, so the times are arrival times, \
-                 not sampling times; {}",
-                100.0 * in_gaps / span,
-                gap_s / dt,
-                crate::error::short(dt),
-                crate::hint::Hint::TimesFromRate
-            ),
-        });
-    }
-    Ok(Period { dt, gap_s })
-}
-
-/// A hole in a log's time column: more than [`GAP_STEP`] sample periods between two
-/// samples (samples lost by the logger or its link).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[non_exhaustive]
-pub struct Gap {
-    /// Index of the last sample before the hole.
-    pub before: usize,
-    /// Time of that sample, s.
-    pub t: f64,
-    /// Length of the hole, s (the step between the two samples).
-    pub length_s: f64,
-}
-
-/// The gaps of a log's times `t` (s): every step over [`gap_limit`] (1.5 median
-/// periods for a clock that does not jitter; none when the times have no period: see [`Detector::detect`]'s errors).
-/// [`Detector::detect`] allows them but lets no still interval run across one, since
-/// the sensor may have moved while nothing was recorded (a pose is found on both sides
-/// and merged only when its levels agree).
-///
-/// # Example
-/// ```
-/// use twelve_pos::detect::gaps;
-/// // 100 Hz with 50 ms lost after the tenth sample.
-/// let t: Vec<f64> = (0..40).map(|k| k as f64 * 0.01 + if k >= 10 { 0.05 } else { 0.0 }).collect();
-/// let g = gaps(&t);
-/// assert_eq!((g.len(), g[0].before), (1, 9));
-/// assert!((g[0].length_s - 0.06).abs() < 1e-9);
-/// assert!(gaps(&[]).is_empty() && gaps(&[0.0]).is_empty());
-/// ```
-pub fn gaps(t: &[f64]) -> Vec<Gap> {
-    sample_period(t).map_or_else(|_| Vec::new(), |p| gaps_at(t, p.gap_s))
-}
-
 /// The quietest stretch of `len` samples within `range` of `log` (the least summed
 /// variance over the axes), as a still interval: the holds at the two ends of a labelled
 /// turn (imucal's `x_rot`: a hand holds the box briefly before and after the turn, too
@@ -1066,19 +861,6 @@ pub fn quietest(log: &Log, range: std::ops::Range<usize>, len: usize) -> Option<
         t_end: log.t[end - 1],
         level: Level::from_mean(None, mean, sd / n.sqrt(), len),
     })
-}
-
-/// [`gaps`] for a known gap limit `gap_s` (s).
-fn gaps_at(t: &[f64], gap_s: f64) -> Vec<Gap> {
-    t.windows(2)
-        .enumerate()
-        .filter(|(_, w)| w[1] - w[0] > gap_s)
-        .map(|(k, w)| Gap {
-            before: k,
-            t: w[0],
-            length_s: w[1] - w[0],
-        })
-        .collect()
 }
 
 /// Per-sample sum over axes of the variance in the window `[k - half, k + half]`
