@@ -335,107 +335,150 @@ pub enum Job {
 impl Command {
     /// The job this subcommand runs, its options in the programs' settings.
     pub fn job(self) -> Job {
-        let args = match self {
+        let args: Args = match self {
             Command::Apply(a) => return Job::Apply(a),
             Command::Allan(a) => return Job::Allan(a),
             Command::Convert(a) => return Job::Convert(a),
-            Command::Demo(c) => Args {
-                positions: c.table.positions,
-                solve: c.solve,
-                paper: c.paper,
-                filter: c.filter,
-                out: c.out,
-                force: c.run.force,
-                quiet: c.run.quiet,
-                ..Args::default()
-            },
-            Command::Static(c) => Args {
-                input: Some(c.file),
-                positions: c.table.positions,
-                solve: c.solve,
-                paper: c.paper,
-                filter: c.filter,
-                out: c.out,
-                force: c.run.force,
-                quiet: c.run.quiet,
-                ..Args::default()
-            },
-            Command::Log(c) => Args {
-                log: Some(c.file),
-                layout: c.layout,
-                gyro: c.gyro,
-                detect: c.detect,
-                solve: c.solve,
-                filter: c.filter,
-                out: c.out,
-                report: c.report,
-                cross_validate: c.cross_validate,
-                regions: c.regions,
-                noise: c.noise.noise,
-                force: c.run.force,
-                quiet: c.run.quiet,
-                ..Args::default()
-            },
-            Command::Live(c) => Args {
-                live: Some(c.source),
-                layout: c.layout,
-                gyro: c.gyro,
-                detect: c.detect,
-                solve: c.solve,
-                session: c.session,
-                out: OutputArgs {
-                    output: c.output,
-                    ..OutputArgs::default()
-                },
-                report: c.report,
-                noise: c.noise.noise,
-                force: c.run.force,
-                quiet: c.run.quiet,
-                ..Args::default()
-            },
-            Command::Batch(c) => Args {
-                batch: Some(c.dir),
-                limits: c.limits,
-                positions: c.table.positions,
-                layout: c.layout,
-                gyro: c.gyro,
-                detect: c.detect,
-                solve: c.solve,
-                filter: c.filter,
-                noise: c.noise.noise,
-                force: c.run.force,
-                quiet: c.run.quiet,
-                ..Args::default()
-            },
-            Command::Turntable(c) => Args {
-                log: Some(c.file),
-                turntable_rpm: Some(c.rpm),
-                layout: c.layout,
-                gyro: c.gyro,
-                detect: c.detect,
-                out: OutputArgs {
-                    output: c.output,
-                    ..OutputArgs::default()
-                },
-                quiet: c.quiet,
-                ..Args::default()
-            },
-            Command::Thermal(c) => Args {
-                thermal: Some(c.sweep),
-                layout: c.layout,
-                gyro: c.gyro,
-                sweep: c.columns,
-                solve: SolveArgs {
-                    units: c.units,
-                    ..SolveArgs::default()
-                },
-                out: c.out,
-                report: c.report,
-                quiet: c.quiet,
-                ..Args::default()
-            },
+            Command::Demo(c) => c.into(),
+            Command::Static(c) => c.into(),
+            Command::Log(c) => c.into(),
+            Command::Live(c) => c.into(),
+            Command::Batch(c) => c.into(),
+            Command::Turntable(c) => c.into(),
+            Command::Thermal(c) => c.into(),
         };
         Job::Calibrate(Box::new(args))
+    }
+}
+
+// Each calibrating subcommand's options as the run's settings ([`Args`]).
+impl From<Demo> for Args {
+    fn from(c: Demo) -> Self {
+        Args {
+            positions: c.table.positions,
+            solve: c.solve,
+            paper: c.paper,
+            filter: c.filter,
+            out: c.out,
+            force: c.run.force,
+            quiet: c.run.quiet,
+            ..Args::default()
+        }
+    }
+}
+
+impl From<Static> for Args {
+    fn from(c: Static) -> Self {
+        Args {
+            input: Some(c.file),
+            positions: c.table.positions,
+            solve: c.solve,
+            paper: c.paper,
+            filter: c.filter,
+            out: c.out,
+            force: c.run.force,
+            quiet: c.run.quiet,
+            ..Args::default()
+        }
+    }
+}
+
+impl From<Log> for Args {
+    fn from(c: Log) -> Self {
+        Args {
+            log: Some(c.file),
+            layout: c.layout,
+            gyro: c.gyro,
+            detect: c.detect,
+            solve: c.solve,
+            filter: c.filter,
+            out: c.out,
+            report: c.report,
+            cross_validate: c.cross_validate,
+            regions: c.regions,
+            noise: c.noise.noise,
+            force: c.run.force,
+            quiet: c.run.quiet,
+            ..Args::default()
+        }
+    }
+}
+
+impl From<Live> for Args {
+    fn from(c: Live) -> Self {
+        Args {
+            live: Some(c.source),
+            layout: c.layout,
+            gyro: c.gyro,
+            detect: c.detect,
+            solve: c.solve,
+            session: c.session,
+            out: OutputArgs {
+                output: c.output,
+                ..OutputArgs::default()
+            },
+            report: c.report,
+            noise: c.noise.noise,
+            force: c.run.force,
+            quiet: c.run.quiet,
+            ..Args::default()
+        }
+    }
+}
+
+impl From<Batch> for Args {
+    fn from(c: Batch) -> Self {
+        Args {
+            batch: Some(c.dir),
+            limits: c.limits,
+            positions: c.table.positions,
+            layout: c.layout,
+            gyro: c.gyro,
+            detect: c.detect,
+            solve: c.solve,
+            filter: c.filter,
+            noise: c.noise.noise,
+            force: c.run.force,
+            quiet: c.run.quiet,
+            ..Args::default()
+        }
+    }
+}
+
+impl From<Turntable> for Args {
+    fn from(c: Turntable) -> Self {
+        Args {
+            log: Some(c.file),
+            turntable_rpm: Some(c.rpm),
+            layout: c.layout,
+            gyro: c.gyro,
+            detect: c.detect,
+            out: OutputArgs {
+                output: c.output,
+                ..OutputArgs::default()
+            },
+            quiet: c.quiet,
+            ..Args::default()
+        }
+    }
+}
+
+impl From<Thermal> for Args {
+    fn from(c: Thermal) -> Self {
+        Args {
+            thermal: Some(c.sweep),
+            layout: c.layout,
+            gyro: c.gyro,
+            sweep: c.columns,
+            solve: SolveArgs {
+                units: c.units,
+                ..SolveArgs::default()
+            },
+            out: c.out,
+            report: c.report,
+            quiet: c.quiet,
+            ..Args::default()
+        }
     }
 }
 

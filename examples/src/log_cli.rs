@@ -57,22 +57,7 @@ pub(crate) fn from_log(
     // A part column marks a session cut into parts and joined; a session list labels
     // regions of one continuous recording, which is not cut.
     cut_at_parts(&mut log, &layout.parts);
-    let parts = match &args.regions {
-        Some(list) => {
-            let parts = io::read_regions_json(list)?;
-            if let Some(p) = parts.iter().find(|p| p.end > log.t.len()) {
-                return Err(format!(
-                    "--regions {list}: region {} ends at sample {}, after the log's {} samples",
-                    p.label,
-                    p.end,
-                    log.t.len()
-                )
-                .into());
-            }
-            parts
-        }
-        None => layout.parts.clone(),
-    };
+    let parts = session_parts(args, &layout, &log)?;
     twelve_pos::detect::check_axes(&log).map_err(|e| format!("{path}: {e}"))?;
     let found = detector(args)?
         .detect(&log)
@@ -108,8 +93,73 @@ pub(crate) fn from_log(
         found.len(),
         prefilter.name()
     ));
+    say_layout(report, args.regions.is_some(), &layout, &parts, &log);
+    say_poses(report, &found, &cal, &parts);
+    say_short_holds(args, report, path, &short)?;
+    report.say(&calibration_text(&cal, None, "sensor units"));
+    for w in crate::weak_warnings(&cal) {
+        report.warn(&w);
+    }
+    let intervals = found
+        .iter()
+        .zip(&lv)
+        .map(|(iv, l)| IntervalRecord::new(iv, l))
+        .collect();
+    let cv = match args.cross_validate {
+        Some(k) => Some(cross_validation(solver, &lv, k, report)?),
+        None => None,
+    };
+    // A session list's turn regions are the turns themselves, between detected poses;
+    // a part column's turn parts hold their holds too, cut off from the poses.
+    let held = with_turn_holds(&log, &found, &layout.parts, report);
+    let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &held, &cal, report)?;
+    let title = crate::title_name(path);
+    let svg = match (&args.report, &gyro) {
+        (None, _) => None,
+        (Some(_), None) => Some(twelve_pos::report::render_svg(&cal, &lv, title)?),
+        (Some(_), Some(g)) => Some(twelve_pos::report::render_svg_with_gyro(
+            &cal, &lv, title, g,
+        )?),
+    };
+    Ok((cal, intervals, cv, svg, gyro))
+}
+
+/// The session's parts: a session list's regions (`--regions`, each inside the log),
+/// else the parts of the log's part column.
+fn session_parts(
+    args: &Args,
+    layout: &io::LogLayout,
+    log: &twelve_pos::Log,
+) -> Result<Vec<io::Part>, Box<dyn std::error::Error>> {
+    let parts = match &args.regions {
+        Some(list) => {
+            let parts = io::read_regions_json(list)?;
+            if let Some(p) = parts.iter().find(|p| p.end > log.t.len()) {
+                return Err(format!(
+                    "--regions {list}: region {} ends at sample {}, after the log's {} samples",
+                    p.label,
+                    p.end,
+                    log.t.len()
+                )
+                .into());
+            }
+            parts
+        }
+        None => layout.parts.clone(),
+    };
+    Ok(parts)
+}
+
+/// The columns read, the regions or parts, and the gaps in the time column.
+fn say_layout(
+    report: &Streams,
+    regions: bool,
+    layout: &io::LogLayout,
+    parts: &[io::Part],
+    log: &twelve_pos::Log,
+) {
     report.say(&format!("  read: {layout}"));
-    if args.regions.is_some() {
+    if regions {
         let names: Vec<&str> = parts.iter().map(|p| p.label.as_str()).collect();
         report.say(&format!("  regions: {}", names.join(", ")));
     }
@@ -140,6 +190,15 @@ pub(crate) fn from_log(
             longest.t
         ));
     }
+}
+
+/// One line per pose: its span, samples, norm residual, face and part.
+fn say_poses(
+    report: &Streams,
+    found: &[twelve_pos::detect::StillInterval],
+    cal: &twelve_pos::Calibration,
+    parts: &[io::Part],
+) {
     for (k, (iv, r)) in found.iter().zip(&cal.norm_residuals).enumerate() {
         let mid = (iv.start + iv.end) / 2;
         let label = parts
@@ -160,6 +219,15 @@ pub(crate) fn from_log(
             r * 1e3
         ));
     }
+}
+
+/// The holds too short for `--min-duration`, with the duration that would use them.
+fn say_short_holds(
+    args: &Args,
+    report: &Streams,
+    path: &str,
+    short: &[twelve_pos::detect::StillInterval],
+) -> Result<(), Box<dyn std::error::Error>> {
     if !short.is_empty() {
         let list: Vec<String> = short
             .iter()
@@ -179,32 +247,7 @@ pub(crate) fn from_log(
                 * 0.95
         ));
     }
-    report.say(&calibration_text(&cal, None, "sensor units"));
-    for w in crate::weak_warnings(&cal) {
-        report.warn(&w);
-    }
-    let intervals = found
-        .iter()
-        .zip(&lv)
-        .map(|(iv, l)| IntervalRecord::new(iv, l))
-        .collect();
-    let cv = match args.cross_validate {
-        Some(k) => Some(cross_validation(solver, &lv, k, report)?),
-        None => None,
-    };
-    // A session list's turn regions are the turns themselves, between detected poses;
-    // a part column's turn parts hold their holds too, cut off from the poses.
-    let held = with_turn_holds(&log, &found, &layout.parts, report);
-    let gyro = crate::gyro_cli::calibrate(args, path, &log.t, &held, &cal, report)?;
-    let title = crate::title_name(path);
-    let svg = match (&args.report, &gyro) {
-        (None, _) => None,
-        (Some(_), None) => Some(twelve_pos::report::render_svg(&cal, &lv, title)?),
-        (Some(_), Some(g)) => Some(twelve_pos::report::render_svg_with_gyro(
-            &cal, &lv, title, g,
-        )?),
-    };
-    Ok((cal, intervals, cv, svg, gyro))
+    Ok(())
 }
 
 /// Parts whose label ends in `rot` (imucal's `x_rot`, `y_rot`, `z_rot`) are turns: the

@@ -60,6 +60,23 @@ pub fn run(
         "gyroscope on the turntable (G = b_g + K_g w, G in {}, w in rad/s in the gyroscope's own frame):",
         unit.name()
     ));
+    say_fit(&cal, streams);
+    if let Some(out) = &args.out.output {
+        let json = record(&cal, rpm, unit.name());
+        let text = serde_json::to_string_pretty(&json)? + "\n";
+        if out == "-" {
+            streams.say(&text);
+        } else {
+            io::write_file(out, text)?;
+            streams.say(&format!("wrote {out}"));
+        }
+    }
+    Ok(())
+}
+
+/// The fit as printed: bias, `K_g`, the rate against the table, the speeds held out
+/// and what the session cannot tell.
+fn say_fit(cal: &gyro::TurntableCalibration, streams: &Streams) {
     let b = &cal.bias;
     let s = &cal.bias_std;
     streams.say(&format!(
@@ -94,41 +111,35 @@ pub fn run(
     for l in &cal.limits {
         streams.say(&format!("  note: {l}"));
     }
-    if let Some(out) = &args.out.output {
-        let json = serde_json::json!({
-            "kind": "turntable",
-            "model": "G = bias + matrix w; w in rad/s in the gyroscope's own frame (lower-triangular matrix^-1); correction w = matrix^-1 (G - bias)",
-            "units": unit.name(),
-            "speeds_rpm": rpm,
-            "bias": cal.bias.as_slice(),
-            "bias_std": cal.bias_std.as_slice(),
-            "matrix": rows(&cal.matrix),
-            "matrix_std": rows(&cal.matrix_std),
-            "rms_rel": cal.rms_rel,
-            "raw_rms_rel": cal.raw_rms_rel,
-            "chi2_reduced": cal.chi2_reduced,
-            "held_out": cal.held_out.iter().map(|h| serde_json::json!({
-                "rpm": h.table_rad_s * 60.0 / std::f64::consts::TAU,
-                "rms_rel": h.rms_rel,
-                "raw_rms_rel": h.raw_rms_rel,
-            })).collect::<Vec<_>>(),
-            "segments": cal.segments.iter().map(|s| serde_json::json!({
-                "t_start": s.interval.t_start,
-                "t_end": s.interval.t_end,
-                "table_rad_s": s.table_rad_s,
-                "fitted_rad_s": s.fitted_rad_s,
-            })).collect::<Vec<_>>(),
-            "limits": cal.limits,
-        });
-        let text = serde_json::to_string_pretty(&json)? + "\n";
-        if out == "-" {
-            streams.say(&text);
-        } else {
-            io::write_file(out, text)?;
-            streams.say(&format!("wrote {out}"));
-        }
-    }
-    Ok(())
+}
+
+/// The JSON record of a turntable fit (`units`: the readings' unit).
+fn record(cal: &gyro::TurntableCalibration, rpm: &[f64], units: &str) -> serde_json::Value {
+    serde_json::json!({
+        "kind": "turntable",
+        "model": "G = bias + matrix w; w in rad/s in the gyroscope's own frame (lower-triangular matrix^-1); correction w = matrix^-1 (G - bias)",
+        "units": units,
+        "speeds_rpm": rpm,
+        "bias": cal.bias.as_slice(),
+        "bias_std": cal.bias_std.as_slice(),
+        "matrix": rows(&cal.matrix),
+        "matrix_std": rows(&cal.matrix_std),
+        "rms_rel": cal.rms_rel,
+        "raw_rms_rel": cal.raw_rms_rel,
+        "chi2_reduced": cal.chi2_reduced,
+        "held_out": cal.held_out.iter().map(|h| serde_json::json!({
+            "rpm": h.table_rad_s * 60.0 / std::f64::consts::TAU,
+            "rms_rel": h.rms_rel,
+            "raw_rms_rel": h.raw_rms_rel,
+        })).collect::<Vec<_>>(),
+        "segments": cal.segments.iter().map(|s| serde_json::json!({
+            "t_start": s.interval.t_start,
+            "t_end": s.interval.t_end,
+            "table_rad_s": s.table_rad_s,
+            "fitted_rad_s": s.fitted_rad_s,
+        })).collect::<Vec<_>>(),
+        "limits": cal.limits,
+    })
 }
 
 fn rows(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {

@@ -89,6 +89,36 @@ impl Calibration {
     pub fn text(&self, units: &str, truth: Option<&ErrorModel>) -> String {
         let mut o = String::new();
         w!(o, "method: {}", self.method);
+        self.write_model(&mut o, units, truth);
+        let d = self.model.decompose();
+        w!(
+            o,
+            "scale factors ({units} per g): {:.6} {:.6} {:.6}",
+            d.scale.x,
+            d.scale.y,
+            d.scale.z
+        );
+        if let Some(c) = self.chi2_reduced {
+            w!(
+                o,
+                "reduced chi-square per axis: {:.2} {:.2} {:.2}",
+                c.x,
+                c.y,
+                c.z
+            );
+        }
+        if let Some(q) = &self.quality {
+            o.push_str(&q.to_string());
+        }
+        if let Some(f) = &self.faces {
+            o.push_str(&f.to_string());
+        }
+        self.write_largest_residuals(&mut o, units);
+        o
+    }
+
+    /// The bias and `K` with their standard deviations (and the truth's, when given).
+    fn write_model(&self, o: &mut String, units: &str, truth: Option<&ErrorModel>) {
         let b = self.model.bias();
         let bs = self.bias_std;
         w!(o, "bias b ({units}):");
@@ -119,29 +149,11 @@ impl Calibration {
             let err = (self.model.matrix() - t.matrix()).abs().max();
             w!(o, "  largest |K - K_true| = {err:.2e} {units} per g");
         }
-        let d = self.model.decompose();
-        w!(
-            o,
-            "scale factors ({units} per g): {:.6} {:.6} {:.6}",
-            d.scale.x,
-            d.scale.y,
-            d.scale.z
-        );
-        if let Some(c) = self.chi2_reduced {
-            w!(
-                o,
-                "reduced chi-square per axis: {:.2} {:.2} {:.2}",
-                c.x,
-                c.y,
-                c.z
-            );
-        }
-        if let Some(q) = &self.quality {
-            o.push_str(&q.to_string());
-        }
-        if let Some(f) = &self.faces {
-            o.push_str(&f.to_string());
-        }
+    }
+
+    /// The largest norm residual (orientation-free) and the largest residual (known
+    /// positions).
+    fn write_largest_residuals(&self, o: &mut String, units: &str) {
         if !self.norm_residuals.is_empty() {
             let worst = self
                 .norm_residuals
@@ -168,7 +180,6 @@ impl Calibration {
                 .fold(0.0, f64::max);
             w!(o, "largest residual: {worst:.3e} {units}");
         }
-        o
     }
 }
 

@@ -453,27 +453,7 @@ where
             1.0
         };
         let threads = self.use_threads();
-        let scheme = self.resampler.built_in().map(|b| b.0);
-        if scheme == Some(Scheme::Systematic) {
-            let comb = Comb {
-                inv_step: self.n as f64 / s,
-                u: self.master.random(),
-            };
-            self.parallel_children(&comb, threads);
-        } else if scheme == Some(Scheme::Stratified) {
-            let mut u = std::mem::take(&mut self.strata);
-            u.resize(self.n, 0.0);
-            self.master.fill_uniforms(&mut u);
-            let strata = Strata {
-                inv_step: self.n as f64 / s,
-                u: &u,
-            };
-            self.parallel_children(&strata, threads);
-            self.strata = u;
-        } else if let Err(e) = self.sequential_ancestors(s) {
-            self.reset_weights();
-            return Err(e);
-        }
+        self.draw_children(s, threads)?;
         let jitter = Jitter {
             dk: std::array::from_fn(|r| std::array::from_fn(|c| dk[(r, c)])),
             mean: std::array::from_fn(|r| mean[r]),
@@ -519,6 +499,34 @@ where
         );
         std::mem::swap(&mut self.x, &mut self.x_next);
         self.reset_weights();
+        Ok(())
+    }
+
+    /// Each particle's number of children, for total weight `s`: the built-in comb
+    /// (systematic) or strata chunk by chunk on `threads`, another scheme's ancestors in
+    /// one sequential pass. On an error the weights are reset.
+    fn draw_children(&mut self, s: f64, threads: bool) -> Result<(), Error> {
+        let scheme = self.resampler.built_in().map(|b| b.0);
+        if scheme == Some(Scheme::Systematic) {
+            let comb = Comb {
+                inv_step: self.n as f64 / s,
+                u: self.master.random(),
+            };
+            self.parallel_children(&comb, threads);
+        } else if scheme == Some(Scheme::Stratified) {
+            let mut u = std::mem::take(&mut self.strata);
+            u.resize(self.n, 0.0);
+            self.master.fill_uniforms(&mut u);
+            let strata = Strata {
+                inv_step: self.n as f64 / s,
+                u: &u,
+            };
+            self.parallel_children(&strata, threads);
+            self.strata = u;
+        } else if let Err(e) = self.sequential_ancestors(s) {
+            self.reset_weights();
+            return Err(e);
+        }
         Ok(())
     }
 

@@ -227,6 +227,51 @@ pub(super) fn fit_params(
     levenberg_marquardt(moves, start, ridge, init, false).map(|(p, cost, _)| (p, cost))
 }
 
+/// The moves' residuals with the ridge's pseudo-observations `(q - start) w / unit`
+/// appended (none without a ridge), and their Jacobian.
+struct Ridged<'a> {
+    moves: &'a [&'a Move],
+    /// The parameters the ridge pulls toward (row-major `K_g^-1`).
+    p0: DVector<f64>,
+    /// Which parameters the ridge holds ([`ridge_mask`]).
+    mask: DVector<f64>,
+    /// The parameters' scale (the start's first diagonal entry).
+    unit: f64,
+    /// The ridge's weight, `sqrt(ridge)`.
+    w: f64,
+    /// Rows of the moves' residuals.
+    m3: usize,
+}
+
+impl Ridged<'_> {
+    fn residuals(&self, t: &Matrix3<f64>) -> DVector<f64> {
+        let r = residuals(t, self.moves);
+        if self.w == 0.0 {
+            return r;
+        }
+        let q = DVector::from_row_slice(t.transpose().as_slice());
+        let mut out = DVector::zeros(self.m3 + 9);
+        out.rows_mut(0, self.m3).copy_from(&r);
+        out.rows_mut(self.m3, 9)
+            .copy_from(&((q - &self.p0).component_mul(&self.mask) * (self.w / self.unit)));
+        out
+    }
+
+    /// The analytic Jacobian of [`residuals`](Self::residuals) (9 parameters).
+    fn jacobian(&self, p: &DVector<f64>) -> DMatrix<f64> {
+        let j = jacobian(&from_params(p), self.moves, p.amax());
+        if self.w == 0.0 {
+            return j;
+        }
+        let mut full = DMatrix::zeros(self.m3 + 9, 9);
+        full.rows_mut(0, self.m3).copy_from(&j);
+        for d in 0..9 {
+            full[(self.m3 + d, d)] = self.mask[d] * self.w / self.unit;
+        }
+        full
+    }
+}
+
 /// The fit of [`fit_ridge_from`]; the returned Jacobian is empty unless `final_jacobian`.
 fn levenberg_marquardt(
     moves: &[&Move],
@@ -235,37 +280,17 @@ fn levenberg_marquardt(
     init: &Matrix3<f64>,
     final_jacobian: bool,
 ) -> Result<Fitted, Error> {
-    let p0 = DVector::from_row_slice(start.transpose().as_slice());
+    let problem = Ridged {
+        moves,
+        p0: DVector::from_row_slice(start.transpose().as_slice()),
+        mask: ridge_mask(moves),
+        unit: start[(0, 0)].abs().max(1e-300),
+        w: ridge.max(0.0).sqrt(),
+        m3: data_rows(moves),
+    };
     let mut p = DVector::from_row_slice(init.transpose().as_slice());
-    let mask = ridge_mask(moves);
-    let unit = start[(0, 0)].abs().max(1e-300);
-    let w = ridge.max(0.0).sqrt();
-    let m3 = data_rows(moves);
-    let residuals = |t: &Matrix3<f64>, moves: &[&Move]| -> DVector<f64> {
-        let r = residuals(t, moves);
-        if w == 0.0 {
-            return r;
-        }
-        let q = DVector::from_row_slice(t.transpose().as_slice());
-        let mut out = DVector::zeros(m3 + 9);
-        out.rows_mut(0, m3).copy_from(&r);
-        out.rows_mut(m3, 9)
-            .copy_from(&((q - &p0).component_mul(&mask) * (w / unit)));
-        out
-    };
-    // Levenberg-Marquardt with the moves' analytic Jacobian (9 parameters).
-    let jacobian = |p: &DVector<f64>| {
-        let mut j = jacobian(&from_params(p), moves, p.amax());
-        if w > 0.0 {
-            let mut full = DMatrix::zeros(m3 + 9, 9);
-            full.rows_mut(0, m3).copy_from(&j);
-            for d in 0..9 {
-                full[(m3 + d, d)] = mask[d] * w / unit;
-            }
-            j = full;
-        }
-        j
-    };
+    let residuals = |t: &Matrix3<f64>, _: &[&Move]| problem.residuals(t);
+    let jacobian = |p: &DVector<f64>| problem.jacobian(p);
     let mut r = residuals(&from_params(&p), moves);
     let mut cost = r.norm_squared();
     let mut lambda = 1e-3;

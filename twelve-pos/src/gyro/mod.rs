@@ -261,6 +261,42 @@ fn prepare_moves(
     units_per_rad_s: f64,
     find: bool,
 ) -> Result<Prepared, Error> {
+    check_input(t, gyro, intervals, units_per_rad_s)?;
+    let too_few = || Error::TooFewPositions {
+        solver: "gyroscope",
+        needed: MIN_MOVES + 1,
+        got: intervals.len(),
+        advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
+    };
+    if intervals.len() < 2 {
+        return Err(too_few());
+    }
+    let still = gyro_still(t, gyro, intervals);
+    let (bias, bias_std) = still_bias(gyro, &still);
+    let mut moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
+    if find {
+        find_turns(&mut moves, units_per_rad_s);
+        // A turn within an interval counts only as a full turn: a hand's wobble about
+        // the vertical is not a move between poses.
+        moves.retain(|m| !m.intra || m.turn.is_some());
+    }
+    // Enough for nine parameters with spares: MIN_MOVES moves (two components each), or
+    // fewer with full turns (three each: imucal's annotated session is three turns).
+    let turns = moves.iter().filter(|m| m.turn.is_some()).count();
+    if find && 2 * moves.len() + 3 * turns < 2 * MIN_MOVES {
+        return Err(too_few());
+    }
+    Ok((bias, bias_std, moves))
+}
+
+/// The gyroscope fit's input: a positive nominal scale, one finite reading per finite
+/// time, intervals inside the log.
+fn check_input(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    units_per_rad_s: f64,
+) -> Result<(), Error> {
     crate::setting::positive("units_per_rad_s", units_per_rad_s)?;
     if t.len() != gyro.len() {
         return Err(Error::InvalidSetting {
@@ -293,18 +329,16 @@ fn prepare_moves(
             ),
         });
     }
-    let too_few = || Error::TooFewPositions {
-        solver: "gyroscope",
-        needed: MIN_MOVES + 1,
-        got: intervals.len(),
-        advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
-    };
-    if intervals.len() < 2 {
-        return Err(too_few());
-    }
-    // Bias: sample-weighted mean of the still poses over their gyroscope-still samples;
-    // its sd from the scatter of the pose means (drift between poses included).
-    let still = gyro_still(t, gyro, intervals);
+    Ok(())
+}
+
+/// The bias: the sample-weighted mean of the still poses over their gyroscope-still
+/// sample ranges `still`; its sd from the scatter of the pose means (drift between poses
+/// included).
+fn still_bias(
+    gyro: &[Vector3<f64>],
+    still: &[Vec<std::ops::Range<usize>>],
+) -> (Vector3<f64>, Vector3<f64>) {
     let means: Vec<(Vector3<f64>, usize)> = still
         .iter()
         .map(|parts| {
@@ -325,20 +359,7 @@ fn prepare_moves(
         .map(|(m, _)| (m - bias).component_mul(&(m - bias)))
         .sum::<Vector3<f64>>()
         .map(|v| (v / (k - 1.0)).sqrt() / k.sqrt());
-    let mut moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
-    if find {
-        find_turns(&mut moves, units_per_rad_s);
-        // A turn within an interval counts only as a full turn: a hand's wobble about
-        // the vertical is not a move between poses.
-        moves.retain(|m| !m.intra || m.turn.is_some());
-    }
-    // Enough for nine parameters with spares: MIN_MOVES moves (two components each), or
-    // fewer with full turns (three each: imucal's annotated session is three turns).
-    let turns = moves.iter().filter(|m| m.turn.is_some()).count();
-    if find && 2 * moves.len() + 3 * turns < 2 * MIN_MOVES {
-        return Err(too_few());
-    }
-    Ok((bias, bias_std, moves))
+    (bias, bias_std)
 }
 
 /// Per still interval, the sample ranges in which the gyroscope is still too.
@@ -902,25 +923,7 @@ pub fn calibrate(
     } else {
         Some(matrix_std)
     };
-    let mut turned = Vector3::zeros();
-    let moves_out: Vec<MoveResidual> = moves
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let q = integrate(&t_inv, m);
-            turned += q.scaled_axis().abs();
-            let res = |r: &DVector<f64>| {
-                let d: Vector3<f64> = r.fixed_rows::<3>(3 * k).into_owned();
-                angle_deg(&(m.u1 + d), &m.u1)
-            };
-            MoveResidual {
-                from: m.from,
-                angle_deg: q.angle().to_degrees(),
-                before_deg: res(&before),
-                after_deg: res(&after),
-            }
-        })
-        .collect();
+    let (moves_out, turned) = move_residuals(&moves, &t_inv, &before, &after);
     let rms = |v: &dyn Fn(&MoveResidual) -> f64| {
         crate::prefilter::rms(moves_out.iter().map(v)).unwrap_or(f64::NAN)
     };
@@ -942,4 +945,35 @@ pub fn calibrate(
         nominal_rms_deg,
         turned_deg: turned.map(f64::to_degrees),
     })
+}
+
+/// Each move's residual angle (deg) with the nominal scale (`before`) and the fit
+/// (`after`: residuals of `t_inv`, three rows per move first), and the turn about each
+/// axis summed over the moves, rad.
+fn move_residuals(
+    moves: &[Move],
+    t_inv: &Matrix3<f64>,
+    before: &DVector<f64>,
+    after: &DVector<f64>,
+) -> (Vec<MoveResidual>, Vector3<f64>) {
+    let mut turned = Vector3::zeros();
+    let out = moves
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let q = integrate(t_inv, m);
+            turned += q.scaled_axis().abs();
+            let res = |r: &DVector<f64>| {
+                let d: Vector3<f64> = r.fixed_rows::<3>(3 * k).into_owned();
+                angle_deg(&(m.u1 + d), &m.u1)
+            };
+            MoveResidual {
+                from: m.from,
+                angle_deg: q.angle().to_degrees(),
+                before_deg: res(before),
+                after_deg: res(after),
+            }
+        })
+        .collect();
+    (out, turned)
 }

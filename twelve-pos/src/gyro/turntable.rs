@@ -112,6 +112,72 @@ pub fn calibrate_turntable(
     for &w in speeds_rad_s {
         crate::setting::positive("speeds_rad_s", w)?;
     }
+    let (segments, unassigned, b0) = assign_segments(t, gyro, speeds_rad_s, units_per_rad_s)?;
+    let start = start_params(units_per_rad_s, b0);
+    let (p, chi2, info) = fit(&segments, &start)?;
+    let (m, b) = unpack(&p);
+    let matrix = m.try_inverse().ok_or_else(|| Error::SolverFailed {
+        solver: "turntable",
+        reason: "the fitted K_g^-1 is singular".into(),
+    })?;
+    let cov = info
+        .try_inverse()
+        .ok_or_else(|| Error::SolverFailed {
+            solver: "turntable",
+            reason: "the orientations do not determine K_g: place the sensor in more varied orientations (each axis up, down and tilted)".into(),
+        })?
+        * chi2.max(1.0);
+    let (bias_std, matrix_std) = propagate(&p, &cov);
+    let start_m = Matrix3::identity() / units_per_rad_s;
+    let b_raw = b0.unwrap_or_default();
+    let out: Vec<TurntableSegment> = segments
+        .iter()
+        .map(|(iv, w)| TurntableSegment {
+            interval: iv.clone(),
+            table_rad_s: *w,
+            fitted_rad_s: (m * (iv.level.mean - b)).norm(),
+            raw_rad_s: (start_m * (iv.level.mean - b_raw)).norm(),
+        })
+        .collect();
+    let rel = |f: &dyn Fn(&TurntableSegment) -> f64| {
+        crate::prefilter::rms(
+            out.iter()
+                .filter(|s| s.table_rad_s > 0.0)
+                .map(|s| f(s) / s.table_rad_s - 1.0),
+        )
+        .unwrap_or(f64::NAN)
+    };
+    let (rms_rel, raw_rms_rel) = (rel(&|s| s.fitted_rad_s), rel(&|s| s.raw_rad_s));
+    let held_out = held_out_speeds(&segments, speeds_rad_s, &start, &start_m, b_raw);
+    let limits = stated_limits(speeds_rad_s, &segments);
+    Ok(TurntableCalibration {
+        bias: b,
+        bias_std,
+        matrix,
+        matrix_std,
+        segments: out,
+        unassigned,
+        rms_rel,
+        raw_rms_rel,
+        chi2_reduced: chi2,
+        held_out,
+        limits,
+    })
+}
+
+/// Segments to fit: each rest segment (speed 0) and each spinning one assigned to the
+/// speed (rad/s) its nominal rate is within [`SPEED_TOLERANCE`] of; the number left
+/// unassigned and the rest bias (raw units).
+///
+/// # Errors
+/// The detector's; too few spinning segments (fewer than 9, or unassigned ones).
+#[allow(clippy::type_complexity)]
+fn assign_segments(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    speeds_rad_s: &[f64],
+    units_per_rad_s: f64,
+) -> Result<(Vec<(StillInterval, f64)>, usize, Option<Vector3<f64>>), Error> {
     let log = Log {
         t: t.to_vec(),
         samples: gyro.to_vec(),
@@ -154,64 +220,21 @@ pub fn calibrate_turntable(
             advice: "place the sensor on the turning table in 9 or more orientations (better 15+, each axis up and down and tilted between), holding each for a second or more",
         });
     }
-    let start = start_params(units_per_rad_s, b0);
-    let (p, chi2, info) = fit(&segments, &start)?;
-    let (m, b) = unpack(&p);
-    let matrix = m.try_inverse().ok_or_else(|| Error::SolverFailed {
-        solver: "turntable",
-        reason: "the fitted K_g^-1 is singular".into(),
-    })?;
-    let cov = info
-        .try_inverse()
-        .ok_or_else(|| Error::SolverFailed {
-            solver: "turntable",
-            reason: "the orientations do not determine K_g: place the sensor in more varied orientations (each axis up, down and tilted)".into(),
-        })?
-        * chi2.max(1.0);
-    let (bias_std, matrix_std) = propagate(&p, &cov);
-    let start_m = Matrix3::identity() / units_per_rad_s;
-    let b_raw = b0.unwrap_or_default();
-    let out: Vec<TurntableSegment> = segments
-        .iter()
-        .map(|(iv, w)| TurntableSegment {
-            interval: iv.clone(),
-            table_rad_s: *w,
-            fitted_rad_s: (m * (iv.level.mean - b)).norm(),
-            raw_rad_s: (start_m * (iv.level.mean - b_raw)).norm(),
-        })
-        .collect();
-    let rel = |f: &dyn Fn(&TurntableSegment) -> f64| {
-        crate::prefilter::rms(
-            out.iter()
-                .filter(|s| s.table_rad_s > 0.0)
-                .map(|s| f(s) / s.table_rad_s - 1.0),
-        )
-        .unwrap_or(f64::NAN)
-    };
-    let (rms_rel, raw_rms_rel) = (rel(&|s| s.fitted_rad_s), rel(&|s| s.raw_rad_s));
-    let held_out = held_out_speeds(&segments, speeds_rad_s, &start, &start_m, b_raw);
+    Ok((segments, unassigned, b0))
+}
+
+/// What the session cannot tell, in words.
+fn stated_limits(speeds_rad_s: &[f64], segments: &[(StillInterval, f64)]) -> Vec<String> {
     let mut limits = vec![
-        "a turntable gives the gyroscope's scale factors and non-orthogonality, not its frame: the rotation from the accelerometer (or the case) to the gyroscope is not in the data; calibrate it from a hand-held log with both if needed".to_string(),
-    ];
+    "a turntable gives the gyroscope's scale factors and non-orthogonality, not its frame: the rotation from the accelerometer (or the case) to the gyroscope is not in the data; calibrate it from a hand-held log with both if needed".to_string(),
+];
     if speeds_rad_s.len() < 2 {
         limits.push("one speed: a scale error that grows with rate (nonlinearity) cannot be seen; record a second speed to check the fit held out".into());
     }
     if segments.iter().all(|(_, w)| *w > 0.0) {
         limits.push("no rest segment: the bias is fitted from the spinning orientations alone; hold the sensor still for a few seconds, off the table or with it stopped, for a direct bias".into());
     }
-    Ok(TurntableCalibration {
-        bias: b,
-        bias_std,
-        matrix,
-        matrix_std,
-        segments: out,
-        unassigned,
-        rms_rel,
-        raw_rms_rel,
-        chi2_reduced: chi2,
-        held_out,
-        limits,
-    })
+    limits
 }
 
 /// The sample-weighted mean of the rest segments, `None` without any.

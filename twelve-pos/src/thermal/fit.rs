@@ -43,26 +43,7 @@ pub fn fit_sweep(
     settings: SweepSettings,
 ) -> Result<ThermalCalibration, ThermalError> {
     check_series(t, temp_c, accel.len(), Sensor::Accelerometer)?;
-    let series = [Some(accel), gyro.map(|(g, _)| g)];
-    for (s, sensor) in series
-        .iter()
-        .zip([Sensor::Accelerometer, Sensor::Gyroscope])
-    {
-        let Some(s) = s else { continue };
-        if s.len() != t.len() {
-            return Err(ThermalError::Mismatched {
-                what: super::reading_name(sensor),
-                got: s.len(),
-                expected: t.len(),
-            });
-        }
-        if let Some(k) = (0..s.len()).find(|&k| !s[k].iter().all(|v| v.is_finite())) {
-            return Err(ThermalError::NotFinite {
-                sample: k,
-                what: super::reading_name(sensor),
-            });
-        }
-    }
+    check_readings(t.len(), accel, gyro.map(|(g, _)| g))?;
     let taus: &[f64] = if settings.lag { &LAG_TAUS_S } else { &[] };
     let blocks = blocks(t, temp_c, accel, gyro.map(|(g, _)| g), taus);
     let k = blocks.temp.len();
@@ -125,6 +106,35 @@ pub fn fit_sweep(
         accel: strip(accel_fits),
         gyro: gyro_fits.map(strip),
     })
+}
+
+/// Each sensor's readings: `n` of them, all finite.
+fn check_readings(
+    n: usize,
+    accel: &[Vector3<f64>],
+    gyro: Option<&[Vector3<f64>]>,
+) -> Result<(), ThermalError> {
+    let series = [Some(accel), gyro];
+    for (s, sensor) in series
+        .iter()
+        .zip([Sensor::Accelerometer, Sensor::Gyroscope])
+    {
+        let Some(s) = s else { continue };
+        if s.len() != n {
+            return Err(ThermalError::Mismatched {
+                what: super::reading_name(sensor),
+                got: s.len(),
+                expected: n,
+            });
+        }
+        if let Some(k) = (0..s.len()).find(|&k| !s[k].iter().all(|v| v.is_finite())) {
+            return Err(ThermalError::NotFinite {
+                sample: k,
+                what: super::reading_name(sensor),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The lowest and highest value.
@@ -383,6 +393,43 @@ impl Design {
         c
     }
 
+    /// The held-out rms of variant `vi` at polynomial order `p` over the folds, from the
+    /// regressors' sums per fold and this axis's `cross` sums (regressors times readings)
+    /// and `yy` (readings squared), `c_all` their total; infinite where a fold's fit is
+    /// singular or no fold has rows.
+    fn held_out_rms(
+        &self,
+        vi: usize,
+        p: usize,
+        cross: &[DVector<f64>],
+        yy: &[f64],
+        c_all: &DVector<f64>,
+    ) -> f64 {
+        let (gram, g_all, count) = &self.grams[vi];
+        let cols = self.columns(self.variants[vi], p);
+        let mut sse = 0.0;
+        let mut n = 0usize;
+        for f in 0..self.folds {
+            if count[f] == 0 {
+                continue;
+            }
+            let g = (g_all - &gram[f]).select_rows(&cols).select_columns(&cols);
+            let b = (c_all - &cross[f]).select_rows(&cols);
+            let Some(c) = solve(&g, &b) else {
+                return f64::INFINITY;
+            };
+            let gf = gram[f].select_rows(&cols).select_columns(&cols);
+            let bf = cross[f].select_rows(&cols);
+            sse += (yy[f] - 2.0 * c.dot(&bf) + (c.transpose() * &gf * &c)[(0, 0)]).max(0.0);
+            n += count[f];
+        }
+        if n > 0 {
+            (sse / n as f64).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// One axis: every candidate's held-out rms, the best, the firmware polynomial, the
     /// uncertainty and the hysteresis; with the chosen model's block residuals.
     fn fit_axis(
@@ -400,7 +447,6 @@ impl Design {
         for (vi, &v) in self.variants.iter().enumerate() {
             // The regressors' sums per fold are this variant's (computed once); the
             // readings' are this axis's.
-            let (gram, g_all, count) = &self.grams[vi];
             let mut cross = vec![DVector::<f64>::zeros(m); self.folds];
             let mut yy = vec![0.0; self.folds];
             for (i, z) in self.rows[vi].iter().enumerate() {
@@ -410,30 +456,7 @@ impl Design {
             }
             let c_all: DVector<f64> = cross.iter().sum();
             for p in 0..=self.max_order {
-                let cols = self.columns(v, p);
-                let mut sse = 0.0;
-                let mut n = 0usize;
-                let mut ok = true;
-                for f in 0..self.folds {
-                    if count[f] == 0 {
-                        continue;
-                    }
-                    let g = (g_all - &gram[f]).select_rows(&cols).select_columns(&cols);
-                    let b = (&c_all - &cross[f]).select_rows(&cols);
-                    let Some(c) = solve(&g, &b) else {
-                        ok = false;
-                        break;
-                    };
-                    let gf = gram[f].select_rows(&cols).select_columns(&cols);
-                    let bf = cross[f].select_rows(&cols);
-                    sse += (yy[f] - 2.0 * c.dot(&bf) + (c.transpose() * &gf * &c)[(0, 0)]).max(0.0);
-                    n += count[f];
-                }
-                let rms = if ok && n > 0 {
-                    (sse / n as f64).sqrt()
-                } else {
-                    f64::INFINITY
-                };
+                let rms = self.held_out_rms(vi, p, &cross, &yy, &c_all);
                 if v == Variant::Plain {
                     plain.push(rms);
                 }
@@ -467,8 +490,24 @@ impl Design {
         for (q, c) in self.polynomial(&firmware).into_iter().enumerate() {
             fw[q] = c;
         }
-        let v = self.variants[vi];
-        let lag = match v {
+        let fit = AxisFit {
+            coefficients: self.polynomial(&chosen),
+            lag: self.lag(vi, &chosen),
+            at_reference: mean + chosen.constant(),
+            firmware: fw,
+            held_out_rms: held,
+            held_out_rms_firmware: plain[firmware_order],
+            held_out_rms_cubic: plain.get(3).copied().unwrap_or(f64::NAN),
+            held_out_rms_none: plain[0],
+            correction_sd,
+            hysteresis: hysteresis(temp, &y, legs),
+        };
+        (fit, residuals)
+    }
+
+    /// The lag term of variant `vi` in a fit `chosen` (none for the plain polynomial).
+    fn lag(&self, vi: usize, chosen: &Solution) -> Option<Lag> {
+        match self.variants[vi] {
             Variant::Plain => None,
             Variant::Rate(j) => Some(Lag::Rate {
                 tau_s: self.taus[j],
@@ -481,20 +520,7 @@ impl Design {
             Variant::Delay(j) => Some(Lag::Delay {
                 tau_s: self.taus[j],
             }),
-        };
-        let fit = AxisFit {
-            coefficients: self.polynomial(&chosen),
-            lag,
-            at_reference: mean + chosen.constant(),
-            firmware: fw,
-            held_out_rms: held,
-            held_out_rms_firmware: plain[firmware_order],
-            held_out_rms_cubic: plain.get(3).copied().unwrap_or(f64::NAN),
-            held_out_rms_none: plain[0],
-            correction_sd,
-            hysteresis: hysteresis(temp, &y, legs),
-        };
-        (fit, residuals)
+        }
     }
 
     /// The candidate fitted to every block.

@@ -88,6 +88,83 @@ fn points(
     out.into_iter().step_by(step).collect()
 }
 
+/// One axis's panel: the 10 s means against the sensed temperature, coloured by leg,
+/// with the model at a steady temperature and the firmware polynomial; `series`: the
+/// sweep's times (s) and temperatures (degC).
+fn draw_axis(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    cal: &ThermalCalibration,
+    (t, temp): (&[f64], &[f64]),
+    panel: &Panel,
+    axis: usize,
+    fit: &AxisFit,
+) -> Result<(), String> {
+    let pts = points(cal, t, temp, panel.readings, axis);
+    let ys: Vec<f64> = pts.iter().map(|p| p.1 - fit.at_reference).collect();
+    let (lo, hi) = ys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let pad = ((hi - lo) * 0.08).max(1e-12);
+    let (tlo, thi) = (cal.t_min_c - 1.0, cal.t_max_c + 1.0);
+    let letter = ["x", "y", "z"][axis];
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .caption(
+            format!(
+                "{} {letter}: held-out rms {:.2e} ({:.2e} cubic)",
+                panel.name, fit.held_out_rms, fit.held_out_rms_cubic
+            ),
+            ("sans-serif", 14),
+        )
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(tlo..thi, (lo - pad)..(hi + pad))
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("sensed temperature (degC)")
+        .y_desc(format!(
+            "change ({})",
+            panel
+                .units
+                .chars()
+                .filter(|c| !c.is_control())
+                .collect::<String>()
+        ))
+        .y_label_formatter(&|v| format!("{v:.1e}"))
+        .draw()
+        .map_err(err)?;
+    for (heating, colour) in [(true, HEATING), (false, COOLING)] {
+        chart
+            .draw_series(
+                pts.iter()
+                    .zip(&ys)
+                    .filter(|(p, _)| p.2 == heating)
+                    .map(|(p, y)| Circle::new((p.0, *y), 2, colour.mix(0.6).filled())),
+            )
+            .map_err(err)?;
+    }
+    let grid: Vec<f64> = (0..=100)
+        .map(|q| cal.t_min_c + (cal.t_max_c - cal.t_min_c) * q as f64 / 100.0)
+        .collect();
+    chart
+        .draw_series(LineSeries::new(
+            grid.iter()
+                .map(|&c| (c, fit.firmware_change(cal.reference_c, c))),
+            RGBColor(150, 150, 150).stroke_width(2),
+        ))
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            grid.iter().map(|&c| (c, fit.change(cal.reference_c, c, c))),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(err)?;
+    Ok(())
+}
+
 fn draw(
     svg: &mut String,
     cal: &ThermalCalibration,
@@ -119,70 +196,7 @@ fn draw(
             let Some(fit) = panel.fits.get(axis) else {
                 continue;
             };
-            let area = &cells[row * 3 + axis];
-            let pts = points(cal, t, temp, panel.readings, axis);
-            let ys: Vec<f64> = pts.iter().map(|p| p.1 - fit.at_reference).collect();
-            let (lo, hi) = ys
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                    (a.min(v), b.max(v))
-                });
-            let pad = ((hi - lo) * 0.08).max(1e-12);
-            let (tlo, thi) = (cal.t_min_c - 1.0, cal.t_max_c + 1.0);
-            let letter = ["x", "y", "z"][axis];
-            let mut chart = ChartBuilder::on(area)
-                .margin(10)
-                .caption(
-                    format!(
-                        "{} {letter}: held-out rms {:.2e} ({:.2e} cubic)",
-                        panel.name, fit.held_out_rms, fit.held_out_rms_cubic
-                    ),
-                    ("sans-serif", 14),
-                )
-                .x_label_area_size(35)
-                .y_label_area_size(70)
-                .build_cartesian_2d(tlo..thi, (lo - pad)..(hi + pad))
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc("sensed temperature (degC)")
-                .y_desc(format!(
-                    "change ({})",
-                    panel
-                        .units
-                        .chars()
-                        .filter(|c| !c.is_control())
-                        .collect::<String>()
-                ))
-                .y_label_formatter(&|v| format!("{v:.1e}"))
-                .draw()
-                .map_err(err)?;
-            for (heating, colour) in [(true, HEATING), (false, COOLING)] {
-                chart
-                    .draw_series(
-                        pts.iter()
-                            .zip(&ys)
-                            .filter(|(p, _)| p.2 == heating)
-                            .map(|(p, y)| Circle::new((p.0, *y), 2, colour.mix(0.6).filled())),
-                    )
-                    .map_err(err)?;
-            }
-            let grid: Vec<f64> = (0..=100)
-                .map(|q| cal.t_min_c + (cal.t_max_c - cal.t_min_c) * q as f64 / 100.0)
-                .collect();
-            chart
-                .draw_series(LineSeries::new(
-                    grid.iter()
-                        .map(|&c| (c, fit.firmware_change(cal.reference_c, c))),
-                    RGBColor(150, 150, 150).stroke_width(2),
-                ))
-                .map_err(err)?;
-            chart
-                .draw_series(LineSeries::new(
-                    grid.iter().map(|&c| (c, fit.change(cal.reference_c, c, c))),
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(err)?;
+            draw_axis(&cells[row * 3 + axis], cal, (t, temp), panel, axis, fit)?;
         }
     }
     root.present().map_err(err)?;

@@ -281,45 +281,7 @@ pub(super) fn headerless_layout(
     width: usize,
 ) -> Result<Found, Error> {
     let positional = format.positions();
-    match (&format.columns, positional) {
-        (Columns::Usual(Sensor::Gyroscope), _) => {
-            return Err(csv_error(
-                source,
-                line,
-                0,
-                format!(
-                    "data before any header naming the gyroscope columns; in a file without a header, {}",
-                    crate::hint::Hint::GyroColumnsByPosition
-                ),
-            ));
-        }
-        (Columns::Named(_), None) => {
-            return Err(csv_error(
-                source,
-                line,
-                0,
-                format!(
-                    "data before any header naming the accelerometer columns given by name; in a file without a header, {}",
-                    crate::hint::Hint::ColumnsByPosition
-                ),
-            ));
-        }
-        _ => {}
-    }
-    if let (Some((n, h)), None) = (header_like, positional) {
-        // Numbers after a line with words: that line was meant as the header (with
-        // columns by position, a header that names other things is just skipped).
-        return Err(csv_error(
-            source,
-            *n,
-            0,
-            format!(
-                "the header '{h}' does not name the columns {}; {}",
-                format.columns.describe(),
-                crate::hint::Hint::NameColumns
-            ),
-        ));
-    }
+    names_needed(format, source, line, header_like, positional)?;
     let unit = format.time_unit.unwrap_or_default();
     let clock = match (&format.time_column, format.rate_hz) {
         (TimeColumn::Named(name), _) => match position_of(name) {
@@ -375,6 +337,58 @@ pub(super) fn headerless_layout(
         parts: Vec::new(),
     };
     Ok(Found::Headerless(lay, described))
+}
+
+/// Data before any header, where the columns are wanted by name: the gyroscope's by
+/// their usual names, named accelerometer columns, or a header-like line before the data
+/// that does not name them.
+fn names_needed(
+    format: &LogFormat,
+    source: &str,
+    line: u64,
+    header_like: &Option<(u64, String)>,
+    positional: Option<[usize; 3]>,
+) -> Result<(), Error> {
+    match (&format.columns, positional) {
+        (Columns::Usual(Sensor::Gyroscope), _) => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                format!(
+                    "data before any header naming the gyroscope columns; in a file without a header, {}",
+                    crate::hint::Hint::GyroColumnsByPosition
+                ),
+            ));
+        }
+        (Columns::Named(_), None) => {
+            return Err(csv_error(
+                source,
+                line,
+                0,
+                format!(
+                    "data before any header naming the accelerometer columns given by name; in a file without a header, {}",
+                    crate::hint::Hint::ColumnsByPosition
+                ),
+            ));
+        }
+        _ => {}
+    }
+    if let (Some((n, h)), None) = (header_like, positional) {
+        // Numbers after a line with words: that line was meant as the header (with
+        // columns by position, a header that names other things is just skipped).
+        return Err(csv_error(
+            source,
+            *n,
+            0,
+            format!(
+                "the header '{h}' does not name the columns {}; {}",
+                format.columns.describe(),
+                crate::hint::Hint::NameColumns
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A 1-based column position written as a name (`"2"`), 0-based.

@@ -294,7 +294,31 @@ pub(super) fn parse_row(
             out_of_range(&names[k], cells[idx]),
         ));
     }
-    let t = match lay.clock {
+    let t = row_time(lay, &cells, &cell, (source, line), count)?;
+    if let Some((prev, step)) = prev
+        && t <= prev
+    {
+        return Err(csv_error(
+            source,
+            line,
+            lay.time_column().map_or(0, |i| i + 1),
+            not_increasing(t, prev, step, count),
+        ));
+    }
+    Ok((t, a))
+}
+
+/// A row's time, s: from its time column (in the column's unit), from the rate and the
+/// samples before it (`count`), or from its sample index; `cell` parses a cell, the
+/// source and line are for messages.
+fn row_time(
+    lay: &Layout,
+    cells: &[&str],
+    cell: &dyn Fn(usize, &str) -> Result<f64, Error>,
+    (source, line): (&str, u64),
+    count: usize,
+) -> Result<f64, Error> {
+    Ok(match lay.clock {
         Clock::Column(idx, unit) => {
             // A clock time or date ("12:00:00.010", "2024-01-01 12:00:00") is not a
             // number of seconds: say what to do rather than only what was found (looked
@@ -332,43 +356,38 @@ pub(super) fn parse_row(
             }
             k / hz
         }
-    };
-    if let Some((prev, step)) = prev
-        && t <= prev
-    {
-        return Err(csv_error(
-            source,
-            line,
-            lay.time_column().map_or(0, |i| i + 1),
-            if t == prev {
-                // Arduino's millis() at 1 kHz, a phone's batched events: the clock's
-                // step is not the sampling's, so these times cannot place the samples.
-                format!(
-                    "time {} s repeats the previous row's: the time column's clock is coarser than the sampling (whole milliseconds at 1 kHz?); without lost samples, times from the rate are exact: {}",
-                    crate::error::short(t),
-                    crate::hint::Hint::TimesFromRate
-                )
-            } else if count >= 4 && step.is_some_and(|step| step > 0.0 && prev - t <= 2.0 * step) {
-                // Back by about one step, a few samples in: the stamps jitter (a phone's
-                // sensor events, a radio link's arrival times), the clock did not restart.
-                format!(
-                    "time {} s is {:.3} ms before the previous row's ({} s), less than two sample steps: the times jitter by more than a step (arrival times of a phone or a radio link?), so they cannot order the samples; if the rows are in sampling order at an even rate, {}",
-                    crate::error::short(t),
-                    (prev - t) * 1e3,
-                    crate::error::short(prev),
-                    crate::hint::Hint::TimesFromRate
-                )
-            } else {
-                format!(
-                    "time {} s does not increase (previous row: {} s): two logs joined, or a clock reset? Calibrate each part, or, if the rows are evenly sampled, {}",
-                    crate::error::short(t),
-                    crate::error::short(prev),
-                    crate::hint::Hint::TimesFromRate
-                )
-            },
-        ));
+    })
+}
+
+/// Why a time `t` (s) at or before the previous row's `prev` (s) cannot place its
+/// sample, and the way out; `step` (s): the step before, `count`: samples read.
+fn not_increasing(t: f64, prev: f64, step: Option<f64>, count: usize) -> String {
+    if t == prev {
+        // Arduino's millis() at 1 kHz, a phone's batched events: the clock's
+        // step is not the sampling's, so these times cannot place the samples.
+        format!(
+            "time {} s repeats the previous row's: the time column's clock is coarser than the sampling (whole milliseconds at 1 kHz?); without lost samples, times from the rate are exact: {}",
+            crate::error::short(t),
+            crate::hint::Hint::TimesFromRate
+        )
+    } else if count >= 4 && step.is_some_and(|step| step > 0.0 && prev - t <= 2.0 * step) {
+        // Back by about one step, a few samples in: the stamps jitter (a phone's
+        // sensor events, a radio link's arrival times), the clock did not restart.
+        format!(
+            "time {} s is {:.3} ms before the previous row's ({} s), less than two sample steps: the times jitter by more than a step (arrival times of a phone or a radio link?), so they cannot order the samples; if the rows are in sampling order at an even rate, {}",
+            crate::error::short(t),
+            (prev - t) * 1e3,
+            crate::error::short(prev),
+            crate::hint::Hint::TimesFromRate
+        )
+    } else {
+        format!(
+            "time {} s does not increase (previous row: {} s): two logs joined, or a clock reset? Calibrate each part, or, if the rows are evenly sampled, {}",
+            crate::error::short(t),
+            crate::error::short(prev),
+            crate::hint::Hint::TimesFromRate
+        )
     }
-    Ok((t, a))
 }
 
 /// Rejects a median sampling interval outside [`PLAUSIBLE_INTERVAL_S`], naming the unit

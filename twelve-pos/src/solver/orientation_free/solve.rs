@@ -35,18 +35,12 @@ impl OrientationFree {
             return Err(too_few(model, needed, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w, extra) = fit_model(
-            initial_guess(&a),
-            levels,
-            model,
-            self.limits,
-            prior,
-            fixed_extra,
-        )
-        .map_err(|reason| Error::SolverFailed {
-            solver: "orientation-free",
-            reason,
-        })?;
+        let (fit, w, extra) =
+            fit_model(initial_guess(&a), levels, model, self.limits, prior, fixed_extra)
+                .map_err(|reason| Error::SolverFailed {
+                    solver: "orientation-free",
+                    reason,
+                })?;
         let theta = fit.theta;
         let unit = vec![1.0; p];
         let wv = w.as_deref().unwrap_or(&unit);
@@ -55,27 +49,15 @@ impl OrientationFree {
         let dof = p.saturating_sub(needed_poses(model, prior));
         // Directions for messages (the spread of the poses under the fitted parameters).
         let dirs0 = directions(&theta, &a);
-        // The stated extra variance replaces the fitted one in the weights the covariance
-        // is computed with: w = 1 / sqrt(s^2 + extra) becomes 1 / sqrt(s^2 + stated).
+        // The extra error stated for a new pose (wider than the fitted one, when the
+        // spare poses are few) goes into the covariance's weights.
         let nu = effective_dof(&fit, wv, model, prior);
-        let fitted_extra = extra;
-        let stated_extra =
-            (state && w.is_some()).then(|| stated_extra_variance(&fit, wv, extra, nu));
-        let (extra, stated_w) = match stated_extra {
-            Some(t) if t > extra * (1.0 + 1e-3) => {
-                let sw: Vec<f64> = wv
-                    .iter()
-                    .map(|w| 1.0 / (1.0 / (w * w) - extra + t).sqrt())
-                    .collect();
-                (t, Some(sw))
-            }
-            _ => (extra, None),
-        };
-        let upper_95 = w
-            .is_some()
-            .then(|| upper_factor_95(&fit, wv, fitted_extra, extra, nu))
-            .flatten();
-        let fitted_extra = stated_w.is_some().then_some(fitted_extra);
+        let Stated {
+            extra,
+            weights: stated_w,
+            fitted_extra,
+            upper_95,
+        } = stated(&fit, w.as_deref(), extra, nu, state);
         let Covariance {
             cond,
             cov,
@@ -95,19 +77,7 @@ impl OrientationFree {
             chi2 = weighted_cost(&fit.r, wv);
         }
         let dof_effective = prior.map(|_| nu);
-        // An undetermined parameter first: it is also the usual reason for non-convergence.
-        reject_undetermined(
-            &quality::parameter_table(&theta, &cov, model),
-            p,
-            &dirs0,
-            cond,
-        )?;
-        if !fit.converged() {
-            return Err(Error::SolverFailed {
-                solver: "orientation-free",
-                reason: not_converged(&fit, w.as_deref()),
-            });
-        }
+        usable(&fit, w.as_deref(), &cov, model, &dirs0, cond)?;
         self.calibration(
             levels,
             &a,
@@ -196,4 +166,29 @@ impl OrientationFree {
         });
         Ok(cal)
     }
+}
+
+/// A fit that can be stated: every parameter determined (checked first, since an
+/// undetermined one is also the usual reason for non-convergence), and converged.
+fn usable(
+    fit: &Fit,
+    w: Option<&[f64]>,
+    cov: &Cov,
+    model: NormModel,
+    dirs: &[Vector3<f64>],
+    cond: f64,
+) -> Result<(), Error> {
+    reject_undetermined(
+        &quality::parameter_table(&fit.theta, cov, model),
+        fit.r.len(),
+        dirs,
+        cond,
+    )?;
+    if !fit.converged() {
+        return Err(Error::SolverFailed {
+            solver: "orientation-free",
+            reason: not_converged(fit, w),
+        });
+    }
+    Ok(())
 }

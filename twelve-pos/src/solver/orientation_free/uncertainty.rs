@@ -315,3 +315,46 @@ pub(super) fn covariance(
         s2,
     })
 }
+
+/// The extra per-pose error a fit states, and what follows from it ([`stated`]).
+pub(super) struct Stated {
+    /// The extra per-pose variance stated, g^2.
+    pub(super) extra: f64,
+    /// The weights with the stated variance in place of the fitted one, when it is wider.
+    pub(super) weights: Option<Vec<f64>>,
+    /// The fitted extra variance (g^2), when the stated one replaced it.
+    pub(super) fitted_extra: Option<f64>,
+    /// How much larger the error per pose may be than stated, at 95 % ([`upper_factor_95`]).
+    pub(super) upper_95: Option<f64>,
+}
+
+/// With `state` and within-pose weights `w`, the extra variance stated for the spare
+/// poses it was fitted from ([`stated_extra_variance`]) replaces the fitted `extra`
+/// (g^2) in the weights the covariance is computed with: `w = 1 / sqrt(s^2 + extra)`
+/// becomes `1 / sqrt(s^2 + stated)`. `nu`: the fit's effective degrees of freedom.
+pub(super) fn stated(fit: &Fit, w: Option<&[f64]>, extra: f64, nu: f64, state: bool) -> Stated {
+    let unit = vec![1.0; fit.r.len()];
+    let wv = w.unwrap_or(&unit);
+    let fitted_extra = extra;
+    let stated_extra = (state && w.is_some()).then(|| stated_extra_variance(fit, wv, extra, nu));
+    let (extra, weights) = match stated_extra {
+        Some(t) if t > extra * (1.0 + 1e-3) => {
+            let sw: Vec<f64> = wv
+                .iter()
+                .map(|w| 1.0 / (1.0 / (w * w) - extra + t).sqrt())
+                .collect();
+            (t, Some(sw))
+        }
+        _ => (extra, None),
+    };
+    let upper_95 = w
+        .is_some()
+        .then(|| upper_factor_95(fit, wv, fitted_extra, extra, nu))
+        .flatten();
+    Stated {
+        fitted_extra: weights.is_some().then_some(fitted_extra),
+        extra,
+        weights,
+        upper_95,
+    }
+}
