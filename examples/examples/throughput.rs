@@ -200,17 +200,44 @@ fn with_parts<const D: usize, K: Kernel + Sync, S: Resampler>(
     }
 }
 
+/// The resampler named on the command line, chosen at run time. The choice is made once
+/// per resampling (the scheme's own loop then runs as it would alone, and the batch
+/// engine sees the scheme through `built_in`), so each engine is compiled once per
+/// dimension and kernel rather than once per scheme as well: a quarter of the program's
+/// build.
+#[derive(Debug, Clone, Copy)]
+struct Chosen(ResamplerArg);
+
+impl Resampler for Chosen {
+    fn resample_with<R, F>(&self, weights: &[f64], total: f64, rng: &mut R, emit: F)
+    where
+        R: rand::Rng + ?Sized,
+        F: FnMut(usize, &mut R),
+    {
+        match self.0 {
+            ResamplerArg::Systematic => Systematic.resample_with(weights, total, rng, emit),
+            ResamplerArg::Stratified => Stratified.resample_with(weights, total, rng, emit),
+            ResamplerArg::Multinomial => Multinomial.resample_with(weights, total, rng, emit),
+            ResamplerArg::Residual => Residual.resample_with(weights, total, rng, emit),
+        }
+    }
+
+    fn built_in(&self) -> Option<rpf::BuiltIn> {
+        match self.0 {
+            ResamplerArg::Systematic => Systematic.built_in(),
+            ResamplerArg::Stratified => Stratified.built_in(),
+            ResamplerArg::Multinomial => Multinomial.built_in(),
+            ResamplerArg::Residual => Residual.built_in(),
+        }
+    }
+}
+
 fn with_kernel<const D: usize, K: Kernel + Sync>(
     a: &Args,
     zs: &Track<D>,
     kernel: K,
 ) -> Result<f64, Box<dyn std::error::Error>> {
-    match a.resampler {
-        ResamplerArg::Systematic => with_parts(a, zs, kernel, Systematic),
-        ResamplerArg::Stratified => with_parts(a, zs, kernel, Stratified),
-        ResamplerArg::Multinomial => with_parts(a, zs, kernel, Multinomial),
-        ResamplerArg::Residual => with_parts(a, zs, kernel, Residual),
-    }
+    with_parts(a, zs, kernel, Chosen(a.resampler))
 }
 
 /// An error instead of an abort when `count` items of `each` bytes cannot be allocated

@@ -35,12 +35,18 @@ impl OrientationFree {
             return Err(too_few(model, needed, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w, extra) =
-            fit_model(initial_guess(&a), levels, model, self.limits, prior, fixed_extra)
-                .map_err(|reason| Error::SolverFailed {
-                    solver: "orientation-free",
-                    reason,
-                })?;
+        let (fit, w, extra) = fit_model(
+            initial_guess(&a),
+            levels,
+            model,
+            self.limits,
+            prior,
+            fixed_extra,
+        )
+        .map_err(|reason| Error::SolverFailed {
+            solver: "orientation-free",
+            reason,
+        })?;
         let theta = fit.theta;
         let unit = vec![1.0; p];
         let wv = w.as_deref().unwrap_or(&unit);
