@@ -81,81 +81,149 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
         }
     }
     let follow = src != "-";
-    let max = twelve_pos::io::MAX_LINE_BYTES;
     let path = src.to_string();
-    std::thread::spawn(move || {
-        let reader: Box<dyn Read + Send> = if path == "-" {
-            Box::new(std::io::stdin())
-        } else {
-            match std::fs::File::open(&path) {
-                Ok(f) => Box::new(f),
-                Err(e) => {
-                    let _ = tx.send(Incoming::Failed(e));
-                    return;
-                }
-            }
-        };
-        // A UTF-16 stream with its byte-order mark (a file Windows PowerShell wrote) is
-        // read as UTF-8, as `log` reads it.
-        let mut r = BufReader::new(twelve_pos::io::utf8_reader(reader));
-        // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The line is
-        // decoded lossily and, when it is a sample, fails to parse and is reported and
-        // skipped.
-        let mut partial: Vec<u8> = Vec::new();
-        let mut number = 0u64;
-        // Inside a line already reported as too long: dropped up to its end.
-        let mut dropping = false;
-        loop {
-            let room = (max + 1).saturating_sub(partial.len()) as u64;
-            let read = (&mut r).take(room.max(1)).read_until(b'\n', &mut partial);
-            let message = match read {
-                Ok(0) if follow => {
-                    std::thread::sleep(Duration::from_millis(20));
-                    continue;
-                }
-                Ok(0) => {
-                    // The input ended, possibly mid-line: that line is the last.
-                    if !partial.is_empty() && !dropping {
-                        let line = String::from_utf8_lossy(&partial).into_owned();
-                        let _ = tx.send(Incoming::Line(line));
-                    }
-                    return;
-                }
-                Ok(_) => {
-                    let ended = partial.ends_with(b"\n");
-                    if ended {
-                        number += 1;
-                    }
-                    if dropping {
-                        partial.clear();
-                        dropping = !ended;
-                        continue;
-                    }
-                    if ended {
-                        let line = String::from_utf8_lossy(&partial).into_owned();
-                        partial.clear();
-                        Incoming::Line(line)
-                    } else if partial.len() > max {
-                        partial.clear();
-                        dropping = true;
-                        Incoming::Skipped(format!(
-                            "line {}: longer than {max} bytes without a line end (binary data?)",
-                            number + 1
-                        ))
-                    } else {
-                        continue;
-                    }
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                Err(e) => Incoming::Failed(e),
-            };
-            let last = matches!(message, Incoming::Failed(_));
-            if tx.send(message).is_err() || last {
+    std::thread::spawn(move || read_lines(&path, follow, &tx));
+    Ok(rx)
+}
+
+/// The reader thread: opens `path` (`-`: standard input) and passes on each line, each
+/// line too long to keep, and a read error (then stops); `follow`: at the end of a file,
+/// wait for more (a device or a FIFO), as `tail -f` does.
+fn read_lines(path: &str, follow: bool, tx: &mpsc::SyncSender<Incoming>) {
+    let max = twelve_pos::io::MAX_LINE_BYTES;
+    let reader: Box<dyn Read + Send> = if path == "-" {
+        Box::new(std::io::stdin())
+    } else {
+        match std::fs::File::open(path) {
+            Ok(f) => Box::new(f),
+            Err(e) => {
+                let _ = tx.send(Incoming::Failed(e));
                 return;
             }
         }
-    });
-    Ok(rx)
+    };
+    // A UTF-16 stream with its byte-order mark (a file Windows PowerShell wrote) is
+    // read as UTF-8, as `log` reads it.
+    let mut r = BufReader::new(twelve_pos::io::utf8_reader(reader));
+    // Bytes, not UTF-8: one Latin-1 degree sign must not end the session. The line is
+    // decoded lossily and, when it is a sample, fails to parse and is reported and
+    // skipped.
+    let mut partial: Vec<u8> = Vec::new();
+    let mut number = 0u64;
+    // Inside a line already reported as too long: dropped up to its end.
+    let mut dropping = false;
+    loop {
+        let room = (max + 1).saturating_sub(partial.len()) as u64;
+        let read = (&mut r).take(room.max(1)).read_until(b'\n', &mut partial);
+        let message = match read {
+            Ok(0) if follow => {
+                std::thread::sleep(Duration::from_millis(20));
+                continue;
+            }
+            Ok(0) => {
+                // The input ended, possibly mid-line: that line is the last.
+                if !partial.is_empty() && !dropping {
+                    let line = String::from_utf8_lossy(&partial).into_owned();
+                    let _ = tx.send(Incoming::Line(line));
+                }
+                return;
+            }
+            Ok(_) => {
+                let ended = partial.ends_with(b"\n");
+                if ended {
+                    number += 1;
+                }
+                if dropping {
+                    partial.clear();
+                    dropping = !ended;
+                    continue;
+                }
+                if ended {
+                    let line = String::from_utf8_lossy(&partial).into_owned();
+                    partial.clear();
+                    Incoming::Line(line)
+                } else if partial.len() > max {
+                    partial.clear();
+                    dropping = true;
+                    Incoming::Skipped(format!(
+                        "line {}: longer than {max} bytes without a line end (binary data?)",
+                        number + 1
+                    ))
+                } else {
+                    continue;
+                }
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => Incoming::Failed(e),
+        };
+        let last = matches!(message, Incoming::Failed(_));
+        if tx.send(message).is_err() || last {
+            return;
+        }
+    }
+}
+
+/// A live session levels each pose by its mean: the other prefilters need each pose's
+/// samples at once.
+fn mean_prefilter_only(args: &Args) -> Result<(), String> {
+    if args.filter.prefilter == crate::calibrate::PrefilterKind::Mean {
+        Ok(())
+    } else {
+        Err(
+            "a live session uses the mean prefilter (the others need each pose's samples at once)"
+                .into(),
+        )
+    }
+}
+
+/// The session's first line: what to do, and when it stops.
+fn announce(
+    streams: &Streams,
+    src: &str,
+    detector: &twelve_pos::detect::Detector,
+    target: f64,
+    stall: Duration,
+) {
+    streams.note(&format!(
+        "live session on {}: hold the sensor still for {} s, then hold each direction named below for 2 s; stops at {target} mg predicted norm error (at least {MIN_POSES} poses), at the end of input, after {} s without data, or on Ctrl-C",
+        src_name(src),
+        detector.initial_still_s(),
+        stall.as_secs_f64()
+    ));
+}
+
+/// What the reader thread passed on, as the session loop takes it.
+enum Next {
+    Line(String),
+    /// A line left out, with the warning to print.
+    Skipped(String),
+    /// Nothing yet, within the stall timeout.
+    Wait,
+    Stop(Stop),
+}
+
+/// The next line from the reader thread, waiting at most 100 ms; a read error or the
+/// end of input stops the session, as does no data for `stall` since `last_data`.
+fn next_line(
+    rx: &mpsc::Receiver<Incoming>,
+    src: &str,
+    (last_data, stall): (Instant, Duration),
+) -> Next {
+    match rx.recv_timeout(Duration::from_millis(100)) {
+        Ok(Incoming::Line(l)) => Next::Line(l),
+        Ok(Incoming::Skipped(why)) => {
+            Next::Skipped(format!("warning: {}: {why} (line ignored)", src_name(src)))
+        }
+        // A read error ends the session; what was captured is still solved and written.
+        Ok(Incoming::Failed(e)) => {
+            Next::Stop(Stop::Failed(format!("reading {}: {e}", src_name(src))))
+        }
+        Err(mpsc::RecvTimeoutError::Timeout) if last_data.elapsed() >= stall => {
+            Next::Stop(Stop::Stalled(stall.as_secs_f64()))
+        }
+        Err(mpsc::RecvTimeoutError::Timeout) => Next::Wait,
+        Err(mpsc::RecvTimeoutError::Disconnected) => Next::Stop(Stop::EndOfInput),
+    }
 }
 
 /// Runs a live session on `src` (`-` for standard input).
@@ -164,12 +232,7 @@ fn spawn_reader(src: &str) -> Result<mpsc::Receiver<Incoming>, String> {
 /// Unusable settings or source; the detector's errors that end a session (a gap, a
 /// start that is not still) after reporting what was captured; the final solve's.
 pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std::error::Error>> {
-    if args.filter.prefilter != crate::calibrate::PrefilterKind::Mean {
-        return Err(
-            "a live session uses the mean prefilter (the others need each pose's samples at once)"
-                .into(),
-        );
-    }
+    mean_prefilter_only(args)?;
     let interrupted = interrupt_flag();
     let target = args.session.target_mg.unwrap_or(DEFAULT_TARGET_MG);
     let stall = Duration::from_secs_f64(args.session.stall_timeout.unwrap_or(5.0).max(0.05));
@@ -177,12 +240,7 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
     let mut lines = LogLines::new(crate::calibrate::log_format(args)?, src_name(src));
     let detector = crate::calibrate::detector(args)?;
     let terminal = std::io::stderr().is_terminal() && !args.quiet;
-    streams.note(&format!(
-        "live session on {}: hold the sensor still for {} s, then hold each direction named below for 2 s; stops at {target} mg predicted norm error (at least {MIN_POSES} poses), at the end of input, after {} s without data, or on Ctrl-C",
-        src_name(src),
-        detector.initial_still_s(),
-        stall.as_secs_f64()
-    ));
+    announce(streams, src, &detector, target, stall);
     let mut session =
         LiveSession::new(detector, args.layout.rate)?.with_target(target, MIN_POSES)?;
     let mut garbage = 0usize;
@@ -193,24 +251,15 @@ pub fn run(args: &Args, src: &str, streams: &Streams) -> Result<(), Box<dyn std:
         if interrupted.load(Ordering::SeqCst) {
             break Stop::Interrupted;
         }
-        let line = match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(Incoming::Line(l)) => l,
-            Ok(Incoming::Skipped(why)) => {
+        let line = match next_line(&rx, src, (last_data, stall)) {
+            Next::Line(l) => l,
+            Next::Skipped(why) => {
                 garbage += 1;
-                streams.warn(&format!("warning: {}: {why} (line ignored)", src_name(src)));
+                streams.warn(&why);
                 continue;
             }
-            // A read error ends the session; what was captured is still solved and written.
-            Ok(Incoming::Failed(e)) => {
-                break Stop::Failed(format!("reading {}: {e}", src_name(src)));
-            }
-            Err(mpsc::RecvTimeoutError::Timeout) => {
-                if last_data.elapsed() >= stall {
-                    break Stop::Stalled(stall.as_secs_f64());
-                }
-                continue;
-            }
-            Err(mpsc::RecvTimeoutError::Disconnected) => break Stop::EndOfInput,
+            Next::Wait => continue,
+            Next::Stop(stop) => break stop,
         };
         last_data = Instant::now();
         let line = line.trim_end_matches(['\n', '\r']);

@@ -149,6 +149,24 @@ fn a_held_out_cooling_is_corrected_better_than_by_the_cubic() {
     );
 }
 
+/// PX4's correction: a cubic in `T - 25 degC` fitted by least squares to readings `y`
+/// at temperatures `temp` (degC), subtracted from `y_test` at `temp_test`.
+fn px4_cubic(temp: &[f64], y: &[f64], temp_test: &[f64], y_test: &[f64]) -> Vec<f64> {
+    let x = DMatrix::from_fn(temp.len(), 4, |r, c| (temp[r] - 25.0).powi(c as i32));
+    let coef = x
+        .svd(true, true)
+        .solve(&DVector::from_column_slice(y), 1e-12)
+        .unwrap();
+    (0..temp_test.len())
+        .map(|k| {
+            y_test[k]
+                - (0..4)
+                    .map(|c| coef[c] * (temp_test[k] - 25.0).powi(c as i32))
+                    .sum::<f64>()
+        })
+        .collect()
+}
+
 /// Fits `c`'s recording before `split_s`, corrects the rest and compares means over
 /// `mean_s` with PX4's cubic: at most 1.02x on every axis, at most 0.7x on `strong`
 /// (accelerometer, gyroscope).
@@ -182,24 +200,7 @@ fn held_out_cooling(
         OutsideRange::Clamp,
     )
     .unwrap();
-    let cubic = |y: &[f64], y_test: &[f64]| -> Vec<f64> {
-        let x = DMatrix::from_fn(train.t.len(), 4, |r, c| {
-            (train.temp_c[r] - 25.0).powi(c as i32)
-        });
-        let coef = x
-            .clone()
-            .svd(true, true)
-            .solve(&DVector::from_column_slice(y), 1e-12)
-            .unwrap();
-        (0..test.t.len())
-            .map(|k| {
-                y_test[k]
-                    - (0..4)
-                        .map(|c| coef[c] * (test.temp_c[k] - 25.0).powi(c as i32))
-                        .sum::<f64>()
-            })
-            .collect()
-    };
+    let cubic = |y: &[f64], y_test: &[f64]| px4_cubic(&train.temp_c, y, &test.temp_c, y_test);
     let sensors = [
         ("accel", &train.accel, &test.accel, &a, strong[0]),
         (
@@ -241,9 +242,9 @@ fn held_out_cooling(
 }
 
 /// Refusals say what to record: too small a sweep, a sensor tilted half-way, a
-/// gyroscope turned; outside the range a correction is held (and counted) or refused.
+/// gyroscope turned.
 #[test]
-fn refusals_and_the_range() {
+fn sweeps_that_cannot_be_fitted_are_refused() {
     let small = ChamberCycle {
         set_points_c: vec![25.0, 31.0],
         ..cycle(0.0)
@@ -289,6 +290,13 @@ fn refusals_and_the_range() {
     )
     .unwrap_err();
     assert!(matches!(e, ThermalError::Turned { .. }), "{e}");
+}
+
+/// Outside the swept range a correction is held at the range's end (and counted) or
+/// refused; a temperature that is not a number is refused; a calibration without the
+/// gyroscope refuses to correct one.
+#[test]
+fn corrections_outside_the_range_are_held_or_refused() {
     let rec = cycle(0.0).record(4);
     let cal = fit(&rec);
     let t = vec![0.0, 1.0, 2.0];

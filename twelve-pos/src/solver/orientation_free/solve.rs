@@ -35,18 +35,7 @@ impl OrientationFree {
             return Err(too_few(model, needed, p));
         }
         let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-        let (fit, w, extra) = fit_model(
-            initial_guess(&a),
-            levels,
-            model,
-            self.limits,
-            prior,
-            fixed_extra,
-        )
-        .map_err(|reason| Error::SolverFailed {
-            solver: "orientation-free",
-            reason,
-        })?;
+        let (fit, w, extra) = self.fit(levels, &a, model, prior, fixed_extra)?;
         let theta = fit.theta;
         let unit = vec![1.0; p];
         let wv = w.as_deref().unwrap_or(&unit);
@@ -106,6 +95,29 @@ impl OrientationFree {
                 termination: fit.termination,
             },
         )
+    }
+
+    /// [`fit_model`] from the data's initial guess, its failure a solver error.
+    fn fit(
+        &self,
+        levels: &[Level],
+        a: &[Vector3<f64>],
+        model: NormModel,
+        prior: Option<f64>,
+        fixed_extra: Option<f64>,
+    ) -> Result<(Fit, Option<Vec<f64>>, f64), Error> {
+        fit_model(
+            initial_guess(a),
+            levels,
+            model,
+            self.limits,
+            prior,
+            fixed_extra,
+        )
+        .map_err(|reason| Error::SolverFailed {
+            solver: "orientation-free",
+            reason,
+        })
     }
 
     /// The calibration of a solved fit: signs fixed, `K` from the lower-triangular
