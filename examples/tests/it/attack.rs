@@ -1284,8 +1284,26 @@ fn hostile_inputs_end_cleanly() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let files = fixtures(&dir);
-    let cases = cases(&files);
-    assert!(cases.len() >= 300, "{} cases", cases.len());
+    let all = cases(&files);
+    assert!(all.len() >= 300, "{} cases", all.len());
+    // One case alone: `ATTACK_CASE=NAME` runs the cases whose name holds NAME;
+    // `ATTACK_LIST=1` prints every name.
+    if std::env::var_os("ATTACK_LIST").is_some() {
+        for c in &all {
+            println!("{}", c.name);
+        }
+    }
+    let cases: Vec<Case> = match std::env::var("ATTACK_CASE") {
+        Ok(name) => {
+            let chosen: Vec<Case> = all.into_iter().filter(|c| c.name.contains(&name)).collect();
+            assert!(!chosen.is_empty(), "no attack case is named like '{name}'");
+            for c in &chosen {
+                println!("case: {}", c.name);
+            }
+            chosen
+        }
+        Err(_) => all,
+    };
     let failures: Vec<String> = cases
         .par_iter()
         .filter_map(|c| {
