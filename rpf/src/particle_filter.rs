@@ -2,6 +2,8 @@
 //! filter ([`Rpf`]) and the batch engine ([`BatchRpf`](crate::batch::BatchRpf)) by changing
 //! the line that builds it.
 
+#![forbid(unsafe_code)]
+
 use nalgebra::SVector;
 use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
 
