@@ -309,15 +309,11 @@ where
     E: Send,
     F: Fn(&str, T) -> Result<Calibration, E> + Sync,
 {
-    use rayon::prelude::*;
     let units: Vec<(String, T)> = units.into_iter().collect();
-    let done: Vec<(String, Result<Calibration, E>)> = units
-        .into_par_iter()
-        .map(|(name, unit)| {
-            let result = calibrate(&name, unit);
-            (name, result)
-        })
-        .collect();
+    let done: Vec<(String, Result<Calibration, E>)> = crate::par::map(units, |(name, unit)| {
+        let result = calibrate(&name, unit);
+        (name, result)
+    });
     judge(done, limits, nominal)
 }
 

@@ -1,5 +1,4 @@
 use nalgebra::Vector3;
-use rayon::prelude::*;
 
 use crate::{
     Error, PositionTable,
@@ -191,17 +190,15 @@ pub fn levels_with_progress<P: Prefilter + ?Sized, S: AsRef<[Vector3<f64>]> + Sy
         validate_samples(p, s.as_ref())?;
     }
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let mut out: Vec<Level> = samples
-        .par_iter()
-        .enumerate()
-        .map(|(p, s)| {
-            let mut level = prefilter.estimate(p as u64, s.as_ref())?;
-            level.reference = table.map(|t| t.forces()[p]);
-            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress(k, samples.len());
-            Ok(level)
-        })
-        .collect::<Result<_, Error>>()?;
+    let mut out: Vec<Level> = crate::par::map(samples.iter().enumerate().collect(), |(p, s)| {
+        let mut level = prefilter.estimate(p as u64, s.as_ref())?;
+        level.reference = table.map(|t| t.forces()[p]);
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(k, samples.len());
+        Ok(level)
+    })
+    .into_iter()
+    .collect::<Result<_, Error>>()?;
     floor_quantised(samples, &mut out);
     Ok(out)
 }

@@ -101,6 +101,7 @@ pub mod live;
 mod log;
 pub mod noise;
 pub mod numbers;
+mod par;
 pub mod plausible;
 pub mod position;
 pub mod prefilter;

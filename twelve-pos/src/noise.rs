@@ -30,7 +30,6 @@
 //! dominates the fit there) and a chi-square confidence interval (68.3 %, one sigma).
 
 use nalgebra::{Matrix3, Vector3};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
@@ -309,14 +308,13 @@ pub fn characterise_with(
     if require_still {
         check_still(samples, rate)?;
     }
-    let axes: Vec<AxisNoise> = (0..3)
-        .into_par_iter()
-        .map(|axis| {
-            let y: Vec<f64> = samples.iter().map(|a| a[axis]).collect();
-            let points = overlapping_allan(&y, rate, &clusters)?;
-            Ok(fit_axis(&points, &clusters, samples.len() + 1))
-        })
-        .collect::<Result<_, Error>>()?;
+    let axes: Vec<AxisNoise> = crate::par::map(vec![0, 1, 2], |axis| {
+        let y: Vec<f64> = samples.iter().map(|a| a[axis]).collect();
+        let points = overlapping_allan(&y, rate, &clusters)?;
+        Ok(fit_axis(&points, &clusters, samples.len() + 1))
+    })
+    .into_iter()
+    .collect::<Result<_, Error>>()?;
     let per = |f: &dyn Fn(&AxisNoise) -> f64| [f(&axes[0]), f(&axes[1]), f(&axes[2])];
     let points = (0..axes[0].points.len())
         .map(|k| {

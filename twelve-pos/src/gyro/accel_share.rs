@@ -54,15 +54,13 @@ pub fn accel_contribution(
             })
     };
     // The refits in parallel, summed in order (the same sum for any thread count).
-    use rayon::prelude::*;
-    let diffs: Vec<Result<Matrix3<f64>, Error>> = (0..9)
-        .into_par_iter()
+    let directions: Vec<usize> = (0..9)
         .filter(|&k| eigen.eigenvalues[k] > 0.0 && eigen.eigenvalues[k].is_finite())
-        .map(|k| {
-            let step = eigen.eigenvectors.column(k) * eigen.eigenvalues[k].sqrt();
-            Ok((fit_at(&(theta + step))? - fit_at(&(theta - step))?) / 2.0)
-        })
         .collect();
+    let diffs: Vec<Result<Matrix3<f64>, Error>> = crate::par::map(directions, |k| {
+        let step = eigen.eigenvectors.column(k) * eigen.eigenvalues[k].sqrt();
+        Ok((fit_at(&(theta + step))? - fit_at(&(theta - step))?) / 2.0)
+    });
     let mut var = Matrix3::zeros();
     for d in diffs {
         let d = d?;

@@ -750,8 +750,7 @@ fn choose_ridge(moves: &[Move], start: &Matrix3<f64>, init: &Matrix3<f64>) -> f6
         Some(held.iter().chain(&turns).map(|a| a * a).sum())
     };
     // The ridges scored in parallel, then compared in order (the same choice as in turn).
-    use rayon::prelude::*;
-    let scores: Vec<Option<f64>> = RIDGES.par_iter().map(|&r| score(r)).collect();
+    let scores: Vec<Option<f64>> = crate::par::map(RIDGES.to_vec(), score);
     let mut best = (0.0, f64::INFINITY);
     for (ridge, sq) in RIDGES.into_iter().zip(scores) {
         if let Some(sq) = sq

@@ -113,17 +113,13 @@ fn from_fits(moves: &[Move]) -> Option<f64> {
     let per_rad = 180.0 / std::f64::consts::PI;
     let all: Vec<&Move> = moves.iter().collect();
     // The fits in parallel; the best chosen in order (ties to the first, as in turn).
-    use rayon::prelude::*;
-    let fits: Vec<Option<(f64, f64)>> = COUNTS_PER_DPS_STEPS
-        .par_iter()
-        .map(|step| {
-            let start = Matrix3::identity() / (step * per_rad);
-            let (p, cost) = fit_params(&all, &start, 0.0, &start).ok()?;
-            let k = from_params(&p).try_inverse()?;
-            let scale = (0..3).map(|a| k[(a, a)].abs()).sum::<f64>() / 3.0 / per_rad;
-            (cost.is_finite() && scale.is_finite() && scale > 0.0).then_some((cost, scale))
-        })
-        .collect();
+    let fits: Vec<Option<(f64, f64)>> = crate::par::map(COUNTS_PER_DPS_STEPS.to_vec(), |step| {
+        let start = Matrix3::identity() / (step * per_rad);
+        let (p, cost) = fit_params(&all, &start, 0.0, &start).ok()?;
+        let k = from_params(&p).try_inverse()?;
+        let scale = (0..3).map(|a| k[(a, a)].abs()).sum::<f64>() / 3.0 / per_rad;
+        (cost.is_finite() && scale.is_finite() && scale > 0.0).then_some((cost, scale))
+    });
     fits.into_iter()
         .flatten()
         .min_by(|a, b| a.0.total_cmp(&b.0))

@@ -3,7 +3,6 @@
 
 use nalgebra::Vector3;
 use rand::{SeedableRng, seq::SliceRandom};
-use rayon::prelude::*;
 use rpf::batch::{BatchModel, BatchRpf, Noise, Parallel, Weights};
 use rpf::{
     Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Stratified,
@@ -217,7 +216,7 @@ impl RpfPrefilter {
         } else {
             t_short / short.len() as f64
         };
-        let threads = rayon::current_num_threads().max(1) as f64;
+        let threads = crate::par::threads() as f64;
         let total: usize = samples.iter().map(|s| s.as_ref().len()).sum();
         let scale = (particles as f64 / probe_particles as f64) * total as f64;
         Ok(Duration::from_secs_f64(
@@ -472,13 +471,12 @@ impl Prefilter for RpfPrefilter {
 
     fn estimate(&self, key: u64, samples: &[Vector3<f64>]) -> Result<Level, Error> {
         super::validate_samples(key as usize, samples)?;
-        let fits: Vec<AxisFit> = (0..3)
-            .into_par_iter()
-            .map(|axis| {
-                let z: Vec<f64> = samples.iter().map(|a| a[axis]).collect();
-                self.run(key, axis, &z, false)
-            })
-            .collect::<Result<_, _>>()?;
+        let fits: Vec<AxisFit> = crate::par::map(vec![0, 1, 2], |axis| {
+            let z: Vec<f64> = samples.iter().map(|a| a[axis]).collect();
+            self.run(key, axis, &z, false)
+        })
+        .into_iter()
+        .collect::<Result<_, _>>()?;
         // The filter's posterior assumes independent samples, as the mean's s / sqrt(n)
         // does: widened the same way for serially correlated ones.
         let serial = super::serial_factor(samples);
