@@ -44,7 +44,10 @@
 //! (`default-features = false`) the crate is the calibration itself: a [`Log`] or levels
 //! in, a [`Calibration`] out, with detection, prefilters, solvers, fit quality, the live
 //! session, the gyroscope fit and acceptance limits (CI builds, lints and unit-tests it,
-//! and checks that none of those crates is in its tree).
+//! and checks that none of those crates is in its tree). `parallel` (default) spreads
+//! independent work over rayon's threads (the levels, the prefilter's axes, the
+//! gyroscope's ridge scores and refits, a batch's units) and turns on rpf's `parallel`;
+//! without it the same work runs in turn, with the same results.
 //!
 //! Raw outputs are in sensor units (V, LSB, m/s^2 ...); nothing needs converting first.
 //!
