@@ -10,7 +10,7 @@ set -e
 name=$1; simargs=$2
 here=$(cd "$(dirname "$0")" && pwd)
 cal="$here/../target/release/examples/calibrate"
-[ -x "$cal" ] || cargo build --release -p examples --example calibrate
+[ -x "$cal" ] || cargo build --release -p accel-cal --example calibrate
 out=${OUT:-target/unlike}; mkdir -p "$out"
 for s in ${SEEDS:-1 2 3 4 5}; do
   f="$out/$name.$s"

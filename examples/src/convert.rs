@@ -112,7 +112,8 @@ pub fn write_rendered(
         };
         if let Err(e) = result {
             let done: Vec<&str> = all[..k].iter().map(|r| r.path.as_str()).collect();
-            let left: Vec<&str> = all[k + 1..].iter().map(|r| r.path.as_str()).collect();
+            // The failing file is not written either: every write is atomic.
+            let left: Vec<&str> = all[k..].iter().map(|r| r.path.as_str()).collect();
             return Err(format!(
                 "{e} (written: {}; not written: {})",
                 if done.is_empty() {
@@ -120,11 +121,7 @@ pub fn write_rendered(
                 } else {
                     done.join(", ")
                 },
-                if left.is_empty() {
-                    "none".into()
-                } else {
-                    left.join(", ")
-                }
+                left.join(", ")
             )
             .into());
         }

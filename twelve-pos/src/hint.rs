@@ -80,7 +80,9 @@ impl Hint {
             Hint::TimeUnit("s") => "read the time column in seconds",
             Hint::TimeUnit("ms") => "read the time column in milliseconds",
             Hint::TimeUnit("us") => "read the time column in microseconds",
-            Hint::TimeUnit(_) => "read the time column in nanoseconds",
+            Hint::TimeUnit("ns") => "read the time column in nanoseconds",
+            // Not one of `ALL`: no program replaces it, so it says what to do itself.
+            Hint::TimeUnit(_) => "give the time column's unit",
             Hint::GyroUnit => "check the gyroscope's unit (deg/s read as rad/s is 57.3x)",
             Hint::TimeBase => "check the time base (the sampling rate, the time column's unit)",
             Hint::LooserDetector => "accept shorter holds or raise the still threshold",

@@ -1725,6 +1725,31 @@ fn family_partial_outputs() {
         !dir.join("b.calib").exists(),
         "convert wrote its first target, then refused the second"
     );
+    // A write that fails late (a full disk) says what was written and what was not,
+    // the failing file among the latter.
+    if Path::new("/dev/full").exists() {
+        let err = expect(
+            &dir,
+            "calibrate",
+            &[
+                "--log",
+                "counts.csv",
+                "--rate",
+                "100",
+                "--no-gyro",
+                "--output",
+                "late.json",
+                "--export",
+                "c-header=/dev/full",
+                "--quiet",
+            ],
+            refused("No space left"),
+        );
+        assert!(
+            err.contains("written: late.json; not written: /dev/full"),
+            "{err}"
+        );
+    }
 }
 
 /// No silent choices: two accelerometer column sets, or a name written twice, are

@@ -86,9 +86,8 @@ pub struct OnlineDetector {
     gaps: usize,
     /// A step over this (s) is a gap: [`crate::detect::gap_limit`].
     gap_s: f64,
-    /// Steps between samples so far, and those under [`crate::detect::SHORT_STEP`]
-    /// periods.
-    steps: usize,
+    /// Steps between samples so far under [`crate::detect::SHORT_STEP`] periods (of
+    /// the `n - 1` steps).
     short: usize,
 }
 
@@ -146,7 +145,6 @@ impl OnlineDetector {
             gap_before: VecDeque::new(),
             gaps: 0,
             gap_s: crate::detect::GAP_STEP * dt,
-            steps: 0,
             short: 0,
         })
     }
@@ -259,7 +257,8 @@ impl OnlineDetector {
         }
         if let Some(&(_, prev, _)) = self.ring.back() {
             let d = t - prev;
-            self.steps += 1;
+            // The steps so far, this one included (one fewer than the samples).
+            let steps = self.n;
             if d > self.gap_s {
                 // A gap: the centers on both sides of it are not still (as in the batch
                 // detector), so no pose runs across it.
@@ -271,13 +270,13 @@ impl OnlineDetector {
                 // (the first RATE_SAMPLES steps count as that many, so that two short
                 // steps at the start do not end a session).
                 self.short += 1;
-                let seen = self.steps.max(crate::live::RATE_SAMPLES);
+                let seen = steps.max(crate::live::RATE_SAMPLES);
                 if self.short as f64 > crate::detect::MAX_IRREGULAR_FRACTION * seen as f64 {
                     return Err(Error::BadLog {
                         reason: format!(
                             "irregular sampling: {} of {} steps are under half the stream's period of {} s (the latest at t = {} s: {} s); is the time column the sampling time? If not, {}",
                             self.short,
-                            self.steps,
+                            steps,
                             crate::error::short(self.dt),
                             crate::error::short(prev),
                             crate::error::short(d),
