@@ -1,5 +1,4 @@
-use faer::{Mat, linalg::solvers::SolveLstsq};
-use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Vector3, Vector4};
 
 use super::{Solver, reference_residuals};
 use crate::{Calibration, Error, Level};
@@ -23,7 +22,7 @@ pub enum Weighting {
 }
 
 /// Linear least squares `A_p = b + K f_p` over any set of known positions (at least four
-/// with non-coplanar references), solved per axis with a Householder QR (faer).
+/// with non-coplanar references), solved per axis with a Householder QR.
 ///
 /// Each row of `K` and component of `b` form an independent 4-parameter linear problem
 /// with design rows `[1, f_p^T]`. For white noise of standard deviation sigma and `n`
@@ -143,17 +142,16 @@ impl LeastSquares {
                 ),
             });
         }
-        let x = Mat::<f64>::from_fn(p, 4, |r, c| w[r].sqrt() * row(&refs[r], c));
-        let y = Mat::<f64>::from_fn(p, 1, |r, _| w[r].sqrt() * levels[r].mean[axis]);
-        let qr = x.qr();
-        let sol = qr.solve_lstsq(&y);
-        let theta = Vector4::from_fn(|i, _| sol[(i, 0)]);
-        let r = qr.thin_R();
-        let r = Matrix4::from_fn(|i, j| r[(i, j)]);
-        let r_inv = r.try_inverse().ok_or_else(|| Error::DegenerateDesign {
+        let x = DMatrix::from_fn(p, 4, |r, c| w[r].sqrt() * row(&refs[r], c));
+        let y = DVector::from_fn(p, |r, _| w[r].sqrt() * levels[r].mean[axis]);
+        let rank_deficient = || Error::DegenerateDesign {
             condition: f64::INFINITY,
             reason: "weighted design is rank deficient".into(),
-        })?;
+        };
+        let (sol, r) = super::lstsq::solve(x, y).ok_or_else(rank_deficient)?;
+        let theta = Vector4::from_fn(|i, _| sol[i]);
+        let r = Matrix4::from_fn(|i, j| r[(i, j)]);
+        let r_inv = r.try_inverse().ok_or_else(rank_deficient)?;
         let cov_unit = r_inv * r_inv.transpose();
         // Weighted residual sum of squares between positions.
         let between: f64 = (0..p)

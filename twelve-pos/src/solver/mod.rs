@@ -16,6 +16,7 @@ mod axis_pairs;
 mod faces;
 mod ferraris;
 mod least_squares;
+mod lstsq;
 mod orientation_free;
 mod paper;
 mod plausible;

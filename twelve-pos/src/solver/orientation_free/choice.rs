@@ -510,7 +510,7 @@ pub(super) fn near_axis_only(levels: &[Level], cal: &Calibration) -> bool {
 /// flagged weak, with what to record. All three when the information is singular.
 pub(super) fn undetermined_cross_terms(theta: &Theta, levels: &[Level]) -> Vec<WeakParameter> {
     let a: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
-    let mut jac = Mat::<f64>::zeros(a.len(), 9);
+    let mut jac = DMatrix::<f64>::zeros(a.len(), 9);
     residuals(theta, &a, Some(&mut jac));
     let w = weights(&pose_sigmas(theta, levels)).unwrap_or_else(|| vec![1.0; a.len()]);
     let (_, inv) = information(&jac, &w, NormModel::Full.free());

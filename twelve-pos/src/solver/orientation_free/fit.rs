@@ -8,7 +8,7 @@ pub(super) struct Fit {
     /// Unweighted norm residuals, g.
     pub(super) r: Vec<f64>,
     /// Unweighted Jacobian, P x 9.
-    pub(super) jac: Mat<f64>,
+    pub(super) jac: DMatrix<f64>,
     pub(super) iterations: usize,
     pub(super) termination: Termination,
 }
@@ -34,7 +34,7 @@ pub(super) struct Limits {
 /// prior's pseudo-observations when given, damping `lambda`).
 pub(super) fn lm_step(
     theta: &Theta,
-    jac: &Mat<f64>,
+    jac: &DMatrix<f64>,
     r: &[f64],
     w: &[f64],
     free: &[usize],
@@ -56,7 +56,7 @@ pub(super) fn lm_step(
             (data + known).sqrt().max(1e-300)
         })
         .collect();
-    let aug = Mat::<f64>::from_fn(p + q + m, m, |i, k| {
+    let aug = DMatrix::from_fn(p + q + m, m, |i, k| {
         if i < p {
             w[i] * jac[(i, free[k])]
         } else if i < p + q {
@@ -67,7 +67,7 @@ pub(super) fn lm_step(
             0.0
         }
     });
-    let rhs = Mat::<f64>::from_fn(p + q + m, 1, |i, _| {
+    let rhs = DVector::from_fn(p + q + m, |i, _| {
         if i < p {
             -w[i] * r[i]
         } else if i < p + q {
@@ -76,10 +76,13 @@ pub(super) fn lm_step(
             0.0
         }
     });
-    let delta = aug.qr().solve_lstsq(&rhs);
+    // A rank-deficient system gives a non-finite step, which ends the fit.
+    let Some((delta, _)) = crate::solver::lstsq::solve(aug, rhs) else {
+        return Theta::repeat(f64::NAN);
+    };
     let mut step = Theta::zeros();
     for (k, &idx) in free.iter().enumerate() {
-        step[idx] = delta[(k, 0)];
+        step[idx] = delta[k];
     }
     step
 }
@@ -100,7 +103,7 @@ pub(super) fn lm(
 ) -> Result<Fit, String> {
     let p = a.len();
     let mut theta = theta0;
-    let mut jac = Mat::<f64>::zeros(p, 9);
+    let mut jac = DMatrix::<f64>::zeros(p, 9);
     let mut r = residuals(&theta, a, Some(&mut jac));
     let mut c = total_cost(&r, w, &theta, prior);
     if !c.is_finite() {

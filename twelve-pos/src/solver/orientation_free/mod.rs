@@ -4,8 +4,7 @@
 //! automatic model choice).
 
 use accel_model::ErrorModel;
-use faer::{Mat, linalg::solvers::SolveLstsq};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use super::Solver;

@@ -4,7 +4,11 @@
 use super::*;
 
 /// Residuals |L (A_i - b)| - 1 (g) and their Jacobian (P x 9).
-pub(super) fn residuals(theta: &Theta, a: &[Vector3<f64>], jac: Option<&mut Mat<f64>>) -> Vec<f64> {
+pub(super) fn residuals(
+    theta: &Theta,
+    a: &[Vector3<f64>],
+    jac: Option<&mut DMatrix<f64>>,
+) -> Vec<f64> {
     let mut r = Vec::with_capacity(a.len());
     let mut jac = jac;
     for (i, ai) in a.iter().enumerate() {
@@ -69,17 +73,18 @@ pub(super) fn initial_guess(a: &[Vector3<f64>]) -> Theta {
         Theta::from_column_slice(&[mean.x, mean.y, mean.z, s, 0.0, s, 0.0, 0.0, s])
     };
     let y: Vec<Vector3<f64>> = a.iter().map(|x| (x - mean) / rms).collect();
-    let m = Mat::<f64>::from_fn(p, 6, |i, c| {
+    let m = DMatrix::from_fn(p, 6, |i, c| {
         if c < 3 {
             y[i][c] * y[i][c]
         } else {
             y[i][c - 3]
         }
     });
-    let ones = Mat::<f64>::from_fn(p, 1, |_, _| 1.0);
-    let sol = m.qr().solve_lstsq(&ones);
-    let c = Vector3::new(sol[(0, 0)], sol[(1, 0)], sol[(2, 0)]);
-    let d = Vector3::new(sol[(3, 0)], sol[(4, 0)], sol[(5, 0)]);
+    let Some((sol, _)) = crate::solver::lstsq::solve(m, DVector::repeat(p, 1.0)) else {
+        return fallback;
+    };
+    let c = Vector3::new(sol[0], sol[1], sol[2]);
+    let d = Vector3::new(sol[3], sol[4], sol[5]);
     if !c.iter().all(|v| *v > 0.0 && v.is_finite()) || !d.iter().all(|v| v.is_finite()) {
         return fallback;
     }
@@ -152,14 +157,14 @@ pub(super) fn normalised_condition(raw: &SMatrix<f64, 9, 9>) -> f64 {
 /// The weighted information `J^T W J` of the free parameters: its column-normalised
 /// condition number and its inverse embedded in 9 x 9 (zero rows and columns for fixed
 /// parameters), `None` when singular.
-pub(super) fn information(jac: &Mat<f64>, w: &[f64], free: &[usize]) -> (f64, Option<Cov>) {
+pub(super) fn information(jac: &DMatrix<f64>, w: &[f64], free: &[usize]) -> (f64, Option<Cov>) {
     information_with(jac, w, free, &Cov::zeros(), 1.0)
 }
 
 /// [`information`] of the posterior: `J^T W J / s2 + prior` (the prior's information is
 /// not scaled by the noise scale `s2`: it is knowledge, not data).
 pub(super) fn information_with(
-    jac: &Mat<f64>,
+    jac: &DMatrix<f64>,
     w: &[f64],
     free: &[usize],
     prior: &Cov,
