@@ -186,7 +186,9 @@ pub fn run(a: &Args, out: &mut dyn std::io::Write) -> Result<(), Box<dyn std::er
     };
     let noise = twelve_pos::noise::characterise_with(&samples, rate, None, !a.force).map_err(
         |e| match e {
-            e @ twelve_pos::Error::NotStill { .. } => format!("{}: {e} (or --force)", a.input),
+            e @ twelve_pos::Error::Noise(twelve_pos::NoiseError::NotStill { .. }) => {
+                format!("{}: {e} (or --force)", a.input)
+            }
             e => format!("{}: {e}", a.input),
         },
     )?;
@@ -249,7 +251,7 @@ fn gyro(
     let unit = unit.unwrap_or_default();
     let noise = twelve_pos::noise::characterise_with(&rates, rate, None, !a.force).map_err(
         |e| match e {
-            e @ twelve_pos::Error::NotStill { .. } => {
+            e @ twelve_pos::Error::Noise(twelve_pos::NoiseError::NotStill { .. }) => {
                 format!("{}: gyroscope: {e} (or --force)", a.input)
             }
             e => format!("{}: gyroscope: {e}", a.input),

@@ -179,9 +179,10 @@ pub fn from_rates(
         Ok(x) => x,
         Err(e) => {
             let hint = match e {
-                twelve_pos::Error::Implausible { .. } | twelve_pos::Error::SolverFailed { .. } => {
-                    unit_hint(t, (rates, unit), intervals, correct)
-                }
+                twelve_pos::Error::Solve(
+                    twelve_pos::SolveError::Implausible { .. }
+                    | twelve_pos::SolveError::SolverFailed { .. },
+                ) => unit_hint(t, (rates, unit), intervals, correct),
                 _ => String::new(),
             };
             streams.warn(&format!(

@@ -8,8 +8,9 @@
 ///
 /// # Example
 /// ```
-/// use twelve_pos::{Error, hint::Hint};
-/// let e = Error::BadLog { reason: format!("arrival times; {}", Hint::TimesFromRate) };
+/// use twelve_pos::{DetectError, Error, hint::Hint};
+/// let reason = format!("arrival times; {}", Hint::TimesFromRate);
+/// let e = Error::Detect(DetectError::BadLog { reason });
 /// assert_eq!(e.hints(), vec![Hint::TimesFromRate]);
 /// // A command-line tool puts its options in place of the words.
 /// let cli = e.to_string().replace(Hint::TimesFromRate.words(), "give --rate HZ --time-column none");

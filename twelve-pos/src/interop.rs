@@ -25,7 +25,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::{Error, FileError};
+use crate::{Error, ExportError, FileError, SolveError};
 use accel_model::ErrorModel;
 use std::path::PathBuf;
 
@@ -81,14 +81,16 @@ impl Format {
     /// The format of a command-line name.
     ///
     /// # Errors
-    /// [`Error::InvalidFormat`] naming the formats there are.
+    /// [`ExportError::InvalidFormat`] naming the formats there are.
     pub fn from_name(name: &str) -> Result<Self, Error> {
         Self::ALL
             .into_iter()
             .find(|f| f.name().eq_ignore_ascii_case(name))
-            .ok_or_else(|| Error::InvalidFormat {
-                name: name.to_string(),
-                known: Self::ALL.map(Format::name).join(", "),
+            .ok_or_else(|| {
+                Error::Export(ExportError::InvalidFormat {
+                    name: name.to_string(),
+                    known: Self::ALL.map(Format::name).join(", "),
+                })
             })
     }
 
@@ -134,7 +136,7 @@ pub struct Exported {
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for a non-finite or non-positive gravity;
-/// [`Error::UnitMismatch`] for ArduPilot or PX4 when the model's raw output is not in
+/// [`ExportError::UnitMismatch`] for ArduPilot or PX4 when the model's raw output is not in
 /// m/s^2.
 ///
 /// # Example
@@ -179,7 +181,7 @@ pub struct GyroPart {
 /// say that the gyroscope was left out in [`Exported::lost`].
 ///
 /// # Errors
-/// As [`export`]; [`Error::NothingToExport`] for [`Format::ImuTkGyro`] without a
+/// As [`export`]; [`ExportError::NothingToExport`] for [`Format::ImuTkGyro`] without a
 /// gyroscope.
 ///
 /// # Example
@@ -243,7 +245,7 @@ fn export_text(
             lost: None,
         },
         Format::ImuTkGyro => {
-            let (b_g, k_g_inv) = gyro_inverse(gyro).ok_or_else(|| Error::NothingToExport {
+            let (b_g, k_g_inv) = gyro_inverse(gyro).ok_or_else(|| Error::Export(ExportError::NothingToExport {
                 format: format.name().to_string(),
                 reason: if gyro.is_none() {
                     "the calibration has no gyroscope (a hand-held log with gyroscope columns calibrates one)"
@@ -251,7 +253,7 @@ fn export_text(
                     "the gyroscope's K_g is singular"
                 }
                 .into(),
-            })?;
+            }))?;
             Exported {
                 text: imu_tk_text(&k_g_inv, &b_g),
                 lost: None,
@@ -278,14 +280,16 @@ fn export_text(
 ///
 /// # Errors
 /// [`FileError::Csv`] (line and column) for malformed text, [`FileError::Json`] for malformed
-/// imucal JSON, [`Error::InvalidFormat`] for the write-only formats, and the model's
+/// imucal JSON, [`ExportError::InvalidFormat`] for the write-only formats, and the model's
 /// errors (singular matrix).
 pub fn import(text: &str, source: &str, format: Format, gravity: f64) -> Result<ErrorModel, Error> {
     let model = import_any(text, source, format, gravity)?;
     // What no working sensor's calibration holds (a negative scale, swapped axes) is
     // refused as it enters, naming the file.
-    crate::plausible::check_matrix("K", model.matrix()).map_err(|e| Error::Implausible {
-        reason: format!("{source} ({}): {e}", format.name()),
+    crate::plausible::check_matrix("K", model.matrix()).map_err(|e| {
+        Error::Solve(SolveError::Implausible {
+            reason: format!("{source} ({}): {e}", format.name()),
+        })
     })?;
     Ok(model)
 }
@@ -308,15 +312,17 @@ fn import_any(text: &str, source: &str, format: Format, gravity: f64) -> Result<
         }
         Format::Imucal => import_imucal(text, source, g),
         Format::ArduPilot | Format::Px4 => import_diagonal(text, source, format, g),
-        Format::CHeader | Format::Rust | Format::ImuTkGyro => Err(Error::InvalidFormat {
-            name: format.name().to_string(),
-            known: Format::ALL
-                .into_iter()
-                .filter(|f| f.imports())
-                .map(Format::name)
-                .collect::<Vec<_>>()
-                .join(", "),
-        }),
+        Format::CHeader | Format::Rust | Format::ImuTkGyro => {
+            Err(Error::Export(ExportError::InvalidFormat {
+                name: format.name().to_string(),
+                known: Format::ALL
+                    .into_iter()
+                    .filter(|f| f.imports())
+                    .map(Format::name)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }))
+        }
     }
 }
 
@@ -332,8 +338,10 @@ pub fn import_gyro(text: &str, source: &str) -> Result<GyroPart, Error> {
     let matrix = (t * k)
         .try_inverse()
         .ok_or_else(|| singular(source, "T K"))?;
-    crate::plausible::check_matrix("K_g", &matrix).map_err(|e| Error::Implausible {
-        reason: format!("{source} (imu-tk-gyro): {e}"),
+    crate::plausible::check_matrix("K_g", &matrix).map_err(|e| {
+        Error::Solve(SolveError::Implausible {
+            reason: format!("{source} (imu-tk-gyro): {e}"),
+        })
     })?;
     Ok(GyroPart {
         bias: Vector3::new(v[18], v[19], v[20]),
@@ -342,10 +350,10 @@ pub fn import_gyro(text: &str, source: &str) -> Result<GyroPart, Error> {
 }
 
 fn singular(source: &str, what: &str) -> Error {
-    Error::SolverFailed {
+    Error::Solve(SolveError::SolverFailed {
         solver: "import",
         reason: format!("{source}: the file's {what} is singular"),
-    }
+    })
 }
 
 /// Rows of a matrix, space separated (Eigen's `operator<<` layout).
@@ -480,10 +488,10 @@ fn import_imucal(text: &str, source: &str, g: f64) -> Result<ErrorModel, Error> 
         "m/s^2" | "m/s2" | "m s^-2" => g,
         "g" => 1.0,
         other => {
-            return Err(Error::UnitMismatch {
+            return Err(Error::Export(ExportError::UnitMismatch {
                 what: format!("{source}: acc_unit '{other}'"),
                 expected: "m/s^2 or g".into(),
-            });
+            }));
         }
     };
     let m = |a: &[[f64; 3]; 3]| Matrix3::from_fn(|i, j| a[i][j]);
@@ -521,7 +529,7 @@ fn diagonal_names(format: Format) -> [&'static str; 6] {
 fn diagonal(model: &ErrorModel, format: Format, g: f64) -> Result<Exported, Error> {
     let k = model.matrix();
     if let Some(i) = (0..3).find(|&i| !(0.5 * g..=2.0 * g).contains(&k[(i, i)].abs())) {
-        return Err(Error::UnitMismatch {
+        return Err(Error::Export(ExportError::UnitMismatch {
             what: format!(
                 "K[{i}][{i}] = {:.6} sensor units per g (raw output not in m/s^2?)",
                 k[(i, i)]
@@ -530,7 +538,7 @@ fn diagonal(model: &ErrorModel, format: Format, g: f64) -> Result<Exported, Erro
                 "{} parameters are for a sensor already in m/s^2 (K diagonal near {g})",
                 format.name()
             ),
-        });
+        }));
     }
     let m = model.inverse() * g;
     let b = model.bias();

@@ -1,3 +1,4 @@
+use crate::SolveError;
 use nalgebra::Vector3;
 
 use crate::{
@@ -124,8 +125,8 @@ impl Level {
 /// else the last decimal digit the values carry (1 for integer counts).
 ///
 /// # Errors
-/// [`Error::MissingPosition`] when `samples` has fewer positions than the table,
-/// [`Error::ExtraPositions`] when it has more, [`Error::EmptyPosition`], [`Error::NonFinite`] (1-based position and sample), and the
+/// [`SolveError::MissingPosition`] when `samples` has fewer positions than the table,
+/// [`SolveError::ExtraPositions`] when it has more, [`SolveError::EmptyPosition`], [`SolveError::NonFinite`] (1-based position and sample), and the
 /// prefilter's own errors.
 ///
 /// # Example
@@ -174,16 +175,16 @@ pub fn levels_with_progress<P: Prefilter + ?Sized, S: AsRef<[Vector3<f64>]> + Sy
 ) -> Result<Vec<Level>, Error> {
     if let Some(t) = table {
         if samples.len() > t.len() {
-            return Err(Error::ExtraPositions {
+            return Err(Error::Solve(SolveError::ExtraPositions {
                 given: samples.len(),
                 expected: t.len(),
-            });
+            }));
         }
         if samples.len() < t.len() {
-            return Err(Error::MissingPosition {
+            return Err(Error::Solve(SolveError::MissingPosition {
                 position: samples.len() + 1,
                 expected: t.len(),
-            });
+            }));
         }
     }
     for (p, s) in samples.iter().enumerate() {

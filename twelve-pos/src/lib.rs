@@ -118,7 +118,7 @@ pub mod thermal;
 pub mod validate;
 
 pub use calibration::{Calibration, GroupEstimate};
-pub use error::{Error, FileError};
+pub use error::{DetectError, Error, ExportError, FileError, NoiseError, SolveError};
 #[cfg(feature = "io")]
 pub use io::{CalibrationFile, CrossValidated, IntervalRecord, Provenance};
 pub use level::{Level, levels, levels_with_progress};

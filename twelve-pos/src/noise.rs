@@ -33,7 +33,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use crate::Error;
+use crate::{Error, NoiseError, SolveError};
 
 /// `sqrt(2 ln 2 / pi)`: the flat Allan deviation of flicker noise over its bias
 /// instability `B`.
@@ -169,7 +169,7 @@ pub fn octave_clusters(n: usize) -> Vec<usize> {
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for a rate that is not finite and > 0, fewer samples than
-/// two clusters of the largest size, or a cluster size of 0; [`Error::NonFinite`] for a
+/// two clusters of the largest size, or a cluster size of 0; [`SolveError::NonFinite`] for a
 /// non-finite sample (position 1, the sample's 1-based index).
 pub fn overlapping_allan(
     y: &[f64],
@@ -178,11 +178,11 @@ pub fn overlapping_allan(
 ) -> Result<Vec<(f64, f64, usize)>, Error> {
     let rate = crate::setting::positive("rate", rate)?;
     if let Some(k) = y.iter().position(|v| !v.is_finite()) {
-        return Err(Error::NonFinite {
+        return Err(Error::Solve(SolveError::NonFinite {
             position: 1,
             sample: k + 1,
             axis: 'x',
-        });
+        }));
     }
     let phase = phase(y, rate);
     clusters
@@ -260,9 +260,9 @@ fn interval(dev: f64, edf: f64) -> (f64, f64) {
 /// `clusters` the cluster sizes (default [`octave_clusters`]).
 ///
 /// # Errors
-/// As [`overlapping_allan`]; [`Error::NotANoiseRecording`] for fewer than
+/// As [`overlapping_allan`]; [`NoiseError::NotANoiseRecording`] for fewer than
 /// [`MIN_CLUSTER_TIMES`] cluster times (too short a recording to fit three terms), an
-/// axis that reads the same in every sample; [`Error::NotStill`] for a sensor that moved
+/// axis that reads the same in every sample; [`NoiseError::NotStill`] for a sensor that moved
 /// ([`check_still`]).
 ///
 /// # Example
@@ -356,29 +356,29 @@ fn check_recording(samples: &[Vector3<f64>], clusters: &[usize]) -> Result<(), E
         .enumerate()
         .find_map(|(k, a)| (0..3).find(|&i| !a[i].is_finite()).map(|i| (k, i)))
     {
-        return Err(Error::NonFinite {
+        return Err(Error::Solve(SolveError::NonFinite {
             position: 1,
             sample: k + 1,
             axis: ['x', 'y', 'z'][axis],
-        });
+        }));
     }
     if clusters.len() < MIN_CLUSTER_TIMES {
-        return Err(Error::NotANoiseRecording {
+        return Err(Error::Noise(NoiseError::NotANoiseRecording {
             reason: format!(
                 "{} samples give {} cluster times; fitting white noise, bias instability and random walk needs {MIN_CLUSTER_TIMES} (three per term), at least 513 samples; record the sensor still for longer (a useful bias instability needs hours)",
                 samples.len(),
                 clusters.len()
             ),
-        });
+        }));
     }
     if let Some(axis) = (0..3).find(|&k| samples.iter().all(|a| a[k] == samples[0][k])) {
-        return Err(Error::NotANoiseRecording {
+        return Err(Error::Noise(NoiseError::NotANoiseRecording {
             reason: format!(
                 "axis {} reads {} in every sample: a stuck or saturated axis, or a quantisation step coarser than the noise; there is no noise to analyse",
                 ['x', 'y', 'z'][axis],
                 samples[0][axis]
             ),
-        });
+        }));
     }
     Ok(())
 }
@@ -391,7 +391,7 @@ fn check_recording(samples: &[Vector3<f64>], clusters: &[usize]) -> Result<(), E
 /// a "bias instability" of degrees).
 ///
 /// # Errors
-/// [`Error::NotStill`] naming the time and the size of the first move.
+/// [`NoiseError::NotStill`] naming the time and the size of the first move.
 ///
 /// # Example
 /// ```
@@ -434,7 +434,7 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
             .enumerate()
             .find(|(_, m)| (m[k] - median[k]).abs() > limit)
         {
-            return Err(Error::NotStill {
+            return Err(Error::Noise(NoiseError::NotStill {
                 reason: format!(
                     "the sensor moved: axis {} averages {:.6e} over {:.2}-{:.2} s, {:.3e} from the recording's median {:.6e} (more than {:.3e}); an Allan analysis needs the sensor untouched from start to end (cut the recording to its still part)",
                     ['x', 'y', 'z'][k],
@@ -445,7 +445,7 @@ pub fn check_still(samples: &[Vector3<f64>], rate: f64) -> Result<(), Error> {
                     median[k],
                     limit
                 ),
-            });
+            }));
         }
     }
     Ok(())

@@ -4,7 +4,7 @@
 
 use nalgebra::Matrix3;
 
-use crate::Error;
+use crate::{Error, SolveError};
 
 /// Checks a scale-and-misalignment matrix named `name` (`K`, `K_g`): every entry
 /// finite; each diagonal entry positive (a negative one mirrors its axis: a sign belongs
@@ -14,7 +14,7 @@ use crate::Error;
 /// non-singular and well conditioned.
 ///
 /// # Errors
-/// [`Error::Implausible`] naming the entry.
+/// [`SolveError::Implausible`] naming the entry.
 ///
 /// # Example
 /// ```
@@ -28,26 +28,26 @@ pub fn check_matrix(name: &str, m: &Matrix3<f64>) -> Result<(), Error> {
         .flat_map(|i| (0..3).map(move |j| (i, j)))
         .find(|&(i, j)| !m[(i, j)].is_finite())
     {
-        return Err(Error::Implausible {
+        return Err(Error::Solve(SolveError::Implausible {
             reason: format!("{name}[{i}][{j}] = {} is not a finite number", m[(i, j)]),
-        });
+        }));
     }
     for i in 0..3 {
         let d = m[(i, i)];
         let off: f64 = (0..3).filter(|&j| j != i).map(|j| m[(i, j)].abs()).sum();
         if off >= d.abs() {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "{name}[{i}][{i}] = {d:e} is not larger than the rest of row {i} ({off:e} together): the matrix swaps or mixes axes (columns in another order?), not a misalignment"
                 ),
-            });
+            }));
         }
         if d <= 0.0 {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "{name}[{i}][{i}] = {d:e}: a scale factor is positive (a negative one mirrors the axis: fix the axis mapping or the columns' sign, not the calibration)"
                 ),
-            });
+            }));
         }
     }
     Ok(())

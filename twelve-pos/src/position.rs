@@ -8,7 +8,7 @@
 
 use nalgebra::Vector3;
 
-use crate::Error;
+use crate::{Error, SolveError};
 
 /// The paper's Table 2 verbatim: gravity acceleration in g per position, columns in the
 /// paper's order **(Z, Y, X)**.
@@ -56,16 +56,16 @@ impl PositionTable {
     /// factor unnoticed.
     ///
     /// # Errors
-    /// [`Error::TooFewPositions`] for an empty table, [`Error::InvalidSetting`] for a
+    /// [`SolveError::TooFewPositions`] for an empty table, [`Error::InvalidSetting`] for a
     /// non-finite vector or a norm off 1 g (the message names the likely unit).
     pub fn new(name: impl Into<String>, forces: Vec<Vector3<f64>>) -> Result<Self, Error> {
         if forces.is_empty() {
-            return Err(Error::TooFewPositions {
+            return Err(Error::Solve(SolveError::TooFewPositions {
                 solver: "a position table",
                 needed: 1,
                 got: 0,
                 advice: "give at least one position",
-            });
+            }));
         }
         for (p, f) in forces.iter().enumerate() {
             let n = f.norm();

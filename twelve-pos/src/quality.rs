@@ -701,9 +701,11 @@ impl std::str::FromStr for NormModel {
         [NormModel::Full, NormModel::Scale]
             .into_iter()
             .find(|m| m.name().eq_ignore_ascii_case(s.trim()))
-            .ok_or_else(|| crate::Error::InvalidFormat {
-                name: s.to_string(),
-                known: "full, scale".into(),
+            .ok_or_else(|| {
+                crate::Error::Export(crate::ExportError::InvalidFormat {
+                    name: s.to_string(),
+                    known: "full, scale".into(),
+                })
             })
     }
 }

@@ -10,6 +10,7 @@
 //! in seconds, the model `A = b + K f` with `f` the specific force in g (an upward axis
 //! reads +1 g).
 
+use crate::DetectError;
 use crate::{
     Calibration, Error, Level, Log,
     detect::{Detector, StillInterval},
@@ -138,9 +139,9 @@ impl<'a> LogCalibration<'a> {
     /// Detects, reduces, solves and checks.
     ///
     /// # Errors
-    /// The detector's ([`Error::BadLog`] and others: a log without still intervals, in
+    /// The detector's ([`DetectError::BadLog`] and others: a log without still intervals, in
     /// motion, constant); the prefilter's and the solver's (too few poses, a degenerate
-    /// set, [`Error::DegenerateDesign`]); [`Error::Implausible`] when required.
+    /// set, [`SolveError::DegenerateDesign`](crate::SolveError::DegenerateDesign)); [`SolveError::Implausible`](crate::SolveError::Implausible) when required.
     pub fn run(&self, log: &Log) -> Result<LogCalibrated, Error> {
         crate::detect::check_axes(log)?;
         let intervals = self.detector.detect(log)?;
@@ -166,15 +167,14 @@ impl<'a> LogCalibration<'a> {
     /// itself: each interval's samples reduced, then solved and checked.
     ///
     /// # Errors
-    /// As [`run`](Self::run), without the detector's; [`Error::BadLog`] for an interval
+    /// As [`run`](Self::run), without the detector's; [`DetectError::BadLog`] for an interval
     /// outside the log.
     pub fn solve(&self, log: &Log, intervals: Vec<StillInterval>) -> Result<LogCalibrated, Error> {
         let series = intervals
             .iter()
             .map(|iv| {
-                log.samples
-                    .get(iv.start..iv.end)
-                    .ok_or_else(|| Error::BadLog {
+                log.samples.get(iv.start..iv.end).ok_or_else(|| {
+                    Error::Detect(DetectError::BadLog {
                         reason: format!(
                             "interval {}..{} is outside the log's {} samples",
                             iv.start,
@@ -182,6 +182,7 @@ impl<'a> LogCalibration<'a> {
                             log.samples.len()
                         ),
                     })
+                })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let levels = levels_with_progress(

@@ -32,7 +32,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Error, Level, prefilter::rms, quality::FitQuality, solver::Solver};
+use crate::{Error, Level, SolveError, prefilter::rms, quality::FitQuality, solver::Solver};
 
 /// One held-out pose's score.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -112,9 +112,11 @@ pub fn cross_validate(
             .filter(|&i| !out(i))
             .map(|i| levels[i].clone())
             .collect();
-        let cal = solver.solve(&train).map_err(|e| Error::SolverFailed {
-            solver: "cross-validation",
-            reason: format!("fold {} of {folds} ({} poses): {e}", fold + 1, train.len()),
+        let cal = solver.solve(&train).map_err(|e| {
+            Error::Solve(SolveError::SolverFailed {
+                solver: "cross-validation",
+                reason: format!("fold {} of {folds} ({} poses): {e}", fold + 1, train.len()),
+            })
         })?;
         for i in (0..levels.len()).filter(|&i| out(i)) {
             let (error_mg, stated_mg) = score(&cal, &levels[i]);

@@ -2,6 +2,7 @@
 //! have.
 
 use super::*;
+use crate::DetectError;
 
 /// Most steps between samples, as a fraction of a log's, that may be more than 50 %
 /// shorter than its median period: 0.25. A phone's or a radio link's timestamps jitter
@@ -67,22 +68,22 @@ pub const SHORT_STEP: f64 = 0.5;
 /// radio link's packets) are an error.
 pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
     if t.len() < 2 {
-        return Err(Error::BadLog {
+        return Err(Error::Detect(DetectError::BadLog {
             reason: format!("{} sample times: no sample period", t.len()),
-        });
+        }));
     }
     let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = crate::prefilter::median_in_place(&mut dts.clone());
     if !(dt > 0.0 && dt.is_finite()) {
-        return Err(Error::BadLog {
+        return Err(Error::Detect(DetectError::BadLog {
             reason: format!("the median time step is {dt} s; times must increase"),
-        });
+        }));
     }
     let is_short = |d: &f64| *d < SHORT_STEP * dt;
     let short = dts.iter().filter(|d| is_short(d)).count();
     if short as f64 > MAX_IRREGULAR_FRACTION * dts.len() as f64 {
         let k = dts.iter().position(is_short).unwrap_or(0);
-        return Err(Error::BadLog {
+        return Err(Error::Detect(DetectError::BadLog {
             reason: format!(
                 "irregular sampling: {} of {} steps are under half the log's period of {} s \
                  (the first at t = {} s: {} s); is the time column the sampling time? \
@@ -94,13 +95,13 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
                 crate::error::short(dts[k]),
                 crate::hint::Hint::TimesFromRate
             ),
-        });
+        }));
     }
     let span = t[t.len() - 1] - t[0];
     let gap_s = gap_limit(&dts, dt);
     let in_gaps: f64 = dts.iter().filter(|&&d| d > gap_s).sum();
     if in_gaps > 0.5 * span {
-        return Err(Error::BadLog {
+        return Err(Error::Detect(DetectError::BadLog {
             reason: format!(
                 "the samples come in bursts: {:.0} % of the log's {span:.3} s lies in steps over \
                  {:.1} times its median period of {} s, so the times are arrival times, \
@@ -110,7 +111,7 @@ pub(crate) fn sample_period(t: &[f64]) -> Result<Period, Error> {
                 crate::error::short(dt),
                 crate::hint::Hint::TimesFromRate
             ),
-        });
+        }));
     }
     Ok(Period { dt, gap_s })
 }

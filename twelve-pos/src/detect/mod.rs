@@ -68,7 +68,7 @@
 
 use nalgebra::Vector3;
 
-use crate::{Error, Level, Log, prefilter::Mean, prefilter::Prefilter};
+use crate::{DetectError, Error, Level, Log, SolveError, prefilter::Mean, prefilter::Prefilter};
 
 mod clock;
 mod joins;
@@ -212,12 +212,12 @@ impl Detector {
     /// Finds the still intervals of `log`.
     ///
     /// # Errors
-    /// [`Error::BadLog`] for irregular timestamps or gaps (more than 50 % off the median
+    /// [`DetectError::BadLog`] for irregular timestamps or gaps (more than 50 % off the median
     /// sample period), a constant log, a log with no still period; with the initial-still
     /// rule, a log shorter than the initial period, or an initial period that is not still
     /// (its overall scatter above 3x the windowed one, its halves' means apart by more than
     /// the noise allows, or another stretch of the log 25x quieter);
-    /// [`Error::TooFewPositions`] when no interval is found.
+    /// [`SolveError::TooFewPositions`] when no interval is found.
     ///
     /// # Example
     /// ```
@@ -235,14 +235,14 @@ impl Detector {
     pub fn detect(&self, log: &Log) -> Result<Vec<StillInterval>, Error> {
         let n = log.t.len();
         if n != log.samples.len() {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!("{} times but {} samples", n, log.samples.len()),
-            });
+            }));
         }
         if n < 3 {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: "fewer than 3 samples".into(),
-            });
+            }));
         }
         let Period { dt, gap_s } = sample_period(&log.t)?;
         // Saturating casts and sums: a window of 1e300 s is a clear error, not an overflow.
@@ -250,13 +250,13 @@ impl Detector {
         let window = half.saturating_mul(2).saturating_add(1);
         let duration = log.t[n - 1] - log.t[0];
         if window > n {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the detection window ({} s, {window} samples at {:.4} Hz) is longer than the log ({duration:.3} s, {n} samples); use a window of a fraction of a pose, e.g. the default 0.25 s",
                     self.window_s,
                     1.0 / dt
                 ),
-            });
+            }));
         }
         let mut v = moving_variance(&log.samples, half);
         // No run across a hole: the samples on both sides of it are not still.
@@ -272,11 +272,11 @@ impl Detector {
                 && (only.end - only.start) as f64 >= 0.9 * n as f64
             {
                 let median = crate::prefilter::median_in_place(&mut v.clone());
-                return Err(Error::BadLog {
+                return Err(Error::Detect(DetectError::BadLog {
                     reason: format!(
                         "with the noise model's variance {v0:.3e} (sensor units^2 per sample) the whole log is one still interval, while its moving variance has median {median:.3e}: is the noise model from this sensor, in this log's units?"
                     ),
-                });
+                }));
             }
             return found(out);
         }
@@ -286,22 +286,22 @@ impl Detector {
         }
         let n_init = samples_in(self.initial_still_s, dt);
         if n_init < window {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the initial still period ({} s) holds {n_init} samples at {:.4} Hz, fewer than one detection window ({window} samples); the noise level cannot be learnt from it: use at least {:.3} s",
                     self.initial_still_s,
                     1.0 / dt,
                     window as f64 * dt
                 ),
-            });
+            }));
         }
         if n_init.saturating_add(2 * half) >= n {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the log ({duration:.3} s) is shorter than its initial still period ({} s) and one window; record the poses after the still start",
                     self.initial_still_s
                 ),
-            });
+            }));
         }
         let v0 = self.initial_noise(log, &v, half, n_init)?;
         found(self.still_runs(log, &v, half, self.threshold_factor * v0, dt)?)
@@ -353,13 +353,13 @@ impl Detector {
         // Written so that a NaN in any figure rejects (a NaN comparison is false).
         let still = total <= 3.0 * v0 + f64::MIN_POSITIVE && quietest * 25.0 >= v0 && drift <= 25.0;
         if !still {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the first {} s are not still (variance {total:.3e} vs windowed {v0:.3e}); start the \
                      recording with the sensor resting untouched for a few seconds",
                     self.initial_still_s
                 ),
-            });
+            }));
         }
         Ok(v0)
     }
@@ -448,7 +448,7 @@ impl Detector {
         }
         if kept.is_empty() && !long.is_empty() {
             let total = long.len();
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "no still period: {} of the log drift{} or scatter by more than {MAX_STILL_SD_G} g per axis (still level {v0:.3e} sensor units^2); hold the sensor still for a second or more in each pose ({} merges poses and moves into one stretch)",
                     if total == 1 {
@@ -459,7 +459,7 @@ impl Detector {
                     if total == 1 { "s" } else { "" },
                     crate::hint::Hint::RaisedThreshold,
                 ),
-            });
+            }));
         }
         Ok(kept)
     }
@@ -683,16 +683,16 @@ fn log_noise(samples: &[Vector3<f64>], v: &[f64]) -> Result<f64, Error> {
     let mut sorted: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     sorted.sort_by(f64::total_cmp);
     let Some(&q) = sorted.get((QUIET_QUANTILE * sorted.len() as f64) as usize) else {
-        return Err(Error::BadLog {
+        return Err(Error::Detect(DetectError::BadLog {
             reason: "no full detection window in the log".into(),
-        });
+        }));
     };
     let mut v0 = q.max(floor);
     let constant = sorted.last().is_none_or(|&top| top <= 0.0);
     if constant || v0.is_nan() || v0 <= 0.0 {
-        return Err(Error::BadLog {
+        return Err(Error::Detect(DetectError::BadLog {
             reason: "the log is constant (every reading the same on all three axes): no noise to learn the still threshold from; is the sensor connected, and are these the accelerometer columns?".into(),
-        });
+        }));
     }
     // Monotone from below: the median of a longer prefix is not smaller, so this rises to
     // the smallest fixed point above the start and stops on the sorted values' grid.
@@ -737,7 +737,7 @@ fn quantisation_variance(samples: &[Vector3<f64>]) -> f64 {
 /// before the session), said as that rather than as too few poses.
 ///
 /// # Errors
-/// [`Error::BadLog`] naming the log's length.
+/// [`DetectError::BadLog`] naming the log's length.
 pub fn check_moved(log: &Log, intervals: &[StillInterval]) -> Result<(), Error> {
     match intervals {
         [only] if spans_log(log, only.start, only.end) => Err(never_moved(log)),
@@ -750,20 +750,20 @@ pub fn check_moved(log: &Log, intervals: &[StillInterval]) -> Result<(), Error> 
 /// scale, and without this check each pose would be called clipped.
 ///
 /// # Errors
-/// [`Error::BadLog`] naming the axis and its value.
+/// [`DetectError::BadLog`] naming the axis and its value.
 pub fn check_axes(log: &Log) -> Result<(), Error> {
     let [first, _, ..] = log.samples.as_slice() else {
         return Ok(());
     };
     match (0..3).find(|&a| log.samples.iter().all(|s| s[a] == first[a])) {
-        Some(a) => Err(Error::BadLog {
+        Some(a) => Err(Error::Detect(DetectError::BadLog {
             reason: format!(
                 "axis {} reads {} in every one of the {} samples: a stuck or unconnected axis, or a column that is not the accelerometer's",
                 ["x", "y", "z"][a],
                 first[a],
                 log.samples.len()
             ),
-        }),
+        })),
         None => Ok(()),
     }
 }
@@ -776,11 +776,11 @@ fn spans_log(log: &Log, a: usize, b: usize) -> bool {
 /// The error of [`check_moved`].
 fn never_moved(log: &Log) -> Error {
     let span = log.t.last().copied().unwrap_or(0.0) - log.t.first().copied().unwrap_or(0.0);
-    Error::BadLog {
+    Error::Detect(DetectError::BadLog {
         reason: format!(
             "the sensor never moved: the whole log ({span:.1} s) is one still pose; turn it into 12 or more directions spread over the sphere, holding each still for 2 s"
         ),
-    }
+    })
 }
 
 /// Samples in `seconds` at interval `dt`, rounded. A relative nudge of 1e-9 settles the
@@ -794,12 +794,12 @@ pub(crate) fn samples_in(seconds: f64, dt: f64) -> usize {
 /// The intervals found, or the error that says none was.
 fn found(out: Vec<StillInterval>) -> Result<Vec<StillInterval>, Error> {
     if out.is_empty() {
-        return Err(Error::TooFewPositions {
+        return Err(Error::Solve(SolveError::TooFewPositions {
             solver: "static detection",
             needed: 1,
             got: 0,
             advice: HOLD_ADVICE,
-        });
+        }));
     }
     Ok(out)
 }

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{GyroCalibration, fit_params, from_params, prepare};
-use crate::{Error, detect::StillInterval};
+use crate::{Error, SolveError, detect::StillInterval};
 
 /// The standard deviation that the accelerometer calibration's own uncertainty adds to
 /// each entry of `K_g` (sensor units per rad/s): the gravity directions the moves are
@@ -48,9 +48,11 @@ pub fn accel_contribution(
         let (_, _, moves) = prepare(t, gyro, intervals, correct, units_per_rad_s)?;
         from_params(&fit_params(&moves.iter().collect::<Vec<_>>(), &start, ridge, &init)?.0)
             .try_inverse()
-            .ok_or_else(|| Error::SolverFailed {
-                solver: "gyroscope",
-                reason: "a refit's K_g^-1 is singular".into(),
+            .ok_or_else(|| {
+                Error::Solve(SolveError::SolverFailed {
+                    solver: "gyroscope",
+                    reason: "a refit's K_g^-1 is singular".into(),
+                })
             })
     };
     // The refits in parallel, summed in order (the same sum for any thread count).

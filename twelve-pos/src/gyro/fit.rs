@@ -12,7 +12,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Move, implausible_advice, turn_residual};
-use crate::Error;
+use crate::{Error, SolveError};
 
 /// A fit's parameters (the nine entries of `K_g^-1`, row-major), its cost (the sum of
 /// squared residuals) and the Jacobian of the residuals there.
@@ -330,10 +330,10 @@ fn levenberg_marquardt(
         }
     }
     if !converged || !cost.is_finite() {
-        return Err(Error::SolverFailed {
+        return Err(Error::Solve(SolveError::SolverFailed {
             solver: "gyroscope",
             reason: format!("the move fit did not converge; {}", implausible_advice(&[])),
-        });
+        }));
     }
     let j = if final_jacobian {
         jacobian(&p)

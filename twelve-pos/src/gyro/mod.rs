@@ -41,7 +41,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use crate::{Error, detect::StillInterval};
+use crate::{Error, SolveError, detect::StillInterval};
 
 mod accel_share;
 mod decompose;
@@ -262,11 +262,13 @@ fn prepare_moves(
     find: bool,
 ) -> Result<Prepared, Error> {
     check_input(t, gyro, intervals, units_per_rad_s)?;
-    let too_few = || Error::TooFewPositions {
-        solver: "gyroscope",
-        needed: MIN_MOVES + 1,
-        got: intervals.len(),
-        advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
+    let too_few = || {
+        Error::Solve(SolveError::TooFewPositions {
+            solver: "gyroscope",
+            needed: MIN_MOVES + 1,
+            got: intervals.len(),
+            advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
+        })
     };
     if intervals.len() < 2 {
         return Err(too_few());
@@ -786,7 +788,7 @@ fn check_measures_moves(
     let scales: [f64; 3] = core::array::from_fn(|a| matrix[(a, a)] * scale_start);
     let off = scales.iter().map(|s| (s - 1.0).abs()).fold(0.0, f64::max);
     if off > MAX_SCALE_OFF || rms_deg > MAX_RMS_DEG || !off.is_finite() {
-        return Err(Error::Implausible {
+        return Err(Error::Solve(SolveError::Implausible {
             reason: format!(
                 "the gyroscope does not measure the moves: scale {:.3} {:.3} {:.3} times the nominal, residual {rms_deg:.2} deg rms (at most {:.0} % off the nominal and {MAX_RMS_DEG} deg rms); {}",
                 scales[0],
@@ -795,7 +797,7 @@ fn check_measures_moves(
                 MAX_SCALE_OFF * 100.0,
                 implausible_advice(&scales)
             ),
-        });
+        }));
     }
     Ok(())
 }
@@ -865,9 +867,9 @@ fn weak_terms(
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for mismatched lengths or a scale that is not finite and > 0;
-/// [`Error::TooFewPositions`] for fewer than [`MIN_MOVES`] moves; [`Error::SolverFailed`]
+/// [`SolveError::TooFewPositions`] for fewer than [`MIN_MOVES`] moves; [`SolveError::SolverFailed`]
 /// when the fit does not converge or the moves do not determine the parameters (no turns
-/// about an axis); [`Error::Implausible`] for a fit beyond [`MAX_SCALE_OFF`] or
+/// about an axis); [`SolveError::Implausible`] for a fit beyond [`MAX_SCALE_OFF`] or
 /// [`MAX_RMS_DEG`] (wrong columns or unit).
 pub fn calibrate(
     t: &[f64],
@@ -903,14 +905,19 @@ pub fn calibrate(
     let prior_info = ridge.min(s2 / RIDGE_SD_FLOOR.powi(2)) / unit2;
     let cov = (&data_info + DMatrix::from_diagonal(&(ridge_mask(&all) * prior_info)))
         .try_inverse()
-        .ok_or_else(|| Error::SolverFailed {
-            solver: "gyroscope",
-            reason: "the moves do not determine K_g (turn about every axis between poses)".into(),
+        .ok_or_else(|| {
+            Error::Solve(SolveError::SolverFailed {
+                solver: "gyroscope",
+                reason: "the moves do not determine K_g (turn about every axis between poses)"
+                    .into(),
+            })
         })?
         * s2;
-    let matrix = t_inv.try_inverse().ok_or_else(|| Error::SolverFailed {
-        solver: "gyroscope",
-        reason: "the fitted K_g^-1 is singular".into(),
+    let matrix = t_inv.try_inverse().ok_or_else(|| {
+        Error::Solve(SolveError::SolverFailed {
+            solver: "gyroscope",
+            reason: "the fitted K_g^-1 is singular".into(),
+        })
     })?;
     let matrix_std = inverse_std(&matrix, &cov);
     // Weakness is judged on the moves alone: a ridge bounds every sd by its prior's, so

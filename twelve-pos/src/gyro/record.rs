@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 
 use super::GyroCalibration;
 #[cfg(feature = "io")]
-use crate::Error;
+use crate::{Error, SolveError};
 
 /// Convention text of [`GyroRecord::model`].
 pub const RECORD_MODEL: &str = "G = bias + matrix w; w in rad/s in the calibrated accelerometer frame; correction w = matrix^-1 (G - bias)";
@@ -207,21 +207,21 @@ impl GyroRecord {
     /// invertible, so `w = K_g^-1 (G - b_g)` can correct samples.
     ///
     /// # Errors
-    /// [`Error::Implausible`] for a non-finite entry or a singular `K_g`.
+    /// [`SolveError::Implausible`] for a non-finite entry or a singular `K_g`.
     #[cfg(feature = "io")]
     pub fn part(&self) -> Result<crate::interop::GyroPart, Error> {
         let bias = Vector3::from(self.bias);
         let matrix = Matrix3::from_fn(|i, j| self.matrix[i][j]);
         if !(bias.iter().chain(matrix.iter()).all(|v| v.is_finite())) {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: "the gyroscope's bias or matrix has an entry that is not finite".into(),
-            });
+            }));
         }
         let peak = matrix.abs().max();
         if matrix.determinant().abs() <= (peak * 1e-9).powi(3) {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: "the gyroscope's matrix K_g is singular: it cannot correct rates".into(),
-            });
+            }));
         }
         crate::plausible::check_matrix("the gyroscope's matrix K_g", &matrix)?;
         Ok(crate::interop::GyroPart { bias, matrix })

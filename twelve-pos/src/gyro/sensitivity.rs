@@ -10,7 +10,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{MIN_MOVES, Move, fit_params, from_params, prepare_moves};
-use crate::{Error, detect::StillInterval};
+use crate::{Error, SolveError, detect::StillInterval};
 
 /// Counts per deg/s of the usual full-scale ranges of 16-bit MEMS gyroscopes: +-125,
 /// +-250, +-500, +-1000, +-2000 and +-4000 deg/s (MPU-6050/9250, ICM-20948, ICM-42688,
@@ -57,7 +57,7 @@ impl Sensitivity {
 /// moves between the still poses `intervals`; inputs as [`calibrate`](super::calibrate).
 ///
 /// # Errors
-/// As [`calibrate`](super::calibrate), and [`Error::SolverFailed`] when no start
+/// As [`calibrate`](super::calibrate), and [`SolveError::SolverFailed`] when no start
 /// explains the moves.
 ///
 /// # Example
@@ -84,7 +84,7 @@ pub fn sensitivity(
         from_turns(&moves)
     };
     let Some(fitted) = fitted else {
-        return Err(Error::SolverFailed {
+        return Err(Error::Solve(SolveError::SolverFailed {
             solver: "gyroscope",
             reason: format!(
                 "no full-scale step explains the moves ({} moves{}): check the gyroscope columns, or give the sensitivity",
@@ -95,7 +95,7 @@ pub fn sensitivity(
                     ""
                 }
             ),
-        });
+        }));
     };
     let step = COUNTS_PER_DPS_STEPS
         .iter()

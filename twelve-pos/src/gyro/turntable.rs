@@ -23,7 +23,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use crate::{Error, Level, Log, detect::Detector, detect::StillInterval};
+use crate::{Error, Level, Log, SolveError, detect::Detector, detect::StillInterval};
 
 /// A segment's magnitude below this share of the slowest speed is rest (0.2).
 pub const REST_SHARE: f64 = 0.2;
@@ -92,8 +92,8 @@ pub struct TurntableCalibration {
 ///
 /// # Errors
 /// [`Error::InvalidSetting`] for no speed or one not finite and > 0, mismatched lengths;
-/// the detector's errors; [`Error::TooFewPositions`] for fewer than 9 spinning segments
-/// (orientations); [`Error::SolverFailed`] when the fit does not converge or the
+/// the detector's errors; [`SolveError::TooFewPositions`] for fewer than 9 spinning segments
+/// (orientations); [`SolveError::SolverFailed`] when the fit does not converge or the
 /// orientations do not determine `K_g`.
 pub fn calibrate_turntable(
     t: &[f64],
@@ -116,16 +116,18 @@ pub fn calibrate_turntable(
     let start = start_params(units_per_rad_s, b0);
     let (p, chi2, info) = fit(&segments, &start)?;
     let (m, b) = unpack(&p);
-    let matrix = m.try_inverse().ok_or_else(|| Error::SolverFailed {
-        solver: "turntable",
-        reason: "the fitted K_g^-1 is singular".into(),
+    let matrix = m.try_inverse().ok_or_else(|| {
+        Error::Solve(SolveError::SolverFailed {
+            solver: "turntable",
+            reason: "the fitted K_g^-1 is singular".into(),
+        })
     })?;
     let cov = info
         .try_inverse()
-        .ok_or_else(|| Error::SolverFailed {
+        .ok_or_else(|| Error::Solve(SolveError::SolverFailed {
             solver: "turntable",
             reason: "the orientations do not determine K_g: place the sensor in more varied orientations (each axis up, down and tilted)".into(),
-        })?
+        }))?
         * chi2.max(1.0);
     let (bias_std, matrix_std) = propagate(&p, &cov);
     let start_m = Matrix3::identity() / units_per_rad_s;
@@ -205,20 +207,20 @@ fn assign_segments(
     }
     let spins = segments.iter().filter(|(_, w)| *w > 0.0).count();
     if spins < 9 && unassigned > 0 {
-        return Err(Error::Implausible {
+        return Err(Error::Solve(SolveError::Implausible {
             reason: format!(
                 "{unassigned} constant-rate segments turn at none of the speeds given (within {:.0} %), {spins} at one: check the speeds (rpm) and the gyroscope's unit",
                 SPEED_TOLERANCE * 100.0
             ),
-        });
+        }));
     }
     if spins < 9 {
-        return Err(Error::TooFewPositions {
+        return Err(Error::Solve(SolveError::TooFewPositions {
             solver: "turntable",
             needed: 9,
             got: spins,
             advice: "place the sensor on the turning table in 9 or more orientations (better 15+, each axis up and down and tilted between), holding each for a second or more",
-        });
+        }));
     }
     Ok((segments, unassigned, b0))
 }
@@ -339,10 +341,10 @@ fn fit(
         }
     }
     if !cost.is_finite() {
-        return Err(Error::SolverFailed {
+        return Err(Error::Solve(SolveError::SolverFailed {
             solver: "turntable",
             reason: "the fit did not reach a finite cost".into(),
-        });
+        }));
     }
     let dof = r.len().saturating_sub(p.len()).max(1);
     let j = jac(&p);

@@ -4,7 +4,9 @@ use accel_model::ErrorModel;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::{Calibration, Error, GroupEstimate, calibration::rows, quality::FitQuality};
+use crate::{
+    Calibration, Error, GroupEstimate, SolveError, calibration::rows, quality::FitQuality,
+};
 
 impl Calibration {
     /// The JSON file form of this calibration (see [`CalibrationFile`]).
@@ -215,7 +217,7 @@ impl CalibrationFile {
     ///
     /// # Errors
     /// [`Error::Model`] when `matrix` is singular or an entry is not finite;
-    /// [`Error::Implausible`] for a bias beyond [`crate::MAX_ABS_READING`] or a
+    /// [`SolveError::Implausible`] for a bias beyond [`crate::MAX_ABS_READING`] or a
     /// matrix whose largest entry is outside `1e-6..=MAX_ABS_READING`.
     pub fn model(&self) -> Result<ErrorModel, Error> {
         let m = self.matrix;
@@ -224,28 +226,28 @@ impl CalibrationFile {
         // whose scale is outside 1e-6..1e10 sensor units per g (a corrupted file).
         let max = crate::MAX_ABS_READING;
         if let Some(b) = self.bias.iter().find(|b| b.abs() > max) {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "bias {b:e} is beyond +-{max:e}, outside any sensor's range (a corrupted file?)"
                 ),
-            });
+            }));
         }
         let peak = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
         if peak.is_finite() && !(1e-6..=max).contains(&peak) {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "matrix K's largest entry is {peak:e} sensor units per g, outside 1e-6..{max:e} (a corrupted file?)"
                 ),
-            });
+            }));
         }
         if self.format_version > Self::FORMAT_VERSION {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "format_version {} is newer than this program reads ({}): update it",
                     self.format_version,
                     Self::FORMAT_VERSION
                 ),
-            });
+            }));
         }
         let k = Matrix3::from_fn(|i, j| m[i][j]);
         crate::plausible::check_matrix("matrix K", &k)?;

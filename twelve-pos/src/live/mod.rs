@@ -13,6 +13,7 @@ pub use guided::{
     box_directions, name_direction,
 };
 
+use crate::{DetectError, SolveError};
 use std::collections::VecDeque;
 
 use nalgebra::Vector3;
@@ -115,13 +116,13 @@ impl OnlineDetector {
             .map(|v| detector.threshold_factor() * v);
         let window = half.saturating_mul(2).saturating_add(1);
         if v0.is_none() && n_init < window {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the initial still period ({} s) holds {n_init} samples at {:.4} Hz, fewer than one detection window ({window} samples)",
                     detector.initial_still_s(),
                     1.0 / dt
                 ),
-            });
+            }));
         }
         Ok(Self {
             detector,
@@ -216,9 +217,9 @@ impl OnlineDetector {
     /// clock that jitters ([`with_gap_limit`](Self::with_gap_limit)).
     ///
     /// # Errors
-    /// [`Error::BadLog`] for irregular sampling (more than
+    /// [`DetectError::BadLog`] for irregular sampling (more than
     /// [`crate::detect::MAX_IRREGULAR_FRACTION`] of the steps under half of `dt`) or an
-    /// initial period that is not still; [`Error::NonFinite`] for a non-finite sample.
+    /// initial period that is not still; [`SolveError::NonFinite`] for a non-finite sample.
     pub fn push(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
         let mut found = Vec::new();
         if let Some(&(_, prev, last)) = self.ring.back() {
@@ -249,11 +250,11 @@ impl OnlineDetector {
     /// [`push`](Self::push) of one sample, without filling.
     fn push_one(&mut self, t: f64, a: Vector3<f64>) -> Result<Vec<Pose>, Error> {
         if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
-            return Err(Error::NonFinite {
+            return Err(Error::Solve(SolveError::NonFinite {
                 position: self.poses + 1,
                 sample: self.n + 1,
                 axis: ['x', 'y', 'z'][axis],
-            });
+            }));
         }
         if let Some(&(_, prev, _)) = self.ring.back() {
             let d = t - prev;
@@ -272,7 +273,7 @@ impl OnlineDetector {
                 self.short += 1;
                 let seen = steps.max(crate::live::RATE_SAMPLES);
                 if self.short as f64 > crate::detect::MAX_IRREGULAR_FRACTION * seen as f64 {
-                    return Err(Error::BadLog {
+                    return Err(Error::Detect(DetectError::BadLog {
                         reason: format!(
                             "irregular sampling: {} of {} steps are under half the stream's period of {} s (the latest at t = {} s: {} s); is the time column the sampling time? If not, {}",
                             self.short,
@@ -282,7 +283,7 @@ impl OnlineDetector {
                             crate::error::short(d),
                             crate::hint::Hint::TimesFromRate
                         ),
-                    });
+                    }));
                 }
             }
         }
@@ -319,19 +320,19 @@ impl OnlineDetector {
         let total = self.n;
         let window = self.window();
         if total < 3 || window > total {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the stream ended after {total} samples, fewer than one detection window ({window})"
                 ),
-            });
+            }));
         }
         if self.v0.is_none() && self.n_init.saturating_add(self.window() - 1) >= total {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "the stream ({total} samples) is shorter than its initial still period ({} s) and one window",
                     self.detector.initial_still_s()
                 ),
-            });
+            }));
         }
         let mut out = Vec::new();
         while self.next_center < total {
@@ -407,13 +408,13 @@ impl OnlineDetector {
             && k + self.half < n
             && v * 25.0 < limit / self.detector.threshold_factor()
         {
-            return Err(Error::BadLog {
+            return Err(Error::Detect(DetectError::BadLog {
                 reason: format!(
                     "a stretch at t = {:.2} s is 25x quieter than the first {} s, which were therefore not still; start with the sensor resting untouched",
                     self.sample(k).0,
                     self.detector.initial_still_s()
                 ),
-            });
+            }));
         }
         Ok(self.classify(k, v, limit).into_iter().collect())
     }

@@ -9,14 +9,14 @@ pub use self::rpf::{AxisFit, DEFAULT_NU, KernelKind, Likelihood, ResamplerKind, 
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::{Error, Level};
+use crate::{Error, Level, SolveError};
 
 /// Reduces one series of static samples to a level.
 ///
 /// `key` identifies the series (the 0-based position index when called through
 /// [`levels`](crate::levels)); a randomised prefilter derives its per-series seed from it so
 /// that results do not depend on thread count or order. The built-in prefilters reject
-/// empty or non-finite input with [`Error::EmptyPosition`] / [`Error::NonFinite`] (position
+/// empty or non-finite input with [`SolveError::EmptyPosition`] / [`SolveError::NonFinite`] (position
 /// `key + 1`).
 pub trait Prefilter: Sync {
     /// Short name for reports (`"mean"`, `"median"`, `"rpf"`).
@@ -339,15 +339,15 @@ pub(crate) fn median_in_place(v: &mut [f64]) -> f64 {
 /// prefilters do not depend on each other.
 pub(crate) fn validate_samples(p: usize, samples: &[Vector3<f64>]) -> Result<(), Error> {
     if samples.is_empty() {
-        return Err(Error::EmptyPosition { position: p + 1 });
+        return Err(Error::Solve(SolveError::EmptyPosition { position: p + 1 }));
     }
     for (i, a) in samples.iter().enumerate() {
         if let Some(axis) = (0..3).find(|&k| !a[k].is_finite()) {
-            return Err(Error::NonFinite {
+            return Err(Error::Solve(SolveError::NonFinite {
                 position: p + 1,
                 sample: i + 1,
                 axis: ['x', 'y', 'z'][axis],
-            });
+            }));
         }
     }
     Ok(())

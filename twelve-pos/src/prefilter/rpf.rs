@@ -26,7 +26,7 @@ pub const DEFAULT_NU: f64 = 30.0;
 const ORDER_SEED: u64 = 0x6f72_6465_7273_6565;
 
 use super::Prefilter;
-use crate::{Error, Level};
+use crate::{Error, Level, SolveError};
 
 /// Observation density of the static-level model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -301,16 +301,16 @@ impl RpfPrefilter {
     /// pick the RNG stream.
     ///
     /// # Errors
-    /// [`Error::EmptyPosition`] for no samples, [`Error::Filter`] from the filter.
+    /// [`SolveError::EmptyPosition`] for no samples, [`Error::Filter`] from the filter.
     pub fn filter_series(&self, key: u64, axis: usize, samples: &[f64]) -> Result<AxisFit, Error> {
         self.run(key, axis, samples, true)
     }
 
     fn run(&self, key: u64, axis: usize, z: &[f64], keep_series: bool) -> Result<AxisFit, Error> {
         if z.is_empty() {
-            return Err(Error::EmptyPosition {
+            return Err(Error::Solve(SolveError::EmptyPosition {
                 position: key as usize + 1,
-            });
+            }));
         }
         let (sigma, q) = match self.known_noise {
             Some((std, walk)) => (std[axis], walk[axis]),
@@ -459,7 +459,7 @@ impl Job<'_> {
             last = Some(r);
         }
         // The caller checked that z is non-empty.
-        let r = last.ok_or(Error::EmptyPosition { position: 0 })?;
+        let r = last.ok_or(Error::Solve(SolveError::EmptyPosition { position: 0 }))?;
         Ok((r.mean[0], r.covariance[(0, 0)].max(0.0).sqrt(), series))
     }
 }

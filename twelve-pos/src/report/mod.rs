@@ -22,7 +22,7 @@ use nalgebra::Vector3;
 use plotters::prelude::*;
 
 use crate::numbers::{significant, tick_label};
-use crate::{Calibration, Error, Level};
+use crate::{Calibration, Error, ExportError, Level};
 
 mod bars;
 mod sphere;
@@ -48,7 +48,7 @@ fn plot_err(path: &str) -> impl Fn(String) -> Error + '_ {
 /// # Errors
 /// A calibration without [`FitQuality`](crate::quality::FitQuality) (a known-position
 /// solver) or with a different number of poses than `levels` gives
-/// [`Error::Report`]; a file that cannot be written gives [`FileError::Io`](crate::FileError::Io).
+/// [`ExportError::Report`]; a file that cannot be written gives [`FileError::Io`](crate::FileError::Io).
 ///
 /// # Example
 /// ```no_run
@@ -74,18 +74,18 @@ fn checked_quality<'a>(
     levels: &[Level],
 ) -> Result<&'a crate::quality::FitQuality, Error> {
     let Some(q) = &cal.quality else {
-        return Err(Error::Report {
+        return Err(Error::Export(ExportError::Report {
             reason: "the report needs an orientation-free fit (its fit quality)".into(),
-        });
+        }));
     };
     if cal.norm_residuals.len() != levels.len() {
-        return Err(Error::Report {
+        return Err(Error::Export(ExportError::Report {
             reason: format!(
                 "{} levels for a fit of {} poses",
                 levels.len(),
                 cal.norm_residuals.len()
             ),
-        });
+        }));
     }
     Ok(q)
 }

@@ -1,6 +1,7 @@
 //! Unit tests of the report's layout helpers.
 
 use super::*;
+use crate::ExportError;
 use crate::solver::{OrientationFree, Solver};
 use accel_model::sim::random_rotations;
 use rand::{SeedableRng, rngs::StdRng};
@@ -78,13 +79,13 @@ fn a_known_position_fit_is_a_report_error() {
     let mut cal = OrientationFree::default().solve(&levels).unwrap();
     let e = render_svg(&cal, &levels[..11], "s.csv").unwrap_err();
     assert!(
-        matches!(&e, Error::Report { reason } if reason.contains("11 levels")),
+        matches!(&e, Error::Export(ExportError::Report { reason }) if reason.contains("11 levels")),
         "{e}"
     );
     cal.quality = None;
     let e = render_svg(&cal, &levels, "s.csv").unwrap_err();
     assert!(
-        matches!(&e, Error::Report { reason } if reason.contains("orientation-free")),
+        matches!(&e, Error::Export(ExportError::Report { reason }) if reason.contains("orientation-free")),
         "{e}"
     );
 }

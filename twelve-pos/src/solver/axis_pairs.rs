@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::{Error, Level};
+use crate::{Error, Level, SolveError};
 
 /// Tolerance on `|f_ref - (+-e_j)|` for a level to count as that direction.
 const DIRECTION_TOL: f64 = 1e-6;
@@ -40,11 +40,11 @@ impl AxisPairs {
                 })
                 .collect();
             if hits.is_empty() {
-                return Err(Error::MissingDirection {
+                return Err(Error::Solve(SolveError::MissingDirection {
                     solver,
                     direction: NAMES[axis][usize::from(sign < 0.0)],
                     context: context.to_string(),
-                });
+                }));
             }
             let m = hits.len() as f64;
             let mean = hits.iter().map(|l| l.mean).sum::<Vector3<f64>>() / m;

@@ -24,8 +24,9 @@
 //! corrected directions: a pose within [`Faces::with_tolerance_deg`] (5 deg by default)
 //! of a face is one. The faces must include each of the three axes (either sign);
 //! otherwise they do not fix the frame and [`Faces::solve`] refuses
-//! ([`Error::DegenerateDesign`]), while [`Auto`] solves orientation-free.
+//! ([`SolveError::DegenerateDesign`]), while [`Auto`] solves orientation-free.
 
+use crate::SolveError;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::{OrientationFree, Solver, reference_residuals};
@@ -112,7 +113,7 @@ impl Faces {
     /// sign), `Ok(None)` when they do not.
     ///
     /// # Errors
-    /// [`Error::NonFinite`]-like setting errors for levels that are not finite, and the
+    /// [`SolveError::NonFinite`]-like setting errors for levels that are not finite, and the
     /// fit's (a design the poses do not determine, a singular `K`).
     pub fn try_solve(&self, levels: &[Level]) -> Result<Option<Calibration>, Error> {
         let means: Vec<Vector3<f64>> = levels.iter().map(|l| l.mean).collect();
@@ -189,10 +190,10 @@ impl Faces {
         }
         let (m, c) = unpack(&p);
         if !cost.is_finite() || m.try_inverse().is_none() {
-            return Err(Error::SolverFailed {
+            return Err(Error::Solve(SolveError::SolverFailed {
                 solver: "faces",
                 reason: "the fit over the faces did not reach a finite, invertible K".into(),
-            });
+            }));
         }
         Ok(Fit {
             p,
@@ -220,17 +221,17 @@ impl Faces {
         } else {
             f64::NAN
         };
-        let cov_p = info
-            .clone()
-            .try_inverse()
-            .ok_or_else(|| Error::DegenerateDesign {
+        let cov_p = info.clone().try_inverse().ok_or_else(|| {
+            Error::Solve(SolveError::DegenerateDesign {
                 condition: f64::INFINITY,
                 reason: "the faces and poses do not determine bias and K".into(),
-            })?
-            * if chi2 > 1.0 { chi2 } else { 1.0 };
-        let k = fit.m.try_inverse().ok_or_else(|| Error::SolverFailed {
-            solver: "faces",
-            reason: "K^-1 is singular".into(),
+            })
+        })? * if chi2 > 1.0 { chi2 } else { 1.0 };
+        let k = fit.m.try_inverse().ok_or_else(|| {
+            Error::Solve(SolveError::SolverFailed {
+                solver: "faces",
+                reason: "K^-1 is singular".into(),
+            })
         })?;
         let bias = k * fit.c;
         let (bias_std, matrix_std) = propagate(&fit.p, &cov_p);
@@ -279,13 +280,13 @@ impl Solver for Faces {
     }
 
     fn solve(&self, levels: &[Level]) -> Result<Calibration, Error> {
-        self.try_solve(levels)?.ok_or_else(|| Error::DegenerateDesign {
+        self.try_solve(levels)?.ok_or_else(|| Error::Solve(SolveError::DegenerateDesign {
             condition: f64::INFINITY,
             reason: format!(
                 "the poses do not lie on faces of all three axes (within {:.1} deg): record each axis up and down, or solve orientation-free",
                 self.tolerance_deg
             ),
-        })
+        }))
     }
 }
 

@@ -1,7 +1,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Vector3, Vector4};
 
 use super::{Solver, reference_residuals};
-use crate::{Calibration, Error, Level};
+use crate::{Calibration, Error, Level, SolveError};
 
 /// Largest condition number of the position design `[1, f_p^T]` accepted (cond of the
 /// P x 4 matrix, not of its normal equations).
@@ -65,25 +65,28 @@ impl Solver for LeastSquares {
         let refs: Vec<Vector3<f64>> = levels
             .iter()
             .enumerate()
-            .map(|(p, l)| l.reference.ok_or(Error::NoReference { position: p + 1 }))
+            .map(|(p, l)| {
+                l.reference
+                    .ok_or(Error::Solve(SolveError::NoReference { position: p + 1 }))
+            })
             .collect::<Result<_, _>>()?;
         if levels.len() < 4 {
-            return Err(Error::TooFewPositions {
+            return Err(Error::Solve(SolveError::TooFewPositions {
                 solver: self.name(),
                 needed: 4,
                 got: levels.len(),
                 advice: "record at least four positions whose reference forces are not on one plane (e.g. the classic six)",
-            });
+            }));
         }
         let condition = design_condition(&refs);
         if condition.is_nan() || condition > MAX_DESIGN_CONDITION {
-            return Err(Error::DegenerateDesign {
+            return Err(Error::Solve(SolveError::DegenerateDesign {
                 condition,
                 reason: "the reference forces lie on one plane (or repeat), so bias and K \
                          are not separable; add positions off that plane, e.g. the opposite \
                          face of each axis"
                     .into(),
-            });
+            }));
         }
         let p = levels.len();
         let mut bias = Vector3::zeros();
@@ -144,9 +147,11 @@ impl LeastSquares {
         }
         let x = DMatrix::from_fn(p, 4, |r, c| w[r].sqrt() * row(&refs[r], c));
         let y = DVector::from_fn(p, |r, _| w[r].sqrt() * levels[r].mean[axis]);
-        let rank_deficient = || Error::DegenerateDesign {
-            condition: f64::INFINITY,
-            reason: "weighted design is rank deficient".into(),
+        let rank_deficient = || {
+            Error::Solve(SolveError::DegenerateDesign {
+                condition: f64::INFINITY,
+                reason: "weighted design is rank deficient".into(),
+            })
         };
         let (sol, r) = super::lstsq::solve(x, y).ok_or_else(rank_deficient)?;
         let theta = Vector4::from_fn(|i, _| sol[i]);

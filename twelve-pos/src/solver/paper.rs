@@ -1,5 +1,5 @@
 use super::{Solver, axis_pairs::AxisPairs, reference_residuals};
-use crate::{Calibration, Error, GroupEstimate, Level, calibration::rows};
+use crate::{Calibration, Error, GroupEstimate, Level, SolveError, calibration::rows};
 
 /// The paper's closed form (Zhu et al. 2017, Eqs. 5-10): two groups of six positions,
 /// each giving bias and `K` in closed form, blended as `alpha * group1 + beta * group2`.
@@ -89,14 +89,14 @@ impl Solver for Paper {
         for (g, idx) in self.groups.iter().enumerate() {
             if idx.iter().any(|&i| i >= levels.len()) {
                 let needed = self.groups.iter().flatten().max().map_or(0, |m| m + 1);
-                return Err(Error::TooFewPositions {
+                return Err(Error::Solve(SolveError::TooFewPositions {
                     solver: "paper",
                     needed,
                     got: levels.len(),
                     advice: "the paper's method blends two groups of six from its twelve-position table \
                              (Table 2, positions 1-12); for six positions use the least-squares or \
                              ferraris method, or give the groups with Paper::with_groups",
-                });
+                }));
             }
             let context = format!(" in group {} (positions {:?})", g + 1, one_based(idx));
             let pairs = AxisPairs::find("paper", &context, idx.iter().map(|&i| &levels[i]))?;

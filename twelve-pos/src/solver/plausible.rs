@@ -3,7 +3,7 @@
 //! 1, and a fit to positions mislabelled by one returns a negative scale factor; both are
 //! the data's fault, and a calibration flashed into firmware must never come from them.
 
-use crate::{Calibration, Error};
+use crate::{Calibration, Error, SolveError};
 
 /// Largest rms residual accepted, as a fraction of the sensor's response to 1 g (the
 /// mean column norm of `K`): 0.1, the effect of a 6 deg placement error. Hand-held
@@ -22,7 +22,7 @@ pub const MIN_SCALE_SIGMAS: f64 = 5.0;
 /// it; a library user decides the same way.
 ///
 /// # Errors
-/// [`Error::Implausible`] naming the axis or the residual and the likely cause (positions
+/// [`SolveError::Implausible`] naming the axis or the residual and the likely cause (positions
 /// mislabelled or not distinct, a wrong table or sign convention, swapped columns).
 ///
 /// # Example
@@ -54,20 +54,20 @@ pub fn check_plausible(cal: &Calibration) -> Result<(), Error> {
         if let Some(sd) = cal.matrix_std.map(|s| s[(j, j)])
             && kjj.abs() < MIN_SCALE_SIGMAS * sd
         {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "scale factor {} is {kjj:.4e} +- {sd:.1e}: the sensor did not respond to the positions; were they recorded in different orientations, and labelled in order?",
                     names[j]
                 ),
-            });
+            }));
         }
         if kjj.is_nan() || kjj <= 0.0 {
-            return Err(Error::Implausible {
+            return Err(Error::Solve(SolveError::Implausible {
                 reason: format!(
                     "scale factor {} is {kjj:.4e}: the {} axis reads less at +1 g than at -1 g; are the positions labelled as in the table, the table's forces the specific force (+1 g on the axis that points up), and the columns ax, ay, az in order?",
                     names[j], names[j]
                 ),
-            });
+            }));
         }
     }
     use crate::prefilter::rms;
@@ -77,13 +77,13 @@ pub fn check_plausible(cal: &Calibration) -> Result<(), Error> {
     if let Some(f) = fraction
         && (f.is_nan() || f > MAX_RESIDUAL_FRACTION)
     {
-        return Err(Error::Implausible {
+        return Err(Error::Solve(SolveError::Implausible {
             reason: format!(
                 "the levels do not fit the model: rms residual {:.1} % of the response to 1 g (at most {:.0} % is placement error); are the positions labelled as in the table (a label off by one leaves about 100 %), the table the one recorded, and every position a distinct orientation?",
                 f * 100.0,
                 MAX_RESIDUAL_FRACTION * 100.0
             ),
-        });
+        }));
     }
     Ok(())
 }
@@ -93,18 +93,18 @@ pub fn check_plausible(cal: &Calibration) -> Result<(), Error> {
 /// than as a bare "singular matrix".
 ///
 /// # Errors
-/// [`Error::Implausible`] for a singular or ill-conditioned `K`; [`Error::Model`] for
+/// [`SolveError::Implausible`] for a singular or ill-conditioned `K`; [`Error::Model`] for
 /// non-finite entries.
 pub(crate) fn fitted_model(
     bias: nalgebra::Vector3<f64>,
     k: nalgebra::Matrix3<f64>,
 ) -> Result<accel_model::ErrorModel, Error> {
     accel_model::ErrorModel::new(bias, k).map_err(|e| match e {
-        accel_model::Error::SingularMatrix { condition, .. } => Error::Implausible {
+        accel_model::Error::SingularMatrix { condition, .. } => Error::Solve(SolveError::Implausible {
             reason: format!(
                 "the fitted K is singular (condition number {condition:.3e}): the levels do not change with the positions as a sensor's do; the sensor did not respond to the positions, or were they all recorded in one orientation, or labelled wrongly?"
             ),
-        },
+        }),
         e => Error::Model(e),
     })
 }

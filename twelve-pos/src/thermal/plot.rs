@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use plotters::prelude::*;
 
 use super::{AxisFit, ThermalCalibration};
-use crate::Error;
+use crate::{Error, ExportError};
 
 /// Points per panel at most (10 s means, thinned evenly beyond).
 const MAX_POINTS: usize = 4000;
@@ -33,7 +33,7 @@ pub struct Panel<'a> {
 /// the firmware exports hold.
 ///
 /// # Errors
-/// [`Error::Report`] for series of other lengths than `t`, or a drawing failure.
+/// [`ExportError::Report`] for series of other lengths than `t`, or a drawing failure.
 pub fn render_svg(
     cal: &ThermalCalibration,
     t: &[f64],
@@ -42,12 +42,13 @@ pub fn render_svg(
     title: &str,
 ) -> Result<String, Error> {
     if temp_c.len() != t.len() || panels.iter().any(|p| p.readings.len() != t.len()) {
-        return Err(Error::Report {
+        return Err(Error::Export(ExportError::Report {
             reason: "times, temperatures and readings differ in length".into(),
-        });
+        }));
     }
     let mut svg = String::new();
-    draw(&mut svg, cal, t, temp_c, panels, title).map_err(|reason| Error::Report { reason })?;
+    draw(&mut svg, cal, t, temp_c, panels, title)
+        .map_err(|reason| Error::Export(ExportError::Report { reason }))?;
     Ok(svg)
 }
 

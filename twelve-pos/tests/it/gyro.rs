@@ -175,7 +175,9 @@ fn too_few_moves_and_mismatched_input_are_typed_errors() {
     let found = Detector::default().detect(&log).unwrap();
     assert!(matches!(
         gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, 1.0),
-        Err(twelve_pos::Error::TooFewPositions { .. })
+        Err(twelve_pos::Error::Solve(
+            twelve_pos::SolveError::TooFewPositions { .. }
+        ))
     ));
     assert!(matches!(
         gyro::calibrate(&s.t[1..], &s.gyro, &found, |a| *a, 1.0),
@@ -204,7 +206,9 @@ fn a_gyroscope_that_does_not_measure_the_moves_is_refused() {
     let deg = 180.0 / std::f64::consts::PI;
     assert!(matches!(
         gyro::calibrate(&s.t, &s.gyro, &found, |a| *a, deg),
-        Err(twelve_pos::Error::Implausible { .. })
+        Err(twelve_pos::Error::Solve(
+            twelve_pos::SolveError::Implausible { .. }
+        ))
     ));
     // A column that reads noise only (no rotation recorded).
     let flat: Vec<Vector3<f64>> = s
@@ -224,7 +228,7 @@ fn a_gyroscope_that_does_not_measure_the_moves_is_refused() {
         })
         .unwrap();
     match gyro::calibrate(&slow, &s.gyro, &slow_found, |a| *a, 1.0) {
-        Err(twelve_pos::Error::Implausible { reason }) => {
+        Err(twelve_pos::Error::Solve(twelve_pos::SolveError::Implausible { reason })) => {
             assert!(reason.contains("time base"), "{reason}")
         }
         other => panic!("a doubled time base was not refused: {other:?}"),
@@ -261,7 +265,10 @@ fn a_scale_factor_without_turns_about_its_axis_is_named_weak() {
         Err(e) => assert!(
             matches!(
                 e,
-                twelve_pos::Error::SolverFailed { .. } | twelve_pos::Error::Implausible { .. }
+                twelve_pos::Error::Solve(
+                    twelve_pos::SolveError::SolverFailed { .. }
+                        | twelve_pos::SolveError::Implausible { .. }
+                )
             ),
             "{e}"
         ),

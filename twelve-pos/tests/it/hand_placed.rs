@@ -7,6 +7,7 @@ use accel_model::{
 };
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::{DetectError, SolveError};
 use twelve_pos::{
     Error, Level, PositionTable,
     detect::Detector,
@@ -238,11 +239,11 @@ fn failure_cases_say_what_to_record() {
     assert!(
         matches!(
             e,
-            Error::TooFewPositions {
+            Error::Solve(SolveError::TooFewPositions {
                 needed: 7,
                 got: 5,
                 ..
-            }
+            })
         ),
         "{e}"
     );
@@ -261,7 +262,7 @@ fn failure_cases_say_what_to_record() {
         .collect();
     let e = OrientationFree::default().solve(&near).unwrap_err();
     match &e {
-        Error::DegenerateDesign { condition, reason } => {
+        Error::Solve(SolveError::DegenerateDesign { condition, reason }) => {
             assert!(*condition > 1e5);
             assert!(reason.contains("record 12 or more poses"), "{reason}");
         }
@@ -277,7 +278,7 @@ fn failure_cases_say_what_to_record() {
         .collect();
     assert!(matches!(
         OrientationFree::default().solve(&axis_only),
-        Err(Error::DegenerateDesign { .. })
+        Err(Error::Solve(SolveError::DegenerateDesign { .. }))
     ));
     // A log with no still period: the sensor is shaken all the time.
     let sim = SensorSim::new(truth.clone())
@@ -294,7 +295,7 @@ fn failure_cases_say_what_to_record() {
         })
         .unwrap_err();
     assert!(
-        matches!(&e, Error::BadLog { reason } if reason.contains("no still period")),
+        matches!(&e, Error::Detect(DetectError::BadLog { reason }) if reason.contains("no still period")),
         "{e}"
     );
     // Gaps (samples lost by the logger) are allowed, but no interval runs across one.
@@ -340,7 +341,7 @@ fn failure_cases_say_what_to_record() {
         samples: vec![Vector3::z(); t.len()],
         t,
     }) {
-        Err(Error::BadLog { reason }) => reason,
+        Err(Error::Detect(DetectError::BadLog { reason })) => reason,
         other => panic!("{other:?}"),
     };
     // Arrival times of a queue: exponential steps, 29 % of them under half the median.
@@ -541,7 +542,7 @@ fn faces_say_what_they_cannot_determine() {
     let lv = levels(&Mean, &rec.samples, None).unwrap();
     assert!(matches!(
         Faces::default().solve(&lv),
-        Err(Error::DegenerateDesign { .. })
+        Err(Error::Solve(SolveError::DegenerateDesign { .. }))
     ));
     assert_eq!(
         Auto::default().solve(&lv).unwrap().method,

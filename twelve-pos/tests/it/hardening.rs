@@ -4,6 +4,7 @@
 use accel_model::{ErrorModel, sim::SensorSim};
 use nalgebra::{Matrix3, Vector3};
 use rand::{SeedableRng, rngs::StdRng};
+use twelve_pos::SolveError;
 use twelve_pos::{
     Error, FileError, PositionTable,
     detect::Detector,
@@ -319,17 +320,17 @@ fn more_series_than_positions_is_its_own_error() {
     let series = |n: usize| vec![vec![Vector3::new(0.0, 0.0, 1.0); 3]; n];
     assert!(matches!(
         levels(&Mean, &series(7), Some(&table)),
-        Err(Error::ExtraPositions {
+        Err(Error::Solve(SolveError::ExtraPositions {
             given: 7,
             expected: 6
-        })
+        }))
     ));
     assert!(matches!(
         levels(&Mean, &series(4), Some(&table)),
-        Err(Error::MissingPosition {
+        Err(Error::Solve(SolveError::MissingPosition {
             position: 5,
             expected: 6
-        })
+        }))
     ));
 }
 

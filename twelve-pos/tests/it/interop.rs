@@ -6,6 +6,7 @@
 use accel_model::ErrorModel;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
+use twelve_pos::ExportError;
 use twelve_pos::{
     Error, FileError,
     interop::{Format, export, import},
@@ -150,7 +151,10 @@ fn autopilot_parameters_applied_with_their_equations() {
     }
     // A model in counts is refused for the m/s^2 formats, not written in the wrong unit.
     let e = export(&counts_model(), Format::ArduPilot, G, "counts").unwrap_err();
-    assert!(matches!(e, Error::UnitMismatch { .. }), "{e}");
+    assert!(
+        matches!(e, Error::Export(ExportError::UnitMismatch { .. })),
+        "{e}"
+    );
     assert!(e.to_string().contains("already in m/s^2"), "{e}");
 }
 

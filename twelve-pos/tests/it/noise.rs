@@ -12,6 +12,7 @@ use twelve_pos::{
         overlapping_allan,
     },
 };
+use twelve_pos::{NoiseError, SolveError};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/allan");
 
@@ -230,17 +231,17 @@ fn bad_input_is_a_typed_error() {
     let s = vec![Vector3::repeat(1.0); 8];
     assert!(matches!(
         characterise(&s, 100.0, None),
-        Err(Error::NotANoiseRecording { .. })
+        Err(Error::Noise(NoiseError::NotANoiseRecording { .. }))
     ));
     let mut s = vec![Vector3::repeat(1.0); 1000];
     s[17].y = f64::NAN;
     assert!(matches!(
         characterise(&s, 100.0, None),
-        Err(Error::NonFinite {
+        Err(Error::Solve(SolveError::NonFinite {
             sample: 18,
             axis: 'y',
             ..
-        })
+        }))
     ));
     let s = vec![Vector3::repeat(1.0); 1000];
     assert!(matches!(
@@ -315,7 +316,7 @@ fn an_unresolved_random_walk_is_null_with_a_bound() {
 #[test]
 fn what_is_not_a_noise_recording_is_refused() {
     let reason = |r: Result<twelve_pos::noise::NoiseModel, Error>| match r {
-        Err(Error::NotANoiseRecording { reason }) => reason,
+        Err(Error::Noise(NoiseError::NotANoiseRecording { reason })) => reason,
         other => panic!("expected a refusal, got {other:?}"),
     };
     let gyro = Truth {
@@ -348,7 +349,7 @@ fn what_is_not_a_noise_recording_is_refused() {
     }
     assert!(s > MAX_STILL_MOVE);
     let why = match characterise(&moved, 100.0, None) {
-        Err(Error::NotStill { reason }) => reason,
+        Err(Error::Noise(NoiseError::NotStill { reason })) => reason,
         other => panic!("expected NotStill, got {other:?}"),
     };
     assert!(

@@ -5,6 +5,7 @@ use accel_model::{ErrorModel, sim::SensorSim};
 use nalgebra::Vector3;
 use rand::{SeedableRng, rngs::StdRng};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
+use twelve_pos::SolveError;
 use twelve_pos::{
     Error, levels,
     prefilter::{KernelKind, Likelihood, Mean, Prefilter, ResamplerKind, RpfPrefilter},
@@ -143,7 +144,7 @@ fn filtered_series_and_degenerate_data() {
     assert_eq!((fit.level, fit.std_error), (7.0, 0.0));
     assert!(matches!(
         rpf.filter_series(0, 0, &[]),
-        Err(Error::EmptyPosition { .. })
+        Err(Error::Solve(SolveError::EmptyPosition { .. }))
     ));
 }
 

@@ -2,6 +2,7 @@
 //! the paper's method against least squares, bad settings.
 
 use crate::support;
+use twelve_pos::SolveError;
 
 use accel_model::{ErrorModel, sim::SensorSim};
 use nalgebra::Vector3;
@@ -62,7 +63,7 @@ proptest! {
                 let tol = 1e-12 * cal.condition.unwrap().powi(2).max(1e3);
                 prop_assert!(relative_error(&cal.model, &model) < tol);
             }
-            Err(Error::DegenerateDesign { .. } | Error::TooFewPositions { .. }) => {}
+            Err(Error::Solve(SolveError::DegenerateDesign { .. } | SolveError::TooFewPositions { .. })) => {}
             Err(e) => prop_assert!(false, "unexpected error {e}"),
         }
     }
@@ -186,7 +187,7 @@ fn bad_settings_and_designs_are_typed_errors() {
     let lv = noise_free_levels(&model, &flat);
     assert!(matches!(
         LeastSquares::default().solve(&lv),
-        Err(Error::DegenerateDesign { condition, .. }) if condition > 1e6
+        Err(Error::Solve(SolveError::DegenerateDesign { condition, .. })) if condition > 1e6
     ));
     // Coplanar off the origin: four unit vectors on the plane z = 0.5 (a cone of tilts
     // 60 deg from vertical), so z is collinear with the bias column.
@@ -203,24 +204,24 @@ fn bad_settings_and_designs_are_typed_errors() {
     .unwrap();
     assert!(matches!(
         LeastSquares::default().solve(&noise_free_levels(&model, &plane)),
-        Err(Error::DegenerateDesign { .. })
+        Err(Error::Solve(SolveError::DegenerateDesign { .. }))
     ));
     // Too few positions, missing directions, missing references.
     let three = &noise_free_levels(&model, &PositionTable::classic_six())[..3];
     assert!(matches!(
         LeastSquares::default().solve(three),
-        Err(Error::TooFewPositions {
+        Err(Error::Solve(SolveError::TooFewPositions {
             needed: 4,
             got: 3,
             ..
-        })
+        }))
     ));
     assert!(matches!(
         Ferraris.solve(three),
-        Err(Error::MissingDirection {
+        Err(Error::Solve(SolveError::MissingDirection {
             direction: "-y",
             ..
-        })
+        }))
     ));
     let six = noise_free_levels(&model, &PositionTable::classic_six());
     // The error says the method needs the twelve-position table, not "position 7 of 7".
@@ -228,11 +229,11 @@ fn bad_settings_and_designs_are_typed_errors() {
     assert!(
         matches!(
             e,
-            Error::TooFewPositions {
+            Error::Solve(SolveError::TooFewPositions {
                 needed: 12,
                 got: 6,
                 ..
-            }
+            })
         ),
         "{e:?}"
     );
@@ -241,7 +242,7 @@ fn bad_settings_and_designs_are_typed_errors() {
     unknown[2].reference = None;
     assert!(matches!(
         LeastSquares::default().solve(&unknown),
-        Err(Error::NoReference { position: 3 })
+        Err(Error::Solve(SolveError::NoReference { position: 3 }))
     ));
     // A zero std error cannot be inverse-variance weighted.
     let mut zero = six;

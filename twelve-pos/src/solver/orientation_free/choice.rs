@@ -1,6 +1,7 @@
 //! The automatic model choice: leave-one-pose-out scores, evidence, and the candidates.
 
 use super::*;
+use crate::SolveError;
 
 impl OrientationFree {
     /// Leave-one-pose-out prediction errors of the norm (mg, per pose) of candidate `c`,
@@ -186,7 +187,8 @@ impl OrientationFree {
         // of an axis): refuse rather than answer from the prior or the scale model without
         // being asked, since no pose tells whether cross-axis terms matter. An explicit
         // `Fixed(Scale)` still fits bias and scale factors.
-        if let (Err(full_err @ Error::DegenerateDesign { .. }), Ok(cal)) = (full, &fits[scale_at])
+        if let (Err(full_err @ Error::Solve(SolveError::DegenerateDesign { .. })), Ok(cal)) =
+            (full, &fits[scale_at])
             && near_axis_only(levels, cal)
         {
             let e = full_err.clone();

@@ -113,12 +113,12 @@ pub enum ModelSelection {
 /// **Initial guess** from the data: an axis-aligned ellipsoid fitted by linear least
 /// squares (centre = bias, semi-axes = scales), falling back to the mean and RMS radius.
 /// **Convergence**: relative cost change < 1e-14 or step < 1e-12 relative, within 200
-/// iterations; otherwise [`Error::SolverFailed`].
+/// iterations; otherwise [`SolveError::SolverFailed`](crate::SolveError::SolverFailed).
 ///
 /// # Errors
-/// Fewer poses than the model needs ([`Error::TooFewPositions`]; record 12 or more), poses
-/// that do not determine the parameters ([`Error::DegenerateDesign`] with the condition
-/// number and the undetermined parameter), no convergence ([`Error::SolverFailed`]).
+/// Fewer poses than the model needs ([`SolveError::TooFewPositions`](crate::SolveError::TooFewPositions); record 12 or more), poses
+/// that do not determine the parameters ([`SolveError::DegenerateDesign`](crate::SolveError::DegenerateDesign) with the condition
+/// number and the undetermined parameter), no convergence ([`SolveError::SolverFailed`](crate::SolveError::SolverFailed)).
 ///
 /// # Example
 /// ```

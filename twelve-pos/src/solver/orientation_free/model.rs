@@ -2,6 +2,7 @@
 //! starting guess, the geometry's conditioning, and the sign and frame fixes.
 
 use super::*;
+use crate::SolveError;
 
 /// Residuals |L (A_i - b)| - 1 (g) and their Jacobian (P x 9).
 pub(super) fn residuals(
@@ -209,7 +210,7 @@ pub(super) fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64, what: 
         .iter()
         .flat_map(|u| dirs.iter().map(move |v| u.angle(v)))
         .fold(0.0, f64::max);
-    Error::DegenerateDesign {
+    Error::Solve(SolveError::DegenerateDesign {
         condition,
         reason: format!(
             "the {p} poses (spanning {:.0} degrees) do not determine {what} from |f| = 1 g alone; \
@@ -217,7 +218,7 @@ pub(super) fn degenerate(p: usize, dirs: &[Vector3<f64>], condition: f64, what: 
              in between, not only axis-aligned faces)",
             spread.to_degrees()
         ),
-    }
+    })
 }
 
 /// Makes the diagonal of L positive: flipping the sign of a row leaves every norm

@@ -1,6 +1,7 @@
 //! One norm model fitted and turned into a checked calibration.
 
 use super::*;
+use crate::SolveError;
 
 impl OrientationFree {
     /// One model fitted with an optional Gaussian prior (standard deviation, dimensionless)
@@ -114,9 +115,11 @@ impl OrientationFree {
             prior,
             fixed_extra,
         )
-        .map_err(|reason| Error::SolverFailed {
-            solver: "orientation-free",
-            reason,
+        .map_err(|reason| {
+            Error::Solve(SolveError::SolverFailed {
+                solver: "orientation-free",
+                reason,
+            })
         })
     }
 
@@ -147,10 +150,12 @@ impl OrientationFree {
             );
         }
         // f_aligned = R L (A - b), so K = (R L)^-1 = L^-1 R^T.
-        let l_inv = l.try_inverse().ok_or(Error::SolverFailed {
-            solver: "orientation-free",
-            reason: "fitted K^-1 is singular".into(),
-        })?;
+        let l_inv = l
+            .try_inverse()
+            .ok_or(Error::Solve(SolveError::SolverFailed {
+                solver: "orientation-free",
+                reason: "fitted K^-1 is singular".into(),
+            }))?;
         let k = l_inv * rotation.transpose();
         let model_fit = ErrorModel::new(bias, k)?;
         let k_std = matrix_std(&l_inv, &rotation, &cov);
@@ -203,10 +208,10 @@ fn usable(
         cond,
     )?;
     if !fit.converged() {
-        return Err(Error::SolverFailed {
+        return Err(Error::Solve(SolveError::SolverFailed {
             solver: "orientation-free",
             reason: not_converged(fit, w),
-        });
+        }));
     }
     Ok(())
 }

@@ -2,6 +2,7 @@
 //! of a fit.
 
 use super::*;
+use crate::SolveError;
 
 /// Standard deviation (g) of each pose's norm from its level's standard errors
 /// ([`Level::norm_std_error`]).
@@ -229,7 +230,7 @@ pub(super) fn needed_poses(model: NormModel, prior: Option<f64>) -> usize {
 }
 
 pub(super) fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
-    Error::TooFewPositions {
+    Error::Solve(SolveError::TooFewPositions {
         solver: match model {
             NormModel::Full => "orientation-free (full model)",
             NormModel::Scale => "orientation-free (scale model)",
@@ -237,7 +238,7 @@ pub(super) fn too_few(model: NormModel, needed: usize, got: usize) -> Error {
         needed,
         got,
         advice: "record 12 or more still poses spread over all directions (faces, edges and corners of a box)",
-    }
+    })
 }
 
 /// The noise scale of a fit with `dof` spare poses and weighted cost `chi2`: with weights,
@@ -252,13 +253,13 @@ pub(super) fn noise_scale(
 ) -> Result<(NoiseSource, f64), Error> {
     Ok(match (weighted, dof) {
         (false, 0) => {
-            return Err(Error::TooFewPositions {
+            return Err(Error::Solve(SolveError::TooFewPositions {
                 solver: "orientation-free",
                 needed: n_par + 1,
                 got: n_par,
                 advice: "the levels carry no within-pose scatter (zero standard errors), so \
                          the noise can only come from spare poses; record more poses",
-            });
+            }));
         }
         (false, _) => (NoiseSource::Residuals, chi2 / dof as f64),
         (true, _) => (NoiseSource::WithinPose, 1.0),
