@@ -21,7 +21,7 @@ use benches::{Bootstrap, track};
 use clap::{Parser, ValueEnum};
 use nalgebra::SVector;
 use rand::{SeedableRng, rngs::Xoshiro256PlusPlus};
-use rpf::batch::{BatchModel, BatchRpf, Parallel, PerParticle, Simd};
+use rpf::batch::{BatchModel, BatchRpf, Noise, Parallel, PerParticle, Simd};
 use rpf::{
     Config, Epanechnikov, Gaussian, Kernel, Multinomial, Resampler, Residual, Rpf, Stratified,
     Systematic, model::RandomWalk,
@@ -186,20 +186,6 @@ where
     Ok(dt)
 }
 
-fn with_parts<const D: usize, K: Kernel + Sync, S: Resampler>(
-    a: &Args,
-    zs: &Track<D>,
-    kernel: K,
-    resampler: S,
-) -> Result<f64, Box<dyn std::error::Error>> {
-    let model = RandomWalk::<D>::new(1.0, 1.0)?;
-    match a.engine {
-        Engine::Scalar => scalar(a, zs, kernel, resampler),
-        Engine::Batch => batch(a, zs, model, kernel, resampler),
-        Engine::Adapter => batch(a, zs, PerParticle(model), kernel, resampler),
-    }
-}
-
 /// The resampler named on the command line, chosen at run time. The choice is made once
 /// per resampling (the scheme's own loop then runs as it would alone, and the batch
 /// engine sees the scheme through `built_in`), so each engine is compiled once per
@@ -232,12 +218,42 @@ impl Resampler for Chosen {
     }
 }
 
-fn with_kernel<const D: usize, K: Kernel + Sync>(
-    a: &Args,
-    zs: &Track<D>,
-    kernel: K,
-) -> Result<f64, Box<dyn std::error::Error>> {
-    with_parts(a, zs, kernel, Chosen(a.resampler))
+/// The kernel named on the command line, chosen at run time for the batch engines. They
+/// draw a chunk of particles per [`Kernel::fill_batch`] call, so the choice costs a
+/// branch per chunk, and each batch engine is compiled once per dimension rather than
+/// once per kernel as well. The scalar engine, which draws one particle at a time, keeps
+/// each kernel's own type (see [`run`]).
+#[derive(Debug, Clone, Copy)]
+struct ChosenKernel(KernelArg);
+
+impl Kernel for ChosenKernel {
+    fn sample<const D: usize, R: rand::Rng + ?Sized>(&self, rng: &mut R) -> SVector<f64, D> {
+        match self.0 {
+            KernelArg::Gaussian => Gaussian.sample(rng),
+            KernelArg::Epanechnikov => Epanechnikov.sample(rng),
+        }
+    }
+
+    fn bandwidth_constant(&self, n: usize) -> f64 {
+        match self.0 {
+            KernelArg::Gaussian => Gaussian.bandwidth_constant(n),
+            KernelArg::Epanechnikov => Epanechnikov.bandwidth_constant(n),
+        }
+    }
+
+    fn variance(&self, n: usize) -> f64 {
+        match self.0 {
+            KernelArg::Gaussian => Gaussian.variance(n),
+            KernelArg::Epanechnikov => Epanechnikov.variance(n),
+        }
+    }
+
+    fn fill_batch<const D: usize>(&self, eps: [&mut [f64]; D], noise: &mut Noise) {
+        match self.0 {
+            KernelArg::Gaussian => Gaussian.fill_batch(eps, noise),
+            KernelArg::Epanechnikov => Epanechnikov.fill_batch(eps, noise),
+        }
+    }
 }
 
 /// An error instead of an abort when `count` items of `each` bytes cannot be allocated
@@ -268,9 +284,13 @@ fn run<const D: usize>(a: &Args) -> Result<(), Box<dyn std::error::Error>> {
         let dt = t0.elapsed().as_secs_f64();
         report("baseline bootstrap", a, dt, resamples);
     }
-    let dt = match a.kernel {
-        KernelArg::Gaussian => with_kernel(a, &zs, Gaussian)?,
-        KernelArg::Epanechnikov => with_kernel(a, &zs, Epanechnikov)?,
+    let model = RandomWalk::<D>::new(1.0, 1.0)?;
+    let (kernel, resampler) = (ChosenKernel(a.kernel), Chosen(a.resampler));
+    let dt = match (a.engine, a.kernel) {
+        (Engine::Scalar, KernelArg::Gaussian) => scalar(a, &zs, Gaussian, resampler)?,
+        (Engine::Scalar, KernelArg::Epanechnikov) => scalar(a, &zs, Epanechnikov, resampler)?,
+        (Engine::Batch, _) => batch(a, &zs, model, kernel, resampler)?,
+        (Engine::Adapter, _) => batch(a, &zs, PerParticle(model), kernel, resampler)?,
     };
     accel_cal::say(format_args!("{:.3e} particle-steps/s", work / dt));
     Ok(())

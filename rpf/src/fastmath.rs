@@ -53,8 +53,7 @@ fn horner<A: Arith, const K: usize>(x: f64, c: &[f64; K]) -> f64 {
 
 /// `c[0] x^11 + c[1] x^10 + ... + c[11]` by Estrin's scheme: pairs in `x`, then in `x^2`,
 /// then Horner in `x^4`: a dependency chain of 5 operations instead of Horner's 11, for
-/// two more multiplies (the weights' `exp` runs once per particle and step; it was
-/// measured only together with the other speed changes of 2026-12-17, README).
+/// two more multiplies (the weights' `exp` runs once per particle and step).
 #[inline(always)]
 fn estrin12<A: Arith>(x: f64, c: &[f64; 12]) -> f64 {
     let x2 = x * x;

@@ -10,7 +10,7 @@ use crate::{Error, Kernel, Model, Resampler};
 /// # Example
 /// ```
 /// let cfg = regularized_pf::Config::new(2000)?.with_threshold(0.3)?.with_shrinkage(true);
-/// assert_eq!(cfg.particles(), 2000);
+/// assert_eq!(cfg.particle_count(), 2000);
 /// assert!(regularized_pf::Config::new(0).is_err());
 /// assert!(regularized_pf::Config::new(10)?.with_threshold(1.5).is_err());
 /// # Ok::<(), regularized_pf::Error>(())
@@ -96,9 +96,16 @@ impl Config {
         Ok(self)
     }
 
-    /// Number of particles.
-    pub fn particles(&self) -> usize {
+    /// Number of particles N.
+    pub fn particle_count(&self) -> usize {
         self.particles
+    }
+
+    /// Number of particles N: the former name of [`particle_count`](Self::particle_count),
+    /// which leaves `particles()` to mean the filters' particle states.
+    #[deprecated(since = "0.1.0", note = "use `particle_count`")]
+    pub fn particles(&self) -> usize {
+        self.particle_count()
     }
 
     /// N_eff threshold as a fraction of N.
@@ -179,7 +186,7 @@ where
     K: Kernel,
     S: Resampler,
 {
-    /// Draws `config.particles()` particles from the model's prior, equal weights.
+    /// Draws `config.particle_count()` particles from the model's prior, equal weights.
     ///
     /// # Errors
     /// [`Error::NonFiniteParticle`] when the prior draw is not finite, [`Error::Allocation`]
@@ -282,9 +289,9 @@ where
         // maximum log-likelihood (a streaming log-sum-exp), and accumulate the weight sums
         // and moments. When m grows (about ln N times per step) the accumulators are
         // rescaled and the segment of weights written under the old m is recorded, to be
-        // rescaled after the loop. Roads not taken, both measured at N = 1e5, D = 1:
-        // two passes (max, then exp) over log weights cost 1.45x the baseline; log weights
-        // with an online max cost 1.4x because resampling then needs a second exp pass.
+        // rescaled after the loop. Two passes (max, then exp) over log weights, or log
+        // weights with an online max (resampling then needs a second exp pass), were
+        // both slower (docs/results.md, "The batch engine's choices").
         // Moments are taken about a fixed shift point (the first particle before
         // propagation) so that a large offset (a level of 32768 counts) loses no precision.
         let c = self.x[0];

@@ -27,10 +27,9 @@
 //! loops run vectorised (AVX-512 or AVX2 detected at run time, a portable fallback
 //! otherwise) and large filters use rayon's threads (default feature `parallel`; without
 //! it everything runs on the calling thread) with results bit-identical for any thread
-//! count. On this project's machine (N = 1e5, one core) a step costs 7.8 ns per
-//! particle at D = 1 against 23.7 ns for [`Rpf`] and 17.6 ns for a bare bootstrap loop (the
-//! README has the tables). A per-particle model runs on the batch engine through
-//! [`batch::PerParticle`].
+//! count. It runs well under a bare bootstrap loop's time per particle-step, and under
+//! [`Rpf`]'s (the README has the tables and the command that measures them). A
+//! per-particle model runs on the batch engine through [`batch::PerParticle`].
 //!
 //! **Generic letters.** `D` is the state dimension; states are `SVector<f64, D>` so that
 //! the hot loop compiles to scalar code for small `D`. `R` is the caller's random number

@@ -4,6 +4,8 @@
 
 #![forbid(unsafe_code)]
 
+use std::borrow::Cow;
+
 use nalgebra::SVector;
 use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
 
@@ -46,8 +48,10 @@ pub trait ParticleFilter<const D: usize> {
     /// log-evidence.
     fn step(&mut self, z: &Self::Observation) -> Result<StepReport<D>, Error>;
 
-    /// The particles (state units).
-    fn particles(&self) -> Vec<SVector<f64, D>>;
+    /// The particles (state units): borrowed from an engine that stores them as vectors
+    /// ([`Rpf`]), gathered from one that stores them coordinate by coordinate
+    /// ([`BatchRpf`]). `.into_owned()` gives a `Vec`.
+    fn particles(&self) -> Cow<'_, [SVector<f64, D>]>;
 
     /// Normalised weights, summing to 1.
     fn weights(&self) -> Vec<f64>;
@@ -131,8 +135,8 @@ where
         self.filter.step(z, &mut self.rng)
     }
 
-    fn particles(&self) -> Vec<SVector<f64, D>> {
-        self.filter.particles().to_vec()
+    fn particles(&self) -> Cow<'_, [SVector<f64, D>]> {
+        Cow::Borrowed(self.filter.particles())
     }
 
     fn weights(&self) -> Vec<f64> {
@@ -181,8 +185,8 @@ where
         BatchRpf::step(self, z)
     }
 
-    fn particles(&self) -> Vec<SVector<f64, D>> {
-        BatchRpf::particles(self)
+    fn particles(&self) -> Cow<'_, [SVector<f64, D>]> {
+        Cow::Owned(BatchRpf::particles(self))
     }
 
     fn weights(&self) -> Vec<f64> {

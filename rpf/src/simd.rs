@@ -6,9 +6,7 @@
 //! `#[target_feature(enable = "avx2,fma")]`, where LLVM vectorises them 4 doubles wide,
 //! and at the AVX-512 level into one compiled for AVX-512 F/VL/DQ/BW, where LLVM uses
 //! 8-wide vectors, 32 registers (the polynomials' constants stay in registers) and the
-//! 64-bit rotate. Measured on this project's Ice Lake server (README, section 3):
-//! Box-Muller 1.1 ns per normal on AVX2 and 0.9 ns on AVX-512 (single precision, 16
-//! lanes), a D = 1 step 5.6 and 4.7 ns per particle.
+//! 64-bit rotate (the README gives each level's time per normal and per particle-step).
 //!
 //! Both vector levels evaluate the polynomials with fused multiply-adds and the same
 //! operation order, so they give bit-identical results (`tests/batch.rs`); the portable

@@ -213,7 +213,7 @@ fn a_gap_in_the_stream_is_bridged_and_loses_no_pose() {
         .unwrap();
     let output = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&output.stderr);
-    // The session goes on over the hole (until 2026-12-23 it ended there) and says so.
+    // The session goes on over the hole, and says so.
     assert!(output.status.success(), "{err}");
     assert!(err.contains("1 longer gaps bridged"), "{err}");
     let file = twelve_pos::io::read_calibration_json(&out).unwrap();

@@ -20,9 +20,8 @@ use std::sync::Mutex;
 pub const CHUNK: usize = 1024;
 
 /// Below this many particles [`Parallel::Auto`] stays on one thread. Two chunks are the
-/// least that can be split, and measured with the `throughput` example (D = 1, this
-/// project's 2-core machine) two threads already pay there: 7.8 -> 5.2 ns per
-/// particle-step at 2048 particles, 7.5 -> 4.2 ns at 16384, 7.8 -> 4.0 ns at 65536. A
+/// least that can be split, and two threads already pay there (measured with the
+/// `throughput` example; docs/results.md, "The batch engine's choices"). A
 /// caller that runs many filters side by side (as the prefilter does, one per series)
 /// should pass [`Parallel::Never`] and parallelise over the filters instead.
 pub const PARALLEL_MIN: usize = 2 * CHUNK;
@@ -157,7 +156,7 @@ where
     K: Kernel + Sync,
     S: Resampler,
 {
-    /// Draws `config.particles()` particles from the model's prior, equal weights. Every
+    /// Draws `config.particle_count()` particles from the model's prior, equal weights. Every
     /// random number of the filter comes from `seed`: chunk `c` draws from stream `c` of
     /// it, so a seed reproduces a run bit for bit on any number of threads.
     ///
@@ -172,7 +171,7 @@ where
         config: Config,
         seed: u64,
     ) -> Result<Self, Error> {
-        let n = config.particles();
+        let n = config.particle_count();
         if D == 0 || n > u32::MAX as usize {
             return Err(Error::InvalidSetting {
                 name: if D == 0 { "D" } else { "particles" },
@@ -707,10 +706,9 @@ impl Scratch {
 }
 
 /// One [`Scratch`] per thread of the pool (slot `rayon::current_thread_index()`), kept
-/// by the engine from step to step: a fresh one per step (rayon's `for_each_init`) was
-/// allocated and zeroed every step, which cost most at small N (about 20 bytes zeroed
-/// per particle-step at N = 1e3, an estimate; the figure's N = 1e3 point went from 7.32
-/// to 6.16 ns with this and the next change together). A thread takes its slot's lock
+/// by the engine from step to step: a fresh one per step (rayon's `for_each_init`) would
+/// be allocated and zeroed every step, which costs most at small N. A thread takes its
+/// slot's lock
 /// once per chunk, uncontended.
 #[derive(Default)]
 struct Scratches(Vec<Mutex<Scratch>>);
@@ -899,8 +897,8 @@ fn reweigh(uniform: bool, w: &mut [f64], ll: &[f64], f: impl Fn(f64) -> f64) {
 
 /// Weight sums and moments of `x - shift`: one pass per sum, each a plain loop with
 /// LANES independent accumulators over the L1-resident columns. (One fused pass over all
-/// the sums kept 2 + D + D (D + 1) / 2 lane arrays alive, which LLVM spilled: the separate
-/// passes took a D = 3 step from 28.9 to 25.7 ns per particle, D = 1 from 8.4 to 7.9.)
+/// the sums keeps 2 + D + D (D + 1) / 2 lane arrays alive, which LLVM spills; the
+/// separate passes are faster, docs/results.md, "The batch engine's choices".)
 #[inline(always)]
 fn moments<const D: usize>(w: &[f64], x: [&[f64]; D], shift: &[f64; D]) -> Sums<D> {
     let mut out = Sums::<D>::ZERO;

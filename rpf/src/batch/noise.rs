@@ -30,13 +30,12 @@ const BLOCK: usize = 256;
 /// 8-31 (a 2^-24 turn grid, far below what any sample shows). The transform runs in
 /// single precision (16 pairs per AVX-512 instruction): each normal is the f64 widening
 /// of an f32 within 2.5e-7 (1 + |z|) of the exact transform of its draw (tested), a
-/// relative precision far below anything a particle filter's noise can show, for 0.9 ns
-/// per normal instead of 1.5 for the same transform in double precision. AVX2 and
+/// relative precision far below anything a particle filter's noise can show, in less
+/// time than the same transform in double precision. AVX2 and
 /// AVX-512 give the same bits; the portable level (no fused multiply-adds) rounds
 /// differently. KS, moment, pair-correlation and tail-frequency tests are in
-/// `tests/batch.rs`. (Until 2026-12-17 the portable level drew by a 256-layer ziggurat:
-/// 2.8 ns per normal here, against 2.3 for this Box-Muller compiled for SSE2, and 19 %
-/// more instructions per D = 3 particle-step.)
+/// `tests/batch.rs`. The portable level uses this Box-Muller too: a 256-layer ziggurat
+/// was slower there (docs/results.md, "The batch engine's choices").
 ///
 /// # Example
 /// ```
@@ -228,8 +227,8 @@ impl Task for BlockNormals<'_> {
 /// Box-Muller, one raw draw per pair of normals, branch-free and in single precision
 /// (the polynomial [`fastmath`] `ln_unit_f32` and `sin_cos_turns_f32`): every level's
 /// normals. At the vector levels in groups of 16 draws, so that at AVX-512 every
-/// operation fills a 16-lane register (0.9 ns per normal against 1.5 for the same
-/// transform in double precision; 1.1 against 2.0 at AVX2), and one group of 8 for a
+/// operation fills a 16-lane register (faster than the same transform in double
+/// precision), and one group of 8 for a
 /// block whose half is an odd multiple of 8; at the portable level in groups of 8 (four
 /// SSE2 registers per value; 16 spilled). The groups' output layout is the same.
 #[inline(always)]
@@ -251,7 +250,7 @@ fn box_muller<A: Arith>(block: &mut [f64]) {
 
 /// The `W` raw draws (stored as bits) at the start of `from`. A loop, not
 /// `std::array::from_fn`, which at 16 lanes was a call outside the vector code (and a
-/// store-forwarding stall): 1.75 ns per normal instead of 0.86.
+/// store-forwarding stall) that doubled the time per normal.
 #[inline(always)]
 fn raw_draws<const W: usize>(from: &[f64]) -> [u64; W] {
     let mut raw = [0u64; W];

@@ -3,12 +3,7 @@
 //! step's arithmetic changes these numbers; if the change is meant, re-pin them and say
 //! so (users who store seeds to reproduce runs see it). The AVX2 and AVX-512 levels are
 //! bit-identical by design; the portable level is pinned separately.
-//!
-//! History of the pins (all 2026-12-16/17): the portable level moved to a ziggurat, then
-//! back to the vector levels' Box-Muller; Box-Muller went from two draws per pair of
-//! normals to one (moving the uniforms after the normals), then to single precision (31
-//! bits for the radius, 24 for the angle); the weights' `exp` took Estrin's scheme, which
-//! moved every level's estimate in the last bits.
+//! The pins' history is in the CHANGELOG and `git log -p` of this file.
 
 use nalgebra::SVector;
 use regularized_pf::batch::{BatchRpf, Noise, Simd};

@@ -158,9 +158,15 @@ impl RpfPrefilter {
         Ok(self)
     }
 
-    /// Number of particles.
+    /// Number of particles N per filter.
+    pub fn particle_count(&self) -> usize {
+        self.config.particle_count()
+    }
+
+    /// Number of particles N: the former name of [`particle_count`](Self::particle_count).
+    #[deprecated(since = "0.1.0", note = "use `particle_count`")]
     pub fn particles(&self) -> usize {
-        self.config.particles()
+        self.particle_count()
     }
 
     /// How long [`levels`](crate::levels) with this prefilter would take on `samples`
@@ -191,7 +197,7 @@ impl RpfPrefilter {
         samples: &[S],
     ) -> Result<std::time::Duration, Error> {
         use std::time::{Duration, Instant};
-        let particles = self.particles();
+        let particles = self.particle_count();
         let probe_particles = particles.min(20_000);
         let Some(first) = samples.iter().map(AsRef::as_ref).find(|s| !s.is_empty()) else {
             return Ok(Duration::ZERO);
