@@ -42,7 +42,7 @@ def main():
             continue
         (wa, na), (wb, nb) = split(ta), split(tb)
         if wa != wb or len(na) != len(nb):
-            # A shorter or longer printed digit string can move text: compare by token.
+            # Other words, or another count of numbers: not a rounding difference.
             print(f"{name}: text differs")
             failed = True
             continue

@@ -9,8 +9,8 @@ use nalgebra::{DMatrix, DVector};
 /// `None` when `a` has fewer rows than columns, when the sizes disagree, or when `R` has
 /// a zero on its diagonal (`a` is rank deficient).
 ///
-/// # Example
-/// ```ignore
+/// For example (crate-private, so not a doctest):
+/// ```text
 /// // A line through (0, 1), (1, 3), (2, 5): intercept 1, slope 2.
 /// let a = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 1.0, 1.0, 1.0, 2.0]);
 /// let (x, _) = solve(a, DVector::from_column_slice(&[1.0, 3.0, 5.0])).unwrap();
