@@ -934,6 +934,17 @@ fn the_gyroscope_from_the_same_real_log() {
     let nominal = g["nominal_rms_deg"].as_f64().unwrap();
     assert!(held < nominal, "held out {held} vs nominal {nominal}");
     assert_eq!(g["moves"].as_array().unwrap().len(), 21);
+    // The fit says why it stopped: a converged reason, inside the iteration limit.
+    let reason = g["termination"].as_str().unwrap();
+    let converged = [
+        "small-step",
+        "small-cost-change",
+        "zero-cost",
+        "at-precision",
+    ];
+    assert!(converged.contains(&reason), "termination {reason}");
+    let iterations = g["iterations"].as_u64().unwrap();
+    assert!((1..100).contains(&iterations), "{iterations} iterations");
     let plain = write("plain.json", "");
     let (r, _, _) = run_captured(&["--log", log, "--rate", "100", "--output", &plain]);
     r.unwrap();

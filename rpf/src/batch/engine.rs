@@ -1119,7 +1119,8 @@ fn children_of_chunk<P: Points>(
     ends: &mut [u32],
 ) {
     let count = hi - lo;
-    let (local, ends) = (&mut local[..CHUNK], &mut ends[..CHUNK]);
+    // Fixed lengths, so that the passes index them without bounds checks.
+    let (local, ends) = (&mut local[..CHUNK], &mut ends.as_chunks_mut::<CHUNK>().0[0]);
     // Pass 1, vectorised over rows: the end of each particle's children, the number of
     // points below its cumulative weight. Each lane keeps its row's running sum (one add
     // per ROWS particles on the carried path, no shuffles), then the cumulative weight
@@ -1157,16 +1158,21 @@ fn children_of_chunk<P: Points>(
     if out.len() < count + 4 {
         out.resize(count + 4, 0);
     }
-    let mut j = lo;
-    for k in 0..m {
-        let end = ends[interleaved(k)] as usize;
-        let idx = first + k as u32;
-        let o = j - lo;
-        out[o..o + 4].copy_from_slice(&[idx; 4]);
-        if end - j > 4 {
-            out[o + 4..end - lo].iter_mut().for_each(|v| *v = idx);
+    // Row by row, so that particle k's end is read at a stride of ROWS instead of
+    // computing its interleaved place (a division and a remainder per particle). `o`
+    // is the output offset of the next child, `j - lo`.
+    let mut o = 0;
+    for l in 0..ROWS {
+        let start = l * COLS;
+        let row = COLS.min(m.saturating_sub(start));
+        for (i, idx) in (0..row).zip(first + start as u32..) {
+            let e = ends[i * ROWS + l] as usize - lo;
+            out[o..o + 4].copy_from_slice(&[idx; 4]);
+            if e > o + 4 {
+                out[o + 4..e].iter_mut().for_each(|v| *v = idx);
+            }
+            o = e;
         }
-        j = end;
     }
     out.truncate(count);
 }

@@ -123,6 +123,8 @@ mod tests {
             ridge: 0.0,
             turns: Vec::new(),
             decomposition_std: decompose_k(&Matrix3::identity()),
+            termination: crate::quality::Termination::SmallStep,
+            iterations: 1,
         };
         let d = cal.decompose();
         assert!((d.scale - s).norm() < 1e-12, "{:?}", d.scale);

@@ -12,11 +12,33 @@
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
 
 use super::{Move, implausible_advice, turn_residual};
+use crate::quality::Termination;
 use crate::{Error, SolveError};
 
-/// A fit's parameters (the nine entries of `K_g^-1`, row-major), its cost (the sum of
-/// squared residuals) and the Jacobian of the residuals there.
-pub(super) type Fitted = (DVector<f64>, f64, DMatrix<f64>);
+/// A finished fit of `K_g^-1`.
+#[derive(Debug, Clone)]
+pub(super) struct Fitted {
+    /// The nine entries of `K_g^-1`, row-major.
+    pub(super) p: DVector<f64>,
+    /// The sum of squared residuals (the ridge's included).
+    pub(super) cost: f64,
+    /// The Jacobian of the residuals at `p` (empty when not asked for).
+    pub(super) jacobian: DMatrix<f64>,
+    /// Why the iterations stopped (one of the converged reasons: a fit that did not
+    /// converge is an error).
+    pub(super) termination: Termination,
+    /// Iterations taken (Jacobian evaluations before the final one).
+    pub(super) iterations: usize,
+}
+
+/// Iteration limit of the gyroscope's Levenberg-Marquardt fit. Nine parameters from a
+/// few dozen moves: the real sessions converge in 3-10 iterations.
+const MAX_ITERATIONS: usize = 100;
+/// Relative step below which the fit has converged ([`Termination::SmallStep`]).
+const STEP_TOLERANCE: f64 = 1e-12;
+/// Relative fall of the cost below which it has converged
+/// ([`Termination::SmallCostChange`]).
+const COST_TOLERANCE: f64 = 1e-15;
 
 pub(super) fn from_params(p: &DVector<f64>) -> Matrix3<f64> {
     Matrix3::from_row_slice(p.as_slice())
@@ -224,7 +246,7 @@ pub(super) fn fit_params(
     ridge: f64,
     init: &Matrix3<f64>,
 ) -> Result<(DVector<f64>, f64), Error> {
-    levenberg_marquardt(moves, start, ridge, init, false).map(|(p, cost, _)| (p, cost))
+    levenberg_marquardt(moves, start, ridge, init, false).map(|f| (f.p, f.cost))
 }
 
 /// The moves' residuals with the ridge's pseudo-observations `(q - start) w / unit`
@@ -272,6 +294,54 @@ impl Ridged<'_> {
     }
 }
 
+/// An accepted Levenberg-Marquardt step: the new parameters, residuals and cost, and
+/// the step's length.
+struct Step {
+    p: DVector<f64>,
+    r: DVector<f64>,
+    cost: f64,
+    norm: f64,
+}
+
+/// The damped Gauss-Newton step from `p` (Jacobian `j`, residuals `r`, cost `cost`) that
+/// lowers the cost, raising the damping `lambda` tenfold until one does (at most 20
+/// times) and lowering it tenfold after; `None` when none does.
+fn damped_step(
+    j: &DMatrix<f64>,
+    r: &DVector<f64>,
+    p: &DVector<f64>,
+    cost: f64,
+    lambda: &mut f64,
+    residuals: impl Fn(&DVector<f64>) -> DVector<f64>,
+) -> Option<Step> {
+    let jtj = j.transpose() * j;
+    let g = j.transpose() * r;
+    for _ in 0..20 {
+        let mut a = jtj.clone();
+        for d in 0..9 {
+            a[(d, d)] += *lambda * jtj[(d, d)].max(1e-30);
+        }
+        let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
+            *lambda *= 10.0;
+            continue;
+        };
+        let trial = p + &step;
+        let r_trial = residuals(&trial);
+        let c_trial = r_trial.norm_squared();
+        if c_trial.is_finite() && c_trial <= cost {
+            *lambda = (*lambda / 10.0).max(1e-12);
+            return Some(Step {
+                p: trial,
+                r: r_trial,
+                cost: c_trial,
+                norm: step.norm(),
+            });
+        }
+        *lambda *= 10.0;
+    }
+    None
+}
+
 /// The fit of [`fit_ridge_from`]; the returned Jacobian is empty unless `final_jacobian`.
 fn levenberg_marquardt(
     moves: &[&Move],
@@ -294,45 +364,40 @@ fn levenberg_marquardt(
     let mut r = residuals(&from_params(&p), moves);
     let mut cost = r.norm_squared();
     let mut lambda = 1e-3;
-    let mut converged = false;
-    for _ in 0..100 {
-        let j = jacobian(&p);
-        let jtj = j.transpose() * &j;
-        let g = j.transpose() * &r;
-        let mut improved = false;
-        for _ in 0..20 {
-            let mut a = jtj.clone();
-            for d in 0..9 {
-                a[(d, d)] += lambda * jtj[(d, d)].max(1e-30);
-            }
-            let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let trial = &p + &step;
-            let r_trial = residuals(&from_params(&trial), moves);
-            let c_trial = r_trial.norm_squared();
-            if c_trial.is_finite() && c_trial <= cost {
-                let small = step.norm() <= 1e-12 * p.norm() || (cost - c_trial) <= 1e-15 * cost;
-                p = trial;
-                r = r_trial;
-                cost = c_trial;
-                lambda = (lambda / 10.0).max(1e-12);
-                improved = true;
-                converged = small;
-                break;
-            }
-            lambda *= 10.0;
+    let mut termination = Termination::IterationLimit;
+    let mut iterations = 0;
+    while iterations < MAX_ITERATIONS {
+        iterations += 1;
+        let Some(step) = damped_step(&jacobian(&p), &r, &p, cost, &mut lambda, |t| {
+            residuals(&from_params(t), moves)
+        }) else {
+            // No damping found a lower cost: a minimum to the precision of the residuals
+            // (the fit's stopping rule since its first version, kept so that the results
+            // stay the same).
+            termination = Termination::AtPrecision;
+            break;
+        };
+        let small_step = step.norm <= STEP_TOLERANCE * p.norm();
+        let small_fall = (cost - step.cost) <= COST_TOLERANCE * cost;
+        (p, r, cost) = (step.p, step.r, step.cost);
+        if cost == 0.0 {
+            termination = Termination::ZeroCost;
+        } else if small_step {
+            termination = Termination::SmallStep;
+        } else if small_fall {
+            termination = Termination::SmallCostChange;
         }
-        if !improved || converged {
-            converged = true;
+        if termination != Termination::IterationLimit {
             break;
         }
     }
-    if !converged || !cost.is_finite() {
+    if !termination.converged() || !cost.is_finite() {
         return Err(Error::Solve(SolveError::SolverFailed {
             solver: "gyroscope",
-            reason: format!("the move fit did not converge; {}", implausible_advice(&[])),
+            reason: format!(
+                "the move fit did not converge ({termination} after {iterations} iterations); {}",
+                implausible_advice(&[])
+            ),
         }));
     }
     let j = if final_jacobian {
@@ -340,7 +405,13 @@ fn levenberg_marquardt(
     } else {
         DMatrix::zeros(0, 9)
     };
-    Ok((p, cost, j))
+    Ok(Fitted {
+        p,
+        cost,
+        jacobian: j,
+        termination,
+        iterations,
+    })
 }
 
 #[cfg(test)]
@@ -371,6 +442,65 @@ mod tests {
             turn,
             intra: false,
         }
+    }
+
+    /// Moves whose rates wander about every axis (frequencies and tilts varied per move),
+    /// each ending where the gyroscope `t_inv` (rad/s per unit) carries gravity: data
+    /// without noise, which the fit reproduces exactly.
+    fn exact_moves(t_inv: &Matrix3<f64>) -> Vec<Move> {
+        (0..12)
+            .map(|k| {
+                let f = 1.0 + 0.37 * k as f64;
+                let t: Vec<f64> = (0..150).map(|i| i as f64 * 0.01).collect();
+                let g = t
+                    .iter()
+                    .map(|&s| {
+                        Vector3::new(
+                            (f * s).sin(),
+                            0.5 * (1.3 * f * s + k as f64).cos(),
+                            0.8 * (0.7 * f * s).sin() - 0.2,
+                        ) * 2.0
+                    })
+                    .collect();
+                let a = 0.5 * k as f64;
+                let mut m = Move {
+                    from: k,
+                    u0: Vector3::new(a.sin() * 0.6, a.cos() * 0.6, 0.8).normalize(),
+                    u1: Vector3::z(),
+                    t,
+                    g,
+                    turn: None,
+                    intra: false,
+                };
+                m.u1 = integrate(t_inv, &m).inverse() * m.u0;
+                m
+            })
+            .collect()
+    }
+
+    /// From the nominal start, the fit reaches the gyroscope that made noise-free moves,
+    /// and says why it stopped: a converged reason, well inside the iteration limit.
+    #[test]
+    fn the_fit_reports_a_converged_termination_on_exact_moves() {
+        let truth = Matrix3::new(
+            0.51, 0.004, -0.003, 0.002, 0.49, 0.006, -0.005, 0.001, 0.505,
+        );
+        let moves = exact_moves(&truth);
+        let all: Vec<&Move> = moves.iter().collect();
+        let start = Matrix3::identity() * 0.5;
+        let f = fit_ridge(&all, &start, 0.0).unwrap();
+        assert!(f.termination.converged(), "{}", f.termination);
+        assert!(
+            (1..MAX_ITERATIONS).contains(&f.iterations),
+            "{}",
+            f.iterations
+        );
+        let err = (from_params(&f.p) - truth).abs().max();
+        assert!(err < 1e-9, "K_g^-1 off by {err}");
+        assert!(f.cost < 1e-20, "cost {}", f.cost);
+        // Started at the answer, it stops at once.
+        let again = fit_ridge_from(&all, &start, 0.0, &truth).unwrap();
+        assert!(again.iterations <= 2, "{}", again.iterations);
     }
 
     /// The analytic Jacobian of the move rows, and the full-turn rows', agree with

@@ -41,7 +41,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use crate::{Error, SolveError, detect::StillInterval};
+use crate::{Error, SolveError, detect::StillInterval, quality::Termination};
 
 mod accel_share;
 mod decompose;
@@ -120,6 +120,11 @@ pub struct GyroCalibration {
     /// the fit's covariance of `K_g^-1` (first order, central differences); the
     /// accelerometer's share ([`accel_contribution`]) is not in it.
     pub decomposition_std: GyroDecomposition,
+    /// Why the fit of the chosen ridge stopped (always a converged reason: a fit that
+    /// does not converge is an error).
+    pub termination: Termination,
+    /// Levenberg-Marquardt iterations of that fit.
+    pub iterations: usize,
 }
 
 /// Relative standard deviation above which a gyroscope scale factor is named weak (1 %:
@@ -585,7 +590,7 @@ pub fn hold_out_last(
     let (bias, _, train) = prepare(t, gyro, &intervals[..trained], &correct, units_per_rad_s)?;
     let start = Matrix3::identity() / units_per_rad_s;
     // The ridge too is chosen on the first poses only.
-    let (_, (p, _, _)) = fit_chosen_ridge(&train, &start)?;
+    let (_, Fitted { p, .. }) = fit_chosen_ridge(&train, &start)?;
     let t_inv = from_params(&p);
     let later_poses = &intervals[trained - 1..];
     let later = moves_between(
@@ -721,7 +726,7 @@ fn plain_start(moves: &[Move], start: &Matrix3<f64>) -> Matrix3<f64> {
 fn fit_chosen_ridge(moves: &[Move], start: &Matrix3<f64>) -> Result<(f64, Fitted), Error> {
     let all: Vec<&Move> = moves.iter().collect();
     let plain = fit_ridge(&all, start, 0.0);
-    let init = plain.as_ref().map_or(*start, |(p, _, _)| from_params(p));
+    let init = plain.as_ref().map_or(*start, |f| from_params(&f.p));
     let ridge = choose_ridge(moves, start, &init);
     if ridge == 0.0 {
         return plain.map(|f| (0.0, f));
@@ -883,7 +888,14 @@ pub fn calibrate(
     let start = Matrix3::identity() / units_per_rad_s;
     let all: Vec<&Move> = moves.iter().collect();
     let before = residuals(&start, &all);
-    let (ridge, (p, _, j)) = fit_chosen_ridge(&moves, &start)?;
+    let (ridge, fitted) = fit_chosen_ridge(&moves, &start)?;
+    let Fitted {
+        p,
+        jacobian: j,
+        termination,
+        iterations,
+        ..
+    } = fitted;
     let t_inv = from_params(&p);
     let rows = data_rows(&all);
     // Two components per direction, three per full turn.
@@ -893,26 +905,7 @@ pub fn calibrate(
     // The noise scale from the moves' residuals alone.
     let after = residuals(&t_inv, &all);
     let s2 = after.norm_squared() / dof as f64;
-    let jd = j.rows(0, rows);
-    let data_info = jd.transpose() * jd;
-    // The stated covariance is the posterior's under the ridge's prior, that prior no
-    // narrower than RIDGE_SD_FLOOR per relative term. The ridge's own width is s /
-    // sqrt(ridge), `s` the residual per direction component: chosen for predicting these
-    // moves, it can be far tighter than anything known about the sensor (0.1 % in a
-    // low-noise simulation whose moves barely turn about x, where the x scale is 1 %
-    // off: stated +-0.13 %, 7.5 sd from the truth). The estimate keeps the ridge.
-    let unit2 = start[(0, 0)].powi(2).max(1e-300);
-    let prior_info = ridge.min(s2 / RIDGE_SD_FLOOR.powi(2)) / unit2;
-    let cov = (&data_info + DMatrix::from_diagonal(&(ridge_mask(&all) * prior_info)))
-        .try_inverse()
-        .ok_or_else(|| {
-            Error::Solve(SolveError::SolverFailed {
-                solver: "gyroscope",
-                reason: "the moves do not determine K_g (turn about every axis between poses)"
-                    .into(),
-            })
-        })?
-        * s2;
+    let (data_info, cov) = covariance(&j.rows(0, rows), &all, &start, ridge, s2)?;
     let matrix = t_inv.try_inverse().ok_or_else(|| {
         Error::Solve(SolveError::SolverFailed {
             solver: "gyroscope",
@@ -950,7 +943,41 @@ pub fn calibrate(
         rms_deg,
         nominal_rms_deg,
         turned_deg: turned.map(f64::to_degrees),
+        termination,
+        iterations,
     })
+}
+
+/// The information of the moves' rows `jd` (the Jacobian of their residuals), and the
+/// stated covariance of the nine parameters of `K_g^-1` (residual variance `s2`).
+///
+/// The stated covariance is the posterior's under the ridge's prior, that prior no
+/// narrower than RIDGE_SD_FLOOR per relative term. The ridge's own width is s /
+/// sqrt(ridge), `s` the residual per direction component: chosen for predicting these
+/// moves, it can be far tighter than anything known about the sensor (0.1 % in a
+/// low-noise simulation whose moves barely turn about x, where the x scale is 1 %
+/// off: stated +-0.13 %, 7.5 sd from the truth). The estimate keeps the ridge.
+fn covariance(
+    jd: &nalgebra::DMatrixView<f64>,
+    all: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    s2: f64,
+) -> Result<(DMatrix<f64>, DMatrix<f64>), Error> {
+    let data_info = jd.transpose() * jd;
+    let unit2 = start[(0, 0)].powi(2).max(1e-300);
+    let prior_info = ridge.min(s2 / RIDGE_SD_FLOOR.powi(2)) / unit2;
+    let cov = (&data_info + DMatrix::from_diagonal(&(ridge_mask(all) * prior_info)))
+        .try_inverse()
+        .ok_or_else(|| {
+            Error::Solve(SolveError::SolverFailed {
+                solver: "gyroscope",
+                reason: "the moves do not determine K_g (turn about every axis between poses)"
+                    .into(),
+            })
+        })?
+        * s2;
+    Ok((data_info, cov))
 }
 
 /// Each move's residual angle (deg) with the nominal scale (`before`) and the fit

@@ -46,6 +46,9 @@ pub struct GyroRecord {
     /// moves, degrees, when scored.
     #[serde(default)]
     pub held_out_rms_deg: Option<f64>,
+    /// [`GyroCalibration::iterations`] (absent in files written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
     /// `K_g`, row-major, raw units per rad/s.
     pub matrix: [[f64; 3]; 3],
     /// Standard deviation of `matrix` (the fit's and the accelerometer's, in quadrature).
@@ -70,6 +73,10 @@ pub struct GyroRecord {
     /// [`GyroCalibration::rms_deg`], degrees.
     #[serde(default)]
     pub rms_deg: f64,
+    /// [`GyroCalibration::termination`]: why the fit stopped (absent in files written
+    /// before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub termination: Option<crate::quality::Termination>,
     /// [`GyroCalibration::turned_deg`], degrees.
     #[serde(default)]
     pub turned_deg: [f64; 3],
@@ -167,6 +174,7 @@ impl GyroRecord {
                 scale_std: e.scale.into(),
             }),
             held_out_rms_deg,
+            iterations: Some(g.iterations),
             matrix: crate::calibration::rows(&g.matrix),
             matrix_std: crate::calibration::rows(&g.matrix_std),
             matrix_std_from_accel: from_accel.map(crate::calibration::rows),
@@ -184,6 +192,7 @@ impl GyroRecord {
             nominal_rms_deg: g.nominal_rms_deg,
             ridge: g.ridge,
             rms_deg: g.rms_deg,
+            termination: Some(g.termination),
             turned_deg: g.turned_deg.into(),
             turns: g
                 .turns
