@@ -209,6 +209,35 @@ pub fn sin_cos_turns_fma(t: f64) -> (f64, f64) {
 
 #[inline(always)]
 pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
+    exp_reduced::<A>(x, |r| estrin12::<A>(r, &EXP_SERIES))
+}
+
+/// `(e^r - 1 - r) / r^2` to degree 6 in `r` (`e^r` to degree 8): on `|r| <= 0.347` the
+/// Taylor remainder is below `0.347^9 / 9! = 2.0e-10` relative.
+const EXP_WEIGHT_SERIES: [f64; 7] = [
+    1.0 / 40_320.0,
+    1.0 / 5_040.0,
+    1.0 / 720.0,
+    1.0 / 120.0,
+    1.0 / 24.0,
+    1.0 / 6.0,
+    0.5,
+];
+
+/// `e^x` for the particle weights at the vector levels: [`exp`]'s range reduction and
+/// special values with a shorter polynomial, relative error below 3e-10 (normal results;
+/// tested below). A weight needs no more: the Monte Carlo error of any weighted sum over
+/// N particles is of order `N^-1/2`, and the weights' exp was about a tenth of a
+/// D = 1 particle-step's time (docs/results.md, "The batch engine's choices").
+#[inline(always)]
+pub(crate) fn exp_weight<A: Arith>(x: f64) -> f64 {
+    exp_reduced::<A>(x, |r| horner::<A, 7>(r, &EXP_WEIGHT_SERIES))
+}
+
+/// `e^x` from `e^r = 1 + r + r^2 q(r)`, `r = x - k ln 2`, times `2^k`; `q` the
+/// polynomial.
+#[inline(always)]
+fn exp_reduced<A: Arith>(x: f64, q: impl Fn(f64) -> f64) -> f64 {
     // Clamp (keeping NaN: a comparison with NaN is false) so that k stays in [-1443, 1443].
     let x = if x < -1000.0 { -1000.0 } else { x };
     let x = if x > 1000.0 { 1000.0 } else { x };
@@ -217,7 +246,7 @@ pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
     let k = (t.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
     // r = x - k ln 2 in [-0.347, 0.347]; k * LN2_HI is exact for |k| < 2^21.
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    let p = estrin12::<A>(r, &EXP_SERIES);
+    let p = q(r);
     let p = p * r * r + r + 1.0;
     // 2^k in two factors so that every k of the clamped range is representable; the
     // product rounds to 0 below the subnormals and to inf above f64::MAX. (The halving
@@ -378,6 +407,36 @@ pub(crate) fn sin_cos_turns_f32<A: Arith>(t: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The weights' exp against f64 std: relative error below 3e-10 wherever the result
+    /// is normal (both arithmetic forms), the special values as [`exp`]'s.
+    #[test]
+    fn the_weights_exp_is_accurate_to_its_stated_bound() {
+        fn check<A: Arith>() -> f64 {
+            let mut worst = 0.0f64;
+            for i in 0..2_000_001 {
+                let x = -708.0 + 717.0 * i as f64 / 2_000_000.0;
+                let (got, want) = (exp_weight::<A>(x), x.exp());
+                worst = worst.max((got / want - 1.0).abs());
+            }
+            // Around the reduction's seams, k ln 2 +- ln2 / 2.
+            for k in -1021..1023 {
+                for d in [-0.3466, -0.1, 0.0, 0.1, 0.3466] {
+                    let x = (k as f64 + d) * std::f64::consts::LN_2;
+                    worst = worst.max((exp_weight::<A>(x) / x.exp() - 1.0).abs());
+                }
+            }
+            assert_eq!(exp_weight::<A>(f64::NEG_INFINITY), 0.0);
+            assert_eq!(exp_weight::<A>(-800.0), 0.0);
+            assert_eq!(exp_weight::<A>(f64::INFINITY), f64::INFINITY);
+            assert!(exp_weight::<A>(f64::NAN).is_nan());
+            assert_eq!(exp_weight::<A>(0.0), 1.0);
+            worst
+        }
+        for worst in [check::<Separate>(), check::<Fused>()] {
+            assert!(worst < 3e-10, "relative error {worst:e}");
+        }
+    }
 
     /// Box-Muller's single-precision forms against f64 std on their input grids (the
     /// radius' `u` = (k + 1/2) 2^-31, the angle's t = k 2^-24), both arithmetic forms.

@@ -1286,8 +1286,8 @@ fn hostile_inputs_end_cleanly() {
     let files = fixtures(&dir);
     let all = cases(&files);
     assert!(all.len() >= 300, "{} cases", all.len());
-    // One case alone: `ATTACK_CASE=NAME` runs the cases whose name holds NAME;
-    // `ATTACK_LIST=1` prints every name.
+    // One case alone: `ATTACK_CASE=NAME` runs the case named NAME, or when none is, the
+    // cases whose name holds NAME; `ATTACK_LIST=1` prints every name.
     if std::env::var_os("ATTACK_LIST").is_some() {
         for c in &all {
             println!("{}", c.name);
@@ -1295,7 +1295,17 @@ fn hostile_inputs_end_cleanly() {
     }
     let cases: Vec<Case> = match std::env::var("ATTACK_CASE") {
         Ok(name) => {
-            let chosen: Vec<Case> = all.into_iter().filter(|c| c.name.contains(&name)).collect();
+            let exact = all.iter().any(|c| c.name == name);
+            let chosen: Vec<Case> = all
+                .into_iter()
+                .filter(|c| {
+                    if exact {
+                        c.name == name
+                    } else {
+                        c.name.contains(&name)
+                    }
+                })
+                .collect();
             assert!(!chosen.is_empty(), "no attack case is named like '{name}'");
             for c in &chosen {
                 println!("case: {}", c.name);

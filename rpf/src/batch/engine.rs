@@ -861,7 +861,13 @@ fn weigh_chunk<A: Arith, M: BatchModel<D>, const D: usize>(
                 mc = 0.0;
             }
             ch.log_scale += mc;
-            reweigh(uniform, w, ll, |l| fastmath::exp_a::<A>(l - mc));
+            // The vector levels take the weights' shorter exp; the portable level keeps
+            // the full one, so that its pinned results stay those of earlier releases.
+            if A::VECTOR {
+                reweigh(uniform, w, ll, |l| fastmath::exp_weight::<A>(l - mc));
+            } else {
+                reweigh(uniform, w, ll, |l| fastmath::exp_a::<A>(l - mc));
+            }
         }
         // A negative likelihood is out of contract: NaN, reported by the step.
         Weights::Linear => reweigh(uniform, w, ll, |l| if l >= 0.0 { l } else { f64::NAN }),

@@ -31,8 +31,8 @@ const VECTOR: Pins = Pins {
         4598094134842664072,
         4594677252702542968,
     ],
-    estimate: 4605726989984293105,
-    log_evidence: 13836608431770968862,
+    estimate: 4605726989984286047,
+    log_evidence: 13836608431770923212,
 };
 /// The portable level's normals are the vector levels' where no fused multiply-add
 /// changes a rounding (all six here); its filter differs in the last bits.
