@@ -480,10 +480,12 @@ where
                 .zip(chunks.iter_mut())
                 .enumerate(),
             |scratch, (c, (out, ch))| {
+                let (eps, slots) = scratch.f64s_and_usizes(D * CHUNK, CHUNK);
                 simd::run(
                     level,
                     Gather {
-                        eps: scratch.f64s(D * CHUNK),
+                        eps,
+                        slots,
                         first: c * CHUNK,
                         out,
                         ch,
@@ -680,6 +682,7 @@ where
 struct Scratch {
     f64s: Vec<f64>,
     u32s: Vec<u32>,
+    usizes: Vec<usize>,
 }
 
 impl Scratch {
@@ -695,6 +698,15 @@ impl Scratch {
             self.u32s.resize(len, 0);
         }
         &mut self.u32s[..len]
+    }
+
+    /// [`f64s`](Self::f64s) and `nu` indices at once.
+    fn f64s_and_usizes(&mut self, nf: usize, nu: usize) -> (&mut [f64], &mut [usize]) {
+        self.f64s(nf);
+        if self.usizes.len() < nu {
+            self.usizes.resize(nu, 0);
+        }
+        (&mut self.f64s[..nf], &mut self.usizes[..nu])
     }
 
     /// [`f64s`](Self::f64s) and [`u32s`](Self::u32s) at once.
@@ -1191,6 +1203,14 @@ struct Jitter<const D: usize> {
     on: bool,
 }
 
+/// The ancestors of a resampling: `children[e]` holds those of the outputs from
+/// `starts[e]` on.
+#[derive(Clone, Copy)]
+struct Ancestors<'a> {
+    children: &'a [Vec<u32>],
+    starts: &'a [usize],
+}
+
 /// Fills output chunk `out` (first output index `first`) from the ancestors in
 /// `children` (entry e covers outputs from `starts[e]`), then jitters it.
 struct Gather<'a, K, const D: usize> {
@@ -1204,6 +1224,8 @@ struct Gather<'a, K, const D: usize> {
     jitter: &'a Jitter<D>,
     /// Scratch for the kernel draws, D columns of CHUNK.
     eps: &'a mut [f64],
+    /// Scratch for the ancestors' places in `x`, CHUNK long.
+    slots: &'a mut [usize],
 }
 
 impl<K: Kernel, const D: usize> Task for Gather<'_, K, D> {
@@ -1220,8 +1242,10 @@ impl<K: Kernel, const D: usize> Task for Gather<'_, K, D> {
             kernel,
             jitter,
             eps,
+            slots,
         } = self;
-        gather_chunk(first, out, ch, x, children, starts, kernel, jitter, eps);
+        let ancestors = Ancestors { children, starts };
+        gather_chunk(first, out, ch, x, ancestors, kernel, jitter, eps, slots);
     }
 }
 
@@ -1232,12 +1256,13 @@ fn gather_chunk<K: Kernel, const D: usize>(
     out: &mut [f64],
     ch: &mut Chunk<D>,
     x: &[f64],
-    children: &[Vec<u32>],
-    starts: &[usize],
+    ancestors: Ancestors<'_>,
     kernel: &K,
     jitter: &Jitter<D>,
     eps: &mut [f64],
+    slots: &mut [usize],
 ) {
+    let Ancestors { children, starts } = ancestors;
     let n = ch.len;
     // The ancestors of outputs first..first + n are runs of the entries that cover them
     // (a few per chunk): gathered from there directly, without copying them first.
@@ -1250,9 +1275,20 @@ fn gather_chunk<K: Kernel, const D: usize>(
         if off < len {
             let take = (len - off).min(n - pos);
             let src = &children[e][off..off + take];
-            for (r, col) in cols.iter_mut().enumerate() {
-                for (o, &i) in col[pos..pos + take].iter_mut().zip(src) {
-                    *o = x[slot::<D>(i as usize) + r * CHUNK];
+            if D == 1 {
+                for (o, &i) in cols[0][pos..pos + take].iter_mut().zip(src) {
+                    *o = x[i as usize];
+                }
+            } else {
+                // Each ancestor's place once (a vector pass), not once per coordinate.
+                let slots = &mut slots[..take];
+                for (s, &i) in slots.iter_mut().zip(src) {
+                    *s = slot::<D>(i as usize);
+                }
+                for (r, col) in cols.iter_mut().enumerate() {
+                    for (o, &s) in col[pos..pos + take].iter_mut().zip(&*slots) {
+                        *o = x[s + r * CHUNK];
+                    }
                 }
             }
             pos += take;
