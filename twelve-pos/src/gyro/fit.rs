@@ -35,7 +35,11 @@ pub(super) struct Fitted {
 /// few dozen moves: the real sessions converge in 3-10 iterations.
 const MAX_ITERATIONS: usize = 100;
 /// Relative step below which the fit has converged ([`Termination::SmallStep`]).
-const STEP_TOLERANCE: f64 = 1e-12;
+pub(super) const STEP_TOLERANCE: f64 = 1e-12;
+/// The same for the folds that only score a ridge: their held-out angles, compared
+/// between ridges, need a few digits, not twelve (a step of 1e-8 moves an angle by
+/// about 1e-8 of itself), and the fit that is reported starts afresh.
+pub(super) const SCORE_STEP_TOLERANCE: f64 = 1e-8;
 /// Relative fall of the cost below which it has converged
 /// ([`Termination::SmallCostChange`]).
 const COST_TOLERANCE: f64 = 1e-15;
@@ -234,7 +238,7 @@ pub(super) fn fit_ridge_from(
     ridge: f64,
     init: &Matrix3<f64>,
 ) -> Result<Fitted, Error> {
-    levenberg_marquardt(moves, start, ridge, init, true)
+    levenberg_marquardt(moves, start, ridge, init, true, STEP_TOLERANCE)
 }
 
 /// The parameters and cost of [`fit_ridge_from`] alone, without the Jacobian at the
@@ -246,7 +250,18 @@ pub(super) fn fit_params(
     ridge: f64,
     init: &Matrix3<f64>,
 ) -> Result<(DVector<f64>, f64), Error> {
-    levenberg_marquardt(moves, start, ridge, init, false).map(|f| (f.p, f.cost))
+    fit_params_to(moves, start, ridge, init, STEP_TOLERANCE)
+}
+
+/// [`fit_params`] stopped at a relative step of `step_tolerance`.
+pub(super) fn fit_params_to(
+    moves: &[&Move],
+    start: &Matrix3<f64>,
+    ridge: f64,
+    init: &Matrix3<f64>,
+    step_tolerance: f64,
+) -> Result<(DVector<f64>, f64), Error> {
+    levenberg_marquardt(moves, start, ridge, init, false, step_tolerance).map(|f| (f.p, f.cost))
 }
 
 /// The moves' residuals with the ridge's pseudo-observations `(q - start) w / unit`
@@ -349,6 +364,7 @@ fn levenberg_marquardt(
     ridge: f64,
     init: &Matrix3<f64>,
     final_jacobian: bool,
+    step_tolerance: f64,
 ) -> Result<Fitted, Error> {
     let problem = Ridged {
         moves,
@@ -377,7 +393,7 @@ fn levenberg_marquardt(
             termination = Termination::AtPrecision;
             break;
         };
-        let small_step = step.norm <= STEP_TOLERANCE * p.norm();
+        let small_step = step.norm <= step_tolerance * p.norm();
         let small_fall = (cost - step.cost) <= COST_TOLERANCE * cost;
         (p, r, cost) = (step.p, step.r, step.cost);
         if cost == 0.0 {
@@ -501,6 +517,35 @@ mod tests {
         // Started at the answer, it stops at once.
         let again = fit_ridge_from(&all, &start, 0.0, &truth).unwrap();
         assert!(again.iterations <= 2, "{}", again.iterations);
+    }
+
+    /// The ridge's scoring folds stop at a relative step of `SCORE_STEP_TOLERANCE`: with
+    /// noisy directions and a ridge (a minimum with residuals, approached linearly), the
+    /// loose fit is the tight one to about that step, far below a held-out angle's
+    /// digits that choose the ridge.
+    #[test]
+    fn a_scoring_fit_is_the_full_fit_to_its_tolerance() {
+        let truth = Matrix3::new(
+            0.51, 0.004, -0.003, 0.002, 0.49, 0.006, -0.005, 0.001, 0.505,
+        );
+        let mut moves = exact_moves(&truth);
+        // Directions off by about 3 mrad, a hand's scatter.
+        for (k, m) in moves.iter_mut().enumerate() {
+            let kick = Vector3::new((k as f64).sin(), (2.0 * k as f64).cos(), 0.3) * 3e-3;
+            m.u1 = (m.u1 + kick).normalize();
+        }
+        let all: Vec<&Move> = moves.iter().collect();
+        let start = Matrix3::identity() * 0.5;
+        for ridge in [0.0, 1.0, 100.0] {
+            let tight = fit_params_to(&all, &start, ridge, &start, STEP_TOLERANCE).unwrap();
+            let loose = fit_params_to(&all, &start, ridge, &start, SCORE_STEP_TOLERANCE).unwrap();
+            let rel = (&loose.0 - &tight.0).amax() / tight.0.amax();
+            assert!(rel < 10.0 * SCORE_STEP_TOLERANCE, "ridge {ridge}: {rel:e}");
+            assert!(
+                tight.1 > 1e-8,
+                "the directions were meant to leave residuals"
+            );
+        }
     }
 
     /// The analytic Jacobian of the move rows, and the full-turn rows', agree with

@@ -55,8 +55,8 @@ pub use accel_share::accel_contribution;
 pub use decompose::GyroDecomposition;
 use decompose::decomposition_std;
 use fit::{
-    Fitted, central_jacobian, data_rows, fit_params, fit_ridge, fit_ridge_from, from_params,
-    integrate, residuals, ridge_mask,
+    Fitted, SCORE_STEP_TOLERANCE, STEP_TOLERANCE, central_jacobian, data_rows, fit_params,
+    fit_params_to, fit_ridge, fit_ridge_from, from_params, integrate, residuals, ridge_mask,
 };
 pub use record::{
     DecompositionRecord, GyroRecord, MoveRecord, RECORD_DECOMPOSITION, RECORD_MODEL, TurnRecord,
@@ -551,7 +551,7 @@ fn held_out_deg(
     folds: usize,
     init: &Matrix3<f64>,
 ) -> Result<Vec<f64>, Error> {
-    held_out(moves, start, ridge, folds, init).map(|(angles, _)| angles)
+    held_out(moves, start, ridge, folds, init, STEP_TOLERANCE).map(|(angles, _)| angles)
 }
 
 /// [`held_out_deg`], with each held-out full turn's weighted residual (in the units of
@@ -562,6 +562,7 @@ fn held_out(
     ridge: f64,
     folds: usize,
     init: &Matrix3<f64>,
+    step_tolerance: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), Error> {
     let mut out = vec![f64::NAN; moves.len()];
     let mut turns = Vec::new();
@@ -572,7 +573,7 @@ fn held_out(
             .filter(|(i, _)| i % folds != fold)
             .map(|(_, m)| m)
             .collect();
-        let t_inv = from_params(&fit_params(&train, start, ridge, init)?.0);
+        let t_inv = from_params(&fit_params_to(&train, start, ridge, init, step_tolerance)?.0);
         for (i, m) in moves.iter().enumerate().skip(fold).step_by(folds) {
             let carried = integrate(&t_inv, m).inverse() * m.u0;
             out[i] = angle_deg(&carried, &m.u1);
@@ -623,7 +624,8 @@ fn choose_ridge(moves: &[Move], start: &Matrix3<f64>, init: &Matrix3<f64>) -> f6
     // measures directly (on imucal's Ferraris session the moves alone chose a ridge that
     // left the turns 1.6-2.4 deg from 360).
     let score = |ridge: f64| -> Option<f64> {
-        let (held, turns) = held_out(moves, start, ridge, FOLDS, init).ok()?;
+        let (held, turns) =
+            held_out(moves, start, ridge, FOLDS, init, SCORE_STEP_TOLERANCE).ok()?;
         Some(held.iter().chain(&turns).map(|a| a * a).sum())
     };
     // The ridges scored in parallel, then compared in order (the same choice as in turn).
