@@ -255,11 +255,32 @@ fn prepare(
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
 ) -> Result<Prepared, Error> {
-    prepare_moves(t, gyro, intervals, correct, units_per_rad_s, true)
+    prepare_moves(t, gyro, intervals, correct, units_per_rad_s, true, None)
+}
+
+/// [`prepare`] with the still runs of [`gyro_still`] already found (they depend on the
+/// gyroscope alone, so refits under other accelerometer calibrations share them).
+fn prepare_with_still(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    units_per_rad_s: f64,
+    still: &[Vec<std::ops::Range<usize>>],
+) -> Result<Prepared, Error> {
+    prepare_moves(
+        t,
+        gyro,
+        intervals,
+        correct,
+        units_per_rad_s,
+        true,
+        Some(still),
+    )
 }
 
 /// [`prepare`], the turns marked when `find` (and then the count of moves and turns
-/// checked; without, the caller checks).
+/// checked; without, the caller checks); the still runs found unless given.
 fn prepare_moves(
     t: &[f64],
     gyro: &[Vector3<f64>],
@@ -267,6 +288,7 @@ fn prepare_moves(
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
     find: bool,
+    still: Option<&[Vec<std::ops::Range<usize>>]>,
 ) -> Result<Prepared, Error> {
     check_input(t, gyro, intervals, units_per_rad_s)?;
     let too_few = || {
@@ -280,9 +302,16 @@ fn prepare_moves(
     if intervals.len() < 2 {
         return Err(too_few());
     }
-    let still = gyro_still(t, gyro, intervals);
-    let (bias, bias_std) = still_bias(gyro, &still);
-    let mut moves = moves_between(t, gyro, intervals, &still, &correct, &bias, 0);
+    let found;
+    let still = match still {
+        Some(s) if s.len() == intervals.len() => s,
+        _ => {
+            found = gyro_still(t, gyro, intervals);
+            &found[..]
+        }
+    };
+    let (bias, bias_std) = still_bias(gyro, still);
+    let mut moves = moves_between(t, gyro, intervals, still, &correct, &bias, 0);
     if find {
         find_turns(&mut moves, units_per_rad_s);
         // A turn within an interval counts only as a full turn: a hand's wobble about
@@ -564,16 +593,21 @@ fn held_out(
     init: &Matrix3<f64>,
     step_tolerance: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), Error> {
-    let mut out = vec![f64::NAN; moves.len()];
-    let mut turns = Vec::new();
-    for fold in 0..folds {
+    // The folds' fits in parallel, read in fold order (the first failing fold's error,
+    // and the same lists, for any thread count).
+    let fits = crate::par::map((0..folds).collect(), |fold| {
         let train: Vec<&Move> = moves
             .iter()
             .enumerate()
             .filter(|(i, _)| i % folds != fold)
             .map(|(_, m)| m)
             .collect();
-        let t_inv = from_params(&fit_params_to(&train, start, ridge, init, step_tolerance)?.0);
+        fit_params_to(&train, start, ridge, init, step_tolerance).map(|(p, _)| from_params(&p))
+    });
+    let mut out = vec![f64::NAN; moves.len()];
+    let mut turns = Vec::new();
+    for (fold, t_inv) in fits.into_iter().enumerate() {
+        let t_inv = t_inv?;
         for (i, m) in moves.iter().enumerate().skip(fold).step_by(folds) {
             let carried = integrate(&t_inv, m).inverse() * m.u0;
             out[i] = angle_deg(&carried, &m.u1);

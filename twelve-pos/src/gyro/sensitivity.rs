@@ -75,7 +75,7 @@ pub fn sensitivity(
 ) -> Result<Sensitivity, Error> {
     // Turns cannot be weighed before the scale is known: the moves alone, or with too
     // few for the fit, the turns taken as one revolution each.
-    let (_, _, mut moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false)?;
+    let (_, _, mut moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false, None)?;
     let fitted = if moves.iter().filter(|m| !m.intra).count() >= MIN_MOVES {
         // A turn within a pose is not a move between poses.
         moves.retain(|m| !m.intra);
