@@ -212,23 +212,24 @@ pub(crate) fn exp_a<A: Arith>(x: f64) -> f64 {
     exp_reduced::<A>(x, |r| estrin12::<A>(r, &EXP_SERIES))
 }
 
-/// `(e^r - 1 - r) / r^2` to degree 6 in `r` (`e^r` to degree 8): on `|r| <= 0.347` the
-/// Taylor remainder is below `0.347^9 / 9! = 2.0e-10` relative.
-const EXP_WEIGHT_SERIES: [f64; 7] = [
-    1.0 / 40_320.0,
-    1.0 / 5_040.0,
-    1.0 / 720.0,
-    1.0 / 120.0,
-    1.0 / 24.0,
-    1.0 / 6.0,
-    0.5,
-];
+/// `(e^r - 1 - r) / r^2` to degree 6 in `r` (`e^r` to degree 8): the last seven terms of
+/// [`EXP_SERIES`]. On `|r| <= 0.347` the Taylor remainder is below
+/// `0.347^9 / 9! = 2.0e-10` relative.
+const EXP_WEIGHT_SERIES: [f64; 7] = {
+    let mut c = [0.0; 7];
+    let mut i = 0;
+    while i < 7 {
+        c[i] = EXP_SERIES[EXP_SERIES.len() - 7 + i];
+        i += 1;
+    }
+    c
+};
 
 /// `e^x` for the particle weights at the vector levels: [`exp`]'s range reduction and
 /// special values with a shorter polynomial, relative error below 3e-10 (normal results;
 /// tested below). A weight needs no more: the Monte Carlo error of any weighted sum over
-/// N particles is of order `N^-1/2`, and the weights' exp was about a tenth of a
-/// D = 1 particle-step's time (docs/results.md, "The batch engine's choices").
+/// N particles is of order `N^-1/2` (the time saved: docs/results.md, "The batch
+/// engine's choices").
 #[inline(always)]
 pub(crate) fn exp_weight<A: Arith>(x: f64) -> f64 {
     exp_reduced::<A>(x, |r| horner::<A, 7>(r, &EXP_WEIGHT_SERIES))

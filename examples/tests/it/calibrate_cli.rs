@@ -934,17 +934,13 @@ fn the_gyroscope_from_the_same_real_log() {
     let nominal = g["nominal_rms_deg"].as_f64().unwrap();
     assert!(held < nominal, "held out {held} vs nominal {nominal}");
     assert_eq!(g["moves"].as_array().unwrap().len(), 21);
-    // The fit says why it stopped: a converged reason, inside the iteration limit.
-    let reason = g["termination"].as_str().unwrap();
-    let converged = [
-        "small-step",
-        "small-cost-change",
-        "zero-cost",
-        "at-precision",
-    ];
-    assert!(converged.contains(&reason), "termination {reason}");
+    // The fit says why it stopped: a converged reason, in the few iterations a real
+    // session takes (5 on this one).
+    let reason: twelve_pos::quality::Termination =
+        serde_json::from_value(g["termination"].clone()).unwrap();
+    assert!(reason.converged(), "termination {reason}");
     let iterations = g["iterations"].as_u64().unwrap();
-    assert!((1..100).contains(&iterations), "{iterations} iterations");
+    assert!((2..=20).contains(&iterations), "{iterations} iterations");
     let plain = write("plain.json", "");
     let (r, _, _) = run_captured(&["--log", log, "--rate", "100", "--output", &plain]);
     r.unwrap();

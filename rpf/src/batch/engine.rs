@@ -1203,14 +1203,6 @@ struct Jitter<const D: usize> {
     on: bool,
 }
 
-/// The ancestors of a resampling: `children[e]` holds those of the outputs from
-/// `starts[e]` on.
-#[derive(Clone, Copy)]
-struct Ancestors<'a> {
-    children: &'a [Vec<u32>],
-    starts: &'a [usize],
-}
-
 /// Fills output chunk `out` (first output index `first`) from the ancestors in
 /// `children` (entry e covers outputs from `starts[e]`), then jitters it.
 struct Gather<'a, K, const D: usize> {
@@ -1244,8 +1236,9 @@ impl<K: Kernel, const D: usize> Task for Gather<'_, K, D> {
             eps,
             slots,
         } = self;
-        let ancestors = Ancestors { children, starts };
-        gather_chunk(first, out, ch, x, ancestors, kernel, jitter, eps, slots);
+        gather_chunk(
+            first, out, ch, x, children, starts, kernel, jitter, eps, slots,
+        );
     }
 }
 
@@ -1256,13 +1249,13 @@ fn gather_chunk<K: Kernel, const D: usize>(
     out: &mut [f64],
     ch: &mut Chunk<D>,
     x: &[f64],
-    ancestors: Ancestors<'_>,
+    children: &[Vec<u32>],
+    starts: &[usize],
     kernel: &K,
     jitter: &Jitter<D>,
     eps: &mut [f64],
     slots: &mut [usize],
 ) {
-    let Ancestors { children, starts } = ancestors;
     let n = ch.len;
     // The ancestors of outputs first..first + n are runs of the entries that cover them
     // (a few per chunk): gathered from there directly, without copying them first.
@@ -1276,6 +1269,7 @@ fn gather_chunk<K: Kernel, const D: usize>(
             let take = (len - off).min(n - pos);
             let src = &children[e][off..off + take];
             if D == 1 {
+                // One coordinate: the place is the index itself, no pass needed.
                 for (o, &i) in cols[0][pos..pos + take].iter_mut().zip(src) {
                     *o = x[i as usize];
                 }

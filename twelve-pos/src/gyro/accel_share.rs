@@ -3,9 +3,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{
-    GyroCalibration, check_input, fit_params, from_params, gyro_still, prepare_with_still,
-};
+use super::{GyroCalibration, checked_still, fit_params, from_params, prepare_moves};
 use crate::{Error, SolveError, detect::StillInterval};
 
 /// The standard deviation that the accelerometer calibration's own uncertainty adds to
@@ -43,16 +41,15 @@ pub fn accel_contribution(
     let (ridge, init) = (fitted.ridge, fitted.matrix.try_inverse().unwrap_or(start));
     // Each refit is the fit alone (moves and their gravity directions, then K_g^-1): the
     // covariance, the decomposition and the checks of `calibrate` are not needed here.
-    // The still runs depend on the gyroscope alone: found once for every refit (after
-    // the input's checks, which they rely on).
-    check_input(t, gyro, intervals, units_per_rad_s)?;
-    let still = gyro_still(t, gyro, intervals);
+    // The input's checks and still runs depend on the gyroscope alone: once for every
+    // refit.
+    let still = checked_still(t, gyro, intervals, units_per_rad_s)?;
     let fit_at = |th: &nalgebra::SVector<f64, 9>| -> Result<Matrix3<f64>, Error> {
         let l = crate::quality::lower(th);
         let b = Vector3::new(th[0], th[1], th[2]);
         let correct = |a: &Vector3<f64>| rotation * l * (a - b);
         let (_, _, moves) =
-            prepare_with_still(t, gyro, intervals, correct, units_per_rad_s, &still)?;
+            prepare_moves(t, gyro, intervals, &still, correct, units_per_rad_s, true)?;
         from_params(&fit_params(&moves.iter().collect::<Vec<_>>(), &start, ridge, &init)?.0)
             .try_inverse()
             .ok_or_else(|| {

@@ -32,7 +32,7 @@ pub(super) struct Fitted {
 }
 
 /// Iteration limit of the gyroscope's Levenberg-Marquardt fit. Nine parameters from a
-/// few dozen moves: the real sessions converge in 3-10 iterations.
+/// few dozen moves: the seven real sessions converge in 4-5 iterations.
 const MAX_ITERATIONS: usize = 100;
 /// Relative step below which the fit has converged ([`Termination::SmallStep`]).
 pub(super) const STEP_TOLERANCE: f64 = 1e-12;
@@ -540,7 +540,9 @@ mod tests {
             let tight = fit_params_to(&all, &start, ridge, &start, STEP_TOLERANCE).unwrap();
             let loose = fit_params_to(&all, &start, ridge, &start, SCORE_STEP_TOLERANCE).unwrap();
             let rel = (&loose.0 - &tight.0).amax() / tight.0.amax();
-            assert!(rel < 10.0 * SCORE_STEP_TOLERANCE, "ridge {ridge}: {rel:e}");
+            // Stopped by a step below the tolerance, the fit is nearer than that step to
+            // its minimum (the iterations contract); measured 2e-11 and below.
+            assert!(rel < SCORE_STEP_TOLERANCE, "ridge {ridge}: {rel:e}");
             assert!(
                 tight.1 > 1e-8,
                 "the directions were meant to leave residuals"

@@ -246,6 +246,34 @@ fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
 /// The bias, its standard deviation and the moves.
 type Prepared = (Vector3<f64>, Vector3<f64>, Vec<Move>);
 
+/// The still runs of each interval ([`gyro_still`]): they depend on the gyroscope alone,
+/// so refits under other accelerometer calibrations share them.
+type StillRuns = Vec<Vec<std::ops::Range<usize>>>;
+
+/// Checks the input, then finds its still runs: what [`prepare_moves`] starts from.
+fn checked_still(
+    t: &[f64],
+    gyro: &[Vector3<f64>],
+    intervals: &[StillInterval],
+    units_per_rad_s: f64,
+) -> Result<StillRuns, Error> {
+    check_input(t, gyro, intervals, units_per_rad_s)?;
+    if intervals.len() < 2 {
+        return Err(too_few_poses(intervals.len()));
+    }
+    Ok(gyro_still(t, gyro, intervals))
+}
+
+/// Fewer poses, or moves and turns, than the nine parameters need.
+fn too_few_poses(got: usize) -> Error {
+    Error::Solve(SolveError::TooFewPositions {
+        solver: "gyroscope",
+        needed: MIN_MOVES + 1,
+        got,
+        advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
+    })
+}
+
 /// Checks the input; returns the bias, its sd and the moves, the full turns among them
 /// marked ([`find_turns`]).
 fn prepare(
@@ -255,61 +283,21 @@ fn prepare(
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
 ) -> Result<Prepared, Error> {
-    prepare_moves(t, gyro, intervals, correct, units_per_rad_s, true, None)
+    let still = checked_still(t, gyro, intervals, units_per_rad_s)?;
+    prepare_moves(t, gyro, intervals, &still, correct, units_per_rad_s, true)
 }
 
-/// [`prepare`] with the still runs of [`gyro_still`] already found (they depend on the
-/// gyroscope alone, so refits under other accelerometer calibrations share them).
-fn prepare_with_still(
-    t: &[f64],
-    gyro: &[Vector3<f64>],
-    intervals: &[StillInterval],
-    correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
-    units_per_rad_s: f64,
-    still: &[Vec<std::ops::Range<usize>>],
-) -> Result<Prepared, Error> {
-    prepare_moves(
-        t,
-        gyro,
-        intervals,
-        correct,
-        units_per_rad_s,
-        true,
-        Some(still),
-    )
-}
-
-/// [`prepare`], the turns marked when `find` (and then the count of moves and turns
-/// checked; without, the caller checks); the still runs found unless given.
+/// [`prepare`] from the still runs of [`checked_still`], the turns marked when `find`
+/// (and then the count of moves and turns checked; without, the caller checks).
 fn prepare_moves(
     t: &[f64],
     gyro: &[Vector3<f64>],
     intervals: &[StillInterval],
+    still: &[Vec<std::ops::Range<usize>>],
     correct: impl Fn(&Vector3<f64>) -> Vector3<f64>,
     units_per_rad_s: f64,
     find: bool,
-    still: Option<&[Vec<std::ops::Range<usize>>]>,
 ) -> Result<Prepared, Error> {
-    check_input(t, gyro, intervals, units_per_rad_s)?;
-    let too_few = || {
-        Error::Solve(SolveError::TooFewPositions {
-            solver: "gyroscope",
-            needed: MIN_MOVES + 1,
-            got: intervals.len(),
-            advice: "record still poses with turns about every axis between them (or a full turn about each axis, back to the same pose)",
-        })
-    };
-    if intervals.len() < 2 {
-        return Err(too_few());
-    }
-    let found;
-    let still = match still {
-        Some(s) if s.len() == intervals.len() => s,
-        _ => {
-            found = gyro_still(t, gyro, intervals);
-            &found[..]
-        }
-    };
     let (bias, bias_std) = still_bias(gyro, still);
     let mut moves = moves_between(t, gyro, intervals, still, &correct, &bias, 0);
     if find {
@@ -322,7 +310,7 @@ fn prepare_moves(
     // fewer with full turns (three each: imucal's annotated session is three turns).
     let turns = moves.iter().filter(|m| m.turn.is_some()).count();
     if find && 2 * moves.len() + 3 * turns < 2 * MIN_MOVES {
-        return Err(too_few());
+        return Err(too_few_poses(intervals.len()));
     }
     Ok((bias, bias_std, moves))
 }

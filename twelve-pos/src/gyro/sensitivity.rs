@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{MIN_MOVES, Move, fit_params, from_params, prepare_moves};
+use super::{MIN_MOVES, Move, checked_still, fit_params, from_params, prepare_moves};
 use crate::{Error, SolveError, detect::StillInterval};
 
 /// Counts per deg/s of the usual full-scale ranges of 16-bit MEMS gyroscopes: +-125,
@@ -75,7 +75,8 @@ pub fn sensitivity(
 ) -> Result<Sensitivity, Error> {
     // Turns cannot be weighed before the scale is known: the moves alone, or with too
     // few for the fit, the turns taken as one revolution each.
-    let (_, _, mut moves) = prepare_moves(t, gyro, intervals, correct, 1.0, false, None)?;
+    let still = checked_still(t, gyro, intervals, 1.0)?;
+    let (_, _, mut moves) = prepare_moves(t, gyro, intervals, &still, correct, 1.0, false)?;
     let fitted = if moves.iter().filter(|m| !m.intra).count() >= MIN_MOVES {
         // A turn within a pose is not a move between poses.
         moves.retain(|m| !m.intra);
